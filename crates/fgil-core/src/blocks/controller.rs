@@ -1,0 +1,251 @@
+//! The 4-channel bilateral controller and the autonomous position/force hybrid controller.
+//!
+//! Both are the same per-joint law. For an arm with response `(θ, θ̇, τ^res, τ̂^dis)` and a
+//! reference `(θ^r, θ̇^r, τ^r)`:
+//!
+//! ```text
+//! τ^ref = (J_n/2)[Kp(θ^r − θ) + Kd(θ̇^r − θ̇)] − (Kf/2)(τ^r + τ^res) + τ̂^dis
+//! ```
+//!
+//! In bilateral teleoperation the reference of each arm is the other arm's response
+//! (`τ^r = τ^res` of the other arm): the difference mode `θ_l − θ_f → 0` is position control,
+//! the common mode `τ_l + τ_f → 0` force control (action–reaction). In autonomous operation the
+//! follower's reference is the network's action `(θ^cmd, θ̇^cmd, τ^cmd)`, which imitates the
+//! leader's response. The locked twist joint instead follows a position loop
+//! `τ^ref = J_n[Kp(θ_lock − θ) − Kd·θ̇] + τ̂^dis`. Every output is saturated to `±τ_max`.
+
+use crate::error::{check_finite, CoreError, Result};
+
+/// Per-axis parameters of one arm's controller. Defaults: [`ArmParams::crane_x7`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct ArmParams {
+    /// Nominal inertia J_n [kg·m²] (dominated by the reflected rotor inertia).
+    pub j_n_kgm2: Vec<f64>,
+    /// Position gain Kp [1/s²]: the position loop's natural frequency is √Kp rad/s.
+    pub kp: Vec<f64>,
+    /// Velocity gain Kd [1/s]: with Kp, damping ratio Kd/(2√Kp).
+    pub kd: Vec<f64>,
+    /// Force gain Kf [–]: how hard the common mode is pushed to τ_l + τ_f = 0.
+    pub kf: Vec<f64>,
+    /// Torque saturation [N·m].
+    pub tau_max_nm: Vec<f64>,
+    /// Joint held by a position loop instead of the 4-channel law.
+    pub locked: Option<LockedJoint>,
+}
+
+/// A joint held still by a position loop (the CRANE-X7's twist joint, index 2).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LockedJoint {
+    /// Axis index.
+    pub index: usize,
+    /// Angle held [rad].
+    pub angle_rad: f64,
+}
+
+/// Axis names of [`ArmParams::crane_x7`], in order (URDF joint names).
+pub const CRANE_X7_AXES: [&str; 8] = [
+    "crane_x7_shoulder_fixed_part_pan_joint",
+    "crane_x7_shoulder_revolute_part_tilt_joint",
+    "crane_x7_upper_arm_revolute_part_twist_joint",
+    "crane_x7_upper_arm_revolute_part_rotate_joint",
+    "crane_x7_lower_arm_fixed_part_joint",
+    "crane_x7_lower_arm_revolute_part_joint",
+    "crane_x7_wrist_joint",
+    "crane_x7_gripper_finger_a_joint",
+];
+
+/// The axis the paper locks (RT's J3, the upper-arm twist).
+pub const CRANE_X7_LOCKED_AXIS: usize = 2;
+
+/// The 7 axes the network sees: all but the locked one.
+pub const CRANE_X7_LEARNED_AXES: [usize; 7] = [0, 1, 3, 4, 5, 6, 7];
+
+impl ArmParams {
+    /// The lab's public CRANE-X7 values, axes J1..J7 and the gripper.
+    ///
+    /// J_n, Kp, Kd, Kf: `shared/crane_x7/params.yaml`, `bilateral_yamane_sakaino_style`
+    /// (yamaneco28 `control_params.h` l.2–18). τ_max: the same code's goal-current clamps,
+    /// 526 × 2.69 mA × 2.318 N·m/A = 3.28 N·m (XM430-W350) and 1006 × 2.69 mA × 3.132 N·m/A =
+    /// 8.47 N·m (XM540-W270, J2). The twist joint (index 2) is locked at 0 rad.
+    pub fn crane_x7() -> Self {
+        let tau_430 = 526.0 * 2.69e-3 * 1.783 * 1.3;
+        let tau_540 = 1006.0 * 2.69e-3 * 2.409 * 1.3;
+        Self {
+            j_n_kgm2: vec![0.012258, 0.11299, 0.012028, 0.04, 0.005676, 0.0066, 0.006281, 0.006891],
+            kp: vec![256.0, 196.0, 961.0, 144.0, 289.0, 324.0, 144.0, 324.0],
+            kd: vec![40.0, 28.0, 66.0, 24.0, 34.0, 36.0, 24.0, 36.0],
+            kf: vec![0.70, 0.70, 1.0, 1.0, 0.80, 1.0, 0.80, 1.0],
+            tau_max_nm: vec![tau_430, tau_540, tau_430, tau_430, tau_430, tau_430, tau_430, tau_430],
+            locked: Some(LockedJoint { index: CRANE_X7_LOCKED_AXIS, angle_rad: 0.0 }),
+        }
+    }
+
+    /// Number of axes.
+    pub fn n_dof(&self) -> usize {
+        self.j_n_kgm2.len()
+    }
+
+    /// Checks that every per-axis vector has the same length and sane values.
+    pub fn validate(&self) -> Result<()> {
+        let n = self.n_dof();
+        for (what, v) in [("kp", &self.kp), ("kd", &self.kd), ("kf", &self.kf), ("tau_max_nm", &self.tau_max_nm)] {
+            if v.len() != n {
+                return Err(CoreError::Shape { what, expected: n, got: v.len() });
+            }
+        }
+        let checks: [(&'static str, &Vec<f64>, bool); 5] = [
+            ("j_n_kgm2", &self.j_n_kgm2, true),
+            ("tau_max_nm", &self.tau_max_nm, true),
+            ("kp", &self.kp, false),
+            ("kd", &self.kd, false),
+            ("kf", &self.kf, false),
+        ];
+        for (name, values, strictly) in checks {
+            for &value in values {
+                let ok = value.is_finite() && if strictly { value > 0.0 } else { value >= 0.0 };
+                if !ok {
+                    let why = if strictly { "must be finite and > 0" } else { "must be finite and >= 0" };
+                    return Err(CoreError::InvalidParameter { block: "ArmParams", name, value, why });
+                }
+            }
+        }
+        if let Some(l) = self.locked {
+            if l.index >= n {
+                return Err(CoreError::InvalidParameter {
+                    block: "ArmParams",
+                    name: "locked.index",
+                    value: l.index as f64,
+                    why: "must be an axis index",
+                });
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Response of one arm at this tick, per axis.
+#[derive(Debug, Clone, Copy)]
+pub struct ArmState<'a> {
+    /// Angle θ [rad].
+    pub theta_rad: &'a [f64],
+    /// Velocity θ̇ [rad/s].
+    pub omega_rad_s: &'a [f64],
+    /// Reaction torque estimate τ^res [N·m].
+    pub tau_res_nm: &'a [f64],
+    /// Disturbance estimate τ̂^dis [N·m].
+    pub tau_dis_nm: &'a [f64],
+}
+
+impl<'a> ArmState<'a> {
+    /// This response as the other arm's reference (`τ^r = τ^res`).
+    pub fn as_reference(&self) -> Reference<'a> {
+        Reference { theta_rad: self.theta_rad, omega_rad_s: self.omega_rad_s, tau_nm: self.tau_res_nm }
+    }
+}
+
+/// Reference of one arm's law: the other arm's response, or the network's action.
+#[derive(Debug, Clone, Copy)]
+pub struct Reference<'a> {
+    /// θ^r [rad].
+    pub theta_rad: &'a [f64],
+    /// θ̇^r [rad/s].
+    pub omega_rad_s: &'a [f64],
+    /// τ^r [N·m].
+    pub tau_nm: &'a [f64],
+}
+
+/// Applies the law of the module docs to one arm; writes `τ^ref` and returns how many axes
+/// were saturated. Inputs are checked for length and finiteness first.
+pub fn four_channel_law(p: &ArmParams, r: Reference<'_>, s: ArmState<'_>, tau_ref_nm: &mut [f64]) -> Result<usize> {
+    let n = p.n_dof();
+    let inputs: [(&'static str, &[f64]); 7] = [
+        ("reference.theta_rad", r.theta_rad),
+        ("reference.omega_rad_s", r.omega_rad_s),
+        ("reference.tau_nm", r.tau_nm),
+        ("state.theta_rad", s.theta_rad),
+        ("state.omega_rad_s", s.omega_rad_s),
+        ("state.tau_res_nm", s.tau_res_nm),
+        ("state.tau_dis_nm", s.tau_dis_nm),
+    ];
+    for (what, v) in inputs {
+        if v.len() != n {
+            return Err(CoreError::Shape { what, expected: n, got: v.len() });
+        }
+        for (i, &x) in v.iter().enumerate() {
+            check_finite("four_channel_law", what, i, x)?;
+        }
+    }
+    if tau_ref_nm.len() != n {
+        return Err(CoreError::Shape { what: "tau_ref_nm", expected: n, got: tau_ref_nm.len() });
+    }
+    let mut saturated = 0;
+    for i in 0..n {
+        let tau = match p.locked {
+            Some(l) if l.index == i => {
+                p.j_n_kgm2[i] * (p.kp[i] * (l.angle_rad - s.theta_rad[i]) - p.kd[i] * s.omega_rad_s[i]) + s.tau_dis_nm[i]
+            }
+            _ => {
+                let position = p.kp[i] * (r.theta_rad[i] - s.theta_rad[i]) + p.kd[i] * (r.omega_rad_s[i] - s.omega_rad_s[i]);
+                0.5 * p.j_n_kgm2[i] * position - 0.5 * p.kf[i] * (r.tau_nm[i] + s.tau_res_nm[i]) + s.tau_dis_nm[i]
+            }
+        };
+        let limit = p.tau_max_nm[i];
+        let clamped = tau.clamp(-limit, limit);
+        saturated += usize::from(clamped != tau);
+        tau_ref_nm[i] = clamped;
+    }
+    Ok(saturated)
+}
+
+/// 4-channel bilateral controller between a leader and a follower arm.
+#[derive(Debug, Clone)]
+pub struct BilateralController {
+    leader: ArmParams,
+    follower: ArmParams,
+}
+
+impl BilateralController {
+    /// Builds the controller; both arms must have the same number of axes.
+    pub fn new(leader: ArmParams, follower: ArmParams) -> Result<Self> {
+        leader.validate()?;
+        follower.validate()?;
+        if leader.n_dof() != follower.n_dof() {
+            return Err(CoreError::Shape { what: "follower axes", expected: leader.n_dof(), got: follower.n_dof() });
+        }
+        Ok(Self { leader, follower })
+    }
+
+    /// One tick: writes both torque references; returns the number of saturated axes.
+    pub fn step(&self, leader: ArmState<'_>, follower: ArmState<'_>, tau_ref_leader_nm: &mut [f64], tau_ref_follower_nm: &mut [f64]) -> Result<usize> {
+        let a = four_channel_law(&self.follower, leader.as_reference(), follower, tau_ref_follower_nm)?;
+        let b = four_channel_law(&self.leader, follower.as_reference(), leader, tau_ref_leader_nm)?;
+        Ok(a + b)
+    }
+}
+
+/// Autonomous position/force hybrid controller: the follower law fed by the network's action.
+#[derive(Debug, Clone)]
+pub struct HybridController {
+    params: ArmParams,
+}
+
+impl HybridController {
+    /// Builds the controller.
+    pub fn new(params: ArmParams) -> Result<Self> {
+        params.validate()?;
+        Ok(Self { params })
+    }
+
+    /// Parameters in use.
+    pub fn params(&self) -> &ArmParams {
+        &self.params
+    }
+
+    /// One tick with the command `(θ^cmd, θ̇^cmd, τ^cmd)`; returns the saturated-axis count.
+    pub fn step(&self, command: Reference<'_>, state: ArmState<'_>, tau_ref_nm: &mut [f64]) -> Result<usize> {
+        four_channel_law(&self.params, command, state, tau_ref_nm)
+    }
+}
+
+#[cfg(test)]
+mod tests;

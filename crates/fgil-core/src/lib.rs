@@ -1,0 +1,20 @@
+//! # fgil-core
+//!
+//! The control runtime of FGIL (force generative imitation learning): discrete-time control
+//! blocks, the CRANE-X7 robot model, and the MLP/LSTM inference kernels.
+//!
+//! - [`blocks`]: pseudo-differentiator, low-pass, trapezoidal integrator, the paper's PID around
+//!   the network, DOB, RFOB, the 4-channel bilateral and autonomous hybrid controllers.
+//! - [`schedule`]: the multi-rate schedule (2 ms tick, NN every 10 ticks, upper chunk every
+//!   10 NN steps) driven by a clock passed in, with deadline accounting.
+//!
+//! Units are SI and angles radians throughout; names carry units (`dt_secs`, `tau_nm`).
+//!
+//! ## Limitations
+//! - Filters are first order; the discretizations offered are Tustin, backward and forward Euler.
+//! - The blocks are `f64`; the network kernels are `f32`.
+
+pub mod blocks;
+pub mod error;
+
+pub use error::{CoreError, Result};
