@@ -16,5 +16,7 @@
 
 pub mod blocks;
 pub mod error;
+pub mod robot;
+pub mod schedule;
 
 pub use error::{CoreError, Result};
