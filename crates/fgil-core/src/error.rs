@@ -74,12 +74,3 @@ pub(crate) fn check_finite(
         Err(CoreError::NonFinite { block, signal, channel, value })
     }
 }
-
-/// Returns `Err(NonFinite)` naming the first non-finite element of `values`.
-#[inline]
-pub(crate) fn check_all_finite(block: &'static str, signal: &'static str, values: &[f64]) -> Result<()> {
-    values
-        .iter()
-        .enumerate()
-        .try_for_each(|(channel, &value)| check_finite(block, signal, channel, value))
-}

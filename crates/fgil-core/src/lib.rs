@@ -16,6 +16,7 @@
 
 pub mod blocks;
 pub mod error;
+pub mod nn;
 pub mod robot;
 pub mod schedule;
 

@@ -1,0 +1,145 @@
+//! The paper's memoryless MLP: `x̃ → tanh(W_1 x̃ + b_1) → … → W_L h + b_L → ỹ`.
+
+use super::dense::Dense;
+use super::kernel::{padded, tanh_inplace, Isa, WeightPrecision};
+use super::{check_input, check_output, scratch, Architecture, KernelOptions, PolicySpec, Scaler, WeightFile};
+use crate::error::{CoreError, Result};
+use std::path::Path;
+
+/// A multilayer perceptron with tanh after every layer but the last.
+#[derive(Debug, Clone)]
+pub struct Mlp {
+    isa: Isa,
+    layers: Vec<Dense>,
+    scaler: Scaler,
+    buf_a: Vec<f32>,
+    buf_b: Vec<f32>,
+    file: WeightFile,
+}
+
+/// Runs `layers` on the normalized input in the front of `a`; returns the normalized output.
+fn run<'a>(layers: &[Dense], isa: Isa, mut a: &'a mut Vec<f32>, mut b: &'a mut Vec<f32>) -> &'a [f32] {
+    let last = layers.len() - 1;
+    for (i, layer) in layers.iter().enumerate() {
+        let out = &mut b[..layer.rows()];
+        layer.apply(isa, &a[..layer.cols()], out);
+        if i < last {
+            tanh_inplace(isa, out);
+        }
+        std::mem::swap(&mut a, &mut b);
+    }
+    &a[..layers[last].outputs]
+}
+
+impl Mlp {
+    /// Reads `path`, refuses it unless it is an MLP matching `spec`, and builds the network.
+    pub fn load(path: impl AsRef<Path>, spec: &PolicySpec, options: KernelOptions) -> Result<Self> {
+        let file = WeightFile::read(path)?;
+        file.check(spec, Some(Architecture::Mlp))?;
+        Self::from_file(file, options)
+    }
+
+    /// Builds the network from an already read file (any layer sizes; no spec check).
+    pub fn from_file(file: WeightFile, options: KernelOptions) -> Result<Self> {
+        if file.meta.architecture != Architecture::Mlp {
+            return Err(CoreError::Weights { path: file.path.clone(), message: "is not an MLP".into() });
+        }
+        let sizes = file.meta.layer_sizes.clone();
+        let mut layers = Vec::with_capacity(sizes.len() - 1);
+        for (i, pair) in sizes.windows(2).enumerate() {
+            let (inputs, outputs) = (pair[0], pair[1]);
+            let w = file.tensor(&format!("mlp.{i}.weight"), &[outputs, inputs])?;
+            let b = file.tensor(&format!("mlp.{i}.bias"), &[outputs])?;
+            layers.push(Dense::new(w, b, outputs, inputs, options.precision));
+        }
+        let width = sizes.iter().map(|&n| padded(n)).max().unwrap_or(0);
+        let mut isa = Isa::select(options.choice);
+        if options.precision == WeightPrecision::F16 && !isa.has_f16() {
+            isa = Isa::Portable;
+        }
+        Ok(Self { isa, layers, scaler: Scaler::new(&file.norm), buf_a: scratch(width), buf_b: scratch(width), file })
+    }
+
+    /// Input width.
+    pub fn input_dim(&self) -> usize {
+        self.file.meta.input_dim()
+    }
+
+    /// Output width.
+    pub fn output_dim(&self) -> usize {
+        self.file.meta.output_dim()
+    }
+
+    /// The file the network came from (metadata, normalization).
+    pub fn weights(&self) -> &WeightFile {
+        &self.file
+    }
+
+    /// Bytes of weight storage (what each forward pass streams through the cache).
+    pub fn weight_bytes(&self) -> usize {
+        self.layers.iter().map(Dense::weight_bytes).sum()
+    }
+
+    /// Batch-1 forward pass in normalized units (`x̃ → ỹ`), no allocation.
+    pub fn forward_normalized(&mut self, x_n: &[f32], y_n: &mut [f32]) -> Result<()> {
+        check_input(x_n, self.input_dim())?;
+        check_output(y_n, self.output_dim())?;
+        self.buf_a.fill(0.0);
+        self.buf_a[..x_n.len()].copy_from_slice(x_n);
+        y_n.copy_from_slice(run(&self.layers, self.isa, &mut self.buf_a, &mut self.buf_b));
+        Ok(())
+    }
+
+    /// Batch-1 forward pass in physical units (normalization inside), no allocation.
+    pub fn forward(&mut self, x: &[f32], y: &mut [f32]) -> Result<()> {
+        check_output(y, self.output_dim())?;
+        self.buf_a.fill(0.0);
+        self.scaler.normalize_into(x, &mut self.buf_a)?;
+        let y_n = run(&self.layers, self.isa, &mut self.buf_a, &mut self.buf_b);
+        self.scaler.denormalize(y_n, y);
+        Ok(())
+    }
+
+    /// Forward pass on `n` rows at once (`xs` is `n × input_dim`, row-major, physical units).
+    ///
+    /// f32 weights go through a cache-blocked matrix product (matrixmultiply); f16 weights
+    /// through the batch-1 kernel row by row. Allocates its `n`-row buffers.
+    pub fn forward_batch(&mut self, xs: &[f32], ys: &mut [f32]) -> Result<()> {
+        let (din, dout) = (self.input_dim(), self.output_dim());
+        if xs.len() % din != 0 {
+            return Err(CoreError::Shape { what: "batch input (rows × input_dim)", expected: din, got: xs.len() % din });
+        }
+        let n = xs.len() / din;
+        if ys.len() != n * dout {
+            return Err(CoreError::Shape { what: "batch output (rows × output_dim)", expected: n * dout, got: ys.len() });
+        }
+        if !self.layers.iter().all(Dense::is_f32) {
+            for (x, y) in xs.chunks_exact(din).zip(ys.chunks_exact_mut(dout)) {
+                self.forward(x, y)?;
+            }
+            return Ok(());
+        }
+        let width = padded(self.layers.iter().map(|l| l.rows().max(l.cols())).max().unwrap_or(0));
+        let (mut a, mut b) = (vec![0f32; n * width], vec![0f32; n * width]);
+        for (r, x) in xs.chunks_exact(din).enumerate() {
+            self.scaler.normalize_into(x, &mut a[r * width..r * width + din]).map_err(|e| match e {
+                CoreError::NonFinite { channel, value, .. } => CoreError::NonFinite { block: "network", signal: "batch input", channel: r * din + channel, value },
+                other => other,
+            })?;
+        }
+        let last = self.layers.len() - 1;
+        for (i, layer) in self.layers.iter().enumerate() {
+            layer.apply_batch(&a, width, n, &mut b);
+            if i < last {
+                for r in 0..n {
+                    super::kernel::tanh_inplace(self.isa, &mut b[r * width..r * width + layer.rows()]);
+                }
+            }
+            std::mem::swap(&mut a, &mut b);
+        }
+        for (r, y) in ys.chunks_exact_mut(dout).enumerate() {
+            self.scaler.denormalize(&a[r * width..r * width + dout], y);
+        }
+        Ok(())
+    }
+}

@@ -1,0 +1,89 @@
+//! Inference kernels of the lower layer: the paper's MLP and the stacked-LSTM baseline.
+//!
+//! Both read a [`WeightFile`] (safetensors + metadata), are `f32`, normalize inside, and run
+//! batch 1 without allocating: every buffer is sized when the network is built.
+
+mod dense;
+pub mod kernel;
+mod lstm;
+mod mlp;
+pub mod weights;
+
+pub use kernel::{KernelChoice, WeightPrecision};
+pub use lstm::Lstm;
+pub use mlp::Mlp;
+pub use weights::{Architecture, ModelMeta, Normalization, PolicySpec, WeightFile};
+
+use crate::error::{CoreError, Result};
+use kernel::padded;
+
+/// How to build a network from its weights.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct KernelOptions {
+    /// Which implementation runs.
+    pub choice: KernelChoice,
+    /// Weight storage.
+    pub precision: WeightPrecision,
+}
+
+/// Normalization in padded, multiply-ready form.
+#[derive(Debug, Clone)]
+pub(crate) struct Scaler {
+    in_mean: Vec<f32>,
+    in_inv_std: Vec<f32>,
+    out_mean: Vec<f32>,
+    out_std: Vec<f32>,
+}
+
+impl Scaler {
+    pub(crate) fn new(n: &Normalization) -> Self {
+        Self {
+            in_mean: n.input_mean.clone(),
+            in_inv_std: n.input_std.iter().map(|s| 1.0 / s).collect(),
+            out_mean: n.output_mean.clone(),
+            out_std: n.output_std.clone(),
+        }
+    }
+
+    /// Writes `(x − μ)/σ` into the front of `dst`; refuses non-finite input.
+    pub(crate) fn normalize_into(&self, x: &[f32], dst: &mut [f32]) -> Result<()> {
+        check_input(x, self.in_mean.len())?;
+        for i in 0..x.len() {
+            dst[i] = (x[i] - self.in_mean[i]) * self.in_inv_std[i];
+        }
+        Ok(())
+    }
+
+    /// Writes `μ + σ·ỹ`.
+    pub(crate) fn denormalize(&self, y_n: &[f32], y: &mut [f32]) {
+        for i in 0..y.len() {
+            y[i] = self.out_mean[i] + self.out_std[i] * y_n[i];
+        }
+    }
+}
+
+/// Checks a network input for length and finiteness.
+pub(crate) fn check_input(x: &[f32], expected: usize) -> Result<()> {
+    if x.len() != expected {
+        return Err(CoreError::Shape { what: "network input", expected, got: x.len() });
+    }
+    match x.iter().position(|v| !v.is_finite()) {
+        Some(channel) => Err(CoreError::NonFinite { block: "network", signal: "input", channel, value: f64::from(x[channel]) }),
+        None => Ok(()),
+    }
+}
+
+pub(crate) fn check_output(y: &[f32], expected: usize) -> Result<()> {
+    if y.len() == expected {
+        Ok(())
+    } else {
+        Err(CoreError::Shape { what: "network output", expected, got: y.len() })
+    }
+}
+
+pub(crate) fn scratch(n: usize) -> Vec<f32> {
+    vec![0.0; padded(n)]
+}
+
+#[cfg(test)]
+mod tests;

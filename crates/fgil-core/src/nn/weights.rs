@@ -1,0 +1,278 @@
+//! The policy weight file: safetensors with FGIL metadata.
+//!
+//! Metadata (all strings, JSON where structured):
+//!
+//! | key | example | meaning |
+//! |---|---|---|
+//! | `fgil.format` | `fgil-policy/1` | this layout, version 1 |
+//! | `architecture` | `mlp` or `lstm` | network kind |
+//! | `layer_sizes` | `[35, 400, …, 400, 42]` | input, hidden widths (one per layer), output |
+//! | `activation` | `tanh` | hidden activation (MLP) |
+//! | `dof_names` | `["crane_x7_…", …]` | joint of each of the 7 channels, in order |
+//! | `input_order` | `["theta","omega","tau","theta_upper","omega_upper"]` | blocks of the input, each one value per DOF |
+//! | `output_order` | `["theta","omega","tau","theta_cmd","omega_cmd","tau_cmd"]` | blocks of the output |
+//! | `control_period_secs`, `nn_period_secs`, `upper_chunk_steps` | `0.002`, `0.02`, `10` | rates |
+//!
+//! Tensors (f32): MLP `mlp.{i}.weight` `[out, in]`, `mlp.{i}.bias`; LSTM `lstm.weight_ih_l{k}`,
+//! `lstm.weight_hh_l{k}`, `lstm.bias_ih_l{k}`, `lstm.bias_hh_l{k}` (PyTorch's layout, gates
+//! i, f, g, o), `head.weight`, `head.bias`; and `norm.input_mean`, `norm.input_std`,
+//! `norm.output_mean`, `norm.output_std`. The network works in normalized units
+//! `x̃ = (x − μ_x)/σ_x`, `y = μ_y + σ_y·ỹ`.
+
+use crate::error::{CoreError, Result};
+use safetensors::{Dtype, SafeTensors};
+use std::collections::{BTreeMap, HashMap};
+use std::path::{Path, PathBuf};
+
+/// The format tag this runtime reads.
+pub const FORMAT: &str = "fgil-policy/1";
+
+/// Input blocks of the paper's lower layer, in the project's fixed order.
+pub const INPUT_ORDER: [&str; 5] = ["theta", "omega", "tau", "theta_upper", "omega_upper"];
+
+/// Output blocks: predicted next state, then the action.
+pub const OUTPUT_ORDER: [&str; 6] = ["theta", "omega", "tau", "theta_cmd", "omega_cmd", "tau_cmd"];
+
+/// Network kind.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Architecture {
+    /// Memoryless MLP (the paper's proposal).
+    Mlp,
+    /// Stacked LSTM plus a linear head (the paper's baseline).
+    Lstm,
+}
+
+impl Architecture {
+    /// Metadata spelling.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Architecture::Mlp => "mlp",
+            Architecture::Lstm => "lstm",
+        }
+    }
+}
+
+/// Normalization statistics, physical units.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Normalization {
+    /// μ_x.
+    pub input_mean: Vec<f32>,
+    /// σ_x (> 0).
+    pub input_std: Vec<f32>,
+    /// μ_y.
+    pub output_mean: Vec<f32>,
+    /// σ_y (> 0).
+    pub output_std: Vec<f32>,
+}
+
+/// Parsed metadata of a weight file.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ModelMeta {
+    /// Network kind.
+    pub architecture: Architecture,
+    /// Input, hidden widths, output.
+    pub layer_sizes: Vec<usize>,
+    /// Hidden activation.
+    pub activation: String,
+    /// Joint of each channel.
+    pub dof_names: Vec<String>,
+    /// Input blocks.
+    pub input_order: Vec<String>,
+    /// Output blocks.
+    pub output_order: Vec<String>,
+    /// Control period [s].
+    pub control_period_secs: f64,
+    /// NN step period [s].
+    pub nn_period_secs: f64,
+    /// Upper-layer chunk length [NN steps].
+    pub upper_chunk_steps: u32,
+    /// Every metadata entry, as stored (training settings included).
+    pub raw: BTreeMap<String, String>,
+}
+
+impl ModelMeta {
+    /// Input width.
+    pub fn input_dim(&self) -> usize {
+        self.layer_sizes[0]
+    }
+    /// Output width.
+    pub fn output_dim(&self) -> usize {
+        *self.layer_sizes.last().unwrap_or(&0)
+    }
+}
+
+/// What the runtime will feed the network and read from it; a file must match it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PolicySpec {
+    /// Joint of each channel, in order.
+    pub dof_names: Vec<String>,
+    /// Input blocks, in order.
+    pub input_order: Vec<String>,
+    /// Output blocks, in order.
+    pub output_order: Vec<String>,
+    /// NN step period [s].
+    pub nn_period_secs: f64,
+}
+
+impl PolicySpec {
+    /// The paper's lower layer on the CRANE-X7: 7 DOF (twist joint locked), 35 → 42, 20 ms.
+    pub fn crane_x7() -> Self {
+        use crate::blocks::controller::{CRANE_X7_AXES, CRANE_X7_LEARNED_AXES};
+        Self {
+            dof_names: CRANE_X7_LEARNED_AXES.iter().map(|&i| CRANE_X7_AXES[i].to_string()).collect(),
+            input_order: INPUT_ORDER.iter().map(|s| s.to_string()).collect(),
+            output_order: OUTPUT_ORDER.iter().map(|s| s.to_string()).collect(),
+            nn_period_secs: 0.02,
+        }
+    }
+
+    /// Input width: one value per DOF per input block.
+    pub fn input_dim(&self) -> usize {
+        self.dof_names.len() * self.input_order.len()
+    }
+
+    /// Output width.
+    pub fn output_dim(&self) -> usize {
+        self.dof_names.len() * self.output_order.len()
+    }
+}
+
+/// A weight file read into memory and checked for internal consistency.
+#[derive(Debug, Clone)]
+pub struct WeightFile {
+    /// Where it was read from.
+    pub path: PathBuf,
+    /// Its metadata.
+    pub meta: ModelMeta,
+    /// Its normalization statistics.
+    pub norm: Normalization,
+    tensors: HashMap<String, (Vec<usize>, Vec<f32>)>,
+}
+
+fn parse_json<T: serde::de::DeserializeOwned>(raw: &BTreeMap<String, String>, key: &str) -> std::result::Result<T, String> {
+    let text = raw.get(key).ok_or_else(|| format!("metadata lacks '{key}'"))?;
+    serde_json::from_str(text).map_err(|e| format!("metadata '{key}' = {text:?} is not valid: {e}"))
+}
+
+impl WeightFile {
+    /// Reads and checks a weight file.
+    pub fn read(path: impl AsRef<Path>) -> Result<Self> {
+        let path = path.as_ref().to_path_buf();
+        let bytes = std::fs::read(&path).map_err(|e| CoreError::Weights { path: path.clone(), message: format!("cannot read: {e}") })?;
+        Self::from_bytes(&bytes, path)
+    }
+
+    /// Parses weight-file bytes; `path` is used in messages.
+    pub fn from_bytes(bytes: &[u8], path: PathBuf) -> Result<Self> {
+        let fail = |message: String| CoreError::Weights { path: path.clone(), message };
+        let st = SafeTensors::deserialize(bytes).map_err(|e| fail(format!("not a valid safetensors file: {e}")))?;
+        let (_, header) = SafeTensors::read_metadata(bytes).map_err(|e| fail(format!("unreadable header: {e}")))?;
+        let raw: BTreeMap<String, String> = header.metadata().clone().unwrap_or_default().into_iter().collect();
+        let meta = Self::parse_meta(&raw).map_err(fail)?;
+        let mut tensors = HashMap::new();
+        for (name, view) in st.iter() {
+            if view.dtype() != Dtype::F32 {
+                return Err(fail(format!("tensor '{name}' has dtype {:?}, expected F32", view.dtype())));
+            }
+            let data: Vec<f32> = view.data().chunks_exact(4).map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]])).collect();
+            if let Some(i) = data.iter().position(|v| !v.is_finite()) {
+                return Err(fail(format!("tensor '{name}' has a non-finite value ({}) at flat index {i}", data[i])));
+            }
+            tensors.insert(name.to_string(), (view.shape().to_vec(), data));
+        }
+        let mut file = Self { path: path.clone(), meta, norm: Normalization { input_mean: vec![], input_std: vec![], output_mean: vec![], output_std: vec![] }, tensors };
+        let (i, o) = (file.meta.input_dim(), file.meta.output_dim());
+        file.norm = Normalization {
+            input_mean: file.tensor("norm.input_mean", &[i])?.to_vec(),
+            input_std: file.tensor("norm.input_std", &[i])?.to_vec(),
+            output_mean: file.tensor("norm.output_mean", &[o])?.to_vec(),
+            output_std: file.tensor("norm.output_std", &[o])?.to_vec(),
+        };
+        for (name, v) in [("norm.input_std", &file.norm.input_std), ("norm.output_std", &file.norm.output_std)] {
+            if let Some(k) = v.iter().position(|s| *s <= 0.0) {
+                return Err(fail(format!("'{name}'[{k}] = {} must be > 0", v[k])));
+            }
+        }
+        Ok(file)
+    }
+
+    fn parse_meta(raw: &BTreeMap<String, String>) -> std::result::Result<ModelMeta, String> {
+        match raw.get("fgil.format").map(String::as_str) {
+            Some(FORMAT) => {}
+            Some(other) => return Err(format!("format '{other}' is not '{FORMAT}'")),
+            None => return Err(format!("metadata lacks 'fgil.format' (expected '{FORMAT}'): not an FGIL policy file")),
+        }
+        let architecture = match raw.get("architecture").map(String::as_str) {
+            Some("mlp") => Architecture::Mlp,
+            Some("lstm") => Architecture::Lstm,
+            other => return Err(format!("architecture {other:?} is neither 'mlp' nor 'lstm'")),
+        };
+        let layer_sizes: Vec<usize> = parse_json(raw, "layer_sizes")?;
+        if layer_sizes.len() < 2 || layer_sizes.contains(&0) {
+            return Err(format!("layer_sizes {layer_sizes:?} needs an input and an output width, all > 0"));
+        }
+        let activation = raw.get("activation").cloned().unwrap_or_else(|| "tanh".into());
+        if architecture == Architecture::Mlp && activation != "tanh" {
+            return Err(format!("activation '{activation}' is not supported (only 'tanh')"));
+        }
+        let number = |key: &str| -> std::result::Result<f64, String> {
+            let v: f64 = parse_json(raw, key)?;
+            if v.is_finite() && v > 0.0 { Ok(v) } else { Err(format!("metadata '{key}' = {v} must be > 0")) }
+        };
+        Ok(ModelMeta {
+            architecture,
+            layer_sizes,
+            activation,
+            dof_names: parse_json(raw, "dof_names")?,
+            input_order: parse_json(raw, "input_order")?,
+            output_order: parse_json(raw, "output_order")?,
+            control_period_secs: number("control_period_secs")?,
+            nn_period_secs: number("nn_period_secs")?,
+            upper_chunk_steps: parse_json(raw, "upper_chunk_steps")?,
+            raw: raw.clone(),
+        })
+    }
+
+    /// A tensor's data, checked to have `shape`.
+    pub fn tensor(&self, name: &str, shape: &[usize]) -> Result<&[f32]> {
+        let fail = |message: String| CoreError::Weights { path: self.path.clone(), message };
+        let (have, data) = self.tensors.get(name).ok_or_else(|| fail(format!("lacks tensor '{name}' (shape {shape:?} expected)")))?;
+        if have != shape {
+            return Err(fail(format!("tensor '{name}' has shape {have:?}, expected {shape:?} from layer_sizes {:?}", self.meta.layer_sizes)));
+        }
+        Ok(data)
+    }
+
+    /// Refuses the file unless it is what `spec` describes (and of `architecture`, if given).
+    pub fn check(&self, spec: &PolicySpec, architecture: Option<Architecture>) -> Result<()> {
+        let fail = |message: String| Err(CoreError::Weights { path: self.path.clone(), message });
+        let m = &self.meta;
+        if let Some(a) = architecture {
+            if a != m.architecture {
+                return fail(format!("is a {} model, the runtime expects {}", m.architecture.as_str(), a.as_str()));
+            }
+        }
+        if m.dof_names != spec.dof_names {
+            return fail(format!("DOF order {:?} differs from the runtime's {:?}", m.dof_names, spec.dof_names));
+        }
+        if m.input_order != spec.input_order {
+            return fail(format!("input order {:?} differs from the runtime's {:?}", m.input_order, spec.input_order));
+        }
+        if m.output_order != spec.output_order {
+            return fail(format!("output order {:?} differs from the runtime's {:?}", m.output_order, spec.output_order));
+        }
+        if m.input_dim() != spec.input_dim() || m.output_dim() != spec.output_dim() {
+            return fail(format!(
+                "maps {} → {}, the runtime needs {} → {}",
+                m.input_dim(),
+                m.output_dim(),
+                spec.input_dim(),
+                spec.output_dim()
+            ));
+        }
+        if (m.nn_period_secs - spec.nn_period_secs).abs() > 1e-9 {
+            return fail(format!("was trained at an NN period of {} s, the runtime runs {} s", m.nn_period_secs, spec.nn_period_secs));
+        }
+        Ok(())
+    }
+}

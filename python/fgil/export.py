@@ -1,0 +1,71 @@
+"""Writing a trained network as the FGIL weight file (safetensors + metadata).
+
+The layout is documented in ``crates/fgil-core/src/nn/weights.rs``; the runtime refuses a
+file whose metadata do not match what it runs.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import torch
+from safetensors.numpy import save_file
+
+FORMAT = "fgil-policy/1"
+INPUT_ORDER = ["theta", "omega", "tau", "theta_upper", "omega_upper"]
+OUTPUT_ORDER = ["theta", "omega", "tau", "theta_cmd", "omega_cmd", "tau_cmd"]
+#: The 7 DOF the network sees: CRANE-X7 J1, J2, J4..J7 and the hand (J3 is locked).
+CRANE_X7_DOF_NAMES = [
+    "crane_x7_shoulder_fixed_part_pan_joint",
+    "crane_x7_shoulder_revolute_part_tilt_joint",
+    "crane_x7_upper_arm_revolute_part_rotate_joint",
+    "crane_x7_lower_arm_fixed_part_joint",
+    "crane_x7_lower_arm_revolute_part_joint",
+    "crane_x7_wrist_joint",
+    "crane_x7_gripper_finger_a_joint",
+]
+
+
+def export(
+    model: torch.nn.Module,
+    path: str | Path,
+    *,
+    input_mean,
+    input_std,
+    output_mean,
+    output_std,
+    dof_names=CRANE_X7_DOF_NAMES,
+    control_period_secs: float = 0.002,
+    nn_period_secs: float = 0.02,
+    upper_chunk_steps: int = 10,
+    extra_metadata: dict | None = None,
+) -> Path:
+    """Writes ``model`` (an :class:`fgil.models.Mlp` or ``Lstm``) and its normalization to ``path``."""
+    tensors = {k: v.detach().cpu().to(torch.float32).contiguous().numpy() for k, v in model.state_dict().items()}
+    stats = {
+        "norm.input_mean": input_mean,
+        "norm.input_std": input_std,
+        "norm.output_mean": output_mean,
+        "norm.output_std": output_std,
+    }
+    tensors.update({k: np.ascontiguousarray(np.asarray(v, dtype=np.float32)) for k, v in stats.items()})
+    metadata = {
+        "fgil.format": FORMAT,
+        "architecture": model.architecture,
+        "layer_sizes": json.dumps(list(model.layer_sizes)),
+        "activation": "tanh",
+        "dof_names": json.dumps(list(dof_names)),
+        "input_order": json.dumps(INPUT_ORDER),
+        "output_order": json.dumps(OUTPUT_ORDER),
+        "control_period_secs": json.dumps(control_period_secs),
+        "nn_period_secs": json.dumps(nn_period_secs),
+        "upper_chunk_steps": json.dumps(upper_chunk_steps),
+    }
+    for k, v in (extra_metadata or {}).items():
+        metadata[k] = v if isinstance(v, str) else json.dumps(v)
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    save_file(tensors, str(path), metadata=metadata)
+    return path
