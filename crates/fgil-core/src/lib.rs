@@ -19,5 +19,6 @@ pub mod error;
 pub mod nn;
 pub mod robot;
 pub mod schedule;
+pub mod tick;
 
 pub use error::{CoreError, Result};

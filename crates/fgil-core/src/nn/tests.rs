@@ -1,4 +1,136 @@
+//! Weight files that do not match are refused with a message naming the mismatch.
+
 use super::*;
+use safetensors::tensor::{serialize, Dtype, TensorView};
+use std::collections::HashMap;
+use std::path::PathBuf;
+
+/// A tiny valid MLP file (`sizes`), with `edit` applied to tensors and metadata first.
+fn file_bytes(sizes: &[usize], edit: impl FnOnce(&mut HashMap<String, (Vec<usize>, Vec<f32>)>, &mut HashMap<String, String>)) -> Vec<u8> {
+    let mut t: HashMap<String, (Vec<usize>, Vec<f32>)> = HashMap::new();
+    for (i, p) in sizes.windows(2).enumerate() {
+        t.insert(format!("mlp.{i}.weight"), (vec![p[1], p[0]], vec![0.01; p[0] * p[1]]));
+        t.insert(format!("mlp.{i}.bias"), (vec![p[1]], vec![0.0; p[1]]));
+    }
+    let (i, o) = (sizes[0], sizes[sizes.len() - 1]);
+    t.insert("norm.input_mean".into(), (vec![i], vec![0.0; i]));
+    t.insert("norm.input_std".into(), (vec![i], vec![1.0; i]));
+    t.insert("norm.output_mean".into(), (vec![o], vec![0.0; o]));
+    t.insert("norm.output_std".into(), (vec![o], vec![1.0; o]));
+    let spec = PolicySpec::crane_x7();
+    let mut m: HashMap<String, String> = [
+        ("fgil.format", weights::FORMAT.to_string()),
+        ("architecture", "mlp".into()),
+        ("layer_sizes", serde_json::to_string(sizes).unwrap()),
+        ("activation", "tanh".into()),
+        ("dof_names", serde_json::to_string(&spec.dof_names).unwrap()),
+        ("input_order", serde_json::to_string(&spec.input_order).unwrap()),
+        ("output_order", serde_json::to_string(&spec.output_order).unwrap()),
+        ("control_period_secs", "0.002".into()),
+        ("nn_period_secs", "0.02".into()),
+        ("upper_chunk_steps", "10".into()),
+    ]
+    .into_iter()
+    .map(|(k, v)| (k.to_string(), v))
+    .collect();
+    edit(&mut t, &mut m);
+    let bytes: HashMap<String, (Vec<usize>, Vec<u8>)> =
+        t.into_iter().map(|(k, (s, v))| (k, (s, v.iter().flat_map(|f| f.to_le_bytes()).collect()))).collect();
+    let views: Vec<(String, TensorView<'_>)> =
+        bytes.iter().map(|(k, (s, b))| (k.clone(), TensorView::new(Dtype::F32, s.clone(), b).unwrap())).collect();
+    serialize(views, Some(m)).unwrap()
+}
+
+fn load(bytes: &[u8]) -> Result<Mlp> {
+    let file = WeightFile::from_bytes(bytes, PathBuf::from("policy.safetensors"))?;
+    file.check(&PolicySpec::crane_x7(), Some(Architecture::Mlp))?;
+    Mlp::from_file(file, KernelOptions::default())
+}
+
+const SIZES: [usize; 4] = [35, 16, 16, 42];
+
+fn err(bytes: &[u8]) -> String {
+    load(bytes).unwrap_err().to_string()
+}
 
 #[test]
-fn placeholder() {}
+fn a_valid_file_loads_and_runs() {
+    let mut mlp = load(&file_bytes(&SIZES, |_, _| {})).unwrap();
+    let mut y = [0.0; 42];
+    mlp.forward(&[0.1; 35], &mut y).unwrap();
+    assert!(y.iter().all(|v| v.is_finite()));
+}
+
+#[test]
+fn wrong_shapes_are_named() {
+    let e = err(&file_bytes(&SIZES, |t, _| {
+        t.insert("mlp.1.weight".into(), (vec![16, 15], vec![0.0; 240]));
+    }));
+    assert!(e.contains("policy.safetensors") && e.contains("'mlp.1.weight' has shape [16, 15], expected [16, 16]"), "{e}");
+    let e = err(&file_bytes(&SIZES, |t, _| {
+        t.remove("mlp.2.bias");
+    }));
+    assert!(e.contains("lacks tensor 'mlp.2.bias'"), "{e}");
+    let e = err(&file_bytes(&[36, 16, 42], |_, _| {}));
+    assert!(e.contains("maps 36 → 42, the runtime needs 35 → 42"), "{e}");
+}
+
+#[test]
+fn non_finite_weights_and_bad_statistics_are_named() {
+    let e = err(&file_bytes(&SIZES, |t, _| {
+        t.get_mut("mlp.0.weight").unwrap().1[17] = f32::NAN;
+    }));
+    assert!(e.contains("'mlp.0.weight' has a non-finite value (NaN) at flat index 17"), "{e}");
+    let e = err(&file_bytes(&SIZES, |t, _| {
+        t.get_mut("norm.output_std").unwrap().1[3] = 0.0;
+    }));
+    assert!(e.contains("'norm.output_std'[3] = 0 must be > 0"), "{e}");
+}
+
+#[test]
+fn metadata_mismatches_are_named() {
+    let e = err(&file_bytes(&SIZES, |_, m| {
+        m.remove("fgil.format");
+    }));
+    assert!(e.contains("not an FGIL policy file"), "{e}");
+    let e = err(&file_bytes(&SIZES, |_, m| {
+        m.insert("architecture".into(), "lstm".into());
+    }));
+    assert!(e.contains("is a lstm model, the runtime expects mlp"), "{e}");
+    let e = err(&file_bytes(&SIZES, |_, m| {
+        let mut names = PolicySpec::crane_x7().dof_names;
+        names.swap(0, 1);
+        m.insert("dof_names".into(), serde_json::to_string(&names).unwrap());
+    }));
+    assert!(e.contains("DOF order"), "{e}");
+    let e = err(&file_bytes(&SIZES, |_, m| {
+        m.insert("nn_period_secs".into(), "0.04".into());
+    }));
+    assert!(e.contains("NN period of 0.04 s"), "{e}");
+    let e = err(&file_bytes(&SIZES, |_, m| {
+        m.insert("layer_sizes".into(), "[35, 16".into());
+    }));
+    assert!(e.contains("metadata 'layer_sizes'"), "{e}");
+}
+
+#[test]
+fn truncated_or_missing_files_are_refused() {
+    let bytes = file_bytes(&SIZES, |_, _| {});
+    let e = err(&bytes[..bytes.len() / 2]);
+    assert!(e.contains("not a valid safetensors file"), "{e}");
+    let e = WeightFile::read("/nonexistent/policy.safetensors").unwrap_err().to_string();
+    assert!(e.contains("/nonexistent/policy.safetensors: cannot read"), "{e}");
+}
+
+#[test]
+fn bad_network_input_is_refused() {
+    let mut mlp = load(&file_bytes(&SIZES, |_, _| {})).unwrap();
+    let mut x = [0.0; 35];
+    x[20] = f32::INFINITY;
+    let e = mlp.forward(&x, &mut [0.0; 42]).unwrap_err().to_string();
+    assert!(e.contains("network: non-finite input on channel 20"), "{e}");
+    let e = mlp.forward(&[0.0; 34], &mut [0.0; 42]).unwrap_err().to_string();
+    assert!(e.contains("network input: expected length 35, got 34"), "{e}");
+    let e = mlp.forward_batch(&[0.0; 70], &mut [0.0; 42]).unwrap_err().to_string();
+    assert!(e.contains("batch output"), "{e}");
+}

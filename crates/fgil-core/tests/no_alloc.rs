@@ -1,0 +1,117 @@
+//! The real-time paths allocate nothing: a counting global allocator watches them.
+
+use fgil_core::blocks::controller::{ArmState, BilateralController, Reference};
+use fgil_core::blocks::{ArmParams, Discretization, NnPid, NnPidGains};
+use fgil_core::nn::{KernelOptions, Lstm, Mlp, WeightFile};
+use fgil_core::schedule::{Clock, Rates, Scheduler, SimClock};
+use fgil_core::tick::AutonomousTick;
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::path::PathBuf;
+use std::cell::Cell;
+
+struct Counting;
+
+thread_local! {
+    // Per thread, so tests running in parallel do not count each other's allocations.
+    static ARMED: Cell<bool> = const { Cell::new(false) };
+    static COUNT: Cell<usize> = const { Cell::new(0) };
+}
+
+fn count_one() {
+    if ARMED.with(Cell::get) {
+        COUNT.with(|c| c.set(c.get() + 1));
+    }
+}
+
+// SAFETY: defers to the system allocator; only counts.
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        count_one();
+        unsafe { System.alloc(layout) }
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        unsafe { System.dealloc(ptr, layout) }
+    }
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        count_one();
+        unsafe { System.realloc(ptr, layout, new_size) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+/// Counts the allocations `f` makes on this thread.
+fn allocations(f: impl FnOnce()) -> usize {
+    COUNT.with(|c| c.set(0));
+    ARMED.with(|a| a.set(true));
+    f();
+    ARMED.with(|a| a.set(false));
+    COUNT.with(Cell::get)
+}
+
+fn fixture(name: &str) -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures").join(name)
+}
+
+#[test]
+fn control_tick_with_schedule_does_not_allocate() {
+    let mut tick = AutonomousTick::crane_x7().unwrap();
+    let mut scheduler = Scheduler::new(Rates::default()).unwrap();
+    let mut clock = SimClock::default();
+    let cmd_theta = [0.1, 0.3, 0.0, -1.2, 0.0, 0.6, 0.0, 0.2];
+    let cmd = Reference { theta_rad: &cmd_theta, omega_rad_s: &[0.0; 8], tau_nm: &[0.0; 8] };
+    let mut theta = [0.0; 8];
+    tick.step(&theta, cmd).unwrap(); // first call outside: nothing lazy may hide in it
+    let n = allocations(|| {
+        for k in 0..5000 {
+            let _plan = scheduler.begin_tick(clock.now_secs());
+            theta.iter_mut().enumerate().for_each(|(i, t)| *t = 0.3 * ((k as f64) * 1e-3 + i as f64).sin());
+            let tau = tick.step(&theta, cmd).unwrap();
+            assert!(tau.iter().all(|t| t.is_finite()));
+            let next = scheduler.end_tick(clock.now_secs() + 1e-6);
+            clock.wait_until(next);
+        }
+    });
+    assert_eq!(n, 0, "the control tick allocated {n} times in 5000 ticks");
+}
+
+#[test]
+fn bilateral_and_pid_steps_do_not_allocate() {
+    let c = BilateralController::new(ArmParams::crane_x7(), ArmParams::crane_x7()).unwrap();
+    let mut pid = NnPid::new(7, NnPidGains::default(), 0.02, 0.3, Discretization::Tustin).unwrap();
+    let z = [0.0; 8];
+    let (mut tl, mut tf) = ([0.0; 8], [0.0; 8]);
+    let n = allocations(|| {
+        for k in 0..1000 {
+            let th = [k as f64 * 1e-3; 8];
+            let l = ArmState { theta_rad: &th, omega_rad_s: &z, tau_res_nm: &z, tau_dis_nm: &z };
+            let f = ArmState { theta_rad: &z, omega_rad_s: &z, tau_res_nm: &z, tau_dis_nm: &z };
+            c.step(l, f, &mut tl, &mut tf).unwrap();
+            pid.step(&th[..7], &z[..7], &z[..7], &th[..7]).unwrap();
+        }
+    });
+    assert_eq!(n, 0);
+}
+
+#[test]
+fn network_batch_one_does_not_allocate() {
+    let mut mlp = Mlp::from_file(WeightFile::read(fixture("nn_mlp.safetensors")).unwrap(), KernelOptions::default()).unwrap();
+    let mut lstm = Lstm::from_file(WeightFile::read(fixture("nn_lstm.safetensors")).unwrap(), KernelOptions::default()).unwrap();
+    let (x, mut y) = ([0.2f32; 35], [0.0f32; 42]);
+    let n = allocations(|| {
+        for _ in 0..200 {
+            mlp.forward(&x, &mut y).unwrap();
+            mlp.forward_normalized(&x, &mut y).unwrap();
+            lstm.step(&x, &mut y).unwrap();
+        }
+    });
+    assert_eq!(n, 0);
+}
+
+#[test]
+fn the_counter_sees_allocations() {
+    // Guards the test itself: an allocation inside `allocations` must be counted.
+    let n = allocations(|| drop(std::hint::black_box(vec![1u8; 64])));
+    assert!(n >= 1);
+}
