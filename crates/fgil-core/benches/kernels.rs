@@ -1,1 +1,146 @@
-fn main(){}
+//! Criterion benchmarks of the network kernels and the control tick.
+//!
+//! `cargo bench -p fgil-core --bench kernels`. The baseline measured in the same run is a
+//! plain nalgebra gemv chain on the same weights (`mlp_forward/nalgebra_baseline`).
+
+use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
+use fgil_core::blocks::controller::Reference;
+use fgil_core::nn::{KernelOptions, Lstm, Mlp, WeightFile, WeightPrecision};
+use fgil_core::tick::AutonomousTick;
+use nalgebra::{DMatrix, DVector};
+use rand::{Rng, SeedableRng};
+use safetensors::tensor::{serialize, Dtype, TensorView};
+use std::collections::HashMap;
+use std::hint::black_box;
+use std::path::PathBuf;
+
+const PAPER: [usize; 8] = [35, 400, 400, 400, 400, 400, 400, 42];
+
+/// A weight file with random weights (PyTorch's default init range) and identity normalization.
+fn weight_file(arch: &str, sizes: &[usize]) -> WeightFile {
+    let mut rng = rand::rngs::StdRng::seed_from_u64(1);
+    let mut t: HashMap<String, (Vec<usize>, Vec<f32>)> = HashMap::new();
+    let mut uniform = |n: usize, fan_in: usize| -> Vec<f32> {
+        let k = 1.0 / (fan_in as f32).sqrt();
+        (0..n).map(|_| rng.random_range(-k..k)).collect()
+    };
+    if arch == "mlp" {
+        for (i, p) in sizes.windows(2).enumerate() {
+            t.insert(format!("mlp.{i}.weight"), (vec![p[1], p[0]], uniform(p[0] * p[1], p[0])));
+            t.insert(format!("mlp.{i}.bias"), (vec![p[1]], uniform(p[1], p[0])));
+        }
+    } else {
+        let h = sizes[1];
+        for l in 0..sizes.len() - 2 {
+            let inp = if l == 0 { sizes[0] } else { h };
+            t.insert(format!("lstm.weight_ih_l{l}"), (vec![4 * h, inp], uniform(4 * h * inp, h)));
+            t.insert(format!("lstm.weight_hh_l{l}"), (vec![4 * h, h], uniform(4 * h * h, h)));
+            t.insert(format!("lstm.bias_ih_l{l}"), (vec![4 * h], uniform(4 * h, h)));
+            t.insert(format!("lstm.bias_hh_l{l}"), (vec![4 * h], uniform(4 * h, h)));
+        }
+        let o = sizes[sizes.len() - 1];
+        t.insert("head.weight".into(), (vec![o, h], uniform(o * h, h)));
+        t.insert("head.bias".into(), (vec![o], uniform(o, h)));
+    }
+    let (i, o) = (sizes[0], sizes[sizes.len() - 1]);
+    t.insert("norm.input_mean".into(), (vec![i], vec![0.0; i]));
+    t.insert("norm.input_std".into(), (vec![i], vec![1.0; i]));
+    t.insert("norm.output_mean".into(), (vec![o], vec![0.0; o]));
+    t.insert("norm.output_std".into(), (vec![o], vec![1.0; o]));
+    let meta: HashMap<String, String> = [
+        ("fgil.format", "fgil-policy/1".to_string()),
+        ("architecture", arch.into()),
+        ("layer_sizes", serde_json::to_string(sizes).unwrap()),
+        ("dof_names", serde_json::to_string(&["a", "b", "c", "d", "e", "f", "g"]).unwrap()),
+        ("input_order", "[\"theta\",\"omega\",\"tau\",\"theta_upper\",\"omega_upper\"]".into()),
+        ("output_order", "[\"theta\",\"omega\",\"tau\",\"theta_cmd\",\"omega_cmd\",\"tau_cmd\"]".into()),
+        ("control_period_secs", "0.002".into()),
+        ("nn_period_secs", "0.02".into()),
+        ("upper_chunk_steps", "10".into()),
+    ]
+    .into_iter()
+    .map(|(k, v)| (k.to_string(), v))
+    .collect();
+    let bytes: HashMap<String, (Vec<usize>, Vec<u8>)> =
+        t.into_iter().map(|(k, (s, v))| (k, (s, v.iter().flat_map(|f| f.to_le_bytes()).collect()))).collect();
+    let views: Vec<(String, TensorView<'_>)> =
+        bytes.iter().map(|(k, (s, b))| (k.clone(), TensorView::new(Dtype::F32, s.clone(), b).unwrap())).collect();
+    WeightFile::from_bytes(&serialize(views, Some(meta)).unwrap(), PathBuf::from("<bench>")).unwrap()
+}
+
+fn nalgebra_chain(file: &WeightFile) -> Vec<(DMatrix<f32>, DVector<f32>)> {
+    PAPER
+        .windows(2)
+        .enumerate()
+        .map(|(i, p)| {
+            let w = file.tensor(&format!("mlp.{i}.weight"), &[p[1], p[0]]).unwrap();
+            let b = file.tensor(&format!("mlp.{i}.bias"), &[p[1]]).unwrap();
+            (DMatrix::from_row_slice(p[1], p[0], w), DVector::from_column_slice(b))
+        })
+        .collect()
+}
+
+fn mlp(c: &mut Criterion) {
+    let file = weight_file("mlp", &PAPER);
+    let mut g = c.benchmark_group("mlp_forward");
+    let x: Vec<f32> = (0..35).map(|i| (i as f32 * 0.3).sin()).collect();
+    let mut y = vec![0f32; 42];
+    let layers = nalgebra_chain(&file);
+    let mut bufs = (DVector::<f32>::zeros(400), DVector::<f32>::zeros(400));
+    g.bench_function("nalgebra_baseline", |b| {
+        b.iter(|| {
+            bufs.0.rows_mut(0, 35).copy_from_slice(&x);
+            let mut width = 35;
+            for (i, (w, bias)) in layers.iter().enumerate() {
+                let out = w.nrows();
+                let mut dst = bufs.1.rows_mut(0, out);
+                dst.copy_from(bias);
+                dst.gemv(1.0, w, &bufs.0.rows(0, width), 1.0);
+                if i + 1 < layers.len() {
+                    dst.apply(|v| *v = v.tanh());
+                }
+                std::mem::swap(&mut bufs.0, &mut bufs.1);
+                width = out;
+            }
+            black_box(bufs.0[0])
+        })
+    });
+    for precision in [WeightPrecision::F32, WeightPrecision::F16] {
+        let mut net = Mlp::from_file(file.clone(), KernelOptions { precision, ..KernelOptions::default() }).unwrap();
+        g.bench_function(BenchmarkId::new("fgil", format!("{precision:?}")), |b| {
+            b.iter(|| net.forward(black_box(&x), &mut y).unwrap())
+        });
+    }
+    let mut net = Mlp::from_file(file, KernelOptions::default()).unwrap();
+    let xs: Vec<f32> = (0..128 * 35).map(|i| (i as f32 * 0.01).sin()).collect();
+    let mut ys = vec![0f32; 128 * 42];
+    g.bench_function("fgil_batch128_f32", |b| b.iter(|| net.forward_batch(black_box(&xs), &mut ys).unwrap()));
+    g.finish();
+}
+
+fn lstm(c: &mut Criterion) {
+    let mut net = Lstm::from_file(weight_file("lstm", &PAPER), KernelOptions::default()).unwrap();
+    let x = vec![0.1f32; 35];
+    let mut y = vec![0f32; 42];
+    let mut g = c.benchmark_group("lstm_step");
+    g.sample_size(30);
+    g.bench_function("fgil_f32_6x400", |b| b.iter(|| net.step(black_box(&x), &mut y).unwrap()));
+    g.finish();
+}
+
+fn tick(c: &mut Criterion) {
+    let mut tick = AutonomousTick::crane_x7().unwrap();
+    let cmd_theta = [0.1, 0.3, 0.0, -1.2, 0.0, 0.6, 0.0, 0.2];
+    let cmd = Reference { theta_rad: &cmd_theta, omega_rad_s: &[0.0; 8], tau_nm: &[0.0; 8] };
+    let mut k = 0u64;
+    c.bench_function("control_tick/crane_x7_8_axes", |b| {
+        b.iter(|| {
+            k += 1;
+            let theta: [f64; 8] = std::array::from_fn(|i| 0.3 * ((k as f64) * 1e-3 + i as f64).sin());
+            black_box(tick.step(&theta, cmd).unwrap()[0])
+        })
+    });
+}
+
+criterion_group!(benches, mlp, lstm, tick);
+criterion_main!(benches);

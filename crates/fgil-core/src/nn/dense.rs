@@ -1,6 +1,6 @@
 //! A dense layer `y = W·x + b` with padded, kernel-ready storage.
 
-use super::kernel::{gemv_f16, gemv_f32, padded, Isa, WeightPrecision};
+use super::kernel::{gemv_f16, gemv_f32, padded, panel_index, Isa, WeightPrecision};
 
 #[derive(Debug, Clone)]
 enum Storage {
@@ -15,6 +15,8 @@ pub(crate) struct Dense {
     cols: usize,
     weights: Storage,
     bias: Vec<f32>,
+    /// Padded row-major f32 copy for the batched product, made on first use.
+    row_major: Option<Vec<f32>>,
 }
 
 impl Dense {
@@ -23,7 +25,9 @@ impl Dense {
         let (rows, cols) = (padded(outputs), padded(inputs));
         let mut w = vec![0.0f32; rows * cols];
         for r in 0..outputs {
-            w[r * cols..r * cols + inputs].copy_from_slice(&weight[r * inputs..(r + 1) * inputs]);
+            for c in 0..inputs {
+                w[panel_index(r, c, cols)] = weight[r * inputs + c];
+            }
         }
         let mut b = vec![0.0f32; rows];
         b[..outputs].copy_from_slice(bias);
@@ -31,7 +35,7 @@ impl Dense {
             WeightPrecision::F32 => Storage::F32(w),
             WeightPrecision::F16 => Storage::F16(w.iter().map(|&v| half::f16::from_f32(v).to_bits()).collect()),
         };
-        Self { outputs, cols, weights, bias: b }
+        Self { outputs, cols, weights, bias: b, row_major: None }
     }
 
     /// Padded input length.
@@ -70,9 +74,18 @@ impl Dense {
 
     /// `Y = X·Wᵀ + b` for `n` rows of stride `stride` (f32 weights only; others are a no-op
     /// guarded by [`is_f32`](Self::is_f32)).
-    pub(crate) fn apply_batch(&self, x: &[f32], stride: usize, n: usize, y: &mut [f32]) {
-        let Storage::F32(w) = &self.weights else { return };
+    pub(crate) fn apply_batch(&mut self, x: &[f32], stride: usize, n: usize, y: &mut [f32]) {
+        let Storage::F32(panels) = &self.weights else { return };
         let (rows, cols) = (self.rows(), self.cols);
+        let w = self.row_major.get_or_insert_with(|| {
+            let mut w = vec![0.0; rows * cols];
+            for r in 0..rows {
+                for c in 0..cols {
+                    w[r * cols + c] = panels[panel_index(r, c, cols)];
+                }
+            }
+            w
+        });
         for r in 0..n {
             y[r * stride..r * stride + rows].copy_from_slice(&self.bias);
         }

@@ -1,8 +1,11 @@
 //! Matrix–vector kernels and the vectorized tanh used by the networks.
 //!
-//! Weights are stored row-major, `rows × cols`, both padded to a multiple of [`LANES`] with
-//! zeros, so every kernel runs whole 8-wide blocks. On x86-64 with AVX2 and FMA (detected at
-//! run time) the kernels are hand-vectorized; elsewhere a portable scalar loop runs.
+//! Weights are `rows × cols`, both padded to a multiple of [`LANES`] with zeros, and stored in
+//! *panels*: for each block of 8 rows, the 8 × 8 tiles of successive column chunks follow each
+//! other (tile = 8 rows of 8 columns, row-major). A gemv then reads the weights as one linear
+//! stream, which the hardware prefetcher follows (the paper's f32 MLP, 3.3 MB, does not fit a
+//! 2 MB L2, so the stream bandwidth bounds it). On x86-64 with AVX2 and FMA (detected at run
+//! time) the kernels are hand-vectorized; elsewhere a portable scalar loop runs.
 
 /// SIMD width in f32 lanes, and the padding unit of rows and columns.
 pub const LANES: usize = 8;
@@ -61,7 +64,13 @@ impl Isa {
     }
 }
 
-/// `y = W·x + b` for padded f32 `W` (`rows × cols`), `x` (`cols`), `b` and `y` (`rows`).
+/// Index of element `(r, c)` in the panel layout of a matrix with `cols` (padded) columns.
+#[inline]
+pub(crate) fn panel_index(r: usize, c: usize, cols: usize) -> usize {
+    ((r / LANES) * (cols / LANES) + c / LANES) * LANES * LANES + (r % LANES) * LANES + c % LANES
+}
+
+/// `y = W·x + b` for padded f32 `W` (`rows × cols`, panels), `x` (`cols`), `b` and `y` (`rows`).
 pub(crate) fn gemv_f32(isa: Isa, w: &[f32], cols: usize, x: &[f32], b: &[f32], y: &mut [f32]) {
     debug_assert!(cols % LANES == 0 && y.len() % LANES == 0 && w.len() == y.len() * cols && x.len() >= cols);
     match isa {
@@ -70,8 +79,7 @@ pub(crate) fn gemv_f32(isa: Isa, w: &[f32], cols: usize, x: &[f32], b: &[f32], y
         Isa::Avx2Fma | Isa::Avx2FmaF16c => unsafe { x86::gemv_f32(w, cols, x, b, y) },
         Isa::Portable => {
             for (r, out) in y.iter_mut().enumerate() {
-                let row = &w[r * cols..(r + 1) * cols];
-                *out = b[r] + row.iter().zip(x).map(|(a, b)| a * b).sum::<f32>();
+                *out = b[r] + (0..cols).map(|c| w[panel_index(r, c, cols)] * x[c]).sum::<f32>();
             }
         }
     }
@@ -86,8 +94,7 @@ pub(crate) fn gemv_f16(isa: Isa, w: &[u16], cols: usize, x: &[f32], b: &[f32], y
         Isa::Avx2FmaF16c => unsafe { x86::gemv_f16(w, cols, x, b, y) },
         _ => {
             for (r, out) in y.iter_mut().enumerate() {
-                let row = &w[r * cols..(r + 1) * cols];
-                *out = b[r] + row.iter().zip(x).map(|(&a, b)| half::f16::from_bits(a).to_f32() * b).sum::<f32>();
+                *out = b[r] + (0..cols).map(|c| half::f16::from_bits(w[panel_index(r, c, cols)]).to_f32() * x[c]).sum::<f32>();
             }
         }
     }
@@ -130,18 +137,20 @@ mod x86 {
         _mm256_add_ps(lo, hi)
     }
 
-    /// Eight rows at a time, one accumulator per row: eight independent FMA chains.
+    /// Eight rows at a time, one accumulator per row: eight independent FMA chains, the
+    /// weights read as one stream of 8 × 8 tiles.
     #[target_feature(enable = "avx2,fma")]
     pub(super) unsafe fn gemv_f32(w: &[f32], cols: usize, x: &[f32], b: &[f32], y: &mut [f32]) {
         let (wp, xp) = (w.as_ptr(), x.as_ptr());
         for r0 in (0..y.len()).step_by(LANES) {
             let mut acc = [_mm256_setzero_ps(); 8];
-            let base = unsafe { wp.add(r0 * cols) };
+            let panel = unsafe { wp.add(r0 * cols) };
             for c in (0..cols).step_by(LANES) {
-                // SAFETY: r0 + 7 < rows and c + 7 < cols, both padded to LANES.
+                // SAFETY: the panel of rows r0..r0+8 holds cols/8 tiles of 64 floats.
                 let xv = unsafe { _mm256_loadu_ps(xp.add(c)) };
+                let tile = unsafe { panel.add(c * LANES) };
                 for (k, a) in acc.iter_mut().enumerate() {
-                    let wv = unsafe { _mm256_loadu_ps(base.add(k * cols + c)) };
+                    let wv = unsafe { _mm256_loadu_ps(tile.add(k * LANES)) };
                     *a = _mm256_fmadd_ps(wv, xv, *a);
                 }
             }
@@ -155,12 +164,13 @@ mod x86 {
         let (wp, xp) = (w.as_ptr(), x.as_ptr());
         for r0 in (0..y.len()).step_by(LANES) {
             let mut acc = [_mm256_setzero_ps(); 8];
-            let base = unsafe { wp.add(r0 * cols) };
+            let panel = unsafe { wp.add(r0 * cols) };
             for c in (0..cols).step_by(LANES) {
                 // SAFETY: as in gemv_f32; eight f16 are 16 bytes.
                 let xv = unsafe { _mm256_loadu_ps(xp.add(c)) };
+                let tile = unsafe { panel.add(c * LANES) };
                 for (k, a) in acc.iter_mut().enumerate() {
-                    let h = unsafe { _mm_loadu_si128(base.add(k * cols + c).cast()) };
+                    let h = unsafe { _mm_loadu_si128(tile.add(k * LANES).cast()) };
                     *a = _mm256_fmadd_ps(_mm256_cvtph_ps(h), xv, *a);
                 }
             }
@@ -231,7 +241,13 @@ mod tests {
     #[test]
     fn gemv_matches_a_plain_dot_product() {
         let (rows, cols) = (24, 40);
-        let w: Vec<f32> = (0..rows * cols).map(|i| ((i * 7919) % 1000) as f32 / 1000.0 - 0.5).collect();
+        let dense: Vec<f32> = (0..rows * cols).map(|i| ((i * 7919) % 1000) as f32 / 1000.0 - 0.5).collect();
+        let mut w = vec![0.0; rows * cols];
+        for r in 0..rows {
+            for c in 0..cols {
+                w[panel_index(r, c, cols)] = dense[r * cols + c];
+            }
+        }
         let x: Vec<f32> = (0..cols).map(|i| (i as f32 * 0.37).sin()).collect();
         let b: Vec<f32> = (0..rows).map(|i| i as f32 * 0.01).collect();
         for choice in [KernelChoice::Auto, KernelChoice::Portable] {
@@ -242,7 +258,7 @@ mod tests {
             let mut yh = vec![0.0; rows];
             gemv_f16(isa, &wh, cols, &x, &b, &mut yh);
             for r in 0..rows {
-                let exact: f64 = f64::from(b[r]) + (0..cols).map(|c| f64::from(w[r * cols + c]) * f64::from(x[c])).sum::<f64>();
+                let exact: f64 = f64::from(b[r]) + (0..cols).map(|c| f64::from(dense[r * cols + c]) * f64::from(x[c])).sum::<f64>();
                 assert!((f64::from(y[r]) - exact).abs() < 1e-5, "{choice:?} row {r}");
                 assert!((f64::from(yh[r]) - exact).abs() < 1e-2, "{choice:?} f16 row {r}");
             }

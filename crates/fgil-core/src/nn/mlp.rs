@@ -128,7 +128,7 @@ impl Mlp {
             })?;
         }
         let last = self.layers.len() - 1;
-        for (i, layer) in self.layers.iter().enumerate() {
+        for (i, layer) in self.layers.iter_mut().enumerate() {
             layer.apply_batch(&a, width, n, &mut b);
             if i < last {
                 for r in 0..n {

@@ -1,0 +1,148 @@
+//! Runs and times the network kernels and the control tick from the command line; the
+//! Python benchmark and parity scripts call it.
+//!
+//! ```text
+//! policy_tool eval WEIGHTS IN.safetensors OUT.safetensors [--f16]   # x [T, in] → y [T, out]
+//! policy_tool latency WEIGHTS [--iters N] [--f16]                  # JSON percentiles, µs
+//! policy_tool tick-latency [--iters N]                             # JSON percentiles, µs
+//! ```
+
+use anyhow::{bail, Context, Result};
+use fgil_core::blocks::controller::Reference;
+use fgil_core::nn::{Architecture, KernelOptions, Lstm, Mlp, WeightFile, WeightPrecision};
+use fgil_core::tick::AutonomousTick;
+use safetensors::tensor::{serialize_to_file, Dtype, TensorView};
+use safetensors::SafeTensors;
+use std::path::PathBuf;
+use std::time::Instant;
+
+enum Net {
+    Mlp(Mlp),
+    Lstm(Lstm),
+}
+
+impl Net {
+    fn load(path: &str, precision: WeightPrecision) -> Result<Self> {
+        let file = WeightFile::read(path)?;
+        let options = KernelOptions { precision, ..KernelOptions::default() };
+        Ok(match file.meta.architecture {
+            Architecture::Mlp => Net::Mlp(Mlp::from_file(file, options)?),
+            Architecture::Lstm => Net::Lstm(Lstm::from_file(file, options)?),
+        })
+    }
+    fn dims(&self) -> (usize, usize) {
+        match self {
+            Net::Mlp(m) => (m.input_dim(), m.output_dim()),
+            Net::Lstm(l) => (l.input_dim(), l.output_dim()),
+        }
+    }
+    fn step(&mut self, x: &[f32], y: &mut [f32]) -> Result<()> {
+        match self {
+            Net::Mlp(m) => m.forward(x, y)?,
+            Net::Lstm(l) => l.step(x, y)?,
+        }
+        Ok(())
+    }
+}
+
+struct Args {
+    positional: Vec<String>,
+    iters: usize,
+    precision: WeightPrecision,
+}
+
+fn parse(mut raw: impl Iterator<Item = String>) -> Result<Args> {
+    let mut args = Args { positional: Vec::new(), iters: 20_000, precision: WeightPrecision::F32 };
+    while let Some(a) = raw.next() {
+        match a.as_str() {
+            "--iters" => args.iters = raw.next().context("--iters needs a number")?.parse().context("--iters")?,
+            "--f16" => args.precision = WeightPrecision::F16,
+            s if s.starts_with("--") => bail!("unknown option {s}"),
+            _ => args.positional.push(a),
+        }
+    }
+    Ok(args)
+}
+
+/// Median, p99, p99.9 and mean of per-call times in µs, as JSON.
+fn percentiles(mut samples_us: Vec<f64>) -> String {
+    samples_us.sort_by(f64::total_cmp);
+    let q = |p: f64| samples_us[((p * samples_us.len() as f64) as usize).min(samples_us.len() - 1)];
+    let mean = samples_us.iter().sum::<f64>() / samples_us.len() as f64;
+    format!(
+        "{{\"median_us\": {:.3}, \"p99_us\": {:.3}, \"p999_us\": {:.3}, \"mean_us\": {:.3}, \"n\": {}}}",
+        q(0.5),
+        q(0.99),
+        q(0.999),
+        mean,
+        samples_us.len()
+    )
+}
+
+fn time_calls(iters: usize, mut f: impl FnMut(usize) -> Result<()>) -> Result<Vec<f64>> {
+    for k in 0..iters.min(2000) {
+        f(k)?; // warm caches and branch predictors
+    }
+    let mut samples = Vec::with_capacity(iters);
+    for k in 0..iters {
+        let t = Instant::now();
+        f(k)?;
+        samples.push(t.elapsed().as_secs_f64() * 1e6);
+    }
+    Ok(samples)
+}
+
+fn read_f32(st: &SafeTensors<'_>, name: &str) -> Result<(Vec<usize>, Vec<f32>)> {
+    let v = st.tensor(name).with_context(|| format!("input file lacks tensor '{name}'"))?;
+    if v.dtype() != Dtype::F32 {
+        bail!("tensor '{name}' is {:?}, expected F32", v.dtype());
+    }
+    Ok((v.shape().to_vec(), v.data().chunks_exact(4).map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]])).collect()))
+}
+
+fn main() -> Result<()> {
+    let mut raw = std::env::args().skip(1);
+    let command = raw.next().context("usage: policy_tool eval|latency|tick-latency …")?;
+    let args = parse(raw)?;
+    match (command.as_str(), args.positional.as_slice()) {
+        ("eval", [weights, input, output]) => {
+            let mut net = Net::load(weights, args.precision)?;
+            let bytes = std::fs::read(input).with_context(|| format!("reading {input}"))?;
+            let st = SafeTensors::deserialize(&bytes).with_context(|| format!("parsing {input}"))?;
+            let (shape, x) = read_f32(&st, "x")?;
+            let (din, dout) = net.dims();
+            if shape.len() != 2 || shape[1] != din {
+                bail!("x has shape {shape:?}, expected [T, {din}]");
+            }
+            let mut y = vec![0f32; shape[0] * dout];
+            for (xr, yr) in x.chunks_exact(din).zip(y.chunks_exact_mut(dout)) {
+                net.step(xr, yr)?;
+            }
+            let data: Vec<u8> = y.iter().flat_map(|v| v.to_le_bytes()).collect();
+            let view = TensorView::new(Dtype::F32, vec![shape[0], dout], &data)?;
+            serialize_to_file([("y", view)], None, &PathBuf::from(output))?;
+        }
+        ("latency", [weights]) => {
+            let mut net = Net::load(weights, args.precision)?;
+            let (din, dout) = net.dims();
+            let xs: Vec<Vec<f32>> = (0..64).map(|k| (0..din).map(|i| ((k * din + i) as f32 * 0.37).sin()).collect()).collect();
+            let mut y = vec![0f32; dout];
+            let samples = time_calls(args.iters, |k| net.step(&xs[k % xs.len()], &mut y))?;
+            println!("{}", percentiles(samples));
+        }
+        ("tick-latency", []) => {
+            let mut tick = AutonomousTick::crane_x7()?;
+            let cmd_theta = [0.1, 0.3, 0.0, -1.2, 0.0, 0.6, 0.0, 0.2];
+            let cmd = Reference { theta_rad: &cmd_theta, omega_rad_s: &[0.0; 8], tau_nm: &[0.0; 8] };
+            let mut theta = [0.0; 8];
+            let samples = time_calls(args.iters, |k| {
+                theta.iter_mut().enumerate().for_each(|(i, t)| *t = 0.3 * ((k as f64) * 1e-3 + i as f64).sin());
+                tick.step(&theta, cmd)?;
+                Ok(())
+            })?;
+            println!("{}", percentiles(samples));
+        }
+        _ => bail!("usage: policy_tool eval WEIGHTS IN OUT | latency WEIGHTS | tick-latency  [--iters N] [--f16]"),
+    }
+    Ok(())
+}
