@@ -1,3 +1,4 @@
+#![allow(clippy::unwrap_used)] // test code: a failed unwrap is a failed test
 //! Criterion benchmarks of the network kernels and the control tick.
 //!
 //! `cargo bench -p fgil-core --bench kernels`. The baseline measured in the same run is a
@@ -26,17 +27,32 @@ fn weight_file(arch: &str, sizes: &[usize]) -> WeightFile {
     };
     if arch == "mlp" {
         for (i, p) in sizes.windows(2).enumerate() {
-            t.insert(format!("mlp.{i}.weight"), (vec![p[1], p[0]], uniform(p[0] * p[1], p[0])));
+            t.insert(
+                format!("mlp.{i}.weight"),
+                (vec![p[1], p[0]], uniform(p[0] * p[1], p[0])),
+            );
             t.insert(format!("mlp.{i}.bias"), (vec![p[1]], uniform(p[1], p[0])));
         }
     } else {
         let h = sizes[1];
         for l in 0..sizes.len() - 2 {
             let inp = if l == 0 { sizes[0] } else { h };
-            t.insert(format!("lstm.weight_ih_l{l}"), (vec![4 * h, inp], uniform(4 * h * inp, h)));
-            t.insert(format!("lstm.weight_hh_l{l}"), (vec![4 * h, h], uniform(4 * h * h, h)));
-            t.insert(format!("lstm.bias_ih_l{l}"), (vec![4 * h], uniform(4 * h, h)));
-            t.insert(format!("lstm.bias_hh_l{l}"), (vec![4 * h], uniform(4 * h, h)));
+            t.insert(
+                format!("lstm.weight_ih_l{l}"),
+                (vec![4 * h, inp], uniform(4 * h * inp, h)),
+            );
+            t.insert(
+                format!("lstm.weight_hh_l{l}"),
+                (vec![4 * h, h], uniform(4 * h * h, h)),
+            );
+            t.insert(
+                format!("lstm.bias_ih_l{l}"),
+                (vec![4 * h], uniform(4 * h, h)),
+            );
+            t.insert(
+                format!("lstm.bias_hh_l{l}"),
+                (vec![4 * h], uniform(4 * h, h)),
+            );
         }
         let o = sizes[sizes.len() - 1];
         t.insert("head.weight".into(), (vec![o, h], uniform(o * h, h)));
@@ -51,9 +67,18 @@ fn weight_file(arch: &str, sizes: &[usize]) -> WeightFile {
         ("fgil.format", "fgil-policy/1".to_string()),
         ("architecture", arch.into()),
         ("layer_sizes", serde_json::to_string(sizes).unwrap()),
-        ("dof_names", serde_json::to_string(&["a", "b", "c", "d", "e", "f", "g"]).unwrap()),
-        ("input_order", "[\"theta\",\"omega\",\"tau\",\"theta_upper\",\"omega_upper\"]".into()),
-        ("output_order", "[\"theta\",\"omega\",\"tau\",\"theta_cmd\",\"omega_cmd\",\"tau_cmd\"]".into()),
+        (
+            "dof_names",
+            serde_json::to_string(&["a", "b", "c", "d", "e", "f", "g"]).unwrap(),
+        ),
+        (
+            "input_order",
+            "[\"theta\",\"omega\",\"tau\",\"theta_upper\",\"omega_upper\"]".into(),
+        ),
+        (
+            "output_order",
+            "[\"theta\",\"omega\",\"tau\",\"theta_cmd\",\"omega_cmd\",\"tau_cmd\"]".into(),
+        ),
         ("control_period_secs", "0.002".into()),
         ("nn_period_secs", "0.02".into()),
         ("upper_chunk_steps", "10".into()),
@@ -61,11 +86,24 @@ fn weight_file(arch: &str, sizes: &[usize]) -> WeightFile {
     .into_iter()
     .map(|(k, v)| (k.to_string(), v))
     .collect();
-    let bytes: HashMap<String, (Vec<usize>, Vec<u8>)> =
-        t.into_iter().map(|(k, (s, v))| (k, (s, v.iter().flat_map(|f| f.to_le_bytes()).collect()))).collect();
-    let views: Vec<(String, TensorView<'_>)> =
-        bytes.iter().map(|(k, (s, b))| (k.clone(), TensorView::new(Dtype::F32, s.clone(), b).unwrap())).collect();
-    WeightFile::from_bytes(&serialize(views, Some(meta)).unwrap(), PathBuf::from("<bench>")).unwrap()
+    let bytes: HashMap<String, (Vec<usize>, Vec<u8>)> = t
+        .into_iter()
+        .map(|(k, (s, v))| (k, (s, v.iter().flat_map(|f| f.to_le_bytes()).collect())))
+        .collect();
+    let views: Vec<(String, TensorView<'_>)> = bytes
+        .iter()
+        .map(|(k, (s, b))| {
+            (
+                k.clone(),
+                TensorView::new(Dtype::F32, s.clone(), b).unwrap(),
+            )
+        })
+        .collect();
+    WeightFile::from_bytes(
+        &serialize(views, Some(meta)).unwrap(),
+        PathBuf::from("<bench>"),
+    )
+    .unwrap()
 }
 
 fn nalgebra_chain(file: &WeightFile) -> Vec<(DMatrix<f32>, DVector<f32>)> {
@@ -73,9 +111,14 @@ fn nalgebra_chain(file: &WeightFile) -> Vec<(DMatrix<f32>, DVector<f32>)> {
         .windows(2)
         .enumerate()
         .map(|(i, p)| {
-            let w = file.tensor(&format!("mlp.{i}.weight"), &[p[1], p[0]]).unwrap();
+            let w = file
+                .tensor(&format!("mlp.{i}.weight"), &[p[1], p[0]])
+                .unwrap();
             let b = file.tensor(&format!("mlp.{i}.bias"), &[p[1]]).unwrap();
-            (DMatrix::from_row_slice(p[1], p[0], w), DVector::from_column_slice(b))
+            (
+                DMatrix::from_row_slice(p[1], p[0], w),
+                DVector::from_column_slice(b),
+            )
         })
         .collect()
 }
@@ -106,7 +149,14 @@ fn mlp(c: &mut Criterion) {
         })
     });
     for precision in [WeightPrecision::F32, WeightPrecision::F16] {
-        let mut net = Mlp::from_file(file.clone(), KernelOptions { precision, ..KernelOptions::default() }).unwrap();
+        let mut net = Mlp::from_file(
+            file.clone(),
+            KernelOptions {
+                precision,
+                ..KernelOptions::default()
+            },
+        )
+        .unwrap();
         g.bench_function(BenchmarkId::new("fgil", format!("{precision:?}")), |b| {
             b.iter(|| net.forward(black_box(&x), &mut y).unwrap())
         });
@@ -114,7 +164,9 @@ fn mlp(c: &mut Criterion) {
     let mut net = Mlp::from_file(file, KernelOptions::default()).unwrap();
     let xs: Vec<f32> = (0..128 * 35).map(|i| (i as f32 * 0.01).sin()).collect();
     let mut ys = vec![0f32; 128 * 42];
-    g.bench_function("fgil_batch128_f32", |b| b.iter(|| net.forward_batch(black_box(&xs), &mut ys).unwrap()));
+    g.bench_function("fgil_batch128_f32", |b| {
+        b.iter(|| net.forward_batch(black_box(&xs), &mut ys).unwrap())
+    });
     g.finish();
 }
 
@@ -124,19 +176,26 @@ fn lstm(c: &mut Criterion) {
     let mut y = vec![0f32; 42];
     let mut g = c.benchmark_group("lstm_step");
     g.sample_size(30);
-    g.bench_function("fgil_f32_6x400", |b| b.iter(|| net.step(black_box(&x), &mut y).unwrap()));
+    g.bench_function("fgil_f32_6x400", |b| {
+        b.iter(|| net.step(black_box(&x), &mut y).unwrap())
+    });
     g.finish();
 }
 
 fn tick(c: &mut Criterion) {
     let mut tick = AutonomousTick::crane_x7().unwrap();
     let cmd_theta = [0.1, 0.3, 0.0, -1.2, 0.0, 0.6, 0.0, 0.2];
-    let cmd = Reference { theta_rad: &cmd_theta, omega_rad_s: &[0.0; 8], tau_nm: &[0.0; 8] };
+    let cmd = Reference {
+        theta_rad: &cmd_theta,
+        omega_rad_s: &[0.0; 8],
+        tau_nm: &[0.0; 8],
+    };
     let mut k = 0u64;
     c.bench_function("control_tick/crane_x7_8_axes", |b| {
         b.iter(|| {
             k += 1;
-            let theta: [f64; 8] = std::array::from_fn(|i| 0.3 * ((k as f64) * 1e-3 + i as f64).sin());
+            let theta: [f64; 8] =
+                std::array::from_fn(|i| 0.3 * ((k as f64) * 1e-3 + i as f64).sin());
             black_box(tick.step(&theta, cmd).unwrap()[0])
         })
     });

@@ -24,7 +24,10 @@ enum Net {
 impl Net {
     fn load(path: &str, precision: WeightPrecision) -> Result<Self> {
         let file = WeightFile::read(path)?;
-        let options = KernelOptions { precision, ..KernelOptions::default() };
+        let options = KernelOptions {
+            precision,
+            ..KernelOptions::default()
+        };
         Ok(match file.meta.architecture {
             Architecture::Mlp => Net::Mlp(Mlp::from_file(file, options)?),
             Architecture::Lstm => Net::Lstm(Lstm::from_file(file, options)?),
@@ -52,10 +55,20 @@ struct Args {
 }
 
 fn parse(mut raw: impl Iterator<Item = String>) -> Result<Args> {
-    let mut args = Args { positional: Vec::new(), iters: 20_000, precision: WeightPrecision::F32 };
+    let mut args = Args {
+        positional: Vec::new(),
+        iters: 20_000,
+        precision: WeightPrecision::F32,
+    };
     while let Some(a) = raw.next() {
         match a.as_str() {
-            "--iters" => args.iters = raw.next().context("--iters needs a number")?.parse().context("--iters")?,
+            "--iters" => {
+                args.iters = raw
+                    .next()
+                    .context("--iters needs a number")?
+                    .parse()
+                    .context("--iters")?
+            }
             "--f16" => args.precision = WeightPrecision::F16,
             s if s.starts_with("--") => bail!("unknown option {s}"),
             _ => args.positional.push(a),
@@ -93,16 +106,26 @@ fn time_calls(iters: usize, mut f: impl FnMut(usize) -> Result<()>) -> Result<Ve
 }
 
 fn read_f32(st: &SafeTensors<'_>, name: &str) -> Result<(Vec<usize>, Vec<f32>)> {
-    let v = st.tensor(name).with_context(|| format!("input file lacks tensor '{name}'"))?;
+    let v = st
+        .tensor(name)
+        .with_context(|| format!("input file lacks tensor '{name}'"))?;
     if v.dtype() != Dtype::F32 {
         bail!("tensor '{name}' is {:?}, expected F32", v.dtype());
     }
-    Ok((v.shape().to_vec(), v.data().chunks_exact(4).map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]])).collect()))
+    Ok((
+        v.shape().to_vec(),
+        v.data()
+            .chunks_exact(4)
+            .map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]]))
+            .collect(),
+    ))
 }
 
 fn main() -> Result<()> {
     let mut raw = std::env::args().skip(1);
-    let command = raw.next().context("usage: policy_tool eval|latency|tick-latency …")?;
+    let command = raw
+        .next()
+        .context("usage: policy_tool eval|latency|tick-latency …")?;
     let args = parse(raw)?;
     match (command.as_str(), args.positional.as_slice()) {
         ("eval", [weights, input, output]) => {

@@ -71,6 +71,11 @@ pub(crate) fn check_finite(
     if value.is_finite() {
         Ok(())
     } else {
-        Err(CoreError::NonFinite { block, signal, channel, value })
+        Err(CoreError::NonFinite {
+            block,
+            signal,
+            channel,
+            value,
+        })
     }
 }

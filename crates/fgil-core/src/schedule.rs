@@ -23,7 +23,11 @@ pub struct Rates {
 impl Default for Rates {
     /// The paper's rates: 500 Hz control, 50 Hz network, 5 Hz upper layer.
     fn default() -> Self {
-        Self { control_period_secs: 0.002, nn_every_ticks: 10, upper_every_nn: 10 }
+        Self {
+            control_period_secs: 0.002,
+            nn_every_ticks: 10,
+            upper_every_nn: 10,
+        }
     }
 }
 
@@ -42,9 +46,17 @@ impl Rates {
                 why: "must be finite and > 0",
             });
         }
-        for (name, v) in [("nn_every_ticks", self.nn_every_ticks), ("upper_every_nn", self.upper_every_nn)] {
+        for (name, v) in [
+            ("nn_every_ticks", self.nn_every_ticks),
+            ("upper_every_nn", self.upper_every_nn),
+        ] {
             if v == 0 {
-                return Err(CoreError::InvalidParameter { block: "Rates", name, value: 0.0, why: "must be >= 1" });
+                return Err(CoreError::InvalidParameter {
+                    block: "Rates",
+                    name,
+                    value: 0.0,
+                    why: "must be >= 1",
+                });
             }
         }
         Ok(())
@@ -114,7 +126,11 @@ impl DeadlineStats {
         for (bin, &count) in self.histogram.iter().enumerate() {
             seen += count;
             if seen >= rank {
-                return Some(if bin == HISTOGRAM_BINS - 1 { f64::INFINITY } else { (bin + 1) as f64 * 1e-6 });
+                return Some(if bin == HISTOGRAM_BINS - 1 {
+                    f64::INFINITY
+                } else {
+                    (bin + 1) as f64 * 1e-6
+                });
             }
         }
         None
@@ -145,7 +161,13 @@ impl Scheduler {
     /// A scheduler at tick 0.
     pub fn new(rates: Rates) -> Result<Self> {
         rates.validate()?;
-        Ok(Self { rates, t0_secs: None, tick: 0, begun_at_secs: 0.0, stats: DeadlineStats::new() })
+        Ok(Self {
+            rates,
+            t0_secs: None,
+            tick: 0,
+            begun_at_secs: 0.0,
+            stats: DeadlineStats::new(),
+        })
     }
 
     /// The rates in use.
@@ -238,7 +260,9 @@ pub struct WallClock {
 
 impl Default for WallClock {
     fn default() -> Self {
-        Self { origin: Instant::now() }
+        Self {
+            origin: Instant::now(),
+        }
     }
 }
 
@@ -303,9 +327,18 @@ mod tests {
 
     #[test]
     fn bad_rates_are_refused() {
-        let r = Rates { nn_every_ticks: 0, ..Rates::default() };
-        assert!(Scheduler::new(r).unwrap_err().to_string().contains("nn_every_ticks"));
-        let r = Rates { control_period_secs: f64::NAN, ..Rates::default() };
+        let r = Rates {
+            nn_every_ticks: 0,
+            ..Rates::default()
+        };
+        assert!(Scheduler::new(r)
+            .unwrap_err()
+            .to_string()
+            .contains("nn_every_ticks"));
+        let r = Rates {
+            control_period_secs: f64::NAN,
+            ..Rates::default()
+        };
         assert!(Scheduler::new(r).is_err());
     }
 

@@ -48,7 +48,9 @@ impl ObserverParams {
             velocity_cutoff_rad_s: g.clone(),
             dob_cutoff_rad_s: g.clone(),
             rfob_cutoff_rad_s: g,
-            friction: FrictionModel::viscous(&[0.0501, 0.0, 0.242, 0.0, 0.040, 0.0391, 0.05, 0.021]),
+            friction: FrictionModel::viscous(&[
+                0.0501, 0.0, 0.242, 0.0, 0.040, 0.0391, 0.05, 0.021,
+            ]),
             discretization: Discretization::Tustin,
             dt_secs: 0.002,
         }
@@ -74,18 +76,37 @@ impl ArmObserver {
     pub fn new(robot: Robot, params: &ObserverParams) -> Result<Self> {
         let n = params.j_n_kgm2.len();
         if robot.n_dof() != n {
-            return Err(CoreError::Shape { what: "robot coordinates vs observer axes", expected: n, got: robot.n_dof() });
+            return Err(CoreError::Shape {
+                what: "robot coordinates vs observer axes",
+                expected: n,
+                got: robot.n_dof(),
+            });
         }
         if params.velocity_cutoff_rad_s.len() != n {
-            return Err(CoreError::Shape { what: "velocity_cutoff_rad_s", expected: n, got: params.velocity_cutoff_rad_s.len() });
+            return Err(CoreError::Shape {
+                what: "velocity_cutoff_rad_s",
+                expected: n,
+                got: params.velocity_cutoff_rad_s.len(),
+            });
         }
         let velocity = params
             .velocity_cutoff_rad_s
             .iter()
             .map(|&g| PseudoDifferentiator::new(g, params.dt_secs, params.discretization))
             .collect::<Result<Vec<_>>>()?;
-        let dob = Dob::new(&params.j_n_kgm2, &params.dob_cutoff_rad_s, params.dt_secs, params.discretization)?;
-        let rfob = Rfob::new(&params.j_n_kgm2, &params.rfob_cutoff_rad_s, params.friction.clone(), params.dt_secs, params.discretization)?;
+        let dob = Dob::new(
+            &params.j_n_kgm2,
+            &params.dob_cutoff_rad_s,
+            params.dt_secs,
+            params.discretization,
+        )?;
+        let rfob = Rfob::new(
+            &params.j_n_kgm2,
+            &params.rfob_cutoff_rad_s,
+            params.friction.clone(),
+            params.dt_secs,
+            params.discretization,
+        )?;
         Ok(Self {
             workspace: robot.workspace(),
             robot,
@@ -107,7 +128,11 @@ impl ArmObserver {
     /// Updates every estimate from this tick's encoder angles [rad].
     pub fn update(&mut self, theta_rad: &[f64]) -> Result<ArmState<'_>> {
         if theta_rad.len() != self.n_dof() {
-            return Err(CoreError::Shape { what: "theta_rad", expected: self.n_dof(), got: theta_rad.len() });
+            return Err(CoreError::Shape {
+                what: "theta_rad",
+                expected: self.n_dof(),
+                got: theta_rad.len(),
+            });
         }
         for (i, &t) in theta_rad.iter().enumerate() {
             check_finite("ArmObserver", "theta_rad", i, t)?;
@@ -116,9 +141,11 @@ impl ArmObserver {
         for (i, (v, &t)) in self.velocity.iter_mut().zip(theta_rad).enumerate() {
             self.omega[i] = v.step_channel(t, i)?;
         }
-        self.robot.gravity_torques_into(theta_rad, &mut self.workspace, &mut self.gravity)?;
+        self.robot
+            .gravity_torques_into(theta_rad, &mut self.workspace, &mut self.gravity)?;
         self.dob.step(&self.tau_ref_prev, &self.omega)?;
-        self.rfob.step(&self.tau_ref_prev, &self.omega, &self.gravity)?;
+        self.rfob
+            .step(&self.tau_ref_prev, &self.omega, &self.gravity)?;
         Ok(self.state())
     }
 
@@ -144,7 +171,9 @@ impl ArmObserver {
 
     /// Clears every filter.
     pub fn reset(&mut self) {
-        self.velocity.iter_mut().for_each(PseudoDifferentiator::reset);
+        self.velocity
+            .iter_mut()
+            .for_each(PseudoDifferentiator::reset);
         self.dob.reset();
         self.rfob.reset();
         self.tau_ref_prev.fill(0.0);
@@ -165,9 +194,18 @@ impl AutonomousTick {
     pub fn new(observer: ArmObserver, controller: HybridController) -> Result<Self> {
         let n = observer.n_dof();
         if controller.params().n_dof() != n {
-            return Err(CoreError::Shape { what: "controller axes", expected: n, got: controller.params().n_dof() });
+            return Err(CoreError::Shape {
+                what: "controller axes",
+                expected: n,
+                got: controller.params().n_dof(),
+            });
         }
-        Ok(Self { observer, controller, tau_ref: vec![0.0; n], saturated_ticks: 0 })
+        Ok(Self {
+            observer,
+            controller,
+            tau_ref: vec![0.0; n],
+            saturated_ticks: 0,
+        })
     }
 
     /// The CRANE-X7 with pen and the lab's parameters.

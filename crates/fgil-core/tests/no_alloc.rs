@@ -1,3 +1,4 @@
+#![allow(clippy::unwrap_used)] // test code: a failed unwrap is a failed test
 //! The real-time paths allocate nothing: a counting global allocator watches them.
 
 use fgil_core::blocks::controller::{ArmState, BilateralController, Reference};
@@ -6,8 +7,8 @@ use fgil_core::nn::{KernelOptions, Lstm, Mlp, WeightFile};
 use fgil_core::schedule::{Clock, Rates, Scheduler, SimClock};
 use fgil_core::tick::AutonomousTick;
 use std::alloc::{GlobalAlloc, Layout, System};
-use std::path::PathBuf;
 use std::cell::Cell;
+use std::path::PathBuf;
 
 struct Counting;
 
@@ -51,7 +52,9 @@ fn allocations(f: impl FnOnce()) -> usize {
 }
 
 fn fixture(name: &str) -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures").join(name)
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/fixtures")
+        .join(name)
 }
 
 #[test]
@@ -60,13 +63,20 @@ fn control_tick_with_schedule_does_not_allocate() {
     let mut scheduler = Scheduler::new(Rates::default()).unwrap();
     let mut clock = SimClock::default();
     let cmd_theta = [0.1, 0.3, 0.0, -1.2, 0.0, 0.6, 0.0, 0.2];
-    let cmd = Reference { theta_rad: &cmd_theta, omega_rad_s: &[0.0; 8], tau_nm: &[0.0; 8] };
+    let cmd = Reference {
+        theta_rad: &cmd_theta,
+        omega_rad_s: &[0.0; 8],
+        tau_nm: &[0.0; 8],
+    };
     let mut theta = [0.0; 8];
     tick.step(&theta, cmd).unwrap(); // first call outside: nothing lazy may hide in it
     let n = allocations(|| {
         for k in 0..5000 {
             let _plan = scheduler.begin_tick(clock.now_secs());
-            theta.iter_mut().enumerate().for_each(|(i, t)| *t = 0.3 * ((k as f64) * 1e-3 + i as f64).sin());
+            theta
+                .iter_mut()
+                .enumerate()
+                .for_each(|(i, t)| *t = 0.3 * ((k as f64) * 1e-3 + i as f64).sin());
             let tau = tick.step(&theta, cmd).unwrap();
             assert!(tau.iter().all(|t| t.is_finite()));
             let next = scheduler.end_tick(clock.now_secs() + 1e-6);
@@ -85,8 +95,18 @@ fn bilateral_and_pid_steps_do_not_allocate() {
     let n = allocations(|| {
         for k in 0..1000 {
             let th = [k as f64 * 1e-3; 8];
-            let l = ArmState { theta_rad: &th, omega_rad_s: &z, tau_res_nm: &z, tau_dis_nm: &z };
-            let f = ArmState { theta_rad: &z, omega_rad_s: &z, tau_res_nm: &z, tau_dis_nm: &z };
+            let l = ArmState {
+                theta_rad: &th,
+                omega_rad_s: &z,
+                tau_res_nm: &z,
+                tau_dis_nm: &z,
+            };
+            let f = ArmState {
+                theta_rad: &z,
+                omega_rad_s: &z,
+                tau_res_nm: &z,
+                tau_dis_nm: &z,
+            };
             c.step(l, f, &mut tl, &mut tf).unwrap();
             pid.step(&th[..7], &z[..7], &z[..7], &th[..7]).unwrap();
         }
@@ -96,8 +116,16 @@ fn bilateral_and_pid_steps_do_not_allocate() {
 
 #[test]
 fn network_batch_one_does_not_allocate() {
-    let mut mlp = Mlp::from_file(WeightFile::read(fixture("nn_mlp.safetensors")).unwrap(), KernelOptions::default()).unwrap();
-    let mut lstm = Lstm::from_file(WeightFile::read(fixture("nn_lstm.safetensors")).unwrap(), KernelOptions::default()).unwrap();
+    let mut mlp = Mlp::from_file(
+        WeightFile::read(fixture("nn_mlp.safetensors")).unwrap(),
+        KernelOptions::default(),
+    )
+    .unwrap();
+    let mut lstm = Lstm::from_file(
+        WeightFile::read(fixture("nn_lstm.safetensors")).unwrap(),
+        KernelOptions::default(),
+    )
+    .unwrap();
     let (x, mut y) = ([0.2f32; 35], [0.0f32; 42]);
     let n = allocations(|| {
         for _ in 0..200 {

@@ -1,3 +1,4 @@
+#![allow(clippy::unwrap_used)] // test code: a failed unwrap is a failed test
 //! FK, Jacobian, gravity and RNEA of the shipped URDF against Pinocchio
 //! (fixture from `python/tools/make_robot_fixture.py`; pytest re-derives it from Pinocchio).
 
@@ -14,12 +15,19 @@ fn fixture() -> Value {
 }
 
 fn vec_of(v: &Value) -> Vec<f64> {
-    v.as_array().expect("array").iter().map(|x| x.as_f64().expect("number")).collect()
+    v.as_array()
+        .expect("array")
+        .iter()
+        .map(|x| x.as_f64().expect("number"))
+        .collect()
 }
 
 fn max_abs_diff(a: &[f64], b: &[f64]) -> f64 {
     assert_eq!(a.len(), b.len());
-    a.iter().zip(b).map(|(x, y)| (x - y).abs()).fold(0.0, f64::max)
+    a.iter()
+        .zip(b)
+        .map(|(x, y)| (x - y).abs())
+        .fold(0.0, f64::max)
 }
 
 #[test]
@@ -27,10 +35,19 @@ fn fixture_is_for_the_shipped_urdf() {
     let f = fixture();
     let digest = Sha256::digest(CRANE_X7_PEN_URDF.as_bytes());
     let hex: String = digest.iter().map(|b| format!("{b:02x}")).collect();
-    assert_eq!(f["urdf_sha256"].as_str(), Some(hex.as_str()), "URDF changed: rerun python/tools/make_robot_fixture.py");
+    assert_eq!(
+        f["urdf_sha256"].as_str(),
+        Some(hex.as_str()),
+        "URDF changed: rerun python/tools/make_robot_fixture.py"
+    );
     let robot = Robot::crane_x7_with_pen().unwrap();
     let names: Vec<&str> = robot.joints().iter().map(|j| j.name.as_str()).collect();
-    let expected: Vec<&str> = f["joint_names"].as_array().unwrap().iter().map(|v| v.as_str().unwrap()).collect();
+    let expected: Vec<&str> = f["joint_names"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_str().unwrap())
+        .collect();
     assert_eq!(names, expected);
 }
 
@@ -43,17 +60,37 @@ fn kinematics_and_dynamics_agree_with_pinocchio() {
     let mut tau = vec![0.0; robot.n_dof()];
     let samples = f["samples"].as_array().unwrap();
     assert!(samples.len() >= 100);
-    let (mut worst_fk, mut worst_jac, mut worst_g, mut worst_rnea) = (0.0_f64, 0.0_f64, 0.0_f64, 0.0_f64);
+    let (mut worst_fk, mut worst_jac, mut worst_g, mut worst_rnea) =
+        (0.0_f64, 0.0_f64, 0.0_f64, 0.0_f64);
     for s in samples {
         let (q, qd, qdd) = (vec_of(&s["q"]), vec_of(&s["qd"]), vec_of(&s["qdd"]));
-        let pose = robot.forward_kinematics_into(&q, &mut ws).unwrap().to_homogeneous();
-        let expected: Vec<f64> = s["world_from_tool"].as_array().unwrap().iter().flat_map(vec_of).collect();
-        let ours: Vec<f64> = (0..4).flat_map(|r| (0..4).map(move |c| (r, c))).map(|(r, c)| pose[(r, c)]).collect();
+        let pose = robot
+            .forward_kinematics_into(&q, &mut ws)
+            .unwrap()
+            .to_homogeneous();
+        let expected: Vec<f64> = s["world_from_tool"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .flat_map(vec_of)
+            .collect();
+        let ours: Vec<f64> = (0..4)
+            .flat_map(|r| (0..4).map(move |c| (r, c)))
+            .map(|(r, c)| pose[(r, c)])
+            .collect();
         worst_fk = worst_fk.max(max_abs_diff(&ours, &expected));
 
         robot.jacobian_into(&q, &mut ws, &mut jac).unwrap();
-        let expected: Vec<f64> = s["jacobian"].as_array().unwrap().iter().flat_map(vec_of).collect();
-        let ours: Vec<f64> = (0..6).flat_map(|r| (0..robot.n_dof()).map(move |c| (r, c))).map(|(r, c)| jac[(r, c)]).collect();
+        let expected: Vec<f64> = s["jacobian"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .flat_map(vec_of)
+            .collect();
+        let ours: Vec<f64> = (0..6)
+            .flat_map(|r| (0..robot.n_dof()).map(move |c| (r, c)))
+            .map(|(r, c)| jac[(r, c)])
+            .collect();
         worst_jac = worst_jac.max(max_abs_diff(&ours, &expected));
 
         robot.gravity_torques_into(&q, &mut ws, &mut tau).unwrap();

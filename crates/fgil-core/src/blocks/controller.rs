@@ -71,12 +71,19 @@ impl ArmParams {
         let tau_430 = 526.0 * 2.69e-3 * 1.783 * 1.3;
         let tau_540 = 1006.0 * 2.69e-3 * 2.409 * 1.3;
         Self {
-            j_n_kgm2: vec![0.012258, 0.11299, 0.012028, 0.04, 0.005676, 0.0066, 0.006281, 0.006891],
+            j_n_kgm2: vec![
+                0.012258, 0.11299, 0.012028, 0.04, 0.005676, 0.0066, 0.006281, 0.006891,
+            ],
             kp: vec![256.0, 196.0, 961.0, 144.0, 289.0, 324.0, 144.0, 324.0],
             kd: vec![40.0, 28.0, 66.0, 24.0, 34.0, 36.0, 24.0, 36.0],
             kf: vec![0.70, 0.70, 1.0, 1.0, 0.80, 1.0, 0.80, 1.0],
-            tau_max_nm: vec![tau_430, tau_540, tau_430, tau_430, tau_430, tau_430, tau_430, tau_430],
-            locked: Some(LockedJoint { index: CRANE_X7_LOCKED_AXIS, angle_rad: 0.0 }),
+            tau_max_nm: vec![
+                tau_430, tau_540, tau_430, tau_430, tau_430, tau_430, tau_430, tau_430,
+            ],
+            locked: Some(LockedJoint {
+                index: CRANE_X7_LOCKED_AXIS,
+                angle_rad: 0.0,
+            }),
         }
     }
 
@@ -88,9 +95,18 @@ impl ArmParams {
     /// Checks that every per-axis vector has the same length and sane values.
     pub fn validate(&self) -> Result<()> {
         let n = self.n_dof();
-        for (what, v) in [("kp", &self.kp), ("kd", &self.kd), ("kf", &self.kf), ("tau_max_nm", &self.tau_max_nm)] {
+        for (what, v) in [
+            ("kp", &self.kp),
+            ("kd", &self.kd),
+            ("kf", &self.kf),
+            ("tau_max_nm", &self.tau_max_nm),
+        ] {
             if v.len() != n {
-                return Err(CoreError::Shape { what, expected: n, got: v.len() });
+                return Err(CoreError::Shape {
+                    what,
+                    expected: n,
+                    got: v.len(),
+                });
             }
         }
         let checks: [(&'static str, &Vec<f64>, bool); 5] = [
@@ -104,8 +120,17 @@ impl ArmParams {
             for &value in values {
                 let ok = value.is_finite() && if strictly { value > 0.0 } else { value >= 0.0 };
                 if !ok {
-                    let why = if strictly { "must be finite and > 0" } else { "must be finite and >= 0" };
-                    return Err(CoreError::InvalidParameter { block: "ArmParams", name, value, why });
+                    let why = if strictly {
+                        "must be finite and > 0"
+                    } else {
+                        "must be finite and >= 0"
+                    };
+                    return Err(CoreError::InvalidParameter {
+                        block: "ArmParams",
+                        name,
+                        value,
+                        why,
+                    });
                 }
             }
         }
@@ -139,7 +164,11 @@ pub struct ArmState<'a> {
 impl<'a> ArmState<'a> {
     /// This response as the other arm's reference (`τ^r = τ^res`).
     pub fn as_reference(&self) -> Reference<'a> {
-        Reference { theta_rad: self.theta_rad, omega_rad_s: self.omega_rad_s, tau_nm: self.tau_res_nm }
+        Reference {
+            theta_rad: self.theta_rad,
+            omega_rad_s: self.omega_rad_s,
+            tau_nm: self.tau_res_nm,
+        }
     }
 }
 
@@ -156,7 +185,12 @@ pub struct Reference<'a> {
 
 /// Applies the law of the module docs to one arm; writes `τ^ref` and returns how many axes
 /// were saturated. Inputs are checked for length and finiteness first.
-pub fn four_channel_law(p: &ArmParams, r: Reference<'_>, s: ArmState<'_>, tau_ref_nm: &mut [f64]) -> Result<usize> {
+pub fn four_channel_law(
+    p: &ArmParams,
+    r: Reference<'_>,
+    s: ArmState<'_>,
+    tau_ref_nm: &mut [f64],
+) -> Result<usize> {
     let n = p.n_dof();
     let inputs: [(&'static str, &[f64]); 7] = [
         ("reference.theta_rad", r.theta_rad),
@@ -169,24 +203,36 @@ pub fn four_channel_law(p: &ArmParams, r: Reference<'_>, s: ArmState<'_>, tau_re
     ];
     for (what, v) in inputs {
         if v.len() != n {
-            return Err(CoreError::Shape { what, expected: n, got: v.len() });
+            return Err(CoreError::Shape {
+                what,
+                expected: n,
+                got: v.len(),
+            });
         }
         for (i, &x) in v.iter().enumerate() {
             check_finite("four_channel_law", what, i, x)?;
         }
     }
     if tau_ref_nm.len() != n {
-        return Err(CoreError::Shape { what: "tau_ref_nm", expected: n, got: tau_ref_nm.len() });
+        return Err(CoreError::Shape {
+            what: "tau_ref_nm",
+            expected: n,
+            got: tau_ref_nm.len(),
+        });
     }
     let mut saturated = 0;
     for i in 0..n {
         let tau = match p.locked {
             Some(l) if l.index == i => {
-                p.j_n_kgm2[i] * (p.kp[i] * (l.angle_rad - s.theta_rad[i]) - p.kd[i] * s.omega_rad_s[i]) + s.tau_dis_nm[i]
+                p.j_n_kgm2[i]
+                    * (p.kp[i] * (l.angle_rad - s.theta_rad[i]) - p.kd[i] * s.omega_rad_s[i])
+                    + s.tau_dis_nm[i]
             }
             _ => {
-                let position = p.kp[i] * (r.theta_rad[i] - s.theta_rad[i]) + p.kd[i] * (r.omega_rad_s[i] - s.omega_rad_s[i]);
-                0.5 * p.j_n_kgm2[i] * position - 0.5 * p.kf[i] * (r.tau_nm[i] + s.tau_res_nm[i]) + s.tau_dis_nm[i]
+                let position = p.kp[i] * (r.theta_rad[i] - s.theta_rad[i])
+                    + p.kd[i] * (r.omega_rad_s[i] - s.omega_rad_s[i]);
+                0.5 * p.j_n_kgm2[i] * position - 0.5 * p.kf[i] * (r.tau_nm[i] + s.tau_res_nm[i])
+                    + s.tau_dis_nm[i]
             }
         };
         let limit = p.tau_max_nm[i];
@@ -210,15 +256,35 @@ impl BilateralController {
         leader.validate()?;
         follower.validate()?;
         if leader.n_dof() != follower.n_dof() {
-            return Err(CoreError::Shape { what: "follower axes", expected: leader.n_dof(), got: follower.n_dof() });
+            return Err(CoreError::Shape {
+                what: "follower axes",
+                expected: leader.n_dof(),
+                got: follower.n_dof(),
+            });
         }
         Ok(Self { leader, follower })
     }
 
     /// One tick: writes both torque references; returns the number of saturated axes.
-    pub fn step(&self, leader: ArmState<'_>, follower: ArmState<'_>, tau_ref_leader_nm: &mut [f64], tau_ref_follower_nm: &mut [f64]) -> Result<usize> {
-        let a = four_channel_law(&self.follower, leader.as_reference(), follower, tau_ref_follower_nm)?;
-        let b = four_channel_law(&self.leader, follower.as_reference(), leader, tau_ref_leader_nm)?;
+    pub fn step(
+        &self,
+        leader: ArmState<'_>,
+        follower: ArmState<'_>,
+        tau_ref_leader_nm: &mut [f64],
+        tau_ref_follower_nm: &mut [f64],
+    ) -> Result<usize> {
+        let a = four_channel_law(
+            &self.follower,
+            leader.as_reference(),
+            follower,
+            tau_ref_follower_nm,
+        )?;
+        let b = four_channel_law(
+            &self.leader,
+            follower.as_reference(),
+            leader,
+            tau_ref_leader_nm,
+        )?;
         Ok(a + b)
     }
 }
@@ -242,7 +308,12 @@ impl HybridController {
     }
 
     /// One tick with the command `(θ^cmd, θ̇^cmd, τ^cmd)`; returns the saturated-axis count.
-    pub fn step(&self, command: Reference<'_>, state: ArmState<'_>, tau_ref_nm: &mut [f64]) -> Result<usize> {
+    pub fn step(
+        &self,
+        command: Reference<'_>,
+        state: ArmState<'_>,
+        tau_ref_nm: &mut [f64],
+    ) -> Result<usize> {
         four_channel_law(&self.params, command, state, tau_ref_nm)
     }
 }

@@ -65,7 +65,11 @@ impl FirstOrderCoeffs {
                 (b1 * c, b0 - b1 * c, c, a0 - c)
             }
         };
-        Self { n0: nn0 / dd0, n1: nn1 / dd0, d1: dd1 / dd0 }
+        Self {
+            n0: nn0 / dd0,
+            n1: nn1 / dd0,
+            d1: dd1 / dd0,
+        }
     }
 
     /// The discrete frequency response `H(e^{jωT})` at `omega_rad_s`, as (re, im).
@@ -96,7 +100,13 @@ pub struct FirstOrder {
 
 impl FirstOrder {
     fn new(name: &'static str, coeffs: FirstOrderCoeffs) -> Self {
-        Self { name, coeffs, x_prev: 0.0, y_prev: 0.0, primed: false }
+        Self {
+            name,
+            coeffs,
+            x_prev: 0.0,
+            y_prev: 0.0,
+            primed: false,
+        }
     }
 
     /// The coefficients in use.
@@ -152,7 +162,12 @@ fn check_positive(block: &'static str, name: &'static str, value: f64) -> Result
     if value.is_finite() && value > 0.0 {
         Ok(())
     } else {
-        Err(CoreError::InvalidParameter { block, name, value, why: "must be finite and > 0" })
+        Err(CoreError::InvalidParameter {
+            block,
+            name,
+            value,
+            why: "must be finite and > 0",
+        })
     }
 }
 
@@ -177,7 +192,9 @@ impl PseudoDifferentiator {
         check_positive("PseudoDifferentiator", "dt_secs", dt_secs)?;
         let g = cutoff_rad_s;
         let coeffs = FirstOrderCoeffs::discretize(g, 0.0, g, dt_secs, method);
-        Ok(Self { inner: FirstOrder::new("PseudoDifferentiator", coeffs) })
+        Ok(Self {
+            inner: FirstOrder::new("PseudoDifferentiator", coeffs),
+        })
     }
 
     /// Same, with the cutoff in hertz (`g = 2π·cutoff_hz`).
@@ -227,7 +244,9 @@ impl LowPass {
         check_positive("LowPass", "dt_secs", dt_secs)?;
         let g = cutoff_rad_s;
         let coeffs = FirstOrderCoeffs::discretize(0.0, g, g, dt_secs, method);
-        Ok(Self { inner: FirstOrder::new("LowPass", coeffs) })
+        Ok(Self {
+            inner: FirstOrder::new("LowPass", coeffs),
+        })
     }
 
     /// Same, with the cutoff in hertz.
@@ -281,7 +300,11 @@ impl TrapezoidalIntegrator {
     /// Builds an integrator with period `dt_secs`.
     pub fn new(dt_secs: f64) -> Result<Self> {
         check_positive("TrapezoidalIntegrator", "dt_secs", dt_secs)?;
-        Ok(Self { dt_secs, x_prev: 0.0, value: 0.0 })
+        Ok(Self {
+            dt_secs,
+            x_prev: 0.0,
+            value: 0.0,
+        })
     }
 
     /// Advances one sample and returns `I_k`.

@@ -7,7 +7,11 @@ pub mod filter;
 pub mod observer;
 pub mod pid;
 
-pub use controller::{ArmParams, ArmState, BilateralController, HybridController, LockedJoint, Reference};
-pub use filter::{Discretization, FirstOrderCoeffs, LowPass, PseudoDifferentiator, TrapezoidalIntegrator};
+pub use controller::{
+    ArmParams, ArmState, BilateralController, HybridController, LockedJoint, Reference,
+};
+pub use filter::{
+    Discretization, FirstOrderCoeffs, LowPass, PseudoDifferentiator, TrapezoidalIntegrator,
+};
 pub use observer::{Dob, FrictionModel, Rfob};
 pub use pid::{NnPid, NnPidGains};

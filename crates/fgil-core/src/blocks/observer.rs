@@ -7,17 +7,35 @@ fn check_len(what: &'static str, expected: usize, got: usize) -> Result<()> {
     if expected == got {
         Ok(())
     } else {
-        Err(CoreError::Shape { what, expected, got })
+        Err(CoreError::Shape {
+            what,
+            expected,
+            got,
+        })
     }
 }
 
 /// One low-pass per axis, after checking the per-axis parameters.
-fn build_filters(block: &'static str, j_n: &[f64], cutoff_rad_s: &[f64], dt_secs: f64, method: Discretization) -> Result<Vec<LowPass>> {
+fn build_filters(
+    block: &'static str,
+    j_n: &[f64],
+    cutoff_rad_s: &[f64],
+    dt_secs: f64,
+    method: Discretization,
+) -> Result<Vec<LowPass>> {
     check_len("cutoff_rad_s", j_n.len(), cutoff_rad_s.len())?;
     if let Some(&j) = j_n.iter().find(|j| !(j.is_finite() && **j > 0.0)) {
-        return Err(CoreError::InvalidParameter { block, name: "j_n_kgm2", value: j, why: "must be finite and > 0" });
+        return Err(CoreError::InvalidParameter {
+            block,
+            name: "j_n_kgm2",
+            value: j,
+            why: "must be finite and > 0",
+        });
     }
-    cutoff_rad_s.iter().map(|&g| LowPass::new(g, dt_secs, method)).collect()
+    cutoff_rad_s
+        .iter()
+        .map(|&g| LowPass::new(g, dt_secs, method))
+        .collect()
 }
 
 /// Disturbance observer, per joint with nominal inertia `J_n` and cutoff `g`:
@@ -41,9 +59,19 @@ pub struct Dob {
 
 impl Dob {
     /// One observer per axis; `j_n_kgm2` and `cutoff_rad_s` have one entry per axis.
-    pub fn new(j_n_kgm2: &[f64], cutoff_rad_s: &[f64], dt_secs: f64, method: Discretization) -> Result<Self> {
+    pub fn new(
+        j_n_kgm2: &[f64],
+        cutoff_rad_s: &[f64],
+        dt_secs: f64,
+        method: Discretization,
+    ) -> Result<Self> {
         let filters = build_filters("Dob", j_n_kgm2, cutoff_rad_s, dt_secs, method)?;
-        Ok(Self { j_n: j_n_kgm2.to_vec(), g: cutoff_rad_s.to_vec(), filters, estimate: vec![0.0; j_n_kgm2.len()] })
+        Ok(Self {
+            j_n: j_n_kgm2.to_vec(),
+            g: cutoff_rad_s.to_vec(),
+            filters,
+            estimate: vec![0.0; j_n_kgm2.len()],
+        })
     }
 
     /// Number of axes.
@@ -93,13 +121,18 @@ pub struct FrictionModel {
 impl FrictionModel {
     /// Viscous only.
     pub fn viscous(d: &[f64]) -> Self {
-        Self { viscous_nms_per_rad: d.to_vec(), coulomb_nm: vec![0.0; d.len()], coulomb_smoothing_rad_s: 0.01 }
+        Self {
+            viscous_nms_per_rad: d.to_vec(),
+            coulomb_nm: vec![0.0; d.len()],
+            coulomb_smoothing_rad_s: 0.01,
+        }
     }
 
     /// Friction torque on axis `i` at velocity `omega` [N·m].
     #[inline]
     pub fn torque(&self, i: usize, omega: f64) -> f64 {
-        self.viscous_nms_per_rad[i] * omega + self.coulomb_nm[i] * (omega / self.coulomb_smoothing_rad_s).tanh()
+        self.viscous_nms_per_rad[i] * omega
+            + self.coulomb_nm[i] * (omega / self.coulomb_smoothing_rad_s).tanh()
     }
 }
 
@@ -133,7 +166,11 @@ impl Rfob {
         method: Discretization,
     ) -> Result<Self> {
         let filters = build_filters("Rfob", j_n_kgm2, cutoff_rad_s, dt_secs, method)?;
-        check_len("viscous_nms_per_rad", j_n_kgm2.len(), friction.viscous_nms_per_rad.len())?;
+        check_len(
+            "viscous_nms_per_rad",
+            j_n_kgm2.len(),
+            friction.viscous_nms_per_rad.len(),
+        )?;
         check_len("coulomb_nm", j_n_kgm2.len(), friction.coulomb_nm.len())?;
         Ok(Self {
             j_n: j_n_kgm2.to_vec(),
@@ -151,7 +188,12 @@ impl Rfob {
 
     /// Updates from the previous torque reference, the current velocity and the gravity
     /// holding torque `g(q)` at the current angle (all per axis, SI).
-    pub fn step(&mut self, tau_ref_prev_nm: &[f64], omega_rad_s: &[f64], gravity_hold_nm: &[f64]) -> Result<&[f64]> {
+    pub fn step(
+        &mut self,
+        tau_ref_prev_nm: &[f64],
+        omega_rad_s: &[f64],
+        gravity_hold_nm: &[f64],
+    ) -> Result<&[f64]> {
         let n = self.n_dof();
         check_len("tau_ref_prev_nm", n, tau_ref_prev_nm.len())?;
         check_len("omega_rad_s", n, omega_rad_s.len())?;
@@ -165,7 +207,8 @@ impl Rfob {
             let w = omega_rad_s[i];
             let gjw = self.g[i] * self.j_n[i] * w;
             let model = gravity_hold_nm[i] + self.friction.torque(i, w);
-            self.estimate[i] = self.filters[i].step_channel(tau_ref_prev_nm[i] + gjw - model, i)? - gjw;
+            self.estimate[i] =
+                self.filters[i].step_channel(tau_ref_prev_nm[i] + gjw - model, i)? - gjw;
         }
         Ok(&self.estimate)
     }

@@ -17,7 +17,11 @@ pub struct NnPidGains {
 impl Default for NnPidGains {
     /// The paper's comparison gains: Kp 2.0, Ki 0, Kd 0.2.
     fn default() -> Self {
-        Self { kp: 2.0, ki: 0.0, kd: 0.2 }
+        Self {
+            kp: 2.0,
+            ki: 0.0,
+            kd: 0.2,
+        }
     }
 }
 
@@ -57,7 +61,12 @@ impl NnPid {
     ) -> Result<Self> {
         for (name, value) in [("kp", gains.kp), ("ki", gains.ki), ("kd", gains.kd)] {
             if !value.is_finite() {
-                return Err(CoreError::InvalidParameter { block: "NnPid", name, value, why: "must be finite" });
+                return Err(CoreError::InvalidParameter {
+                    block: "NnPid",
+                    name,
+                    value,
+                    why: "must be finite",
+                });
             }
         }
         let integrator = TrapezoidalIntegrator::new(dt_secs)?;
@@ -100,7 +109,11 @@ impl NnPid {
             ("omega_pred", omega_pred),
         ] {
             if s.len() != n {
-                return Err(CoreError::Shape { what, expected: n, got: s.len() });
+                return Err(CoreError::Shape {
+                    what,
+                    expected: n,
+                    got: s.len(),
+                });
             }
             for (i, &v) in s.iter().enumerate() {
                 check_finite("NnPid", what, i, v)?;
@@ -128,7 +141,13 @@ impl NnPid {
     }
 
     /// Writes the corrected network input `θ^upper = θ_end + u`, `θ̇^upper = θ̇_end + u̇`.
-    pub fn correct(&self, theta_end: &[f64], omega_end: &[f64], theta_upper: &mut [f64], omega_upper: &mut [f64]) {
+    pub fn correct(
+        &self,
+        theta_end: &[f64],
+        omega_end: &[f64],
+        theta_upper: &mut [f64],
+        omega_upper: &mut [f64],
+    ) {
         for i in 0..self.n_dof() {
             theta_upper[i] = theta_end[i] + self.u[i];
             omega_upper[i] = omega_end[i] + self.u_dot[i];
@@ -137,8 +156,12 @@ impl NnPid {
 
     /// Clears the integral, the differentiator and the outputs.
     pub fn reset(&mut self) {
-        self.integrators.iter_mut().for_each(TrapezoidalIntegrator::reset);
-        self.differentiators.iter_mut().for_each(PseudoDifferentiator::reset);
+        self.integrators
+            .iter_mut()
+            .for_each(TrapezoidalIntegrator::reset);
+        self.differentiators
+            .iter_mut()
+            .for_each(PseudoDifferentiator::reset);
         self.u.fill(0.0);
         self.u_dot.fill(0.0);
     }
@@ -151,7 +174,11 @@ mod tests {
 
     #[test]
     fn reproduces_a_hand_computed_sequence() {
-        let gains = NnPidGains { kp: 2.0, ki: 1.0, kd: 0.2 };
+        let gains = NnPidGains {
+            kp: 2.0,
+            ki: 1.0,
+            kd: 0.2,
+        };
         let mut pid = NnPid::new(1, gains, 0.02, 0.3, Discretization::Tustin).unwrap();
         // e = θ − θ̂ and ė = θ̇ − θ̂̇ chosen; θ̂ = 0 and θ̂̇ = 0 so the target is the error.
         let errors = [(0.1, 0.5), (0.2, 0.0), (-0.1, -0.5)];
@@ -163,7 +190,11 @@ mod tests {
         for ((e, e_dot), (u, u_dot)) in errors.into_iter().zip(expected) {
             pid.step(&[e], &[0.0], &[e_dot], &[0.0]).unwrap();
             assert!((pid.u()[0] - u).abs() < 1e-12, "u {} vs {u}", pid.u()[0]);
-            assert!((pid.u_dot()[0] - u_dot).abs() < 1e-12, "u̇ {} vs {u_dot}", pid.u_dot()[0]);
+            assert!(
+                (pid.u_dot()[0] - u_dot).abs() < 1e-12,
+                "u̇ {} vs {u_dot}",
+                pid.u_dot()[0]
+            );
         }
         let (mut th, mut om) = ([0.0], [0.0]);
         pid.correct(&[1.0], &[2.0], &mut th, &mut om);
@@ -173,25 +204,53 @@ mod tests {
 
     #[test]
     fn zero_gains_give_no_correction_and_reset_clears() {
-        let g = NnPidGains { kp: 0.0, ki: 0.0, kd: 0.0 };
+        let g = NnPidGains {
+            kp: 0.0,
+            ki: 0.0,
+            kd: 0.0,
+        };
         let mut pid = NnPid::new(7, g, 0.02, 0.3, Discretization::Tustin).unwrap();
-        pid.step(&[1.0; 7], &[0.0; 7], &[1.0; 7], &[0.0; 7]).unwrap();
+        pid.step(&[1.0; 7], &[0.0; 7], &[1.0; 7], &[0.0; 7])
+            .unwrap();
         assert!(pid.u().iter().chain(pid.u_dot()).all(|&v| v == 0.0));
-        let mut pid = NnPid::new(7, NnPidGains::default(), 0.02, 0.3, Discretization::Tustin).unwrap();
-        pid.step(&[1.0; 7], &[0.0; 7], &[1.0; 7], &[0.0; 7]).unwrap();
+        let mut pid =
+            NnPid::new(7, NnPidGains::default(), 0.02, 0.3, Discretization::Tustin).unwrap();
+        pid.step(&[1.0; 7], &[0.0; 7], &[1.0; 7], &[0.0; 7])
+            .unwrap();
         pid.reset();
         assert!(pid.u().iter().all(|&v| v == 0.0));
     }
 
     #[test]
     fn bad_input_names_the_signal_and_axis() {
-        let mut pid = NnPid::new(7, NnPidGains::default(), 0.02, 0.3, Discretization::Tustin).unwrap();
+        let mut pid =
+            NnPid::new(7, NnPidGains::default(), 0.02, 0.3, Discretization::Tustin).unwrap();
         let mut pred = [0.0; 7];
         pred[3] = f64::NAN;
-        let err = pid.step(&[0.0; 7], &pred, &[0.0; 7], &[0.0; 7]).unwrap_err().to_string();
-        assert!(err.contains("theta_pred") && err.contains("channel 3"), "{err}");
-        let err = pid.step(&[0.0; 6], &[0.0; 7], &[0.0; 7], &[0.0; 7]).unwrap_err().to_string();
+        let err = pid
+            .step(&[0.0; 7], &pred, &[0.0; 7], &[0.0; 7])
+            .unwrap_err()
+            .to_string();
+        assert!(
+            err.contains("theta_pred") && err.contains("channel 3"),
+            "{err}"
+        );
+        let err = pid
+            .step(&[0.0; 6], &[0.0; 7], &[0.0; 7], &[0.0; 7])
+            .unwrap_err()
+            .to_string();
         assert!(err.contains("expected length 7, got 6"), "{err}");
-        assert!(NnPid::new(7, NnPidGains { kp: f64::NAN, ki: 0.0, kd: 0.0 }, 0.02, 0.3, Discretization::Tustin).is_err());
+        assert!(NnPid::new(
+            7,
+            NnPidGains {
+                kp: f64::NAN,
+                ki: 0.0,
+                kd: 0.0
+            },
+            0.02,
+            0.3,
+            Discretization::Tustin
+        )
+        .is_err());
     }
 }

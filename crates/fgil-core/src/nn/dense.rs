@@ -21,7 +21,13 @@ pub(crate) struct Dense {
 
 impl Dense {
     /// Packs a row-major `outputs × inputs` weight and its bias.
-    pub(crate) fn new(weight: &[f32], bias: &[f32], outputs: usize, inputs: usize, precision: WeightPrecision) -> Self {
+    pub(crate) fn new(
+        weight: &[f32],
+        bias: &[f32],
+        outputs: usize,
+        inputs: usize,
+        precision: WeightPrecision,
+    ) -> Self {
         let (rows, cols) = (padded(outputs), padded(inputs));
         let mut w = vec![0.0f32; rows * cols];
         for r in 0..outputs {
@@ -33,9 +39,19 @@ impl Dense {
         b[..outputs].copy_from_slice(bias);
         let weights = match precision {
             WeightPrecision::F32 => Storage::F32(w),
-            WeightPrecision::F16 => Storage::F16(w.iter().map(|&v| half::f16::from_f32(v).to_bits()).collect()),
+            WeightPrecision::F16 => Storage::F16(
+                w.iter()
+                    .map(|&v| half::f16::from_f32(v).to_bits())
+                    .collect(),
+            ),
         };
-        Self { outputs, cols, weights, bias: b, row_major: None }
+        Self {
+            outputs,
+            cols,
+            weights,
+            bias: b,
+            row_major: None,
+        }
     }
 
     /// Padded input length.
@@ -75,7 +91,9 @@ impl Dense {
     /// `Y = X·Wᵀ + b` for `n` rows of stride `stride` (f32 weights only; others are a no-op
     /// guarded by [`is_f32`](Self::is_f32)).
     pub(crate) fn apply_batch(&mut self, x: &[f32], stride: usize, n: usize, y: &mut [f32]) {
-        let Storage::F32(panels) = &self.weights else { return };
+        let Storage::F32(panels) = &self.weights else {
+            return;
+        };
         let (rows, cols) = (self.rows(), self.cols);
         let w = self.row_major.get_or_insert_with(|| {
             let mut w = vec![0.0; rows * cols];
@@ -94,11 +112,20 @@ impl Dense {
         // all within the slices' bounds (stride ≥ max(rows, cols)).
         unsafe {
             matrixmultiply::sgemm(
-                n, cols, rows, 1.0,
-                x.as_ptr(), stride as isize, 1,
-                w.as_ptr(), 1, cols as isize,
+                n,
+                cols,
+                rows,
                 1.0,
-                y.as_mut_ptr(), stride as isize, 1,
+                x.as_ptr(),
+                stride as isize,
+                1,
+                w.as_ptr(),
+                1,
+                cols as isize,
+                1.0,
+                y.as_mut_ptr(),
+                stride as isize,
+                1,
             );
         }
     }

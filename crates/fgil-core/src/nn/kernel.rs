@@ -48,8 +48,15 @@ pub(crate) enum Isa {
 impl Isa {
     pub(crate) fn select(choice: KernelChoice) -> Self {
         #[cfg(target_arch = "x86_64")]
-        if choice == KernelChoice::Auto && is_x86_feature_detected!("avx2") && is_x86_feature_detected!("fma") {
-            return if is_x86_feature_detected!("f16c") { Isa::Avx2FmaF16c } else { Isa::Avx2Fma };
+        if choice == KernelChoice::Auto
+            && is_x86_feature_detected!("avx2")
+            && is_x86_feature_detected!("fma")
+        {
+            return if is_x86_feature_detected!("f16c") {
+                Isa::Avx2FmaF16c
+            } else {
+                Isa::Avx2Fma
+            };
         }
         let _ = choice;
         Isa::Portable
@@ -72,14 +79,19 @@ pub(crate) fn panel_index(r: usize, c: usize, cols: usize) -> usize {
 
 /// `y = W·x + b` for padded f32 `W` (`rows × cols`, panels), `x` (`cols`), `b` and `y` (`rows`).
 pub(crate) fn gemv_f32(isa: Isa, w: &[f32], cols: usize, x: &[f32], b: &[f32], y: &mut [f32]) {
-    debug_assert!(cols % LANES == 0 && y.len() % LANES == 0 && w.len() == y.len() * cols && x.len() >= cols);
+    debug_assert!(
+        cols % LANES == 0 && y.len() % LANES == 0 && w.len() == y.len() * cols && x.len() >= cols
+    );
     match isa {
         #[cfg(target_arch = "x86_64")]
         // SAFETY: the ISA was detected at run time; the slice lengths are checked above.
         Isa::Avx2Fma | Isa::Avx2FmaF16c => unsafe { x86::gemv_f32(w, cols, x, b, y) },
         Isa::Portable => {
             for (r, out) in y.iter_mut().enumerate() {
-                *out = b[r] + (0..cols).map(|c| w[panel_index(r, c, cols)] * x[c]).sum::<f32>();
+                *out = b[r]
+                    + (0..cols)
+                        .map(|c| w[panel_index(r, c, cols)] * x[c])
+                        .sum::<f32>();
             }
         }
     }
@@ -87,14 +99,19 @@ pub(crate) fn gemv_f32(isa: Isa, w: &[f32], cols: usize, x: &[f32], b: &[f32], y
 
 /// `y = W·x + b` with `W` stored as IEEE f16 bit patterns.
 pub(crate) fn gemv_f16(isa: Isa, w: &[u16], cols: usize, x: &[f32], b: &[f32], y: &mut [f32]) {
-    debug_assert!(cols % LANES == 0 && y.len() % LANES == 0 && w.len() == y.len() * cols && x.len() >= cols);
+    debug_assert!(
+        cols % LANES == 0 && y.len() % LANES == 0 && w.len() == y.len() * cols && x.len() >= cols
+    );
     match isa {
         #[cfg(target_arch = "x86_64")]
         // SAFETY: F16C was detected at run time; the slice lengths are checked above.
         Isa::Avx2FmaF16c => unsafe { x86::gemv_f16(w, cols, x, b, y) },
         _ => {
             for (r, out) in y.iter_mut().enumerate() {
-                *out = b[r] + (0..cols).map(|c| half::f16::from_bits(w[panel_index(r, c, cols)]).to_f32() * x[c]).sum::<f32>();
+                *out = b[r]
+                    + (0..cols)
+                        .map(|c| half::f16::from_bits(w[panel_index(r, c, cols)]).to_f32() * x[c])
+                        .sum::<f32>();
             }
         }
     }
@@ -185,16 +202,30 @@ mod x86 {
     #[target_feature(enable = "avx2,fma")]
     fn exp_nonpositive(y: __m256) -> __m256 {
         let y = _mm256_max_ps(y, _mm256_set1_ps(-87.0));
-        let n = _mm256_round_ps(_mm256_mul_ps(y, _mm256_set1_ps(std::f32::consts::LOG2_E)), _MM_FROUND_TO_NEAREST_INT | _MM_FROUND_NO_EXC);
+        let n = _mm256_round_ps(
+            _mm256_mul_ps(y, _mm256_set1_ps(std::f32::consts::LOG2_E)),
+            _MM_FROUND_TO_NEAREST_INT | _MM_FROUND_NO_EXC,
+        );
         // Cody–Waite: ln2 = 0.693359375 − 2.12194440e-4, the first part exact in few bits so
         // n·0.693359375 has no rounding error.
         let r = _mm256_fnmadd_ps(n, _mm256_set1_ps(0.693_359_4), y);
         let r = _mm256_fnmadd_ps(n, _mm256_set1_ps(-2.121_944_4e-4), r);
         let mut p = _mm256_set1_ps(1.0 / 5040.0);
-        for c in [1.0 / 720.0, 1.0 / 120.0, 1.0 / 24.0, 1.0 / 6.0, 0.5, 1.0, 1.0] {
+        for c in [
+            1.0 / 720.0,
+            1.0 / 120.0,
+            1.0 / 24.0,
+            1.0 / 6.0,
+            0.5,
+            1.0,
+            1.0,
+        ] {
             p = _mm256_fmadd_ps(p, r, _mm256_set1_ps(c));
         }
-        let bits = _mm256_slli_epi32(_mm256_add_epi32(_mm256_cvtps_epi32(n), _mm256_set1_epi32(127)), 23);
+        let bits = _mm256_slli_epi32(
+            _mm256_add_epi32(_mm256_cvtps_epi32(n), _mm256_set1_epi32(127)),
+            23,
+        );
         _mm256_mul_ps(p, _mm256_castsi256_ps(bits))
     }
 
@@ -229,11 +260,24 @@ mod tests {
     fn vector_tanh_is_accurate_everywhere() {
         let isa = Isa::select(KernelChoice::Auto);
         let mut xs: Vec<f32> = (-200_000..=200_000).map(|i| i as f32 * 1e-4).collect();
-        xs.extend([-100.0, -30.0, 30.0, 100.0, f32::MIN_POSITIVE, -0.0, 0.0, 1e-30]);
+        xs.extend([
+            -100.0,
+            -30.0,
+            30.0,
+            100.0,
+            f32::MIN_POSITIVE,
+            -0.0,
+            0.0,
+            1e-30,
+        ]);
         xs.resize(padded(xs.len()), 0.5);
         let mut ys = xs.clone();
         tanh_inplace(isa, &mut ys);
-        let worst = xs.iter().zip(&ys).map(|(&x, &y)| (f64::from(x).tanh() - f64::from(y)).abs()).fold(0.0, f64::max);
+        let worst = xs
+            .iter()
+            .zip(&ys)
+            .map(|(&x, &y)| (f64::from(x).tanh() - f64::from(y)).abs())
+            .fold(0.0, f64::max);
         assert!(worst < 2e-7, "{isa:?}: max |error| {worst}");
         assert!(ys.iter().all(|y| y.abs() <= 1.0));
     }
@@ -241,7 +285,9 @@ mod tests {
     #[test]
     fn gemv_matches_a_plain_dot_product() {
         let (rows, cols) = (24, 40);
-        let dense: Vec<f32> = (0..rows * cols).map(|i| ((i * 7919) % 1000) as f32 / 1000.0 - 0.5).collect();
+        let dense: Vec<f32> = (0..rows * cols)
+            .map(|i| ((i * 7919) % 1000) as f32 / 1000.0 - 0.5)
+            .collect();
         let mut w = vec![0.0; rows * cols];
         for r in 0..rows {
             for c in 0..cols {
@@ -254,13 +300,22 @@ mod tests {
             let isa = Isa::select(choice);
             let mut y = vec![0.0; rows];
             gemv_f32(isa, &w, cols, &x, &b, &mut y);
-            let wh: Vec<u16> = w.iter().map(|&v| half::f16::from_f32(v).to_bits()).collect();
+            let wh: Vec<u16> = w
+                .iter()
+                .map(|&v| half::f16::from_f32(v).to_bits())
+                .collect();
             let mut yh = vec![0.0; rows];
             gemv_f16(isa, &wh, cols, &x, &b, &mut yh);
             for r in 0..rows {
-                let exact: f64 = f64::from(b[r]) + (0..cols).map(|c| f64::from(dense[r * cols + c]) * f64::from(x[c])).sum::<f64>();
+                let exact: f64 = f64::from(b[r])
+                    + (0..cols)
+                        .map(|c| f64::from(dense[r * cols + c]) * f64::from(x[c]))
+                        .sum::<f64>();
                 assert!((f64::from(y[r]) - exact).abs() < 1e-5, "{choice:?} row {r}");
-                assert!((f64::from(yh[r]) - exact).abs() < 1e-2, "{choice:?} f16 row {r}");
+                assert!(
+                    (f64::from(yh[r]) - exact).abs() < 1e-2,
+                    "{choice:?} f16 row {r}"
+                );
             }
         }
     }

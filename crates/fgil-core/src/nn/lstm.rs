@@ -13,7 +13,9 @@
 
 use super::dense::Dense;
 use super::kernel::{padded, sigmoid_inplace, tanh_inplace, Isa, WeightPrecision};
-use super::{check_input, check_output, scratch, Architecture, KernelOptions, PolicySpec, Scaler, WeightFile};
+use super::{
+    check_input, check_output, scratch, Architecture, KernelOptions, PolicySpec, Scaler, WeightFile,
+};
 use crate::error::{CoreError, Result};
 use std::path::Path;
 
@@ -53,13 +55,18 @@ impl Lstm {
     /// Builds the network from an already read file. `layer_sizes` is
     /// `[input, H, …, H, output]` with one `H` per LSTM layer.
     pub fn from_file(file: WeightFile, options: KernelOptions) -> Result<Self> {
-        let fail = |m: String| CoreError::Weights { path: file.path.clone(), message: m };
+        let fail = |m: String| CoreError::Weights {
+            path: file.path.clone(),
+            message: m,
+        };
         if file.meta.architecture != Architecture::Lstm {
             return Err(fail("is not an LSTM".into()));
         }
         let sizes = &file.meta.layer_sizes;
         if sizes.len() < 3 || sizes[1..sizes.len() - 1].iter().any(|&h| h != sizes[1]) {
-            return Err(fail(format!("LSTM layer_sizes {sizes:?} must be [input, H, …, H, output] with equal H")));
+            return Err(fail(format!(
+                "LSTM layer_sizes {sizes:?} must be [input, H, …, H, output] with equal H"
+            )));
         }
         let (hidden, n_layers, output) = (sizes[1], sizes.len() - 2, sizes[sizes.len() - 1]);
         let mut layers = Vec::with_capacity(n_layers);
@@ -77,7 +84,12 @@ impl Lstm {
             }
             let b: Vec<f32> = b_ih.iter().zip(b_hh).map(|(a, b)| a + b).collect();
             let gates = Dense::new(&w, &b, 4 * hidden, cols, options.precision);
-            layers.push(Layer { input_and_h: scratch(cols), gates, inputs, c: vec![0.0; hidden] });
+            layers.push(Layer {
+                input_and_h: scratch(cols),
+                gates,
+                inputs,
+                c: vec![0.0; hidden],
+            });
         }
         let head = Dense::new(
             file.tensor("head.weight", &[output, hidden])?,
@@ -174,9 +186,15 @@ impl Lstm {
     pub fn step(&mut self, x: &[f32], y: &mut [f32]) -> Result<()> {
         check_output(y, self.output_dim())?;
         let d = self.input_dim();
-        self.scaler.normalize_into(x, &mut self.layers[0].input_and_h[..d])?;
+        self.scaler
+            .normalize_into(x, &mut self.layers[0].input_and_h[..d])?;
         self.run();
-        let Self { scaler, out_buf, head, .. } = self;
+        let Self {
+            scaler,
+            out_buf,
+            head,
+            ..
+        } = self;
         scaler.denormalize(&out_buf[..head.outputs], y);
         Ok(())
     }
@@ -185,7 +203,11 @@ impl Lstm {
     pub fn forward_sequence(&mut self, xs: &[f32], ys: &mut [f32]) -> Result<()> {
         let (din, dout) = (self.input_dim(), self.output_dim());
         if xs.len() % din != 0 || ys.len() != xs.len() / din * dout {
-            return Err(CoreError::Shape { what: "sequence output (T × output_dim)", expected: xs.len() / din * dout, got: ys.len() });
+            return Err(CoreError::Shape {
+                what: "sequence output (T × output_dim)",
+                expected: xs.len() / din * dout,
+                got: ys.len(),
+            });
         }
         for (x, y) in xs.chunks_exact(din).zip(ys.chunks_exact_mut(dout)) {
             self.step(x, y)?;

@@ -2,7 +2,9 @@
 
 use super::dense::Dense;
 use super::kernel::{padded, tanh_inplace, Isa, WeightPrecision};
-use super::{check_input, check_output, scratch, Architecture, KernelOptions, PolicySpec, Scaler, WeightFile};
+use super::{
+    check_input, check_output, scratch, Architecture, KernelOptions, PolicySpec, Scaler, WeightFile,
+};
 use crate::error::{CoreError, Result};
 use std::path::Path;
 
@@ -18,7 +20,12 @@ pub struct Mlp {
 }
 
 /// Runs `layers` on the normalized input in the front of `a`; returns the normalized output.
-fn run<'a>(layers: &[Dense], isa: Isa, mut a: &'a mut Vec<f32>, mut b: &'a mut Vec<f32>) -> &'a [f32] {
+fn run<'a>(
+    layers: &[Dense],
+    isa: Isa,
+    mut a: &'a mut Vec<f32>,
+    mut b: &'a mut Vec<f32>,
+) -> &'a [f32] {
     let last = layers.len() - 1;
     for (i, layer) in layers.iter().enumerate() {
         let out = &mut b[..layer.rows()];
@@ -42,7 +49,10 @@ impl Mlp {
     /// Builds the network from an already read file (any layer sizes; no spec check).
     pub fn from_file(file: WeightFile, options: KernelOptions) -> Result<Self> {
         if file.meta.architecture != Architecture::Mlp {
-            return Err(CoreError::Weights { path: file.path.clone(), message: "is not an MLP".into() });
+            return Err(CoreError::Weights {
+                path: file.path.clone(),
+                message: "is not an MLP".into(),
+            });
         }
         let sizes = file.meta.layer_sizes.clone();
         let mut layers = Vec::with_capacity(sizes.len() - 1);
@@ -57,7 +67,14 @@ impl Mlp {
         if options.precision == WeightPrecision::F16 && !isa.has_f16() {
             isa = Isa::Portable;
         }
-        Ok(Self { isa, layers, scaler: Scaler::new(&file.norm), buf_a: scratch(width), buf_b: scratch(width), file })
+        Ok(Self {
+            isa,
+            layers,
+            scaler: Scaler::new(&file.norm),
+            buf_a: scratch(width),
+            buf_b: scratch(width),
+            file,
+        })
     }
 
     /// Input width.
@@ -86,7 +103,12 @@ impl Mlp {
         check_output(y_n, self.output_dim())?;
         self.buf_a.fill(0.0);
         self.buf_a[..x_n.len()].copy_from_slice(x_n);
-        y_n.copy_from_slice(run(&self.layers, self.isa, &mut self.buf_a, &mut self.buf_b));
+        y_n.copy_from_slice(run(
+            &self.layers,
+            self.isa,
+            &mut self.buf_a,
+            &mut self.buf_b,
+        ));
         Ok(())
     }
 
@@ -107,11 +129,19 @@ impl Mlp {
     pub fn forward_batch(&mut self, xs: &[f32], ys: &mut [f32]) -> Result<()> {
         let (din, dout) = (self.input_dim(), self.output_dim());
         if xs.len() % din != 0 {
-            return Err(CoreError::Shape { what: "batch input (rows × input_dim)", expected: din, got: xs.len() % din });
+            return Err(CoreError::Shape {
+                what: "batch input (rows × input_dim)",
+                expected: din,
+                got: xs.len() % din,
+            });
         }
         let n = xs.len() / din;
         if ys.len() != n * dout {
-            return Err(CoreError::Shape { what: "batch output (rows × output_dim)", expected: n * dout, got: ys.len() });
+            return Err(CoreError::Shape {
+                what: "batch output (rows × output_dim)",
+                expected: n * dout,
+                got: ys.len(),
+            });
         }
         if !self.layers.iter().all(Dense::is_f32) {
             for (x, y) in xs.chunks_exact(din).zip(ys.chunks_exact_mut(dout)) {
@@ -119,20 +149,36 @@ impl Mlp {
             }
             return Ok(());
         }
-        let width = padded(self.layers.iter().map(|l| l.rows().max(l.cols())).max().unwrap_or(0));
+        let width = padded(
+            self.layers
+                .iter()
+                .map(|l| l.rows().max(l.cols()))
+                .max()
+                .unwrap_or(0),
+        );
         let (mut a, mut b) = (vec![0f32; n * width], vec![0f32; n * width]);
         for (r, x) in xs.chunks_exact(din).enumerate() {
-            self.scaler.normalize_into(x, &mut a[r * width..r * width + din]).map_err(|e| match e {
-                CoreError::NonFinite { channel, value, .. } => CoreError::NonFinite { block: "network", signal: "batch input", channel: r * din + channel, value },
-                other => other,
-            })?;
+            self.scaler
+                .normalize_into(x, &mut a[r * width..r * width + din])
+                .map_err(|e| match e {
+                    CoreError::NonFinite { channel, value, .. } => CoreError::NonFinite {
+                        block: "network",
+                        signal: "batch input",
+                        channel: r * din + channel,
+                        value,
+                    },
+                    other => other,
+                })?;
         }
         let last = self.layers.len() - 1;
         for (i, layer) in self.layers.iter_mut().enumerate() {
             layer.apply_batch(&a, width, n, &mut b);
             if i < last {
                 for r in 0..n {
-                    super::kernel::tanh_inplace(self.isa, &mut b[r * width..r * width + layer.rows()]);
+                    super::kernel::tanh_inplace(
+                        self.isa,
+                        &mut b[r * width..r * width + layer.rows()],
+                    );
                 }
             }
             std::mem::swap(&mut a, &mut b);

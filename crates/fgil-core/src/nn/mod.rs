@@ -65,10 +65,19 @@ impl Scaler {
 /// Checks a network input for length and finiteness.
 pub(crate) fn check_input(x: &[f32], expected: usize) -> Result<()> {
     if x.len() != expected {
-        return Err(CoreError::Shape { what: "network input", expected, got: x.len() });
+        return Err(CoreError::Shape {
+            what: "network input",
+            expected,
+            got: x.len(),
+        });
     }
     match x.iter().position(|v| !v.is_finite()) {
-        Some(channel) => Err(CoreError::NonFinite { block: "network", signal: "input", channel, value: f64::from(x[channel]) }),
+        Some(channel) => Err(CoreError::NonFinite {
+            block: "network",
+            signal: "input",
+            channel,
+            value: f64::from(x[channel]),
+        }),
         None => Ok(()),
     }
 }
@@ -77,7 +86,11 @@ pub(crate) fn check_output(y: &[f32], expected: usize) -> Result<()> {
     if y.len() == expected {
         Ok(())
     } else {
-        Err(CoreError::Shape { what: "network output", expected, got: y.len() })
+        Err(CoreError::Shape {
+            what: "network output",
+            expected,
+            got: y.len(),
+        })
     }
 }
 

@@ -6,10 +6,16 @@ use std::collections::HashMap;
 use std::path::PathBuf;
 
 /// A tiny valid MLP file (`sizes`), with `edit` applied to tensors and metadata first.
-fn file_bytes(sizes: &[usize], edit: impl FnOnce(&mut HashMap<String, (Vec<usize>, Vec<f32>)>, &mut HashMap<String, String>)) -> Vec<u8> {
+fn file_bytes(
+    sizes: &[usize],
+    edit: impl FnOnce(&mut HashMap<String, (Vec<usize>, Vec<f32>)>, &mut HashMap<String, String>),
+) -> Vec<u8> {
     let mut t: HashMap<String, (Vec<usize>, Vec<f32>)> = HashMap::new();
     for (i, p) in sizes.windows(2).enumerate() {
-        t.insert(format!("mlp.{i}.weight"), (vec![p[1], p[0]], vec![0.01; p[0] * p[1]]));
+        t.insert(
+            format!("mlp.{i}.weight"),
+            (vec![p[1], p[0]], vec![0.01; p[0] * p[1]]),
+        );
         t.insert(format!("mlp.{i}.bias"), (vec![p[1]], vec![0.0; p[1]]));
     }
     let (i, o) = (sizes[0], sizes[sizes.len() - 1]);
@@ -24,8 +30,14 @@ fn file_bytes(sizes: &[usize], edit: impl FnOnce(&mut HashMap<String, (Vec<usize
         ("layer_sizes", serde_json::to_string(sizes).unwrap()),
         ("activation", "tanh".into()),
         ("dof_names", serde_json::to_string(&spec.dof_names).unwrap()),
-        ("input_order", serde_json::to_string(&spec.input_order).unwrap()),
-        ("output_order", serde_json::to_string(&spec.output_order).unwrap()),
+        (
+            "input_order",
+            serde_json::to_string(&spec.input_order).unwrap(),
+        ),
+        (
+            "output_order",
+            serde_json::to_string(&spec.output_order).unwrap(),
+        ),
         ("control_period_secs", "0.002".into()),
         ("nn_period_secs", "0.02".into()),
         ("upper_chunk_steps", "10".into()),
@@ -34,10 +46,19 @@ fn file_bytes(sizes: &[usize], edit: impl FnOnce(&mut HashMap<String, (Vec<usize
     .map(|(k, v)| (k.to_string(), v))
     .collect();
     edit(&mut t, &mut m);
-    let bytes: HashMap<String, (Vec<usize>, Vec<u8>)> =
-        t.into_iter().map(|(k, (s, v))| (k, (s, v.iter().flat_map(|f| f.to_le_bytes()).collect()))).collect();
-    let views: Vec<(String, TensorView<'_>)> =
-        bytes.iter().map(|(k, (s, b))| (k.clone(), TensorView::new(Dtype::F32, s.clone(), b).unwrap())).collect();
+    let bytes: HashMap<String, (Vec<usize>, Vec<u8>)> = t
+        .into_iter()
+        .map(|(k, (s, v))| (k, (s, v.iter().flat_map(|f| f.to_le_bytes()).collect())))
+        .collect();
+    let views: Vec<(String, TensorView<'_>)> = bytes
+        .iter()
+        .map(|(k, (s, b))| {
+            (
+                k.clone(),
+                TensorView::new(Dtype::F32, s.clone(), b).unwrap(),
+            )
+        })
+        .collect();
     serialize(views, Some(m)).unwrap()
 }
 
@@ -66,7 +87,11 @@ fn wrong_shapes_are_named() {
     let e = err(&file_bytes(&SIZES, |t, _| {
         t.insert("mlp.1.weight".into(), (vec![16, 15], vec![0.0; 240]));
     }));
-    assert!(e.contains("policy.safetensors") && e.contains("'mlp.1.weight' has shape [16, 15], expected [16, 16]"), "{e}");
+    assert!(
+        e.contains("policy.safetensors")
+            && e.contains("'mlp.1.weight' has shape [16, 15], expected [16, 16]"),
+        "{e}"
+    );
     let e = err(&file_bytes(&SIZES, |t, _| {
         t.remove("mlp.2.bias");
     }));
@@ -80,7 +105,10 @@ fn non_finite_weights_and_bad_statistics_are_named() {
     let e = err(&file_bytes(&SIZES, |t, _| {
         t.get_mut("mlp.0.weight").unwrap().1[17] = f32::NAN;
     }));
-    assert!(e.contains("'mlp.0.weight' has a non-finite value (NaN) at flat index 17"), "{e}");
+    assert!(
+        e.contains("'mlp.0.weight' has a non-finite value (NaN) at flat index 17"),
+        "{e}"
+    );
     let e = err(&file_bytes(&SIZES, |t, _| {
         t.get_mut("norm.output_std").unwrap().1[3] = 0.0;
     }));
@@ -96,7 +124,10 @@ fn metadata_mismatches_are_named() {
     let e = err(&file_bytes(&SIZES, |_, m| {
         m.insert("architecture".into(), "lstm".into());
     }));
-    assert!(e.contains("is a lstm model, the runtime expects mlp"), "{e}");
+    assert!(
+        e.contains("is a lstm model, the runtime expects mlp"),
+        "{e}"
+    );
     let e = err(&file_bytes(&SIZES, |_, m| {
         let mut names = PolicySpec::crane_x7().dof_names;
         names.swap(0, 1);
@@ -118,8 +149,13 @@ fn truncated_or_missing_files_are_refused() {
     let bytes = file_bytes(&SIZES, |_, _| {});
     let e = err(&bytes[..bytes.len() / 2]);
     assert!(e.contains("not a valid safetensors file"), "{e}");
-    let e = WeightFile::read("/nonexistent/policy.safetensors").unwrap_err().to_string();
-    assert!(e.contains("/nonexistent/policy.safetensors: cannot read"), "{e}");
+    let e = WeightFile::read("/nonexistent/policy.safetensors")
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("/nonexistent/policy.safetensors: cannot read"),
+        "{e}"
+    );
 }
 
 #[test]
@@ -129,8 +165,17 @@ fn bad_network_input_is_refused() {
     x[20] = f32::INFINITY;
     let e = mlp.forward(&x, &mut [0.0; 42]).unwrap_err().to_string();
     assert!(e.contains("network: non-finite input on channel 20"), "{e}");
-    let e = mlp.forward(&[0.0; 34], &mut [0.0; 42]).unwrap_err().to_string();
-    assert!(e.contains("network input: expected length 35, got 34"), "{e}");
-    let e = mlp.forward_batch(&[0.0; 70], &mut [0.0; 42]).unwrap_err().to_string();
+    let e = mlp
+        .forward(&[0.0; 34], &mut [0.0; 42])
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("network input: expected length 35, got 34"),
+        "{e}"
+    );
+    let e = mlp
+        .forward_batch(&[0.0; 70], &mut [0.0; 42])
+        .unwrap_err()
+        .to_string();
     assert!(e.contains("batch output"), "{e}");
 }

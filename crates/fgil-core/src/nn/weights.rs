@@ -119,7 +119,10 @@ impl PolicySpec {
     pub fn crane_x7() -> Self {
         use crate::blocks::controller::{CRANE_X7_AXES, CRANE_X7_LEARNED_AXES};
         Self {
-            dof_names: CRANE_X7_LEARNED_AXES.iter().map(|&i| CRANE_X7_AXES[i].to_string()).collect(),
+            dof_names: CRANE_X7_LEARNED_AXES
+                .iter()
+                .map(|&i| CRANE_X7_AXES[i].to_string())
+                .collect(),
             input_order: INPUT_ORDER.iter().map(|s| s.to_string()).collect(),
             output_order: OUTPUT_ORDER.iter().map(|s| s.to_string()).collect(),
             nn_period_secs: 0.02,
@@ -149,8 +152,13 @@ pub struct WeightFile {
     tensors: HashMap<String, (Vec<usize>, Vec<f32>)>,
 }
 
-fn parse_json<T: serde::de::DeserializeOwned>(raw: &BTreeMap<String, String>, key: &str) -> std::result::Result<T, String> {
-    let text = raw.get(key).ok_or_else(|| format!("metadata lacks '{key}'"))?;
+fn parse_json<T: serde::de::DeserializeOwned>(
+    raw: &BTreeMap<String, String>,
+    key: &str,
+) -> std::result::Result<T, String> {
+    let text = raw
+        .get(key)
+        .ok_or_else(|| format!("metadata lacks '{key}'"))?;
     serde_json::from_str(text).map_err(|e| format!("metadata '{key}' = {text:?} is not valid: {e}"))
 }
 
@@ -158,29 +166,62 @@ impl WeightFile {
     /// Reads and checks a weight file.
     pub fn read(path: impl AsRef<Path>) -> Result<Self> {
         let path = path.as_ref().to_path_buf();
-        let bytes = std::fs::read(&path).map_err(|e| CoreError::Weights { path: path.clone(), message: format!("cannot read: {e}") })?;
+        let bytes = std::fs::read(&path).map_err(|e| CoreError::Weights {
+            path: path.clone(),
+            message: format!("cannot read: {e}"),
+        })?;
         Self::from_bytes(&bytes, path)
     }
 
     /// Parses weight-file bytes; `path` is used in messages.
     pub fn from_bytes(bytes: &[u8], path: PathBuf) -> Result<Self> {
-        let fail = |message: String| CoreError::Weights { path: path.clone(), message };
-        let st = SafeTensors::deserialize(bytes).map_err(|e| fail(format!("not a valid safetensors file: {e}")))?;
-        let (_, header) = SafeTensors::read_metadata(bytes).map_err(|e| fail(format!("unreadable header: {e}")))?;
-        let raw: BTreeMap<String, String> = header.metadata().clone().unwrap_or_default().into_iter().collect();
+        let fail = |message: String| CoreError::Weights {
+            path: path.clone(),
+            message,
+        };
+        let st = SafeTensors::deserialize(bytes)
+            .map_err(|e| fail(format!("not a valid safetensors file: {e}")))?;
+        let (_, header) = SafeTensors::read_metadata(bytes)
+            .map_err(|e| fail(format!("unreadable header: {e}")))?;
+        let raw: BTreeMap<String, String> = header
+            .metadata()
+            .clone()
+            .unwrap_or_default()
+            .into_iter()
+            .collect();
         let meta = Self::parse_meta(&raw).map_err(fail)?;
         let mut tensors = HashMap::new();
         for (name, view) in st.iter() {
             if view.dtype() != Dtype::F32 {
-                return Err(fail(format!("tensor '{name}' has dtype {:?}, expected F32", view.dtype())));
+                return Err(fail(format!(
+                    "tensor '{name}' has dtype {:?}, expected F32",
+                    view.dtype()
+                )));
             }
-            let data: Vec<f32> = view.data().chunks_exact(4).map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]])).collect();
+            let data: Vec<f32> = view
+                .data()
+                .chunks_exact(4)
+                .map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]]))
+                .collect();
             if let Some(i) = data.iter().position(|v| !v.is_finite()) {
-                return Err(fail(format!("tensor '{name}' has a non-finite value ({}) at flat index {i}", data[i])));
+                return Err(fail(format!(
+                    "tensor '{name}' has a non-finite value ({}) at flat index {i}",
+                    data[i]
+                )));
             }
             tensors.insert(name.to_string(), (view.shape().to_vec(), data));
         }
-        let mut file = Self { path: path.clone(), meta, norm: Normalization { input_mean: vec![], input_std: vec![], output_mean: vec![], output_std: vec![] }, tensors };
+        let mut file = Self {
+            path: path.clone(),
+            meta,
+            norm: Normalization {
+                input_mean: vec![],
+                input_std: vec![],
+                output_mean: vec![],
+                output_std: vec![],
+            },
+            tensors,
+        };
         let (i, o) = (file.meta.input_dim(), file.meta.output_dim());
         file.norm = Normalization {
             input_mean: file.tensor("norm.input_mean", &[i])?.to_vec(),
@@ -188,7 +229,10 @@ impl WeightFile {
             output_mean: file.tensor("norm.output_mean", &[o])?.to_vec(),
             output_std: file.tensor("norm.output_std", &[o])?.to_vec(),
         };
-        for (name, v) in [("norm.input_std", &file.norm.input_std), ("norm.output_std", &file.norm.output_std)] {
+        for (name, v) in [
+            ("norm.input_std", &file.norm.input_std),
+            ("norm.output_std", &file.norm.output_std),
+        ] {
             if let Some(k) = v.iter().position(|s| *s <= 0.0) {
                 return Err(fail(format!("'{name}'[{k}] = {} must be > 0", v[k])));
             }
@@ -200,24 +244,43 @@ impl WeightFile {
         match raw.get("fgil.format").map(String::as_str) {
             Some(FORMAT) => {}
             Some(other) => return Err(format!("format '{other}' is not '{FORMAT}'")),
-            None => return Err(format!("metadata lacks 'fgil.format' (expected '{FORMAT}'): not an FGIL policy file")),
+            None => {
+                return Err(format!(
+                    "metadata lacks 'fgil.format' (expected '{FORMAT}'): not an FGIL policy file"
+                ))
+            }
         }
         let architecture = match raw.get("architecture").map(String::as_str) {
             Some("mlp") => Architecture::Mlp,
             Some("lstm") => Architecture::Lstm,
-            other => return Err(format!("architecture {other:?} is neither 'mlp' nor 'lstm'")),
+            other => {
+                return Err(format!(
+                    "architecture {other:?} is neither 'mlp' nor 'lstm'"
+                ))
+            }
         };
         let layer_sizes: Vec<usize> = parse_json(raw, "layer_sizes")?;
         if layer_sizes.len() < 2 || layer_sizes.contains(&0) {
-            return Err(format!("layer_sizes {layer_sizes:?} needs an input and an output width, all > 0"));
+            return Err(format!(
+                "layer_sizes {layer_sizes:?} needs an input and an output width, all > 0"
+            ));
         }
-        let activation = raw.get("activation").cloned().unwrap_or_else(|| "tanh".into());
+        let activation = raw
+            .get("activation")
+            .cloned()
+            .unwrap_or_else(|| "tanh".into());
         if architecture == Architecture::Mlp && activation != "tanh" {
-            return Err(format!("activation '{activation}' is not supported (only 'tanh')"));
+            return Err(format!(
+                "activation '{activation}' is not supported (only 'tanh')"
+            ));
         }
         let number = |key: &str| -> std::result::Result<f64, String> {
             let v: f64 = parse_json(raw, key)?;
-            if v.is_finite() && v > 0.0 { Ok(v) } else { Err(format!("metadata '{key}' = {v} must be > 0")) }
+            if v.is_finite() && v > 0.0 {
+                Ok(v)
+            } else {
+                Err(format!("metadata '{key}' = {v} must be > 0"))
+            }
         };
         Ok(ModelMeta {
             architecture,
@@ -235,31 +298,58 @@ impl WeightFile {
 
     /// A tensor's data, checked to have `shape`.
     pub fn tensor(&self, name: &str, shape: &[usize]) -> Result<&[f32]> {
-        let fail = |message: String| CoreError::Weights { path: self.path.clone(), message };
-        let (have, data) = self.tensors.get(name).ok_or_else(|| fail(format!("lacks tensor '{name}' (shape {shape:?} expected)")))?;
+        let fail = |message: String| CoreError::Weights {
+            path: self.path.clone(),
+            message,
+        };
+        let (have, data) = self
+            .tensors
+            .get(name)
+            .ok_or_else(|| fail(format!("lacks tensor '{name}' (shape {shape:?} expected)")))?;
         if have != shape {
-            return Err(fail(format!("tensor '{name}' has shape {have:?}, expected {shape:?} from layer_sizes {:?}", self.meta.layer_sizes)));
+            return Err(fail(format!(
+                "tensor '{name}' has shape {have:?}, expected {shape:?} from layer_sizes {:?}",
+                self.meta.layer_sizes
+            )));
         }
         Ok(data)
     }
 
     /// Refuses the file unless it is what `spec` describes (and of `architecture`, if given).
     pub fn check(&self, spec: &PolicySpec, architecture: Option<Architecture>) -> Result<()> {
-        let fail = |message: String| Err(CoreError::Weights { path: self.path.clone(), message });
+        let fail = |message: String| {
+            Err(CoreError::Weights {
+                path: self.path.clone(),
+                message,
+            })
+        };
         let m = &self.meta;
         if let Some(a) = architecture {
             if a != m.architecture {
-                return fail(format!("is a {} model, the runtime expects {}", m.architecture.as_str(), a.as_str()));
+                return fail(format!(
+                    "is a {} model, the runtime expects {}",
+                    m.architecture.as_str(),
+                    a.as_str()
+                ));
             }
         }
         if m.dof_names != spec.dof_names {
-            return fail(format!("DOF order {:?} differs from the runtime's {:?}", m.dof_names, spec.dof_names));
+            return fail(format!(
+                "DOF order {:?} differs from the runtime's {:?}",
+                m.dof_names, spec.dof_names
+            ));
         }
         if m.input_order != spec.input_order {
-            return fail(format!("input order {:?} differs from the runtime's {:?}", m.input_order, spec.input_order));
+            return fail(format!(
+                "input order {:?} differs from the runtime's {:?}",
+                m.input_order, spec.input_order
+            ));
         }
         if m.output_order != spec.output_order {
-            return fail(format!("output order {:?} differs from the runtime's {:?}", m.output_order, spec.output_order));
+            return fail(format!(
+                "output order {:?} differs from the runtime's {:?}",
+                m.output_order, spec.output_order
+            ));
         }
         if m.input_dim() != spec.input_dim() || m.output_dim() != spec.output_dim() {
             return fail(format!(
@@ -271,7 +361,10 @@ impl WeightFile {
             ));
         }
         if (m.nn_period_secs - spec.nn_period_secs).abs() > 1e-9 {
-            return fail(format!("was trained at an NN period of {} s, the runtime runs {} s", m.nn_period_secs, spec.nn_period_secs));
+            return fail(format!(
+                "was trained at an NN period of {} s, the runtime runs {} s",
+                m.nn_period_secs, spec.nn_period_secs
+            ));
         }
         Ok(())
     }

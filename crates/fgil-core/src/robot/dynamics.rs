@@ -43,15 +43,23 @@ impl Robot {
 
     fn check_coordinates(&self, what: &'static str, q: &[f64]) -> Result<()> {
         if q.len() != self.n_dof() {
-            return Err(CoreError::Shape { what, expected: self.n_dof(), got: q.len() });
+            return Err(CoreError::Shape {
+                what,
+                expected: self.n_dof(),
+                got: q.len(),
+            });
         }
-        q.iter().enumerate().try_for_each(|(i, &v)| check_finite("Robot", what, i, v))
+        q.iter()
+            .enumerate()
+            .try_for_each(|(i, &v)| check_finite("Robot", what, i, v))
     }
 
     /// Body coordinates from generalized ones (mimic joints expanded); `offset` applies to q only.
     fn expand(&self, q: &[f64], out: &mut [f64], with_offset: bool) {
         for (b, o) in self.bodies.iter().zip(out.iter_mut()) {
-            *o = b.drive.map_or(0.0, |d| d.multiplier * q[d.dof] + if with_offset { d.offset } else { 0.0 });
+            *o = b.drive.map_or(0.0, |d| {
+                d.multiplier * q[d.dof] + if with_offset { d.offset } else { 0.0 }
+            });
         }
     }
 
@@ -59,7 +67,9 @@ impl Robot {
     fn place(&self, q: &[f64], ws: &mut Workspace) {
         self.expand(q, &mut ws.q_body, true);
         for (i, b) in self.bodies.iter().enumerate() {
-            let world_from_parent = b.parent.map_or(Isometry3::identity(), |p| ws.world_from_body[p]);
+            let world_from_parent = b
+                .parent
+                .map_or(Isometry3::identity(), |p| ws.world_from_body[p]);
             let world_from_joint = world_from_parent * b.parent_from_joint;
             ws.axis_world[i] = world_from_joint.rotation * b.axis;
             let qi = ws.q_body[i];
@@ -69,7 +79,10 @@ impl Robot {
                     Translation3::identity(),
                     UnitQuaternion::from_axis_angle(&Unit::new_unchecked(b.axis), qi),
                 ),
-                Motion::Prismatic => Isometry3::from_parts(Translation3::from(b.axis * qi), UnitQuaternion::identity()),
+                Motion::Prismatic => Isometry3::from_parts(
+                    Translation3::from(b.axis * qi),
+                    UnitQuaternion::identity(),
+                ),
             };
             ws.world_from_body[i] = world_from_joint * joint_from_body;
         }
@@ -84,10 +97,19 @@ impl Robot {
 
     /// Geometric Jacobian of the tool point, 6 × n_dof, rows `[v; ω]` in root-frame axes
     /// (Pinocchio's `LOCAL_WORLD_ALIGNED`). `jac` must already be 6 × n_dof.
-    pub fn jacobian_into(&self, q: &[f64], ws: &mut Workspace, jac: &mut DMatrix<f64>) -> Result<()> {
+    pub fn jacobian_into(
+        &self,
+        q: &[f64],
+        ws: &mut Workspace,
+        jac: &mut DMatrix<f64>,
+    ) -> Result<()> {
         self.check_coordinates("q", q)?;
         if jac.shape() != (6, self.n_dof()) {
-            return Err(CoreError::Shape { what: "jacobian rows × cols", expected: 6 * self.n_dof(), got: jac.len() });
+            return Err(CoreError::Shape {
+                what: "jacobian rows × cols",
+                expected: 6 * self.n_dof(),
+                got: jac.len(),
+            });
         }
         self.place(q, ws);
         jac.fill(0.0);
@@ -98,7 +120,10 @@ impl Robot {
             if let Some(d) = b.drive {
                 let z = ws.axis_world[i];
                 let (v, w) = match b.motion {
-                    Motion::Revolute => (z.cross(&(p_tool - ws.world_from_body[i].translation.vector)), z),
+                    Motion::Revolute => (
+                        z.cross(&(p_tool - ws.world_from_body[i].translation.vector)),
+                        z,
+                    ),
                     Motion::Prismatic => (z, Vector3::zeros()),
                     Motion::Fixed => unreachable!("fixed joints have no drive"),
                 };
@@ -113,12 +138,23 @@ impl Robot {
     }
 
     /// Inverse dynamics `τ = M(q)q̈ + h(q, q̇) + g(q)` by recursive Newton–Euler, written to `tau`.
-    pub fn rnea_into(&self, q: &[f64], qd: &[f64], qdd: &[f64], ws: &mut Workspace, tau: &mut [f64]) -> Result<()> {
+    pub fn rnea_into(
+        &self,
+        q: &[f64],
+        qd: &[f64],
+        qdd: &[f64],
+        ws: &mut Workspace,
+        tau: &mut [f64],
+    ) -> Result<()> {
         self.check_coordinates("q", q)?;
         self.check_coordinates("qd", qd)?;
         self.check_coordinates("qdd", qdd)?;
         if tau.len() != self.n_dof() {
-            return Err(CoreError::Shape { what: "tau", expected: self.n_dof(), got: tau.len() });
+            return Err(CoreError::Shape {
+                what: "tau",
+                expected: self.n_dof(),
+                got: tau.len(),
+            });
         }
         self.place(q, ws);
         self.expand(qd, &mut ws.qd_body, false);
@@ -129,7 +165,12 @@ impl Robot {
             let o_i = ws.world_from_body[i].translation.vector;
             let (w_p, a_p, acc_p, o_p) = match b.parent {
                 None => (Vector3::zeros(), Vector3::zeros(), -self.gravity, o_i),
-                Some(p) => (ws.omega[p], ws.alpha[p], ws.acc[p], ws.world_from_body[p].translation.vector),
+                Some(p) => (
+                    ws.omega[p],
+                    ws.alpha[p],
+                    ws.acc[p],
+                    ws.world_from_body[p].translation.vector,
+                ),
             };
             let r = o_i - o_p;
             let mut acc = acc_p + a_p.cross(&r) + w_p.cross(&w_p.cross(&r));
@@ -169,7 +210,8 @@ impl Robot {
                 tau[d.dof] += d.multiplier * generalized;
             }
             if let Some(p) = b.parent {
-                let r = ws.world_from_body[i].translation.vector - ws.world_from_body[p].translation.vector;
+                let r = ws.world_from_body[i].translation.vector
+                    - ws.world_from_body[p].translation.vector;
                 ws.force[p] += f;
                 ws.moment[p] += n + r.cross(&f);
             }
@@ -178,7 +220,12 @@ impl Robot {
     }
 
     /// Gravity holding torques `g(q)` (RNEA with q̇ = q̈ = 0), written to `tau`.
-    pub fn gravity_torques_into(&self, q: &[f64], ws: &mut Workspace, tau: &mut [f64]) -> Result<()> {
+    pub fn gravity_torques_into(
+        &self,
+        q: &[f64],
+        ws: &mut Workspace,
+        tau: &mut [f64],
+    ) -> Result<()> {
         let zeros = std::mem::take(&mut ws.zeros);
         let out = self.rnea_into(q, &zeros, &zeros, ws, tau);
         ws.zeros = zeros;

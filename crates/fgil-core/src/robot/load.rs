@@ -7,13 +7,19 @@ use std::collections::HashMap;
 use std::path::Path;
 
 fn urdf_err(source_name: &str, message: impl Into<String>) -> CoreError {
-    CoreError::Urdf { source_name: source_name.to_string(), message: message.into() }
+    CoreError::Urdf {
+        source_name: source_name.to_string(),
+        message: message.into(),
+    }
 }
 
 fn pose(p: &urdf_rs::Pose) -> Isometry3<f64> {
     let [x, y, z] = p.xyz.0;
     let [r, pi, yaw] = p.rpy.0;
-    Isometry3::from_parts(Translation3::new(x, y, z), UnitQuaternion::from_euler_angles(r, pi, yaw))
+    Isometry3::from_parts(
+        Translation3::new(x, y, z),
+        UnitQuaternion::from_euler_angles(r, pi, yaw),
+    )
 }
 
 impl Robot {
@@ -21,7 +27,8 @@ impl Robot {
     pub fn from_urdf_file(path: impl AsRef<Path>, tool_link: &str) -> Result<Self> {
         let path = path.as_ref();
         let name = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|e| urdf_err(&name, format!("cannot read: {e}")))?;
+        let text = std::fs::read_to_string(path)
+            .map_err(|e| urdf_err(&name, format!("cannot read: {e}")))?;
         Self::from_urdf_str_named(&text, tool_link, &name)
     }
 
@@ -34,34 +41,55 @@ impl Robot {
     pub fn require_joints(&self, names: &[&str]) -> Result<()> {
         let have: Vec<&str> = self.joints.iter().map(|j| j.name.as_str()).collect();
         if let Some(missing) = names.iter().find(|n| !have.contains(n)) {
-            return Err(urdf_err(&self.name, format!("lacks the joint '{missing}' (actuated joints: {have:?})")));
+            return Err(urdf_err(
+                &self.name,
+                format!("lacks the joint '{missing}' (actuated joints: {have:?})"),
+            ));
         }
         if have != names {
-            return Err(urdf_err(&self.name, format!("actuated joints are {have:?}, expected {names:?} in that order")));
+            return Err(urdf_err(
+                &self.name,
+                format!("actuated joints are {have:?}, expected {names:?} in that order"),
+            ));
         }
         Ok(())
     }
 
     fn from_urdf_str_named(text: &str, tool_link: &str, source: &str) -> Result<Self> {
-        let urdf = urdf_rs::read_from_string(text).map_err(|e| urdf_err(source, format!("does not parse: {e}")))?;
-        let links: HashMap<&str, &urdf_rs::Link> = urdf.links.iter().map(|l| (l.name.as_str(), l)).collect();
+        let urdf = urdf_rs::read_from_string(text)
+            .map_err(|e| urdf_err(source, format!("does not parse: {e}")))?;
+        let links: HashMap<&str, &urdf_rs::Link> =
+            urdf.links.iter().map(|l| (l.name.as_str(), l)).collect();
         let mut joint_of_child: HashMap<&str, &urdf_rs::Joint> = HashMap::new();
         let mut children: HashMap<&str, Vec<&urdf_rs::Joint>> = HashMap::new();
         for j in &urdf.joints {
             for end in [&j.parent.link, &j.child.link] {
                 if !links.contains_key(end.as_str()) {
-                    return Err(urdf_err(source, format!("joint '{}' refers to the unknown link '{end}'", j.name)));
+                    return Err(urdf_err(
+                        source,
+                        format!("joint '{}' refers to the unknown link '{end}'", j.name),
+                    ));
                 }
             }
             if joint_of_child.insert(j.child.link.as_str(), j).is_some() {
-                return Err(urdf_err(source, format!("link '{}' has two parent joints", j.child.link)));
+                return Err(urdf_err(
+                    source,
+                    format!("link '{}' has two parent joints", j.child.link),
+                ));
             }
             children.entry(j.parent.link.as_str()).or_default().push(j);
         }
-        let roots: Vec<&str> =
-            urdf.links.iter().map(|l| l.name.as_str()).filter(|n| !joint_of_child.contains_key(n)).collect();
+        let roots: Vec<&str> = urdf
+            .links
+            .iter()
+            .map(|l| l.name.as_str())
+            .filter(|n| !joint_of_child.contains_key(n))
+            .collect();
         let [root] = roots[..] else {
-            return Err(urdf_err(source, format!("needs exactly one root link, found {roots:?}")));
+            return Err(urdf_err(
+                source,
+                format!("needs exactly one root link, found {roots:?}"),
+            ));
         };
 
         // Depth-first from the root, children in declaration order (as Pinocchio does).
@@ -71,26 +99,51 @@ impl Robot {
             let index = order.len();
             order.push((link, parent));
             if let Some(js) = children.get(link) {
-                stack.extend(js.iter().rev().map(|j| (j.child.link.as_str(), Some(index))));
+                stack.extend(
+                    js.iter()
+                        .rev()
+                        .map(|j| (j.child.link.as_str(), Some(index))),
+                );
             }
         }
         if order.len() != urdf.links.len() {
-            return Err(urdf_err(source, "the joints do not connect every link to the root (cycle?)"));
+            return Err(urdf_err(
+                source,
+                "the joints do not connect every link to the root (cycle?)",
+            ));
         }
 
         let mut joints = Vec::new();
         let mut dof_of_joint: HashMap<&str, usize> = HashMap::new();
         for (link, _) in &order {
-            let Some(j) = joint_of_child.get(link) else { continue };
-            let movable = matches!(j.joint_type, urdf_rs::JointType::Revolute | urdf_rs::JointType::Continuous | urdf_rs::JointType::Prismatic);
+            let Some(j) = joint_of_child.get(link) else {
+                continue;
+            };
+            let movable = matches!(
+                j.joint_type,
+                urdf_rs::JointType::Revolute
+                    | urdf_rs::JointType::Continuous
+                    | urdf_rs::JointType::Prismatic
+            );
             if movable && j.mimic.is_none() {
                 dof_of_joint.insert(j.name.as_str(), joints.len());
-                let (damping, friction) = j.dynamics.as_ref().map_or((0.0, 0.0), |d| (d.damping, d.friction));
+                let (damping, friction) = j
+                    .dynamics
+                    .as_ref()
+                    .map_or((0.0, 0.0), |d| (d.damping, d.friction));
                 let continuous = j.joint_type == urdf_rs::JointType::Continuous;
                 joints.push(JointInfo {
                     name: j.name.clone(),
-                    lower: if continuous { f64::NEG_INFINITY } else { j.limit.lower },
-                    upper: if continuous { f64::INFINITY } else { j.limit.upper },
+                    lower: if continuous {
+                        f64::NEG_INFINITY
+                    } else {
+                        j.limit.lower
+                    },
+                    upper: if continuous {
+                        f64::INFINITY
+                    } else {
+                        j.limit.upper
+                    },
                     effort: j.limit.effort,
                     velocity: j.limit.velocity,
                     damping,
@@ -109,11 +162,16 @@ impl Robot {
             let inertial = &link.inertial;
             let frame = pose(&inertial.origin);
             let i = &inertial.inertia;
-            let inertia = Matrix3::new(i.ixx, i.ixy, i.ixz, i.ixy, i.iyy, i.iyz, i.ixz, i.iyz, i.izz);
+            let inertia = Matrix3::new(
+                i.ixx, i.ixy, i.ixz, i.ixy, i.iyy, i.iyz, i.ixz, i.iyz, i.izz,
+            );
             let rot = frame.rotation.to_rotation_matrix();
             let mass = inertial.mass.value;
             if !(mass.is_finite() && mass >= 0.0) || inertia.iter().any(|v| !v.is_finite()) {
-                return Err(urdf_err(source, format!("link '{link_name}' has a non-finite or negative inertial")));
+                return Err(urdf_err(
+                    source,
+                    format!("link '{link_name}' has a non-finite or negative inertial"),
+                ));
             }
             bodies.push(Body {
                 link_name: link_name.to_string(),
@@ -129,10 +187,17 @@ impl Robot {
         }
         let Some(tool_body) = bodies.iter().position(|b| b.link_name == tool_link) else {
             let names: Vec<&str> = bodies.iter().map(|b| b.link_name.as_str()).collect();
-            return Err(urdf_err(source, format!("has no tool link '{tool_link}' (links: {names:?})")));
+            return Err(urdf_err(
+                source,
+                format!("has no tool link '{tool_link}' (links: {names:?})"),
+            ));
         };
         Ok(Robot {
-            name: if source == "<string>" { urdf.name.clone() } else { source.to_string() },
+            name: if source == "<string>" {
+                urdf.name.clone()
+            } else {
+                source.to_string()
+            },
             bodies,
             joints,
             tool_body,
@@ -143,14 +208,24 @@ impl Robot {
 
 type JointParts = (Isometry3<f64>, Vector3<f64>, Motion, Option<Drive>);
 
-fn joint_parts(j: &urdf_rs::Joint, dof_of_joint: &HashMap<&str, usize>, source: &str) -> Result<JointParts> {
+fn joint_parts(
+    j: &urdf_rs::Joint,
+    dof_of_joint: &HashMap<&str, usize>,
+    source: &str,
+) -> Result<JointParts> {
     use urdf_rs::JointType as T;
     let motion = match j.joint_type {
         T::Fixed => Motion::Fixed,
         T::Revolute | T::Continuous => Motion::Revolute,
         T::Prismatic => Motion::Prismatic,
         ref other => {
-            return Err(urdf_err(source, format!("joint '{}' has type {other:?}, which the model does not support", j.name)))
+            return Err(urdf_err(
+                source,
+                format!(
+                    "joint '{}' has type {other:?}, which the model does not support",
+                    j.name
+                ),
+            ))
         }
     };
     let axis = Vector3::from(j.axis.xyz.0);
@@ -159,18 +234,39 @@ fn joint_parts(j: &urdf_rs::Joint, dof_of_joint: &HashMap<&str, usize>, source: 
     } else {
         let norm = axis.norm();
         if !(norm.is_finite() && norm > 1e-12) {
-            return Err(urdf_err(source, format!("joint '{}' has a zero or non-finite axis", j.name)));
+            return Err(urdf_err(
+                source,
+                format!("joint '{}' has a zero or non-finite axis", j.name),
+            ));
         }
         Some(match &j.mimic {
-            None => Drive { dof: dof_of_joint[j.name.as_str()], multiplier: 1.0, offset: 0.0 },
+            None => Drive {
+                dof: dof_of_joint[j.name.as_str()],
+                multiplier: 1.0,
+                offset: 0.0,
+            },
             Some(m) => {
                 let Some(&dof) = dof_of_joint.get(m.joint.as_str()) else {
-                    return Err(urdf_err(source, format!("joint '{}' mimics '{}', which is not an actuated joint", j.name, m.joint)));
+                    return Err(urdf_err(
+                        source,
+                        format!(
+                            "joint '{}' mimics '{}', which is not an actuated joint",
+                            j.name, m.joint
+                        ),
+                    ));
                 };
-                Drive { dof, multiplier: m.multiplier.unwrap_or(1.0), offset: m.offset.unwrap_or(0.0) }
+                Drive {
+                    dof,
+                    multiplier: m.multiplier.unwrap_or(1.0),
+                    offset: m.offset.unwrap_or(0.0),
+                }
             }
         })
     };
-    let unit_axis = if motion == Motion::Fixed { Vector3::zeros() } else { axis.normalize() };
+    let unit_axis = if motion == Motion::Fixed {
+        Vector3::zeros()
+    } else {
+        axis.normalize()
+    };
     Ok((pose(&j.origin), unit_axis, motion, drive))
 }

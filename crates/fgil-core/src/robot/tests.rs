@@ -6,10 +6,14 @@ fn robot() -> Robot {
 
 fn sample_q(seed: u64) -> Vec<f64> {
     // A small deterministic generator keeps this test free of dev-dependencies.
-    let mut s = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+    let mut s = seed
+        .wrapping_mul(6364136223846793005)
+        .wrapping_add(1442695040888963407);
     (0..8)
         .map(|_| {
-            s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            s = s
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
             ((s >> 11) as f64 / (1u64 << 53) as f64 - 0.5) * 2.0
         })
         .collect()
@@ -19,10 +23,17 @@ fn sample_q(seed: u64) -> Vec<f64> {
 fn zero_pose_is_a_vertical_column() {
     let r = robot();
     assert_eq!(r.n_dof(), 8);
-    assert!((r.total_mass_kg() - (1.8177 + 0.02)).abs() < 1e-3, "{}", r.total_mass_kg());
+    assert!(
+        (r.total_mass_kg() - (1.8177 + 0.02)).abs() < 1e-3,
+        "{}",
+        r.total_mass_kg()
+    );
     let nib = r.forward_kinematics(&[0.0; 8]).unwrap();
     // J7 frame at 0.624 m (NOTES §1.3), pen nib 0.15 m beyond it.
-    assert!((nib.translation.vector - Vector3::new(0.0, 0.0, 0.774)).norm() < 1e-12, "{nib}");
+    assert!(
+        (nib.translation.vector - Vector3::new(0.0, 0.0, 0.774)).norm() < 1e-12,
+        "{nib}"
+    );
     // Straight up, only the links' small COM offsets load the pitch axes (J2 most, 0.055 N·m).
     let g = r.gravity_torques(&[0.0; 8]).unwrap();
     assert!(g.iter().all(|t| t.abs() < 0.1), "{g:?}");
@@ -50,7 +61,10 @@ fn jacobian_matches_finite_differences_of_fk() {
             let w = (x1.rotation * x0.rotation.inverse()).scaled_axis() / h;
             for k in 0..3 {
                 assert!((jac[(k, j)] - v[k]).abs() < 1e-5, "v seed {seed} joint {j}");
-                assert!((jac[(k + 3, j)] - w[k]).abs() < 1e-5, "ω seed {seed} joint {j}");
+                assert!(
+                    (jac[(k + 3, j)] - w[k]).abs() < 1e-5,
+                    "ω seed {seed} joint {j}"
+                );
             }
         }
     }
@@ -66,7 +80,11 @@ fn gravity_torques_are_the_gradient_of_potential_energy() {
         r.bodies
             .iter()
             .zip(&ws.world_from_body)
-            .map(|(b, x)| -b.mass_kg * r.gravity().dot(&(x * nalgebra::Point3::from(b.com_in_body)).coords))
+            .map(|(b, x)| {
+                -b.mass_kg
+                    * r.gravity()
+                        .dot(&(x * nalgebra::Point3::from(b.com_in_body)).coords)
+            })
             .sum::<f64>()
     };
     for seed in 0..10 {
@@ -78,30 +96,56 @@ fn gravity_torques_are_the_gradient_of_potential_energy() {
             qp[j] += h;
             qm[j] -= h;
             let fd = (potential(&qp) - potential(&qm)) / (2.0 * h);
-            assert!((g[j] - fd).abs() < 1e-6, "seed {seed} joint {j}: {} vs {fd}", g[j]);
+            assert!(
+                (g[j] - fd).abs() < 1e-6,
+                "seed {seed} joint {j}: {} vs {fd}",
+                g[j]
+            );
         }
     }
 }
 
 #[test]
 fn bad_urdf_is_refused_with_what_and_where() {
-    let err = Robot::from_urdf_str("<robot name='x'><link name='a'>", "a").unwrap_err().to_string();
+    let err = Robot::from_urdf_str("<robot name='x'><link name='a'>", "a")
+        .unwrap_err()
+        .to_string();
     assert!(err.contains("URDF <string>: does not parse"), "{err}");
-    let err = Robot::from_urdf_file("/nonexistent/robot.urdf", "a").unwrap_err().to_string();
-    assert!(err.contains("/nonexistent/robot.urdf: cannot read"), "{err}");
-    let err = Robot::from_urdf_str(CRANE_X7_PEN_URDF, "no_such_link").unwrap_err().to_string();
+    let err = Robot::from_urdf_file("/nonexistent/robot.urdf", "a")
+        .unwrap_err()
+        .to_string();
+    assert!(
+        err.contains("/nonexistent/robot.urdf: cannot read"),
+        "{err}"
+    );
+    let err = Robot::from_urdf_str(CRANE_X7_PEN_URDF, "no_such_link")
+        .unwrap_err()
+        .to_string();
     assert!(err.contains("has no tool link 'no_such_link'"), "{err}");
     let without_wrist = CRANE_X7_PEN_URDF.replace("crane_x7_wrist_joint", "renamed_joint");
     let r = Robot::from_urdf_str(&without_wrist, CRANE_X7_TOOL_LINK).unwrap();
-    let err = r.require_joints(&crate::blocks::controller::CRANE_X7_AXES).unwrap_err().to_string();
-    assert!(err.contains("lacks the joint 'crane_x7_wrist_joint'"), "{err}");
-    let orphan = CRANE_X7_PEN_URDF.replace("<parent link=\"pen_link\"/>", "<parent link=\"nowhere\"/>");
-    let err = Robot::from_urdf_str(&orphan, CRANE_X7_TOOL_LINK).unwrap_err().to_string();
+    let err = r
+        .require_joints(&crate::blocks::controller::CRANE_X7_AXES)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        err.contains("lacks the joint 'crane_x7_wrist_joint'"),
+        "{err}"
+    );
+    let orphan =
+        CRANE_X7_PEN_URDF.replace("<parent link=\"pen_link\"/>", "<parent link=\"nowhere\"/>");
+    let err = Robot::from_urdf_str(&orphan, CRANE_X7_TOOL_LINK)
+        .unwrap_err()
+        .to_string();
     assert!(err.contains("unknown link 'nowhere'"), "{err}");
     let r = robot();
     let err = r.gravity_torques(&[0.0; 7]).unwrap_err().to_string();
     assert!(err.contains("q: expected length 8, got 7"), "{err}");
     let mut q = [0.0; 8];
     q[4] = f64::NAN;
-    assert!(r.forward_kinematics(&q).unwrap_err().to_string().contains("channel 4"));
+    assert!(r
+        .forward_kinematics(&q)
+        .unwrap_err()
+        .to_string()
+        .contains("channel 4"));
 }

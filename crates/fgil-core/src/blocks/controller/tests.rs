@@ -16,8 +16,18 @@ fn bilateral_law_separates_position_and_force_modes() {
     let c = BilateralController::new(two_axis(), two_axis()).unwrap();
     let (th_l, w_l, res_l, dis_l) = ([0.3, -0.1], [1.0, 0.5], [0.2, -0.4], [0.05, 0.01]);
     let (th_f, w_f, res_f, dis_f) = ([0.25, -0.12], [0.8, 0.6], [-0.1, 0.3], [-0.02, 0.03]);
-    let l = ArmState { theta_rad: &th_l, omega_rad_s: &w_l, tau_res_nm: &res_l, tau_dis_nm: &dis_l };
-    let f = ArmState { theta_rad: &th_f, omega_rad_s: &w_f, tau_res_nm: &res_f, tau_dis_nm: &dis_f };
+    let l = ArmState {
+        theta_rad: &th_l,
+        omega_rad_s: &w_l,
+        tau_res_nm: &res_l,
+        tau_dis_nm: &dis_l,
+    };
+    let f = ArmState {
+        theta_rad: &th_f,
+        omega_rad_s: &w_f,
+        tau_res_nm: &res_f,
+        tau_dis_nm: &dis_f,
+    };
     let (mut tl, mut tf) = ([0.0; 2], [0.0; 2]);
     assert_eq!(c.step(l, f, &mut tl, &mut tf).unwrap(), 0);
     let p = two_axis();
@@ -33,11 +43,23 @@ fn bilateral_law_separates_position_and_force_modes() {
 #[test]
 fn hybrid_law_is_hand_computed_and_locked_joint_holds_position() {
     let mut p = two_axis();
-    p.locked = Some(LockedJoint { index: 1, angle_rad: 0.2 });
+    p.locked = Some(LockedJoint {
+        index: 1,
+        angle_rad: 0.2,
+    });
     let c = HybridController::new(p).unwrap();
     let (th, w, res, dis) = ([0.1, 0.1], [0.0, 0.5], [0.3, 0.3], [0.01, 0.02]);
-    let cmd = Reference { theta_rad: &[0.2, 9.0], omega_rad_s: &[1.0, 9.0], tau_nm: &[-0.5, 9.0] };
-    let s = ArmState { theta_rad: &th, omega_rad_s: &w, tau_res_nm: &res, tau_dis_nm: &dis };
+    let cmd = Reference {
+        theta_rad: &[0.2, 9.0],
+        omega_rad_s: &[1.0, 9.0],
+        tau_nm: &[-0.5, 9.0],
+    };
+    let s = ArmState {
+        theta_rad: &th,
+        omega_rad_s: &w,
+        tau_res_nm: &res,
+        tau_dis_nm: &dis,
+    };
     let mut tau = [0.0; 2];
     c.step(cmd, s, &mut tau).unwrap();
     // axis 0: 0.05·(100·0.1 + 20·1.0) − 0.5·(−0.5 + 0.3) + 0.01 = 1.5 + 0.1 + 0.01
@@ -49,8 +71,17 @@ fn hybrid_law_is_hand_computed_and_locked_joint_holds_position() {
 #[test]
 fn torques_are_saturated_and_counted() {
     let c = HybridController::new(two_axis()).unwrap();
-    let s = ArmState { theta_rad: &[0.0; 2], omega_rad_s: &[0.0; 2], tau_res_nm: &[0.0; 2], tau_dis_nm: &[0.0; 2] };
-    let cmd = Reference { theta_rad: &[100.0, -100.0], omega_rad_s: &[0.0; 2], tau_nm: &[0.0; 2] };
+    let s = ArmState {
+        theta_rad: &[0.0; 2],
+        omega_rad_s: &[0.0; 2],
+        tau_res_nm: &[0.0; 2],
+        tau_dis_nm: &[0.0; 2],
+    };
+    let cmd = Reference {
+        theta_rad: &[100.0, -100.0],
+        omega_rad_s: &[0.0; 2],
+        tau_nm: &[0.0; 2],
+    };
     let mut tau = [0.0; 2];
     assert_eq!(c.step(cmd, s, &mut tau).unwrap(), 2);
     assert_eq!(tau, [10.0, -10.0]);
@@ -66,12 +97,34 @@ fn crane_x7_defaults_are_valid_and_bad_input_is_named() {
     let z = [0.0; 8];
     let mut bad = [0.0; 8];
     bad[5] = f64::NAN;
-    let s = ArmState { theta_rad: &z, omega_rad_s: &bad, tau_res_nm: &z, tau_dis_nm: &z };
-    let r = Reference { theta_rad: &z, omega_rad_s: &z, tau_nm: &z };
+    let s = ArmState {
+        theta_rad: &z,
+        omega_rad_s: &bad,
+        tau_res_nm: &z,
+        tau_dis_nm: &z,
+    };
+    let r = Reference {
+        theta_rad: &z,
+        omega_rad_s: &z,
+        tau_nm: &z,
+    };
     let err = c.step(r, s, &mut [0.0; 8]).unwrap_err().to_string();
     assert!(err.contains("state.omega_rad_s on channel 5"), "{err}");
-    let err = c.step(r, ArmState { theta_rad: &z[..7], ..s }, &mut [0.0; 8]).unwrap_err().to_string();
-    assert!(err.contains("state.theta_rad: expected length 8, got 7"), "{err}");
+    let err = c
+        .step(
+            r,
+            ArmState {
+                theta_rad: &z[..7],
+                ..s
+            },
+            &mut [0.0; 8],
+        )
+        .unwrap_err()
+        .to_string();
+    assert!(
+        err.contains("state.theta_rad: expected length 8, got 7"),
+        "{err}"
+    );
     let mut p = ArmParams::crane_x7();
     p.kf.pop();
     assert!(HybridController::new(p).is_err());

@@ -2,7 +2,11 @@ use super::*;
 
 /// Drives `step` with `sin(ωkT)`, lets the transient die, and fits `y ≈ A sin + B cos` by least
 /// squares: the measured response is `A + jB`.
-pub(crate) fn measure_response(mut step: impl FnMut(f64) -> f64, omega: f64, dt: f64) -> (f64, f64) {
+pub(crate) fn measure_response(
+    mut step: impl FnMut(f64) -> f64,
+    omega: f64,
+    dt: f64,
+) -> (f64, f64) {
     let settle = (20.0 / (omega * dt)).ceil() as usize + 5000;
     let n = (40.0 * std::f64::consts::PI / (omega * dt)).ceil() as usize;
     for k in 0..settle {
@@ -31,8 +35,11 @@ fn continuous(b1: f64, b0: f64, a0: f64, omega: f64) -> (f64, f64) {
     complex_div((b0, b1 * omega), (a0, omega))
 }
 
-const METHODS: [Discretization; 3] =
-    [Discretization::Tustin, Discretization::BackwardEuler, Discretization::ForwardEuler];
+const METHODS: [Discretization; 3] = [
+    Discretization::Tustin,
+    Discretization::BackwardEuler,
+    Discretization::ForwardEuler,
+];
 
 #[test]
 fn implementation_equals_discrete_transfer_function() {
@@ -43,13 +50,19 @@ fn implementation_equals_discrete_transfer_function() {
             let coeffs = d.section().coeffs();
             let measured = measure_response(|x| d.step(x).unwrap(), omega, dt);
             let expected = coeffs.frequency_response(omega, dt);
-            assert!(rel_err(measured, expected) < 1e-6, "{method:?} ω={omega}: {measured:?} vs {expected:?}");
+            assert!(
+                rel_err(measured, expected) < 1e-6,
+                "{method:?} ω={omega}: {measured:?} vs {expected:?}"
+            );
 
             let mut lp = LowPass::new(g, dt, method).unwrap();
             let coeffs = lp.section().coeffs();
             let measured = measure_response(|x| lp.step(x).unwrap(), omega, dt);
             let expected = coeffs.frequency_response(omega, dt);
-            assert!(rel_err(measured, expected) < 1e-6, "{method:?} ω={omega}: {measured:?} vs {expected:?}");
+            assert!(
+                rel_err(measured, expected) < 1e-6,
+                "{method:?} ω={omega}: {measured:?} vs {expected:?}"
+            );
         }
     }
 }
@@ -74,7 +87,11 @@ fn tustin_matches_continuous_within_one_percent() {
             let mut lp = LowPass::new(g, dt, Discretization::Tustin).unwrap();
             let m = measure_response(|x| lp.step(x).unwrap(), omega, dt);
             let e = continuous(0.0, g, g, omega);
-            assert!(rel_err(m, e) < 0.01, "low-pass g={g} ω={omega}: error {}", rel_err(m, e));
+            assert!(
+                rel_err(m, e) < 0.01,
+                "low-pass g={g} ω={omega}: error {}",
+                rel_err(m, e)
+            );
         }
     }
 }
@@ -90,7 +107,10 @@ fn lab_forward_euler_form_is_reproduced() {
         let omega_lab = g * (theta - theta_tilde);
         theta_tilde += dt * omega_lab;
         let omega = d.step(theta).unwrap();
-        assert!((omega - omega_lab).abs() < 1e-12, "k={k}: {omega} vs {omega_lab}");
+        assert!(
+            (omega - omega_lab).abs() < 1e-12,
+            "k={k}: {omega} vs {omega_lab}"
+        );
     }
 }
 
@@ -131,7 +151,10 @@ fn non_finite_input_is_refused_and_state_kept() {
     lp.step(1.0).unwrap();
     let before = lp.section().output();
     let err = lp.step(f64::NAN).unwrap_err();
-    assert!(err.to_string().contains("LowPass: non-finite input"), "{err}");
+    assert!(
+        err.to_string().contains("LowPass: non-finite input"),
+        "{err}"
+    );
     assert_eq!(lp.section().output(), before);
     assert!(PseudoDifferentiator::new(-1.0, 0.002, Discretization::Tustin).is_err());
     assert!(LowPass::from_hz(1.0, 0.0, Discretization::Tustin).is_err());

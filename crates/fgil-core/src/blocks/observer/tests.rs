@@ -17,15 +17,22 @@ struct Pendulum {
 
 impl Pendulum {
     fn accel(&self, th: f64, w: f64, tau: f64) -> f64 {
-        (tau - self.mgl * th.sin() - self.d * w - self.fc * (w / self.ws).tanh() - self.ext) / self.j
+        (tau - self.mgl * th.sin() - self.d * w - self.fc * (w / self.ws).tanh() - self.ext)
+            / self.j
     }
     fn step(&mut self, tau: f64, dt: f64) {
         let h = dt / 20.0;
         for _ in 0..20 {
             let (t0, w0) = (self.theta, self.omega);
             let k1 = (w0, self.accel(t0, w0, tau));
-            let k2 = (w0 + 0.5 * h * k1.1, self.accel(t0 + 0.5 * h * k1.0, w0 + 0.5 * h * k1.1, tau));
-            let k3 = (w0 + 0.5 * h * k2.1, self.accel(t0 + 0.5 * h * k2.0, w0 + 0.5 * h * k2.1, tau));
+            let k2 = (
+                w0 + 0.5 * h * k1.1,
+                self.accel(t0 + 0.5 * h * k1.0, w0 + 0.5 * h * k1.1, tau),
+            );
+            let k3 = (
+                w0 + 0.5 * h * k2.1,
+                self.accel(t0 + 0.5 * h * k2.0, w0 + 0.5 * h * k2.1, tau),
+            );
             let k4 = (w0 + h * k3.1, self.accel(t0 + h * k3.0, w0 + h * k3.1, tau));
             self.theta += h / 6.0 * (k1.0 + 2.0 * k2.0 + 2.0 * k3.0 + k4.0);
             self.omega += h / 6.0 * (k1.1 + 2.0 * k2.1 + 2.0 * k3.1 + k4.1);
@@ -40,7 +47,11 @@ const DT: f64 = 0.002;
 fn run(p: &mut Pendulum, tau_ext: impl Fn(f64) -> f64, seconds: f64) -> Vec<(f64, f64, f64)> {
     let g = 20.0;
     let mut dob = Dob::new(&[p.j], &[g], DT, Discretization::Tustin).unwrap();
-    let friction = FrictionModel { viscous_nms_per_rad: vec![p.d], coulomb_nm: vec![p.fc], coulomb_smoothing_rad_s: p.ws };
+    let friction = FrictionModel {
+        viscous_nms_per_rad: vec![p.d],
+        coulomb_nm: vec![p.fc],
+        coulomb_smoothing_rad_s: p.ws,
+    };
     let mut rfob = Rfob::new(&[p.j], &[g], friction, DT, Discretization::Tustin).unwrap();
     let mut vel = PseudoDifferentiator::new(100.0, DT, Discretization::Tustin).unwrap();
     let (kp, kd) = (400.0, 40.0);
@@ -63,13 +74,27 @@ fn run(p: &mut Pendulum, tau_ext: impl Fn(f64) -> f64, seconds: f64) -> Vec<(f64
 }
 
 fn pendulum() -> Pendulum {
-    Pendulum { theta: 0.0, omega: 0.0, j: 0.04, mgl: 1.2, d: 0.05, fc: 0.03, ws: 0.05, ext: 0.0 }
+    Pendulum {
+        theta: 0.0,
+        omega: 0.0,
+        j: 0.04,
+        mgl: 1.2,
+        d: 0.05,
+        fc: 0.03,
+        ws: 0.05,
+        ext: 0.0,
+    }
 }
 
 #[test]
 fn dob_recovers_a_constant_disturbance() {
     // No gravity or friction: the only disturbance is a constant load.
-    let mut p = Pendulum { mgl: 0.0, d: 0.0, fc: 0.0, ..pendulum() };
+    let mut p = Pendulum {
+        mgl: 0.0,
+        d: 0.0,
+        fc: 0.0,
+        ..pendulum()
+    };
     let log = run(&mut p, |_| 0.5, 3.0);
     let (true_dis, dis, res) = *log.last().unwrap();
     assert!((true_dis - 0.5).abs() < 1e-12);
@@ -85,8 +110,14 @@ fn rfob_reads_about_zero_in_free_motion_with_an_exact_model() {
     let peak_dis = after_start.iter().map(|r| r.0.abs()).fold(0.0, f64::max);
     let peak_res = after_start.iter().map(|r| r.2.abs()).fold(0.0, f64::max);
     // Gravity and friction reach ~0.6 N·m here; what is left is the filtered velocity error.
-    assert!(peak_dis > 0.3, "the test must exercise the model: {peak_dis}");
-    assert!(peak_res < 0.02 * peak_dis, "RFOB peak {peak_res} vs disturbance peak {peak_dis}");
+    assert!(
+        peak_dis > 0.3,
+        "the test must exercise the model: {peak_dis}"
+    );
+    assert!(
+        peak_res < 0.02 * peak_dis,
+        "RFOB peak {peak_res} vs disturbance peak {peak_dis}"
+    );
 }
 
 #[test]
@@ -105,10 +136,26 @@ fn observers_refuse_bad_parameters_and_samples() {
     assert!(Dob::new(&[0.0], &[20.0], DT, Discretization::Tustin).is_err());
     assert!(Dob::new(&[0.1, 0.2], &[20.0], DT, Discretization::Tustin).is_err());
     let mut dob = Dob::new(&[0.1, 0.2], &[20.0, 20.0], DT, Discretization::Tustin).unwrap();
-    let err = dob.step(&[0.0, 0.0], &[0.0, f64::NAN]).unwrap_err().to_string();
-    assert!(err.contains("Dob: non-finite omega_rad_s on channel 1"), "{err}");
-    let mut rfob = Rfob::new(&[0.1], &[20.0], FrictionModel::viscous(&[0.0]), DT, Discretization::Tustin).unwrap();
-    let err = rfob.step(&[0.0], &[0.0], &[f64::INFINITY]).unwrap_err().to_string();
+    let err = dob
+        .step(&[0.0, 0.0], &[0.0, f64::NAN])
+        .unwrap_err()
+        .to_string();
+    assert!(
+        err.contains("Dob: non-finite omega_rad_s on channel 1"),
+        "{err}"
+    );
+    let mut rfob = Rfob::new(
+        &[0.1],
+        &[20.0],
+        FrictionModel::viscous(&[0.0]),
+        DT,
+        Discretization::Tustin,
+    )
+    .unwrap();
+    let err = rfob
+        .step(&[0.0], &[0.0], &[f64::INFINITY])
+        .unwrap_err()
+        .to_string();
     assert!(err.contains("gravity_hold_nm"), "{err}");
     assert!(rfob.step(&[0.0], &[0.0, 1.0], &[0.0]).is_err());
 }
