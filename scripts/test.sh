@@ -1,0 +1,32 @@
+#!/usr/bin/env bash
+# All of FGIL's tests, from a fresh clone: Rust lint + tests, then a Python venv with the pinned
+# tools (torch, pinocchio, onnxruntime, ...) and the pytest suite. Re-runs reuse .venv when
+# python/requirements-dev.txt has not changed.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+
+step() { printf '\n==> %s\n' "$*"; }
+
+step "cargo fmt --check"
+cargo fmt --all --check
+
+step "cargo clippy (warnings are errors)"
+cargo clippy --release --all-targets -- -D warnings
+
+step "cargo test (release: the simulation tests run real physics)"
+cargo test --release
+
+step "Python venv (.venv)"
+req=python/requirements-dev.txt
+stamp=.venv/.requirements.sha256
+want=$(sha256sum "$req" | cut -d' ' -f1)
+if [[ ! -x .venv/bin/python ]]; then
+    python3 -m venv .venv
+fi
+if [[ ! -f $stamp || $(cat "$stamp") != "$want" ]]; then
+    .venv/bin/pip install --quiet -r "$req"
+    echo "$want" > "$stamp"
+fi
+
+step "pytest (warnings are errors)"
+.venv/bin/python -m pytest -W error "$@"
