@@ -1,1 +1,14 @@
-//! FGIL sim
+//! # fgil-sim
+//!
+//! The CRANE-X7 in rapier, holding a pen over a whiteboard, driven by a simulated operator
+//! (bilateral teleoperation or direct teaching), logged to MCAP.
+//!
+//! ## Limitations
+//! - Only revolute joints are simulated; the arm has no colliders (links may pass through each
+//!   other and the board; only the pen nib touches the board, through its spring).
+
+pub mod convert;
+pub mod error;
+pub mod plant;
+
+pub use error::{SimError, SimResult};

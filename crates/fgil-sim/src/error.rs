@@ -1,0 +1,31 @@
+//! Errors of the simulator library.
+
+use thiserror::Error;
+
+/// What went wrong in the simulator, with where.
+#[derive(Debug, Error)]
+pub enum SimError {
+    /// The URDF does not describe a robot the simulator can build.
+    #[error("URDF: {0}")]
+    Urdf(String),
+    /// A setting or an input is out of range.
+    #[error("{0}")]
+    Config(String),
+    /// A glyph the stroke font does not have.
+    #[error("the stroke font has no glyph for {0:?} (it has A–Z, 0–9 and space)")]
+    UnknownGlyph(char),
+    /// A control block refused its input.
+    #[error(transparent)]
+    Core(#[from] fgil_core::CoreError),
+    /// Writing or reading a log.
+    #[error("{path}: {message}")]
+    Log {
+        /// File concerned.
+        path: String,
+        /// What happened.
+        message: String,
+    },
+}
+
+/// Result of the simulator library.
+pub type SimResult<T> = std::result::Result<T, SimError>;
