@@ -7,8 +7,19 @@
 //! - Only revolute joints are simulated; the arm has no colliders (links may pass through each
 //!   other and the board; only the pen nib touches the board, through its spring).
 
+pub mod board;
+pub mod cdr;
 pub mod convert;
 pub mod error;
+pub mod font;
+pub mod ik;
+pub mod log;
+pub mod operator;
 pub mod plant;
+pub mod read;
+pub mod render;
+pub mod scene;
+pub mod session;
+pub mod units;
 
 pub use error::{SimError, SimResult};

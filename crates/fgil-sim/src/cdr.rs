@@ -1,0 +1,161 @@
+//! ROS 2 message definitions (`ros2msg`) and their little-endian CDR encoding.
+//!
+//! Only what the logs use: `sensor_msgs/msg/JointState`, `geometry_msgs/msg/WrenchStamped`,
+//! `PoseStamped`, `PointStamped`, and FGIL's `fgil_msgs/msg/TickTiming`. The ROS 2 Header has
+//! no `seq`. Alignment is relative to the start of the payload (after the 4-byte header).
+
+const SEP: &str = "================================================================================";
+
+fn with_deps(main: &str, deps: &[(&str, &str)]) -> String {
+    let mut s = main.to_string();
+    for (name, text) in deps {
+        s.push_str(&format!("\n{SEP}\nMSG: {name}\n{text}"));
+    }
+    s
+}
+
+const TIME: (&str, &str) = ("builtin_interfaces/Time", "int32 sec\nuint32 nanosec\n");
+const HEADER: (&str, &str) = ("std_msgs/Header", "builtin_interfaces/Time stamp\nstring frame_id\n");
+const VECTOR3: (&str, &str) = ("geometry_msgs/Vector3", "float64 x\nfloat64 y\nfloat64 z\n");
+const POINT: (&str, &str) = ("geometry_msgs/Point", "float64 x\nfloat64 y\nfloat64 z\n");
+const QUAT: (&str, &str) = ("geometry_msgs/Quaternion", "float64 x 0\nfloat64 y 0\nfloat64 z 0\nfloat64 w 1\n");
+
+/// (schema name, schema text) of every message type the logs use.
+pub fn schemas() -> Vec<(&'static str, String)> {
+    vec![
+        (
+            "sensor_msgs/msg/JointState",
+            with_deps(
+                "std_msgs/Header header\n\nstring[] name\nfloat64[] position\nfloat64[] velocity\nfloat64[] effort\n",
+                &[HEADER, TIME],
+            ),
+        ),
+        (
+            "geometry_msgs/msg/WrenchStamped",
+            with_deps(
+                "std_msgs/Header header\ngeometry_msgs/Wrench wrench\n",
+                &[HEADER, TIME, ("geometry_msgs/Wrench", "geometry_msgs/Vector3 force\ngeometry_msgs/Vector3 torque\n"), VECTOR3],
+            ),
+        ),
+        (
+            "geometry_msgs/msg/PoseStamped",
+            with_deps(
+                "std_msgs/Header header\ngeometry_msgs/Pose pose\n",
+                &[HEADER, TIME, ("geometry_msgs/Pose", "geometry_msgs/Point position\ngeometry_msgs/Quaternion orientation\n"), POINT, QUAT],
+            ),
+        ),
+        ("geometry_msgs/msg/PointStamped", with_deps("std_msgs/Header header\ngeometry_msgs/Point point\n", &[HEADER, TIME, POINT])),
+        (
+            "fgil_msgs/msg/TickTiming",
+            with_deps(
+                "builtin_interfaces/Time stamp\nuint64 tick\nfloat64 compute_secs\nfloat64 period_secs\nbool deadline_missed\n",
+                &[TIME],
+            ),
+        ),
+    ]
+}
+
+/// A reusable CDR encoder (little endian); its buffer is kept between messages.
+#[derive(Debug, Default)]
+pub struct Cdr {
+    buf: Vec<u8>,
+}
+
+impl Cdr {
+    /// Starts a message.
+    pub fn begin(&mut self) -> &mut Self {
+        self.buf.clear();
+        self.buf.extend_from_slice(&[0x00, 0x01, 0x00, 0x00]);
+        self
+    }
+    fn align(&mut self, n: usize) {
+        while (self.buf.len() - 4) % n != 0 {
+            self.buf.push(0);
+        }
+    }
+    /// int32.
+    pub fn i32(&mut self, v: i32) -> &mut Self {
+        self.align(4);
+        self.buf.extend_from_slice(&v.to_le_bytes());
+        self
+    }
+    /// uint32.
+    pub fn u32(&mut self, v: u32) -> &mut Self {
+        self.align(4);
+        self.buf.extend_from_slice(&v.to_le_bytes());
+        self
+    }
+    /// uint64.
+    pub fn u64(&mut self, v: u64) -> &mut Self {
+        self.align(8);
+        self.buf.extend_from_slice(&v.to_le_bytes());
+        self
+    }
+    /// float64.
+    pub fn f64(&mut self, v: f64) -> &mut Self {
+        self.align(8);
+        self.buf.extend_from_slice(&v.to_le_bytes());
+        self
+    }
+    /// bool.
+    pub fn bool(&mut self, v: bool) -> &mut Self {
+        self.buf.push(u8::from(v));
+        self
+    }
+    /// string.
+    pub fn string(&mut self, s: &str) -> &mut Self {
+        self.u32(s.len() as u32 + 1);
+        self.buf.extend_from_slice(s.as_bytes());
+        self.buf.push(0);
+        self
+    }
+    /// string[].
+    pub fn strings(&mut self, v: &[&str]) -> &mut Self {
+        self.u32(v.len() as u32);
+        for s in v {
+            self.string(s);
+        }
+        self
+    }
+    /// float64[].
+    pub fn f64s(&mut self, v: &[f64]) -> &mut Self {
+        self.u32(v.len() as u32);
+        if !v.is_empty() {
+            self.align(8);
+        }
+        for x in v {
+            self.buf.extend_from_slice(&x.to_le_bytes());
+        }
+        self
+    }
+    /// builtin_interfaces/Time from nanoseconds.
+    pub fn time(&mut self, t_ns: u64) -> &mut Self {
+        self.i32((t_ns / 1_000_000_000) as i32).u32((t_ns % 1_000_000_000) as u32)
+    }
+    /// std_msgs/Header.
+    pub fn header(&mut self, t_ns: u64, frame: &str) -> &mut Self {
+        self.time(t_ns).string(frame)
+    }
+    /// The encoded message.
+    pub fn bytes(&self) -> &[u8] {
+        &self.buf
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn joint_state_layout() {
+        let mut c = Cdr::default();
+        c.begin().header(1_500_000_000, "").strings(&["a"]).f64s(&[1.0]).f64s(&[]).f64s(&[]);
+        let b = c.bytes();
+        assert_eq!(&b[..4], &[0, 1, 0, 0]);
+        assert_eq!(i32::from_le_bytes(b[4..8].try_into().unwrap()), 1);
+        assert_eq!(u32::from_le_bytes(b[8..12].try_into().unwrap()), 500_000_000);
+        // frame_id "": length 1 + NUL, then name count at offset 4+9 → aligned to 12.
+        assert_eq!(u32::from_le_bytes(b[12..16].try_into().unwrap()), 1);
+        assert!(schemas()[0].1.contains("MSG: builtin_interfaces/Time"));
+    }
+}

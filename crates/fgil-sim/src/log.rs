@@ -1,0 +1,178 @@
+//! One MCAP file per run: ROS 2 messages (ros2msg + cdr), lz4 chunks, chunk and message
+//! indexes, flushed at least every second of simulated time. Topics: `docs/logs.md`.
+
+use crate::cdr::{schemas, Cdr};
+use crate::error::{SimError, SimResult};
+use mcap::records::MessageHeader;
+use std::collections::BTreeMap;
+use std::fs::File;
+use std::io::BufWriter;
+use std::path::{Path, PathBuf};
+
+/// The log's topics.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[allow(missing_docs)]
+pub enum Topic {
+    FollowerJoints,
+    LeaderJoints,
+    FollowerTauRef,
+    LeaderTauRef,
+    NibWrench,
+    NibPose,
+    Ink,
+    Timing,
+}
+
+impl Topic {
+    /// Every topic, in channel order.
+    pub const ALL: [Topic; 8] = [
+        Topic::FollowerJoints,
+        Topic::LeaderJoints,
+        Topic::FollowerTauRef,
+        Topic::LeaderTauRef,
+        Topic::NibWrench,
+        Topic::NibPose,
+        Topic::Ink,
+        Topic::Timing,
+    ];
+
+    /// Topic name.
+    pub fn name(self) -> &'static str {
+        match self {
+            Topic::FollowerJoints => "/follower/joint_states",
+            Topic::LeaderJoints => "/leader/joint_states",
+            Topic::FollowerTauRef => "/follower/torque_reference",
+            Topic::LeaderTauRef => "/leader/torque_reference",
+            Topic::NibWrench => "/sim/nib_wrench",
+            Topic::NibPose => "/sim/nib_pose",
+            Topic::Ink => "/sim/ink",
+            Topic::Timing => "/timing",
+        }
+    }
+
+    fn schema(self) -> &'static str {
+        match self {
+            Topic::FollowerJoints | Topic::LeaderJoints | Topic::FollowerTauRef | Topic::LeaderTauRef => {
+                "sensor_msgs/msg/JointState"
+            }
+            Topic::NibWrench => "geometry_msgs/msg/WrenchStamped",
+            Topic::NibPose => "geometry_msgs/msg/PoseStamped",
+            Topic::Ink => "geometry_msgs/msg/PointStamped",
+            Topic::Timing => "fgil_msgs/msg/TickTiming",
+        }
+    }
+
+    fn meaning(self) -> &'static str {
+        match self {
+            Topic::FollowerJoints | Topic::LeaderJoints => {
+                "position = encoder angle θ [rad]; velocity = pseudo-differentiated θ̇ [rad/s]; effort = RFOB reaction torque estimate τ^res [N·m]"
+            }
+            Topic::FollowerTauRef | Topic::LeaderTauRef => {
+                "effort = torque reference τ^ref sent to the motors, after saturation [N·m]; position/velocity empty"
+            }
+            Topic::NibWrench => "ground truth: force of the board on the pen nib, world frame [N]; torque zero",
+            Topic::NibPose => "ground truth: pen nib pose, world frame [m]",
+            Topic::Ink => "ink laid this tick: contact point on the board plane, world frame [m]",
+            Topic::Timing => "wall-clock compute time of the control tick and its period [s]",
+        }
+    }
+}
+
+/// An open MCAP log.
+pub struct TrialLog {
+    writer: mcap::Writer<BufWriter<File>>,
+    path: PathBuf,
+    channels: [u16; 8],
+    sequence: [u32; 8],
+    cdr: Cdr,
+    last_flush_ns: u64,
+}
+
+fn log_err(path: &Path, e: impl std::fmt::Display) -> SimError {
+    SimError::Log { path: path.display().to_string(), message: e.to_string() }
+}
+
+impl TrialLog {
+    /// Creates `path` (its directory must exist and be writable) with every channel.
+    pub fn create(path: &Path, metadata: &BTreeMap<String, String>) -> SimResult<Self> {
+        let file = File::create(path).map_err(|e| log_err(path, format!("cannot create: {e}")))?;
+        let opts = mcap::WriteOptions::new()
+            .compression(Some(mcap::Compression::Lz4))
+            .chunk_size(Some(1 << 20))
+            .profile("ros2")
+            .library("fgil-sim");
+        let mut writer = opts.create(BufWriter::new(file)).map_err(|e| log_err(path, e))?;
+        let mut schema_ids = BTreeMap::new();
+        for (name, text) in schemas() {
+            let id = writer.add_schema(name, "ros2msg", text.as_bytes()).map_err(|e| log_err(path, e))?;
+            schema_ids.insert(name, id);
+        }
+        let mut channels = [0u16; 8];
+        for (i, t) in Topic::ALL.iter().enumerate() {
+            let meta = BTreeMap::from([("meaning".to_string(), t.meaning().to_string())]);
+            channels[i] = writer
+                .add_channel(schema_ids[t.schema()], t.name(), "cdr", &meta)
+                .map_err(|e| log_err(path, e))?;
+        }
+        writer
+            .write_metadata(&mcap::records::Metadata { name: "fgil".into(), metadata: metadata.clone() })
+            .map_err(|e| log_err(path, e))?;
+        Ok(Self { writer, path: path.to_path_buf(), channels, sequence: [0; 8], cdr: Cdr::default(), last_flush_ns: 0 })
+    }
+
+    fn put(&mut self, topic: Topic, t_ns: u64) -> SimResult<()> {
+        let i = Topic::ALL.iter().position(|x| *x == topic).unwrap_or(0);
+        let header = MessageHeader { channel_id: self.channels[i], sequence: self.sequence[i], log_time: t_ns, publish_time: t_ns };
+        self.sequence[i] += 1;
+        self.writer.write_to_known_channel(&header, self.cdr.bytes()).map_err(|e| log_err(&self.path, e))
+    }
+
+    /// A `sensor_msgs/JointState`.
+    pub fn joints(&mut self, topic: Topic, t_ns: u64, names: &[&str], pos: &[f64], vel: &[f64], effort: &[f64]) -> SimResult<()> {
+        self.cdr.begin().header(t_ns, "").strings(names).f64s(pos).f64s(vel).f64s(effort);
+        self.put(topic, t_ns)
+    }
+
+    /// The nib wrench (force only).
+    pub fn wrench(&mut self, t_ns: u64, f: [f64; 3]) -> SimResult<()> {
+        self.cdr.begin().header(t_ns, "world").f64(f[0]).f64(f[1]).f64(f[2]).f64(0.0).f64(0.0).f64(0.0);
+        self.put(Topic::NibWrench, t_ns)
+    }
+
+    /// The nib pose: position and quaternion (x, y, z, w).
+    pub fn pose(&mut self, t_ns: u64, p: [f64; 3], q_xyzw: [f64; 4]) -> SimResult<()> {
+        self.cdr.begin().header(t_ns, "world").f64(p[0]).f64(p[1]).f64(p[2]);
+        for v in q_xyzw {
+            self.cdr.f64(v);
+        }
+        self.put(Topic::NibPose, t_ns)
+    }
+
+    /// An ink sample.
+    pub fn ink(&mut self, t_ns: u64, p: [f64; 3]) -> SimResult<()> {
+        self.cdr.begin().header(t_ns, "world").f64(p[0]).f64(p[1]).f64(p[2]);
+        self.put(Topic::Ink, t_ns)
+    }
+
+    /// A tick's timing.
+    pub fn timing(&mut self, t_ns: u64, tick: u64, compute_secs: f64, period_secs: f64) -> SimResult<()> {
+        self.cdr.begin().time(t_ns).u64(tick).f64(compute_secs).f64(period_secs).bool(compute_secs > period_secs);
+        self.put(Topic::Timing, t_ns)
+    }
+
+    /// Closes the chunk if a second of log time has passed since the last flush, so that a
+    /// killed run keeps everything up to it.
+    pub fn maybe_flush(&mut self, t_ns: u64) -> SimResult<()> {
+        if t_ns >= self.last_flush_ns + 1_000_000_000 {
+            self.writer.flush().map_err(|e| log_err(&self.path, e))?;
+            self.last_flush_ns = t_ns;
+        }
+        Ok(())
+    }
+
+    /// Writes the summary and indexes and closes the file.
+    pub fn finish(mut self) -> SimResult<PathBuf> {
+        self.writer.finish().map_err(|e| log_err(&self.path, e))?;
+        Ok(self.path)
+    }
+}

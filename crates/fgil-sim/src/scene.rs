@@ -1,0 +1,258 @@
+//! A trial: the follower (and, in teleoperation, the leader) under their controllers at 2 ms,
+//! the operator's hand, the board, logged tick by tick.
+//!
+//! Per tick `k` (`t_k = k·dt`):
+//! 1. encoders → [`ArmObserver::update`] (θ, θ̇, τ^res, τ̂^dis) for each arm;
+//! 2. controller: 4-channel bilateral (teleoperation) or force-free control (direct teaching:
+//!    `τ = ĝ(θ) + D θ̇`, locked twist joint and gripper held by position loops);
+//! 3. the plant applies saturated torques, the hand's wrench, the nib's contact force; rapier
+//!    steps; 4. the log gets the tick.
+
+use crate::board::{nib_contact, BoardParams, NibContact};
+use crate::error::{SimError, SimResult};
+use crate::font::Stroke;
+use crate::ik;
+use crate::log::{Topic, TrialLog};
+use crate::operator::{hand_wrench, tremor, OperatorParams, Plan, Variation};
+use crate::plant::{physics_world, ArmBodies, PlantParams};
+use fgil_core::blocks::controller::{ArmParams, BilateralController, CRANE_X7_AXES, CRANE_X7_LOCKED_AXIS as LOCKED_AXIS};
+use fgil_core::robot::{Robot, CRANE_X7_PEN_URDF, CRANE_X7_TOOL_LINK};
+use fgil_core::tick::{ArmObserver, ObserverParams};
+use nalgebra::{Isometry3, Matrix3, Rotation3, Vector3};
+use rapier3d_f64::prelude::PhysicsWorld;
+use std::sync::atomic::{AtomicBool, Ordering};
+
+/// Control period [s].
+pub const DT_SECS: f64 = 0.002;
+/// Gripper angle holding the pen [rad].
+pub const GRIP_RAD: f64 = 0.2;
+const GRIPPER: usize = 7;
+
+/// How the demonstration is given.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Mode {
+    /// Operator on the leader, 4-channel control to the follower with the pen.
+    Bilateral,
+    /// Operator on the follower itself, under force-free control.
+    DirectTeaching,
+}
+
+/// Everything a trial needs.
+#[derive(Debug, Clone)]
+pub struct TrialSpec {
+    /// Mode.
+    pub mode: Mode,
+    /// Strokes in board coordinates (u right, v away from the robot) [m].
+    pub strokes: Vec<Stroke>,
+    /// Board.
+    pub board: BoardParams,
+    /// Operator.
+    pub operator: OperatorParams,
+    /// Human variation.
+    pub variation: Variation,
+    /// Log the wall-clock tick timing (makes the file differ run to run).
+    pub log_timing: bool,
+}
+
+/// What a trial did.
+#[derive(Debug, Clone, Default, serde::Serialize)]
+pub struct TrialSummary {
+    /// Simulated duration [s].
+    pub secs: f64,
+    /// Ticks run.
+    pub ticks: u64,
+    /// Ticks with ink.
+    pub ink_ticks: u64,
+    /// Largest nib normal force [N].
+    pub peak_normal_n: f64,
+    /// Largest |θ_l − θ_f| over the learned axes while the pen was up [rad] (teleoperation).
+    pub max_free_tracking_rad: f64,
+    /// Whether SIGINT stopped the run early.
+    pub interrupted: bool,
+}
+
+/// The pen-down orientation of the nib frame: tool z along world −z.
+pub fn pen_down() -> Rotation3<f64> {
+    Rotation3::from_matrix_unchecked(Matrix3::new(-1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, -1.0))
+}
+
+/// Board (u, v, height above the board) → world.
+pub fn board_to_world(b: &BoardParams, uvz: [f64; 3]) -> Vector3<f64> {
+    Vector3::new(b.center_xy_m[0] + uvz[1], b.center_xy_m[1] - uvz[0], b.surface_z_m() + uvz[2])
+}
+
+/// World → board (u, v).
+pub fn world_to_board(b: &BoardParams, p: &Vector3<f64>) -> [f64; 2] {
+    [b.center_xy_m[1] - p.y, p.x - b.center_xy_m[0]]
+}
+
+/// Start angles with the nib at `p` pen-down.
+pub fn start_angles(robot: &Robot, p: &Vector3<f64>) -> SimResult<Vec<f64>> {
+    let seed = [0.0, -0.35, 0.0, -2.2, 0.0, -0.6, 0.0, GRIP_RAD];
+    ik::solve(robot, &seed, &[0, 1, 3, 4, 5, 6], p, &pen_down())
+}
+
+struct Arm {
+    bodies: ArmBodies,
+    observer: ArmObserver,
+    theta: Vec<f64>,
+    tau: Vec<f64>,
+}
+
+impl Arm {
+    fn new(world: &mut PhysicsWorld, robot: &Robot, q0: &[f64]) -> SimResult<Self> {
+        let mut bodies = ArmBodies::build(world, CRANE_X7_PEN_URDF, &CRANE_X7_AXES, PlantParams::crane_x7(), &Isometry3::identity())?;
+        bodies.set_angles(world, q0)?;
+        let mut observer = ArmObserver::new(robot.clone(), &ObserverParams::crane_x7())?;
+        let mut theta = vec![0.0; q0.len()];
+        bodies.encoder_angles(world, &mut theta)?;
+        // Start the filters at rest at the first reading with gravity held.
+        observer.update(&theta)?;
+        let g = observer.gravity_nm().to_vec();
+        observer.commit(&g);
+        Ok(Self { bodies, observer, theta, tau: vec![0.0; q0.len()] })
+    }
+}
+
+/// A trial checked and planned, ready to run: everything that can fail on bad input has.
+pub struct Prepared {
+    robot: Robot,
+    plan: Plan,
+    q0: Vec<f64>,
+}
+
+/// Plans the operator's motion and solves the start pose; errors here mean bad input.
+pub fn prepare(spec: &TrialSpec) -> SimResult<Prepared> {
+    let robot = Robot::crane_x7_with_pen()?;
+    let plan = Plan::new(&spec.strokes, &spec.operator, &spec.variation, DT_SECS);
+    let first = plan.targets.first().ok_or_else(|| SimError::Config("nothing to write".into()))?;
+    let q0 = start_angles(&robot, &board_to_world(&spec.board, first.uvz_m))?;
+    for t in &plan.targets {
+        let p = board_to_world(&spec.board, t.uvz_m);
+        if (p.x * p.x + p.y * p.y).sqrt() > 0.5 {
+            return Err(SimError::Config(format!(
+                "the drawing reaches ({:.3}, {:.3}) m, beyond the arm's 0.5 m writing reach",
+                p.x, p.y
+            )));
+        }
+    }
+    Ok(Prepared { robot, plan, q0 })
+}
+
+/// Runs one prepared trial, logging to `log`; stops early (and says so) when `stop` is set.
+pub fn run_trial(spec: &TrialSpec, prepared: &Prepared, log: &mut TrialLog, stop: &AtomicBool) -> SimResult<TrialSummary> {
+    let Prepared { robot, plan, q0 } = prepared;
+    let r_star = pen_down();
+    let mut world = physics_world(DT_SECS, 1);
+    let mut follower = Arm::new(&mut world, robot, q0)?;
+    let mut leader = match spec.mode {
+        Mode::Bilateral => Some(Arm::new(&mut world, robot, q0)?),
+        Mode::DirectTeaching => None,
+    };
+    let params = ArmParams::crane_x7();
+    let bilateral = BilateralController::new(params.clone(), params.clone())?;
+    let obs = ObserverParams::crane_x7();
+    let names: Vec<&str> = CRANE_X7_AXES.to_vec();
+    let n = names.len();
+    let mut summary = TrialSummary::default();
+    let empty: [f64; 0] = [];
+
+    for (k, target) in plan.targets.iter().enumerate() {
+        if stop.load(Ordering::Relaxed) {
+            summary.interrupted = true;
+            break;
+        }
+        let started = std::time::Instant::now();
+        let t_secs = k as f64 * DT_SECS;
+        let t_ns = k as u64 * 2_000_000;
+        // 1. sensing and observers.
+        follower.bodies.encoder_angles(&world, &mut follower.theta)?;
+        follower.observer.update(&follower.theta)?;
+        if let Some(l) = leader.as_mut() {
+            l.bodies.encoder_angles(&world, &mut l.theta)?;
+            l.observer.update(&l.theta)?;
+        }
+        // 2. control.
+        match leader.as_mut() {
+            Some(l) => {
+                bilateral.step(l.observer.state(), follower.observer.state(), &mut l.tau, &mut follower.tau)?;
+                let s = l.observer.state();
+                // The operator's fingers hold the leader's gripper closed on the (virtual) pen.
+                let grip = params.j_n_kgm2[GRIPPER] * (params.kp[GRIPPER] * (GRIP_RAD - s.theta_rad[GRIPPER]) - params.kd[GRIPPER] * s.omega_rad_s[GRIPPER]);
+                l.observer.commit(&l.tau);
+                l.tau[GRIPPER] += grip;
+            }
+            None => {
+                let s = follower.observer.state();
+                for i in 0..n {
+                    follower.tau[i] = if i == LOCKED_AXIS || i == GRIPPER {
+                        let target = if i == GRIPPER { GRIP_RAD } else { 0.0 };
+                        params.j_n_kgm2[i] * (params.kp[i] * (target - s.theta_rad[i]) - params.kd[i] * s.omega_rad_s[i]) + s.tau_dis_nm[i]
+                    } else {
+                        follower.observer.gravity_nm()[i] + obs.friction.torque(i, s.omega_rad_s[i])
+                    };
+                    follower.tau[i] = follower.tau[i].clamp(-params.tau_max_nm[i], params.tau_max_nm[i]);
+                }
+            }
+        }
+        follower.observer.commit(&follower.tau);
+        // 3. plant.
+        follower.bodies.write_torques(&follower.tau)?;
+        follower.bodies.apply(&mut world);
+        let nib = follower.bodies.link_pose(&world, CRANE_X7_TOOL_LINK)?;
+        let p = nib.translation.vector;
+        let v = follower.bodies.point_velocity(&world, CRANE_X7_TOOL_LINK, &p);
+        let axis = nib.rotation * Vector3::z();
+        let contact: NibContact = nib_contact(&spec.board, &p, &v, &axis);
+        follower.bodies.add_force_at(&mut world, CRANE_X7_TOOL_LINK, &contact.force_world_n, &p);
+        let tr = tremor(&spec.operator, &spec.variation, t_secs);
+        let p_star = board_to_world(&spec.board, [target.uvz_m[0] + tr[0], target.uvz_m[1] + tr[1], target.uvz_m[2]]);
+        if let Some(l) = leader.as_mut() {
+            l.bodies.write_torques(&l.tau)?;
+            l.bodies.apply(&mut world);
+        }
+        let hand_bodies: &ArmBodies = match leader.as_ref() {
+            Some(l) => &l.bodies,
+            None => &follower.bodies,
+        };
+        let hp = hand_bodies.link_pose(&world, CRANE_X7_TOOL_LINK)?;
+        let hv = hand_bodies.point_velocity(&world, CRANE_X7_TOOL_LINK, &hp.translation.vector);
+        let hw = hand_bodies.link_angvel(&world, CRANE_X7_TOOL_LINK);
+        let (f, m) = hand_wrench(&spec.operator, &p_star, &hp.translation.vector, &hv, &r_star, &hp.rotation.to_rotation_matrix(), &hw);
+        hand_bodies.add_force_at(&mut world, CRANE_X7_TOOL_LINK, &f, &hp.translation.vector);
+        hand_bodies.add_torque_on(&mut world, CRANE_X7_TOOL_LINK, &m);
+        world.step();
+        let compute = started.elapsed().as_secs_f64();
+        // 4. log.
+        let fs = follower.observer.state();
+        log.joints(Topic::FollowerJoints, t_ns, &names, fs.theta_rad, fs.omega_rad_s, fs.tau_res_nm)?;
+        log.joints(Topic::FollowerTauRef, t_ns, &names, &empty, &empty, follower.bodies.applied_torques())?;
+        if let Some(l) = leader.as_ref() {
+            let ls = l.observer.state();
+            log.joints(Topic::LeaderJoints, t_ns, &names, ls.theta_rad, ls.omega_rad_s, ls.tau_res_nm)?;
+            log.joints(Topic::LeaderTauRef, t_ns, &names, &empty, &empty, l.bodies.applied_torques())?;
+            if !target.pressing && contact.normal_n == 0.0 {
+                for &i in &fgil_core::blocks::controller::CRANE_X7_LEARNED_AXES {
+                    summary.max_free_tracking_rad = summary.max_free_tracking_rad.max((ls.theta_rad[i] - fs.theta_rad[i]).abs());
+                }
+            }
+        }
+        let f = contact.force_world_n;
+        log.wrench(t_ns, [f.x, f.y, f.z])?;
+        let q = nib.rotation;
+        log.pose(t_ns, [p.x, p.y, p.z], [q.i, q.j, q.k, q.w])?;
+        if contact.inking {
+            let c = contact.point_world_m;
+            log.ink(t_ns, [c.x, c.y, c.z])?;
+            summary.ink_ticks += 1;
+        }
+        if spec.log_timing {
+            log.timing(t_ns, k as u64, compute, DT_SECS)?;
+        }
+        log.maybe_flush(t_ns)?;
+        summary.peak_normal_n = summary.peak_normal_n.max(contact.normal_n);
+        summary.ticks += 1;
+    }
+    summary.secs = summary.ticks as f64 * DT_SECS;
+    Ok(summary)
+}

@@ -1,0 +1,189 @@
+//! The commands' work, shared by the binary and the Python bindings: one trial to one file,
+//! and the paper's dataset.
+
+use crate::board::BoardParams;
+use crate::error::{SimError, SimResult};
+use crate::font::{shape_strokes, text_strokes, Stroke};
+use crate::log::TrialLog;
+use crate::operator::{OperatorParams, Variation};
+use crate::render::{rasterize, write_png, Region};
+use crate::scene::{prepare, run_trial, Mode, TrialSpec, TrialSummary};
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::sync::atomic::AtomicBool;
+
+/// What to draw.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Drawing {
+    /// Text in the stroke font, characters `char_height_m` high.
+    Text {
+        /// The text.
+        text: String,
+        /// Character height [m].
+        char_height_m: f64,
+    },
+    /// A named shape (`circle`, `line-3`, …).
+    Shape(String),
+}
+
+impl Drawing {
+    /// Its strokes in board coordinates, or an error naming what is unknown.
+    pub fn strokes(&self) -> SimResult<Vec<Stroke>> {
+        match self {
+            Drawing::Text { text, char_height_m } => text_strokes(text, *char_height_m),
+            Drawing::Shape(name) => shape_strokes(name),
+        }
+    }
+
+    /// A short label for file names and metadata.
+    pub fn label(&self) -> String {
+        match self {
+            Drawing::Text { text, .. } => format!("text:{text}"),
+            Drawing::Shape(s) => s.clone(),
+        }
+    }
+}
+
+/// One trial to one MCAP file (and an optional PNG of its ink).
+pub struct TrialJob {
+    /// Mode.
+    pub mode: Mode,
+    /// What to draw.
+    pub drawing: Drawing,
+    /// Board height h [m].
+    pub height_m: f64,
+    /// Seed of the human variation.
+    pub seed: u64,
+    /// Output MCAP.
+    pub out: PathBuf,
+    /// Log tick timing (wall clock; not reproducible byte for byte).
+    pub log_timing: bool,
+}
+
+/// Checks the job and prepares its output directory before any simulation.
+fn spec_of(job: &TrialJob) -> SimResult<TrialSpec> {
+    let strokes = job.drawing.strokes()?;
+    let board = BoardParams::at_height(job.height_m)?;
+    Ok(TrialSpec {
+        mode: job.mode,
+        strokes,
+        board,
+        operator: OperatorParams::default(),
+        variation: Variation::from_seed(job.seed),
+        log_timing: job.log_timing,
+    })
+}
+
+fn ensure_parent(path: &Path) -> SimResult<()> {
+    if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+        std::fs::create_dir_all(dir).map_err(|e| SimError::Log {
+            path: dir.display().to_string(),
+            message: format!("cannot create the output directory: {e}"),
+        })?;
+    }
+    Ok(())
+}
+
+/// Runs a job: validate, plan, then simulate and log. Bad input fails before any file exists.
+pub fn run_job(job: &TrialJob, stop: &AtomicBool) -> SimResult<TrialSummary> {
+    let spec = spec_of(job)?;
+    let prepared = prepare(&spec)?;
+    ensure_parent(&job.out)?;
+    let mode = match job.mode {
+        Mode::Bilateral => "bilateral",
+        Mode::DirectTeaching => "direct_teaching",
+    };
+    let v = &spec.variation;
+    let meta = BTreeMap::from([
+        ("format".to_string(), "fgil-log/1".to_string()),
+        ("mode".to_string(), mode.to_string()),
+        ("drawing".to_string(), job.drawing.label()),
+        ("board_height_m".to_string(), format!("{}", job.height_m)),
+        ("board_surface_z_m".to_string(), format!("{}", spec.board.surface_z_m())),
+        ("board_center_x_m".to_string(), format!("{}", spec.board.center_xy_m[0])),
+        ("board_center_y_m".to_string(), format!("{}", spec.board.center_xy_m[1])),
+        ("nib_width_m".to_string(), format!("{}", spec.board.nib_width_m)),
+        ("seed".to_string(), job.seed.to_string()),
+        ("variation".to_string(), format!("speed {:.3} size {:.3} offset_m [{:.4}, {:.4}] press {:.3} tremor_hz {:.2}", v.speed, v.size, v.offset_m[0], v.offset_m[1], v.press, v.tremor_hz)),
+        ("control_dt_secs".to_string(), "0.002".to_string()),
+        ("axes".to_string(), fgil_core::blocks::controller::CRANE_X7_AXES.join(",")),
+    ]);
+    let mut log = TrialLog::create(&job.out, &meta)?;
+    let summary = run_trial(&spec, &prepared, &mut log, stop);
+    // Close the file whatever happened: what was logged stays readable.
+    let closed = log.finish();
+    let summary = summary?;
+    closed?;
+    Ok(summary)
+}
+
+/// Draws the ink of `log` (black) over that of `reference` (cyan) to `out`.
+pub fn render(log: &Path, reference: Option<&Path>, out: &Path) -> SimResult<()> {
+    let drawn = crate::read::read_ink(log)?;
+    let width = drawn.metadata.get("nib_width_m").and_then(|w| w.parse().ok()).unwrap_or(0.002);
+    let pts = drawn.board_points()?;
+    let ref_pts = match reference {
+        Some(r) => Some(crate::read::read_ink(r)?.board_points()?),
+        None => None,
+    };
+    let all: Vec<[f64; 2]> = pts.iter().chain(ref_pts.iter().flatten()).copied().collect();
+    let region = Region::around(&all);
+    ensure_parent(out)?;
+    let a = rasterize(&pts, &region, width);
+    let b = ref_pts.map(|r| rasterize(&r, &region, width));
+    write_png(out, &a, b.as_ref())
+}
+
+/// One entry of the dataset manifest.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct ManifestEntry {
+    /// File name inside the dataset directory.
+    pub file: String,
+    /// Shape drawn.
+    pub shape: String,
+    /// Board height [m].
+    pub height_m: f64,
+    /// Trial number within its (shape, height) group, 0..5.
+    pub trial: u32,
+    /// Seed of the human variation.
+    pub seed: u64,
+    /// `train` or `validation`.
+    pub split: String,
+    /// What the trial did.
+    pub summary: TrialSummary,
+}
+
+/// The paper's dataset jobs: 5 lines and 2 circles at h = 0 and 2 cm, 5 trials each; trial 4
+/// of every group is validation (14 files), the rest training (56).
+pub fn dataset_jobs(dir: &Path, seed: u64) -> Vec<(TrialJob, ManifestEntry)> {
+    let shapes = ["line-1", "line-2", "line-3", "line-4", "line-5", "circle-1", "circle-2"];
+    let mut out = Vec::new();
+    for shape in shapes {
+        for h_mm in [0u32, 20] {
+            for trial in 0..5u32 {
+                let i = out.len() as u64;
+                let s = seed.wrapping_mul(1_000_003).wrapping_add(i);
+                let file = format!("{shape}_h{h_mm}mm_t{trial}.mcap");
+                let job = TrialJob {
+                    mode: Mode::Bilateral,
+                    drawing: Drawing::Shape(shape.to_string()),
+                    height_m: f64::from(h_mm) * 1e-3,
+                    seed: s,
+                    out: dir.join(&file),
+                    log_timing: true,
+                };
+                let entry = ManifestEntry {
+                    file,
+                    shape: shape.to_string(),
+                    height_m: job.height_m,
+                    trial,
+                    seed: s,
+                    split: if trial == 4 { "validation" } else { "train" }.to_string(),
+                    summary: TrialSummary::default(),
+                };
+                out.push((job, entry));
+            }
+        }
+    }
+    out
+}
