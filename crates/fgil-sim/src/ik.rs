@@ -10,10 +10,12 @@ pub fn solve(robot: &Robot, seed: &[f64], active: &[usize], p_world: &Vector3<f6
     let mut q = seed.to_vec();
     let joints = robot.joints();
     let lambda = 0.05;
+    // Quaternions: the log of a rotation matrix product can hit acos(1 + ε) = NaN.
+    let r_goal = nalgebra::UnitQuaternion::from_rotation_matrix(r_world);
     for _ in 0..400 {
         let pose = robot.forward_kinematics(&q)?;
         let e_p = p_world - pose.translation.vector;
-        let e_r = (r_world * pose.rotation.to_rotation_matrix().inverse()).scaled_axis();
+        let e_r = (r_goal * pose.rotation.inverse()).scaled_axis();
         let e = DVector::from_iterator(6, e_p.iter().chain(e_r.iter()).copied());
         if e_p.norm() < 1e-7 && e_r.norm() < 1e-6 {
             return Ok(q);

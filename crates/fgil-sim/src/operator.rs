@@ -172,7 +172,10 @@ pub fn hand_wrench(
     omega: &Vector3<f64>,
 ) -> (Vector3<f64>, Vector3<f64>) {
     let f = p.stiffness_n_per_m * (p_star - pos) - p.damping_ns_per_m * vel;
-    let e = (r_star * rot.inverse()).scaled_axis();
+    // Quaternions: the log of a rotation matrix product can hit acos(1 + ε) = NaN.
+    let e = (nalgebra::UnitQuaternion::from_rotation_matrix(r_star)
+        * nalgebra::UnitQuaternion::from_rotation_matrix(rot).inverse())
+    .scaled_axis();
     let m = p.rot_stiffness_nm_per_rad * e - p.rot_damping_nms_per_rad * omega;
     (f, m)
 }

@@ -67,6 +67,16 @@ pub struct TrialSummary {
     pub peak_normal_n: f64,
     /// Largest |θ_l − θ_f| over the learned axes while the pen was up [rad] (teleoperation).
     pub max_free_tracking_rad: f64,
+    /// Steady contact (nib speed < 2 mm/s, N > 0.5 N): mean of the RFOB's normal force mapped
+    /// to the nib, `F̂ = −(Jᵀ)⁺ τ̂^res` over the arm axes, and of the true N [N].
+    pub steady_rfob_normal_n: f64,
+    /// Mean true normal force over the same ticks [N].
+    pub steady_true_normal_n: f64,
+    /// Ticks counted as steady contact.
+    pub steady_ticks: u64,
+    /// Teleoperation in contact: mean |τ^res_l + τ^res_f| / mean |τ^res_f| over the learned
+    /// axes (0 = perfect action–reaction).
+    pub action_reaction_residual: f64,
     /// Whether SIGINT stopped the run early.
     pub interrupted: bool,
 }
@@ -156,6 +166,7 @@ pub fn run_trial(spec: &TrialSpec, prepared: &Prepared, log: &mut TrialLog, stop
     let n = names.len();
     let mut summary = TrialSummary::default();
     let empty: [f64; 0] = [];
+    let (mut ar_sum, mut ar_ref, mut est_sum, mut true_sum) = (0.0, 0.0, 0.0, 0.0);
 
     for (k, target) in plan.targets.iter().enumerate() {
         if stop.load(Ordering::Relaxed) {
@@ -250,9 +261,43 @@ pub fn run_trial(spec: &TrialSpec, prepared: &Prepared, log: &mut TrialLog, stop
             log.timing(t_ns, k as u64, compute, DT_SECS)?;
         }
         log.maybe_flush(t_ns)?;
+        if contact.normal_n > 0.5 {
+            if let Some(l) = leader.as_ref() {
+                let ls = l.observer.state();
+                for &i in &fgil_core::blocks::controller::CRANE_X7_LEARNED_AXES {
+                    ar_sum += (ls.tau_res_nm[i] + fs.tau_res_nm[i]).abs();
+                    ar_ref += fs.tau_res_nm[i].abs();
+                }
+            }
+            if v.norm() < 2e-3 {
+                est_sum += rfob_normal(robot, fs.theta_rad, fs.tau_res_nm)?;
+                true_sum += contact.normal_n;
+                summary.steady_ticks += 1;
+            }
+        }
         summary.peak_normal_n = summary.peak_normal_n.max(contact.normal_n);
         summary.ticks += 1;
     }
     summary.secs = summary.ticks as f64 * DT_SECS;
+    if summary.steady_ticks > 0 {
+        summary.steady_rfob_normal_n = est_sum / summary.steady_ticks as f64;
+        summary.steady_true_normal_n = true_sum / summary.steady_ticks as f64;
+    }
+    if ar_ref > 0.0 {
+        summary.action_reaction_residual = ar_sum / ar_ref;
+    }
     Ok(summary)
+}
+
+/// The board's normal force on the nib seen by the RFOB: `F̂ = −(J_vᵀ)⁺ τ̂^res` over the seven
+/// arm axes (the reaction torque opposes the load, hence the sign), z component.
+pub fn rfob_normal(robot: &Robot, theta: &[f64], tau_res: &[f64]) -> SimResult<f64> {
+    let j = robot.jacobian(theta)?;
+    let jv_t = nalgebra::DMatrix::from_fn(7, 3, |r, c| j[(c, r)]);
+    let tau = nalgebra::DVector::from_iterator(7, tau_res[..7].iter().copied());
+    let f = jv_t
+        .svd(true, true)
+        .solve(&tau, 1e-9)
+        .map_err(|e| SimError::Config(format!("RFOB mapping: {e}")))?;
+    Ok(-f[2])
 }
