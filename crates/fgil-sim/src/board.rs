@@ -89,19 +89,28 @@ pub struct NibContact {
 }
 
 /// The nib's force for tip position `p`, tip velocity `v` and unit pen axis `a` (hand → tip).
-pub fn nib_contact(b: &BoardParams, p: &Vector3<f64>, v: &Vector3<f64>, a: &Vector3<f64>) -> NibContact {
+pub fn nib_contact(
+    b: &BoardParams,
+    p: &Vector3<f64>,
+    v: &Vector3<f64>,
+    a: &Vector3<f64>,
+) -> NibContact {
     let zb = b.surface_z_m();
     let d = zb - p.z;
     let cos_phi = (-a.z).max(0.2);
     if d <= 0.0 {
-        return NibContact { point_world_m: Vector3::new(p.x, p.y, zb), ..Default::default() };
+        return NibContact {
+            point_world_m: Vector3::new(p.x, p.y, zb),
+            ..Default::default()
+        };
     }
     let delta = d / cos_phi;
     let delta_dot = -v.z / cos_phi;
     let spring = if delta <= b.nib_travel_m {
         b.nib_stiffness_n_per_m * delta
     } else {
-        b.nib_stiffness_n_per_m * b.nib_travel_m + b.hard_stiffness_n_per_m * (delta - b.nib_travel_m)
+        b.nib_stiffness_n_per_m * b.nib_travel_m
+            + b.hard_stiffness_n_per_m * (delta - b.nib_travel_m)
     };
     let normal = (spring + b.nib_damping_ns_per_m * delta_dot).max(0.0);
     let vt = Vector3::new(v.x, v.y, 0.0);
@@ -127,7 +136,12 @@ mod tests {
         let c = nib_contact(&b, &p, &Vector3::zeros(), &a);
         assert!((c.normal_n - 2.0).abs() < 1e-12);
         assert!(c.inking);
-        let above = nib_contact(&b, &(p + Vector3::new(0.0, 0.0, 0.003)), &Vector3::zeros(), &a);
+        let above = nib_contact(
+            &b,
+            &(p + Vector3::new(0.0, 0.0, 0.003)),
+            &Vector3::zeros(),
+            &a,
+        );
         assert_eq!(above.normal_n, 0.0);
         assert!(!above.inking);
         let sliding = nib_contact(&b, &p, &Vector3::new(0.05, 0.0, 0.0), &a);

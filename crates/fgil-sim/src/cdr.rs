@@ -4,7 +4,8 @@
 //! `PoseStamped`, `PointStamped`, and FGIL's `fgil_msgs/msg/TickTiming`. The ROS 2 Header has
 //! no `seq`. Alignment is relative to the start of the payload (after the 4-byte header).
 
-const SEP: &str = "================================================================================";
+const SEP: &str =
+    "================================================================================";
 
 fn with_deps(main: &str, deps: &[(&str, &str)]) -> String {
     let mut s = main.to_string();
@@ -15,10 +16,16 @@ fn with_deps(main: &str, deps: &[(&str, &str)]) -> String {
 }
 
 const TIME: (&str, &str) = ("builtin_interfaces/Time", "int32 sec\nuint32 nanosec\n");
-const HEADER: (&str, &str) = ("std_msgs/Header", "builtin_interfaces/Time stamp\nstring frame_id\n");
+const HEADER: (&str, &str) = (
+    "std_msgs/Header",
+    "builtin_interfaces/Time stamp\nstring frame_id\n",
+);
 const VECTOR3: (&str, &str) = ("geometry_msgs/Vector3", "float64 x\nfloat64 y\nfloat64 z\n");
 const POINT: (&str, &str) = ("geometry_msgs/Point", "float64 x\nfloat64 y\nfloat64 z\n");
-const QUAT: (&str, &str) = ("geometry_msgs/Quaternion", "float64 x 0\nfloat64 y 0\nfloat64 z 0\nfloat64 w 1\n");
+const QUAT: (&str, &str) = (
+    "geometry_msgs/Quaternion",
+    "float64 x 0\nfloat64 y 0\nfloat64 z 0\nfloat64 w 1\n",
+);
 
 /// (schema name, schema text) of every message type the logs use.
 pub fn schemas() -> Vec<(&'static str, String)> {
@@ -130,7 +137,8 @@ impl Cdr {
     }
     /// builtin_interfaces/Time from nanoseconds.
     pub fn time(&mut self, t_ns: u64) -> &mut Self {
-        self.i32((t_ns / 1_000_000_000) as i32).u32((t_ns % 1_000_000_000) as u32)
+        self.i32((t_ns / 1_000_000_000) as i32)
+            .u32((t_ns % 1_000_000_000) as u32)
     }
     /// std_msgs/Header.
     pub fn header(&mut self, t_ns: u64, frame: &str) -> &mut Self {
@@ -149,11 +157,19 @@ mod tests {
     #[test]
     fn joint_state_layout() {
         let mut c = Cdr::default();
-        c.begin().header(1_500_000_000, "").strings(&["a"]).f64s(&[1.0]).f64s(&[]).f64s(&[]);
+        c.begin()
+            .header(1_500_000_000, "")
+            .strings(&["a"])
+            .f64s(&[1.0])
+            .f64s(&[])
+            .f64s(&[]);
         let b = c.bytes();
         assert_eq!(&b[..4], &[0, 1, 0, 0]);
         assert_eq!(i32::from_le_bytes(b[4..8].try_into().unwrap()), 1);
-        assert_eq!(u32::from_le_bytes(b[8..12].try_into().unwrap()), 500_000_000);
+        assert_eq!(
+            u32::from_le_bytes(b[8..12].try_into().unwrap()),
+            500_000_000
+        );
         // frame_id "": length 1 + NUL, then name count at offset 4+9 → aligned to 12.
         assert_eq!(u32::from_le_bytes(b[12..16].try_into().unwrap()), 1);
         assert!(schemas()[0].1.contains("MSG: builtin_interfaces/Time"));

@@ -6,7 +6,13 @@ use nalgebra::{DMatrix, DVector, Rotation3, Vector3};
 
 /// Joint angles putting the nib at `p_world` with orientation `r_world`, moving only `active`
 /// axes from `seed`; the others keep their seed value.
-pub fn solve(robot: &Robot, seed: &[f64], active: &[usize], p_world: &Vector3<f64>, r_world: &Rotation3<f64>) -> SimResult<Vec<f64>> {
+pub fn solve(
+    robot: &Robot,
+    seed: &[f64],
+    active: &[usize],
+    p_world: &Vector3<f64>,
+    r_world: &Rotation3<f64>,
+) -> SimResult<Vec<f64>> {
     let mut q = seed.to_vec();
     let joints = robot.joints();
     let lambda = 0.05;
@@ -23,7 +29,11 @@ pub fn solve(robot: &Robot, seed: &[f64], active: &[usize], p_world: &Vector3<f6
         let j_full = robot.jacobian(&q)?;
         let j = DMatrix::from_fn(6, active.len(), |r, c| j_full[(r, active[c])]);
         let jjt = &j * j.transpose() + DMatrix::identity(6, 6) * lambda * lambda;
-        let dq = j.transpose() * jjt.lu().solve(&e).ok_or_else(|| SimError::Config("IK: singular".into()))?;
+        let dq = j.transpose()
+            * jjt
+                .lu()
+                .solve(&e)
+                .ok_or_else(|| SimError::Config("IK: singular".into()))?;
         for (c, &a) in active.iter().enumerate() {
             q[a] = (q[a] + dq[c].clamp(-0.2, 0.2)).clamp(joints[a].lower, joints[a].upper);
         }

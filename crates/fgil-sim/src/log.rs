@@ -52,9 +52,10 @@ impl Topic {
 
     fn schema(self) -> &'static str {
         match self {
-            Topic::FollowerJoints | Topic::LeaderJoints | Topic::FollowerTauRef | Topic::LeaderTauRef => {
-                "sensor_msgs/msg/JointState"
-            }
+            Topic::FollowerJoints
+            | Topic::LeaderJoints
+            | Topic::FollowerTauRef
+            | Topic::LeaderTauRef => "sensor_msgs/msg/JointState",
             Topic::NibWrench => "geometry_msgs/msg/WrenchStamped",
             Topic::NibPose => "geometry_msgs/msg/PoseStamped",
             Topic::Ink => "geometry_msgs/msg/PointStamped",
@@ -89,7 +90,10 @@ pub struct TrialLog {
 }
 
 fn log_err(path: &Path, e: impl std::fmt::Display) -> SimError {
-    SimError::Log { path: path.display().to_string(), message: e.to_string() }
+    SimError::Log {
+        path: path.display().to_string(),
+        message: e.to_string(),
+    }
 }
 
 impl TrialLog {
@@ -101,10 +105,14 @@ impl TrialLog {
             .chunk_size(Some(1 << 20))
             .profile("ros2")
             .library("fgil-sim");
-        let mut writer = opts.create(BufWriter::new(file)).map_err(|e| log_err(path, e))?;
+        let mut writer = opts
+            .create(BufWriter::new(file))
+            .map_err(|e| log_err(path, e))?;
         let mut schema_ids = BTreeMap::new();
         for (name, text) in schemas() {
-            let id = writer.add_schema(name, "ros2msg", text.as_bytes()).map_err(|e| log_err(path, e))?;
+            let id = writer
+                .add_schema(name, "ros2msg", text.as_bytes())
+                .map_err(|e| log_err(path, e))?;
             schema_ids.insert(name, id);
         }
         let mut channels = [0u16; 8];
@@ -115,33 +123,77 @@ impl TrialLog {
                 .map_err(|e| log_err(path, e))?;
         }
         writer
-            .write_metadata(&mcap::records::Metadata { name: "fgil".into(), metadata: metadata.clone() })
+            .write_metadata(&mcap::records::Metadata {
+                name: "fgil".into(),
+                metadata: metadata.clone(),
+            })
             .map_err(|e| log_err(path, e))?;
-        Ok(Self { writer, path: path.to_path_buf(), channels, sequence: [0; 8], cdr: Cdr::default(), last_flush_ns: 0 })
+        Ok(Self {
+            writer,
+            path: path.to_path_buf(),
+            channels,
+            sequence: [0; 8],
+            cdr: Cdr::default(),
+            last_flush_ns: 0,
+        })
     }
 
     fn put(&mut self, topic: Topic, t_ns: u64) -> SimResult<()> {
         let i = Topic::ALL.iter().position(|x| *x == topic).unwrap_or(0);
-        let header = MessageHeader { channel_id: self.channels[i], sequence: self.sequence[i], log_time: t_ns, publish_time: t_ns };
+        let header = MessageHeader {
+            channel_id: self.channels[i],
+            sequence: self.sequence[i],
+            log_time: t_ns,
+            publish_time: t_ns,
+        };
         self.sequence[i] += 1;
-        self.writer.write_to_known_channel(&header, self.cdr.bytes()).map_err(|e| log_err(&self.path, e))
+        self.writer
+            .write_to_known_channel(&header, self.cdr.bytes())
+            .map_err(|e| log_err(&self.path, e))
     }
 
     /// A `sensor_msgs/JointState`.
-    pub fn joints(&mut self, topic: Topic, t_ns: u64, names: &[&str], pos: &[f64], vel: &[f64], effort: &[f64]) -> SimResult<()> {
-        self.cdr.begin().header(t_ns, "").strings(names).f64s(pos).f64s(vel).f64s(effort);
+    pub fn joints(
+        &mut self,
+        topic: Topic,
+        t_ns: u64,
+        names: &[&str],
+        pos: &[f64],
+        vel: &[f64],
+        effort: &[f64],
+    ) -> SimResult<()> {
+        self.cdr
+            .begin()
+            .header(t_ns, "")
+            .strings(names)
+            .f64s(pos)
+            .f64s(vel)
+            .f64s(effort);
         self.put(topic, t_ns)
     }
 
     /// The nib wrench (force only).
     pub fn wrench(&mut self, t_ns: u64, f: [f64; 3]) -> SimResult<()> {
-        self.cdr.begin().header(t_ns, "world").f64(f[0]).f64(f[1]).f64(f[2]).f64(0.0).f64(0.0).f64(0.0);
+        self.cdr
+            .begin()
+            .header(t_ns, "world")
+            .f64(f[0])
+            .f64(f[1])
+            .f64(f[2])
+            .f64(0.0)
+            .f64(0.0)
+            .f64(0.0);
         self.put(Topic::NibWrench, t_ns)
     }
 
     /// The nib pose: position and quaternion (x, y, z, w).
     pub fn pose(&mut self, t_ns: u64, p: [f64; 3], q_xyzw: [f64; 4]) -> SimResult<()> {
-        self.cdr.begin().header(t_ns, "world").f64(p[0]).f64(p[1]).f64(p[2]);
+        self.cdr
+            .begin()
+            .header(t_ns, "world")
+            .f64(p[0])
+            .f64(p[1])
+            .f64(p[2]);
         for v in q_xyzw {
             self.cdr.f64(v);
         }
@@ -150,13 +202,30 @@ impl TrialLog {
 
     /// An ink sample.
     pub fn ink(&mut self, t_ns: u64, p: [f64; 3]) -> SimResult<()> {
-        self.cdr.begin().header(t_ns, "world").f64(p[0]).f64(p[1]).f64(p[2]);
+        self.cdr
+            .begin()
+            .header(t_ns, "world")
+            .f64(p[0])
+            .f64(p[1])
+            .f64(p[2]);
         self.put(Topic::Ink, t_ns)
     }
 
     /// A tick's timing.
-    pub fn timing(&mut self, t_ns: u64, tick: u64, compute_secs: f64, period_secs: f64) -> SimResult<()> {
-        self.cdr.begin().time(t_ns).u64(tick).f64(compute_secs).f64(period_secs).bool(compute_secs > period_secs);
+    pub fn timing(
+        &mut self,
+        t_ns: u64,
+        tick: u64,
+        compute_secs: f64,
+        period_secs: f64,
+    ) -> SimResult<()> {
+        self.cdr
+            .begin()
+            .time(t_ns)
+            .u64(tick)
+            .f64(compute_secs)
+            .f64(period_secs)
+            .bool(compute_secs > period_secs);
         self.put(Topic::Timing, t_ns)
     }
 

@@ -10,7 +10,11 @@ use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::{Arc, Mutex};
 
 #[derive(Parser)]
-#[command(name = "fgil-sim", version, about = "The CRANE-X7 in rapier writing on a whiteboard, logged to MCAP")]
+#[command(
+    name = "fgil-sim",
+    version,
+    about = "The CRANE-X7 in rapier writing on a whiteboard, logged to MCAP"
+)]
 struct Cli {
     #[command(subcommand)]
     command: Command,
@@ -72,20 +76,39 @@ enum Command {
 fn stop_flag() -> Result<Arc<AtomicBool>> {
     let stop = Arc::new(AtomicBool::new(false));
     for sig in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
-        signal_hook::flag::register(sig, Arc::clone(&stop)).context("installing the signal handler")?;
+        signal_hook::flag::register(sig, Arc::clone(&stop))
+            .context("installing the signal handler")?;
     }
     Ok(stop)
 }
 
 fn main() -> Result<()> {
     match Cli::parse().command {
-        Command::Teach { text, shape, char_height, height, seed, no_timing, out } => {
+        Command::Teach {
+            text,
+            shape,
+            char_height,
+            height,
+            seed,
+            no_timing,
+            out,
+        } => {
             let drawing = match (text, shape) {
-                (Some(text), None) => Drawing::Text { text, char_height_m: parse_length(&char_height)? },
+                (Some(text), None) => Drawing::Text {
+                    text,
+                    char_height_m: parse_length(&char_height)?,
+                },
                 (None, Some(s)) => Drawing::Shape(s),
                 _ => bail!("give exactly one of --text or --shape"),
             };
-            let job = TrialJob { mode: Mode::DirectTeaching, drawing, height_m: parse_length(&height)?, seed, out: out.clone(), log_timing: !no_timing };
+            let job = TrialJob {
+                mode: Mode::DirectTeaching,
+                drawing,
+                height_m: parse_length(&height)?,
+                seed,
+                out: out.clone(),
+                log_timing: !no_timing,
+            };
             let stop = stop_flag()?;
             let t0 = std::time::Instant::now();
             let s = run_job(&job, &stop)?;
@@ -99,7 +122,11 @@ fn main() -> Result<()> {
             println!("{}: the ink", png.display());
         }
         Command::Collect { out, seed, jobs } => collect(out, seed, jobs)?,
-        Command::Render { log, reference, out } => {
+        Command::Render {
+            log,
+            reference,
+            out,
+        } => {
             render(&log, reference.as_deref(), &out)?;
             println!("{}", out.display());
         }
@@ -113,16 +140,31 @@ fn collect(out: PathBuf, seed: u64, jobs: Option<usize>) -> Result<()> {
     let stop = stop_flag()?;
     let next = AtomicUsize::new(0);
     let results = Mutex::new(Vec::new());
-    let threads = jobs.unwrap_or_else(|| std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1)).max(1);
+    let threads = jobs
+        .unwrap_or_else(|| {
+            std::thread::available_parallelism()
+                .map(|n| n.get())
+                .unwrap_or(1)
+        })
+        .max(1);
     let t0 = std::time::Instant::now();
     std::thread::scope(|s| {
         for _ in 0..threads {
             s.spawn(|| loop {
                 let i = next.fetch_add(1, Ordering::Relaxed);
-                let Some((job, entry)) = work.get(i) else { break };
+                let Some((job, entry)) = work.get(i) else {
+                    break;
+                };
                 let r = run_job(job, &stop);
                 if let Ok(sum) = &r {
-                    eprintln!("[{:>2}/{}] {} ({:.1} s, {} ink ticks)", i + 1, work.len(), entry.file, sum.secs, sum.ink_ticks);
+                    eprintln!(
+                        "[{:>2}/{}] {} ({:.1} s, {} ink ticks)",
+                        i + 1,
+                        work.len(),
+                        entry.file,
+                        sum.secs,
+                        sum.ink_ticks
+                    );
                 }
                 if let Ok(mut v) = results.lock() {
                     v.push((i, r));
@@ -130,7 +172,9 @@ fn collect(out: PathBuf, seed: u64, jobs: Option<usize>) -> Result<()> {
             });
         }
     });
-    let mut results = results.into_inner().map_err(|_| anyhow::anyhow!("a worker panicked"))?;
+    let mut results = results
+        .into_inner()
+        .map_err(|_| anyhow::anyhow!("a worker panicked"))?;
     results.sort_by_key(|(i, _)| *i);
     let mut manifest = Vec::new();
     for (i, r) in results {
@@ -145,7 +189,15 @@ fn collect(out: PathBuf, seed: u64, jobs: Option<usize>) -> Result<()> {
         "validation": manifest.iter().filter(|e| e.split == "validation").map(|e| e.file.clone()).collect::<Vec<_>>(),
         "trials": manifest,
     });
-    std::fs::write(out.join("manifest.json"), serde_json::to_string_pretty(&doc)?)?;
-    println!("{} trials in {:.1} s → {}", work.len(), t0.elapsed().as_secs_f64(), out.join("manifest.json").display());
+    std::fs::write(
+        out.join("manifest.json"),
+        serde_json::to_string_pretty(&doc)?,
+    )?;
+    println!(
+        "{} trials in {:.1} s → {}",
+        work.len(),
+        t0.elapsed().as_secs_f64(),
+        out.join("manifest.json").display()
+    );
     Ok(())
 }

@@ -71,7 +71,14 @@ pub struct Variation {
 impl Variation {
     /// No variation.
     pub fn none() -> Self {
-        Self { speed: 1.0, size: 1.0, offset_m: [0.0; 2], press: 1.0, tremor_hz: 10.0, tremor_phase: [0.0; 2] }
+        Self {
+            speed: 1.0,
+            size: 1.0,
+            offset_m: [0.0; 2],
+            press: 1.0,
+            tremor_hz: 10.0,
+            tremor_phase: [0.0; 2],
+        }
     }
 
     /// Variation of trial `seed`: speed ±15 %, size ±8 %, offset ±3 mm, press ±20 %.
@@ -83,7 +90,10 @@ impl Variation {
             offset_m: [r.random_range(-0.003..0.003), r.random_range(-0.003..0.003)],
             press: r.random_range(0.8..1.2),
             tremor_hz: r.random_range(8.0..12.0),
-            tremor_phase: [r.random_range(0.0..std::f64::consts::TAU), r.random_range(0.0..std::f64::consts::TAU)],
+            tremor_phase: [
+                r.random_range(0.0..std::f64::consts::TAU),
+                r.random_range(0.0..std::f64::consts::TAU),
+            ],
         }
     }
 }
@@ -104,7 +114,14 @@ pub struct Plan {
     pub targets: Vec<Target>,
 }
 
-fn push_move(out: &mut Vec<Target>, from: [f64; 3], to: [f64; 3], secs: f64, dt: f64, pressing: bool) {
+fn push_move(
+    out: &mut Vec<Target>,
+    from: [f64; 3],
+    to: [f64; 3],
+    secs: f64,
+    dt: f64,
+    pressing: bool,
+) {
     let n = (secs / dt).ceil().max(1.0) as usize;
     for i in 1..=n {
         // Minimum-jerk blend: the hand starts and stops smoothly.
@@ -123,7 +140,10 @@ fn push_stroke(out: &mut Vec<Target>, pts: &[[f64; 2]], z: f64, speed: f64, dt: 
         let n = (len / step).ceil().max(1.0) as usize;
         for i in 1..=n {
             let s = i as f64 / n as f64;
-            out.push(Target { uvz_m: [a[0] + (b[0] - a[0]) * s, a[1] + (b[1] - a[1]) * s, z], pressing: true });
+            out.push(Target {
+                uvz_m: [a[0] + (b[0] - a[0]) * s, a[1] + (b[1] - a[1]) * s, z],
+                pressing: true,
+            });
         }
     }
 }
@@ -136,7 +156,11 @@ impl Plan {
         let depth = -p.press_n * v.press / p.stiffness_n_per_m;
         let speed = p.speed_m_s * v.speed;
         let mut out = Vec::new();
-        let first = strokes.first().and_then(|s| s.first()).map(map).unwrap_or([0.0; 2]);
+        let first = strokes
+            .first()
+            .and_then(|s| s.first())
+            .map(map)
+            .unwrap_or([0.0; 2]);
         let mut at = [first[0], first[1], p.hover_m];
         push_move(&mut out, at, at, 0.4, dt, false);
         for s in strokes.iter().filter(|s| !s.is_empty()) {
@@ -147,7 +171,14 @@ impl Plan {
             push_move(&mut out, start, [start[0], start[1], depth], 0.3, dt, true);
             push_stroke(&mut out, &pts, depth, speed, dt);
             let end = pts[pts.len() - 1];
-            push_move(&mut out, [end[0], end[1], depth], [end[0], end[1], p.hover_m], 0.3, dt, false);
+            push_move(
+                &mut out,
+                [end[0], end[1], depth],
+                [end[0], end[1], p.hover_m],
+                0.3,
+                dt,
+                false,
+            );
             at = [end[0], end[1], p.hover_m];
         }
         push_move(&mut out, at, at, 0.3, dt, false);
@@ -183,5 +214,8 @@ pub fn hand_wrench(
 /// Tremor offset (u, v) at time `t` [m].
 pub fn tremor(p: &OperatorParams, v: &Variation, t_secs: f64) -> [f64; 2] {
     let w = std::f64::consts::TAU * v.tremor_hz * t_secs;
-    [p.tremor_m * (w + v.tremor_phase[0]).sin(), p.tremor_m * (1.13 * w + v.tremor_phase[1]).sin()]
+    [
+        p.tremor_m * (w + v.tremor_phase[0]).sin(),
+        p.tremor_m * (1.13 * w + v.tremor_phase[1]).sin(),
+    ]
 }

@@ -123,7 +123,8 @@ impl ArmBodies {
         params: PlantParams,
         world_from_base: &Isometry3<f64>,
     ) -> SimResult<Self> {
-        let robot = urdf_rs::read_from_string(urdf_text).map_err(|e| SimError::Urdf(e.to_string()))?;
+        let robot =
+            urdf_rs::read_from_string(urdf_text).map_err(|e| SimError::Urdf(e.to_string()))?;
         for (what, len) in [
             ("armature_kgm2", params.armature_kgm2.len()),
             ("viscous_nms_per_rad", params.viscous_nms_per_rad.len()),
@@ -167,16 +168,25 @@ impl ArmBodies {
             let link = links[name];
             let lm = link_mass(link);
             let moving = joint.is_some_and(|j| !matches!(j.joint_type, urdf_rs::JointType::Fixed));
-            let origin = joint.map(|j| urdf_pose(&j.origin)).unwrap_or_else(Isometry3::identity);
+            let origin = joint
+                .map(|j| urdf_pose(&j.origin))
+                .unwrap_or_else(Isometry3::identity);
             if moving || joint.is_none() {
                 let (pg, pose_in_pg) = match parent_group {
                     Some(_) => {
-                        let (g, p) = link_group[&joint.map(|j| j.parent.link.clone()).unwrap_or_default()];
+                        let (g, p) =
+                            link_group[&joint.map(|j| j.parent.link.clone()).unwrap_or_default()];
                         (Some(g), p * origin)
                     }
                     None => (None, Isometry3::identity()),
                 };
-                groups.push(Group { link: name, parent_group: pg, joint, parent_from_link: pose_in_pg, mass: lm });
+                groups.push(Group {
+                    link: name,
+                    parent_group: pg,
+                    joint,
+                    parent_from_link: pose_in_pg,
+                    mass: lm,
+                });
                 link_group.insert(name.to_string(), (groups.len() - 1, Isometry3::identity()));
             } else if let Some(j) = joint {
                 let (g, p) = link_group[&j.parent.link];
@@ -199,12 +209,22 @@ impl ArmBodies {
                 to_glam(&g.mass.com),
                 g.mass.mass.max(1e-6),
                 rapier3d_f64::math::Matrix::from_cols_array(&[
-                    g.mass.inertia[(0, 0)], g.mass.inertia[(1, 0)], g.mass.inertia[(2, 0)],
-                    g.mass.inertia[(0, 1)], g.mass.inertia[(1, 1)], g.mass.inertia[(2, 1)],
-                    g.mass.inertia[(0, 2)], g.mass.inertia[(1, 2)], g.mass.inertia[(2, 2)],
+                    g.mass.inertia[(0, 0)],
+                    g.mass.inertia[(1, 0)],
+                    g.mass.inertia[(2, 0)],
+                    g.mass.inertia[(0, 1)],
+                    g.mass.inertia[(1, 1)],
+                    g.mass.inertia[(2, 1)],
+                    g.mass.inertia[(0, 2)],
+                    g.mass.inertia[(1, 2)],
+                    g.mass.inertia[(2, 2)],
                 ]),
             );
-            let builder = if gi == 0 { RigidBodyBuilder::fixed() } else { RigidBodyBuilder::dynamic() };
+            let builder = if gi == 0 {
+                RigidBodyBuilder::fixed()
+            } else {
+                RigidBodyBuilder::dynamic()
+            };
             let h = world.insert_body(
                 builder
                     .pose(pose_to_glam(world_from_base))
@@ -216,7 +236,9 @@ impl ArmBodies {
         let mut joint_of_group: HashMap<usize, MultibodyJointHandle> = HashMap::new();
         for (gi, g) in groups.iter().enumerate().skip(1) {
             let Some(j) = g.joint else { continue };
-            let pg = g.parent_group.ok_or_else(|| SimError::Urdf(format!("{} has no parent", g.link)))?;
+            let pg = g
+                .parent_group
+                .ok_or_else(|| SimError::Urdf(format!("{} has no parent", g.link)))?;
             let axis = Vector3::new(j.axis.xyz[0], j.axis.xyz[1], j.axis.xyz[2]).normalize();
             let joint = revolute_joint(&g.parent_from_link, &axis, j)?;
             let jh = world
@@ -224,7 +246,10 @@ impl ArmBodies {
                 .ok_or_else(|| SimError::Urdf(format!("joint {} closes a loop", j.name)))?;
             joint_of_group.insert(gi, jh);
         }
-        let first = *joint_of_group.values().next().ok_or_else(|| SimError::Urdf("no moving joint".into()))?;
+        let first = *joint_of_group
+            .values()
+            .next()
+            .ok_or_else(|| SimError::Urdf("no moving joint".into()))?;
         let link_id = |world: &PhysicsWorld, gi: usize| -> SimResult<usize> {
             let l = world
                 .multibody_joints
@@ -235,8 +260,12 @@ impl ArmBodies {
         let multibody = world
             .multibody_joints
             .get(first)
-            .map(|_| world.multibody_joints.rigid_body_link(handles[0]).map(|l| l.multibody))
-            .flatten()
+            .and_then(|_| {
+                world
+                    .multibody_joints
+                    .rigid_body_link(handles[0])
+                    .map(|l| l.multibody)
+            })
             .ok_or_else(|| SimError::Urdf("multibody not found".into()))?;
 
         let mut out_axes = Vec::with_capacity(axes.len());
@@ -245,18 +274,23 @@ impl ArmBodies {
                 .iter()
                 .position(|g| g.joint.is_some_and(|j| j.name == *name))
                 .ok_or_else(|| SimError::Urdf(format!("URDF lacks the actuated joint `{name}`")))?;
-            let j = groups[gi].joint.ok_or_else(|| SimError::Urdf(format!("{name} is the root")))?;
+            let j = groups[gi]
+                .joint
+                .ok_or_else(|| SimError::Urdf(format!("{name} is the root")))?;
             out_axes.push(Axis {
                 child: handles[gi],
                 parent: handles[groups[gi].parent_group.unwrap_or(0)],
-                axis_in_child: Vector3::new(j.axis.xyz[0], j.axis.xyz[1], j.axis.xyz[2]).normalize(),
+                axis_in_child: Vector3::new(j.axis.xyz[0], j.axis.xyz[1], j.axis.xyz[2])
+                    .normalize(),
                 link_id: link_id(world, gi)?,
             });
         }
         // Mimic joints: rapier couplings q2 = coeff·q1 + offset.
         let mut couplings = Vec::new();
         for (gi, g) in groups.iter().enumerate() {
-            let Some(m) = g.joint.and_then(|j| j.mimic.as_ref()) else { continue };
+            let Some(m) = g.joint.and_then(|j| j.mimic.as_ref()) else {
+                continue;
+            };
             let src = groups
                 .iter()
                 .position(|s| s.joint.is_some_and(|j| j.name == m.joint))
@@ -316,7 +350,10 @@ impl ArmBodies {
     fn configure_dofs(&self, world: &mut PhysicsWorld) -> SimResult<()> {
         let ids: Vec<usize> = {
             let mb = self.multibody(world)?;
-            self.axes.iter().map(|a| mb.link(a.link_id).map(|l| l.assembly_id()).unwrap_or(0)).collect()
+            self.axes
+                .iter()
+                .map(|a| mb.link(a.link_id).map(|l| l.assembly_id()).unwrap_or(0))
+                .collect()
         };
         let mb = self.multibody_mut(world)?;
         mb.damping_mut().fill(0.0);
@@ -344,7 +381,10 @@ impl ArmBodies {
     pub fn true_angles(&self, world: &PhysicsWorld, theta_rad: &mut [f64]) -> SimResult<()> {
         let mb = self.multibody(world)?;
         for (a, out) in self.axes.iter().zip(theta_rad.iter_mut()) {
-            *out = mb.link(a.link_id).map(|l| l.joint().coords()[3]).unwrap_or(0.0);
+            *out = mb
+                .link(a.link_id)
+                .map(|l| l.joint().coords()[3])
+                .unwrap_or(0.0);
         }
         Ok(())
     }
@@ -354,7 +394,10 @@ impl ArmBodies {
         let mb = self.multibody(world)?;
         let v = mb.generalized_velocity();
         for (a, out) in self.axes.iter().zip(omega.iter_mut()) {
-            *out = mb.link(a.link_id).map(|l| v[l.assembly_id()]).unwrap_or(0.0);
+            *out = mb
+                .link(a.link_id)
+                .map(|l| v[l.assembly_id()])
+                .unwrap_or(0.0);
         }
         Ok(())
     }
@@ -381,7 +424,10 @@ impl ArmBodies {
             )));
         }
         if let Some(i) = tau_nm.iter().position(|t| !t.is_finite()) {
-            return Err(SimError::Config(format!("non-finite torque {} on axis {i}", tau_nm[i])));
+            return Err(SimError::Config(format!(
+                "non-finite torque {} on axis {i}",
+                tau_nm[i]
+            )));
         }
         self.tau_cmd_nm.copy_from_slice(tau_nm);
         Ok(())
@@ -404,7 +450,9 @@ impl ArmBodies {
             let lim = self.params.tau_max_nm[i];
             let tau = self.tau_cmd_nm[i].clamp(-lim, lim);
             self.tau_applied_nm[i] = tau;
-            let Some(child) = world.bodies.get(a.child) else { continue };
+            let Some(child) = world.bodies.get(a.child) else {
+                continue;
+            };
             let w = child.position().rotation * to_glam(&a.axis_in_child);
             if let Some(b) = world.bodies.get_mut(a.child) {
                 b.add_torque(w * tau, false);
@@ -421,12 +469,20 @@ impl ArmBodies {
             .link_body
             .get(link)
             .ok_or_else(|| SimError::Config(format!("no link `{link}`")))?;
-        let b = world.bodies.get(*h).ok_or_else(|| SimError::Config("body vanished".into()))?;
+        let b = world
+            .bodies
+            .get(*h)
+            .ok_or_else(|| SimError::Config("body vanished".into()))?;
         Ok(pose_to_na(b.position()) * pose)
     }
 
     /// World velocity of a point fixed to a URDF link.
-    pub fn point_velocity(&self, world: &PhysicsWorld, link: &str, p_world: &Vector3<f64>) -> Vector3<f64> {
+    pub fn point_velocity(
+        &self,
+        world: &PhysicsWorld,
+        link: &str,
+        p_world: &Vector3<f64>,
+    ) -> Vector3<f64> {
         self.link_body
             .get(link)
             .and_then(|(h, _)| world.bodies.get(*h))
@@ -444,7 +500,13 @@ impl ArmBodies {
     }
 
     /// Adds a world force at a world point on a URDF link (after [`Self::apply`]).
-    pub fn add_force_at(&self, world: &mut PhysicsWorld, link: &str, f: &Vector3<f64>, p: &Vector3<f64>) {
+    pub fn add_force_at(
+        &self,
+        world: &mut PhysicsWorld,
+        link: &str,
+        f: &Vector3<f64>,
+        p: &Vector3<f64>,
+    ) {
         if let Some((h, _)) = self.link_body.get(link) {
             if let Some(b) = world.bodies.get_mut(*h) {
                 b.add_force_at_point(to_glam(f), to_glam(p), false);
@@ -470,7 +532,12 @@ impl ArmBodies {
             self.axes
                 .iter()
                 .zip(theta_rad.iter().zip(&now))
-                .map(|(a, (t, n))| (mb.link(a.link_id).map(|l| l.assembly_id()).unwrap_or(0), t - n))
+                .map(|(a, (t, n))| {
+                    (
+                        mb.link(a.link_id).map(|l| l.assembly_id()).unwrap_or(0),
+                        t - n,
+                    )
+                })
                 .collect()
         };
         let mb = world
@@ -497,12 +564,21 @@ fn revolute_joint(
     axis: &Vector3<f64>,
     j: &urdf_rs::Joint,
 ) -> SimResult<GenericJoint> {
-    if !matches!(j.joint_type, urdf_rs::JointType::Revolute | urdf_rs::JointType::Continuous) {
-        return Err(SimError::Urdf(format!("joint `{}`: only revolute joints are simulated", j.name)));
+    if !matches!(
+        j.joint_type,
+        urdf_rs::JointType::Revolute | urdf_rs::JointType::Continuous
+    ) {
+        return Err(SimError::Urdf(format!(
+            "joint `{}`: only revolute joints are simulated",
+            j.name
+        )));
     }
-    let x_to_axis = nalgebra::UnitQuaternion::rotation_between(&Vector3::x(), axis)
-        .unwrap_or_else(|| nalgebra::UnitQuaternion::from_axis_angle(&Vector3::z_axis(), std::f64::consts::PI));
-    let frame1 = parent_from_joint * nalgebra::Isometry3::from_parts(nalgebra::Translation3::identity(), x_to_axis);
+    let x_to_axis =
+        nalgebra::UnitQuaternion::rotation_between(&Vector3::x(), axis).unwrap_or_else(|| {
+            nalgebra::UnitQuaternion::from_axis_angle(&Vector3::z_axis(), std::f64::consts::PI)
+        });
+    let frame1 = parent_from_joint
+        * nalgebra::Isometry3::from_parts(nalgebra::Translation3::identity(), x_to_axis);
     let frame2 = nalgebra::Isometry3::from_parts(nalgebra::Translation3::identity(), x_to_axis);
     let mut b = RevoluteJointBuilder::new(rapier3d_f64::math::Vector::X).contacts_enabled(false);
     if matches!(j.joint_type, urdf_rs::JointType::Revolute) && j.limit.lower < j.limit.upper {

@@ -38,11 +38,17 @@ impl Region {
             }
         }
         if points.is_empty() {
-            return Self { center_m: [0.0; 2], half_m: [0.01; 2] };
+            return Self {
+                center_m: [0.0; 2],
+                half_m: [0.01; 2],
+            };
         }
         Self {
             center_m: [(lo[0] + hi[0]) / 2.0, (lo[1] + hi[1]) / 2.0],
-            half_m: [((hi[0] - lo[0]) / 2.0 + 0.005).max(0.01), ((hi[1] - lo[1]) / 2.0 + 0.005).max(0.01)],
+            half_m: [
+                ((hi[0] - lo[0]) / 2.0 + 0.005).max(0.01),
+                ((hi[1] - lo[1]) / 2.0 + 0.005).max(0.01),
+            ],
         }
     }
 }
@@ -55,11 +61,20 @@ pub fn rasterize(points: &[[f64; 2]], region: &Region, nib_width_m: f64) -> Rast
     let mut ink = vec![false; width * height];
     let r_px = (nib_width_m / 2.0 / PIXEL_M).max(0.5);
     let to_px = |p: &[f64; 2]| {
-        ((p[0] - region.center_m[0] + region.half_m[0]) / PIXEL_M, (region.center_m[1] + region.half_m[1] - p[1]) / PIXEL_M)
+        (
+            (p[0] - region.center_m[0] + region.half_m[0]) / PIXEL_M,
+            (region.center_m[1] + region.half_m[1] - p[1]) / PIXEL_M,
+        )
     };
     let mut disc = |cx: f64, cy: f64| {
-        let (x0, x1) = ((cx - r_px).floor().max(0.0) as usize, ((cx + r_px).ceil() as usize).min(width));
-        let (y0, y1) = ((cy - r_px).floor().max(0.0) as usize, ((cy + r_px).ceil() as usize).min(height));
+        let (x0, x1) = (
+            (cx - r_px).floor().max(0.0) as usize,
+            ((cx + r_px).ceil() as usize).min(width),
+        );
+        let (y0, y1) = (
+            (cy - r_px).floor().max(0.0) as usize,
+            ((cy + r_px).ceil() as usize).min(height),
+        );
         for y in y0..y1 {
             for x in x0..x1 {
                 let (dx, dy) = (x as f64 + 0.5 - cx, y as f64 + 0.5 - cy);
@@ -89,7 +104,10 @@ pub fn rasterize(points: &[[f64; 2]], region: &Region, nib_width_m: f64) -> Rast
 
 /// Writes `drawn` (black) over `reference` (cyan) on white as an RGB PNG.
 pub fn write_png(path: &Path, drawn: &Raster, reference: Option<&Raster>) -> SimResult<()> {
-    let err = |e: &dyn std::fmt::Display| SimError::Log { path: path.display().to_string(), message: e.to_string() };
+    let err = |e: &dyn std::fmt::Display| SimError::Log {
+        path: path.display().to_string(),
+        message: e.to_string(),
+    };
     let mut rgb = vec![255u8; drawn.width * drawn.height * 3];
     for i in 0..drawn.width * drawn.height {
         let px = if drawn.ink[i] {
@@ -102,7 +120,11 @@ pub fn write_png(path: &Path, drawn: &Raster, reference: Option<&Raster>) -> Sim
         rgb[3 * i..3 * i + 3].copy_from_slice(&px);
     }
     let file = std::fs::File::create(path).map_err(|e| err(&e))?;
-    let mut enc = png::Encoder::new(std::io::BufWriter::new(file), drawn.width as u32, drawn.height as u32);
+    let mut enc = png::Encoder::new(
+        std::io::BufWriter::new(file),
+        drawn.width as u32,
+        drawn.height as u32,
+    );
     enc.set_color(png::ColorType::Rgb);
     enc.set_depth(png::BitDepth::Eight);
     let mut w = enc.write_header().map_err(|e| err(&e))?;

@@ -15,7 +15,9 @@ use crate::ik;
 use crate::log::{Topic, TrialLog};
 use crate::operator::{hand_wrench, tremor, OperatorParams, Plan, Variation};
 use crate::plant::{physics_world, ArmBodies, PlantParams};
-use fgil_core::blocks::controller::{ArmParams, BilateralController, CRANE_X7_AXES, CRANE_X7_LOCKED_AXIS as LOCKED_AXIS};
+use fgil_core::blocks::controller::{
+    ArmParams, BilateralController, CRANE_X7_AXES, CRANE_X7_LOCKED_AXIS as LOCKED_AXIS,
+};
 use fgil_core::robot::{Robot, CRANE_X7_PEN_URDF, CRANE_X7_TOOL_LINK};
 use fgil_core::tick::{ArmObserver, ObserverParams};
 use nalgebra::{Isometry3, Matrix3, Rotation3, Vector3};
@@ -88,7 +90,11 @@ pub fn pen_down() -> Rotation3<f64> {
 
 /// Board (u, v, height above the board) → world.
 pub fn board_to_world(b: &BoardParams, uvz: [f64; 3]) -> Vector3<f64> {
-    Vector3::new(b.center_xy_m[0] + uvz[1], b.center_xy_m[1] - uvz[0], b.surface_z_m() + uvz[2])
+    Vector3::new(
+        b.center_xy_m[0] + uvz[1],
+        b.center_xy_m[1] - uvz[0],
+        b.surface_z_m() + uvz[2],
+    )
 }
 
 /// World → board (u, v).
@@ -111,7 +117,13 @@ struct Arm {
 
 impl Arm {
     fn new(world: &mut PhysicsWorld, robot: &Robot, q0: &[f64]) -> SimResult<Self> {
-        let mut bodies = ArmBodies::build(world, CRANE_X7_PEN_URDF, &CRANE_X7_AXES, PlantParams::crane_x7(), &Isometry3::identity())?;
+        let mut bodies = ArmBodies::build(
+            world,
+            CRANE_X7_PEN_URDF,
+            &CRANE_X7_AXES,
+            PlantParams::crane_x7(),
+            &Isometry3::identity(),
+        )?;
         bodies.set_angles(world, q0)?;
         let mut observer = ArmObserver::new(robot.clone(), &ObserverParams::crane_x7())?;
         let mut theta = vec![0.0; q0.len()];
@@ -120,7 +132,12 @@ impl Arm {
         observer.update(&theta)?;
         let g = observer.gravity_nm().to_vec();
         observer.commit(&g);
-        Ok(Self { bodies, observer, theta, tau: vec![0.0; q0.len()] })
+        Ok(Self {
+            bodies,
+            observer,
+            theta,
+            tau: vec![0.0; q0.len()],
+        })
     }
 }
 
@@ -135,7 +152,10 @@ pub struct Prepared {
 pub fn prepare(spec: &TrialSpec) -> SimResult<Prepared> {
     let robot = Robot::crane_x7_with_pen()?;
     let plan = Plan::new(&spec.strokes, &spec.operator, &spec.variation, DT_SECS);
-    let first = plan.targets.first().ok_or_else(|| SimError::Config("nothing to write".into()))?;
+    let first = plan
+        .targets
+        .first()
+        .ok_or_else(|| SimError::Config("nothing to write".into()))?;
     let q0 = start_angles(&robot, &board_to_world(&spec.board, first.uvz_m))?;
     for t in &plan.targets {
         let p = board_to_world(&spec.board, t.uvz_m);
@@ -150,7 +170,12 @@ pub fn prepare(spec: &TrialSpec) -> SimResult<Prepared> {
 }
 
 /// Runs one prepared trial, logging to `log`; stops early (and says so) when `stop` is set.
-pub fn run_trial(spec: &TrialSpec, prepared: &Prepared, log: &mut TrialLog, stop: &AtomicBool) -> SimResult<TrialSummary> {
+pub fn run_trial(
+    spec: &TrialSpec,
+    prepared: &Prepared,
+    log: &mut TrialLog,
+    stop: &AtomicBool,
+) -> SimResult<TrialSummary> {
     let Prepared { robot, plan, q0 } = prepared;
     let r_star = pen_down();
     let mut world = physics_world(DT_SECS, 1);
@@ -177,7 +202,9 @@ pub fn run_trial(spec: &TrialSpec, prepared: &Prepared, log: &mut TrialLog, stop
         let t_secs = k as f64 * DT_SECS;
         let t_ns = k as u64 * 2_000_000;
         // 1. sensing and observers.
-        follower.bodies.encoder_angles(&world, &mut follower.theta)?;
+        follower
+            .bodies
+            .encoder_angles(&world, &mut follower.theta)?;
         follower.observer.update(&follower.theta)?;
         if let Some(l) = leader.as_mut() {
             l.bodies.encoder_angles(&world, &mut l.theta)?;
@@ -186,10 +213,17 @@ pub fn run_trial(spec: &TrialSpec, prepared: &Prepared, log: &mut TrialLog, stop
         // 2. control.
         match leader.as_mut() {
             Some(l) => {
-                bilateral.step(l.observer.state(), follower.observer.state(), &mut l.tau, &mut follower.tau)?;
+                bilateral.step(
+                    l.observer.state(),
+                    follower.observer.state(),
+                    &mut l.tau,
+                    &mut follower.tau,
+                )?;
                 let s = l.observer.state();
                 // The operator's fingers hold the leader's gripper closed on the (virtual) pen.
-                let grip = params.j_n_kgm2[GRIPPER] * (params.kp[GRIPPER] * (GRIP_RAD - s.theta_rad[GRIPPER]) - params.kd[GRIPPER] * s.omega_rad_s[GRIPPER]);
+                let grip = params.j_n_kgm2[GRIPPER]
+                    * (params.kp[GRIPPER] * (GRIP_RAD - s.theta_rad[GRIPPER])
+                        - params.kd[GRIPPER] * s.omega_rad_s[GRIPPER]);
                 l.observer.commit(&l.tau);
                 l.tau[GRIPPER] += grip;
             }
@@ -198,11 +232,15 @@ pub fn run_trial(spec: &TrialSpec, prepared: &Prepared, log: &mut TrialLog, stop
                 for i in 0..n {
                     follower.tau[i] = if i == LOCKED_AXIS || i == GRIPPER {
                         let target = if i == GRIPPER { GRIP_RAD } else { 0.0 };
-                        params.j_n_kgm2[i] * (params.kp[i] * (target - s.theta_rad[i]) - params.kd[i] * s.omega_rad_s[i]) + s.tau_dis_nm[i]
+                        params.j_n_kgm2[i]
+                            * (params.kp[i] * (target - s.theta_rad[i])
+                                - params.kd[i] * s.omega_rad_s[i])
+                            + s.tau_dis_nm[i]
                     } else {
                         follower.observer.gravity_nm()[i] + obs.friction.torque(i, s.omega_rad_s[i])
                     };
-                    follower.tau[i] = follower.tau[i].clamp(-params.tau_max_nm[i], params.tau_max_nm[i]);
+                    follower.tau[i] =
+                        follower.tau[i].clamp(-params.tau_max_nm[i], params.tau_max_nm[i]);
                 }
             }
         }
@@ -212,12 +250,23 @@ pub fn run_trial(spec: &TrialSpec, prepared: &Prepared, log: &mut TrialLog, stop
         follower.bodies.apply(&mut world);
         let nib = follower.bodies.link_pose(&world, CRANE_X7_TOOL_LINK)?;
         let p = nib.translation.vector;
-        let v = follower.bodies.point_velocity(&world, CRANE_X7_TOOL_LINK, &p);
+        let v = follower
+            .bodies
+            .point_velocity(&world, CRANE_X7_TOOL_LINK, &p);
         let axis = nib.rotation * Vector3::z();
         let contact: NibContact = nib_contact(&spec.board, &p, &v, &axis);
-        follower.bodies.add_force_at(&mut world, CRANE_X7_TOOL_LINK, &contact.force_world_n, &p);
+        follower
+            .bodies
+            .add_force_at(&mut world, CRANE_X7_TOOL_LINK, &contact.force_world_n, &p);
         let tr = tremor(&spec.operator, &spec.variation, t_secs);
-        let p_star = board_to_world(&spec.board, [target.uvz_m[0] + tr[0], target.uvz_m[1] + tr[1], target.uvz_m[2]]);
+        let p_star = board_to_world(
+            &spec.board,
+            [
+                target.uvz_m[0] + tr[0],
+                target.uvz_m[1] + tr[1],
+                target.uvz_m[2],
+            ],
+        );
         if let Some(l) = leader.as_mut() {
             l.bodies.write_torques(&l.tau)?;
             l.bodies.apply(&mut world);
@@ -229,22 +278,60 @@ pub fn run_trial(spec: &TrialSpec, prepared: &Prepared, log: &mut TrialLog, stop
         let hp = hand_bodies.link_pose(&world, CRANE_X7_TOOL_LINK)?;
         let hv = hand_bodies.point_velocity(&world, CRANE_X7_TOOL_LINK, &hp.translation.vector);
         let hw = hand_bodies.link_angvel(&world, CRANE_X7_TOOL_LINK);
-        let (f, m) = hand_wrench(&spec.operator, &p_star, &hp.translation.vector, &hv, &r_star, &hp.rotation.to_rotation_matrix(), &hw);
+        let (f, m) = hand_wrench(
+            &spec.operator,
+            &p_star,
+            &hp.translation.vector,
+            &hv,
+            &r_star,
+            &hp.rotation.to_rotation_matrix(),
+            &hw,
+        );
         hand_bodies.add_force_at(&mut world, CRANE_X7_TOOL_LINK, &f, &hp.translation.vector);
         hand_bodies.add_torque_on(&mut world, CRANE_X7_TOOL_LINK, &m);
         world.step();
         let compute = started.elapsed().as_secs_f64();
         // 4. log.
         let fs = follower.observer.state();
-        log.joints(Topic::FollowerJoints, t_ns, &names, fs.theta_rad, fs.omega_rad_s, fs.tau_res_nm)?;
-        log.joints(Topic::FollowerTauRef, t_ns, &names, &empty, &empty, follower.bodies.applied_torques())?;
+        log.joints(
+            Topic::FollowerJoints,
+            t_ns,
+            &names,
+            fs.theta_rad,
+            fs.omega_rad_s,
+            fs.tau_res_nm,
+        )?;
+        log.joints(
+            Topic::FollowerTauRef,
+            t_ns,
+            &names,
+            &empty,
+            &empty,
+            follower.bodies.applied_torques(),
+        )?;
         if let Some(l) = leader.as_ref() {
             let ls = l.observer.state();
-            log.joints(Topic::LeaderJoints, t_ns, &names, ls.theta_rad, ls.omega_rad_s, ls.tau_res_nm)?;
-            log.joints(Topic::LeaderTauRef, t_ns, &names, &empty, &empty, l.bodies.applied_torques())?;
+            log.joints(
+                Topic::LeaderJoints,
+                t_ns,
+                &names,
+                ls.theta_rad,
+                ls.omega_rad_s,
+                ls.tau_res_nm,
+            )?;
+            log.joints(
+                Topic::LeaderTauRef,
+                t_ns,
+                &names,
+                &empty,
+                &empty,
+                l.bodies.applied_torques(),
+            )?;
             if !target.pressing && contact.normal_n == 0.0 {
                 for &i in &fgil_core::blocks::controller::CRANE_X7_LEARNED_AXES {
-                    summary.max_free_tracking_rad = summary.max_free_tracking_rad.max((ls.theta_rad[i] - fs.theta_rad[i]).abs());
+                    summary.max_free_tracking_rad = summary
+                        .max_free_tracking_rad
+                        .max((ls.theta_rad[i] - fs.theta_rad[i]).abs());
                 }
             }
         }

@@ -30,7 +30,10 @@ impl Drawing {
     /// Its strokes in board coordinates, or an error naming what is unknown.
     pub fn strokes(&self) -> SimResult<Vec<Stroke>> {
         match self {
-            Drawing::Text { text, char_height_m } => text_strokes(text, *char_height_m),
+            Drawing::Text {
+                text,
+                char_height_m,
+            } => text_strokes(text, *char_height_m),
             Drawing::Shape(name) => shape_strokes(name),
         }
     }
@@ -99,14 +102,35 @@ pub fn run_job(job: &TrialJob, stop: &AtomicBool) -> SimResult<TrialSummary> {
         ("mode".to_string(), mode.to_string()),
         ("drawing".to_string(), job.drawing.label()),
         ("board_height_m".to_string(), format!("{}", job.height_m)),
-        ("board_surface_z_m".to_string(), format!("{}", spec.board.surface_z_m())),
-        ("board_center_x_m".to_string(), format!("{}", spec.board.center_xy_m[0])),
-        ("board_center_y_m".to_string(), format!("{}", spec.board.center_xy_m[1])),
-        ("nib_width_m".to_string(), format!("{}", spec.board.nib_width_m)),
+        (
+            "board_surface_z_m".to_string(),
+            format!("{}", spec.board.surface_z_m()),
+        ),
+        (
+            "board_center_x_m".to_string(),
+            format!("{}", spec.board.center_xy_m[0]),
+        ),
+        (
+            "board_center_y_m".to_string(),
+            format!("{}", spec.board.center_xy_m[1]),
+        ),
+        (
+            "nib_width_m".to_string(),
+            format!("{}", spec.board.nib_width_m),
+        ),
         ("seed".to_string(), job.seed.to_string()),
-        ("variation".to_string(), format!("speed {:.3} size {:.3} offset_m [{:.4}, {:.4}] press {:.3} tremor_hz {:.2}", v.speed, v.size, v.offset_m[0], v.offset_m[1], v.press, v.tremor_hz)),
+        (
+            "variation".to_string(),
+            format!(
+                "speed {:.3} size {:.3} offset_m [{:.4}, {:.4}] press {:.3} tremor_hz {:.2}",
+                v.speed, v.size, v.offset_m[0], v.offset_m[1], v.press, v.tremor_hz
+            ),
+        ),
         ("control_dt_secs".to_string(), "0.002".to_string()),
-        ("axes".to_string(), fgil_core::blocks::controller::CRANE_X7_AXES.join(",")),
+        (
+            "axes".to_string(),
+            fgil_core::blocks::controller::CRANE_X7_AXES.join(","),
+        ),
     ]);
     let mut log = TrialLog::create(&job.out, &meta)?;
     let summary = run_trial(&spec, &prepared, &mut log, stop);
@@ -120,13 +144,21 @@ pub fn run_job(job: &TrialJob, stop: &AtomicBool) -> SimResult<TrialSummary> {
 /// Draws the ink of `log` (black) over that of `reference` (cyan) to `out`.
 pub fn render(log: &Path, reference: Option<&Path>, out: &Path) -> SimResult<()> {
     let drawn = crate::read::read_ink(log)?;
-    let width = drawn.metadata.get("nib_width_m").and_then(|w| w.parse().ok()).unwrap_or(0.002);
+    let width = drawn
+        .metadata
+        .get("nib_width_m")
+        .and_then(|w| w.parse().ok())
+        .unwrap_or(0.002);
     let pts = drawn.board_points()?;
     let ref_pts = match reference {
         Some(r) => Some(crate::read::read_ink(r)?.board_points()?),
         None => None,
     };
-    let all: Vec<[f64; 2]> = pts.iter().chain(ref_pts.iter().flatten()).copied().collect();
+    let all: Vec<[f64; 2]> = pts
+        .iter()
+        .chain(ref_pts.iter().flatten())
+        .copied()
+        .collect();
     let region = Region::around(&all);
     ensure_parent(out)?;
     let a = rasterize(&pts, &region, width);
@@ -156,7 +188,9 @@ pub struct ManifestEntry {
 /// The paper's dataset jobs: 5 lines and 2 circles at h = 0 and 2 cm, 5 trials each; trial 4
 /// of every group is validation (14 files), the rest training (56).
 pub fn dataset_jobs(dir: &Path, seed: u64) -> Vec<(TrialJob, ManifestEntry)> {
-    let shapes = ["line-1", "line-2", "line-3", "line-4", "line-5", "circle-1", "circle-2"];
+    let shapes = [
+        "line-1", "line-2", "line-3", "line-4", "line-5", "circle-1", "circle-2",
+    ];
     let mut out = Vec::new();
     for shape in shapes {
         for h_mm in [0u32, 20] {

@@ -12,9 +12,14 @@ pub fn parse_length(s: &str) -> SimResult<f64> {
     } else if let Some(n) = t.strip_suffix('m') {
         (n, 1.0)
     } else {
-        return Err(SimError::Config(format!("length `{s}` needs a unit: mm, cm or m (e.g. 1cm)")));
+        return Err(SimError::Config(format!(
+            "length `{s}` needs a unit: mm, cm or m (e.g. 1cm)"
+        )));
     };
-    let v: f64 = num.trim().parse().map_err(|_| SimError::Config(format!("length `{s}` is not a number with a unit")))?;
+    let v: f64 = num
+        .trim()
+        .parse()
+        .map_err(|_| SimError::Config(format!("length `{s}` is not a number with a unit")))?;
     if !v.is_finite() {
         return Err(SimError::Config(format!("length `{s}` is not finite")));
     }
@@ -30,7 +35,10 @@ mod tests {
         assert!((parse_length("1cm").unwrap() - 0.01).abs() < 1e-15);
         assert!((parse_length("10mm").unwrap() - 0.01).abs() < 1e-15);
         assert!((parse_length("0.01m").unwrap() - 0.01).abs() < 1e-15);
-        assert!(parse_length("1").unwrap_err().to_string().contains("needs a unit"));
+        assert!(parse_length("1")
+            .unwrap_err()
+            .to_string()
+            .contains("needs a unit"));
         assert!(parse_length("xcm").is_err());
     }
 }

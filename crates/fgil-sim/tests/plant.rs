@@ -75,7 +75,11 @@ fn falls_without_compensation() {
     }
     let mut q = vec![0.0; 8];
     arm.true_angles(&world, &mut q).unwrap();
-    let moved = q.iter().zip(&q0).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+    let moved = q
+        .iter()
+        .zip(&q0)
+        .map(|(a, b)| (a - b).abs())
+        .fold(0.0, f64::max);
     assert!(moved > 0.05, "an uncompensated arm must sag; moved {moved}");
 }
 

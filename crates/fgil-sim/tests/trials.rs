@@ -29,7 +29,11 @@ fn run(mode: Mode, strokes: Vec<Vec<[f64; 2]>>, operator: OperatorParams) -> Tri
 
 /// A slow 2 mm line: the nib presses almost still for ~2 s (steady contact).
 fn press_and_hold() -> (Vec<Vec<[f64; 2]>>, OperatorParams) {
-    let op = OperatorParams { speed_m_s: 0.001, tremor_m: 0.0, ..OperatorParams::default() };
+    let op = OperatorParams {
+        speed_m_s: 0.001,
+        tremor_m: 0.0,
+        ..OperatorParams::default()
+    };
     (vec![vec![[0.0, 0.0], [0.002, 0.0]]], op)
 }
 
@@ -38,11 +42,21 @@ fn rfob_reads_the_true_contact_force_within_15_percent() {
     let (strokes, op) = press_and_hold();
     // Bilateral only: in direct teaching the hand pushes the nib onto the board itself, so in
     // steady contact hand and board cancel and the follower's RFOB rightly reads ~0.
-    for mode in [Mode::Bilateral] {
-        let s = run(mode, strokes.clone(), op.clone());
-        assert!(s.steady_ticks > 300, "{mode:?}: only {} steady ticks", s.steady_ticks);
+    {
+        let mode = Mode::Bilateral;
+        let s = run(mode, strokes, op);
+        assert!(
+            s.steady_ticks > 300,
+            "{mode:?}: only {} steady ticks",
+            s.steady_ticks
+        );
         let err = (s.steady_rfob_normal_n - s.steady_true_normal_n).abs() / s.steady_true_normal_n;
-        println!("{mode:?}: RFOB {:.3} N vs true {:.3} N ({:.1} %)", s.steady_rfob_normal_n, s.steady_true_normal_n, 100.0 * err);
+        println!(
+            "{mode:?}: RFOB {:.3} N vs true {:.3} N ({:.1} %)",
+            s.steady_rfob_normal_n,
+            s.steady_true_normal_n,
+            100.0 * err
+        );
         assert!(err < 0.15, "{mode:?}: RFOB off by {:.1} %", 100.0 * err);
     }
 }
@@ -51,15 +65,34 @@ fn rfob_reads_the_true_contact_force_within_15_percent() {
 fn bilateral_tracks_in_free_motion_and_balances_forces_in_contact() {
     let (strokes, op) = press_and_hold();
     let s = run(Mode::Bilateral, strokes, op);
-    println!("free-motion max |θ_l − θ_f| = {:.4} rad; contact |τ_l + τ_f| / |τ_f| = {:.3}", s.max_free_tracking_rad, s.action_reaction_residual);
-    assert!(s.max_free_tracking_rad < 0.02, "tracking {:.4} rad", s.max_free_tracking_rad);
-    assert!(s.action_reaction_residual < 0.2, "action–reaction residual {:.3}", s.action_reaction_residual);
+    println!(
+        "free-motion max |θ_l − θ_f| = {:.4} rad; contact |τ_l + τ_f| / |τ_f| = {:.3}",
+        s.max_free_tracking_rad, s.action_reaction_residual
+    );
+    assert!(
+        s.max_free_tracking_rad < 0.02,
+        "tracking {:.4} rad",
+        s.max_free_tracking_rad
+    );
+    assert!(
+        s.action_reaction_residual < 0.2,
+        "action–reaction residual {:.3}",
+        s.action_reaction_residual
+    );
 }
 
 #[test]
 fn direct_teaching_draws_a_continuous_circle() {
-    let s = run(Mode::DirectTeaching, fgil_sim::font::shape_strokes("circle").unwrap(), OperatorParams::default());
+    let s = run(
+        Mode::DirectTeaching,
+        fgil_sim::font::shape_strokes("circle").unwrap(),
+        OperatorParams::default(),
+    );
     // 12.6 cm of circle at 4 cm/s is ~1570 ticks of pen-down.
     assert!(s.ink_ticks > 1300, "ink ticks {}", s.ink_ticks);
-    assert!(s.peak_normal_n > 1.0 && s.peak_normal_n < 5.0, "peak {}", s.peak_normal_n);
+    assert!(
+        s.peak_normal_n > 1.0 && s.peak_normal_n < 5.0,
+        "peak {}",
+        s.peak_normal_n
+    );
 }

@@ -1,0 +1,48 @@
+#![allow(clippy::unwrap_used)] // benchmark code
+//! Real-time factor of the simulation: one arm (direct teaching: force-free control, observers,
+//! operator, pen contact) and two arms (bilateral teleoperation), each drawing the circle,
+//! with and without MCAP logging. Run: `cargo bench -p fgil-sim --bench rtf`.
+
+use fgil_sim::board::BoardParams;
+use fgil_sim::log::TrialLog;
+use fgil_sim::operator::{OperatorParams, Variation};
+use fgil_sim::scene::{prepare, run_trial, Mode, TrialSpec};
+use std::collections::BTreeMap;
+use std::sync::atomic::AtomicBool;
+use std::time::Instant;
+
+fn main() {
+    let dir = tempfile::tempdir().unwrap();
+    println!("| setup | simulated [s] | wall median of 7 [s] | real-time factor |");
+    println!("|---|---:|---:|---:|");
+    for (mode, label) in [
+        (
+            Mode::DirectTeaching,
+            "one arm + pen contact + control + log",
+        ),
+        (Mode::Bilateral, "two arms (bilateral) + pen contact + log"),
+    ] {
+        let spec = TrialSpec {
+            mode,
+            strokes: fgil_sim::font::shape_strokes("circle").unwrap(),
+            board: BoardParams::at_height(0.0).unwrap(),
+            operator: OperatorParams::default(),
+            variation: Variation::none(),
+            log_timing: true,
+        };
+        let prepared = prepare(&spec).unwrap();
+        let mut walls = Vec::new();
+        let mut secs = 0.0;
+        for _ in 0..7 {
+            let mut log = TrialLog::create(&dir.path().join("b.mcap"), &BTreeMap::new()).unwrap();
+            let t0 = Instant::now();
+            let s = run_trial(&spec, &prepared, &mut log, &AtomicBool::new(false)).unwrap();
+            log.finish().unwrap();
+            walls.push(t0.elapsed().as_secs_f64());
+            secs = s.secs;
+        }
+        walls.sort_by(f64::total_cmp);
+        let w = walls[walls.len() / 2];
+        println!("| {label} | {secs:.2} | {w:.4} | {:.0}× |", secs / w);
+    }
+}

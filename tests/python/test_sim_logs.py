@@ -1,0 +1,133 @@
+"""The simulator's MCAP logs, read by the official `mcap` reader + `mcap-ros2-support` and by
+`rosbags`; determinism; bad input; interruption."""
+
+from __future__ import annotations
+
+import hashlib
+import signal
+import subprocess
+import time
+from pathlib import Path
+
+import pytest
+from mcap.reader import make_reader
+from mcap_ros2.decoder import DecoderFactory
+
+from conftest import ROOT
+
+JOINTS = "/follower/joint_states"
+
+
+@pytest.fixture(scope="session")
+def fgil_sim() -> Path:
+    subprocess.run(["cargo", "build", "--release", "--quiet", "-p", "fgil-sim"], cwd=ROOT, check=True)
+    return ROOT / "target" / "release" / "fgil-sim"
+
+
+def teach(sim: Path, out: Path, *extra: str) -> subprocess.CompletedProcess[str]:
+    cmd = [str(sim), "teach", "--shape", "circle", "--height", "1cm", "--out", str(out), *extra]
+    return subprocess.run(cmd, capture_output=True, text=True)
+
+
+def test_official_reader_decodes_every_topic(fgil_sim: Path, tmp_path: Path) -> None:
+    log = tmp_path / "c.mcap"
+    assert teach(fgil_sim, log).returncode == 0
+    counts: dict[str, int] = {}
+    with log.open("rb") as f:
+        reader = make_reader(f, decoder_factories=[DecoderFactory()])
+        summary = reader.get_summary()
+        assert summary is not None and summary.chunk_indexes, "chunk indexes missing"
+        for _schema, channel, message, decoded in reader.iter_decoded_messages():
+            counts[channel.topic] = counts.get(channel.topic, 0) + 1
+            if channel.topic == JOINTS and counts[JOINTS] == 1:
+                assert len(decoded.name) == 8 and len(decoded.position) == 8 and len(decoded.effort) == 8
+                assert decoded.header.stamp.sec == 0
+            if channel.topic == "/sim/nib_wrench":
+                assert decoded.wrench.force.z >= 0.0
+    assert counts[JOINTS] == counts["/sim/nib_pose"] == counts["/timing"] > 1000
+    assert counts["/sim/ink"] > 1000
+
+
+def test_rosbags_reads_the_log(fgil_sim: Path, tmp_path: Path) -> None:
+    from rosbags.highlevel import AnyReader
+    from rosbags.typesys import Stores, get_typestore
+
+    log = tmp_path / "c.mcap"
+    assert teach(fgil_sim, log).returncode == 0
+    with AnyReader([log], default_typestore=get_typestore(Stores.ROS2_HUMBLE)) as reader:
+        conns = [c for c in reader.connections if c.topic == JOINTS]
+        msgs = [reader.deserialize(raw, c.msgtype) for c, _t, raw in reader.messages(connections=conns)]
+    assert len(msgs) > 1000
+    assert abs(msgs[-1].position[7] - 0.2) < 0.05  # the gripper holds the pen
+
+
+def test_same_seed_gives_identical_bytes(fgil_sim: Path, tmp_path: Path) -> None:
+    digests = []
+    for i in range(2):
+        out = tmp_path / f"r{i}.mcap"
+        assert teach(fgil_sim, out, "--seed", "7", "--no-timing").returncode == 0
+        digests.append(hashlib.sha256(out.read_bytes()).hexdigest())
+    assert digests[0] == digests[1]
+    other = tmp_path / "other.mcap"
+    assert teach(fgil_sim, other, "--seed", "8", "--no-timing").returncode == 0
+    assert hashlib.sha256(other.read_bytes()).hexdigest() != digests[0]
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (["--text", "AB?"], "no glyph for '?'"),
+        (["--shape", "triangle"], "unknown shape"),
+        (["--shape", "circle", "--height", "9cm"], "outside the stand's range"),
+        (["--shape", "circle", "--height", "1"], "needs a unit"),
+    ],
+)
+def test_bad_input_fails_before_any_file(fgil_sim: Path, tmp_path: Path, args: list[str], message: str) -> None:
+    out = tmp_path / "x.mcap"
+    cmd = [str(fgil_sim), "teach", *args, "--out", str(out)]
+    if "--height" not in args:
+        cmd += ["--height", "1cm"]
+    r = subprocess.run(cmd, capture_output=True, text=True)
+    assert r.returncode != 0 and message in r.stderr, r.stderr
+    assert not out.exists()
+
+
+def test_unwritable_output_is_a_clear_error(fgil_sim: Path, tmp_path: Path) -> None:
+    blocker = tmp_path / "file"
+    blocker.write_text("not a directory")
+    r = teach(fgil_sim, blocker / "x.mcap")
+    assert r.returncode != 0 and "cannot create the output directory" in r.stderr, r.stderr
+
+
+def test_sigint_keeps_a_readable_log(fgil_sim: Path, tmp_path: Path) -> None:
+    out = tmp_path / "long.mcap"
+    cmd = [str(fgil_sim), "teach", "--text", "ABCDABCDABCD", "--char-height", "2cm", "--height", "0cm", "--out", str(out)]
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    time.sleep(0.25)
+    proc.send_signal(signal.SIGINT)
+    stdout, stderr = proc.communicate(timeout=60)
+    assert proc.returncode == 0, stderr
+    assert "interrupted" in stdout
+    with out.open("rb") as f:
+        n = sum(1 for _ in make_reader(f, decoder_factories=[DecoderFactory()]).iter_decoded_messages(topics=[JOINTS]))
+    assert n > 0
+
+
+def test_a_killed_run_keeps_its_flushed_chunks(fgil_sim: Path, tmp_path: Path) -> None:
+    from mcap.stream_reader import StreamReader
+    from mcap.records import Message
+
+    out = tmp_path / "killed.mcap"
+    cmd = [str(fgil_sim), "teach", "--text", "ABCDABCDABCD", "--char-height", "2cm", "--height", "0cm", "--out", str(out)]
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    time.sleep(0.3)
+    proc.kill()
+    proc.communicate(timeout=60)
+    n = 0
+    with out.open("rb") as f:
+        try:
+            for record in StreamReader(f, skip_magic=False).records:
+                n += isinstance(record, Message)
+        except Exception:  # the unfinished tail after the last flushed chunk
+            pass
+    assert n > 500, f"only {n} messages survived"
