@@ -135,6 +135,13 @@ impl Cdr {
         }
         self
     }
+    /// Consecutive float64 fields (a Vector3, Point or Quaternion).
+    pub fn f64_fields(&mut self, v: &[f64]) -> &mut Self {
+        for &x in v {
+            self.f64(x);
+        }
+        self
+    }
     /// builtin_interfaces/Time from nanoseconds.
     pub fn time(&mut self, t_ns: u64) -> &mut Self {
         self.i32((t_ns / 1_000_000_000) as i32)

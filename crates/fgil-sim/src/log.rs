@@ -139,7 +139,7 @@ impl TrialLog {
     }
 
     fn put(&mut self, topic: Topic, t_ns: u64) -> SimResult<()> {
-        let i = Topic::ALL.iter().position(|x| *x == topic).unwrap_or(0);
+        let i = topic as usize; // discriminants follow Topic::ALL, the channel order
         let header = MessageHeader {
             channel_id: self.channels[i],
             sequence: self.sequence[i],
@@ -177,12 +177,8 @@ impl TrialLog {
         self.cdr
             .begin()
             .header(t_ns, "world")
-            .f64(f[0])
-            .f64(f[1])
-            .f64(f[2])
-            .f64(0.0)
-            .f64(0.0)
-            .f64(0.0);
+            .f64_fields(&f)
+            .f64_fields(&[0.0; 3]);
         self.put(Topic::NibWrench, t_ns)
     }
 
@@ -191,23 +187,14 @@ impl TrialLog {
         self.cdr
             .begin()
             .header(t_ns, "world")
-            .f64(p[0])
-            .f64(p[1])
-            .f64(p[2]);
-        for v in q_xyzw {
-            self.cdr.f64(v);
-        }
+            .f64_fields(&p)
+            .f64_fields(&q_xyzw);
         self.put(Topic::NibPose, t_ns)
     }
 
     /// An ink sample.
     pub fn ink(&mut self, t_ns: u64, p: [f64; 3]) -> SimResult<()> {
-        self.cdr
-            .begin()
-            .header(t_ns, "world")
-            .f64(p[0])
-            .f64(p[1])
-            .f64(p[2]);
+        self.cdr.begin().header(t_ns, "world").f64_fields(&p);
         self.put(Topic::Ink, t_ns)
     }
 

@@ -42,7 +42,10 @@ impl PlantParams {
         let n = arm.j_n_kgm2.len();
         Self {
             armature_kgm2: arm.j_n_kgm2.iter().map(|j| 0.6 * j).collect(),
-            viscous_nms_per_rad: vec![0.0501, 0.0, 0.242, 0.0, 0.040, 0.0391, 0.05, 0.021],
+            // One source for D: the observer's friction model.
+            viscous_nms_per_rad: fgil_core::tick::ObserverParams::crane_x7()
+                .friction
+                .viscous_nms_per_rad,
             coulomb_nm: vec![0.02; n],
             tau_max_nm: arm.tau_max_nm.clone(),
             encoder_pulses_per_rev: 4096,
