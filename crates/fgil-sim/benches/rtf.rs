@@ -1,11 +1,13 @@
 #![allow(clippy::unwrap_used)] // benchmark code
 //! Real-time factor of the simulation: one arm (direct teaching: force-free control, observers,
 //! operator, pen contact) and two arms (bilateral teleoperation), each drawing the circle,
-//! with and without MCAP logging. Run: `cargo bench -p fgil-sim --bench rtf`.
+//! with the mimic finger welded (the default) and coupled (the baseline, one DoF more), in the
+//! same run. Run: `cargo bench -p fgil-sim --bench rtf`.
 
 use fgil_sim::board::BoardParams;
 use fgil_sim::log::TrialLog;
 use fgil_sim::operator::{OperatorParams, Variation};
+use fgil_sim::plant::{MimicMode, PlantParams};
 use fgil_sim::scene::{prepare, run_trial, Mode, TrialSpec};
 use std::collections::BTreeMap;
 use std::sync::atomic::AtomicBool;
@@ -13,15 +15,22 @@ use std::time::Instant;
 
 fn main() {
     let dir = tempfile::tempdir().unwrap();
-    println!("| setup | simulated [s] | wall median of 7 [s] | real-time factor |");
-    println!("|---|---:|---:|---:|");
-    for (mode, label) in [
+    println!("| setup | mimic finger | simulated [s] | wall median of 7 [s] | real-time factor |");
+    println!("|---|---|---:|---:|---:|");
+    let modes = [
+        (MimicMode::Rigid, "welded (default)"),
+        (MimicMode::Coupled, "coupled"),
+    ];
+    for ((mode, label), (mimic, mimic_label)) in [
         (
             Mode::DirectTeaching,
             "one arm + pen contact + control + log",
         ),
         (Mode::Bilateral, "two arms (bilateral) + pen contact + log"),
-    ] {
+    ]
+    .into_iter()
+    .flat_map(|m| modes.map(|x| (m, x)))
+    {
         let spec = TrialSpec {
             mode,
             strokes: fgil_sim::font::shape_strokes("circle").unwrap(),
@@ -29,6 +38,10 @@ fn main() {
             operator: OperatorParams::default(),
             variation: Variation::none(),
             log_timing: true,
+            plant: PlantParams {
+                mimic,
+                ..PlantParams::crane_x7()
+            },
         };
         let prepared = prepare(&spec).unwrap();
         let mut walls = Vec::new();
@@ -43,6 +56,9 @@ fn main() {
         }
         walls.sort_by(f64::total_cmp);
         let w = walls[walls.len() / 2];
-        println!("| {label} | {secs:.2} | {w:.4} | {:.0}× |", secs / w);
+        println!(
+            "| {label} | {mimic_label} | {secs:.2} | {w:.4} | {:.0}× |",
+            secs / w
+        );
     }
 }

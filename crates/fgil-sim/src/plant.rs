@@ -2,7 +2,7 @@
 //!
 //! Built from the URDF with urdf-rs (not `rapier3d-urdf`, see STACK_NOTES): one rigid body per
 //! link that moves, fixed children merged into their parent's mass properties, revolute joints
-//! as multibody joints with the URDF limits, `<mimic>` joints as a rapier DoF coupling. Each
+//! as multibody joints with the URDF limits, `<mimic>` joints welded or coupled ([`MimicMode`]). Each
 //! actuated joint gets reflected rotor inertia (armature), viscous damping (implicit) and
 //! Coulomb friction (rapier's dry joint friction, a constraint: no chatter at zero velocity).
 //!
@@ -29,6 +29,19 @@ pub struct PlantParams {
     pub tau_max_nm: Vec<f64>,
     /// Encoder resolution [pulses per revolution]; 0 disables quantization.
     pub encoder_pulses_per_rev: u32,
+    /// How `<mimic>` joints are simulated.
+    pub mimic: MimicMode,
+}
+
+/// How a URDF `<mimic>` joint (the CRANE-X7's second finger) enters the multibody.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum MimicMode {
+    /// Its own DoF, kinematically coupled to the source joint (exact, one more DoF).
+    Coupled,
+    /// Welded to its parent at the joint's zero angle (one DoF fewer, no coupling). Right when
+    /// the source joint holds still, as the gripper does while it holds the pen; the finger's
+    /// 0.2 rad offset moves ~10 g by a few mm, a negligible change of the hand's inertia.
+    Rigid,
 }
 
 impl PlantParams {
@@ -49,6 +62,7 @@ impl PlantParams {
             coulomb_nm: vec![0.02; n],
             tau_max_nm: arm.tau_max_nm.clone(),
             encoder_pulses_per_rev: 4096,
+            mimic: MimicMode::Rigid,
         }
     }
 }
@@ -170,7 +184,11 @@ impl ArmBodies {
         while let Some((name, joint, parent_group)) = stack.pop() {
             let link = links[name];
             let lm = link_mass(link);
-            let moving = joint.is_some_and(|j| !matches!(j.joint_type, urdf_rs::JointType::Fixed));
+            let rigid_mimic = params.mimic == MimicMode::Rigid;
+            let moving = joint.is_some_and(|j| {
+                let welded = rigid_mimic && j.mimic.is_some();
+                !matches!(j.joint_type, urdf_rs::JointType::Fixed) && !welded
+            });
             let origin = joint
                 .map(|j| urdf_pose(&j.origin))
                 .unwrap_or_else(Isometry3::identity);
@@ -291,6 +309,9 @@ impl ArmBodies {
         // Mimic joints: rapier couplings q2 = coeff·q1 + offset.
         let mut couplings = Vec::new();
         for (gi, g) in groups.iter().enumerate() {
+            if params.mimic == MimicMode::Rigid {
+                break;
+            }
             let Some(m) = g.joint.and_then(|j| j.mimic.as_ref()) else {
                 continue;
             };

@@ -54,6 +54,8 @@ pub struct TrialSpec {
     pub variation: Variation,
     /// Log the wall-clock tick timing (makes the file differ run to run).
     pub log_timing: bool,
+    /// The simulated arm(s).
+    pub plant: PlantParams,
 }
 
 /// What a trial did.
@@ -116,12 +118,17 @@ struct Arm {
 }
 
 impl Arm {
-    fn new(world: &mut PhysicsWorld, robot: &Robot, q0: &[f64]) -> SimResult<Self> {
+    fn new(
+        world: &mut PhysicsWorld,
+        robot: &Robot,
+        plant: &PlantParams,
+        q0: &[f64],
+    ) -> SimResult<Self> {
         let mut bodies = ArmBodies::build(
             world,
             CRANE_X7_PEN_URDF,
             &CRANE_X7_AXES,
-            PlantParams::crane_x7(),
+            plant.clone(),
             &Isometry3::identity(),
         )?;
         bodies.set_angles(world, q0)?;
@@ -179,9 +186,9 @@ pub fn run_trial(
     let Prepared { robot, plan, q0 } = prepared;
     let r_star = pen_down();
     let mut world = physics_world(DT_SECS, 1);
-    let mut follower = Arm::new(&mut world, robot, q0)?;
+    let mut follower = Arm::new(&mut world, robot, &spec.plant, q0)?;
     let mut leader = match spec.mode {
-        Mode::Bilateral => Some(Arm::new(&mut world, robot, q0)?),
+        Mode::Bilateral => Some(Arm::new(&mut world, robot, &spec.plant, q0)?),
         Mode::DirectTeaching => None,
     };
     let params = ArmParams::crane_x7();

@@ -6,6 +6,7 @@ use crate::error::{SimError, SimResult};
 use crate::font::{shape_strokes, text_strokes, Stroke};
 use crate::log::TrialLog;
 use crate::operator::{OperatorParams, Variation};
+use crate::plant::PlantParams;
 use crate::render::{rasterize, write_png, Region};
 use crate::scene::{prepare, run_trial, Mode, TrialSpec, TrialSummary};
 use std::collections::BTreeMap;
@@ -74,6 +75,7 @@ fn spec_of(job: &TrialJob) -> SimResult<TrialSpec> {
         operator: OperatorParams::default(),
         variation: Variation::from_seed(job.seed),
         log_timing: job.log_timing,
+        plant: PlantParams::crane_x7(),
     })
 }
 

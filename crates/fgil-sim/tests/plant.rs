@@ -3,16 +3,20 @@
 
 use fgil_core::blocks::controller::CRANE_X7_AXES;
 use fgil_core::robot::{Robot, CRANE_X7_PEN_URDF, CRANE_X7_TOOL_LINK};
-use fgil_sim::plant::{physics_world, ArmBodies, PlantParams};
+use fgil_sim::plant::{physics_world, ArmBodies, MimicMode, PlantParams};
 use nalgebra::Isometry3;
 
 fn arm() -> (rapier3d_f64::prelude::PhysicsWorld, ArmBodies) {
+    arm_with(PlantParams::crane_x7())
+}
+
+fn arm_with(params: PlantParams) -> (rapier3d_f64::prelude::PhysicsWorld, ArmBodies) {
     let mut world = physics_world(0.002, 1);
     let arm = ArmBodies::build(
         &mut world,
         CRANE_X7_PEN_URDF,
         &CRANE_X7_AXES,
-        PlantParams::crane_x7(),
+        params,
         &Isometry3::identity(),
     )
     .unwrap();
@@ -93,4 +97,36 @@ fn encoder_quantizes_to_4096_pulses() {
     for t in q {
         assert!(((t / res) - (t / res).round()).abs() < 1e-9);
     }
+}
+
+#[test]
+fn coupled_mimic_finger_follows_finger_a() {
+    let params = PlantParams {
+        mimic: MimicMode::Coupled,
+        ..PlantParams::crane_x7()
+    };
+    let (mut world, mut arm) = arm_with(params);
+    let robot = Robot::crane_x7_with_pen().unwrap();
+    arm.set_angles(&mut world, &pose_q()).unwrap();
+    let mut q = vec![0.0; 8];
+    for _ in 0..200 {
+        arm.true_angles(&world, &mut q).unwrap();
+        arm.write_torques(&robot.gravity_torques(&q).unwrap())
+            .unwrap();
+        arm.apply(&mut world);
+        world.step();
+    }
+    arm.true_angles(&world, &mut q).unwrap();
+    let base = arm.link_pose(&world, "crane_x7_gripper_base_link").unwrap();
+    let b = arm
+        .link_pose(&world, "crane_x7_gripper_finger_b_link")
+        .unwrap();
+    // finger_b turns about +y by the same angle finger_a turns about −y.
+    let (_, pitch, _) = (base.inverse() * b).rotation.euler_angles();
+    println!("finger_a {:.4} rad, finger_b {pitch:.4} rad", q[7]);
+    assert!(
+        (pitch - q[7]).abs() < 1e-3,
+        "finger_b {pitch} vs finger_a {}",
+        q[7]
+    );
 }

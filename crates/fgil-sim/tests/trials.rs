@@ -5,6 +5,7 @@
 use fgil_sim::board::BoardParams;
 use fgil_sim::log::TrialLog;
 use fgil_sim::operator::{OperatorParams, Variation};
+use fgil_sim::plant::PlantParams;
 use fgil_sim::scene::{prepare, run_trial, Mode, TrialSpec, TrialSummary};
 use std::collections::BTreeMap;
 use std::sync::atomic::AtomicBool;
@@ -17,6 +18,7 @@ fn run(mode: Mode, strokes: Vec<Vec<[f64; 2]>>, operator: OperatorParams) -> Tri
         operator,
         variation: Variation::none(),
         log_timing: false,
+        plant: PlantParams::crane_x7(),
     };
     let dir = tempfile::tempdir().unwrap();
     let mut log = TrialLog::create(&dir.path().join("t.mcap"), &BTreeMap::new()).unwrap();
