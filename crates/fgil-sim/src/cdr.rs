@@ -157,6 +157,105 @@ impl Cdr {
     }
 }
 
+/// A little-endian CDR decoder over one message; every read checks the bounds.
+#[derive(Debug)]
+pub struct CdrReader<'a> {
+    buf: &'a [u8],
+    pos: usize,
+}
+
+/// A message shorter than its schema says, or not little-endian CDR.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct CdrError(pub String);
+
+impl<'a> CdrReader<'a> {
+    /// Starts reading `buf` (with its 4-byte encapsulation header).
+    pub fn new(buf: &'a [u8]) -> Result<Self, CdrError> {
+        match buf.get(..4) {
+            Some([0x00, 0x01, _, _]) => Ok(Self { buf, pos: 4 }),
+            Some(h) => Err(CdrError(format!(
+                "encapsulation {h:02x?} is not little-endian CDR"
+            ))),
+            None => Err(CdrError("message shorter than its CDR header".into())),
+        }
+    }
+    fn take(&mut self, align: usize, n: usize) -> Result<&'a [u8], CdrError> {
+        let start = 4 + (self.pos - 4).div_ceil(align) * align;
+        let bytes = self.buf.get(start..start + n).ok_or_else(|| {
+            CdrError(format!(
+                "message ends at byte {} while reading {n} bytes at {start}",
+                self.buf.len()
+            ))
+        })?;
+        self.pos = start + n;
+        Ok(bytes)
+    }
+    /// uint32.
+    pub fn u32(&mut self) -> Result<u32, CdrError> {
+        let b = self.take(4, 4)?;
+        Ok(u32::from_le_bytes([b[0], b[1], b[2], b[3]]))
+    }
+    /// int32.
+    pub fn i32(&mut self) -> Result<i32, CdrError> {
+        self.u32().map(|v| v as i32)
+    }
+    /// uint64.
+    pub fn u64(&mut self) -> Result<u64, CdrError> {
+        let b = self.take(8, 8)?;
+        let mut a = [0u8; 8];
+        a.copy_from_slice(b);
+        Ok(u64::from_le_bytes(a))
+    }
+    /// float64.
+    pub fn f64(&mut self) -> Result<f64, CdrError> {
+        self.u64().map(f64::from_bits)
+    }
+    /// bool.
+    pub fn bool(&mut self) -> Result<bool, CdrError> {
+        Ok(self.take(1, 1)?[0] != 0)
+    }
+    /// string (without its NUL).
+    pub fn string(&mut self) -> Result<&'a str, CdrError> {
+        let n = self.u32()? as usize;
+        let b = self.take(1, n)?;
+        let b = b.strip_suffix(&[0]).unwrap_or(b);
+        std::str::from_utf8(b).map_err(|e| CdrError(format!("string is not UTF-8: {e}")))
+    }
+    /// string[], appended to `out`.
+    pub fn strings_into(&mut self, out: &mut Vec<String>) -> Result<(), CdrError> {
+        let n = self.u32()?;
+        for _ in 0..n {
+            out.push(self.string()?.to_string());
+        }
+        Ok(())
+    }
+    /// float64[], appended to `out`; returns its length.
+    pub fn f64s_into(&mut self, out: &mut Vec<f64>) -> Result<usize, CdrError> {
+        let n = self.u32()? as usize;
+        if n > 0 {
+            let b = self.take(8, 8 * n)?;
+            out.extend(b.chunks_exact(8).map(|c| {
+                let mut a = [0u8; 8];
+                a.copy_from_slice(c);
+                f64::from_le_bytes(a)
+            }));
+        }
+        Ok(n)
+    }
+    /// builtin_interfaces/Time as seconds.
+    pub fn time_secs(&mut self) -> Result<f64, CdrError> {
+        let s = self.i32()?;
+        let ns = self.u32()?;
+        Ok(f64::from(s) + f64::from(ns) * 1e-9)
+    }
+    /// std_msgs/Header: the stamp [s] (the frame id is skipped).
+    pub fn header_secs(&mut self) -> Result<f64, CdrError> {
+        let t = self.time_secs()?;
+        self.string()?;
+        Ok(t)
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -180,5 +279,35 @@ mod tests {
         // frame_id "": length 1 + NUL, then name count at offset 4+9 → aligned to 12.
         assert_eq!(u32::from_le_bytes(b[12..16].try_into().unwrap()), 1);
         assert!(schemas()[0].1.contains("MSG: builtin_interfaces/Time"));
+    }
+
+    #[test]
+    fn reader_inverts_the_encoder() {
+        let mut c = Cdr::default();
+        c.begin()
+            .header(2_250_000_000, "world")
+            .strings(&["j1", "j2"])
+            .f64s(&[1.5, -2.0])
+            .f64s(&[])
+            .u64(7)
+            .bool(true)
+            .f64(0.25);
+        let mut r = CdrReader::new(c.bytes()).unwrap();
+        assert_eq!(r.header_secs().unwrap(), 2.25);
+        let mut names = Vec::new();
+        r.strings_into(&mut names).unwrap();
+        assert_eq!(names, ["j1", "j2"]);
+        let mut v = Vec::new();
+        assert_eq!(r.f64s_into(&mut v).unwrap(), 2);
+        assert_eq!(r.f64s_into(&mut v).unwrap(), 0);
+        assert_eq!(v, [1.5, -2.0]);
+        assert_eq!(r.u64().unwrap(), 7);
+        assert!(r.bool().unwrap());
+        assert_eq!(r.f64().unwrap(), 0.25);
+        assert!(r.f64().is_err(), "reading past the end is an error");
+        let short = &c.bytes()[..10];
+        let mut r = CdrReader::new(short).unwrap();
+        assert!(r.header_secs().is_err());
+        assert!(CdrReader::new(&[1, 0]).is_err());
     }
 }

@@ -1,8 +1,367 @@
-//! Reading back what [`crate::log`] wrote.
+//! Reading back what [`crate::log`] wrote: one trial as columns of numbers.
+//!
+//! Every per-tick topic shares the follower's tick stamps (`time_secs`); the ink topic, written
+//! only on ticks that lay ink, has its own (`ink_time_secs`). Column names carry their unit.
+//! A file without its summary (a killed run) is refused unless `allow_truncated` is set; then
+//! every message up to the last complete chunk is returned and per-tick columns are cut to the
+//! ticks that all topics reached.
 
+use crate::cdr::{CdrError, CdrReader};
 use crate::error::{SimError, SimResult};
+use crate::log::Topic;
 use std::collections::BTreeMap;
 use std::path::Path;
+
+/// What a column holds.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ColumnKind {
+    /// Real numbers.
+    F64,
+    /// Flags (stored as 0.0 / 1.0).
+    Bool,
+}
+
+/// One decoded signal: `rows × width` values, row-major.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Column {
+    /// The values.
+    pub values: Vec<f64>,
+    /// Values per row (1 for a scalar signal).
+    pub width: usize,
+    /// Number or flag.
+    pub kind: ColumnKind,
+}
+
+impl Column {
+    fn new(width: usize, kind: ColumnKind) -> Self {
+        Self {
+            values: Vec::new(),
+            width,
+            kind,
+        }
+    }
+    /// Number of rows.
+    pub fn rows(&self) -> usize {
+        self.values.len() / self.width.max(1)
+    }
+}
+
+/// One trial's log as columns.
+#[derive(Debug, Clone, Default)]
+pub struct Trial {
+    /// Signals by name (see [`COLUMNS`]).
+    pub columns: BTreeMap<String, Column>,
+    /// Joint names of the joint-state topics, in column order.
+    pub joint_names: Vec<String>,
+    /// The `fgil` metadata record.
+    pub metadata: BTreeMap<String, String>,
+    /// The file ended early (no summary); only complete chunks were read.
+    pub truncated: bool,
+}
+
+/// The columns [`read_trial`] produces: (name, meaning). Leader columns are present only for
+/// bilateral trials, timing columns only when timing was logged.
+pub const COLUMNS: &[(&str, &str)] = &[
+    ("time_secs", "tick time (follower joint-state stamps) [s]"),
+    (
+        "follower_theta_rad",
+        "follower encoder angles θ, 8 axes [rad]",
+    ),
+    (
+        "follower_omega_rad_s",
+        "follower velocity θ̇ (pseudo-differentiated) [rad/s]",
+    ),
+    (
+        "follower_tau_res_nm",
+        "follower reaction torque τ^res (RFOB) [N·m]",
+    ),
+    (
+        "follower_tau_ref_nm",
+        "follower torque reference τ^ref after saturation [N·m]",
+    ),
+    ("leader_theta_rad", "leader encoder angles [rad]"),
+    ("leader_omega_rad_s", "leader velocity [rad/s]"),
+    ("leader_tau_res_nm", "leader reaction torque (RFOB) [N·m]"),
+    ("leader_tau_ref_nm", "leader torque reference [N·m]"),
+    (
+        "nib_force_n",
+        "ground truth: force of the board on the nib, world frame, (x, y, z) [N]",
+    ),
+    (
+        "nib_position_m",
+        "ground truth: nib position, world frame [m]",
+    ),
+    (
+        "nib_orientation_xyzw",
+        "ground truth: nib orientation, quaternion (x, y, z, w)",
+    ),
+    ("ink_time_secs", "time of each ink sample [s]"),
+    (
+        "ink_position_m",
+        "ink point on the board plane, world frame [m]",
+    ),
+    (
+        "timing_compute_secs",
+        "wall-clock compute time of the tick [s]",
+    ),
+    ("timing_period_secs", "tick period [s]"),
+    (
+        "timing_deadline_missed",
+        "compute time exceeded the period (flag)",
+    ),
+];
+
+/// How [`read_trial`] treats a file that ends early.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct ReadOptions {
+    /// Return what the complete chunks hold instead of refusing the file.
+    pub allow_truncated: bool,
+}
+
+/// Columns of one topic, filled message by message.
+struct TopicColumns {
+    topic: Topic,
+    stamps: Vec<f64>,
+    cols: Vec<(&'static str, Column)>,
+}
+
+impl TopicColumns {
+    fn new(topic: Topic) -> Self {
+        use ColumnKind::{Bool, F64};
+        let c = |name, w, k| (name, Column::new(w, k));
+        let cols = match topic {
+            Topic::FollowerJoints => vec![
+                c("follower_theta_rad", 0, F64),
+                c("follower_omega_rad_s", 0, F64),
+                c("follower_tau_res_nm", 0, F64),
+            ],
+            Topic::LeaderJoints => vec![
+                c("leader_theta_rad", 0, F64),
+                c("leader_omega_rad_s", 0, F64),
+                c("leader_tau_res_nm", 0, F64),
+            ],
+            Topic::FollowerTauRef => vec![c("follower_tau_ref_nm", 0, F64)],
+            Topic::LeaderTauRef => vec![c("leader_tau_ref_nm", 0, F64)],
+            Topic::NibWrench => vec![c("nib_force_n", 3, F64)],
+            Topic::NibPose => vec![
+                c("nib_position_m", 3, F64),
+                c("nib_orientation_xyzw", 4, F64),
+            ],
+            Topic::Ink => vec![c("ink_position_m", 3, F64)],
+            Topic::Timing => vec![
+                c("timing_compute_secs", 1, F64),
+                c("timing_period_secs", 1, F64),
+                c("timing_deadline_missed", 1, Bool),
+            ],
+        };
+        Self {
+            topic,
+            stamps: Vec::new(),
+            cols,
+        }
+    }
+
+    /// Decodes one message into the columns.
+    fn push(&mut self, data: &[u8], names: &mut Vec<String>) -> Result<(), CdrError> {
+        let mut r = CdrReader::new(data)?;
+        match self.topic {
+            Topic::FollowerJoints
+            | Topic::LeaderJoints
+            | Topic::FollowerTauRef
+            | Topic::LeaderTauRef => {
+                self.stamps.push(r.header_secs()?);
+                let mut msg_names = Vec::new();
+                r.strings_into(&mut msg_names)?;
+                if names.is_empty() {
+                    *names = msg_names.clone();
+                } else if *names != msg_names {
+                    return Err(CdrError(format!(
+                        "joint names {msg_names:?} differ from {names:?}"
+                    )));
+                }
+                let tau_ref = matches!(self.topic, Topic::FollowerTauRef | Topic::LeaderTauRef);
+                let mut scratch = Vec::new();
+                let fields: [Option<usize>; 3] = if tau_ref {
+                    [None, None, Some(0)]
+                } else {
+                    [Some(0), Some(1), Some(2)]
+                };
+                for slot in fields {
+                    scratch.clear();
+                    let n = r.f64s_into(&mut scratch)?;
+                    if let Some(i) = slot {
+                        push_row(&mut self.cols[i].1, &scratch[..n])?;
+                    }
+                }
+            }
+            Topic::NibWrench => {
+                self.stamps.push(r.header_secs()?);
+                let f = [r.f64()?, r.f64()?, r.f64()?];
+                push_row(&mut self.cols[0].1, &f)?;
+            }
+            Topic::NibPose => {
+                self.stamps.push(r.header_secs()?);
+                let p = [r.f64()?, r.f64()?, r.f64()?];
+                let q = [r.f64()?, r.f64()?, r.f64()?, r.f64()?];
+                push_row(&mut self.cols[0].1, &p)?;
+                push_row(&mut self.cols[1].1, &q)?;
+            }
+            Topic::Ink => {
+                self.stamps.push(r.header_secs()?);
+                let p = [r.f64()?, r.f64()?, r.f64()?];
+                push_row(&mut self.cols[0].1, &p)?;
+            }
+            Topic::Timing => {
+                self.stamps.push(r.time_secs()?);
+                let _tick = r.u64()?;
+                let compute = r.f64()?;
+                let period = r.f64()?;
+                let missed = r.bool()?;
+                self.cols[0].1.values.push(compute);
+                self.cols[1].1.values.push(period);
+                self.cols[2].1.values.push(f64::from(u8::from(missed)));
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Appends a row; the first row fixes a variable-width column's width.
+fn push_row(col: &mut Column, row: &[f64]) -> Result<(), CdrError> {
+    if col.width == 0 {
+        col.width = row.len();
+    }
+    if row.len() != col.width {
+        return Err(CdrError(format!(
+            "row of {} values where earlier rows had {}",
+            row.len(),
+            col.width
+        )));
+    }
+    col.values.extend_from_slice(row);
+    Ok(())
+}
+
+/// Reads one FGIL trial log.
+pub fn read_trial(path: &Path, options: ReadOptions) -> SimResult<Trial> {
+    let err = |m: String| SimError::Log {
+        path: path.display().to_string(),
+        message: m,
+    };
+    let bytes = std::fs::read(path).map_err(|e| err(format!("cannot read: {e}")))?;
+    let mut trial = Trial::default();
+    let mut topics: Vec<TopicColumns> = Topic::ALL.iter().map(|t| TopicColumns::new(*t)).collect();
+    let read_opts = if options.allow_truncated {
+        mcap::read::Options::IgnoreEndMagic.into()
+    } else {
+        enumset::EnumSet::empty()
+    };
+    let records = mcap::read::LinearReader::new_with_options(&bytes, read_opts)
+        .map_err(|e| err(format!("not an MCAP file: {e}")))?;
+    for rec in records {
+        match rec {
+            Ok(mcap::records::Record::Metadata(m)) if m.name == "fgil" => {
+                trial.metadata = m.metadata
+            }
+            Ok(_) => {}
+            Err(_) => break, // the message pass below reports (or tolerates) the damage
+        }
+    }
+    let stream = mcap::MessageStream::new_with_options(&bytes, read_opts)
+        .map_err(|e| err(format!("not an MCAP file: {e}")))?;
+    let mut count = 0usize;
+    for msg in stream {
+        let msg = match msg {
+            Ok(m) => m,
+            Err(_) if options.allow_truncated => {
+                trial.truncated = true;
+                break;
+            }
+            Err(e) => {
+                return Err(err(format!(
+                    "corrupt or truncated MCAP after {count} messages: {e} \
+                     (allow_truncated reads up to the last complete chunk)"
+                )))
+            }
+        };
+        count += 1;
+        let Some(tc) = topics
+            .iter_mut()
+            .find(|t| t.topic.name() == msg.channel.topic)
+        else {
+            continue; // a topic this reader does not know
+        };
+        tc.push(&msg.data, &mut trial.joint_names).map_err(|e| {
+            err(format!(
+                "{} message {}: {}",
+                msg.channel.topic,
+                tc.stamps.len(),
+                e.0
+            ))
+        })?;
+    }
+    if options.allow_truncated && !bytes.ends_with(mcap::MAGIC) {
+        trial.truncated = true;
+    }
+    assemble(&mut trial, topics).map_err(err)?;
+    Ok(trial)
+}
+
+/// Aligns the per-tick topics on the follower's stamps and moves the columns into `trial`.
+fn assemble(trial: &mut Trial, topics: Vec<TopicColumns>) -> Result<(), String> {
+    let ticks: Vec<f64> = topics
+        .iter()
+        .find(|t| t.topic == Topic::FollowerJoints)
+        .map(|t| t.stamps.clone())
+        .unwrap_or_default();
+    if ticks.is_empty() {
+        return Err("no follower joint states: not an FGIL trial log, or empty".into());
+    }
+    let per_tick = |t: &TopicColumns| t.topic != Topic::Ink && !t.stamps.is_empty();
+    let mut rows = ticks.len();
+    for t in topics.iter().filter(|t| per_tick(t)) {
+        if t.stamps.len() != ticks.len() && !trial.truncated {
+            return Err(format!(
+                "{} has {} messages for {} ticks",
+                t.topic.name(),
+                t.stamps.len(),
+                ticks.len()
+            ));
+        }
+        rows = rows.min(t.stamps.len());
+    }
+    for t in topics.iter().filter(|t| per_tick(t)) {
+        if let Some(i) = (0..rows).find(|&i| t.stamps[i] != ticks[i]) {
+            return Err(format!(
+                "{} message {i} is stamped {} s, tick {i} is at {} s",
+                t.topic.name(),
+                t.stamps[i],
+                ticks[i]
+            ));
+        }
+    }
+    let mut time = Column::new(1, ColumnKind::F64);
+    time.values = ticks[..rows].to_vec();
+    trial.columns.insert("time_secs".into(), time);
+    for t in topics {
+        if t.stamps.is_empty() {
+            continue;
+        }
+        let ink = t.topic == Topic::Ink;
+        if ink {
+            let mut c = Column::new(1, ColumnKind::F64);
+            c.values = t.stamps;
+            trial.columns.insert("ink_time_secs".into(), c);
+        }
+        for (name, mut col) in t.cols {
+            if !ink {
+                col.values.truncate(rows * col.width);
+            }
+            trial.columns.insert(name.into(), col);
+        }
+    }
+    Ok(())
+}
 
 /// Ink points (world x, y, z [m]) and the file's `fgil` metadata.
 pub struct InkLog {
@@ -12,51 +371,23 @@ pub struct InkLog {
     pub metadata: BTreeMap<String, String>,
 }
 
-fn f64_at(b: &[u8], off: usize) -> Option<f64> {
-    b.get(off..off + 8)
-        .and_then(|s| s.try_into().ok())
-        .map(f64::from_le_bytes)
-}
-
-/// Reads the ink topic of an FGIL log.
+/// Reads the ink of an FGIL log.
 pub fn read_ink(path: &Path) -> SimResult<InkLog> {
-    let err = |m: String| SimError::Log {
-        path: path.display().to_string(),
-        message: m,
-    };
-    let bytes = std::fs::read(path).map_err(|e| err(format!("cannot read: {e}")))?;
-    let mut points = Vec::new();
-    let mut metadata = BTreeMap::new();
-    for rec in
-        mcap::read::LinearReader::new(&bytes).map_err(|e| err(format!("not an MCAP file: {e}")))?
-    {
-        match rec.map_err(|e| err(format!("corrupt or truncated MCAP: {e}")))? {
-            mcap::records::Record::Metadata(m) if m.name == "fgil" => metadata = m.metadata,
-            _ => {}
-        }
-    }
-    let stream =
-        mcap::MessageStream::new(&bytes).map_err(|e| err(format!("not an MCAP file: {e}")))?;
-    for msg in stream {
-        let msg = msg.map_err(|e| err(format!("corrupt or truncated MCAP: {e}")))?;
-        if msg.channel.topic != crate::log::Topic::Ink.name() {
-            continue;
-        }
-        // PointStamped: [4 hdr][sec][nsec][len][frame_id…][pad to 8][x][y][z]
-        let d = &msg.data;
-        let len = d
-            .get(12..16)
-            .and_then(|s| s.try_into().ok())
-            .map(u32::from_le_bytes)
-            .unwrap_or(0) as usize;
-        let mut off = 16 + len;
-        off = 4 + (off - 4).div_ceil(8) * 8;
-        match (f64_at(d, off), f64_at(d, off + 8), f64_at(d, off + 16)) {
-            (Some(x), Some(y), Some(z)) => points.push([x, y, z]),
-            _ => return Err(err("ink message too short".into())),
-        }
-    }
-    Ok(InkLog { points, metadata })
+    let trial = read_trial(path, ReadOptions::default())?;
+    let points = trial
+        .columns
+        .get("ink_position_m")
+        .map(|c| {
+            c.values
+                .chunks_exact(3)
+                .map(|p| [p[0], p[1], p[2]])
+                .collect()
+        })
+        .unwrap_or_default();
+    Ok(InkLog {
+        points,
+        metadata: trial.metadata,
+    })
 }
 
 impl InkLog {
