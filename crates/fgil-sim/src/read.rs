@@ -269,8 +269,7 @@ pub fn read_trial(path: &Path, options: ReadOptions) -> SimResult<Trial> {
     }
     let stream = mcap::MessageStream::new_with_options(&bytes, read_opts)
         .map_err(|e| err(format!("not an MCAP file: {e}")))?;
-    let mut count = 0usize;
-    for msg in stream {
+    for (count, msg) in stream.enumerate() {
         let msg = match msg {
             Ok(m) => m,
             Err(_) if options.allow_truncated => {
@@ -284,7 +283,6 @@ pub fn read_trial(path: &Path, options: ReadOptions) -> SimResult<Trial> {
                 )))
             }
         };
-        count += 1;
         let Some(tc) = topics
             .iter_mut()
             .find(|t| t.topic.name() == msg.channel.topic)
