@@ -3,11 +3,11 @@
 use anyhow::{bail, Context, Result};
 use clap::{Parser, Subcommand};
 use fgil_sim::scene::Mode;
-use fgil_sim::session::{dataset_jobs, render, run_job, Drawing, TrialJob};
+use fgil_sim::session::{render, run_job, Drawing, TrialJob};
 use fgil_sim::units::parse_length;
 use std::path::PathBuf;
-use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
-use std::sync::{Arc, Mutex};
+use std::sync::atomic::AtomicBool;
+use std::sync::Arc;
 
 #[derive(Parser)]
 #[command(
@@ -135,67 +135,22 @@ fn main() -> Result<()> {
 }
 
 fn collect(out: PathBuf, seed: u64, jobs: Option<usize>) -> Result<()> {
-    std::fs::create_dir_all(&out).with_context(|| format!("cannot create {}", out.display()))?;
-    let work = dataset_jobs(&out, seed);
+    let threads = jobs.unwrap_or_else(|| {
+        std::thread::available_parallelism()
+            .map(|n| n.get())
+            .unwrap_or(1)
+    });
     let stop = stop_flag()?;
-    let next = AtomicUsize::new(0);
-    let results = Mutex::new(Vec::new());
-    let threads = jobs
-        .unwrap_or_else(|| {
-            std::thread::available_parallelism()
-                .map(|n| n.get())
-                .unwrap_or(1)
-        })
-        .max(1);
     let t0 = std::time::Instant::now();
-    std::thread::scope(|s| {
-        for _ in 0..threads {
-            s.spawn(|| loop {
-                let i = next.fetch_add(1, Ordering::Relaxed);
-                let Some((job, entry)) = work.get(i) else {
-                    break;
-                };
-                let r = run_job(job, &stop);
-                if let Ok(sum) = &r {
-                    eprintln!(
-                        "[{:>2}/{}] {} ({:.1} s, {} ink ticks)",
-                        i + 1,
-                        work.len(),
-                        entry.file,
-                        sum.secs,
-                        sum.ink_ticks
-                    );
-                }
-                if let Ok(mut v) = results.lock() {
-                    v.push((i, r));
-                }
-            });
-        }
-    });
-    let mut results = results
-        .into_inner()
-        .map_err(|_| anyhow::anyhow!("a worker panicked"))?;
-    results.sort_by_key(|(i, _)| *i);
-    let mut manifest = Vec::new();
-    for (i, r) in results {
-        let mut entry = work[i].1.clone();
-        entry.summary = r.with_context(|| format!("trial {}", entry.file))?;
-        manifest.push(entry);
-    }
-    let doc = serde_json::json!({
-        "format": "fgil-dataset/1",
-        "seed": seed,
-        "train": manifest.iter().filter(|e| e.split == "train").map(|e| e.file.clone()).collect::<Vec<_>>(),
-        "validation": manifest.iter().filter(|e| e.split == "validation").map(|e| e.file.clone()).collect::<Vec<_>>(),
-        "trials": manifest,
-    });
-    std::fs::write(
-        out.join("manifest.json"),
-        serde_json::to_string_pretty(&doc)?,
-    )?;
+    let manifest = fgil_sim::session::collect(&out, seed, threads, &stop, &|n, total, e| {
+        eprintln!(
+            "[{n:>2}/{total}] {} ({:.1} s, {} ink ticks)",
+            e.file, e.summary.secs, e.summary.ink_ticks
+        );
+    })?;
     println!(
         "{} trials in {:.1} s → {}",
-        work.len(),
+        manifest.len(),
         t0.elapsed().as_secs_f64(),
         out.join("manifest.json").display()
     );

@@ -223,3 +223,77 @@ pub fn dataset_jobs(dir: &Path, seed: u64) -> Vec<(TrialJob, ManifestEntry)> {
     }
     out
 }
+
+/// Runs every job of [`dataset_jobs`] on `threads` workers, calling `progress(done, total,
+/// entry)` after each trial, and writes `manifest.json`. Returns the manifest entries in job
+/// order. The first failing trial's error is returned (after the other workers finish).
+pub fn collect(
+    dir: &Path,
+    seed: u64,
+    threads: usize,
+    stop: &AtomicBool,
+    progress: &(dyn Fn(usize, usize, &ManifestEntry) + Sync),
+) -> SimResult<Vec<ManifestEntry>> {
+    std::fs::create_dir_all(dir).map_err(|e| SimError::Log {
+        path: dir.display().to_string(),
+        message: format!("cannot create the dataset directory: {e}"),
+    })?;
+    let work = dataset_jobs(dir, seed);
+    let next = std::sync::atomic::AtomicUsize::new(0);
+    let done = std::sync::atomic::AtomicUsize::new(0);
+    let results = std::sync::Mutex::new(Vec::new());
+    std::thread::scope(|s| {
+        for _ in 0..threads.max(1) {
+            s.spawn(|| loop {
+                let i = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                let Some((job, entry)) = work.get(i) else {
+                    break;
+                };
+                let r = run_job(job, stop).map(|summary| ManifestEntry {
+                    summary,
+                    ..entry.clone()
+                });
+                if let Ok(e) = &r {
+                    let n = done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
+                    progress(n, work.len(), e);
+                }
+                if let Ok(mut v) = results.lock() {
+                    v.push((i, r));
+                }
+            });
+        }
+    });
+    let mut results = results
+        .into_inner()
+        .map_err(|_| SimError::Config("a collect worker panicked".into()))?;
+    results.sort_by_key(|(i, _)| *i);
+    let mut manifest = Vec::with_capacity(results.len());
+    for (i, r) in results {
+        manifest.push(r.map_err(|e| match e {
+            e @ SimError::Log { .. } => e, // already names its file
+            other => SimError::Config(format!("trial {}: {other}", work[i].1.file)),
+        })?);
+    }
+    let names = |split: &str| -> Vec<String> {
+        manifest
+            .iter()
+            .filter(|e| e.split == split)
+            .map(|e| e.file.clone())
+            .collect()
+    };
+    let doc = serde_json::json!({
+        "format": "fgil-dataset/1",
+        "seed": seed,
+        "train": names("train"),
+        "validation": names("validation"),
+        "trials": manifest,
+    });
+    let path = dir.join("manifest.json");
+    let text = serde_json::to_string_pretty(&doc)
+        .map_err(|e| SimError::Config(format!("manifest: {e}")))?;
+    std::fs::write(&path, text).map_err(|e| SimError::Log {
+        path: path.display().to_string(),
+        message: format!("cannot write: {e}"),
+    })?;
+    Ok(manifest)
+}
