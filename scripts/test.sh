@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # All of FGIL's tests, from a fresh clone: Rust lint + tests, then a Python venv with the pinned
-# tools (torch, pinocchio, onnxruntime, ...) and the pytest suite. Re-runs reuse .venv when
+# tools (torch, pinocchio, onnxruntime, maturin, ...), the fgil wheel built from this checkout, and
+# the pytest suite. Re-runs reuse .venv when
 # python/requirements-dev.txt has not changed.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -10,8 +11,8 @@ step() { printf '\n==> %s\n' "$*"; }
 step "cargo fmt --check"
 cargo fmt --all --check
 
-step "cargo clippy (warnings are errors)"
-cargo clippy --release --all-targets -- -D warnings
+step "cargo clippy (warnings are errors; the whole workspace, bindings included)"
+cargo clippy --workspace --release --all-targets -- -D warnings
 
 step "cargo test (release: the simulation tests run real physics)"
 cargo test --release
@@ -27,6 +28,10 @@ if [[ ! -f $stamp || $(cat "$stamp") != "$want" ]]; then
     .venv/bin/pip install --quiet -r "$req"
     echo "$want" > "$stamp"
 fi
+
+step "the fgil wheel (maturin, into .venv)"
+# maturin is found on PATH by its build hook.
+PATH="$PWD/.venv/bin:$PATH" .venv/bin/pip install --quiet --no-build-isolation --no-deps .
 
 step "pytest (warnings are errors)"
 .venv/bin/python -m pytest -W error "$@"

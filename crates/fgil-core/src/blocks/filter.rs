@@ -136,8 +136,9 @@ impl FirstOrder {
         self.step_channel(x, 0)
     }
 
+    /// [`Self::step`], naming `channel` in the error of a non-finite sample.
     #[inline]
-    pub(crate) fn step_channel(&mut self, x: f64, channel: usize) -> Result<f64> {
+    pub fn step_channel(&mut self, x: f64, channel: usize) -> Result<f64> {
         check_finite(self.name, "input", channel, x)?;
         let c = self.coeffs;
         let y = -c.d1 * self.y_prev + c.n0 * x + c.n1 * self.x_prev;
@@ -209,8 +210,9 @@ impl PseudoDifferentiator {
         self.step_channel(x, 0)
     }
 
+    /// [`Self::step`], naming `channel` in the error of a non-finite sample.
     #[inline]
-    pub(crate) fn step_channel(&mut self, x: f64, channel: usize) -> Result<f64> {
+    pub fn step_channel(&mut self, x: f64, channel: usize) -> Result<f64> {
         if !self.inner.is_primed() && x.is_finite() {
             self.inner.reset_to(x, 0.0);
         }
@@ -261,8 +263,9 @@ impl LowPass {
         self.step_channel(x, 0)
     }
 
+    /// [`Self::step`], naming `channel` in the error of a non-finite sample.
     #[inline]
-    pub(crate) fn step_channel(&mut self, x: f64, channel: usize) -> Result<f64> {
+    pub fn step_channel(&mut self, x: f64, channel: usize) -> Result<f64> {
         if !self.inner.is_primed() && x.is_finite() {
             self.inner.reset_to(x, x);
         }
@@ -313,8 +316,9 @@ impl TrapezoidalIntegrator {
         self.step_channel(x, 0)
     }
 
+    /// [`Self::step`], naming `channel` in the error of a non-finite sample.
     #[inline]
-    pub(crate) fn step_channel(&mut self, x: f64, channel: usize) -> Result<f64> {
+    pub fn step_channel(&mut self, x: f64, channel: usize) -> Result<f64> {
         check_finite("TrapezoidalIntegrator", "input", channel, x)?;
         self.value += 0.5 * self.dt_secs * (x + self.x_prev);
         self.x_prev = x;

@@ -1,0 +1,112 @@
+//! The simulator's commands for Python. Long runs release the GIL and stop cleanly on
+//! Ctrl-C: the main thread polls for signals while a worker simulates.
+
+use crate::errors::{err, sim_err, Kind};
+use fgil_sim::scene::Mode;
+use fgil_sim::session::{Drawing, TrialJob};
+use fgil_sim::SimResult;
+use pyo3::prelude::*;
+use std::path::PathBuf;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::Duration;
+
+/// Runs `work` on a thread, polling Python signals; a KeyboardInterrupt sets the stop flag
+/// (the work then closes its logs) and is re-raised once the work returns.
+fn interruptible<T: Send>(
+    py: Python<'_>,
+    work: impl FnOnce(&AtomicBool) -> SimResult<T> + Send,
+) -> PyResult<T> {
+    let stop = AtomicBool::new(false);
+    let mut interrupt = None;
+    let result = std::thread::scope(|s| {
+        let handle = s.spawn(|| work(&stop));
+        while !handle.is_finished() {
+            py.detach(|| std::thread::sleep(Duration::from_millis(20)));
+            if let Err(e) = py.check_signals() {
+                stop.store(true, Ordering::Relaxed);
+                interrupt = Some(e);
+            }
+        }
+        handle.join()
+    });
+    if let Some(e) = interrupt {
+        return Err(e);
+    }
+    match result {
+        Ok(r) => r.map_err(sim_err),
+        Err(_) => Err(err(
+            Kind::Parameter,
+            "the simulation thread panicked (a bug: please report)",
+        )),
+    }
+}
+
+fn json(v: &impl serde::Serialize) -> PyResult<String> {
+    serde_json::to_string(v).map_err(|e| err(Kind::Parameter, e.to_string()))
+}
+
+/// Records the paper's 70-trial dataset into `out`; returns the manifest entries as JSON.
+#[pyfunction]
+#[pyo3(signature = (out, seed=0, jobs=None))]
+pub fn collect(py: Python<'_>, out: PathBuf, seed: u64, jobs: Option<usize>) -> PyResult<String> {
+    let threads = jobs.unwrap_or_else(|| {
+        std::thread::available_parallelism()
+            .map(|n| n.get())
+            .unwrap_or(1)
+    });
+    let manifest = interruptible(py, |stop| {
+        fgil_sim::session::collect(&out, seed, threads, stop, &|_, _, _| {})
+    })?;
+    json(&manifest)
+}
+
+/// One direct-teaching record to `out` (.mcap) and its ink (.png); returns the summary JSON.
+#[pyfunction]
+#[pyo3(signature = (out, height_m, text=None, shape=None, char_height_m=0.03, seed=0, log_timing=true))]
+#[allow(clippy::too_many_arguments)]
+pub fn teach(
+    py: Python<'_>,
+    out: PathBuf,
+    height_m: f64,
+    text: Option<String>,
+    shape: Option<String>,
+    char_height_m: f64,
+    seed: u64,
+    log_timing: bool,
+) -> PyResult<String> {
+    let drawing = match (text, shape) {
+        (Some(text), None) => Drawing::Text {
+            text,
+            char_height_m,
+        },
+        (None, Some(s)) => Drawing::Shape(s),
+        _ => return Err(err(Kind::Parameter, "give exactly one of text and shape")),
+    };
+    let job = TrialJob {
+        mode: Mode::DirectTeaching,
+        drawing,
+        height_m,
+        seed,
+        out: out.clone(),
+        log_timing,
+    };
+    let summary = interruptible(py, |stop| {
+        let s = fgil_sim::session::run_job(&job, stop)?;
+        fgil_sim::session::render(&out, None, &out.with_extension("png"))?;
+        Ok(s)
+    })?;
+    json(&summary)
+}
+
+/// Draws the ink of `log` (black) over `reference`'s (cyan) into the PNG `out`.
+#[pyfunction]
+#[pyo3(signature = (log, out, reference=None))]
+pub fn render(
+    py: Python<'_>,
+    log: PathBuf,
+    out: PathBuf,
+    reference: Option<PathBuf>,
+) -> PyResult<()> {
+    py.detach(|| fgil_sim::session::render(&log, reference.as_deref(), &out))
+        .map_err(sim_err)
+}

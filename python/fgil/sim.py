@@ -1,0 +1,102 @@
+"""The simulator's commands from Python (the same code as the ``fgil-sim`` binary).
+
+Lengths are in metres. Runs release the GIL; Ctrl-C stops a run cleanly (its log is closed
+and readable) and raises KeyboardInterrupt.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from fgil import _fgil
+
+
+@dataclass(frozen=True)
+class TrialSummary:
+    """What a simulated trial did (the numbers `fgil-sim` prints)."""
+
+    secs: float
+    ticks: int
+    ink_ticks: int
+    peak_normal_n: float
+    max_free_tracking_rad: float
+    steady_rfob_normal_n: float
+    steady_true_normal_n: float
+    steady_ticks: int
+    action_reaction_residual: float
+    interrupted: bool
+
+    @classmethod
+    def _from(cls, d: dict[str, Any]) -> TrialSummary:
+        return cls(**{k: d[k] for k in cls.__dataclass_fields__})
+
+
+@dataclass(frozen=True)
+class DatasetTrial:
+    """One entry of a dataset's ``manifest.json``."""
+
+    path: Path
+    shape: str
+    height_m: float
+    trial: int
+    seed: int
+    split: str
+    summary: TrialSummary
+
+
+@dataclass(frozen=True)
+class TeachResult:
+    """A direct-teaching record and the picture of its ink."""
+
+    mcap: Path
+    png: Path
+    summary: TrialSummary
+
+
+def collect(out: str | os.PathLike[str], *, seed: int = 0, jobs: int | None = None) -> list[DatasetTrial]:
+    """Records the paper's dataset into ``out`` (70 bilateral trials + ``manifest.json``)."""
+    out = Path(out)
+    entries = json.loads(_fgil.collect(os.fspath(out), seed, jobs))
+    return [
+        DatasetTrial(
+            path=out / e["file"],
+            shape=e["shape"],
+            height_m=e["height_m"],
+            trial=e["trial"],
+            seed=e["seed"],
+            split=e["split"],
+            summary=TrialSummary._from(e["summary"]),
+        )
+        for e in entries
+    ]
+
+
+def teach(
+    out: str | os.PathLike[str],
+    *,
+    height_m: float,
+    text: str | None = None,
+    shape: str | None = None,
+    char_height_m: float = 0.03,
+    seed: int = 0,
+    log_timing: bool = True,
+) -> TeachResult:
+    """One direct-teaching record of ``text`` (A–Z, 0–9, space) or ``shape`` (circle,
+    circle-1, circle-2, line-1 … line-5) on a board ``height_m`` high → ``out`` (.mcap) and its
+    ink (.png beside it). Bad input raises `fgil.ParameterError` before any file is written."""
+    out = Path(out)
+    s = _fgil.teach(os.fspath(out), height_m, text, shape, char_height_m, seed, log_timing)
+    return TeachResult(mcap=out, png=out.with_suffix(".png"), summary=TrialSummary._from(json.loads(s)))
+
+
+def render(log: str | os.PathLike[str], out: str | os.PathLike[str], *, reference: str | os.PathLike[str] | None = None) -> Path:
+    """The ink of ``log`` as a PNG, drawn black over ``reference``'s ink in cyan."""
+    _fgil.render(os.fspath(log), os.fspath(out), None if reference is None else os.fspath(reference))
+    return Path(out)
+
+
+__all__ = ["collect", "teach", "render", "TrialSummary", "DatasetTrial", "TeachResult"]
