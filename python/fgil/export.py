@@ -13,19 +13,9 @@ import numpy as np
 import torch
 from safetensors.numpy import save_file
 
+from fgil.layout import CRANE_X7_DOF_NAMES, INPUT_ORDER, OUTPUT_ORDER
+
 FORMAT = "fgil-policy/1"
-INPUT_ORDER = ["theta", "omega", "tau", "theta_upper", "omega_upper"]
-OUTPUT_ORDER = ["theta", "omega", "tau", "theta_cmd", "omega_cmd", "tau_cmd"]
-#: The 7 DOF the network sees: CRANE-X7 J1, J2, J4..J7 and the hand (J3 is locked).
-CRANE_X7_DOF_NAMES = [
-    "crane_x7_shoulder_fixed_part_pan_joint",
-    "crane_x7_shoulder_revolute_part_tilt_joint",
-    "crane_x7_upper_arm_revolute_part_rotate_joint",
-    "crane_x7_lower_arm_fixed_part_joint",
-    "crane_x7_lower_arm_revolute_part_joint",
-    "crane_x7_wrist_joint",
-    "crane_x7_gripper_finger_a_joint",
-]
 
 
 def export(
@@ -57,8 +47,8 @@ def export(
         "layer_sizes": json.dumps(list(model.layer_sizes)),
         "activation": "tanh",
         "dof_names": json.dumps(list(dof_names)),
-        "input_order": json.dumps(INPUT_ORDER),
-        "output_order": json.dumps(OUTPUT_ORDER),
+        "input_order": json.dumps(list(INPUT_ORDER)),
+        "output_order": json.dumps(list(OUTPUT_ORDER)),
         "control_period_secs": json.dumps(control_period_secs),
         "nn_period_secs": json.dumps(nn_period_secs),
         "upper_chunk_steps": json.dumps(upper_chunk_steps),

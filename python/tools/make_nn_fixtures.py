@@ -11,7 +11,6 @@ Usage: python python/tools/make_nn_fixtures.py [--out DIR] [--full] [--seed N]
 from __future__ import annotations
 
 import argparse
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -19,7 +18,6 @@ import torch
 from safetensors.numpy import save_file
 
 ROOT = Path(__file__).resolve().parents[2]
-sys.path.insert(0, str(ROOT / "python"))
 
 from fgil.export import export  # noqa: E402
 from fgil.models import PAPER_LSTM_SIZES, PAPER_MLP_SIZES, Lstm, Mlp  # noqa: E402

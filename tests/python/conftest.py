@@ -9,8 +9,13 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parents[2]
-sys.path.insert(0, str(ROOT / "python"))
+# The fgil package is the installed wheel (scripts/test.sh builds it), never python/ itself:
+# the source tree has no native module.
 sys.path.insert(0, str(ROOT / "python" / "tools"))
+try:
+    import fgil  # noqa: E402,F401
+except ImportError as e:  # pragma: no cover - a setup error, said clearly
+    raise SystemExit(f"the fgil wheel is not installed in this interpreter ({e}); run scripts/test.sh") from e
 
 
 @pytest.fixture(scope="session")

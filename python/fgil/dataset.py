@@ -1,0 +1,148 @@
+"""Training pairs of the lower layer from bilateral-teleoperation logs (SPEC §1, paper §4.3).
+
+Per trial, on the 7 learned DOF (the CRANE-X7 axes except the locked twist joint):
+
+1. state ``s = [θ_f, θ̇_f, τ^res_f]`` (follower) and action ``a = [θ_l, θ̇_l, τ^res_l]`` (leader's
+   response) at 2 ms, each channel low-passed forward and backward (zero phase) at 20 rad/s;
+2. resampled to 20 ms from 10 shifted starting points (``s[o::10]`` for o = 0..9), ×10 data;
+3. at NN step k: input ``x_k = [s_k, θ_f,k+10, θ̇_f,k+10]`` (the follower's own trajectory 10 NN
+   steps ahead stands in for the upper layer), target ``y_k = [s_k+1, a_k+1]``; indices past the
+   end repeat the last value (the paper's padding).
+
+Noise and normalization are applied by the trainer (`fgil.train`). Pure numpy; the MCAP
+decoding is `fgil.load_trial` (Rust).
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from fgil.filters import zero_phase_low_pass
+from fgil.layout import CRANE_X7_DOF_NAMES
+from fgil.trial import load_trial_with_info
+
+
+@dataclass(frozen=True)
+class DatasetConfig:
+    """How logs become pairs; defaults are the paper's."""
+
+    #: Zero-phase low-pass cutoff on the 2 ms data [rad/s].
+    lowpass_rad_s: float = 20.0
+    #: Control ticks per NN step (2 ms → 20 ms).
+    stride: int = 10
+    #: Shifted starting points of the resampling.
+    shifts: int = 10
+    #: NN steps ahead of the upper-layer input.
+    horizon: int = 10
+    #: Control period of the logs [s].
+    dt_secs: float = 0.002
+
+
+@dataclass
+class Sequences:
+    """NN-step sequences of one split: ``x[i]`` (T_i, 35), ``y[i]`` (T_i, 42)."""
+
+    x: list[np.ndarray]
+    y: list[np.ndarray]
+    files: list[str]
+
+    def pairs(self) -> tuple[np.ndarray, np.ndarray]:
+        """All steps stacked, for the memoryless MLP."""
+        return np.concatenate(self.x).astype(np.float32), np.concatenate(self.y).astype(np.float32)
+
+    def padded(self) -> tuple[np.ndarray, np.ndarray]:
+        """Sequences padded to the longest by repeating their last row (the LSTM's batches)."""
+        t_max = max(len(x) for x in self.x)
+
+        def pad(a: np.ndarray) -> np.ndarray:
+            return np.concatenate([a, np.repeat(a[-1:], t_max - len(a), axis=0)])
+
+        return (
+            np.stack([pad(x) for x in self.x]).astype(np.float32),
+            np.stack([pad(y) for y in self.y]).astype(np.float32),
+        )
+
+
+def _axes(joint_names: list[str], path: Path) -> list[int]:
+    try:
+        return [joint_names.index(n) for n in CRANE_X7_DOF_NAMES]
+    except ValueError as e:
+        raise ValueError(f"{path}: joint names {joint_names} lack a learned DOF ({e})") from None
+
+
+def trial_state_action(path: Path, cfg: DatasetConfig) -> tuple[np.ndarray, np.ndarray]:
+    """Filtered 2 ms state (T, 21) and action (T, 21) of one bilateral trial."""
+    cols, info = load_trial_with_info(path)
+    if "leader_theta_rad" not in cols:
+        raise ValueError(f"{path}: no leader signals (a direct-teaching log cannot train the lower layer)")
+    idx = _axes(info.joint_names, path)
+    s = np.concatenate([cols[f"follower_{k}"][:, idx] for k in ("theta_rad", "omega_rad_s", "tau_res_nm")], axis=1)
+    a = np.concatenate([cols[f"leader_{k}"][:, idx] for k in ("theta_rad", "omega_rad_s", "tau_res_nm")], axis=1)
+    s = zero_phase_low_pass(s, dt_secs=cfg.dt_secs, cutoff_rad_s=cfg.lowpass_rad_s)
+    a = zero_phase_low_pass(a, dt_secs=cfg.dt_secs, cutoff_rad_s=cfg.lowpass_rad_s)
+    return s, a
+
+
+def nn_pairs(s: np.ndarray, a: np.ndarray, horizon: int) -> tuple[np.ndarray, np.ndarray]:
+    """Inputs (T, 35) and targets (T, 42) of one 20 ms sequence, padding past the end."""
+    t = len(s)
+    k = np.arange(t)
+    ahead = np.minimum(k + horizon, t - 1)
+    nxt = np.minimum(k + 1, t - 1)
+    dof = s.shape[1] // 3
+    x = np.concatenate([s, s[ahead, : 2 * dof]], axis=1)
+    y = np.concatenate([s[nxt], a[nxt]], axis=1)
+    return x, y
+
+
+def build_sequences(paths: list[Path], cfg: DatasetConfig) -> Sequences:
+    """Every shifted 20 ms sequence of every trial in ``paths``."""
+    xs, ys, files = [], [], []
+    for p in paths:
+        s, a = trial_state_action(p, cfg)
+        for o in range(min(cfg.shifts, cfg.stride)):
+            s_o, a_o = s[o :: cfg.stride], a[o :: cfg.stride]
+            if len(s_o) < 2:
+                continue
+            x, y = nn_pairs(s_o, a_o, cfg.horizon)
+            xs.append(x)
+            ys.append(y)
+            files.append(p.name)
+    if not xs:
+        raise ValueError(f"no usable sequences in {len(paths)} trials")
+    return Sequences(xs, ys, files)
+
+
+def read_manifest(data_dir: Path) -> tuple[list[Path], list[Path], dict]:
+    """Train and validation files named by ``data_dir/manifest.json`` (what `collect` writes)."""
+    path = data_dir / "manifest.json"
+    try:
+        manifest = json.loads(path.read_text())
+    except FileNotFoundError:
+        raise FileNotFoundError(f"{path}: no manifest (make the dataset with `fgil-sim collect --out {data_dir}`)") from None
+    except json.JSONDecodeError as e:
+        raise ValueError(f"{path}: not valid JSON ({e})") from None
+    try:
+        train = [data_dir / f for f in manifest["train"]]
+        val = [data_dir / f for f in manifest["validation"]]
+    except (KeyError, TypeError):
+        raise ValueError(f"{path}: lacks the 'train' and 'validation' lists") from None
+    return train, val, manifest
+
+
+def normalization(x: np.ndarray, y: np.ndarray) -> dict[str, np.ndarray]:
+    """Per-channel mean and std over the training pairs; a constant channel gets std 1."""
+
+    def stats(a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        flat = a.reshape(-1, a.shape[-1]).astype(np.float64)
+        mean, std = flat.mean(axis=0), flat.std(axis=0)
+        std = np.where(std < 1e-6, 1.0, std)
+        return mean.astype(np.float32), std.astype(np.float32)
+
+    im, istd = stats(x)
+    om, ostd = stats(y)
+    return {"input_mean": im, "input_std": istd, "output_mean": om, "output_std": ostd}
