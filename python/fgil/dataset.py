@@ -6,7 +6,7 @@ Per trial, on the 7 learned DOF (the CRANE-X7 axes except the locked twist joint
    response) at 2 ms, each channel low-passed forward and backward (zero phase) at 20 rad/s;
 2. resampled to 20 ms from 10 shifted starting points (``s[o::10]`` for o = 0..9), ×10 data;
 3. at NN step k: input ``x_k = [s_k, θ_f,k+10, θ̇_f,k+10]`` (the follower's own trajectory 10 NN
-   steps ahead stands in for the upper layer), target ``y_k = [s_k+1, a_k+1]``; indices past the
+   steps ahead stands in for the upper layer; or the end of k's chunk, ``upper_target="hold"``), target ``y_k = [s_k+1, a_k+1]``; indices past the
    end repeat the last value (the paper's padding).
 
 Noise and normalization are applied by the trainer (`fgil.train`). Pure numpy; the MCAP
@@ -40,6 +40,9 @@ class DatasetConfig:
     horizon: int = 10
     #: Control period of the logs [s].
     dt_secs: float = 0.002
+    #: The upper-layer input at step k: "sliding" (the point k+horizon, the paper's equation)
+    #: or "hold" (the end of the chunk k falls in, as the runtime feeds it by default).
+    upper_target: str = "sliding"
 
 
 @dataclass
@@ -87,11 +90,16 @@ def trial_state_action(path: Path, cfg: DatasetConfig) -> tuple[np.ndarray, np.n
     return s, a
 
 
-def nn_pairs(s: np.ndarray, a: np.ndarray, horizon: int) -> tuple[np.ndarray, np.ndarray]:
+def nn_pairs(s: np.ndarray, a: np.ndarray, horizon: int, upper_target: str = "sliding") -> tuple[np.ndarray, np.ndarray]:
     """Inputs (T, 35) and targets (T, 42) of one 20 ms sequence, padding past the end."""
     t = len(s)
     k = np.arange(t)
-    ahead = np.minimum(k + horizon, t - 1)
+    if upper_target == "sliding":
+        ahead = np.minimum(k + horizon, t - 1)
+    elif upper_target == "hold":
+        ahead = np.minimum((k // horizon + 1) * horizon, t - 1)
+    else:
+        raise ValueError(f"upper_target {upper_target!r}: expected 'sliding' or 'hold'")
     nxt = np.minimum(k + 1, t - 1)
     dof = s.shape[1] // 3
     x = np.concatenate([s, s[ahead, : 2 * dof]], axis=1)
@@ -108,7 +116,7 @@ def build_sequences(paths: list[Path], cfg: DatasetConfig) -> Sequences:
             s_o, a_o = s[o :: cfg.stride], a[o :: cfg.stride]
             if len(s_o) < 2:
                 continue
-            x, y = nn_pairs(s_o, a_o, cfg.horizon)
+            x, y = nn_pairs(s_o, a_o, cfg.horizon, cfg.upper_target)
             xs.append(x)
             ys.append(y)
             files.append(p.name)

@@ -194,6 +194,7 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--quick", action="store_true", help=f"small networks ({QUICK_MLP_SIZES} / {QUICK_LSTM_SIZES}) and 4 epochs, for tests")
     p.add_argument("--patience", type=int, help="stop after this many epochs without a better validation loss")
     p.add_argument("--max-minutes", type=float, help="stop after this much wall time (the best checkpoint is kept)")
+    p.add_argument("--upper-target", choices=["sliding", "hold"], default="sliding", help="upper-layer input in training: the point k+10 (paper) or the chunk end (as the runtime holds it)")
     p.add_argument("--lr", type=float, default=1e-4)
     p.add_argument("--batch-size", type=int, default=128)
     p.add_argument("--seed", type=int, default=0)
@@ -222,6 +223,7 @@ def main(argv: list[str] | None = None) -> int:
         max_minutes=args.max_minutes,
         seed=args.seed,
         threads=args.threads,
+        data=DatasetConfig(upper_target=args.upper_target),
     )
     try:
         m = train(args.data, args.out, cfg, progress=not args.no_progress)

@@ -23,3 +23,14 @@ def policy_tool() -> Path:
     """The release build of crates/fgil-core/examples/policy_tool.rs."""
     subprocess.run(["cargo", "build", "--release", "--quiet", "-p", "fgil-core", "--example", "policy_tool"], cwd=ROOT, check=True)
     return ROOT / "target" / "release" / "examples" / "policy_tool"
+
+
+@pytest.fixture(scope="session")
+def dataset(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """The paper's 70-trial dataset, recorded once per test session through `fgil.sim`."""
+    import fgil
+
+    out = tmp_path_factory.mktemp("dataset")
+    trials = fgil.sim.collect(out, seed=0)
+    assert len(trials) == 70
+    return out
