@@ -18,6 +18,7 @@ pub mod blocks;
 pub mod error;
 pub mod nn;
 pub mod robot;
+pub mod runtime;
 pub mod schedule;
 pub mod tick;
 

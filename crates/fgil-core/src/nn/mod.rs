@@ -99,4 +99,4 @@ pub(crate) fn scratch(n: usize) -> Vec<f32> {
 }
 
 #[cfg(test)]
-mod tests;
+pub(crate) mod tests;

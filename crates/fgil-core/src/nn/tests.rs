@@ -6,7 +6,7 @@ use std::collections::HashMap;
 use std::path::PathBuf;
 
 /// A tiny valid MLP file (`sizes`), with `edit` applied to tensors and metadata first.
-fn file_bytes(
+pub(crate) fn file_bytes(
     sizes: &[usize],
     edit: impl FnOnce(&mut HashMap<String, (Vec<usize>, Vec<f32>)>, &mut HashMap<String, String>),
 ) -> Vec<u8> {

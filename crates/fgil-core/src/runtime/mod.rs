@@ -1,0 +1,415 @@
+//! The hierarchical runtime of an autonomous run (SPEC §1), independent of the plant.
+//!
+//! Every NN step `k` (20 ms; the caller runs the 2 ms hybrid controller in between with the
+//! held command of [`NnRuntime::command`]):
+//!
+//! ```text
+//! chunk      every S steps (k0 = k), or every step when sliding: θ^u_{k0+1..k0+S}, θ̇^u_…
+//! target     θ^u_k, θ̇^u_k                     (the upper point for this step)
+//! PID        e_k = θ^u_k − θ̂_k, u_k, u̇_k      (θ̂_k: the prediction made at step k−1, eq. 1)
+//! input      x_k = [θ_k, θ̇_k, τ^res_k, θ^u_end + u_k, θ̇^u_end + u̇_k]   (end = k0+S, held)
+//! network    [ŝ_{k+1}, â_{k+1}] = NN(x_k)
+//! command    (θ^cmd, θ̇^cmd, τ^cmd) = â_{k+1}, θ^cmd clamped inside the joint limits
+//! ```
+//!
+//! The paper writes eq. 1 with `θ_{k+1} − θ̂_{k+1}`; the prediction for `k+1` exists only after
+//! the network ran at `k`, so the causal reading compares the upper point of step `k` with the
+//! prediction for step `k` (made at `k−1`). At `k = 0` the measured state stands in for both.
+//!
+//! Safety: a non-finite network input or output, an upper-layer error, or a measured angle
+//! outside the joint limits latches a [`Fault`]; the command then brakes to a stop (hold the
+//! angles measured at the fault, zero velocity and force) and stays there. `nn_step` does not
+//! allocate: every buffer is sized in [`NnRuntime::new`].
+
+mod lower;
+mod upper;
+
+pub use lower::LowerLayer;
+pub use upper::{RecordedUpper, UpperLayer};
+
+use crate::blocks::controller::{ArmState, Reference};
+use crate::blocks::filter::Discretization;
+use crate::blocks::pid::{NnPid, NnPidGains};
+use crate::error::{CoreError, Result};
+
+/// What the lower layer sees of the upper layer between refreshes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum UpperHold {
+    /// The chunk's last point, held until the next chunk (the paper).
+    #[default]
+    ChunkEnd,
+    /// A chunk every NN step, so the input is always `S` steps ahead.
+    Sliding,
+}
+
+/// Settings of the runtime.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RuntimeParams {
+    /// The PID around the network; `None` runs the network alone.
+    pub pid: Option<NnPidGains>,
+    /// Cutoff of the pseudo-derivative of `u` [Hz] (paper: 0.3).
+    pub derivative_cutoff_hz: f64,
+    /// NN step period [s].
+    pub nn_period_secs: f64,
+    /// Points per upper-layer chunk, S (paper: 10).
+    pub chunk_steps: usize,
+    /// Hold or slide.
+    pub hold: UpperHold,
+    /// Axis of each of the network's DOF (the CRANE-X7: all but the locked twist).
+    pub learned_axes: Vec<usize>,
+    /// (lower, upper) limit of every axis [rad].
+    pub joint_limits_rad: Vec<(f64, f64)>,
+    /// Commands stay this far inside the limits [rad].
+    pub limit_margin_rad: f64,
+    /// Discretization of the PID's filters.
+    pub discretization: Discretization,
+}
+
+impl RuntimeParams {
+    /// The paper's settings on the CRANE-X7 (PID Kp 2.0, Ki 0, Kd 0.2; hold the chunk end).
+    pub fn crane_x7(joint_limits_rad: Vec<(f64, f64)>) -> Self {
+        Self {
+            pid: Some(NnPidGains::default()),
+            derivative_cutoff_hz: 0.3,
+            nn_period_secs: 0.02,
+            chunk_steps: 10,
+            hold: UpperHold::ChunkEnd,
+            learned_axes: crate::blocks::controller::CRANE_X7_LEARNED_AXES.to_vec(),
+            joint_limits_rad,
+            limit_margin_rad: 0.02,
+            discretization: Discretization::Tustin,
+        }
+    }
+}
+
+/// Why the runtime stopped the arm.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Fault {
+    /// The network produced NaN or ±inf.
+    NonFiniteOutput {
+        /// NN step.
+        nn_step: u64,
+        /// First bad output channel.
+        channel: usize,
+    },
+    /// The network refused its input (NaN or ±inf in the state or the upper layer).
+    NonFiniteInput {
+        /// NN step.
+        nn_step: u64,
+    },
+    /// The upper layer failed.
+    UpperLayer {
+        /// NN step.
+        nn_step: u64,
+    },
+    /// A measured angle left its joint limits.
+    JointLimit {
+        /// NN step.
+        nn_step: u64,
+        /// Axis.
+        axis: usize,
+        /// The angle [rad].
+        theta_rad: f64,
+    },
+}
+
+impl std::fmt::Display for Fault {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Fault::NonFiniteOutput { nn_step, channel } => write!(
+                f,
+                "NN step {nn_step}: the network output is not finite (channel {channel}); braking to a stop"
+            ),
+            Fault::NonFiniteInput { nn_step } => write!(
+                f,
+                "NN step {nn_step}: the network input is not finite; braking to a stop"
+            ),
+            Fault::UpperLayer { nn_step } => {
+                write!(f, "NN step {nn_step}: the upper layer failed; braking to a stop")
+            }
+            Fault::JointLimit {
+                nn_step,
+                axis,
+                theta_rad,
+            } => write!(
+                f,
+                "NN step {nn_step}: axis {axis} at {theta_rad:.4} rad is outside its limits; braking to a stop"
+            ),
+        }
+    }
+}
+
+/// The lower layer, its PID and the held command of one arm.
+#[derive(Debug)]
+pub struct NnRuntime {
+    params: RuntimeParams,
+    lower: LowerLayer,
+    pid: Option<NnPid>,
+    n_axes: usize,
+    chunk_theta: Vec<f64>,
+    chunk_omega: Vec<f64>,
+    chunk_k0: u64,
+    target_theta: Vec<f64>,
+    target_omega: Vec<f64>,
+    next_theta: Vec<f64>,
+    next_omega: Vec<f64>,
+    pred: Vec<f64>,
+    u: Vec<f64>,
+    u_dot: Vec<f64>,
+    upper_theta: Vec<f64>,
+    upper_omega: Vec<f64>,
+    x: Vec<f32>,
+    y: Vec<f32>,
+    cmd_theta: Vec<f64>,
+    cmd_omega: Vec<f64>,
+    cmd_tau: Vec<f64>,
+    fault: Option<Fault>,
+}
+
+impl NnRuntime {
+    /// Builds the runtime for an arm of `n_axes` axes.
+    pub fn new(params: RuntimeParams, lower: LowerLayer, n_axes: usize) -> Result<Self> {
+        let d = params.learned_axes.len();
+        let meta = &lower.weights().meta;
+        if meta.input_dim() != 5 * d || meta.output_dim() != 6 * d {
+            return Err(CoreError::Shape {
+                what: "network input width (5 × learned DOF)",
+                expected: 5 * d,
+                got: meta.input_dim(),
+            });
+        }
+        if params.joint_limits_rad.len() != n_axes {
+            return Err(CoreError::Shape {
+                what: "joint_limits_rad",
+                expected: n_axes,
+                got: params.joint_limits_rad.len(),
+            });
+        }
+        if let Some(&a) = params.learned_axes.iter().find(|&&a| a >= n_axes) {
+            return Err(CoreError::Shape {
+                what: "learned axis index",
+                expected: n_axes,
+                got: a,
+            });
+        }
+        if params.chunk_steps == 0 {
+            return Err(CoreError::InvalidParameter {
+                block: "NnRuntime",
+                name: "chunk_steps",
+                value: 0.0,
+                why: "must be >= 1",
+            });
+        }
+        let pid = match params.pid {
+            Some(g) => Some(NnPid::new(
+                d,
+                g,
+                params.nn_period_secs,
+                params.derivative_cutoff_hz,
+                params.discretization,
+            )?),
+            None => None,
+        };
+        let s = params.chunk_steps;
+        Ok(Self {
+            pid,
+            lower,
+            n_axes,
+            chunk_theta: vec![0.0; s * n_axes],
+            chunk_omega: vec![0.0; s * n_axes],
+            chunk_k0: 0,
+            target_theta: vec![0.0; d],
+            target_omega: vec![0.0; d],
+            next_theta: vec![0.0; d],
+            next_omega: vec![0.0; d],
+            pred: vec![0.0; 3 * d],
+            u: vec![0.0; d],
+            u_dot: vec![0.0; d],
+            upper_theta: vec![0.0; d],
+            upper_omega: vec![0.0; d],
+            x: vec![0.0; 5 * d],
+            y: vec![0.0; 6 * d],
+            cmd_theta: vec![0.0; n_axes],
+            cmd_omega: vec![0.0; n_axes],
+            cmd_tau: vec![0.0; n_axes],
+            fault: None,
+            params,
+        })
+    }
+
+    /// Runs NN step `k` on this tick's arm state (all axes); updates the held command.
+    /// Faults are latched, not returned: see [`NnRuntime::fault`].
+    pub fn nn_step(
+        &mut self,
+        k: u64,
+        state: ArmState<'_>,
+        upper: &mut dyn UpperLayer,
+    ) -> Result<()> {
+        if state.theta_rad.len() != self.n_axes || upper.n_dof() != self.n_axes {
+            return Err(CoreError::Shape {
+                what: "arm state / upper-layer axes",
+                expected: self.n_axes,
+                got: state.theta_rad.len().min(upper.n_dof()),
+            });
+        }
+        if self.fault.is_some() {
+            return Ok(());
+        }
+        for (axis, (&t, &(lo, hi))) in state
+            .theta_rad
+            .iter()
+            .zip(&self.params.joint_limits_rad)
+            .enumerate()
+        {
+            if !(lo..=hi).contains(&t) {
+                return Ok(self.trip(
+                    Fault::JointLimit {
+                        nn_step: k,
+                        axis,
+                        theta_rad: t,
+                    },
+                    state,
+                ));
+            }
+        }
+        let s = self.params.chunk_steps as u64;
+        let refresh = k == 0 || self.params.hold == UpperHold::Sliding || k % s == 0;
+        if refresh {
+            if upper
+                .chunk(k, &mut self.chunk_theta, &mut self.chunk_omega)
+                .is_err()
+            {
+                return Ok(self.trip(Fault::UpperLayer { nn_step: k }, state));
+            }
+            self.chunk_k0 = k;
+        }
+        let n = self.n_axes;
+        let end = (s as usize - 1) * n;
+        let next = (k - self.chunk_k0).min(s - 1) as usize * n; // the point k+1
+        let learned = &self.params.learned_axes;
+        for (j, &a) in learned.iter().enumerate() {
+            if k == 0 {
+                self.target_theta[j] = state.theta_rad[a];
+                self.target_omega[j] = state.omega_rad_s[a];
+                self.pred[j] = state.theta_rad[a];
+                self.pred[learned.len() + j] = state.omega_rad_s[a];
+            } else {
+                self.target_theta[j] = self.next_theta[j];
+                self.target_omega[j] = self.next_omega[j];
+            }
+            self.next_theta[j] = self.chunk_theta[next + a];
+            self.next_omega[j] = self.chunk_omega[next + a];
+        }
+        let d = learned.len();
+        match self.pid.as_mut() {
+            Some(pid) => {
+                let (pt, pw) = self.pred.split_at(d);
+                pid.step(&self.target_theta, pt, &self.target_omega, &pw[..d])?;
+                self.u.copy_from_slice(pid.u());
+                self.u_dot.copy_from_slice(pid.u_dot());
+            }
+            None => {
+                self.u.fill(0.0);
+                self.u_dot.fill(0.0);
+            }
+        }
+        for (j, &a) in learned.iter().enumerate() {
+            self.upper_theta[j] = self.chunk_theta[end + a] + self.u[j];
+            self.upper_omega[j] = self.chunk_omega[end + a] + self.u_dot[j];
+            self.x[j] = state.theta_rad[a] as f32;
+            self.x[d + j] = state.omega_rad_s[a] as f32;
+            self.x[2 * d + j] = state.tau_res_nm[a] as f32;
+            self.x[3 * d + j] = self.upper_theta[j] as f32;
+            self.x[4 * d + j] = self.upper_omega[j] as f32;
+        }
+        if self.lower.step(&self.x, &mut self.y).is_err() {
+            return Ok(self.trip(Fault::NonFiniteInput { nn_step: k }, state));
+        }
+        if let Some(channel) = self.y.iter().position(|v| !v.is_finite()) {
+            return Ok(self.trip(
+                Fault::NonFiniteOutput {
+                    nn_step: k,
+                    channel,
+                },
+                state,
+            ));
+        }
+        let m = self.params.limit_margin_rad;
+        for (j, &a) in learned.iter().enumerate() {
+            for b in 0..3 {
+                self.pred[b * d + j] = f64::from(self.y[b * d + j]);
+            }
+            let (lo, hi) = self.params.joint_limits_rad[a];
+            self.cmd_theta[a] = f64::from(self.y[3 * d + j]).clamp(lo + m, (hi - m).max(lo + m));
+            self.cmd_omega[a] = f64::from(self.y[4 * d + j]);
+            self.cmd_tau[a] = f64::from(self.y[5 * d + j]);
+        }
+        Ok(())
+    }
+
+    fn trip(&mut self, fault: Fault, state: ArmState<'_>) {
+        self.fault = Some(fault);
+        self.cmd_theta.copy_from_slice(state.theta_rad);
+        self.cmd_omega.fill(0.0);
+        self.cmd_tau.fill(0.0);
+    }
+
+    /// The command held until the next NN step (all axes; the locked axis is ignored by the law).
+    pub fn command(&self) -> Reference<'_> {
+        Reference {
+            theta_rad: &self.cmd_theta,
+            omega_rad_s: &self.cmd_omega,
+            tau_nm: &self.cmd_tau,
+        }
+    }
+
+    /// The latched fault, if any.
+    pub fn fault(&self) -> Option<Fault> {
+        self.fault
+    }
+
+    /// This step's PID target `θ^u_k, θ̇^u_k` (learned DOF).
+    pub fn target(&self) -> (&[f64], &[f64]) {
+        (&self.target_theta, &self.target_omega)
+    }
+
+    /// The upper-layer input given to the network, PID correction included.
+    pub fn upper_input(&self) -> (&[f64], &[f64]) {
+        (&self.upper_theta, &self.upper_omega)
+    }
+
+    /// The network's predicted next state `θ̂, θ̂̇, τ̂` (learned DOF, concatenated).
+    pub fn prediction(&self) -> &[f64] {
+        &self.pred
+    }
+
+    /// The PID's `u`, `u̇` of this step.
+    pub fn pid_output(&self) -> (&[f64], &[f64]) {
+        (&self.u, &self.u_dot)
+    }
+
+    /// The network.
+    pub fn lower(&self) -> &LowerLayer {
+        &self.lower
+    }
+
+    /// Settings in use.
+    pub fn params(&self) -> &RuntimeParams {
+        &self.params
+    }
+
+    /// Back to the start: clears the network state, the PID and the fault.
+    pub fn reset(&mut self) {
+        self.lower.reset();
+        if let Some(p) = self.pid.as_mut() {
+            p.reset();
+        }
+        self.fault = None;
+        self.cmd_theta.fill(0.0);
+        self.cmd_omega.fill(0.0);
+        self.cmd_tau.fill(0.0);
+    }
+}
+
+#[cfg(test)]
+mod tests;

@@ -1,0 +1,195 @@
+//! The runtime's step against hand-computed values, its faults, and no allocation.
+
+use super::*;
+use crate::nn::tests::file_bytes;
+use crate::nn::{KernelOptions, Mlp, PolicySpec, WeightFile};
+use std::path::PathBuf;
+
+const N: usize = 8;
+
+fn lower(edit: impl FnOnce(&mut Vec<f32>)) -> LowerLayer {
+    // A one-layer "MLP" 35 → 42 with a chosen weight matrix: y = W x + b.
+    let bytes = file_bytes(&[35, 42], |t, _| {
+        let w = &mut t.get_mut("mlp.0.weight").unwrap().1;
+        w.fill(0.0);
+        edit(w);
+    });
+    let file = WeightFile::from_bytes(&bytes, PathBuf::from("t.safetensors")).unwrap();
+    file.check(&PolicySpec::crane_x7(), None).unwrap();
+    LowerLayer::Mlp(Mlp::from_file(file, KernelOptions::default()).unwrap())
+}
+
+fn limits() -> Vec<(f64, f64)> {
+    vec![(-3.0, 3.0); N]
+}
+
+/// Output row r copies input column c (y[r] = x[c]).
+fn copy(w: &mut [f32], r: usize, c: usize) {
+    w[r * 35 + c] = 1.0;
+}
+
+fn state<'a>(theta: &'a [f64], zero: &'a [f64]) -> ArmState<'a> {
+    ArmState {
+        theta_rad: theta,
+        omega_rad_s: zero,
+        tau_res_nm: zero,
+        tau_dis_nm: zero,
+    }
+}
+
+fn ramp_upper(steps: usize) -> RecordedUpper {
+    // Axis a at step j: 0.01·j·(a+1).
+    let theta: Vec<f64> = (0..steps)
+        .flat_map(|j| (0..N).map(move |a| 0.01 * j as f64 * (a + 1) as f64))
+        .collect();
+    RecordedUpper::new(N, theta, vec![0.0; steps * N]).unwrap()
+}
+
+#[test]
+fn the_command_is_the_networks_action_and_the_input_holds_the_chunk_end() {
+    // θ^cmd_j := θ^upper input_j (inputs 21..28 → outputs 21..28).
+    let net = lower(|w| (0..7).for_each(|j| copy(w, 21 + j, 21 + j)));
+    let mut params = RuntimeParams::crane_x7(limits());
+    params.pid = None;
+    let mut rt = NnRuntime::new(params, net, N).unwrap();
+    let mut upper = ramp_upper(100);
+    let (theta, zero) = (vec![0.0; N], vec![0.0; N]);
+    for k in 0..25u64 {
+        rt.nn_step(k, state(&theta, &zero), &mut upper).unwrap();
+        let k0 = k / 10 * 10;
+        // Chunk end k0 + 10 on axis 1 (learned DOF 1): 0.01·(k0+10)·2.
+        let want = 0.01 * (k0 + 10) as f64 * 2.0;
+        assert!((rt.command().theta_rad[1] - want).abs() < 1e-6, "k {k}");
+        assert!((rt.upper_input().0[1] - want).abs() < 1e-12);
+        // The PID target is the upper point of step k (k = 0: the measured state).
+        let target = if k == 0 { 0.0 } else { 0.01 * k as f64 * 2.0 };
+        assert!((rt.target().0[1] - target).abs() < 1e-12, "k {k}");
+    }
+    assert_eq!(
+        rt.command().theta_rad[2],
+        0.0,
+        "the locked axis is not commanded"
+    );
+    assert!(rt.fault().is_none());
+}
+
+#[test]
+fn sliding_keeps_the_input_s_steps_ahead() {
+    let net = lower(|_| {});
+    let mut params = RuntimeParams::crane_x7(limits());
+    params.pid = None;
+    params.hold = UpperHold::Sliding;
+    let mut rt = NnRuntime::new(params, net, N).unwrap();
+    let mut upper = ramp_upper(100);
+    let (theta, zero) = (vec![0.0; N], vec![0.0; N]);
+    for k in 0..15u64 {
+        rt.nn_step(k, state(&theta, &zero), &mut upper).unwrap();
+        assert!((rt.upper_input().0[0] - 0.01 * (k + 10) as f64).abs() < 1e-12);
+    }
+}
+
+#[test]
+fn pid_corrects_the_input_with_the_previous_prediction() {
+    // The network predicts θ̂ = 0 (zero weights): e_k = θ^u_k, u_k = Kp·e_k (Ki = 0, and the
+    // upper velocity and predicted velocity are 0 so the D term is 0).
+    let net = lower(|_| {});
+    let mut rt = NnRuntime::new(RuntimeParams::crane_x7(limits()), net, N).unwrap();
+    let mut upper = ramp_upper(100);
+    let (theta, zero) = (vec![0.0; N], vec![0.0; N]);
+    for k in 0..12u64 {
+        rt.nn_step(k, state(&theta, &zero), &mut upper).unwrap();
+        let e = if k == 0 { 0.0 } else { 0.01 * k as f64 };
+        let (u, _) = rt.pid_output();
+        assert!(
+            (u[0] - 2.0 * e).abs() < 1e-12,
+            "k {k}: u {} vs {}",
+            u[0],
+            2.0 * e
+        );
+        let end = 0.01 * (k / 10 * 10 + 10) as f64;
+        assert!((rt.upper_input().0[0] - (end + u[0])).abs() < 1e-12);
+    }
+}
+
+#[test]
+fn a_nan_angle_brakes_and_stays_stopped() {
+    let net = lower(|_| {});
+    let mut params = RuntimeParams::crane_x7(limits());
+    params.pid = None;
+    let mut rt = NnRuntime::new(params, net, N).unwrap();
+    let mut upper = ramp_upper(50);
+    let zero = vec![0.0; N];
+    let theta = vec![0.1; N];
+    rt.nn_step(0, state(&theta, &zero), &mut upper).unwrap();
+    let mut nan = theta.clone();
+    nan[4] = f64::NAN;
+    rt.nn_step(1, state(&nan, &zero), &mut upper).unwrap();
+    let f = rt.fault().unwrap();
+    assert!(matches!(f, Fault::JointLimit { axis: 4, .. }), "{f:?}");
+    assert!(f.to_string().contains("braking"));
+    let later = vec![0.5; N];
+    rt.nn_step(2, state(&later, &zero), &mut upper).unwrap();
+    assert_eq!(
+        rt.command().omega_rad_s,
+        &zero[..],
+        "zero velocity while stopped"
+    );
+    assert!(rt.command().tau_nm.iter().all(|&t| t == 0.0));
+}
+
+#[test]
+fn a_network_returning_inf_trips_a_fault() {
+    // Two huge weights make output 3 overflow f32.
+    let net = lower(|w| {
+        w[3 * 35] = f32::MAX;
+        w[3 * 35 + 1] = f32::MAX;
+    });
+    let mut params = RuntimeParams::crane_x7(limits());
+    params.pid = None;
+    let mut rt = NnRuntime::new(params, net, N).unwrap();
+    let mut upper = ramp_upper(50);
+    let (theta, zero) = (vec![1.0; N], vec![0.0; N]);
+    rt.nn_step(0, state(&theta, &zero), &mut upper).unwrap();
+    assert!(
+        matches!(rt.fault(), Some(Fault::NonFiniteOutput { channel: 3, .. })),
+        "{:?}",
+        rt.fault()
+    );
+    assert_eq!(rt.command().theta_rad, &theta[..], "holds where it was");
+}
+
+#[test]
+fn commands_stay_inside_the_joint_limits() {
+    let net = lower(|w| (0..7).for_each(|j| copy(w, 21 + j, 21 + j)));
+    let mut params = RuntimeParams::crane_x7(vec![(-0.05, 0.05); N]);
+    params.pid = None;
+    let mut rt = NnRuntime::new(params, net, N).unwrap();
+    let mut upper = ramp_upper(50);
+    let (theta, zero) = (vec![0.0; N], vec![0.0; N]);
+    for k in 0..20 {
+        rt.nn_step(k, state(&theta, &zero), &mut upper).unwrap();
+    }
+    assert!(rt
+        .command()
+        .theta_rad
+        .iter()
+        .all(|t| t.abs() <= 0.03 + 1e-12));
+}
+
+#[test]
+fn a_model_of_another_dof_order_is_refused() {
+    let bytes = file_bytes(&[35, 42], |_, m| {
+        let mut names = PolicySpec::crane_x7().dof_names;
+        names.swap(0, 1);
+        m.insert("dof_names".into(), serde_json::to_string(&names).unwrap());
+    });
+    let file = WeightFile::from_bytes(&bytes, PathBuf::from("other.safetensors")).unwrap();
+    let e = file
+        .check(&PolicySpec::crane_x7(), None)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("other.safetensors") && e.contains("DOF order"),
+        "{e}"
+    );
+}
