@@ -51,6 +51,7 @@ pub fn schemas() -> Vec<(&'static str, String)> {
                 &[HEADER, TIME, ("geometry_msgs/Pose", "geometry_msgs/Point position\ngeometry_msgs/Quaternion orientation\n"), POINT, QUAT],
             ),
         ),
+        ("std_msgs/msg/String", "string data\n".to_string()),
         ("geometry_msgs/msg/PointStamped", with_deps("std_msgs/Header header\ngeometry_msgs/Point point\n", &[HEADER, TIME, POINT])),
         (
             "fgil_msgs/msg/TickTiming",

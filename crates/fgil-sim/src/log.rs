@@ -21,11 +21,17 @@ pub enum Topic {
     NibPose,
     Ink,
     Timing,
+    UpperTarget,
+    NnUpperInput,
+    NnPrediction,
+    NnCommand,
+    Pid,
+    Event,
 }
 
 impl Topic {
     /// Every topic, in channel order.
-    pub const ALL: [Topic; 8] = [
+    pub const ALL: [Topic; 14] = [
         Topic::FollowerJoints,
         Topic::LeaderJoints,
         Topic::FollowerTauRef,
@@ -34,7 +40,26 @@ impl Topic {
         Topic::NibPose,
         Topic::Ink,
         Topic::Timing,
+        Topic::UpperTarget,
+        Topic::NnUpperInput,
+        Topic::NnPrediction,
+        Topic::NnCommand,
+        Topic::Pid,
+        Topic::Event,
     ];
+
+    /// How often the topic is written.
+    pub fn rate(self) -> Rate {
+        match self {
+            Topic::Ink | Topic::Event => Rate::Sparse,
+            Topic::UpperTarget
+            | Topic::NnUpperInput
+            | Topic::NnPrediction
+            | Topic::NnCommand
+            | Topic::Pid => Rate::NnStep,
+            _ => Rate::Tick,
+        }
+    }
 
     /// Topic name.
     pub fn name(self) -> &'static str {
@@ -47,6 +72,12 @@ impl Topic {
             Topic::NibPose => "/sim/nib_pose",
             Topic::Ink => "/sim/ink",
             Topic::Timing => "/timing",
+            Topic::UpperTarget => "/upper/joint_states",
+            Topic::NnUpperInput => "/nn/upper_input",
+            Topic::NnPrediction => "/nn/prediction",
+            Topic::NnCommand => "/nn/command",
+            Topic::Pid => "/nn/pid",
+            Topic::Event => "/runtime/event",
         }
     }
 
@@ -60,6 +91,12 @@ impl Topic {
             Topic::NibPose => "geometry_msgs/msg/PoseStamped",
             Topic::Ink => "geometry_msgs/msg/PointStamped",
             Topic::Timing => "fgil_msgs/msg/TickTiming",
+            Topic::UpperTarget
+            | Topic::NnUpperInput
+            | Topic::NnPrediction
+            | Topic::NnCommand
+            | Topic::Pid => "sensor_msgs/msg/JointState",
+            Topic::Event => "std_msgs/msg/String",
         }
     }
 
@@ -75,16 +112,33 @@ impl Topic {
             Topic::NibPose => "ground truth: pen nib pose, world frame [m]",
             Topic::Ink => "ink laid this tick: contact point on the board plane, world frame [m]",
             Topic::Timing => "wall-clock compute time of the control tick and its period [s]",
+            Topic::UpperTarget => "upper layer's point for this NN step: position θ^u_k [rad], velocity θ̇^u_k [rad/s] (learned DOF; playback: the replayed angles)",
+            Topic::NnUpperInput => "upper-layer input given to the network, PID correction included: position θ^u_end + u, velocity θ̇^u_end + u̇",
+            Topic::NnPrediction => "network's predicted next state: position θ̂, velocity θ̂̇ [rad/s], effort τ̂ [N·m]",
+            Topic::NnCommand => "network's action held for this NN step: position θ^cmd, velocity θ̇^cmd, effort τ^cmd [N·m]",
+            Topic::Pid => "PID around the network: position = u [rad], velocity = u̇ [rad/s]",
+            Topic::Event => "runtime events (start, faults and the safe stop), as text",
         }
     }
+}
+
+/// How often a topic is written.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Rate {
+    /// Every 2 ms control tick.
+    Tick,
+    /// Every 20 ms NN step.
+    NnStep,
+    /// When something happens (ink laid, an event).
+    Sparse,
 }
 
 /// An open MCAP log.
 pub struct TrialLog {
     writer: mcap::Writer<BufWriter<File>>,
     path: PathBuf,
-    channels: [u16; 8],
-    sequence: [u32; 8],
+    channels: [u16; Topic::ALL.len()],
+    sequence: [u32; Topic::ALL.len()],
     cdr: Cdr,
     last_flush_ns: u64,
 }
@@ -115,7 +169,7 @@ impl TrialLog {
                 .map_err(|e| log_err(path, e))?;
             schema_ids.insert(name, id);
         }
-        let mut channels = [0u16; 8];
+        let mut channels = [0u16; Topic::ALL.len()];
         for (i, t) in Topic::ALL.iter().enumerate() {
             let meta = BTreeMap::from([("meaning".to_string(), t.meaning().to_string())]);
             channels[i] = writer
@@ -132,7 +186,7 @@ impl TrialLog {
             writer,
             path: path.to_path_buf(),
             channels,
-            sequence: [0; 8],
+            sequence: [0; Topic::ALL.len()],
             cdr: Cdr::default(),
             last_flush_ns: 0,
         })
@@ -196,6 +250,12 @@ impl TrialLog {
     pub fn ink(&mut self, t_ns: u64, p: [f64; 3]) -> SimResult<()> {
         self.cdr.begin().header(t_ns, "world").f64_fields(&p);
         self.put(Topic::Ink, t_ns)
+    }
+
+    /// A runtime event (`std_msgs/String`).
+    pub fn event(&mut self, t_ns: u64, text: &str) -> SimResult<()> {
+        self.cdr.begin().string(text);
+        self.put(Topic::Event, t_ns)
     }
 
     /// A tick's timing.

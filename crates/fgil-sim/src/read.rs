@@ -55,6 +55,10 @@ pub struct Trial {
     pub joint_names: Vec<String>,
     /// The `fgil` metadata record.
     pub metadata: BTreeMap<String, String>,
+    /// Joint names of the NN-rate topics (the learned DOF), in column order.
+    pub nn_joint_names: Vec<String>,
+    /// Runtime events: (time [s], text).
+    pub events: Vec<(f64, String)>,
     /// The file ended early (no summary); only complete chunks were read.
     pub truncated: bool,
 }
@@ -109,7 +113,68 @@ pub const COLUMNS: &[(&str, &str)] = &[
         "timing_deadline_missed",
         "compute time exceeded the period (flag)",
     ),
+    ("nn_time_secs", "NN step time (autonomous runs) [s]"),
+    (
+        "upper_theta_rad",
+        "upper layer's point for the NN step, learned DOF [rad]",
+    ),
+    ("upper_omega_rad_s", "its velocity [rad/s]"),
+    (
+        "nn_upper_input_theta_rad",
+        "upper-layer angle input of the network, PID correction included [rad]",
+    ),
+    (
+        "nn_upper_input_omega_rad_s",
+        "upper-layer velocity input of the network [rad/s]",
+    ),
+    (
+        "nn_pred_theta_rad",
+        "network's predicted next angle θ̂ [rad]",
+    ),
+    ("nn_pred_omega_rad_s", "predicted next velocity [rad/s]"),
+    ("nn_pred_tau_nm", "predicted next reaction torque [N·m]"),
+    ("nn_cmd_theta_rad", "network's command θ^cmd [rad]"),
+    ("nn_cmd_omega_rad_s", "command θ̇^cmd [rad/s]"),
+    ("nn_cmd_tau_nm", "command τ^cmd [N·m]"),
+    ("pid_u_rad", "PID output u [rad]"),
+    ("pid_u_dot_rad_s", "PID output u̇ [rad/s]"),
 ];
+
+/// The (position, velocity, effort) columns of a JointState topic; `None`: not kept.
+fn joint_columns(topic: Topic) -> Option<[Option<&'static str>; 3]> {
+    Some(match topic {
+        Topic::FollowerJoints => [
+            Some("follower_theta_rad"),
+            Some("follower_omega_rad_s"),
+            Some("follower_tau_res_nm"),
+        ],
+        Topic::LeaderJoints => [
+            Some("leader_theta_rad"),
+            Some("leader_omega_rad_s"),
+            Some("leader_tau_res_nm"),
+        ],
+        Topic::FollowerTauRef => [None, None, Some("follower_tau_ref_nm")],
+        Topic::LeaderTauRef => [None, None, Some("leader_tau_ref_nm")],
+        Topic::UpperTarget => [Some("upper_theta_rad"), Some("upper_omega_rad_s"), None],
+        Topic::NnUpperInput => [
+            Some("nn_upper_input_theta_rad"),
+            Some("nn_upper_input_omega_rad_s"),
+            None,
+        ],
+        Topic::NnPrediction => [
+            Some("nn_pred_theta_rad"),
+            Some("nn_pred_omega_rad_s"),
+            Some("nn_pred_tau_nm"),
+        ],
+        Topic::NnCommand => [
+            Some("nn_cmd_theta_rad"),
+            Some("nn_cmd_omega_rad_s"),
+            Some("nn_cmd_tau_nm"),
+        ],
+        Topic::Pid => [Some("pid_u_rad"), Some("pid_u_dot_rad_s"), None],
+        _ => return None,
+    })
+}
 
 /// How [`read_trial`] treats a file that ends early.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
@@ -130,18 +195,6 @@ impl TopicColumns {
         use ColumnKind::{Bool, F64};
         let c = |name, w, k| (name, Column::new(w, k));
         let cols = match topic {
-            Topic::FollowerJoints => vec![
-                c("follower_theta_rad", 0, F64),
-                c("follower_omega_rad_s", 0, F64),
-                c("follower_tau_res_nm", 0, F64),
-            ],
-            Topic::LeaderJoints => vec![
-                c("leader_theta_rad", 0, F64),
-                c("leader_omega_rad_s", 0, F64),
-                c("leader_tau_res_nm", 0, F64),
-            ],
-            Topic::FollowerTauRef => vec![c("follower_tau_ref_nm", 0, F64)],
-            Topic::LeaderTauRef => vec![c("leader_tau_ref_nm", 0, F64)],
             Topic::NibWrench => vec![c("nib_force_n", 3, F64)],
             Topic::NibPose => vec![
                 c("nib_position_m", 3, F64),
@@ -153,6 +206,13 @@ impl TopicColumns {
                 c("timing_period_secs", 1, F64),
                 c("timing_deadline_missed", 1, Bool),
             ],
+            Topic::Event => vec![],
+            t => joint_columns(t)
+                .unwrap_or([None; 3])
+                .iter()
+                .flatten()
+                .map(|name| c(name, 0, F64))
+                .collect(),
         };
         Self {
             topic,
@@ -162,37 +222,41 @@ impl TopicColumns {
     }
 
     /// Decodes one message into the columns.
-    fn push(&mut self, data: &[u8], names: &mut Vec<String>) -> Result<(), CdrError> {
+    fn push(
+        &mut self,
+        data: &[u8],
+        names: &mut Vec<String>,
+        events: &mut Vec<(f64, String)>,
+        t_secs: f64,
+    ) -> Result<(), CdrError> {
         let mut r = CdrReader::new(data)?;
+        if let Some(fields) = joint_columns(self.topic) {
+            self.stamps.push(r.header_secs()?);
+            let mut msg_names = Vec::new();
+            r.strings_into(&mut msg_names)?;
+            if names.is_empty() {
+                *names = msg_names;
+            } else if *names != msg_names {
+                return Err(CdrError(format!(
+                    "joint names {msg_names:?} differ from {names:?}"
+                )));
+            }
+            let mut scratch = Vec::new();
+            let mut col = 0;
+            for field in fields {
+                scratch.clear();
+                let n = r.f64s_into(&mut scratch)?;
+                if field.is_some() {
+                    push_row(&mut self.cols[col].1, &scratch[..n])?;
+                    col += 1;
+                }
+            }
+            return Ok(());
+        }
         match self.topic {
-            Topic::FollowerJoints
-            | Topic::LeaderJoints
-            | Topic::FollowerTauRef
-            | Topic::LeaderTauRef => {
-                self.stamps.push(r.header_secs()?);
-                let mut msg_names = Vec::new();
-                r.strings_into(&mut msg_names)?;
-                if names.is_empty() {
-                    *names = msg_names.clone();
-                } else if *names != msg_names {
-                    return Err(CdrError(format!(
-                        "joint names {msg_names:?} differ from {names:?}"
-                    )));
-                }
-                let tau_ref = matches!(self.topic, Topic::FollowerTauRef | Topic::LeaderTauRef);
-                let mut scratch = Vec::new();
-                let fields: [Option<usize>; 3] = if tau_ref {
-                    [None, None, Some(0)]
-                } else {
-                    [Some(0), Some(1), Some(2)]
-                };
-                for slot in fields {
-                    scratch.clear();
-                    let n = r.f64s_into(&mut scratch)?;
-                    if let Some(i) = slot {
-                        push_row(&mut self.cols[i].1, &scratch[..n])?;
-                    }
-                }
+            Topic::Event => {
+                self.stamps.push(t_secs);
+                events.push((t_secs, r.string()?.to_string()));
             }
             Topic::NibWrench => {
                 self.stamps.push(r.header_secs()?);
@@ -221,6 +285,7 @@ impl TopicColumns {
                 self.cols[1].1.values.push(period);
                 self.cols[2].1.values.push(f64::from(u8::from(missed)));
             }
+            _ => {} // JointState topics are decoded above
         }
         Ok(())
     }
@@ -289,14 +354,21 @@ pub fn read_trial(path: &Path, options: ReadOptions) -> SimResult<Trial> {
         else {
             continue; // a topic this reader does not know
         };
-        tc.push(&msg.data, &mut trial.joint_names).map_err(|e| {
-            err(format!(
-                "{} message {}: {}",
-                msg.channel.topic,
-                tc.stamps.len(),
-                e.0
-            ))
-        })?;
+        let names = if tc.topic.rate() == crate::log::Rate::NnStep {
+            &mut trial.nn_joint_names
+        } else {
+            &mut trial.joint_names
+        };
+        let t_secs = msg.log_time as f64 * 1e-9;
+        tc.push(&msg.data, names, &mut trial.events, t_secs)
+            .map_err(|e| {
+                err(format!(
+                    "{} message {}: {}",
+                    msg.channel.topic,
+                    tc.stamps.len(),
+                    e.0
+                ))
+            })?;
     }
     if options.allow_truncated && !bytes.ends_with(mcap::MAGIC) {
         trial.truncated = true;
@@ -307,6 +379,7 @@ pub fn read_trial(path: &Path, options: ReadOptions) -> SimResult<Trial> {
 
 /// Aligns the per-tick topics on the follower's stamps and moves the columns into `trial`.
 fn assemble(trial: &mut Trial, topics: Vec<TopicColumns>) -> Result<(), String> {
+    use crate::log::Rate;
     let ticks: Vec<f64> = topics
         .iter()
         .find(|t| t.topic == Topic::FollowerJoints)
@@ -315,50 +388,79 @@ fn assemble(trial: &mut Trial, topics: Vec<TopicColumns>) -> Result<(), String> 
     if ticks.is_empty() {
         return Err("no follower joint states: not an FGIL trial log, or empty".into());
     }
-    let per_tick = |t: &TopicColumns| t.topic != Topic::Ink && !t.stamps.is_empty();
-    let mut rows = ticks.len();
-    for t in topics.iter().filter(|t| per_tick(t)) {
-        if t.stamps.len() != ticks.len() && !trial.truncated {
-            return Err(format!(
-                "{} has {} messages for {} ticks",
-                t.topic.name(),
-                t.stamps.len(),
-                ticks.len()
-            ));
-        }
-        rows = rows.min(t.stamps.len());
-    }
-    for t in topics.iter().filter(|t| per_tick(t)) {
-        if let Some(i) = (0..rows).find(|&i| t.stamps[i] != ticks[i]) {
-            return Err(format!(
-                "{} message {i} is stamped {} s, tick {i} is at {} s",
-                t.topic.name(),
-                t.stamps[i],
-                ticks[i]
-            ));
-        }
-    }
+    let steps: Vec<f64> = topics
+        .iter()
+        .find(|t| t.topic.rate() == Rate::NnStep && !t.stamps.is_empty())
+        .map(|t| t.stamps.clone())
+        .unwrap_or_default();
+    let rows_tick = aligned_rows(&topics, Rate::Tick, &ticks, trial.truncated)?;
+    let rows_nn = aligned_rows(&topics, Rate::NnStep, &steps, trial.truncated)?;
     let mut time = Column::new(1, ColumnKind::F64);
-    time.values = ticks[..rows].to_vec();
+    time.values = ticks[..rows_tick].to_vec();
     trial.columns.insert("time_secs".into(), time);
+    if rows_nn > 0 {
+        let mut time = Column::new(1, ColumnKind::F64);
+        time.values = steps[..rows_nn].to_vec();
+        trial.columns.insert("nn_time_secs".into(), time);
+    }
     for t in topics {
         if t.stamps.is_empty() {
             continue;
         }
-        let ink = t.topic == Topic::Ink;
-        if ink {
+        let rows = match t.topic.rate() {
+            Rate::Tick => rows_tick,
+            Rate::NnStep => rows_nn,
+            Rate::Sparse => t.stamps.len(),
+        };
+        if t.topic == Topic::Ink {
             let mut c = Column::new(1, ColumnKind::F64);
             c.values = t.stamps;
             trial.columns.insert("ink_time_secs".into(), c);
         }
         for (name, mut col) in t.cols {
-            if !ink {
-                col.values.truncate(rows * col.width);
-            }
+            col.values.truncate(rows * col.width);
             trial.columns.insert(name.into(), col);
         }
     }
     Ok(())
+}
+
+/// Rows shared by every topic of `rate`: all must carry the reference stamps (a truncated
+/// file is cut to the shortest).
+fn aligned_rows(
+    topics: &[TopicColumns],
+    rate: crate::log::Rate,
+    stamps: &[f64],
+    truncated: bool,
+) -> Result<usize, String> {
+    let same = || {
+        topics
+            .iter()
+            .filter(move |t| t.topic.rate() == rate && !t.stamps.is_empty())
+    };
+    let mut rows = stamps.len();
+    for t in same() {
+        if t.stamps.len() != stamps.len() && !truncated {
+            return Err(format!(
+                "{} has {} messages where its rate has {}",
+                t.topic.name(),
+                t.stamps.len(),
+                stamps.len()
+            ));
+        }
+        rows = rows.min(t.stamps.len());
+    }
+    for t in same() {
+        if let Some(i) = (0..rows).find(|&i| t.stamps[i] != stamps[i]) {
+            return Err(format!(
+                "{} message {i} is stamped {} s where its rate has {} s",
+                t.topic.name(),
+                t.stamps[i],
+                stamps[i]
+            ));
+        }
+    }
+    Ok(rows)
 }
 
 /// Ink points (world x, y, z [m]) and the file's `fgil` metadata.
