@@ -7,6 +7,7 @@
 //! - Only revolute joints are simulated; the arm has no colliders (links may pass through each
 //!   other and the board; only the pen nib touches the board, through its spring).
 
+pub mod autonomous;
 pub mod board;
 pub mod cdr;
 pub mod convert;
@@ -14,10 +15,12 @@ pub mod error;
 pub mod font;
 pub mod ik;
 pub mod log;
+pub mod metrics;
 pub mod operator;
 pub mod plant;
 pub mod read;
 pub mod render;
+pub mod runs;
 pub mod scene;
 pub mod session;
 pub mod units;

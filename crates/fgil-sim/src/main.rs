@@ -2,6 +2,9 @@
 
 use anyhow::{bail, Context, Result};
 use clap::{Parser, Subcommand};
+use fgil_core::blocks::pid::NnPidGains;
+use fgil_core::runtime::UpperHold;
+use fgil_sim::runs::{DriverSpec, RunRequest};
 use fgil_sim::scene::Mode;
 use fgil_sim::session::{render, run_job, Drawing, TrialJob};
 use fgil_sim::units::parse_length;
@@ -60,6 +63,53 @@ enum Command {
         #[arg(long)]
         out: PathBuf,
     },
+    /// One autonomous run: the upper layer from a direct-teaching record, the network every
+    /// 20 ms with the PID around it, the hybrid controller every 2 ms. Writes DIR/run.mcap,
+    /// DIR/overlay.png and DIR/summary.json.
+    Run {
+        /// Weight file (from `python -m fgil.train`).
+        #[arg(long)]
+        model: PathBuf,
+        /// Direct-teaching record (from `teach`): the upper layer.
+        #[arg(long)]
+        upper: PathBuf,
+        /// Board height with unit (`1cm`).
+        #[arg(long)]
+        height: String,
+        #[command(flatten)]
+        pid: PidArgs,
+        /// Slide the upper-layer input (always 10 steps ahead) instead of holding the chunk end.
+        #[arg(long)]
+        sliding: bool,
+        /// Seed of the run-to-run variation.
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+        /// Leave the wall-clock timing topic out (byte-reproducible log).
+        #[arg(long)]
+        no_timing: bool,
+        /// Output directory.
+        #[arg(long)]
+        out: PathBuf,
+    },
+    /// The "playback of direct teaching" baseline: the record's angles as position commands,
+    /// no force control. Same outputs as `run`.
+    Playback {
+        /// Direct-teaching record.
+        #[arg(long)]
+        upper: PathBuf,
+        /// Board height with unit.
+        #[arg(long)]
+        height: String,
+        /// Seed of the run-to-run variation.
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+        /// Leave the wall-clock timing topic out.
+        #[arg(long)]
+        no_timing: bool,
+        /// Output directory.
+        #[arg(long)]
+        out: PathBuf,
+    },
     /// Draw the ink of a log as a PNG, optionally black over a reference log's ink in cyan.
     Render {
         /// The log.
@@ -71,6 +121,57 @@ enum Command {
         #[arg(long)]
         out: PathBuf,
     },
+}
+
+/// The PID around the network (paper defaults Kp 2.0, Ki 0, Kd 0.2).
+#[derive(clap::Args)]
+struct PidArgs {
+    /// Proportional gain.
+    #[arg(long, default_value_t = 2.0, conflicts_with = "no_pid")]
+    kp: f64,
+    /// Integral gain.
+    #[arg(long, default_value_t = 0.0, conflicts_with = "no_pid")]
+    ki: f64,
+    /// Derivative gain.
+    #[arg(long, default_value_t = 0.2, conflicts_with = "no_pid")]
+    kd: f64,
+    /// Run the network without the PID.
+    #[arg(long)]
+    no_pid: bool,
+}
+
+impl PidArgs {
+    fn gains(&self) -> Option<NnPidGains> {
+        (!self.no_pid).then_some(NnPidGains {
+            kp: self.kp,
+            ki: self.ki,
+            kd: self.kd,
+        })
+    }
+}
+
+fn print_run(o: &fgil_sim::runs::RunOutput) {
+    let s = &o.summary;
+    let opt = |v: Option<f64>| v.map_or("–".to_string(), |v| format!("{v:.2}"));
+    println!(
+        "{}: IoU {:.3}, Chamfer {} mm, x RMSE {} mm, coverage {:.2}, {:.1} s simulated at {:.0}× real time, tick p99 {:.1} µs{}{}",
+        o.driver,
+        s.drawing.iou,
+        opt(s.drawing.chamfer_mm),
+        opt(s.x_rmse_mm),
+        s.drawing.ink_coverage,
+        s.secs,
+        s.real_time_factor,
+        s.timing.p99_us,
+        s.fault.as_deref().map(|f| format!(" — FAULT: {f}")).unwrap_or_default(),
+        if s.interrupted { " — interrupted, log closed" } else { "" },
+    );
+    println!(
+        "{} {} {}",
+        o.mcap.display(),
+        o.png.display(),
+        o.mcap.with_file_name("summary.json").display()
+    );
 }
 
 fn stop_flag() -> Result<Arc<AtomicBool>> {
@@ -122,6 +223,53 @@ fn main() -> Result<()> {
             println!("{}: the ink", png.display());
         }
         Command::Collect { out, seed, jobs } => collect(out, seed, jobs)?,
+        Command::Run {
+            model,
+            upper,
+            height,
+            pid,
+            sliding,
+            seed,
+            no_timing,
+            out,
+        } => {
+            let req = RunRequest {
+                upper,
+                height_m: parse_length(&height)?,
+                driver: DriverSpec::Network {
+                    model,
+                    pid: pid.gains(),
+                    hold: if sliding {
+                        UpperHold::Sliding
+                    } else {
+                        UpperHold::ChunkEnd
+                    },
+                },
+                seed,
+                out_dir: out,
+                log_timing: !no_timing,
+            };
+            let stop = stop_flag()?;
+            print_run(&fgil_sim::runs::run(&req, &stop)?);
+        }
+        Command::Playback {
+            upper,
+            height,
+            seed,
+            no_timing,
+            out,
+        } => {
+            let req = RunRequest {
+                upper,
+                height_m: parse_length(&height)?,
+                driver: DriverSpec::Playback,
+                seed,
+                out_dir: out,
+                log_timing: !no_timing,
+            };
+            let stop = stop_flag()?;
+            print_run(&fgil_sim::runs::run(&req, &stop)?);
+        }
         Command::Render {
             log,
             reference,

@@ -110,15 +110,16 @@ pub fn start_angles(robot: &Robot, p: &Vector3<f64>) -> SimResult<Vec<f64>> {
     ik::solve(robot, &seed, &[0, 1, 3, 4, 5, 6], p, &pen_down())
 }
 
-struct Arm {
-    bodies: ArmBodies,
-    observer: ArmObserver,
-    theta: Vec<f64>,
-    tau: Vec<f64>,
+/// One simulated arm with its observers and its per-tick buffers.
+pub(crate) struct Arm {
+    pub(crate) bodies: ArmBodies,
+    pub(crate) observer: ArmObserver,
+    pub(crate) theta: Vec<f64>,
+    pub(crate) tau: Vec<f64>,
 }
 
 impl Arm {
-    fn new(
+    pub(crate) fn new(
         world: &mut PhysicsWorld,
         robot: &Robot,
         plant: &PlantParams,
@@ -146,6 +147,34 @@ impl Arm {
             tau: vec![0.0; q0.len()],
         })
     }
+}
+
+/// The nib this tick: pose, position and velocity (world), and the board's contact.
+pub(crate) struct Nib {
+    pub(crate) pose: Isometry3<f64>,
+    pub(crate) p: Vector3<f64>,
+    pub(crate) v: Vector3<f64>,
+    pub(crate) contact: NibContact,
+}
+
+/// Computes the nib's contact with the board and applies its force to the arm.
+pub(crate) fn nib_step(
+    world: &mut PhysicsWorld,
+    bodies: &ArmBodies,
+    board: &BoardParams,
+) -> SimResult<Nib> {
+    let pose = bodies.link_pose(world, CRANE_X7_TOOL_LINK)?;
+    let p = pose.translation.vector;
+    let v = bodies.point_velocity(world, CRANE_X7_TOOL_LINK, &p);
+    let axis = pose.rotation * Vector3::z();
+    let contact = nib_contact(board, &p, &v, &axis);
+    bodies.add_force_at(world, CRANE_X7_TOOL_LINK, &contact.force_world_n, &p);
+    Ok(Nib {
+        pose,
+        p,
+        v,
+        contact,
+    })
 }
 
 /// A trial checked and planned, ready to run: everything that can fail on bad input has.
@@ -255,16 +284,12 @@ pub fn run_trial(
         // 3. plant.
         follower.bodies.write_torques(&follower.tau)?;
         follower.bodies.apply(&mut world);
-        let nib = follower.bodies.link_pose(&world, CRANE_X7_TOOL_LINK)?;
-        let p = nib.translation.vector;
-        let v = follower
-            .bodies
-            .point_velocity(&world, CRANE_X7_TOOL_LINK, &p);
-        let axis = nib.rotation * Vector3::z();
-        let contact: NibContact = nib_contact(&spec.board, &p, &v, &axis);
-        follower
-            .bodies
-            .add_force_at(&mut world, CRANE_X7_TOOL_LINK, &contact.force_world_n, &p);
+        let Nib {
+            pose: nib,
+            p,
+            v,
+            contact,
+        } = nib_step(&mut world, &follower.bodies, &spec.board)?;
         let tr = tremor(&spec.operator, &spec.variation, t_secs);
         let p_star = board_to_world(
             &spec.board,

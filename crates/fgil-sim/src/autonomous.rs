@@ -1,0 +1,485 @@
+//! Autonomous writing: the follower alone, driven by the hierarchical runtime (an upper layer
+//! from a direct-teaching record, the network every 20 ms, the PID, the hybrid controller
+//! every 2 ms) or by playback of the record (angles as position commands, no force control).
+//!
+//! Per tick `k`: encoders → observers; every 10th tick the NN step; the controller with the
+//! held command; the plant and the nib contact; the log. The same [`NnRuntime`] and
+//! [`HybridController`] run on hardware; only the plant and the clock differ. A fault of the
+//! runtime (non-finite network output, joint limit) brakes the arm to a stop, is logged on
+//! `/runtime/event`, and ends the run after [`BRAKE_SECS`].
+
+use crate::board::BoardParams;
+use crate::error::{SimError, SimResult};
+use crate::log::{Topic, TrialLog};
+use crate::metrics::{compare, rmse_mm, DrawingMetrics};
+use crate::plant::{physics_world, PlantParams};
+use crate::read::{read_trial, ReadOptions};
+use crate::scene::{nib_step, world_to_board, Arm, Nib, DT_SECS};
+use fgil_core::blocks::controller::{
+    ArmParams, ArmState, HybridController, Reference, CRANE_X7_AXES, CRANE_X7_LEARNED_AXES,
+};
+use fgil_core::robot::Robot;
+use fgil_core::runtime::{LowerLayer, NnRuntime, RecordedUpper, RuntimeParams, UpperHold};
+use fgil_core::schedule::{Rates, Scheduler};
+use rand::SeedableRng;
+use rand_distr::{Distribution, Normal};
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
+
+/// Time the arm brakes after a fault before the run ends [s].
+pub const BRAKE_SECS: f64 = 0.5;
+/// Time after the upper layer's last point before the run ends [s].
+pub const SETTLE_SECS: f64 = 0.3;
+
+/// A direct-teaching record used as the upper layer, and as the reference of the metrics.
+#[derive(Debug, Clone)]
+pub struct UpperRecord {
+    /// The file.
+    pub path: PathBuf,
+    /// Follower angles, 2 ms, `T × 8` [rad].
+    pub theta_rad: Vec<f64>,
+    /// Follower velocities, 2 ms, `T × 8` [rad/s].
+    pub omega_rad_s: Vec<f64>,
+    /// Nib x (world) at every tick [m].
+    pub nib_x_m: Vec<f64>,
+    /// Its ink in board coordinates [m].
+    pub ink_uv_m: Vec<[f64; 2]>,
+    /// Board height it was taught on [m].
+    pub height_m: f64,
+    /// Nib width [m].
+    pub nib_width_m: f64,
+    /// What was drawn (metadata `drawing`).
+    pub drawing: String,
+}
+
+impl UpperRecord {
+    /// Reads a direct-teaching log written by `fgil-sim teach`.
+    pub fn read(path: &Path) -> SimResult<Self> {
+        let t = read_trial(path, ReadOptions::default())?;
+        let err = |m: String| SimError::Log {
+            path: path.display().to_string(),
+            message: m,
+        };
+        if t.metadata.get("mode").map(String::as_str) != Some("direct_teaching") {
+            return Err(err(
+                "is not a direct-teaching record (make one with `fgil-sim teach`)".into(),
+            ));
+        }
+        let meta = |k: &str| -> SimResult<f64> {
+            t.metadata
+                .get(k)
+                .and_then(|v| v.parse().ok())
+                .ok_or_else(|| err(format!("metadata lacks `{k}`")))
+        };
+        let col = |k: &str| {
+            t.columns
+                .get(k)
+                .map(|c| c.values.clone())
+                .ok_or_else(|| err(format!("lacks the column `{k}`")))
+        };
+        if t.joint_names != CRANE_X7_AXES {
+            return Err(err(format!(
+                "joint order {:?} is not the CRANE-X7's",
+                t.joint_names
+            )));
+        }
+        let (cx, cy) = (meta("board_center_x_m")?, meta("board_center_y_m")?);
+        let ink = col("ink_position_m").unwrap_or_default();
+        Ok(Self {
+            path: path.to_path_buf(),
+            theta_rad: col("follower_theta_rad")?,
+            omega_rad_s: col("follower_omega_rad_s")?,
+            nib_x_m: col("nib_position_m")?
+                .chunks_exact(3)
+                .map(|p| p[0])
+                .collect(),
+            ink_uv_m: ink
+                .chunks_exact(3)
+                .map(|p| [cy - p[1], p[0] - cx])
+                .collect(),
+            height_m: meta("board_height_m")?,
+            nib_width_m: meta("nib_width_m")?,
+            drawing: t.metadata.get("drawing").cloned().unwrap_or_default(),
+        })
+    }
+
+    /// Number of 2 ms ticks.
+    pub fn ticks(&self) -> usize {
+        self.theta_rad.len() / CRANE_X7_AXES.len()
+    }
+
+    /// The record resampled to NN steps (every `every`-th tick): the upper layer.
+    pub fn upper(&self, every: usize) -> SimResult<RecordedUpper> {
+        let n = CRANE_X7_AXES.len();
+        let pick = |v: &[f64]| -> Vec<f64> {
+            v.chunks_exact(n)
+                .step_by(every.max(1))
+                .flatten()
+                .copied()
+                .collect()
+        };
+        Ok(RecordedUpper::new(
+            n,
+            pick(&self.theta_rad),
+            pick(&self.omega_rad_s),
+        )?)
+    }
+}
+
+/// What drives the follower.
+#[derive(Debug)]
+pub enum Driver {
+    /// The hierarchical runtime on a network (loaded and checked before the run).
+    Network {
+        /// The lower layer.
+        lower: Box<LowerLayer>,
+        /// Runtime settings (PID gains or none, hold).
+        params: RuntimeParams,
+    },
+    /// The record's angles replayed as position commands at 2 ms, no force control.
+    Playback,
+}
+
+/// Run-to-run variation of an autonomous run, from its seed: start angles, joint friction and
+/// the board's placement differ a little from run to run, as on the real setup.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct RunVariation {
+    /// Start-angle offset per axis [rad] (std 3 mrad; none on the locked axis and gripper).
+    pub start_offset_rad: [f64; 8],
+    /// Coulomb friction scale (0.8–1.2, from a clipped half-normal).
+    pub coulomb_scale: f64,
+    /// Board height offset [m] (std 0.3 mm).
+    pub board_offset_m: f64,
+}
+
+impl RunVariation {
+    /// The variation of run `seed`.
+    pub fn from_seed(seed: u64) -> Self {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed ^ 0xA5A5_0001);
+        let mut n = |s: f64| Normal::new(0.0, s).map_or(0.0, |d| d.sample(&mut rng));
+        let mut off = [0.0; 8];
+        for (i, o) in off.iter_mut().enumerate() {
+            let v = n(0.003);
+            if CRANE_X7_LEARNED_AXES.contains(&i) && i != 7 {
+                *o = v;
+            }
+        }
+        let board_offset_m = n(0.0003);
+        let coulomb_scale = 0.8 + 0.4 * n(1.0).abs().min(1.0);
+        Self {
+            start_offset_rad: off,
+            coulomb_scale,
+            board_offset_m,
+        }
+    }
+}
+
+/// One autonomous run.
+#[derive(Debug)]
+pub struct AutoSpec {
+    /// The upper layer / reference.
+    pub upper: UpperRecord,
+    /// Board height of this run [m].
+    pub height_m: f64,
+    /// What drives the arm.
+    pub driver: Driver,
+    /// Seed of the run-to-run variation.
+    pub seed: u64,
+    /// Log wall-clock timing (not byte-reproducible).
+    pub log_timing: bool,
+}
+
+/// Tick timing of the control code (observers, NN step, controller) [µs].
+#[derive(Debug, Clone, Copy, Default, PartialEq, serde::Serialize)]
+pub struct TickTiming {
+    /// Mean.
+    pub mean_us: f64,
+    /// 99th percentile.
+    pub p99_us: f64,
+    /// Largest.
+    pub max_us: f64,
+    /// Ticks over the 2 ms budget.
+    pub missed: u64,
+}
+
+/// What an autonomous run did (`summary.json`).
+#[derive(Debug, Clone, Default, serde::Serialize)]
+pub struct AutoSummary {
+    /// Drawing metrics against the upper layer's drawing.
+    #[serde(flatten)]
+    pub drawing: DrawingMetrics,
+    /// RMSE of the nib's x trace against the upper layer's [mm].
+    pub x_rmse_mm: Option<f64>,
+    /// Largest |τ^ref| per axis [N·m].
+    pub peak_tau_nm: Vec<f64>,
+    /// Largest normal force on the nib [N].
+    pub peak_normal_n: f64,
+    /// Ticks that laid ink.
+    pub ink_ticks: u64,
+    /// Ticks in which some axis saturated.
+    pub saturated_ticks: u64,
+    /// Simulated time [s].
+    pub secs: f64,
+    /// Ticks run.
+    pub ticks: u64,
+    /// Timing of the control code.
+    pub timing: TickTiming,
+    /// Wall-clock real-time factor of the whole loop (physics, control, network, logging).
+    pub real_time_factor: f64,
+    /// Why the runtime stopped the arm, if it did.
+    pub fault: Option<String>,
+    /// Stopped by SIGINT/SIGTERM (the log is closed and readable).
+    pub interrupted: bool,
+    /// The run's variation.
+    pub variation: Option<RunVariation>,
+}
+
+/// The position law of playback: `τ = J_n[Kp(θ^r − θ) + Kd(θ̇^r − θ̇)] + τ̂^dis`, saturated.
+fn position_law(p: &ArmParams, r: Reference<'_>, s: ArmState<'_>, tau: &mut [f64]) -> usize {
+    let mut sat = 0;
+    for i in 0..tau.len() {
+        let t = p.j_n_kgm2[i]
+            * (p.kp[i] * (r.theta_rad[i] - s.theta_rad[i])
+                + p.kd[i] * (r.omega_rad_s[i] - s.omega_rad_s[i]))
+            + s.tau_dis_nm[i];
+        tau[i] = t.clamp(-p.tau_max_nm[i], p.tau_max_nm[i]);
+        sat += usize::from(tau[i] != t);
+    }
+    sat
+}
+
+/// Runs `spec` into `log`. The network was loaded and checked by the caller, so a wrong model
+/// never starts the run.
+pub fn run_autonomous(
+    spec: &mut AutoSpec,
+    log: &mut TrialLog,
+    stop: &AtomicBool,
+) -> SimResult<AutoSummary> {
+    let wall0 = std::time::Instant::now();
+    let var = RunVariation::from_seed(spec.seed);
+    let max_h = BoardParams::at_height(0.0)?.max_height_m;
+    let board = BoardParams::at_height((spec.height_m + var.board_offset_m).clamp(0.0, max_h))?;
+    BoardParams::at_height(spec.height_m)?; // the asked height itself must be valid
+    let robot = Robot::crane_x7_with_pen()?;
+    let mut plant = PlantParams::crane_x7();
+    plant
+        .coulomb_nm
+        .iter_mut()
+        .for_each(|c| *c *= var.coulomb_scale);
+    let n = CRANE_X7_AXES.len();
+    let record = &spec.upper;
+    let q0: Vec<f64> = (0..n)
+        .map(|i| record.theta_rad[i] + var.start_offset_rad[i])
+        .collect();
+    let mut world = physics_world(DT_SECS, 1);
+    let mut arm = Arm::new(&mut world, &robot, &plant, &q0)?;
+    let params = ArmParams::crane_x7();
+    let hybrid = HybridController::new(params.clone())?;
+    let mut upper = record.upper(10)?;
+    let mut runtime = match &mut spec.driver {
+        Driver::Network { lower, params } => {
+            Some(NnRuntime::new(params.clone(), (**lower).clone(), n)?)
+        }
+        Driver::Playback => None,
+    };
+    let mut sched = Scheduler::new(Rates::default())?;
+    let names: Vec<&str> = CRANE_X7_AXES.to_vec();
+    let learned: Vec<&str> = CRANE_X7_LEARNED_AXES
+        .iter()
+        .map(|&i| CRANE_X7_AXES[i])
+        .collect();
+    let empty: [f64; 0] = [];
+    let total_ticks = record.ticks() + (SETTLE_SECS / DT_SECS) as usize;
+    let mut summary = AutoSummary {
+        peak_tau_nm: vec![0.0; n],
+        variation: Some(var),
+        ..AutoSummary::default()
+    };
+    let mut drawn: Vec<[f64; 2]> = Vec::new();
+    let mut nib_x: Vec<f64> = Vec::with_capacity(total_ticks);
+    let mut brake_until: Option<usize> = None;
+    let (mut pb_theta, mut pb_omega, zeros) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
+    log.event(0, &format!("start: {}", driver_label(&spec.driver)))?;
+
+    for k in 0..total_ticks {
+        if stop.load(Ordering::Relaxed) {
+            summary.interrupted = true;
+            log.event(k as u64 * 2_000_000, "interrupted")?;
+            break;
+        }
+        if brake_until.is_some_and(|end| k >= end) {
+            break;
+        }
+        let t_ns = k as u64 * 2_000_000;
+        let t_secs = k as f64 * DT_SECS;
+        let started = std::time::Instant::now();
+        sched.begin_tick(t_secs);
+        arm.bodies.encoder_angles(&world, &mut arm.theta)?;
+        arm.observer.update(&arm.theta)?;
+        let state = arm.observer.state();
+        let saturated = match runtime.as_mut() {
+            Some(rt) => {
+                if k % 10 == 0 {
+                    let had_fault = rt.fault().is_some();
+                    rt.nn_step((k / 10) as u64, state, &mut upper)?;
+                    if let (false, Some(f)) = (had_fault, rt.fault()) {
+                        log.event(t_ns, &f.to_string())?;
+                        summary.fault = Some(f.to_string());
+                        brake_until = Some(k + (BRAKE_SECS / DT_SECS) as usize);
+                    }
+                }
+                hybrid.step(rt.command(), state, &mut arm.tau)?
+            }
+            None => {
+                let i = k.min(record.ticks() - 1) * n;
+                pb_theta.copy_from_slice(&record.theta_rad[i..i + n]);
+                if k < record.ticks() {
+                    pb_omega.copy_from_slice(&record.omega_rad_s[i..i + n]);
+                } else {
+                    pb_omega.fill(0.0);
+                }
+                let r = Reference {
+                    theta_rad: &pb_theta,
+                    omega_rad_s: &pb_omega,
+                    tau_nm: &zeros,
+                };
+                position_law(&params, r, state, &mut arm.tau)
+            }
+        };
+        arm.observer.commit(&arm.tau);
+        let compute = started.elapsed().as_secs_f64();
+        sched.end_tick(t_secs + compute);
+        summary.saturated_ticks += u64::from(saturated > 0);
+        // Plant.
+        arm.bodies.write_torques(&arm.tau)?;
+        arm.bodies.apply(&mut world);
+        let Nib {
+            pose, p, contact, ..
+        } = nib_step(&mut world, &arm.bodies, &board)?;
+        world.step();
+        // Log.
+        let s = arm.observer.state();
+        log.joints(
+            Topic::FollowerJoints,
+            t_ns,
+            &names,
+            s.theta_rad,
+            s.omega_rad_s,
+            s.tau_res_nm,
+        )?;
+        log.joints(
+            Topic::FollowerTauRef,
+            t_ns,
+            &names,
+            &empty,
+            &empty,
+            arm.bodies.applied_torques(),
+        )?;
+        if k % 10 == 0 {
+            log_nn_step(log, t_ns, &learned, runtime.as_ref(), &pb_theta, &pb_omega)?;
+        }
+        let f = contact.force_world_n;
+        log.wrench(t_ns, [f.x, f.y, f.z])?;
+        let q = pose.rotation;
+        log.pose(t_ns, [p.x, p.y, p.z], [q.i, q.j, q.k, q.w])?;
+        if contact.inking {
+            let c = contact.point_world_m;
+            log.ink(t_ns, [c.x, c.y, c.z])?;
+            drawn.push(world_to_board(&board, &c));
+            summary.ink_ticks += 1;
+        }
+        if spec.log_timing {
+            log.timing(t_ns, k as u64, compute, DT_SECS)?;
+        }
+        log.maybe_flush(t_ns)?;
+        for (peak, t) in summary
+            .peak_tau_nm
+            .iter_mut()
+            .zip(arm.bodies.applied_torques())
+        {
+            *peak = peak.max(t.abs());
+        }
+        summary.peak_normal_n = summary.peak_normal_n.max(contact.normal_n);
+        nib_x.push(p.x);
+        summary.ticks += 1;
+    }
+    summary.secs = summary.ticks as f64 * DT_SECS;
+    summary.drawing = compare(&drawn, &record.ink_uv_m, record.nib_width_m);
+    let n_ref = record.ticks().min(nib_x.len());
+    summary.x_rmse_mm = rmse_mm(&nib_x[..n_ref], &record.nib_x_m[..n_ref]);
+    let st = sched.stats();
+    summary.timing = TickTiming {
+        mean_us: st.mean_compute_secs() * 1e6,
+        p99_us: st.compute_quantile_secs(0.99).unwrap_or(0.0) * 1e6,
+        max_us: st.max_compute_secs * 1e6,
+        missed: st.missed,
+    };
+    summary.real_time_factor = summary.secs / wall0.elapsed().as_secs_f64().max(1e-9);
+    Ok(summary)
+}
+
+fn log_nn_step(
+    log: &mut TrialLog,
+    t_ns: u64,
+    learned: &[&str],
+    runtime: Option<&NnRuntime>,
+    pb_theta: &[f64],
+    pb_omega: &[f64],
+) -> SimResult<()> {
+    let empty: [f64; 0] = [];
+    let Some(rt) = runtime else {
+        let th: Vec<f64> = CRANE_X7_LEARNED_AXES.iter().map(|&i| pb_theta[i]).collect();
+        let om: Vec<f64> = CRANE_X7_LEARNED_AXES.iter().map(|&i| pb_omega[i]).collect();
+        return log.joints(Topic::UpperTarget, t_ns, learned, &th, &om, &empty);
+    };
+    let d = learned.len();
+    let (tt, tw) = rt.target();
+    log.joints(Topic::UpperTarget, t_ns, learned, tt, tw, &empty)?;
+    let (ut, uw) = rt.upper_input();
+    log.joints(Topic::NnUpperInput, t_ns, learned, ut, uw, &empty)?;
+    let pred = rt.prediction();
+    log.joints(
+        Topic::NnPrediction,
+        t_ns,
+        learned,
+        &pred[..d],
+        &pred[d..2 * d],
+        &pred[2 * d..],
+    )?;
+    let c = rt.command();
+    let pick = |v: &[f64]| -> Vec<f64> { CRANE_X7_LEARNED_AXES.iter().map(|&i| v[i]).collect() };
+    log.joints(
+        Topic::NnCommand,
+        t_ns,
+        learned,
+        &pick(c.theta_rad),
+        &pick(c.omega_rad_s),
+        &pick(c.tau_nm),
+    )?;
+    let (u, ud) = rt.pid_output();
+    log.joints(Topic::Pid, t_ns, learned, u, ud, &empty)
+}
+
+/// A short description of the driver, for logs and tables.
+pub fn driver_label(d: &Driver) -> String {
+    match d {
+        Driver::Playback => "playback".into(),
+        Driver::Network { lower, params } => {
+            let arch = lower.architecture().as_str();
+            match params.pid {
+                Some(g) => format!(
+                    "{arch} + PID (Kp {}, Ki {}, Kd {}{})",
+                    g.kp,
+                    g.ki,
+                    g.kd,
+                    if params.hold == UpperHold::Sliding {
+                        ", sliding"
+                    } else {
+                        ""
+                    }
+                ),
+                None => format!("{arch}, no PID"),
+            }
+        }
+    }
+}

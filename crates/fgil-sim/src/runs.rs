@@ -1,0 +1,181 @@
+//! One autonomous run from files to files: an upper-layer record and a model in, a directory
+//! with `run.mcap`, `overlay.png` (drawn black over the upper layer's drawing in cyan) and
+//! `summary.json` out. Bad input (a wrong model, a record that is not direct teaching, a board
+//! height out of range) fails before the robot moves and before any file is written.
+
+use crate::autonomous::{driver_label, run_autonomous, AutoSpec, AutoSummary, Driver, UpperRecord};
+use crate::board::BoardParams;
+use crate::error::{SimError, SimResult};
+use crate::log::TrialLog;
+use crate::session::render;
+use fgil_core::blocks::pid::NnPidGains;
+use fgil_core::nn::{KernelOptions, PolicySpec};
+use fgil_core::robot::Robot;
+use fgil_core::runtime::{LowerLayer, RuntimeParams, UpperHold};
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::sync::atomic::AtomicBool;
+
+/// What drives the run, as files and settings.
+#[derive(Debug, Clone, PartialEq)]
+pub enum DriverSpec {
+    /// A weight file run by the hierarchical runtime.
+    Network {
+        /// The weight file.
+        model: PathBuf,
+        /// PID gains; `None` runs the network alone.
+        pid: Option<NnPidGains>,
+        /// Hold the chunk end (the paper) or slide.
+        hold: UpperHold,
+    },
+    /// Playback of the record.
+    Playback,
+}
+
+/// One run to do.
+#[derive(Debug, Clone)]
+pub struct RunRequest {
+    /// Direct-teaching record: the upper layer.
+    pub upper: PathBuf,
+    /// Board height [m].
+    pub height_m: f64,
+    /// Driver.
+    pub driver: DriverSpec,
+    /// Seed of the run-to-run variation.
+    pub seed: u64,
+    /// Output directory.
+    pub out_dir: PathBuf,
+    /// Log wall-clock timing.
+    pub log_timing: bool,
+}
+
+/// What a run wrote.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct RunOutput {
+    /// The driver, in words.
+    pub driver: String,
+    /// Upper-layer record.
+    pub upper: PathBuf,
+    /// Model, if any.
+    pub model: Option<PathBuf>,
+    /// Board height [m].
+    pub height_m: f64,
+    /// Seed.
+    pub seed: u64,
+    /// The log.
+    pub mcap: PathBuf,
+    /// The overlay.
+    pub png: PathBuf,
+    /// What happened.
+    #[serde(flatten)]
+    pub summary: AutoSummary,
+}
+
+/// Loads the weight file and refuses it unless it is what the runtime runs.
+pub fn load_lower(model: &Path) -> SimResult<LowerLayer> {
+    Ok(LowerLayer::load(
+        model,
+        &PolicySpec::crane_x7(),
+        KernelOptions::default(),
+    )?)
+}
+
+fn driver(spec: &DriverSpec, joint_limits: Vec<(f64, f64)>) -> SimResult<Driver> {
+    Ok(match spec {
+        DriverSpec::Playback => Driver::Playback,
+        DriverSpec::Network { model, pid, hold } => {
+            let mut params = RuntimeParams::crane_x7(joint_limits);
+            params.pid = *pid;
+            params.hold = *hold;
+            Driver::Network {
+                lower: Box::new(load_lower(model)?),
+                params,
+            }
+        }
+    })
+}
+
+/// Runs the request; writes the three files.
+pub fn run(req: &RunRequest, stop: &AtomicBool) -> SimResult<RunOutput> {
+    BoardParams::at_height(req.height_m)?;
+    let upper = UpperRecord::read(&req.upper)?;
+    let limits = Robot::crane_x7_with_pen()?
+        .joints()
+        .iter()
+        .map(|j| (j.lower, j.upper))
+        .collect();
+    let drv = driver(&req.driver, limits)?;
+    std::fs::create_dir_all(&req.out_dir).map_err(|e| SimError::Log {
+        path: req.out_dir.display().to_string(),
+        message: format!("cannot create the output directory: {e}"),
+    })?;
+    let label = driver_label(&drv);
+    let model = match &req.driver {
+        DriverSpec::Network { model, .. } => Some(model.clone()),
+        DriverSpec::Playback => None,
+    };
+    let board = BoardParams::at_height(req.height_m)?;
+    let meta = BTreeMap::from([
+        ("format".to_string(), "fgil-log/1".to_string()),
+        ("mode".to_string(), "autonomous".to_string()),
+        ("driver".to_string(), label.clone()),
+        ("drawing".to_string(), upper.drawing.clone()),
+        ("upper".to_string(), req.upper.display().to_string()),
+        (
+            "model".to_string(),
+            model
+                .as_ref()
+                .map(|m| m.display().to_string())
+                .unwrap_or_default(),
+        ),
+        ("board_height_m".to_string(), format!("{}", req.height_m)),
+        (
+            "board_center_x_m".to_string(),
+            format!("{}", board.center_xy_m[0]),
+        ),
+        (
+            "board_center_y_m".to_string(),
+            format!("{}", board.center_xy_m[1]),
+        ),
+        ("nib_width_m".to_string(), format!("{}", board.nib_width_m)),
+        ("seed".to_string(), req.seed.to_string()),
+        ("control_dt_secs".to_string(), "0.002".to_string()),
+        (
+            "axes".to_string(),
+            fgil_core::blocks::controller::CRANE_X7_AXES.join(","),
+        ),
+    ]);
+    let mcap = req.out_dir.join("run.mcap");
+    let mut log = TrialLog::create(&mcap, &meta)?;
+    let mut spec = AutoSpec {
+        upper,
+        height_m: req.height_m,
+        driver: drv,
+        seed: req.seed,
+        log_timing: req.log_timing,
+    };
+    let summary = run_autonomous(&mut spec, &mut log, stop);
+    let closed = log.finish(); // whatever happened, what was logged stays readable
+    let summary = summary?;
+    closed?;
+    let png = req.out_dir.join("overlay.png");
+    render(&mcap, Some(&req.upper), &png)?;
+    let out = RunOutput {
+        driver: label,
+        upper: req.upper.clone(),
+        model,
+        height_m: req.height_m,
+        seed: req.seed,
+        mcap,
+        png,
+        summary,
+    };
+    let json = req.out_dir.join("summary.json");
+    let text = serde_json::to_string_pretty(&out)
+        .map_err(|e| SimError::Config(format!("summary: {e}")))?;
+    std::fs::write(&json, text).map_err(|e| SimError::Log {
+        path: json.display().to_string(),
+        message: format!("cannot write: {e}"),
+    })?;
+    Ok(out)
+}
