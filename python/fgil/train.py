@@ -92,97 +92,126 @@ def _plot(history: list[dict], best_epoch: int, path: Path, title: str) -> None:
     plt.close(fig)
 
 
-def train(data_dir: Path, out_dir: Path, cfg: TrainConfig, progress: bool = True) -> dict:
-    """Trains, keeps the best validation checkpoint, exports it; returns the metrics."""
-    from tqdm import tqdm
+class _Run:
+    """The state of one training run, so that the best checkpoint can be written at any time."""
 
-    torch.manual_seed(cfg.seed)
-    if cfg.threads > 0:
-        torch.set_num_threads(cfg.threads)
-    gen = torch.Generator().manual_seed(cfg.seed)
-    lstm = cfg.model == "lstm"
-    t_load = time.perf_counter()
-    train_files, val_files, manifest = read_manifest(data_dir)
-    tr = build_sequences(train_files, cfg.data)
-    va = build_sequences(val_files, cfg.data)
-    x_tr_raw, y_tr_raw = tr.pairs()
-    stats = normalization(x_tr_raw, y_tr_raw)
-    x_tr, y_tr = _normalized(tr, stats, lstm)
-    x_va, y_va = _normalized(va, stats, lstm)
-    load_secs = time.perf_counter() - t_load
+    def __init__(self, data_dir: Path, out_dir: Path, cfg: TrainConfig) -> None:
+        self.cfg, self.data_dir, self.out_dir = cfg, data_dir, out_dir
+        torch.manual_seed(cfg.seed)
+        if cfg.threads > 0:
+            torch.set_num_threads(cfg.threads)
+        self.gen = torch.Generator().manual_seed(cfg.seed)
+        self.lstm = cfg.model == "lstm"
+        t_load = time.perf_counter()
+        train_files, val_files, self.manifest = read_manifest(data_dir)
+        tr = build_sequences(train_files, cfg.data)
+        va = build_sequences(val_files, cfg.data)
+        x_raw, y_raw = tr.pairs()
+        self.stats = normalization(x_raw, y_raw)
+        self.x_tr, self.y_tr = _normalized(tr, self.stats, self.lstm)
+        self.x_va, self.y_va = _normalized(va, self.stats, self.lstm)
+        self.load_secs = time.perf_counter() - t_load
+        self.counts = {
+            "train_pairs": int(len(x_raw)),
+            "train_sequences": len(tr.x),
+            "val_sequences": len(va.x),
+            "train_files": len(train_files),
+            "val_files": len(val_files),
+        }
+        self.model = (Lstm if self.lstm else Mlp)(cfg.layer_sizes)
+        self.opt = torch.optim.Adam(self.model.parameters(), lr=cfg.lr)
+        self.history: list[dict] = []
+        self.best = (math.inf, 0, copy.deepcopy(self.model.state_dict()))
+        self.samples = 0
+        self.stopped = "epochs"
+        self.t0 = time.perf_counter()
 
-    model = (Lstm if lstm else Mlp)(cfg.layer_sizes)
-    opt = torch.optim.Adam(model.parameters(), lr=cfg.lr)
-    loss_fn = nn.MSELoss()
-    noise_std = math.sqrt(cfg.noise_variance)
-    history: list[dict] = []
-    best = (math.inf, 0, copy.deepcopy(model.state_dict()))
-    t0 = time.perf_counter()
-    samples = 0
-    bar = tqdm(range(1, cfg.epochs + 1), desc=f"train {cfg.model}", unit="epoch", disable=not progress, file=sys.stderr)
-    stopped = "epochs"
-    for epoch in bar:
+    def epoch(self, epoch: int) -> None:
+        cfg, model, loss_fn = self.cfg, self.model, nn.MSELoss()
+        noise_std = math.sqrt(cfg.noise_variance)
         model.train()
         total, n = 0.0, 0
-        for xb, yb in _loader(x_tr, y_tr, cfg.batch_size, gen):
-            xb = xb + noise_std * torch.randn(xb.shape, generator=gen)
-            opt.zero_grad(set_to_none=True)
+        for xb, yb in _loader(self.x_tr, self.y_tr, cfg.batch_size, self.gen):
+            xb = xb + noise_std * torch.randn(xb.shape, generator=self.gen)
+            self.opt.zero_grad(set_to_none=True)
             loss = loss_fn(_forward(model, xb), yb)
             loss.backward()
-            opt.step()
+            self.opt.step()
             total += loss.item() * len(xb)
             n += len(xb)
-        samples += n * (x_tr.shape[1] if lstm else 1)
+        self.samples += n * (self.x_tr.shape[1] if self.lstm else 1)
         model.eval()
         with torch.no_grad():
-            val = loss_fn(_forward(model, x_va), y_va).item()
-        history.append({"epoch": epoch, "train_loss": total / n, "val_loss": val})
-        if val < best[0]:
-            best = (val, epoch, copy.deepcopy(model.state_dict()))
-        bar.set_postfix(train=f"{total / n:.4g}", val=f"{val:.4g}", best=best[1])
-        if cfg.patience is not None and epoch - best[1] >= cfg.patience:
-            stopped = "patience"
-            break
-        if cfg.max_minutes is not None and time.perf_counter() - t0 > 60 * cfg.max_minutes:
-            stopped = "max_minutes"
-            break
-    train_secs = time.perf_counter() - t0
-    model.load_state_dict(best[2])
-    model.eval()
+            val = loss_fn(_forward(model, self.x_va), self.y_va).item()
+        self.history.append({"epoch": epoch, "train_loss": total / n, "val_loss": val})
+        if val < self.best[0]:
+            self.best = (val, epoch, copy.deepcopy(model.state_dict()))
 
-    out_dir.mkdir(parents=True, exist_ok=True)
-    settings = asdict(cfg)
-    metrics = {
-        "model": cfg.model,
-        "best_epoch": best[1],
-        "best_val_loss": best[0],
-        "epochs_run": len(history),
-        "stopped_by": stopped,
-        "train_pairs": int(len(x_tr_raw)),
-        "train_sequences": len(tr.x),
-        "val_sequences": len(va.x),
-        "data_load_secs": load_secs,
-        "train_secs": train_secs,
-        "samples_per_sec": samples / train_secs if train_secs > 0 else 0.0,
-        "dataset": {"dir": str(data_dir), "seed": manifest.get("seed"), "train": len(train_files), "validation": len(val_files)},
-        "settings": settings,
-        "torch_version": torch.__version__,
-        "history": history,
-    }
-    weights = export(
-        model,
-        out_dir / f"{cfg.model}.safetensors",
-        **stats,
-        nn_period_secs=cfg.data.dt_secs * cfg.data.stride,
-        upper_chunk_steps=cfg.data.horizon,
-        extra_metadata={
-            "training": {k: v for k, v in metrics.items() if k != "history"},
-        },
-    )
-    (out_dir / "metrics.json").write_text(json.dumps(metrics, indent=2))
-    _plot(history, best[1], out_dir / "loss.png", f"{cfg.model} {list(cfg.layer_sizes)}")
-    metrics["weights"] = str(weights)
-    return metrics
+    def save(self) -> dict:
+        """Exports the best checkpoint so far with its metrics and loss curve."""
+        cfg = self.cfg
+        train_secs = time.perf_counter() - self.t0
+        final = copy.deepcopy(self.model)
+        final.load_state_dict(self.best[2])
+        final.eval()
+        self.out_dir.mkdir(parents=True, exist_ok=True)
+        metrics = {
+            "model": cfg.model,
+            "best_epoch": self.best[1],
+            "best_val_loss": self.best[0],
+            "epochs_run": len(self.history),
+            "stopped_by": self.stopped,
+            **self.counts,
+            "data_load_secs": self.load_secs,
+            "train_secs": train_secs,
+            "samples_per_sec": self.samples / train_secs if train_secs > 0 else 0.0,
+            "dataset": {"dir": str(self.data_dir), "seed": self.manifest.get("seed")},
+            "settings": asdict(cfg),
+            "torch_version": torch.__version__,
+            "history": self.history,
+        }
+        weights = export(
+            final,
+            self.out_dir / f"{cfg.model}.safetensors",
+            **self.stats,
+            nn_period_secs=cfg.data.dt_secs * cfg.data.stride,
+            upper_chunk_steps=cfg.data.horizon,
+            extra_metadata={"training": {k: v for k, v in metrics.items() if k != "history"}},
+        )
+        (self.out_dir / "metrics.json").write_text(json.dumps(metrics, indent=2))
+        if self.history:
+            _plot(self.history, self.best[1], self.out_dir / "loss.png", f"{cfg.model} {list(cfg.layer_sizes)}")
+        metrics["weights"] = str(weights)
+        return metrics
+
+
+def train(data_dir: Path, out_dir: Path, cfg: TrainConfig, progress: bool = True, save_every_secs: float = 300.0) -> dict:
+    """Trains, keeps the best validation checkpoint, exports it; returns the metrics.
+
+    The best checkpoint so far is also exported every ``save_every_secs`` and on Ctrl-C, so an
+    interrupted run keeps its best model."""
+    from tqdm import tqdm
+
+    run = _Run(data_dir, out_dir, cfg)
+    last_save = time.perf_counter()
+    bar = tqdm(range(1, cfg.epochs + 1), desc=f"train {cfg.model}", unit="epoch", disable=not progress, file=sys.stderr)
+    try:
+        for epoch in bar:
+            run.epoch(epoch)
+            h = run.history[-1]
+            bar.set_postfix(train=f"{h['train_loss']:.4g}", val=f"{h['val_loss']:.4g}", best=run.best[1])
+            if cfg.patience is not None and epoch - run.best[1] >= cfg.patience:
+                run.stopped = "patience"
+                break
+            if cfg.max_minutes is not None and time.perf_counter() - run.t0 > 60 * cfg.max_minutes:
+                run.stopped = "max_minutes"
+                break
+            if time.perf_counter() - last_save > save_every_secs:
+                run.save()
+                last_save = time.perf_counter()
+    except KeyboardInterrupt:
+        run.stopped = "interrupted"
+    return run.save()
 
 
 def _parser() -> argparse.ArgumentParser:
