@@ -12,6 +12,7 @@ pub mod board;
 pub mod cdr;
 pub mod convert;
 pub mod error;
+pub mod experiment;
 pub mod font;
 pub mod ik;
 pub mod log;
@@ -23,6 +24,7 @@ pub mod render;
 pub mod runs;
 pub mod scene;
 pub mod session;
+pub mod svg;
 pub mod units;
 
 pub use error::{SimError, SimResult};

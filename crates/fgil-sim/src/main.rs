@@ -110,6 +110,38 @@ enum Command {
         #[arg(long)]
         out: PathBuf,
     },
+    /// The paper's experiments: PID gain sweeps, the comparison of methods, generalization to
+    /// unseen characters and heights. Writes every run, results.md/.json and the figures.
+    Experiment {
+        /// gains, compare, generalize or all.
+        #[arg(value_enum)]
+        which: WhichArg,
+        /// Output directory.
+        #[arg(long)]
+        out: PathBuf,
+        /// MLP weight file.
+        #[arg(long, default_value = SHIPPED_MLP)]
+        mlp: PathBuf,
+        /// LSTM weight file.
+        #[arg(long, default_value = SHIPPED_LSTM)]
+        lstm: PathBuf,
+        /// Runs (seeds) per cell of compare and generalize.
+        #[arg(long, default_value_t = 5)]
+        runs: u64,
+        /// Worker threads (default: the available cores).
+        #[arg(long)]
+        jobs: Option<usize>,
+    },
+    /// The main job for a newcomer: teach "ABCD", write it with the shipped MLP at the unseen
+    /// h = 1 cm without and with PID, print the IoU/Chamfer table; overlays and logs in DIR.
+    Demo {
+        /// Output directory.
+        #[arg(long, default_value = "out/demo")]
+        out: PathBuf,
+        /// MLP weight file.
+        #[arg(long, default_value = SHIPPED_MLP)]
+        mlp: PathBuf,
+    },
     /// Draw the ink of a log as a PNG, optionally black over a reference log's ink in cyan.
     Render {
         /// The log.
@@ -121,6 +153,119 @@ enum Command {
         #[arg(long)]
         out: PathBuf,
     },
+}
+
+const SHIPPED_MLP: &str = concat!(
+    env!("CARGO_MANIFEST_DIR"),
+    "/../../assets/models/mlp/mlp.safetensors"
+);
+const SHIPPED_LSTM: &str = concat!(
+    env!("CARGO_MANIFEST_DIR"),
+    "/../../assets/models/lstm/lstm.safetensors"
+);
+
+#[derive(Clone, Copy, clap::ValueEnum)]
+enum WhichArg {
+    Gains,
+    Compare,
+    Generalize,
+    All,
+}
+
+fn threads(jobs: Option<usize>) -> usize {
+    jobs.unwrap_or_else(|| {
+        std::thread::available_parallelism()
+            .map(|n| n.get())
+            .unwrap_or(1)
+    })
+}
+
+fn demo(out: PathBuf, mlp: PathBuf) -> Result<()> {
+    let t0 = std::time::Instant::now();
+    let stop = stop_flag()?;
+    fgil_sim::runs::load_lower(&mlp).with_context(|| {
+        format!(
+            "the demo's model {} (retrain: see assets/models/README.md)",
+            mlp.display()
+        )
+    })?;
+    let upper = out.join("abcd_teach.mcap");
+    let job = TrialJob {
+        mode: Mode::DirectTeaching,
+        drawing: Drawing::Text {
+            text: "ABCD".into(),
+            char_height_m: 0.03,
+        },
+        height_m: 0.01,
+        seed: 0,
+        out: upper.clone(),
+        log_timing: false,
+    };
+    let taught = run_job(&job, &stop)?;
+    render(&upper, None, &upper.with_extension("png"))?;
+    println!(
+        "taught \"ABCD\" by direct teaching at h = 1 cm: {:.1} s, {}",
+        taught.secs,
+        upper.display()
+    );
+    let runs: Vec<(&str, Option<NnPidGains>)> = vec![
+        ("without PID", None),
+        ("with PID (Kp 2, Ki 0, Kd 0.2)", Some(NnPidGains::default())),
+    ];
+    let outputs = std::thread::scope(|s| {
+        let handles: Vec<_> = runs
+            .iter()
+            .enumerate()
+            .map(|(i, (_, pid))| {
+                let req = RunRequest {
+                    upper: upper.clone(),
+                    height_m: 0.01,
+                    driver: DriverSpec::Network {
+                        model: mlp.clone(),
+                        pid: *pid,
+                        hold: UpperHold::ChunkEnd,
+                    },
+                    seed: 0,
+                    out_dir: out.join(if i == 0 { "mlp" } else { "mlp_pid" }),
+                    log_timing: true,
+                };
+                let stop = &stop;
+                s.spawn(move || fgil_sim::runs::run(&req, stop))
+            })
+            .collect();
+        handles
+            .into_iter()
+            .map(|h| h.join().map_err(|_| anyhow::anyhow!("a demo run panicked")))
+            .collect::<Vec<_>>()
+    });
+    println!(
+        "\nMLP on the unseen board height h = 1 cm, \"ABCD\" (upper layer: the teaching above)\n"
+    );
+    println!("| run | IoU | Chamfer [mm] | x RMSE [mm] | ink coverage | tick p99 [µs] | overlay |");
+    println!("|---|---:|---:|---:|---:|---:|---|");
+    for ((label, _), o) in runs.iter().zip(outputs) {
+        let o = o??;
+        let s = &o.summary;
+        let opt = |v: Option<f64>| v.map_or("–".to_string(), |v| format!("{v:.2}"));
+        println!(
+            "| MLP {label} | {:.3} | {} | {} | {:.2} | {:.1} | {} |",
+            s.drawing.iou,
+            opt(s.drawing.chamfer_mm),
+            opt(s.x_rmse_mm),
+            s.drawing.ink_coverage,
+            s.timing.p99_us,
+            o.png.display()
+        );
+        if let Some(f) = &s.fault {
+            println!("  fault: {f}");
+        }
+    }
+    println!(
+        "\n{:.1} s; logs and summary.json files under {}",
+        t0.elapsed().as_secs_f64(),
+        out.display()
+    );
+    Ok(())
 }
 
 /// The PID around the network (paper defaults Kp 2.0, Ki 0, Kd 0.2).
@@ -252,6 +397,39 @@ fn main() -> Result<()> {
             let stop = stop_flag()?;
             print_run(&fgil_sim::runs::run(&req, &stop)?);
         }
+        Command::Experiment {
+            which,
+            out,
+            mlp,
+            lstm,
+            runs,
+            jobs,
+        } => {
+            use fgil_sim::experiment::{run_study, StudyConfig, Which};
+            let which = match which {
+                WhichArg::Gains => vec![Which::Gains],
+                WhichArg::Compare => vec![Which::Compare],
+                WhichArg::Generalize => vec![Which::Generalize],
+                WhichArg::All => vec![Which::Gains, Which::Compare, Which::Generalize],
+            };
+            let cfg = StudyConfig {
+                out: out.clone(),
+                mlp,
+                lstm,
+                runs,
+                threads: threads(jobs),
+            };
+            let t0 = std::time::Instant::now();
+            let stop = stop_flag()?;
+            let rows = run_study(&cfg, &which, &stop)?;
+            println!(
+                "{} runs in {:.0} s → {}",
+                rows.len(),
+                t0.elapsed().as_secs_f64(),
+                out.join("results.md").display()
+            );
+        }
+        Command::Demo { out, mlp } => demo(out, mlp)?,
         Command::Playback {
             upper,
             height,

@@ -132,3 +132,74 @@ pub fn write_png(path: &Path, drawn: &Raster, reference: Option<&Raster>) -> Sim
     w.finish().map_err(|e| err(&e))?;
     Ok(())
 }
+
+fn read_rgb(path: &Path) -> SimResult<(usize, usize, Vec<u8>)> {
+    let err = |e: &dyn std::fmt::Display| SimError::Log {
+        path: path.display().to_string(),
+        message: e.to_string(),
+    };
+    let file = std::fs::File::open(path).map_err(|e| err(&e))?;
+    let mut dec = png::Decoder::new(std::io::BufReader::new(file));
+    dec.set_transformations(png::Transformations::EXPAND);
+    let mut reader = dec.read_info().map_err(|e| err(&e))?;
+    let mut buf = vec![0; reader.output_buffer_size().unwrap_or(0)];
+    let info = reader.next_frame(&mut buf).map_err(|e| err(&e))?;
+    if info.color_type != png::ColorType::Rgb || info.bit_depth != png::BitDepth::Eight {
+        return Err(err(&"expected an 8-bit RGB PNG (as write_png writes)"));
+    }
+    buf.truncate(info.buffer_size());
+    Ok((info.width as usize, info.height as usize, buf))
+}
+
+/// Tiles PNGs (as [`write_png`] writes them) into one image: `cells[row][col]`, each cell as
+/// large as the largest image, 12 px gaps on grey; a missing cell stays grey.
+pub fn tile_pngs(cells: &[Vec<Option<std::path::PathBuf>>], out: &Path) -> SimResult<()> {
+    let mut images = Vec::new();
+    for row in cells {
+        let mut r = Vec::new();
+        for c in row {
+            r.push(match c {
+                Some(p) => Some(read_rgb(p)?),
+                None => None,
+            });
+        }
+        images.push(r);
+    }
+    let flat = || images.iter().flatten().flatten();
+    let cw = flat().map(|i| i.0).max().unwrap_or(1);
+    let ch = flat().map(|i| i.1).max().unwrap_or(1);
+    let cols = cells.iter().map(Vec::len).max().unwrap_or(1);
+    let gap = 12;
+    let (w, h) = (cols * (cw + gap) + gap, images.len() * (ch + gap) + gap);
+    let mut rgb = vec![200u8; w * h * 3];
+    for (ri, row) in images.iter().enumerate() {
+        for (ci, img) in row.iter().enumerate() {
+            let (x0, y0) = (gap + ci * (cw + gap), gap + ri * (ch + gap));
+            for y in 0..ch {
+                for x in 0..cw {
+                    let px = match img {
+                        Some((iw, ih, d)) if x < *iw && y < *ih => {
+                            let i = 3 * (y * iw + x);
+                            [d[i], d[i + 1], d[i + 2]]
+                        }
+                        Some(_) => [255, 255, 255],
+                        None => continue,
+                    };
+                    let o = 3 * ((y0 + y) * w + x0 + x);
+                    rgb[o..o + 3].copy_from_slice(&px);
+                }
+            }
+        }
+    }
+    let err = |e: &dyn std::fmt::Display| SimError::Log {
+        path: out.display().to_string(),
+        message: e.to_string(),
+    };
+    let file = std::fs::File::create(out).map_err(|e| err(&e))?;
+    let mut enc = png::Encoder::new(std::io::BufWriter::new(file), w as u32, h as u32);
+    enc.set_color(png::ColorType::Rgb);
+    enc.set_depth(png::BitDepth::Eight);
+    let mut wr = enc.write_header().map_err(|e| err(&e))?;
+    wr.write_image_data(&rgb).map_err(|e| err(&e))?;
+    wr.finish().map_err(|e| err(&e))
+}

@@ -262,14 +262,14 @@ impl NnRuntime {
             .enumerate()
         {
             if !(lo..=hi).contains(&t) {
-                return Ok(self.trip(
+                return self.trip(
                     Fault::JointLimit {
                         nn_step: k,
                         axis,
                         theta_rad: t,
                     },
                     state,
-                ));
+                );
             }
         }
         let s = self.params.chunk_steps as u64;
@@ -279,7 +279,7 @@ impl NnRuntime {
                 .chunk(k, &mut self.chunk_theta, &mut self.chunk_omega)
                 .is_err()
             {
-                return Ok(self.trip(Fault::UpperLayer { nn_step: k }, state));
+                return self.trip(Fault::UpperLayer { nn_step: k }, state);
             }
             self.chunk_k0 = k;
         }
@@ -323,16 +323,16 @@ impl NnRuntime {
             self.x[4 * d + j] = self.upper_omega[j] as f32;
         }
         if self.lower.step(&self.x, &mut self.y).is_err() {
-            return Ok(self.trip(Fault::NonFiniteInput { nn_step: k }, state));
+            return self.trip(Fault::NonFiniteInput { nn_step: k }, state);
         }
         if let Some(channel) = self.y.iter().position(|v| !v.is_finite()) {
-            return Ok(self.trip(
+            return self.trip(
                 Fault::NonFiniteOutput {
                     nn_step: k,
                     channel,
                 },
                 state,
-            ));
+            );
         }
         let m = self.params.limit_margin_rad;
         for (j, &a) in learned.iter().enumerate() {
@@ -347,11 +347,13 @@ impl NnRuntime {
         Ok(())
     }
 
-    fn trip(&mut self, fault: Fault, state: ArmState<'_>) {
+    /// Latches `fault` and switches the command to the brake (always `Ok`: faults are state).
+    fn trip(&mut self, fault: Fault, state: ArmState<'_>) -> Result<()> {
         self.fault = Some(fault);
         self.cmd_theta.copy_from_slice(state.theta_rad);
         self.cmd_omega.fill(0.0);
         self.cmd_tau.fill(0.0);
+        Ok(())
     }
 
     /// The command held until the next NN step (all axes; the locked axis is ignored by the law).

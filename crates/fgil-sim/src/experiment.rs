@@ -1,0 +1,802 @@
+//! The paper's three experiments (SPEC §2), run as the paper ran them:
+//!
+//! 1. `gains`: the PID gain study on the circle (h = 0) with the MLP — Kp 0 → 2.4 step 0.4
+//!    (Kd = Ki = 0); Kd 0 → 1.0 step 0.2 (Kp 1.6, Ki 0); Ki 0 → 10 step 2 (Kp 1.6, Kd 0.2);
+//! 2. `compare`: playback, LSTM ± PID, MLP ± PID on circle, "A", "B" (h = 0);
+//! 3. `generalize`: "2", "3", "ABCD"×4 (smallest characters) at h = 0, 1, 2 cm, MLP ± PID.
+//!
+//! Every drawing is taught once by direct teaching on its board (the upper layer, seeded);
+//! `compare` and `generalize` repeat each run with seeds 0..5 (the run-to-run variation of
+//! [`crate::autonomous::RunVariation`]). Independent runs go in parallel. Outputs: one
+//! directory per run, `results.json` and `results.md` (mean ± std), SVG figures and PNG grids.
+
+use crate::error::{SimError, SimResult};
+use crate::read::{read_trial, ReadOptions};
+use crate::runs::{run, DriverSpec, RunOutput, RunRequest};
+use crate::scene::Mode;
+use crate::session::{run_job, Drawing, TrialJob};
+use crate::svg::{line_chart, Series};
+use fgil_core::blocks::pid::NnPidGains;
+use fgil_core::runtime::UpperHold;
+use std::collections::BTreeMap;
+use std::fmt::Write;
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::sync::Mutex;
+
+/// Which experiment.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Which {
+    /// PID gain sweeps.
+    Gains,
+    /// Playback / LSTM ± PID / MLP ± PID.
+    Compare,
+    /// Unseen characters and heights.
+    Generalize,
+}
+
+/// Settings of a study.
+#[derive(Debug, Clone)]
+pub struct StudyConfig {
+    /// Output directory.
+    pub out: PathBuf,
+    /// The MLP weight file.
+    pub mlp: PathBuf,
+    /// The LSTM weight file.
+    pub lstm: PathBuf,
+    /// Runs per cell (compare and generalize).
+    pub runs: u64,
+    /// Worker threads.
+    pub threads: usize,
+}
+
+/// A drawing of the study.
+#[derive(Debug, Clone, Copy)]
+struct Item {
+    key: &'static str,
+    text: Option<&'static str>,
+    shape: Option<&'static str>,
+    char_height_m: f64,
+}
+
+const CIRCLE: Item = Item {
+    key: "circle",
+    text: None,
+    shape: Some("circle"),
+    char_height_m: 0.03,
+};
+const A: Item = Item {
+    key: "A",
+    text: Some("A"),
+    shape: None,
+    char_height_m: 0.03,
+};
+const B: Item = Item {
+    key: "B",
+    text: Some("B"),
+    shape: None,
+    char_height_m: 0.03,
+};
+const TWO: Item = Item {
+    key: "2",
+    text: Some("2"),
+    shape: None,
+    char_height_m: 0.03,
+};
+const THREE: Item = Item {
+    key: "3",
+    text: Some("3"),
+    shape: None,
+    char_height_m: 0.03,
+};
+const ABCD4: Item = Item {
+    key: "ABCDx4",
+    text: Some("ABCDABCDABCDABCD"),
+    shape: None,
+    char_height_m: 0.015,
+};
+const HEIGHTS_MM: [u32; 3] = [0, 10, 20];
+
+/// One planned run and where it belongs in the tables.
+#[derive(Debug, Clone)]
+struct Planned {
+    experiment: &'static str,
+    group: String,
+    drawing: &'static str,
+    height_mm: u32,
+    driver_key: String,
+    req: RunRequest,
+}
+
+/// One finished run, as stored in `results.json` (deterministic: no wall-clock numbers).
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct ResultRow {
+    /// gains / compare / generalize.
+    pub experiment: String,
+    /// Sweep name (gains) or "".
+    pub group: String,
+    /// Drawing key.
+    pub drawing: String,
+    /// Board height [mm].
+    pub height_mm: u32,
+    /// Driver key (`mlp_pid`, `kp_1.6`, …).
+    pub driver: String,
+    /// Seed.
+    pub seed: u64,
+    /// IoU.
+    pub iou: f64,
+    /// Chamfer [mm].
+    pub chamfer_mm: Option<f64>,
+    /// x RMSE [mm].
+    pub x_rmse_mm: Option<f64>,
+    /// Ink coverage.
+    pub ink_coverage: f64,
+    /// Peak |τ^ref| over the axes [N·m].
+    pub peak_tau_nm: f64,
+    /// Fault, if any.
+    pub fault: Option<String>,
+    /// The run's directory.
+    pub dir: String,
+}
+
+fn upper_path(out: &Path, item: &Item, h_mm: u32) -> PathBuf {
+    out.join("upper")
+        .join(format!("{}_h{h_mm}mm.mcap", item.key))
+}
+
+fn teach(out: &Path, item: &Item, h_mm: u32, seed: u64, stop: &AtomicBool) -> SimResult<PathBuf> {
+    let path = upper_path(out, item, h_mm);
+    let drawing = match (item.text, item.shape) {
+        (Some(t), _) => Drawing::Text {
+            text: t.into(),
+            char_height_m: item.char_height_m,
+        },
+        (None, Some(s)) => Drawing::Shape(s.into()),
+        (None, None) => return Err(SimError::Config("a drawing needs text or a shape".into())),
+    };
+    let job = TrialJob {
+        mode: Mode::DirectTeaching,
+        drawing,
+        height_m: f64::from(h_mm) * 1e-3,
+        seed,
+        out: path.clone(),
+        log_timing: false,
+    };
+    run_job(&job, stop)?;
+    Ok(path)
+}
+
+fn network(model: &Path, pid: Option<NnPidGains>) -> DriverSpec {
+    DriverSpec::Network {
+        model: model.to_path_buf(),
+        pid,
+        hold: UpperHold::ChunkEnd,
+    }
+}
+
+fn plan(
+    cfg: &StudyConfig,
+    which: &[Which],
+    uppers: &BTreeMap<(String, u32), PathBuf>,
+) -> Vec<Planned> {
+    let mut v = Vec::new();
+    let mut add = |experiment: &'static str,
+                   group: &str,
+                   item: &Item,
+                   h_mm: u32,
+                   key: String,
+                   driver: DriverSpec,
+                   seed: u64| {
+        let dir = cfg
+            .out
+            .join(experiment)
+            .join(format!(
+                "{}{}_{}_h{h_mm}mm_s{seed}",
+                group,
+                if group.is_empty() { "" } else { "_" },
+                item.key
+            ))
+            .join(&key);
+        v.push(Planned {
+            experiment,
+            group: group.to_string(),
+            drawing: item.key,
+            height_mm: h_mm,
+            driver_key: key,
+            req: RunRequest {
+                upper: uppers[&(item.key.to_string(), h_mm)].clone(),
+                height_m: f64::from(h_mm) * 1e-3,
+                driver,
+                seed,
+                out_dir: dir,
+                log_timing: false,
+            },
+        });
+    };
+    let pid = |kp: f64, ki: f64, kd: f64| Some(NnPidGains { kp, ki, kd });
+    if which.contains(&Which::Gains) {
+        for i in 0..=6 {
+            let kp = 0.4 * f64::from(i);
+            add(
+                "gains",
+                "kp",
+                &CIRCLE,
+                0,
+                format!("kp_{kp:.1}"),
+                network(&cfg.mlp, pid(kp, 0.0, 0.0)),
+                0,
+            );
+        }
+        for i in 0..=5 {
+            let kd = 0.2 * f64::from(i);
+            add(
+                "gains",
+                "kd",
+                &CIRCLE,
+                0,
+                format!("kd_{kd:.1}"),
+                network(&cfg.mlp, pid(1.6, 0.0, kd)),
+                0,
+            );
+        }
+        for i in 0..=5 {
+            let ki = 2.0 * f64::from(i);
+            add(
+                "gains",
+                "ki",
+                &CIRCLE,
+                0,
+                format!("ki_{ki:.0}"),
+                network(&cfg.mlp, pid(1.6, ki, 0.2)),
+                0,
+            );
+        }
+    }
+    let paper = pid(2.0, 0.0, 0.2);
+    if which.contains(&Which::Compare) {
+        for item in [CIRCLE, A, B] {
+            for seed in 0..cfg.runs {
+                add(
+                    "compare",
+                    "",
+                    &item,
+                    0,
+                    "playback".into(),
+                    DriverSpec::Playback,
+                    seed,
+                );
+                add(
+                    "compare",
+                    "",
+                    &item,
+                    0,
+                    "lstm".into(),
+                    network(&cfg.lstm, None),
+                    seed,
+                );
+                add(
+                    "compare",
+                    "",
+                    &item,
+                    0,
+                    "lstm_pid".into(),
+                    network(&cfg.lstm, paper),
+                    seed,
+                );
+                add(
+                    "compare",
+                    "",
+                    &item,
+                    0,
+                    "mlp".into(),
+                    network(&cfg.mlp, None),
+                    seed,
+                );
+                add(
+                    "compare",
+                    "",
+                    &item,
+                    0,
+                    "mlp_pid".into(),
+                    network(&cfg.mlp, paper),
+                    seed,
+                );
+            }
+        }
+    }
+    if which.contains(&Which::Generalize) {
+        for item in [TWO, THREE, ABCD4] {
+            for h in HEIGHTS_MM {
+                for seed in 0..cfg.runs {
+                    add(
+                        "generalize",
+                        "",
+                        &item,
+                        h,
+                        "mlp".into(),
+                        network(&cfg.mlp, None),
+                        seed,
+                    );
+                    add(
+                        "generalize",
+                        "",
+                        &item,
+                        h,
+                        "mlp_pid".into(),
+                        network(&cfg.mlp, paper),
+                        seed,
+                    );
+                }
+            }
+        }
+    }
+    v
+}
+
+fn uppers_needed(which: &[Which]) -> Vec<(Item, u32)> {
+    let mut v = Vec::new();
+    if which.contains(&Which::Gains) || which.contains(&Which::Compare) {
+        v.push((CIRCLE, 0));
+    }
+    if which.contains(&Which::Compare) {
+        v.extend([(A, 0), (B, 0)]);
+    }
+    if which.contains(&Which::Generalize) {
+        for item in [TWO, THREE, ABCD4] {
+            for h in HEIGHTS_MM {
+                v.push((item, h));
+            }
+        }
+    }
+    v
+}
+
+/// Runs `f` over `items` on `threads` workers, in order of the results.
+fn parallel<T: Sync, R: Send>(
+    items: &[T],
+    threads: usize,
+    f: impl Fn(usize, &T) -> R + Sync,
+) -> Vec<R> {
+    let next = AtomicUsize::new(0);
+    let out = Mutex::new(Vec::with_capacity(items.len()));
+    std::thread::scope(|s| {
+        for _ in 0..threads.max(1) {
+            s.spawn(|| loop {
+                let i = next.fetch_add(1, Ordering::Relaxed);
+                let Some(item) = items.get(i) else { break };
+                let r = f(i, item);
+                if let Ok(mut v) = out.lock() {
+                    v.push((i, r));
+                }
+            });
+        }
+    });
+    let mut v = out.into_inner().unwrap_or_default();
+    v.sort_by_key(|(i, _)| *i);
+    v.into_iter().map(|(_, r)| r).collect()
+}
+
+/// Runs the experiments in `which`; returns every row.
+pub fn run_study(
+    cfg: &StudyConfig,
+    which: &[Which],
+    stop: &AtomicBool,
+) -> SimResult<Vec<ResultRow>> {
+    // Refuse bad models before any work (every experiment runs the MLP).
+    crate::runs::load_lower(&cfg.mlp)?;
+    if which.contains(&Which::Compare) {
+        crate::runs::load_lower(&cfg.lstm)?;
+    }
+    std::fs::create_dir_all(cfg.out.join("upper")).map_err(|e| SimError::Log {
+        path: cfg.out.display().to_string(),
+        message: format!("cannot create the output directory: {e}"),
+    })?;
+    let needed = uppers_needed(which);
+    let taught = parallel(&needed, cfg.threads, |i, (item, h)| {
+        teach(&cfg.out, item, *h, 1000 + i as u64, stop)
+    });
+    let mut uppers = BTreeMap::new();
+    for ((item, h), p) in needed.iter().zip(taught) {
+        uppers.insert((item.key.to_string(), *h), p?);
+    }
+    let planned = plan(cfg, which, &uppers);
+    let total = planned.len();
+    let done = AtomicUsize::new(0);
+    let outputs = parallel(&planned, cfg.threads, |_, p| {
+        let r = run(&p.req, stop);
+        let n = done.fetch_add(1, Ordering::Relaxed) + 1;
+        if let Ok(o) = &r {
+            eprintln!(
+                "[{n:>3}/{total}] {} {} h{}mm {} seed {}: IoU {:.3}",
+                p.experiment,
+                p.drawing,
+                p.height_mm,
+                p.driver_key,
+                p.req.seed,
+                o.summary.drawing.iou
+            );
+        }
+        r
+    });
+    let mut rows = Vec::with_capacity(total);
+    let mut timing = Vec::with_capacity(total);
+    for (p, o) in planned.iter().zip(outputs) {
+        let o: RunOutput = o?;
+        timing.push(serde_json::json!({
+            "dir": o.mcap.parent().map(|d| d.display().to_string()),
+            "timing_us": o.summary.timing,
+            "real_time_factor": o.summary.real_time_factor,
+        }));
+        rows.push(ResultRow {
+            experiment: p.experiment.to_string(),
+            group: p.group.clone(),
+            drawing: p.drawing.to_string(),
+            height_mm: p.height_mm,
+            driver: p.driver_key.clone(),
+            seed: p.req.seed,
+            iou: o.summary.drawing.iou,
+            chamfer_mm: o.summary.drawing.chamfer_mm,
+            x_rmse_mm: o.summary.x_rmse_mm,
+            ink_coverage: o.summary.drawing.ink_coverage,
+            peak_tau_nm: o.summary.peak_tau_nm.iter().copied().fold(0.0, f64::max),
+            fault: o.summary.fault.clone(),
+            dir: p
+                .req
+                .out_dir
+                .strip_prefix(&cfg.out)
+                .unwrap_or(&p.req.out_dir)
+                .display()
+                .to_string(),
+        });
+    }
+    write_json(&cfg.out.join("results.json"), &rows)?;
+    write_json(&cfg.out.join("timing.json"), &timing)?;
+    let mut md = String::new();
+    let _ = writeln!(md, "# Study results (`fgil-sim experiment`)\n");
+    let _ = writeln!(
+        md,
+        "Models: MLP `{}`, LSTM `{}`; {} runs per cell (seeds 0..{}). Mean ± std over the runs.\n",
+        cfg.mlp.display(),
+        cfg.lstm.display(),
+        cfg.runs,
+        cfg.runs
+    );
+    if which.contains(&Which::Gains) {
+        gains_report(cfg, &rows, &mut md)?;
+    }
+    if which.contains(&Which::Compare) {
+        compare_report(cfg, &rows, &mut md)?;
+    }
+    if which.contains(&Which::Generalize) {
+        generalize_report(cfg, &rows, &mut md)?;
+    }
+    write_text(&cfg.out.join("results.md"), &md)?;
+    Ok(rows)
+}
+
+fn write_text(path: &Path, text: &str) -> SimResult<()> {
+    std::fs::write(path, text).map_err(|e| SimError::Log {
+        path: path.display().to_string(),
+        message: format!("cannot write: {e}"),
+    })
+}
+
+fn write_json(path: &Path, v: &impl serde::Serialize) -> SimResult<()> {
+    let text = serde_json::to_string_pretty(v).map_err(|e| SimError::Config(e.to_string()))?;
+    write_text(path, &text)
+}
+
+/// Mean and sample standard deviation.
+pub fn mean_std(v: &[f64]) -> (f64, f64) {
+    if v.is_empty() {
+        return (f64::NAN, f64::NAN);
+    }
+    let m = v.iter().sum::<f64>() / v.len() as f64;
+    let s = if v.len() > 1 {
+        (v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (v.len() - 1) as f64).sqrt()
+    } else {
+        0.0
+    };
+    (m, s)
+}
+
+fn cell(v: &[f64], digits: usize) -> String {
+    let (m, s) = mean_std(v);
+    if m.is_nan() {
+        "–".into()
+    } else {
+        format!("{m:.digits$} ± {s:.digits$}")
+    }
+}
+
+fn select<'a>(
+    rows: &'a [ResultRow],
+    exp: &str,
+    f: impl Fn(&ResultRow) -> bool + 'a,
+) -> impl Iterator<Item = &'a ResultRow> + 'a {
+    let exp = exp.to_string();
+    rows.iter().filter(move |r| r.experiment == exp && f(r))
+}
+
+/// The nib x trace [mm] and base-joint torque reference of a run, and the upper layer's x.
+fn traces(dir: &Path) -> SimResult<(Vec<f64>, Vec<f64>, Vec<f64>)> {
+    let t = read_trial(&dir.join("run.mcap"), ReadOptions::default())?;
+    let time = t
+        .columns
+        .get("time_secs")
+        .map(|c| c.values.clone())
+        .unwrap_or_default();
+    let x = t
+        .columns
+        .get("nib_position_m")
+        .map(|c| c.values.chunks_exact(3).map(|p| p[0] * 1e3).collect())
+        .unwrap_or_default();
+    let tau0 = t
+        .columns
+        .get("follower_tau_ref_nm")
+        .map(|c| {
+            c.values
+                .chunks_exact(c.width.max(1))
+                .map(|r| r[0])
+                .collect()
+        })
+        .unwrap_or_default();
+    Ok((time, x, tau0))
+}
+
+fn upper_x(path: &Path) -> SimResult<(Vec<f64>, Vec<f64>)> {
+    let t = read_trial(path, ReadOptions::default())?;
+    let time = t
+        .columns
+        .get("time_secs")
+        .map(|c| c.values.clone())
+        .unwrap_or_default();
+    let x = t
+        .columns
+        .get("nib_position_m")
+        .map(|c| c.values.chunks_exact(3).map(|p| p[0] * 1e3).collect())
+        .unwrap_or_default();
+    Ok((time, x))
+}
+
+fn gains_report(cfg: &StudyConfig, rows: &[ResultRow], md: &mut String) -> SimResult<()> {
+    let _ = writeln!(md, "## 1. PID gain study (MLP, circle, h = 0)\n");
+    let _ = writeln!(md, "| sweep | gain | IoU | Chamfer [mm] | x RMSE [mm] | coverage | peak τ [N·m] |\n|---|---:|---:|---:|---:|---:|---:|");
+    let (ut, ux) = upper_x(&upper_path(&cfg.out, &CIRCLE, 0))?;
+    for group in ["kp", "kd", "ki"] {
+        let mut x_series = vec![Series {
+            label: "upper layer".into(),
+            xs: ut.clone(),
+            ys: ux.clone(),
+            dashed: true,
+        }];
+        let mut tau_series = Vec::new();
+        for r in select(rows, "gains", |r| r.group == group) {
+            let opt = |v: Option<f64>| v.map_or("–".into(), |v| format!("{v:.2}"));
+            let _ = writeln!(
+                md,
+                "| {group} | {} | {:.3} | {} | {} | {:.2} | {:.2} |",
+                &r.driver[3..],
+                r.iou,
+                opt(r.chamfer_mm),
+                opt(r.x_rmse_mm),
+                r.ink_coverage,
+                r.peak_tau_nm
+            );
+            let (t, x, tau0) = traces(&cfg.out.join(&r.dir))?;
+            let label = r.driver.replace('_', " = ");
+            x_series.push(Series {
+                label: label.clone(),
+                xs: t.clone(),
+                ys: x,
+                dashed: false,
+            });
+            tau_series.push(Series {
+                label,
+                xs: t,
+                ys: tau0,
+                dashed: false,
+            });
+        }
+        let name = group.to_uppercase();
+        line_chart(
+            &cfg.out.join(format!("gains_{group}_x.svg")),
+            &format!("Pen-nib x vs the upper layer, {name} sweep"),
+            "time [s]",
+            "x [mm]",
+            &x_series,
+        )?;
+        line_chart(
+            &cfg.out.join(format!("gains_{group}_tau0.svg")),
+            &format!("Base-joint torque reference, {name} sweep"),
+            "time [s]",
+            "τ^ref_0 [N·m]",
+            &tau_series,
+        )?;
+        let _ = writeln!(
+            md,
+            "|  |  | ![x](gains_{group}_x.svg) |  |  |  | ![τ0](gains_{group}_tau0.svg) |"
+        );
+    }
+    let _ = writeln!(md);
+    Ok(())
+}
+
+const COMPARE_DRIVERS: [(&str, &str); 5] = [
+    ("playback", "Playback"),
+    ("lstm", "LSTM"),
+    ("lstm_pid", "LSTM + PID"),
+    ("mlp", "MLP"),
+    ("mlp_pid", "MLP + PID"),
+];
+
+fn compare_report(cfg: &StudyConfig, rows: &[ResultRow], md: &mut String) -> SimResult<()> {
+    let _ = writeln!(md, "## 2. Comparison (h = 0)\n");
+    for (metric, digits) in [("IoU", 3usize), ("Chamfer [mm]", 2), ("x RMSE [mm]", 2)] {
+        let _ = writeln!(
+            md,
+            "{metric}:\n\n| drawing | {} |\n|---|{}",
+            COMPARE_DRIVERS.map(|d| d.1).join(" | "),
+            "---:|".repeat(5)
+        );
+        for item in ["circle", "A", "B"] {
+            let cells: Vec<String> = COMPARE_DRIVERS
+                .iter()
+                .map(|(k, _)| {
+                    let v: Vec<f64> =
+                        select(rows, "compare", |r| r.drawing == item && r.driver == *k)
+                            .filter_map(|r| match metric {
+                                "IoU" => Some(r.iou),
+                                "Chamfer [mm]" => r.chamfer_mm,
+                                _ => r.x_rmse_mm,
+                            })
+                            .collect();
+                    cell(&v, digits)
+                })
+                .collect();
+            let _ = writeln!(md, "| {item} | {} |", cells.join(" | "));
+        }
+        let _ = writeln!(md);
+    }
+    let (ut, ux) = upper_x(&upper_path(&cfg.out, &CIRCLE, 0))?;
+    let mut series = vec![Series {
+        label: "upper layer".into(),
+        xs: ut,
+        ys: ux,
+        dashed: true,
+    }];
+    for (k, label) in COMPARE_DRIVERS {
+        if let Some(r) = select(rows, "compare", |r| {
+            r.drawing == "circle" && r.driver == k && r.seed == 0
+        })
+        .next()
+        {
+            let (t, x, _) = traces(&cfg.out.join(&r.dir))?;
+            series.push(Series {
+                label: label.into(),
+                xs: t,
+                ys: x,
+                dashed: false,
+            });
+        }
+    }
+    line_chart(
+        &cfg.out.join("compare_x.svg"),
+        "Circle: pen-nib x of each method vs the upper layer (seed 0)",
+        "time [s]",
+        "x [mm]",
+        &series,
+    )?;
+    let _ = writeln!(md, "![x traces](compare_x.svg)\n");
+    grid(
+        cfg,
+        rows,
+        "compare",
+        &["circle", "A", "B"],
+        &[0],
+        &COMPARE_DRIVERS.map(|d| d.0),
+        "compare_drawings.png",
+    )?;
+    let _ = writeln!(md, "Drawings (seed 0; columns: {}; black = drawn, cyan = upper layer): ![drawings](compare_drawings.png)\n", COMPARE_DRIVERS.map(|d| d.1).join(", "));
+    Ok(())
+}
+
+fn generalize_report(cfg: &StudyConfig, rows: &[ResultRow], md: &mut String) -> SimResult<()> {
+    let _ = writeln!(
+        md,
+        "## 3. Generalization: IoU (mean ± std), MLP without / with PID\n"
+    );
+    for (metric, digits) in [("IoU", 3usize), ("Chamfer [mm]", 2)] {
+        let _ = writeln!(md, "{metric}:\n\n| drawing | PID | h = 0 cm | h = 1 cm (unseen) | h = 2 cm | all heights |\n|---|---|---:|---:|---:|---:|");
+        let value = |r: &ResultRow| {
+            if metric == "IoU" {
+                Some(r.iou)
+            } else {
+                r.chamfer_mm
+            }
+        };
+        for item in ["2", "3", "ABCDx4"] {
+            for (k, pid) in [("mlp", "without"), ("mlp_pid", "with")] {
+                let mut cells = Vec::new();
+                for h in HEIGHTS_MM {
+                    let v: Vec<f64> = select(rows, "generalize", |r| {
+                        r.drawing == item && r.driver == k && r.height_mm == h
+                    })
+                    .filter_map(value)
+                    .collect();
+                    cells.push(cell(&v, digits));
+                }
+                let all: Vec<f64> =
+                    select(rows, "generalize", |r| r.drawing == item && r.driver == k)
+                        .filter_map(value)
+                        .collect();
+                let _ = writeln!(
+                    md,
+                    "| {item} | {pid} | {} | {} |",
+                    cells.join(" | "),
+                    cell(&all, digits)
+                );
+            }
+        }
+        for (k, pid) in [("mlp", "without"), ("mlp_pid", "with")] {
+            let mut cells = Vec::new();
+            for h in HEIGHTS_MM {
+                let v: Vec<f64> = select(rows, "generalize", |r| r.driver == k && r.height_mm == h)
+                    .filter_map(value)
+                    .collect();
+                cells.push(cell(&v, digits));
+            }
+            let all: Vec<f64> = select(rows, "generalize", |r| r.driver == k)
+                .filter_map(value)
+                .collect();
+            let _ = writeln!(
+                md,
+                "| **total** | {pid} | {} | **{}** |",
+                cells.join(" | "),
+                cell(&all, digits)
+            );
+        }
+        let _ = writeln!(md);
+    }
+    grid(
+        cfg,
+        rows,
+        "generalize",
+        &["2", "3", "ABCDx4"],
+        &[10],
+        &["mlp", "mlp_pid"],
+        "generalize_1cm.png",
+    )?;
+    let _ = writeln!(md, "Drawings at the unseen h = 1 cm (seed 0; columns: without PID, with PID): ![1 cm](generalize_1cm.png)\n");
+    Ok(())
+}
+
+/// Tiles the overlays of seed-0 runs: one row per drawing (and height), one column per driver.
+fn grid(
+    cfg: &StudyConfig,
+    rows: &[ResultRow],
+    exp: &str,
+    drawings: &[&str],
+    heights: &[u32],
+    drivers: &[&str],
+    name: &str,
+) -> SimResult<()> {
+    let mut cells: Vec<Vec<Option<PathBuf>>> = Vec::new();
+    for d in drawings {
+        for h in heights {
+            cells.push(
+                drivers
+                    .iter()
+                    .map(|k| {
+                        select(rows, exp, |r| {
+                            r.drawing == *d && r.height_mm == *h && r.driver == *k && r.seed == 0
+                        })
+                        .next()
+                        .map(|r| cfg.out.join(&r.dir).join("overlay.png"))
+                    })
+                    .collect(),
+            );
+        }
+    }
+    crate::render::tile_pngs(&cells, &cfg.out.join(name))
+}
