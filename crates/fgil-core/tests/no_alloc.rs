@@ -143,3 +143,71 @@ fn the_counter_sees_allocations() {
     let n = allocations(|| drop(std::hint::black_box(vec![1u8; 64])));
     assert!(n >= 1);
 }
+
+fn runtime_with(model: &str) -> fgil_core::runtime::NnRuntime {
+    use fgil_core::nn::PolicySpec;
+    use fgil_core::runtime::{LowerLayer, NnRuntime, RuntimeParams};
+    let lower = LowerLayer::load(
+        fixture(model),
+        &PolicySpec::crane_x7(),
+        KernelOptions::default(),
+    )
+    .unwrap();
+    NnRuntime::new(RuntimeParams::crane_x7(vec![(-3.0, 3.0); 8]), lower, 8).unwrap()
+}
+
+fn recorded_upper() -> fgil_core::runtime::RecordedUpper {
+    let theta: Vec<f64> = (0..400).map(|i| 0.001 * f64::from(i % 8 + i / 8)).collect();
+    fgil_core::runtime::RecordedUpper::new(8, theta, vec![0.01; 400]).unwrap()
+}
+
+#[test]
+fn the_nn_step_of_the_runtime_does_not_allocate() {
+    for model in ["nn_mlp.safetensors", "nn_lstm.safetensors"] {
+        let mut rt = runtime_with(model);
+        let mut upper = recorded_upper();
+        let (theta, zero) = ([0.1; 8], [0.0; 8]);
+        let state = ArmState {
+            theta_rad: &theta,
+            omega_rad_s: &zero,
+            tau_res_nm: &zero,
+            tau_dis_nm: &zero,
+        };
+        rt.nn_step(0, state, &mut upper).unwrap(); // first step outside the count
+        let n = allocations(|| {
+            for k in 1..40 {
+                rt.nn_step(k, state, &mut upper).unwrap();
+            }
+        });
+        assert_eq!(n, 0, "{model}: {n} allocations in 39 NN steps");
+        assert!(rt.fault().is_none());
+    }
+}
+
+#[test]
+fn the_lstm_carries_its_state_across_nn_steps_and_the_mlp_does_not() {
+    let (theta, zero) = ([0.1; 8], [0.0; 8]);
+    let state = ArmState {
+        theta_rad: &theta,
+        omega_rad_s: &zero,
+        tau_res_nm: &zero,
+        tau_dis_nm: &zero,
+    };
+    // A constant upper layer and a constant state: only internal memory can change the output.
+    let mut upper =
+        fgil_core::runtime::RecordedUpper::new(8, vec![0.2; 80], vec![0.0; 80]).unwrap();
+    for (model, stateful) in [("nn_mlp.safetensors", false), ("nn_lstm.safetensors", true)] {
+        let mut rt = runtime_with(model);
+        let mut params_no_pid = rt.params().clone();
+        params_no_pid.pid = None;
+        let lower = rt.lower().clone();
+        rt = fgil_core::runtime::NnRuntime::new(params_no_pid, lower, 8).unwrap();
+        let mut outs = Vec::new();
+        for k in 0..5 {
+            rt.nn_step(k, state, &mut upper).unwrap();
+            outs.push(rt.command().tau_nm.to_vec());
+        }
+        let changed = outs.windows(2).skip(1).any(|w| w[0] != w[1]);
+        assert_eq!(changed, stateful, "{model}: outputs {outs:?}");
+    }
+}
