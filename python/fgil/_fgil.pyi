@@ -96,3 +96,13 @@ def teach(
     log_timing: bool = True,
 ) -> str: ...
 def render(log: str, out: str, reference: str | None = None) -> None: ...
+def run(
+    upper: str,
+    height_m: float,
+    out_dir: str,
+    model: str | None = None,
+    pid: tuple[float, float, float] | None = (2.0, 0.0, 0.2),
+    sliding: bool = False,
+    seed: int = 0,
+    log_timing: bool = True,
+) -> str: ...

@@ -93,10 +93,60 @@ def teach(
     return TeachResult(mcap=out, png=out.with_suffix(".png"), summary=TrialSummary._from(json.loads(s)))
 
 
+@dataclass(frozen=True)
+class RunResult:
+    """An autonomous run: its files and what `summary.json` says (IoU, Chamfer, x RMSE, ink
+    coverage, peak torques, tick timing, fault)."""
+
+    mcap: Path
+    png: Path
+    summary_json: Path
+    summary: dict[str, Any]
+
+    @property
+    def iou(self) -> float:
+        return float(self.summary["iou"])
+
+    @property
+    def fault(self) -> str | None:
+        return self.summary.get("fault")
+
+
+def run(
+    upper: str | os.PathLike[str],
+    *,
+    model: str | os.PathLike[str],
+    height_m: float,
+    out_dir: str | os.PathLike[str],
+    pid: tuple[float, float, float] | None = (2.0, 0.0, 0.2),
+    sliding: bool = False,
+    seed: int = 0,
+    log_timing: bool = True,
+) -> RunResult:
+    """One autonomous run (what ``fgil-sim run`` does): the upper layer from the
+    direct-teaching record ``upper``, the network ``model`` every 20 ms with the PID ``pid``
+    = (Kp, Ki, Kd) around it (None: no PID), the hybrid controller every 2 ms. A model that
+    does not match the runtime raises `fgil.WeightsError` before anything moves."""
+    return _run(upper, os.fspath(model), height_m, out_dir, pid, sliding, seed, log_timing)
+
+
+def playback(
+    upper: str | os.PathLike[str], *, height_m: float, out_dir: str | os.PathLike[str], seed: int = 0, log_timing: bool = True
+) -> RunResult:
+    """The baseline: the record's angles replayed as position commands, no force control."""
+    return _run(upper, None, height_m, out_dir, None, False, seed, log_timing)
+
+
+def _run(upper, model, height_m, out_dir, pid, sliding, seed, log_timing) -> RunResult:
+    out = Path(out_dir)
+    d = json.loads(_fgil.run(os.fspath(upper), height_m, os.fspath(out), model, pid, sliding, seed, log_timing))
+    return RunResult(mcap=Path(d["mcap"]), png=Path(d["png"]), summary_json=out / "summary.json", summary=d)
+
+
 def render(log: str | os.PathLike[str], out: str | os.PathLike[str], *, reference: str | os.PathLike[str] | None = None) -> Path:
     """The ink of ``log`` as a PNG, drawn black over ``reference``'s ink in cyan."""
     _fgil.render(os.fspath(log), os.fspath(out), None if reference is None else os.fspath(reference))
     return Path(out)
 
 
-__all__ = ["collect", "teach", "render", "TrialSummary", "DatasetTrial", "TeachResult"]
+__all__ = ["collect", "teach", "run", "playback", "render", "TrialSummary", "DatasetTrial", "TeachResult", "RunResult"]

@@ -110,3 +110,45 @@ pub fn render(
     py.detach(|| fgil_sim::session::render(&log, reference.as_deref(), &out))
         .map_err(sim_err)
 }
+
+/// One autonomous run (model = None: playback) into `out_dir`; returns the summary JSON.
+#[pyfunction]
+#[pyo3(signature = (upper, height_m, out_dir, model=None, pid=Some((2.0, 0.0, 0.2)), sliding=false, seed=0, log_timing=true))]
+#[allow(clippy::too_many_arguments)]
+pub fn run(
+    py: Python<'_>,
+    upper: PathBuf,
+    height_m: f64,
+    out_dir: PathBuf,
+    model: Option<PathBuf>,
+    pid: Option<(f64, f64, f64)>,
+    sliding: bool,
+    seed: u64,
+    log_timing: bool,
+) -> PyResult<String> {
+    use fgil_core::blocks::pid::NnPidGains;
+    use fgil_core::runtime::UpperHold;
+    use fgil_sim::runs::{DriverSpec, RunRequest};
+    let driver = match model {
+        None => DriverSpec::Playback,
+        Some(model) => DriverSpec::Network {
+            model,
+            pid: pid.map(|(kp, ki, kd)| NnPidGains { kp, ki, kd }),
+            hold: if sliding {
+                UpperHold::Sliding
+            } else {
+                UpperHold::ChunkEnd
+            },
+        },
+    };
+    let req = RunRequest {
+        upper,
+        height_m,
+        driver,
+        seed,
+        out_dir,
+        log_timing,
+    };
+    let out = interruptible(py, |stop| fgil_sim::runs::run(&req, stop))?;
+    json(&out)
+}

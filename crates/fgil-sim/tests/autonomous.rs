@@ -134,7 +134,8 @@ fn a_non_finite_network_output_brakes_to_a_safe_stop_and_is_logged() {
     assert_eq!(o.summary.ticks, 250, "brakes for 0.5 s, then stops");
     let t = read_trial(&o.mcap, ReadOptions::default()).unwrap();
     assert!(t.events.iter().any(|e| e.1.contains("not finite")));
-    // The arm comes to rest near where it was: every axis slower than 0.05 rad/s at the end and less than 0.02 rad from the fault's angles.
+    // The arm comes to rest near where it was: every axis slower than 0.05 rad/s at the end
+    // and less than 0.02 rad from the fault's angles.
     let th = &t.columns["follower_theta_rad"];
     let (first, last) = (&th.values[..8], &th.values[th.values.len() - 8..]);
     for (a, b) in first.iter().zip(last) {

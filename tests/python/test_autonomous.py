@@ -1,0 +1,80 @@
+"""Autonomous runs from Python and from the binary: results, interruption, refusal."""
+
+from __future__ import annotations
+
+import json
+import signal
+import subprocess
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import fgil
+from conftest import ROOT
+
+FIXTURES = ROOT / "crates" / "fgil-core" / "tests" / "fixtures"
+
+
+@pytest.fixture(scope="module")
+def upper(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    out = tmp_path_factory.mktemp("upper") / "circle.mcap"
+    fgil.sim.teach(out, height_m=0.01, shape="circle", seed=3, log_timing=False)
+    return out
+
+
+@pytest.fixture(scope="session")
+def fgil_sim() -> Path:
+    subprocess.run(["cargo", "build", "--release", "--quiet", "-p", "fgil-sim"], cwd=ROOT, check=True)
+    return ROOT / "target" / "release" / "fgil-sim"
+
+
+def test_run_and_playback_from_python(upper: Path, tmp_path: Path) -> None:
+    r = fgil.sim.run(upper, model=FIXTURES / "nn_lstm.safetensors", height_m=0.01, out_dir=tmp_path / "lstm", pid=(1.6, 0.0, 0.2))
+    assert r.mcap.exists() and r.png.exists() and r.summary_json.exists()
+    s = json.loads(r.summary_json.read_text())
+    for key in ("iou", "chamfer_mm", "x_rmse_mm", "ink_coverage", "peak_tau_nm", "timing", "real_time_factor"):
+        assert key in s, key
+    assert s["driver"].startswith("lstm + PID (Kp 1.6")
+    cols = fgil.load_trial(r.mcap)
+    assert cols["nn_pred_theta_rad"].shape[1] == 7 and len(cols["nn_time_secs"]) == cols["pid_u_rad"].shape[0]
+    p = fgil.sim.playback(upper, height_m=0.01, out_dir=tmp_path / "pb")
+    assert p.fault is None and 0.0 <= p.iou <= 1.0
+    # Same seed, no timing: identical logs.
+    a = fgil.sim.playback(upper, height_m=0.01, out_dir=tmp_path / "a", seed=4, log_timing=False)
+    b = fgil.sim.playback(upper, height_m=0.01, out_dir=tmp_path / "b", seed=4, log_timing=False)
+    assert a.mcap.read_bytes() == b.mcap.read_bytes()
+    np.testing.assert_equal(a.summary["iou"], b.summary["iou"])
+
+
+def test_a_wrong_model_is_refused_before_the_robot_moves(upper: Path, tmp_path: Path) -> None:
+    with pytest.raises(fgil.WeightsError, match="nn_mlp_io.safetensors"):
+        fgil.sim.run(upper, model=FIXTURES / "nn_mlp_io.safetensors", height_m=0.01, out_dir=tmp_path / "x")
+    assert not (tmp_path / "x").exists()
+    with pytest.raises(fgil.ParameterError, match="range"):
+        fgil.sim.playback(upper, height_m=0.2, out_dir=tmp_path / "y")
+
+
+def test_a_killed_run_leaves_a_readable_log(fgil_sim: Path, tmp_path: Path) -> None:
+    long_upper = tmp_path / "abcd.mcap"
+    fgil.sim.teach(long_upper, height_m=0.0, text="ABCDABCDABCD", char_height_m=0.02, log_timing=False)
+    out = tmp_path / "killed"
+    cmd = [str(fgil_sim), "run", "--model", str(FIXTURES / "nn_mlp.safetensors"), "--upper", str(long_upper), "--height", "0cm", "--out", str(out)]
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    time.sleep(0.15)
+    proc.send_signal(signal.SIGKILL)
+    proc.communicate(timeout=60)
+    cols, info = fgil.load_trial_with_info(out / "run.mcap", allow_truncated=True)
+    assert info.truncated and len(cols["time_secs"]) > 400, len(cols.get("time_secs", []))
+    # SIGINT instead: the run stops, closes its log, and still writes the summary.
+    out2 = tmp_path / "interrupted"
+    cmd[-1] = str(out2)
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    time.sleep(0.15)
+    proc.send_signal(signal.SIGINT)
+    stdout, stderr = proc.communicate(timeout=60)
+    assert proc.returncode == 0, stderr
+    assert "interrupted" in stdout
+    cols, info = fgil.load_trial_with_info(out2 / "run.mcap")
+    assert not info.truncated and json.loads((out2 / "summary.json").read_text())["interrupted"]
