@@ -12,6 +12,14 @@ use std::path::PathBuf;
 use std::sync::atomic::AtomicBool;
 use std::sync::Arc;
 
+/// `println!` that ignores a closed stdout (e.g. piped into `head`) instead of panicking.
+macro_rules! say {
+    ($($t:tt)*) => {{
+        use std::io::Write;
+        let _ = writeln!(std::io::stdout().lock(), $($t)*);
+    }};
+}
+
 #[derive(Parser)]
 #[command(
     name = "fgil-sim",
@@ -203,7 +211,7 @@ fn demo(out: PathBuf, mlp: PathBuf) -> Result<()> {
     };
     let taught = run_job(&job, &stop)?;
     render(&upper, None, &upper.with_extension("png"))?;
-    println!(
+    say!(
         "taught \"ABCD\" by direct teaching at h = 1 cm: {:.1} s, {}",
         taught.secs,
         upper.display()
@@ -238,16 +246,14 @@ fn demo(out: PathBuf, mlp: PathBuf) -> Result<()> {
             .map(|h| h.join().map_err(|_| anyhow::anyhow!("a demo run panicked")))
             .collect::<Vec<_>>()
     });
-    println!(
-        "\nMLP on the unseen board height h = 1 cm, \"ABCD\" (upper layer: the teaching above)\n"
-    );
-    println!("| run | IoU | Chamfer [mm] | x RMSE [mm] | ink coverage | tick p99 [µs] | overlay |");
-    println!("|---|---:|---:|---:|---:|---:|---|");
+    say!("\nMLP on the unseen board height h = 1 cm, \"ABCD\" (upper layer: the teaching above)\n");
+    say!("| run | IoU | Chamfer [mm] | x RMSE [mm] | ink coverage | tick p99 [µs] | overlay |");
+    say!("|---|---:|---:|---:|---:|---:|---|");
     for ((label, _), o) in runs.iter().zip(outputs) {
         let o = o??;
         let s = &o.summary;
         let opt = |v: Option<f64>| v.map_or("–".to_string(), |v| format!("{v:.2}"));
-        println!(
+        say!(
             "| MLP {label} | {:.3} | {} | {} | {:.2} | {:.1} | {} |",
             s.drawing.iou,
             opt(s.drawing.chamfer_mm),
@@ -257,10 +263,10 @@ fn demo(out: PathBuf, mlp: PathBuf) -> Result<()> {
             o.png.display()
         );
         if let Some(f) = &s.fault {
-            println!("  fault: {f}");
+            say!("  fault: {f}");
         }
     }
-    println!(
+    say!(
         "\n{:.1} s; logs and summary.json files under {}",
         t0.elapsed().as_secs_f64(),
         out.display()
@@ -298,7 +304,7 @@ impl PidArgs {
 fn print_run(o: &fgil_sim::runs::RunOutput) {
     let s = &o.summary;
     let opt = |v: Option<f64>| v.map_or("–".to_string(), |v| format!("{v:.2}"));
-    println!(
+    say!(
         "{}: IoU {:.3}, Chamfer {} mm, x RMSE {} mm, coverage {:.2}, {:.1} s simulated at {:.0}× real time, tick p99 {:.1} µs{}{}",
         o.driver,
         s.drawing.iou,
@@ -311,7 +317,7 @@ fn print_run(o: &fgil_sim::runs::RunOutput) {
         s.fault.as_deref().map(|f| format!(" — FAULT: {f}")).unwrap_or_default(),
         if s.interrupted { " — interrupted, log closed" } else { "" },
     );
-    println!(
+    say!(
         "{} {} {}",
         o.mcap.display(),
         o.png.display(),
@@ -360,12 +366,12 @@ fn main() -> Result<()> {
             let s = run_job(&job, &stop)?;
             let png = out.with_extension("png");
             render(&out, None, &png)?;
-            println!(
+            say!(
                 "{}: {:.1} s simulated in {:.2} s ({:.0}× real time), {} ink ticks, peak nib force {:.2} N{}",
                 out.display(), s.secs, t0.elapsed().as_secs_f64(), s.secs / t0.elapsed().as_secs_f64(), s.ink_ticks, s.peak_normal_n,
                 if s.interrupted { " — interrupted, log closed" } else { "" }
             );
-            println!("{}: the ink", png.display());
+            say!("{}: the ink", png.display());
         }
         Command::Collect { out, seed, jobs } => collect(out, seed, jobs)?,
         Command::Run {
@@ -422,7 +428,7 @@ fn main() -> Result<()> {
             let t0 = std::time::Instant::now();
             let stop = stop_flag()?;
             let rows = run_study(&cfg, &which, &stop)?;
-            println!(
+            say!(
                 "{} runs in {:.0} s → {}",
                 rows.len(),
                 t0.elapsed().as_secs_f64(),
@@ -454,7 +460,7 @@ fn main() -> Result<()> {
             out,
         } => {
             render(&log, reference.as_deref(), &out)?;
-            println!("{}", out.display());
+            say!("{}", out.display());
         }
     }
     Ok(())
@@ -469,12 +475,14 @@ fn collect(out: PathBuf, seed: u64, jobs: Option<usize>) -> Result<()> {
     let stop = stop_flag()?;
     let t0 = std::time::Instant::now();
     let manifest = fgil_sim::session::collect(&out, seed, threads, &stop, &|n, total, e| {
-        eprintln!(
+        esay!(
             "[{n:>2}/{total}] {} ({:.1} s, {} ink ticks)",
-            e.file, e.summary.secs, e.summary.ink_ticks
+            e.file,
+            e.summary.secs,
+            e.summary.ink_ticks
         );
     })?;
-    println!(
+    say!(
         "{} trials in {:.1} s → {}",
         manifest.len(),
         t0.elapsed().as_secs_f64(),
