@@ -475,7 +475,7 @@ fn collect(out: PathBuf, seed: u64, jobs: Option<usize>) -> Result<()> {
     let stop = stop_flag()?;
     let t0 = std::time::Instant::now();
     let manifest = fgil_sim::session::collect(&out, seed, threads, &stop, &|n, total, e| {
-        esay!(
+        eprintln!(
             "[{n:>2}/{total}] {} ({:.1} s, {} ink ticks)",
             e.file,
             e.summary.secs,
