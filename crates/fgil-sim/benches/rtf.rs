@@ -61,4 +61,75 @@ fn main() {
             secs / w
         );
     }
+    autonomous(dir.path());
+}
+
+/// Sim in the loop: physics + observers + the runtime (network every 20 ms) + controller +
+/// logging, on the circle, for playback and for the shipped paper-size MLP ± PID.
+fn autonomous(dir: &std::path::Path) {
+    use fgil_core::blocks::pid::NnPidGains;
+    use fgil_core::runtime::UpperHold;
+    use fgil_sim::runs::{run, DriverSpec, RunRequest};
+    use fgil_sim::session::{run_job, Drawing, TrialJob};
+    let upper = dir.join("upper.mcap");
+    let job = TrialJob {
+        mode: Mode::DirectTeaching,
+        drawing: Drawing::Shape("circle".into()),
+        height_m: 0.0,
+        seed: 0,
+        out: upper.clone(),
+        log_timing: false,
+    };
+    run_job(&job, &AtomicBool::new(false)).unwrap();
+    let model = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("../../assets/models/mlp/mlp.safetensors");
+    let mut drivers = vec![("playback (position control)", DriverSpec::Playback)];
+    if model.exists() {
+        for (label, pid) in [
+            ("paper MLP, no PID", None),
+            ("paper MLP + PID", Some(NnPidGains::default())),
+        ] {
+            drivers.push((
+                label,
+                DriverSpec::Network {
+                    model: model.clone(),
+                    pid,
+                    hold: UpperHold::ChunkEnd,
+                },
+            ));
+        }
+    } else {
+        println!(
+            "(no shipped model at {}: network rows skipped)",
+            model.display()
+        );
+    }
+    println!();
+    println!("| autonomous, one arm | simulated [s] | wall median of 5 [s] | real-time factor | tick p99 [µs] |");
+    println!("|---|---:|---:|---:|---:|");
+    for (label, driver) in drivers {
+        let mut walls = Vec::new();
+        let (mut secs, mut p99) = (0.0, 0.0);
+        for i in 0..5 {
+            let req = RunRequest {
+                upper: upper.clone(),
+                height_m: 0.0,
+                driver: driver.clone(),
+                seed: 0,
+                out_dir: dir.join(format!("auto{i}")),
+                log_timing: true,
+            };
+            let t0 = Instant::now();
+            let o = run(&req, &AtomicBool::new(false)).unwrap();
+            walls.push(t0.elapsed().as_secs_f64());
+            secs = o.summary.secs;
+            p99 = o.summary.timing.p99_us;
+        }
+        walls.sort_by(f64::total_cmp);
+        let w = walls[walls.len() / 2];
+        println!(
+            "| {label} | {secs:.2} | {w:.4} | {:.0}× | {p99:.0} |",
+            secs / w
+        );
+    }
 }

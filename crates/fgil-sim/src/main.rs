@@ -477,9 +477,7 @@ fn collect(out: PathBuf, seed: u64, jobs: Option<usize>) -> Result<()> {
     let manifest = fgil_sim::session::collect(&out, seed, threads, &stop, &|n, total, e| {
         eprintln!(
             "[{n:>2}/{total}] {} ({:.1} s, {} ink ticks)",
-            e.file,
-            e.summary.secs,
-            e.summary.ink_ticks
+            e.file, e.summary.secs, e.summary.ink_ticks
         );
     })?;
     say!(
