@@ -78,3 +78,32 @@ def test_a_killed_run_leaves_a_readable_log(fgil_sim: Path, tmp_path: Path) -> N
     assert "interrupted" in stdout
     cols, info = fgil.load_trial_with_info(out2 / "run.mcap")
     assert not info.truncated and json.loads((out2 / "summary.json").read_text())["interrupted"]
+
+
+def test_experiment_is_deterministic_and_writes_its_report(fgil_sim: Path, tmp_path: Path) -> None:
+    outs = []
+    for name in ("a", "b"):
+        out = tmp_path / name
+        cmd = [str(fgil_sim), "experiment", "gains", "--out", str(out), "--mlp", str(FIXTURES / "nn_mlp.safetensors"), "--lstm", str(FIXTURES / "nn_lstm.safetensors")]
+        r = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
+        assert r.returncode == 0, r.stderr
+        outs.append(out)
+    a, b = (json.loads((o / "results.json").read_text()) for o in outs)
+    assert len(a) == 19 and a == b
+    assert (outs[0] / "results.md").read_text() == (outs[1] / "results.md").read_text()
+    for f in ("gains_kp_x.svg", "gains_kd_tau0.svg", "gains_ki_x.svg"):
+        assert (outs[0] / f).read_text().startswith("<svg")
+    assert {row["driver"] for row in a} >= {"kp_0.0", "kp_2.4", "kd_1.0", "ki_10"}
+
+
+def test_demo_prints_the_table(fgil_sim: Path, tmp_path: Path) -> None:
+    shipped = ROOT / "assets" / "models" / "mlp" / "mlp.safetensors"
+    if not shipped.exists():
+        pytest.fail(f"the shipped model {shipped} is missing")
+    r = subprocess.run([str(fgil_sim), "demo", "--out", str(tmp_path / "demo")], capture_output=True, text=True, timeout=600)
+    assert r.returncode == 0, r.stderr
+    assert "| MLP without PID |" in r.stdout and "| MLP with PID" in r.stdout, r.stdout
+    for sub in ("mlp", "mlp_pid"):
+        s = json.loads((tmp_path / "demo" / sub / "summary.json").read_text())
+        assert s["fault"] is None and s["ticks"] > 1000
+        assert (tmp_path / "demo" / sub / "overlay.png").exists()
