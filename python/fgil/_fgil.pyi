@@ -94,6 +94,7 @@ def teach(
     char_height_m: float = 0.03,
     seed: int = 0,
     log_timing: bool = True,
+    upper_layer: Any | None = None,
 ) -> str: ...
 def render(log: str, out: str, reference: str | None = None) -> None: ...
 def run(
@@ -105,4 +106,5 @@ def run(
     sliding: bool = False,
     seed: int = 0,
     log_timing: bool = True,
+    upper_layer: Any | None = None,
 ) -> str: ...

@@ -10,7 +10,7 @@ import json
 import os
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, Callable
 
 from fgil import _fgil
 
@@ -122,24 +122,31 @@ def run(
     sliding: bool = False,
     seed: int = 0,
     log_timing: bool = True,
+    upper_layer: Callable[[int], tuple[Any, Any]] | None = None,
 ) -> RunResult:
     """One autonomous run (what ``fgil-sim run`` does): the upper layer from the
     direct-teaching record ``upper``, the network ``model`` every 20 ms with the PID ``pid``
     = (Kp, Ki, Kd) around it (None: no PID), the hybrid controller every 2 ms. A model that
-    does not match the runtime raises `fgil.WeightsError` before anything moves."""
-    return _run(upper, os.fspath(model), height_m, out_dir, pid, sliding, seed, log_timing)
+    does not match the runtime raises `fgil.WeightsError` before anything moves.
+
+    ``upper_layer``, if given, replaces the record as the upper layer (the record still gives
+    the start pose and the reference drawing): ``upper_layer(k0)`` returns ``(theta, omega)``,
+    arrays (10, 8) [rad, rad/s] of the NN steps k0+1 … k0+10 (20 ms apart, all 8 axes). It is
+    called every 10 NN steps (200 ms), outside the 2 ms tick. If it raises, the arm brakes to
+    a stop, the log records the fault, and the exception is re-raised after the run."""
+    return _run(upper, os.fspath(model), height_m, out_dir, pid, sliding, seed, log_timing, upper_layer)
 
 
 def playback(
     upper: str | os.PathLike[str], *, height_m: float, out_dir: str | os.PathLike[str], seed: int = 0, log_timing: bool = True
 ) -> RunResult:
     """The baseline: the record's angles replayed as position commands, no force control."""
-    return _run(upper, None, height_m, out_dir, None, False, seed, log_timing)
+    return _run(upper, None, height_m, out_dir, None, False, seed, log_timing, None)
 
 
-def _run(upper, model, height_m, out_dir, pid, sliding, seed, log_timing) -> RunResult:
+def _run(upper, model, height_m, out_dir, pid, sliding, seed, log_timing, upper_layer) -> RunResult:
     out = Path(out_dir)
-    d = json.loads(_fgil.run(os.fspath(upper), height_m, os.fspath(out), model, pid, sliding, seed, log_timing))
+    d = json.loads(_fgil.run(os.fspath(upper), height_m, os.fspath(out), model, pid, sliding, seed, log_timing, upper_layer))
     return RunResult(mcap=Path(d["mcap"]), png=Path(d["png"]), summary_json=out / "summary.json", summary=d)
 
 

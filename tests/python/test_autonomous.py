@@ -107,3 +107,43 @@ def test_demo_prints_the_table(fgil_sim: Path, tmp_path: Path) -> None:
         s = json.loads((tmp_path / "demo" / sub / "summary.json").read_text())
         assert s["fault"] is None and s["ticks"] > 1000
         assert (tmp_path / "demo" / sub / "overlay.png").exists()
+
+
+def recorded_upper_layer(record: Path):
+    """The record's points as a Python upper layer (what RecordedUpper serves in Rust)."""
+    cols = fgil.load_trial(record)
+    theta, omega = cols["follower_theta_rad"][::10], cols["follower_omega_rad_s"][::10]
+    last = len(theta) - 1
+
+    def chunk(k0: int):
+        idx = np.arange(k0 + 1, k0 + 11)
+        past = idx > last
+        idx = np.minimum(idx, last)
+        om = omega[idx].copy()
+        om[past] = 0.0
+        return theta[idx], om
+
+    return chunk
+
+
+def test_a_python_upper_layer_drives_the_same_runtime(upper: Path, tmp_path: Path) -> None:
+    model = FIXTURES / "nn_mlp.safetensors"
+    rust = fgil.sim.run(upper, model=model, height_m=0.01, out_dir=tmp_path / "rust", log_timing=False)
+    py = fgil.sim.run(upper, model=model, height_m=0.01, out_dir=tmp_path / "py", log_timing=False, upper_layer=recorded_upper_layer(upper))
+    assert py.mcap.read_bytes() == rust.mcap.read_bytes(), "same points, same run"
+
+    def broken(k0: int):
+        if k0 >= 20:
+            raise RuntimeError("planner lost")
+        return recorded_upper_layer(upper)(k0)
+
+    with pytest.raises(RuntimeError, match="planner lost"):
+        fgil.sim.run(upper, model=model, height_m=0.01, out_dir=tmp_path / "broken", upper_layer=broken)
+    s = json.loads((tmp_path / "broken" / "summary.json").read_text())
+    assert "upper layer failed" in s["fault"]
+
+    def wrong_shape(k0: int):
+        return np.zeros((10, 7)), np.zeros((10, 7))
+
+    with pytest.raises(ValueError, match=r"expected shape \(10, 8\)"):
+        fgil.sim.run(upper, model=model, height_m=0.01, out_dir=tmp_path / "shape", upper_layer=wrong_shape)

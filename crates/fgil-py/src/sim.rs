@@ -111,9 +111,70 @@ pub fn render(
         .map_err(sim_err)
 }
 
+/// An upper layer implemented in Python: `callback(k0) -> (theta, omega)`, each (S, n_axes)
+/// [rad, rad/s] for NN steps k0+1 … k0+S. A Python exception becomes an upper-layer fault
+/// (the arm brakes to a stop) and is re-raised after the run.
+struct PyUpper {
+    callback: Py<PyAny>,
+    n: usize,
+    error: Option<PyErr>,
+}
+
+impl fgil_core::runtime::UpperLayer for PyUpper {
+    fn n_dof(&self) -> usize {
+        self.n
+    }
+
+    fn chunk(
+        &mut self,
+        k0: u64,
+        theta_rad: &mut [f64],
+        omega_rad_s: &mut [f64],
+    ) -> fgil_core::Result<()> {
+        let rows = theta_rad.len() / self.n.max(1);
+        let r = Python::attach(|py| -> PyResult<()> {
+            let out = self.callback.call1(py, (k0,))?;
+            let (t, w): (Bound<'_, PyAny>, Bound<'_, PyAny>) = out.bind(py).extract()?;
+            for (what, src, dst) in [
+                ("theta", &t, &mut *theta_rad),
+                ("omega", &w, &mut *omega_rad_s),
+            ] {
+                let a = crate::arrays::read_f64(src, what)?;
+                if a.shape != [rows, self.n] {
+                    return Err(err(
+                        Kind::Shape,
+                        format!(
+                            "upper layer {what}: expected shape ({rows}, {}), got {}",
+                            self.n,
+                            crate::arrays::shape_str(&a.shape)
+                        ),
+                    ));
+                }
+                if let Some(i) = a.values.iter().position(|v| !v.is_finite()) {
+                    return Err(err(
+                        Kind::NonFinite,
+                        format!("upper layer {what}: non-finite value at flat index {i}"),
+                    ));
+                }
+                dst.copy_from_slice(&a.values);
+            }
+            Ok(())
+        });
+        r.map_err(|e| {
+            self.error = Some(e);
+            fgil_core::CoreError::InvalidParameter {
+                block: "UpperLayer",
+                name: "python callback",
+                value: k0 as f64,
+                why: "raised (re-raised after the run)",
+            }
+        })
+    }
+}
+
 /// One autonomous run (model = None: playback) into `out_dir`; returns the summary JSON.
 #[pyfunction]
-#[pyo3(signature = (upper, height_m, out_dir, model=None, pid=Some((2.0, 0.0, 0.2)), sliding=false, seed=0, log_timing=true))]
+#[pyo3(signature = (upper, height_m, out_dir, model=None, pid=Some((2.0, 0.0, 0.2)), sliding=false, seed=0, log_timing=true, upper_layer=None))]
 #[allow(clippy::too_many_arguments)]
 pub fn run(
     py: Python<'_>,
@@ -125,6 +186,7 @@ pub fn run(
     sliding: bool,
     seed: u64,
     log_timing: bool,
+    upper_layer: Option<Py<PyAny>>,
 ) -> PyResult<String> {
     use fgil_core::blocks::pid::NnPidGains;
     use fgil_core::runtime::UpperHold;
@@ -149,6 +211,19 @@ pub fn run(
         out_dir,
         log_timing,
     };
-    let out = interruptible(py, |stop| fgil_sim::runs::run(&req, stop))?;
+    let mut custom = upper_layer.map(|callback| PyUpper {
+        callback,
+        n: fgil_core::blocks::controller::CRANE_X7_AXES.len(),
+        error: None,
+    });
+    let out = interruptible(py, |stop| {
+        let u = custom
+            .as_mut()
+            .map(|c| c as &mut dyn fgil_core::runtime::UpperLayer);
+        fgil_sim::runs::run_with(&req, u, stop)
+    })?;
+    if let Some(e) = custom.and_then(|c| c.error) {
+        return Err(e);
+    }
     json(&out)
 }

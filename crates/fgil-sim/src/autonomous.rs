@@ -19,7 +19,9 @@ use fgil_core::blocks::controller::{
     ArmParams, ArmState, HybridController, Reference, CRANE_X7_AXES, CRANE_X7_LEARNED_AXES,
 };
 use fgil_core::robot::Robot;
-use fgil_core::runtime::{LowerLayer, NnRuntime, RecordedUpper, RuntimeParams, UpperHold};
+use fgil_core::runtime::{
+    LowerLayer, NnRuntime, RecordedUpper, RuntimeParams, UpperHold, UpperLayer,
+};
 use fgil_core::schedule::{Rates, Scheduler};
 use rand::SeedableRng;
 use rand_distr::{Distribution, Normal};
@@ -250,8 +252,12 @@ fn position_law(p: &ArmParams, r: Reference<'_>, s: ArmState<'_>, tau: &mut [f64
 
 /// Runs `spec` into `log`. The network was loaded and checked by the caller, so a wrong model
 /// never starts the run.
+///
+/// `upper_layer` replaces the record as the source of the chunks (a planner, a Python model);
+/// the record still gives the start pose and the reference of the metrics.
 pub fn run_autonomous(
     spec: &mut AutoSpec,
+    upper_layer: Option<&mut dyn UpperLayer>,
     log: &mut TrialLog,
     stop: &AtomicBool,
 ) -> SimResult<AutoSummary> {
@@ -275,7 +281,11 @@ pub fn run_autonomous(
     let mut arm = Arm::new(&mut world, &robot, &plant, &q0)?;
     let params = ArmParams::crane_x7();
     let hybrid = HybridController::new(params.clone())?;
-    let mut upper = record.upper(10)?;
+    let mut recorded = record.upper(10)?;
+    let upper: &mut dyn UpperLayer = match upper_layer {
+        Some(u) => u,
+        None => &mut recorded,
+    };
     let mut runtime = match &mut spec.driver {
         Driver::Network { lower, params } => {
             Some(NnRuntime::new(params.clone(), (**lower).clone(), n)?)
@@ -321,7 +331,7 @@ pub fn run_autonomous(
             Some(rt) => {
                 if k % 10 == 0 {
                     let had_fault = rt.fault().is_some();
-                    rt.nn_step((k / 10) as u64, state, &mut upper)?;
+                    rt.nn_step((k / 10) as u64, state, upper)?;
                     if let (false, Some(f)) = (had_fault, rt.fault()) {
                         log.event(t_ns, &f.to_string())?;
                         summary.fault = Some(f.to_string());

@@ -11,7 +11,7 @@ use crate::session::render;
 use fgil_core::blocks::pid::NnPidGains;
 use fgil_core::nn::{KernelOptions, PolicySpec};
 use fgil_core::robot::Robot;
-use fgil_core::runtime::{LowerLayer, RuntimeParams, UpperHold};
+use fgil_core::runtime::{LowerLayer, RuntimeParams, UpperHold, UpperLayer};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::AtomicBool;
@@ -97,6 +97,16 @@ fn driver(spec: &DriverSpec, joint_limits: Vec<(f64, f64)>) -> SimResult<Driver>
 
 /// Runs the request; writes the three files.
 pub fn run(req: &RunRequest, stop: &AtomicBool) -> SimResult<RunOutput> {
+    run_with(req, None, stop)
+}
+
+/// [`run`] with another source of the upper layer's chunks (the record then only gives the
+/// start pose and the reference drawing).
+pub fn run_with(
+    req: &RunRequest,
+    upper_layer: Option<&mut dyn UpperLayer>,
+    stop: &AtomicBool,
+) -> SimResult<RunOutput> {
     BoardParams::at_height(req.height_m)?;
     let upper = UpperRecord::read(&req.upper)?;
     let limits = Robot::crane_x7_with_pen()?
@@ -154,7 +164,7 @@ pub fn run(req: &RunRequest, stop: &AtomicBool) -> SimResult<RunOutput> {
         seed: req.seed,
         log_timing: req.log_timing,
     };
-    let summary = run_autonomous(&mut spec, &mut log, stop);
+    let summary = run_autonomous(&mut spec, upper_layer, &mut log, stop);
     let closed = log.finish(); // whatever happened, what was logged stays readable
     let summary = summary?;
     closed?;
