@@ -17,6 +17,7 @@ import argparse
 import copy
 import json
 import math
+import signal
 import sys
 import time
 from dataclasses import asdict, dataclass, field
@@ -207,7 +208,9 @@ def train(data_dir: Path, out_dir: Path, cfg: TrainConfig, progress: bool = True
                 run.stopped = "max_minutes"
                 break
             if time.perf_counter() - last_save > save_every_secs:
+                run.stopped = f"running (periodic save at epoch {epoch})"
                 run.save()
+                run.stopped = "epochs"
                 last_save = time.perf_counter()
     except KeyboardInterrupt:
         run.stopped = "interrupted"
@@ -232,8 +235,16 @@ def _parser() -> argparse.ArgumentParser:
     return p
 
 
+def _interrupt(signum, frame):  # noqa: ARG001 - signal handler signature
+    raise KeyboardInterrupt
+
+
 def main(argv: list[str] | None = None) -> int:
     args = _parser().parse_args(argv)
+    # SIGINT (also when started in the background, where it is ignored by default) and SIGTERM
+    # stop the run after exporting the best checkpoint so far.
+    signal.signal(signal.SIGINT, _interrupt)
+    signal.signal(signal.SIGTERM, _interrupt)
     if args.quick:
         sizes = QUICK_LSTM_SIZES if args.model == "lstm" else QUICK_MLP_SIZES
     else:

@@ -146,3 +146,18 @@ def test_quick_train_export_load_predict(dataset: Path, tmp_path: Path, arch: st
     y = policy.predict(np.zeros((3, 35)))
     assert y.shape == (3, 42) and np.all(np.isfinite(y))
     print(f"{arch} --quick round trip: {time.perf_counter() - t0:.1f} s")
+
+
+def test_sigterm_keeps_the_best_checkpoint(dataset: Path, tmp_path: Path) -> None:
+    import signal as sig
+
+    out = tmp_path / "term"
+    cmd = [sys.executable, "-m", "fgil.train", "--data", str(dataset), "--model", "mlp", "--out", str(out), "--quick", "--epochs", "100000", "--no-progress", "--threads", "1"]
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    time.sleep(8)  # loading the data takes ~2 s, a --quick epoch ~1 s
+    proc.send_signal(sig.SIGTERM)
+    _, stderr = proc.communicate(timeout=120)
+    assert proc.returncode == 0, stderr
+    metrics = json.loads((out / "metrics.json").read_text())
+    assert metrics["stopped_by"] == "interrupted" and metrics["epochs_run"] >= 1
+    assert fgil.Policy.load(out / "mlp.safetensors").metadata["training"]["best_epoch"] == metrics["best_epoch"]
