@@ -227,6 +227,7 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--patience", type=int, help="stop after this many epochs without a better validation loss")
     p.add_argument("--max-minutes", type=float, help="stop after this much wall time (the best checkpoint is kept)")
     p.add_argument("--upper-target", choices=["sliding", "hold"], default="sliding", help="upper-layer input in training: the point k+10 (paper) or the chunk end (as the runtime holds it)")
+    p.add_argument("--noise-variance", type=float, default=0.01, help="input noise variance in normalized units (paper: 0.01); a deviation for ablations")
     p.add_argument("--lr", type=float, default=1e-4)
     p.add_argument("--batch-size", type=int, default=128)
     p.add_argument("--seed", type=int, default=0)
@@ -250,8 +251,8 @@ def main(argv: list[str] | None = None) -> int:
     else:
         sizes = PAPER_LSTM_SIZES if args.model == "lstm" else PAPER_MLP_SIZES
     epochs = args.epochs if args.epochs is not None else (4 if args.quick else 5000)
-    if epochs < 1 or args.batch_size < 1 or not args.lr > 0:
-        print("error: --epochs, --batch-size and --lr must be positive", file=sys.stderr)
+    if epochs < 1 or args.batch_size < 1 or not args.lr > 0 or not args.noise_variance >= 0:
+        print("error: --epochs, --batch-size and --lr must be positive, --noise-variance not negative", file=sys.stderr)
         return 2
     cfg = TrainConfig(
         model=args.model,
@@ -259,6 +260,7 @@ def main(argv: list[str] | None = None) -> int:
         epochs=epochs,
         batch_size=args.batch_size,
         lr=args.lr,
+        noise_variance=args.noise_variance,
         patience=args.patience,
         max_minutes=args.max_minutes,
         seed=args.seed,
