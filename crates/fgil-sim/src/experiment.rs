@@ -333,6 +333,17 @@ fn plan(
     v
 }
 
+/// The seed of a drawing's direct teaching: fixed per (drawing, height), whichever
+/// experiments run, so `experiment generalize` and `experiment all` teach the same records.
+fn teach_seed(item: &Item, h_mm: u32) -> u64 {
+    let keys = [CIRCLE, A, B, TWO, THREE, ABCD4].map(|i| i.key);
+    let i = keys
+        .iter()
+        .position(|k| *k == item.key)
+        .unwrap_or(keys.len()) as u64;
+    1000 + 10 * i + u64::from(h_mm / 10)
+}
+
 fn uppers_needed(which: &[Which]) -> Vec<(Item, u32)> {
     let mut v = Vec::new();
     if which.contains(&Which::Gains) || which.contains(&Which::Compare) {
@@ -392,8 +403,8 @@ pub fn run_study(
         message: format!("cannot create the output directory: {e}"),
     })?;
     let needed = uppers_needed(which);
-    let taught = parallel(&needed, cfg.threads, |i, (item, h)| {
-        teach(&cfg.out, item, *h, 1000 + i as u64, stop)
+    let taught = parallel(&needed, cfg.threads, |_, (item, h)| {
+        teach(&cfg.out, item, *h, teach_seed(item, *h), stop)
     });
     let mut uppers = BTreeMap::new();
     for ((item, h), p) in needed.iter().zip(taught) {
