@@ -150,10 +150,25 @@ def _run(upper, model, height_m, out_dir, pid, sliding, seed, log_timing, upper_
     return RunResult(mcap=Path(d["mcap"]), png=Path(d["png"]), summary_json=out / "summary.json", summary=d)
 
 
+def experiment(
+    which: str,
+    out: str | os.PathLike[str],
+    *,
+    mlp: str | os.PathLike[str],
+    lstm: str | os.PathLike[str],
+    runs: int = 5,
+    jobs: int | None = None,
+) -> list[dict[str, Any]]:
+    """The paper's experiments (``which``: "gains", "compare", "generalize" or "all"), as
+    ``fgil-sim experiment``: every run, ``results.md``/``results.json`` and the figures in
+    ``out``; returns the rows of ``results.json``."""
+    return json.loads(_fgil.experiment(which, os.fspath(out), os.fspath(mlp), os.fspath(lstm), runs, jobs))
+
+
 def render(log: str | os.PathLike[str], out: str | os.PathLike[str], *, reference: str | os.PathLike[str] | None = None) -> Path:
     """The ink of ``log`` as a PNG, drawn black over ``reference``'s ink in cyan."""
     _fgil.render(os.fspath(log), os.fspath(out), None if reference is None else os.fspath(reference))
     return Path(out)
 
 
-__all__ = ["collect", "teach", "run", "playback", "render", "TrialSummary", "DatasetTrial", "TeachResult", "RunResult"]
+__all__ = ["collect", "teach", "run", "playback", "experiment", "render", "TrialSummary", "DatasetTrial", "TeachResult", "RunResult"]

@@ -147,3 +147,10 @@ def test_a_python_upper_layer_drives_the_same_runtime(upper: Path, tmp_path: Pat
 
     with pytest.raises(ValueError, match=r"expected shape \(10, 8\)"):
         fgil.sim.run(upper, model=model, height_m=0.01, out_dir=tmp_path / "shape", upper_layer=wrong_shape)
+
+
+def test_experiment_from_python(tmp_path: Path) -> None:
+    rows = fgil.sim.experiment("gains", tmp_path / "g", mlp=FIXTURES / "nn_mlp.safetensors", lstm=FIXTURES / "nn_lstm.safetensors", jobs=1)
+    assert len(rows) == 19 and (tmp_path / "g" / "results.md").exists()
+    with pytest.raises(fgil.ParameterError, match="expected gains"):
+        fgil.sim.experiment("everything", tmp_path / "x", mlp=FIXTURES / "nn_mlp.safetensors", lstm=FIXTURES / "nn_lstm.safetensors")

@@ -27,5 +27,6 @@ fn _fgil(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(sim::teach, m)?)?;
     m.add_function(wrap_pyfunction!(sim::render, m)?)?;
     m.add_function(wrap_pyfunction!(sim::run, m)?)?;
+    m.add_function(wrap_pyfunction!(sim::experiment, m)?)?;
     Ok(())
 }

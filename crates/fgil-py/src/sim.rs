@@ -227,3 +227,44 @@ pub fn run(
     }
     json(&out)
 }
+
+/// The paper's experiments (`which`: gains, compare, generalize, all); returns the rows JSON.
+#[pyfunction]
+#[pyo3(signature = (which, out, mlp, lstm, runs=5, jobs=None))]
+pub fn experiment(
+    py: Python<'_>,
+    which: &str,
+    out: PathBuf,
+    mlp: PathBuf,
+    lstm: PathBuf,
+    runs: u64,
+    jobs: Option<usize>,
+) -> PyResult<String> {
+    use fgil_sim::experiment::{run_study, StudyConfig, Which};
+    let which = match which {
+        "gains" => vec![Which::Gains],
+        "compare" => vec![Which::Compare],
+        "generalize" => vec![Which::Generalize],
+        "all" => vec![Which::Gains, Which::Compare, Which::Generalize],
+        other => {
+            return Err(err(
+                Kind::Parameter,
+                format!("experiment {other:?}: expected gains, compare, generalize or all"),
+            ))
+        }
+    };
+    let threads = jobs.unwrap_or_else(|| {
+        std::thread::available_parallelism()
+            .map(|n| n.get())
+            .unwrap_or(1)
+    });
+    let cfg = StudyConfig {
+        out,
+        mlp,
+        lstm,
+        runs,
+        threads,
+    };
+    let rows = interruptible(py, |stop| run_study(&cfg, &which, stop))?;
+    json(&rows)
+}
