@@ -5,6 +5,10 @@
 //!
 //! - [`blocks`]: pseudo-differentiator, low-pass, trapezoidal integrator, the paper's PID around
 //!   the network, DOB, RFOB, the 4-channel bilateral and autonomous hybrid controllers.
+//! - [`runtime`]: the hierarchical runtime of an autonomous run — upper layer (trait and
+//!   recorded trajectory), the MLP/LSTM lower layer every NN step, the PID around it, the held
+//!   command, faults and the safe stop.
+//! - [`tick`]: the 2 ms tick of one arm (observers, then a controller).
 //! - [`schedule`]: the multi-rate schedule (2 ms tick, NN every 10 ticks, upper chunk every
 //!   10 NN steps) driven by a clock passed in, with deadline accounting.
 //!

@@ -1,7 +1,8 @@
 //! # fgil-sim
 //!
 //! The CRANE-X7 in rapier, holding a pen over a whiteboard, driven by a simulated operator
-//! (bilateral teleoperation or direct teaching), logged to MCAP.
+//! (bilateral teleoperation or direct teaching), logged to MCAP; autonomous runs of the
+//! hierarchical runtime ([`autonomous`], [`runs`]) and the paper's study ([`experiment`]).
 //!
 //! ## Limitations
 //! - Only revolute joints are simulated; the arm has no colliders (links may pass through each
