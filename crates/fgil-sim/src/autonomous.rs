@@ -298,7 +298,6 @@ pub fn run_autonomous(
         .iter()
         .map(|&i| CRANE_X7_AXES[i])
         .collect();
-    let empty: [f64; 0] = [];
     let total_ticks = record.ticks() + (SETTLE_SECS / DT_SECS) as usize;
     let mut summary = AutoSummary {
         peak_tau_nm: vec![0.0; n],
@@ -369,33 +368,14 @@ pub fn run_autonomous(
         world.step();
         // Log.
         let s = arm.observer.state();
-        log.joints(
-            Topic::FollowerJoints,
-            t_ns,
-            &names,
-            s.theta_rad,
-            s.omega_rad_s,
-            s.tau_res_nm,
-        )?;
-        log.joints(
-            Topic::FollowerTauRef,
-            t_ns,
-            &names,
-            &empty,
-            &empty,
-            arm.bodies.applied_torques(),
-        )?;
+        let topics = (Topic::FollowerJoints, Topic::FollowerTauRef);
+        log.arm(topics, t_ns, &names, &s, arm.bodies.applied_torques())?;
         if k % 10 == 0 {
             log_nn_step(log, t_ns, &learned, runtime.as_ref(), &pb_theta, &pb_omega)?;
         }
-        let f = contact.force_world_n;
-        log.wrench(t_ns, [f.x, f.y, f.z])?;
-        let q = pose.rotation;
-        log.pose(t_ns, [p.x, p.y, p.z], [q.i, q.j, q.k, q.w])?;
+        log.nib(t_ns, &pose, &contact)?;
         if contact.inking {
-            let c = contact.point_world_m;
-            log.ink(t_ns, [c.x, c.y, c.z])?;
-            drawn.push(world_to_board(&board, &c));
+            drawn.push(world_to_board(&board, &contact.point_world_m));
             summary.ink_ticks += 1;
         }
         if spec.log_timing {

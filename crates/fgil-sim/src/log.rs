@@ -226,6 +226,45 @@ impl TrialLog {
         self.put(topic, t_ns)
     }
 
+    /// One arm's per-tick signals: joint states (θ, θ̇, τ^res) and the applied torque
+    /// reference on `joints`/`tau_ref`.
+    pub fn arm(
+        &mut self,
+        (joints, tau_ref): (Topic, Topic),
+        t_ns: u64,
+        names: &[&str],
+        state: &fgil_core::blocks::controller::ArmState<'_>,
+        applied_nm: &[f64],
+    ) -> SimResult<()> {
+        self.joints(
+            joints,
+            t_ns,
+            names,
+            state.theta_rad,
+            state.omega_rad_s,
+            state.tau_res_nm,
+        )?;
+        self.joints(tau_ref, t_ns, names, &[], &[], applied_nm)
+    }
+
+    /// The nib's ground truth this tick: wrench, pose and, when it inks, the ink point.
+    pub fn nib(
+        &mut self,
+        t_ns: u64,
+        pose: &nalgebra::Isometry3<f64>,
+        contact: &crate::board::NibContact,
+    ) -> SimResult<()> {
+        let f = contact.force_world_n;
+        self.wrench(t_ns, [f.x, f.y, f.z])?;
+        let (p, q) = (pose.translation.vector, pose.rotation);
+        self.pose(t_ns, [p.x, p.y, p.z], [q.i, q.j, q.k, q.w])?;
+        if contact.inking {
+            let c = contact.point_world_m;
+            self.ink(t_ns, [c.x, c.y, c.z])?;
+        }
+        Ok(())
+    }
+
     /// The nib wrench (force only).
     pub fn wrench(&mut self, t_ns: u64, f: [f64; 3]) -> SimResult<()> {
         self.cdr

@@ -226,7 +226,6 @@ pub fn run_trial(
     let names: Vec<&str> = CRANE_X7_AXES.to_vec();
     let n = names.len();
     let mut summary = TrialSummary::default();
-    let empty: [f64; 0] = [];
     let (mut ar_sum, mut ar_ref, mut est_sum, mut true_sum) = (0.0, 0.0, 0.0, 0.0);
 
     for (k, target) in plan.targets.iter().enumerate() {
@@ -286,9 +285,9 @@ pub fn run_trial(
         follower.bodies.apply(&mut world);
         let Nib {
             pose: nib,
-            p,
             v,
             contact,
+            ..
         } = nib_step(&mut world, &follower.bodies, &spec.board)?;
         let tr = tremor(&spec.operator, &spec.variation, t_secs);
         let p_star = board_to_world(
@@ -325,40 +324,12 @@ pub fn run_trial(
         let compute = started.elapsed().as_secs_f64();
         // 4. log.
         let fs = follower.observer.state();
-        log.joints(
-            Topic::FollowerJoints,
-            t_ns,
-            &names,
-            fs.theta_rad,
-            fs.omega_rad_s,
-            fs.tau_res_nm,
-        )?;
-        log.joints(
-            Topic::FollowerTauRef,
-            t_ns,
-            &names,
-            &empty,
-            &empty,
-            follower.bodies.applied_torques(),
-        )?;
+        let topics = (Topic::FollowerJoints, Topic::FollowerTauRef);
+        log.arm(topics, t_ns, &names, &fs, follower.bodies.applied_torques())?;
         if let Some(l) = leader.as_ref() {
             let ls = l.observer.state();
-            log.joints(
-                Topic::LeaderJoints,
-                t_ns,
-                &names,
-                ls.theta_rad,
-                ls.omega_rad_s,
-                ls.tau_res_nm,
-            )?;
-            log.joints(
-                Topic::LeaderTauRef,
-                t_ns,
-                &names,
-                &empty,
-                &empty,
-                l.bodies.applied_torques(),
-            )?;
+            let topics = (Topic::LeaderJoints, Topic::LeaderTauRef);
+            log.arm(topics, t_ns, &names, &ls, l.bodies.applied_torques())?;
             if !target.pressing && contact.normal_n == 0.0 {
                 for &i in &fgil_core::blocks::controller::CRANE_X7_LEARNED_AXES {
                     summary.max_free_tracking_rad = summary
@@ -367,15 +338,8 @@ pub fn run_trial(
                 }
             }
         }
-        let f = contact.force_world_n;
-        log.wrench(t_ns, [f.x, f.y, f.z])?;
-        let q = nib.rotation;
-        log.pose(t_ns, [p.x, p.y, p.z], [q.i, q.j, q.k, q.w])?;
-        if contact.inking {
-            let c = contact.point_world_m;
-            log.ink(t_ns, [c.x, c.y, c.z])?;
-            summary.ink_ticks += 1;
-        }
+        log.nib(t_ns, &nib, &contact)?;
+        summary.ink_ticks += u64::from(contact.inking);
         if spec.log_timing {
             log.timing(t_ns, k as u64, compute, DT_SECS)?;
         }
