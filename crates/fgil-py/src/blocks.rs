@@ -78,6 +78,25 @@ fn to_py(py: Python<'_>, values: Vec<f64>, input: &Input<f64>) -> PyResult<Py<Py
         .unbind())
 }
 
+impl Filter {
+    /// The first call fixes the channel count; later calls must match it.
+    fn ensure_channels(&mut self, c: usize, what: &str) -> PyResult<()> {
+        if self.channels.is_empty() {
+            self.channels = vec![self.prototype.clone(); c];
+        } else if self.channels.len() != c {
+            return Err(err(
+                Kind::Shape,
+                format!(
+                    "{what}: expected {} channel(s), shape ({},), as in the first call, got {c}",
+                    self.channels.len(),
+                    self.channels.len()
+                ),
+            ));
+        }
+        Ok(())
+    }
+}
+
 #[pymethods]
 impl Filter {
     /// `kind` is "pseudo_differentiator" (g·s/(s+g)) or "low_pass" (g/(s+g)).
@@ -120,17 +139,7 @@ impl Filter {
             ));
         }
         let c = input.values.len();
-        if self.channels.is_empty() {
-            self.channels = vec![self.prototype.clone(); c];
-        } else if self.channels.len() != c {
-            return Err(err(
-                Kind::Shape,
-                format!(
-                    "filter input: expected shape ({},) as in the first step, got ({c},)",
-                    self.channels.len()
-                ),
-            ));
-        }
+        self.ensure_channels(c, "filter input")?;
         let mut out = Vec::with_capacity(c);
         for (i, (s, &v)) in self.channels.iter_mut().zip(&input.values).enumerate() {
             out.push(s.step(v, i).map_err(core_err)?);
@@ -154,17 +163,7 @@ impl Filter {
                 ))
             }
         };
-        if self.channels.is_empty() {
-            self.channels = vec![self.prototype.clone(); c];
-        } else if self.channels.len() != c {
-            return Err(err(
-                Kind::Shape,
-                format!(
-                    "filter signal: expected {} channels as before, got {c}",
-                    self.channels.len()
-                ),
-            ));
-        }
+        self.ensure_channels(c, "filter signal")?;
         let mut out = input.values.clone();
         for row in out.chunks_exact_mut(c.max(1)) {
             for (i, v) in row.iter_mut().enumerate() {
