@@ -144,7 +144,7 @@ fn the_counter_sees_allocations() {
     assert!(n >= 1);
 }
 
-fn runtime_with(model: &str) -> fgil_core::runtime::NnRuntime {
+fn runtime_with(model: &str, pid: bool) -> fgil_core::runtime::NnRuntime {
     use fgil_core::nn::PolicySpec;
     use fgil_core::runtime::{LowerLayer, NnRuntime, RuntimeParams};
     let lower = LowerLayer::load(
@@ -153,7 +153,21 @@ fn runtime_with(model: &str) -> fgil_core::runtime::NnRuntime {
         KernelOptions::default(),
     )
     .unwrap();
-    NnRuntime::new(RuntimeParams::crane_x7(vec![(-3.0, 3.0); 8]), lower, 8).unwrap()
+    let mut params = RuntimeParams::crane_x7(vec![(-3.0, 3.0); 8]);
+    if !pid {
+        params.pid = None;
+    }
+    NnRuntime::new(params, lower, 8).unwrap()
+}
+
+/// An arm at rest at `theta`.
+fn at_rest<'a>(theta: &'a [f64], zero: &'a [f64]) -> ArmState<'a> {
+    ArmState {
+        theta_rad: theta,
+        omega_rad_s: zero,
+        tau_res_nm: zero,
+        tau_dis_nm: zero,
+    }
 }
 
 fn recorded_upper() -> fgil_core::runtime::RecordedUpper {
@@ -164,15 +178,10 @@ fn recorded_upper() -> fgil_core::runtime::RecordedUpper {
 #[test]
 fn the_nn_step_of_the_runtime_does_not_allocate() {
     for model in ["nn_mlp.safetensors", "nn_lstm.safetensors"] {
-        let mut rt = runtime_with(model);
+        let mut rt = runtime_with(model, true);
         let mut upper = recorded_upper();
         let (theta, zero) = ([0.1; 8], [0.0; 8]);
-        let state = ArmState {
-            theta_rad: &theta,
-            omega_rad_s: &zero,
-            tau_res_nm: &zero,
-            tau_dis_nm: &zero,
-        };
+        let state = at_rest(&theta, &zero);
         rt.nn_step(0, state, &mut upper).unwrap(); // first step outside the count
         let n = allocations(|| {
             for k in 1..40 {
@@ -187,21 +196,12 @@ fn the_nn_step_of_the_runtime_does_not_allocate() {
 #[test]
 fn the_lstm_carries_its_state_across_nn_steps_and_the_mlp_does_not() {
     let (theta, zero) = ([0.1; 8], [0.0; 8]);
-    let state = ArmState {
-        theta_rad: &theta,
-        omega_rad_s: &zero,
-        tau_res_nm: &zero,
-        tau_dis_nm: &zero,
-    };
+    let state = at_rest(&theta, &zero);
     // A constant upper layer and a constant state: only internal memory can change the output.
     let mut upper =
         fgil_core::runtime::RecordedUpper::new(8, vec![0.2; 80], vec![0.0; 80]).unwrap();
     for (model, stateful) in [("nn_mlp.safetensors", false), ("nn_lstm.safetensors", true)] {
-        let mut rt = runtime_with(model);
-        let mut params_no_pid = rt.params().clone();
-        params_no_pid.pid = None;
-        let lower = rt.lower().clone();
-        rt = fgil_core::runtime::NnRuntime::new(params_no_pid, lower, 8).unwrap();
+        let mut rt = runtime_with(model, false);
         let mut outs = Vec::new();
         for k in 0..5 {
             rt.nn_step(k, state, &mut upper).unwrap();

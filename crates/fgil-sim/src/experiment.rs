@@ -59,42 +59,28 @@ struct Item {
     char_height_m: f64,
 }
 
+/// A text drawing `key` written as `text`, characters `char_height_m` high.
+const fn text(key: &'static str, text: &'static str, char_height_m: f64) -> Item {
+    Item {
+        key,
+        text: Some(text),
+        shape: None,
+        char_height_m,
+    }
+}
+
 const CIRCLE: Item = Item {
     key: "circle",
     text: None,
     shape: Some("circle"),
     char_height_m: 0.03,
 };
-const A: Item = Item {
-    key: "A",
-    text: Some("A"),
-    shape: None,
-    char_height_m: 0.03,
-};
-const B: Item = Item {
-    key: "B",
-    text: Some("B"),
-    shape: None,
-    char_height_m: 0.03,
-};
-const TWO: Item = Item {
-    key: "2",
-    text: Some("2"),
-    shape: None,
-    char_height_m: 0.03,
-};
-const THREE: Item = Item {
-    key: "3",
-    text: Some("3"),
-    shape: None,
-    char_height_m: 0.03,
-};
-const ABCD4: Item = Item {
-    key: "ABCDx4",
-    text: Some("ABCDABCDABCDABCD"),
-    shape: None,
-    char_height_m: 0.015,
-};
+const A: Item = text("A", "A", 0.03);
+const B: Item = text("B", "B", 0.03);
+const TWO: Item = text("2", "2", 0.03);
+const THREE: Item = text("3", "3", 0.03);
+/// "ABCD" four times in a row with the smallest characters.
+const ABCD4: Item = text("ABCDx4", "ABCDABCDABCDABCD", 0.015);
 const HEIGHTS_MM: [u32; 3] = [0, 10, 20];
 
 /// One planned run and where it belongs in the tables.
