@@ -22,7 +22,7 @@ from pathlib import Path
 import numpy as np
 
 from fgil.filters import zero_phase_low_pass
-from fgil.layout import CRANE_X7_DOF_NAMES
+from fgil.layout import CRANE_X7_DOF_NAMES, INPUT_ORDER, OUTPUT_ORDER
 from fgil.trial import load_trial_with_info
 
 
@@ -43,6 +43,12 @@ class DatasetConfig:
     #: The upper-layer input at step k: "sliding" (the point k+horizon, the paper's equation)
     #: or "hold" (the end of the chunk k falls in, as the runtime feeds it by default).
     upper_target: str = "sliding"
+    #: Variance of Gaussian noise added to each raw 2 ms *input* sequence in physical units
+    #: (rad, rad/s, N·m) before the low-pass: the paper's sentence read literally
+    #: (``--noise raw``). 0: none here (the trainer may add noise in normalized units instead).
+    raw_input_noise_variance: float = 0.0
+    #: Seed of that noise (one draw per trial, fixed for the run).
+    noise_seed: int = 0
 
 
 @dataclass
@@ -77,21 +83,34 @@ def _axes(joint_names: list[str], path: Path) -> list[int]:
         raise ValueError(f"{path}: joint names {joint_names} lack a learned DOF ({e})") from None
 
 
-def trial_state_action(path: Path, cfg: DatasetConfig) -> tuple[np.ndarray, np.ndarray]:
-    """Filtered 2 ms state (T, 21) and action (T, 21) of one bilateral trial."""
+def trial_state_action(path: Path, cfg: DatasetConfig, trial_index: int = 0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Filtered 2 ms state (T, 21), action (T, 21) and the network's input state (T, 21) of one
+    bilateral trial: the state itself, or with ``cfg.raw_input_noise_variance`` the state plus
+    Gaussian noise drawn before the filter."""
     cols, info = load_trial_with_info(path)
     if "leader_theta_rad" not in cols:
         raise ValueError(f"{path}: no leader signals (a direct-teaching log cannot train the lower layer)")
     idx = _axes(info.joint_names, path)
     s = np.concatenate([cols[f"follower_{k}"][:, idx] for k in ("theta_rad", "omega_rad_s", "tau_res_nm")], axis=1)
     a = np.concatenate([cols[f"leader_{k}"][:, idx] for k in ("theta_rad", "omega_rad_s", "tau_res_nm")], axis=1)
-    s = zero_phase_low_pass(s, dt_secs=cfg.dt_secs, cutoff_rad_s=cfg.lowpass_rad_s)
-    a = zero_phase_low_pass(a, dt_secs=cfg.dt_secs, cutoff_rad_s=cfg.lowpass_rad_s)
-    return s, a
+
+    def low_pass(v: np.ndarray) -> np.ndarray:
+        return zero_phase_low_pass(v, dt_secs=cfg.dt_secs, cutoff_rad_s=cfg.lowpass_rad_s)
+
+    s_in = s
+    if cfg.raw_input_noise_variance > 0:
+        rng = np.random.default_rng([cfg.noise_seed, trial_index])
+        s_in = s + rng.normal(0.0, np.sqrt(cfg.raw_input_noise_variance), s.shape)
+        s_in = low_pass(s_in)
+    s = low_pass(s)
+    return s, low_pass(a), (s if cfg.raw_input_noise_variance == 0 else s_in)
 
 
-def nn_pairs(s: np.ndarray, a: np.ndarray, horizon: int, upper_target: str = "sliding") -> tuple[np.ndarray, np.ndarray]:
-    """Inputs (T, 35) and targets (T, 42) of one 20 ms sequence, padding past the end."""
+def nn_pairs(
+    s: np.ndarray, a: np.ndarray, horizon: int, upper_target: str = "sliding", s_in: np.ndarray | None = None
+) -> tuple[np.ndarray, np.ndarray]:
+    """Inputs (T, 35) and targets (T, 42) of one 20 ms sequence, padding past the end. The
+    inputs come from ``s_in`` (default ``s``), the targets from ``s`` and ``a``."""
     t = len(s)
     k = np.arange(t)
     if upper_target == "sliding":
@@ -100,9 +119,10 @@ def nn_pairs(s: np.ndarray, a: np.ndarray, horizon: int, upper_target: str = "sl
         ahead = np.minimum((k // horizon + 1) * horizon, t - 1)
     else:
         raise ValueError(f"upper_target {upper_target!r}: expected 'sliding' or 'hold'")
+    s_in = s if s_in is None else s_in
     nxt = np.minimum(k + 1, t - 1)
     dof = s.shape[1] // 3
-    x = np.concatenate([s, s[ahead, : 2 * dof]], axis=1)
+    x = np.concatenate([s_in, s_in[ahead, : 2 * dof]], axis=1)
     y = np.concatenate([s[nxt], a[nxt]], axis=1)
     return x, y
 
@@ -110,13 +130,13 @@ def nn_pairs(s: np.ndarray, a: np.ndarray, horizon: int, upper_target: str = "sl
 def build_sequences(paths: list[Path], cfg: DatasetConfig) -> Sequences:
     """Every shifted 20 ms sequence of every trial in ``paths``."""
     xs, ys, files = [], [], []
-    for p in paths:
-        s, a = trial_state_action(p, cfg)
+    for i, p in enumerate(paths):
+        s, a, s_in = trial_state_action(p, cfg, i)
         for o in range(min(cfg.shifts, cfg.stride)):
-            s_o, a_o = s[o :: cfg.stride], a[o :: cfg.stride]
+            s_o, a_o, i_o = s[o :: cfg.stride], a[o :: cfg.stride], s_in[o :: cfg.stride]
             if len(s_o) < 2:
                 continue
-            x, y = nn_pairs(s_o, a_o, cfg.horizon, cfg.upper_target)
+            x, y = nn_pairs(s_o, a_o, cfg.horizon, cfg.upper_target, i_o)
             xs.append(x)
             ys.append(y)
             files.append(p.name)
@@ -142,15 +162,75 @@ def read_manifest(data_dir: Path) -> tuple[list[Path], list[Path], dict]:
     return train, val, manifest
 
 
-def normalization(x: np.ndarray, y: np.ndarray) -> dict[str, np.ndarray]:
-    """Per-channel mean and std over the training pairs; a constant channel gets std 1."""
+#: Physical floors of a channel's spread, per quantity: the resolution of the CRANE-X7's
+#: servo registers (ROBOTIS XM430-W350 control table, shared/crane_x7/NOTES.md §1.4). A channel
+#: that varies less than this in the training data carries no information the robot can sense
+#: or command; normalizing it by its own tiny spread would turn a closed-loop deviation of a
+#: few encoder counts into a 100 σ input (issue 9: the hand).
+ENCODER_RESOLUTION_RAD = 2.0 * np.pi / 4096  # present position: 4096 pulses/rev
+VELOCITY_RESOLUTION_RAD_S = 0.229 * 2.0 * np.pi / 60.0  # present velocity: 0.229 rpm/LSB
+TORQUE_RESOLUTION_NM = 2.69e-3 * 1.783  # present current 2.69 mA/LSB × 1.783 N·m/A
 
-    def stats(a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+#: The quantity of each block of the input and output vectors.
+_QUANTITY = {
+    "theta": "theta_rad", "theta_upper": "theta_rad", "theta_cmd": "theta_rad",
+    "omega": "omega_rad_s", "omega_upper": "omega_rad_s", "omega_cmd": "omega_rad_s",
+    "tau": "tau_nm", "tau_cmd": "tau_nm",
+}  # fmt: skip
+
+
+@dataclass(frozen=True)
+class ChannelRule:
+    """How channels are scaled for the network (recorded in the weight file as ``channels``).
+
+    ``mode="floor"`` (default): each channel's std is at least the floor of its quantity, and a
+    channel whose training std is below that floor is *held*: as an input the network sees it
+    as 0 (its training mean), as an output it is left out of the loss and the runtime emits the
+    training mean. ``mode="unit"``: the first release's rule (a constant channel gets std 1,
+    nothing held), kept for the ablation; it is what the paper's "normalized to mean 0, std 1"
+    gives when read literally."""
+
+    mode: str = "floor"
+    theta_rad: float = float(ENCODER_RESOLUTION_RAD)
+    omega_rad_s: float = float(VELOCITY_RESOLUTION_RAD_S)
+    tau_nm: float = float(TORQUE_RESOLUTION_NM)
+
+    def __post_init__(self) -> None:
+        if self.mode not in ("floor", "unit"):
+            raise ValueError(f"channel rule {self.mode!r}: expected 'floor' or 'unit'")
+
+    def floors(self, order: tuple[str, ...], dof: int) -> np.ndarray:
+        """The floor of every channel of a vector laid out as ``order`` blocks of ``dof``."""
+        return np.repeat([getattr(self, _QUANTITY[b]) for b in order], dof)
+
+
+def normalization(x: np.ndarray, y: np.ndarray, rule: ChannelRule | None = None) -> dict:
+    """Per-channel mean and std over the training pairs, and the held channels (``rule``)."""
+    rule = rule or ChannelRule()
+    dof = len(CRANE_X7_DOF_NAMES)
+
+    def stats(a: np.ndarray, order: tuple[str, ...]) -> tuple[np.ndarray, np.ndarray, list[int]]:
         flat = a.reshape(-1, a.shape[-1]).astype(np.float64)
         mean, std = flat.mean(axis=0), flat.std(axis=0)
-        std = np.where(std < 1e-6, 1.0, std)
-        return mean.astype(np.float32), std.astype(np.float32)
+        if rule.mode == "unit":
+            return mean.astype(np.float32), np.where(std < 1e-6, 1.0, std).astype(np.float32), []
+        floor = rule.floors(order, dof)
+        held = [int(i) for i in np.flatnonzero(std < floor)]
+        return mean.astype(np.float32), np.maximum(std, floor).astype(np.float32), held
 
-    im, istd = stats(x)
-    om, ostd = stats(y)
-    return {"input_mean": im, "input_std": istd, "output_mean": om, "output_std": ostd}
+    im, istd, hin = stats(x, INPUT_ORDER)
+    om, ostd, hout = stats(y, OUTPUT_ORDER)
+    return {
+        "input_mean": im, "input_std": istd, "output_mean": om, "output_std": ostd,
+        "held_inputs": hin, "held_outputs": hout,
+    }  # fmt: skip
+
+
+def channels_metadata(stats: dict, rule: ChannelRule) -> dict:
+    """The ``channels`` entry of the weight file: what was done to which channel, and why."""
+    return {
+        "rule": rule.mode,
+        "std_floor": {"theta_rad": rule.theta_rad, "omega_rad_s": rule.omega_rad_s, "tau_nm": rule.tau_nm},
+        "held_inputs": list(stats["held_inputs"]),
+        "held_outputs": list(stats["held_outputs"]),
+    }

@@ -15,7 +15,9 @@ from safetensors.numpy import save_file
 
 from fgil.layout import CRANE_X7_DOF_NAMES, INPUT_ORDER, OUTPUT_ORDER
 
-FORMAT = "fgil-policy/1"
+#: Version 2 adds the required ``channels`` entry (issue 9): which channels are held at their
+#: training value and the std floors used; the runtime refuses a file without it.
+FORMAT = "fgil-policy/2"
 
 
 def export(
@@ -26,13 +28,15 @@ def export(
     input_std,
     output_mean,
     output_std,
+    channels: dict,
     dof_names=CRANE_X7_DOF_NAMES,
     control_period_secs: float = 0.002,
     nn_period_secs: float = 0.02,
     upper_chunk_steps: int = 10,
     extra_metadata: dict | None = None,
 ) -> Path:
-    """Writes ``model`` (an :class:`fgil.models.Mlp` or ``Lstm``) and its normalization to ``path``."""
+    """Writes ``model`` (an :class:`fgil.models.Mlp` or ``Lstm``), its normalization and its
+    channel handling (``channels``: see `fgil.dataset.channels_metadata`) to ``path``."""
     tensors = {k: v.detach().cpu().to(torch.float32).contiguous().numpy() for k, v in model.state_dict().items()}
     stats = {
         "norm.input_mean": input_mean,
@@ -52,6 +56,7 @@ def export(
         "control_period_secs": json.dumps(control_period_secs),
         "nn_period_secs": json.dumps(nn_period_secs),
         "upper_chunk_steps": json.dumps(upper_chunk_steps),
+        "channels": json.dumps(channels),
     }
     for k, v in (extra_metadata or {}).items():
         metadata[k] = v if isinstance(v, str) else json.dumps(v)

@@ -123,6 +123,8 @@ def run(
     seed: int = 0,
     log_timing: bool = True,
     upper_layer: Callable[[int], tuple[Any, Any]] | None = None,
+    ood_sigma: float = 6.0,
+    ood_fault: bool = False,
 ) -> RunResult:
     """One autonomous run (what ``fgil-sim run`` does): the upper layer from the
     direct-teaching record ``upper``, the network ``model`` every 20 ms with the PID ``pid``
@@ -133,8 +135,12 @@ def run(
     the start pose and the reference drawing): ``upper_layer(k0)`` returns ``(theta, omega)``,
     arrays (10, 8) [rad, rad/s] of the NN steps k0+1 … k0+10 (20 ms apart, all 8 axes). It is
     called every 10 NN steps (200 ms), outside the 2 ms tick. If it raises, the arm brakes to
-    a stop, the log records the fault, and the exception is re-raised after the run."""
-    return _run(upper, os.fspath(model), height_m, out_dir, pid, sliding, seed, log_timing, upper_layer)
+    a stop, the log records the fault, and the exception is re-raised after the run.
+
+    Every network input is checked against the training statistics of ``model``: beyond
+    ``ood_sigma`` σ it is logged on ``/runtime/event`` and counted in the summary's ``ood``;
+    ``ood_fault=True`` brakes to a stop instead."""
+    return _run(upper, os.fspath(model), height_m, out_dir, pid, sliding, seed, log_timing, upper_layer, ood_sigma, ood_fault)
 
 
 def playback(
@@ -144,9 +150,9 @@ def playback(
     return _run(upper, None, height_m, out_dir, None, False, seed, log_timing, None)
 
 
-def _run(upper, model, height_m, out_dir, pid, sliding, seed, log_timing, upper_layer) -> RunResult:
+def _run(upper, model, height_m, out_dir, pid, sliding, seed, log_timing, upper_layer, ood_sigma=6.0, ood_fault=False) -> RunResult:
     out = Path(out_dir)
-    d = json.loads(_fgil.run(os.fspath(upper), height_m, os.fspath(out), model, pid, sliding, seed, log_timing, upper_layer))
+    d = json.loads(_fgil.run(os.fspath(upper), height_m, os.fspath(out), model, pid, sliding, seed, log_timing, upper_layer, ood_sigma, ood_fault))
     return RunResult(mcap=Path(d["mcap"]), png=Path(d["png"]), summary_json=out / "summary.json", summary=d)
 
 

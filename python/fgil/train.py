@@ -20,19 +20,28 @@ import math
 import signal
 import sys
 import time
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
 import torch
 from torch import nn
 
-from fgil.dataset import DatasetConfig, Sequences, build_sequences, normalization, read_manifest
+from fgil.dataset import ChannelRule, DatasetConfig, Sequences, build_sequences, channels_metadata, normalization, read_manifest
 from fgil.export import export
 from fgil.models import PAPER_LSTM_SIZES, PAPER_MLP_SIZES, Lstm, Mlp
+from fgil.rollout import score, teach_cases
 
 QUICK_MLP_SIZES = (35, 64, 64, 42)
 QUICK_LSTM_SIZES = (35, 32, 32, 42)
+
+
+#: How input noise is read (paper §4.3: "zero-mean Gaussian noise with a variance of 0.01 was
+#: added to each collected data sequence", then the zero-phase low-pass "applied to the
+#: training data"). "raw": once per trial on the raw 2 ms inputs in physical units, before the
+#: filter (the sentence read literally); "normalized": white noise in normalized units, drawn
+#: afresh for every batch (the first release's reading); "none".
+NOISE_READINGS = ("raw", "normalized", "none")
 
 
 @dataclass
@@ -44,33 +53,94 @@ class TrainConfig:
     epochs: int = 5000
     batch_size: int = 128
     lr: float = 1e-4
+    #: Which reading of the paper's input noise (see NOISE_READINGS).
+    noise: str = "none"
     noise_variance: float = 0.01
-    #: Stop when validation has not improved for this many epochs (None: the paper, run all).
+    #: Stop when the selection score has not improved for this many epochs (None: run all).
     patience: int | None = None
     #: Stop after this much wall time [min] (None: no limit); the best checkpoint is kept.
     max_minutes: float | None = None
+    #: Which checkpoint is kept: "val_loss" (the paper) or "rollout" (closed-loop IoU).
+    select: str = "val_loss"
+    #: Score a closed-loop rollout every this many epochs (0: never).
+    rollout_every: int = 0
+    #: LSTM only: train on windows of this many NN steps (0: whole padded sequences).
+    lstm_window: int = 0
+    #: Start from the network weights of this weight file (same architecture; its
+    #: normalization is not used): a warm start, e.g. from an earlier release's model.
+    init_weights: str | None = None
     seed: int = 0
-    threads: int = 0
+    threads: int = 2
+    device: str = "cpu"
+    channels: ChannelRule = field(default_factory=ChannelRule)
     data: DatasetConfig = field(default_factory=DatasetConfig)
 
+    def __post_init__(self) -> None:
+        if self.noise not in NOISE_READINGS:
+            raise ValueError(f"noise reading {self.noise!r}: expected one of {NOISE_READINGS}")
+        if self.select not in ("val_loss", "rollout"):
+            raise ValueError(f"select {self.select!r}: expected 'val_loss' or 'rollout'")
+        if self.select == "rollout" and self.rollout_every < 1:
+            raise ValueError("select 'rollout' needs rollout_every >= 1")
 
-def _loader(x: torch.Tensor, y: torch.Tensor, batch: int, gen: torch.Generator):
-    """Shuffled batches straight from in-memory tensors (no per-sample Python work)."""
-    perm = torch.randperm(len(x), generator=gen)
-    for i in range(0, len(x), batch):
-        idx = perm[i : i + batch]
-        yield x[idx], y[idx]
+
+def _loader(n: int, batch: int, gen: torch.Generator):
+    """Shuffled index batches (no per-sample Python work)."""
+    perm = torch.randperm(n, generator=gen)
+    for i in range(0, n, batch):
+        yield perm[i : i + batch]
 
 
 def _forward(model: nn.Module, x: torch.Tensor) -> torch.Tensor:
     return model(x)[0] if isinstance(model, Lstm) else model(x)
 
 
-def _normalized(seqs: Sequences, stats: dict[str, np.ndarray], lstm: bool) -> tuple[torch.Tensor, torch.Tensor]:
+def _normalized(seqs: Sequences, stats: dict, lstm: bool) -> tuple[torch.Tensor, torch.Tensor]:
+    """Normalized inputs and targets; held input channels are exactly 0 (their mean)."""
     x, y = seqs.padded() if lstm else seqs.pairs()
     xn = (x - stats["input_mean"]) / stats["input_std"]
     yn = (y - stats["output_mean"]) / stats["output_std"]
+    xn[..., stats["held_inputs"]] = 0.0
     return torch.from_numpy(xn.astype(np.float32)), torch.from_numpy(yn.astype(np.float32))
+
+
+def _windows(seqs: Sequences, length: int) -> Sequences:
+    """Every sequence cut into windows of ``length`` NN steps (truncated backpropagation through
+    time): back to back from the start, plus one window ending at the sequence's end; a
+    sequence shorter than a window is kept whole (padded with the others)."""
+    xs, ys, files = [], [], []
+    for x, y, f in zip(seqs.x, seqs.y, seqs.files):
+        starts = list(range(0, max(len(x) - length, 0) + 1, length))
+        if len(x) > length and starts[-1] != len(x) - length:
+            starts.append(len(x) - length)
+        for a in starts:
+            xs.append(x[a : a + length])
+            ys.append(y[a : a + length])
+            files.append(f)
+    return Sequences(xs, ys, files)
+
+
+def _load_network(model: nn.Module, path: Path) -> None:
+    """Copies the network tensors of a weight file into ``model`` (not its normalization)."""
+    from safetensors.torch import load_file
+
+    try:
+        tensors = load_file(str(path))
+    except (OSError, RuntimeError) as e:
+        raise ValueError(f"--init-weights {path}: cannot read ({e})") from None
+    net = {k: v for k, v in tensors.items() if not k.startswith("norm.")}
+    want = model.state_dict()
+    if set(net) != set(want) or any(net[k].shape != want[k].shape for k in want):
+        raise ValueError(f"--init-weights {path}: its tensors do not match a {model.architecture} of sizes {list(model.layer_sizes)}")
+    model.load_state_dict(net)
+
+
+def _device(name: str) -> torch.device:
+    if name == "auto":
+        return torch.device("cuda" if torch.cuda.is_available() else "cpu")
+    if name == "cuda" and not torch.cuda.is_available():
+        raise ValueError("--device cuda: torch sees no CUDA device here (use cpu or auto)")
+    return torch.device(name)
 
 
 def _plot(history: list[dict], best_epoch: int, path: Path, title: str) -> None:
@@ -81,16 +151,37 @@ def _plot(history: list[dict], best_epoch: int, path: Path, title: str) -> None:
 
     ep = [h["epoch"] for h in history]
     fig, ax = plt.subplots(figsize=(6, 4), dpi=120)
-    ax.semilogy(ep, [h["train_loss"] for h in history], label="train (with input noise)")
+    ax.semilogy(ep, [h["train_loss"] for h in history], label="train")
     ax.semilogy(ep, [h["val_loss"] for h in history], label="validation")
-    ax.axvline(best_epoch, color="gray", ls="--", lw=0.8, label=f"best epoch {best_epoch}")
+    ax.axvline(best_epoch, color="gray", ls="--", lw=0.8, label=f"kept: epoch {best_epoch}")
     ax.set_xlabel("epoch")
     ax.set_ylabel("MSE (normalized units)")
     ax.set_title(title)
+    rolled = [h for h in history if "rollout_iou" in h]
+    if rolled:
+        ax2 = ax.twinx()
+        ax2.plot([h["epoch"] for h in rolled], [h["rollout_iou"] for h in rolled], "o-", color="C3", ms=3, label="rollout IoU")
+        ax2.set_ylabel("closed-loop IoU (validation rollouts)")
+        ax2.legend(loc="upper center")
     ax.legend()
     fig.tight_layout()
-    fig.savefig(path)
+    fig.savefig(path, format="png")
     plt.close(fig)
+
+
+def _atomic_write(path: Path, write) -> None:
+    """``write(tmp)`` then rename over ``path``: a reader never sees a half-written file."""
+    tmp = path.with_name(f".{path.name}.tmp")
+    write(tmp)
+    tmp.replace(path)
+
+
+def _config_key(cfg: TrainConfig) -> dict:
+    """The settings a resumed run must share with the run it continues (not epochs/limits)."""
+    d = asdict(cfg)
+    for k in ("epochs", "patience", "max_minutes", "threads", "device"):
+        d.pop(k)
+    return d
 
 
 class _Run:
@@ -101,41 +192,72 @@ class _Run:
         torch.manual_seed(cfg.seed)
         if cfg.threads > 0:
             torch.set_num_threads(cfg.threads)
+        self.device = _device(cfg.device)
         self.gen = torch.Generator().manual_seed(cfg.seed)
         self.lstm = cfg.model == "lstm"
         t_load = time.perf_counter()
         train_files, val_files, self.manifest = read_manifest(data_dir)
-        tr = build_sequences(train_files, cfg.data)
-        va = build_sequences(val_files, cfg.data)
-        x_raw, y_raw = tr.pairs()
-        self.stats = normalization(x_raw, y_raw)
-        self.x_tr, self.y_tr = _normalized(tr, self.stats, self.lstm)
-        self.x_va, self.y_va = _normalized(va, self.stats, self.lstm)
+        data = cfg.data
+        if cfg.noise == "raw":
+            data = replace(data, raw_input_noise_variance=cfg.noise_variance, noise_seed=cfg.seed)
+        tr = build_sequences(train_files, data)
+        va = build_sequences(val_files, cfg.data)  # validation inputs stay clean
+        x_clean, y_raw = build_sequences(train_files, cfg.data).pairs() if cfg.noise == "raw" else tr.pairs()
+        self.stats = normalization(x_clean, y_raw, cfg.channels)
+        self._tensors(tr, va)
         self.load_secs = time.perf_counter() - t_load
         self.counts = {
-            "train_pairs": int(len(x_raw)),
+            "train_pairs": int(len(y_raw)),
             "train_sequences": len(tr.x),
             "val_sequences": len(va.x),
             "train_files": len(train_files),
             "val_files": len(val_files),
         }
         self.model = (Lstm if self.lstm else Mlp)(cfg.layer_sizes)
+        if cfg.init_weights:
+            _load_network(self.model, Path(cfg.init_weights))
+        self.model = self.model.to(self.device)
         self.opt = torch.optim.Adam(self.model.parameters(), lr=cfg.lr)
         self.history: list[dict] = []
-        self.best = (math.inf, 0, copy.deepcopy(self.model.state_dict()))
+        self.best = {"score": math.inf, "epoch": 0, "state": copy.deepcopy(self.model.state_dict())}
         self.samples = 0
         self.stopped = "epochs"
+        self.secs_before = 0.0  # wall time of earlier sittings of a resumed run
         self.t0 = time.perf_counter()
+        # The rollout set's teachings are cached beside the dataset (they depend on nothing else).
+        self.rollout_cases = teach_cases(data_dir / "rollout_uppers") if cfg.rollout_every > 0 else []
+
+    def _tensors(self, tr: Sequences, va: Sequences) -> None:
+        dev = self.device
+        if self.lstm and self.cfg.lstm_window > 0:
+            tr = _windows(tr, self.cfg.lstm_window)
+        self.x_tr, self.y_tr = (t.to(dev) for t in _normalized(tr, self.stats, self.lstm))
+        self.x_va, self.y_va = (t.to(dev) for t in _normalized(va, self.stats, self.lstm))
+        out = self.y_tr.shape[-1]
+        mask = torch.ones(out, dtype=torch.bool)
+        mask[self.stats["held_outputs"]] = False
+        self.loss_cols = mask.to(dev)
+        # Noise is never put on a held input: the network must see it as the constant it was.
+        in_mask = torch.ones(self.x_tr.shape[-1])
+        in_mask[self.stats["held_inputs"]] = 0.0
+        self.noise_mask = in_mask.to(dev)
+
+    def loss(self, pred: torch.Tensor, target: torch.Tensor) -> torch.Tensor:
+        """MSE over the channels that are not held (a held output is the training constant)."""
+        return torch.mean((pred[..., self.loss_cols] - target[..., self.loss_cols]) ** 2)
 
     def epoch(self, epoch: int) -> None:
-        cfg, model, loss_fn = self.cfg, self.model, nn.MSELoss()
-        noise_std = math.sqrt(cfg.noise_variance)
+        cfg, model = self.cfg, self.model
+        noise_std = math.sqrt(cfg.noise_variance) if cfg.noise == "normalized" else 0.0
         model.train()
         total, n = 0.0, 0
-        for xb, yb in _loader(self.x_tr, self.y_tr, cfg.batch_size, self.gen):
-            xb = xb + noise_std * torch.randn(xb.shape, generator=self.gen)
+        for idx in _loader(len(self.x_tr), cfg.batch_size, self.gen):
+            idx = idx.to(self.device)
+            xb, yb = self.x_tr[idx], self.y_tr[idx]
+            if noise_std > 0:
+                xb = xb + noise_std * torch.randn(xb.shape, generator=self.gen).to(self.device) * self.noise_mask
             self.opt.zero_grad(set_to_none=True)
-            loss = loss_fn(_forward(model, xb), yb)
+            loss = self.loss(_forward(model, xb), yb)
             loss.backward()
             self.opt.step()
             total += loss.item() * len(xb)
@@ -143,65 +265,149 @@ class _Run:
         self.samples += n * (self.x_tr.shape[1] if self.lstm else 1)
         model.eval()
         with torch.no_grad():
-            val = loss_fn(_forward(model, self.x_va), self.y_va).item()
-        self.history.append({"epoch": epoch, "train_loss": total / n, "val_loss": val})
-        if val < self.best[0]:
-            self.best = (val, epoch, copy.deepcopy(model.state_dict()))
+            val = self.loss(_forward(model, self.x_va), self.y_va).item()
+        h = {"epoch": epoch, "train_loss": total / n, "val_loss": val, "wall_secs": self.wall_secs()}
+        if cfg.rollout_every > 0 and epoch % cfg.rollout_every == 0:
+            h.update(self.rollout())
+        self.history.append(h)
+        self._consider(h)
 
-    def save(self) -> dict:
-        """Exports the best checkpoint so far with its metrics and loss curve."""
-        cfg = self.cfg
-        train_secs = time.perf_counter() - self.t0
-        final = copy.deepcopy(self.model)
-        final.load_state_dict(self.best[2])
-        final.eval()
+    def _consider(self, h: dict) -> None:
+        """Keeps the current weights if epoch ``h`` scores best so far."""
+        score = h["val_loss"] if self.cfg.select == "val_loss" else -h.get("rollout_iou", -math.inf)
+        if score < self.best["score"]:
+            self.best = {"score": score, "epoch": h["epoch"], "state": copy.deepcopy(self.model.state_dict())}
+
+    def finish(self) -> None:
+        """Selecting by rollouts, the last epoch is scored too if its turn had not come."""
+        if self.cfg.select == "rollout" and self.history and "rollout_iou" not in self.history[-1]:
+            self.history[-1].update(self.rollout())
+            self._consider(self.history[-1])
+
+    def rollout(self) -> dict:
+        """Closed-loop score of the current weights on the validation rollout set."""
         self.out_dir.mkdir(parents=True, exist_ok=True)
-        metrics = {
+        path = self.out_dir / f".rollout.{self.cfg.model}.safetensors"
+        self._export(self.model, path, {})
+        try:
+            r = score(path, self.rollout_cases)
+        finally:
+            path.unlink(missing_ok=True)
+        return {"rollout_iou": r.iou, "rollout_chamfer_mm": r.chamfer_mm, "rollout_faults": r.faults}
+
+    def wall_secs(self) -> float:
+        return self.secs_before + time.perf_counter() - self.t0
+
+    def _export(self, model: nn.Module, path: Path, training: dict) -> Path:
+        cfg = self.cfg
+        stats = {k: self.stats[k] for k in ("input_mean", "input_std", "output_mean", "output_std")}
+        return export(
+            model,
+            path,
+            **stats,
+            channels=channels_metadata(self.stats, cfg.channels),
+            nn_period_secs=cfg.data.dt_secs * cfg.data.stride,
+            upper_chunk_steps=cfg.data.horizon,
+            extra_metadata={"training": training},
+        )
+
+    def metrics(self) -> dict:
+        cfg, secs = self.cfg, self.wall_secs()
+        best_val = min((h["val_loss"] for h in self.history), default=math.inf)
+        kept = next((h for h in self.history if h["epoch"] == self.best["epoch"]), {})
+        return {
             "model": cfg.model,
-            "best_epoch": self.best[1],
-            "best_val_loss": self.best[0],
+            "best_epoch": self.best["epoch"],
+            "selected_by": cfg.select,
+            "kept": kept,
+            "best_val_loss": best_val,
             "epochs_run": len(self.history),
+            "optimizer_steps": len(self.history) * math.ceil(len(self.x_tr) / cfg.batch_size),
             "stopped_by": self.stopped,
             **self.counts,
+            "held_inputs": self.stats["held_inputs"],
+            "held_outputs": self.stats["held_outputs"],
             "data_load_secs": self.load_secs,
-            "train_secs": train_secs,
-            "samples_per_sec": self.samples / train_secs if train_secs > 0 else 0.0,
+            "train_secs": secs,
+            "samples_per_sec": self.samples / secs if secs > 0 else 0.0,
+            "device": str(self.device),
             "dataset": {"dir": str(self.data_dir), "seed": self.manifest.get("seed")},
             "settings": asdict(cfg),
             "torch_version": torch.__version__,
             "history": self.history,
         }
-        weights = export(
-            final,
-            self.out_dir / f"{cfg.model}.safetensors",
-            **self.stats,
-            nn_period_secs=cfg.data.dt_secs * cfg.data.stride,
-            upper_chunk_steps=cfg.data.horizon,
-            extra_metadata={"training": {k: v for k, v in metrics.items() if k != "history"}},
-        )
-        (self.out_dir / "metrics.json").write_text(json.dumps(metrics, indent=2))
+
+    def save(self) -> dict:
+        """Exports the kept checkpoint so far with its metrics and loss curve, and the state
+        a ``--resume`` continues from; every file is written whole, then renamed."""
+        cfg = self.cfg
+        final = copy.deepcopy(self.model)
+        final.load_state_dict(self.best["state"])
+        final.eval()
+        self.out_dir.mkdir(parents=True, exist_ok=True)
+        metrics = self.metrics()
+        weights = self.out_dir / f"{cfg.model}.safetensors"
+        training = {k: v for k, v in metrics.items() if k != "history"}
+        _atomic_write(weights, lambda tmp: self._export(final, tmp, training))
+        _atomic_write(self.out_dir / "metrics.json", lambda tmp: tmp.write_text(json.dumps(metrics, indent=2)))
         if self.history:
-            _plot(self.history, self.best[1], self.out_dir / "loss.png", f"{cfg.model} {list(cfg.layer_sizes)}")
+            title = f"{cfg.model} {list(cfg.layer_sizes)}"
+            _atomic_write(self.out_dir / "loss.png", lambda tmp: _plot(self.history, self.best["epoch"], tmp, title))
+        _atomic_write(self.out_dir / "checkpoint.pt", lambda tmp: torch.save(self.state(), tmp))
         metrics["weights"] = str(weights)
         return metrics
 
+    def state(self) -> dict:
+        return {
+            "config": _config_key(self.cfg),
+            "model": self.model.state_dict(),
+            "optimizer": self.opt.state_dict(),
+            "generator": self.gen.get_state(),
+            "torch_rng": torch.get_rng_state(),
+            "history": self.history,
+            "best": self.best,
+            "samples": self.samples,
+            "wall_secs": self.wall_secs(),
+        }
 
-def train(data_dir: Path, out_dir: Path, cfg: TrainConfig, progress: bool = True, save_every_secs: float = 300.0) -> dict:
-    """Trains, keeps the best validation checkpoint, exports it; returns the metrics.
+    def resume(self) -> int:
+        """Loads ``checkpoint.pt`` from the output directory; returns the last epoch run."""
+        path = self.out_dir / "checkpoint.pt"
+        if not path.is_file():
+            raise FileNotFoundError(f"{path}: nothing to resume (run without --resume first)")
+        st = torch.load(path, map_location=self.device, weights_only=False)
+        if st["config"] != _config_key(self.cfg):
+            diff = sorted(k for k in st["config"] if st["config"][k] != _config_key(self.cfg).get(k))
+            raise ValueError(f"{path}: was trained with other settings ({', '.join(diff)}); resume with the same ones")
+        self.model.load_state_dict(st["model"])
+        self.opt.load_state_dict(st["optimizer"])
+        self.gen.set_state(st["generator"])
+        torch.set_rng_state(st["torch_rng"])
+        self.history, self.best, self.samples = st["history"], st["best"], st["samples"]
+        self.secs_before = st["wall_secs"]
+        return len(self.history)
 
-    The best checkpoint so far is also exported every ``save_every_secs`` and on Ctrl-C, so an
-    interrupted run keeps its best model."""
+
+def train(
+    data_dir: Path, out_dir: Path, cfg: TrainConfig, progress: bool = True, save_every_secs: float = 300.0, resume: bool = False
+) -> dict:
+    """Trains, keeps the best checkpoint (by ``cfg.select``), exports it; returns the metrics.
+
+    The kept checkpoint and the resumable state are also written every ``save_every_secs`` and
+    on Ctrl-C/SIGTERM, so an interrupted run keeps its best model and ``resume=True`` goes on
+    from where it stopped (for the MLP, bit-identical to an uninterrupted run)."""
     from tqdm import tqdm
 
     run = _Run(data_dir, out_dir, cfg)
+    first = run.resume() + 1 if resume else 1
     last_save = time.perf_counter()
-    bar = tqdm(range(1, cfg.epochs + 1), desc=f"train {cfg.model}", unit="epoch", disable=not progress, file=sys.stderr)
+    bar = tqdm(range(first, cfg.epochs + 1), desc=f"train {cfg.model}", unit="epoch", disable=not progress, file=sys.stderr)
     try:
         for epoch in bar:
             run.epoch(epoch)
             h = run.history[-1]
-            bar.set_postfix(train=f"{h['train_loss']:.4g}", val=f"{h['val_loss']:.4g}", best=run.best[1])
-            if cfg.patience is not None and epoch - run.best[1] >= cfg.patience:
+            bar.set_postfix(train=f"{h['train_loss']:.4g}", val=f"{h['val_loss']:.4g}", kept=run.best["epoch"], **({"iou": f"{h['rollout_iou']:.3f}"} if "rollout_iou" in h else {}))
+            if cfg.patience is not None and epoch - run.best["epoch"] >= cfg.patience:
                 run.stopped = "patience"
                 break
             if cfg.max_minutes is not None and time.perf_counter() - run.t0 > 60 * cfg.max_minutes:
@@ -214,7 +420,17 @@ def train(data_dir: Path, out_dir: Path, cfg: TrainConfig, progress: bool = True
                 last_save = time.perf_counter()
     except KeyboardInterrupt:
         run.stopped = "interrupted"
+    run.finish()
     return run.save()
+
+
+#: Named presets. "fgil" (default): what works best in closed loop here (docs/training.md);
+#: "paper": the paper's settings exactly as read (constant channels scaled by 1, noise of
+#: variance 0.01 on the raw sequences, the sliding k+10 target, lowest validation loss kept).
+PRESETS = {
+    "fgil": {"channels": "floor", "noise": "none", "upper_target": "sliding", "select": "rollout", "rollout_every": 2},
+    "paper": {"channels": "unit", "noise": "raw", "upper_target": "sliding", "select": "val_loss", "rollout_every": 0},
+}
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -222,16 +438,25 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--data", type=Path, required=True, help="dataset directory (from `fgil-sim collect`)")
     p.add_argument("--model", choices=["mlp", "lstm"], required=True)
     p.add_argument("--out", type=Path, required=True, help="output directory")
+    p.add_argument("--preset", choices=sorted(PRESETS), default="fgil", help="fgil (default, best in closed loop) or paper (the paper as read); the flags below override it")
     p.add_argument("--epochs", type=int, help="epochs (paper: 5000; --quick: 4)")
+    p.add_argument("--resume", action="store_true", help="continue the run in --out from its checkpoint.pt (same settings)")
     p.add_argument("--quick", action="store_true", help=f"small networks ({QUICK_MLP_SIZES} / {QUICK_LSTM_SIZES}) and 4 epochs, for tests")
-    p.add_argument("--patience", type=int, help="stop after this many epochs without a better validation loss")
-    p.add_argument("--max-minutes", type=float, help="stop after this much wall time (the best checkpoint is kept)")
-    p.add_argument("--upper-target", choices=["sliding", "hold"], default="sliding", help="upper-layer input in training: the point k+10 (paper) or the chunk end (as the runtime holds it)")
-    p.add_argument("--noise-variance", type=float, default=0.01, help="input noise variance in normalized units (paper: 0.01); a deviation for ablations")
+    p.add_argument("--patience", type=int, help="stop after this many epochs without a better kept score")
+    p.add_argument("--max-minutes", type=float, help="stop after this much wall time in this sitting (the best checkpoint is kept)")
+    p.add_argument("--channels", choices=["floor", "unit"], help="constant channels: held at their training value with physical std floors (floor) or scaled by 1 (unit)")
+    p.add_argument("--noise", choices=NOISE_READINGS, help="input noise reading: raw (physical units, before the low-pass), normalized (per batch), none")
+    p.add_argument("--noise-variance", type=float, default=0.01, help="variance of that noise (paper: 0.01)")
+    p.add_argument("--upper-target", choices=["sliding", "hold"], help="upper-layer input in training: the point k+10 (paper) or the chunk end (as the runtime holds it)")
+    p.add_argument("--select", choices=["val_loss", "rollout"], help="keep the checkpoint with the lowest validation loss or the best closed-loop IoU")
+    p.add_argument("--rollout-every", type=int, help="score closed-loop rollouts of the validation trials every N epochs (0: never)")
+    p.add_argument("--lstm-window", type=int, default=0, help="LSTM: truncated backpropagation over windows of N NN steps (0: whole sequences)")
+    p.add_argument("--init-weights", type=Path, help="warm start from the network weights of this weight file (same architecture)")
     p.add_argument("--lr", type=float, default=1e-4)
     p.add_argument("--batch-size", type=int, default=128)
     p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--threads", type=int, default=0, help="torch threads (0: torch's default)")
+    p.add_argument("--threads", type=int, default=2, help="torch CPU threads (0: torch's default)")
+    p.add_argument("--device", choices=["cpu", "cuda", "auto"], default="cpu", help="where to train (auto: CUDA if torch sees it)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     return p
 
@@ -240,44 +465,59 @@ def _interrupt(signum, frame):  # noqa: ARG001 - signal handler signature
     raise KeyboardInterrupt
 
 
-def main(argv: list[str] | None = None) -> int:
-    args = _parser().parse_args(argv)
-    # SIGINT (also when started in the background, where it is ignored by default) and SIGTERM
-    # stop the run after exporting the best checkpoint so far.
-    signal.signal(signal.SIGINT, _interrupt)
-    signal.signal(signal.SIGTERM, _interrupt)
+def config_from_args(args: argparse.Namespace) -> TrainConfig:
+    """The run's settings: the preset, then every flag given; raises ValueError on nonsense."""
+    pre = PRESETS[args.preset]
+    pick = {k: (getattr(args, k) if getattr(args, k) is not None else v) for k, v in pre.items()}
     if args.quick:
         sizes = QUICK_LSTM_SIZES if args.model == "lstm" else QUICK_MLP_SIZES
     else:
         sizes = PAPER_LSTM_SIZES if args.model == "lstm" else PAPER_MLP_SIZES
     epochs = args.epochs if args.epochs is not None else (4 if args.quick else 5000)
     if epochs < 1 or args.batch_size < 1 or not args.lr > 0 or not args.noise_variance >= 0:
-        print("error: --epochs, --batch-size and --lr must be positive, --noise-variance not negative", file=sys.stderr)
-        return 2
-    cfg = TrainConfig(
+        raise ValueError("--epochs, --batch-size and --lr must be positive, --noise-variance not negative")
+    if pick["rollout_every"] < 0 or args.lstm_window < 0:
+        raise ValueError("--rollout-every and --lstm-window must not be negative")
+    return TrainConfig(
         model=args.model,
         layer_sizes=tuple(sizes),
         epochs=epochs,
         batch_size=args.batch_size,
         lr=args.lr,
+        noise=pick["noise"],
         noise_variance=args.noise_variance,
         patience=args.patience,
         max_minutes=args.max_minutes,
+        select=pick["select"],
+        rollout_every=pick["rollout_every"],
+        lstm_window=args.lstm_window,
+        init_weights=str(args.init_weights) if args.init_weights else None,
         seed=args.seed,
         threads=args.threads,
-        data=DatasetConfig(upper_target=args.upper_target),
+        device=args.device,
+        channels=ChannelRule(mode=pick["channels"]),
+        data=DatasetConfig(upper_target=pick["upper_target"]),
     )
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = _parser().parse_args(argv)
+    # SIGINT (also when started in the background, where it is ignored by default) and SIGTERM
+    # stop the run after exporting the best checkpoint so far.
+    signal.signal(signal.SIGINT, _interrupt)
+    signal.signal(signal.SIGTERM, _interrupt)
     try:
-        m = train(args.data, args.out, cfg, progress=not args.no_progress)
+        cfg = config_from_args(args)
+        m = train(args.data, args.out, cfg, progress=not args.no_progress, resume=args.resume)
     except (FileNotFoundError, ValueError) as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
     print(
-        f"{m['weights']}: best epoch {m['best_epoch']} of {m['epochs_run']} "
-        f"(validation MSE {m['best_val_loss']:.4g}), {m['samples_per_sec']:.0f} samples/s; "
-        f"metrics.json and loss.png beside it"
+        f"{m['weights']}: kept epoch {m['best_epoch']} of {m['epochs_run']} by {m['selected_by']} "
+        f"(best validation MSE {m['best_val_loss']:.4g}), {m['samples_per_sec']:.0f} samples/s; "
+        f"metrics.json, loss.png and checkpoint.pt beside it"
     )
-    return 0
+    return 130 if m["stopped_by"] == "interrupted" else 0
 
 
 if __name__ == "__main__":

@@ -37,9 +37,14 @@ def make(arch: str, sizes, out: Path, seed: int, steps: int) -> None:
         output_mean=rng.normal(0.0, 0.5, n_out).astype(np.float32),
         output_std=rng.uniform(0.2, 2.0, n_out).astype(np.float32),
     )
-    export(model, out / f"nn_{arch}.safetensors", **stats, extra_metadata={"fixture_seed": seed})
+    # One held input and output channel each (the hand's angle, as training holds it), so the
+    # parity covers the held handling: the input is fed as 0, the output is the mean.
+    held = {"held_inputs": [6, 20], "held_outputs": [6, 13]}
+    channels = {"rule": "floor", "std_floor": {"theta_rad": 0.0015, "omega_rad_s": 0.024, "tau_nm": 0.0048}, **held}
+    export(model, out / f"nn_{arch}.safetensors", **stats, channels=channels, extra_metadata={"fixture_seed": seed})
     x = (stats["input_mean"] + stats["input_std"] * rng.normal(0.0, 1.0, (steps, n_in))).astype(np.float32)
     x_n = ((torch.from_numpy(x) - torch.from_numpy(stats["input_mean"])) / torch.from_numpy(stats["input_std"]))
+    x_n[:, held["held_inputs"]] = 0.0
     with torch.no_grad():
         if arch == "mlp":
             y_n = model(x_n)
@@ -50,6 +55,7 @@ def make(arch: str, sizes, out: Path, seed: int, steps: int) -> None:
                 rows.append(y_k.view(-1))
             y_n = torch.stack(rows)
         y = torch.from_numpy(stats["output_mean"]) + torch.from_numpy(stats["output_std"]) * y_n
+        y[:, held["held_outputs"]] = torch.from_numpy(stats["output_mean"][held["held_outputs"]])
     save_file(
         {"x": x, "x_n": x_n.numpy(), "y_n": y_n.numpy().astype(np.float32), "y": y.numpy().astype(np.float32)},
         str(out / f"nn_{arch}_io.safetensors"),

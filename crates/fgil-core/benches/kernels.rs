@@ -64,7 +64,7 @@ fn weight_file(arch: &str, sizes: &[usize]) -> WeightFile {
     t.insert("norm.output_mean".into(), (vec![o], vec![0.0; o]));
     t.insert("norm.output_std".into(), (vec![o], vec![1.0; o]));
     let meta: HashMap<String, String> = [
-        ("fgil.format", "fgil-policy/1".to_string()),
+        ("fgil.format", fgil_core::nn::weights::FORMAT.to_string()),
         ("architecture", arch.into()),
         ("layer_sizes", serde_json::to_string(sizes).unwrap()),
         (
@@ -82,6 +82,10 @@ fn weight_file(arch: &str, sizes: &[usize]) -> WeightFile {
         ("control_period_secs", "0.002".into()),
         ("nn_period_secs", "0.02".into()),
         ("upper_chunk_steps", "10".into()),
+        (
+            "channels",
+            r#"{"rule":"unit","std_floor":{"theta_rad":0.0,"omega_rad_s":0.0,"tau_nm":0.0},"held_inputs":[],"held_outputs":[]}"#.into(),
+        ),
     ]
     .into_iter()
     .map(|(k, v)| (k.to_string(), v))

@@ -94,6 +94,7 @@ fn autonomous(dir: &std::path::Path) {
                 DriverSpec::Network {
                     model: model.clone(),
                     pid,
+                    ood: Default::default(),
                     hold: UpperHold::ChunkEnd,
                 },
             ));

@@ -234,6 +234,56 @@ pub struct AutoSummary {
     pub interrupted: bool,
     /// The run's variation.
     pub variation: Option<RunVariation>,
+    /// What the out-of-distribution guard saw (network runs only).
+    pub ood: Option<OodSummary>,
+}
+
+/// The out-of-distribution guard's account of a run (`summary.json`).
+#[derive(Debug, Clone, Default, serde::Serialize)]
+pub struct OodSummary {
+    /// A channel is out beyond this many training σ.
+    pub threshold_sigma: f64,
+    /// NN steps checked.
+    pub nn_steps: u64,
+    /// NN steps with some input out of distribution.
+    pub nn_steps_flagged: u64,
+    /// The channels that went out, worst first.
+    pub channels: Vec<OodChannel>,
+}
+
+/// One input channel that left the training range.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct OodChannel {
+    /// `block[joint]`.
+    pub name: String,
+    /// NN steps it spent out.
+    pub nn_steps: u64,
+    /// Largest distance from the training mean [training σ].
+    pub max_sigma: f64,
+}
+
+impl OodSummary {
+    fn of(rt: &NnRuntime) -> Self {
+        let g = rt.ood();
+        let (nn_steps, nn_steps_flagged) = g.steps();
+        let (counts, max) = g.per_channel();
+        let meta = &rt.lower().weights().meta;
+        let mut channels: Vec<OodChannel> = (0..counts.len())
+            .filter(|&i| counts[i] > 0)
+            .map(|i| OodChannel {
+                name: meta.input_channel_name(i),
+                nn_steps: counts[i],
+                max_sigma: max[i],
+            })
+            .collect();
+        channels.sort_by(|a, b| b.max_sigma.total_cmp(&a.max_sigma));
+        Self {
+            threshold_sigma: g.params().threshold_sigma,
+            nn_steps,
+            nn_steps_flagged,
+            channels,
+        }
+    }
 }
 
 /// The position law of playback: `τ = J_n[Kp(θ^r − θ) + Kd(θ̇^r − θ̇)] + τ̂^dis`, saturated.
@@ -331,6 +381,10 @@ pub fn run_autonomous(
                 if k % 10 == 0 {
                     let had_fault = rt.fault().is_some();
                     rt.nn_step((k / 10) as u64, state, upper)?;
+                    if let Some((ch, z)) = rt.ood().entered() {
+                        let name = rt.lower().weights().meta.input_channel_name(ch);
+                        log.event(t_ns, &format!("out of distribution: input {name} at {z:.1} σ of training"))?;
+                    }
                     if let (false, Some(f)) = (had_fault, rt.fault()) {
                         log.event(t_ns, &f.to_string())?;
                         summary.fault = Some(f.to_string());
@@ -404,6 +458,7 @@ pub fn run_autonomous(
         max_us: st.max_compute_secs * 1e6,
         missed: st.missed,
     };
+    summary.ood = runtime.as_ref().map(OodSummary::of);
     summary.real_time_factor = summary.secs / wall0.elapsed().as_secs_f64().max(1e-9);
     Ok(summary)
 }

@@ -156,6 +156,7 @@ fn network(model: &Path, pid: Option<NnPidGains>) -> DriverSpec {
     DriverSpec::Network {
         model: model.to_path_buf(),
         pid,
+        ood: Default::default(),
         hold: UpperHold::ChunkEnd,
     }
 }

@@ -89,6 +89,13 @@ enum Command {
         /// Slide the upper-layer input (always 10 steps ahead) instead of holding the chunk end.
         #[arg(long)]
         sliding: bool,
+        /// A network input beyond this many training σ is out of distribution (logged on
+        /// /runtime/event and counted in summary.json).
+        #[arg(long, default_value_t = 6.0)]
+        ood_sigma: f64,
+        /// Brake to a stop on the first out-of-distribution input instead of warning.
+        #[arg(long)]
+        ood_fault: bool,
         /// Seed of the run-to-run variation.
         #[arg(long, default_value_t = 0)]
         seed: u64,
@@ -231,6 +238,7 @@ fn demo(out: PathBuf, mlp: PathBuf) -> Result<()> {
                     driver: DriverSpec::Network {
                         model: mlp.clone(),
                         pid: *pid,
+                        ood: Default::default(),
                         hold: UpperHold::ChunkEnd,
                     },
                     seed: 0,
@@ -317,6 +325,13 @@ fn print_run(o: &fgil_sim::runs::RunOutput) {
         s.fault.as_deref().map(|f| format!(" — FAULT: {f}")).unwrap_or_default(),
         if s.interrupted { " — interrupted, log closed" } else { "" },
     );
+    if let Some(ood) = s.ood.as_ref().filter(|o| o.nn_steps_flagged > 0) {
+        let worst = &ood.channels[0];
+        say!(
+            "out of distribution: {} of {} NN steps had an input beyond {} σ of training (worst: {} at {:.1} σ)",
+            ood.nn_steps_flagged, ood.nn_steps, ood.threshold_sigma, worst.name, worst.max_sigma
+        );
+    }
     say!(
         "{} {} {}",
         o.mcap.display(),
@@ -380,16 +395,23 @@ fn main() -> Result<()> {
             height,
             pid,
             sliding,
+            ood_sigma,
+            ood_fault,
             seed,
             no_timing,
             out,
         } => {
+            let ood = fgil_core::runtime::OodParams {
+                threshold_sigma: ood_sigma,
+                fault: ood_fault,
+            };
             let req = RunRequest {
                 upper,
                 height_m: parse_length(&height)?,
                 driver: DriverSpec::Network {
                     model,
                     pid: pid.gains(),
+                    ood,
                     hold: if sliding {
                         UpperHold::Sliding
                     } else {

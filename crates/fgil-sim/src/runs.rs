@@ -11,7 +11,7 @@ use crate::session::render;
 use fgil_core::blocks::pid::NnPidGains;
 use fgil_core::nn::{KernelOptions, PolicySpec};
 use fgil_core::robot::Robot;
-use fgil_core::runtime::{LowerLayer, RuntimeParams, UpperHold, UpperLayer};
+use fgil_core::runtime::{LowerLayer, OodParams, RuntimeParams, UpperHold, UpperLayer};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::AtomicBool;
@@ -27,6 +27,8 @@ pub enum DriverSpec {
         pid: Option<NnPidGains>,
         /// Hold the chunk end (the paper) or slide.
         hold: UpperHold,
+        /// The out-of-distribution guard (a warning by default).
+        ood: OodParams,
     },
     /// Playback of the record.
     Playback,
@@ -83,10 +85,17 @@ pub fn load_lower(model: &Path) -> SimResult<LowerLayer> {
 fn driver(spec: &DriverSpec, joint_limits: Vec<(f64, f64)>) -> SimResult<Driver> {
     Ok(match spec {
         DriverSpec::Playback => Driver::Playback,
-        DriverSpec::Network { model, pid, hold } => {
+        DriverSpec::Network {
+            model,
+            pid,
+            hold,
+            ood,
+        } => {
             let mut params = RuntimeParams::crane_x7(joint_limits);
             params.pid = *pid;
             params.hold = *hold;
+            ood.validate()?;
+            params.ood = *ood;
             Driver::Network {
                 lower: Box::new(load_lower(model)?),
                 params,

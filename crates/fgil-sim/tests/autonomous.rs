@@ -80,6 +80,7 @@ fn network_and_playback_runs_write_their_log_overlay_and_summary() {
     let net = DriverSpec::Network {
         model: fixture("nn_mlp.safetensors"),
         pid: Some(NnPidGains::default()),
+        ood: Default::default(),
         hold: UpperHold::ChunkEnd,
     };
     for (name, driver) in [("net", net), ("playback", DriverSpec::Playback)] {
@@ -122,6 +123,7 @@ fn a_non_finite_network_output_brakes_to_a_safe_stop_and_is_logged() {
     let driver = DriverSpec::Network {
         model: bad,
         pid: None,
+        ood: Default::default(),
         hold: UpperHold::ChunkEnd,
     };
     let out = dir.path().join("nan");
@@ -170,6 +172,7 @@ fn a_model_of_another_dof_order_is_refused_before_anything_is_written() {
     let driver = DriverSpec::Network {
         model: other,
         pid: None,
+        ood: Default::default(),
         hold: UpperHold::ChunkEnd,
     };
     let e = run(&request(&upper, driver, &out), &AtomicBool::new(false))

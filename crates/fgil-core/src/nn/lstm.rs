@@ -109,7 +109,7 @@ impl Lstm {
             tanh_c: vec![0.0; hidden],
             head_in: scratch(hidden),
             out_buf: vec![0.0; padded(output)],
-            scaler: Scaler::new(&file.norm),
+            scaler: Scaler::new(&file.norm, &file.meta.channels),
             layers,
             head,
             file,

@@ -70,7 +70,7 @@ impl Mlp {
         Ok(Self {
             isa,
             layers,
-            scaler: Scaler::new(&file.norm),
+            scaler: Scaler::new(&file.norm, &file.meta.channels),
             buf_a: scratch(width),
             buf_b: scratch(width),
             file,

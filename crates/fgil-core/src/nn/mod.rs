@@ -12,7 +12,9 @@ pub mod weights;
 pub use kernel::{KernelChoice, WeightPrecision};
 pub use lstm::Lstm;
 pub use mlp::Mlp;
-pub use weights::{Architecture, ModelMeta, Normalization, PolicySpec, WeightFile};
+pub use weights::{
+    Architecture, ChannelHandling, ModelMeta, Normalization, PolicySpec, StdFloor, WeightFile,
+};
 
 use crate::error::{CoreError, Result};
 use kernel::padded;
@@ -26,7 +28,8 @@ pub struct KernelOptions {
     pub precision: WeightPrecision,
 }
 
-/// Normalization in padded, multiply-ready form.
+/// Normalization in multiply-ready form. A held channel has a zero factor: a held input is
+/// fed as its mean (x̃ = 0), a held output is its mean.
 #[derive(Debug, Clone)]
 pub(crate) struct Scaler {
     in_mean: Vec<f32>,
@@ -36,12 +39,16 @@ pub(crate) struct Scaler {
 }
 
 impl Scaler {
-    pub(crate) fn new(n: &Normalization) -> Self {
+    pub(crate) fn new(n: &Normalization, channels: &ChannelHandling) -> Self {
+        let mut in_inv_std: Vec<f32> = n.input_std.iter().map(|s| 1.0 / s).collect();
+        let mut out_std = n.output_std.clone();
+        channels.held_inputs.iter().for_each(|&k| in_inv_std[k] = 0.0);
+        channels.held_outputs.iter().for_each(|&k| out_std[k] = 0.0);
         Self {
             in_mean: n.input_mean.clone(),
-            in_inv_std: n.input_std.iter().map(|s| 1.0 / s).collect(),
+            in_inv_std,
             out_mean: n.output_mean.clone(),
-            out_std: n.output_std.clone(),
+            out_std,
         }
     }
 

@@ -41,6 +41,10 @@ pub(crate) fn file_bytes(
         ("control_period_secs", "0.002".into()),
         ("nn_period_secs", "0.02".into()),
         ("upper_chunk_steps", "10".into()),
+        (
+            "channels",
+            r#"{"rule":"floor","std_floor":{"theta_rad":0.0015,"omega_rad_s":0.024,"tau_nm":0.0048},"held_inputs":[],"held_outputs":[]}"#.into(),
+        ),
     ]
     .into_iter()
     .map(|(k, v)| (k.to_string(), v))
@@ -142,6 +146,47 @@ fn metadata_mismatches_are_named() {
         m.insert("layer_sizes".into(), "[35, 16".into());
     }));
     assert!(e.contains("metadata 'layer_sizes'"), "{e}");
+}
+
+#[test]
+fn files_without_a_channel_record_are_refused() {
+    let e = err(&file_bytes(&SIZES, |_, m| {
+        m.insert("fgil.format".into(), "fgil-policy/1".into());
+    }));
+    assert!(e.contains("does not record how constant channels"), "{e}");
+    assert!(e.contains("retrain"), "{e}");
+    let e = err(&file_bytes(&SIZES, |_, m| {
+        m.remove("channels");
+    }));
+    assert!(e.contains("metadata lacks 'channels'"), "{e}");
+    let e = err(&file_bytes(&SIZES, |_, m| {
+        let c = m["channels"].replace(r#""held_outputs":[]"#, r#""held_outputs":[42]"#);
+        m.insert("channels".into(), c);
+    }));
+    assert!(e.contains("channels.held_outputs names channel 42, the width is 42"), "{e}");
+}
+
+#[test]
+fn held_channels_are_ignored_as_inputs_and_pinned_as_outputs() {
+    // Weights 0.01 everywhere: every output depends on every input.
+    let bytes = |held: &str| {
+        file_bytes(&SIZES, |t, m| {
+            t.get_mut("norm.output_mean").unwrap().1[6] = 0.1994;
+            let c = m["channels"].replace(r#""held_inputs":[],"held_outputs":[]"#, held);
+            m.insert("channels".into(), c);
+        })
+    };
+    let mut free = load(&bytes(r#""held_inputs":[],"held_outputs":[]"#)).unwrap();
+    let mut held = load(&bytes(r#""held_inputs":[6],"held_outputs":[6]"#)).unwrap();
+    let (mut y0, mut y1, mut y2) = ([0.0; 42], [0.0; 42], [0.0; 42]);
+    let mut x = [0.5f32; 35];
+    held.forward(&x, &mut y0).unwrap();
+    x[6] = 50.0; // a hand far outside its training value
+    held.forward(&x, &mut y1).unwrap();
+    assert_eq!(y0, y1, "a held input must not change the output");
+    assert_eq!(y1[6], 0.1994, "a held output is its training mean");
+    free.forward(&x, &mut y2).unwrap();
+    assert_ne!(y1[0], y2[0], "the same input, not held, does change the output");
 }
 
 #[test]

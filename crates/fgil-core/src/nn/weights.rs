@@ -4,7 +4,7 @@
 //!
 //! | key | example | meaning |
 //! |---|---|---|
-//! | `fgil.format` | `fgil-policy/1` | this layout, version 1 |
+//! | `fgil.format` | `fgil-policy/2` | this layout, version 2 |
 //! | `architecture` | `mlp` or `lstm` | network kind |
 //! | `layer_sizes` | `[35, 400, …, 400, 42]` | input, hidden widths (one per layer), output |
 //! | `activation` | `tanh` | hidden activation (MLP) |
@@ -12,12 +12,16 @@
 //! | `input_order` | `["theta","omega","tau","theta_upper","omega_upper"]` | blocks of the input, each one value per DOF |
 //! | `output_order` | `["theta","omega","tau","theta_cmd","omega_cmd","tau_cmd"]` | blocks of the output |
 //! | `control_period_secs`, `nn_period_secs`, `upper_chunk_steps` | `0.002`, `0.02`, `10` | rates |
+//! | `channels` | `{"rule":"floor","std_floor":{…},"held_inputs":[6,13,…],"held_outputs":[…]}` | how channels were scaled; which are held at their training mean (required since version 2) |
 //!
 //! Tensors (f32): MLP `mlp.{i}.weight` `[out, in]`, `mlp.{i}.bias`; LSTM `lstm.weight_ih_l{k}`,
 //! `lstm.weight_hh_l{k}`, `lstm.bias_ih_l{k}`, `lstm.bias_hh_l{k}` (PyTorch's layout, gates
 //! i, f, g, o), `head.weight`, `head.bias`; and `norm.input_mean`, `norm.input_std`,
 //! `norm.output_mean`, `norm.output_std`. The network works in normalized units
-//! `x̃ = (x − μ_x)/σ_x`, `y = μ_y + σ_y·ỹ`.
+//! `x̃ = (x − μ_x)/σ_x`, `y = μ_y + σ_y·ỹ`, except for the *held* channels of `channels`: a
+//! held input is fed as `x̃ = 0` whatever its value, a held output is `y = μ_y`. Version 1 files
+//! lacked this record and normalized a constant channel by 1 (the hand: issue 9), so they are
+//! refused with a message to retrain.
 
 use crate::error::{CoreError, Result};
 use safetensors::{Dtype, SafeTensors};
@@ -25,7 +29,10 @@ use std::collections::{BTreeMap, HashMap};
 use std::path::{Path, PathBuf};
 
 /// The format tag this runtime reads.
-pub const FORMAT: &str = "fgil-policy/1";
+pub const FORMAT: &str = "fgil-policy/2";
+
+/// The first format, refused: it did not record how constant channels were handled.
+const FORMAT_V1: &str = "fgil-policy/1";
 
 /// Input blocks of the paper's lower layer, in the project's fixed order.
 pub const INPUT_ORDER: [&str; 5] = ["theta", "omega", "tau", "theta_upper", "omega_upper"];
@@ -65,6 +72,30 @@ pub struct Normalization {
     pub output_std: Vec<f32>,
 }
 
+/// Physical std floors used in training, per quantity.
+#[derive(Debug, Clone, PartialEq, serde::Deserialize, serde::Serialize)]
+pub struct StdFloor {
+    /// Angle floor [rad].
+    pub theta_rad: f64,
+    /// Velocity floor [rad/s].
+    pub omega_rad_s: f64,
+    /// Torque floor [N·m].
+    pub tau_nm: f64,
+}
+
+/// How the training scaled the channels (`channels` metadata).
+#[derive(Debug, Clone, PartialEq, serde::Deserialize, serde::Serialize)]
+pub struct ChannelHandling {
+    /// `floor` (std floors, held constants) or `unit` (constant channels scaled by 1).
+    pub rule: String,
+    /// The floors (informative for `unit`).
+    pub std_floor: StdFloor,
+    /// Input channels the network sees as their training mean.
+    pub held_inputs: Vec<usize>,
+    /// Output channels emitted as their training mean.
+    pub held_outputs: Vec<usize>,
+}
+
 /// Parsed metadata of a weight file.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ModelMeta {
@@ -86,6 +117,8 @@ pub struct ModelMeta {
     pub nn_period_secs: f64,
     /// Upper-layer chunk length [NN steps].
     pub upper_chunk_steps: u32,
+    /// Channel scaling and held channels.
+    pub channels: ChannelHandling,
     /// Every metadata entry, as stored (training settings included).
     pub raw: BTreeMap<String, String>,
 }
@@ -98,6 +131,15 @@ impl ModelMeta {
     /// Output width.
     pub fn output_dim(&self) -> usize {
         *self.layer_sizes.last().unwrap_or(&0)
+    }
+
+    /// `block[dof]` of input channel `i`, e.g. `tau[crane_x7_gripper_finger_a_joint]`.
+    pub fn input_channel_name(&self, i: usize) -> String {
+        let d = self.dof_names.len().max(1);
+        match (self.input_order.get(i / d), self.dof_names.get(i % d)) {
+            (Some(b), Some(n)) => format!("{b}[{n}]"),
+            _ => format!("input {i}"),
+        }
     }
 }
 
@@ -243,6 +285,13 @@ impl WeightFile {
     fn parse_meta(raw: &BTreeMap<String, String>) -> std::result::Result<ModelMeta, String> {
         match raw.get("fgil.format").map(String::as_str) {
             Some(FORMAT) => {}
+            Some(FORMAT_V1) => {
+                return Err(format!(
+                    "format '{FORMAT_V1}' does not record how constant channels were handled \
+                     (such files normalized the constant hand by std 1, which saturates the network \
+                     in closed loop); retrain with `python -m fgil.train` to get '{FORMAT}'"
+                ))
+            }
             Some(other) => return Err(format!("format '{other}' is not '{FORMAT}'")),
             None => {
                 return Err(format!(
@@ -282,6 +331,7 @@ impl WeightFile {
                 Err(format!("metadata '{key}' = {v} must be > 0"))
             }
         };
+        let channels = Self::parse_channels(raw, &layer_sizes)?;
         Ok(ModelMeta {
             architecture,
             layer_sizes,
@@ -292,8 +342,26 @@ impl WeightFile {
             control_period_secs: number("control_period_secs")?,
             nn_period_secs: number("nn_period_secs")?,
             upper_chunk_steps: parse_json(raw, "upper_chunk_steps")?,
+            channels,
             raw: raw.clone(),
         })
+    }
+
+    fn parse_channels(
+        raw: &BTreeMap<String, String>,
+        layer_sizes: &[usize],
+    ) -> std::result::Result<ChannelHandling, String> {
+        let c: ChannelHandling = parse_json(raw, "channels")?;
+        if c.rule != "floor" && c.rule != "unit" {
+            return Err(format!("channels.rule '{}' is neither 'floor' nor 'unit'", c.rule));
+        }
+        let (i, o) = (layer_sizes[0], layer_sizes[layer_sizes.len() - 1]);
+        for (name, held, dim) in [("held_inputs", &c.held_inputs, i), ("held_outputs", &c.held_outputs, o)] {
+            if let Some(bad) = held.iter().find(|&&k| k >= dim) {
+                return Err(format!("channels.{name} names channel {bad}, the width is {dim}"));
+            }
+        }
+        Ok(c)
     }
 
     /// A tensor's data, checked to have `shape`.

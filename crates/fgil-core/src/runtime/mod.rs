@@ -22,9 +22,11 @@
 //! allocate: every buffer is sized in [`NnRuntime::new`].
 
 mod lower;
+mod ood;
 mod upper;
 
 pub use lower::LowerLayer;
+pub use ood::{OodGuard, OodParams};
 pub use upper::{RecordedUpper, UpperLayer};
 
 use crate::blocks::controller::{ArmState, Reference};
@@ -63,6 +65,8 @@ pub struct RuntimeParams {
     pub limit_margin_rad: f64,
     /// Discretization of the PID's filters.
     pub discretization: Discretization,
+    /// The out-of-distribution guard on the network's inputs.
+    pub ood: OodParams,
 }
 
 impl RuntimeParams {
@@ -78,6 +82,7 @@ impl RuntimeParams {
             joint_limits_rad,
             limit_margin_rad: 0.02,
             discretization: Discretization::Tustin,
+            ood: OodParams::default(),
         }
     }
 }
@@ -101,6 +106,15 @@ pub enum Fault {
     UpperLayer {
         /// NN step.
         nn_step: u64,
+    },
+    /// A network input left the training range and the guard was asked to fault.
+    OutOfDistribution {
+        /// NN step.
+        nn_step: u64,
+        /// Input channel.
+        channel: usize,
+        /// Its distance from the training mean [training σ].
+        sigma: f64,
     },
     /// A measured angle left its joint limits.
     JointLimit {
@@ -127,6 +141,14 @@ impl std::fmt::Display for Fault {
             Fault::UpperLayer { nn_step } => {
                 write!(f, "NN step {nn_step}: the upper layer failed; braking to a stop")
             }
+            Fault::OutOfDistribution {
+                nn_step,
+                channel,
+                sigma,
+            } => write!(
+                f,
+                "NN step {nn_step}: network input {channel} is {sigma:.1} σ from its training mean; braking to a stop"
+            ),
             Fault::JointLimit {
                 nn_step,
                 axis,
@@ -163,6 +185,7 @@ pub struct NnRuntime {
     cmd_theta: Vec<f64>,
     cmd_omega: Vec<f64>,
     cmd_tau: Vec<f64>,
+    ood: OodGuard,
     fault: Option<Fault>,
 }
 
@@ -210,8 +233,11 @@ impl NnRuntime {
             )?),
             None => None,
         };
+        params.ood.validate()?;
         let s = params.chunk_steps;
+        let ood = OodGuard::new(params.ood, &lower.weights().norm);
         Ok(Self {
+            ood,
             pid,
             lower,
             n_axes,
@@ -322,6 +348,16 @@ impl NnRuntime {
             self.x[3 * d + j] = self.upper_theta[j] as f32;
             self.x[4 * d + j] = self.upper_omega[j] as f32;
         }
+        if self.ood.check(&self.x) && self.params.ood.fault {
+            if let Some((channel, sigma)) = self.ood.entered() {
+                let fault = Fault::OutOfDistribution {
+                    nn_step: k,
+                    channel,
+                    sigma,
+                };
+                return self.trip(fault, state);
+            }
+        }
         if self.lower.step(&self.x, &mut self.y).is_err() {
             return self.trip(Fault::NonFiniteInput { nn_step: k }, state);
         }
@@ -390,6 +426,11 @@ impl NnRuntime {
         (&self.u, &self.u_dot)
     }
 
+    /// The out-of-distribution guard (what the last step saw, counts so far).
+    pub fn ood(&self) -> &OodGuard {
+        &self.ood
+    }
+
     /// The network.
     pub fn lower(&self) -> &LowerLayer {
         &self.lower
@@ -407,6 +448,7 @@ impl NnRuntime {
             p.reset();
         }
         self.fault = None;
+        self.ood.reset();
         self.cmd_theta.fill(0.0);
         self.cmd_omega.fill(0.0);
         self.cmd_tau.fill(0.0);

@@ -193,3 +193,33 @@ fn a_model_of_another_dof_order_is_refused() {
         "{e}"
     );
 }
+
+#[test]
+fn the_ood_guard_counts_excursions_and_faults_only_when_asked() {
+    // Training statistics of the test file: mean 0, std 1 on every input.
+    let (zero, mut theta) = (vec![0.0; N], vec![0.0; N]);
+    let mut upper = RecordedUpper::new(N, vec![0.0; 20 * N], vec![0.0; 20 * N]).unwrap();
+    let mut params = RuntimeParams::crane_x7(vec![(-30.0, 30.0); N]);
+    params.pid = None;
+    let mut rt = NnRuntime::new(params.clone(), lower(|_| {}), N).unwrap();
+    rt.nn_step(0, state(&theta, &zero), &mut upper).unwrap();
+    assert_eq!(rt.ood().steps(), (1, 0));
+    theta[7] = 8.0; // the hand, learned DOF 6: input channel 6, 8 σ out
+    rt.nn_step(1, state(&theta, &zero), &mut upper).unwrap();
+    assert_eq!(rt.ood().entered().map(|(c, _)| c), Some(6));
+    rt.nn_step(2, state(&theta, &zero), &mut upper).unwrap();
+    assert_eq!(rt.ood().entered(), None, "one report per excursion");
+    assert_eq!(rt.ood().steps(), (3, 2));
+    assert_eq!(rt.ood().per_channel().0[6], 2);
+    assert!((rt.ood().per_channel().1[6] - 8.0).abs() < 1e-6);
+    assert!(rt.fault().is_none(), "a warning by default");
+
+    params.ood.fault = true;
+    let mut rt = NnRuntime::new(params, lower(|_| {}), N).unwrap();
+    rt.nn_step(0, state(&theta, &zero), &mut upper).unwrap();
+    match rt.fault() {
+        Some(Fault::OutOfDistribution { channel: 6, sigma, .. }) => assert!(sigma > 7.9),
+        other => panic!("expected an OOD fault, got {other:?}"),
+    }
+    assert_eq!(rt.command().theta_rad[7], 8.0, "braking holds the measured pose");
+}

@@ -1,0 +1,141 @@
+"""Training (issue 9): held channels, noise readings, resumption, closed-loop scoring, and the
+shipped MLP drawing in closed loop."""
+
+from __future__ import annotations
+
+import json
+import time
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+from safetensors import safe_open
+
+import fgil
+from conftest import ROOT
+from fgil.dataset import ChannelRule, DatasetConfig, build_sequences, normalization, read_manifest
+from fgil.train import QUICK_MLP_SIZES, TrainConfig, train
+
+HAND = 6  # the hand is the 7th learned DOF: channel 6 of every block
+
+
+def quick(**kw) -> TrainConfig:
+    base = dict(model="mlp", layer_sizes=QUICK_MLP_SIZES, epochs=4, threads=1, noise="normalized")
+    return TrainConfig(**{**base, **kw})
+
+
+def test_the_constant_hand_is_held_and_floors_are_physical(dataset: Path) -> None:
+    train_files, _, _ = read_manifest(dataset)
+    x, y = build_sequences(train_files, DatasetConfig()).pairs()
+    st = normalization(x, y)
+    # The hand's angle, velocity and reaction torque, in the state and the upper-layer input.
+    for block in (0, 1, 2, 3, 4):
+        assert block * 7 + HAND in st["held_inputs"]
+    for block in range(6):
+        assert block * 7 + HAND in st["held_outputs"]
+    rule = ChannelRule()
+    assert np.all(st["input_std"][:7] >= rule.theta_rad)
+    assert np.all(st["input_std"][14:21] >= rule.tau_nm)
+    unit = normalization(x, y, ChannelRule(mode="unit"))
+    assert unit["held_inputs"] == [] and unit["input_std"][HAND] == 1.0
+
+
+def test_held_channels_are_recorded_and_the_runtime_honours_them(dataset: Path, tmp_path: Path) -> None:
+    m = train(dataset, tmp_path, quick(epochs=1), progress=False)
+    path = Path(m["weights"])
+    with safe_open(str(path), "np") as f:
+        channels = json.loads(f.metadata()["channels"])
+        mean = f.get_tensor("norm.output_mean")
+    assert channels["rule"] == "floor" and HAND in channels["held_inputs"]
+    policy = fgil.Policy.load(path)
+    x = np.zeros(35, np.float32)
+    y0 = policy.predict(x)
+    x[HAND] = 3.0  # the hand 3 rad from where it always was
+    y1 = policy.predict(x)
+    assert np.array_equal(y0, y1), "a held input does not reach the network"
+    for b in range(6):
+        assert y1[b * 7 + HAND] == mean[b * 7 + HAND], "a held output is its training mean"
+
+
+def test_the_noise_readings(dataset: Path) -> None:
+    train_files, _, _ = read_manifest(dataset)
+    files = train_files[:2]
+    clean = build_sequences(files, DatasetConfig())
+    raw = build_sequences(files, DatasetConfig(raw_input_noise_variance=0.01, noise_seed=1))
+    again = build_sequences(files, DatasetConfig(raw_input_noise_variance=0.01, noise_seed=1))
+    assert np.array_equal(raw.x[0], again.x[0]), "the raw noise is seeded"
+    assert np.array_equal(raw.y[0], clean.y[0]), "targets stay clean"
+    d = raw.x[0][:, :7] - clean.x[0][:, :7]
+    # White noise of std 0.1 rad through the 20 rad/s zero-phase low-pass at 2 ms is a slow
+    # wander of about a tenth of that: far smaller than the white noise of std 0.1 σ.
+    assert 0.002 < d.std() < 0.03
+    assert np.abs(np.diff(d, axis=0)).mean() < 0.2 * d.std() * 10
+    with pytest.raises(ValueError, match="noise reading"):
+        quick(noise="loud")
+
+
+def test_a_resumed_run_equals_an_uninterrupted_one(dataset: Path, tmp_path: Path) -> None:
+    whole = train(dataset, tmp_path / "whole", quick(epochs=4), progress=False)
+    train(dataset, tmp_path / "split", quick(epochs=2), progress=False)
+    split = train(dataset, tmp_path / "split", quick(epochs=4), progress=False, resume=True)
+    assert [h["val_loss"] for h in split["history"]] == [h["val_loss"] for h in whole["history"]]
+    a = torch.load(tmp_path / "whole" / "checkpoint.pt", weights_only=False)["model"]
+    b = torch.load(tmp_path / "split" / "checkpoint.pt", weights_only=False)["model"]
+    assert all(torch.equal(a[k], b[k]) for k in a)
+    assert split["train_secs"] >= split["history"][1]["wall_secs"]
+    with pytest.raises(ValueError, match="other settings"):
+        train(dataset, tmp_path / "split", quick(epochs=6, lr=1e-3), progress=False, resume=True)
+    with pytest.raises(FileNotFoundError, match="nothing to resume"):
+        train(dataset, tmp_path / "none", quick(), progress=False, resume=True)
+
+
+def test_checkpoints_can_be_kept_by_a_closed_loop_score(dataset: Path, tmp_path: Path) -> None:
+    m = train(dataset, tmp_path, quick(epochs=3, select="rollout", rollout_every=2), progress=False)
+    rolled = [h for h in m["history"] if "rollout_iou" in h]
+    # Epoch 2 by the schedule, epoch 3 because the run ended there.
+    assert [h["epoch"] for h in rolled] == [2, 3]
+    assert m["selected_by"] == "rollout" and m["best_epoch"] in (2, 3)
+    assert all(0.0 <= h["rollout_iou"] <= 1.0 for h in rolled)
+    with pytest.raises(ValueError, match="rollout_every"):
+        quick(select="rollout", rollout_every=0)
+
+
+def test_the_shipped_mlp_writes_in_closed_loop(tmp_path: Path) -> None:
+    """The product's point: the shipped model, with the PID, draws a training shape."""
+    upper = tmp_path / "circle-1.mcap"
+    fgil.sim.teach(upper, height_m=0.0, shape="circle-1", seed=11, log_timing=False)
+    t0 = time.perf_counter()
+    r = fgil.sim.run(upper, model=ROOT / "assets/models/mlp/mlp.safetensors", height_m=0.0, out_dir=tmp_path / "run", log_timing=False)
+    assert time.perf_counter() - t0 < 10.0
+    assert r.fault is None
+    assert r.iou >= 0.3, r.summary
+    assert r.summary["chamfer_mm"] <= 2.0, r.summary
+    assert r.summary["ood"]["nn_steps"] > 0
+
+
+def test_an_out_of_distribution_input_is_logged_and_counted(tmp_path: Path) -> None:
+    """A model whose training statistics are narrow sees the real arm far outside them."""
+    src = ROOT / "crates/fgil-core/tests/fixtures/nn_mlp.safetensors"
+    upper = tmp_path / "line.mcap"
+    fgil.sim.teach(upper, height_m=0.0, shape="line-1", seed=2, log_timing=False)
+    r = fgil.sim.run(upper, model=src, height_m=0.0, out_dir=tmp_path / "run", log_timing=False)
+    ood = r.summary["ood"]
+    assert ood["nn_steps_flagged"] > 0 and ood["channels"][0]["max_sigma"] > ood["threshold_sigma"]
+    from mcap.reader import make_reader
+
+    with open(r.mcap, "rb") as f:
+        events = [m.data for _, _, m in make_reader(f).iter_messages(topics=["/runtime/event"])]
+    assert any(b"out of distribution" in e for e in events), "the guard logs on /runtime/event"
+
+
+def test_paper_preset_is_the_paper_as_read() -> None:
+    from fgil.train import _parser, config_from_args
+
+    cfg = config_from_args(_parser().parse_args(["--data", "d", "--model", "mlp", "--out", "o", "--preset", "paper"]))
+    assert (cfg.channels.mode, cfg.noise, cfg.noise_variance, cfg.select) == ("unit", "raw", 0.01, "val_loss")
+    assert (cfg.lr, cfg.batch_size, cfg.epochs, cfg.data.lowpass_rad_s) == (1e-4, 128, 5000, 20.0)
+    cfg = config_from_args(_parser().parse_args(["--data", "d", "--model", "mlp", "--out", "o", "--noise", "raw"]))
+    assert cfg.noise == "raw" and cfg.channels.mode == "floor"
+    assert replace(cfg, epochs=1).epochs == 1
