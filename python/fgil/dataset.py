@@ -49,6 +49,10 @@ class DatasetConfig:
     raw_input_noise_variance: float = 0.0
     #: Seed of that noise (one draw per trial, fixed for the run).
     noise_seed: int = 0
+    #: Low-pass the network's *inputs* too (the paper: "applied to the training data"). False:
+    #: the inputs are the signals as the runtime computes them (encoder angles, pseudo-
+    #: derivative, RFOB), only the targets are low-passed (``--input-filter none``).
+    filter_inputs: bool = True
 
 
 @dataclass
@@ -101,9 +105,11 @@ def trial_state_action(path: Path, cfg: DatasetConfig, trial_index: int = 0) -> 
     if cfg.raw_input_noise_variance > 0:
         rng = np.random.default_rng([cfg.noise_seed, trial_index])
         s_in = s + rng.normal(0.0, np.sqrt(cfg.raw_input_noise_variance), s.shape)
+    if cfg.filter_inputs:
         s_in = low_pass(s_in)
     s = low_pass(s)
-    return s, low_pass(a), (s if cfg.raw_input_noise_variance == 0 else s_in)
+    same = cfg.filter_inputs and cfg.raw_input_noise_variance == 0
+    return s, low_pass(a), (s if same else s_in)
 
 
 def nn_pairs(

@@ -24,8 +24,13 @@ from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
-import torch
-from torch import nn
+
+try:
+    import torch
+    import tqdm  # noqa: F401 - the progress bar, imported here to fail early
+    from torch import nn
+except ModuleNotFoundError as e:  # pragma: no cover - depends on the install
+    raise ModuleNotFoundError(f"fgil.train needs the training extra: pip install 'fgil[train]' ({e.name} is missing)") from None
 
 from fgil.dataset import ChannelRule, DatasetConfig, Sequences, build_sequences, channels_metadata, normalization, read_manifest
 from fgil.export import export
@@ -428,8 +433,8 @@ def train(
 #: "paper": the paper's settings exactly as read (constant channels scaled by 1, noise of
 #: variance 0.01 on the raw sequences, the sliding k+10 target, lowest validation loss kept).
 PRESETS = {
-    "fgil": {"channels": "floor", "noise": "none", "upper_target": "sliding", "select": "rollout", "rollout_every": 2},
-    "paper": {"channels": "unit", "noise": "raw", "upper_target": "sliding", "select": "val_loss", "rollout_every": 0},
+    "fgil": {"channels": "floor", "noise": "none", "upper_target": "sliding", "input_filter": "none", "select": "rollout", "rollout_every": 2},
+    "paper": {"channels": "unit", "noise": "raw", "upper_target": "sliding", "input_filter": "zero-phase", "select": "val_loss", "rollout_every": 0},
 }
 
 
@@ -448,6 +453,7 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--noise", choices=NOISE_READINGS, help="input noise reading: raw (physical units, before the low-pass), normalized (per batch), none")
     p.add_argument("--noise-variance", type=float, default=0.01, help="variance of that noise (paper: 0.01)")
     p.add_argument("--upper-target", choices=["sliding", "hold"], help="upper-layer input in training: the point k+10 (paper) or the chunk end (as the runtime holds it)")
+    p.add_argument("--input-filter", choices=["zero-phase", "none"], help="low-pass the inputs as the targets (zero-phase, paper) or feed them as the runtime computes them (none)")
     p.add_argument("--select", choices=["val_loss", "rollout"], help="keep the checkpoint with the lowest validation loss or the best closed-loop IoU")
     p.add_argument("--rollout-every", type=int, help="score closed-loop rollouts of the validation trials every N epochs (0: never)")
     p.add_argument("--lstm-window", type=int, default=0, help="LSTM: truncated backpropagation over windows of N NN steps (0: whole sequences)")
@@ -496,7 +502,7 @@ def config_from_args(args: argparse.Namespace) -> TrainConfig:
         threads=args.threads,
         device=args.device,
         channels=ChannelRule(mode=pick["channels"]),
-        data=DatasetConfig(upper_target=pick["upper_target"]),
+        data=DatasetConfig(upper_target=pick["upper_target"], filter_inputs=pick["input_filter"] == "zero-phase"),
     )
 
 

@@ -76,6 +76,18 @@ def test_the_noise_readings(dataset: Path) -> None:
         quick(noise="loud")
 
 
+def test_inputs_can_be_left_as_the_runtime_computes_them(dataset: Path) -> None:
+    train_files, _, _ = read_manifest(dataset)
+    f = train_files[:1]
+    filt = build_sequences(f, DatasetConfig())
+    raw = build_sequences(f, DatasetConfig(filter_inputs=False))
+    assert np.array_equal(raw.y[0], filt.y[0]), "targets are low-passed either way"
+    cols = fgil.load_trial(f[0])
+    # The first input column is the encoder angle of J1 itself, every 10th tick.
+    assert np.array_equal(raw.x[0][:, 0], cols["follower_theta_rad"][::10, 0])
+    assert not np.array_equal(filt.x[0][:, 0], raw.x[0][:, 0])
+
+
 def test_a_resumed_run_equals_an_uninterrupted_one(dataset: Path, tmp_path: Path) -> None:
     whole = train(dataset, tmp_path / "whole", quick(epochs=4), progress=False)
     train(dataset, tmp_path / "split", quick(epochs=2), progress=False)
