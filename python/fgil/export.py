@@ -20,6 +20,16 @@ from fgil.layout import CRANE_X7_DOF_NAMES, INPUT_ORDER, OUTPUT_ORDER
 FORMAT = "fgil-policy/2"
 
 
+#: The ``channels`` record of a network whose statistics are used as given: nothing held, no
+#: floors (test fixtures, benchmarks, networks trained elsewhere).
+NOTHING_HELD = {
+    "rule": "unit",
+    "std_floor": {"theta_rad": 0.0, "omega_rad_s": 0.0, "tau_nm": 0.0},
+    "held_inputs": [],
+    "held_outputs": [],
+}
+
+
 def export(
     model: torch.nn.Module,
     path: str | Path,

@@ -224,10 +224,11 @@ class _Run:
         self.model = self.model.to(self.device)
         self.opt = torch.optim.Adam(self.model.parameters(), lr=cfg.lr)
         self.history: list[dict] = []
-        self.best = {"score": math.inf, "epoch": 0, "state": copy.deepcopy(self.model.state_dict())}
+        self.best = {"score": (math.inf,), "epoch": 0, "state": copy.deepcopy(self.model.state_dict())}
         self.samples = 0
         self.stopped = "epochs"
         self.secs_before = 0.0  # wall time of earlier sittings of a resumed run
+        self._mark = None
         self.t0 = time.perf_counter()
         # The rollout set's teachings are cached beside the dataset (they depend on nothing else).
         self.rollout_cases = teach_cases(data_dir / "rollout_uppers") if cfg.rollout_every > 0 else []
@@ -272,14 +273,42 @@ class _Run:
         with torch.no_grad():
             val = self.loss(_forward(model, self.x_va), self.y_va).item()
         h = {"epoch": epoch, "train_loss": total / n, "val_loss": val, "wall_secs": self.wall_secs()}
+        self.history.append(h)  # the epoch is complete; an interrupted rollout is redone by finish()
         if cfg.rollout_every > 0 and epoch % cfg.rollout_every == 0:
             h.update(self.rollout())
-        self.history.append(h)
         self._consider(h)
 
+    def mark(self) -> None:
+        """Remembers the state at the start of an epoch (a few MB, copied in milliseconds)."""
+        self._mark = (
+            copy.deepcopy(self.model.state_dict()),
+            copy.deepcopy(self.opt.state_dict()),
+            self.gen.get_state(),
+            torch.get_rng_state(),
+            self.samples,
+        )
+
+    def rollback(self, epoch: int) -> None:
+        """After an interrupt inside epoch ``epoch``, back to its start, so that the saved state
+        is that of the last complete epoch and a resumed run repeats this one whole."""
+        if len(self.history) >= epoch or self._mark is None:
+            return
+        model, opt, gen, rng, samples = self._mark
+        self.model.load_state_dict(model)
+        self.opt.load_state_dict(opt)
+        self.gen.set_state(gen)
+        torch.set_rng_state(rng)
+        self.samples = samples
+
     def _consider(self, h: dict) -> None:
-        """Keeps the current weights if epoch ``h`` scores best so far."""
-        score = h["val_loss"] if self.cfg.select == "val_loss" else -h.get("rollout_iou", -math.inf)
+        """Keeps the current weights if epoch ``h`` scores best so far. By rollout, equal IoUs
+        (e.g. a model that draws nothing yet) fall back to the validation loss."""
+        if self.cfg.select == "val_loss":
+            score = (h["val_loss"],)
+        elif "rollout_iou" in h:
+            score = (-h["rollout_iou"], h["val_loss"])
+        else:
+            return
         if score < self.best["score"]:
             self.best = {"score": score, "epoch": h["epoch"], "state": copy.deepcopy(self.model.state_dict())}
 
@@ -407,8 +436,10 @@ def train(
     first = run.resume() + 1 if resume else 1
     last_save = time.perf_counter()
     bar = tqdm(range(first, cfg.epochs + 1), desc=f"train {cfg.model}", unit="epoch", disable=not progress, file=sys.stderr)
+    epoch = first
     try:
         for epoch in bar:
+            run.mark()
             run.epoch(epoch)
             h = run.history[-1]
             bar.set_postfix(train=f"{h['train_loss']:.4g}", val=f"{h['val_loss']:.4g}", kept=run.best["epoch"], **({"iou": f"{h['rollout_iou']:.3f}"} if "rollout_iou" in h else {}))
@@ -425,6 +456,7 @@ def train(
                 last_save = time.perf_counter()
     except KeyboardInterrupt:
         run.stopped = "interrupted"
+        run.rollback(epoch)
     run.finish()
     return run.save()
 
@@ -467,7 +499,11 @@ def _parser() -> argparse.ArgumentParser:
     return p
 
 
+_SIGNAL_SEEN: list[int] = []
+
+
 def _interrupt(signum, frame):  # noqa: ARG001 - signal handler signature
+    _SIGNAL_SEEN.append(signum)
     raise KeyboardInterrupt
 
 
@@ -518,12 +554,18 @@ def main(argv: list[str] | None = None) -> int:
     except (FileNotFoundError, ValueError) as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:
+        print("interrupted before the first epoch: nothing written", file=sys.stderr)
+        return 128 + (_SIGNAL_SEEN[0] if _SIGNAL_SEEN else signal.SIGINT)
     print(
         f"{m['weights']}: kept epoch {m['best_epoch']} of {m['epochs_run']} by {m['selected_by']} "
         f"(best validation MSE {m['best_val_loss']:.4g}), {m['samples_per_sec']:.0f} samples/s; "
         f"metrics.json, loss.png and checkpoint.pt beside it"
     )
-    return 130 if m["stopped_by"] == "interrupted" else 0
+    if m["stopped_by"] != "interrupted":
+        return 0
+    # As shells report a process ended by a signal: 128 + its number (SIGINT 130, SIGTERM 143).
+    return 128 + (_SIGNAL_SEEN[0] if _SIGNAL_SEEN else signal.SIGINT)
 
 
 if __name__ == "__main__":

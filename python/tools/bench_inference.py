@@ -32,7 +32,7 @@ import torch  # noqa: E402
 from onnx import TensorProto, helper, numpy_helper  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[2]
-from fgil.export import export  # noqa: E402
+from fgil.export import NOTHING_HELD, export  # noqa: E402
 from fgil.models import Mlp  # noqa: E402
 
 
@@ -91,7 +91,7 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as tmp:
         weights = Path(tmp) / "mlp.safetensors"
         # Identity normalization so every engine computes the same function.
-        export(model, weights, input_mean=np.zeros(n_in), input_std=np.ones(n_in), output_mean=np.zeros(n_out), output_std=np.ones(n_out))
+        export(model, weights, input_mean=np.zeros(n_in), input_std=np.ones(n_in), output_mean=np.zeros(n_out), output_std=np.ones(n_out), channels=NOTHING_HELD)
         onnx_path = Path(tmp) / "mlp.onnx"
         onnx_graph(model, onnx_path)
 

@@ -14,14 +14,15 @@ import torch
 from safetensors.torch import load_file
 
 import fgil
-from fgil.export import export
+from fgil.export import NOTHING_HELD, export
 from fgil.models import PAPER_LSTM_SIZES, PAPER_MLP_SIZES, Lstm, Mlp
 
 TOL = 2e-6  # normalized units (the bound)
 
 
-def random_stats(rng: np.random.Generator, n_in: int, n_out: int) -> dict[str, np.ndarray]:
+def random_stats(rng: np.random.Generator, n_in: int, n_out: int) -> dict:
     return {
+        "channels": NOTHING_HELD,
         "input_mean": rng.normal(0.0, 0.5, n_in).astype(np.float32),
         "input_std": rng.uniform(0.2, 2.0, n_in).astype(np.float32),
         "output_mean": rng.normal(0.0, 0.5, n_out).astype(np.float32),
@@ -157,7 +158,7 @@ def test_sigterm_keeps_the_best_checkpoint(dataset: Path, tmp_path: Path) -> Non
     time.sleep(8)  # loading the data takes ~2 s, a --quick epoch ~1 s
     proc.send_signal(sig.SIGTERM)
     _, stderr = proc.communicate(timeout=120)
-    assert proc.returncode == 0, stderr
+    assert proc.returncode == 143, stderr  # 128 + SIGTERM: interrupted, everything written
     metrics = json.loads((out / "metrics.json").read_text())
     assert metrics["stopped_by"] == "interrupted" and metrics["epochs_run"] >= 1
     assert fgil.Policy.load(out / "mlp.safetensors").metadata["training"]["best_epoch"] == metrics["best_epoch"]

@@ -103,6 +103,27 @@ def test_a_resumed_run_equals_an_uninterrupted_one(dataset: Path, tmp_path: Path
         train(dataset, tmp_path / "none", quick(), progress=False, resume=True)
 
 
+def test_an_interrupt_inside_an_epoch_resumes_exactly(dataset: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    import fgil.train as ft
+
+    whole = train(dataset, tmp_path / "whole", quick(epochs=3), progress=False)
+    calls = {"n": 0}
+    real = ft._Run.loss
+
+    def interrupting(self, pred, target):
+        calls["n"] += 1
+        if calls["n"] == 1000:  # in the second epoch (~870 batches each)
+            raise KeyboardInterrupt
+        return real(self, pred, target)
+
+    monkeypatch.setattr(ft._Run, "loss", interrupting)
+    cut = train(dataset, tmp_path / "cut", quick(epochs=3), progress=False)
+    assert cut["stopped_by"] == "interrupted" and cut["epochs_run"] == 1
+    monkeypatch.setattr(ft._Run, "loss", real)
+    resumed = train(dataset, tmp_path / "cut", quick(epochs=3), progress=False, resume=True)
+    assert [h["val_loss"] for h in resumed["history"]] == [h["val_loss"] for h in whole["history"]]
+
+
 def test_checkpoints_can_be_kept_by_a_closed_loop_score(dataset: Path, tmp_path: Path) -> None:
     m = train(dataset, tmp_path, quick(epochs=3, select="rollout", rollout_every=2), progress=False)
     rolled = [h for h in m["history"] if "rollout_iou" in h]
