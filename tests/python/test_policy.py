@@ -89,8 +89,10 @@ def test_policy_bad_input(paper_mlp: tuple[Mlp, Path, dict], tmp_path: Path) -> 
             policy.predict(np.zeros(shape, np.float32))
     with pytest.raises(TypeError, match="complex"):
         policy.predict(np.zeros(35, np.complex64))
-    with pytest.raises(fgil.NonFiniteError, match="channel 4"):
+    with pytest.raises(fgil.NonFiniteError, match="row 0, column 4"):
         policy.predict(np.r_[np.zeros(4), np.nan, np.zeros(30)])
+    with pytest.raises(fgil.NonFiniteError, match="row 2, column 7"):  # issue 13: was "channel 77"
+        policy.predict(np.where(np.arange(105).reshape(3, 35) == 77, np.nan, 0.0))
     with pytest.raises(fgil.WeightsError, match="missing.safetensors"):
         fgil.Policy.load(tmp_path / "missing.safetensors")
     corrupt = tmp_path / "corrupt.safetensors"
@@ -162,3 +164,28 @@ def test_sigterm_keeps_the_best_checkpoint(dataset: Path, tmp_path: Path) -> Non
     metrics = json.loads((out / "metrics.json").read_text())
     assert metrics["stopped_by"] == "interrupted" and metrics["epochs_run"] >= 1
     assert fgil.Policy.load(out / "mlp.safetensors").metadata["training"]["best_epoch"] == metrics["best_epoch"]
+
+
+def test_a_policy_shared_by_threads(tmp_path: Path) -> None:
+    """Issue 13: an MLP is memoryless, so threads may share it; the results are the serial ones."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    path = export(Mlp((35, 64, 42)), tmp_path / "m.safetensors", **random_stats(np.random.default_rng(1), 35, 42))
+    policy = fgil.Policy.load(path)
+    xs = np.random.default_rng(2).normal(size=(2000, 35)).astype(np.float32)
+    want = policy.predict(xs)
+    with ThreadPoolExecutor(4) as pool:
+        got = list(pool.map(lambda i: policy.predict(xs[i]), range(len(xs))))
+    assert np.array_equal(np.stack(got), want)
+
+
+def test_an_lstm_batch_with_a_bad_row_runs_nothing(tmp_path: Path) -> None:
+    """Issue 13: the whole batch is checked first, so the LSTM's state is not advanced."""
+    path = export(Lstm((35, 16, 16, 42)), tmp_path / "l.safetensors", **random_stats(np.random.default_rng(3), 35, 42))
+    a, b = fgil.Policy.load(path), fgil.Policy.load(path)
+    xs = np.random.default_rng(4).normal(size=(6, 35)).astype(np.float32)
+    bad = xs.copy()
+    bad[3, 7] = np.nan
+    with pytest.raises(fgil.NonFiniteError, match="row 3, column 7"):
+        a.predict(bad)
+    assert np.array_equal(a.predict(xs), b.predict(xs)), "the failed call left the state as it was"

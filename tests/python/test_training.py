@@ -172,3 +172,15 @@ def test_paper_preset_is_the_paper_as_read() -> None:
     cfg = config_from_args(_parser().parse_args(["--data", "d", "--model", "mlp", "--out", "o", "--noise", "raw"]))
     assert cfg.noise == "raw" and cfg.channels.mode == "floor"
     assert replace(cfg, epochs=1).epochs == 1
+
+
+def test_the_device_is_chosen_and_a_missing_gpu_is_said_clearly(dataset: Path, tmp_path: Path) -> None:
+    from fgil.train import _device
+
+    assert _device("cpu").type == "cpu"
+    assert _device("auto").type == ("cuda" if torch.cuda.is_available() else "cpu")
+    if not torch.cuda.is_available():
+        with pytest.raises(ValueError, match="no CUDA device"):
+            _device("cuda")
+    m = train(dataset, tmp_path, quick(epochs=1, device="auto"), progress=False)
+    assert m["device"] in ("cpu", "cuda:0", "cuda")

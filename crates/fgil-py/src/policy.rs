@@ -7,16 +7,27 @@ use numpy::{PyArray1, PyArrayMethods};
 use pyo3::prelude::*;
 use std::collections::BTreeMap;
 use std::path::PathBuf;
+use std::sync::{Mutex, MutexGuard, TryLockError};
 
 enum Net {
     Mlp(Mlp),
     Lstm(Lstm),
 }
 
+/// Rows per block of a batch: bounds the kernel's scratch (the MLP's batch buffers grow with
+/// the rows it is given) and lets Ctrl-C interrupt a long `predict` between blocks.
+const BLOCK_ROWS: usize = 4096;
+
 /// A lower-layer network loaded from an FGIL weight file.
-#[pyclass(module = "fgil._fgil")]
+///
+/// Shared between Python threads: the network sits behind a mutex. An MLP is memoryless, so
+/// concurrent calls simply take turns (the GIL is released while waiting and computing). An
+/// LSTM carries state from call to call: two threads stepping it at once would interleave
+/// their sequences, so a second concurrent call is refused with a `ParameterError`.
+#[pyclass(module = "fgil._fgil", frozen)]
 pub struct Policy {
-    net: Net,
+    net: Mutex<Net>,
+    architecture: Architecture,
     metadata: BTreeMap<String, String>,
     path: PathBuf,
     input_dim: usize,
@@ -40,47 +51,87 @@ impl Policy {
         }
     }
 
-    fn run(
-        &mut self,
-        py: Python<'_>,
-        x: &Bound<'_, PyAny>,
-        normalized: bool,
-    ) -> PyResult<Py<PyAny>> {
+    fn run(&self, py: Python<'_>, x: &Bound<'_, PyAny>, normalized: bool) -> PyResult<Py<PyAny>> {
         let input = read_f32(x, "policy input")?;
         let rows = self.rows(&input.shape, "policy input")?;
-        let n = rows.unwrap_or(1);
-        let mut y = vec![0f32; n * self.output_dim];
         let (din, dout) = (self.input_dim, self.output_dim);
-        let net = &mut self.net;
+        // The whole batch is checked before any row runs: an LSTM must not advance its state
+        // through rows 0..k and then fail on row k.
+        if let Some(i) = input.values.iter().position(|v| !v.is_finite()) {
+            return Err(err(
+                Kind::NonFinite,
+                format!(
+                    "policy input: non-finite value {} at row {}, column {} (nothing was run)",
+                    input.values[i],
+                    i / din,
+                    i % din
+                ),
+            ));
+        }
+        let n = rows.unwrap_or(1);
+        let mut y = vec![0f32; n * dout];
         let xs = &input.values;
-        py.detach(|| -> fgil_core::Result<()> {
-            match net {
-                Net::Mlp(m) if normalized => {
-                    for (x, y) in xs.chunks_exact(din).zip(y.chunks_exact_mut(dout)) {
-                        m.forward_normalized(x, y)?;
-                    }
-                    Ok(())
-                }
-                Net::Mlp(m) if n == 1 => m.forward(xs, &mut y),
-                Net::Mlp(m) => m.forward_batch(xs, &mut y),
-                Net::Lstm(l) => {
-                    for (x, y) in xs.chunks_exact(din).zip(y.chunks_exact_mut(dout)) {
-                        if normalized {
-                            l.step_normalized(x, y)?;
-                        } else {
-                            l.step(x, y)?;
-                        }
-                    }
-                    Ok(())
-                }
+        let ys = &mut y;
+        py.detach(|| -> PyResult<()> {
+            let mut net = self.acquire()?;
+            for (xb, yb) in xs.chunks(BLOCK_ROWS * din).zip(ys.chunks_mut(BLOCK_ROWS * dout)) {
+                run_block(&mut net, xb, yb, din, dout, normalized, n == 1).map_err(core_err)?;
+                Python::attach(|py| py.check_signals())?;
             }
-        })
-        .map_err(core_err)?;
+            Ok(())
+        })?;
         let arr = PyArray1::from_vec(py, y);
         Ok(match rows {
             None => arr.into_any().unbind(),
             Some(n) => arr.reshape([n, dout])?.into_any().unbind(),
         })
+    }
+
+    /// The network, for this call (without the GIL): an MLP waits its turn, a busy LSTM refuses.
+    fn acquire(&self) -> PyResult<MutexGuard<'_, Net>> {
+        let poisoned = || err(Kind::Parameter, "policy: a previous call panicked; load the policy again");
+        match self.net.try_lock() {
+            Ok(g) => Ok(g),
+            Err(TryLockError::Poisoned(_)) => Err(poisoned()),
+            Err(TryLockError::WouldBlock) if self.architecture == Architecture::Lstm => Err(err(
+                Kind::Parameter,
+                "policy: this LSTM is running in another thread; an LSTM carries state \
+                 from call to call, so give each thread its own Policy.load(...)",
+            )),
+            Err(TryLockError::WouldBlock) => self.net.lock().map_err(|_| poisoned()),
+        }
+    }
+}
+
+/// One block of rows through the network.
+fn run_block(
+    net: &mut Net,
+    xs: &[f32],
+    ys: &mut [f32],
+    din: usize,
+    dout: usize,
+    normalized: bool,
+    single: bool,
+) -> fgil_core::Result<()> {
+    match net {
+        Net::Mlp(m) if normalized => {
+            for (x, y) in xs.chunks_exact(din).zip(ys.chunks_exact_mut(dout)) {
+                m.forward_normalized(x, y)?;
+            }
+            Ok(())
+        }
+        Net::Mlp(m) if single => m.forward(xs, ys),
+        Net::Mlp(m) => m.forward_batch(xs, ys),
+        Net::Lstm(l) => {
+            for (x, y) in xs.chunks_exact(din).zip(ys.chunks_exact_mut(dout)) {
+                if normalized {
+                    l.step_normalized(x, y)?;
+                } else {
+                    l.step(x, y)?;
+                }
+            }
+            Ok(())
+        }
     }
 }
 
@@ -112,7 +163,8 @@ impl Policy {
             Architecture::Lstm => Net::Lstm(Lstm::from_file(file, options).map_err(core_err)?),
         };
         Ok(Self {
-            net,
+            net: Mutex::new(net),
+            architecture: arch,
             metadata,
             path,
             input_dim,
@@ -122,20 +174,23 @@ impl Policy {
 
     /// Physical-unit input `(D,)` or `(N, D)` → output `(O,)` or `(N, O)`. An LSTM steps
     /// through the rows in order, carrying its state (call `reset` between sequences).
-    fn predict(&mut self, py: Python<'_>, x: &Bound<'_, PyAny>) -> PyResult<Py<PyAny>> {
+    fn predict(&self, py: Python<'_>, x: &Bound<'_, PyAny>) -> PyResult<Py<PyAny>> {
         self.run(py, x, false)
     }
 
     /// As `predict`, in normalized units (no normalization inside): what PyTorch's forward sees.
-    fn predict_normalized(&mut self, py: Python<'_>, x: &Bound<'_, PyAny>) -> PyResult<Py<PyAny>> {
+    fn predict_normalized(&self, py: Python<'_>, x: &Bound<'_, PyAny>) -> PyResult<Py<PyAny>> {
         self.run(py, x, true)
     }
 
     /// Clears an LSTM's state (no effect on an MLP).
-    fn reset(&mut self) {
-        if let Net::Lstm(l) = &mut self.net {
-            l.reset();
-        }
+    fn reset(&self, py: Python<'_>) -> PyResult<()> {
+        py.detach(|| {
+            if let Net::Lstm(l) = &mut *self.acquire()? {
+                l.reset();
+            }
+            Ok(())
+        })
     }
 
     /// The file's metadata as stored (strings; JSON for structured values).
@@ -147,10 +202,7 @@ impl Policy {
     /// "mlp" or "lstm".
     #[getter]
     fn architecture(&self) -> &'static str {
-        match self.net {
-            Net::Mlp(_) => "mlp",
-            Net::Lstm(_) => "lstm",
-        }
+        self.architecture.as_str()
     }
 
     /// Input width.
