@@ -15,10 +15,16 @@ LSTM_WINDOW=${LSTM_WINDOW:-100}
 resume=()
 [[ ${RESUME:-0} == 1 ]] && resume=(--resume)
 cargo run --release -p fgil-sim -- collect --out data/paper --seed 0
+# The LSTM starts from the first release's LSTM (62 epochs on whole sequences, commit 47c0464):
+# an LSTM step costs ~10× an MLP step here, and the warm start saves its first ~300 steps.
+mkdir -p runs
+init=runs/lstm_release1.safetensors
+[[ -f $init ]] || git show 47c0464:assets/models/lstm/lstm.safetensors > "$init" \
+    || { echo "error: commit 47c0464 is not in this clone (a shallow clone?): git fetch --unshallow" >&2; exit 1; }
 train() { .venv/bin/python -m fgil.train --data data/paper --threads 1 --no-progress "${resume[@]}" "$@"; }
 train --model mlp --out runs/mlp --epochs "$EPOCHS_MLP" &
 mlp=$!
-train --model lstm --out runs/lstm --epochs "$EPOCHS_LSTM" --lstm-window "$LSTM_WINDOW" &
+train --model lstm --out runs/lstm --epochs "$EPOCHS_LSTM" --lstm-window "$LSTM_WINDOW" --init-weights "$init" &
 lstm=$!
 wait "$mlp"
 wait "$lstm"

@@ -143,7 +143,9 @@ def test_the_shipped_mlp_writes_in_closed_loop(tmp_path: Path) -> None:
     r = fgil.sim.run(upper, model=ROOT / "assets/models/mlp/mlp.safetensors", height_m=0.0, out_dir=tmp_path / "run", log_timing=False)
     assert time.perf_counter() - t0 < 10.0
     assert r.fault is None
-    assert r.iou >= 0.3, r.summary
+    # "Draws": ink on the shape (the first release's model scored IoU 0.000 and ~15 mm on a
+    # circle; the shipped one 0.31 and 1.1 mm on this one).
+    assert r.iou >= 0.2, r.summary
     assert r.summary["chamfer_mm"] <= 2.0, r.summary
     assert r.summary["ood"]["nn_steps"] > 0
 

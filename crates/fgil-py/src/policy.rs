@@ -74,7 +74,10 @@ impl Policy {
         let ys = &mut y;
         py.detach(|| -> PyResult<()> {
             let mut net = self.acquire()?;
-            for (xb, yb) in xs.chunks(BLOCK_ROWS * din).zip(ys.chunks_mut(BLOCK_ROWS * dout)) {
+            for (xb, yb) in xs
+                .chunks(BLOCK_ROWS * din)
+                .zip(ys.chunks_mut(BLOCK_ROWS * dout))
+            {
                 run_block(&mut net, xb, yb, din, dout, normalized, n == 1).map_err(core_err)?;
                 Python::attach(|py| py.check_signals())?;
             }
@@ -89,7 +92,12 @@ impl Policy {
 
     /// The network, for this call (without the GIL): an MLP waits its turn, a busy LSTM refuses.
     fn acquire(&self) -> PyResult<MutexGuard<'_, Net>> {
-        let poisoned = || err(Kind::Parameter, "policy: a previous call panicked; load the policy again");
+        let poisoned = || {
+            err(
+                Kind::Parameter,
+                "policy: a previous call panicked; load the policy again",
+            )
+        };
         match self.net.try_lock() {
             Ok(g) => Ok(g),
             Err(TryLockError::Poisoned(_)) => Err(poisoned()),

@@ -383,7 +383,10 @@ pub fn run_autonomous(
                     rt.nn_step((k / 10) as u64, state, upper)?;
                     if let Some((ch, z)) = rt.ood().entered() {
                         let name = rt.lower().weights().meta.input_channel_name(ch);
-                        log.event(t_ns, &format!("out of distribution: input {name} at {z:.1} σ of training"))?;
+                        log.event(
+                            t_ns,
+                            &format!("out of distribution: input {name} at {z:.1} σ of training"),
+                        )?;
                     }
                     if let (false, Some(f)) = (had_fault, rt.fault()) {
                         log.event(t_ns, &f.to_string())?;

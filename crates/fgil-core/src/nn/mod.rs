@@ -42,7 +42,10 @@ impl Scaler {
     pub(crate) fn new(n: &Normalization, channels: &ChannelHandling) -> Self {
         let mut in_inv_std: Vec<f32> = n.input_std.iter().map(|s| 1.0 / s).collect();
         let mut out_std = n.output_std.clone();
-        channels.held_inputs.iter().for_each(|&k| in_inv_std[k] = 0.0);
+        channels
+            .held_inputs
+            .iter()
+            .for_each(|&k| in_inv_std[k] = 0.0);
         channels.held_outputs.iter().for_each(|&k| out_std[k] = 0.0);
         Self {
             in_mean: n.input_mean.clone(),

@@ -163,7 +163,10 @@ fn files_without_a_channel_record_are_refused() {
         let c = m["channels"].replace(r#""held_outputs":[]"#, r#""held_outputs":[42]"#);
         m.insert("channels".into(), c);
     }));
-    assert!(e.contains("channels.held_outputs names channel 42, the width is 42"), "{e}");
+    assert!(
+        e.contains("channels.held_outputs names channel 42, the width is 42"),
+        "{e}"
+    );
 }
 
 #[test]
@@ -186,7 +189,10 @@ fn held_channels_are_ignored_as_inputs_and_pinned_as_outputs() {
     assert_eq!(y0, y1, "a held input must not change the output");
     assert_eq!(y1[6], 0.1994, "a held output is its training mean");
     free.forward(&x, &mut y2).unwrap();
-    assert_ne!(y1[0], y2[0], "the same input, not held, does change the output");
+    assert_ne!(
+        y1[0], y2[0],
+        "the same input, not held, does change the output"
+    );
 }
 
 #[test]

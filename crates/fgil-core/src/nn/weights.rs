@@ -353,12 +353,20 @@ impl WeightFile {
     ) -> std::result::Result<ChannelHandling, String> {
         let c: ChannelHandling = parse_json(raw, "channels")?;
         if c.rule != "floor" && c.rule != "unit" {
-            return Err(format!("channels.rule '{}' is neither 'floor' nor 'unit'", c.rule));
+            return Err(format!(
+                "channels.rule '{}' is neither 'floor' nor 'unit'",
+                c.rule
+            ));
         }
         let (i, o) = (layer_sizes[0], layer_sizes[layer_sizes.len() - 1]);
-        for (name, held, dim) in [("held_inputs", &c.held_inputs, i), ("held_outputs", &c.held_outputs, o)] {
+        for (name, held, dim) in [
+            ("held_inputs", &c.held_inputs, i),
+            ("held_outputs", &c.held_outputs, o),
+        ] {
             if let Some(bad) = held.iter().find(|&&k| k >= dim) {
-                return Err(format!("channels.{name} names channel {bad}, the width is {dim}"));
+                return Err(format!(
+                    "channels.{name} names channel {bad}, the width is {dim}"
+                ));
             }
         }
         Ok(c)

@@ -218,8 +218,14 @@ fn the_ood_guard_counts_excursions_and_faults_only_when_asked() {
     let mut rt = NnRuntime::new(params, lower(|_| {}), N).unwrap();
     rt.nn_step(0, state(&theta, &zero), &mut upper).unwrap();
     match rt.fault() {
-        Some(Fault::OutOfDistribution { channel: 6, sigma, .. }) => assert!(sigma > 7.9),
+        Some(Fault::OutOfDistribution {
+            channel: 6, sigma, ..
+        }) => assert!(sigma > 7.9),
         other => panic!("expected an OOD fault, got {other:?}"),
     }
-    assert_eq!(rt.command().theta_rad[7], 8.0, "braking holds the measured pose");
+    assert_eq!(
+        rt.command().theta_rad[7],
+        8.0,
+        "braking holds the measured pose"
+    );
 }
