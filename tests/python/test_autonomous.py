@@ -67,17 +67,19 @@ def test_a_killed_run_leaves_a_readable_log(fgil_sim: Path, tmp_path: Path) -> N
     proc.communicate(timeout=60)
     cols, info = fgil.load_trial_with_info(out / "run.mcap", allow_truncated=True)
     assert info.truncated and len(cols["time_secs"]) > 400, len(cols.get("time_secs", []))
-    # SIGINT instead: the run stops, closes its log, and still writes the summary.
-    out2 = tmp_path / "interrupted"
-    cmd[-1] = str(out2)
-    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    time.sleep(0.15)
-    proc.send_signal(signal.SIGINT)
-    stdout, stderr = proc.communicate(timeout=60)
-    assert proc.returncode == 0, stderr
-    assert "interrupted" in stdout
-    cols, info = fgil.load_trial_with_info(out2 / "run.mcap")
-    assert not info.truncated and json.loads((out2 / "summary.json").read_text())["interrupted"]
+    # SIGINT, SIGTERM or SIGHUP instead: the run stops, closes its log, still writes the summary,
+    # and exits 128 + the signal, as shells report it (issue 13: it exited 0).
+    for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP):
+        out2 = tmp_path / f"interrupted-{sig.name}"
+        cmd[-1] = str(out2)
+        proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        time.sleep(0.15)
+        proc.send_signal(sig)
+        stdout, stderr = proc.communicate(timeout=60)
+        assert proc.returncode == 128 + sig, stderr
+        assert "interrupted" in stdout and "interrupted" in stderr
+        cols, info = fgil.load_trial_with_info(out2 / "run.mcap")
+        assert not info.truncated and json.loads((out2 / "summary.json").read_text())["interrupted"]
 
 
 def test_experiment_is_deterministic_and_writes_its_report(fgil_sim: Path, tmp_path: Path) -> None:

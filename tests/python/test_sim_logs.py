@@ -106,7 +106,7 @@ def test_sigint_keeps_a_readable_log(fgil_sim: Path, tmp_path: Path) -> None:
     time.sleep(0.25)
     proc.send_signal(signal.SIGINT)
     stdout, stderr = proc.communicate(timeout=60)
-    assert proc.returncode == 0, stderr
+    assert proc.returncode == 130, stderr  # 128 + SIGINT: interrupted, log closed
     assert "interrupted" in stdout
     with out.open("rb") as f:
         n = sum(1 for _ in make_reader(f, decoder_factories=[DecoderFactory()]).iter_decoded_messages(topics=[JOINTS]))

@@ -9,7 +9,7 @@ use fgil_sim::scene::Mode;
 use fgil_sim::session::{render, run_job, Drawing, TrialJob};
 use fgil_sim::units::parse_length;
 use std::path::PathBuf;
-use std::sync::atomic::AtomicBool;
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::Arc;
 
 /// `println!` that ignores a closed stdout (e.g. piped into `head`) instead of panicking.
@@ -340,17 +340,52 @@ fn print_run(o: &fgil_sim::runs::RunOutput) {
     );
 }
 
+/// The last termination signal received (0: none), so that the process can exit 128 + it, as
+/// shells report a process ended by a signal: a script tells an interrupted run from a
+/// finished one (issue 13).
+static RECEIVED: std::sync::OnceLock<Arc<AtomicUsize>> = std::sync::OnceLock::new();
+
+/// SIGINT, SIGTERM and SIGHUP set the returned flag: the run stops at the next tick, closes
+/// its log and writes its summary (`interrupted: true`).
 fn stop_flag() -> Result<Arc<AtomicBool>> {
+    use signal_hook::consts::{SIGHUP, SIGINT, SIGTERM};
     let stop = Arc::new(AtomicBool::new(false));
-    for sig in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
+    let received = RECEIVED.get_or_init(|| Arc::new(AtomicUsize::new(0)));
+    for sig in [SIGINT, SIGTERM, SIGHUP] {
         signal_hook::flag::register(sig, Arc::clone(&stop))
+            .context("installing the signal handler")?;
+        signal_hook::flag::register_usize(sig, Arc::clone(received), sig as usize)
             .context("installing the signal handler")?;
     }
     Ok(stop)
 }
 
-fn main() -> Result<()> {
-    match Cli::parse().command {
+fn received_signal() -> Option<usize> {
+    RECEIVED
+        .get()
+        .map(|r| r.load(Ordering::Relaxed))
+        .filter(|&s| s != 0)
+}
+
+fn main() -> Result<std::process::ExitCode> {
+    let result = run_command(Cli::parse().command);
+    match (received_signal(), result) {
+        (None, r) => r.map(|()| std::process::ExitCode::SUCCESS),
+        (Some(sig), r) => {
+            if let Err(e) = r {
+                // What failed after the interrupt is a consequence of it (e.g. a study with
+                // runs cut short), not a separate error.
+                eprintln!("interrupted (signal {sig}): {e}");
+            } else {
+                eprintln!("interrupted (signal {sig}): the outputs are closed and readable");
+            }
+            Ok(std::process::ExitCode::from(128 + sig as u8))
+        }
+    }
+}
+
+fn run_command(command: Command) -> Result<()> {
+    match command {
         Command::Teach {
             text,
             shape,
