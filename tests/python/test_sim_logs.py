@@ -131,3 +131,25 @@ def test_a_killed_run_keeps_its_flushed_chunks(fgil_sim: Path, tmp_path: Path) -
         except Exception:  # the unfinished tail after the last flushed chunk
             pass
     assert n > 500, f"only {n} messages survived"
+
+
+def test_an_output_never_destroys_an_input(fgil_sim: Path, tmp_path: Path) -> None:
+    """Issue 13 item 3: `teach --out x.png` wrote the PNG over the MCAP; `render L --out L`
+    replaced the log with a picture."""
+    r = teach(fgil_sim, tmp_path / "x.png")
+    assert r.returncode != 0 and "must end in .mcap" in r.stderr, r.stderr
+    assert not (tmp_path / "x.png").exists()
+    log = tmp_path / "l.mcap"
+    assert teach(fgil_sim, log, "--no-timing").returncode == 0
+    before = log.read_bytes()
+    for out, message in ((log, "must end in .png"), (tmp_path / "l.PNG", None)):
+        r = subprocess.run([str(fgil_sim), "render", str(log), "--out", str(out)], capture_output=True, text=True)
+        if message:
+            assert r.returncode != 0 and message in r.stderr, r.stderr
+        else:
+            assert r.returncode == 0, r.stderr
+    link = tmp_path / "link.png"
+    link.symlink_to(log)
+    r = subprocess.run([str(fgil_sim), "render", str(log), "--out", str(link)], capture_output=True, text=True)
+    assert r.returncode != 0 and "refusing to overwrite an input" in r.stderr, r.stderr
+    assert log.read_bytes() == before

@@ -79,6 +79,33 @@ fn spec_of(job: &TrialJob) -> SimResult<TrialSpec> {
     })
 }
 
+/// Refuses an output that would destroy an input or is not of its kind (issue 13): `out` must
+/// end in `.ext` and be none of `inputs` (the same file by any path).
+pub fn check_output(out: &Path, ext: &str, inputs: &[&Path]) -> SimResult<()> {
+    let has_ext = out
+        .extension()
+        .and_then(|e| e.to_str())
+        .is_some_and(|e| e.eq_ignore_ascii_case(ext));
+    if !has_ext {
+        return Err(SimError::Config(format!(
+            "output {}: must end in .{ext}",
+            out.display()
+        )));
+    }
+    let same = |a: &Path, b: &Path| match (a.canonicalize(), b.canonicalize()) {
+        (Ok(a), Ok(b)) => a == b,
+        _ => a == b,
+    };
+    if let Some(i) = inputs.iter().find(|i| same(out, i)) {
+        return Err(SimError::Config(format!(
+            "output {} is the input {}: refusing to overwrite an input",
+            out.display(),
+            i.display()
+        )));
+    }
+    Ok(())
+}
+
 fn ensure_parent(path: &Path) -> SimResult<()> {
     if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
         std::fs::create_dir_all(dir).map_err(|e| SimError::Log {
@@ -91,6 +118,7 @@ fn ensure_parent(path: &Path) -> SimResult<()> {
 
 /// Runs a job: validate, plan, then simulate and log. Bad input fails before any file exists.
 pub fn run_job(job: &TrialJob, stop: &AtomicBool) -> SimResult<TrialSummary> {
+    check_output(&job.out, "mcap", &[])?;
     let spec = spec_of(job)?;
     let prepared = prepare(&spec)?;
     ensure_parent(&job.out)?;
@@ -145,6 +173,8 @@ pub fn run_job(job: &TrialJob, stop: &AtomicBool) -> SimResult<TrialSummary> {
 
 /// Draws the ink of `log` (black) over that of `reference` (cyan) to `out`.
 pub fn render(log: &Path, reference: Option<&Path>, out: &Path) -> SimResult<()> {
+    let inputs: Vec<&Path> = std::iter::once(log).chain(reference).collect();
+    check_output(out, "png", &inputs)?;
     let drawn = crate::read::read_ink(log)?;
     let width = drawn
         .metadata
