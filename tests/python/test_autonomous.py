@@ -56,6 +56,15 @@ def test_a_wrong_model_is_refused_before_the_robot_moves(upper: Path, tmp_path: 
         fgil.sim.playback(upper, height_m=0.2, out_dir=tmp_path / "y")
 
 
+@pytest.mark.parametrize("gain", ["--ki=-1000", "--kp=1e12", "--kd=nan"])
+def test_gains_outside_their_range_are_refused_before_any_file(fgil_sim: Path, upper: Path, tmp_path: Path, gain: str) -> None:
+    out = tmp_path / "o"
+    cmd = [str(fgil_sim), "run", "--model", str(FIXTURES / "nn_mlp.safetensors"), "--upper", str(upper), "--height", "1cm", gain, "--out", str(out)]
+    r = subprocess.run(cmd, capture_output=True, text=True, timeout=60)
+    assert r.returncode != 0 and "must be within [0, 100]" in r.stderr, r.stderr
+    assert not out.exists()
+
+
 def test_a_killed_run_leaves_a_readable_log(fgil_sim: Path, tmp_path: Path) -> None:
     long_upper = tmp_path / "abcd.mcap"
     fgil.sim.teach(long_upper, height_m=0.0, text="ABCDABCDABCD", char_height_m=0.02, log_timing=False)

@@ -80,6 +80,8 @@ def test_same_seed_gives_identical_bytes(fgil_sim: Path, tmp_path: Path) -> None
         (["--shape", "triangle"], "unknown shape"),
         (["--shape", "circle", "--height", "9cm"], "outside the stand's range"),
         (["--shape", "circle", "--height", "1"], "needs a unit"),
+        (["--text", "A", "--char-height=-3cm"], "character height -0.03 m: must be within [0.005, 0.2] m"),
+        (["--text", "A", "--char-height", "0cm"], "must be within [0.005, 0.2] m"),
     ],
 )
 def test_bad_input_fails_before_any_file(fgil_sim: Path, tmp_path: Path, args: list[str], message: str) -> None:

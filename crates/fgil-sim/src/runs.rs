@@ -95,6 +95,9 @@ fn driver(spec: &DriverSpec, joint_limits: Vec<(f64, f64)>) -> SimResult<Driver>
             params.pid = *pid;
             params.hold = *hold;
             ood.validate()?;
+            if let Some(g) = pid {
+                g.validate()?;
+            }
             params.ood = *ood;
             Driver::Network {
                 lower: Box::new(load_lower(model)?),

@@ -27,14 +27,26 @@ pub enum Drawing {
     Shape(String),
 }
 
+/// Character heights a teaching can write [m]: below 5 mm the 2 mm nib fills the glyph, above
+/// 20 cm one character leaves the board (issue 13: 0 drew a dot, −3 cm an upside-down "A").
+pub const CHAR_HEIGHT_RANGE_M: (f64, f64) = (0.005, 0.2);
+
 impl Drawing {
-    /// Its strokes in board coordinates, or an error naming what is unknown.
+    /// Its strokes in board coordinates, or an error naming what is unknown or out of range.
     pub fn strokes(&self) -> SimResult<Vec<Stroke>> {
         match self {
             Drawing::Text {
                 text,
                 char_height_m,
-            } => text_strokes(text, *char_height_m),
+            } => {
+                let (lo, hi) = CHAR_HEIGHT_RANGE_M;
+                if !(lo..=hi).contains(char_height_m) {
+                    return Err(SimError::Config(format!(
+                        "character height {char_height_m} m: must be within [{lo}, {hi}] m"
+                    )));
+                }
+                text_strokes(text, *char_height_m)
+            }
             Drawing::Shape(name) => shape_strokes(name),
         }
     }

@@ -14,6 +14,28 @@ pub struct NnPidGains {
     pub kd: f64,
 }
 
+/// The range every gain must lie in: a negative gain is positive feedback, and beyond 100 the
+/// correction of a 0.01 rad error is a full radian (issue 13: 1e12 was accepted).
+pub const GAIN_RANGE: (f64, f64) = (0.0, 100.0);
+
+impl NnPidGains {
+    /// Refuses a gain outside [`GAIN_RANGE`], naming it and the range.
+    pub fn validate(&self) -> Result<()> {
+        let (lo, hi) = GAIN_RANGE;
+        for (name, value) in [("kp", self.kp), ("ki", self.ki), ("kd", self.kd)] {
+            if !(lo..=hi).contains(&value) {
+                return Err(CoreError::InvalidParameter {
+                    block: "NnPid",
+                    name,
+                    value,
+                    why: "must be within [0, 100]",
+                });
+            }
+        }
+        Ok(())
+    }
+}
+
 impl Default for NnPidGains {
     /// The paper's comparison gains: Kp 2.0, Ki 0, Kd 0.2.
     fn default() -> Self {
@@ -59,16 +81,7 @@ impl NnPid {
         derivative_cutoff_hz: f64,
         method: Discretization,
     ) -> Result<Self> {
-        for (name, value) in [("kp", gains.kp), ("ki", gains.ki), ("kd", gains.kd)] {
-            if !value.is_finite() {
-                return Err(CoreError::InvalidParameter {
-                    block: "NnPid",
-                    name,
-                    value,
-                    why: "must be finite",
-                });
-            }
-        }
+        gains.validate()?;
         let integrator = TrapezoidalIntegrator::new(dt_secs)?;
         let differentiator = PseudoDifferentiator::from_hz(derivative_cutoff_hz, dt_secs, method)?;
         Ok(Self {
@@ -171,6 +184,34 @@ impl NnPid {
 mod tests {
     use super::*;
     use std::f64::consts::PI;
+
+    #[test]
+    fn gains_outside_their_range_are_refused() {
+        for (kp, ki, kd) in [
+            (-1.0, 0.0, 0.0),
+            (2.0, -1000.0, 0.2),
+            (1e12, 0.0, 0.0),
+            (2.0, 0.0, f64::NAN),
+        ] {
+            let e = NnPid::new(
+                7,
+                NnPidGains { kp, ki, kd },
+                0.02,
+                0.3,
+                Discretization::Tustin,
+            )
+            .unwrap_err()
+            .to_string();
+            assert!(e.contains("must be within [0, 100]"), "{e}");
+        }
+        assert!(NnPidGains {
+            kp: 100.0,
+            ki: 0.0,
+            kd: 0.0
+        }
+        .validate()
+        .is_ok());
+    }
 
     #[test]
     fn reproduces_a_hand_computed_sequence() {
