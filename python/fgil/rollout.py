@@ -10,6 +10,7 @@ distance over them, with the PID the runtime uses by default.
 from __future__ import annotations
 
 import math
+import os
 import tempfile
 from dataclasses import dataclass
 from pathlib import Path
@@ -52,6 +53,8 @@ ROLLOUT_SET = (
     ("text", "H", 0.02, 0.03),
     ("text", "7", 0.01, 0.02),
 )
+#: The Chamfer distance counted for a run that laid no ink [mm] (about the board's half width).
+NO_INK_CHAMFER_MM = 100.0
 #: Teaching seed of the rollout set (the study's teachings use their own seeds).
 ROLLOUT_TEACH_SEED = 7
 
@@ -63,8 +66,13 @@ def teach_cases(cache_dir: Path, drawings=ROLLOUT_SET, seed: int = ROLLOUT_TEACH
     for kind, what, height_m, char_m in drawings:
         path = cache_dir / f"{kind}-{what}_h{round(height_m * 1000)}mm_c{round(char_m * 1000)}mm_s{seed}.mcap"
         if not path.is_file():
+            # Taught under a temporary name and renamed: an interrupted teaching, or another
+            # training filling the same cache, never leaves a half record that would be reused.
+            tmp = path.with_name(f".{path.stem}.{os.getpid()}.tmp.mcap")
             args = {"text": what} if kind == "text" else {"shape": what}
-            sim.teach(path, height_m=height_m, char_height_m=char_m, seed=seed, log_timing=False, **args)
+            sim.teach(tmp, height_m=height_m, char_height_m=char_m, seed=seed, log_timing=False, **args)
+            tmp.with_suffix(".png").unlink(missing_ok=True)
+            tmp.replace(path)
         cases.append(RolloutCase(path, height_m))
     return cases
 
@@ -78,7 +86,7 @@ def score(weights: Path, cases: list[RolloutCase], pid: tuple[float, float, floa
             ious.append(r.iou)
             ch = r.summary.get("chamfer_mm")
             # A run that drew nothing has no Chamfer distance: count it as the board's scale.
-            chamfers.append(float(ch) if ch is not None and math.isfinite(ch) else 100.0)
+            chamfers.append(float(ch) if ch is not None and math.isfinite(ch) else NO_INK_CHAMFER_MM)
             faults += r.fault is not None
     n = len(cases)
     return RolloutScore(sum(ious) / n, sum(chamfers) / n, faults, n)

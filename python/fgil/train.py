@@ -1,24 +1,28 @@
 """Training the lower layer: ``python -m fgil.train --data DIR --model mlp|lstm --out DIR``.
 
-Faithful to the paper (§4.3) by default: Gaussian input noise of variance 0.01, zero-phase
-low-pass at 20 rad/s, 2 ms logs resampled to 20 ms from 10 shifted starts, padding by repeating
-the last value, normalization to mean 0 / std 1, MSE, Adam (lr 1e-4), batch 128, up to 5000
-epochs, the checkpoint with the lowest validation loss kept. Choices where the paper is silent
-are in `docs/training.md` (noise in normalized units, fresh each batch; the upper-layer input is
-the follower's own trajectory 10 NN steps ahead; LSTM batches are whole padded sequences).
+The paper's networks and optimizer (§4.3): zero-phase low-pass at 20 rad/s, 2 ms logs
+resampled to 20 ms from 10 shifted starts, padding by repeating the last value,
+normalization to mean 0 / std 1, MSE, Adam (lr 1e-4), batch 128, up to 5000 epochs. By default
+(preset ``fgil``, what works best in closed loop here) constant channels are held with physical
+std floors, the inputs are fed as the runtime computes them (only the targets low-passed), no
+input noise is added, and the checkpoint with the best closed-loop IoU on the rollout set is
+kept; ``--preset paper`` is the paper as read. Every choice and its measured effect:
+`docs/training.md` and `docs/results.md`.
 
 Writes into ``--out``: ``<model>.safetensors`` (the runtime's weight file, with the training
-settings in its metadata), ``metrics.json`` and ``loss.png``.
+settings in its metadata), ``metrics.json``, ``loss.png`` and ``checkpoint.pt`` (``--resume``).
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import copy
 import json
 import math
 import signal
 import sys
+import threading
 import time
 from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
@@ -66,9 +70,9 @@ class TrainConfig:
     #: Stop after this much wall time [min] (None: no limit); the best checkpoint is kept.
     max_minutes: float | None = None
     #: Which checkpoint is kept: "val_loss" (the paper) or "rollout" (closed-loop IoU).
-    select: str = "val_loss"
+    select: str = "rollout"
     #: Score a closed-loop rollout every this many epochs (0: never).
-    rollout_every: int = 0
+    rollout_every: int = 2
     #: LSTM only: train on windows of this many NN steps (0: whole padded sequences).
     lstm_window: int = 0
     #: Start from the network weights of this weight file (same architecture; its
@@ -78,7 +82,9 @@ class TrainConfig:
     threads: int = 2
     device: str = "cpu"
     channels: ChannelRule = field(default_factory=ChannelRule)
-    data: DatasetConfig = field(default_factory=DatasetConfig)
+    #: The default preset's data: inputs as the runtime computes them (DatasetConfig's own
+    #: defaults are the paper's, with low-passed inputs).
+    data: DatasetConfig = field(default_factory=lambda: DatasetConfig(filter_inputs=False))
 
     def __post_init__(self) -> None:
         if self.noise not in NOISE_READINGS:
@@ -273,14 +279,18 @@ class _Run:
         with torch.no_grad():
             val = self.loss(_forward(model, self.x_va), self.y_va).item()
         h = {"epoch": epoch, "train_loss": total / n, "val_loss": val, "wall_secs": self.wall_secs()}
-        self.history.append(h)  # the epoch is complete; an interrupted rollout is redone by finish()
         if cfg.rollout_every > 0 and epoch % cfg.rollout_every == 0:
             h.update(self.rollout())
         self._consider(h)
+        # Last: until here an interrupt rolls the whole epoch back (see `rollback`).
+        self.history.append(h)
 
-    def mark(self) -> None:
-        """Remembers the state at the start of an epoch (a few MB, copied in milliseconds)."""
+    def mark(self, epoch: int) -> None:
+        """Remembers the state at the start of ``epoch`` (a few MB, copied in milliseconds)."""
+        self._mark = None
         self._mark = (
+            epoch,
+            copy.deepcopy(self.best),
             copy.deepcopy(self.model.state_dict()),
             copy.deepcopy(self.opt.state_dict()),
             self.gen.get_state(),
@@ -291,9 +301,10 @@ class _Run:
     def rollback(self, epoch: int) -> None:
         """After an interrupt inside epoch ``epoch``, back to its start, so that the saved state
         is that of the last complete epoch and a resumed run repeats this one whole."""
-        if len(self.history) >= epoch or self._mark is None:
+        if len(self.history) >= epoch or self._mark is None or self._mark[0] != epoch:
             return
-        model, opt, gen, rng, samples = self._mark
+        _, best, model, opt, gen, rng, samples = self._mark
+        self.best = best
         self.model.load_state_dict(model)
         self.opt.load_state_dict(opt)
         self.gen.set_state(gen)
@@ -409,7 +420,8 @@ class _Run:
         path = self.out_dir / "checkpoint.pt"
         if not path.is_file():
             raise FileNotFoundError(f"{path}: nothing to resume (run without --resume first)")
-        st = torch.load(path, map_location=self.device, weights_only=False)
+        # On the CPU: the RNG states must stay CPU tensors; load_state_dict moves the rest.
+        st = torch.load(path, map_location="cpu", weights_only=False)
         if st["config"] != _config_key(self.cfg):
             diff = sorted(k for k in st["config"] if st["config"][k] != _config_key(self.cfg).get(k))
             raise ValueError(f"{path}: was trained with other settings ({', '.join(diff)}); resume with the same ones")
@@ -439,7 +451,7 @@ def train(
     epoch = first
     try:
         for epoch in bar:
-            run.mark()
+            run.mark(epoch)
             run.epoch(epoch)
             h = run.history[-1]
             bar.set_postfix(train=f"{h['train_loss']:.4g}", val=f"{h['val_loss']:.4g}", kept=run.best["epoch"], **({"iou": f"{h['rollout_iou']:.3f}"} if "rollout_iou" in h else {}))
@@ -457,8 +469,24 @@ def train(
     except KeyboardInterrupt:
         run.stopped = "interrupted"
         run.rollback(epoch)
-    run.finish()
-    return run.save()
+    with _signals_deferred():
+        run.finish()
+        return run.save()
+
+
+@contextlib.contextmanager
+def _signals_deferred():
+    """A second Ctrl-C/SIGTERM must not cut the final files short: the signals are ignored
+    while they are written (from the main thread; elsewhere Python delivers none)."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    old = {s: signal.signal(s, signal.SIG_IGN) for s in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        yield
+    finally:
+        for s, h in old.items():
+            signal.signal(s, h)
 
 
 #: Named presets. "fgil" (default): what works best in closed loop here (docs/training.md);

@@ -173,7 +173,7 @@ def test_a_policy_shared_by_threads(tmp_path: Path) -> None:
     path = export(Mlp((35, 64, 42)), tmp_path / "m.safetensors", **random_stats(np.random.default_rng(1), 35, 42))
     policy = fgil.Policy.load(path)
     xs = np.random.default_rng(2).normal(size=(2000, 35)).astype(np.float32)
-    want = policy.predict(xs)
+    want = np.stack([policy.predict(x) for x in xs])  # serial, the same single-row kernel
     with ThreadPoolExecutor(4) as pool:
         got = list(pool.map(lambda i: policy.predict(xs[i]), range(len(xs))))
     assert np.array_equal(np.stack(got), want)

@@ -22,7 +22,8 @@ HAND = 6  # the hand is the 7th learned DOF: channel 6 of every block
 
 
 def quick(**kw) -> TrainConfig:
-    base = dict(model="mlp", layer_sizes=QUICK_MLP_SIZES, epochs=4, threads=1, noise="normalized")
+    # Noise on (so the RNG state matters to resumption), no rollouts unless a test asks.
+    base = dict(model="mlp", layer_sizes=QUICK_MLP_SIZES, epochs=4, threads=1, noise="normalized", select="val_loss", rollout_every=0)
     return TrainConfig(**{**base, **kw})
 
 
@@ -71,7 +72,8 @@ def test_the_noise_readings(dataset: Path) -> None:
     # White noise of std 0.1 rad through the 20 rad/s zero-phase low-pass at 2 ms is a slow
     # wander of about a tenth of that: far smaller than the white noise of std 0.1 σ.
     assert 0.002 < d.std() < 0.03
-    assert np.abs(np.diff(d, axis=0)).mean() < 0.2 * d.std() * 10
+    # Slow: consecutive 20 ms samples differ by ~0.28 σ (white noise: 1.13 σ).
+    assert np.abs(np.diff(d, axis=0)).mean() < 0.5 * d.std()
     with pytest.raises(ValueError, match="noise reading"):
         quick(noise="loud")
 
@@ -109,10 +111,11 @@ def test_an_interrupt_inside_an_epoch_resumes_exactly(dataset: Path, tmp_path: P
     whole = train(dataset, tmp_path / "whole", quick(epochs=3), progress=False)
     calls = {"n": 0}
     real = ft._Run.loss
+    per_epoch = -(-whole["train_pairs"] // 128) + 1  # training batches + the validation loss
 
     def interrupting(self, pred, target):
         calls["n"] += 1
-        if calls["n"] == 1000:  # in the second epoch (~870 batches each)
+        if calls["n"] == per_epoch + per_epoch // 2:  # in the middle of the second epoch
             raise KeyboardInterrupt
         return real(self, pred, target)
 

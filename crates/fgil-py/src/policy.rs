@@ -74,12 +74,17 @@ impl Policy {
         let ys = &mut y;
         py.detach(|| -> PyResult<()> {
             let mut net = self.acquire()?;
+            let blocks = n.div_ceil(BLOCK_ROWS);
             for (xb, yb) in xs
                 .chunks(BLOCK_ROWS * din)
                 .zip(ys.chunks_mut(BLOCK_ROWS * dout))
             {
                 run_block(&mut net, xb, yb, din, dout, normalized, n == 1).map_err(core_err)?;
-                Python::attach(|py| py.check_signals())?;
+                // Between blocks of a long batch only (the single-row path stays GIL-free).
+                // Ctrl-C there leaves an LSTM advanced through the blocks already run.
+                if blocks > 1 {
+                    Python::attach(|py| py.check_signals())?;
+                }
             }
             Ok(())
         })?;

@@ -235,7 +235,8 @@ impl NnRuntime {
         };
         params.ood.validate()?;
         let s = params.chunk_steps;
-        let ood = OodGuard::new(params.ood, &lower.weights().norm);
+        let w = lower.weights();
+        let ood = OodGuard::new(params.ood, &w.norm, &w.meta.channels.held_inputs);
         Ok(Self {
             ood,
             pid,
@@ -279,6 +280,7 @@ impl NnRuntime {
             });
         }
         if self.fault.is_some() {
+            self.ood.clear_entered(); // no check this step: nothing newly out
             return Ok(());
         }
         for (axis, (&t, &(lo, hi))) in state
@@ -348,8 +350,8 @@ impl NnRuntime {
             self.x[3 * d + j] = self.upper_theta[j] as f32;
             self.x[4 * d + j] = self.upper_omega[j] as f32;
         }
-        if self.ood.check(&self.x) && self.params.ood.fault {
-            if let Some((channel, sigma)) = self.ood.entered() {
+        if let Some((channel, sigma)) = self.ood.check(&self.x) {
+            if self.params.ood.fault {
                 let fault = Fault::OutOfDistribution {
                     nn_step: k,
                     channel,

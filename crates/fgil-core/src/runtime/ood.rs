@@ -5,7 +5,8 @@
 //! than a few encoder counts is flagged even though the network ignores it). A channel is *out*
 //! while `z_i > threshold_sigma`; the guard counts the steps each channel spends out and its
 //! largest `z`, and reports the channel that left the range first in a step (for one event per
-//! excursion, not one per step). A warning by default; `fault` makes it a runtime fault.
+//! excursion, not one per step). A warning by default; `fault` makes it a runtime fault, raised
+//! only on a channel the network sees (a held channel is reported, never faulted on).
 //!
 //! Why: the closed loop failed because the hand's reaction torque reached ~116 σ of training
 //! (issue 9); with this guard that is one line of a run's summary.
@@ -53,20 +54,30 @@ pub struct OodGuard {
     params: OodParams,
     mean: Vec<f64>,
     inv_std: Vec<f64>,
+    held: Vec<bool>,
     out: Vec<bool>,
     channel_steps: Vec<u64>,
     max_sigma: Vec<f64>,
     steps: u64,
     steps_flagged: u64,
     entered: Option<(usize, f64)>,
+    entered_free: Option<(usize, f64)>,
 }
 
 impl OodGuard {
-    /// A guard over the inputs of `norm`.
-    pub fn new(params: OodParams, norm: &Normalization) -> Self {
+    /// A guard over the inputs of `norm`; `held_inputs` are counted and reported but never
+    /// fault (the network does not see them).
+    pub fn new(params: OodParams, norm: &Normalization, held_inputs: &[usize]) -> Self {
         let n = norm.input_mean.len();
+        let mut held = vec![false; n];
+        held_inputs
+            .iter()
+            .filter(|&&i| i < n)
+            .for_each(|&i| held[i] = true);
         Self {
             params,
+            held,
+            entered_free: None,
             mean: norm.input_mean.iter().map(|&m| f64::from(m)).collect(),
             inv_std: norm.input_std.iter().map(|&s| 1.0 / f64::from(s)).collect(),
             out: vec![false; n],
@@ -78,10 +89,11 @@ impl OodGuard {
         }
     }
 
-    /// Checks one network input; returns whether any channel is out this step.
-    pub fn check(&mut self, x: &[f32]) -> bool {
+    /// Checks one network input; returns the channel the network sees that newly left the
+    /// range this step (the one furthest out), which is what a fault is raised on.
+    pub fn check(&mut self, x: &[f32]) -> Option<(usize, f64)> {
         self.steps += 1;
-        self.entered = None;
+        self.clear_entered();
         let mut any = false;
         for (i, &v) in x.iter().enumerate() {
             let z = (f64::from(v) - self.mean[i]).abs() * self.inv_std[i];
@@ -89,18 +101,30 @@ impl OodGuard {
             let out = z > self.params.threshold_sigma;
             if out {
                 self.channel_steps[i] += 1;
-                if !self.out[i] && self.entered.is_none_or(|(_, zz)| z > zz) {
-                    self.entered = Some((i, z));
+                if !self.out[i] {
+                    let worse = |e: Option<(usize, f64)>| e.is_none_or(|(_, zz)| z > zz);
+                    if worse(self.entered) {
+                        self.entered = Some((i, z));
+                    }
+                    if !self.held[i] && worse(self.entered_free) {
+                        self.entered_free = Some((i, z));
+                    }
                 }
             }
             self.out[i] = out;
             any |= out;
         }
         self.steps_flagged += u64::from(any);
-        any
+        self.entered_free
     }
 
-    /// The channel that newly left the range in the last step, with its `z` (the largest).
+    /// Forgets the last step's report (a step that did not check, e.g. after a fault).
+    pub fn clear_entered(&mut self) {
+        self.entered = None;
+        self.entered_free = None;
+    }
+
+    /// The channel that newly left the range in the last step (held or not), with its `z`.
     pub fn entered(&self) -> Option<(usize, f64)> {
         self.entered
     }
@@ -127,6 +151,6 @@ impl OodGuard {
         self.max_sigma.fill(0.0);
         self.steps = 0;
         self.steps_flagged = 0;
-        self.entered = None;
+        self.clear_entered();
     }
 }
