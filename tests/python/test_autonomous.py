@@ -165,3 +165,21 @@ def test_experiment_from_python(tmp_path: Path) -> None:
     assert len(rows) == 19 and (tmp_path / "g" / "results.md").exists()
     with pytest.raises(fgil.ParameterError, match="expected gains"):
         fgil.sim.experiment("everything", tmp_path / "x", mlp=FIXTURES / "nn_mlp.safetensors", lstm=FIXTURES / "nn_lstm.safetensors")
+
+
+def test_a_fifo_or_a_device_is_refused_not_read(fgil_sim: Path, upper: Path, tmp_path: Path) -> None:
+    """Issue 13 item 6: `--upper FIFO` hung ignoring signals; `--model /dev/zero` read until
+    memory ran out."""
+    import os
+
+    fifo = tmp_path / "fifo.mcap"
+    os.mkfifo(fifo)
+    model = str(FIXTURES / "nn_mlp.safetensors")
+    for m, u in ((model, str(fifo)), ("/dev/zero", str(upper))):
+        out = tmp_path / "o"
+        cmd = [str(fgil_sim), "run", "--model", m, "--upper", u, "--height", "1cm", "--out", str(out)]
+        r = subprocess.run(cmd, capture_output=True, text=True, timeout=30)
+        assert r.returncode != 0 and "not a regular file" in r.stderr, r.stderr
+        assert not out.exists()
+    with pytest.raises(fgil.WeightsError, match="not a regular file"):
+        fgil.Policy.load("/dev/zero")

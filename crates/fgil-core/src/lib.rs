@@ -20,6 +20,7 @@
 
 pub mod blocks;
 pub mod error;
+pub mod input;
 pub mod nn;
 pub mod robot;
 pub mod runtime;

@@ -313,7 +313,8 @@ pub fn read_trial(path: &Path, options: ReadOptions) -> SimResult<Trial> {
         path: path.display().to_string(),
         message: m,
     };
-    let bytes = std::fs::read(path).map_err(|e| err(format!("cannot read: {e}")))?;
+    let bytes = fgil_core::input::read_bounded(path, fgil_core::input::MAX_LOG_BYTES)
+        .map_err(|e| err(format!("cannot read: {e}")))?;
     let mut trial = Trial::default();
     let mut topics: Vec<TopicColumns> = Topic::ALL.iter().map(|t| TopicColumns::new(*t)).collect();
     let read_opts = if options.allow_truncated {

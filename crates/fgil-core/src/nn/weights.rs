@@ -208,10 +208,13 @@ impl WeightFile {
     /// Reads and checks a weight file.
     pub fn read(path: impl AsRef<Path>) -> Result<Self> {
         let path = path.as_ref().to_path_buf();
-        let bytes = std::fs::read(&path).map_err(|e| CoreError::Weights {
-            path: path.clone(),
-            message: format!("cannot read: {e}"),
-        })?;
+        let bytes =
+            crate::input::read_bounded(&path, crate::input::MAX_WEIGHTS_BYTES).map_err(|e| {
+                CoreError::Weights {
+                    path: path.clone(),
+                    message: format!("cannot read: {e}"),
+                }
+            })?;
         Self::from_bytes(&bytes, path)
     }
 

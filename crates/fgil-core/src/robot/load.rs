@@ -27,8 +27,10 @@ impl Robot {
     pub fn from_urdf_file(path: impl AsRef<Path>, tool_link: &str) -> Result<Self> {
         let path = path.as_ref();
         let name = path.display().to_string();
-        let text = std::fs::read_to_string(path)
+        let bytes = crate::input::read_bounded(path, crate::input::MAX_URDF_BYTES)
             .map_err(|e| urdf_err(&name, format!("cannot read: {e}")))?;
+        let text = String::from_utf8(bytes)
+            .map_err(|e| urdf_err(&name, format!("not UTF-8 text: {e}")))?;
         Self::from_urdf_str_named(&text, tool_link, &name)
     }
 
