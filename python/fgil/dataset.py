@@ -160,6 +160,8 @@ def read_manifest(data_dir: Path) -> tuple[list[Path], list[Path], dict]:
         raise FileNotFoundError(f"{path}: no manifest (make the dataset with `fgil-sim collect --out {data_dir}`)") from None
     except json.JSONDecodeError as e:
         raise ValueError(f"{path}: not valid JSON ({e})") from None
+    if manifest.get("complete") is False:
+        raise ValueError(f"{path}: the dataset is incomplete (an interrupted collect); run `fgil-sim collect --out {data_dir}` again to finish it")
     try:
         train = [data_dir / f for f in manifest["train"]]
         val = [data_dir / f for f in manifest["validation"]]

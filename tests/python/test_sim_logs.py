@@ -155,3 +155,31 @@ def test_an_output_never_destroys_an_input(fgil_sim: Path, tmp_path: Path) -> No
     r = subprocess.run([str(fgil_sim), "render", str(log), "--out", str(link)], capture_output=True, text=True)
     assert r.returncode != 0 and "refusing to overwrite an input" in r.stderr, r.stderr
     assert log.read_bytes() == before
+
+
+def test_an_interrupted_collect_lists_only_complete_trials_and_resumes(fgil_sim: Path, tmp_path: Path) -> None:
+    """Issue 13 item 2: Ctrl-C during collect left 64 empty MCAPs, a manifest of all 70 and exit 0."""
+    import json
+
+    import fgil
+    from fgil.dataset import read_manifest
+
+    out = tmp_path / "data"
+    proc = subprocess.Popen([str(fgil_sim), "collect", "--out", str(out), "--jobs", "1"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    time.sleep(1.0)
+    proc.send_signal(signal.SIGINT)
+    stdout, stderr = proc.communicate(timeout=120)
+    assert proc.returncode == 130, stderr
+    m = json.loads((out / "manifest.json").read_text())
+    assert m["complete"] is False and 0 < len(m["trials"]) < 70, stdout
+    assert sorted(p.name for p in out.glob("*.mcap")) == sorted(t["file"] for t in m["trials"])
+    for t in m["trials"]:
+        assert not fgil.load_trial_with_info(out / t["file"])[1].truncated
+    with pytest.raises(ValueError, match="incomplete"):
+        read_manifest(out)
+    first = {t["file"]: (out / t["file"]).stat().st_mtime_ns for t in m["trials"]}
+    r = subprocess.run([str(fgil_sim), "collect", "--out", str(out)], capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0 and "70 of 70 trials" in r.stdout, r.stderr
+    m = json.loads((out / "manifest.json").read_text())
+    assert m["complete"] is True and len(m["train"]) == 56 and len(m["validation"]) == 14
+    assert all((out / f).stat().st_mtime_ns == t for f, t in first.items()), "kept, not recorded again"

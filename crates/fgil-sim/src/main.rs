@@ -537,11 +537,17 @@ fn collect(out: PathBuf, seed: u64, jobs: Option<usize>) -> Result<()> {
             e.file, e.summary.secs, e.summary.ink_ticks
         );
     })?;
+    let total = fgil_sim::session::dataset_jobs(&out, seed).len();
     say!(
-        "{} trials in {:.1} s → {}",
+        "{} of {total} trials in {:.1} s → {}{}",
         manifest.len(),
         t0.elapsed().as_secs_f64(),
-        out.join("manifest.json").display()
+        out.join("manifest.json").display(),
+        if manifest.len() < total {
+            " (incomplete: run the same command again to finish)"
+        } else {
+            ""
+        }
     );
     Ok(())
 }

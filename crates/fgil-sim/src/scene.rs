@@ -59,7 +59,7 @@ pub struct TrialSpec {
 }
 
 /// What a trial did.
-#[derive(Debug, Clone, Default, serde::Serialize)]
+#[derive(Debug, Clone, Default, serde::Serialize, serde::Deserialize)]
 pub struct TrialSummary {
     /// Simulated duration [s].
     pub secs: f64,

@@ -211,7 +211,7 @@ pub fn render(log: &Path, reference: Option<&Path>, out: &Path) -> SimResult<()>
 }
 
 /// One entry of the dataset manifest.
-#[derive(Debug, Clone, serde::Serialize)]
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
 pub struct ManifestEntry {
     /// File name inside the dataset directory.
     pub file: String,
@@ -266,9 +266,32 @@ pub fn dataset_jobs(dir: &Path, seed: u64) -> Vec<(TrialJob, ManifestEntry)> {
     out
 }
 
+/// The complete trials of an earlier, interrupted `collect` into `dir` with the same seed
+/// (listed in its manifest, file present), by file name: a rerun does not record them again.
+fn previous_trials(dir: &Path, seed: u64) -> std::collections::HashMap<String, ManifestEntry> {
+    let text = std::fs::read_to_string(dir.join("manifest.json")).unwrap_or_default();
+    let doc: serde_json::Value = serde_json::from_str(&text).unwrap_or_default();
+    if doc.get("seed").and_then(|s| s.as_u64()) != Some(seed) {
+        return Default::default();
+    }
+    let entries: Vec<ManifestEntry> = doc
+        .get("trials")
+        .and_then(|t| serde_json::from_value(t.clone()).ok())
+        .unwrap_or_default();
+    entries
+        .into_iter()
+        .filter(|e| dir.join(&e.file).is_file())
+        .map(|e| (e.file.clone(), e))
+        .collect()
+}
+
 /// Runs every job of [`dataset_jobs`] on `threads` workers, calling `progress(done, total,
 /// entry)` after each trial, and writes `manifest.json`. Returns the manifest entries in job
 /// order. The first failing trial's error is returned (after the other workers finish).
+///
+/// Interrupted (`stop`), the workers start no new trial, a trial cut short is deleted, and the
+/// manifest lists only the complete trials with `"complete": false`; a rerun with the same
+/// seed keeps those and records the rest (issue 13).
 pub fn collect(
     dir: &Path,
     seed: u64,
@@ -281,23 +304,62 @@ pub fn collect(
         message: format!("cannot create the dataset directory: {e}"),
     })?;
     let work = dataset_jobs(dir, seed);
-    let next = std::sync::atomic::AtomicUsize::new(0);
-    let done = std::sync::atomic::AtomicUsize::new(0);
+    let previous = previous_trials(dir, seed);
+    let results = run_jobs(&work, &previous, threads, stop, progress)?;
+    let mut manifest = Vec::with_capacity(results.len());
+    for (i, r) in results {
+        let entry = r.map_err(|e| match e {
+            e @ SimError::Log { .. } => e, // already names its file
+            other => SimError::Config(format!("trial {}: {other}", work[i].1.file)),
+        })?;
+        match entry {
+            Some(e) => manifest.push(e),
+            None => {
+                let _ = std::fs::remove_file(&work[i].0.out); // cut short: not a demonstration
+            }
+        }
+    }
+    let complete = manifest.len() == work.len();
+    write_manifest(dir, seed, &manifest, complete)?;
+    Ok(manifest)
+}
+
+type JobResult = (usize, SimResult<Option<ManifestEntry>>);
+
+/// The workers of [`collect`]: `Ok(None)` for a trial cut short by `stop`.
+fn run_jobs(
+    work: &[(TrialJob, ManifestEntry)],
+    previous: &std::collections::HashMap<String, ManifestEntry>,
+    threads: usize,
+    stop: &AtomicBool,
+    progress: &(dyn Fn(usize, usize, &ManifestEntry) + Sync),
+) -> SimResult<Vec<JobResult>> {
+    use std::sync::atomic::{AtomicUsize, Ordering::Relaxed};
+    let (next, done) = (AtomicUsize::new(0), AtomicUsize::new(0));
     let results = std::sync::Mutex::new(Vec::new());
     std::thread::scope(|s| {
         for _ in 0..threads.max(1) {
             s.spawn(|| loop {
-                let i = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                if stop.load(Relaxed) {
+                    break;
+                }
+                let i = next.fetch_add(1, Relaxed);
                 let Some((job, entry)) = work.get(i) else {
                     break;
                 };
-                let r = run_job(job, stop).map(|summary| ManifestEntry {
-                    summary,
-                    ..entry.clone()
-                });
-                if let Ok(e) = &r {
-                    let n = done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
-                    progress(n, work.len(), e);
+                let r = match previous.get(&entry.file) {
+                    Some(kept) => Ok(Some(kept.clone())),
+                    None => run_job(job, stop).map(|summary| {
+                        let interrupted = summary.interrupted;
+                        let e = ManifestEntry {
+                            summary,
+                            ..entry.clone()
+                        };
+                        (!interrupted).then_some(e)
+                    }),
+                };
+                if let Ok(Some(e)) = &r {
+                    progress(done.fetch_add(1, Relaxed) + 1, work.len(), e);
                 }
                 if let Ok(mut v) = results.lock() {
                     v.push((i, r));
@@ -309,13 +371,16 @@ pub fn collect(
         .into_inner()
         .map_err(|_| SimError::Config("a collect worker panicked".into()))?;
     results.sort_by_key(|(i, _)| *i);
-    let mut manifest = Vec::with_capacity(results.len());
-    for (i, r) in results {
-        manifest.push(r.map_err(|e| match e {
-            e @ SimError::Log { .. } => e, // already names its file
-            other => SimError::Config(format!("trial {}: {other}", work[i].1.file)),
-        })?);
-    }
+    Ok(results)
+}
+
+/// Writes `manifest.json` whole (a temporary file renamed over it).
+fn write_manifest(
+    dir: &Path,
+    seed: u64,
+    manifest: &[ManifestEntry],
+    complete: bool,
+) -> SimResult<()> {
     let names = |split: &str| -> Vec<String> {
         manifest
             .iter()
@@ -326,16 +391,19 @@ pub fn collect(
     let doc = serde_json::json!({
         "format": "fgil-dataset/1",
         "seed": seed,
+        "complete": complete,
         "train": names("train"),
         "validation": names("validation"),
         "trials": manifest,
     });
     let path = dir.join("manifest.json");
+    let tmp = dir.join(".manifest.json.tmp");
     let text = serde_json::to_string_pretty(&doc)
         .map_err(|e| SimError::Config(format!("manifest: {e}")))?;
-    std::fs::write(&path, text).map_err(|e| SimError::Log {
+    let fail = |e: std::io::Error| SimError::Log {
         path: path.display().to_string(),
         message: format!("cannot write: {e}"),
-    })?;
-    Ok(manifest)
+    };
+    std::fs::write(&tmp, text).map_err(fail)?;
+    std::fs::rename(&tmp, &path).map_err(fail)
 }
