@@ -107,7 +107,7 @@ def run(
     seed: int = 0,
     log_timing: bool = True,
     upper_layer: Any | None = None,
-    ood_sigma: float = 6.0,
+    ood_sigma: float | None = None,
     ood_fault: bool = False,
 ) -> str: ...
 def experiment(which: str, out: str, mlp: str, lstm: str, runs: int = 5, jobs: int | None = None) -> str: ...

@@ -123,7 +123,7 @@ def run(
     seed: int = 0,
     log_timing: bool = True,
     upper_layer: Callable[[int], tuple[Any, Any]] | None = None,
-    ood_sigma: float = 6.0,
+    ood_sigma: float | None = None,
     ood_fault: bool = False,
 ) -> RunResult:
     """One autonomous run (what ``fgil-sim run`` does): the upper layer from the
@@ -138,7 +138,7 @@ def run(
     a stop, the log records the fault, and the exception is re-raised after the run.
 
     Every network input is checked against the training statistics of ``model``: beyond
-    ``ood_sigma`` σ it is logged on ``/runtime/event`` and counted in the summary's ``ood``;
+    ``ood_sigma`` σ (None: the runtime's default, 6) it is logged on ``/runtime/event`` and counted in the summary's ``ood``;
     ``ood_fault=True`` brakes to a stop instead."""
     return _run(upper, os.fspath(model), height_m, out_dir, pid, sliding, seed, log_timing, upper_layer, ood_sigma, ood_fault)
 
@@ -150,7 +150,7 @@ def playback(
     return _run(upper, None, height_m, out_dir, None, False, seed, log_timing, None)
 
 
-def _run(upper, model, height_m, out_dir, pid, sliding, seed, log_timing, upper_layer, ood_sigma=6.0, ood_fault=False) -> RunResult:
+def _run(upper, model, height_m, out_dir, pid, sliding, seed, log_timing, upper_layer, ood_sigma=None, ood_fault=False) -> RunResult:
     out = Path(out_dir)
     d = json.loads(_fgil.run(os.fspath(upper), height_m, os.fspath(out), model, pid, sliding, seed, log_timing, upper_layer, ood_sigma, ood_fault))
     return RunResult(mcap=Path(d["mcap"]), png=Path(d["png"]), summary_json=out / "summary.json", summary=d)

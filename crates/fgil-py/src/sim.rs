@@ -174,7 +174,7 @@ impl fgil_core::runtime::UpperLayer for PyUpper {
 
 /// One autonomous run (model = None: playback) into `out_dir`; returns the summary JSON.
 #[pyfunction]
-#[pyo3(signature = (upper, height_m, out_dir, model=None, pid=Some((2.0, 0.0, 0.2)), sliding=false, seed=0, log_timing=true, upper_layer=None, ood_sigma=6.0, ood_fault=false))]
+#[pyo3(signature = (upper, height_m, out_dir, model=None, pid=Some((2.0, 0.0, 0.2)), sliding=false, seed=0, log_timing=true, upper_layer=None, ood_sigma=None, ood_fault=false))]
 #[allow(clippy::too_many_arguments)]
 pub fn run(
     py: Python<'_>,
@@ -187,7 +187,7 @@ pub fn run(
     seed: u64,
     log_timing: bool,
     upper_layer: Option<Py<PyAny>>,
-    ood_sigma: f64,
+    ood_sigma: Option<f64>,
     ood_fault: bool,
 ) -> PyResult<String> {
     use fgil_core::blocks::pid::NnPidGains;
@@ -204,7 +204,7 @@ pub fn run(
                 UpperHold::ChunkEnd
             },
             ood: OodParams {
-                threshold_sigma: ood_sigma,
+                threshold_sigma: ood_sigma.unwrap_or(OodParams::DEFAULT_SIGMA),
                 fault: ood_fault,
             },
         },

@@ -91,7 +91,7 @@ enum Command {
         sliding: bool,
         /// A network input beyond this many training σ is out of distribution (logged on
         /// /runtime/event and counted in summary.json).
-        #[arg(long, default_value_t = 6.0)]
+        #[arg(long, default_value_t = fgil_core::runtime::OodParams::DEFAULT_SIGMA)]
         ood_sigma: f64,
         /// Brake to a stop on the first out-of-distribution input instead of warning.
         #[arg(long)]

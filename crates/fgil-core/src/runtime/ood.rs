@@ -23,10 +23,17 @@ pub struct OodParams {
     pub fault: bool,
 }
 
+impl OodParams {
+    /// The default threshold [training σ]: far beyond the tails a network was fitted on (a
+    /// Gaussian channel exceeds 6 σ once in ~5e8 samples), well below the ~100 σ that
+    /// saturated the first release's network.
+    pub const DEFAULT_SIGMA: f64 = 6.0;
+}
+
 impl Default for OodParams {
     fn default() -> Self {
         Self {
-            threshold_sigma: 6.0,
+            threshold_sigma: Self::DEFAULT_SIGMA,
             fault: false,
         }
     }
