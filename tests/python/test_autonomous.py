@@ -183,3 +183,10 @@ def test_a_fifo_or_a_device_is_refused_not_read(fgil_sim: Path, upper: Path, tmp
         assert not out.exists()
     with pytest.raises(fgil.WeightsError, match="not a regular file"):
         fgil.Policy.load("/dev/zero")
+
+
+def test_experiment_refuses_a_model_of_the_other_kind(tmp_path: Path) -> None:
+    """Issue 13 item 5: `experiment gains --mlp LSTM` ran, and the results called it MLP."""
+    with pytest.raises(fgil.ParameterError, match="is an lstm network, expected an mlp"):
+        fgil.sim.experiment("gains", tmp_path / "g", mlp=FIXTURES / "nn_lstm.safetensors", lstm=FIXTURES / "nn_lstm.safetensors")
+    assert not (tmp_path / "g").exists()

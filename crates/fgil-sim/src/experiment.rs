@@ -17,6 +17,7 @@ use crate::scene::Mode;
 use crate::session::{run_job, Drawing, TrialJob};
 use crate::svg::{line_chart, Series};
 use fgil_core::blocks::pid::NnPidGains;
+use fgil_core::nn::Architecture;
 use fgil_core::runtime::UpperHold;
 use std::collections::BTreeMap;
 use std::fmt::Write;
@@ -374,16 +375,32 @@ fn parallel<T: Sync, R: Send>(
     v.into_iter().map(|(_, r)| r).collect()
 }
 
+/// Loads `path` (checked against the runtime) and refuses it unless it is a `kind` network.
+fn expect_kind(path: &Path, kind: Architecture, flag: &str) -> SimResult<()> {
+    let got = crate::runs::load_lower(path)?.architecture();
+    if got == kind {
+        Ok(())
+    } else {
+        Err(SimError::Config(format!(
+            "{flag} {}: is an {} network, expected an {}",
+            path.display(),
+            got.as_str(),
+            kind.as_str()
+        )))
+    }
+}
+
 /// Runs the experiments in `which`; returns every row.
 pub fn run_study(
     cfg: &StudyConfig,
     which: &[Which],
     stop: &AtomicBool,
 ) -> SimResult<Vec<ResultRow>> {
-    // Refuse bad models before any work (every experiment runs the MLP).
-    crate::runs::load_lower(&cfg.mlp)?;
+    // Refuse bad models before any work (every experiment runs the MLP), and a model of the
+    // other kind: the tables would call an LSTM "MLP" (issue 13).
+    expect_kind(&cfg.mlp, Architecture::Mlp, "--mlp")?;
     if which.contains(&Which::Compare) {
-        crate::runs::load_lower(&cfg.lstm)?;
+        expect_kind(&cfg.lstm, Architecture::Lstm, "--lstm")?;
     }
     std::fs::create_dir_all(cfg.out.join("upper")).map_err(|e| SimError::Log {
         path: cfg.out.display().to_string(),
