@@ -76,6 +76,12 @@ def test_a_killed_run_leaves_a_readable_log(fgil_sim: Path, tmp_path: Path) -> N
     proc.communicate(timeout=60)
     cols, info = fgil.load_trial_with_info(out / "run.mcap", allow_truncated=True)
     assert info.truncated and len(cols["time_secs"]) > 400, len(cols.get("time_secs", []))
+    # The CLI can draw it too, when asked (issue 13: its error named a flag it did not have).
+    render = [str(fgil_sim), "render", str(out / "run.mcap"), "--out", str(tmp_path / "killed.png")]
+    r = subprocess.run(render, capture_output=True, text=True, timeout=60)
+    assert r.returncode != 0 and "--allow-truncated" in r.stderr, r.stderr
+    r = subprocess.run([*render, "--allow-truncated"], capture_output=True, text=True, timeout=60)
+    assert r.returncode == 0 and (tmp_path / "killed.png").read_bytes()[:4] == b"\x89PNG", r.stderr
     # SIGINT, SIGTERM or SIGHUP instead: the run stops, closes its log, still writes the summary,
     # and exits 128 + the signal, as shells report it (issue 13: it exited 0).
     for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP):

@@ -167,6 +167,9 @@ enum Command {
         /// Output PNG.
         #[arg(long)]
         out: PathBuf,
+        /// Read a log without its summary (a killed run) up to its last complete chunk.
+        #[arg(long)]
+        allow_truncated: bool,
     },
 }
 
@@ -515,8 +518,10 @@ fn run_command(command: Command) -> Result<()> {
             log,
             reference,
             out,
+            allow_truncated,
         } => {
-            render(&log, reference.as_deref(), &out)?;
+            let options = fgil_sim::read::ReadOptions { allow_truncated };
+            fgil_sim::session::render_with(&log, reference.as_deref(), &out, options)?;
             say!("{}", out.display());
         }
     }

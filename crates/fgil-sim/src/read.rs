@@ -345,7 +345,8 @@ pub fn read_trial(path: &Path, options: ReadOptions) -> SimResult<Trial> {
             Err(e) => {
                 return Err(err(format!(
                     "corrupt or truncated MCAP after {count} messages: {e} \
-                     (allow_truncated reads up to the last complete chunk)"
+                     (allow_truncated=True in Python, --allow-truncated on the command line, \
+                     reads up to the last complete chunk)"
                 )))
             }
         };
@@ -474,7 +475,12 @@ pub struct InkLog {
 
 /// Reads the ink of an FGIL log.
 pub fn read_ink(path: &Path) -> SimResult<InkLog> {
-    let trial = read_trial(path, ReadOptions::default())?;
+    read_ink_with(path, ReadOptions::default())
+}
+
+/// [`read_ink`] with read options (e.g. a killed run's log, `allow_truncated`).
+pub fn read_ink_with(path: &Path, options: ReadOptions) -> SimResult<InkLog> {
+    let trial = read_trial(path, options)?;
     let points = trial
         .columns
         .get("ink_position_m")

@@ -185,9 +185,19 @@ pub fn run_job(job: &TrialJob, stop: &AtomicBool) -> SimResult<TrialSummary> {
 
 /// Draws the ink of `log` (black) over that of `reference` (cyan) to `out`.
 pub fn render(log: &Path, reference: Option<&Path>, out: &Path) -> SimResult<()> {
+    render_with(log, reference, out, crate::read::ReadOptions::default())
+}
+
+/// [`render`] reading `log` with `options` (e.g. a killed run's log, `allow_truncated`).
+pub fn render_with(
+    log: &Path,
+    reference: Option<&Path>,
+    out: &Path,
+    options: crate::read::ReadOptions,
+) -> SimResult<()> {
     let inputs: Vec<&Path> = std::iter::once(log).chain(reference).collect();
     check_output(out, "png", &inputs)?;
-    let drawn = crate::read::read_ink(log)?;
+    let drawn = crate::read::read_ink_with(log, options)?;
     let width = drawn
         .metadata
         .get("nib_width_m")

@@ -134,6 +134,16 @@ impl Robot {
                     .as_ref()
                     .map_or((0.0, 0.0), |d| (d.damping, d.friction));
                 let continuous = j.joint_type == urdf_rs::JointType::Continuous;
+                // NaN fails too (issue 13: lower > upper was accepted).
+                if !continuous && !(j.limit.lower <= j.limit.upper) {
+                    return Err(urdf_err(
+                        source,
+                        format!(
+                            "joint '{}': lower limit {} exceeds upper limit {}",
+                            j.name, j.limit.lower, j.limit.upper
+                        ),
+                    ));
+                }
                 joints.push(JointInfo {
                     name: j.name.clone(),
                     lower: if continuous {

@@ -106,6 +106,27 @@ fn gravity_torques_are_the_gradient_of_potential_energy() {
 }
 
 #[test]
+fn a_joint_whose_lower_limit_exceeds_its_upper_is_refused() {
+    let swapped = CRANE_X7_PEN_URDF.replace(
+        r#"lower="-2.96365" upper="2.97132""#,
+        r#"lower="2.97132" upper="-2.96365""#,
+    );
+    assert_ne!(
+        swapped, CRANE_X7_PEN_URDF,
+        "the wrist's limits are in the URDF"
+    );
+    let err = Robot::from_urdf_str(&swapped, CRANE_X7_TOOL_LINK)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        err.contains(
+            "joint 'crane_x7_wrist_joint': lower limit 2.97132 exceeds upper limit -2.96365"
+        ),
+        "{err}"
+    );
+}
+
+#[test]
 fn bad_urdf_is_refused_with_what_and_where() {
     let err = Robot::from_urdf_str("<robot name='x'><link name='a'>", "a")
         .unwrap_err()
