@@ -135,7 +135,12 @@ impl Robot {
                     .map_or((0.0, 0.0), |d| (d.damping, d.friction));
                 let continuous = j.joint_type == urdf_rs::JointType::Continuous;
                 // NaN fails too (issue 13: lower > upper was accepted).
-                if !continuous && !(j.limit.lower <= j.limit.upper) {
+                let ordered = j
+                    .limit
+                    .lower
+                    .partial_cmp(&j.limit.upper)
+                    .is_some_and(|o| o.is_le());
+                if !continuous && !ordered {
                     return Err(urdf_err(
                         source,
                         format!(
