@@ -183,3 +183,11 @@ def test_an_interrupted_collect_lists_only_complete_trials_and_resumes(fgil_sim:
     m = json.loads((out / "manifest.json").read_text())
     assert m["complete"] is True and len(m["train"]) == 56 and len(m["validation"]) == 14
     assert all((out / f).stat().st_mtime_ns == t for f, t in first.items()), "kept, not recorded again"
+
+
+def test_a_full_disk_is_named(fgil_sim: Path, tmp_path: Path) -> None:
+    """Issue 13 item 8: the error said "I/O error from writing" without the cause."""
+    full = tmp_path / "full.mcap"
+    full.symlink_to("/dev/full")  # every write fails with ENOSPC
+    r = teach(fgil_sim, full)
+    assert r.returncode != 0 and "No space left on device" in r.stderr, r.stderr

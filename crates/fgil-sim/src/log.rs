@@ -143,6 +143,18 @@ pub struct TrialLog {
     last_flush_ns: u64,
 }
 
+/// `e` and the chain of its causes: the MCAP writer's "I/O error from writing" alone hides
+/// the "No space left on device" beneath it (issue 13).
+fn with_causes(e: &dyn std::error::Error) -> String {
+    let mut text = e.to_string();
+    let mut cause = e.source();
+    while let Some(c) = cause {
+        text = format!("{text}: {c}");
+        cause = c.source();
+    }
+    text
+}
+
 fn log_err(path: &Path, e: impl std::fmt::Display) -> SimError {
     SimError::Log {
         path: path.display().to_string(),
@@ -161,12 +173,12 @@ impl TrialLog {
             .library("fgil-sim");
         let mut writer = opts
             .create(BufWriter::new(file))
-            .map_err(|e| log_err(path, e))?;
+            .map_err(|e| log_err(path, with_causes(&e)))?;
         let mut schema_ids = BTreeMap::new();
         for (name, text) in schemas() {
             let id = writer
                 .add_schema(name, "ros2msg", text.as_bytes())
-                .map_err(|e| log_err(path, e))?;
+                .map_err(|e| log_err(path, with_causes(&e)))?;
             schema_ids.insert(name, id);
         }
         let mut channels = [0u16; Topic::ALL.len()];
@@ -174,14 +186,14 @@ impl TrialLog {
             let meta = BTreeMap::from([("meaning".to_string(), t.meaning().to_string())]);
             channels[i] = writer
                 .add_channel(schema_ids[t.schema()], t.name(), "cdr", &meta)
-                .map_err(|e| log_err(path, e))?;
+                .map_err(|e| log_err(path, with_causes(&e)))?;
         }
         writer
             .write_metadata(&mcap::records::Metadata {
                 name: "fgil".into(),
                 metadata: metadata.clone(),
             })
-            .map_err(|e| log_err(path, e))?;
+            .map_err(|e| log_err(path, with_causes(&e)))?;
         Ok(Self {
             writer,
             path: path.to_path_buf(),
@@ -203,7 +215,7 @@ impl TrialLog {
         self.sequence[i] += 1;
         self.writer
             .write_to_known_channel(&header, self.cdr.bytes())
-            .map_err(|e| log_err(&self.path, e))
+            .map_err(|e| log_err(&self.path, with_causes(&e)))
     }
 
     /// A `sensor_msgs/JointState`.
@@ -319,7 +331,9 @@ impl TrialLog {
     /// killed run keeps everything up to it.
     pub fn maybe_flush(&mut self, t_ns: u64) -> SimResult<()> {
         if t_ns >= self.last_flush_ns + 1_000_000_000 {
-            self.writer.flush().map_err(|e| log_err(&self.path, e))?;
+            self.writer
+                .flush()
+                .map_err(|e| log_err(&self.path, with_causes(&e)))?;
             self.last_flush_ns = t_ns;
         }
         Ok(())
@@ -327,7 +341,9 @@ impl TrialLog {
 
     /// Writes the summary and indexes and closes the file.
     pub fn finish(mut self) -> SimResult<PathBuf> {
-        self.writer.finish().map_err(|e| log_err(&self.path, e))?;
+        self.writer
+            .finish()
+            .map_err(|e| log_err(&self.path, with_causes(&e)))?;
         Ok(self.path)
     }
 }
