@@ -91,6 +91,8 @@ def test_policy_bad_input(paper_mlp: tuple[Mlp, Path, dict], tmp_path: Path) -> 
         policy.predict(np.zeros(35, np.complex64))
     with pytest.raises(fgil.NonFiniteError, match="row 0, column 4"):
         policy.predict(np.r_[np.zeros(4), np.nan, np.zeros(30)])
+    with pytest.raises(fgil.NonFiniteError, match=r"beyond float32's range .* value 1e300 at row 0, column 3"):  # issue 13: was "inf"
+        policy.predict(np.r_[np.zeros(3), 1e300, np.zeros(31)])
     with pytest.raises(fgil.NonFiniteError, match="row 2, column 7"):  # issue 13: was "channel 77"
         policy.predict(np.where(np.arange(105).reshape(3, 35) == 77, np.nan, 0.0))
     with pytest.raises(fgil.WeightsError, match="missing.safetensors"):

@@ -92,7 +92,6 @@ macro_rules! reader {
 }
 
 reader!(read_f64, f64, "float64");
-reader!(read_f32, f32, "float32");
 
 /// Shape as Python writes it: `(35,)`, `(N, 35)`.
 pub fn shape_str(shape: &[usize]) -> String {

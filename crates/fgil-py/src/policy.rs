@@ -1,6 +1,6 @@
 //! `fgil._fgil.Policy`: a weight file run by the runtime's own kernels.
 
-use crate::arrays::{read_f32, shape_str};
+use crate::arrays::{read_f64, shape_str};
 use crate::errors::{core_err, err, Kind};
 use fgil_core::nn::{Architecture, KernelOptions, Lstm, Mlp, WeightFile};
 use numpy::{PyArray1, PyArrayMethods};
@@ -52,25 +52,34 @@ impl Policy {
     }
 
     fn run(&self, py: Python<'_>, x: &Bound<'_, PyAny>, normalized: bool) -> PyResult<Py<PyAny>> {
-        let input = read_f32(x, "policy input")?;
+        // Read in f64 and narrowed here, so that a finite value beyond float32's range is
+        // named as such, not as the inf a cast would make of it (issue 13).
+        let input = read_f64(x, "policy input")?;
         let rows = self.rows(&input.shape, "policy input")?;
         let (din, dout) = (self.input_dim, self.output_dim);
         // The whole batch is checked before any row runs: an LSTM must not advance its state
         // through rows 0..k and then fail on row k.
-        if let Some(i) = input.values.iter().position(|v| !v.is_finite()) {
+        let bad = |v: f64| !v.is_finite() || v.abs() > f64::from(f32::MAX);
+        if let Some(i) = input.values.iter().position(|&v| bad(v)) {
+            let v = input.values[i];
+            let what = if v.is_finite() {
+                "beyond float32's range (±3.4e38)"
+            } else {
+                "non-finite"
+            };
             return Err(err(
                 Kind::NonFinite,
                 format!(
-                    "policy input: non-finite value {} at row {}, column {} (nothing was run)",
-                    input.values[i],
+                    "policy input: {what} value {v:?} at row {}, column {} (nothing was run)",
                     i / din,
                     i % din
                 ),
             ));
         }
+        let values: Vec<f32> = input.values.iter().map(|&v| v as f32).collect();
         let n = rows.unwrap_or(1);
         let mut y = vec![0f32; n * dout];
-        let xs = &input.values;
+        let xs = &values;
         let ys = &mut y;
         py.detach(|| -> PyResult<()> {
             let mut net = self.acquire()?;
