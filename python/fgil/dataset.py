@@ -105,11 +105,10 @@ def trial_state_action(path: Path, cfg: DatasetConfig, trial_index: int = 0) -> 
     if cfg.raw_input_noise_variance > 0:
         rng = np.random.default_rng([cfg.noise_seed, trial_index])
         s_in = s + rng.normal(0.0, np.sqrt(cfg.raw_input_noise_variance), s.shape)
+    s_filtered = low_pass(s)
     if cfg.filter_inputs:
-        s_in = low_pass(s_in)
-    s = low_pass(s)
-    same = cfg.filter_inputs and cfg.raw_input_noise_variance == 0
-    return s, low_pass(a), (s if same else s_in)
+        s_in = s_filtered if s_in is s else low_pass(s_in)
+    return s_filtered, low_pass(a), s_in
 
 
 def nn_pairs(

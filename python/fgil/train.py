@@ -287,7 +287,6 @@ class _Run:
 
     def mark(self, epoch: int) -> None:
         """Remembers the state at the start of ``epoch`` (a few MB, copied in milliseconds)."""
-        self._mark = None
         self._mark = (
             epoch,
             copy.deepcopy(self.best),
@@ -492,8 +491,22 @@ def _signals_deferred():
 #: Named presets. "fgil" (default): what works best in closed loop here (docs/training.md);
 #: "paper": the paper's settings exactly as read (constant channels scaled by 1, noise of
 #: variance 0.01 on the raw sequences, the sliding k+10 target, lowest validation loss kept).
+def _preset_of(cfg: TrainConfig) -> dict:
+    """The preset-controlled settings of ``cfg``, in the CLI's terms."""
+    return {
+        "channels": cfg.channels.mode,
+        "noise": cfg.noise,
+        "upper_target": cfg.data.upper_target,
+        "input_filter": "zero-phase" if cfg.data.filter_inputs else "none",
+        "select": cfg.select,
+        "rollout_every": cfg.rollout_every,
+    }
+
+
+#: The defaults of TrainConfig, one source for the API and the CLI.
+_DEFAULT = TrainConfig()
 PRESETS = {
-    "fgil": {"channels": "floor", "noise": "none", "upper_target": "sliding", "input_filter": "none", "select": "rollout", "rollout_every": 2},
+    "fgil": _preset_of(_DEFAULT),
     "paper": {"channels": "unit", "noise": "raw", "upper_target": "sliding", "input_filter": "zero-phase", "select": "val_loss", "rollout_every": 0},
 }
 
@@ -511,18 +524,18 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--max-minutes", type=float, help="stop after this much wall time in this sitting (the best checkpoint is kept)")
     p.add_argument("--channels", choices=["floor", "unit"], help="constant channels: held at their training value with physical std floors (floor) or scaled by 1 (unit)")
     p.add_argument("--noise", choices=NOISE_READINGS, help="input noise reading: raw (physical units, before the low-pass), normalized (per batch), none")
-    p.add_argument("--noise-variance", type=float, default=0.01, help="variance of that noise (paper: 0.01)")
+    p.add_argument("--noise-variance", type=float, default=_DEFAULT.noise_variance, help="variance of that noise (paper: 0.01)")
     p.add_argument("--upper-target", choices=["sliding", "hold"], help="upper-layer input in training: the point k+10 (paper) or the chunk end (as the runtime holds it)")
     p.add_argument("--input-filter", choices=["zero-phase", "none"], help="low-pass the inputs as the targets (zero-phase, paper) or feed them as the runtime computes them (none)")
     p.add_argument("--select", choices=["val_loss", "rollout"], help="keep the checkpoint with the lowest validation loss or the best closed-loop IoU")
     p.add_argument("--rollout-every", type=int, help="score closed-loop rollouts of the validation trials every N epochs (0: never)")
     p.add_argument("--lstm-window", type=int, default=0, help="LSTM: truncated backpropagation over windows of N NN steps (0: whole sequences)")
     p.add_argument("--init-weights", type=Path, help="warm start from the network weights of this weight file (same architecture)")
-    p.add_argument("--lr", type=float, default=1e-4)
-    p.add_argument("--batch-size", type=int, default=128)
-    p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--threads", type=int, default=2, help="torch CPU threads (0: torch's default)")
-    p.add_argument("--device", choices=["cpu", "cuda", "auto"], default="cpu", help="where to train (auto: CUDA if torch sees it)")
+    p.add_argument("--lr", type=float, default=_DEFAULT.lr)
+    p.add_argument("--batch-size", type=int, default=_DEFAULT.batch_size)
+    p.add_argument("--seed", type=int, default=_DEFAULT.seed)
+    p.add_argument("--threads", type=int, default=_DEFAULT.threads, help="torch CPU threads (0: torch's default)")
+    p.add_argument("--device", choices=["cpu", "cuda", "auto"], default=_DEFAULT.device, help="where to train (auto: CUDA if torch sees it)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     return p
 
@@ -543,7 +556,7 @@ def config_from_args(args: argparse.Namespace) -> TrainConfig:
         sizes = QUICK_LSTM_SIZES if args.model == "lstm" else QUICK_MLP_SIZES
     else:
         sizes = PAPER_LSTM_SIZES if args.model == "lstm" else PAPER_MLP_SIZES
-    epochs = args.epochs if args.epochs is not None else (4 if args.quick else 5000)
+    epochs = args.epochs if args.epochs is not None else (4 if args.quick else _DEFAULT.epochs)
     if epochs < 1 or args.batch_size < 1 or not args.lr > 0 or not args.noise_variance >= 0:
         raise ValueError("--epochs, --batch-size and --lr must be positive, --noise-variance not negative")
     if pick["rollout_every"] < 0 or args.lstm_window < 0:

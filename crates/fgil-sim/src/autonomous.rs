@@ -381,13 +381,6 @@ pub fn run_autonomous(
                 if k % 10 == 0 {
                     let had_fault = rt.fault().is_some();
                     rt.nn_step((k / 10) as u64, state, upper)?;
-                    if let Some((ch, z)) = rt.ood().entered() {
-                        let name = rt.lower().weights().meta.input_channel_name(ch);
-                        log.event(
-                            t_ns,
-                            &format!("out of distribution: input {name} at {z:.1} σ of training"),
-                        )?;
-                    }
                     if let (false, Some(f)) = (had_fault, rt.fault()) {
                         log.event(t_ns, &f.to_string())?;
                         summary.fault = Some(f.to_string());
@@ -480,6 +473,14 @@ fn log_nn_step(
         let om: Vec<f64> = CRANE_X7_LEARNED_AXES.iter().map(|&i| pb_omega[i]).collect();
         return log.joints(Topic::UpperTarget, t_ns, learned, &th, &om, &empty);
     };
+    // Here, with the other NN-step records, outside the timed control code.
+    if let Some((ch, z)) = rt.ood().entered() {
+        let name = rt.lower().weights().meta.input_channel_name(ch);
+        log.event(
+            t_ns,
+            &format!("out of distribution: input {name} at {z:.1} σ of training"),
+        )?;
+    }
     let d = learned.len();
     let (tt, tw) = rt.target();
     log.joints(Topic::UpperTarget, t_ns, learned, tt, tw, &empty)?;

@@ -94,11 +94,8 @@ fn driver(spec: &DriverSpec, joint_limits: Vec<(f64, f64)>) -> SimResult<Driver>
             let mut params = RuntimeParams::crane_x7(joint_limits);
             params.pid = *pid;
             params.hold = *hold;
-            ood.validate()?;
-            if let Some(g) = pid {
-                g.validate()?;
-            }
             params.ood = *ood;
+            params.validate()?; // before any output exists (the runtime is built later)
             Driver::Network {
                 lower: Box::new(load_lower(model)?),
                 params,

@@ -87,6 +87,26 @@ impl RuntimeParams {
     }
 }
 
+impl RuntimeParams {
+    /// Refuses settings the runtime cannot run (PID gains, OOD threshold, chunk length),
+    /// naming the setting: what a caller checks before it creates any output.
+    pub fn validate(&self) -> Result<()> {
+        if let Some(g) = &self.pid {
+            g.validate()?;
+        }
+        self.ood.validate()?;
+        if self.chunk_steps == 0 {
+            return Err(CoreError::InvalidParameter {
+                block: "NnRuntime",
+                name: "chunk_steps",
+                value: 0.0,
+                why: "must be >= 1",
+            });
+        }
+        Ok(())
+    }
+}
+
 /// Why the runtime stopped the arm.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Fault {
@@ -215,14 +235,7 @@ impl NnRuntime {
                 got: a,
             });
         }
-        if params.chunk_steps == 0 {
-            return Err(CoreError::InvalidParameter {
-                block: "NnRuntime",
-                name: "chunk_steps",
-                value: 0.0,
-                why: "must be >= 1",
-            });
-        }
+        params.validate()?;
         let pid = match params.pid {
             Some(g) => Some(NnPid::new(
                 d,
@@ -233,7 +246,6 @@ impl NnRuntime {
             )?),
             None => None,
         };
-        params.ood.validate()?;
         let s = params.chunk_steps;
         let w = lower.weights();
         let ood = OodGuard::new(params.ood, &w.norm, &w.meta.channels.held_inputs);
