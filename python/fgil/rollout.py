@@ -9,12 +9,15 @@ distance over them, with the PID the runtime uses by default.
 
 from __future__ import annotations
 
+import argparse
 import math
 import os
+import sys
 import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
+import fgil
 from fgil import sim
 
 #: The runtime's default PID (Kp, Ki, Kd), the paper's comparison gains.
@@ -53,10 +56,26 @@ ROLLOUT_SET = (
     ("text", "H", 0.02, 0.03),
     ("text", "7", 0.01, 0.02),
 )
+#: A wider set of drawings of our own for choosing settings (never in the study nor in the
+#: rollout set): new characters at every height, a training shape at the unseen 1 cm, and a
+#: long line of small characters that spans more of the board than the training lines do.
+VALIDATION_SET = (
+    ("shape", "circle-2", 0.01, 0.03),
+    ("text", "K", 0.0, 0.03),
+    ("text", "8", 0.01, 0.03),
+    ("text", "S", 0.02, 0.03),
+    ("text", "W", 0.0, 0.03),
+    ("text", "4", 0.02, 0.03),
+    ("text", "HELLOWORLD", 0.01, 0.015),
+)
+#: Teaching seed of the validation set.
+VALIDATION_TEACH_SEED = 11
 #: The Chamfer distance counted for a run that laid no ink [mm] (about the board's half width).
 NO_INK_CHAMFER_MM = 100.0
 #: Teaching seed of the rollout set (the study's teachings use their own seeds).
 ROLLOUT_TEACH_SEED = 7
+#: The named sets of `python -m fgil.rollout`: (drawings, teaching seed).
+SETS = {"rollout": (ROLLOUT_SET, ROLLOUT_TEACH_SEED), "validation": (VALIDATION_SET, VALIDATION_TEACH_SEED)}
 
 
 def teach_cases(cache_dir: Path, drawings=ROLLOUT_SET, seed: int = ROLLOUT_TEACH_SEED) -> list[RolloutCase]:
@@ -77,16 +96,58 @@ def teach_cases(cache_dir: Path, drawings=ROLLOUT_SET, seed: int = ROLLOUT_TEACH
     return cases
 
 
-def score(weights: Path, cases: list[RolloutCase], pid: tuple[float, float, float] | None = DEFAULT_PID) -> RolloutScore:
-    """Runs ``weights`` on every case (seed 0, no timing log) and averages what they drew."""
+def score(
+    weights: Path,
+    cases: list[RolloutCase],
+    pid: tuple[float, float, float] | None = DEFAULT_PID,
+    seeds: tuple[int, ...] = (0,),
+    on_run=None,
+) -> RolloutScore:
+    """Runs ``weights`` on every case with every run seed (no timing log) and averages what
+    they drew; ``on_run(case, seed, iou, chamfer_mm)`` is called after each run."""
     ious, chamfers, faults = [], [], 0
     with tempfile.TemporaryDirectory(prefix="fgil-rollout-") as tmp:
         for i, c in enumerate(cases):
-            r = sim.run(c.upper, model=weights, height_m=c.height_m, out_dir=Path(tmp) / str(i), pid=pid, log_timing=False)
-            ious.append(r.iou)
-            ch = r.summary.get("chamfer_mm")
-            # A run that drew nothing has no Chamfer distance: count it as the board's scale.
-            chamfers.append(float(ch) if ch is not None and math.isfinite(ch) else NO_INK_CHAMFER_MM)
-            faults += r.fault is not None
-    n = len(cases)
+            for seed in seeds:
+                r = sim.run(c.upper, model=weights, height_m=c.height_m, out_dir=Path(tmp) / f"{i}-{seed}", pid=pid, seed=seed, log_timing=False)
+                ch = r.summary.get("chamfer_mm")
+                # A run that drew nothing has no Chamfer distance: count it as the board's scale.
+                chamfer = float(ch) if ch is not None and math.isfinite(ch) else NO_INK_CHAMFER_MM
+                ious.append(r.iou)
+                chamfers.append(chamfer)
+                faults += r.fault is not None
+                if on_run is not None:
+                    on_run(c, seed, r.iou, chamfer)
+    n = len(ious)
     return RolloutScore(sum(ious) / n, sum(chamfers) / n, faults, n)
+
+
+def main(argv: list[str] | None = None) -> int:
+    """``python -m fgil.rollout --model M``: a weight file's closed-loop score on a named set."""
+    p = argparse.ArgumentParser(prog="python -m fgil.rollout", description=main.__doc__)
+    p.add_argument("--model", type=Path, required=True, help="weight file")
+    p.add_argument("--set", choices=sorted(SETS), default="validation", help="drawings to score on")
+    p.add_argument("--seeds", default="0,1", help="comma-separated run seeds (start pose, friction, board placement)")
+    p.add_argument("--no-pid", action="store_true", help="without the PID around the network")
+    p.add_argument("--cache", type=Path, default=Path("data/rollout_uppers"), help="where the set's teachings are kept")
+    args = p.parse_args(argv)
+    try:
+        seeds = tuple(int(x) for x in args.seeds.split(","))
+        if not args.model.is_file():
+            raise ValueError(f"{args.model}: no such weight file")
+        drawings, teach_seed = SETS[args.set]
+        cases = teach_cases(args.cache, drawings, teach_seed)
+
+        def show(c: RolloutCase, seed: int, iou: float, chamfer: float) -> None:
+            print(f"{c.upper.stem:40s} seed {seed}: IoU {iou:.3f}  Chamfer {chamfer:6.2f} mm")
+
+        s = score(args.model, cases, None if args.no_pid else DEFAULT_PID, seeds, show)
+    except (ValueError, fgil.FgilError) as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+    print(f"mean over {s.runs} runs: IoU {s.iou:.3f}  Chamfer {s.chamfer_mm:.2f} mm  faults {s.faults}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -38,6 +38,7 @@ except ModuleNotFoundError as e:  # pragma: no cover - depends on the install
 
 from fgil.dataset import ChannelRule, DatasetConfig, Sequences, build_sequences, channels_metadata, normalization, read_manifest
 from fgil.export import export
+from fgil.layout import INPUT_ORDER
 from fgil.models import PAPER_LSTM_SIZES, PAPER_MLP_SIZES, Lstm, Mlp
 from fgil.rollout import score, teach_cases
 
@@ -65,6 +66,8 @@ class TrainConfig:
     #: Which reading of the paper's input noise (see NOISE_READINGS).
     noise: str = "none"
     noise_variance: float = 0.01
+    #: The input blocks (of INPUT_ORDER) that get the "normalized" noise; default all.
+    noise_inputs: tuple[str, ...] = INPUT_ORDER
     #: Stop when the selection score has not improved for this many epochs (None: run all).
     patience: int | None = None
     #: Stop after this much wall time [min] (None: no limit); the best checkpoint is kept.
@@ -89,6 +92,11 @@ class TrainConfig:
     def __post_init__(self) -> None:
         if self.noise not in NOISE_READINGS:
             raise ValueError(f"noise reading {self.noise!r}: expected one of {NOISE_READINGS}")
+        bad = [b for b in self.noise_inputs if b not in INPUT_ORDER]
+        if bad or not self.noise_inputs:
+            raise ValueError(f"noise inputs {list(self.noise_inputs)}: expected a non-empty subset of {list(INPUT_ORDER)}")
+        if self.noise_inputs != INPUT_ORDER and self.noise != "normalized":
+            raise ValueError("noise inputs other than all need the normalized noise reading")
         if self.select not in ("val_loss", "rollout"):
             raise ValueError(f"select {self.select!r}: expected 'val_loss' or 'rollout'")
         if self.select == "rollout" and self.rollout_every < 1:
@@ -250,7 +258,11 @@ class _Run:
         mask[self.stats["held_outputs"]] = False
         self.loss_cols = mask.to(dev)
         # Noise is never put on a held input: the network must see it as the constant it was.
-        in_mask = torch.ones(self.x_tr.shape[-1])
+        dof = self.x_tr.shape[-1] // len(INPUT_ORDER)
+        in_mask = torch.zeros(self.x_tr.shape[-1])
+        for b in self.cfg.noise_inputs:
+            i = INPUT_ORDER.index(b)
+            in_mask[i * dof : (i + 1) * dof] = 1.0
         in_mask[self.stats["held_inputs"]] = 0.0
         self.noise_mask = in_mask.to(dev)
 
@@ -525,6 +537,7 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--channels", choices=["floor", "unit"], help="constant channels: held at their training value with physical std floors (floor) or scaled by 1 (unit)")
     p.add_argument("--noise", choices=NOISE_READINGS, help="input noise reading: raw (physical units, before the low-pass), normalized (per batch), none")
     p.add_argument("--noise-variance", type=float, default=_DEFAULT.noise_variance, help="variance of that noise (paper: 0.01)")
+    p.add_argument("--noise-inputs", help=f"comma-separated input blocks that get the normalized noise (default all: {','.join(INPUT_ORDER)})")
     p.add_argument("--upper-target", choices=["sliding", "hold"], help="upper-layer input in training: the point k+10 (paper) or the chunk end (as the runtime holds it)")
     p.add_argument("--input-filter", choices=["zero-phase", "none"], help="low-pass the inputs as the targets (zero-phase, paper) or feed them as the runtime computes them (none)")
     p.add_argument("--select", choices=["val_loss", "rollout"], help="keep the checkpoint with the lowest validation loss or the best closed-loop IoU")
@@ -569,6 +582,7 @@ def config_from_args(args: argparse.Namespace) -> TrainConfig:
         lr=args.lr,
         noise=pick["noise"],
         noise_variance=args.noise_variance,
+        noise_inputs=tuple(args.noise_inputs.split(",")) if args.noise_inputs else INPUT_ORDER,
         patience=args.patience,
         max_minutes=args.max_minutes,
         select=pick["select"],

@@ -65,19 +65,26 @@ def test_gains_outside_their_range_are_refused_before_any_file(fgil_sim: Path, u
     assert not out.exists()
 
 
-def test_a_killed_run_leaves_a_readable_log(fgil_sim: Path, tmp_path: Path) -> None:
+def test_a_killed_run_leaves_a_readable_log_and_the_previous_run(fgil_sim: Path, upper: Path, tmp_path: Path) -> None:
+    out = tmp_path / "killed"
+    model = str(FIXTURES / "nn_mlp.safetensors")
+    first = subprocess.run([str(fgil_sim), "run", "--model", model, "--upper", str(upper), "--height", "1cm", "--out", str(out)], capture_output=True, text=True, timeout=120)
+    assert first.returncode == 0, first.stderr
+    before = {f: (out / f).read_bytes() for f in ("run.mcap", "summary.json", "overlay.png")}
     long_upper = tmp_path / "abcd.mcap"
     fgil.sim.teach(long_upper, height_m=0.0, text="ABCDABCDABCD", char_height_m=0.02, log_timing=False)
-    out = tmp_path / "killed"
-    cmd = [str(fgil_sim), "run", "--model", str(FIXTURES / "nn_mlp.safetensors"), "--upper", str(long_upper), "--height", "0cm", "--out", str(out)]
+    cmd = [str(fgil_sim), "run", "--model", model, "--upper", str(long_upper), "--height", "0cm", "--out", str(out)]
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
     time.sleep(0.15)
     proc.send_signal(signal.SIGKILL)
     proc.communicate(timeout=60)
-    cols, info = fgil.load_trial_with_info(out / "run.mcap", allow_truncated=True)
+    # Issue 13 item 4: the killed run clobbered nothing; its log is under the temporary name.
+    assert {f: (out / f).read_bytes() for f in before} == before
+    (partial,) = out.glob("run.partial-*.mcap")
+    cols, info = fgil.load_trial_with_info(partial, allow_truncated=True)
     assert info.truncated and len(cols["time_secs"]) > 400, len(cols.get("time_secs", []))
     # The CLI can draw it too, when asked (issue 13: its error named a flag it did not have).
-    render = [str(fgil_sim), "render", str(out / "run.mcap"), "--out", str(tmp_path / "killed.png")]
+    render = [str(fgil_sim), "render", str(partial), "--out", str(tmp_path / "killed.png")]
     r = subprocess.run(render, capture_output=True, text=True, timeout=60)
     assert r.returncode != 0 and "--allow-truncated" in r.stderr, r.stderr
     r = subprocess.run([*render, "--allow-truncated"], capture_output=True, text=True, timeout=60)

@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import hashlib
+import resource
 import signal
 import subprocess
 import time
@@ -125,8 +126,11 @@ def test_a_killed_run_keeps_its_flushed_chunks(fgil_sim: Path, tmp_path: Path) -
     time.sleep(0.3)
     proc.kill()
     proc.communicate(timeout=60)
+    # Issue 13 item 4: nothing under the final name; the partial log keeps the extension.
+    assert not out.exists()
+    (partial,) = tmp_path.glob("killed.partial-*.mcap")
     n = 0
-    with out.open("rb") as f:
+    with partial.open("rb") as f:
         try:
             for record in StreamReader(f, skip_magic=False).records:
                 n += isinstance(record, Message)
@@ -185,9 +189,23 @@ def test_an_interrupted_collect_lists_only_complete_trials_and_resumes(fgil_sim:
     assert all((out / f).stat().st_mtime_ns == t for f, t in first.items()), "kept, not recorded again"
 
 
-def test_a_full_disk_is_named(fgil_sim: Path, tmp_path: Path) -> None:
-    """Issue 13 item 8: the error said "I/O error from writing" without the cause."""
-    full = tmp_path / "full.mcap"
-    full.symlink_to("/dev/full")  # every write fails with ENOSPC
-    r = teach(fgil_sim, full)
-    assert r.returncode != 0 and "No space left on device" in r.stderr, r.stderr
+def _file_size_limit(limit_bytes: int):
+    def apply() -> None:
+        # Over RLIMIT_FSIZE a write fails (EFBIG) instead of the process being killed by SIGXFSZ.
+        signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
+        resource.setrlimit(resource.RLIMIT_FSIZE, (limit_bytes, limit_bytes))
+
+    return apply
+
+
+def test_a_failed_write_is_named_and_clobbers_nothing(fgil_sim: Path, tmp_path: Path) -> None:
+    """Issue 13 item 8: the error said "I/O error from writing" without the cause (a full disk:
+    "No space left on device"; here the same write path fails with "File too large", which a
+    test can cause without a full file system). Item 4: the previous log stays intact."""
+    out = tmp_path / "c.mcap"
+    assert teach(fgil_sim, out).returncode == 0
+    before = out.read_bytes()
+    cmd = [str(fgil_sim), "teach", "--shape", "circle", "--height", "1cm", "--out", str(out)]
+    r = subprocess.run(cmd, capture_output=True, text=True, preexec_fn=_file_size_limit(64 * 1024))
+    assert r.returncode != 0 and "File too large" in r.stderr, r.stderr
+    assert out.read_bytes() == before

@@ -490,10 +490,7 @@ pub fn run_study(
 }
 
 fn write_text(path: &Path, text: &str) -> SimResult<()> {
-    std::fs::write(path, text).map_err(|e| SimError::Log {
-        path: path.display().to_string(),
-        message: format!("cannot write: {e}"),
-    })
+    crate::staged::write_file(path, text.as_bytes())
 }
 
 fn write_json(path: &Path, v: &impl serde::Serialize) -> SimResult<()> {

@@ -25,6 +25,7 @@ pub mod render;
 pub mod runs;
 pub mod scene;
 pub mod session;
+pub mod staged;
 pub mod svg;
 pub mod units;
 

@@ -145,7 +145,7 @@ pub struct TrialLog {
 
 /// `e` and the chain of its causes: the MCAP writer's "I/O error from writing" alone hides
 /// the "No space left on device" beneath it (issue 13).
-fn with_causes(e: &dyn std::error::Error) -> String {
+pub(crate) fn with_causes(e: &dyn std::error::Error) -> String {
     let mut text = e.to_string();
     let mut cause = e.source();
     while let Some(c) = cause {

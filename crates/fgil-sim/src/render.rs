@@ -104,10 +104,6 @@ pub fn rasterize(points: &[[f64; 2]], region: &Region, nib_width_m: f64) -> Rast
 
 /// Writes `drawn` (black) over `reference` (cyan) on white as an RGB PNG.
 pub fn write_png(path: &Path, drawn: &Raster, reference: Option<&Raster>) -> SimResult<()> {
-    let err = |e: &dyn std::fmt::Display| SimError::Log {
-        path: path.display().to_string(),
-        message: e.to_string(),
-    };
     let mut rgb = vec![255u8; drawn.width * drawn.height * 3];
     for i in 0..drawn.width * drawn.height {
         let px = if drawn.ink[i] {
@@ -119,18 +115,23 @@ pub fn write_png(path: &Path, drawn: &Raster, reference: Option<&Raster>) -> Sim
         };
         rgb[3 * i..3 * i + 3].copy_from_slice(&px);
     }
-    let file = std::fs::File::create(path).map_err(|e| err(&e))?;
-    let mut enc = png::Encoder::new(
-        std::io::BufWriter::new(file),
-        drawn.width as u32,
-        drawn.height as u32,
-    );
+    save_rgb_png(path, drawn.width, drawn.height, &rgb)
+}
+
+/// Encodes an RGB image and writes it to `path` through a staged temporary file.
+fn save_rgb_png(path: &Path, width: usize, height: usize, rgb: &[u8]) -> SimResult<()> {
+    let err = |e: &dyn std::fmt::Display| SimError::Log {
+        path: path.display().to_string(),
+        message: e.to_string(),
+    };
+    let mut bytes = Vec::new();
+    let mut enc = png::Encoder::new(&mut bytes, width as u32, height as u32);
     enc.set_color(png::ColorType::Rgb);
     enc.set_depth(png::BitDepth::Eight);
     let mut w = enc.write_header().map_err(|e| err(&e))?;
-    w.write_image_data(&rgb).map_err(|e| err(&e))?;
+    w.write_image_data(rgb).map_err(|e| err(&e))?;
     w.finish().map_err(|e| err(&e))?;
-    Ok(())
+    crate::staged::write_file(path, &bytes)
 }
 
 fn read_rgb(path: &Path) -> SimResult<(usize, usize, Vec<u8>)> {
@@ -191,15 +192,5 @@ pub fn tile_pngs(cells: &[Vec<Option<std::path::PathBuf>>], out: &Path) -> SimRe
             }
         }
     }
-    let err = |e: &dyn std::fmt::Display| SimError::Log {
-        path: out.display().to_string(),
-        message: e.to_string(),
-    };
-    let file = std::fs::File::create(out).map_err(|e| err(&e))?;
-    let mut enc = png::Encoder::new(std::io::BufWriter::new(file), w as u32, h as u32);
-    enc.set_color(png::ColorType::Rgb);
-    enc.set_depth(png::BitDepth::Eight);
-    let mut wr = enc.write_header().map_err(|e| err(&e))?;
-    wr.write_image_data(&rgb).map_err(|e| err(&e))?;
-    wr.finish().map_err(|e| err(&e))
+    save_rgb_png(out, w, h, &rgb)
 }

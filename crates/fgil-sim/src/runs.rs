@@ -8,6 +8,7 @@ use crate::board::BoardParams;
 use crate::error::{SimError, SimResult};
 use crate::log::TrialLog;
 use crate::session::render;
+use crate::staged::Staged;
 use fgil_core::blocks::pid::NnPidGains;
 use fgil_core::nn::{KernelOptions, PolicySpec};
 use fgil_core::robot::Robot;
@@ -124,6 +125,7 @@ pub fn run_with(
         .map(|j| (j.lower, j.upper))
         .collect();
     let drv = driver(&req.driver, limits)?;
+    let board = BoardParams::at_height(req.height_m)?;
     std::fs::create_dir_all(&req.out_dir).map_err(|e| SimError::Log {
         path: req.out_dir.display().to_string(),
         message: format!("cannot create the output directory: {e}"),
@@ -133,7 +135,6 @@ pub fn run_with(
         DriverSpec::Network { model, .. } => Some(model.clone()),
         DriverSpec::Playback => None,
     };
-    let board = BoardParams::at_height(req.height_m)?;
     let meta = BTreeMap::from([
         ("format".to_string(), "fgil-log/1".to_string()),
         ("mode".to_string(), "autonomous".to_string()),
@@ -164,8 +165,11 @@ pub fn run_with(
             fgil_core::blocks::controller::CRANE_X7_AXES.join(","),
         ),
     ]);
-    let mcap = req.out_dir.join("run.mcap");
-    let mut log = TrialLog::create(&mcap, &meta)?;
+    // Every output is written under a temporary name and moved into place only when the run
+    // completed (interrupted included): a failed run leaves the previous run's files intact
+    // and its own log as run.partial-<pid>-<n>.mcap (`staged`).
+    let staged_mcap = Staged::new(&req.out_dir.join("run.mcap"));
+    let mut log = TrialLog::create(staged_mcap.path(), &meta)?;
     let mut spec = AutoSpec {
         upper,
         height_m: req.height_m,
@@ -178,7 +182,8 @@ pub fn run_with(
     let summary = summary?;
     closed?;
     let png = req.out_dir.join("overlay.png");
-    render(&mcap, Some(&req.upper), &png)?;
+    render(staged_mcap.path(), Some(&req.upper), &png)?;
+    let mcap = staged_mcap.commit()?;
     let out = RunOutput {
         driver: label,
         upper: req.upper.clone(),
@@ -192,9 +197,6 @@ pub fn run_with(
     let json = req.out_dir.join("summary.json");
     let text = serde_json::to_string_pretty(&out)
         .map_err(|e| SimError::Config(format!("summary: {e}")))?;
-    std::fs::write(&json, text).map_err(|e| SimError::Log {
-        path: json.display().to_string(),
-        message: format!("cannot write: {e}"),
-    })?;
+    crate::staged::write_file(&json, text.as_bytes())?;
     Ok(out)
 }

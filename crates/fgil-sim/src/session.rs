@@ -9,6 +9,7 @@ use crate::operator::{OperatorParams, Variation};
 use crate::plant::PlantParams;
 use crate::render::{rasterize, write_png, Region};
 use crate::scene::{prepare, run_trial, Mode, TrialSpec, TrialSummary};
+use crate::staged::Staged;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::AtomicBool;
@@ -174,12 +175,16 @@ pub fn run_job(job: &TrialJob, stop: &AtomicBool) -> SimResult<TrialSummary> {
             fgil_core::blocks::controller::CRANE_X7_AXES.join(","),
         ),
     ]);
-    let mut log = TrialLog::create(&job.out, &meta)?;
+    // Written as <name>.partial-<pid>-<n>.mcap and moved into place when the trial completed: a failed
+    // or killed trial never leaves a half log under the final name (collect's resume relies on it).
+    let staged = Staged::new(&job.out);
+    let mut log = TrialLog::create(staged.path(), &meta)?;
     let summary = run_trial(&spec, &prepared, &mut log, stop);
     // Close the file whatever happened: what was logged stays readable.
     let closed = log.finish();
     let summary = summary?;
     closed?;
+    staged.commit()?;
     Ok(summary)
 }
 
@@ -406,14 +411,7 @@ fn write_manifest(
         "validation": names("validation"),
         "trials": manifest,
     });
-    let path = dir.join("manifest.json");
-    let tmp = dir.join(".manifest.json.tmp");
     let text = serde_json::to_string_pretty(&doc)
         .map_err(|e| SimError::Config(format!("manifest: {e}")))?;
-    let fail = |e: std::io::Error| SimError::Log {
-        path: path.display().to_string(),
-        message: format!("cannot write: {e}"),
-    };
-    std::fs::write(&tmp, text).map_err(fail)?;
-    std::fs::rename(&tmp, &path).map_err(fail)
+    crate::staged::write_file(&dir.join("manifest.json"), text.as_bytes())
 }

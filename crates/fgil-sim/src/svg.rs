@@ -1,7 +1,7 @@
 //! Line charts as SVG: axes with ticks, labelled series, a legend. Enough for the study's
 //! figures, with no plotting dependency.
 
-use crate::error::{SimError, SimResult};
+use crate::error::SimResult;
 use std::fmt::Write;
 use std::path::Path;
 
@@ -164,10 +164,7 @@ pub fn line_chart(
         );
     }
     svg.push_str("</svg>\n");
-    std::fs::write(path, svg).map_err(|e| SimError::Log {
-        path: path.display().to_string(),
-        message: format!("cannot write: {e}"),
-    })
+    crate::staged::write_file(path, svg.as_bytes())
 }
 
 fn fmt_tick(t: f64) -> String {
