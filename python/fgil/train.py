@@ -64,10 +64,13 @@ class TrainConfig:
     batch_size: int = 128
     lr: float = 1e-4
     #: Which reading of the paper's input noise (see NOISE_READINGS).
-    noise: str = "none"
-    noise_variance: float = 0.01
-    #: The input blocks (of INPUT_ORDER) that get the "normalized" noise; default all.
-    noise_inputs: tuple[str, ...] = INPUT_ORDER
+    noise: str = "normalized"
+    #: Its variance (paper: 0.01; in normalized units for "normalized").
+    noise_variance: float = 0.1
+    #: The input blocks (of INPUT_ORDER) that get the "normalized" noise. Default: the reaction
+    #: torque only, which keeps the network from copying the follower's torque into its force
+    #: command (docs/training.md, "Noise on the torque inputs"); the paper: all.
+    noise_inputs: tuple[str, ...] = ("tau",)
     #: Stop when the selection score has not improved for this many epochs (None: run all).
     patience: int | None = None
     #: Stop after this much wall time [min] (None: no limit); the best checkpoint is kept.
@@ -508,6 +511,8 @@ def _preset_of(cfg: TrainConfig) -> dict:
     return {
         "channels": cfg.channels.mode,
         "noise": cfg.noise,
+        "noise_variance": cfg.noise_variance,
+        "noise_inputs": ",".join(cfg.noise_inputs),
         "upper_target": cfg.data.upper_target,
         "input_filter": "zero-phase" if cfg.data.filter_inputs else "none",
         "select": cfg.select,
@@ -519,7 +524,7 @@ def _preset_of(cfg: TrainConfig) -> dict:
 _DEFAULT = TrainConfig()
 PRESETS = {
     "fgil": _preset_of(_DEFAULT),
-    "paper": {"channels": "unit", "noise": "raw", "upper_target": "sliding", "input_filter": "zero-phase", "select": "val_loss", "rollout_every": 0},
+    "paper": {"channels": "unit", "noise": "raw", "noise_variance": 0.01, "noise_inputs": ",".join(INPUT_ORDER), "upper_target": "sliding", "input_filter": "zero-phase", "select": "val_loss", "rollout_every": 0},
 }
 
 
@@ -536,8 +541,8 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--max-minutes", type=float, help="stop after this much wall time in this sitting (the best checkpoint is kept)")
     p.add_argument("--channels", choices=["floor", "unit"], help="constant channels: held at their training value with physical std floors (floor) or scaled by 1 (unit)")
     p.add_argument("--noise", choices=NOISE_READINGS, help="input noise reading: raw (physical units, before the low-pass), normalized (per batch), none")
-    p.add_argument("--noise-variance", type=float, default=_DEFAULT.noise_variance, help="variance of that noise (paper: 0.01)")
-    p.add_argument("--noise-inputs", help=f"comma-separated input blocks that get the normalized noise (default all: {','.join(INPUT_ORDER)})")
+    p.add_argument("--noise-variance", type=float, help=f"variance of that noise (default {_DEFAULT.noise_variance}; paper: 0.01)")
+    p.add_argument("--noise-inputs", help=f"comma-separated input blocks of {','.join(INPUT_ORDER)} that get the normalized noise (default: tau; paper: all)")
     p.add_argument("--upper-target", choices=["sliding", "hold"], help="upper-layer input in training: the point k+10 (paper) or the chunk end (as the runtime holds it)")
     p.add_argument("--input-filter", choices=["zero-phase", "none"], help="low-pass the inputs as the targets (zero-phase, paper) or feed them as the runtime computes them (none)")
     p.add_argument("--select", choices=["val_loss", "rollout"], help="keep the checkpoint with the lowest validation loss or the best closed-loop IoU")
@@ -561,6 +566,14 @@ def _interrupt(signum, frame):  # noqa: ARG001 - signal handler signature
     raise KeyboardInterrupt
 
 
+def _noise_inputs(args: argparse.Namespace, pick: dict) -> tuple[str, ...]:
+    """The noisy input blocks: as given, else the preset's for its normalized noise, else all
+    (the raw reading puts its noise on the whole state)."""
+    if args.noise_inputs is None and pick["noise"] != "normalized":
+        return INPUT_ORDER
+    return tuple(b.strip() for b in pick["noise_inputs"].split(","))
+
+
 def config_from_args(args: argparse.Namespace) -> TrainConfig:
     """The run's settings: the preset, then every flag given; raises ValueError on nonsense."""
     pre = PRESETS[args.preset]
@@ -570,7 +583,7 @@ def config_from_args(args: argparse.Namespace) -> TrainConfig:
     else:
         sizes = PAPER_LSTM_SIZES if args.model == "lstm" else PAPER_MLP_SIZES
     epochs = args.epochs if args.epochs is not None else (4 if args.quick else _DEFAULT.epochs)
-    if epochs < 1 or args.batch_size < 1 or not args.lr > 0 or not args.noise_variance >= 0:
+    if epochs < 1 or args.batch_size < 1 or not args.lr > 0 or not pick["noise_variance"] >= 0:
         raise ValueError("--epochs, --batch-size and --lr must be positive, --noise-variance not negative")
     if pick["rollout_every"] < 0 or args.lstm_window < 0:
         raise ValueError("--rollout-every and --lstm-window must not be negative")
@@ -581,8 +594,8 @@ def config_from_args(args: argparse.Namespace) -> TrainConfig:
         batch_size=args.batch_size,
         lr=args.lr,
         noise=pick["noise"],
-        noise_variance=args.noise_variance,
-        noise_inputs=tuple(args.noise_inputs.split(",")) if args.noise_inputs else INPUT_ORDER,
+        noise_variance=pick["noise_variance"],
+        noise_inputs=_noise_inputs(args, pick),
         patience=args.patience,
         max_minutes=args.max_minutes,
         select=pick["select"],

@@ -14,6 +14,7 @@ import torch
 from safetensors import safe_open
 
 import fgil
+from fgil.layout import INPUT_ORDER
 from conftest import ROOT
 from fgil.dataset import ChannelRule, DatasetConfig, build_sequences, normalization, read_manifest
 from fgil.train import QUICK_MLP_SIZES, TrainConfig, train
@@ -174,9 +175,28 @@ def test_paper_preset_is_the_paper_as_read() -> None:
     cfg = config_from_args(_parser().parse_args(["--data", "d", "--model", "mlp", "--out", "o", "--preset", "paper"]))
     assert (cfg.channels.mode, cfg.noise, cfg.noise_variance, cfg.select) == ("unit", "raw", 0.01, "val_loss")
     assert (cfg.lr, cfg.batch_size, cfg.epochs, cfg.data.lowpass_rad_s) == (1e-4, 128, 5000, 20.0)
+    assert cfg.noise_inputs == INPUT_ORDER
     cfg = config_from_args(_parser().parse_args(["--data", "d", "--model", "mlp", "--out", "o", "--noise", "raw"]))
-    assert cfg.noise == "raw" and cfg.channels.mode == "floor"
+    assert cfg.noise == "raw" and cfg.channels.mode == "floor" and cfg.noise_inputs == INPUT_ORDER
     assert replace(cfg, epochs=1).epochs == 1
+    cfg = config_from_args(_parser().parse_args(["--data", "d", "--model", "mlp", "--out", "o"]))
+    assert (cfg.noise, cfg.noise_variance, cfg.noise_inputs) == ("normalized", 0.1, ("tau",))
+    with pytest.raises(ValueError, match="noise inputs"):
+        config_from_args(_parser().parse_args(["--data", "d", "--model", "mlp", "--out", "o", "--noise-inputs", "torque"]))
+    with pytest.raises(ValueError, match="normalized"):
+        config_from_args(_parser().parse_args(["--data", "d", "--model", "mlp", "--out", "o", "--noise", "raw", "--noise-inputs", "tau"]))
+
+
+def test_the_noise_lands_on_the_chosen_input_blocks_only(dataset: Path, tmp_path: Path) -> None:
+    from fgil.train import _Run
+
+    run = _Run(dataset, tmp_path, quick(noise_inputs=("tau", "omega_upper")))
+    mask = run.noise_mask.numpy()
+    tau, omega_upper = slice(14, 21), slice(28, 35)
+    held = set(run.stats["held_inputs"])
+    for i in range(35):
+        chosen = tau.start <= i < tau.stop or omega_upper.start <= i < omega_upper.stop
+        assert mask[i] == (1.0 if chosen and i not in held else 0.0), i
 
 
 def test_the_device_is_chosen_and_a_missing_gpu_is_said_clearly(dataset: Path, tmp_path: Path) -> None:
