@@ -209,3 +209,41 @@ def test_a_failed_write_is_named_and_clobbers_nothing(fgil_sim: Path, tmp_path: 
     r = subprocess.run(cmd, capture_output=True, text=True, preexec_fn=_file_size_limit(64 * 1024))
     assert r.returncode != 0 and "File too large" in r.stderr, r.stderr
     assert out.read_bytes() == before
+
+
+def test_a_sigkill_loses_at_most_one_second_of_log(fgil_sim: Path, tmp_path: Path) -> None:
+    """What a SIGKILL loses is the chunk being filled: every chunk of a log spans ≤ 1 s of log
+    time (TrialLog closes one at least every simulated second), so a kill loses ≤ 1 s."""
+    log = tmp_path / "c.mcap"
+    assert teach(fgil_sim, log).returncode == 0
+    with log.open("rb") as f:
+        chunks = make_reader(f).get_summary().chunk_indexes
+    spans = [(c.message_end_time - c.message_start_time) * 1e-9 for c in chunks]
+    assert len(chunks) > 3 and max(spans) <= 1.0, spans
+
+
+def test_two_writers_of_one_path_leave_one_complete_log(tmp_path: Path) -> None:
+    """Issue 13 item 12: two threads teaching to the same path both failed and left a corrupt
+    file. Each now writes its own staged file; both succeed and the last rename wins."""
+    import threading
+
+    import fgil
+
+    out = tmp_path / "same.mcap"
+    errors: list[BaseException] = []
+
+    def teach_once(seed: int) -> None:
+        try:
+            fgil.sim.teach(out, height_m=0.0, shape="line-1", seed=seed, log_timing=False)
+        except BaseException as e:  # noqa: BLE001 - collected for the assertion below
+            errors.append(e)
+
+    threads = [threading.Thread(target=teach_once, args=(s,)) for s in (1, 2)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join(timeout=120)
+    assert not errors, errors
+    cols, info = fgil.load_trial_with_info(out)
+    assert not info.truncated and info.metadata["seed"] in ("1", "2") and len(cols["time_secs"]) > 500
+    assert not list(tmp_path.glob("same.partial-*")), "no staged file is left behind"

@@ -324,59 +324,147 @@ pub fn read_trial(path: &Path, options: ReadOptions) -> SimResult<Trial> {
     };
     let records = mcap::read::LinearReader::new_with_options(&bytes, read_opts)
         .map_err(|e| err(format!("not an MCAP file: {e}")))?;
-    for rec in records {
+    for (index, rec) in records.enumerate() {
         match rec {
             Ok(mcap::records::Record::Metadata(m)) if m.name == "fgil" => {
                 trial.metadata = m.metadata
+            }
+            Ok(mcap::records::Record::Chunk { header, data }) => {
+                check_chunk_size(header.uncompressed_size, data.len())
+                    .map_err(|m| err(format!("record {index}: {m}")))?
             }
             Ok(_) => {}
             Err(_) => break, // the message pass below reports (or tolerates) the damage
         }
     }
-    let stream = mcap::MessageStream::new_with_options(&bytes, read_opts)
-        .map_err(|e| err(format!("not an MCAP file: {e}")))?;
-    for (count, msg) in stream.enumerate() {
-        let msg = match msg {
-            Ok(m) => m,
-            Err(_) if options.allow_truncated => {
-                trial.truncated = true;
-                break;
-            }
-            Err(e) => {
-                return Err(err(format!(
-                    "corrupt or truncated MCAP after {count} messages: {e} \
-                     (allow_truncated=True in Python, --allow-truncated on the command line, \
-                     reads up to the last complete chunk)"
-                )))
-            }
-        };
-        let Some(tc) = topics
-            .iter_mut()
-            .find(|t| t.topic.name() == msg.channel.topic)
-        else {
-            continue; // a topic this reader does not know
-        };
-        let names = if tc.topic.rate() == crate::log::Rate::NnStep {
-            &mut trial.nn_joint_names
-        } else {
-            &mut trial.joint_names
-        };
-        let t_secs = msg.log_time as f64 * 1e-9;
-        tc.push(&msg.data, names, &mut trial.events, t_secs)
-            .map_err(|e| {
-                err(format!(
-                    "{} message {}: {}",
-                    msg.channel.topic,
-                    tc.stamps.len(),
-                    e.0
-                ))
-            })?;
-    }
+    // The mcap crate's message pass reserves a chunk's declared size before decompressing it:
+    // the check above bounds that; this turns any other panic of a dependency on a corrupt
+    // file into an error instead of a crash (and never a panic across the Python boundary).
+    // AssertUnwindSafe: after a panic `trial` and `topics` are dropped unread (we return Err).
+    let pass =
+        std::panic::AssertUnwindSafe(|| read_messages(&bytes, options, &mut trial, &mut topics));
+    std::panic::catch_unwind(pass)
+        .unwrap_or_else(|_| Err("the MCAP reader failed on a corrupt file".to_string()))
+        .map_err(err)?;
     if options.allow_truncated && !bytes.ends_with(mcap::MAGIC) {
         trial.truncated = true;
     }
     assemble(&mut trial, topics).map_err(err)?;
     Ok(trial)
+}
+
+/// The largest uncompressed size a chunk may declare per compressed byte. LZ4's ratio cannot
+/// exceed ~255; zstd's can, so the bound is generous (a chunk of our logs is ≤ 1 MiB).
+const MAX_CHUNK_RATIO: u64 = 1024;
+/// Uncompressed size any chunk may declare regardless of its compressed size [bytes].
+const MIN_CHUNK_ALLOWANCE_BYTES: u64 = 1 << 20;
+
+/// Refuses a chunk whose declared uncompressed size its compressed bytes cannot hold.
+fn check_chunk_size(uncompressed: u64, compressed: usize) -> Result<(), String> {
+    let bound = (compressed as u64)
+        .saturating_mul(MAX_CHUNK_RATIO)
+        .saturating_add(MIN_CHUNK_ALLOWANCE_BYTES)
+        .min(fgil_core::input::MAX_LOG_BYTES);
+    if uncompressed > bound {
+        return Err(format!(
+            "a chunk of {compressed} compressed bytes claims {uncompressed} uncompressed \
+             (at most {bound}): corrupt"
+        ));
+    }
+    Ok(())
+}
+
+/// The largest record the message pass accepts [bytes]. No record of a trial log comes near
+/// it; it bounds what a corrupt record length can make the reader reserve (the mcap crate's
+/// `MessageStream` has no such limit and aborts on a huge one).
+const MAX_RECORD_BYTES: usize = 64 << 20;
+
+/// The message pass of [`read_trial`]: decodes every message into `topics`, through the mcap
+/// crate's sans-io reader with a record length limit.
+fn read_messages(
+    bytes: &[u8],
+    options: ReadOptions,
+    trial: &mut Trial,
+    topics: &mut [TopicColumns],
+) -> Result<(), String> {
+    use mcap::sans_io::{LinearReadEvent, LinearReader, LinearReaderOptions};
+    let mut reader = LinearReader::new_with_options(
+        LinearReaderOptions::default()
+            .with_skip_end_magic(options.allow_truncated)
+            .with_record_length_limit(MAX_RECORD_BYTES),
+    );
+    // Channel id → index into `topics` (None: a topic this reader does not know).
+    let mut channels: std::collections::HashMap<u16, Option<usize>> = Default::default();
+    let (mut rest, mut count) = (bytes, 0usize);
+    while let Some(event) = reader.next_event() {
+        let damage = match event {
+            Ok(LinearReadEvent::ReadRequest(need)) => {
+                let n = need.min(rest.len());
+                reader.insert(n).copy_from_slice(&rest[..n]);
+                reader.notify_read(n);
+                rest = &rest[n..];
+                continue;
+            }
+            Ok(LinearReadEvent::Record { data, opcode }) => {
+                match mcap::parse_record(opcode, data) {
+                    Ok(record) => {
+                        count += take_record(record, &mut channels, trial, topics)?;
+                        continue;
+                    }
+                    Err(e) => e,
+                }
+            }
+            Err(e) => e,
+        };
+        if options.allow_truncated {
+            trial.truncated = true;
+            return Ok(());
+        }
+        return Err(format!(
+            "corrupt or truncated MCAP after {count} messages: {damage} \
+             (allow_truncated=True in Python, --allow-truncated on the command line, \
+             reads up to the last complete chunk)"
+        ));
+    }
+    Ok(())
+}
+
+/// Files one record of the message pass; returns 1 for a message, else 0.
+fn take_record(
+    record: mcap::records::Record<'_>,
+    channels: &mut std::collections::HashMap<u16, Option<usize>>,
+    trial: &mut Trial,
+    topics: &mut [TopicColumns],
+) -> Result<usize, String> {
+    use mcap::records::Record;
+    match record {
+        Record::Channel(c) => {
+            let known = topics.iter().position(|t| t.topic.name() == c.topic);
+            channels.insert(c.id, known);
+            Ok(0)
+        }
+        Record::Message { header, data } => {
+            let Some(known) = channels.get(&header.channel_id) else {
+                return Err(format!(
+                    "a message on channel {}, which the file never declares",
+                    header.channel_id
+                ));
+            };
+            let Some(tc) = known.map(|i| &mut topics[i]) else {
+                return Ok(1); // a topic this reader does not know
+            };
+            let names = if tc.topic.rate() == crate::log::Rate::NnStep {
+                &mut trial.nn_joint_names
+            } else {
+                &mut trial.joint_names
+            };
+            let t_secs = header.log_time as f64 * 1e-9;
+            tc.push(&data, names, &mut trial.events, t_secs)
+                .map_err(|e| format!("{} message {}: {}", tc.topic.name(), tc.stamps.len(), e.0))?;
+            Ok(1)
+        }
+        _ => Ok(0),
+    }
 }
 
 /// Aligns the per-tick topics on the follower's stamps and moves the columns into `trial`.

@@ -136,3 +136,60 @@ fn garbage_is_not_an_mcap_file() {
         "{e}"
     );
 }
+
+/// Fuzz-style (issue 13): random edits of a real log — bytes overwritten, runs inserted or
+/// deleted, the file truncated — for a bounded time (`FGIL_FUZZ_SECS`, default 10 s). The
+/// reader must return a trial or an error for every one, strict and `allow_truncated`, and
+/// never panic; the seed of a failing case is printed.
+#[test]
+fn mutated_logs_are_an_error_or_a_trial_never_a_panic() {
+    use rand::{Rng, SeedableRng};
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("base.mcap");
+    write_trial(&path, Mode::DirectTeaching);
+    let base = std::fs::read(&path).unwrap();
+    let secs: f64 = std::env::var("FGIL_FUZZ_SECS")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(10.0);
+    let start = std::time::Instant::now();
+    let case = dir.path().join("case.mcap");
+    let mut n = 0u64;
+    while start.elapsed().as_secs_f64() < secs {
+        let mut rng = rand::rngs::StdRng::seed_from_u64(n);
+        let mut v = base.clone();
+        for _ in 0..rng.random_range(1..4) {
+            let at = rng.random_range(0..v.len().max(1));
+            match rng.random_range(0..4) {
+                0 => (0..rng.random_range(1..16)).for_each(|i| {
+                    if let Some(b) = v.get_mut(at + i) {
+                        *b = rng.random();
+                    }
+                }),
+                1 => {
+                    let junk: Vec<u8> =
+                        (0..rng.random_range(1..64)).map(|_| rng.random()).collect();
+                    v.splice(at..at, junk);
+                }
+                2 => {
+                    let end = (at + rng.random_range(1..4096)).min(v.len());
+                    v.drain(at..end);
+                }
+                _ => v.truncate(at),
+            }
+        }
+        std::fs::write(&case, &v).unwrap();
+        for options in [
+            ReadOptions::default(),
+            ReadOptions {
+                allow_truncated: true,
+            },
+        ] {
+            let r = std::panic::catch_unwind(|| read_trial(&case, options));
+            assert!(r.is_ok(), "read_trial panicked on mutation seed {n}");
+        }
+        n += 1;
+    }
+    assert!(n > 20, "only {n} cases in {secs} s");
+    eprintln!("{n} mutated logs read without a panic in {secs} s");
+}
