@@ -181,6 +181,28 @@ def test_a_policy_shared_by_threads(tmp_path: Path) -> None:
     assert np.array_equal(np.stack(got), want)
 
 
+def test_a_busy_lstm_refuses_another_thread(tmp_path: Path) -> None:
+    """Issue 13 item 1: an LSTM carries state, so a second thread is refused with a clear
+    fgil error (it was a bare "Already borrowed"); nothing else is raised."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    path = export(Lstm((35, 64, 64, 42)), tmp_path / "l.safetensors", **random_stats(np.random.default_rng(5), 35, 42))
+    policy = fgil.Policy.load(path)
+    xs = np.random.default_rng(6).normal(size=(3000, 35)).astype(np.float32)
+
+    def call(_: int) -> str:
+        try:
+            policy.predict(xs)
+            return "ok"
+        except fgil.ParameterError as e:
+            assert "another thread" in str(e) and "Policy.load" in str(e), e
+            return "refused"
+
+    with ThreadPoolExecutor(4) as pool:
+        outcomes = list(pool.map(call, range(16)))
+    assert "refused" in outcomes and "ok" in outcomes, outcomes
+
+
 def test_an_lstm_batch_with_a_bad_row_runs_nothing(tmp_path: Path) -> None:
     """Issue 13: the whole batch is checked first, so the LSTM's state is not advanced."""
     path = export(Lstm((35, 16, 16, 42)), tmp_path / "l.safetensors", **random_stats(np.random.default_rng(3), 35, 42))
