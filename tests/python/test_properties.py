@@ -1,4 +1,5 @@
-"""Property-based tests of the Python API (issue 13): random and mutated inputs to every entry
+"""Property-based tests of the Python API (issue 13, derandomized so that CI sees the same
+cases every run): random and mutated inputs to every entry
 point that parses something get a result or a `fgil.FgilError` — never another exception, a
 panic or a crash. Bounded: each property runs a fixed number of examples."""
 
@@ -17,7 +18,7 @@ from conftest import ROOT
 
 FIXTURES = ROOT / "crates" / "fgil-core" / "tests" / "fixtures"
 URDF = ROOT / "assets" / "crane_x7" / "crane_x7_pen.urdf"
-BOUNDED = settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+BOUNDED = settings(max_examples=150, deadline=None, derandomize=True, suppress_health_check=[HealthCheck.function_scoped_fixture])
 
 
 @pytest.fixture(scope="module")

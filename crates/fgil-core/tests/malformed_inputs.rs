@@ -57,14 +57,59 @@ fn apply(base: &[u8], edits: &[Edit]) -> Vec<u8> {
 }
 
 /// Numbers a hostile URDF would put in an attribute.
-fn nasty_number() -> impl Strategy<Value = &'static str> {
-    prop::sample::select(vec![
-        "nan", "-nan", "inf", "-inf", "1e308", "-1e308", "1e-320", "0", "-0", "", "1 2", "x",
-    ])
+const NASTY_NUMBERS: [&str; 12] = [
+    "nan", "-nan", "inf", "-inf", "1e308", "-1e308", "1e-320", "0", "-0", "", "1 2", "x",
+];
+
+/// A seeded configuration: CI sees the same cases every run (a failure reproduces);
+/// `PROPTEST_CASES=N` widens the search locally.
+fn config(cases: u32) -> ProptestConfig {
+    ProptestConfig {
+        cases: std::env::var("PROPTEST_CASES")
+            .ok()
+            .and_then(|c| c.parse().ok())
+            .unwrap_or(cases),
+        rng_seed: proptest::test_runner::RngSeed::Fixed(0x05ee_df61),
+        failure_persistence: None,
+        ..ProptestConfig::default()
+    }
+}
+
+/// Every nasty number in every numeric attribute of the real URDF, one at a time: the file is
+/// refused, or the model it gives has finite dynamics (a mass of 1e308 once gave NaN gravity).
+#[test]
+fn a_urdf_with_a_nasty_number_anywhere_is_refused_or_finite() {
+    let text = CRANE_X7_PEN_URDF;
+    let quotes: Vec<usize> = text.match_indices('"').map(|(i, _)| i).collect();
+    let spans: Vec<(usize, usize)> = quotes
+        .chunks_exact(2)
+        .map(|p| (p[0] + 1, p[1]))
+        .filter(|&(a, b)| {
+            text[a..b]
+                .chars()
+                .next()
+                .is_some_and(|c| c.is_ascii_digit() || c == '-')
+        })
+        .collect();
+    assert!(spans.len() > 100, "{} numeric attributes", spans.len());
+    for &(a, b) in &spans {
+        for value in NASTY_NUMBERS {
+            let mutated = format!("{}{}{}", &text[..a], value, &text[b..]);
+            if let Ok(robot) = Robot::from_urdf_str(&mutated, CRANE_X7_TOOL_LINK) {
+                let q = vec![0.1; robot.n_dof()];
+                if let Ok(g) = robot.gravity_torques(&q) {
+                    assert!(
+                        g.iter().all(|t| t.is_finite()),
+                        "{value} at byte {a}: gravity {g:?}"
+                    );
+                }
+            }
+        }
+    }
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 256, ..ProptestConfig::default() })]
+    #![proptest_config(config(256))]
 
     #[test]
     fn a_mutated_weight_file_is_an_error_not_a_panic(edits in prop::collection::vec(edit(), 1..4)) {
@@ -90,26 +135,4 @@ proptest! {
         let _ = Robot::from_urdf_str(&String::from_utf8_lossy(&bytes), CRANE_X7_TOOL_LINK);
     }
 
-    #[test]
-    fn a_urdf_with_nasty_numbers_is_refused_or_finite(which in 0usize..400, value in nasty_number()) {
-        // Replace the which-th numeric attribute value with a nasty one.
-        let text = CRANE_X7_PEN_URDF;
-        let spans: Vec<(usize, usize)> = text
-            .match_indices('"')
-            .map(|(i, _)| i)
-            .collect::<Vec<_>>()
-            .chunks_exact(2)
-            .map(|p| (p[0] + 1, p[1]))
-            .filter(|&(a, b)| text[a..b].chars().next().is_some_and(|c| c.is_ascii_digit() || c == '-'))
-            .collect();
-        let (a, b) = spans[which % spans.len()];
-        let mutated = format!("{}{}{}", &text[..a], value, &text[b..]);
-        if let Ok(robot) = Robot::from_urdf_str(&mutated, CRANE_X7_TOOL_LINK) {
-            // Accepted: then the model must be usable, not carry the bad number into the math.
-            let q = vec![0.1; robot.n_dof()];
-            if let Ok(g) = robot.gravity_torques(&q) {
-                prop_assert!(g.iter().all(|t| t.is_finite()), "{value} at {a}: gravity {g:?}");
-            }
-        }
-    }
 }

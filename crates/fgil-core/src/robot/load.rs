@@ -13,13 +13,30 @@ fn urdf_err(source_name: &str, message: impl Into<String>) -> CoreError {
     }
 }
 
-fn pose(p: &urdf_rs::Pose) -> Isometry3<f64> {
+/// Plausibility bounds of a URDF's numbers: a finite value beyond them (e.g. a mass of 1e308)
+/// would reach the dynamics as inf or NaN, so the file is refused where it is read.
+const MAX_OFFSET_M: f64 = 10.0;
+const MAX_LINK_MASS_KG: f64 = 1.0e3;
+const MAX_LINK_INERTIA_KG_M2: f64 = 1.0e3;
+
+/// The pose of an `<origin>`, refused unless finite and within [`MAX_OFFSET_M`].
+fn pose(p: &urdf_rs::Pose, what: &str, source: &str) -> Result<Isometry3<f64>> {
     let [x, y, z] = p.xyz.0;
     let [r, pi, yaw] = p.rpy.0;
-    Isometry3::from_parts(
+    let offset_ok = [x, y, z].iter().all(|v| v.abs() <= MAX_OFFSET_M);
+    if !(offset_ok && [r, pi, yaw].iter().all(|v| v.is_finite())) {
+        return Err(urdf_err(
+            source,
+            format!(
+                "{what} has origin xyz {:?} rpy {:?}: must be finite, within ±{MAX_OFFSET_M} m",
+                p.xyz.0, p.rpy.0
+            ),
+        ));
+    }
+    Ok(Isometry3::from_parts(
         Translation3::new(x, y, z),
         UnitQuaternion::from_euler_angles(r, pi, yaw),
-    )
+    ))
 }
 
 impl Robot {
@@ -177,17 +194,27 @@ impl Robot {
                 Some(j) => joint_parts(j, &dof_of_joint, source)?,
             };
             let inertial = &link.inertial;
-            let frame = pose(&inertial.origin);
+            let frame = pose(
+                &inertial.origin,
+                &format!("link '{link_name}' inertial"),
+                source,
+            )?;
             let i = &inertial.inertia;
             let inertia = Matrix3::new(
                 i.ixx, i.ixy, i.ixz, i.ixy, i.iyy, i.iyz, i.ixz, i.iyz, i.izz,
             );
             let rot = frame.rotation.to_rotation_matrix();
             let mass = inertial.mass.value;
-            if !(mass.is_finite() && mass >= 0.0) || inertia.iter().any(|v| !v.is_finite()) {
+            let inertia_ok = inertia.iter().all(|v| v.abs() <= MAX_LINK_INERTIA_KG_M2);
+            if !((0.0..=MAX_LINK_MASS_KG).contains(&mass) && inertia_ok) {
                 return Err(urdf_err(
                     source,
-                    format!("link '{link_name}' has a non-finite or negative inertial"),
+                    format!(
+                        "link '{link_name}' has mass {mass} kg and inertia entries up to \
+                         {:e} kg·m²: must be finite, in [0, {MAX_LINK_MASS_KG}] kg and within \
+                         ±{MAX_LINK_INERTIA_KG_M2} kg·m²",
+                        inertia.amax()
+                    ),
                 ));
             }
             bodies.push(Body {
@@ -272,10 +299,20 @@ fn joint_parts(
                         ),
                     ));
                 };
+                let (multiplier, offset) = (m.multiplier.unwrap_or(1.0), m.offset.unwrap_or(0.0));
+                if !(multiplier.is_finite() && offset.is_finite()) {
+                    return Err(urdf_err(
+                        source,
+                        format!(
+                            "joint '{}' has a non-finite mimic multiplier or offset",
+                            j.name
+                        ),
+                    ));
+                }
                 Drive {
                     dof,
-                    multiplier: m.multiplier.unwrap_or(1.0),
-                    offset: m.offset.unwrap_or(0.0),
+                    multiplier,
+                    offset,
                 }
             }
         })
@@ -285,5 +322,6 @@ fn joint_parts(
     } else {
         axis.normalize()
     };
-    Ok((pose(&j.origin), unit_axis, motion, drive))
+    let origin = pose(&j.origin, &format!("joint '{}'", j.name), source)?;
+    Ok((origin, unit_axis, motion, drive))
 }
