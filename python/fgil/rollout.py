@@ -70,12 +70,27 @@ VALIDATION_SET = (
 )
 #: Teaching seed of the validation set.
 VALIDATION_TEACH_SEED = 11
+#: Drawings, sizes and heights used for nothing but a check after a release's study (issue 9):
+#: new characters, sizes 2–4 cm, board heights between the trained ones; run with other seeds.
+CHECK_SET = (
+    ("text", "Z", 0.005, 0.025),
+    ("text", "9", 0.015, 0.025),
+    ("text", "R", 0.0, 0.04),
+    ("text", "MX", 0.02, 0.02),
+    ("shape", "circle-1", 0.015, 0.03),
+)
+#: Teaching seed of the check set.
+CHECK_TEACH_SEED = 23
 #: The Chamfer distance counted for a run that laid no ink [mm] (about the board's half width).
 NO_INK_CHAMFER_MM = 100.0
 #: Teaching seed of the rollout set (the study's teachings use their own seeds).
 ROLLOUT_TEACH_SEED = 7
 #: The named sets of `python -m fgil.rollout`: (drawings, teaching seed).
-SETS = {"rollout": (ROLLOUT_SET, ROLLOUT_TEACH_SEED), "validation": (VALIDATION_SET, VALIDATION_TEACH_SEED)}
+SETS = {
+    "rollout": (ROLLOUT_SET, ROLLOUT_TEACH_SEED),
+    "validation": (VALIDATION_SET, VALIDATION_TEACH_SEED),
+    "check": (CHECK_SET, CHECK_TEACH_SEED),
+}
 
 
 def teach_cases(cache_dir: Path, drawings=ROLLOUT_SET, seed: int = ROLLOUT_TEACH_SEED) -> list[RolloutCase]:

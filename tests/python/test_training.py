@@ -209,3 +209,17 @@ def test_the_device_is_chosen_and_a_missing_gpu_is_said_clearly(dataset: Path, t
             _device("cuda")
     m = train(dataset, tmp_path, quick(epochs=1, device="auto"), progress=False)
     assert m["device"] in ("cpu", "cuda:0", "cuda")
+
+
+def test_the_rollout_cli_scores_a_model_and_refuses_nonsense(tmp_path: Path, capsys) -> None:
+    from fgil.rollout import SETS, main
+
+    assert {"rollout", "validation", "check"} <= set(SETS)
+    shipped = ROOT / "assets" / "models" / "mlp" / "mlp.safetensors"
+    assert main(["--model", str(shipped), "--set", "check", "--seeds", "5", "--cache", str(tmp_path)]) == 0
+    out = capsys.readouterr().out
+    assert "mean over 5 runs: IoU" in out and "faults 0" in out
+    iou = float(out.split("mean over 5 runs: IoU ")[1].split()[0])
+    assert iou > 0.15, out  # the shipped MLP + PID writes drawings it never saw
+    assert main(["--model", str(tmp_path / "none.safetensors")]) == 2
+    assert main(["--model", str(shipped), "--seeds", "x"]) == 2
