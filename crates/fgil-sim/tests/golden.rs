@@ -1,0 +1,131 @@
+#![allow(clippy::unwrap_used)] // test code: a failed unwrap is a failed test
+//! Golden logs (issue 10): the control loop is being moved into fgil-core, and every mode must
+//! log exactly what it logged before. Each case runs one mode without the wall-clock timing
+//! topic and digests every message (topic, log time, bytes) of its log — not the metadata,
+//! which holds file paths. A digest that changes means the simulation changed: if that is
+//! intended, replace the digest and say why in the commit.
+//!
+//! Digests hold for x86_64 Linux with this toolchain (rapier and libm are not bit-portable).
+
+use fgil_core::runtime::{OodParams, UpperHold};
+use fgil_sim::runs::{run, DriverSpec, RunRequest};
+use fgil_sim::scene::Mode;
+use fgil_sim::session::{run_job, Drawing, TrialJob};
+use sha2::{Digest, Sha256};
+use std::path::{Path, PathBuf};
+use std::sync::atomic::AtomicBool;
+
+const FIXTURES: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../fgil-core/tests/fixtures");
+
+fn digest(log: &Path) -> String {
+    let bytes = std::fs::read(log).unwrap();
+    let mut h = Sha256::new();
+    for m in mcap::MessageStream::new(&bytes).unwrap() {
+        let m = m.unwrap();
+        h.update(m.channel.topic.as_bytes());
+        h.update(m.log_time.to_le_bytes());
+        h.update(&m.data);
+    }
+    format!("{:x}", h.finalize())
+}
+
+fn trial(dir: &Path, name: &str, mode: Mode, shape: &str, height_m: f64, seed: u64) -> PathBuf {
+    let out = dir.join(name);
+    let job = TrialJob {
+        mode,
+        drawing: Drawing::Shape(shape.to_string()),
+        height_m,
+        seed,
+        out: out.clone(),
+        log_timing: false,
+    };
+    run_job(&job, &AtomicBool::new(false)).unwrap();
+    out
+}
+
+fn autonomous(dir: &Path, name: &str, upper: &Path, driver: DriverSpec) -> PathBuf {
+    let req = RunRequest {
+        upper: upper.to_path_buf(),
+        height_m: 0.01,
+        driver,
+        seed: 2,
+        out_dir: dir.join(name),
+        log_timing: false,
+    };
+    run(&req, &AtomicBool::new(false)).unwrap().mcap
+}
+
+fn network(file: &str, hold: UpperHold) -> DriverSpec {
+    DriverSpec::Network {
+        model: Path::new(FIXTURES).join(file),
+        pid: Some(Default::default()),
+        hold,
+        ood: OodParams::default(),
+    }
+}
+
+#[test]
+fn every_mode_logs_what_it_logged_before() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let teach = trial(d, "teach.mcap", Mode::DirectTeaching, "circle-1", 0.01, 3);
+    let cases = [
+        ("direct teaching", teach.clone()),
+        (
+            "bilateral",
+            trial(d, "bilateral.mcap", Mode::Bilateral, "line-2", 0.02, 1),
+        ),
+        (
+            "playback",
+            autonomous(d, "playback", &teach, DriverSpec::Playback),
+        ),
+        (
+            "MLP + PID, hold",
+            autonomous(
+                d,
+                "mlp",
+                &teach,
+                network("nn_mlp.safetensors", UpperHold::ChunkEnd),
+            ),
+        ),
+        (
+            "LSTM + PID, sliding",
+            autonomous(
+                d,
+                "lstm",
+                &teach,
+                network("nn_lstm.safetensors", UpperHold::Sliding),
+            ),
+        ),
+    ];
+    let got: Vec<(&str, String)> = cases.iter().map(|(n, p)| (*n, digest(p))).collect();
+    let want: Vec<(&str, String)> = GOLDEN.iter().map(|(n, h)| (*n, h.to_string())).collect();
+    for (name, hash) in &got {
+        eprintln!("(\"{name}\", \"{hash}\"),");
+    }
+    assert_eq!(got, want, "a mode's log changed (digests printed above)");
+}
+
+/// Recorded before the loop moved (after commit 43da477).
+const GOLDEN: [(&str, &str); 5] = [
+    (
+        "direct teaching",
+        "0ba4ebc594429f88e836a671efbfee5ffee2b43767f2043645880f59011cd16b",
+    ),
+    (
+        "bilateral",
+        "9389b1dad5a40d0ef9956ca38bf829d8a4a9bdcefb11886f2636342e8de07424",
+    ),
+    (
+        "playback",
+        "a93d43f127ba2bb5ca1d054b7192418540573303b2726e4dfe6ec91883e1eb35",
+    ),
+    (
+        "MLP + PID, hold",
+        "738a08b0ab75eec8d7e13bfe629dcf0402512273ea388903ed18dd38f730a70e",
+    ),
+    (
+        "LSTM + PID, sliding",
+        "4cd450d9c651b170460371aeee4f818cc158ddec8667c621fd7c49a3d884ec48",
+    ),
+];
