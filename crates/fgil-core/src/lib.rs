@@ -19,6 +19,7 @@
 //! - The blocks are `f64`; the network kernels are `f32`.
 
 pub mod blocks;
+pub mod control_loop;
 pub mod error;
 pub mod input;
 pub mod nn;

@@ -211,3 +211,111 @@ fn the_lstm_carries_its_state_across_nn_steps_and_the_mlp_does_not() {
         assert_eq!(changed, stateful, "{model}: outputs {outs:?}");
     }
 }
+
+/// A plant for the loop test: each axis a unit inertia driven by its torque, integrated in
+/// place (no allocation), angles read back exactly.
+struct Integrator {
+    theta: [f64; 8],
+    omega: [f64; 8],
+}
+
+impl fgil_core::control_loop::Plant for Integrator {
+    type Error = fgil_core::CoreError;
+    fn read(
+        &mut self,
+        _: fgil_core::control_loop::Tick,
+        theta: &mut [f64],
+    ) -> Result<(), Self::Error> {
+        theta.copy_from_slice(&self.theta);
+        Ok(())
+    }
+    fn write(&mut self, _: fgil_core::control_loop::Tick, tau: &[f64]) -> Result<(), Self::Error> {
+        for i in 0..8 {
+            self.omega[i] = 0.99 * self.omega[i] + 1e-4 * tau[i].clamp(-1.0, 1.0);
+        }
+        Ok(())
+    }
+    fn advance(&mut self, _: fgil_core::control_loop::Tick) -> Result<(), Self::Error> {
+        for i in 0..8 {
+            self.theta[i] += 0.002 * self.omega[i];
+        }
+        Ok(())
+    }
+}
+
+/// Counts what the loop reports, and nothing else.
+#[derive(Default)]
+struct Counter {
+    ticks: u64,
+    nn_steps: u64,
+}
+
+impl fgil_core::control_loop::LoopSink<Integrator> for Counter {
+    fn event(
+        &mut self,
+        _: fgil_core::control_loop::Tick,
+        _: &str,
+    ) -> Result<(), fgil_core::CoreError> {
+        Ok(())
+    }
+    fn record(
+        &mut self,
+        rec: &fgil_core::control_loop::TickRecord<'_>,
+        _: &Integrator,
+    ) -> Result<(), fgil_core::CoreError> {
+        self.ticks += 1;
+        self.nn_steps += u64::from(rec.nn.is_some());
+        Ok(())
+    }
+}
+
+#[test]
+fn the_whole_control_loop_does_not_allocate() {
+    use fgil_core::blocks::controller::HybridController;
+    use fgil_core::control_loop::{ControlLoop, Drive};
+    use fgil_core::robot::Robot;
+    use fgil_core::tick::{ArmObserver, ObserverParams};
+    let mut plant = Integrator {
+        theta: [0.0, -0.35, 0.0, -2.2, 0.0, -0.6, 0.0, 0.2],
+        omega: [0.0; 8],
+    };
+    let mut observer = ArmObserver::new(
+        Robot::crane_x7_with_pen().unwrap(),
+        &ObserverParams::crane_x7(),
+    )
+    .unwrap();
+    observer.update(&plant.theta).unwrap();
+    let g = observer.gravity_nm().to_vec();
+    observer.commit(&g);
+    let mut looped = ControlLoop::new(Rates::default(), observer).unwrap();
+    let (mut rt, mut upper) = (runtime_with("nn_mlp.safetensors", true), recorded_upper());
+    let controller = HybridController::new(ArmParams::crane_x7()).unwrap();
+    let mut drive = Drive::Autonomous {
+        runtime: &mut rt,
+        upper: &mut upper,
+        controller: &controller,
+    };
+    let (mut sink, mut clock, stop) = (
+        Counter::default(),
+        SimClock::default(),
+        std::sync::atomic::AtomicBool::new(false),
+    );
+    let mut end = None;
+    let n = allocations(|| {
+        end = Some(
+            looped
+                .run(
+                    &mut plant, &mut drive, &mut sink, &mut clock, 2000, 250, &stop,
+                )
+                .unwrap(),
+        );
+    });
+    assert_eq!(n, 0, "the loop allocated {n} times in 2000 ticks");
+    let end = end.unwrap();
+    assert_eq!(
+        (end.ticks, sink.ticks, sink.nn_steps),
+        (2000, 2000, 200),
+        "{end:?}"
+    );
+    assert_eq!(looped.stats().ticks, 2000);
+}

@@ -8,25 +8,29 @@
 //! runtime (non-finite network output, joint limit) brakes the arm to a stop, is logged on
 //! `/runtime/event`, and ends the run after [`BRAKE_SECS`].
 
+use crate::auto_sink::AutoSink;
 use crate::board::BoardParams;
 use crate::error::{SimError, SimResult};
-use crate::log::{Topic, TrialLog};
+use crate::log::TrialLog;
 use crate::metrics::{compare, rmse_mm, DrawingMetrics};
 use crate::plant::{physics_world, PlantParams};
 use crate::read::{read_trial, ReadOptions};
-use crate::scene::{nib_step, world_to_board, Arm, Nib, DT_SECS};
+use crate::scene::{Arm, DT_SECS};
+use crate::sim_plant::SimArmPlant;
 use fgil_core::blocks::controller::{
-    ArmParams, ArmState, HybridController, Reference, CRANE_X7_AXES, CRANE_X7_LEARNED_AXES,
+    ArmParams, HybridController, CRANE_X7_AXES, CRANE_X7_LEARNED_AXES,
 };
+use fgil_core::control_loop::{ControlLoop, Drive, TickReference};
 use fgil_core::robot::Robot;
 use fgil_core::runtime::{
     LowerLayer, NnRuntime, RecordedUpper, RuntimeParams, UpperHold, UpperLayer,
 };
-use fgil_core::schedule::{Rates, Scheduler};
+use fgil_core::schedule::{Rates, SimClock};
+use fgil_core::tick::ArmObserver;
 use rand::SeedableRng;
 use rand_distr::{Distribution, Normal};
 use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::atomic::AtomicBool;
 
 /// Time the arm brakes after a fault before the run ends [s].
 pub const BRAKE_SECS: f64 = 0.5;
@@ -286,20 +290,6 @@ impl OodSummary {
     }
 }
 
-/// The position law of playback: `τ = J_n[Kp(θ^r − θ) + Kd(θ̇^r − θ̇)] + τ̂^dis`, saturated.
-fn position_law(p: &ArmParams, r: Reference<'_>, s: ArmState<'_>, tau: &mut [f64]) -> usize {
-    let mut sat = 0;
-    for i in 0..tau.len() {
-        let t = p.j_n_kgm2[i]
-            * (p.kp[i] * (r.theta_rad[i] - s.theta_rad[i])
-                + p.kd[i] * (r.omega_rad_s[i] - s.omega_rad_s[i]))
-            + s.tau_dis_nm[i];
-        tau[i] = t.clamp(-p.tau_max_nm[i], p.tau_max_nm[i]);
-        sat += usize::from(tau[i] != t);
-    }
-    sat
-}
-
 /// Runs `spec` into `log`. The network was loaded and checked by the caller, so a wrong model
 /// never starts the run.
 ///
@@ -313,141 +303,65 @@ pub fn run_autonomous(
 ) -> SimResult<AutoSummary> {
     let wall0 = std::time::Instant::now();
     let var = RunVariation::from_seed(spec.seed);
-    let max_h = BoardParams::at_height(0.0)?.max_height_m;
-    let board = BoardParams::at_height((spec.height_m + var.board_offset_m).clamp(0.0, max_h))?;
-    BoardParams::at_height(spec.height_m)?; // the asked height itself must be valid
-    let robot = Robot::crane_x7_with_pen()?;
-    let mut plant = PlantParams::crane_x7();
-    plant
-        .coulomb_nm
-        .iter_mut()
-        .for_each(|c| *c *= var.coulomb_scale);
-    let n = CRANE_X7_AXES.len();
-    let record = &spec.upper;
-    let q0: Vec<f64> = (0..n)
-        .map(|i| record.theta_rad[i] + var.start_offset_rad[i])
-        .collect();
-    let mut world = physics_world(DT_SECS, 1);
-    let mut arm = Arm::new(&mut world, &robot, &plant, &q0)?;
+    let (mut plant, observer) = setup_plant(spec, &var)?;
     let params = ArmParams::crane_x7();
     let hybrid = HybridController::new(params.clone())?;
+    let record = &spec.upper;
     let mut recorded = record.upper(10)?;
     let upper: &mut dyn UpperLayer = match upper_layer {
         Some(u) => u,
         None => &mut recorded,
     };
     let mut runtime = match &mut spec.driver {
-        Driver::Network { lower, params } => {
-            Some(NnRuntime::new(params.clone(), (**lower).clone(), n)?)
-        }
+        Driver::Network { lower, params } => Some(NnRuntime::new(
+            params.clone(),
+            (**lower).clone(),
+            CRANE_X7_AXES.len(),
+        )?),
         Driver::Playback => None,
     };
-    let mut sched = Scheduler::new(Rates::default())?;
-    let names: Vec<&str> = CRANE_X7_AXES.to_vec();
-    let learned: Vec<&str> = CRANE_X7_LEARNED_AXES
-        .iter()
-        .map(|&i| CRANE_X7_AXES[i])
-        .collect();
+    let mut drive = match runtime.as_mut() {
+        Some(runtime) => Drive::Autonomous {
+            runtime,
+            upper,
+            controller: &hybrid,
+        },
+        None => Drive::Playback {
+            reference: record,
+            params: &params,
+        },
+    };
     let total_ticks = record.ticks() + (SETTLE_SECS / DT_SECS) as usize;
     let mut summary = AutoSummary {
-        peak_tau_nm: vec![0.0; n],
+        peak_tau_nm: vec![0.0; CRANE_X7_AXES.len()],
         variation: Some(var),
         ..AutoSummary::default()
     };
-    let mut drawn: Vec<[f64; 2]> = Vec::new();
-    let mut nib_x: Vec<f64> = Vec::with_capacity(total_ticks);
-    let mut brake_until: Option<usize> = None;
-    let (mut pb_theta, mut pb_omega, zeros) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
     log.event(0, &format!("start: {}", driver_label(&spec.driver)))?;
-
-    for k in 0..total_ticks {
-        if stop.load(Ordering::Relaxed) {
-            summary.interrupted = true;
-            log.event(k as u64 * 2_000_000, "interrupted")?;
-            break;
-        }
-        if brake_until.is_some_and(|end| k >= end) {
-            break;
-        }
-        let t_ns = k as u64 * 2_000_000;
-        let t_secs = k as f64 * DT_SECS;
-        let started = std::time::Instant::now();
-        sched.begin_tick(t_secs);
-        arm.bodies.encoder_angles(&world, &mut arm.theta)?;
-        arm.observer.update(&arm.theta)?;
-        let state = arm.observer.state();
-        let saturated = match runtime.as_mut() {
-            Some(rt) => {
-                if k % 10 == 0 {
-                    let had_fault = rt.fault().is_some();
-                    rt.nn_step((k / 10) as u64, state, upper)?;
-                    if let (false, Some(f)) = (had_fault, rt.fault()) {
-                        log.event(t_ns, &f.to_string())?;
-                        summary.fault = Some(f.to_string());
-                        brake_until = Some(k + (BRAKE_SECS / DT_SECS) as usize);
-                    }
-                }
-                hybrid.step(rt.command(), state, &mut arm.tau)?
-            }
-            None => {
-                let i = k.min(record.ticks() - 1) * n;
-                pb_theta.copy_from_slice(&record.theta_rad[i..i + n]);
-                if k < record.ticks() {
-                    pb_omega.copy_from_slice(&record.omega_rad_s[i..i + n]);
-                } else {
-                    pb_omega.fill(0.0);
-                }
-                let r = Reference {
-                    theta_rad: &pb_theta,
-                    omega_rad_s: &pb_omega,
-                    tau_nm: &zeros,
-                };
-                position_law(&params, r, state, &mut arm.tau)
-            }
-        };
-        arm.observer.commit(&arm.tau);
-        let compute = started.elapsed().as_secs_f64();
-        sched.end_tick(t_secs + compute);
-        summary.saturated_ticks += u64::from(saturated > 0);
-        // Plant.
-        arm.bodies.write_torques(&arm.tau)?;
-        arm.bodies.apply(&mut world);
-        let Nib {
-            pose, p, contact, ..
-        } = nib_step(&mut world, &arm.bodies, &board)?;
-        world.step();
-        // Log.
-        let s = arm.observer.state();
-        let topics = (Topic::FollowerJoints, Topic::FollowerTauRef);
-        log.arm(topics, t_ns, &names, &s, arm.bodies.applied_torques())?;
-        if k % 10 == 0 {
-            log_nn_step(log, t_ns, &learned, runtime.as_ref(), &pb_theta, &pb_omega)?;
-        }
-        log.nib(t_ns, &pose, &contact)?;
-        if contact.inking {
-            drawn.push(world_to_board(&board, &contact.point_world_m));
-            summary.ink_ticks += 1;
-        }
-        if spec.log_timing {
-            log.timing(t_ns, k as u64, compute, DT_SECS)?;
-        }
-        log.maybe_flush(t_ns)?;
-        for (peak, t) in summary
-            .peak_tau_nm
-            .iter_mut()
-            .zip(arm.bodies.applied_torques())
-        {
-            *peak = peak.max(t.abs());
-        }
-        summary.peak_normal_n = summary.peak_normal_n.max(contact.normal_n);
-        nib_x.push(p.x);
-        summary.ticks += 1;
-    }
+    let mut looped = ControlLoop::new(Rates::default(), observer)?;
+    let mut sink = AutoSink::new(log, spec.log_timing, &mut summary, total_ticks);
+    let brake_ticks = (BRAKE_SECS / DT_SECS) as u64;
+    let end = looped.run(
+        &mut plant,
+        &mut drive,
+        &mut sink,
+        &mut SimClock::default(),
+        total_ticks as u64,
+        brake_ticks,
+        stop,
+    )?;
+    let (drawn, nib_x) = (
+        std::mem::take(&mut sink.drawn),
+        std::mem::take(&mut sink.nib_x),
+    );
+    drop(sink);
+    summary.interrupted = end.interrupted;
+    summary.saturated_ticks = end.saturated_ticks;
     summary.secs = summary.ticks as f64 * DT_SECS;
     summary.drawing = compare(&drawn, &record.ink_uv_m, record.nib_width_m);
     let n_ref = record.ticks().min(nib_x.len());
     summary.x_rmse_mm = rmse_mm(&nib_x[..n_ref], &record.nib_x_m[..n_ref]);
-    let st = sched.stats();
+    let st = looped.stats();
     summary.timing = TickTiming {
         mean_us: st.mean_compute_secs() * 1e6,
         p99_us: st.compute_quantile_secs(0.99).unwrap_or(0.0) * 1e6,
@@ -459,54 +373,42 @@ pub fn run_autonomous(
     Ok(summary)
 }
 
-fn log_nn_step(
-    log: &mut TrialLog,
-    t_ns: u64,
-    learned: &[&str],
-    runtime: Option<&NnRuntime>,
-    pb_theta: &[f64],
-    pb_omega: &[f64],
-) -> SimResult<()> {
-    let empty: [f64; 0] = [];
-    let Some(rt) = runtime else {
-        let th: Vec<f64> = CRANE_X7_LEARNED_AXES.iter().map(|&i| pb_theta[i]).collect();
-        let om: Vec<f64> = CRANE_X7_LEARNED_AXES.iter().map(|&i| pb_omega[i]).collect();
-        return log.joints(Topic::UpperTarget, t_ns, learned, &th, &om, &empty);
-    };
-    // Here, with the other NN-step records, outside the timed control code.
-    if let Some((ch, z)) = rt.ood().entered() {
-        let name = rt.lower().weights().meta.input_channel_name(ch);
-        log.event(
-            t_ns,
-            &format!("out of distribution: input {name} at {z:.1} σ of training"),
-        )?;
+/// The follower at its varied start pose over the varied board, and its primed observers.
+fn setup_plant(spec: &AutoSpec, var: &RunVariation) -> SimResult<(SimArmPlant, ArmObserver)> {
+    let max_h = BoardParams::at_height(0.0)?.max_height_m;
+    let board = BoardParams::at_height((spec.height_m + var.board_offset_m).clamp(0.0, max_h))?;
+    BoardParams::at_height(spec.height_m)?; // the asked height itself must be valid
+    let robot = Robot::crane_x7_with_pen()?;
+    let mut plant = PlantParams::crane_x7();
+    plant
+        .coulomb_nm
+        .iter_mut()
+        .for_each(|c| *c *= var.coulomb_scale);
+    let n = CRANE_X7_AXES.len();
+    let q0: Vec<f64> = (0..n)
+        .map(|i| spec.upper.theta_rad[i] + var.start_offset_rad[i])
+        .collect();
+    let mut world = physics_world(DT_SECS, 1);
+    let arm = Arm::new(&mut world, &robot, &plant, &q0)?;
+    Ok((SimArmPlant::new(world, arm.bodies, board), arm.observer))
+}
+
+impl TickReference for UpperRecord {
+    fn ticks(&self) -> u64 {
+        UpperRecord::ticks(self) as u64
     }
-    let d = learned.len();
-    let (tt, tw) = rt.target();
-    log.joints(Topic::UpperTarget, t_ns, learned, tt, tw, &empty)?;
-    let (ut, uw) = rt.upper_input();
-    log.joints(Topic::NnUpperInput, t_ns, learned, ut, uw, &empty)?;
-    let pred = rt.prediction();
-    log.joints(
-        Topic::NnPrediction,
-        t_ns,
-        learned,
-        &pred[..d],
-        &pred[d..2 * d],
-        &pred[2 * d..],
-    )?;
-    let c = rt.command();
-    let pick = |v: &[f64]| -> Vec<f64> { CRANE_X7_LEARNED_AXES.iter().map(|&i| v[i]).collect() };
-    log.joints(
-        Topic::NnCommand,
-        t_ns,
-        learned,
-        &pick(c.theta_rad),
-        &pick(c.omega_rad_s),
-        &pick(c.tau_nm),
-    )?;
-    let (u, ud) = rt.pid_output();
-    log.joints(Topic::Pid, t_ns, learned, u, ud, &empty)
+
+    fn reference(&self, k: u64, theta_rad: &mut [f64], omega_rad_s: &mut [f64]) {
+        let n = CRANE_X7_AXES.len();
+        let k = k as usize;
+        let i = k.min(UpperRecord::ticks(self) - 1) * n;
+        theta_rad.copy_from_slice(&self.theta_rad[i..i + n]);
+        if k < UpperRecord::ticks(self) {
+            omega_rad_s.copy_from_slice(&self.omega_rad_s[i..i + n]);
+        } else {
+            omega_rad_s.fill(0.0);
+        }
+    }
 }
 
 /// A short description of the driver, for logs and tables.

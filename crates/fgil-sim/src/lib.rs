@@ -8,6 +8,7 @@
 //! - Only revolute joints are simulated; the arm has no colliders (links may pass through each
 //!   other and the board; only the pen nib touches the board, through its spring).
 
+mod auto_sink;
 pub mod autonomous;
 pub mod board;
 pub mod cdr;
@@ -25,6 +26,7 @@ pub mod render;
 pub mod runs;
 pub mod scene;
 pub mod session;
+pub mod sim_plant;
 pub mod staged;
 pub mod svg;
 pub mod units;

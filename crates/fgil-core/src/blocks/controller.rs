@@ -183,6 +183,28 @@ pub struct Reference<'a> {
     pub tau_nm: &'a [f64],
 }
 
+/// The position law of playback: `τ^ref = J_n[Kp(θ^r − θ) + Kd(θ̇^r − θ̇)] + τ̂^dis`, saturated
+/// at `tau_max_nm` (no force channel: the record's angles as position commands). Writes
+/// `tau_ref_nm` and returns how many axes were saturated. Lengths are the caller's (the loop's
+/// buffers, sized at construction).
+pub fn position_law(
+    p: &ArmParams,
+    r: Reference<'_>,
+    s: ArmState<'_>,
+    tau_ref_nm: &mut [f64],
+) -> usize {
+    let mut sat = 0;
+    for i in 0..tau_ref_nm.len() {
+        let t = p.j_n_kgm2[i]
+            * (p.kp[i] * (r.theta_rad[i] - s.theta_rad[i])
+                + p.kd[i] * (r.omega_rad_s[i] - s.omega_rad_s[i]))
+            + s.tau_dis_nm[i];
+        tau_ref_nm[i] = t.clamp(-p.tau_max_nm[i], p.tau_max_nm[i]);
+        sat += usize::from(tau_ref_nm[i] != t);
+    }
+    sat
+}
+
 /// Applies the law of the module docs to one arm; writes `τ^ref` and returns how many axes
 /// were saturated. Inputs are checked for length and finiteness first.
 pub fn four_channel_law(

@@ -1,0 +1,33 @@
+//! What computes the command of each tick.
+
+use crate::blocks::controller::{ArmParams, HybridController};
+use crate::runtime::{NnRuntime, UpperLayer};
+
+/// A per-tick reference trajectory (playback of a record).
+pub trait TickReference {
+    /// Number of ticks of the trajectory.
+    fn ticks(&self) -> u64;
+    /// The reference at tick `k` into `theta_rad`, `omega_rad_s`; past the end, the last
+    /// angles and zero velocity.
+    fn reference(&self, k: u64, theta_rad: &mut [f64], omega_rad_s: &mut [f64]);
+}
+
+/// The mode of the loop.
+pub enum Drive<'a> {
+    /// The hierarchical runtime (network + PID every NN step) and the hybrid controller.
+    Autonomous {
+        /// The runtime.
+        runtime: &'a mut NnRuntime,
+        /// Its upper layer.
+        upper: &'a mut dyn UpperLayer,
+        /// The 4-channel hybrid controller.
+        controller: &'a HybridController,
+    },
+    /// A reference replayed through the position law, no force control.
+    Playback {
+        /// The trajectory.
+        reference: &'a dyn TickReference,
+        /// Gains of the position law.
+        params: &'a ArmParams,
+    },
+}

@@ -1,0 +1,176 @@
+//! The loop driver: one schedule for every plant.
+
+use super::drive::Drive;
+use super::plant::{Plant, Tick};
+use super::sink::{LoopSink, NnView, TickRecord};
+use crate::blocks::controller::{position_law, Reference};
+use crate::error::Result as CoreResult;
+use crate::runtime::Fault;
+use crate::schedule::{Clock, DeadlineStats, Rates, Scheduler};
+use crate::tick::ArmObserver;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::Instant;
+
+/// How a run of the loop ended.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct LoopEnd {
+    /// Ticks run.
+    pub ticks: u64,
+    /// Stopped by the caller's flag (a signal).
+    pub interrupted: bool,
+    /// A fault ended it after the brake time.
+    pub faulted: bool,
+    /// Ticks at which the controller saturated some axis.
+    pub saturated_ticks: u64,
+}
+
+/// The control loop of one arm: its observers, its buffers (sized at construction) and its
+/// schedule. Per tick: read → observers → (network step) → controller → commit | write →
+/// advance | sink. Nothing in the timed part allocates, locks or prints.
+pub struct ControlLoop {
+    sched: Scheduler,
+    observer: ArmObserver,
+    theta_rad: Vec<f64>,
+    tau_ref_nm: Vec<f64>,
+    ref_theta_rad: Vec<f64>,
+    ref_omega_rad_s: Vec<f64>,
+    zeros: Vec<f64>,
+    period_ns: u64,
+}
+
+impl ControlLoop {
+    /// A loop at `rates` around `observer` (already primed at the plant's first reading).
+    pub fn new(rates: Rates, observer: ArmObserver) -> CoreResult<Self> {
+        let n = observer.n_dof();
+        Ok(Self {
+            sched: Scheduler::new(rates)?,
+            observer,
+            theta_rad: vec![0.0; n],
+            tau_ref_nm: vec![0.0; n],
+            ref_theta_rad: vec![0.0; n],
+            ref_omega_rad_s: vec![0.0; n],
+            zeros: vec![0.0; n],
+            period_ns: (rates.control_period_secs * 1e9).round() as u64,
+        })
+    }
+
+    /// The schedule's deadline statistics so far.
+    pub fn stats(&self) -> &DeadlineStats {
+        self.sched.stats()
+    }
+
+    fn tick(&self, k: u64) -> Tick {
+        let period = self.sched.rates().control_period_secs;
+        Tick {
+            k,
+            t_ns: k * self.period_ns,
+            t_secs: k as f64 * period,
+        }
+    }
+
+    /// Runs up to `ticks` ticks of `drive` on `plant`, reporting to `sink`; a fault brakes for
+    /// `brake_ticks` more and ends the run; `stop` ends it at the next tick.
+    #[allow(clippy::too_many_arguments)]
+    pub fn run<P: Plant, S: LoopSink<P>>(
+        &mut self,
+        plant: &mut P,
+        drive: &mut Drive<'_>,
+        sink: &mut S,
+        clock: &mut dyn Clock,
+        ticks: u64,
+        brake_ticks: u64,
+        stop: &AtomicBool,
+    ) -> Result<LoopEnd, P::Error> {
+        let mut end = LoopEnd::default();
+        let mut brake_until: Option<u64> = None;
+        for k in 0..ticks {
+            let tick = self.tick(k);
+            if stop.load(Ordering::Relaxed) {
+                end.interrupted = true;
+                sink.event(tick, "interrupted")?;
+                break;
+            }
+            if brake_until.is_some_and(|e| k >= e) {
+                end.faulted = true;
+                break;
+            }
+            clock.wait_until(self.sched.due_secs(k));
+            let now_secs = clock.now_secs();
+            let started = Instant::now();
+            let plan = self.sched.begin_tick(now_secs);
+            plant.read(tick, &mut self.theta_rad)?;
+            self.observer.update(&self.theta_rad)?;
+            let (saturated, new_fault) =
+                self.control(plan.run_network.then_some(plan.nn_step), k, drive)?;
+            self.observer.commit(&self.tau_ref_nm);
+            let compute_secs = started.elapsed().as_secs_f64();
+            self.sched.end_tick(now_secs + compute_secs);
+            end.saturated_ticks += u64::from(saturated > 0);
+            plant.write(tick, &self.tau_ref_nm)?;
+            plant.advance(tick)?;
+            if new_fault.is_some() {
+                brake_until = Some(k + brake_ticks);
+            }
+            let nn = plan.run_network.then(|| self.view(drive));
+            let rec = TickRecord {
+                tick,
+                state: self.observer.state(),
+                tau_ref_nm: &self.tau_ref_nm,
+                saturated_axes: saturated,
+                compute_secs,
+                nn,
+                new_fault,
+            };
+            sink.record(&rec, plant)?;
+            end.ticks += 1;
+        }
+        Ok(end)
+    }
+
+    /// This tick's command into `tau_ref_nm`: the network step (if due) and the hybrid
+    /// controller, or the position law on the reference. Returns the saturated-axis count and
+    /// a fault that began now.
+    fn control(
+        &mut self,
+        nn_step: Option<u64>,
+        k: u64,
+        drive: &mut Drive<'_>,
+    ) -> CoreResult<(usize, Option<Fault>)> {
+        let state = self.observer.state();
+        match drive {
+            Drive::Autonomous {
+                runtime,
+                upper,
+                controller,
+            } => {
+                let mut new_fault = None;
+                if let Some(step) = nn_step {
+                    let had_fault = runtime.fault().is_some();
+                    runtime.nn_step(step, state, &mut **upper)?;
+                    new_fault = runtime.fault().filter(|_| !had_fault);
+                }
+                let sat = controller.step(runtime.command(), state, &mut self.tau_ref_nm)?;
+                Ok((sat, new_fault))
+            }
+            Drive::Playback { reference, params } => {
+                reference.reference(k, &mut self.ref_theta_rad, &mut self.ref_omega_rad_s);
+                let r = Reference {
+                    theta_rad: &self.ref_theta_rad,
+                    omega_rad_s: &self.ref_omega_rad_s,
+                    tau_nm: &self.zeros,
+                };
+                Ok((position_law(params, r, state, &mut self.tau_ref_nm), None))
+            }
+        }
+    }
+
+    fn view<'a>(&'a self, drive: &'a Drive<'_>) -> NnView<'a> {
+        match drive {
+            Drive::Autonomous { runtime, .. } => NnView::Network(runtime),
+            Drive::Playback { .. } => NnView::Playback {
+                theta_rad: &self.ref_theta_rad,
+                omega_rad_s: &self.ref_omega_rad_s,
+            },
+        }
+    }
+}

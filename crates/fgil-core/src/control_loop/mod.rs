@@ -1,0 +1,22 @@
+//! The one control loop (issue 10): sense → observers → controller → actuate every control
+//! tick, the network every `nn_every_ticks`, a new upper-layer chunk every `upper_every_nn`
+//! network steps ([`Rates`](crate::schedule::Rates)), for any [`Plant`] — the simulator or a
+//! real arm — with logging through a [`LoopSink`] it calls with plain data after each tick.
+//!
+//! The loop owns the schedule and its deadline statistics; the plant owns the hardware (or the
+//! physics) and the sink owns the log. Time is an argument: a [`Clock`](crate::schedule::Clock)
+//! gives each tick's schedule time (simulated or wall), and the compute time of a tick is
+//! measured from its sensing to its command.
+//!
+//! Modes on this loop so far: autonomous (the hierarchical runtime) and playback. Bilateral
+//! teleoperation and direct teaching still run in `fgil-sim`'s own loop (issue 10, open).
+
+mod drive;
+mod driver;
+mod plant;
+mod sink;
+
+pub use drive::{Drive, TickReference};
+pub use driver::{ControlLoop, LoopEnd};
+pub use plant::{Plant, Tick};
+pub use sink::{LoopSink, NnView, TickRecord};

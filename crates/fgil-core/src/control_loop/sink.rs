@@ -1,0 +1,48 @@
+//! Where the loop reports each tick (a log, metrics), after the timed control code.
+
+use super::plant::{Plant, Tick};
+use crate::blocks::controller::ArmState;
+use crate::runtime::{Fault, NnRuntime};
+
+/// What produced the command at a network step.
+#[derive(Clone, Copy)]
+pub enum NnView<'a> {
+    /// The hierarchical runtime (its target, inputs, prediction, command and PID terms).
+    Network(&'a NnRuntime),
+    /// Playback: the reference of this tick.
+    Playback {
+        /// Reference angles [rad].
+        theta_rad: &'a [f64],
+        /// Reference velocities [rad/s].
+        omega_rad_s: &'a [f64],
+    },
+}
+
+/// One tick as the loop ran it: plain data, borrowed from the loop's preallocated buffers.
+#[derive(Clone, Copy)]
+pub struct TickRecord<'a> {
+    /// The tick.
+    pub tick: Tick,
+    /// The observers' state after sensing (θ, θ̇, τ̂^dis, τ̂^res).
+    pub state: ArmState<'a>,
+    /// The torque references sent to the plant [N·m].
+    pub tau_ref_nm: &'a [f64],
+    /// Axes the controller saturated.
+    pub saturated_axes: usize,
+    /// Wall time from sensing to the committed command [s].
+    pub compute_secs: f64,
+    /// At a network step: what produced the command.
+    pub nn: Option<NnView<'a>>,
+    /// A fault that began at this tick (the arm now brakes).
+    pub new_fault: Option<Fault>,
+}
+
+/// Receives the loop's events and ticks. Called outside the timed control code; it may
+/// allocate or block (a log writer), which the control tick itself never does.
+pub trait LoopSink<P: Plant> {
+    /// A line on the event channel (start, interrupted, …) at `tick`.
+    fn event(&mut self, tick: Tick, text: &str) -> Result<(), P::Error>;
+    /// One tick, after the plant advanced; `plant` gives what only it knows (applied torques,
+    /// a simulator's ground truth).
+    fn record(&mut self, rec: &TickRecord<'_>, plant: &P) -> Result<(), P::Error>;
+}

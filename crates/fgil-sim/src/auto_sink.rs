@@ -1,0 +1,143 @@
+//! What an autonomous run records of each tick of the control loop: the MCAP log (the same
+//! topics and order as before the loop moved into fgil-core) and the run's metrics.
+
+use crate::autonomous::AutoSummary;
+use crate::error::{SimError, SimResult};
+use crate::log::{Topic, TrialLog};
+use crate::scene::{world_to_board, DT_SECS};
+use crate::sim_plant::SimArmPlant;
+use fgil_core::blocks::controller::{CRANE_X7_AXES, CRANE_X7_LEARNED_AXES};
+use fgil_core::control_loop::{LoopSink, NnView, Tick, TickRecord};
+
+/// The log and the metrics of one autonomous run.
+pub(crate) struct AutoSink<'a> {
+    pub(crate) log: &'a mut TrialLog,
+    pub(crate) log_timing: bool,
+    pub(crate) summary: &'a mut AutoSummary,
+    /// Ink points in board coordinates [m].
+    pub(crate) drawn: Vec<[f64; 2]>,
+    /// Nib x (world) at every tick [m].
+    pub(crate) nib_x: Vec<f64>,
+    names: Vec<&'static str>,
+    learned: Vec<&'static str>,
+}
+
+impl<'a> AutoSink<'a> {
+    pub(crate) fn new(
+        log: &'a mut TrialLog,
+        log_timing: bool,
+        summary: &'a mut AutoSummary,
+        ticks: usize,
+    ) -> Self {
+        Self {
+            log,
+            log_timing,
+            summary,
+            drawn: Vec::new(),
+            nib_x: Vec::with_capacity(ticks),
+            names: CRANE_X7_AXES.to_vec(),
+            learned: CRANE_X7_LEARNED_AXES
+                .iter()
+                .map(|&i| CRANE_X7_AXES[i])
+                .collect(),
+        }
+    }
+}
+
+impl LoopSink<SimArmPlant> for AutoSink<'_> {
+    fn event(&mut self, tick: Tick, text: &str) -> SimResult<()> {
+        self.log.event(tick.t_ns, text)
+    }
+
+    fn record(&mut self, rec: &TickRecord<'_>, plant: &SimArmPlant) -> SimResult<()> {
+        let t_ns = rec.tick.t_ns;
+        if let Some(f) = rec.new_fault {
+            self.log.event(t_ns, &f.to_string())?;
+            self.summary.fault = Some(f.to_string());
+        }
+        let applied = plant.bodies.applied_torques();
+        let topics = (Topic::FollowerJoints, Topic::FollowerTauRef);
+        self.log
+            .arm(topics, t_ns, &self.names, &rec.state, applied)?;
+        if let Some(view) = rec.nn {
+            log_nn_step(self.log, t_ns, &self.learned, view)?;
+        }
+        let nib = plant
+            .nib
+            .as_ref()
+            .ok_or_else(|| SimError::Config("the plant has not advanced".into()))?;
+        self.log.nib(t_ns, &nib.pose, &nib.contact)?;
+        if nib.contact.inking {
+            self.drawn
+                .push(world_to_board(&plant.board, &nib.contact.point_world_m));
+            self.summary.ink_ticks += 1;
+        }
+        if self.log_timing {
+            self.log
+                .timing(t_ns, rec.tick.k, rec.compute_secs, DT_SECS)?;
+        }
+        self.log.maybe_flush(t_ns)?;
+        for (peak, t) in self.summary.peak_tau_nm.iter_mut().zip(applied) {
+            *peak = peak.max(t.abs());
+        }
+        self.summary.peak_normal_n = self.summary.peak_normal_n.max(nib.contact.normal_n);
+        self.nib_x.push(nib.p.x);
+        self.summary.ticks += 1;
+        Ok(())
+    }
+}
+
+/// The NN-step records: the upper layer's point (playback: the replayed angles), and for the
+/// runtime its OOD event, the network's upper input, prediction, command and the PID terms.
+fn log_nn_step(log: &mut TrialLog, t_ns: u64, learned: &[&str], view: NnView<'_>) -> SimResult<()> {
+    let empty: [f64; 0] = [];
+    let pick = |v: &[f64]| -> Vec<f64> { CRANE_X7_LEARNED_AXES.iter().map(|&i| v[i]).collect() };
+    let rt = match view {
+        NnView::Playback {
+            theta_rad,
+            omega_rad_s,
+        } => {
+            return log.joints(
+                Topic::UpperTarget,
+                t_ns,
+                learned,
+                &pick(theta_rad),
+                &pick(omega_rad_s),
+                &empty,
+            );
+        }
+        NnView::Network(rt) => rt,
+    };
+    if let Some((ch, z)) = rt.ood().entered() {
+        let name = rt.lower().weights().meta.input_channel_name(ch);
+        log.event(
+            t_ns,
+            &format!("out of distribution: input {name} at {z:.1} σ of training"),
+        )?;
+    }
+    let d = learned.len();
+    let (tt, tw) = rt.target();
+    log.joints(Topic::UpperTarget, t_ns, learned, tt, tw, &empty)?;
+    let (ut, uw) = rt.upper_input();
+    log.joints(Topic::NnUpperInput, t_ns, learned, ut, uw, &empty)?;
+    let pred = rt.prediction();
+    log.joints(
+        Topic::NnPrediction,
+        t_ns,
+        learned,
+        &pred[..d],
+        &pred[d..2 * d],
+        &pred[2 * d..],
+    )?;
+    let c = rt.command();
+    log.joints(
+        Topic::NnCommand,
+        t_ns,
+        learned,
+        &pick(c.theta_rad),
+        &pick(c.omega_rad_s),
+        &pick(c.tau_nm),
+    )?;
+    let (u, ud) = rt.pid_output();
+    log.joints(Topic::Pid, t_ns, learned, u, ud, &empty)
+}
