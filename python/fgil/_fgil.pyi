@@ -5,6 +5,8 @@ from typing import Any
 import numpy as np
 
 __version__: str
+PAPER_PID_GAINS: tuple[float, float, float]
+NN_PERIOD_SECS: float
 
 class FgilError(Exception): ...
 class ShapeError(FgilError, ValueError): ...
@@ -102,7 +104,7 @@ def run(
     height_m: float,
     out_dir: str,
     model: str | None = None,
-    pid: tuple[float, float, float] | None = (2.0, 0.0, 0.2),
+    pid: tuple[float, float, float] | None = ...,
     sliding: bool = False,
     seed: int = 0,
     log_timing: bool = True,

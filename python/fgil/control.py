@@ -20,10 +20,10 @@ class NnPid:
     def __init__(
         self,
         *,
-        kp: float = 2.0,
-        ki: float = 0.0,
-        kd: float = 0.2,
-        dt_secs: float = 0.02,
+        kp: float = _fgil.PAPER_PID_GAINS[0],
+        ki: float = _fgil.PAPER_PID_GAINS[1],
+        kd: float = _fgil.PAPER_PID_GAINS[2],
+        dt_secs: float = _fgil.NN_PERIOD_SECS,
         derivative_cutoff_hz: float = 0.3,
         method: str = "tustin",
     ) -> None:

@@ -18,10 +18,10 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import fgil
-from fgil import sim
+from fgil import _fgil, sim
 
-#: The runtime's default PID (Kp, Ki, Kd), the paper's comparison gains.
-DEFAULT_PID = (2.0, 0.0, 0.2)
+#: The runtime's default PID (Kp, Ki, Kd), the paper's comparison gains (from fgil-core).
+DEFAULT_PID: tuple[float, float, float] = _fgil.PAPER_PID_GAINS
 
 
 @dataclass(frozen=True)

@@ -118,7 +118,7 @@ def run(
     model: str | os.PathLike[str],
     height_m: float,
     out_dir: str | os.PathLike[str],
-    pid: tuple[float, float, float] | None = (2.0, 0.0, 0.2),
+    pid: tuple[float, float, float] | None = _fgil.PAPER_PID_GAINS,
     sliding: bool = False,
     seed: int = 0,
     log_timing: bool = True,

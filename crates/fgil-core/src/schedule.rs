@@ -9,6 +9,14 @@
 use crate::error::{CoreError, Result};
 use std::time::{Duration, Instant};
 
+/// The control period of the paper's robot controller: 2 ms (500 Hz) [s]. The one source of
+/// this number; everything else derives from [`Rates`].
+pub const CONTROL_PERIOD_SECS: f64 = 0.002;
+/// Control ticks per NN step (20 ms) and NN steps per upper-layer chunk (200 ms), the paper's.
+pub const NN_EVERY_TICKS: u32 = 10;
+/// NN steps per upper-layer chunk (also the chunk length).
+pub const UPPER_EVERY_NN: u32 = 10;
+
 /// Rates of the hierarchy (SPEC §1).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Rates {
@@ -24,9 +32,9 @@ impl Default for Rates {
     /// The paper's rates: 500 Hz control, 50 Hz network, 5 Hz upper layer.
     fn default() -> Self {
         Self {
-            control_period_secs: 0.002,
-            nn_every_ticks: 10,
-            upper_every_nn: 10,
+            control_period_secs: CONTROL_PERIOD_SECS,
+            nn_every_ticks: NN_EVERY_TICKS,
+            upper_every_nn: UPPER_EVERY_NN,
         }
     }
 }

@@ -52,7 +52,7 @@ impl ObserverParams {
                 0.0501, 0.0, 0.242, 0.0, 0.040, 0.0391, 0.05, 0.021,
             ]),
             discretization: Discretization::Tustin,
-            dt_secs: 0.002,
+            dt_secs: crate::schedule::CONTROL_PERIOD_SECS,
         }
     }
 }

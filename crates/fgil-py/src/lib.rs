@@ -16,6 +16,13 @@ use pyo3::prelude::*;
 #[pymodule]
 fn _fgil(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    // The constants Python defaults derive from, from their one source in fgil-core.
+    let g = fgil_core::blocks::pid::NnPidGains::PAPER;
+    m.add("PAPER_PID_GAINS", (g.kp, g.ki, g.kd))?;
+    m.add(
+        "NN_PERIOD_SECS",
+        fgil_core::schedule::Rates::default().nn_period_secs(),
+    )?;
     errors::register(m)?;
     m.add_class::<policy::Policy>()?;
     m.add_class::<blocks::Filter>()?;

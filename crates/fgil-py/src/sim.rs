@@ -2,6 +2,7 @@
 //! Ctrl-C: the main thread polls for signals while a worker simulates.
 
 use crate::errors::{err, sim_err, Kind};
+use fgil_core::blocks::pid::NnPidGains;
 use fgil_sim::scene::Mode;
 use fgil_sim::session::{Drawing, TrialJob};
 use fgil_sim::SimResult;
@@ -174,7 +175,7 @@ impl fgil_core::runtime::UpperLayer for PyUpper {
 
 /// One autonomous run (model = None: playback) into `out_dir`; returns the summary JSON.
 #[pyfunction]
-#[pyo3(signature = (upper, height_m, out_dir, model=None, pid=Some((2.0, 0.0, 0.2)), sliding=false, seed=0, log_timing=true, upper_layer=None, ood_sigma=None, ood_fault=false))]
+#[pyo3(signature = (upper, height_m, out_dir, model=None, pid=Some((NnPidGains::PAPER.kp, NnPidGains::PAPER.ki, NnPidGains::PAPER.kd)), sliding=false, seed=0, log_timing=true, upper_layer=None, ood_sigma=None, ood_fault=false))]
 #[allow(clippy::too_many_arguments)]
 pub fn run(
     py: Python<'_>,

@@ -240,7 +240,8 @@ fn plan(
             );
         }
     }
-    let paper = pid(2.0, 0.0, 0.2);
+    let g = NnPidGains::PAPER;
+    let paper = pid(g.kp, g.ki, g.kd);
     if which.contains(&Which::Compare) {
         for item in [CIRCLE, A, B] {
             for seed in 0..cfg.runs {

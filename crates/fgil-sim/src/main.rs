@@ -228,7 +228,7 @@ fn demo(out: PathBuf, mlp: PathBuf) -> Result<()> {
     );
     let runs: Vec<(&str, Option<NnPidGains>)> = vec![
         ("without PID", None),
-        ("with PID (Kp 2, Ki 0, Kd 0.2)", Some(NnPidGains::default())),
+        ("with PID (Kp 2, Ki 0, Kd 0.2)", Some(NnPidGains::PAPER)),
     ];
     let outputs = std::thread::scope(|s| {
         let handles: Vec<_> = runs
@@ -289,13 +289,13 @@ fn demo(out: PathBuf, mlp: PathBuf) -> Result<()> {
 #[derive(clap::Args)]
 struct PidArgs {
     /// Proportional gain.
-    #[arg(long, default_value_t = 2.0, conflicts_with = "no_pid")]
+    #[arg(long, default_value_t = NnPidGains::PAPER.kp, conflicts_with = "no_pid")]
     kp: f64,
     /// Integral gain.
-    #[arg(long, default_value_t = 0.0, conflicts_with = "no_pid")]
+    #[arg(long, default_value_t = NnPidGains::PAPER.ki, conflicts_with = "no_pid")]
     ki: f64,
     /// Derivative gain.
-    #[arg(long, default_value_t = 0.2, conflicts_with = "no_pid")]
+    #[arg(long, default_value_t = NnPidGains::PAPER.kd, conflicts_with = "no_pid")]
     kd: f64,
     /// Run the network without the PID.
     #[arg(long)]

@@ -159,7 +159,10 @@ pub fn run_with(
         ),
         ("nib_width_m".to_string(), format!("{}", board.nib_width_m)),
         ("seed".to_string(), req.seed.to_string()),
-        ("control_dt_secs".to_string(), "0.002".to_string()),
+        (
+            "control_dt_secs".to_string(),
+            format!("{}", crate::scene::DT_SECS),
+        ),
         (
             "axes".to_string(),
             fgil_core::blocks::controller::CRANE_X7_AXES.join(","),

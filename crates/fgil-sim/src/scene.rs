@@ -25,7 +25,7 @@ use rapier3d_f64::prelude::PhysicsWorld;
 use std::sync::atomic::{AtomicBool, Ordering};
 
 /// Control period [s].
-pub const DT_SECS: f64 = 0.002;
+pub const DT_SECS: f64 = fgil_core::schedule::CONTROL_PERIOD_SECS;
 /// Gripper angle holding the pen [rad].
 pub const GRIP_RAD: f64 = 0.2;
 const GRIPPER: usize = 7;
@@ -235,7 +235,7 @@ pub fn run_trial(
         }
         let started = std::time::Instant::now();
         let t_secs = k as f64 * DT_SECS;
-        let t_ns = k as u64 * 2_000_000;
+        let t_ns = k as u64 * (DT_SECS * 1e9).round() as u64;
         // 1. sensing and observers.
         follower
             .bodies

@@ -169,7 +169,10 @@ pub fn run_job(job: &TrialJob, stop: &AtomicBool) -> SimResult<TrialSummary> {
                 v.speed, v.size, v.offset_m[0], v.offset_m[1], v.press, v.tremor_hz
             ),
         ),
-        ("control_dt_secs".to_string(), "0.002".to_string()),
+        (
+            "control_dt_secs".to_string(),
+            format!("{}", crate::scene::DT_SECS),
+        ),
         (
             "axes".to_string(),
             fgil_core::blocks::controller::CRANE_X7_AXES.join(","),

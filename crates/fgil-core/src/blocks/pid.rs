@@ -36,14 +36,20 @@ impl NnPidGains {
     }
 }
 
+impl NnPidGains {
+    /// The paper's comparison gains, the project's default everywhere (CLI, Python, study):
+    /// Kp 2.0, Ki 0, Kd 0.2.
+    pub const PAPER: Self = Self {
+        kp: 2.0,
+        ki: 0.0,
+        kd: 0.2,
+    };
+}
+
 impl Default for NnPidGains {
-    /// The paper's comparison gains: Kp 2.0, Ki 0, Kd 0.2.
+    /// [`NnPidGains::PAPER`].
     fn default() -> Self {
-        Self {
-            kp: 2.0,
-            ki: 0.0,
-            kd: 0.2,
-        }
+        Self::PAPER
     }
 }
 

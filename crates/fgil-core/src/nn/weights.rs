@@ -167,7 +167,7 @@ impl PolicySpec {
                 .collect(),
             input_order: INPUT_ORDER.iter().map(|s| s.to_string()).collect(),
             output_order: OUTPUT_ORDER.iter().map(|s| s.to_string()).collect(),
-            nn_period_secs: 0.02,
+            nn_period_secs: crate::schedule::Rates::default().nn_period_secs(),
         }
     }
 

@@ -73,10 +73,10 @@ impl RuntimeParams {
     /// The paper's settings on the CRANE-X7 (PID Kp 2.0, Ki 0, Kd 0.2; hold the chunk end).
     pub fn crane_x7(joint_limits_rad: Vec<(f64, f64)>) -> Self {
         Self {
-            pid: Some(NnPidGains::default()),
+            pid: Some(NnPidGains::PAPER),
             derivative_cutoff_hz: 0.3,
-            nn_period_secs: 0.02,
-            chunk_steps: 10,
+            nn_period_secs: crate::schedule::Rates::default().nn_period_secs(),
+            chunk_steps: crate::schedule::UPPER_EVERY_NN as usize,
             hold: UpperHold::ChunkEnd,
             learned_axes: crate::blocks::controller::CRANE_X7_LEARNED_AXES.to_vec(),
             joint_limits_rad,
