@@ -29,6 +29,7 @@ pub mod session;
 pub mod sim_plant;
 pub mod staged;
 pub mod svg;
+mod teach_sink;
 pub mod units;
 
 pub use error::{SimError, SimResult};

@@ -4,7 +4,8 @@
 //! Per tick `k` (`t_k = k·dt`):
 //! 1. encoders → [`ArmObserver::update`] (θ, θ̇, τ^res, τ̂^dis) for each arm;
 //! 2. controller: 4-channel bilateral (teleoperation) or force-free control (direct teaching:
-//!    `τ = ĝ(θ) + D θ̇`, locked twist joint and gripper held by position loops);
+//!    `τ = ĝ(θ) + D θ̇`, locked twist joint and gripper held by position loops;
+//!    `fgil_core::blocks::controller::force_free_law`, run by fgil-core's control loop);
 //! 3. the plant applies saturated torques, the hand's wrench, the nib's contact force; rapier
 //!    steps; 4. the log gets the tick.
 
@@ -15,10 +16,14 @@ use crate::ik;
 use crate::log::{Topic, TrialLog};
 use crate::operator::{hand_wrench, tremor, OperatorParams, Plan, Variation};
 use crate::plant::{physics_world, ArmBodies, PlantParams};
+use crate::sim_plant::{Hand, SimArmPlant};
+use crate::teach_sink::TeachSink;
 use fgil_core::blocks::controller::{
     ArmParams, BilateralController, CRANE_X7_AXES, CRANE_X7_LOCKED_AXIS as LOCKED_AXIS,
 };
+use fgil_core::control_loop::{ControlLoop, Drive};
 use fgil_core::robot::{Robot, CRANE_X7_PEN_URDF, CRANE_X7_TOOL_LINK};
+use fgil_core::schedule::{Rates, SimClock};
 use fgil_core::tick::{ArmObserver, ObserverParams};
 use nalgebra::{Isometry3, Matrix3, Rotation3, Vector3};
 use rapier3d_f64::prelude::PhysicsWorld;
@@ -212,19 +217,81 @@ pub fn run_trial(
     log: &mut TrialLog,
     stop: &AtomicBool,
 ) -> SimResult<TrialSummary> {
+    match spec.mode {
+        Mode::Bilateral => run_bilateral(spec, prepared, log, stop),
+        Mode::DirectTeaching => run_direct_teaching(spec, prepared, log, stop),
+    }
+}
+
+/// Direct teaching on fgil-core's control loop: the follower under force-free control (the
+/// twist joint and the gripper held), guided by the operator's hand.
+fn run_direct_teaching(
+    spec: &TrialSpec,
+    prepared: &Prepared,
+    log: &mut TrialLog,
+    stop: &AtomicBool,
+) -> SimResult<TrialSummary> {
+    let Prepared { robot, plan, q0 } = prepared;
+    let mut world = physics_world(DT_SECS, 1);
+    let arm = Arm::new(&mut world, robot, &spec.plant, q0)?;
+    let mut plant = SimArmPlant::new(world, arm.bodies, spec.board.clone());
+    plant.hand = Some(Hand {
+        operator: spec.operator.clone(),
+        variation: spec.variation,
+        targets: plan.targets.clone(),
+    });
+    let params = ArmParams::crane_x7();
+    let friction = ObserverParams::crane_x7().friction;
+    let held = [(LOCKED_AXIS, 0.0), (GRIPPER, GRIP_RAD)];
+    let mut drive = Drive::ForceFree {
+        params: &params,
+        friction: &friction,
+        held: &held,
+    };
+    let mut sink = TeachSink {
+        log,
+        log_timing: spec.log_timing,
+        summary: TrialSummary::default(),
+        robot,
+        est_sum_n: 0.0,
+        true_sum_n: 0.0,
+    };
+    let mut looped = ControlLoop::new(Rates::default(), arm.observer)?;
+    let ticks = plan.targets.len() as u64;
+    let end = looped.run(
+        &mut plant,
+        &mut drive,
+        &mut sink,
+        &mut SimClock::default(),
+        ticks,
+        0,
+        stop,
+    )?;
+    let mut summary = sink.summary;
+    summary.interrupted = end.interrupted;
+    summary.secs = summary.ticks as f64 * DT_SECS;
+    if summary.steady_ticks > 0 {
+        summary.steady_rfob_normal_n = sink.est_sum_n / summary.steady_ticks as f64;
+        summary.steady_true_normal_n = sink.true_sum_n / summary.steady_ticks as f64;
+    }
+    Ok(summary)
+}
+
+/// Bilateral teleoperation (still on its own loop; issue 10 moves it onto fgil-core's).
+fn run_bilateral(
+    spec: &TrialSpec,
+    prepared: &Prepared,
+    log: &mut TrialLog,
+    stop: &AtomicBool,
+) -> SimResult<TrialSummary> {
     let Prepared { robot, plan, q0 } = prepared;
     let r_star = pen_down();
     let mut world = physics_world(DT_SECS, 1);
     let mut follower = Arm::new(&mut world, robot, &spec.plant, q0)?;
-    let mut leader = match spec.mode {
-        Mode::Bilateral => Some(Arm::new(&mut world, robot, &spec.plant, q0)?),
-        Mode::DirectTeaching => None,
-    };
+    let mut leader = Arm::new(&mut world, robot, &spec.plant, q0)?;
     let params = ArmParams::crane_x7();
     let bilateral = BilateralController::new(params.clone(), params.clone())?;
-    let obs = ObserverParams::crane_x7();
     let names: Vec<&str> = CRANE_X7_AXES.to_vec();
-    let n = names.len();
     let mut summary = TrialSummary::default();
     let (mut ar_sum, mut ar_ref, mut est_sum, mut true_sum) = (0.0, 0.0, 0.0, 0.0);
 
@@ -241,44 +308,23 @@ pub fn run_trial(
             .bodies
             .encoder_angles(&world, &mut follower.theta)?;
         follower.observer.update(&follower.theta)?;
-        if let Some(l) = leader.as_mut() {
-            l.bodies.encoder_angles(&world, &mut l.theta)?;
-            l.observer.update(&l.theta)?;
-        }
+        let l = &mut leader;
+        l.bodies.encoder_angles(&world, &mut l.theta)?;
+        l.observer.update(&l.theta)?;
         // 2. control.
-        match leader.as_mut() {
-            Some(l) => {
-                bilateral.step(
-                    l.observer.state(),
-                    follower.observer.state(),
-                    &mut l.tau,
-                    &mut follower.tau,
-                )?;
-                let s = l.observer.state();
-                // The operator's fingers hold the leader's gripper closed on the (virtual) pen.
-                let grip = params.j_n_kgm2[GRIPPER]
-                    * (params.kp[GRIPPER] * (GRIP_RAD - s.theta_rad[GRIPPER])
-                        - params.kd[GRIPPER] * s.omega_rad_s[GRIPPER]);
-                l.observer.commit(&l.tau);
-                l.tau[GRIPPER] += grip;
-            }
-            None => {
-                let s = follower.observer.state();
-                for i in 0..n {
-                    follower.tau[i] = if i == LOCKED_AXIS || i == GRIPPER {
-                        let target = if i == GRIPPER { GRIP_RAD } else { 0.0 };
-                        params.j_n_kgm2[i]
-                            * (params.kp[i] * (target - s.theta_rad[i])
-                                - params.kd[i] * s.omega_rad_s[i])
-                            + s.tau_dis_nm[i]
-                    } else {
-                        follower.observer.gravity_nm()[i] + obs.friction.torque(i, s.omega_rad_s[i])
-                    };
-                    follower.tau[i] =
-                        follower.tau[i].clamp(-params.tau_max_nm[i], params.tau_max_nm[i]);
-                }
-            }
-        }
+        bilateral.step(
+            l.observer.state(),
+            follower.observer.state(),
+            &mut l.tau,
+            &mut follower.tau,
+        )?;
+        let s = l.observer.state();
+        // The operator's fingers hold the leader's gripper closed on the (virtual) pen.
+        let grip = params.j_n_kgm2[GRIPPER]
+            * (params.kp[GRIPPER] * (GRIP_RAD - s.theta_rad[GRIPPER])
+                - params.kd[GRIPPER] * s.omega_rad_s[GRIPPER]);
+        l.observer.commit(&l.tau);
+        l.tau[GRIPPER] += grip;
         follower.observer.commit(&follower.tau);
         // 3. plant.
         follower.bodies.write_torques(&follower.tau)?;
@@ -298,14 +344,9 @@ pub fn run_trial(
                 target.uvz_m[2],
             ],
         );
-        if let Some(l) = leader.as_mut() {
-            l.bodies.write_torques(&l.tau)?;
-            l.bodies.apply(&mut world);
-        }
-        let hand_bodies: &ArmBodies = match leader.as_ref() {
-            Some(l) => &l.bodies,
-            None => &follower.bodies,
-        };
+        leader.bodies.write_torques(&leader.tau)?;
+        leader.bodies.apply(&mut world);
+        let hand_bodies: &ArmBodies = &leader.bodies;
         let hp = hand_bodies.link_pose(&world, CRANE_X7_TOOL_LINK)?;
         let hv = hand_bodies.point_velocity(&world, CRANE_X7_TOOL_LINK, &hp.translation.vector);
         let hw = hand_bodies.link_angvel(&world, CRANE_X7_TOOL_LINK);
@@ -326,16 +367,14 @@ pub fn run_trial(
         let fs = follower.observer.state();
         let topics = (Topic::FollowerJoints, Topic::FollowerTauRef);
         log.arm(topics, t_ns, &names, &fs, follower.bodies.applied_torques())?;
-        if let Some(l) = leader.as_ref() {
-            let ls = l.observer.state();
-            let topics = (Topic::LeaderJoints, Topic::LeaderTauRef);
-            log.arm(topics, t_ns, &names, &ls, l.bodies.applied_torques())?;
-            if !target.pressing && contact.normal_n == 0.0 {
-                for &i in &fgil_core::blocks::controller::CRANE_X7_LEARNED_AXES {
-                    summary.max_free_tracking_rad = summary
-                        .max_free_tracking_rad
-                        .max((ls.theta_rad[i] - fs.theta_rad[i]).abs());
-                }
+        let ls = leader.observer.state();
+        let topics = (Topic::LeaderJoints, Topic::LeaderTauRef);
+        log.arm(topics, t_ns, &names, &ls, leader.bodies.applied_torques())?;
+        if !target.pressing && contact.normal_n == 0.0 {
+            for &i in &fgil_core::blocks::controller::CRANE_X7_LEARNED_AXES {
+                summary.max_free_tracking_rad = summary
+                    .max_free_tracking_rad
+                    .max((ls.theta_rad[i] - fs.theta_rad[i]).abs());
             }
         }
         log.nib(t_ns, &nib, &contact)?;
@@ -345,12 +384,9 @@ pub fn run_trial(
         }
         log.maybe_flush(t_ns)?;
         if contact.normal_n > 0.5 {
-            if let Some(l) = leader.as_ref() {
-                let ls = l.observer.state();
-                for &i in &fgil_core::blocks::controller::CRANE_X7_LEARNED_AXES {
-                    ar_sum += (ls.tau_res_nm[i] + fs.tau_res_nm[i]).abs();
-                    ar_ref += fs.tau_res_nm[i].abs();
-                }
+            for &i in &fgil_core::blocks::controller::CRANE_X7_LEARNED_AXES {
+                ar_sum += (ls.tau_res_nm[i] + fs.tau_res_nm[i]).abs();
+                ar_ref += fs.tau_res_nm[i].abs();
             }
             if v.norm() < 2e-3 {
                 est_sum += rfob_normal(robot, fs.theta_rad, fs.tau_res_nm)?;

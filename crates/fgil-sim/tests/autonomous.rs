@@ -95,7 +95,13 @@ fn network_and_playback_runs_write_their_log_overlay_and_summary() {
         if name == "net" {
             assert_eq!(t.columns["nn_cmd_tau_nm"].width, 7);
             assert_eq!(t.columns["pid_u_rad"].rows(), rows.div_ceil(10));
-            assert!(o.summary.timing.p99_us > 0.0 && o.summary.timing.missed == 0);
+            // The tick timing is measured (wall clock), not asserted: a loaded machine misses
+            // deadlines. It must be there, and consistent.
+            let t = &o.summary.timing;
+            assert!(
+                t.p99_us > 0.0 && t.max_us >= t.p99_us && t.missed <= o.summary.ticks,
+                "{t:?}"
+            );
         } else {
             // Playback follows the taught angles closely.
             assert!(

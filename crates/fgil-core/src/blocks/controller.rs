@@ -205,6 +205,33 @@ pub fn position_law(
     sat
 }
 
+/// Force-free control of direct teaching (the operator moves the arm itself): on the free axes
+/// `τ^ref = ĝ(θ) + f(θ̇)` (gravity and the friction model compensated), on each `held` axis
+/// `(i, θ*)` the position loop `J_n[Kp(θ* − θ) − Kd θ̇] + τ̂^dis`; saturated at `tau_max_nm`.
+/// Returns how many axes were saturated.
+pub fn force_free_law(
+    p: &ArmParams,
+    friction: &crate::blocks::observer::FrictionModel,
+    gravity_nm: &[f64],
+    held: &[(usize, f64)],
+    s: ArmState<'_>,
+    tau_ref_nm: &mut [f64],
+) -> usize {
+    let mut sat = 0;
+    for i in 0..tau_ref_nm.len() {
+        let t = match held.iter().find(|(axis, _)| *axis == i) {
+            Some(&(_, target)) => {
+                p.j_n_kgm2[i] * (p.kp[i] * (target - s.theta_rad[i]) - p.kd[i] * s.omega_rad_s[i])
+                    + s.tau_dis_nm[i]
+            }
+            None => gravity_nm[i] + friction.torque(i, s.omega_rad_s[i]),
+        };
+        tau_ref_nm[i] = t.clamp(-p.tau_max_nm[i], p.tau_max_nm[i]);
+        sat += usize::from(tau_ref_nm[i] != t);
+    }
+    sat
+}
+
 /// Applies the law of the module docs to one arm; writes `τ^ref` and returns how many axes
 /// were saturated. Inputs are checked for length and finiteness first.
 pub fn four_channel_law(

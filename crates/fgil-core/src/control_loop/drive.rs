@@ -1,6 +1,7 @@
 //! What computes the command of each tick.
 
 use crate::blocks::controller::{ArmParams, HybridController};
+use crate::blocks::observer::FrictionModel;
 use crate::runtime::{NnRuntime, UpperLayer};
 
 /// A per-tick reference trajectory (playback of a record).
@@ -22,6 +23,15 @@ pub enum Drive<'a> {
         upper: &'a mut dyn UpperLayer,
         /// The 4-channel hybrid controller.
         controller: &'a HybridController,
+    },
+    /// Direct teaching: force-free control, a few axes held by position loops.
+    ForceFree {
+        /// Gains of the position loops and the torque limits.
+        params: &'a ArmParams,
+        /// The friction model compensated on the free axes.
+        friction: &'a FrictionModel,
+        /// `(axis, angle [rad])` held.
+        held: &'a [(usize, f64)],
     },
     /// A reference replayed through the position law, no force control.
     Playback {

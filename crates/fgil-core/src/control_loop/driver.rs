@@ -3,7 +3,7 @@
 use super::drive::Drive;
 use super::plant::{Plant, Tick};
 use super::sink::{LoopSink, NnView, TickRecord};
-use crate::blocks::controller::{position_law, Reference};
+use crate::blocks::controller::{force_free_law, position_law, Reference};
 use crate::error::Result as CoreResult;
 use crate::runtime::Fault;
 use crate::schedule::{Clock, DeadlineStats, Rates, Scheduler};
@@ -111,7 +111,11 @@ impl ControlLoop {
             if new_fault.is_some() {
                 brake_until = Some(k + brake_ticks);
             }
-            let nn = plan.run_network.then(|| self.view(drive));
+            let nn = if plan.run_network {
+                self.view(drive)
+            } else {
+                None
+            };
             let rec = TickRecord {
                 tick,
                 state: self.observer.state(),
@@ -152,6 +156,17 @@ impl ControlLoop {
                 let sat = controller.step(runtime.command(), state, &mut self.tau_ref_nm)?;
                 Ok((sat, new_fault))
             }
+            Drive::ForceFree {
+                params,
+                friction,
+                held,
+            } => {
+                let g = self.observer.gravity_nm();
+                Ok((
+                    force_free_law(params, friction, g, held, state, &mut self.tau_ref_nm),
+                    None,
+                ))
+            }
             Drive::Playback { reference, params } => {
                 reference.reference(k, &mut self.ref_theta_rad, &mut self.ref_omega_rad_s);
                 let r = Reference {
@@ -164,13 +179,15 @@ impl ControlLoop {
         }
     }
 
-    fn view<'a>(&'a self, drive: &'a Drive<'_>) -> NnView<'a> {
+    /// What produced the command at a network step (none in direct teaching).
+    fn view<'a>(&'a self, drive: &'a Drive<'_>) -> Option<NnView<'a>> {
         match drive {
-            Drive::Autonomous { runtime, .. } => NnView::Network(runtime),
-            Drive::Playback { .. } => NnView::Playback {
+            Drive::Autonomous { runtime, .. } => Some(NnView::Network(runtime)),
+            Drive::Playback { .. } => Some(NnView::Playback {
                 theta_rad: &self.ref_theta_rad,
                 omega_rad_s: &self.ref_omega_rad_s,
-            },
+            }),
+            Drive::ForceFree { .. } => None,
         }
     }
 }

@@ -8,8 +8,9 @@
 //! gives each tick's schedule time (simulated or wall), and the compute time of a tick is
 //! measured from its sensing to its command.
 //!
-//! Modes on this loop so far: autonomous (the hierarchical runtime) and playback. Bilateral
-//! teleoperation and direct teaching still run in `fgil-sim`'s own loop (issue 10, open).
+//! Modes on this loop so far: autonomous (the hierarchical runtime), playback and direct
+//! teaching (force-free). Bilateral teleoperation still runs in `fgil-sim`'s own loop
+//! (issue 10, open).
 
 mod drive;
 mod driver;

@@ -31,7 +31,7 @@ pub struct TickRecord<'a> {
     pub saturated_axes: usize,
     /// Wall time from sensing to the committed command [s].
     pub compute_secs: f64,
-    /// At a network step: what produced the command.
+    /// At a network step: what produced the command (none in direct teaching).
     pub nn: Option<NnView<'a>>,
     /// A fault that began at this tick (the arm now brakes).
     pub new_fault: Option<Fault>,
