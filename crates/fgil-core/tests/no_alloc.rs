@@ -223,13 +223,19 @@ impl fgil_core::control_loop::Plant for Integrator {
     type Error = fgil_core::CoreError;
     fn read(
         &mut self,
+        _arm: usize,
         _: fgil_core::control_loop::Tick,
         theta: &mut [f64],
     ) -> Result<(), Self::Error> {
         theta.copy_from_slice(&self.theta);
         Ok(())
     }
-    fn write(&mut self, _: fgil_core::control_loop::Tick, tau: &[f64]) -> Result<(), Self::Error> {
+    fn write(
+        &mut self,
+        _arm: usize,
+        _: fgil_core::control_loop::Tick,
+        tau: &[f64],
+    ) -> Result<(), Self::Error> {
         for i in 0..8 {
             self.omega[i] = 0.99 * self.omega[i] + 1e-4 * tau[i].clamp(-1.0, 1.0);
         }

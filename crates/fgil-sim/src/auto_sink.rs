@@ -7,7 +7,7 @@ use crate::log::{Topic, TrialLog};
 use crate::scene::{world_to_board, DT_SECS};
 use crate::sim_plant::SimArmPlant;
 use fgil_core::blocks::controller::{CRANE_X7_AXES, CRANE_X7_LEARNED_AXES};
-use fgil_core::control_loop::{LoopSink, NnView, Tick, TickRecord};
+use fgil_core::control_loop::{LoopSink, NnView, Tick, TickRecord, FOLLOWER};
 
 /// The log and the metrics of one autonomous run.
 pub(crate) struct AutoSink<'a> {
@@ -55,7 +55,7 @@ impl LoopSink<SimArmPlant> for AutoSink<'_> {
             self.log.event(t_ns, &f.to_string())?;
             self.summary.fault = Some(f.to_string());
         }
-        let applied = plant.bodies.applied_torques();
+        let applied = plant.arms[FOLLOWER].applied_torques();
         let topics = (Topic::FollowerJoints, Topic::FollowerTauRef);
         self.log
             .arm(topics, t_ns, &self.names, &rec.state, applied)?;

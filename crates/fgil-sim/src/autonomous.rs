@@ -390,7 +390,10 @@ fn setup_plant(spec: &AutoSpec, var: &RunVariation) -> SimResult<(SimArmPlant, A
         .collect();
     let mut world = physics_world(DT_SECS, 1);
     let arm = Arm::new(&mut world, &robot, &plant, &q0)?;
-    Ok((SimArmPlant::new(world, arm.bodies, board), arm.observer))
+    Ok((
+        SimArmPlant::new(world, vec![arm.bodies], board),
+        arm.observer,
+    ))
 }
 
 impl TickReference for UpperRecord {

@@ -8,26 +8,29 @@
 //!    `fgil_core::blocks::controller::force_free_law`, run by fgil-core's control loop);
 //! 3. the plant applies saturated torques, the hand's wrench, the nib's contact force; rapier
 //!    steps; 4. the log gets the tick.
+//!
+//! The loop is fgil-core's (`control_loop::ControlLoop`); this module configures it: the
+//! simulated arms as a `SimArmPlant`, the mode as a `Drive`, the log as a `TeachSink`.
 
 use crate::board::{nib_contact, BoardParams, NibContact};
 use crate::error::{SimError, SimResult};
 use crate::font::Stroke;
 use crate::ik;
-use crate::log::{Topic, TrialLog};
-use crate::operator::{hand_wrench, tremor, OperatorParams, Plan, Variation};
+use crate::log::TrialLog;
+use crate::operator::{OperatorParams, Plan, Variation};
 use crate::plant::{physics_world, ArmBodies, PlantParams};
 use crate::sim_plant::{Hand, SimArmPlant};
 use crate::teach_sink::TeachSink;
 use fgil_core::blocks::controller::{
     ArmParams, BilateralController, CRANE_X7_AXES, CRANE_X7_LOCKED_AXIS as LOCKED_AXIS,
 };
-use fgil_core::control_loop::{ControlLoop, Drive};
+use fgil_core::control_loop::{ControlLoop, Drive, FOLLOWER, LEADER};
 use fgil_core::robot::{Robot, CRANE_X7_PEN_URDF, CRANE_X7_TOOL_LINK};
 use fgil_core::schedule::{Rates, SimClock};
 use fgil_core::tick::{ArmObserver, ObserverParams};
 use nalgebra::{Isometry3, Matrix3, Rotation3, Vector3};
 use rapier3d_f64::prelude::PhysicsWorld;
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::atomic::AtomicBool;
 
 /// Control period [s].
 pub const DT_SECS: f64 = fgil_core::schedule::CONTROL_PERIOD_SECS;
@@ -115,12 +118,10 @@ pub fn start_angles(robot: &Robot, p: &Vector3<f64>) -> SimResult<Vec<f64>> {
     ik::solve(robot, &seed, &[0, 1, 3, 4, 5, 6], p, &pen_down())
 }
 
-/// One simulated arm with its observers and its per-tick buffers.
+/// One simulated arm at its start pose, with its observers primed there.
 pub(crate) struct Arm {
     pub(crate) bodies: ArmBodies,
     pub(crate) observer: ArmObserver,
-    pub(crate) theta: Vec<f64>,
-    pub(crate) tau: Vec<f64>,
 }
 
 impl Arm {
@@ -145,12 +146,7 @@ impl Arm {
         observer.update(&theta)?;
         let g = observer.gravity_nm().to_vec();
         observer.commit(&g);
-        Ok(Self {
-            bodies,
-            observer,
-            theta,
-            tau: vec![0.0; q0.len()],
-        })
+        Ok(Self { bodies, observer })
     }
 }
 
@@ -210,22 +206,12 @@ pub fn prepare(spec: &TrialSpec) -> SimResult<Prepared> {
     Ok(Prepared { robot, plan, q0 })
 }
 
-/// Runs one prepared trial, logging to `log`; stops early (and says so) when `stop` is set.
+/// Runs one prepared trial on fgil-core's control loop, logging to `log`; stops early (and
+/// says so) when `stop` is set. Bilateral teleoperation: the operator's hand on the leader,
+/// the 4-channel law between the arms, the operator's fingers holding the leader's gripper;
+/// direct teaching: the hand on the follower under force-free control (the twist joint and
+/// the gripper held).
 pub fn run_trial(
-    spec: &TrialSpec,
-    prepared: &Prepared,
-    log: &mut TrialLog,
-    stop: &AtomicBool,
-) -> SimResult<TrialSummary> {
-    match spec.mode {
-        Mode::Bilateral => run_bilateral(spec, prepared, log, stop),
-        Mode::DirectTeaching => run_direct_teaching(spec, prepared, log, stop),
-    }
-}
-
-/// Direct teaching on fgil-core's control loop: the follower under force-free control (the
-/// twist joint and the gripper held), guided by the operator's hand.
-fn run_direct_teaching(
     spec: &TrialSpec,
     prepared: &Prepared,
     log: &mut TrialLog,
@@ -233,30 +219,48 @@ fn run_direct_teaching(
 ) -> SimResult<TrialSummary> {
     let Prepared { robot, plan, q0 } = prepared;
     let mut world = physics_world(DT_SECS, 1);
-    let arm = Arm::new(&mut world, robot, &spec.plant, q0)?;
-    let mut plant = SimArmPlant::new(world, arm.bodies, spec.board.clone());
+    let follower = Arm::new(&mut world, robot, &spec.plant, q0)?;
+    let leader = match spec.mode {
+        Mode::Bilateral => Some(Arm::new(&mut world, robot, &spec.plant, q0)?),
+        Mode::DirectTeaching => None,
+    };
+    let (leader_bodies, leader_observer) = match leader {
+        Some(l) => (Some(l.bodies), Some(l.observer)),
+        None => (None, None),
+    };
+    let bilateral_mode = leader_bodies.is_some();
+    let arms: Vec<ArmBodies> = std::iter::once(follower.bodies)
+        .chain(leader_bodies)
+        .collect();
+    let mut plant = SimArmPlant::new(world, arms, spec.board.clone());
     plant.hand = Some(Hand {
         operator: spec.operator.clone(),
         variation: spec.variation,
         targets: plan.targets.clone(),
+        arm: if bilateral_mode { LEADER } else { FOLLOWER },
     });
     let params = ArmParams::crane_x7();
+    let bilateral = BilateralController::new(params.clone(), params.clone())?;
     let friction = ObserverParams::crane_x7().friction;
     let held = [(LOCKED_AXIS, 0.0), (GRIPPER, GRIP_RAD)];
-    let mut drive = Drive::ForceFree {
-        params: &params,
-        friction: &friction,
-        held: &held,
+    let (mut drive, mut looped) = match leader_observer {
+        Some(l) => (
+            Drive::Bilateral {
+                controller: &bilateral,
+                leader_hold: Some((GRIPPER, GRIP_RAD, &params)),
+            },
+            ControlLoop::with_leader(Rates::default(), follower.observer, l)?,
+        ),
+        None => (
+            Drive::ForceFree {
+                params: &params,
+                friction: &friction,
+                held: &held,
+            },
+            ControlLoop::new(Rates::default(), follower.observer)?,
+        ),
     };
-    let mut sink = TeachSink {
-        log,
-        log_timing: spec.log_timing,
-        summary: TrialSummary::default(),
-        robot,
-        est_sum_n: 0.0,
-        true_sum_n: 0.0,
-    };
-    let mut looped = ControlLoop::new(Rates::default(), arm.observer)?;
+    let mut sink = TeachSink::new(log, spec.log_timing, robot, &plan.targets);
     let ticks = plan.targets.len() as u64;
     let end = looped.run(
         &mut plant,
@@ -267,143 +271,15 @@ fn run_direct_teaching(
         0,
         stop,
     )?;
-    let mut summary = sink.summary;
+    let mut summary = std::mem::take(&mut sink.summary);
     summary.interrupted = end.interrupted;
     summary.secs = summary.ticks as f64 * DT_SECS;
     if summary.steady_ticks > 0 {
         summary.steady_rfob_normal_n = sink.est_sum_n / summary.steady_ticks as f64;
         summary.steady_true_normal_n = sink.true_sum_n / summary.steady_ticks as f64;
     }
-    Ok(summary)
-}
-
-/// Bilateral teleoperation (still on its own loop; issue 10 moves it onto fgil-core's).
-fn run_bilateral(
-    spec: &TrialSpec,
-    prepared: &Prepared,
-    log: &mut TrialLog,
-    stop: &AtomicBool,
-) -> SimResult<TrialSummary> {
-    let Prepared { robot, plan, q0 } = prepared;
-    let r_star = pen_down();
-    let mut world = physics_world(DT_SECS, 1);
-    let mut follower = Arm::new(&mut world, robot, &spec.plant, q0)?;
-    let mut leader = Arm::new(&mut world, robot, &spec.plant, q0)?;
-    let params = ArmParams::crane_x7();
-    let bilateral = BilateralController::new(params.clone(), params.clone())?;
-    let names: Vec<&str> = CRANE_X7_AXES.to_vec();
-    let mut summary = TrialSummary::default();
-    let (mut ar_sum, mut ar_ref, mut est_sum, mut true_sum) = (0.0, 0.0, 0.0, 0.0);
-
-    for (k, target) in plan.targets.iter().enumerate() {
-        if stop.load(Ordering::Relaxed) {
-            summary.interrupted = true;
-            break;
-        }
-        let started = std::time::Instant::now();
-        let t_secs = k as f64 * DT_SECS;
-        let t_ns = k as u64 * (DT_SECS * 1e9).round() as u64;
-        // 1. sensing and observers.
-        follower
-            .bodies
-            .encoder_angles(&world, &mut follower.theta)?;
-        follower.observer.update(&follower.theta)?;
-        let l = &mut leader;
-        l.bodies.encoder_angles(&world, &mut l.theta)?;
-        l.observer.update(&l.theta)?;
-        // 2. control.
-        bilateral.step(
-            l.observer.state(),
-            follower.observer.state(),
-            &mut l.tau,
-            &mut follower.tau,
-        )?;
-        let s = l.observer.state();
-        // The operator's fingers hold the leader's gripper closed on the (virtual) pen.
-        let grip = params.j_n_kgm2[GRIPPER]
-            * (params.kp[GRIPPER] * (GRIP_RAD - s.theta_rad[GRIPPER])
-                - params.kd[GRIPPER] * s.omega_rad_s[GRIPPER]);
-        l.observer.commit(&l.tau);
-        l.tau[GRIPPER] += grip;
-        follower.observer.commit(&follower.tau);
-        // 3. plant.
-        follower.bodies.write_torques(&follower.tau)?;
-        follower.bodies.apply(&mut world);
-        let Nib {
-            pose: nib,
-            v,
-            contact,
-            ..
-        } = nib_step(&mut world, &follower.bodies, &spec.board)?;
-        let tr = tremor(&spec.operator, &spec.variation, t_secs);
-        let p_star = board_to_world(
-            &spec.board,
-            [
-                target.uvz_m[0] + tr[0],
-                target.uvz_m[1] + tr[1],
-                target.uvz_m[2],
-            ],
-        );
-        leader.bodies.write_torques(&leader.tau)?;
-        leader.bodies.apply(&mut world);
-        let hand_bodies: &ArmBodies = &leader.bodies;
-        let hp = hand_bodies.link_pose(&world, CRANE_X7_TOOL_LINK)?;
-        let hv = hand_bodies.point_velocity(&world, CRANE_X7_TOOL_LINK, &hp.translation.vector);
-        let hw = hand_bodies.link_angvel(&world, CRANE_X7_TOOL_LINK);
-        let (f, m) = hand_wrench(
-            &spec.operator,
-            &p_star,
-            &hp.translation.vector,
-            &hv,
-            &r_star,
-            &hp.rotation.to_rotation_matrix(),
-            &hw,
-        );
-        hand_bodies.add_force_at(&mut world, CRANE_X7_TOOL_LINK, &f, &hp.translation.vector);
-        hand_bodies.add_torque_on(&mut world, CRANE_X7_TOOL_LINK, &m);
-        world.step();
-        let compute = started.elapsed().as_secs_f64();
-        // 4. log.
-        let fs = follower.observer.state();
-        let topics = (Topic::FollowerJoints, Topic::FollowerTauRef);
-        log.arm(topics, t_ns, &names, &fs, follower.bodies.applied_torques())?;
-        let ls = leader.observer.state();
-        let topics = (Topic::LeaderJoints, Topic::LeaderTauRef);
-        log.arm(topics, t_ns, &names, &ls, leader.bodies.applied_torques())?;
-        if !target.pressing && contact.normal_n == 0.0 {
-            for &i in &fgil_core::blocks::controller::CRANE_X7_LEARNED_AXES {
-                summary.max_free_tracking_rad = summary
-                    .max_free_tracking_rad
-                    .max((ls.theta_rad[i] - fs.theta_rad[i]).abs());
-            }
-        }
-        log.nib(t_ns, &nib, &contact)?;
-        summary.ink_ticks += u64::from(contact.inking);
-        if spec.log_timing {
-            log.timing(t_ns, k as u64, compute, DT_SECS)?;
-        }
-        log.maybe_flush(t_ns)?;
-        if contact.normal_n > 0.5 {
-            for &i in &fgil_core::blocks::controller::CRANE_X7_LEARNED_AXES {
-                ar_sum += (ls.tau_res_nm[i] + fs.tau_res_nm[i]).abs();
-                ar_ref += fs.tau_res_nm[i].abs();
-            }
-            if v.norm() < 2e-3 {
-                est_sum += rfob_normal(robot, fs.theta_rad, fs.tau_res_nm)?;
-                true_sum += contact.normal_n;
-                summary.steady_ticks += 1;
-            }
-        }
-        summary.peak_normal_n = summary.peak_normal_n.max(contact.normal_n);
-        summary.ticks += 1;
-    }
-    summary.secs = summary.ticks as f64 * DT_SECS;
-    if summary.steady_ticks > 0 {
-        summary.steady_rfob_normal_n = est_sum / summary.steady_ticks as f64;
-        summary.steady_true_normal_n = true_sum / summary.steady_ticks as f64;
-    }
-    if ar_ref > 0.0 {
-        summary.action_reaction_residual = ar_sum / ar_ref;
+    if sink.ar_ref_nm > 0.0 {
+        summary.action_reaction_residual = sink.ar_sum_nm / sink.ar_ref_nm;
     }
     Ok(summary)
 }

@@ -6,18 +6,21 @@ use crate::error::SimError;
 use crate::operator::{hand_wrench, tremor, OperatorParams, Target, Variation};
 use crate::plant::ArmBodies;
 use crate::scene::{board_to_world, nib_step, pen_down, Nib};
-use fgil_core::control_loop::{Plant, Tick};
+use fgil_core::control_loop::{Plant, Tick, FOLLOWER};
 use fgil_core::robot::CRANE_X7_TOOL_LINK;
 use rapier3d_f64::prelude::PhysicsWorld;
 
-/// One simulated arm holding the pen over the board.
+/// The simulated follower holding the pen over the board (and, in teleoperation, the leader,
+/// in the same world).
 pub struct SimArmPlant {
     pub(crate) world: PhysicsWorld,
-    pub(crate) bodies: ArmBodies,
+    /// Arm bodies by `FOLLOWER` / `LEADER` index.
+    pub(crate) arms: Vec<ArmBodies>,
     pub(crate) board: BoardParams,
     /// The nib of the last period (pose, velocity, contact): the simulator's ground truth.
     pub(crate) nib: Option<Nib>,
-    /// The simulated operator's hand on this arm (direct teaching), if any.
+    /// The simulated operator's hand, if any: on the follower (direct teaching) or on the
+    /// leader (teleoperation).
     pub(crate) hand: Option<Hand>,
 }
 
@@ -28,18 +31,25 @@ pub(crate) struct Hand {
     pub(crate) variation: Variation,
     /// One target per tick.
     pub(crate) targets: Vec<Target>,
+    /// The arm it holds (`FOLLOWER` or `LEADER`).
+    pub(crate) arm: usize,
 }
 
 impl SimArmPlant {
-    /// The arm `bodies` in `world` over `board`.
-    pub(crate) fn new(world: PhysicsWorld, bodies: ArmBodies, board: BoardParams) -> Self {
+    /// The arms (follower first) in `world` over `board`.
+    pub(crate) fn new(world: PhysicsWorld, arms: Vec<ArmBodies>, board: BoardParams) -> Self {
         Self {
             world,
-            bodies,
+            arms,
             board,
             nib: None,
             hand: None,
         }
+    }
+
+    /// The bodies of `arm`.
+    pub(crate) fn arm(&self, arm: usize) -> Result<&ArmBodies, SimError> {
+        self.arms.get(arm).ok_or_else(|| no_arm(arm))
     }
 
     /// Applies the hand's wrench of tick `k` at the pen (after the nib's force, as the trial
@@ -58,7 +68,7 @@ impl SimArmPlant {
                 target.uvz_m[2],
             ],
         );
-        let b = &self.bodies;
+        let b = self.arms.get(h.arm).ok_or_else(|| no_arm(h.arm))?;
         let hp = b.link_pose(&self.world, CRANE_X7_TOOL_LINK)?;
         let hv = b.point_velocity(&self.world, CRANE_X7_TOOL_LINK, &hp.translation.vector);
         let hw = b.link_angvel(&self.world, CRANE_X7_TOOL_LINK);
@@ -86,19 +96,24 @@ impl SimArmPlant {
 impl Plant for SimArmPlant {
     type Error = SimError;
 
-    fn read(&mut self, _tick: Tick, theta_rad: &mut [f64]) -> Result<(), SimError> {
-        self.bodies.encoder_angles(&self.world, theta_rad)
+    fn read(&mut self, arm: usize, _tick: Tick, theta_rad: &mut [f64]) -> Result<(), SimError> {
+        self.arm(arm)?.encoder_angles(&self.world, theta_rad)
     }
 
-    fn write(&mut self, _tick: Tick, tau_ref_nm: &[f64]) -> Result<(), SimError> {
-        self.bodies.write_torques(tau_ref_nm)?;
-        self.bodies.apply(&mut self.world);
+    fn write(&mut self, arm: usize, _tick: Tick, tau_ref_nm: &[f64]) -> Result<(), SimError> {
+        let bodies = self.arms.get_mut(arm).ok_or_else(|| no_arm(arm))?;
+        bodies.write_torques(tau_ref_nm)?;
+        bodies.apply(&mut self.world);
         Ok(())
     }
 
     fn advance(&mut self, tick: Tick) -> Result<(), SimError> {
         // The contact from the pose before the step, its force applied during it.
-        self.nib = Some(nib_step(&mut self.world, &self.bodies, &self.board)?);
+        self.nib = Some(nib_step(
+            &mut self.world,
+            &self.arms[FOLLOWER],
+            &self.board,
+        )?);
         if let Some(h) = self.hand.take() {
             let applied = self.apply_hand(&h, tick.k as usize, tick.t_secs);
             self.hand = Some(h);
@@ -107,4 +122,8 @@ impl Plant for SimArmPlant {
         self.world.step();
         Ok(())
     }
+}
+
+fn no_arm(arm: usize) -> SimError {
+    SimError::Config(format!("the simulated plant has no arm {arm}"))
 }

@@ -1,23 +1,80 @@
-//! What a direct teaching records of each tick of the control loop: the follower's log (the
-//! same topics and order as the trial loop wrote) and the trial's summary.
+//! What a demonstration (direct teaching or bilateral teleoperation) records of each tick of
+//! the control loop: the arms' log (the same topics and order as the trial loop wrote) and the
+//! trial's summary.
 
 use crate::error::{SimError, SimResult};
 use crate::log::{Topic, TrialLog};
+use crate::operator::Target;
 use crate::scene::{rfob_normal, TrialSummary, DT_SECS};
 use crate::sim_plant::SimArmPlant;
-use fgil_core::blocks::controller::CRANE_X7_AXES;
-use fgil_core::control_loop::{LoopSink, Tick, TickRecord};
+use fgil_core::blocks::controller::{ArmState, CRANE_X7_AXES, CRANE_X7_LEARNED_AXES};
+use fgil_core::control_loop::{LoopSink, Tick, TickRecord, FOLLOWER, LEADER};
 use fgil_core::robot::Robot;
 
-/// The log and the summary of one direct teaching.
+/// The log and the summary of one demonstration.
 pub(crate) struct TeachSink<'a> {
     pub(crate) log: &'a mut TrialLog,
     pub(crate) log_timing: bool,
     pub(crate) summary: TrialSummary,
     pub(crate) robot: &'a Robot,
+    /// The operator's plan (whether the pen is meant to be down at each tick).
+    pub(crate) targets: &'a [Target],
     /// Sums of the RFOB's and the true normal force over steady contact [N].
     pub(crate) est_sum_n: f64,
     pub(crate) true_sum_n: f64,
+    /// Sums of |τ^res_l + τ^res_f| and |τ^res_f| while pressing (the action-reaction residual).
+    pub(crate) ar_sum_nm: f64,
+    pub(crate) ar_ref_nm: f64,
+}
+
+impl<'a> TeachSink<'a> {
+    pub(crate) fn new(
+        log: &'a mut TrialLog,
+        log_timing: bool,
+        robot: &'a Robot,
+        targets: &'a [Target],
+    ) -> Self {
+        Self {
+            log,
+            log_timing,
+            summary: TrialSummary::default(),
+            robot,
+            targets,
+            est_sum_n: 0.0,
+            true_sum_n: 0.0,
+            ar_sum_nm: 0.0,
+            ar_ref_nm: 0.0,
+        }
+    }
+
+    /// The leader's records, and how far it and the follower part when the pen is up and free.
+    fn leader(
+        &mut self,
+        rec: &TickRecord<'_>,
+        ls: &ArmState<'_>,
+        plant: &SimArmPlant,
+        normal_n: f64,
+    ) -> SimResult<()> {
+        let topics = (Topic::LeaderJoints, Topic::LeaderTauRef);
+        self.log.arm(
+            topics,
+            rec.tick.t_ns,
+            &CRANE_X7_AXES,
+            ls,
+            plant.arm(LEADER)?.applied_torques(),
+        )?;
+        let free = self
+            .targets
+            .get(rec.tick.k as usize)
+            .is_some_and(|t| !t.pressing);
+        if free && normal_n == 0.0 {
+            for &i in &CRANE_X7_LEARNED_AXES {
+                let d = (ls.theta_rad[i] - rec.state.theta_rad[i]).abs();
+                self.summary.max_free_tracking_rad = self.summary.max_free_tracking_rad.max(d);
+            }
+        }
+        Ok(())
+    }
 }
 
 impl LoopSink<SimArmPlant> for TeachSink<'_> {
@@ -33,12 +90,15 @@ impl LoopSink<SimArmPlant> for TeachSink<'_> {
             t_ns,
             &CRANE_X7_AXES,
             &rec.state,
-            plant.bodies.applied_torques(),
+            plant.arm(FOLLOWER)?.applied_torques(),
         )?;
         let nib = plant
             .nib
             .as_ref()
             .ok_or_else(|| SimError::Config("the plant has not advanced".into()))?;
+        if let Some((ls, _)) = rec.leader {
+            self.leader(rec, &ls, plant, nib.contact.normal_n)?;
+        }
         self.log.nib(t_ns, &nib.pose, &nib.contact)?;
         self.summary.ink_ticks += u64::from(nib.contact.inking);
         if self.log_timing {
@@ -46,12 +106,21 @@ impl LoopSink<SimArmPlant> for TeachSink<'_> {
                 .timing(t_ns, rec.tick.k, rec.compute_secs, DT_SECS)?;
         }
         self.log.maybe_flush(t_ns)?;
-        // Steady pressing: how well the RFOB sees the normal force (the SVD allocates; it runs
-        // here, after the tick).
-        if nib.contact.normal_n > 0.5 && nib.v.norm() < 2e-3 {
-            self.est_sum_n += rfob_normal(self.robot, rec.state.theta_rad, rec.state.tau_res_nm)?;
-            self.true_sum_n += nib.contact.normal_n;
-            self.summary.steady_ticks += 1;
+        if nib.contact.normal_n > 0.5 {
+            if let Some((ls, _)) = rec.leader {
+                for &i in &CRANE_X7_LEARNED_AXES {
+                    self.ar_sum_nm += (ls.tau_res_nm[i] + rec.state.tau_res_nm[i]).abs();
+                    self.ar_ref_nm += rec.state.tau_res_nm[i].abs();
+                }
+            }
+            // Steady pressing: how well the RFOB sees the normal force (the SVD allocates; it
+            // runs here, after the tick).
+            if nib.v.norm() < 2e-3 {
+                self.est_sum_n +=
+                    rfob_normal(self.robot, rec.state.theta_rad, rec.state.tau_res_nm)?;
+                self.true_sum_n += nib.contact.normal_n;
+                self.summary.steady_ticks += 1;
+            }
         }
         self.summary.peak_normal_n = self.summary.peak_normal_n.max(nib.contact.normal_n);
         self.summary.ticks += 1;

@@ -1,6 +1,6 @@
 //! What computes the command of each tick.
 
-use crate::blocks::controller::{ArmParams, HybridController};
+use crate::blocks::controller::{ArmParams, BilateralController, HybridController};
 use crate::blocks::observer::FrictionModel;
 use crate::runtime::{NnRuntime, UpperLayer};
 
@@ -23,6 +23,15 @@ pub enum Drive<'a> {
         upper: &'a mut dyn UpperLayer,
         /// The 4-channel hybrid controller.
         controller: &'a HybridController,
+    },
+    /// Bilateral teleoperation: the 4-channel law between the leader and the follower.
+    Bilateral {
+        /// The controller of both arms.
+        controller: &'a BilateralController,
+        /// An extra hold on one leader axis `(axis, angle [rad], gains)`, added after the
+        /// leader's observers took its command (the operator's fingers closing its gripper:
+        /// a force the observers do not see as the controller's).
+        leader_hold: Option<(usize, f64, &'a ArmParams)>,
     },
     /// Direct teaching: force-free control, a few axes held by position loops.
     ForceFree {

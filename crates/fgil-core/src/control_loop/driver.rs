@@ -1,10 +1,10 @@
 //! The loop driver: one schedule for every plant.
 
 use super::drive::Drive;
-use super::plant::{Plant, Tick};
+use super::plant::{Plant, Tick, FOLLOWER, LEADER};
 use super::sink::{LoopSink, NnView, TickRecord};
 use crate::blocks::controller::{force_free_law, position_law, Reference};
-use crate::error::Result as CoreResult;
+use crate::error::{CoreError, Result as CoreResult};
 use crate::runtime::Fault;
 use crate::schedule::{Clock, DeadlineStats, Rates, Scheduler};
 use crate::tick::ArmObserver;
@@ -30,6 +30,7 @@ pub struct LoopEnd {
 pub struct ControlLoop {
     sched: Scheduler,
     observer: ArmObserver,
+    leader: Option<LeaderArm>,
     theta_rad: Vec<f64>,
     tau_ref_nm: Vec<f64>,
     ref_theta_rad: Vec<f64>,
@@ -38,13 +39,22 @@ pub struct ControlLoop {
     period_ns: u64,
 }
 
+/// The leader's observers and buffers (bilateral teleoperation).
+struct LeaderArm {
+    observer: ArmObserver,
+    theta_rad: Vec<f64>,
+    tau_ref_nm: Vec<f64>,
+}
+
 impl ControlLoop {
-    /// A loop at `rates` around `observer` (already primed at the plant's first reading).
+    /// A loop at `rates` around the follower's `observer` (already primed at the plant's
+    /// first reading).
     pub fn new(rates: Rates, observer: ArmObserver) -> CoreResult<Self> {
         let n = observer.n_dof();
         Ok(Self {
             sched: Scheduler::new(rates)?,
             observer,
+            leader: None,
             theta_rad: vec![0.0; n],
             tau_ref_nm: vec![0.0; n],
             ref_theta_rad: vec![0.0; n],
@@ -52,6 +62,22 @@ impl ControlLoop {
             zeros: vec![0.0; n],
             period_ns: (rates.control_period_secs * 1e9).round() as u64,
         })
+    }
+
+    /// A loop of two arms (bilateral teleoperation): the follower's and the leader's observers.
+    pub fn with_leader(
+        rates: Rates,
+        follower: ArmObserver,
+        leader: ArmObserver,
+    ) -> CoreResult<Self> {
+        let n = leader.n_dof();
+        let mut looped = Self::new(rates, follower)?;
+        looped.leader = Some(LeaderArm {
+            observer: leader,
+            theta_rad: vec![0.0; n],
+            tau_ref_nm: vec![0.0; n],
+        });
+        Ok(looped)
     }
 
     /// The schedule's deadline statistics so far.
@@ -98,15 +124,22 @@ impl ControlLoop {
             let now_secs = clock.now_secs();
             let started = Instant::now();
             let plan = self.sched.begin_tick(now_secs);
-            plant.read(tick, &mut self.theta_rad)?;
+            plant.read(FOLLOWER, tick, &mut self.theta_rad)?;
             self.observer.update(&self.theta_rad)?;
+            if let Some(l) = self.leader.as_mut() {
+                plant.read(LEADER, tick, &mut l.theta_rad)?;
+                l.observer.update(&l.theta_rad)?;
+            }
             let (saturated, new_fault) =
                 self.control(plan.run_network.then_some(plan.nn_step), k, drive)?;
             self.observer.commit(&self.tau_ref_nm);
             let compute_secs = started.elapsed().as_secs_f64();
             self.sched.end_tick(now_secs + compute_secs);
             end.saturated_ticks += u64::from(saturated > 0);
-            plant.write(tick, &self.tau_ref_nm)?;
+            plant.write(FOLLOWER, tick, &self.tau_ref_nm)?;
+            if let Some(l) = self.leader.as_ref() {
+                plant.write(LEADER, tick, &l.tau_ref_nm)?;
+            }
             plant.advance(tick)?;
             if new_fault.is_some() {
                 brake_until = Some(k + brake_ticks);
@@ -120,6 +153,10 @@ impl ControlLoop {
                 tick,
                 state: self.observer.state(),
                 tau_ref_nm: &self.tau_ref_nm,
+                leader: self
+                    .leader
+                    .as_ref()
+                    .map(|l| (l.observer.state(), l.tau_ref_nm.as_slice())),
                 saturated_axes: saturated,
                 compute_secs,
                 nn,
@@ -156,6 +193,38 @@ impl ControlLoop {
                 let sat = controller.step(runtime.command(), state, &mut self.tau_ref_nm)?;
                 Ok((sat, new_fault))
             }
+            Drive::Bilateral {
+                controller,
+                leader_hold,
+            } => {
+                let l = self.leader.as_mut().ok_or(CoreError::InvalidParameter {
+                    block: "ControlLoop",
+                    name: "leader",
+                    value: 0.0,
+                    why: "bilateral teleoperation needs ControlLoop::with_leader",
+                })?;
+                let sat = controller.step(
+                    l.observer.state(),
+                    state,
+                    &mut l.tau_ref_nm,
+                    &mut self.tau_ref_nm,
+                )?;
+                // The leader's observers take the controller's command; the extra hold is an
+                // outside force to them (the operator's fingers), added after.
+                let extra = leader_hold.map(|(i, target, p)| {
+                    let s = l.observer.state();
+                    (
+                        i,
+                        p.j_n_kgm2[i]
+                            * (p.kp[i] * (target - s.theta_rad[i]) - p.kd[i] * s.omega_rad_s[i]),
+                    )
+                });
+                l.observer.commit(&l.tau_ref_nm);
+                if let Some((i, t)) = extra {
+                    l.tau_ref_nm[i] += t;
+                }
+                Ok((sat, None))
+            }
             Drive::ForceFree {
                 params,
                 friction,
@@ -187,7 +256,7 @@ impl ControlLoop {
                 theta_rad: &self.ref_theta_rad,
                 omega_rad_s: &self.ref_omega_rad_s,
             }),
-            Drive::ForceFree { .. } => None,
+            Drive::ForceFree { .. } | Drive::Bilateral { .. } => None,
         }
     }
 }

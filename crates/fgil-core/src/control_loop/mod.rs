@@ -8,9 +8,8 @@
 //! gives each tick's schedule time (simulated or wall), and the compute time of a tick is
 //! measured from its sensing to its command.
 //!
-//! Modes on this loop so far: autonomous (the hierarchical runtime), playback and direct
-//! teaching (force-free). Bilateral teleoperation still runs in `fgil-sim`'s own loop
-//! (issue 10, open).
+//! Modes: autonomous (the hierarchical runtime), playback, direct teaching (force-free) and
+//! bilateral teleoperation (two arms, [`ControlLoop::with_leader`]).
 
 mod drive;
 mod driver;
@@ -19,5 +18,5 @@ mod sink;
 
 pub use drive::{Drive, TickReference};
 pub use driver::{ControlLoop, LoopEnd};
-pub use plant::{Plant, Tick};
+pub use plant::{Plant, Tick, FOLLOWER, LEADER};
 pub use sink::{LoopSink, NnView, TickRecord};

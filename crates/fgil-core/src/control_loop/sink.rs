@@ -27,6 +27,8 @@ pub struct TickRecord<'a> {
     pub state: ArmState<'a>,
     /// The torque references sent to the plant [N·m].
     pub tau_ref_nm: &'a [f64],
+    /// The leader's state and torque references (bilateral teleoperation).
+    pub leader: Option<(ArmState<'a>, &'a [f64])>,
     /// Axes the controller saturated.
     pub saturated_axes: usize,
     /// Wall time from sensing to the committed command [s].
