@@ -217,39 +217,19 @@ pub fn run_trial(
     log: &mut TrialLog,
     stop: &AtomicBool,
 ) -> SimResult<TrialSummary> {
-    let Prepared { robot, plan, q0 } = prepared;
-    let mut world = physics_world(DT_SECS, 1);
-    let follower = Arm::new(&mut world, robot, &spec.plant, q0)?;
-    let leader = match spec.mode {
-        Mode::Bilateral => Some(Arm::new(&mut world, robot, &spec.plant, q0)?),
-        Mode::DirectTeaching => None,
-    };
-    let (leader_bodies, leader_observer) = match leader {
-        Some(l) => (Some(l.bodies), Some(l.observer)),
-        None => (None, None),
-    };
-    let bilateral_mode = leader_bodies.is_some();
-    let arms: Vec<ArmBodies> = std::iter::once(follower.bodies)
-        .chain(leader_bodies)
-        .collect();
-    let mut plant = SimArmPlant::new(world, arms, spec.board.clone());
-    plant.hand = Some(Hand {
-        operator: spec.operator.clone(),
-        variation: spec.variation,
-        targets: plan.targets.clone(),
-        arm: if bilateral_mode { LEADER } else { FOLLOWER },
-    });
+    let Prepared { robot, plan, .. } = prepared;
+    let (mut plant, follower, leader) = demonstration_plant(spec, prepared)?;
     let params = ArmParams::crane_x7();
     let bilateral = BilateralController::new(params.clone(), params.clone())?;
     let friction = ObserverParams::crane_x7().friction;
     let held = [(LOCKED_AXIS, 0.0), (GRIPPER, GRIP_RAD)];
-    let (mut drive, mut looped) = match leader_observer {
+    let (mut drive, mut looped) = match leader {
         Some(l) => (
             Drive::Bilateral {
                 controller: &bilateral,
                 leader_hold: Some((GRIPPER, GRIP_RAD, &params)),
             },
-            ControlLoop::with_leader(Rates::default(), follower.observer, l)?,
+            ControlLoop::with_leader(Rates::default(), follower, l)?,
         ),
         None => (
             Drive::ForceFree {
@@ -257,7 +237,7 @@ pub fn run_trial(
                 friction: &friction,
                 held: &held,
             },
-            ControlLoop::new(Rates::default(), follower.observer)?,
+            ControlLoop::new(Rates::default(), follower)?,
         ),
     };
     let mut sink = TeachSink::new(log, spec.log_timing, robot, &plan.targets);
@@ -282,6 +262,41 @@ pub fn run_trial(
         summary.action_reaction_residual = sink.ar_sum_nm / sink.ar_ref_nm;
     }
     Ok(summary)
+}
+
+/// The demonstration's arms at the start pose (the leader only in teleoperation), the
+/// operator's hand on the one they move, and the arms' primed observers.
+fn demonstration_plant(
+    spec: &TrialSpec,
+    prepared: &Prepared,
+) -> SimResult<(SimArmPlant, ArmObserver, Option<ArmObserver>)> {
+    let Prepared { robot, plan, q0 } = prepared;
+    let mut world = physics_world(DT_SECS, 1);
+    let follower = Arm::new(&mut world, robot, &spec.plant, q0)?;
+    let leader = match spec.mode {
+        Mode::Bilateral => Some(Arm::new(&mut world, robot, &spec.plant, q0)?),
+        Mode::DirectTeaching => None,
+    };
+    let (leader_bodies, leader_observer) = match leader {
+        Some(l) => (Some(l.bodies), Some(l.observer)),
+        None => (None, None),
+    };
+    let hand_arm = if leader_bodies.is_some() {
+        LEADER
+    } else {
+        FOLLOWER
+    };
+    let arms: Vec<ArmBodies> = std::iter::once(follower.bodies)
+        .chain(leader_bodies)
+        .collect();
+    let mut plant = SimArmPlant::new(world, arms, spec.board.clone());
+    plant.hand = Some(Hand {
+        operator: spec.operator.clone(),
+        variation: spec.variation,
+        targets: plan.targets.clone(),
+        arm: hand_arm,
+    });
+    Ok((plant, follower.observer, leader_observer))
 }
 
 /// The board's normal force on the nib seen by the RFOB: `F̂ = −(J_vᵀ)⁺ τ̂^res` over the seven

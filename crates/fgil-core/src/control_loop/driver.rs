@@ -3,10 +3,12 @@
 use super::drive::Drive;
 use super::plant::{Plant, Tick, FOLLOWER, LEADER};
 use super::sink::{LoopSink, NnView, TickRecord};
-use crate::blocks::controller::{force_free_law, position_law, Reference};
+use crate::blocks::controller::{
+    force_free_law, position_law, ArmParams, BilateralController, Reference,
+};
 use crate::error::{CoreError, Result as CoreResult};
 use crate::runtime::Fault;
-use crate::schedule::{Clock, DeadlineStats, Rates, Scheduler};
+use crate::schedule::{Clock, DeadlineStats, Rates, Scheduler, TickPlan};
 use crate::tick::ArmObserver;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
@@ -120,27 +122,9 @@ impl ControlLoop {
                 end.faulted = true;
                 break;
             }
-            clock.wait_until(self.sched.due_secs(k));
-            let now_secs = clock.now_secs();
-            let started = Instant::now();
-            let plan = self.sched.begin_tick(now_secs);
-            plant.read(FOLLOWER, tick, &mut self.theta_rad)?;
-            self.observer.update(&self.theta_rad)?;
-            if let Some(l) = self.leader.as_mut() {
-                plant.read(LEADER, tick, &mut l.theta_rad)?;
-                l.observer.update(&l.theta_rad)?;
-            }
-            let (saturated, new_fault) =
-                self.control(plan.run_network.then_some(plan.nn_step), k, drive)?;
-            self.observer.commit(&self.tau_ref_nm);
-            let compute_secs = started.elapsed().as_secs_f64();
-            self.sched.end_tick(now_secs + compute_secs);
+            let (plan, saturated, new_fault, compute_secs) =
+                self.timed_tick(plant, drive, clock, tick)?;
             end.saturated_ticks += u64::from(saturated > 0);
-            plant.write(FOLLOWER, tick, &self.tau_ref_nm)?;
-            if let Some(l) = self.leader.as_ref() {
-                plant.write(LEADER, tick, &l.tau_ref_nm)?;
-            }
-            plant.advance(tick)?;
             if new_fault.is_some() {
                 brake_until = Some(k + brake_ticks);
             }
@@ -166,6 +150,39 @@ impl ControlLoop {
             end.ticks += 1;
         }
         Ok(end)
+    }
+
+    /// The timed part of a tick: read every arm, update the observers, compute and commit the
+    /// command; then write it and let the plant advance (outside the timing). Returns the
+    /// tick's plan, the saturated-axis count, a fault that began, and the compute time.
+    fn timed_tick<P: Plant>(
+        &mut self,
+        plant: &mut P,
+        drive: &mut Drive<'_>,
+        clock: &mut dyn Clock,
+        tick: Tick,
+    ) -> Result<(TickPlan, usize, Option<Fault>, f64), P::Error> {
+        clock.wait_until(self.sched.due_secs(tick.k));
+        let now_secs = clock.now_secs();
+        let started = Instant::now();
+        let plan = self.sched.begin_tick(now_secs);
+        plant.read(FOLLOWER, tick, &mut self.theta_rad)?;
+        self.observer.update(&self.theta_rad)?;
+        if let Some(l) = self.leader.as_mut() {
+            plant.read(LEADER, tick, &mut l.theta_rad)?;
+            l.observer.update(&l.theta_rad)?;
+        }
+        let nn_step = plan.run_network.then_some(plan.nn_step);
+        let (saturated, new_fault) = self.control(nn_step, tick.k, drive)?;
+        self.observer.commit(&self.tau_ref_nm);
+        let compute_secs = started.elapsed().as_secs_f64();
+        self.sched.end_tick(now_secs + compute_secs);
+        plant.write(FOLLOWER, tick, &self.tau_ref_nm)?;
+        if let Some(l) = self.leader.as_ref() {
+            plant.write(LEADER, tick, &l.tau_ref_nm)?;
+        }
+        plant.advance(tick)?;
+        Ok((plan, saturated, new_fault, compute_secs))
     }
 
     /// This tick's command into `tau_ref_nm`: the network step (if due) and the hybrid
@@ -196,35 +213,7 @@ impl ControlLoop {
             Drive::Bilateral {
                 controller,
                 leader_hold,
-            } => {
-                let l = self.leader.as_mut().ok_or(CoreError::InvalidParameter {
-                    block: "ControlLoop",
-                    name: "leader",
-                    value: 0.0,
-                    why: "bilateral teleoperation needs ControlLoop::with_leader",
-                })?;
-                let sat = controller.step(
-                    l.observer.state(),
-                    state,
-                    &mut l.tau_ref_nm,
-                    &mut self.tau_ref_nm,
-                )?;
-                // The leader's observers take the controller's command; the extra hold is an
-                // outside force to them (the operator's fingers), added after.
-                let extra = leader_hold.map(|(i, target, p)| {
-                    let s = l.observer.state();
-                    (
-                        i,
-                        p.j_n_kgm2[i]
-                            * (p.kp[i] * (target - s.theta_rad[i]) - p.kd[i] * s.omega_rad_s[i]),
-                    )
-                });
-                l.observer.commit(&l.tau_ref_nm);
-                if let Some((i, t)) = extra {
-                    l.tau_ref_nm[i] += t;
-                }
-                Ok((sat, None))
-            }
+            } => Ok((self.bilateral(controller, *leader_hold)?, None)),
             Drive::ForceFree {
                 params,
                 friction,
@@ -249,6 +238,41 @@ impl ControlLoop {
     }
 
     /// What produced the command at a network step (none in direct teaching).
+    /// Bilateral teleoperation: both arms' commands; the leader's observers take the
+    /// controller's command, the extra hold is an outside force to them (the operator's
+    /// fingers), added after.
+    fn bilateral(
+        &mut self,
+        controller: &BilateralController,
+        leader_hold: Option<(usize, f64, &ArmParams)>,
+    ) -> CoreResult<usize> {
+        let l = self.leader.as_mut().ok_or(CoreError::InvalidParameter {
+            block: "ControlLoop",
+            name: "leader",
+            value: 0.0,
+            why: "bilateral teleoperation needs ControlLoop::with_leader",
+        })?;
+        let follower = self.observer.state();
+        let sat = controller.step(
+            l.observer.state(),
+            follower,
+            &mut l.tau_ref_nm,
+            &mut self.tau_ref_nm,
+        )?;
+        let extra = leader_hold.map(|(i, target, p)| {
+            let s = l.observer.state();
+            (
+                i,
+                p.j_n_kgm2[i] * (p.kp[i] * (target - s.theta_rad[i]) - p.kd[i] * s.omega_rad_s[i]),
+            )
+        });
+        l.observer.commit(&l.tau_ref_nm);
+        if let Some((i, t)) = extra {
+            l.tau_ref_nm[i] += t;
+        }
+        Ok(sat)
+    }
+
     fn view<'a>(&'a self, drive: &'a Drive<'_>) -> Option<NnView<'a>> {
         match drive {
             Drive::Autonomous { runtime, .. } => Some(NnView::Network(runtime)),
