@@ -100,6 +100,14 @@ pub struct DeadlineStats {
     pub max_compute_secs: f64,
     /// Sum of compute times [s].
     pub sum_compute_secs: f64,
+    /// Periodicity, as ros2_control reports it: the time between consecutive tick starts
+    /// (smallest, largest, sum and sum of squares over `ticks − 1` periods) [s].
+    pub min_period_secs: f64,
+    /// Largest period between tick starts [s].
+    pub max_period_secs: f64,
+    sum_period_secs: f64,
+    sum_sq_period_secs: f64,
+    last_begin_secs: Option<f64>,
     histogram: Box<[u64; HISTOGRAM_BINS]>,
 }
 
@@ -111,8 +119,32 @@ impl DeadlineStats {
             max_lateness_secs: 0.0,
             max_compute_secs: 0.0,
             sum_compute_secs: 0.0,
+            min_period_secs: f64::INFINITY,
+            max_period_secs: 0.0,
+            sum_period_secs: 0.0,
+            sum_sq_period_secs: 0.0,
+            last_begin_secs: None,
             histogram: Box::new([0; HISTOGRAM_BINS]),
         }
+    }
+
+    fn record_begin(&mut self, now_secs: f64) {
+        if let Some(last) = self.last_begin_secs.replace(now_secs) {
+            let p = now_secs - last;
+            self.min_period_secs = self.min_period_secs.min(p);
+            self.max_period_secs = self.max_period_secs.max(p);
+            self.sum_period_secs += p;
+            self.sum_sq_period_secs += p * p;
+        }
+    }
+
+    /// Mean and standard deviation of the period between tick starts [s] (`None` before the
+    /// second tick).
+    pub fn period_mean_std_secs(&self) -> Option<(f64, f64)> {
+        let n = self.ticks.checked_sub(1).filter(|&n| n > 0)? as f64;
+        let mean = self.sum_period_secs / n;
+        let var = (self.sum_sq_period_secs / n - mean * mean).max(0.0);
+        Some((mean, var.sqrt()))
     }
 
     fn record_compute(&mut self, secs: f64) {
@@ -194,6 +226,7 @@ impl Scheduler {
         let due = t0 + self.tick as f64 * self.rates.control_period_secs;
         self.stats.max_lateness_secs = self.stats.max_lateness_secs.max(now_secs - due);
         self.stats.ticks += 1;
+        self.stats.record_begin(now_secs);
         self.begun_at_secs = now_secs;
         let per_nn = u64::from(self.rates.nn_every_ticks);
         let per_chunk = per_nn * u64::from(self.rates.upper_every_nn);
@@ -293,6 +326,29 @@ impl Clock for WallClock {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn periodicity_is_the_time_between_tick_starts() {
+        let mut s = Scheduler::new(Rates::default()).unwrap();
+        assert!(s.stats().period_mean_std_secs().is_none());
+        for now in [0.0, 0.002, 0.004, 0.0075, 0.0095] {
+            s.begin_tick(now);
+            s.end_tick(now + 1e-5);
+        }
+        let st = s.stats();
+        let (mean, std) = st.period_mean_std_secs().unwrap();
+        assert!((mean - 0.0095 / 4.0).abs() < 1e-12, "{mean}");
+        assert!(
+            (st.min_period_secs - 0.002).abs() < 1e-12
+                && (st.max_period_secs - 0.0035).abs() < 1e-12
+        );
+        let want = [0.002f64, 0.002, 0.0035, 0.002]
+            .iter()
+            .map(|p| (p - mean).powi(2))
+            .sum::<f64>()
+            / 4.0;
+        assert!((std - want.sqrt()).abs() < 1e-9, "{std}");
+    }
 
     #[test]
     fn network_every_ten_ticks_and_upper_every_hundred() {
