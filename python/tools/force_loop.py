@@ -12,6 +12,7 @@ nothing holds the taught pressing force (issue 9, docs/training.md). This tool m
    contact and the mean normal force while pressing, beside the teaching's.
 
 Usage: .venv/bin/python python/tools/force_loop.py --data data/paper --model FILE [--out DIR]
+       [--upper TEACHING.mcap --height METRES]   (default: the rollout set's circle at h = 0)
 """
 
 from __future__ import annotations
@@ -24,14 +25,15 @@ from mcap_ros2.reader import read_ros2_messages
 
 import fgil
 from fgil.dataset import read_manifest
+from fgil.layout import CRANE_X7_DOF_NAMES
 from fgil.robot import Robot
 from fgil.rollout import ROLLOUT_SET, ROLLOUT_TEACH_SEED, teach_cases
 
-#: The 8 logged axes → the network's 7 DOF (J3, the twist, is locked).
-DOF = [0, 1, 3, 4, 5, 6, 7]
 #: Normal force above which a step counts as pressing [N] (the ink threshold is 0.2 N).
 PRESSING_N = 0.3
 ROBOT = Robot.crane_x7_with_pen()
+#: The 8 logged axes → the network's 7 DOF (J3, the twist, is locked), from the layout.
+DOF = [ROBOT.joint_names.index(n) for n in CRANE_X7_DOF_NAMES]
 
 
 def learned(v: np.ndarray) -> np.ndarray:
@@ -95,15 +97,21 @@ def main() -> None:
     ap.add_argument("--data", type=Path, required=True)
     ap.add_argument("--model", type=Path, action="append", required=True, help="weight file (repeatable)")
     ap.add_argument("--out", type=Path, default=Path("out/force_loop"))
+    ap.add_argument("--upper", type=Path, help="a direct-teaching record to run on (with --height)")
+    ap.add_argument("--height", type=float, default=0.0, help="its board height [m]")
     args = ap.parse_args()
     train, _, _ = read_manifest(args.data)
     slope, corr = training_slope(train)
     print(f"training data, pressing: leader force at k+1 vs follower's at k: slope {slope:.2f} (corr {corr:.2f})")
-    (case,) = [c for c in teach_cases(args.data / "rollout_uppers", ROLLOUT_SET, ROLLOUT_TEACH_SEED) if "circle" in c.upper.name]
+    if args.upper is not None:
+        upper, height_m = args.upper, args.height
+    else:
+        (case,) = [c for c in teach_cases(args.data / "rollout_uppers", ROLLOUT_SET, ROLLOUT_TEACH_SEED) if "circle" in c.upper.name]
+        upper, height_m = case.upper, case.height_m
     for i, m in enumerate(args.model):
-        d = closed_loop(m, case.upper, case.height_m, args.out / str(i))
+        d = closed_loop(m, upper, height_m, args.out / str(i))
         print(
-            f"{m}: circle IoU {d['iou']:.3f}; dτcmd/dτ_f along the normal {d['gain']:.2f}; contact {d['contact']:.2f} of ticks "
+            f"{m} on {upper.name}: IoU {d['iou']:.3f}; dτcmd/dτ_f along the normal {d['gain']:.2f}; contact {d['contact']:.2f} of ticks "
             f"(teaching {d['teach_contact']:.2f}), force while pressing {d['force_n']:.2f} N (teaching {d['teach_force_n']:.2f} N)"
         )
 

@@ -2,9 +2,10 @@
 //! topics and order as before the loop moved into fgil-core) and the run's metrics.
 
 use crate::autonomous::AutoSummary;
-use crate::error::{SimError, SimResult};
+use crate::error::SimResult;
 use crate::log::{Topic, TrialLog};
-use crate::scene::{world_to_board, DT_SECS};
+use crate::log_tick::log_nib_and_timing;
+use crate::scene::world_to_board;
 use crate::sim_plant::SimArmPlant;
 use fgil_core::blocks::controller::{CRANE_X7_AXES, CRANE_X7_LEARNED_AXES};
 use fgil_core::control_loop::{LoopSink, NnView, Tick, TickRecord, FOLLOWER};
@@ -18,7 +19,6 @@ pub(crate) struct AutoSink<'a> {
     pub(crate) drawn: Vec<[f64; 2]>,
     /// Nib x (world) at every tick [m].
     pub(crate) nib_x: Vec<f64>,
-    names: Vec<&'static str>,
     learned: Vec<&'static str>,
 }
 
@@ -35,7 +35,6 @@ impl<'a> AutoSink<'a> {
             summary,
             drawn: Vec::new(),
             nib_x: Vec::with_capacity(ticks),
-            names: CRANE_X7_AXES.to_vec(),
             learned: CRANE_X7_LEARNED_AXES
                 .iter()
                 .map(|&i| CRANE_X7_AXES[i])
@@ -58,25 +57,17 @@ impl LoopSink<SimArmPlant> for AutoSink<'_> {
         let applied = plant.arms[FOLLOWER].applied_torques();
         let topics = (Topic::FollowerJoints, Topic::FollowerTauRef);
         self.log
-            .arm(topics, t_ns, &self.names, &rec.state, applied)?;
+            .arm(topics, t_ns, &CRANE_X7_AXES, &rec.state, applied)?;
         if let Some(view) = rec.nn {
             log_nn_step(self.log, t_ns, &self.learned, view)?;
         }
-        let nib = plant
-            .nib
-            .as_ref()
-            .ok_or_else(|| SimError::Config("the plant has not advanced".into()))?;
-        self.log.nib(t_ns, &nib.pose, &nib.contact)?;
+        let nib = plant.nib()?;
         if nib.contact.inking {
             self.drawn
                 .push(world_to_board(&plant.board, &nib.contact.point_world_m));
             self.summary.ink_ticks += 1;
         }
-        if self.log_timing {
-            self.log
-                .timing(t_ns, rec.tick.k, rec.compute_secs, DT_SECS)?;
-        }
-        self.log.maybe_flush(t_ns)?;
+        log_nib_and_timing(self.log, rec, nib, self.log_timing)?;
         for (peak, t) in self.summary.peak_tau_nm.iter_mut().zip(applied) {
             *peak = peak.max(t.abs());
         }

@@ -350,11 +350,7 @@ pub fn run_autonomous(
         brake_ticks,
         stop,
     )?;
-    let (drawn, nib_x) = (
-        std::mem::take(&mut sink.drawn),
-        std::mem::take(&mut sink.nib_x),
-    );
-    drop(sink);
+    let AutoSink { drawn, nib_x, .. } = sink; // ends its borrow of `summary`
     summary.interrupted = end.interrupted;
     summary.saturated_ticks = end.saturated_ticks;
     summary.secs = summary.ticks as f64 * DT_SECS;
@@ -397,10 +393,6 @@ fn setup_plant(spec: &AutoSpec, var: &RunVariation) -> SimResult<(SimArmPlant, A
 }
 
 impl TickReference for UpperRecord {
-    fn ticks(&self) -> u64 {
-        UpperRecord::ticks(self) as u64
-    }
-
     fn reference(&self, k: u64, theta_rad: &mut [f64], omega_rad_s: &mut [f64]) {
         let n = CRANE_X7_AXES.len();
         let k = k as usize;

@@ -18,6 +18,7 @@ pub mod experiment;
 pub mod font;
 pub mod ik;
 pub mod log;
+mod log_tick;
 pub mod metrics;
 pub mod operator;
 pub mod plant;

@@ -251,17 +251,7 @@ pub fn run_trial(
         0,
         stop,
     )?;
-    let mut summary = std::mem::take(&mut sink.summary);
-    summary.interrupted = end.interrupted;
-    summary.secs = summary.ticks as f64 * DT_SECS;
-    if summary.steady_ticks > 0 {
-        summary.steady_rfob_normal_n = sink.est_sum_n / summary.steady_ticks as f64;
-        summary.steady_true_normal_n = sink.true_sum_n / summary.steady_ticks as f64;
-    }
-    if sink.ar_ref_nm > 0.0 {
-        summary.action_reaction_residual = sink.ar_sum_nm / sink.ar_ref_nm;
-    }
-    Ok(summary)
+    Ok(sink.finish(end))
 }
 
 /// The demonstration's arms at the start pose (the leader only in teleoperation), the

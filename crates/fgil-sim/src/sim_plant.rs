@@ -47,6 +47,13 @@ impl SimArmPlant {
         }
     }
 
+    /// The nib of the last period (an error before the first `advance`).
+    pub(crate) fn nib(&self) -> Result<&Nib, SimError> {
+        self.nib
+            .as_ref()
+            .ok_or_else(|| SimError::Config("the plant has not advanced".into()))
+    }
+
     /// The bodies of `arm`.
     pub(crate) fn arm(&self, arm: usize) -> Result<&ArmBodies, SimError> {
         self.arms.get(arm).ok_or_else(|| no_arm(arm))

@@ -2,12 +2,14 @@
 //! the control loop: the arms' log (the same topics and order as the trial loop wrote) and the
 //! trial's summary.
 
-use crate::error::{SimError, SimResult};
+use crate::error::SimResult;
 use crate::log::{Topic, TrialLog};
+use crate::log_tick::log_nib_and_timing;
 use crate::operator::Target;
 use crate::scene::{rfob_normal, TrialSummary, DT_SECS};
 use crate::sim_plant::SimArmPlant;
 use fgil_core::blocks::controller::{ArmState, CRANE_X7_AXES, CRANE_X7_LEARNED_AXES};
+use fgil_core::control_loop::LoopEnd;
 use fgil_core::control_loop::{LoopSink, Tick, TickRecord, FOLLOWER, LEADER};
 use fgil_core::robot::Robot;
 
@@ -45,6 +47,21 @@ impl<'a> TeachSink<'a> {
             ar_sum_nm: 0.0,
             ar_ref_nm: 0.0,
         }
+    }
+
+    /// The trial's summary once the loop ended.
+    pub(crate) fn finish(self, end: LoopEnd) -> TrialSummary {
+        let mut summary = self.summary;
+        summary.interrupted = end.interrupted;
+        summary.secs = summary.ticks as f64 * DT_SECS;
+        if summary.steady_ticks > 0 {
+            summary.steady_rfob_normal_n = self.est_sum_n / summary.steady_ticks as f64;
+            summary.steady_true_normal_n = self.true_sum_n / summary.steady_ticks as f64;
+        }
+        if self.ar_ref_nm > 0.0 {
+            summary.action_reaction_residual = self.ar_sum_nm / self.ar_ref_nm;
+        }
+        summary
     }
 
     /// The leader's records, and how far it and the follower part when the pen is up and free.
@@ -92,20 +109,12 @@ impl LoopSink<SimArmPlant> for TeachSink<'_> {
             &rec.state,
             plant.arm(FOLLOWER)?.applied_torques(),
         )?;
-        let nib = plant
-            .nib
-            .as_ref()
-            .ok_or_else(|| SimError::Config("the plant has not advanced".into()))?;
+        let nib = plant.nib()?;
         if let Some((ls, _)) = rec.leader {
             self.leader(rec, &ls, plant, nib.contact.normal_n)?;
         }
-        self.log.nib(t_ns, &nib.pose, &nib.contact)?;
         self.summary.ink_ticks += u64::from(nib.contact.inking);
-        if self.log_timing {
-            self.log
-                .timing(t_ns, rec.tick.k, rec.compute_secs, DT_SECS)?;
-        }
-        self.log.maybe_flush(t_ns)?;
+        log_nib_and_timing(self.log, rec, nib, self.log_timing)?;
         if nib.contact.normal_n > 0.5 {
             if let Some((ls, _)) = rec.leader {
                 for &i in &CRANE_X7_LEARNED_AXES {

@@ -6,8 +6,6 @@ use crate::runtime::{NnRuntime, UpperLayer};
 
 /// A per-tick reference trajectory (playback of a record).
 pub trait TickReference {
-    /// Number of ticks of the trajectory.
-    fn ticks(&self) -> u64;
     /// The reference at tick `k` into `theta_rad`, `omega_rad_s`; past the end, the last
     /// angles and zero velocity.
     fn reference(&self, k: u64, theta_rad: &mut [f64], omega_rad_s: &mut [f64]);

@@ -141,7 +141,6 @@ impl ControlLoop {
                     .leader
                     .as_ref()
                     .map(|l| (l.observer.state(), l.tau_ref_nm.as_slice())),
-                saturated_axes: saturated,
                 compute_secs,
                 nn,
                 new_fault,

@@ -29,8 +29,6 @@ pub struct TickRecord<'a> {
     pub tau_ref_nm: &'a [f64],
     /// The leader's state and torque references (bilateral teleoperation).
     pub leader: Option<(ArmState<'a>, &'a [f64])>,
-    /// Axes the controller saturated.
-    pub saturated_axes: usize,
     /// Wall time from sensing to the committed command [s].
     pub compute_secs: f64,
     /// At a network step: what produced the command (none in direct teaching).
