@@ -14,6 +14,13 @@ cargo fmt --all --check
 step "cargo clippy (warnings are errors; the whole workspace, bindings included)"
 cargo clippy --workspace --release --all-targets -- -D warnings
 
+step "the bindings without the simulator (the log reader builds without rapier)"
+cargo check --release -p fgil-py --no-default-features
+if cargo tree -p fgil-py --no-default-features -e normal | grep -q rapier; then
+    echo "fgil-py without its sim feature still depends on rapier" >&2
+    exit 1
+fi
+
 step "cargo test (release: the simulation tests run real physics)"
 cargo test --release
 

@@ -14,7 +14,7 @@ EPOCHS_LSTM=${EPOCHS_LSTM:?set EPOCHS_LSTM (see assets/models/README.md)}
 LSTM_WINDOW=${LSTM_WINDOW:-100}
 resume=()
 [[ ${RESUME:-0} == 1 ]] && resume=(--resume)
-cargo run --release -p fgil-sim -- collect --out data/paper --seed 0
+cargo run --release --bin fgil-sim -- collect --out data/paper --seed 0
 # The LSTM starts from the first release's LSTM (62 epochs on whole sequences, commit 47c0464):
 # an LSTM step costs ~10× an MLP step here, and the warm start saves its first ~300 steps.
 mkdir -p runs

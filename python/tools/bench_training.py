@@ -4,7 +4,7 @@ baseline), measured in the same run, with the paper's MLP and batch 128 — and 
 `fgil.load_trial` of every trial and the whole pair building.
 
 Usage: .venv/bin/python python/tools/bench_training.py --data DIR [--batches N] [--json OUT]
-(DIR from `cargo run --release -p fgil-sim -- collect --out DIR`).
+(DIR from `cargo run --release --bin fgil-sim -- collect --out DIR`).
 """
 
 from __future__ import annotations

@@ -26,7 +26,7 @@ def upper(tmp_path_factory: pytest.TempPathFactory) -> Path:
 
 @pytest.fixture(scope="session")
 def fgil_sim() -> Path:
-    subprocess.run(["cargo", "build", "--release", "--quiet", "-p", "fgil-sim"], cwd=ROOT, check=True)
+    subprocess.run(["cargo", "build", "--release", "--quiet", "--bin", "fgil-sim"], cwd=ROOT, check=True)
     return ROOT / "target" / "release" / "fgil-sim"
 
 

@@ -21,7 +21,7 @@ JOINTS = "/follower/joint_states"
 
 @pytest.fixture(scope="session")
 def fgil_sim() -> Path:
-    subprocess.run(["cargo", "build", "--release", "--quiet", "-p", "fgil-sim"], cwd=ROOT, check=True)
+    subprocess.run(["cargo", "build", "--release", "--quiet", "--bin", "fgil-sim"], cwd=ROOT, check=True)
     return ROOT / "target" / "release" / "fgil-sim"
 
 

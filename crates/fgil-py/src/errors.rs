@@ -11,10 +11,9 @@
 //! └── LogError(FgilError)                    an MCAP log missing, corrupt, or unwritable
 //! ```
 //!
-//! Every Rust error reaching Python goes through [`core_err`] or [`sim_err`].
+//! Every Rust error reaching Python goes through [`core_err`], [`log_err`] or `sim_err`.
 
 use fgil_core::CoreError;
-use fgil_sim::SimError;
 use pyo3::exceptions::{PyException, PyTypeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::sync::PyOnceLock;
@@ -144,8 +143,19 @@ pub fn core_err(e: CoreError) -> PyErr {
     err(kind, e.to_string())
 }
 
+/// Maps a log error to its class: a file's problem is a `LogError`, a valid log without what a
+/// trial needs is a `ParameterError` (as the simulator maps the same error).
+pub fn log_err(e: fgil_log::LogError) -> PyErr {
+    match e {
+        fgil_log::LogError::File { .. } => err(Kind::Log, e.to_string()),
+        fgil_log::LogError::Content(_) => err(Kind::Parameter, e.to_string()),
+    }
+}
+
 /// Maps a simulator error to its class.
-pub fn sim_err(e: SimError) -> PyErr {
+#[cfg(feature = "sim")]
+pub fn sim_err(e: fgil_sim::SimError) -> PyErr {
+    use fgil_sim::SimError;
     match e {
         SimError::Core(c) => core_err(c),
         SimError::Urdf(_) => err(Kind::Urdf, e.to_string()),

@@ -1,6 +1,9 @@
 //! The native module `fgil._fgil`. The public API is the pure-Python package `fgil`
 //! (`python/fgil`), which wraps these classes; see `docs/python.md`.
 //!
+//! Without the default feature `sim` the module has no simulator (`fgil.sim`) and builds
+//! without rapier: blocks, the robot model, the policy and the log reader only.
+//!
 //! No panic reaches Python: every fallible call returns a `PyErr` built in [`errors`].
 
 mod arrays;
@@ -8,6 +11,7 @@ mod blocks;
 mod errors;
 mod policy;
 mod robot;
+#[cfg(feature = "sim")]
 mod sim;
 mod trial;
 
@@ -30,10 +34,7 @@ fn _fgil(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<robot::Robot>()?;
     m.add_function(wrap_pyfunction!(blocks::zero_phase_low_pass, m)?)?;
     m.add_function(wrap_pyfunction!(trial::load_trial, m)?)?;
-    m.add_function(wrap_pyfunction!(sim::collect, m)?)?;
-    m.add_function(wrap_pyfunction!(sim::teach, m)?)?;
-    m.add_function(wrap_pyfunction!(sim::render, m)?)?;
-    m.add_function(wrap_pyfunction!(sim::run, m)?)?;
-    m.add_function(wrap_pyfunction!(sim::experiment, m)?)?;
+    #[cfg(feature = "sim")]
+    sim::register(m)?;
     Ok(())
 }

@@ -4,8 +4,8 @@
 use crate::errors::{err, sim_err, Kind};
 use fgil_core::blocks::pid::NnPidGains;
 use fgil_sim::scene::Mode;
-use fgil_sim::session::{Drawing, TrialJob};
 use fgil_sim::SimResult;
+use fgil_study::session::{Drawing, TrialJob};
 use pyo3::prelude::*;
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -56,7 +56,7 @@ pub fn collect(py: Python<'_>, out: PathBuf, seed: u64, jobs: Option<usize>) -> 
             .unwrap_or(1)
     });
     let manifest = interruptible(py, |stop| {
-        fgil_sim::session::collect(&out, seed, threads, stop, &|_, _, _| {})
+        fgil_study::session::collect(&out, seed, threads, stop, &|_, _, _| {})
     })?;
     json(&manifest)
 }
@@ -92,8 +92,8 @@ pub fn teach(
         log_timing,
     };
     let summary = interruptible(py, |stop| {
-        let s = fgil_sim::session::run_job(&job, stop)?;
-        fgil_sim::session::render(&out, None, &out.with_extension("png"))?;
+        let s = fgil_study::session::run_job(&job, stop)?;
+        fgil_study::session::render(&out, None, &out.with_extension("png"))?;
         Ok(s)
     })?;
     json(&summary)
@@ -108,7 +108,7 @@ pub fn render(
     out: PathBuf,
     reference: Option<PathBuf>,
 ) -> PyResult<()> {
-    py.detach(|| fgil_sim::session::render(&log, reference.as_deref(), &out))
+    py.detach(|| fgil_study::session::render(&log, reference.as_deref(), &out))
         .map_err(sim_err)
 }
 
@@ -193,7 +193,7 @@ pub fn run(
 ) -> PyResult<String> {
     use fgil_core::blocks::pid::NnPidGains;
     use fgil_core::runtime::{OodParams, UpperHold};
-    use fgil_sim::runs::{DriverSpec, RunRequest};
+    use fgil_study::runs::{DriverSpec, RunRequest};
     let driver = match model {
         None => DriverSpec::Playback,
         Some(model) => DriverSpec::Network {
@@ -227,7 +227,7 @@ pub fn run(
         let u = custom
             .as_mut()
             .map(|c| c as &mut dyn fgil_core::runtime::UpperLayer);
-        fgil_sim::runs::run_with(&req, u, stop)
+        fgil_study::runs::run_with(&req, u, stop)
     })?;
     if let Some(e) = custom.and_then(|c| c.error) {
         return Err(e);
@@ -247,7 +247,7 @@ pub fn experiment(
     runs: u64,
     jobs: Option<usize>,
 ) -> PyResult<String> {
-    use fgil_sim::experiment::{run_study, StudyConfig, Which};
+    use fgil_study::experiment::{run_study, StudyConfig, Which};
     let which = match which {
         "gains" => vec![Which::Gains],
         "compare" => vec![Which::Compare],
@@ -274,4 +274,14 @@ pub fn experiment(
     };
     let rows = interruptible(py, |stop| run_study(&cfg, &which, stop))?;
     json(&rows)
+}
+
+/// Adds the simulator's functions to the module.
+pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_function(wrap_pyfunction!(collect, m)?)?;
+    m.add_function(wrap_pyfunction!(teach, m)?)?;
+    m.add_function(wrap_pyfunction!(render, m)?)?;
+    m.add_function(wrap_pyfunction!(run, m)?)?;
+    m.add_function(wrap_pyfunction!(experiment, m)?)?;
+    Ok(())
 }

@@ -1,7 +1,7 @@
 //! `load_trial`: one MCAP trial decoded in Rust into numpy arrays.
 
-use crate::errors::sim_err;
-use fgil_sim::read::{read_trial, ColumnKind, ReadOptions};
+use crate::errors::log_err;
+use fgil_log::read::{read_trial, ColumnKind, ReadOptions};
 use numpy::PyArray1;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
@@ -25,7 +25,7 @@ pub fn load_trial<'py>(
 )> {
     let trial = py
         .detach(|| read_trial(&path, ReadOptions { allow_truncated }))
-        .map_err(sim_err)?;
+        .map_err(log_err)?;
     let out = PyDict::new(py);
     for (name, col) in trial.columns {
         let rows = col.rows();

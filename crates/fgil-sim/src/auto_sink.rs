@@ -3,12 +3,12 @@
 
 use crate::autonomous::AutoSummary;
 use crate::error::SimResult;
-use crate::log::{Topic, TrialLog};
 use crate::log_tick::log_nib_and_timing;
 use crate::scene::world_to_board;
 use crate::sim_plant::SimArmPlant;
 use fgil_core::blocks::controller::{CRANE_X7_AXES, CRANE_X7_LEARNED_AXES};
 use fgil_core::control_loop::{LoopSink, NnView, Tick, TickRecord, FOLLOWER};
+use fgil_log::write::{Topic, TrialLog};
 
 /// The log and the metrics of one autonomous run.
 pub(crate) struct AutoSink<'a> {
@@ -45,7 +45,7 @@ impl<'a> AutoSink<'a> {
 
 impl LoopSink<SimArmPlant> for AutoSink<'_> {
     fn event(&mut self, tick: Tick, text: &str) -> SimResult<()> {
-        self.log.event(tick.t_ns, text)
+        Ok(self.log.event(tick.t_ns, text)?)
     }
 
     fn record(&mut self, rec: &TickRecord<'_>, plant: &SimArmPlant) -> SimResult<()> {
@@ -88,14 +88,8 @@ fn log_nn_step(log: &mut TrialLog, t_ns: u64, learned: &[&str], view: NnView<'_>
             theta_rad,
             omega_rad_s,
         } => {
-            return log.joints(
-                Topic::UpperTarget,
-                t_ns,
-                learned,
-                &pick(theta_rad),
-                &pick(omega_rad_s),
-                &empty,
-            );
+            let (theta, omega) = (pick(theta_rad), pick(omega_rad_s));
+            return Ok(log.joints(Topic::UpperTarget, t_ns, learned, &theta, &omega, &empty)?);
         }
         NnView::Network(rt) => rt,
     };
@@ -130,5 +124,5 @@ fn log_nn_step(log: &mut TrialLog, t_ns: u64, learned: &[&str], view: NnView<'_>
         &pick(c.tau_nm),
     )?;
     let (u, ud) = rt.pid_output();
-    log.joints(Topic::Pid, t_ns, learned, u, ud, &empty)
+    Ok(log.joints(Topic::Pid, t_ns, learned, u, ud, &empty)?)
 }

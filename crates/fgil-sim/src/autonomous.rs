@@ -11,10 +11,7 @@
 use crate::auto_sink::AutoSink;
 use crate::board::BoardParams;
 use crate::error::{SimError, SimResult};
-use crate::log::TrialLog;
-use crate::metrics::{compare, rmse_mm, DrawingMetrics};
 use crate::plant::{physics_world, PlantParams};
-use crate::read::{read_trial, ReadOptions};
 use crate::scene::{Arm, DT_SECS};
 use crate::sim_plant::SimArmPlant;
 use fgil_core::blocks::controller::{
@@ -27,6 +24,8 @@ use fgil_core::runtime::{
 };
 use fgil_core::schedule::{Rates, SimClock};
 use fgil_core::tick::ArmObserver;
+use fgil_log::read::{read_trial, ReadOptions};
+use fgil_log::TrialLog;
 use rand::SeedableRng;
 use rand_distr::{Distribution, Normal};
 use std::path::{Path, PathBuf};
@@ -211,11 +210,6 @@ pub struct TickTiming {
 /// What an autonomous run did (`summary.json`).
 #[derive(Debug, Clone, Default, serde::Serialize)]
 pub struct AutoSummary {
-    /// Drawing metrics against the upper layer's drawing.
-    #[serde(flatten)]
-    pub drawing: DrawingMetrics,
-    /// RMSE of the nib's x trace against the upper layer's [mm].
-    pub x_rmse_mm: Option<f64>,
     /// Largest |τ^ref| per axis [N·m].
     pub peak_tau_nm: Vec<f64>,
     /// Largest normal force on the nib [N].
@@ -240,6 +234,17 @@ pub struct AutoSummary {
     pub variation: Option<RunVariation>,
     /// What the out-of-distribution guard saw (network runs only).
     pub ood: Option<OodSummary>,
+}
+
+/// An autonomous run's account and what it drew, for the caller to score against the record.
+#[derive(Debug, Clone)]
+pub struct AutoOutcome {
+    /// What the run did.
+    pub summary: AutoSummary,
+    /// Ink laid, board (u, v) [m].
+    pub drawn_uv_m: Vec<[f64; 2]>,
+    /// The nib's world x every tick [m].
+    pub nib_x_m: Vec<f64>,
 }
 
 /// The out-of-distribution guard's account of a run (`summary.json`).
@@ -300,7 +305,7 @@ pub fn run_autonomous(
     upper_layer: Option<&mut dyn UpperLayer>,
     log: &mut TrialLog,
     stop: &AtomicBool,
-) -> SimResult<AutoSummary> {
+) -> SimResult<AutoOutcome> {
     let wall0 = std::time::Instant::now();
     let var = RunVariation::from_seed(spec.seed);
     let (mut plant, observer) = setup_plant(spec, &var)?;
@@ -354,9 +359,6 @@ pub fn run_autonomous(
     summary.interrupted = end.interrupted;
     summary.saturated_ticks = end.saturated_ticks;
     summary.secs = summary.ticks as f64 * DT_SECS;
-    summary.drawing = compare(&drawn, &record.ink_uv_m, record.nib_width_m);
-    let n_ref = record.ticks().min(nib_x.len());
-    summary.x_rmse_mm = rmse_mm(&nib_x[..n_ref], &record.nib_x_m[..n_ref]);
     let st = looped.stats();
     summary.timing = TickTiming {
         mean_us: st.mean_compute_secs() * 1e6,
@@ -366,7 +368,11 @@ pub fn run_autonomous(
     };
     summary.ood = runtime.as_ref().map(OodSummary::of);
     summary.real_time_factor = summary.secs / wall0.elapsed().as_secs_f64().max(1e-9);
-    Ok(summary)
+    Ok(AutoOutcome {
+        summary,
+        drawn_uv_m: drawn,
+        nib_x_m: nib_x,
+    })
 }
 
 /// The follower at its varied start pose over the varied board, and its primed observers.

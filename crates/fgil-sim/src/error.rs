@@ -29,3 +29,14 @@ pub enum SimError {
 
 /// Result of the simulator library.
 pub type SimResult<T> = std::result::Result<T, SimError>;
+
+/// A log error keeps its text and its kind: a file's problem stays [`SimError::Log`] (Python's
+/// `LogError`), a log lacking what a trial needs stays [`SimError::Config`].
+impl From<fgil_log::LogError> for SimError {
+    fn from(e: fgil_log::LogError) -> Self {
+        match e {
+            fgil_log::LogError::File { path, message } => SimError::Log { path, message },
+            fgil_log::LogError::Content(m) => SimError::Config(m),
+        }
+    }
+}

@@ -3,7 +3,6 @@
 //! trial's summary.
 
 use crate::error::SimResult;
-use crate::log::{Topic, TrialLog};
 use crate::log_tick::log_nib_and_timing;
 use crate::operator::Target;
 use crate::scene::{rfob_normal, TrialSummary, DT_SECS};
@@ -12,6 +11,7 @@ use fgil_core::blocks::controller::{ArmState, CRANE_X7_AXES, CRANE_X7_LEARNED_AX
 use fgil_core::control_loop::LoopEnd;
 use fgil_core::control_loop::{LoopSink, Tick, TickRecord, FOLLOWER, LEADER};
 use fgil_core::robot::Robot;
+use fgil_log::write::{Topic, TrialLog};
 
 /// The log and the summary of one demonstration.
 pub(crate) struct TeachSink<'a> {
@@ -96,7 +96,7 @@ impl<'a> TeachSink<'a> {
 
 impl LoopSink<SimArmPlant> for TeachSink<'_> {
     fn event(&mut self, tick: Tick, text: &str) -> SimResult<()> {
-        self.log.event(tick.t_ns, text)
+        Ok(self.log.event(tick.t_ns, text)?)
     }
 
     fn record(&mut self, rec: &TickRecord<'_>, plant: &SimArmPlant) -> SimResult<()> {

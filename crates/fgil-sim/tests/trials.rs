@@ -2,8 +2,8 @@
 //! Whole trials: force-free direct teaching, bilateral teleoperation, the RFOB against the
 //! simulator's ground truth. Each test prints the figures it checks.
 
+use fgil_log::TrialLog;
 use fgil_sim::board::BoardParams;
-use fgil_sim::log::TrialLog;
 use fgil_sim::operator::{OperatorParams, Variation};
 use fgil_sim::plant::PlantParams;
 use fgil_sim::scene::{prepare, run_trial, Mode, TrialSpec, TrialSummary};

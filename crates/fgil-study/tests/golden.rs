@@ -8,9 +8,9 @@
 //! Digests hold for x86_64 Linux with this toolchain (rapier and libm are not bit-portable).
 
 use fgil_core::runtime::{OodParams, UpperHold};
-use fgil_sim::runs::{run, DriverSpec, RunRequest};
 use fgil_sim::scene::Mode;
-use fgil_sim::session::{run_job, Drawing, TrialJob};
+use fgil_study::runs::{run, DriverSpec, RunRequest};
+use fgil_study::session::{run_job, Drawing, TrialJob};
 use sha2::{Digest, Sha256};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::AtomicBool;

@@ -7,18 +7,18 @@
 //!
 //! Every drawing is taught once by direct teaching on its board (the upper layer, seeded);
 //! `compare` and `generalize` repeat each run with seeds 0..5 (the run-to-run variation of
-//! [`crate::autonomous::RunVariation`]). Independent runs go in parallel. Outputs: one
+//! [`fgil_sim::autonomous::RunVariation`]). Independent runs go in parallel. Outputs: one
 //! directory per run, `results.json` and `results.md` (mean ± std), SVG figures and PNG grids.
 
-use crate::error::{SimError, SimResult};
-use crate::read::{read_trial, ReadOptions};
 use crate::runs::{run, DriverSpec, RunOutput, RunRequest};
-use crate::scene::Mode;
 use crate::session::{run_job, Drawing, TrialJob};
 use crate::svg::{line_chart, Series};
 use fgil_core::blocks::pid::NnPidGains;
 use fgil_core::nn::Architecture;
 use fgil_core::runtime::UpperHold;
+use fgil_log::read::{read_trial, ReadOptions};
+use fgil_sim::scene::Mode;
+use fgil_sim::{SimError, SimResult};
 use std::collections::BTreeMap;
 use std::fmt::Write;
 use std::path::{Path, PathBuf};
@@ -440,8 +440,8 @@ pub fn run_study(
         let o: RunOutput = o?;
         timing.push(serde_json::json!({
             "dir": o.mcap.parent().map(|d| d.display().to_string()),
-            "timing_us": o.summary.timing,
-            "real_time_factor": o.summary.real_time_factor,
+            "timing_us": o.summary.run.timing,
+            "real_time_factor": o.summary.run.real_time_factor,
         }));
         rows.push(ResultRow {
             experiment: p.experiment.to_string(),
@@ -454,8 +454,14 @@ pub fn run_study(
             chamfer_mm: o.summary.drawing.chamfer_mm,
             x_rmse_mm: o.summary.x_rmse_mm,
             ink_coverage: o.summary.drawing.ink_coverage,
-            peak_tau_nm: o.summary.peak_tau_nm.iter().copied().fold(0.0, f64::max),
-            fault: o.summary.fault.clone(),
+            peak_tau_nm: o
+                .summary
+                .run
+                .peak_tau_nm
+                .iter()
+                .copied()
+                .fold(0.0, f64::max),
+            fault: o.summary.run.fault.clone(),
             dir: p
                 .req
                 .out_dir
@@ -491,7 +497,7 @@ pub fn run_study(
 }
 
 fn write_text(path: &Path, text: &str) -> SimResult<()> {
-    crate::staged::write_file(path, text.as_bytes())
+    Ok(fgil_log::staged::write_file(path, text.as_bytes())?)
 }
 
 fn write_json(path: &Path, v: &impl serde::Serialize) -> SimResult<()> {

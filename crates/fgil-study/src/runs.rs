@@ -3,16 +3,19 @@
 //! `summary.json` out. Bad input (a wrong model, a record that is not direct teaching, a board
 //! height out of range) fails before the robot moves and before any file is written.
 
-use crate::autonomous::{driver_label, run_autonomous, AutoSpec, AutoSummary, Driver, UpperRecord};
-use crate::board::BoardParams;
-use crate::error::{SimError, SimResult};
-use crate::log::TrialLog;
+use crate::metrics::{compare, rmse_mm, DrawingMetrics};
 use crate::session::render;
-use crate::staged::Staged;
 use fgil_core::blocks::pid::NnPidGains;
 use fgil_core::nn::{KernelOptions, PolicySpec};
 use fgil_core::robot::Robot;
 use fgil_core::runtime::{LowerLayer, OodParams, RuntimeParams, UpperHold, UpperLayer};
+use fgil_log::staged::Staged;
+use fgil_log::TrialLog;
+use fgil_sim::autonomous::{
+    driver_label, run_autonomous, AutoOutcome, AutoSpec, AutoSummary, Driver, UpperRecord,
+};
+use fgil_sim::board::BoardParams;
+use fgil_sim::{SimError, SimResult};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::AtomicBool;
@@ -71,7 +74,32 @@ pub struct RunOutput {
     pub png: PathBuf,
     /// What happened.
     #[serde(flatten)]
-    pub summary: AutoSummary,
+    pub summary: RunSummary,
+}
+
+/// A run scored against its upper layer's record, and what the run itself reported.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct RunSummary {
+    /// Drawing metrics against the upper layer's drawing.
+    #[serde(flatten)]
+    pub drawing: DrawingMetrics,
+    /// RMSE of the nib's x trace against the upper layer's [mm].
+    pub x_rmse_mm: Option<f64>,
+    /// The run's own account.
+    #[serde(flatten)]
+    pub run: AutoSummary,
+}
+
+impl RunSummary {
+    /// Scores `outcome` against the record that was its upper layer.
+    pub fn score(outcome: AutoOutcome, record: &UpperRecord) -> Self {
+        let n_ref = record.ticks().min(outcome.nib_x_m.len());
+        Self {
+            drawing: compare(&outcome.drawn_uv_m, &record.ink_uv_m, record.nib_width_m),
+            x_rmse_mm: rmse_mm(&outcome.nib_x_m[..n_ref], &record.nib_x_m[..n_ref]),
+            run: outcome.summary,
+        }
+    }
 }
 
 /// Loads the weight file and refuses it unless it is what the runtime runs.
@@ -161,7 +189,7 @@ pub fn run_with(
         ("seed".to_string(), req.seed.to_string()),
         (
             "control_dt_secs".to_string(),
-            format!("{}", crate::scene::DT_SECS),
+            format!("{}", fgil_sim::scene::DT_SECS),
         ),
         (
             "axes".to_string(),
@@ -180,9 +208,9 @@ pub fn run_with(
         seed: req.seed,
         log_timing: req.log_timing,
     };
-    let summary = run_autonomous(&mut spec, upper_layer, &mut log, stop);
+    let outcome = run_autonomous(&mut spec, upper_layer, &mut log, stop);
     let closed = log.finish(); // whatever happened, what was logged stays readable
-    let summary = summary?;
+    let summary = RunSummary::score(outcome?, &spec.upper);
     closed?;
     let png = req.out_dir.join("overlay.png");
     render(staged_mcap.path(), Some(&req.upper), &png)?;
@@ -200,6 +228,6 @@ pub fn run_with(
     let json = req.out_dir.join("summary.json");
     let text = serde_json::to_string_pretty(&out)
         .map_err(|e| SimError::Config(format!("summary: {e}")))?;
-    crate::staged::write_file(&json, text.as_bytes())?;
+    fgil_log::staged::write_file(&json, text.as_bytes())?;
     Ok(out)
 }

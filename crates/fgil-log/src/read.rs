@@ -1,4 +1,4 @@
-//! Reading back what [`crate::log`] wrote: one trial as columns of numbers.
+//! Reading back what [`crate::write`] wrote: one trial as columns of numbers.
 //!
 //! Every per-tick topic shares the follower's tick stamps (`time_secs`); the ink topic, written
 //! only on ticks that lay ink, has its own (`ink_time_secs`). Column names carry their unit.
@@ -7,8 +7,8 @@
 //! ticks that all topics reached.
 
 use crate::cdr::{CdrError, CdrReader};
-use crate::error::{SimError, SimResult};
-use crate::log::Topic;
+use crate::error::{LogError, LogResult};
+use crate::write::Topic;
 use std::collections::BTreeMap;
 use std::path::Path;
 
@@ -308,8 +308,8 @@ fn push_row(col: &mut Column, row: &[f64]) -> Result<(), CdrError> {
 }
 
 /// Reads one FGIL trial log.
-pub fn read_trial(path: &Path, options: ReadOptions) -> SimResult<Trial> {
-    let err = |m: String| SimError::Log {
+pub fn read_trial(path: &Path, options: ReadOptions) -> LogResult<Trial> {
+    let err = |m: String| LogError::File {
         path: path.display().to_string(),
         message: m,
     };
@@ -453,7 +453,7 @@ fn take_record(
             let Some(tc) = known.map(|i| &mut topics[i]) else {
                 return Ok(1); // a topic this reader does not know
             };
-            let names = if tc.topic.rate() == crate::log::Rate::NnStep {
+            let names = if tc.topic.rate() == crate::write::Rate::NnStep {
                 &mut trial.nn_joint_names
             } else {
                 &mut trial.joint_names
@@ -469,7 +469,7 @@ fn take_record(
 
 /// Aligns the per-tick topics on the follower's stamps and moves the columns into `trial`.
 fn assemble(trial: &mut Trial, topics: Vec<TopicColumns>) -> Result<(), String> {
-    use crate::log::Rate;
+    use crate::write::Rate;
     let ticks: Vec<f64> = topics
         .iter()
         .find(|t| t.topic == Topic::FollowerJoints)
@@ -519,7 +519,7 @@ fn assemble(trial: &mut Trial, topics: Vec<TopicColumns>) -> Result<(), String> 
 /// file is cut to the shortest).
 fn aligned_rows(
     topics: &[TopicColumns],
-    rate: crate::log::Rate,
+    rate: crate::write::Rate,
     stamps: &[f64],
     truncated: bool,
 ) -> Result<usize, String> {
@@ -562,12 +562,12 @@ pub struct InkLog {
 }
 
 /// Reads the ink of an FGIL log.
-pub fn read_ink(path: &Path) -> SimResult<InkLog> {
+pub fn read_ink(path: &Path) -> LogResult<InkLog> {
     read_ink_with(path, ReadOptions::default())
 }
 
 /// [`read_ink`] with read options (e.g. a killed run's log, `allow_truncated`).
-pub fn read_ink_with(path: &Path, options: ReadOptions) -> SimResult<InkLog> {
+pub fn read_ink_with(path: &Path, options: ReadOptions) -> LogResult<InkLog> {
     let trial = read_trial(path, options)?;
     let points = trial
         .columns
@@ -587,12 +587,12 @@ pub fn read_ink_with(path: &Path, options: ReadOptions) -> SimResult<InkLog> {
 
 impl InkLog {
     /// Ink points in board (u, v) [m], using the board centre stored in the metadata.
-    pub fn board_points(&self) -> SimResult<Vec<[f64; 2]>> {
-        let get = |k: &str| -> SimResult<f64> {
+    pub fn board_points(&self) -> LogResult<Vec<[f64; 2]>> {
+        let get = |k: &str| -> LogResult<f64> {
             self.metadata
                 .get(k)
                 .and_then(|v| v.parse().ok())
-                .ok_or_else(|| SimError::Config(format!("log metadata lacks `{k}`")))
+                .ok_or_else(|| LogError::Content(format!("log metadata lacks `{k}`")))
         };
         let (cx, cy) = (get("board_center_x_m")?, get("board_center_y_m")?);
         Ok(self.points.iter().map(|p| [cy - p[1], p[0] - cx]).collect())

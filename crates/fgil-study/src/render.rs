@@ -1,7 +1,7 @@
 //! Ink as a picture: the board region around the strokes rasterized at 0.25 mm/pixel, ink
 //! drawn as discs of the nib width; optionally black over a reference in cyan.
 
-use crate::error::{SimError, SimResult};
+use fgil_sim::{SimError, SimResult};
 use std::path::Path;
 
 /// A binary raster of ink on the board.
@@ -131,7 +131,7 @@ fn save_rgb_png(path: &Path, width: usize, height: usize, rgb: &[u8]) -> SimResu
     let mut w = enc.write_header().map_err(|e| err(&e))?;
     w.write_image_data(rgb).map_err(|e| err(&e))?;
     w.finish().map_err(|e| err(&e))?;
-    crate::staged::write_file(path, &bytes)
+    Ok(fgil_log::staged::write_file(path, &bytes)?)
 }
 
 fn read_rgb(path: &Path) -> SimResult<(usize, usize, Vec<u8>)> {

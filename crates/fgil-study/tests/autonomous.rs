@@ -3,10 +3,10 @@
 
 use fgil_core::blocks::pid::NnPidGains;
 use fgil_core::runtime::UpperHold;
-use fgil_sim::read::{read_trial, ReadOptions};
-use fgil_sim::runs::{run, DriverSpec, RunRequest};
+use fgil_log::read::{read_trial, ReadOptions};
 use fgil_sim::scene::Mode;
-use fgil_sim::session::{run_job, Drawing, TrialJob};
+use fgil_study::runs::{run, DriverSpec, RunRequest};
+use fgil_study::session::{run_job, Drawing, TrialJob};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::AtomicBool;
 
@@ -89,7 +89,7 @@ fn network_and_playback_runs_write_their_log_overlay_and_summary() {
         assert!(out.join("summary.json").exists() && o.png.exists());
         let t = read_trial(&o.mcap, ReadOptions::default()).unwrap();
         let rows = t.columns["time_secs"].rows();
-        assert_eq!(rows as u64, o.summary.ticks);
+        assert_eq!(rows as u64, o.summary.run.ticks);
         assert_eq!(rows, ticks + 150, "the record plus 0.3 s of settling");
         assert_eq!(t.columns["upper_theta_rad"].rows(), rows.div_ceil(10));
         if name == "net" {
@@ -97,9 +97,9 @@ fn network_and_playback_runs_write_their_log_overlay_and_summary() {
             assert_eq!(t.columns["pid_u_rad"].rows(), rows.div_ceil(10));
             // The tick timing is measured (wall clock), not asserted: a loaded machine misses
             // deadlines. It must be there, and consistent.
-            let t = &o.summary.timing;
+            let t = &o.summary.run.timing;
             assert!(
-                t.p99_us > 0.0 && t.max_us >= t.p99_us && t.missed <= o.summary.ticks,
+                t.p99_us > 0.0 && t.max_us >= t.p99_us && t.missed <= o.summary.run.ticks,
                 "{t:?}"
             );
         } else {
@@ -111,7 +111,7 @@ fn network_and_playback_runs_write_their_log_overlay_and_summary() {
             );
         }
         assert!(t.events.first().is_some_and(|e| e.1.starts_with("start")));
-        assert!(o.summary.fault.is_none());
+        assert!(o.summary.run.fault.is_none());
     }
 }
 
@@ -134,12 +134,12 @@ fn a_non_finite_network_output_brakes_to_a_safe_stop_and_is_logged() {
     };
     let out = dir.path().join("nan");
     let o = run(&request(&upper, driver, &out), &AtomicBool::new(false)).unwrap();
-    let fault = o.summary.fault.clone().unwrap();
+    let fault = o.summary.run.fault.clone().unwrap();
     assert!(
         fault.contains("not finite") && fault.contains("braking"),
         "{fault}"
     );
-    assert_eq!(o.summary.ticks, 250, "brakes for 0.5 s, then stops");
+    assert_eq!(o.summary.run.ticks, 250, "brakes for 0.5 s, then stops");
     let t = read_trial(&o.mcap, ReadOptions::default()).unwrap();
     assert!(t.events.iter().any(|e| e.1.contains("not finite")));
     // The arm comes to rest near where it was: every axis slower than 0.05 rad/s at the end

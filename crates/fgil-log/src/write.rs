@@ -2,7 +2,7 @@
 //! indexes, flushed at least every second of simulated time. Topics: `docs/logs.md`.
 
 use crate::cdr::{schemas, Cdr};
-use crate::error::{SimError, SimResult};
+use crate::error::{LogError, LogResult};
 use mcap::records::MessageHeader;
 use std::collections::BTreeMap;
 use std::fs::File;
@@ -155,8 +155,8 @@ pub(crate) fn with_causes(e: &dyn std::error::Error) -> String {
     text
 }
 
-fn log_err(path: &Path, e: impl std::fmt::Display) -> SimError {
-    SimError::Log {
+fn log_err(path: &Path, e: impl std::fmt::Display) -> LogError {
+    LogError::File {
         path: path.display().to_string(),
         message: e.to_string(),
     }
@@ -164,7 +164,7 @@ fn log_err(path: &Path, e: impl std::fmt::Display) -> SimError {
 
 impl TrialLog {
     /// Creates `path` (its directory must exist and be writable) with every channel.
-    pub fn create(path: &Path, metadata: &BTreeMap<String, String>) -> SimResult<Self> {
+    pub fn create(path: &Path, metadata: &BTreeMap<String, String>) -> LogResult<Self> {
         let file = File::create(path).map_err(|e| log_err(path, format!("cannot create: {e}")))?;
         let opts = mcap::WriteOptions::new()
             .compression(Some(mcap::Compression::Lz4))
@@ -204,7 +204,7 @@ impl TrialLog {
         })
     }
 
-    fn put(&mut self, topic: Topic, t_ns: u64) -> SimResult<()> {
+    fn put(&mut self, topic: Topic, t_ns: u64) -> LogResult<()> {
         let i = topic as usize; // discriminants follow Topic::ALL, the channel order
         let header = MessageHeader {
             channel_id: self.channels[i],
@@ -227,7 +227,7 @@ impl TrialLog {
         pos: &[f64],
         vel: &[f64],
         effort: &[f64],
-    ) -> SimResult<()> {
+    ) -> LogResult<()> {
         self.cdr
             .begin()
             .header(t_ns, "")
@@ -247,7 +247,7 @@ impl TrialLog {
         names: &[&str],
         state: &fgil_core::blocks::controller::ArmState<'_>,
         applied_nm: &[f64],
-    ) -> SimResult<()> {
+    ) -> LogResult<()> {
         self.joints(
             joints,
             t_ns,
@@ -259,26 +259,8 @@ impl TrialLog {
         self.joints(tau_ref, t_ns, names, &[], &[], applied_nm)
     }
 
-    /// The nib's ground truth this tick: wrench, pose and, when it inks, the ink point.
-    pub fn nib(
-        &mut self,
-        t_ns: u64,
-        pose: &nalgebra::Isometry3<f64>,
-        contact: &crate::board::NibContact,
-    ) -> SimResult<()> {
-        let f = contact.force_world_n;
-        self.wrench(t_ns, [f.x, f.y, f.z])?;
-        let (p, q) = (pose.translation.vector, pose.rotation);
-        self.pose(t_ns, [p.x, p.y, p.z], [q.i, q.j, q.k, q.w])?;
-        if contact.inking {
-            let c = contact.point_world_m;
-            self.ink(t_ns, [c.x, c.y, c.z])?;
-        }
-        Ok(())
-    }
-
     /// The nib wrench (force only).
-    pub fn wrench(&mut self, t_ns: u64, f: [f64; 3]) -> SimResult<()> {
+    pub fn wrench(&mut self, t_ns: u64, f: [f64; 3]) -> LogResult<()> {
         self.cdr
             .begin()
             .header(t_ns, "world")
@@ -288,7 +270,7 @@ impl TrialLog {
     }
 
     /// The nib pose: position and quaternion (x, y, z, w).
-    pub fn pose(&mut self, t_ns: u64, p: [f64; 3], q_xyzw: [f64; 4]) -> SimResult<()> {
+    pub fn pose(&mut self, t_ns: u64, p: [f64; 3], q_xyzw: [f64; 4]) -> LogResult<()> {
         self.cdr
             .begin()
             .header(t_ns, "world")
@@ -298,13 +280,13 @@ impl TrialLog {
     }
 
     /// An ink sample.
-    pub fn ink(&mut self, t_ns: u64, p: [f64; 3]) -> SimResult<()> {
+    pub fn ink(&mut self, t_ns: u64, p: [f64; 3]) -> LogResult<()> {
         self.cdr.begin().header(t_ns, "world").f64_fields(&p);
         self.put(Topic::Ink, t_ns)
     }
 
     /// A runtime event (`std_msgs/String`).
-    pub fn event(&mut self, t_ns: u64, text: &str) -> SimResult<()> {
+    pub fn event(&mut self, t_ns: u64, text: &str) -> LogResult<()> {
         self.cdr.begin().string(text);
         self.put(Topic::Event, t_ns)
     }
@@ -316,7 +298,7 @@ impl TrialLog {
         tick: u64,
         compute_secs: f64,
         period_secs: f64,
-    ) -> SimResult<()> {
+    ) -> LogResult<()> {
         self.cdr
             .begin()
             .time(t_ns)
@@ -329,7 +311,7 @@ impl TrialLog {
 
     /// Closes the chunk if a second of log time has passed since the last flush, so that a
     /// killed run keeps everything up to it.
-    pub fn maybe_flush(&mut self, t_ns: u64) -> SimResult<()> {
+    pub fn maybe_flush(&mut self, t_ns: u64) -> LogResult<()> {
         if t_ns >= self.last_flush_ns + 1_000_000_000 {
             self.writer
                 .flush()
@@ -340,7 +322,7 @@ impl TrialLog {
     }
 
     /// Writes the summary and indexes and closes the file.
-    pub fn finish(mut self) -> SimResult<PathBuf> {
+    pub fn finish(mut self) -> LogResult<PathBuf> {
         self.writer
             .finish()
             .map_err(|e| log_err(&self.path, with_causes(&e)))?;

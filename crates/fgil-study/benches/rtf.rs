@@ -2,10 +2,10 @@
 //! Real-time factor of the simulation: one arm (direct teaching: force-free control, observers,
 //! operator, pen contact) and two arms (bilateral teleoperation), each drawing the circle,
 //! with the mimic finger welded (the default) and coupled (the baseline, one DoF more), in the
-//! same run. Run: `cargo bench -p fgil-sim --bench rtf`.
+//! same run. Run: `cargo bench -p fgil-study --bench rtf`.
 
+use fgil_log::TrialLog;
 use fgil_sim::board::BoardParams;
-use fgil_sim::log::TrialLog;
 use fgil_sim::operator::{OperatorParams, Variation};
 use fgil_sim::plant::{MimicMode, PlantParams};
 use fgil_sim::scene::{prepare, run_trial, Mode, TrialSpec};
@@ -69,8 +69,8 @@ fn main() {
 fn autonomous(dir: &std::path::Path) {
     use fgil_core::blocks::pid::NnPidGains;
     use fgil_core::runtime::UpperHold;
-    use fgil_sim::runs::{run, DriverSpec, RunRequest};
-    use fgil_sim::session::{run_job, Drawing, TrialJob};
+    use fgil_study::runs::{run, DriverSpec, RunRequest};
+    use fgil_study::session::{run_job, Drawing, TrialJob};
     let upper = dir.join("upper.mcap");
     let job = TrialJob {
         mode: Mode::DirectTeaching,
@@ -123,8 +123,8 @@ fn autonomous(dir: &std::path::Path) {
             let t0 = Instant::now();
             let o = run(&req, &AtomicBool::new(false)).unwrap();
             walls.push(t0.elapsed().as_secs_f64());
-            secs = o.summary.secs;
-            p99 = o.summary.timing.p99_us;
+            secs = o.summary.run.secs;
+            p99 = o.summary.run.timing.p99_us;
         }
         walls.sort_by(f64::total_cmp);
         let w = walls[walls.len() / 2];

@@ -1,11 +1,11 @@
 #![allow(clippy::unwrap_used)] // test code: a failed unwrap is a failed test
 //! The trial reader against what the simulator wrote.
 
+use fgil_log::read::{read_trial, ReadOptions};
+use fgil_log::TrialLog;
 use fgil_sim::board::BoardParams;
-use fgil_sim::log::TrialLog;
 use fgil_sim::operator::{OperatorParams, Variation};
 use fgil_sim::plant::PlantParams;
-use fgil_sim::read::{read_trial, ReadOptions};
 use fgil_sim::scene::{prepare, run_trial, Mode, TrialSpec};
 use std::collections::BTreeMap;
 use std::path::Path;

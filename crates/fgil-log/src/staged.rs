@@ -15,7 +15,7 @@ use std::sync::atomic::{AtomicU64, Ordering};
 /// Numbers the staged files of this process.
 static NEXT: AtomicU64 = AtomicU64::new(0);
 
-use crate::{SimError, SimResult};
+use crate::{LogError, LogResult};
 
 /// A destination path and the temporary path its content is written to first.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -55,8 +55,8 @@ impl Staged {
     }
 
     /// Renames the complete file into place, replacing a previous one, and returns its path.
-    pub fn commit(self) -> SimResult<PathBuf> {
-        std::fs::rename(&self.partial, &self.dest).map_err(|e| SimError::Log {
+    pub fn commit(self) -> LogResult<PathBuf> {
+        std::fs::rename(&self.partial, &self.dest).map_err(|e| LogError::File {
             path: self.dest.display().to_string(),
             message: format!("cannot move {} into place: {e}", self.partial.display()),
         })?;
@@ -65,11 +65,11 @@ impl Staged {
 }
 
 /// Writes `bytes` to `dest` through a staged temporary file.
-pub fn write_file(dest: &Path, bytes: &[u8]) -> SimResult<()> {
+pub fn write_file(dest: &Path, bytes: &[u8]) -> LogResult<()> {
     let staged = Staged::new(dest);
-    std::fs::write(staged.path(), bytes).map_err(|e| SimError::Log {
+    std::fs::write(staged.path(), bytes).map_err(|e| LogError::File {
         path: dest.display().to_string(),
-        message: format!("cannot write: {}", crate::log::with_causes(&e)),
+        message: format!("cannot write: {}", crate::write::with_causes(&e)),
     })?;
     staged.commit().map(|_| ())
 }

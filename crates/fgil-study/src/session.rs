@@ -1,15 +1,15 @@
 //! The commands' work, shared by the binary and the Python bindings: one trial to one file,
 //! and the paper's dataset.
 
-use crate::board::BoardParams;
-use crate::error::{SimError, SimResult};
-use crate::font::{shape_strokes, text_strokes, Stroke};
-use crate::log::TrialLog;
-use crate::operator::{OperatorParams, Variation};
-use crate::plant::PlantParams;
 use crate::render::{rasterize, write_png, Region};
-use crate::scene::{prepare, run_trial, Mode, TrialSpec, TrialSummary};
-use crate::staged::Staged;
+use fgil_log::staged::Staged;
+use fgil_log::TrialLog;
+use fgil_sim::board::BoardParams;
+use fgil_sim::font::{shape_strokes, text_strokes, Stroke};
+use fgil_sim::operator::{OperatorParams, Variation};
+use fgil_sim::plant::PlantParams;
+use fgil_sim::scene::{prepare, run_trial, Mode, TrialSpec, TrialSummary};
+use fgil_sim::{SimError, SimResult};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::AtomicBool;
@@ -171,7 +171,7 @@ pub fn run_job(job: &TrialJob, stop: &AtomicBool) -> SimResult<TrialSummary> {
         ),
         (
             "control_dt_secs".to_string(),
-            format!("{}", crate::scene::DT_SECS),
+            format!("{}", fgil_sim::scene::DT_SECS),
         ),
         (
             "axes".to_string(),
@@ -193,7 +193,7 @@ pub fn run_job(job: &TrialJob, stop: &AtomicBool) -> SimResult<TrialSummary> {
 
 /// Draws the ink of `log` (black) over that of `reference` (cyan) to `out`.
 pub fn render(log: &Path, reference: Option<&Path>, out: &Path) -> SimResult<()> {
-    render_with(log, reference, out, crate::read::ReadOptions::default())
+    render_with(log, reference, out, fgil_log::read::ReadOptions::default())
 }
 
 /// [`render`] reading `log` with `options` (e.g. a killed run's log, `allow_truncated`).
@@ -201,11 +201,11 @@ pub fn render_with(
     log: &Path,
     reference: Option<&Path>,
     out: &Path,
-    options: crate::read::ReadOptions,
+    options: fgil_log::read::ReadOptions,
 ) -> SimResult<()> {
     let inputs: Vec<&Path> = std::iter::once(log).chain(reference).collect();
     check_output(out, "png", &inputs)?;
-    let drawn = crate::read::read_ink_with(log, options)?;
+    let drawn = fgil_log::read::read_ink_with(log, options)?;
     let width = drawn
         .metadata
         .get("nib_width_m")
@@ -213,7 +213,7 @@ pub fn render_with(
         .unwrap_or(0.002);
     let pts = drawn.board_points()?;
     let ref_pts = match reference {
-        Some(r) => Some(crate::read::read_ink(r)?.board_points()?),
+        Some(r) => Some(fgil_log::read::read_ink(r)?.board_points()?),
         None => None,
     };
     let all: Vec<[f64; 2]> = pts
@@ -416,5 +416,8 @@ fn write_manifest(
     });
     let text = serde_json::to_string_pretty(&doc)
         .map_err(|e| SimError::Config(format!("manifest: {e}")))?;
-    crate::staged::write_file(&dir.join("manifest.json"), text.as_bytes())
+    Ok(fgil_log::staged::write_file(
+        &dir.join("manifest.json"),
+        text.as_bytes(),
+    )?)
 }

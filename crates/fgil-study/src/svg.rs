@@ -1,7 +1,7 @@
 //! Line charts as SVG: axes with ticks, labelled series, a legend. Enough for the study's
 //! figures, with no plotting dependency.
 
-use crate::error::SimResult;
+use fgil_sim::SimResult;
 use std::fmt::Write;
 use std::path::Path;
 
@@ -164,7 +164,7 @@ pub fn line_chart(
         );
     }
     svg.push_str("</svg>\n");
-    crate::staged::write_file(path, svg.as_bytes())
+    Ok(fgil_log::staged::write_file(path, svg.as_bytes())?)
 }
 
 fn fmt_tick(t: f64) -> String {

@@ -1,0 +1,226 @@
+//! The command line: every subcommand and its options.
+
+use clap::{Parser, Subcommand};
+use fgil_core::blocks::pid::NnPidGains;
+use std::path::PathBuf;
+
+/// `fgil-sim`.
+#[derive(Parser)]
+#[command(
+    name = "fgil-sim",
+    version,
+    about = "The CRANE-X7 in rapier writing on a whiteboard, logged to MCAP"
+)]
+pub struct Cli {
+    /// The subcommand.
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+/// What to do.
+#[derive(Subcommand)]
+pub enum Command {
+    /// Record the paper's dataset: 5 lines and 2 circles at h = 0 and 2 cm, 5 bilateral
+    /// teleoperation trials each (70 MCAP files) and manifest.json with the 56/14 split.
+    Collect(CollectArgs),
+    /// Record one direct-teaching trial (the upper layer's trajectory) to FILE.mcap and its
+    /// ink to FILE.png.
+    Teach(TeachArgs),
+    /// One autonomous run: the upper layer from a direct-teaching record, the network every
+    /// 20 ms with the PID around it, the hybrid controller every 2 ms. Writes DIR/run.mcap,
+    /// DIR/overlay.png and DIR/summary.json.
+    Run(RunArgs),
+    /// The "playback of direct teaching" baseline: the record's angles as position commands,
+    /// no force control. Same outputs as `run`.
+    Playback(PlaybackArgs),
+    /// The paper's experiments: PID gain sweeps, the comparison of methods, generalization to
+    /// unseen characters and heights. Writes every run, results.md/.json and the figures.
+    Experiment(ExperimentArgs),
+    /// The main job for a newcomer: teach "ABCD", write it with the shipped MLP at the unseen
+    /// h = 1 cm without and with PID, print the IoU/Chamfer table; overlays and logs in DIR.
+    Demo(DemoArgs),
+    /// Draw the ink of a log as a PNG, optionally black over a reference log's ink in cyan.
+    Render(RenderArgs),
+}
+
+/// Which experiment.
+#[derive(Clone, Copy, clap::ValueEnum)]
+#[allow(missing_docs)]
+pub enum WhichArg {
+    Gains,
+    Compare,
+    Generalize,
+    All,
+}
+
+/// The PID around the network (paper defaults Kp 2.0, Ki 0, Kd 0.2).
+#[derive(clap::Args)]
+pub struct PidArgs {
+    /// Proportional gain.
+    #[arg(long, default_value_t = NnPidGains::PAPER.kp, conflicts_with = "no_pid")]
+    kp: f64,
+    /// Integral gain.
+    #[arg(long, default_value_t = NnPidGains::PAPER.ki, conflicts_with = "no_pid")]
+    ki: f64,
+    /// Derivative gain.
+    #[arg(long, default_value_t = NnPidGains::PAPER.kd, conflicts_with = "no_pid")]
+    kd: f64,
+    /// Run the network without the PID.
+    #[arg(long)]
+    no_pid: bool,
+}
+
+impl PidArgs {
+    pub fn gains(&self) -> Option<NnPidGains> {
+        (!self.no_pid).then_some(NnPidGains {
+            kp: self.kp,
+            ki: self.ki,
+            kd: self.kd,
+        })
+    }
+}
+
+/// The options of `collect`.
+#[derive(clap::Args)]
+pub struct CollectArgs {
+    /// Output directory.
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Base seed of the human variation.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Worker threads (default: the available cores).
+    #[arg(long)]
+    pub jobs: Option<usize>,
+}
+
+/// The options of `teach`.
+#[derive(clap::Args)]
+pub struct TeachArgs {
+    /// Text to write in the stroke font (A–Z, 0–9, space).
+    #[arg(long, conflicts_with = "shape", required_unless_present = "shape")]
+    pub text: Option<String>,
+    /// A shape: circle, circle-1, circle-2, line-1 … line-5.
+    #[arg(long)]
+    pub shape: Option<String>,
+    /// Character height, with unit.
+    #[arg(long, default_value = "3cm")]
+    pub char_height: String,
+    /// Board height h with unit (`1cm`, `10mm`, `0.01m`).
+    #[arg(long)]
+    pub height: String,
+    /// Seed of the human variation.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Leave the wall-clock timing topic out, so the same seed gives a byte-identical file.
+    #[arg(long)]
+    pub no_timing: bool,
+    /// Output MCAP file.
+    #[arg(long)]
+    pub out: PathBuf,
+}
+
+/// The options of `run`.
+#[derive(clap::Args)]
+pub struct RunArgs {
+    /// Weight file (from `python -m fgil.train`).
+    #[arg(long)]
+    pub model: PathBuf,
+    /// Direct-teaching record (from `teach`): the upper layer.
+    #[arg(long)]
+    pub upper: PathBuf,
+    /// Board height with unit (`1cm`).
+    #[arg(long)]
+    pub height: String,
+    #[command(flatten)]
+    pub pid: PidArgs,
+    /// Slide the upper-layer input (always 10 steps ahead) instead of holding the chunk end.
+    #[arg(long)]
+    pub sliding: bool,
+    /// A network input beyond this many training σ is out of distribution (logged on
+    /// /runtime/event and counted in summary.json).
+    #[arg(long, default_value_t = fgil_core::runtime::OodParams::DEFAULT_SIGMA)]
+    pub ood_sigma: f64,
+    /// Brake to a stop on the first out-of-distribution input instead of warning.
+    #[arg(long)]
+    pub ood_fault: bool,
+    /// Seed of the run-to-run variation.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Leave the wall-clock timing topic out (byte-reproducible log).
+    #[arg(long)]
+    pub no_timing: bool,
+    /// Output directory.
+    #[arg(long)]
+    pub out: PathBuf,
+}
+
+/// The options of `playback`.
+#[derive(clap::Args)]
+pub struct PlaybackArgs {
+    /// Direct-teaching record.
+    #[arg(long)]
+    pub upper: PathBuf,
+    /// Board height with unit.
+    #[arg(long)]
+    pub height: String,
+    /// Seed of the run-to-run variation.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Leave the wall-clock timing topic out.
+    #[arg(long)]
+    pub no_timing: bool,
+    /// Output directory.
+    #[arg(long)]
+    pub out: PathBuf,
+}
+
+/// The options of `experiment`.
+#[derive(clap::Args)]
+pub struct ExperimentArgs {
+    /// gains, compare, generalize or all.
+    #[arg(value_enum)]
+    pub which: WhichArg,
+    /// Output directory.
+    #[arg(long)]
+    pub out: PathBuf,
+    /// MLP weight file (default: the shipped MLP, see `FGIL_MODELS_DIR`).
+    #[arg(long)]
+    pub mlp: Option<PathBuf>,
+    /// LSTM weight file (default: the shipped LSTM).
+    #[arg(long)]
+    pub lstm: Option<PathBuf>,
+    /// Runs (seeds) per cell of compare and generalize.
+    #[arg(long, default_value_t = 5)]
+    pub runs: u64,
+    /// Worker threads (default: the available cores).
+    #[arg(long)]
+    pub jobs: Option<usize>,
+}
+
+/// The options of `demo`.
+#[derive(clap::Args)]
+pub struct DemoArgs {
+    /// Output directory.
+    #[arg(long, default_value = "out/demo")]
+    pub out: PathBuf,
+    /// MLP weight file (default: the shipped MLP, see `FGIL_MODELS_DIR`).
+    #[arg(long)]
+    pub mlp: Option<PathBuf>,
+}
+
+/// The options of `render`.
+#[derive(clap::Args)]
+pub struct RenderArgs {
+    /// The log.
+    pub log: PathBuf,
+    /// A reference log drawn underneath in cyan.
+    #[arg(long)]
+    pub reference: Option<PathBuf>,
+    /// Output PNG.
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Read a log without its summary (a killed run) up to its last complete chunk.
+    #[arg(long)]
+    pub allow_truncated: bool,
+}

@@ -1,0 +1,169 @@
+//! One function per subcommand: parse the units, build the request, run it, print.
+
+use crate::args::*;
+use crate::models::{shipped_model, Shipped};
+use crate::print::print_run;
+use crate::signals::stop_flag;
+use anyhow::{bail, Result};
+use fgil_core::runtime::{OodParams, UpperHold};
+use fgil_sim::scene::Mode;
+use fgil_sim::units::parse_length;
+use fgil_study::experiment::{run_study, StudyConfig, Which};
+use fgil_study::runs::{DriverSpec, RunRequest};
+use fgil_study::session::{render, run_job, Drawing, TrialJob};
+
+/// Runs `command`.
+pub fn run_command(command: Command) -> Result<()> {
+    match command {
+        Command::Teach(a) => teach(a),
+        Command::Collect(a) => collect(a),
+        Command::Run(a) => run(a),
+        Command::Playback(a) => playback(a),
+        Command::Experiment(a) => experiment(a),
+        Command::Demo(a) => {
+            let mlp = a.mlp.map_or_else(|| shipped_model(Shipped::Mlp), Ok)?;
+            crate::demo::demo(a.out, mlp)
+        }
+        Command::Render(a) => {
+            let options = fgil_log::read::ReadOptions {
+                allow_truncated: a.allow_truncated,
+            };
+            fgil_study::session::render_with(&a.log, a.reference.as_deref(), &a.out, options)?;
+            say!("{}", a.out.display());
+            Ok(())
+        }
+    }
+}
+
+fn teach(a: TeachArgs) -> Result<()> {
+    let drawing = match (a.text, a.shape) {
+        (Some(text), None) => Drawing::Text {
+            text,
+            char_height_m: parse_length(&a.char_height)?,
+        },
+        (None, Some(s)) => Drawing::Shape(s),
+        _ => bail!("give exactly one of --text or --shape"),
+    };
+    let job = TrialJob {
+        mode: Mode::DirectTeaching,
+        drawing,
+        height_m: parse_length(&a.height)?,
+        seed: a.seed,
+        out: a.out.clone(),
+        log_timing: !a.no_timing,
+    };
+    let stop = stop_flag()?;
+    let t0 = std::time::Instant::now();
+    let s = run_job(&job, &stop)?;
+    let png = a.out.with_extension("png");
+    render(&a.out, None, &png)?;
+    let wall_secs = t0.elapsed().as_secs_f64();
+    say!(
+        "{}: {:.1} s simulated in {wall_secs:.2} s ({:.0}× real time), {} ink ticks, peak nib force {:.2} N{}",
+        a.out.display(), s.secs, s.secs / wall_secs, s.ink_ticks, s.peak_normal_n,
+        if s.interrupted { " — interrupted, log closed" } else { "" }
+    );
+    say!("{}: the ink", png.display());
+    Ok(())
+}
+
+fn run(a: RunArgs) -> Result<()> {
+    let req = RunRequest {
+        upper: a.upper,
+        height_m: parse_length(&a.height)?,
+        driver: DriverSpec::Network {
+            model: a.model,
+            pid: a.pid.gains(),
+            ood: OodParams {
+                threshold_sigma: a.ood_sigma,
+                fault: a.ood_fault,
+            },
+            hold: if a.sliding {
+                UpperHold::Sliding
+            } else {
+                UpperHold::ChunkEnd
+            },
+        },
+        seed: a.seed,
+        out_dir: a.out,
+        log_timing: !a.no_timing,
+    };
+    let stop = stop_flag()?;
+    print_run(&fgil_study::runs::run(&req, &stop)?);
+    Ok(())
+}
+
+fn playback(a: PlaybackArgs) -> Result<()> {
+    let req = RunRequest {
+        upper: a.upper,
+        height_m: parse_length(&a.height)?,
+        driver: DriverSpec::Playback,
+        seed: a.seed,
+        out_dir: a.out,
+        log_timing: !a.no_timing,
+    };
+    let stop = stop_flag()?;
+    print_run(&fgil_study::runs::run(&req, &stop)?);
+    Ok(())
+}
+
+fn experiment(a: ExperimentArgs) -> Result<()> {
+    let which = match a.which {
+        WhichArg::Gains => vec![Which::Gains],
+        WhichArg::Compare => vec![Which::Compare],
+        WhichArg::Generalize => vec![Which::Generalize],
+        WhichArg::All => vec![Which::Gains, Which::Compare, Which::Generalize],
+    };
+    let cfg = StudyConfig {
+        out: a.out.clone(),
+        mlp: a.mlp.map_or_else(|| shipped_model(Shipped::Mlp), Ok)?,
+        lstm: a.lstm.map_or_else(|| shipped_model(Shipped::Lstm), Ok)?,
+        runs: a.runs,
+        threads: threads(a.jobs),
+    };
+    let t0 = std::time::Instant::now();
+    let stop = stop_flag()?;
+    let rows = run_study(&cfg, &which, &stop)?;
+    say!(
+        "{} runs in {:.0} s → {}",
+        rows.len(),
+        t0.elapsed().as_secs_f64(),
+        a.out.join("results.md").display()
+    );
+    Ok(())
+}
+
+/// Worker threads: as asked, or one per available core.
+fn threads(jobs: Option<usize>) -> usize {
+    jobs.unwrap_or_else(|| {
+        std::thread::available_parallelism()
+            .map(|n| n.get())
+            .unwrap_or(1)
+    })
+}
+
+fn collect(a: CollectArgs) -> Result<()> {
+    let stop = stop_flag()?;
+    let t0 = std::time::Instant::now();
+    let (out, seed) = (&a.out, a.seed);
+    let manifest =
+        fgil_study::session::collect(out, seed, threads(a.jobs), &stop, &|n, total, e| {
+            eprintln!(
+                "[{n:>2}/{total}] {} ({:.1} s, {} ink ticks)",
+                e.file, e.summary.secs, e.summary.ink_ticks
+            );
+        })?;
+    let total = fgil_study::session::dataset_jobs(out, seed).len();
+    say!(
+        "{} of {total} trials in {:.1} s → {}{}",
+        manifest.len(),
+        t0.elapsed().as_secs_f64(),
+        out.join("manifest.json").display(),
+        if manifest.len() < total {
+            " (incomplete: run the same command again to finish)"
+        } else {
+            ""
+        }
+    );
+    Ok(())
+}

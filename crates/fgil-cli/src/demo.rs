@@ -1,0 +1,98 @@
+//! `fgil-sim demo`: the main job for a newcomer.
+
+use crate::signals::stop_flag;
+use anyhow::{Context, Result};
+use fgil_core::blocks::pid::NnPidGains;
+use fgil_core::runtime::UpperHold;
+use fgil_sim::scene::Mode;
+use fgil_study::runs::{DriverSpec, RunRequest};
+use fgil_study::session::{render, run_job, Drawing, TrialJob};
+use std::path::PathBuf;
+
+/// Teaches "ABCD" at h = 1 cm, writes it with the MLP without and with PID, prints the table.
+pub fn demo(out: PathBuf, mlp: PathBuf) -> Result<()> {
+    let t0 = std::time::Instant::now();
+    let stop = stop_flag()?;
+    fgil_study::runs::load_lower(&mlp).with_context(|| {
+        format!(
+            "the demo's model {} (retrain: see assets/models/README.md)",
+            mlp.display()
+        )
+    })?;
+    let upper = out.join("abcd_teach.mcap");
+    let job = TrialJob {
+        mode: Mode::DirectTeaching,
+        drawing: Drawing::Text {
+            text: "ABCD".into(),
+            char_height_m: 0.03,
+        },
+        height_m: 0.01,
+        seed: 0,
+        out: upper.clone(),
+        log_timing: false,
+    };
+    let taught = run_job(&job, &stop)?;
+    render(&upper, None, &upper.with_extension("png"))?;
+    say!(
+        "taught \"ABCD\" by direct teaching at h = 1 cm: {:.1} s, {}",
+        taught.secs,
+        upper.display()
+    );
+    let runs: Vec<(&str, Option<NnPidGains>)> = vec![
+        ("without PID", None),
+        ("with PID (Kp 2, Ki 0, Kd 0.2)", Some(NnPidGains::PAPER)),
+    ];
+    let outputs = std::thread::scope(|s| {
+        let handles: Vec<_> = runs
+            .iter()
+            .enumerate()
+            .map(|(i, (_, pid))| {
+                let req = RunRequest {
+                    upper: upper.clone(),
+                    height_m: 0.01,
+                    driver: DriverSpec::Network {
+                        model: mlp.clone(),
+                        pid: *pid,
+                        ood: Default::default(),
+                        hold: UpperHold::ChunkEnd,
+                    },
+                    seed: 0,
+                    out_dir: out.join(if i == 0 { "mlp" } else { "mlp_pid" }),
+                    log_timing: true,
+                };
+                let stop = &stop;
+                s.spawn(move || fgil_study::runs::run(&req, stop))
+            })
+            .collect();
+        handles
+            .into_iter()
+            .map(|h| h.join().map_err(|_| anyhow::anyhow!("a demo run panicked")))
+            .collect::<Vec<_>>()
+    });
+    say!("\nMLP on the unseen board height h = 1 cm, \"ABCD\" (upper layer: the teaching above)\n");
+    say!("| run | IoU | Chamfer [mm] | x RMSE [mm] | ink coverage | tick p99 [µs] | overlay |");
+    say!("|---|---:|---:|---:|---:|---:|---|");
+    for ((label, _), o) in runs.iter().zip(outputs) {
+        let o = o??;
+        let s = &o.summary;
+        let opt = |v: Option<f64>| v.map_or("–".to_string(), |v| format!("{v:.2}"));
+        say!(
+            "| MLP {label} | {:.3} | {} | {} | {:.2} | {:.1} | {} |",
+            s.drawing.iou,
+            opt(s.drawing.chamfer_mm),
+            opt(s.x_rmse_mm),
+            s.drawing.ink_coverage,
+            s.run.timing.p99_us,
+            o.png.display()
+        );
+        if let Some(f) = &s.run.fault {
+            say!("  fault: {f}");
+        }
+    }
+    say!(
+        "\n{:.1} s; logs and summary.json files under {}",
+        t0.elapsed().as_secs_f64(),
+        out.display()
+    );
+    Ok(())
+}
