@@ -24,7 +24,7 @@ class NnPid:
         ki: float = _fgil.PAPER_PID_GAINS[1],
         kd: float = _fgil.PAPER_PID_GAINS[2],
         dt_secs: float = _fgil.NN_PERIOD_SECS,
-        derivative_cutoff_hz: float = 0.3,
+        derivative_cutoff_hz: float = _fgil.PID_DERIVATIVE_CUTOFF_HZ,
         method: str = "tustin",
     ) -> None:
         self._inner = _fgil.NnPid(kp, ki, kd, dt_secs, derivative_cutoff_hz, method)

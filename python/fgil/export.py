@@ -13,6 +13,7 @@ import numpy as np
 import torch
 from safetensors.numpy import save_file
 
+from fgil import _fgil
 from fgil.layout import CRANE_X7_DOF_NAMES, INPUT_ORDER, OUTPUT_ORDER
 
 #: Version 2 adds the required ``channels`` entry (issue 9): which channels are held at their
@@ -40,9 +41,9 @@ def export(
     output_std,
     channels: dict,
     dof_names=CRANE_X7_DOF_NAMES,
-    control_period_secs: float = 0.002,
-    nn_period_secs: float = 0.02,
-    upper_chunk_steps: int = 10,
+    control_period_secs: float = _fgil.CONTROL_PERIOD_SECS,
+    nn_period_secs: float = _fgil.NN_PERIOD_SECS,
+    upper_chunk_steps: int = _fgil.UPPER_CHUNK_STEPS,
     extra_metadata: dict | None = None,
 ) -> Path:
     """Writes ``model`` (an :class:`fgil.models.Mlp` or ``Lstm``), its normalization and its

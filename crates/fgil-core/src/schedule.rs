@@ -9,13 +9,9 @@
 use crate::error::{CoreError, Result};
 use std::time::{Duration, Instant};
 
-/// The control period of the paper's robot controller: 2 ms (500 Hz) [s]. The one source of
-/// this number; everything else derives from [`Rates`].
-pub const CONTROL_PERIOD_SECS: f64 = 0.002;
-/// Control ticks per NN step (20 ms) and NN steps per upper-layer chunk (200 ms), the paper's.
-pub const NN_EVERY_TICKS: u32 = 10;
-/// NN steps per upper-layer chunk (also the chunk length).
-pub const UPPER_EVERY_NN: u32 = 10;
+/// The paper's rates (2 ms control, ×10 network, ×10 upper layer), defined in the CRANE-X7
+/// profile; everything else derives from [`Rates`].
+pub use crate::robot::crane_x7::{CONTROL_PERIOD_SECS, NN_EVERY_TICKS, UPPER_EVERY_NN};
 
 /// Rates of the hierarchy (SPEC §1).
 #[derive(Debug, Clone, Copy, PartialEq)]

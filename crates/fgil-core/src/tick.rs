@@ -42,15 +42,13 @@ impl ObserverParams {
     /// `control_params.h`): J_n, viscous D, and one cutoff g for velocity, DOB and RFOB
     /// ("擬似微分、DOBともにカットオフ周波数"). Coulomb friction is not modelled there: 0.
     pub fn crane_x7() -> Self {
-        let g = vec![15.0, 15.0, 20.0, 20.0, 20.0, 20.0, 20.0, 20.0];
+        use crate::robot::crane_x7 as x7;
         Self {
-            j_n_kgm2: ArmParams::crane_x7().j_n_kgm2,
-            velocity_cutoff_rad_s: g.clone(),
-            dob_cutoff_rad_s: g.clone(),
-            rfob_cutoff_rad_s: g,
-            friction: FrictionModel::viscous(&[
-                0.0501, 0.0, 0.242, 0.0, 0.040, 0.0391, 0.05, 0.021,
-            ]),
+            j_n_kgm2: x7::J_N_KGM2.to_vec(),
+            velocity_cutoff_rad_s: x7::OBSERVER_CUTOFF_RAD_S.to_vec(),
+            dob_cutoff_rad_s: x7::OBSERVER_CUTOFF_RAD_S.to_vec(),
+            rfob_cutoff_rad_s: x7::OBSERVER_CUTOFF_RAD_S.to_vec(),
+            friction: FrictionModel::viscous(&x7::VISCOUS_NMS_PER_RAD),
             discretization: Discretization::Tustin,
             dt_secs: crate::schedule::CONTROL_PERIOD_SECS,
         }

@@ -3,7 +3,8 @@
 //! the case counts below keep it to a few seconds in release).
 
 use fgil_core::nn::WeightFile;
-use fgil_core::robot::{Robot, CRANE_X7_PEN_URDF, CRANE_X7_TOOL_LINK};
+use fgil_core::robot::crane_x7;
+use fgil_core::robot::Robot;
 use proptest::prelude::*;
 use std::path::PathBuf;
 
@@ -79,7 +80,7 @@ fn config(cases: u32) -> ProptestConfig {
 /// refused, or the model it gives has finite dynamics (a mass of 1e308 once gave NaN gravity).
 #[test]
 fn a_urdf_with_a_nasty_number_anywhere_is_refused_or_finite() {
-    let text = CRANE_X7_PEN_URDF;
+    let text = crane_x7::PEN_URDF;
     let quotes: Vec<usize> = text.match_indices('"').map(|(i, _)| i).collect();
     let spans: Vec<(usize, usize)> = quotes
         .chunks_exact(2)
@@ -95,7 +96,7 @@ fn a_urdf_with_a_nasty_number_anywhere_is_refused_or_finite() {
     for &(a, b) in &spans {
         for value in NASTY_NUMBERS {
             let mutated = format!("{}{}{}", &text[..a], value, &text[b..]);
-            if let Ok(robot) = Robot::from_urdf_str(&mutated, CRANE_X7_TOOL_LINK) {
+            if let Ok(robot) = Robot::from_urdf_str(&mutated, crane_x7::TOOL_LINK) {
                 let q = vec![0.1; robot.n_dof()];
                 if let Ok(g) = robot.gravity_torques(&q) {
                     assert!(
@@ -131,8 +132,8 @@ proptest! {
 
     #[test]
     fn a_mutated_urdf_is_an_error_not_a_panic(edits in prop::collection::vec(edit(), 1..4)) {
-        let bytes = apply(CRANE_X7_PEN_URDF.as_bytes(), &edits);
-        let _ = Robot::from_urdf_str(&String::from_utf8_lossy(&bytes), CRANE_X7_TOOL_LINK);
+        let bytes = apply(crane_x7::PEN_URDF.as_bytes(), &edits);
+        let _ = Robot::from_urdf_str(&String::from_utf8_lossy(&bytes), crane_x7::TOOL_LINK);
     }
 
 }

@@ -2,7 +2,8 @@
 //! FK, Jacobian, gravity and RNEA of the shipped URDF against Pinocchio
 //! (fixture from `python/tools/make_robot_fixture.py`; pytest re-derives it from Pinocchio).
 
-use fgil_core::robot::{Robot, CRANE_X7_PEN_URDF};
+use fgil_core::robot::crane_x7;
+use fgil_core::robot::Robot;
 use nalgebra::DMatrix;
 use serde_json::Value;
 use sha2::{Digest, Sha256};
@@ -33,7 +34,7 @@ fn max_abs_diff(a: &[f64], b: &[f64]) -> f64 {
 #[test]
 fn fixture_is_for_the_shipped_urdf() {
     let f = fixture();
-    let digest = Sha256::digest(CRANE_X7_PEN_URDF.as_bytes());
+    let digest = Sha256::digest(crane_x7::PEN_URDF.as_bytes());
     let hex: String = digest.iter().map(|b| format!("{b:02x}")).collect();
     assert_eq!(
         f["urdf_sha256"].as_str(),

@@ -247,7 +247,7 @@ pub struct NnPid {
 #[pymethods]
 impl NnPid {
     #[new]
-    #[pyo3(signature = (kp=NnPidGains::PAPER.kp, ki=NnPidGains::PAPER.ki, kd=NnPidGains::PAPER.kd, dt_secs=fgil_core::schedule::Rates::default().nn_period_secs(), derivative_cutoff_hz=0.3, method="tustin"))]
+    #[pyo3(signature = (kp=NnPidGains::PAPER.kp, ki=NnPidGains::PAPER.ki, kd=NnPidGains::PAPER.kd, dt_secs=fgil_core::schedule::Rates::default().nn_period_secs(), derivative_cutoff_hz=fgil_core::robot::crane_x7::PID_DERIVATIVE_CUTOFF_HZ, method="tustin"))]
     fn new(
         kp: f64,
         ki: f64,

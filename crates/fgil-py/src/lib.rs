@@ -17,16 +17,30 @@ mod trial;
 
 use pyo3::prelude::*;
 
+/// The constants Python's defaults derive from, from their one source: fgil-core's CRANE-X7
+/// profile and the network's layout.
+fn add_profile(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    use fgil_core::robot::crane_x7 as x7;
+    let g = x7::PAPER_PID_GAINS;
+    m.add("PAPER_PID_GAINS", (g.kp, g.ki, g.kd))?;
+    m.add("PID_DERIVATIVE_CUTOFF_HZ", x7::PID_DERIVATIVE_CUTOFF_HZ)?;
+    let rates = fgil_core::schedule::Rates::default();
+    m.add("CONTROL_PERIOD_SECS", rates.control_period_secs)?;
+    m.add("NN_PERIOD_SECS", rates.nn_period_secs())?;
+    m.add("UPPER_CHUNK_STEPS", rates.upper_every_nn)?;
+    m.add("CRANE_X7_AXES", x7::AXES)?;
+    m.add("CRANE_X7_LEARNED_AXES", x7::LEARNED_AXES)?;
+    m.add("CRANE_X7_LOCKED_AXIS", x7::LOCKED_AXIS)?;
+    m.add("ENCODER_PULSES_PER_REV", x7::ENCODER_PULSES_PER_REV)?;
+    m.add("INPUT_ORDER", fgil_core::nn::weights::INPUT_ORDER)?;
+    m.add("OUTPUT_ORDER", fgil_core::nn::weights::OUTPUT_ORDER)?;
+    Ok(())
+}
+
 #[pymodule]
 fn _fgil(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
-    // The constants Python defaults derive from, from their one source in fgil-core.
-    let g = fgil_core::blocks::pid::NnPidGains::PAPER;
-    m.add("PAPER_PID_GAINS", (g.kp, g.ki, g.kd))?;
-    m.add(
-        "NN_PERIOD_SECS",
-        fgil_core::schedule::Rates::default().nn_period_secs(),
-    )?;
+    add_profile(m)?;
     errors::register(m)?;
     m.add_class::<policy::Policy>()?;
     m.add_class::<blocks::Filter>()?;

@@ -220,7 +220,7 @@ pub fn run(
     };
     let mut custom = upper_layer.map(|callback| PyUpper {
         callback,
-        n: fgil_core::blocks::controller::CRANE_X7_AXES.len(),
+        n: fgil_core::robot::crane_x7::AXES.len(),
         error: None,
     });
     let out = interruptible(py, |stop| {

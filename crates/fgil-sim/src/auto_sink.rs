@@ -6,8 +6,9 @@ use crate::error::SimResult;
 use crate::log_tick::log_nib_and_timing;
 use crate::scene::world_to_board;
 use crate::sim_plant::SimArmPlant;
-use fgil_core::blocks::controller::{CRANE_X7_AXES, CRANE_X7_LEARNED_AXES};
+
 use fgil_core::control_loop::{LoopSink, NnView, Tick, TickRecord, FOLLOWER};
+use fgil_core::robot::crane_x7;
 use fgil_log::write::{Topic, TrialLog};
 
 /// The log and the metrics of one autonomous run.
@@ -35,9 +36,9 @@ impl<'a> AutoSink<'a> {
             summary,
             drawn: Vec::new(),
             nib_x: Vec::with_capacity(ticks),
-            learned: CRANE_X7_LEARNED_AXES
+            learned: crane_x7::LEARNED_AXES
                 .iter()
-                .map(|&i| CRANE_X7_AXES[i])
+                .map(|&i| crane_x7::AXES[i])
                 .collect(),
         }
     }
@@ -57,7 +58,7 @@ impl LoopSink<SimArmPlant> for AutoSink<'_> {
         let applied = plant.arms[FOLLOWER].applied_torques();
         let topics = (Topic::FollowerJoints, Topic::FollowerTauRef);
         self.log
-            .arm(topics, t_ns, &CRANE_X7_AXES, &rec.state, applied)?;
+            .arm(topics, t_ns, &crane_x7::AXES, &rec.state, applied)?;
         if let Some(view) = rec.nn {
             log_nn_step(self.log, t_ns, &self.learned, view)?;
         }
@@ -82,7 +83,7 @@ impl LoopSink<SimArmPlant> for AutoSink<'_> {
 /// runtime its OOD event, the network's upper input, prediction, command and the PID terms.
 fn log_nn_step(log: &mut TrialLog, t_ns: u64, learned: &[&str], view: NnView<'_>) -> SimResult<()> {
     let empty: [f64; 0] = [];
-    let pick = |v: &[f64]| -> Vec<f64> { CRANE_X7_LEARNED_AXES.iter().map(|&i| v[i]).collect() };
+    let pick = |v: &[f64]| -> Vec<f64> { crane_x7::LEARNED_AXES.iter().map(|&i| v[i]).collect() };
     let rt = match view {
         NnView::Playback {
             theta_rad,

@@ -14,10 +14,9 @@ use crate::error::{SimError, SimResult};
 use crate::plant::{physics_world, PlantParams};
 use crate::scene::{Arm, DT_SECS};
 use crate::sim_plant::SimArmPlant;
-use fgil_core::blocks::controller::{
-    ArmParams, HybridController, CRANE_X7_AXES, CRANE_X7_LEARNED_AXES,
-};
+use fgil_core::blocks::controller::{ArmParams, HybridController};
 use fgil_core::control_loop::{ControlLoop, Drive, TickReference};
+use fgil_core::robot::crane_x7;
 use fgil_core::robot::Robot;
 use fgil_core::runtime::{
     LowerLayer, NnRuntime, RecordedUpper, RuntimeParams, UpperHold, UpperLayer,
@@ -82,7 +81,7 @@ impl UpperRecord {
                 .map(|c| c.values.clone())
                 .ok_or_else(|| err(format!("lacks the column `{k}`")))
         };
-        if t.joint_names != CRANE_X7_AXES {
+        if t.joint_names != crane_x7::AXES {
             return Err(err(format!(
                 "joint order {:?} is not the CRANE-X7's",
                 t.joint_names
@@ -110,12 +109,12 @@ impl UpperRecord {
 
     /// Number of 2 ms ticks.
     pub fn ticks(&self) -> usize {
-        self.theta_rad.len() / CRANE_X7_AXES.len()
+        self.theta_rad.len() / crane_x7::AXES.len()
     }
 
     /// The record resampled to NN steps (every `every`-th tick): the upper layer.
     pub fn upper(&self, every: usize) -> SimResult<RecordedUpper> {
-        let n = CRANE_X7_AXES.len();
+        let n = crane_x7::AXES.len();
         let pick = |v: &[f64]| -> Vec<f64> {
             v.chunks_exact(n)
                 .step_by(every.max(1))
@@ -165,7 +164,7 @@ impl RunVariation {
         let mut off = [0.0; 8];
         for (i, o) in off.iter_mut().enumerate() {
             let v = n(0.003);
-            if CRANE_X7_LEARNED_AXES.contains(&i) && i != 7 {
+            if crane_x7::LEARNED_AXES.contains(&i) && i != 7 {
                 *o = v;
             }
         }
@@ -321,7 +320,7 @@ pub fn run_autonomous(
         Driver::Network { lower, params } => Some(NnRuntime::new(
             params.clone(),
             (**lower).clone(),
-            CRANE_X7_AXES.len(),
+            crane_x7::AXES.len(),
         )?),
         Driver::Playback => None,
     };
@@ -338,7 +337,7 @@ pub fn run_autonomous(
     };
     let total_ticks = record.ticks() + (SETTLE_SECS / DT_SECS) as usize;
     let mut summary = AutoSummary {
-        peak_tau_nm: vec![0.0; CRANE_X7_AXES.len()],
+        peak_tau_nm: vec![0.0; crane_x7::AXES.len()],
         variation: Some(var),
         ..AutoSummary::default()
     };
@@ -386,7 +385,7 @@ fn setup_plant(spec: &AutoSpec, var: &RunVariation) -> SimResult<(SimArmPlant, A
         .coulomb_nm
         .iter_mut()
         .for_each(|c| *c *= var.coulomb_scale);
-    let n = CRANE_X7_AXES.len();
+    let n = crane_x7::AXES.len();
     let q0: Vec<f64> = (0..n)
         .map(|i| spec.upper.theta_rad[i] + var.start_offset_rad[i])
         .collect();
@@ -400,7 +399,7 @@ fn setup_plant(spec: &AutoSpec, var: &RunVariation) -> SimResult<(SimArmPlant, A
 
 impl TickReference for UpperRecord {
     fn reference(&self, k: u64, theta_rad: &mut [f64], omega_rad_s: &mut [f64]) {
-        let n = CRANE_X7_AXES.len();
+        let n = crane_x7::AXES.len();
         let k = k as usize;
         let i = k.min(UpperRecord::ticks(self) - 1) * n;
         theta_rad.copy_from_slice(&self.theta_rad[i..i + n]);

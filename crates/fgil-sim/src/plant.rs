@@ -45,23 +45,20 @@ pub enum MimicMode {
 }
 
 impl PlantParams {
-    /// The project's CRANE-X7 plant. Viscous friction = the lab's identified D (so the RFOB's
-    /// friction model is right); Coulomb friction 0.02 N·m on every joint (a project choice:
-    /// the lab models none, the URDF's 0.2 N·m is a Gazebo tag); armature = 0.6·J_n, the part
-    /// of the lab's nominal inertia we attribute to the rotor (XM430 reduction 353.5 makes the
-    /// rotor dominate); torque limits as the controller's (`ArmParams::crane_x7`).
+    /// The project's CRANE-X7 plant ([`fgil_core::robot::crane_x7`]): viscous friction = the
+    /// lab's identified D (so the RFOB's friction model is right), the project's Coulomb
+    /// friction and armature share of J_n, the controller's torque limits.
     pub fn crane_x7() -> Self {
-        let arm = fgil_core::blocks::controller::ArmParams::crane_x7();
-        let n = arm.j_n_kgm2.len();
+        use fgil_core::robot::crane_x7 as x7;
         Self {
-            armature_kgm2: arm.j_n_kgm2.iter().map(|j| 0.6 * j).collect(),
-            // One source for D: the observer's friction model.
-            viscous_nms_per_rad: fgil_core::tick::ObserverParams::crane_x7()
-                .friction
-                .viscous_nms_per_rad,
-            coulomb_nm: vec![0.02; n],
-            tau_max_nm: arm.tau_max_nm.clone(),
-            encoder_pulses_per_rev: 4096,
+            armature_kgm2: x7::J_N_KGM2
+                .iter()
+                .map(|j| x7::ARMATURE_SHARE_OF_J_N * j)
+                .collect(),
+            viscous_nms_per_rad: x7::VISCOUS_NMS_PER_RAD.to_vec(),
+            coulomb_nm: vec![x7::SIM_COULOMB_NM; x7::N_AXES],
+            tau_max_nm: x7::TAU_MAX_NM.to_vec(),
+            encoder_pulses_per_rev: x7::ENCODER_PULSES_PER_REV,
             mimic: MimicMode::Rigid,
         }
     }

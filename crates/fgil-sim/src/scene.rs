@@ -20,11 +20,9 @@ use crate::operator::{OperatorParams, Plan, Variation};
 use crate::plant::{physics_world, ArmBodies, PlantParams};
 use crate::sim_plant::{Hand, SimArmPlant};
 use crate::teach_sink::TeachSink;
-use fgil_core::blocks::controller::{
-    ArmParams, BilateralController, CRANE_X7_AXES, CRANE_X7_LOCKED_AXIS as LOCKED_AXIS,
-};
+use fgil_core::blocks::controller::{ArmParams, BilateralController};
 use fgil_core::control_loop::{ControlLoop, Drive, FOLLOWER, LEADER};
-use fgil_core::robot::{Robot, CRANE_X7_PEN_URDF, CRANE_X7_TOOL_LINK};
+use fgil_core::robot::{crane_x7, Robot};
 use fgil_core::schedule::{Rates, SimClock};
 use fgil_core::tick::{ArmObserver, ObserverParams};
 use fgil_log::TrialLog;
@@ -35,8 +33,8 @@ use std::sync::atomic::AtomicBool;
 /// Control period [s].
 pub const DT_SECS: f64 = fgil_core::schedule::CONTROL_PERIOD_SECS;
 /// Gripper angle holding the pen [rad].
-pub const GRIP_RAD: f64 = 0.2;
-const GRIPPER: usize = 7;
+pub const GRIP_RAD: f64 = crane_x7::GRIP_PEN_RAD;
+const GRIPPER: usize = crane_x7::GRIPPER_AXIS;
 
 /// How the demonstration is given.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -133,8 +131,8 @@ impl Arm {
     ) -> SimResult<Self> {
         let mut bodies = ArmBodies::build(
             world,
-            CRANE_X7_PEN_URDF,
-            &CRANE_X7_AXES,
+            crane_x7::PEN_URDF,
+            &crane_x7::AXES,
             plant.clone(),
             &Isometry3::identity(),
         )?;
@@ -164,12 +162,12 @@ pub(crate) fn nib_step(
     bodies: &ArmBodies,
     board: &BoardParams,
 ) -> SimResult<Nib> {
-    let pose = bodies.link_pose(world, CRANE_X7_TOOL_LINK)?;
+    let pose = bodies.link_pose(world, crane_x7::TOOL_LINK)?;
     let p = pose.translation.vector;
-    let v = bodies.point_velocity(world, CRANE_X7_TOOL_LINK, &p);
+    let v = bodies.point_velocity(world, crane_x7::TOOL_LINK, &p);
     let axis = pose.rotation * Vector3::z();
     let contact = nib_contact(board, &p, &v, &axis);
-    bodies.add_force_at(world, CRANE_X7_TOOL_LINK, &contact.force_world_n, &p);
+    bodies.add_force_at(world, crane_x7::TOOL_LINK, &contact.force_world_n, &p);
     Ok(Nib {
         pose,
         p,
@@ -222,7 +220,10 @@ pub fn run_trial(
     let params = ArmParams::crane_x7();
     let bilateral = BilateralController::new(params.clone(), params.clone())?;
     let friction = ObserverParams::crane_x7().friction;
-    let held = [(LOCKED_AXIS, 0.0), (GRIPPER, GRIP_RAD)];
+    let held = [
+        (crane_x7::LOCKED_AXIS, crane_x7::LOCKED_ANGLE_RAD),
+        (GRIPPER, GRIP_RAD),
+    ];
     let (mut drive, mut looped) = match leader {
         Some(l) => (
             Drive::Bilateral {

@@ -7,7 +7,7 @@ use crate::operator::{hand_wrench, tremor, OperatorParams, Target, Variation};
 use crate::plant::ArmBodies;
 use crate::scene::{board_to_world, nib_step, pen_down, Nib};
 use fgil_core::control_loop::{Plant, Tick, FOLLOWER};
-use fgil_core::robot::CRANE_X7_TOOL_LINK;
+use fgil_core::robot::crane_x7;
 use rapier3d_f64::prelude::PhysicsWorld;
 
 /// The simulated follower holding the pen over the board (and, in teleoperation, the leader,
@@ -76,9 +76,9 @@ impl SimArmPlant {
             ],
         );
         let b = self.arms.get(h.arm).ok_or_else(|| no_arm(h.arm))?;
-        let hp = b.link_pose(&self.world, CRANE_X7_TOOL_LINK)?;
-        let hv = b.point_velocity(&self.world, CRANE_X7_TOOL_LINK, &hp.translation.vector);
-        let hw = b.link_angvel(&self.world, CRANE_X7_TOOL_LINK);
+        let hp = b.link_pose(&self.world, crane_x7::TOOL_LINK)?;
+        let hv = b.point_velocity(&self.world, crane_x7::TOOL_LINK, &hp.translation.vector);
+        let hw = b.link_angvel(&self.world, crane_x7::TOOL_LINK);
         let rot = hp.rotation.to_rotation_matrix();
         let (f, m) = hand_wrench(
             &h.operator,
@@ -91,11 +91,11 @@ impl SimArmPlant {
         );
         b.add_force_at(
             &mut self.world,
-            CRANE_X7_TOOL_LINK,
+            crane_x7::TOOL_LINK,
             &f,
             &hp.translation.vector,
         );
-        b.add_torque_on(&mut self.world, CRANE_X7_TOOL_LINK, &m);
+        b.add_torque_on(&mut self.world, crane_x7::TOOL_LINK, &m);
         Ok(())
     }
 }

@@ -7,9 +7,10 @@ use crate::log_tick::log_nib_and_timing;
 use crate::operator::Target;
 use crate::scene::{rfob_normal, TrialSummary, DT_SECS};
 use crate::sim_plant::SimArmPlant;
-use fgil_core::blocks::controller::{ArmState, CRANE_X7_AXES, CRANE_X7_LEARNED_AXES};
+use fgil_core::blocks::controller::ArmState;
 use fgil_core::control_loop::LoopEnd;
 use fgil_core::control_loop::{LoopSink, Tick, TickRecord, FOLLOWER, LEADER};
+use fgil_core::robot::crane_x7;
 use fgil_core::robot::Robot;
 use fgil_log::write::{Topic, TrialLog};
 
@@ -76,7 +77,7 @@ impl<'a> TeachSink<'a> {
         self.log.arm(
             topics,
             rec.tick.t_ns,
-            &CRANE_X7_AXES,
+            &crane_x7::AXES,
             ls,
             plant.arm(LEADER)?.applied_torques(),
         )?;
@@ -85,7 +86,7 @@ impl<'a> TeachSink<'a> {
             .get(rec.tick.k as usize)
             .is_some_and(|t| !t.pressing);
         if free && normal_n == 0.0 {
-            for &i in &CRANE_X7_LEARNED_AXES {
+            for &i in &crane_x7::LEARNED_AXES {
                 let d = (ls.theta_rad[i] - rec.state.theta_rad[i]).abs();
                 self.summary.max_free_tracking_rad = self.summary.max_free_tracking_rad.max(d);
             }
@@ -105,7 +106,7 @@ impl LoopSink<SimArmPlant> for TeachSink<'_> {
         self.log.arm(
             topics,
             t_ns,
-            &CRANE_X7_AXES,
+            &crane_x7::AXES,
             &rec.state,
             plant.arm(FOLLOWER)?.applied_torques(),
         )?;
@@ -117,7 +118,7 @@ impl LoopSink<SimArmPlant> for TeachSink<'_> {
         log_nib_and_timing(self.log, rec, nib, self.log_timing)?;
         if nib.contact.normal_n > 0.5 {
             if let Some((ls, _)) = rec.leader {
-                for &i in &CRANE_X7_LEARNED_AXES {
+                for &i in &crane_x7::LEARNED_AXES {
                     self.ar_sum_nm += (ls.tau_res_nm[i] + rec.state.tau_res_nm[i]).abs();
                     self.ar_ref_nm += rec.state.tau_res_nm[i].abs();
                 }

@@ -1,8 +1,7 @@
 #![allow(clippy::unwrap_used)] // test code: a failed unwrap is a failed test
 //! The rapier plant against fgil-core's robot model (same URDF).
 
-use fgil_core::blocks::controller::CRANE_X7_AXES;
-use fgil_core::robot::{Robot, CRANE_X7_PEN_URDF, CRANE_X7_TOOL_LINK};
+use fgil_core::robot::{crane_x7, Robot};
 use fgil_sim::plant::{physics_world, ArmBodies, MimicMode, PlantParams};
 use nalgebra::Isometry3;
 
@@ -14,8 +13,8 @@ fn arm_with(params: PlantParams) -> (rapier3d_f64::prelude::PhysicsWorld, ArmBod
     let mut world = physics_world(0.002, 1);
     let arm = ArmBodies::build(
         &mut world,
-        CRANE_X7_PEN_URDF,
-        &CRANE_X7_AXES,
+        crane_x7::PEN_URDF,
+        &crane_x7::AXES,
         params,
         &Isometry3::identity(),
     )
@@ -38,7 +37,7 @@ fn kinematics_match_the_core_model() {
     for (a, b) in q.iter().zip(&back) {
         assert!((a - b).abs() < 1e-12, "{q:?} vs {back:?}");
     }
-    let sim = arm.link_pose(&world, CRANE_X7_TOOL_LINK).unwrap();
+    let sim = arm.link_pose(&world, crane_x7::TOOL_LINK).unwrap();
     let core = robot.forward_kinematics(&q).unwrap();
     let err = (sim.to_homogeneous() - core.to_homogeneous()).norm();
     assert!(err < 1e-9, "nib pose differs by {err}");

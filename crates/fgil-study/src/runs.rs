@@ -193,7 +193,7 @@ pub fn run_with(
         ),
         (
             "axes".to_string(),
-            fgil_core::blocks::controller::CRANE_X7_AXES.join(","),
+            fgil_core::robot::crane_x7::AXES.join(","),
         ),
     ]);
     // Every output is written under a temporary name and moved into place only when the run

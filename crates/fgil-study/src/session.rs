@@ -175,7 +175,7 @@ pub fn run_job(job: &TrialJob, stop: &AtomicBool) -> SimResult<TrialSummary> {
         ),
         (
             "axes".to_string(),
-            fgil_core::blocks::controller::CRANE_X7_AXES.join(","),
+            fgil_core::robot::crane_x7::AXES.join(","),
         ),
     ]);
     // Written as <name>.partial-<pid>-<n>.mcap and moved into place when the trial completed: a failed

@@ -22,9 +22,9 @@ pub struct ArmParams {
     /// Nominal inertia J_n [kg·m²] (dominated by the reflected rotor inertia).
     pub j_n_kgm2: Vec<f64>,
     /// Position gain Kp [1/s²]: the position loop's natural frequency is √Kp rad/s.
-    pub kp: Vec<f64>,
+    pub kp_per_s2: Vec<f64>,
     /// Velocity gain Kd [1/s]: with Kp, damping ratio Kd/(2√Kp).
-    pub kd: Vec<f64>,
+    pub kd_per_s: Vec<f64>,
     /// Force gain Kf [–]: how hard the common mode is pushed to τ_l + τ_f = 0.
     pub kf: Vec<f64>,
     /// Torque saturation [N·m].
@@ -42,47 +42,20 @@ pub struct LockedJoint {
     pub angle_rad: f64,
 }
 
-/// Axis names of [`ArmParams::crane_x7`], in order (URDF joint names).
-pub const CRANE_X7_AXES: [&str; 8] = [
-    "crane_x7_shoulder_fixed_part_pan_joint",
-    "crane_x7_shoulder_revolute_part_tilt_joint",
-    "crane_x7_upper_arm_revolute_part_twist_joint",
-    "crane_x7_upper_arm_revolute_part_rotate_joint",
-    "crane_x7_lower_arm_fixed_part_joint",
-    "crane_x7_lower_arm_revolute_part_joint",
-    "crane_x7_wrist_joint",
-    "crane_x7_gripper_finger_a_joint",
-];
-
-/// The axis the paper locks (RT's J3, the upper-arm twist).
-pub const CRANE_X7_LOCKED_AXIS: usize = 2;
-
-/// The 7 axes the network sees: all but the locked one.
-pub const CRANE_X7_LEARNED_AXES: [usize; 7] = [0, 1, 3, 4, 5, 6, 7];
-
 impl ArmParams {
-    /// The lab's public CRANE-X7 values, axes J1..J7 and the gripper.
-    ///
-    /// J_n, Kp, Kd, Kf: `shared/crane_x7/params.yaml`, `bilateral_yamane_sakaino_style`
-    /// (yamaneco28 `control_params.h` l.2–18). τ_max: the same code's goal-current clamps,
-    /// 526 × 2.69 mA × 2.318 N·m/A = 3.28 N·m (XM430-W350) and 1006 × 2.69 mA × 3.132 N·m/A =
-    /// 8.47 N·m (XM540-W270, J2). The twist joint (index 2) is locked at 0 rad.
+    /// The CRANE-X7's values ([`crate::robot::crane_x7`]: the lab's J_n, Kp, Kd, Kf, the
+    /// goal-current clamps as torque limits, the twist joint locked).
     pub fn crane_x7() -> Self {
-        let tau_430 = 526.0 * 2.69e-3 * 1.783 * 1.3;
-        let tau_540 = 1006.0 * 2.69e-3 * 2.409 * 1.3;
+        use crate::robot::crane_x7 as x7;
         Self {
-            j_n_kgm2: vec![
-                0.012258, 0.11299, 0.012028, 0.04, 0.005676, 0.0066, 0.006281, 0.006891,
-            ],
-            kp: vec![256.0, 196.0, 961.0, 144.0, 289.0, 324.0, 144.0, 324.0],
-            kd: vec![40.0, 28.0, 66.0, 24.0, 34.0, 36.0, 24.0, 36.0],
-            kf: vec![0.70, 0.70, 1.0, 1.0, 0.80, 1.0, 0.80, 1.0],
-            tau_max_nm: vec![
-                tau_430, tau_540, tau_430, tau_430, tau_430, tau_430, tau_430, tau_430,
-            ],
+            j_n_kgm2: x7::J_N_KGM2.to_vec(),
+            kp_per_s2: x7::KP_PER_S2.to_vec(),
+            kd_per_s: x7::KD_PER_S.to_vec(),
+            kf: x7::KF.to_vec(),
+            tau_max_nm: x7::TAU_MAX_NM.to_vec(),
             locked: Some(LockedJoint {
-                index: CRANE_X7_LOCKED_AXIS,
-                angle_rad: 0.0,
+                index: x7::LOCKED_AXIS,
+                angle_rad: x7::LOCKED_ANGLE_RAD,
             }),
         }
     }
@@ -96,8 +69,8 @@ impl ArmParams {
     pub fn validate(&self) -> Result<()> {
         let n = self.n_dof();
         for (what, v) in [
-            ("kp", &self.kp),
-            ("kd", &self.kd),
+            ("kp_per_s2", &self.kp_per_s2),
+            ("kd_per_s", &self.kd_per_s),
             ("kf", &self.kf),
             ("tau_max_nm", &self.tau_max_nm),
         ] {
@@ -112,8 +85,8 @@ impl ArmParams {
         let checks: [(&'static str, &Vec<f64>, bool); 5] = [
             ("j_n_kgm2", &self.j_n_kgm2, true),
             ("tau_max_nm", &self.tau_max_nm, true),
-            ("kp", &self.kp, false),
-            ("kd", &self.kd, false),
+            ("kp_per_s2", &self.kp_per_s2, false),
+            ("kd_per_s", &self.kd_per_s, false),
             ("kf", &self.kf, false),
         ];
         for (name, values, strictly) in checks {
@@ -183,6 +156,27 @@ pub struct Reference<'a> {
     pub tau_nm: &'a [f64],
 }
 
+/// The PD part of the tracking laws on axis `i`, `Kp(θ^r − θ) + Kd(θ̇^r − θ̇)` [rad/s²].
+#[inline]
+pub fn pd_accel(p: &ArmParams, i: usize, r: Reference<'_>, s: ArmState<'_>) -> f64 {
+    p.kp_per_s2[i] * (r.theta_rad[i] - s.theta_rad[i])
+        + p.kd_per_s[i] * (r.omega_rad_s[i] - s.omega_rad_s[i])
+}
+
+/// The position-hold law on axis `i` without its disturbance term, `J_n[Kp(θ* − θ) − Kd θ̇]`
+/// [N·m]: the locked twist joint, the gripper, any axis held while the others move. Callers
+/// add `τ̂^dis` where their law has it.
+#[inline]
+pub fn hold_torque_nm(
+    p: &ArmParams,
+    i: usize,
+    target_rad: f64,
+    theta_rad: f64,
+    omega_rad_s: f64,
+) -> f64 {
+    p.j_n_kgm2[i] * (p.kp_per_s2[i] * (target_rad - theta_rad) - p.kd_per_s[i] * omega_rad_s)
+}
+
 /// The position law of playback: `τ^ref = J_n[Kp(θ^r − θ) + Kd(θ̇^r − θ̇)] + τ̂^dis`, saturated
 /// at `tau_max_nm` (no force channel: the record's angles as position commands). Writes
 /// `tau_ref_nm` and returns how many axes were saturated. Lengths are the caller's (the loop's
@@ -195,10 +189,7 @@ pub fn position_law(
 ) -> usize {
     let mut sat = 0;
     for i in 0..tau_ref_nm.len() {
-        let t = p.j_n_kgm2[i]
-            * (p.kp[i] * (r.theta_rad[i] - s.theta_rad[i])
-                + p.kd[i] * (r.omega_rad_s[i] - s.omega_rad_s[i]))
-            + s.tau_dis_nm[i];
+        let t = p.j_n_kgm2[i] * pd_accel(p, i, r, s) + s.tau_dis_nm[i];
         tau_ref_nm[i] = t.clamp(-p.tau_max_nm[i], p.tau_max_nm[i]);
         sat += usize::from(tau_ref_nm[i] != t);
     }
@@ -221,8 +212,7 @@ pub fn force_free_law(
     for i in 0..tau_ref_nm.len() {
         let t = match held.iter().find(|(axis, _)| *axis == i) {
             Some(&(_, target)) => {
-                p.j_n_kgm2[i] * (p.kp[i] * (target - s.theta_rad[i]) - p.kd[i] * s.omega_rad_s[i])
-                    + s.tau_dis_nm[i]
+                hold_torque_nm(p, i, target, s.theta_rad[i], s.omega_rad_s[i]) + s.tau_dis_nm[i]
             }
             None => gravity_nm[i] + friction.torque(i, s.omega_rad_s[i]),
         };
@@ -273,14 +263,12 @@ pub fn four_channel_law(
     for i in 0..n {
         let tau = match p.locked {
             Some(l) if l.index == i => {
-                p.j_n_kgm2[i]
-                    * (p.kp[i] * (l.angle_rad - s.theta_rad[i]) - p.kd[i] * s.omega_rad_s[i])
+                hold_torque_nm(p, i, l.angle_rad, s.theta_rad[i], s.omega_rad_s[i])
                     + s.tau_dis_nm[i]
             }
             _ => {
-                let position = p.kp[i] * (r.theta_rad[i] - s.theta_rad[i])
-                    + p.kd[i] * (r.omega_rad_s[i] - s.omega_rad_s[i]);
-                0.5 * p.j_n_kgm2[i] * position - 0.5 * p.kf[i] * (r.tau_nm[i] + s.tau_res_nm[i])
+                0.5 * p.j_n_kgm2[i] * pd_accel(p, i, r, s)
+                    - 0.5 * p.kf[i] * (r.tau_nm[i] + s.tau_res_nm[i])
                     + s.tau_dis_nm[i]
             }
         };

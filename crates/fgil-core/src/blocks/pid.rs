@@ -39,11 +39,7 @@ impl NnPidGains {
 impl NnPidGains {
     /// The paper's comparison gains, the project's default everywhere (CLI, Python, study):
     /// Kp 2.0, Ki 0, Kd 0.2.
-    pub const PAPER: Self = Self {
-        kp: 2.0,
-        ki: 0.0,
-        kd: 0.2,
-    };
+    pub const PAPER: Self = crate::robot::crane_x7::PAPER_PID_GAINS;
 }
 
 impl Default for NnPidGains {

@@ -4,7 +4,7 @@ use super::drive::Drive;
 use super::plant::{Plant, Tick, FOLLOWER, LEADER};
 use super::sink::{LoopSink, NnView, TickRecord};
 use crate::blocks::controller::{
-    force_free_law, position_law, ArmParams, BilateralController, Reference,
+    force_free_law, hold_torque_nm, position_law, ArmParams, BilateralController, Reference,
 };
 use crate::error::{CoreError, Result as CoreResult};
 use crate::runtime::Fault;
@@ -260,10 +260,8 @@ impl ControlLoop {
         )?;
         let extra = leader_hold.map(|(i, target, p)| {
             let s = l.observer.state();
-            (
-                i,
-                p.j_n_kgm2[i] * (p.kp[i] * (target - s.theta_rad[i]) - p.kd[i] * s.omega_rad_s[i]),
-            )
+            let t = hold_torque_nm(p, i, target, s.theta_rad[i], s.omega_rad_s[i]);
+            (i, t)
         });
         l.observer.commit(&l.tau_ref_nm);
         if let Some((i, t)) = extra {

@@ -159,11 +159,11 @@ pub struct PolicySpec {
 impl PolicySpec {
     /// The paper's lower layer on the CRANE-X7: 7 DOF (twist joint locked), 35 → 42, 20 ms.
     pub fn crane_x7() -> Self {
-        use crate::blocks::controller::{CRANE_X7_AXES, CRANE_X7_LEARNED_AXES};
+        use crate::robot::crane_x7;
         Self {
-            dof_names: CRANE_X7_LEARNED_AXES
+            dof_names: crane_x7::LEARNED_AXES
                 .iter()
-                .map(|&i| CRANE_X7_AXES[i].to_string())
+                .map(|&i| crane_x7::AXES[i].to_string())
                 .collect(),
             input_order: INPUT_ORDER.iter().map(|s| s.to_string()).collect(),
             output_order: OUTPUT_ORDER.iter().map(|s| s.to_string()).collect(),

@@ -5,6 +5,7 @@
 //! prismatic joints that are not `<mimic>`s, in that same order. A mimic joint follows its
 //! source, `q_m = multiplier·q_s + offset`, and its torque is added to the source's.
 
+pub mod crane_x7;
 mod dynamics;
 mod load;
 
@@ -117,18 +118,12 @@ impl Robot {
 #[cfg(test)]
 mod tests;
 
-/// The project's CRANE-X7 URDF with the hand and pen (`assets/crane_x7/crane_x7_pen.urdf`).
-pub const CRANE_X7_PEN_URDF: &str = include_str!("../../../../assets/crane_x7/crane_x7_pen.urdf");
-
-/// The tool link of [`CRANE_X7_PEN_URDF`]: the pen's nib.
-pub const CRANE_X7_TOOL_LINK: &str = "pen_nib_link";
-
 impl Robot {
     /// The shipped CRANE-X7 with pen, tool point at the nib, joints checked against
-    /// [`crate::blocks::controller::CRANE_X7_AXES`].
+    /// [`crate::robot::crane_x7::AXES`].
     pub fn crane_x7_with_pen() -> Result<Self> {
-        let robot = Self::from_urdf_str(CRANE_X7_PEN_URDF, CRANE_X7_TOOL_LINK)?;
-        robot.require_joints(&crate::blocks::controller::CRANE_X7_AXES)?;
+        let robot = Self::from_urdf_str(crane_x7::PEN_URDF, crane_x7::TOOL_LINK)?;
+        robot.require_joints(&crane_x7::AXES)?;
         Ok(robot)
     }
 }

@@ -107,15 +107,16 @@ fn gravity_torques_are_the_gradient_of_potential_energy() {
 
 #[test]
 fn a_joint_whose_lower_limit_exceeds_its_upper_is_refused() {
-    let swapped = CRANE_X7_PEN_URDF.replace(
+    let swapped = crane_x7::PEN_URDF.replace(
         r#"lower="-2.96365" upper="2.97132""#,
         r#"lower="2.97132" upper="-2.96365""#,
     );
     assert_ne!(
-        swapped, CRANE_X7_PEN_URDF,
+        swapped,
+        crane_x7::PEN_URDF,
         "the wrist's limits are in the URDF"
     );
-    let err = Robot::from_urdf_str(&swapped, CRANE_X7_TOOL_LINK)
+    let err = Robot::from_urdf_str(&swapped, crane_x7::TOOL_LINK)
         .unwrap_err()
         .to_string();
     assert!(
@@ -139,14 +140,14 @@ fn bad_urdf_is_refused_with_what_and_where() {
         err.contains("/nonexistent/robot.urdf: cannot read"),
         "{err}"
     );
-    let err = Robot::from_urdf_str(CRANE_X7_PEN_URDF, "no_such_link")
+    let err = Robot::from_urdf_str(crane_x7::PEN_URDF, "no_such_link")
         .unwrap_err()
         .to_string();
     assert!(err.contains("has no tool link 'no_such_link'"), "{err}");
-    let without_wrist = CRANE_X7_PEN_URDF.replace("crane_x7_wrist_joint", "renamed_joint");
-    let r = Robot::from_urdf_str(&without_wrist, CRANE_X7_TOOL_LINK).unwrap();
+    let without_wrist = crane_x7::PEN_URDF.replace("crane_x7_wrist_joint", "renamed_joint");
+    let r = Robot::from_urdf_str(&without_wrist, crane_x7::TOOL_LINK).unwrap();
     let err = r
-        .require_joints(&crate::blocks::controller::CRANE_X7_AXES)
+        .require_joints(&crate::robot::crane_x7::AXES)
         .unwrap_err()
         .to_string();
     assert!(
@@ -154,8 +155,8 @@ fn bad_urdf_is_refused_with_what_and_where() {
         "{err}"
     );
     let orphan =
-        CRANE_X7_PEN_URDF.replace("<parent link=\"pen_link\"/>", "<parent link=\"nowhere\"/>");
-    let err = Robot::from_urdf_str(&orphan, CRANE_X7_TOOL_LINK)
+        crane_x7::PEN_URDF.replace("<parent link=\"pen_link\"/>", "<parent link=\"nowhere\"/>");
+    let err = Robot::from_urdf_str(&orphan, crane_x7::TOOL_LINK)
         .unwrap_err()
         .to_string();
     assert!(err.contains("unknown link 'nowhere'"), "{err}");

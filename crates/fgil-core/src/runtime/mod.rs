@@ -74,13 +74,13 @@ impl RuntimeParams {
     pub fn crane_x7(joint_limits_rad: Vec<(f64, f64)>) -> Self {
         Self {
             pid: Some(NnPidGains::PAPER),
-            derivative_cutoff_hz: 0.3,
+            derivative_cutoff_hz: crate::robot::crane_x7::PID_DERIVATIVE_CUTOFF_HZ,
             nn_period_secs: crate::schedule::Rates::default().nn_period_secs(),
             chunk_steps: crate::schedule::UPPER_EVERY_NN as usize,
             hold: UpperHold::ChunkEnd,
-            learned_axes: crate::blocks::controller::CRANE_X7_LEARNED_AXES.to_vec(),
+            learned_axes: crate::robot::crane_x7::LEARNED_AXES.to_vec(),
             joint_limits_rad,
-            limit_margin_rad: 0.02,
+            limit_margin_rad: crate::robot::crane_x7::COMMAND_LIMIT_MARGIN_RAD,
             discretization: Discretization::Tustin,
             ood: OodParams::default(),
         }

@@ -3,8 +3,8 @@ use super::*;
 fn two_axis() -> ArmParams {
     ArmParams {
         j_n_kgm2: vec![0.1, 0.02],
-        kp: vec![100.0, 400.0],
-        kd: vec![20.0, 40.0],
+        kp_per_s2: vec![100.0, 400.0],
+        kd_per_s: vec![20.0, 40.0],
         kf: vec![1.0, 0.5],
         tau_max_nm: vec![10.0, 10.0],
         locked: None,
@@ -34,7 +34,8 @@ fn bilateral_law_separates_position_and_force_modes() {
     for i in 0..2 {
         let (ul, uf) = (tl[i] - dis_l[i], tf[i] - dis_f[i]);
         let sum = -p.kf[i] * (res_l[i] + res_f[i]);
-        let diff = p.j_n_kgm2[i] * (p.kp[i] * (th_f[i] - th_l[i]) + p.kd[i] * (w_f[i] - w_l[i]));
+        let diff = p.j_n_kgm2[i]
+            * (p.kp_per_s2[i] * (th_f[i] - th_l[i]) + p.kd_per_s[i] * (w_f[i] - w_l[i]));
         assert!((ul + uf - sum).abs() < 1e-12, "force mode axis {i}");
         assert!((ul - uf - diff).abs() < 1e-12, "position mode axis {i}");
     }
@@ -91,7 +92,7 @@ fn torques_are_saturated_and_counted() {
 fn crane_x7_defaults_are_valid_and_bad_input_is_named() {
     let p = ArmParams::crane_x7();
     p.validate().unwrap();
-    assert_eq!(p.n_dof(), CRANE_X7_AXES.len());
+    assert_eq!(p.n_dof(), crate::robot::crane_x7::AXES.len());
     assert!((p.tau_max_nm[1] - 8.47).abs() < 0.01 && (p.tau_max_nm[0] - 3.28).abs() < 0.01);
     let c = HybridController::new(p).unwrap();
     let z = [0.0; 8];
