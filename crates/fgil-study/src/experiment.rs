@@ -10,6 +10,7 @@
 //! [`fgil_sim::autonomous::RunVariation`]). Independent runs go in parallel. Outputs: one
 //! directory per run, `results.json` and `results.md` (mean ± std), SVG figures and PNG grids.
 
+use crate::pool::parallel;
 use crate::runs::{run, DriverSpec, RunOutput, RunRequest};
 use crate::session::{run_job, Drawing, TrialJob};
 use crate::svg::{line_chart, Series};
@@ -23,7 +24,6 @@ use std::collections::BTreeMap;
 use std::fmt::Write;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
-use std::sync::Mutex;
 
 /// Which experiment.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -162,37 +162,62 @@ fn network(model: &Path, pid: Option<NnPidGains>) -> DriverSpec {
     }
 }
 
+/// The runs of the experiments in `which`, in the order of the tables.
 fn plan(
     cfg: &StudyConfig,
     which: &[Which],
     uppers: &BTreeMap<(String, u32), PathBuf>,
 ) -> Vec<Planned> {
-    let mut v = Vec::new();
-    let mut add = |experiment: &'static str,
-                   group: &str,
-                   item: &Item,
-                   h_mm: u32,
-                   key: String,
-                   driver: DriverSpec,
-                   seed: u64| {
-        let dir = cfg
+    let mut p = Plan {
+        cfg,
+        uppers,
+        runs: Vec::new(),
+    };
+    if which.contains(&Which::Gains) {
+        p.gains();
+    }
+    if which.contains(&Which::Compare) {
+        p.compare();
+    }
+    if which.contains(&Which::Generalize) {
+        p.generalize();
+    }
+    p.runs
+}
+
+/// The runs being planned.
+struct Plan<'a> {
+    cfg: &'a StudyConfig,
+    uppers: &'a BTreeMap<(String, u32), PathBuf>,
+    runs: Vec<Planned>,
+}
+
+/// Where a run belongs: experiment, sweep group ("" outside `gains`), drawing, height [mm].
+type Cell<'a> = (&'static str, &'a str, &'a Item, u32);
+
+impl Plan<'_> {
+    fn add(
+        &mut self,
+        (experiment, group, item, h_mm): Cell<'_>,
+        key: &str,
+        driver: DriverSpec,
+        seed: u64,
+    ) {
+        let sep = if group.is_empty() { "" } else { "_" };
+        let dir = self
+            .cfg
             .out
             .join(experiment)
-            .join(format!(
-                "{}{}_{}_h{h_mm}mm_s{seed}",
-                group,
-                if group.is_empty() { "" } else { "_" },
-                item.key
-            ))
-            .join(&key);
-        v.push(Planned {
+            .join(format!("{group}{sep}{}_h{h_mm}mm_s{seed}", item.key))
+            .join(key);
+        self.runs.push(Planned {
             experiment,
             group: group.to_string(),
             drawing: item.key,
             height_mm: h_mm,
-            driver_key: key,
+            driver_key: key.to_string(),
             req: RunRequest {
-                upper: uppers[&(item.key.to_string(), h_mm)].clone(),
+                upper: self.uppers[&(item.key.to_string(), h_mm)].clone(),
                 height_m: f64::from(h_mm) * 1e-3,
                 driver,
                 seed,
@@ -200,126 +225,66 @@ fn plan(
                 log_timing: false,
             },
         });
-    };
-    let pid = |kp: f64, ki: f64, kd: f64| Some(NnPidGains { kp, ki, kd });
-    if which.contains(&Which::Gains) {
+    }
+
+    /// Kp 0 → 2.4 step 0.4; Kd 0 → 1.0 step 0.2 at Kp 1.6; Ki 0 → 10 step 2 at Kp 1.6, Kd 0.2.
+    fn gains(&mut self) {
+        let mlp =
+            |kp: f64, ki: f64, kd: f64| network(&self.cfg.mlp, Some(NnPidGains { kp, ki, kd }));
+        let mut sweep: Vec<(&str, String, DriverSpec)> = Vec::new();
         for i in 0..=6 {
             let kp = 0.4 * f64::from(i);
-            add(
-                "gains",
-                "kp",
-                &CIRCLE,
-                0,
-                format!("kp_{kp:.1}"),
-                network(&cfg.mlp, pid(kp, 0.0, 0.0)),
-                0,
-            );
+            sweep.push(("kp", format!("kp_{kp:.1}"), mlp(kp, 0.0, 0.0)));
         }
         for i in 0..=5 {
             let kd = 0.2 * f64::from(i);
-            add(
-                "gains",
-                "kd",
-                &CIRCLE,
-                0,
-                format!("kd_{kd:.1}"),
-                network(&cfg.mlp, pid(1.6, 0.0, kd)),
-                0,
-            );
+            sweep.push(("kd", format!("kd_{kd:.1}"), mlp(1.6, 0.0, kd)));
         }
         for i in 0..=5 {
             let ki = 2.0 * f64::from(i);
-            add(
-                "gains",
-                "ki",
-                &CIRCLE,
-                0,
-                format!("ki_{ki:.0}"),
-                network(&cfg.mlp, pid(1.6, ki, 0.2)),
-                0,
-            );
+            sweep.push(("ki", format!("ki_{ki:.0}"), mlp(1.6, ki, 0.2)));
+        }
+        for (group, key, driver) in sweep {
+            self.add(("gains", group, &CIRCLE, 0), &key, driver, 0);
         }
     }
-    let g = NnPidGains::PAPER;
-    let paper = pid(g.kp, g.ki, g.kd);
-    if which.contains(&Which::Compare) {
+
+    /// Playback, LSTM ± PID, MLP ± PID on circle, "A", "B" at h = 0, every seed.
+    fn compare(&mut self) {
+        let paper = Some(NnPidGains::PAPER);
         for item in [CIRCLE, A, B] {
-            for seed in 0..cfg.runs {
-                add(
-                    "compare",
-                    "",
-                    &item,
-                    0,
-                    "playback".into(),
-                    DriverSpec::Playback,
-                    seed,
-                );
-                add(
-                    "compare",
-                    "",
-                    &item,
-                    0,
-                    "lstm".into(),
-                    network(&cfg.lstm, None),
-                    seed,
-                );
-                add(
-                    "compare",
-                    "",
-                    &item,
-                    0,
-                    "lstm_pid".into(),
-                    network(&cfg.lstm, paper),
-                    seed,
-                );
-                add(
-                    "compare",
-                    "",
-                    &item,
-                    0,
-                    "mlp".into(),
-                    network(&cfg.mlp, None),
-                    seed,
-                );
-                add(
-                    "compare",
-                    "",
-                    &item,
-                    0,
-                    "mlp_pid".into(),
-                    network(&cfg.mlp, paper),
-                    seed,
-                );
-            }
-        }
-    }
-    if which.contains(&Which::Generalize) {
-        for item in [TWO, THREE, ABCD4] {
-            for h in HEIGHTS_MM {
-                for seed in 0..cfg.runs {
-                    add(
-                        "generalize",
-                        "",
-                        &item,
-                        h,
-                        "mlp".into(),
-                        network(&cfg.mlp, None),
-                        seed,
-                    );
-                    add(
-                        "generalize",
-                        "",
-                        &item,
-                        h,
-                        "mlp_pid".into(),
-                        network(&cfg.mlp, paper),
-                        seed,
-                    );
+            for seed in 0..self.cfg.runs {
+                let drivers = [
+                    ("playback", DriverSpec::Playback),
+                    ("lstm", network(&self.cfg.lstm, None)),
+                    ("lstm_pid", network(&self.cfg.lstm, paper)),
+                    ("mlp", network(&self.cfg.mlp, None)),
+                    ("mlp_pid", network(&self.cfg.mlp, paper)),
+                ];
+                for (key, driver) in drivers {
+                    self.add(("compare", "", &item, 0), key, driver, seed);
                 }
             }
         }
     }
-    v
+
+    /// MLP ± PID on "2", "3", "ABCD"×4 at every height, every seed.
+    fn generalize(&mut self) {
+        let paper = Some(NnPidGains::PAPER);
+        for item in [TWO, THREE, ABCD4] {
+            for h in HEIGHTS_MM {
+                for seed in 0..self.cfg.runs {
+                    let drivers = [
+                        ("mlp", network(&self.cfg.mlp, None)),
+                        ("mlp_pid", network(&self.cfg.mlp, paper)),
+                    ];
+                    for (key, driver) in drivers {
+                        self.add(("generalize", "", &item, h), key, driver, seed);
+                    }
+                }
+            }
+        }
+    }
 }
 
 /// The seed of a drawing's direct teaching: fixed per (drawing, height), whichever
@@ -349,31 +314,6 @@ fn uppers_needed(which: &[Which]) -> Vec<(Item, u32)> {
         }
     }
     v
-}
-
-/// Runs `f` over `items` on `threads` workers, in order of the results.
-fn parallel<T: Sync, R: Send>(
-    items: &[T],
-    threads: usize,
-    f: impl Fn(usize, &T) -> R + Sync,
-) -> Vec<R> {
-    let next = AtomicUsize::new(0);
-    let out = Mutex::new(Vec::with_capacity(items.len()));
-    std::thread::scope(|s| {
-        for _ in 0..threads.max(1) {
-            s.spawn(|| loop {
-                let i = next.fetch_add(1, Ordering::Relaxed);
-                let Some(item) = items.get(i) else { break };
-                let r = f(i, item);
-                if let Ok(mut v) = out.lock() {
-                    v.push((i, r));
-                }
-            });
-        }
-    });
-    let mut v = out.into_inner().unwrap_or_default();
-    v.sort_by_key(|(i, _)| *i);
-    v.into_iter().map(|(_, r)| r).collect()
 }
 
 /// Loads `path` (checked against the runtime) and refuses it unless it is a `kind` network.
@@ -407,18 +347,52 @@ pub fn run_study(
         path: cfg.out.display().to_string(),
         message: format!("cannot create the output directory: {e}"),
     })?;
+    let uppers = teach_uppers(cfg, which, stop)?;
+    let planned = plan(cfg, which, &uppers);
+    let outputs = run_planned(cfg, &planned, stop)?;
+    let mut rows = Vec::with_capacity(planned.len());
+    let mut timing = Vec::with_capacity(planned.len());
+    for (p, o) in planned.iter().zip(outputs) {
+        let o: RunOutput = o?;
+        timing.push(serde_json::json!({
+            "dir": o.mcap.parent().map(|d| d.display().to_string()),
+            "timing_us": o.summary.run.timing,
+            "real_time_factor": o.summary.run.real_time_factor,
+        }));
+        rows.push(ResultRow::of(cfg, p, &o));
+    }
+    write_json(&cfg.out.join("results.json"), &rows)?;
+    write_json(&cfg.out.join("timing.json"), &timing)?;
+    write_report(cfg, which, &rows)?;
+    Ok(rows)
+}
+
+/// Teaches every upper layer `which` needs (in parallel); keyed by (drawing, height [mm]).
+fn teach_uppers(
+    cfg: &StudyConfig,
+    which: &[Which],
+    stop: &AtomicBool,
+) -> SimResult<BTreeMap<(String, u32), PathBuf>> {
     let needed = uppers_needed(which);
     let taught = parallel(&needed, cfg.threads, |_, (item, h)| {
         teach(&cfg.out, item, *h, teach_seed(item, *h), stop)
-    });
+    })?;
     let mut uppers = BTreeMap::new();
     for ((item, h), p) in needed.iter().zip(taught) {
         uppers.insert((item.key.to_string(), *h), p?);
     }
-    let planned = plan(cfg, which, &uppers);
+    Ok(uppers)
+}
+
+/// Every planned run (in parallel), with a progress line on stderr as each finishes.
+fn run_planned(
+    cfg: &StudyConfig,
+    planned: &[Planned],
+    stop: &AtomicBool,
+) -> SimResult<Vec<SimResult<RunOutput>>> {
     let total = planned.len();
     let done = AtomicUsize::new(0);
-    let outputs = parallel(&planned, cfg.threads, |_, p| {
+    parallel(planned, cfg.threads, |_, p| {
         let r = run(&p.req, stop);
         let n = done.fetch_add(1, Ordering::Relaxed) + 1;
         if let Ok(o) = &r {
@@ -433,35 +407,25 @@ pub fn run_study(
             );
         }
         r
-    });
-    let mut rows = Vec::with_capacity(total);
-    let mut timing = Vec::with_capacity(total);
-    for (p, o) in planned.iter().zip(outputs) {
-        let o: RunOutput = o?;
-        timing.push(serde_json::json!({
-            "dir": o.mcap.parent().map(|d| d.display().to_string()),
-            "timing_us": o.summary.run.timing,
-            "real_time_factor": o.summary.run.real_time_factor,
-        }));
-        rows.push(ResultRow {
+    })
+}
+
+impl ResultRow {
+    fn of(cfg: &StudyConfig, p: &Planned, o: &RunOutput) -> Self {
+        let s = &o.summary;
+        Self {
             experiment: p.experiment.to_string(),
             group: p.group.clone(),
             drawing: p.drawing.to_string(),
             height_mm: p.height_mm,
             driver: p.driver_key.clone(),
             seed: p.req.seed,
-            iou: o.summary.drawing.iou,
-            chamfer_mm: o.summary.drawing.chamfer_mm,
-            x_rmse_mm: o.summary.x_rmse_mm,
-            ink_coverage: o.summary.drawing.ink_coverage,
-            peak_tau_nm: o
-                .summary
-                .run
-                .peak_tau_nm
-                .iter()
-                .copied()
-                .fold(0.0, f64::max),
-            fault: o.summary.run.fault.clone(),
+            iou: s.drawing.iou,
+            chamfer_mm: s.drawing.chamfer_mm,
+            x_rmse_mm: s.x_rmse_mm,
+            ink_coverage: s.drawing.ink_coverage,
+            peak_tau_nm: s.run.peak_tau_nm.iter().copied().fold(0.0, f64::max),
+            fault: s.run.fault.clone(),
             dir: p
                 .req
                 .out_dir
@@ -469,10 +433,12 @@ pub fn run_study(
                 .unwrap_or(&p.req.out_dir)
                 .display()
                 .to_string(),
-        });
+        }
     }
-    write_json(&cfg.out.join("results.json"), &rows)?;
-    write_json(&cfg.out.join("timing.json"), &timing)?;
+}
+
+/// `results.md`: the header and the tables of each experiment run.
+fn write_report(cfg: &StudyConfig, which: &[Which], rows: &[ResultRow]) -> SimResult<()> {
     let mut md = String::new();
     let _ = writeln!(md, "# Study results (`fgil-sim experiment`)\n");
     let _ = writeln!(
@@ -484,16 +450,15 @@ pub fn run_study(
         cfg.runs
     );
     if which.contains(&Which::Gains) {
-        gains_report(cfg, &rows, &mut md)?;
+        gains_report(cfg, rows, &mut md)?;
     }
     if which.contains(&Which::Compare) {
-        compare_report(cfg, &rows, &mut md)?;
+        compare_report(cfg, rows, &mut md)?;
     }
     if which.contains(&Which::Generalize) {
-        generalize_report(cfg, &rows, &mut md)?;
+        generalize_report(cfg, rows, &mut md)?;
     }
-    write_text(&cfg.out.join("results.md"), &md)?;
-    Ok(rows)
+    write_text(&cfg.out.join("results.md"), &md)
 }
 
 fn write_text(path: &Path, text: &str) -> SimResult<()> {

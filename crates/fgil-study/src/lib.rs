@@ -8,6 +8,7 @@
 
 pub mod experiment;
 pub mod metrics;
+mod pool;
 pub mod render;
 pub mod runs;
 pub mod session;

@@ -353,43 +353,28 @@ fn run_jobs(
     progress: &(dyn Fn(usize, usize, &ManifestEntry) + Sync),
 ) -> SimResult<Vec<JobResult>> {
     use std::sync::atomic::{AtomicUsize, Ordering::Relaxed};
-    let (next, done) = (AtomicUsize::new(0), AtomicUsize::new(0));
-    let results = std::sync::Mutex::new(Vec::new());
-    std::thread::scope(|s| {
-        for _ in 0..threads.max(1) {
-            s.spawn(|| loop {
-                if stop.load(Relaxed) {
-                    break;
-                }
-                let i = next.fetch_add(1, Relaxed);
-                let Some((job, entry)) = work.get(i) else {
-                    break;
-                };
-                let r = match previous.get(&entry.file) {
-                    Some(kept) => Ok(Some(kept.clone())),
-                    None => run_job(job, stop).map(|summary| {
-                        let interrupted = summary.interrupted;
-                        let e = ManifestEntry {
-                            summary,
-                            ..entry.clone()
-                        };
-                        (!interrupted).then_some(e)
-                    }),
-                };
-                if let Ok(Some(e)) = &r {
-                    progress(done.fetch_add(1, Relaxed) + 1, work.len(), e);
-                }
-                if let Ok(mut v) = results.lock() {
-                    v.push((i, r));
-                }
-            });
+    let done = AtomicUsize::new(0);
+    let results = crate::pool::parallel(work, threads, |i, (job, entry)| {
+        if stop.load(Relaxed) {
+            return None; // interrupted: no new trial
         }
-    });
-    let mut results = results
-        .into_inner()
-        .map_err(|_| SimError::Config("a collect worker panicked".into()))?;
-    results.sort_by_key(|(i, _)| *i);
-    Ok(results)
+        let r = match previous.get(&entry.file) {
+            Some(kept) => Ok(Some(kept.clone())),
+            None => run_job(job, stop).map(|summary| {
+                let interrupted = summary.interrupted;
+                let e = ManifestEntry {
+                    summary,
+                    ..entry.clone()
+                };
+                (!interrupted).then_some(e)
+            }),
+        };
+        if let Ok(Some(e)) = &r {
+            progress(done.fetch_add(1, Relaxed) + 1, work.len(), e);
+        }
+        Some((i, r))
+    })?;
+    Ok(results.into_iter().flatten().collect())
 }
 
 /// Writes `manifest.json` whole (a temporary file renamed over it).

@@ -77,146 +77,18 @@ impl Robot {
     fn from_urdf_str_named(text: &str, tool_link: &str, source: &str) -> Result<Self> {
         let urdf = urdf_rs::read_from_string(text)
             .map_err(|e| urdf_err(source, format!("does not parse: {e}")))?;
-        let links: HashMap<&str, &urdf_rs::Link> =
-            urdf.links.iter().map(|l| (l.name.as_str(), l)).collect();
-        let mut joint_of_child: HashMap<&str, &urdf_rs::Joint> = HashMap::new();
-        let mut children: HashMap<&str, Vec<&urdf_rs::Joint>> = HashMap::new();
-        for j in &urdf.joints {
-            for end in [&j.parent.link, &j.child.link] {
-                if !links.contains_key(end.as_str()) {
-                    return Err(urdf_err(
-                        source,
-                        format!("joint '{}' refers to the unknown link '{end}'", j.name),
-                    ));
-                }
-            }
-            if joint_of_child.insert(j.child.link.as_str(), j).is_some() {
-                return Err(urdf_err(
-                    source,
-                    format!("link '{}' has two parent joints", j.child.link),
-                ));
-            }
-            children.entry(j.parent.link.as_str()).or_default().push(j);
-        }
-        let roots: Vec<&str> = urdf
-            .links
-            .iter()
-            .map(|l| l.name.as_str())
-            .filter(|n| !joint_of_child.contains_key(n))
-            .collect();
-        let [root] = roots[..] else {
-            return Err(urdf_err(
-                source,
-                format!("needs exactly one root link, found {roots:?}"),
-            ));
-        };
-
-        // Depth-first from the root, children in declaration order (as Pinocchio does).
-        let mut order: Vec<(&str, Option<usize>)> = Vec::new();
-        let mut stack = vec![(root, None)];
-        while let Some((link, parent)) = stack.pop() {
-            let index = order.len();
-            order.push((link, parent));
-            if let Some(js) = children.get(link) {
-                stack.extend(
-                    js.iter()
-                        .rev()
-                        .map(|j| (j.child.link.as_str(), Some(index))),
-                );
-            }
-        }
-        if order.len() != urdf.links.len() {
-            return Err(urdf_err(
-                source,
-                "the joints do not connect every link to the root (cycle?)",
-            ));
-        }
-
-        let mut joints = Vec::new();
-        let mut dof_of_joint: HashMap<&str, usize> = HashMap::new();
-        for (link, _) in &order {
-            let Some(j) = joint_of_child.get(link) else {
-                continue;
-            };
-            let movable = matches!(
-                j.joint_type,
-                urdf_rs::JointType::Revolute
-                    | urdf_rs::JointType::Continuous
-                    | urdf_rs::JointType::Prismatic
-            );
-            if movable && j.mimic.is_none() {
-                dof_of_joint.insert(j.name.as_str(), joints.len());
-                let (damping, friction) = j
-                    .dynamics
-                    .as_ref()
-                    .map_or((0.0, 0.0), |d| (d.damping, d.friction));
-                let continuous = j.joint_type == urdf_rs::JointType::Continuous;
-                // NaN fails too (issue 13: lower > upper was accepted).
-                let ordered = j
-                    .limit
-                    .lower
-                    .partial_cmp(&j.limit.upper)
-                    .is_some_and(|o| o.is_le());
-                if !continuous && !ordered {
-                    return Err(urdf_err(
-                        source,
-                        format!(
-                            "joint '{}': lower limit {} exceeds upper limit {}",
-                            j.name, j.limit.lower, j.limit.upper
-                        ),
-                    ));
-                }
-                joints.push(JointInfo {
-                    name: j.name.clone(),
-                    lower: if continuous {
-                        f64::NEG_INFINITY
-                    } else {
-                        j.limit.lower
-                    },
-                    upper: if continuous {
-                        f64::INFINITY
-                    } else {
-                        j.limit.upper
-                    },
-                    effort: j.limit.effort,
-                    velocity: j.limit.velocity,
-                    damping,
-                    friction,
-                });
-            }
-        }
-
+        let tree = Tree::of(&urdf, source)?;
+        let order = tree.depth_first(&urdf, source)?;
+        let (joints, dof_of_joint) = actuated_joints(&tree, &order, source)?;
         let mut bodies = Vec::with_capacity(order.len());
         for (link_name, parent) in &order {
-            let link = links[link_name];
-            let (parent_from_joint, axis, motion, drive) = match joint_of_child.get(link_name) {
+            let (parent_from_joint, axis, motion, drive) = match tree.joint_of_child.get(link_name)
+            {
                 None => (Isometry3::identity(), Vector3::zeros(), Motion::Fixed, None),
                 Some(j) => joint_parts(j, &dof_of_joint, source)?,
             };
-            let inertial = &link.inertial;
-            let frame = pose(
-                &inertial.origin,
-                &format!("link '{link_name}' inertial"),
-                source,
-            )?;
-            let i = &inertial.inertia;
-            let inertia = Matrix3::new(
-                i.ixx, i.ixy, i.ixz, i.ixy, i.iyy, i.iyz, i.ixz, i.iyz, i.izz,
-            );
-            let rot = frame.rotation.to_rotation_matrix();
-            let mass = inertial.mass.value;
-            let inertia_ok = inertia.iter().all(|v| v.abs() <= MAX_LINK_INERTIA_KG_M2);
-            if !((0.0..=MAX_LINK_MASS_KG).contains(&mass) && inertia_ok) {
-                return Err(urdf_err(
-                    source,
-                    format!(
-                        "link '{link_name}' has mass {mass} kg and inertia entries up to \
-                         {:e} kg·m²: must be finite, in [0, {MAX_LINK_MASS_KG}] kg and within \
-                         ±{MAX_LINK_INERTIA_KG_M2} kg·m²",
-                        inertia.amax()
-                    ),
-                ));
-            }
+            let (mass_kg, com_in_body, inertia_in_body) =
+                link_inertia(tree.links[link_name], link_name, source)?;
             bodies.push(Body {
                 link_name: link_name.to_string(),
                 parent: *parent,
@@ -224,9 +96,9 @@ impl Robot {
                 axis,
                 motion,
                 drive,
-                mass_kg: mass,
-                com_in_body: frame.translation.vector,
-                inertia_in_body: rot.matrix() * inertia * rot.matrix().transpose(),
+                mass_kg,
+                com_in_body,
+                inertia_in_body,
             });
         }
         let Some(tool_body) = bodies.iter().position(|b| b.link_name == tool_link) else {
@@ -248,6 +120,187 @@ impl Robot {
             gravity: Vector3::new(0.0, 0.0, -STANDARD_GRAVITY),
         })
     }
+}
+
+/// The URDF's links and joints as a tree: each link's joint to its parent, each link's
+/// joints to its children; every joint's links checked to exist, every link's parent unique.
+struct Tree<'a> {
+    links: HashMap<&'a str, &'a urdf_rs::Link>,
+    joint_of_child: HashMap<&'a str, &'a urdf_rs::Joint>,
+    children: HashMap<&'a str, Vec<&'a urdf_rs::Joint>>,
+}
+
+impl<'a> Tree<'a> {
+    fn of(urdf: &'a urdf_rs::Robot, source: &str) -> Result<Self> {
+        let links: HashMap<&str, &urdf_rs::Link> =
+            urdf.links.iter().map(|l| (l.name.as_str(), l)).collect();
+        let mut joint_of_child: HashMap<&str, &urdf_rs::Joint> = HashMap::new();
+        let mut children: HashMap<&str, Vec<&urdf_rs::Joint>> = HashMap::new();
+        for j in &urdf.joints {
+            for end in [&j.parent.link, &j.child.link] {
+                if !links.contains_key(end.as_str()) {
+                    return Err(urdf_err(
+                        source,
+                        format!("joint '{}' refers to the unknown link '{end}'", j.name),
+                    ));
+                }
+            }
+            if joint_of_child.insert(j.child.link.as_str(), j).is_some() {
+                return Err(urdf_err(
+                    source,
+                    format!("link '{}' has two parent joints", j.child.link),
+                ));
+            }
+            children.entry(j.parent.link.as_str()).or_default().push(j);
+        }
+        Ok(Self {
+            links,
+            joint_of_child,
+            children,
+        })
+    }
+
+    /// Every link depth-first from the one root, children in declaration order (as Pinocchio
+    /// does), with its parent's index in that order.
+    fn depth_first(
+        &self,
+        urdf: &'a urdf_rs::Robot,
+        source: &str,
+    ) -> Result<Vec<(&'a str, Option<usize>)>> {
+        let roots: Vec<&str> = urdf
+            .links
+            .iter()
+            .map(|l| l.name.as_str())
+            .filter(|n| !self.joint_of_child.contains_key(n))
+            .collect();
+        let [root] = roots[..] else {
+            return Err(urdf_err(
+                source,
+                format!("needs exactly one root link, found {roots:?}"),
+            ));
+        };
+        let mut order: Vec<(&str, Option<usize>)> = Vec::new();
+        let mut stack = vec![(root, None)];
+        while let Some((link, parent)) = stack.pop() {
+            let index = order.len();
+            order.push((link, parent));
+            if let Some(js) = self.children.get(link) {
+                stack.extend(
+                    js.iter()
+                        .rev()
+                        .map(|j| (j.child.link.as_str(), Some(index))),
+                );
+            }
+        }
+        if order.len() != urdf.links.len() {
+            return Err(urdf_err(
+                source,
+                "the joints do not connect every link to the root (cycle?)",
+            ));
+        }
+        Ok(order)
+    }
+}
+
+/// The actuated joints (movable, not mimics) in tree order, and each one's coordinate index.
+fn actuated_joints<'a>(
+    tree: &Tree<'a>,
+    order: &[(&'a str, Option<usize>)],
+    source: &str,
+) -> Result<(Vec<JointInfo>, HashMap<&'a str, usize>)> {
+    let mut joints = Vec::new();
+    let mut dof_of_joint: HashMap<&str, usize> = HashMap::new();
+    for (link, _) in order {
+        let Some(j) = tree.joint_of_child.get(link) else {
+            continue;
+        };
+        let movable = matches!(
+            j.joint_type,
+            urdf_rs::JointType::Revolute
+                | urdf_rs::JointType::Continuous
+                | urdf_rs::JointType::Prismatic
+        );
+        if movable && j.mimic.is_none() {
+            dof_of_joint.insert(j.name.as_str(), joints.len());
+            joints.push(joint_info(j, source)?);
+        }
+    }
+    Ok((joints, dof_of_joint))
+}
+
+fn joint_info(j: &urdf_rs::Joint, source: &str) -> Result<JointInfo> {
+    let (damping, friction) = j
+        .dynamics
+        .as_ref()
+        .map_or((0.0, 0.0), |d| (d.damping, d.friction));
+    let continuous = j.joint_type == urdf_rs::JointType::Continuous;
+    // NaN fails too (issue 13: lower > upper was accepted).
+    let ordered = j
+        .limit
+        .lower
+        .partial_cmp(&j.limit.upper)
+        .is_some_and(|o| o.is_le());
+    if !continuous && !ordered {
+        return Err(urdf_err(
+            source,
+            format!(
+                "joint '{}': lower limit {} exceeds upper limit {}",
+                j.name, j.limit.lower, j.limit.upper
+            ),
+        ));
+    }
+    let (lower, upper) = if continuous {
+        (f64::NEG_INFINITY, f64::INFINITY)
+    } else {
+        (j.limit.lower, j.limit.upper)
+    };
+    Ok(JointInfo {
+        name: j.name.clone(),
+        lower,
+        upper,
+        effort: j.limit.effort,
+        velocity: j.limit.velocity,
+        damping,
+        friction,
+    })
+}
+
+/// A link's mass [kg], centre of mass and inertia about it in the link frame, checked to be
+/// plausible.
+fn link_inertia(
+    link: &urdf_rs::Link,
+    link_name: &str,
+    source: &str,
+) -> Result<(f64, Vector3<f64>, Matrix3<f64>)> {
+    let inertial = &link.inertial;
+    let frame = pose(
+        &inertial.origin,
+        &format!("link '{link_name}' inertial"),
+        source,
+    )?;
+    let i = &inertial.inertia;
+    let inertia = Matrix3::new(
+        i.ixx, i.ixy, i.ixz, i.ixy, i.iyy, i.iyz, i.ixz, i.iyz, i.izz,
+    );
+    let rot = frame.rotation.to_rotation_matrix();
+    let mass = inertial.mass.value;
+    let inertia_ok = inertia.iter().all(|v| v.abs() <= MAX_LINK_INERTIA_KG_M2);
+    if !((0.0..=MAX_LINK_MASS_KG).contains(&mass) && inertia_ok) {
+        return Err(urdf_err(
+            source,
+            format!(
+                "link '{link_name}' has mass {mass} kg and inertia entries up to \
+                 {:e} kg·m²: must be finite, in [0, {MAX_LINK_MASS_KG}] kg and within \
+                 ±{MAX_LINK_INERTIA_KG_M2} kg·m²",
+                inertia.amax()
+            ),
+        ));
+    }
+    Ok((
+        mass,
+        frame.translation.vector,
+        rot.matrix() * inertia * rot.matrix().transpose(),
+    ))
 }
 
 type JointParts = (Isometry3<f64>, Vector3<f64>, Motion, Option<Drive>);
