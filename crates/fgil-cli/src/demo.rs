@@ -7,7 +7,8 @@ use fgil_core::runtime::UpperHold;
 use fgil_sim::scene::Mode;
 use fgil_study::runs::{DriverSpec, RunRequest};
 use fgil_study::session::{render, run_job, Drawing, TrialJob};
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
+use std::sync::atomic::AtomicBool;
 
 /// Teaches "ABCD" at h = 1 cm, writes it with the MLP without and with PID, prints the table.
 pub fn demo(out: PathBuf, mlp: PathBuf) -> Result<()> {
@@ -19,26 +20,8 @@ pub fn demo(out: PathBuf, mlp: PathBuf) -> Result<()> {
             mlp.display()
         )
     })?;
-    let upper = out.join("abcd_teach.mcap");
-    let job = TrialJob {
-        mode: Mode::DirectTeaching,
-        drawing: Drawing::Text {
-            text: "ABCD".into(),
-            char_height_m: 0.03,
-        },
-        height_m: 0.01,
-        seed: 0,
-        out: upper.clone(),
-        log_timing: false,
-    };
-    let taught = run_job(&job, &stop)?;
-    render(&upper, None, &upper.with_extension("png"))?;
-    say!(
-        "taught \"ABCD\" by direct teaching at h = 1 cm: {:.1} s, {}",
-        taught.secs,
-        upper.display()
-    );
-    let runs: Vec<(&str, Option<NnPidGains>)> = vec![
+    let upper = teach_abcd(&out, &stop)?;
+    let runs: [(&str, Option<NnPidGains>); 2] = [
         ("without PID", None),
         ("with PID (Kp 2, Ki 0, Kd 0.2)", Some(NnPidGains::PAPER)),
     ];
@@ -49,7 +32,7 @@ pub fn demo(out: PathBuf, mlp: PathBuf) -> Result<()> {
             .map(|(i, (_, pid))| {
                 let req = RunRequest {
                     upper: upper.clone(),
-                    height_m: 0.01,
+                    height_m: HEIGHT_M,
                     driver: DriverSpec::Network {
                         model: mlp.clone(),
                         pid: *pid,
@@ -73,21 +56,7 @@ pub fn demo(out: PathBuf, mlp: PathBuf) -> Result<()> {
     say!("| run | IoU | Chamfer [mm] | x RMSE [mm] | ink coverage | tick p99 [µs] | overlay |");
     say!("|---|---:|---:|---:|---:|---:|---|");
     for ((label, _), o) in runs.iter().zip(outputs) {
-        let o = o??;
-        let s = &o.summary;
-        let opt = |v: Option<f64>| v.map_or("–".to_string(), |v| format!("{v:.2}"));
-        say!(
-            "| MLP {label} | {:.3} | {} | {} | {:.2} | {:.1} | {} |",
-            s.drawing.iou,
-            opt(s.drawing.chamfer_mm),
-            opt(s.x_rmse_mm),
-            s.drawing.ink_coverage,
-            s.run.timing.p99_us,
-            o.png.display()
-        );
-        if let Some(f) = &s.run.fault {
-            say!("  fault: {f}");
-        }
+        print_row(label, &o??);
     }
     say!(
         "\n{:.1} s; logs and summary.json files under {}",
@@ -95,4 +64,48 @@ pub fn demo(out: PathBuf, mlp: PathBuf) -> Result<()> {
         out.display()
     );
     Ok(())
+}
+
+/// The demo's board height, unseen in the training data [m].
+const HEIGHT_M: f64 = 0.01;
+
+/// The upper layer: "ABCD" taught by direct teaching at [`HEIGHT_M`], with its PNG.
+fn teach_abcd(out: &Path, stop: &AtomicBool) -> Result<PathBuf> {
+    let upper = out.join("abcd_teach.mcap");
+    let job = TrialJob {
+        mode: Mode::DirectTeaching,
+        drawing: Drawing::Text {
+            text: "ABCD".into(),
+            char_height_m: 0.03,
+        },
+        height_m: HEIGHT_M,
+        seed: 0,
+        out: upper.clone(),
+        log_timing: false,
+    };
+    let taught = run_job(&job, stop)?;
+    render(&upper, None, &upper.with_extension("png"))?;
+    say!(
+        "taught \"ABCD\" by direct teaching at h = 1 cm: {:.1} s, {}",
+        taught.secs,
+        upper.display()
+    );
+    Ok(upper)
+}
+
+fn print_row(label: &str, o: &fgil_study::runs::RunOutput) {
+    let s = &o.summary;
+    let opt = |v: Option<f64>| v.map_or("–".to_string(), |v| format!("{v:.2}"));
+    say!(
+        "| MLP {label} | {:.3} | {} | {} | {:.2} | {:.1} | {} |",
+        s.drawing.iou,
+        opt(s.drawing.chamfer_mm),
+        opt(s.x_rmse_mm),
+        s.drawing.ink_coverage,
+        s.run.timing.p99_us,
+        o.png.display()
+    );
+    if let Some(f) = &s.run.fault {
+        say!("  fault: {f}");
+    }
 }

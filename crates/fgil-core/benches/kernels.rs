@@ -6,63 +6,56 @@
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
 use fgil_core::blocks::controller::Reference;
+use fgil_core::nn::weights::{encode_f32_safetensors, F32Tensors};
 use fgil_core::nn::{KernelOptions, Lstm, Mlp, WeightFile, WeightPrecision};
 use fgil_core::tick::AutonomousTick;
 use nalgebra::{DMatrix, DVector};
 use rand::{Rng, SeedableRng};
-use safetensors::tensor::{serialize, Dtype, TensorView};
 use std::collections::HashMap;
 use std::hint::black_box;
 use std::path::PathBuf;
 
 const PAPER: [usize; 8] = [35, 400, 400, 400, 400, 400, 400, 42];
 
-/// A weight file with random weights (PyTorch's default init range) and identity normalization.
-fn weight_file(arch: &str, sizes: &[usize]) -> WeightFile {
+/// Random tensors of a paper-shaped network (PyTorch's default init range), identity
+/// normalization.
+fn random_tensors(arch: &str, sizes: &[usize]) -> F32Tensors {
     let mut rng = rand::rngs::StdRng::seed_from_u64(1);
-    let mut t: HashMap<String, (Vec<usize>, Vec<f32>)> = HashMap::new();
-    let mut uniform = |n: usize, fan_in: usize| -> Vec<f32> {
+    let mut t = F32Tensors::new();
+    let mut add = |name: String, shape: Vec<usize>, fan_in: usize| {
         let k = 1.0 / (fan_in as f32).sqrt();
-        (0..n).map(|_| rng.random_range(-k..k)).collect()
+        let n = shape.iter().product();
+        let values = (0..n).map(|_| rng.random_range(-k..k)).collect();
+        t.insert(name, (shape, values));
     };
     if arch == "mlp" {
         for (i, p) in sizes.windows(2).enumerate() {
-            t.insert(
-                format!("mlp.{i}.weight"),
-                (vec![p[1], p[0]], uniform(p[0] * p[1], p[0])),
-            );
-            t.insert(format!("mlp.{i}.bias"), (vec![p[1]], uniform(p[1], p[0])));
+            add(format!("mlp.{i}.weight"), vec![p[1], p[0]], p[0]);
+            add(format!("mlp.{i}.bias"), vec![p[1]], p[0]);
         }
     } else {
         let h = sizes[1];
         for l in 0..sizes.len() - 2 {
             let inp = if l == 0 { sizes[0] } else { h };
-            t.insert(
-                format!("lstm.weight_ih_l{l}"),
-                (vec![4 * h, inp], uniform(4 * h * inp, h)),
-            );
-            t.insert(
-                format!("lstm.weight_hh_l{l}"),
-                (vec![4 * h, h], uniform(4 * h * h, h)),
-            );
-            t.insert(
-                format!("lstm.bias_ih_l{l}"),
-                (vec![4 * h], uniform(4 * h, h)),
-            );
-            t.insert(
-                format!("lstm.bias_hh_l{l}"),
-                (vec![4 * h], uniform(4 * h, h)),
-            );
+            add(format!("lstm.weight_ih_l{l}"), vec![4 * h, inp], h);
+            add(format!("lstm.weight_hh_l{l}"), vec![4 * h, h], h);
+            add(format!("lstm.bias_ih_l{l}"), vec![4 * h], h);
+            add(format!("lstm.bias_hh_l{l}"), vec![4 * h], h);
         }
         let o = sizes[sizes.len() - 1];
-        t.insert("head.weight".into(), (vec![o, h], uniform(o * h, h)));
-        t.insert("head.bias".into(), (vec![o], uniform(o, h)));
+        add("head.weight".into(), vec![o, h], h);
+        add("head.bias".into(), vec![o], h);
     }
     let (i, o) = (sizes[0], sizes[sizes.len() - 1]);
     t.insert("norm.input_mean".into(), (vec![i], vec![0.0; i]));
     t.insert("norm.input_std".into(), (vec![i], vec![1.0; i]));
     t.insert("norm.output_mean".into(), (vec![o], vec![0.0; o]));
     t.insert("norm.output_std".into(), (vec![o], vec![1.0; o]));
+    t
+}
+
+/// A weight file of [`random_tensors`] with the runtime's layout.
+fn weight_file(arch: &str, sizes: &[usize]) -> WeightFile {
     let meta: HashMap<String, String> = [
         ("fgil.format", fgil_core::nn::weights::FORMAT.to_string()),
         ("architecture", arch.into()),
@@ -90,24 +83,8 @@ fn weight_file(arch: &str, sizes: &[usize]) -> WeightFile {
     .into_iter()
     .map(|(k, v)| (k.to_string(), v))
     .collect();
-    let bytes: HashMap<String, (Vec<usize>, Vec<u8>)> = t
-        .into_iter()
-        .map(|(k, (s, v))| (k, (s, v.iter().flat_map(|f| f.to_le_bytes()).collect())))
-        .collect();
-    let views: Vec<(String, TensorView<'_>)> = bytes
-        .iter()
-        .map(|(k, (s, b))| {
-            (
-                k.clone(),
-                TensorView::new(Dtype::F32, s.clone(), b).unwrap(),
-            )
-        })
-        .collect();
-    WeightFile::from_bytes(
-        &serialize(views, Some(meta)).unwrap(),
-        PathBuf::from("<bench>"),
-    )
-    .unwrap()
+    let bytes = encode_f32_safetensors(&random_tensors(arch, sizes), meta).unwrap();
+    WeightFile::from_bytes(&bytes, PathBuf::from("<bench>")).unwrap()
 }
 
 fn nalgebra_chain(file: &WeightFile) -> Vec<(DMatrix<f32>, DVector<f32>)> {

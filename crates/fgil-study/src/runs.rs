@@ -163,39 +163,7 @@ pub fn run_with(
         DriverSpec::Network { model, .. } => Some(model.clone()),
         DriverSpec::Playback => None,
     };
-    let meta = BTreeMap::from([
-        ("format".to_string(), "fgil-log/1".to_string()),
-        ("mode".to_string(), "autonomous".to_string()),
-        ("driver".to_string(), label.clone()),
-        ("drawing".to_string(), upper.drawing.clone()),
-        ("upper".to_string(), req.upper.display().to_string()),
-        (
-            "model".to_string(),
-            model
-                .as_ref()
-                .map(|m| m.display().to_string())
-                .unwrap_or_default(),
-        ),
-        ("board_height_m".to_string(), format!("{}", req.height_m)),
-        (
-            "board_center_x_m".to_string(),
-            format!("{}", board.center_xy_m[0]),
-        ),
-        (
-            "board_center_y_m".to_string(),
-            format!("{}", board.center_xy_m[1]),
-        ),
-        ("nib_width_m".to_string(), format!("{}", board.nib_width_m)),
-        ("seed".to_string(), req.seed.to_string()),
-        (
-            "control_dt_secs".to_string(),
-            format!("{}", fgil_sim::scene::DT_SECS),
-        ),
-        (
-            "axes".to_string(),
-            fgil_core::robot::crane_x7::AXES.join(","),
-        ),
-    ]);
+    let meta = run_metadata(req, &upper, &board, &label, model.as_deref());
     // Every output is written under a temporary name and moved into place only when the run
     // completed (interrupted included): a failed run leaves the previous run's files intact
     // and its own log as run.partial-<pid>-<n>.mcap (`staged`).
@@ -230,4 +198,44 @@ pub fn run_with(
         .map_err(|e| SimError::Config(format!("summary: {e}")))?;
     fgil_log::staged::write_file(&json, text.as_bytes())?;
     Ok(out)
+}
+
+/// The log's metadata: what ran, on which board, with which settings.
+fn run_metadata(
+    req: &RunRequest,
+    upper: &UpperRecord,
+    board: &BoardParams,
+    label: &str,
+    model: Option<&Path>,
+) -> BTreeMap<String, String> {
+    BTreeMap::from([
+        ("format".to_string(), "fgil-log/1".to_string()),
+        ("mode".to_string(), "autonomous".to_string()),
+        ("driver".to_string(), label.to_string()),
+        ("drawing".to_string(), upper.drawing.clone()),
+        ("upper".to_string(), req.upper.display().to_string()),
+        (
+            "model".to_string(),
+            model.map(|m| m.display().to_string()).unwrap_or_default(),
+        ),
+        ("board_height_m".to_string(), format!("{}", req.height_m)),
+        (
+            "board_center_x_m".to_string(),
+            format!("{}", board.center_xy_m[0]),
+        ),
+        (
+            "board_center_y_m".to_string(),
+            format!("{}", board.center_xy_m[1]),
+        ),
+        ("nib_width_m".to_string(), format!("{}", board.nib_width_m)),
+        ("seed".to_string(), req.seed.to_string()),
+        (
+            "control_dt_secs".to_string(),
+            format!("{}", fgil_sim::scene::DT_SECS),
+        ),
+        (
+            "axes".to_string(),
+            fgil_core::robot::crane_x7::AXES.join(","),
+        ),
+    ])
 }

@@ -1,7 +1,6 @@
 //! Weight files that do not match are refused with a message naming the mismatch.
 
 use super::*;
-use safetensors::tensor::{serialize, Dtype, TensorView};
 use std::collections::HashMap;
 use std::path::PathBuf;
 
@@ -50,20 +49,7 @@ pub(crate) fn file_bytes(
     .map(|(k, v)| (k.to_string(), v))
     .collect();
     edit(&mut t, &mut m);
-    let bytes: HashMap<String, (Vec<usize>, Vec<u8>)> = t
-        .into_iter()
-        .map(|(k, (s, v))| (k, (s, v.iter().flat_map(|f| f.to_le_bytes()).collect())))
-        .collect();
-    let views: Vec<(String, TensorView<'_>)> = bytes
-        .iter()
-        .map(|(k, (s, b))| {
-            (
-                k.clone(),
-                TensorView::new(Dtype::F32, s.clone(), b).unwrap(),
-            )
-        })
-        .collect();
-    serialize(views, Some(m)).unwrap()
+    weights::encode_f32_safetensors(&t, m).unwrap()
 }
 
 fn load(bytes: &[u8]) -> Result<Mlp> {

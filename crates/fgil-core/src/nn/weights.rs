@@ -448,3 +448,29 @@ impl WeightFile {
         Ok(())
     }
 }
+
+/// f32 tensors by name: shape and values in row-major order.
+pub type F32Tensors = HashMap<String, (Vec<usize>, Vec<f32>)>;
+
+/// Encodes `tensors` and `metadata` as a safetensors file (little-endian f32), the format
+/// [`WeightFile::from_bytes`] reads: for tools and tests that build a weight file in Rust.
+pub fn encode_f32_safetensors(
+    tensors: &F32Tensors,
+    metadata: HashMap<String, String>,
+) -> Result<Vec<u8>> {
+    let err = |message: String| CoreError::Weights {
+        path: "<encoded>".into(),
+        message,
+    };
+    let bytes: Vec<(&String, &Vec<usize>, Vec<u8>)> = tensors
+        .iter()
+        .map(|(k, (s, v))| (k, s, v.iter().flat_map(|f| f.to_le_bytes()).collect()))
+        .collect();
+    let mut views = Vec::with_capacity(bytes.len());
+    for (name, shape, data) in &bytes {
+        let view = safetensors::tensor::TensorView::new(Dtype::F32, shape.to_vec(), data)
+            .map_err(|e| err(format!("tensor '{name}': {e}")))?;
+        views.push((name.as_str(), view));
+    }
+    safetensors::tensor::serialize(views, Some(metadata)).map_err(|e| err(e.to_string()))
+}

@@ -278,6 +278,9 @@ impl NnRuntime {
 
     /// Runs NN step `k` on this tick's arm state (all axes); updates the held command.
     /// Faults are latched, not returned: see [`NnRuntime::fault`].
+    ///
+    /// The phases: joint limits → the upper layer's chunk and the PID's targets → the PID's
+    /// correction → the network's input → the guard and the network → the command.
     pub fn nn_step(
         &mut self,
         k: u64,
@@ -295,23 +298,44 @@ impl NnRuntime {
             self.ood.clear_entered(); // no check this step: nothing newly out
             return Ok(());
         }
-        for (axis, (&t, &(lo, hi))) in state
+        let fault = self
+            .limit_fault(k, state)
+            .or_else(|| self.advance_upper(k, state, upper));
+        if let Some(f) = fault {
+            return self.trip(f, state);
+        }
+        self.pid_correction()?;
+        self.fill_input(state);
+        if let Some(f) = self.infer(k) {
+            return self.trip(f, state);
+        }
+        self.write_command();
+        Ok(())
+    }
+
+    /// The first axis outside its URDF limits, as a fault.
+    fn limit_fault(&self, k: u64, state: ArmState<'_>) -> Option<Fault> {
+        let (axis, (&theta_rad, _)) = state
             .theta_rad
             .iter()
             .zip(&self.params.joint_limits_rad)
             .enumerate()
-        {
-            if !(lo..=hi).contains(&t) {
-                return self.trip(
-                    Fault::JointLimit {
-                        nn_step: k,
-                        axis,
-                        theta_rad: t,
-                    },
-                    state,
-                );
-            }
-        }
+            .find(|(_, (t, &(lo, hi)))| !(lo..=hi).contains(*t))?;
+        Some(Fault::JointLimit {
+            nn_step: k,
+            axis,
+            theta_rad,
+        })
+    }
+
+    /// A new chunk when due; the PID's target (the point k, from the last step) and the next
+    /// point k+1 of the chunk. At k = 0 the target and prediction are the measured state.
+    fn advance_upper(
+        &mut self,
+        k: u64,
+        state: ArmState<'_>,
+        upper: &mut dyn UpperLayer,
+    ) -> Option<Fault> {
         let s = self.params.chunk_steps as u64;
         let refresh = k == 0 || self.params.hold == UpperHold::Sliding || k % s == 0;
         if refresh {
@@ -319,13 +343,11 @@ impl NnRuntime {
                 .chunk(k, &mut self.chunk_theta, &mut self.chunk_omega)
                 .is_err()
             {
-                return self.trip(Fault::UpperLayer { nn_step: k }, state);
+                return Some(Fault::UpperLayer { nn_step: k });
             }
             self.chunk_k0 = k;
         }
-        let n = self.n_axes;
-        let end = (s as usize - 1) * n;
-        let next = (k - self.chunk_k0).min(s - 1) as usize * n; // the point k+1
+        let next = (k - self.chunk_k0).min(s - 1) as usize * self.n_axes; // the point k+1
         let learned = &self.params.learned_axes;
         for (j, &a) in learned.iter().enumerate() {
             if k == 0 {
@@ -340,7 +362,13 @@ impl NnRuntime {
             self.next_theta[j] = self.chunk_theta[next + a];
             self.next_omega[j] = self.chunk_omega[next + a];
         }
-        let d = learned.len();
+        None
+    }
+
+    /// Eq. 1: the PID's `(u, u̇)` from the target and the network's last prediction (zero
+    /// without a PID).
+    fn pid_correction(&mut self) -> Result<()> {
+        let d = self.params.learned_axes.len();
         match self.pid.as_mut() {
             Some(pid) => {
                 let (pt, pw) = self.pred.split_at(d);
@@ -353,6 +381,14 @@ impl NnRuntime {
                 self.u_dot.fill(0.0);
             }
         }
+        Ok(())
+    }
+
+    /// The network's input: the state, then the chunk's end corrected by the PID.
+    fn fill_input(&mut self, state: ArmState<'_>) {
+        let end = (self.params.chunk_steps - 1) * self.n_axes;
+        let learned = &self.params.learned_axes;
+        let d = learned.len();
         for (j, &a) in learned.iter().enumerate() {
             self.upper_theta[j] = self.chunk_theta[end + a] + self.u[j];
             self.upper_omega[j] = self.chunk_omega[end + a] + self.u_dot[j];
@@ -362,29 +398,35 @@ impl NnRuntime {
             self.x[3 * d + j] = self.upper_theta[j] as f32;
             self.x[4 * d + j] = self.upper_omega[j] as f32;
         }
+    }
+
+    /// The out-of-distribution guard, the network, and a check of its output.
+    fn infer(&mut self, k: u64) -> Option<Fault> {
         if let Some((channel, sigma)) = self.ood.check(&self.x) {
             if self.params.ood.fault {
-                let fault = Fault::OutOfDistribution {
+                return Some(Fault::OutOfDistribution {
                     nn_step: k,
                     channel,
                     sigma,
-                };
-                return self.trip(fault, state);
+                });
             }
         }
         if self.lower.step(&self.x, &mut self.y).is_err() {
-            return self.trip(Fault::NonFiniteInput { nn_step: k }, state);
+            return Some(Fault::NonFiniteInput { nn_step: k });
         }
-        if let Some(channel) = self.y.iter().position(|v| !v.is_finite()) {
-            return self.trip(
-                Fault::NonFiniteOutput {
-                    nn_step: k,
-                    channel,
-                },
-                state,
-            );
-        }
+        let channel = self.y.iter().position(|v| !v.is_finite())?;
+        Some(Fault::NonFiniteOutput {
+            nn_step: k,
+            channel,
+        })
+    }
+
+    /// The prediction kept for the next PID step and the command held until the next NN step
+    /// (the angle kept `limit_margin_rad` inside the joint limits).
+    fn write_command(&mut self) {
         let m = self.params.limit_margin_rad;
+        let learned = &self.params.learned_axes;
+        let d = learned.len();
         for (j, &a) in learned.iter().enumerate() {
             for b in 0..3 {
                 self.pred[b * d + j] = f64::from(self.y[b * d + j]);
@@ -394,7 +436,6 @@ impl NnRuntime {
             self.cmd_omega[a] = f64::from(self.y[4 * d + j]);
             self.cmd_tau[a] = f64::from(self.y[5 * d + j]);
         }
-        Ok(())
     }
 
     /// Latches `fault` and switches the command to the brake (always `Ok`: faults are state).
