@@ -126,12 +126,8 @@ pub struct RunArgs {
     /// Weight file (from `python -m fgil.train`).
     #[arg(long)]
     pub model: PathBuf,
-    /// Direct-teaching record (from `teach`): the upper layer.
-    #[arg(long)]
-    pub upper: PathBuf,
-    /// Board height with unit (`1cm`).
-    #[arg(long)]
-    pub height: String,
+    #[command(flatten)]
+    pub common: AutonomousArgs,
     #[command(flatten)]
     pub pid: PidArgs,
     /// Slide the upper-layer input (always 10 steps ahead) instead of holding the chunk end.
@@ -144,30 +140,28 @@ pub struct RunArgs {
     /// Brake to a stop on the first out-of-distribution input instead of warning.
     #[arg(long)]
     pub ood_fault: bool,
-    /// Seed of the run-to-run variation.
-    #[arg(long, default_value_t = 0)]
-    pub seed: u64,
-    /// Leave the wall-clock timing topic out (byte-reproducible log).
-    #[arg(long)]
-    pub no_timing: bool,
-    /// Output directory.
-    #[arg(long)]
-    pub out: PathBuf,
 }
 
 /// The options of `playback`.
 #[derive(clap::Args)]
 pub struct PlaybackArgs {
-    /// Direct-teaching record.
+    #[command(flatten)]
+    pub common: AutonomousArgs,
+}
+
+/// What every autonomous run (`run`, `playback`) takes.
+#[derive(clap::Args)]
+pub struct AutonomousArgs {
+    /// Direct-teaching record (from `teach`): the upper layer.
     #[arg(long)]
     pub upper: PathBuf,
-    /// Board height with unit.
+    /// Board height with unit (`1cm`).
     #[arg(long)]
     pub height: String,
     /// Seed of the run-to-run variation.
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
-    /// Leave the wall-clock timing topic out.
+    /// Leave the wall-clock timing topic out (byte-reproducible log).
     #[arg(long)]
     pub no_timing: bool,
     /// Output directory.

@@ -68,36 +68,33 @@ fn teach(a: TeachArgs) -> Result<()> {
 }
 
 fn run(a: RunArgs) -> Result<()> {
-    let req = RunRequest {
-        upper: a.upper,
-        height_m: parse_length(&a.height)?,
-        driver: DriverSpec::Network {
-            model: a.model,
-            pid: a.pid.gains(),
-            ood: OodParams {
-                threshold_sigma: a.ood_sigma,
-                fault: a.ood_fault,
-            },
-            hold: if a.sliding {
-                UpperHold::Sliding
-            } else {
-                UpperHold::ChunkEnd
-            },
-        },
-        seed: a.seed,
-        out_dir: a.out,
-        log_timing: !a.no_timing,
+    let hold = if a.sliding {
+        UpperHold::Sliding
+    } else {
+        UpperHold::ChunkEnd
     };
-    let stop = stop_flag()?;
-    print_run(&fgil_study::runs::run(&req, &stop)?);
-    Ok(())
+    let driver = DriverSpec::Network {
+        model: a.model,
+        pid: a.pid.gains(),
+        ood: OodParams {
+            threshold_sigma: a.ood_sigma,
+            fault: a.ood_fault,
+        },
+        hold,
+    };
+    autonomous(a.common, driver)
 }
 
 fn playback(a: PlaybackArgs) -> Result<()> {
+    autonomous(a.common, DriverSpec::Playback)
+}
+
+/// One autonomous run of `driver`, printed.
+fn autonomous(a: AutonomousArgs, driver: DriverSpec) -> Result<()> {
     let req = RunRequest {
         upper: a.upper,
         height_m: parse_length(&a.height)?,
-        driver: DriverSpec::Playback,
+        driver,
         seed: a.seed,
         out_dir: a.out,
         log_timing: !a.no_timing,

@@ -9,6 +9,7 @@
 
 use anyhow::{bail, Context, Result};
 use fgil_core::blocks::controller::Reference;
+use fgil_core::nn::Network;
 use fgil_core::nn::{Architecture, KernelOptions, Lstm, Mlp, WeightFile, WeightPrecision};
 use fgil_core::tick::AutonomousTick;
 use safetensors::tensor::{serialize_to_file, Dtype, TensorView};

@@ -2,6 +2,7 @@
 //! MLP and LSTM kernels against PyTorch on the same weights and inputs
 //! (fixtures from `python/tools/make_nn_fixtures.py`).
 
+use fgil_core::nn::Network;
 use fgil_core::nn::{KernelChoice, KernelOptions, Lstm, Mlp, WeightFile, WeightPrecision};
 use safetensors::SafeTensors;
 use std::path::PathBuf;

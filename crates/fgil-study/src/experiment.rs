@@ -502,9 +502,8 @@ fn select<'a>(
     rows.iter().filter(move |r| r.experiment == exp && f(r))
 }
 
-/// The nib x trace [mm] and base-joint torque reference of a run, and the upper layer's x.
-fn traces(dir: &Path) -> SimResult<(Vec<f64>, Vec<f64>, Vec<f64>)> {
-    let t = read_trial(&dir.join("run.mcap"), ReadOptions::default())?;
+/// Time [s] and the nib's x [mm] of a log.
+fn time_and_x(t: &fgil_log::read::Trial) -> (Vec<f64>, Vec<f64>) {
     let time = t
         .columns
         .get("time_secs")
@@ -515,6 +514,13 @@ fn traces(dir: &Path) -> SimResult<(Vec<f64>, Vec<f64>, Vec<f64>)> {
         .get("nib_position_m")
         .map(|c| c.values.chunks_exact(3).map(|p| p[0] * 1e3).collect())
         .unwrap_or_default();
+    (time, x)
+}
+
+/// The time, nib x trace [mm] and base-joint torque reference of a run.
+fn traces(dir: &Path) -> SimResult<(Vec<f64>, Vec<f64>, Vec<f64>)> {
+    let t = read_trial(&dir.join("run.mcap"), ReadOptions::default())?;
+    let (time, x) = time_and_x(&t);
     let tau0 = t
         .columns
         .get("follower_tau_ref_nm")
@@ -528,19 +534,9 @@ fn traces(dir: &Path) -> SimResult<(Vec<f64>, Vec<f64>, Vec<f64>)> {
     Ok((time, x, tau0))
 }
 
+/// The time and the nib's x [mm] of an upper-layer record.
 fn upper_x(path: &Path) -> SimResult<(Vec<f64>, Vec<f64>)> {
-    let t = read_trial(path, ReadOptions::default())?;
-    let time = t
-        .columns
-        .get("time_secs")
-        .map(|c| c.values.clone())
-        .unwrap_or_default();
-    let x = t
-        .columns
-        .get("nib_position_m")
-        .map(|c| c.values.chunks_exact(3).map(|p| p[0] * 1e3).collect())
-        .unwrap_or_default();
-    Ok((time, x))
+    Ok(time_and_x(&read_trial(path, ReadOptions::default())?))
 }
 
 fn gains_report(cfg: &StudyConfig, rows: &[ResultRow], md: &mut String) -> SimResult<()> {

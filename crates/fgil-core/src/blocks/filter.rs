@@ -17,6 +17,7 @@
 
 use crate::error::{check_finite, CoreError, Result};
 use std::f64::consts::PI;
+use std::marker::PhantomData;
 
 /// How a continuous transfer function is mapped to discrete time.
 ///
@@ -181,83 +182,82 @@ fn check_positive(block: &'static str, name: &'static str, value: f64) -> Result
 ///
 /// The first sample primes the state (`x_{−1} = x_0`), so a constant offset gives zero output
 /// rather than an impulse.
-#[derive(Debug, Clone)]
-pub struct PseudoDifferentiator {
-    inner: FirstOrder,
-}
-
-impl PseudoDifferentiator {
-    /// Builds the filter with cutoff `cutoff_rad_s` [rad/s] and period `dt_secs` [s].
-    pub fn new(cutoff_rad_s: f64, dt_secs: f64, method: Discretization) -> Result<Self> {
-        check_positive("PseudoDifferentiator", "cutoff_rad_s", cutoff_rad_s)?;
-        check_positive("PseudoDifferentiator", "dt_secs", dt_secs)?;
-        let g = cutoff_rad_s;
-        let coeffs = FirstOrderCoeffs::discretize(g, 0.0, g, dt_secs, method);
-        Ok(Self {
-            inner: FirstOrder::new("PseudoDifferentiator", coeffs),
-        })
-    }
-
-    /// Same, with the cutoff in hertz (`g = 2π·cutoff_hz`).
-    pub fn from_hz(cutoff_hz: f64, dt_secs: f64, method: Discretization) -> Result<Self> {
-        check_positive("PseudoDifferentiator", "cutoff_hz", cutoff_hz)?;
-        Self::new(2.0 * PI * cutoff_hz, dt_secs, method)
-    }
-
-    /// Advances one sample; returns the derivative estimate.
-    #[inline]
-    pub fn step(&mut self, x: f64) -> Result<f64> {
-        self.step_channel(x, 0)
-    }
-
-    /// [`Self::step`], naming `channel` in the error of a non-finite sample.
-    #[inline]
-    pub fn step_channel(&mut self, x: f64, channel: usize) -> Result<f64> {
-        if !self.inner.is_primed() && x.is_finite() {
-            self.inner.reset_to(x, 0.0);
-        }
-        self.inner.step_channel(x, channel)
-    }
-
-    /// Clears the state.
-    pub fn reset(&mut self) {
-        self.inner.reset();
-    }
-
-    /// The underlying first-order section.
-    pub fn section(&self) -> &FirstOrder {
-        &self.inner
-    }
-}
+pub type PseudoDifferentiator = FirstOrderFilter<Derivative>;
 
 /// First-order low-pass `H(s) = g/(s + g)`, unit DC gain.
 ///
 /// Difference equation (Tustin, `c = 2/T`): `y_k = ((c − g)y_{k−1} + g(x_k + x_{k−1}))/(c + g)`.
 /// The first sample primes the state to steady state at that value (no start-up transient).
-#[derive(Debug, Clone)]
-pub struct LowPass {
-    inner: FirstOrder,
+pub type LowPass = FirstOrderFilter<LowPassKind>;
+
+/// What tells the first-order filters apart: the numerator of `H(s) = (b₁s + b₀)/(s + g)` and
+/// the steady-state output the first sample primes to.
+pub trait FirstOrderKind {
+    /// The block's name in errors.
+    const NAME: &'static str;
+    /// `(b₁, b₀)` for cutoff `g` [rad/s].
+    fn numerator(g: f64) -> (f64, f64);
+    /// The output at steady state under a constant input `x`.
+    fn steady_output(x: f64) -> f64;
 }
 
-impl LowPass {
+/// The kind of [`PseudoDifferentiator`].
+#[derive(Debug, Clone, Copy)]
+pub enum Derivative {}
+
+impl FirstOrderKind for Derivative {
+    const NAME: &'static str = "PseudoDifferentiator";
+    fn numerator(g: f64) -> (f64, f64) {
+        (g, 0.0)
+    }
+    fn steady_output(_x: f64) -> f64 {
+        0.0
+    }
+}
+
+/// The kind of [`LowPass`].
+#[derive(Debug, Clone, Copy)]
+pub enum LowPassKind {}
+
+impl FirstOrderKind for LowPassKind {
+    const NAME: &'static str = "LowPass";
+    fn numerator(g: f64) -> (f64, f64) {
+        (0.0, g)
+    }
+    fn steady_output(x: f64) -> f64 {
+        x
+    }
+}
+
+/// A first-order section of kind `K` ([`LowPass`], [`PseudoDifferentiator`]), primed by its
+/// first finite sample.
+#[derive(Debug, Clone)]
+pub struct FirstOrderFilter<K> {
+    inner: FirstOrder,
+    kind: PhantomData<K>,
+}
+
+impl<K: FirstOrderKind> FirstOrderFilter<K> {
     /// Builds the filter with cutoff `cutoff_rad_s` [rad/s] and period `dt_secs` [s].
     pub fn new(cutoff_rad_s: f64, dt_secs: f64, method: Discretization) -> Result<Self> {
-        check_positive("LowPass", "cutoff_rad_s", cutoff_rad_s)?;
-        check_positive("LowPass", "dt_secs", dt_secs)?;
+        check_positive(K::NAME, "cutoff_rad_s", cutoff_rad_s)?;
+        check_positive(K::NAME, "dt_secs", dt_secs)?;
         let g = cutoff_rad_s;
-        let coeffs = FirstOrderCoeffs::discretize(0.0, g, g, dt_secs, method);
+        let (b1, b0) = K::numerator(g);
+        let coeffs = FirstOrderCoeffs::discretize(b1, b0, g, dt_secs, method);
         Ok(Self {
-            inner: FirstOrder::new("LowPass", coeffs),
+            inner: FirstOrder::new(K::NAME, coeffs),
+            kind: PhantomData,
         })
     }
 
-    /// Same, with the cutoff in hertz.
+    /// Same, with the cutoff in hertz (`g = 2π·cutoff_hz`).
     pub fn from_hz(cutoff_hz: f64, dt_secs: f64, method: Discretization) -> Result<Self> {
-        check_positive("LowPass", "cutoff_hz", cutoff_hz)?;
+        check_positive(K::NAME, "cutoff_hz", cutoff_hz)?;
         Self::new(2.0 * PI * cutoff_hz, dt_secs, method)
     }
 
-    /// Advances one sample; returns the filtered value.
+    /// Advances one sample; returns the filtered value (the derivative estimate).
     #[inline]
     pub fn step(&mut self, x: f64) -> Result<f64> {
         self.step_channel(x, 0)
@@ -267,7 +267,7 @@ impl LowPass {
     #[inline]
     pub fn step_channel(&mut self, x: f64, channel: usize) -> Result<f64> {
         if !self.inner.is_primed() && x.is_finite() {
-            self.inner.reset_to(x, x);
+            self.inner.reset_to(x, K::steady_output(x));
         }
         self.inner.step_channel(x, channel)
     }
@@ -277,9 +277,9 @@ impl LowPass {
         self.inner.reset();
     }
 
-    /// Starts from steady state at `x` (output `x`).
+    /// Starts from steady state at the input `x`.
     pub fn reset_to(&mut self, x: f64) {
-        self.inner.reset_to(x, x);
+        self.inner.reset_to(x, K::steady_output(x));
     }
 
     /// The underlying first-order section.

@@ -154,47 +154,51 @@ mod x86 {
         _mm256_add_ps(lo, hi)
     }
 
-    /// Eight rows at a time, one accumulator per row: eight independent FMA chains, the
-    /// weights read as one stream of 8 × 8 tiles.
-    #[target_feature(enable = "avx2,fma")]
-    pub(super) unsafe fn gemv_f32(w: &[f32], cols: usize, x: &[f32], b: &[f32], y: &mut [f32]) {
-        let (wp, xp) = (w.as_ptr(), x.as_ptr());
-        for r0 in (0..y.len()).step_by(LANES) {
-            let mut acc = [_mm256_setzero_ps(); 8];
-            let panel = unsafe { wp.add(r0 * cols) };
-            for c in (0..cols).step_by(LANES) {
-                // SAFETY: the panel of rows r0..r0+8 holds cols/8 tiles of 64 floats.
-                let xv = unsafe { _mm256_loadu_ps(xp.add(c)) };
-                let tile = unsafe { panel.add(c * LANES) };
-                for (k, a) in acc.iter_mut().enumerate() {
-                    let wv = unsafe { _mm256_loadu_ps(tile.add(k * LANES)) };
-                    *a = _mm256_fmadd_ps(wv, xv, *a);
+    /// A gemv kernel over the panel layout: eight rows at a time, one accumulator per row
+    /// (eight independent FMA chains), the weights read as one stream of 8 × 8 tiles; `$load`
+    /// turns eight stored weights into eight f32. One body for every weight precision, so the
+    /// kernels differ only in the load and in the target features it needs.
+    macro_rules! panel_gemv {
+        ($(#[$doc:meta])* $name:ident, $ty:ty, $features:literal, $load:expr) => {
+            $(#[$doc])*
+            #[target_feature(enable = $features)]
+            pub(super) unsafe fn $name(w: &[$ty], cols: usize, x: &[f32], b: &[f32], y: &mut [f32]) {
+                let (wp, xp) = (w.as_ptr(), x.as_ptr());
+                for r0 in (0..y.len()).step_by(LANES) {
+                    let mut acc = [_mm256_setzero_ps(); 8];
+                    let panel = unsafe { wp.add(r0 * cols) };
+                    for c in (0..cols).step_by(LANES) {
+                        // SAFETY: the panel of rows r0..r0+8 holds cols/8 tiles of 64 weights.
+                        let xv = unsafe { _mm256_loadu_ps(xp.add(c)) };
+                        let tile = unsafe { panel.add(c * LANES) };
+                        for (k, a) in acc.iter_mut().enumerate() {
+                            let wv = unsafe { $load(tile.add(k * LANES)) };
+                            *a = _mm256_fmadd_ps(wv, xv, *a);
+                        }
+                    }
+                    let bias = unsafe { _mm256_loadu_ps(b.as_ptr().add(r0)) };
+                    let sums = _mm256_add_ps(reduce8(acc), bias);
+                    unsafe { _mm256_storeu_ps(y.as_mut_ptr().add(r0), sums) };
                 }
             }
-            let sums = _mm256_add_ps(reduce8(acc), unsafe { _mm256_loadu_ps(b.as_ptr().add(r0)) });
-            unsafe { _mm256_storeu_ps(y.as_mut_ptr().add(r0), sums) };
-        }
+        };
     }
 
-    #[target_feature(enable = "avx2,fma,f16c")]
-    pub(super) unsafe fn gemv_f16(w: &[u16], cols: usize, x: &[f32], b: &[f32], y: &mut [f32]) {
-        let (wp, xp) = (w.as_ptr(), x.as_ptr());
-        for r0 in (0..y.len()).step_by(LANES) {
-            let mut acc = [_mm256_setzero_ps(); 8];
-            let panel = unsafe { wp.add(r0 * cols) };
-            for c in (0..cols).step_by(LANES) {
-                // SAFETY: as in gemv_f32; eight f16 are 16 bytes.
-                let xv = unsafe { _mm256_loadu_ps(xp.add(c)) };
-                let tile = unsafe { panel.add(c * LANES) };
-                for (k, a) in acc.iter_mut().enumerate() {
-                    let h = unsafe { _mm_loadu_si128(tile.add(k * LANES).cast()) };
-                    *a = _mm256_fmadd_ps(_mm256_cvtph_ps(h), xv, *a);
-                }
-            }
-            let sums = _mm256_add_ps(reduce8(acc), unsafe { _mm256_loadu_ps(b.as_ptr().add(r0)) });
-            unsafe { _mm256_storeu_ps(y.as_mut_ptr().add(r0), sums) };
-        }
-    }
+    panel_gemv!(
+        /// f32 weights.
+        gemv_f32,
+        f32,
+        "avx2,fma",
+        |p: *const f32| _mm256_loadu_ps(p)
+    );
+
+    panel_gemv!(
+        /// f16 weights (eight f16 are 16 bytes), converted by F16C.
+        gemv_f16,
+        u16,
+        "avx2,fma,f16c",
+        |p: *const u16| _mm256_cvtph_ps(_mm_loadu_si128(p.cast()))
+    );
 
     /// `e^y` for `y ≤ 0`: `y = n·ln2 + r`, `|r| ≤ ln2/2`, degree-7 Taylor polynomial of `e^r`
     /// (truncation < 6e-9 relative), scaled by `2^n` through the exponent bits.

@@ -116,21 +116,6 @@ impl Lstm {
         })
     }
 
-    /// Input width.
-    pub fn input_dim(&self) -> usize {
-        self.file.meta.input_dim()
-    }
-
-    /// Output width.
-    pub fn output_dim(&self) -> usize {
-        self.file.meta.output_dim()
-    }
-
-    /// The file the network came from.
-    pub fn weights(&self) -> &WeightFile {
-        &self.file
-    }
-
     /// Zeroes `h` and `c` of every layer.
     pub fn reset(&mut self) {
         for layer in &mut self.layers {
@@ -175,8 +160,8 @@ impl Lstm {
 
     /// One step in normalized units, state carried; no allocation.
     pub fn step_normalized(&mut self, x_n: &[f32], y_n: &mut [f32]) -> Result<()> {
-        check_input(x_n, self.input_dim())?;
-        check_output(y_n, self.output_dim())?;
+        check_input(x_n, self.file.meta.input_dim())?;
+        check_output(y_n, self.file.meta.output_dim())?;
         self.layers[0].input_and_h[..x_n.len()].copy_from_slice(x_n);
         y_n.copy_from_slice(self.run());
         Ok(())
@@ -184,8 +169,8 @@ impl Lstm {
 
     /// One step in physical units (normalization inside), state carried; no allocation.
     pub fn step(&mut self, x: &[f32], y: &mut [f32]) -> Result<()> {
-        check_output(y, self.output_dim())?;
-        let d = self.input_dim();
+        check_output(y, self.file.meta.output_dim())?;
+        let d = self.file.meta.input_dim();
         self.scaler
             .normalize_into(x, &mut self.layers[0].input_and_h[..d])?;
         self.run();
@@ -201,7 +186,7 @@ impl Lstm {
 
     /// Runs a whole sequence (`T × input_dim` → `T × output_dim`) from the current state.
     pub fn forward_sequence(&mut self, xs: &[f32], ys: &mut [f32]) -> Result<()> {
-        let (din, dout) = (self.input_dim(), self.output_dim());
+        let (din, dout) = (self.file.meta.input_dim(), self.file.meta.output_dim());
         if xs.len() % din != 0 || ys.len() != xs.len() / din * dout {
             return Err(CoreError::Shape {
                 what: "sequence output (T × output_dim)",
@@ -213,5 +198,11 @@ impl Lstm {
             self.step(x, y)?;
         }
         Ok(())
+    }
+}
+
+impl super::Network for Lstm {
+    fn weights(&self) -> &WeightFile {
+        &self.file
     }
 }

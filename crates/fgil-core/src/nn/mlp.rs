@@ -77,21 +77,6 @@ impl Mlp {
         })
     }
 
-    /// Input width.
-    pub fn input_dim(&self) -> usize {
-        self.file.meta.input_dim()
-    }
-
-    /// Output width.
-    pub fn output_dim(&self) -> usize {
-        self.file.meta.output_dim()
-    }
-
-    /// The file the network came from (metadata, normalization).
-    pub fn weights(&self) -> &WeightFile {
-        &self.file
-    }
-
     /// Bytes of weight storage (what each forward pass streams through the cache).
     pub fn weight_bytes(&self) -> usize {
         self.layers.iter().map(Dense::weight_bytes).sum()
@@ -99,8 +84,8 @@ impl Mlp {
 
     /// Batch-1 forward pass in normalized units (`x̃ → ỹ`), no allocation.
     pub fn forward_normalized(&mut self, x_n: &[f32], y_n: &mut [f32]) -> Result<()> {
-        check_input(x_n, self.input_dim())?;
-        check_output(y_n, self.output_dim())?;
+        check_input(x_n, self.file.meta.input_dim())?;
+        check_output(y_n, self.file.meta.output_dim())?;
         self.buf_a.fill(0.0);
         self.buf_a[..x_n.len()].copy_from_slice(x_n);
         y_n.copy_from_slice(run(
@@ -114,7 +99,7 @@ impl Mlp {
 
     /// Batch-1 forward pass in physical units (normalization inside), no allocation.
     pub fn forward(&mut self, x: &[f32], y: &mut [f32]) -> Result<()> {
-        check_output(y, self.output_dim())?;
+        check_output(y, self.file.meta.output_dim())?;
         self.buf_a.fill(0.0);
         self.scaler.normalize_into(x, &mut self.buf_a)?;
         let y_n = run(&self.layers, self.isa, &mut self.buf_a, &mut self.buf_b);
@@ -127,7 +112,7 @@ impl Mlp {
     /// f32 weights go through a cache-blocked matrix product (matrixmultiply); f16 weights
     /// through the batch-1 kernel row by row. Allocates its `n`-row buffers.
     pub fn forward_batch(&mut self, xs: &[f32], ys: &mut [f32]) -> Result<()> {
-        let (din, dout) = (self.input_dim(), self.output_dim());
+        let (din, dout) = (self.file.meta.input_dim(), self.file.meta.output_dim());
         if xs.len() % din != 0 {
             return Err(CoreError::Shape {
                 what: "batch input (rows × input_dim)",
@@ -187,5 +172,11 @@ impl Mlp {
             self.scaler.denormalize(&a[r * width..r * width + dout], y);
         }
         Ok(())
+    }
+}
+
+impl super::Network for Mlp {
+    fn weights(&self) -> &WeightFile {
+        &self.file
     }
 }

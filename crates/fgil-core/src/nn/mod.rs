@@ -10,6 +10,22 @@ mod mlp;
 pub mod weights;
 
 pub use kernel::{KernelChoice, WeightPrecision};
+
+/// What every network of the lower layer tells about the file it came from.
+pub trait Network {
+    /// The file the network came from (metadata, normalization).
+    fn weights(&self) -> &WeightFile;
+
+    /// Input width.
+    fn input_dim(&self) -> usize {
+        self.weights().meta.input_dim()
+    }
+
+    /// Output width.
+    fn output_dim(&self) -> usize {
+        self.weights().meta.output_dim()
+    }
+}
 pub use lstm::Lstm;
 pub use mlp::Mlp;
 pub use weights::{

@@ -1,6 +1,7 @@
 //! The lower layer: the paper's MLP or the LSTM baseline, behind one `step`.
 
 use crate::error::Result;
+use crate::nn::Network;
 use crate::nn::{Architecture, KernelOptions, Lstm, Mlp, PolicySpec, WeightFile};
 use std::path::Path;
 
