@@ -106,15 +106,8 @@ pub struct TeachArgs {
     /// Character height, with unit.
     #[arg(long, default_value = "3cm")]
     pub char_height: String,
-    /// Board height h with unit (`1cm`, `10mm`, `0.01m`).
-    #[arg(long)]
-    pub height: String,
-    /// Seed of the human variation.
-    #[arg(long, default_value_t = 0)]
-    pub seed: u64,
-    /// Leave the wall-clock timing topic out, so the same seed gives a byte-identical file.
-    #[arg(long)]
-    pub no_timing: bool,
+    #[command(flatten)]
+    pub board: BoardArgs,
     /// Output MCAP file.
     #[arg(long)]
     pub out: PathBuf,
@@ -155,18 +148,25 @@ pub struct AutonomousArgs {
     /// Direct-teaching record (from `teach`): the upper layer.
     #[arg(long)]
     pub upper: PathBuf,
-    /// Board height with unit (`1cm`).
-    #[arg(long)]
-    pub height: String,
-    /// Seed of the run-to-run variation.
-    #[arg(long, default_value_t = 0)]
-    pub seed: u64,
-    /// Leave the wall-clock timing topic out (byte-reproducible log).
-    #[arg(long)]
-    pub no_timing: bool,
+    #[command(flatten)]
+    pub board: BoardArgs,
     /// Output directory.
     #[arg(long)]
     pub out: PathBuf,
+}
+
+/// The board, the seed and the log of one simulated session (`teach`, `run`, `playback`).
+#[derive(clap::Args)]
+pub struct BoardArgs {
+    /// Board height h with unit (`1cm`, `10mm`, `0.01m`).
+    #[arg(long)]
+    pub height: String,
+    /// Seed of the variation (the operator's in `teach`, run-to-run in `run`/`playback`).
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Leave the wall-clock timing topic out, so the same seed gives a byte-identical log.
+    #[arg(long)]
+    pub no_timing: bool,
 }
 
 /// The options of `experiment`.

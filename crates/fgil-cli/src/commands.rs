@@ -47,10 +47,10 @@ fn teach(a: TeachArgs) -> Result<()> {
     let job = TrialJob {
         mode: Mode::DirectTeaching,
         drawing,
-        height_m: parse_length(&a.height)?,
-        seed: a.seed,
+        height_m: parse_length(&a.board.height)?,
+        seed: a.board.seed,
         out: a.out.clone(),
-        log_timing: !a.no_timing,
+        log_timing: !a.board.no_timing,
     };
     let stop = stop_flag()?;
     let t0 = std::time::Instant::now();
@@ -93,11 +93,11 @@ fn playback(a: PlaybackArgs) -> Result<()> {
 fn autonomous(a: AutonomousArgs, driver: DriverSpec) -> Result<()> {
     let req = RunRequest {
         upper: a.upper,
-        height_m: parse_length(&a.height)?,
+        height_m: parse_length(&a.board.height)?,
         driver,
-        seed: a.seed,
+        seed: a.board.seed,
         out_dir: a.out,
-        log_timing: !a.no_timing,
+        log_timing: !a.board.no_timing,
     };
     let stop = stop_flag()?;
     print_run(&fgil_study::runs::run(&req, &stop)?);

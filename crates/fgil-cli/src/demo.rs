@@ -4,7 +4,6 @@ use crate::signals::stop_flag;
 use anyhow::{Context, Result};
 use fgil_core::blocks::pid::NnPidGains;
 use fgil_core::runtime::UpperHold;
-use fgil_sim::scene::Mode;
 use fgil_study::runs::{DriverSpec, RunRequest};
 use fgil_study::session::{render, run_job, Drawing, TrialJob};
 use std::path::{Path, PathBuf};
@@ -72,17 +71,15 @@ const HEIGHT_M: f64 = 0.01;
 /// The upper layer: "ABCD" taught by direct teaching at [`HEIGHT_M`], with its PNG.
 fn teach_abcd(out: &Path, stop: &AtomicBool) -> Result<PathBuf> {
     let upper = out.join("abcd_teach.mcap");
-    let job = TrialJob {
-        mode: Mode::DirectTeaching,
-        drawing: Drawing::Text {
+    let job = TrialJob::direct_teaching(
+        Drawing::Text {
             text: "ABCD".into(),
             char_height_m: 0.03,
         },
-        height_m: HEIGHT_M,
-        seed: 0,
-        out: upper.clone(),
-        log_timing: false,
-    };
+        HEIGHT_M,
+        0,
+        upper.clone(),
+    );
     let taught = run_job(&job, stop)?;
     render(&upper, None, &upper.with_extension("png"))?;
     say!(

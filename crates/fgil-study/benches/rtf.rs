@@ -72,14 +72,7 @@ fn autonomous(dir: &std::path::Path) {
     use fgil_study::runs::{run, DriverSpec, RunRequest};
     use fgil_study::session::{run_job, Drawing, TrialJob};
     let upper = dir.join("upper.mcap");
-    let job = TrialJob {
-        mode: Mode::DirectTeaching,
-        drawing: Drawing::Shape("circle".into()),
-        height_m: 0.0,
-        seed: 0,
-        out: upper.clone(),
-        log_timing: false,
-    };
+    let job = TrialJob::direct_teaching(Drawing::Shape("circle".into()), 0.0, 0, upper.clone());
     run_job(&job, &AtomicBool::new(false)).unwrap();
     let model = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR"))
         .join("../../assets/models/mlp/mlp.safetensors");

@@ -18,7 +18,6 @@ use fgil_core::blocks::pid::NnPidGains;
 use fgil_core::nn::Architecture;
 use fgil_core::runtime::UpperHold;
 use fgil_log::read::{read_trial, ReadOptions};
-use fgil_sim::scene::Mode;
 use fgil_sim::{SimError, SimResult};
 use std::collections::BTreeMap;
 use std::fmt::Write;
@@ -141,14 +140,7 @@ fn teach(out: &Path, item: &Item, h_mm: u32, seed: u64, stop: &AtomicBool) -> Si
         (None, Some(s)) => Drawing::Shape(s.into()),
         (None, None) => return Err(SimError::Config("a drawing needs text or a shape".into())),
     };
-    let job = TrialJob {
-        mode: Mode::DirectTeaching,
-        drawing,
-        height_m: f64::from(h_mm) * 1e-3,
-        seed,
-        out: path.clone(),
-        log_timing: false,
-    };
+    let job = TrialJob::direct_teaching(drawing, f64::from(h_mm) * 1e-3, seed, path.clone());
     run_job(&job, stop)?;
     Ok(path)
 }

@@ -77,6 +77,22 @@ pub struct TrialJob {
     pub log_timing: bool,
 }
 
+impl TrialJob {
+    /// A direct teaching of `drawing` on the board at `height_m` [m] with the operator's
+    /// variation `seed`, logged to `out` without wall-clock timing (byte-reproducible): the
+    /// upper layer of an autonomous run.
+    pub fn direct_teaching(drawing: Drawing, height_m: f64, seed: u64, out: PathBuf) -> Self {
+        Self {
+            mode: Mode::DirectTeaching,
+            drawing,
+            height_m,
+            seed,
+            out,
+            log_timing: false,
+        }
+    }
+}
+
 /// Checks the job and prepares its output directory before any simulation.
 fn spec_of(job: &TrialJob) -> SimResult<TrialSpec> {
     let strokes = job.drawing.strokes()?;

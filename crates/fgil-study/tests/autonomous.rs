@@ -4,7 +4,6 @@
 use fgil_core::blocks::pid::NnPidGains;
 use fgil_core::runtime::UpperHold;
 use fgil_log::read::{read_trial, ReadOptions};
-use fgil_sim::scene::Mode;
 use fgil_study::runs::{run, DriverSpec, RunRequest};
 use fgil_study::session::{run_job, Drawing, TrialJob};
 use std::path::{Path, PathBuf};
@@ -18,14 +17,7 @@ fn fixture(name: &str) -> PathBuf {
 
 fn teach(dir: &Path) -> PathBuf {
     let out = dir.join("teach.mcap");
-    let job = TrialJob {
-        mode: Mode::DirectTeaching,
-        drawing: Drawing::Shape("line-1".into()),
-        height_m: 0.01,
-        seed: 2,
-        out: out.clone(),
-        log_timing: false,
-    };
+    let job = TrialJob::direct_teaching(Drawing::Shape("line-1".into()), 0.01, 2, out.clone());
     run_job(&job, &AtomicBool::new(false)).unwrap();
     out
 }
