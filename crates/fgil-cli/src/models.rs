@@ -57,3 +57,33 @@ pub fn shipped_model(which: Shipped) -> Result<PathBuf> {
         )
     })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// One test, so that no other test of this crate sees the variable set (tests run on
+    /// threads of one process).
+    #[test]
+    fn the_variable_names_a_models_directory_and_a_wrong_one_is_named() {
+        let dir = tempfile::tempdir().expect("a temporary directory");
+        std::fs::create_dir_all(dir.path().join("mlp")).expect("a models directory");
+        std::fs::write(dir.path().join("mlp/mlp.safetensors"), b"weights").expect("a file");
+        std::env::set_var(MODELS_DIR_ENV, dir.path());
+        let found = shipped_model(Shipped::Mlp);
+        let missing = shipped_model(Shipped::Lstm);
+        std::env::remove_var(MODELS_DIR_ENV);
+        assert_eq!(
+            found.expect("the MLP under the variable"),
+            dir.path().join("mlp/mlp.safetensors")
+        );
+        let e = format!("{:#}", missing.expect_err("no LSTM there"));
+        assert!(
+            e.contains(MODELS_DIR_ENV) && e.contains("lstm/lstm.safetensors"),
+            "{e}"
+        );
+        // Unset, the checkout's assets are found above target/…/deps/ (where the test runs).
+        let checkout = shipped_model(Shipped::Mlp).expect("the shipped MLP of this checkout");
+        assert!(checkout.ends_with("assets/models/mlp/mlp.safetensors"), "{checkout:?}");
+    }
+}

@@ -32,6 +32,12 @@ fn add_profile(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("CRANE_X7_LEARNED_AXES", x7::LEARNED_AXES)?;
     m.add("CRANE_X7_LOCKED_AXIS", x7::LOCKED_AXIS)?;
     m.add("ENCODER_PULSES_PER_REV", x7::ENCODER_PULSES_PER_REV)?;
+    m.add("VELOCITY_LSB_RPM", x7::VELOCITY_LSB_RPM)?;
+    m.add("CURRENT_LSB_A", x7::CURRENT_LSB_A)?;
+    m.add(
+        "XM430_TORQUE_CONSTANT_NM_PER_A",
+        x7::XM430_TORQUE_CONSTANT_NM_PER_A,
+    )?;
     m.add("INPUT_ORDER", fgil_core::nn::weights::INPUT_ORDER)?;
     m.add("OUTPUT_ORDER", fgil_core::nn::weights::OUTPUT_ORDER)?;
     Ok(())

@@ -16,6 +16,9 @@
 use crate::error::{SimError, SimResult};
 use nalgebra::Vector3;
 
+/// Width of the pen's stroke [m]: the ink's line width in rasters and metrics.
+pub const NIB_WIDTH_M: f64 = 0.002;
+
 /// Board and nib parameters.
 #[derive(Debug, Clone, PartialEq)]
 pub struct BoardParams {
@@ -57,7 +60,7 @@ impl BoardParams {
             hard_stiffness_n_per_m: 8000.0,
             friction_mu: 0.2,
             ink_threshold_n: 0.2,
-            nib_width_m: 0.002,
+            nib_width_m: NIB_WIDTH_M,
         };
         if !(height_m.is_finite() && (0.0..=p.max_height_m).contains(&height_m)) {
             return Err(SimError::Config(format!(

@@ -226,7 +226,7 @@ pub fn render_with(
         .metadata
         .get("nib_width_m")
         .and_then(|w| w.parse().ok())
-        .unwrap_or(0.002);
+        .unwrap_or(fgil_sim::board::NIB_WIDTH_M);
     let pts = drawn.board_points()?;
     let ref_pts = match reference {
         Some(r) => Some(fgil_log::read::read_ink(r)?.board_points()?),

@@ -70,13 +70,30 @@ pub const KD_PER_S: [f64; N_AXES] = [40.0, 28.0, 66.0, 24.0, 34.0, 36.0, 24.0, 3
 /// Force gain of the 4-channel law [–].
 pub const KF: [f64; N_AXES] = [0.70, 0.70, 1.0, 1.0, 0.80, 1.0, 0.80, 1.0];
 
+/// Dynamixel current register unit (present and goal current) [A] (XM430/XM540 control table).
+pub const CURRENT_LSB_A: f64 = 2.69e-3;
+
+/// Dynamixel velocity register unit [rpm] (present velocity).
+pub const VELOCITY_LSB_RPM: f64 = 0.229;
+
+/// Torque constant of the XM430-W350 [N·m/A]: stall 4.1 N·m at 2.3 A (12 V).
+pub const XM430_TORQUE_CONSTANT_NM_PER_A: f64 = 1.783;
+
+/// Torque constant of the XM540-W270 [N·m/A]: stall 10.6 N·m at 4.4 A (12 V).
+pub const XM540_TORQUE_CONSTANT_NM_PER_A: f64 = 2.409;
+
+/// The factor the lab's code applies to the torque constant in its current clamps [–].
+pub const LAB_TORQUE_CLAMP_SCALE: f64 = 1.3;
+
 /// Torque limit of an XM430-W350 axis [N·m]: the lab code's goal-current clamp, 526 units ×
 /// 2.69 mA, times its torque constant 1.783 N·m/A × 1.3 (= 2.318 N·m/A) → 3.28 N·m.
-pub const TAU_MAX_XM430_NM: f64 = 526.0 * 2.69e-3 * 1.783 * 1.3;
+pub const TAU_MAX_XM430_NM: f64 =
+    526.0 * CURRENT_LSB_A * XM430_TORQUE_CONSTANT_NM_PER_A * LAB_TORQUE_CLAMP_SCALE;
 
 /// Torque limit of the XM540-W270 axis (J2) [N·m]: 1006 units × 2.69 mA × 2.409 × 1.3
 /// (= 3.132 N·m/A) → 8.47 N·m.
-pub const TAU_MAX_XM540_NM: f64 = 1006.0 * 2.69e-3 * 2.409 * 1.3;
+pub const TAU_MAX_XM540_NM: f64 =
+    1006.0 * CURRENT_LSB_A * XM540_TORQUE_CONSTANT_NM_PER_A * LAB_TORQUE_CLAMP_SCALE;
 
 /// Torque limit per axis [N·m].
 pub const TAU_MAX_NM: [f64; N_AXES] = [
