@@ -84,6 +84,9 @@ mod tests {
         );
         // Unset, the checkout's assets are found above target/…/deps/ (where the test runs).
         let checkout = shipped_model(Shipped::Mlp).expect("the shipped MLP of this checkout");
-        assert!(checkout.ends_with("assets/models/mlp/mlp.safetensors"), "{checkout:?}");
+        assert!(
+            checkout.ends_with("assets/models/mlp/mlp.safetensors"),
+            "{checkout:?}"
+        );
     }
 }

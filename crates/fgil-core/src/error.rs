@@ -55,6 +55,9 @@ pub enum CoreError {
         /// The mismatch or the read error.
         message: String,
     },
+    /// A pose or a path the arm cannot reach within its limits, or a QP the solver refused.
+    #[error("{0}")]
+    Unreachable(String),
 }
 
 /// Result alias of the core crate.

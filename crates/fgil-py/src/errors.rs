@@ -139,6 +139,7 @@ pub fn core_err(e: CoreError) -> PyErr {
         CoreError::Shape { .. } => Kind::Shape,
         CoreError::Urdf { .. } => Kind::Urdf,
         CoreError::Weights { .. } => Kind::Weights,
+        CoreError::Unreachable(_) => Kind::Parameter,
     };
     err(kind, e.to_string())
 }

@@ -7,6 +7,7 @@
 
 pub mod crane_x7;
 mod dynamics;
+pub mod ik;
 mod load;
 
 pub use dynamics::Workspace;
