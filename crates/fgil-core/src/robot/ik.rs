@@ -78,8 +78,28 @@ impl IkParams {
 }
 
 /// The box-constrained convex QP `min ½xᵀPx + cᵀx  s.t. lo ≤ x ≤ hi` (`P` symmetric positive
-/// semidefinite; its upper triangle is read), solved by clarabel.
+/// semidefinite; its upper triangle is read).
+///
+/// When `P` is positive definite and its unconstrained minimum `−P⁻¹c` lies in the box, that
+/// is the solution (the KKT conditions hold with every multiplier zero) and no iterative solve
+/// is needed: the common case of an IK step far from the joint limits. Otherwise clarabel
+/// solves it ([`solve_box_qp_clarabel`]).
 pub fn solve_box_qp(p: &DMatrix<f64>, c: &[f64], lo: &[f64], hi: &[f64]) -> Result<Vec<f64>> {
+    check_box_qp(p, c, lo, hi)?;
+    let p_full = DMatrix::from_fn(p.nrows(), p.ncols(), |i, j| p[(i.min(j), i.max(j))]);
+    if let Some(chol) = p_full.cholesky() {
+        let x = chol.solve(&-DVector::from_column_slice(c));
+        if x.iter()
+            .zip(lo.iter().zip(hi))
+            .all(|(v, (l, h))| (l..=h).contains(&v))
+        {
+            return Ok(x.as_slice().to_vec());
+        }
+    }
+    solve_box_qp_clarabel(p, c, lo, hi)
+}
+
+fn check_box_qp(p: &DMatrix<f64>, c: &[f64], lo: &[f64], hi: &[f64]) -> Result<()> {
     let n = c.len();
     let shape_ok = p.nrows() == n && p.ncols() == n && lo.len() == n && hi.len() == n;
     let finite = p.iter().chain(c).chain(lo).chain(hi).all(|v| v.is_finite());
@@ -88,6 +108,18 @@ pub fn solve_box_qp(p: &DMatrix<f64>, c: &[f64], lo: &[f64], hi: &[f64]) -> Resu
             "needs a square P of the size of c, finite data and lo ≤ hi",
         ));
     }
+    Ok(())
+}
+
+/// [`solve_box_qp`] by clarabel's interior-point method, always.
+pub fn solve_box_qp_clarabel(
+    p: &DMatrix<f64>,
+    c: &[f64],
+    lo: &[f64],
+    hi: &[f64],
+) -> Result<Vec<f64>> {
+    check_box_qp(p, c, lo, hi)?;
+    let n = c.len();
     let mut colptr = vec![0];
     let (mut rowval, mut nzval) = (Vec::new(), Vec::new());
     for j in 0..n {
@@ -296,9 +328,27 @@ mod tests {
     #[test]
     fn the_ik_reaches_a_reachable_pose_and_refuses_an_unreachable_one() {
         let robot = Robot::crane_x7_with_pen().unwrap();
-        let want = [0.1, -0.4, 0.0, -2.0, 0.1, -0.7, 0.05, crane_x7::GRIP_PEN_RAD];
+        let want = [
+            0.1,
+            -0.4,
+            0.0,
+            -2.0,
+            0.1,
+            -0.7,
+            0.05,
+            crane_x7::GRIP_PEN_RAD,
+        ];
         let pose = robot.forward_kinematics(&want).unwrap();
-        let seed = [0.0, -0.35, 0.0, -2.2, 0.0, -0.6, 0.0, crane_x7::GRIP_PEN_RAD];
+        let seed = [
+            0.0,
+            -0.35,
+            0.0,
+            -2.2,
+            0.0,
+            -0.6,
+            0.0,
+            crane_x7::GRIP_PEN_RAD,
+        ];
         let ik = DiffIk::new(&robot, IkParams::for_nib(vec![0, 1, 3, 4, 5, 6], 0.2)).unwrap();
         let tool = Vector3::z();
         for orientation in [
@@ -315,7 +365,11 @@ mod tests {
             let q = ik.solve(&robot, &seed, &goal, 1e-7, 1e-6, 200).unwrap();
             let got = robot.forward_kinematics(&q).unwrap();
             assert!((got.translation.vector - pose.translation.vector).norm() < 1e-7);
-            assert_eq!(q[crane_x7::LOCKED_AXIS], 0.0, "the twist joint is not active");
+            assert_eq!(
+                q[crane_x7::LOCKED_AXIS],
+                0.0,
+                "the twist joint is not active"
+            );
         }
         let far = NibGoal {
             position_world_m: Vector3::new(2.0, 0.0, 0.3),
