@@ -10,7 +10,8 @@ Per trial, on the 7 learned DOF (the CRANE-X7 axes except the locked twist joint
    end repeat the last value (the paper's padding).
 
 Noise and normalization are applied by the trainer (`fgil.train`). Pure numpy; the MCAP
-decoding is `fgil.load_trial` (Rust).
+decoding is `fgil.load_trial` (Rust). Errors are `fgil.ParameterError` (a ValueError: data or
+settings that cannot make pairs) and `fgil.LogError` (a log or manifest missing or corrupt).
 """
 
 from __future__ import annotations
@@ -21,6 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
+from fgil._fgil import LogError, ParameterError
 from fgil.filters import zero_phase_low_pass
 from fgil.layout import CRANE_X7_DOF_NAMES, INPUT_ORDER, OUTPUT_ORDER
 from fgil.trial import load_trial_with_info
@@ -84,7 +86,7 @@ def _axes(joint_names: list[str], path: Path) -> list[int]:
     try:
         return [joint_names.index(n) for n in CRANE_X7_DOF_NAMES]
     except ValueError as e:
-        raise ValueError(f"{path}: joint names {joint_names} lack a learned DOF ({e})") from None
+        raise ParameterError(f"{path}: joint names {joint_names} lack a learned DOF ({e})") from None
 
 
 def trial_state_action(path: Path, cfg: DatasetConfig, trial_index: int = 0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -93,7 +95,7 @@ def trial_state_action(path: Path, cfg: DatasetConfig, trial_index: int = 0) -> 
     Gaussian noise drawn before the filter."""
     cols, info = load_trial_with_info(path)
     if "leader_theta_rad" not in cols:
-        raise ValueError(f"{path}: no leader signals (a direct-teaching log cannot train the lower layer)")
+        raise ParameterError(f"{path}: no leader signals (a direct-teaching log cannot train the lower layer)")
     idx = _axes(info.joint_names, path)
     s = np.concatenate([cols[f"follower_{k}"][:, idx] for k in ("theta_rad", "omega_rad_s", "tau_res_nm")], axis=1)
     a = np.concatenate([cols[f"leader_{k}"][:, idx] for k in ("theta_rad", "omega_rad_s", "tau_res_nm")], axis=1)
@@ -123,7 +125,7 @@ def nn_pairs(
     elif upper_target == "hold":
         ahead = np.minimum((k // horizon + 1) * horizon, t - 1)
     else:
-        raise ValueError(f"upper_target {upper_target!r}: expected 'sliding' or 'hold'")
+        raise ParameterError(f"upper_target {upper_target!r}: expected 'sliding' or 'hold'")
     s_in = s if s_in is None else s_in
     nxt = np.minimum(k + 1, t - 1)
     dof = s.shape[1] // 3
@@ -146,26 +148,33 @@ def build_sequences(paths: list[Path], cfg: DatasetConfig) -> Sequences:
             ys.append(y)
             files.append(p.name)
     if not xs:
-        raise ValueError(f"no usable sequences in {len(paths)} trials")
+        raise ParameterError(f"no usable sequences in {len(paths)} trials")
     return Sequences(xs, ys, files)
 
 
 def read_manifest(data_dir: Path) -> tuple[list[Path], list[Path], dict]:
-    """Train and validation files named by ``data_dir/manifest.json`` (what `collect` writes)."""
+    """Train and validation files named by ``data_dir/manifest.json`` (what `collect` writes).
+
+    A manifest missing, unreadable or malformed raises `fgil.LogError`; an incomplete dataset
+    (an interrupted collect) `fgil.ParameterError`."""
     path = data_dir / "manifest.json"
     try:
         manifest = json.loads(path.read_text())
     except FileNotFoundError:
-        raise FileNotFoundError(f"{path}: no manifest (make the dataset with `fgil-sim collect --out {data_dir}`)") from None
-    except json.JSONDecodeError as e:
-        raise ValueError(f"{path}: not valid JSON ({e})") from None
+        raise LogError(f"{path}: no manifest (make the dataset with `fgil-sim collect --out {data_dir}`)") from None
+    except OSError as e:
+        raise LogError(f"{path}: cannot read ({e})") from None
+    except (json.JSONDecodeError, UnicodeDecodeError) as e:
+        raise LogError(f"{path}: not valid JSON ({e})") from None
+    if not isinstance(manifest, dict):
+        raise LogError(f"{path}: lacks the 'train' and 'validation' lists")
     if manifest.get("complete") is False:
-        raise ValueError(f"{path}: the dataset is incomplete (an interrupted collect); run `fgil-sim collect --out {data_dir}` again to finish it")
+        raise ParameterError(f"{path}: the dataset is incomplete (an interrupted collect); run `fgil-sim collect --out {data_dir}` again to finish it")
     try:
         train = [data_dir / f for f in manifest["train"]]
         val = [data_dir / f for f in manifest["validation"]]
     except (KeyError, TypeError):
-        raise ValueError(f"{path}: lacks the 'train' and 'validation' lists") from None
+        raise LogError(f"{path}: lacks the 'train' and 'validation' lists") from None
     return train, val, manifest
 
 
@@ -204,7 +213,7 @@ class ChannelRule:
 
     def __post_init__(self) -> None:
         if self.mode not in ("floor", "unit"):
-            raise ValueError(f"channel rule {self.mode!r}: expected 'floor' or 'unit'")
+            raise ParameterError(f"channel rule {self.mode!r}: expected 'floor' or 'unit'")
 
     def floors(self, order: tuple[str, ...], dof: int) -> np.ndarray:
         """The floor of every channel of a vector laid out as ``order`` blocks of ``dof``."""

@@ -10,6 +10,8 @@ from __future__ import annotations
 import torch
 from torch import nn
 
+from fgil._fgil import ParameterError
+
 #: The paper's MLP: seven fully connected layers, six hidden of width 400, tanh between.
 PAPER_MLP_SIZES = (35, 400, 400, 400, 400, 400, 400, 42)
 #: The paper's LSTM baseline: six LSTM layers of 400 and one linear layer.
@@ -43,7 +45,7 @@ class Lstm(nn.Module):
         self.layer_sizes = tuple(int(n) for n in layer_sizes)
         hidden = set(self.layer_sizes[1:-1])
         if len(hidden) != 1:
-            raise ValueError(f"LSTM layer sizes {layer_sizes} must repeat one hidden width")
+            raise ParameterError(f"LSTM layer sizes {layer_sizes} must repeat one hidden width")
         h = hidden.pop()
         self.lstm = nn.LSTM(self.layer_sizes[0], h, num_layers=len(self.layer_sizes) - 2, batch_first=True)
         self.head = nn.Linear(h, self.layer_sizes[-1])

@@ -125,7 +125,7 @@ def score(
         for i, c in enumerate(cases):
             for seed in seeds:
                 r = sim.run(c.upper, model=weights, height_m=c.height_m, out_dir=Path(tmp) / f"{i}-{seed}", pid=pid, seed=seed, log_timing=False)
-                ch = r.summary.get("chamfer_mm")
+                ch = r.chamfer_mm
                 # A run that drew nothing has no Chamfer distance: count it as the board's scale.
                 chamfer = float(ch) if ch is not None and math.isfinite(ch) else NO_INK_CHAMFER_MM
                 ious.append(r.iou)
@@ -149,7 +149,7 @@ def main(argv: list[str] | None = None) -> int:
     try:
         seeds = tuple(int(x) for x in args.seeds.split(","))
         if not args.model.is_file():
-            raise ValueError(f"{args.model}: no such weight file")
+            raise fgil.WeightsError(f"{args.model}: no such weight file")
         drawings, teach_seed = SETS[args.set]
         cases = teach_cases(args.cache, drawings, teach_seed)
 

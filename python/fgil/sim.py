@@ -6,7 +6,6 @@ and readable) and raises KeyboardInterrupt.
 
 from __future__ import annotations
 
-import json
 import os
 from dataclasses import dataclass
 from pathlib import Path
@@ -14,25 +13,17 @@ from typing import Any, Callable
 
 from fgil import _fgil
 
-
-@dataclass(frozen=True)
-class TrialSummary:
-    """What a simulated trial did (the numbers `fgil-sim` prints)."""
-
-    secs: float
-    ticks: int
-    ink_ticks: int
-    peak_normal_n: float
-    max_free_tracking_rad: float
-    steady_rfob_normal_n: float
-    steady_true_normal_n: float
-    steady_ticks: int
-    action_reaction_residual: float
-    interrupted: bool
-
-    @classmethod
-    def _from(cls, d: dict[str, Any]) -> TrialSummary:
-        return cls(**{k: d[k] for k in cls.__dataclass_fields__})
+# The results, typed and read-only, as the Rust runtime returns them (``to_dict()`` gives a
+# result's fields as a dict).
+TrialSummary = _fgil.TrialSummary
+RunSummary = _fgil.RunSummary
+DrawingMetrics = _fgil.DrawingMetrics
+AutoSummary = _fgil.AutoSummary
+TickTiming = _fgil.TickTiming
+RunVariation = _fgil.RunVariation
+OodSummary = _fgil.OodSummary
+OodChannel = _fgil.OodChannel
+ResultRow = _fgil.ResultRow
 
 
 @dataclass(frozen=True)
@@ -60,18 +51,17 @@ class TeachResult:
 def collect(out: str | os.PathLike[str], *, seed: int = 0, jobs: int | None = None) -> list[DatasetTrial]:
     """Records the paper's dataset into ``out`` (70 bilateral trials + ``manifest.json``)."""
     out = Path(out)
-    entries = json.loads(_fgil.collect(os.fspath(out), seed, jobs))
     return [
         DatasetTrial(
-            path=out / e["file"],
-            shape=e["shape"],
-            height_m=e["height_m"],
-            trial=e["trial"],
-            seed=e["seed"],
-            split=e["split"],
-            summary=TrialSummary._from(e["summary"]),
+            path=out / e.file,
+            shape=e.shape,
+            height_m=e.height_m,
+            trial=e.trial,
+            seed=e.seed,
+            split=e.split,
+            summary=e.summary,
         )
-        for e in entries
+        for e in _fgil.collect(os.fspath(out), seed, jobs)
     ]
 
 
@@ -90,26 +80,40 @@ def teach(
     ink (.png beside it). Bad input raises `fgil.ParameterError` before any file is written."""
     out = Path(out)
     s = _fgil.teach(os.fspath(out), height_m, text, shape, char_height_m, seed, log_timing)
-    return TeachResult(mcap=out, png=out.with_suffix(".png"), summary=TrialSummary._from(json.loads(s)))
+    return TeachResult(mcap=out, png=out.with_suffix(".png"), summary=s)
 
 
 @dataclass(frozen=True)
 class RunResult:
-    """An autonomous run: its files and what `summary.json` says (IoU, Chamfer, x RMSE, ink
-    coverage, peak torques, tick timing, fault)."""
+    """An autonomous run: its files, what drove it, and what ``summary.json`` says, typed:
+    ``summary.drawing`` (IoU, ink coverage, Chamfer), ``summary.x_rmse_mm`` and ``summary.run``
+    (peak torques and force, ticks, ``timing``, real-time factor, ``fault``, ``interrupted``,
+    ``variation``, ``ood``)."""
 
     mcap: Path
     png: Path
     summary_json: Path
-    summary: dict[str, Any]
+    summary: RunSummary
+    driver: str
+    upper: Path
+    model: Path | None
+    height_m: float
+    seed: int
 
     @property
     def iou(self) -> float:
-        return float(self.summary["iou"])
+        """``summary.drawing.iou``."""
+        return self.summary.drawing.iou
+
+    @property
+    def chamfer_mm(self) -> float | None:
+        """``summary.drawing.chamfer_mm`` (None: nothing drawn)."""
+        return self.summary.drawing.chamfer_mm
 
     @property
     def fault(self) -> str | None:
-        return self.summary.get("fault")
+        """``summary.run.fault``: why the runtime stopped the arm, if it did."""
+        return self.summary.run.fault
 
 
 def run(
@@ -138,7 +142,7 @@ def run(
     a stop, the log records the fault, and the exception is re-raised after the run.
 
     Every network input is checked against the training statistics of ``model``: beyond
-    ``ood_sigma`` σ (None: the runtime's default, 6) it is logged on ``/runtime/event`` and counted in the summary's ``ood``;
+    ``ood_sigma`` σ (None: the runtime's default, 6) it is logged on ``/runtime/event`` and counted in ``summary.run.ood``;
     ``ood_fault=True`` brakes to a stop instead."""
     return _run(upper, os.fspath(model), height_m, out_dir, pid, sliding, seed, log_timing, upper_layer, ood_sigma, ood_fault)
 
@@ -152,8 +156,18 @@ def playback(
 
 def _run(upper, model, height_m, out_dir, pid, sliding, seed, log_timing, upper_layer, ood_sigma=None, ood_fault=False) -> RunResult:
     out = Path(out_dir)
-    d = json.loads(_fgil.run(os.fspath(upper), height_m, os.fspath(out), model, pid, sliding, seed, log_timing, upper_layer, ood_sigma, ood_fault))
-    return RunResult(mcap=Path(d["mcap"]), png=Path(d["png"]), summary_json=out / "summary.json", summary=d)
+    o = _fgil.run(os.fspath(upper), height_m, os.fspath(out), model, pid, sliding, seed, log_timing, upper_layer, ood_sigma, ood_fault)
+    return RunResult(
+        mcap=o.mcap,
+        png=o.png,
+        summary_json=out / "summary.json",
+        summary=o.summary,
+        driver=o.driver,
+        upper=o.upper,
+        model=o.model,
+        height_m=o.height_m,
+        seed=o.seed,
+    )
 
 
 def experiment(
@@ -164,11 +178,11 @@ def experiment(
     lstm: str | os.PathLike[str],
     runs: int = 5,
     jobs: int | None = None,
-) -> list[dict[str, Any]]:
+) -> list[ResultRow]:
     """The paper's experiments (``which``: "gains", "compare", "generalize" or "all"), as
     ``fgil-sim experiment``: every run, ``results.md``/``results.json`` and the figures in
     ``out``; returns the rows of ``results.json``."""
-    return json.loads(_fgil.experiment(which, os.fspath(out), os.fspath(mlp), os.fspath(lstm), runs, jobs))
+    return _fgil.experiment(which, os.fspath(out), os.fspath(mlp), os.fspath(lstm), runs, jobs)
 
 
 def render(log: str | os.PathLike[str], out: str | os.PathLike[str], *, reference: str | os.PathLike[str] | None = None) -> Path:
@@ -177,4 +191,23 @@ def render(log: str | os.PathLike[str], out: str | os.PathLike[str], *, referenc
     return Path(out)
 
 
-__all__ = ["collect", "teach", "run", "playback", "experiment", "render", "TrialSummary", "DatasetTrial", "TeachResult", "RunResult"]
+__all__ = [
+    "collect",
+    "teach",
+    "run",
+    "playback",
+    "experiment",
+    "render",
+    "TrialSummary",
+    "DatasetTrial",
+    "TeachResult",
+    "RunResult",
+    "RunSummary",
+    "DrawingMetrics",
+    "AutoSummary",
+    "TickTiming",
+    "RunVariation",
+    "OodSummary",
+    "OodChannel",
+    "ResultRow",
+]

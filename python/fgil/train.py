@@ -36,6 +36,7 @@ try:
 except ModuleNotFoundError as e:  # pragma: no cover - depends on the install
     raise ModuleNotFoundError(f"fgil.train needs the training extra: pip install 'fgil[train]' ({e.name} is missing)") from None
 
+from fgil._fgil import FgilError, ParameterError, WeightsError
 from fgil.dataset import ChannelRule, DatasetConfig, Sequences, build_sequences, channels_metadata, normalization, read_manifest
 from fgil.export import export
 from fgil.layout import INPUT_ORDER
@@ -94,16 +95,16 @@ class TrainConfig:
 
     def __post_init__(self) -> None:
         if self.noise not in NOISE_READINGS:
-            raise ValueError(f"noise reading {self.noise!r}: expected one of {NOISE_READINGS}")
+            raise ParameterError(f"noise reading {self.noise!r}: expected one of {NOISE_READINGS}")
         bad = [b for b in self.noise_inputs if b not in INPUT_ORDER]
         if bad or not self.noise_inputs:
-            raise ValueError(f"noise inputs {list(self.noise_inputs)}: expected a non-empty subset of {list(INPUT_ORDER)}")
+            raise ParameterError(f"noise inputs {list(self.noise_inputs)}: expected a non-empty subset of {list(INPUT_ORDER)}")
         if self.noise_inputs != INPUT_ORDER and self.noise != "normalized":
-            raise ValueError("noise inputs other than all need the normalized noise reading")
+            raise ParameterError("noise inputs other than all need the normalized noise reading")
         if self.select not in ("val_loss", "rollout"):
-            raise ValueError(f"select {self.select!r}: expected 'val_loss' or 'rollout'")
+            raise ParameterError(f"select {self.select!r}: expected 'val_loss' or 'rollout'")
         if self.select == "rollout" and self.rollout_every < 1:
-            raise ValueError("select 'rollout' needs rollout_every >= 1")
+            raise ParameterError("select 'rollout' needs rollout_every >= 1")
 
 
 def _loader(n: int, batch: int, gen: torch.Generator):
@@ -149,11 +150,11 @@ def _load_network(model: nn.Module, path: Path) -> None:
     try:
         tensors = load_file(str(path))
     except (OSError, RuntimeError) as e:
-        raise ValueError(f"--init-weights {path}: cannot read ({e})") from None
+        raise WeightsError(f"--init-weights {path}: cannot read ({e})") from None
     net = {k: v for k, v in tensors.items() if not k.startswith("norm.")}
     want = model.state_dict()
     if set(net) != set(want) or any(net[k].shape != want[k].shape for k in want):
-        raise ValueError(f"--init-weights {path}: its tensors do not match a {model.architecture} of sizes {list(model.layer_sizes)}")
+        raise WeightsError(f"--init-weights {path}: its tensors do not match a {model.architecture} of sizes {list(model.layer_sizes)}")
     model.load_state_dict(net)
 
 
@@ -161,7 +162,7 @@ def _device(name: str) -> torch.device:
     if name == "auto":
         return torch.device("cuda" if torch.cuda.is_available() else "cpu")
     if name == "cuda" and not torch.cuda.is_available():
-        raise ValueError("--device cuda: torch sees no CUDA device here (use cpu or auto)")
+        raise ParameterError("--device cuda: torch sees no CUDA device here (use cpu or auto)")
     return torch.device(name)
 
 
@@ -433,12 +434,12 @@ class _Run:
         """Loads ``checkpoint.pt`` from the output directory; returns the last epoch run."""
         path = self.out_dir / "checkpoint.pt"
         if not path.is_file():
-            raise FileNotFoundError(f"{path}: nothing to resume (run without --resume first)")
+            raise ParameterError(f"{path}: nothing to resume (run without --resume first)")
         # On the CPU: the RNG states must stay CPU tensors; load_state_dict moves the rest.
         st = torch.load(path, map_location="cpu", weights_only=False)
         if st["config"] != _config_key(self.cfg):
             diff = sorted(k for k in st["config"] if st["config"][k] != _config_key(self.cfg).get(k))
-            raise ValueError(f"{path}: was trained with other settings ({', '.join(diff)}); resume with the same ones")
+            raise ParameterError(f"{path}: was trained with other settings ({', '.join(diff)}); resume with the same ones")
         self.model.load_state_dict(st["model"])
         self.opt.load_state_dict(st["optimizer"])
         self.gen.set_state(st["generator"])
@@ -575,7 +576,8 @@ def _noise_inputs(args: argparse.Namespace, pick: dict) -> tuple[str, ...]:
 
 
 def config_from_args(args: argparse.Namespace) -> TrainConfig:
-    """The run's settings: the preset, then every flag given; raises ValueError on nonsense."""
+    """The run's settings: the preset, then every flag given; raises `fgil.ParameterError` on
+    nonsense."""
     pre = PRESETS[args.preset]
     pick = {k: (getattr(args, k) if getattr(args, k) is not None else v) for k, v in pre.items()}
     if args.quick:
@@ -584,9 +586,9 @@ def config_from_args(args: argparse.Namespace) -> TrainConfig:
         sizes = PAPER_LSTM_SIZES if args.model == "lstm" else PAPER_MLP_SIZES
     epochs = args.epochs if args.epochs is not None else (4 if args.quick else _DEFAULT.epochs)
     if epochs < 1 or args.batch_size < 1 or not args.lr > 0 or not pick["noise_variance"] >= 0:
-        raise ValueError("--epochs, --batch-size and --lr must be positive, --noise-variance not negative")
+        raise ParameterError("--epochs, --batch-size and --lr must be positive, --noise-variance not negative")
     if pick["rollout_every"] < 0 or args.lstm_window < 0:
-        raise ValueError("--rollout-every and --lstm-window must not be negative")
+        raise ParameterError("--rollout-every and --lstm-window must not be negative")
     return TrainConfig(
         model=args.model,
         layer_sizes=tuple(sizes),
@@ -619,7 +621,7 @@ def main(argv: list[str] | None = None) -> int:
     try:
         cfg = config_from_args(args)
         m = train(args.data, args.out, cfg, progress=not args.no_progress, resume=args.resume)
-    except (FileNotFoundError, ValueError) as e:
+    except (FgilError, ValueError) as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import copy
+import dataclasses
 import math
 from pathlib import Path
 
@@ -143,6 +145,58 @@ def test_sim_teach_returns_its_record(tmp_path: Path) -> None:
     assert len(cols["time_secs"]) == r.summary.ticks and "leader_theta_rad" not in cols
     png = fgil.sim.render(r.mcap, tmp_path / "o.png", reference=r.mcap)
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_sim_results_are_typed_frozen_objects(tmp_path: Path) -> None:
+    s = fgil.sim.teach(tmp_path / "a.mcap", height_m=0.0, shape="line-1", log_timing=False).summary
+    assert isinstance(s, fgil.sim.TrialSummary) and type(s).__module__ == "fgil.sim"
+    assert isinstance(s.ticks, int) and isinstance(s.secs, float) and s.interrupted is False
+    assert repr(s).startswith(f"TrialSummary(secs={s.secs!r}, ticks={s.ticks}, ")
+    d = s.to_dict()
+    assert d["ticks"] == s.ticks and list(d)[-1] == "interrupted"
+    with pytest.raises(AttributeError):
+        s.ticks = 0  # type: ignore[misc]
+    taught = fgil.sim.teach(tmp_path / "b.mcap", height_m=0.0, shape="line-1", log_timing=False)
+    assert taught.summary == s and hash(taught.summary) == hash(s), "same seed, same trial"
+    assert copy.deepcopy(taught) == taught and dataclasses.asdict(taught)["summary"] is taught.summary
+
+
+def test_the_pure_python_modules_raise_fgil_errors(tmp_path: Path) -> None:
+    from fgil.dataset import ChannelRule, DatasetConfig, nn_pairs, read_manifest, trial_state_action
+
+    with pytest.raises(fgil.LogError, match="no manifest"):
+        read_manifest(tmp_path)
+    for text, message in (("{", "not valid JSON"), ("[]", "lacks the 'train'"), ('{"train": 1}', "lacks the 'train'")):
+        (tmp_path / "manifest.json").write_text(text)
+        with pytest.raises(fgil.LogError, match=message):
+            read_manifest(tmp_path)
+    (tmp_path / "manifest.json").write_text('{"complete": false}')
+    with pytest.raises(fgil.ParameterError, match="incomplete"):
+        read_manifest(tmp_path)
+    taught = fgil.sim.teach(tmp_path / "t.mcap", height_m=0.0, shape="line-1", log_timing=False)
+    with pytest.raises(fgil.ParameterError, match="no leader signals"):
+        trial_state_action(taught.mcap, DatasetConfig())
+    with pytest.raises(fgil.ParameterError, match="upper_target"):
+        nn_pairs(np.zeros((3, 21)), np.zeros((3, 21)), 10, "ahead")
+    with pytest.raises(fgil.ParameterError, match="channel rule"):
+        ChannelRule(mode="loud")
+
+
+def test_the_pure_python_modules_raise_no_builtin_exception() -> None:
+    """Every `raise` in python/fgil raises a fgil error (or re-raises, or an import/interrupt)."""
+    import ast
+    import builtins
+
+    allowed = {"ModuleNotFoundError", "KeyboardInterrupt"}
+    found = []
+    for path in sorted((ROOT / "python" / "fgil").glob("*.py")):
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.Raise) and node.exc is not None:
+                exc = node.exc.func if isinstance(node.exc, ast.Call) else node.exc
+                name = exc.id if isinstance(exc, ast.Name) else None
+                if name in vars(builtins) and name not in allowed:
+                    found.append(f"{path.name}:{node.lineno}: raise {name}")
+    assert found == []
 
 
 @pytest.mark.parametrize(

@@ -45,7 +45,8 @@ def test_run_and_playback_from_python(upper: Path, tmp_path: Path) -> None:
     a = fgil.sim.playback(upper, height_m=0.01, out_dir=tmp_path / "a", seed=4, log_timing=False)
     b = fgil.sim.playback(upper, height_m=0.01, out_dir=tmp_path / "b", seed=4, log_timing=False)
     assert a.mcap.read_bytes() == b.mcap.read_bytes()
-    np.testing.assert_equal(a.summary["iou"], b.summary["iou"])
+    assert a.summary.drawing == b.summary.drawing and a.summary.x_rmse_mm == b.summary.x_rmse_mm
+    assert a.summary.run.ink_ticks == b.summary.run.ink_ticks and a.summary.run.variation == b.summary.run.variation
 
 
 def test_a_wrong_model_is_refused_before_the_robot_moves(upper: Path, tmp_path: Path) -> None:
@@ -169,7 +170,7 @@ def test_a_python_upper_layer_drives_the_same_runtime(upper: Path, tmp_path: Pat
     def wrong_shape(k0: int):
         return np.zeros((10, 7)), np.zeros((10, 7))
 
-    with pytest.raises(ValueError, match=r"expected shape \(10, 8\)"):
+    with pytest.raises(fgil.ShapeError, match=r"expected shape \(10, 8\)"):
         fgil.sim.run(upper, model=model, height_m=0.01, out_dir=tmp_path / "shape", upper_layer=wrong_shape)
 
 

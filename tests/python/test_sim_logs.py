@@ -179,7 +179,7 @@ def test_an_interrupted_collect_lists_only_complete_trials_and_resumes(fgil_sim:
     assert sorted(p.name for p in out.glob("*.mcap")) == sorted(t["file"] for t in m["trials"])
     for t in m["trials"]:
         assert not fgil.load_trial_with_info(out / t["file"])[1].truncated
-    with pytest.raises(ValueError, match="incomplete"):
+    with pytest.raises(fgil.ParameterError, match="incomplete"):
         read_manifest(out)
     first = {t["file"]: (out / t["file"]).stat().st_mtime_ns for t in m["trials"]}
     r = subprocess.run([str(fgil_sim), "collect", "--out", str(out)], capture_output=True, text=True, timeout=300)

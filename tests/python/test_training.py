@@ -75,7 +75,7 @@ def test_the_noise_readings(dataset: Path) -> None:
     assert 0.002 < d.std() < 0.03
     # Slow: consecutive 20 ms samples differ by ~0.28 σ (white noise: 1.13 σ).
     assert np.abs(np.diff(d, axis=0)).mean() < 0.5 * d.std()
-    with pytest.raises(ValueError, match="noise reading"):
+    with pytest.raises(fgil.ParameterError, match="noise reading"):
         quick(noise="loud")
 
 
@@ -100,9 +100,9 @@ def test_a_resumed_run_equals_an_uninterrupted_one(dataset: Path, tmp_path: Path
     b = torch.load(tmp_path / "split" / "checkpoint.pt", weights_only=False)["model"]
     assert all(torch.equal(a[k], b[k]) for k in a)
     assert split["train_secs"] >= split["history"][1]["wall_secs"]
-    with pytest.raises(ValueError, match="other settings"):
+    with pytest.raises(fgil.ParameterError, match="other settings"):
         train(dataset, tmp_path / "split", quick(epochs=6, lr=1e-3), progress=False, resume=True)
-    with pytest.raises(FileNotFoundError, match="nothing to resume"):
+    with pytest.raises(fgil.ParameterError, match="nothing to resume"):
         train(dataset, tmp_path / "none", quick(), progress=False, resume=True)
 
 
@@ -135,7 +135,7 @@ def test_checkpoints_can_be_kept_by_a_closed_loop_score(dataset: Path, tmp_path:
     assert [h["epoch"] for h in rolled] == [2, 3]
     assert m["selected_by"] == "rollout" and m["best_epoch"] in (2, 3)
     assert all(0.0 <= h["rollout_iou"] <= 1.0 for h in rolled)
-    with pytest.raises(ValueError, match="rollout_every"):
+    with pytest.raises(fgil.ParameterError, match="rollout_every"):
         quick(select="rollout", rollout_every=0)
 
 
@@ -150,8 +150,8 @@ def test_the_shipped_mlp_writes_in_closed_loop(tmp_path: Path) -> None:
     # "Draws": ink on the shape (the first release's model scored IoU 0.000 and ~15 mm on a
     # circle; the shipped one 0.31 and 1.1 mm on this one).
     assert r.iou >= 0.2, r.summary
-    assert r.summary["chamfer_mm"] <= 2.0, r.summary
-    assert r.summary["ood"]["nn_steps"] > 0
+    assert r.chamfer_mm is not None and r.chamfer_mm <= 2.0, r.summary
+    assert r.summary.run.ood is not None and r.summary.run.ood.nn_steps > 0
 
 
 def test_an_out_of_distribution_input_is_logged_and_counted(tmp_path: Path) -> None:
@@ -160,8 +160,8 @@ def test_an_out_of_distribution_input_is_logged_and_counted(tmp_path: Path) -> N
     upper = tmp_path / "line.mcap"
     fgil.sim.teach(upper, height_m=0.0, shape="line-1", seed=2, log_timing=False)
     r = fgil.sim.run(upper, model=src, height_m=0.0, out_dir=tmp_path / "run", log_timing=False)
-    ood = r.summary["ood"]
-    assert ood["nn_steps_flagged"] > 0 and ood["channels"][0]["max_sigma"] > ood["threshold_sigma"]
+    ood = r.summary.run.ood
+    assert ood is not None and ood.nn_steps_flagged > 0 and ood.channels[0].max_sigma > ood.threshold_sigma
     from mcap.reader import make_reader
 
     with open(r.mcap, "rb") as f:
@@ -181,9 +181,9 @@ def test_paper_preset_is_the_paper_as_read() -> None:
     assert replace(cfg, epochs=1).epochs == 1
     cfg = config_from_args(_parser().parse_args(["--data", "d", "--model", "mlp", "--out", "o"]))
     assert (cfg.noise, cfg.noise_variance, cfg.noise_inputs) == ("normalized", 0.1, ("tau",))
-    with pytest.raises(ValueError, match="noise inputs"):
+    with pytest.raises(fgil.ParameterError, match="noise inputs"):
         config_from_args(_parser().parse_args(["--data", "d", "--model", "mlp", "--out", "o", "--noise-inputs", "torque"]))
-    with pytest.raises(ValueError, match="normalized"):
+    with pytest.raises(fgil.ParameterError, match="normalized"):
         config_from_args(_parser().parse_args(["--data", "d", "--model", "mlp", "--out", "o", "--noise", "raw", "--noise-inputs", "tau"]))
 
 
@@ -205,7 +205,7 @@ def test_the_device_is_chosen_and_a_missing_gpu_is_said_clearly(dataset: Path, t
     assert _device("cpu").type == "cpu"
     assert _device("auto").type == ("cuda" if torch.cuda.is_available() else "cpu")
     if not torch.cuda.is_available():
-        with pytest.raises(ValueError, match="no CUDA device"):
+        with pytest.raises(fgil.ParameterError, match="no CUDA device"):
             _device("cuda")
     m = train(dataset, tmp_path, quick(epochs=1, device="auto"), progress=False)
     assert m["device"] in ("cpu", "cuda:0", "cuda")

@@ -8,10 +8,12 @@
 //! ├── ParameterError(FgilError, ValueError)  a setting outside its range
 //! ├── UrdfError(FgilError)                   a URDF that cannot be read or modelled
 //! ├── WeightsError(FgilError)                a weight file missing, corrupt or mismatched
-//! └── LogError(FgilError)                    an MCAP log missing, corrupt, or unwritable
+//! └── LogError(FgilError)                    an MCAP log (or a dataset's manifest) missing,
+//!                                            corrupt, or unwritable
 //! ```
 //!
-//! Every Rust error reaching Python goes through [`core_err`], [`log_err`] or `sim_err`.
+//! Every Rust error reaching Python goes through [`core_err`], [`log_err`] or `sim_err`; the
+//! pure-Python modules of `fgil` raise the same classes.
 
 use fgil_core::CoreError;
 use pyo3::exceptions::{PyException, PyTypeError, PyValueError};
@@ -82,7 +84,7 @@ fn build(py: Python<'_>) -> PyResult<Exceptions> {
         parameter: new_class(py, "ParameterError", vec![b(), value()], "A parameter outside its valid range.")?,
         urdf: new_class(py, "UrdfError", vec![b()], "A URDF that cannot be read or modelled; the message names the file.")?,
         weights: new_class(py, "WeightsError", vec![b()], "A weight file that is missing, corrupt or does not match the runtime; the message names the file.")?,
-        log: new_class(py, "LogError", vec![b()], "An MCAP log that is missing, corrupt, truncated or cannot be written; the message names the file.")?,
+        log: new_class(py, "LogError", vec![b()], "An MCAP log (or a dataset's manifest) that is missing, corrupt, truncated or cannot be written; the message names the file.")?,
         base,
     })
 }

@@ -1,5 +1,8 @@
 //! The simulator's commands for Python. Long runs release the GIL and stop cleanly on
-//! Ctrl-C: the main thread polls for signals while a worker simulates.
+//! Ctrl-C: the main thread polls for signals while a worker simulates. Results come back as
+//! the typed classes of [`results`].
+
+mod results;
 
 use crate::errors::{err, sim_err, Kind};
 use fgil_core::blocks::pid::NnPidGains;
@@ -7,6 +10,7 @@ use fgil_sim::scene::Mode;
 use fgil_sim::SimResult;
 use fgil_study::session::{Drawing, TrialJob};
 use pyo3::prelude::*;
+use results::Mirror;
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Duration;
@@ -42,14 +46,15 @@ fn interruptible<T: Send>(
     }
 }
 
-fn json(v: &impl serde::Serialize) -> PyResult<String> {
-    serde_json::to_string(v).map_err(|e| err(Kind::Parameter, e.to_string()))
-}
-
-/// Records the paper's 70-trial dataset into `out`; returns the manifest entries as JSON.
+/// Records the paper's 70-trial dataset into `out`; returns the manifest entries.
 #[pyfunction]
 #[pyo3(signature = (out, seed=0, jobs=None))]
-pub fn collect(py: Python<'_>, out: PathBuf, seed: u64, jobs: Option<usize>) -> PyResult<String> {
+pub fn collect(
+    py: Python<'_>,
+    out: PathBuf,
+    seed: u64,
+    jobs: Option<usize>,
+) -> PyResult<Vec<results::ManifestEntry>> {
     let threads = jobs.unwrap_or_else(|| {
         std::thread::available_parallelism()
             .map(|n| n.get())
@@ -58,10 +63,10 @@ pub fn collect(py: Python<'_>, out: PathBuf, seed: u64, jobs: Option<usize>) -> 
     let manifest = interruptible(py, |stop| {
         fgil_study::session::collect(&out, seed, threads, stop, &|_, _, _| {})
     })?;
-    json(&manifest)
+    Ok(manifest.mirror())
 }
 
-/// One direct-teaching record to `out` (.mcap) and its ink (.png); returns the summary JSON.
+/// One direct-teaching record to `out` (.mcap) and its ink (.png); returns what it did.
 #[pyfunction]
 #[pyo3(signature = (out, height_m, text=None, shape=None, char_height_m=0.03, seed=0, log_timing=true))]
 #[allow(clippy::too_many_arguments)]
@@ -74,7 +79,7 @@ pub fn teach(
     char_height_m: f64,
     seed: u64,
     log_timing: bool,
-) -> PyResult<String> {
+) -> PyResult<results::TrialSummary> {
     let drawing = match (text, shape) {
         (Some(text), None) => Drawing::Text {
             text,
@@ -96,7 +101,7 @@ pub fn teach(
         fgil_study::session::render(&out, None, &out.with_extension("png"))?;
         Ok(s)
     })?;
-    json(&summary)
+    Ok(summary.mirror())
 }
 
 /// Draws the ink of `log` (black) over `reference`'s (cyan) into the PNG `out`.
@@ -173,7 +178,7 @@ impl fgil_core::runtime::UpperLayer for PyUpper {
     }
 }
 
-/// One autonomous run (model = None: playback) into `out_dir`; returns the summary JSON.
+/// One autonomous run (model = None: playback) into `out_dir`; returns what it wrote.
 #[pyfunction]
 #[pyo3(signature = (upper, height_m, out_dir, model=None, pid=Some((NnPidGains::PAPER.kp, NnPidGains::PAPER.ki, NnPidGains::PAPER.kd)), sliding=false, seed=0, log_timing=true, upper_layer=None, ood_sigma=None, ood_fault=false))]
 #[allow(clippy::too_many_arguments)]
@@ -190,7 +195,7 @@ pub fn run(
     upper_layer: Option<Py<PyAny>>,
     ood_sigma: Option<f64>,
     ood_fault: bool,
-) -> PyResult<String> {
+) -> PyResult<results::RunOutput> {
     use fgil_core::blocks::pid::NnPidGains;
     use fgil_core::runtime::{OodParams, UpperHold};
     use fgil_study::runs::{DriverSpec, RunRequest};
@@ -232,10 +237,10 @@ pub fn run(
     if let Some(e) = custom.and_then(|c| c.error) {
         return Err(e);
     }
-    json(&out)
+    Ok(out.mirror())
 }
 
-/// The paper's experiments (`which`: gains, compare, generalize, all); returns the rows JSON.
+/// The paper's experiments (`which`: gains, compare, generalize, all); returns the rows.
 #[pyfunction]
 #[pyo3(signature = (which, out, mlp, lstm, runs=5, jobs=None))]
 pub fn experiment(
@@ -246,7 +251,7 @@ pub fn experiment(
     lstm: PathBuf,
     runs: u64,
     jobs: Option<usize>,
-) -> PyResult<String> {
+) -> PyResult<Vec<results::ResultRow>> {
     use fgil_study::experiment::{run_study, StudyConfig, Which};
     let which = match which {
         "gains" => vec![Which::Gains],
@@ -273,11 +278,12 @@ pub fn experiment(
         threads,
     };
     let rows = interruptible(py, |stop| run_study(&cfg, &which, stop))?;
-    json(&rows)
+    Ok(rows.mirror())
 }
 
-/// Adds the simulator's functions to the module.
+/// Adds the simulator's functions and result classes to the module.
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    results::register(m)?;
     m.add_function(wrap_pyfunction!(collect, m)?)?;
     m.add_function(wrap_pyfunction!(teach, m)?)?;
     m.add_function(wrap_pyfunction!(render, m)?)?;
