@@ -9,8 +9,21 @@ from typing import Any, Callable
 import numpy as np
 
 __version__: str
+# The CRANE-X7 profile and the network's layout (fgil-core: robot/crane_x7.rs, nn/weights.rs).
 PAPER_PID_GAINS: tuple[float, float, float]
+PID_DERIVATIVE_CUTOFF_HZ: float
+CONTROL_PERIOD_SECS: float
 NN_PERIOD_SECS: float
+UPPER_CHUNK_STEPS: int
+CRANE_X7_AXES: tuple[str, ...]
+CRANE_X7_LEARNED_AXES: tuple[int, ...]
+CRANE_X7_LOCKED_AXIS: int
+ENCODER_PULSES_PER_REV: int
+VELOCITY_LSB_RPM: float
+CURRENT_LSB_A: float
+XM430_TORQUE_CONSTANT_NM_PER_A: float
+INPUT_ORDER: tuple[str, ...]
+OUTPUT_ORDER: tuple[str, ...]
 
 class FgilError(Exception): ...
 class ShapeError(FgilError, ValueError): ...

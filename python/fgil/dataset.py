@@ -22,6 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
+from fgil import _fgil
 from fgil._fgil import LogError, ParameterError
 from fgil.filters import zero_phase_low_pass
 from fgil.layout import CRANE_X7_DOF_NAMES, INPUT_ORDER, OUTPUT_ORDER
@@ -35,13 +36,13 @@ class DatasetConfig:
     #: Zero-phase low-pass cutoff on the 2 ms data [rad/s].
     lowpass_rad_s: float = 20.0
     #: Control ticks per NN step (2 ms → 20 ms).
-    stride: int = 10
+    stride: int = round(_fgil.NN_PERIOD_SECS / _fgil.CONTROL_PERIOD_SECS)
     #: Shifted starting points of the resampling.
     shifts: int = 10
     #: NN steps ahead of the upper-layer input.
-    horizon: int = 10
+    horizon: int = _fgil.UPPER_CHUNK_STEPS
     #: Control period of the logs [s].
-    dt_secs: float = 0.002
+    dt_secs: float = _fgil.CONTROL_PERIOD_SECS
     #: The upper-layer input at step k: "sliding" (the point k+horizon, the paper's equation)
     #: or "hold" (the end of the chunk k falls in, as the runtime feeds it by default).
     upper_target: str = "sliding"
@@ -183,9 +184,9 @@ def read_manifest(data_dir: Path) -> tuple[list[Path], list[Path], dict]:
 #: that varies less than this in the training data carries no information the robot can sense
 #: or command; normalizing it by its own tiny spread would turn a closed-loop deviation of a
 #: few encoder counts into a 100 σ input (issue 9: the hand).
-ENCODER_RESOLUTION_RAD = 2.0 * np.pi / 4096  # present position: 4096 pulses/rev
-VELOCITY_RESOLUTION_RAD_S = 0.229 * 2.0 * np.pi / 60.0  # present velocity: 0.229 rpm/LSB
-TORQUE_RESOLUTION_NM = 2.69e-3 * 1.783  # present current 2.69 mA/LSB × 1.783 N·m/A
+ENCODER_RESOLUTION_RAD = 2.0 * np.pi / _fgil.ENCODER_PULSES_PER_REV  # present position
+VELOCITY_RESOLUTION_RAD_S = _fgil.VELOCITY_LSB_RPM * 2.0 * np.pi / 60.0  # present velocity
+TORQUE_RESOLUTION_NM = _fgil.CURRENT_LSB_A * _fgil.XM430_TORQUE_CONSTANT_NM_PER_A  # present current
 
 #: The quantity of each block of the input and output vectors.
 _QUANTITY = {

@@ -57,13 +57,13 @@ pub enum WhichArg {
 #[derive(clap::Args)]
 pub struct PidArgs {
     /// Proportional gain.
-    #[arg(long, default_value_t = NnPidGains::PAPER.kp, conflicts_with = "no_pid")]
+    #[arg(long, default_value_t = NnPidGains::PAPER.kp_rad_per_rad, conflicts_with = "no_pid")]
     kp: f64,
     /// Integral gain.
-    #[arg(long, default_value_t = NnPidGains::PAPER.ki, conflicts_with = "no_pid")]
+    #[arg(long, default_value_t = NnPidGains::PAPER.ki_per_s, conflicts_with = "no_pid")]
     ki: f64,
     /// Derivative gain.
-    #[arg(long, default_value_t = NnPidGains::PAPER.kd, conflicts_with = "no_pid")]
+    #[arg(long, default_value_t = NnPidGains::PAPER.kd_secs, conflicts_with = "no_pid")]
     kd: f64,
     /// Run the network without the PID.
     #[arg(long)]
@@ -72,11 +72,7 @@ pub struct PidArgs {
 
 impl PidArgs {
     pub fn gains(&self) -> Option<NnPidGains> {
-        (!self.no_pid).then_some(NnPidGains {
-            kp: self.kp,
-            ki: self.ki,
-            kd: self.kd,
-        })
+        (!self.no_pid).then_some(NnPidGains::new(self.kp, self.ki, self.kd))
     }
 }
 

@@ -114,7 +114,12 @@ fn experiment(a: ExperimentArgs) -> Result<()> {
     let cfg = StudyConfig {
         out: a.out.clone(),
         mlp: a.mlp.map_or_else(|| shipped_model(Shipped::Mlp), Ok)?,
-        lstm: a.lstm.map_or_else(|| shipped_model(Shipped::Lstm), Ok)?,
+        lstm: match a.lstm {
+            Some(path) => path,
+            // Only `compare` runs the LSTM: the other experiments do not need one shipped.
+            None if which.contains(&Which::Compare) => shipped_model(Shipped::Lstm)?,
+            None => shipped_model(Shipped::Lstm).unwrap_or_default(),
+        },
         runs: a.runs,
         threads: threads(a.jobs),
     };

@@ -20,10 +20,13 @@ pub fn demo(out: PathBuf, mlp: PathBuf) -> Result<()> {
         )
     })?;
     let upper = teach_abcd(&out, &stop)?;
-    let runs: [(&str, Option<NnPidGains>); 2] = [
-        ("without PID", None),
-        ("with PID (Kp 2, Ki 0, Kd 0.2)", Some(NnPidGains::PAPER)),
-    ];
+    let g = NnPidGains::PAPER;
+    let with_pid = format!(
+        "with PID (Kp {}, Ki {}, Kd {})",
+        g.kp_rad_per_rad, g.ki_per_s, g.kd_secs
+    );
+    let runs: [(&str, Option<NnPidGains>); 2] =
+        [("without PID", None), (with_pid.as_str(), Some(g))];
     let outputs = std::thread::scope(|s| {
         let handles: Vec<_> = runs
             .iter()

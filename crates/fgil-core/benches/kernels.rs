@@ -5,15 +5,19 @@
 //! plain nalgebra gemv chain on the same weights (`mlp_forward/nalgebra_baseline`).
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
-use fgil_core::blocks::controller::Reference;
+use fgil_core::blocks::ArmParams;
+use fgil_core::control_loop::{ControlLoop, Drive, InertiaPlant, NullSink, TickReference};
 use fgil_core::nn::weights::{encode_f32_safetensors, F32Tensors};
 use fgil_core::nn::{KernelOptions, Lstm, Mlp, WeightFile, WeightPrecision};
-use fgil_core::tick::AutonomousTick;
+use fgil_core::robot::{crane_x7, Robot};
+use fgil_core::schedule::{Rates, SimClock};
+use fgil_core::tick::{ArmObserver, ObserverParams};
 use nalgebra::{DMatrix, DVector};
 use rand::{Rng, SeedableRng};
 use std::collections::HashMap;
 use std::hint::black_box;
 use std::path::PathBuf;
+use std::sync::atomic::AtomicBool;
 
 const PAPER: [usize; 8] = [35, 400, 400, 400, 400, 400, 400, 42];
 
@@ -163,21 +167,47 @@ fn lstm(c: &mut Criterion) {
     g.finish();
 }
 
+/// A sinusoidal reference for playback (tick `k` at 2 ms).
+struct Sines;
+
+impl TickReference for Sines {
+    fn reference(&self, k: u64, theta_rad: &mut [f64], omega_rad_s: &mut [f64]) {
+        let t = k as f64 * crane_x7::CONTROL_PERIOD_SECS;
+        for (i, (q, w)) in theta_rad.iter_mut().zip(omega_rad_s.iter_mut()).enumerate() {
+            *q = crane_x7::IK_SEED_RAD[i] + 0.05 * (t + i as f64).sin();
+            *w = 0.05 * (t + i as f64).cos();
+        }
+    }
+}
+
+/// The control loop itself, 1000 ticks of playback (observers with RNEA gravity, the
+/// position law) on a model plant without physics: the cost of the loop per tick.
 fn tick(c: &mut Criterion) {
-    let mut tick = AutonomousTick::crane_x7().unwrap();
-    let cmd_theta = [0.1, 0.3, 0.0, -1.2, 0.0, 0.6, 0.0, 0.2];
-    let cmd = Reference {
-        theta_rad: &cmd_theta,
-        omega_rad_s: &[0.0; 8],
-        tau_nm: &[0.0; 8],
+    let robot = Robot::crane_x7_with_pen().unwrap();
+    let observer = ArmObserver::new(robot, &ObserverParams::crane_x7()).unwrap();
+    let mut looped = ControlLoop::new(Rates::default(), observer).unwrap();
+    let params = ArmParams::crane_x7();
+    let mut drive = Drive::Playback {
+        reference: &Sines,
+        params: &params,
     };
-    let mut k = 0u64;
-    c.bench_function("control_tick/crane_x7_8_axes", |b| {
+    let stop = AtomicBool::new(false);
+    c.bench_function("control_loop/playback_1000_ticks_crane_x7", |b| {
         b.iter(|| {
-            k += 1;
-            let theta: [f64; 8] =
-                std::array::from_fn(|i| 0.3 * ((k as f64) * 1e-3 + i as f64).sin());
-            black_box(tick.step(&theta, cmd).unwrap()[0])
+            let mut plant = InertiaPlant::new(
+                1,
+                &crane_x7::IK_SEED_RAD,
+                &crane_x7::J_N_KGM2,
+                crane_x7::CONTROL_PERIOD_SECS,
+            );
+            let mut sink = NullSink::default();
+            let mut clock = SimClock::default();
+            let end = looped
+                .run(
+                    &mut plant, &mut drive, &mut sink, &mut clock, 1000, 0, &stop,
+                )
+                .unwrap();
+            black_box(end.ticks)
         })
     });
 }

@@ -8,10 +8,8 @@
 //! ```
 
 use anyhow::{bail, Context, Result};
-use fgil_core::blocks::controller::Reference;
 use fgil_core::nn::Network;
 use fgil_core::nn::{Architecture, KernelOptions, Lstm, Mlp, WeightFile, WeightPrecision};
-use fgil_core::tick::AutonomousTick;
 use safetensors::tensor::{serialize_to_file, Dtype, TensorView};
 use safetensors::SafeTensors;
 use std::path::PathBuf;
@@ -154,19 +152,69 @@ fn main() -> Result<()> {
             let samples = time_calls(args.iters, |k| net.step(&xs[k % xs.len()], &mut y))?;
             println!("{}", percentiles(samples));
         }
-        ("tick-latency", []) => {
-            let mut tick = AutonomousTick::crane_x7()?;
-            let cmd_theta = [0.1, 0.3, 0.0, -1.2, 0.0, 0.6, 0.0, 0.2];
-            let cmd = Reference { theta_rad: &cmd_theta, omega_rad_s: &[0.0; 8], tau_nm: &[0.0; 8] };
-            let mut theta = [0.0; 8];
-            let samples = time_calls(args.iters, |k| {
-                theta.iter_mut().enumerate().for_each(|(i, t)| *t = 0.3 * ((k as f64) * 1e-3 + i as f64).sin());
-                tick.step(&theta, cmd)?;
-                Ok(())
-            })?;
-            println!("{}", percentiles(samples));
-        }
+        ("tick-latency", []) => println!("{}", percentiles(loop_tick_samples(args.iters)?)),
         _ => bail!("usage: policy_tool eval WEIGHTS IN OUT | latency WEIGHTS | tick-latency  [--iters N] [--f16]"),
     }
     Ok(())
+}
+
+/// Holds the arm's seed pose (playback of a constant reference).
+struct HoldSeed;
+
+impl fgil_core::control_loop::TickReference for HoldSeed {
+    fn reference(&self, _k: u64, theta_rad: &mut [f64], omega_rad_s: &mut [f64]) {
+        theta_rad.copy_from_slice(&fgil_core::robot::crane_x7::IK_SEED_RAD);
+        omega_rad_s.fill(0.0);
+    }
+}
+
+/// Keeps each tick's compute time [µs] (the loop's own measurement, sensing to command).
+struct ComputeTimes(Vec<f64>);
+
+impl fgil_core::control_loop::LoopSink<fgil_core::control_loop::InertiaPlant> for ComputeTimes {
+    fn event(&mut self, _: fgil_core::control_loop::Tick, _: &str) -> fgil_core::Result<()> {
+        Ok(())
+    }
+    fn record(
+        &mut self,
+        rec: &fgil_core::control_loop::TickRecord<'_>,
+        _: &fgil_core::control_loop::InertiaPlant,
+    ) -> fgil_core::Result<()> {
+        self.0.push(rec.compute_secs * 1e6);
+        Ok(())
+    }
+}
+
+/// `iters` ticks of the control loop (playback: observers with RNEA gravity, the position
+/// law) on a model plant; each tick's compute time [µs], after 2000 warm-up ticks.
+fn loop_tick_samples(iters: usize) -> Result<Vec<f64>> {
+    use fgil_core::control_loop::{ControlLoop, Drive, InertiaPlant};
+    use fgil_core::robot::{crane_x7, Robot};
+    use fgil_core::tick::{ArmObserver, ObserverParams};
+    let observer = ArmObserver::new(Robot::crane_x7_with_pen()?, &ObserverParams::crane_x7())?;
+    let mut looped = ControlLoop::new(fgil_core::schedule::Rates::default(), observer)?;
+    let params = fgil_core::blocks::ArmParams::crane_x7();
+    let mut drive = Drive::Playback {
+        reference: &HoldSeed,
+        params: &params,
+    };
+    let mut plant = InertiaPlant::new(
+        1,
+        &crane_x7::IK_SEED_RAD,
+        &crane_x7::J_N_KGM2,
+        crane_x7::CONTROL_PERIOD_SECS,
+    );
+    let mut sink = ComputeTimes(Vec::with_capacity(iters + 2000));
+    let stop = std::sync::atomic::AtomicBool::new(false);
+    let mut clock = fgil_core::schedule::SimClock::default();
+    looped.run(
+        &mut plant,
+        &mut drive,
+        &mut sink,
+        &mut clock,
+        (iters + 2000) as u64,
+        0,
+        &stop,
+    )?;
+    Ok(sink.0.split_off(2000))
 }

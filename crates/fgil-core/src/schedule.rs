@@ -108,6 +108,21 @@ pub struct DeadlineStats {
 }
 
 impl DeadlineStats {
+    /// Back to no ticks, in place: the histogram is zeroed, not reallocated.
+    fn clear(&mut self) {
+        self.ticks = 0;
+        self.missed = 0;
+        self.max_lateness_secs = 0.0;
+        self.max_compute_secs = 0.0;
+        self.sum_compute_secs = 0.0;
+        self.min_period_secs = f64::INFINITY;
+        self.max_period_secs = 0.0;
+        self.sum_period_secs = 0.0;
+        self.sum_sq_period_secs = 0.0;
+        self.last_begin_secs = None;
+        self.histogram.fill(0);
+    }
+
     fn new() -> Self {
         Self {
             ticks: 0,
@@ -255,7 +270,7 @@ impl Scheduler {
     pub fn reset(&mut self) {
         self.t0_secs = None;
         self.tick = 0;
-        self.stats = DeadlineStats::new();
+        self.stats.clear();
     }
 }
 

@@ -13,7 +13,7 @@
 //! encoders, calls [`ArmObserver::update`] and a controller, writes `τ^ref_k` to the motors,
 //! and reports it back with [`ArmObserver::commit`]. No allocation, no clock, no I/O.
 
-use crate::blocks::controller::{ArmParams, ArmState, HybridController, Reference};
+use crate::blocks::controller::ArmState;
 use crate::blocks::{Discretization, Dob, FrictionModel, PseudoDifferentiator, Rfob};
 use crate::error::{check_finite, CoreError, Result};
 use crate::robot::{Robot, Workspace};
@@ -175,67 +175,5 @@ impl ArmObserver {
         self.dob.reset();
         self.rfob.reset();
         self.tau_ref_prev.fill(0.0);
-    }
-}
-
-/// The autonomous follower's tick: [`ArmObserver`] then [`HybridController`].
-#[derive(Debug, Clone)]
-pub struct AutonomousTick {
-    observer: ArmObserver,
-    controller: HybridController,
-    tau_ref: Vec<f64>,
-    saturated_ticks: u64,
-}
-
-impl AutonomousTick {
-    /// Builds the tick.
-    pub fn new(observer: ArmObserver, controller: HybridController) -> Result<Self> {
-        let n = observer.n_dof();
-        if controller.params().n_dof() != n {
-            return Err(CoreError::Shape {
-                what: "controller axes",
-                expected: n,
-                got: controller.params().n_dof(),
-            });
-        }
-        Ok(Self {
-            observer,
-            controller,
-            tau_ref: vec![0.0; n],
-            saturated_ticks: 0,
-        })
-    }
-
-    /// The CRANE-X7 with pen and the lab's parameters.
-    pub fn crane_x7() -> Result<Self> {
-        let observer = ArmObserver::new(Robot::crane_x7_with_pen()?, &ObserverParams::crane_x7())?;
-        Self::new(observer, HybridController::new(ArmParams::crane_x7())?)
-    }
-
-    /// One tick: angles in, torque references out (saturated). The command is held by the
-    /// caller between NN steps.
-    pub fn step(&mut self, theta_rad: &[f64], command: Reference<'_>) -> Result<&[f64]> {
-        let state = self.observer.update(theta_rad)?;
-        let saturated = self.controller.step(command, state, &mut self.tau_ref)?;
-        self.saturated_ticks += u64::from(saturated > 0);
-        self.observer.commit(&self.tau_ref);
-        Ok(&self.tau_ref)
-    }
-
-    /// The observer (estimates of the last tick).
-    pub fn observer(&self) -> &ArmObserver {
-        &self.observer
-    }
-
-    /// Ticks in which at least one axis hit its torque limit.
-    pub fn saturated_ticks(&self) -> u64 {
-        self.saturated_ticks
-    }
-
-    /// Clears the observers.
-    pub fn reset(&mut self) {
-        self.observer.reset();
-        self.tau_ref.fill(0.0);
-        self.saturated_ticks = 0;
     }
 }

@@ -1,11 +1,10 @@
 #![allow(clippy::unwrap_used)] // test code: a failed unwrap is a failed test
 //! The real-time paths allocate nothing: a counting global allocator watches them.
 
-use fgil_core::blocks::controller::{ArmState, BilateralController, Reference};
+use fgil_core::blocks::controller::{ArmState, BilateralController};
 use fgil_core::blocks::{ArmParams, Discretization, NnPid, NnPidGains};
 use fgil_core::nn::{KernelOptions, Lstm, Mlp, WeightFile};
-use fgil_core::schedule::{Clock, Rates, Scheduler, SimClock};
-use fgil_core::tick::AutonomousTick;
+use fgil_core::schedule::{Rates, SimClock};
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
 use std::path::PathBuf;
@@ -55,35 +54,6 @@ fn fixture(name: &str) -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
         .join("tests/fixtures")
         .join(name)
-}
-
-#[test]
-fn control_tick_with_schedule_does_not_allocate() {
-    let mut tick = AutonomousTick::crane_x7().unwrap();
-    let mut scheduler = Scheduler::new(Rates::default()).unwrap();
-    let mut clock = SimClock::default();
-    let cmd_theta = [0.1, 0.3, 0.0, -1.2, 0.0, 0.6, 0.0, 0.2];
-    let cmd = Reference {
-        theta_rad: &cmd_theta,
-        omega_rad_s: &[0.0; 8],
-        tau_nm: &[0.0; 8],
-    };
-    let mut theta = [0.0; 8];
-    tick.step(&theta, cmd).unwrap(); // first call outside: nothing lazy may hide in it
-    let n = allocations(|| {
-        for k in 0..5000 {
-            let _plan = scheduler.begin_tick(clock.now_secs());
-            theta
-                .iter_mut()
-                .enumerate()
-                .for_each(|(i, t)| *t = 0.3 * ((k as f64) * 1e-3 + i as f64).sin());
-            let tau = tick.step(&theta, cmd).unwrap();
-            assert!(tau.iter().all(|t| t.is_finite()));
-            let next = scheduler.end_tick(clock.now_secs() + 1e-6);
-            clock.wait_until(next);
-        }
-    });
-    assert_eq!(n, 0, "the control tick allocated {n} times in 5000 ticks");
 }
 
 #[test]
@@ -212,97 +182,40 @@ fn the_lstm_carries_its_state_across_nn_steps_and_the_mlp_does_not() {
     }
 }
 
-/// A plant for the loop test: each axis a unit inertia driven by its torque, integrated in
-/// place (no allocation), angles read back exactly.
-struct Integrator {
-    theta: [f64; 8],
-    omega: [f64; 8],
-}
-
-impl fgil_core::control_loop::Plant for Integrator {
-    type Error = fgil_core::CoreError;
-    fn read(
-        &mut self,
-        _arm: usize,
-        _: fgil_core::control_loop::Tick,
-        theta: &mut [f64],
-    ) -> Result<(), Self::Error> {
-        theta.copy_from_slice(&self.theta);
-        Ok(())
-    }
-    fn write(
-        &mut self,
-        _arm: usize,
-        _: fgil_core::control_loop::Tick,
-        tau: &[f64],
-    ) -> Result<(), Self::Error> {
-        for i in 0..8 {
-            self.omega[i] = 0.99 * self.omega[i] + 1e-4 * tau[i].clamp(-1.0, 1.0);
-        }
-        Ok(())
-    }
-    fn advance(&mut self, _: fgil_core::control_loop::Tick) -> Result<(), Self::Error> {
-        for i in 0..8 {
-            self.theta[i] += 0.002 * self.omega[i];
-        }
-        Ok(())
-    }
-}
-
-/// Counts what the loop reports, and nothing else.
-#[derive(Default)]
-struct Counter {
-    ticks: u64,
-    nn_steps: u64,
-}
-
-impl fgil_core::control_loop::LoopSink<Integrator> for Counter {
-    fn event(
-        &mut self,
-        _: fgil_core::control_loop::Tick,
-        _: &str,
-    ) -> Result<(), fgil_core::CoreError> {
-        Ok(())
-    }
-    fn record(
-        &mut self,
-        rec: &fgil_core::control_loop::TickRecord<'_>,
-        _: &Integrator,
-    ) -> Result<(), fgil_core::CoreError> {
-        self.ticks += 1;
-        self.nn_steps += u64::from(rec.nn.is_some());
-        Ok(())
-    }
-}
-
-#[test]
-fn the_whole_control_loop_does_not_allocate() {
-    use fgil_core::blocks::controller::HybridController;
-    use fgil_core::control_loop::{ControlLoop, Drive};
+/// The arm's observers primed at `theta` (gravity compensated on the first tick).
+fn primed_observer(theta: &[f64]) -> fgil_core::tick::ArmObserver {
     use fgil_core::robot::Robot;
     use fgil_core::tick::{ArmObserver, ObserverParams};
-    let mut plant = Integrator {
-        theta: [0.0, -0.35, 0.0, -2.2, 0.0, -0.6, 0.0, 0.2],
-        omega: [0.0; 8],
-    };
     let mut observer = ArmObserver::new(
         Robot::crane_x7_with_pen().unwrap(),
         &ObserverParams::crane_x7(),
     )
     .unwrap();
-    observer.update(&plant.theta).unwrap();
+    observer.update(theta).unwrap();
     let g = observer.gravity_nm().to_vec();
     observer.commit(&g);
-    let mut looped = ControlLoop::new(Rates::default(), observer).unwrap();
-    let (mut rt, mut upper) = (runtime_with("nn_mlp.safetensors", true), recorded_upper());
-    let controller = HybridController::new(ArmParams::crane_x7()).unwrap();
-    let mut drive = Drive::Autonomous {
-        runtime: &mut rt,
-        upper: &mut upper,
-        controller: &controller,
-    };
-    let (mut sink, mut clock, stop) = (
-        Counter::default(),
+    observer
+}
+
+fn inertia_plant(arms: usize) -> fgil_core::control_loop::InertiaPlant {
+    use fgil_core::robot::crane_x7;
+    fgil_core::control_loop::InertiaPlant::new(
+        arms,
+        &crane_x7::IK_SEED_RAD,
+        &crane_x7::J_N_KGM2,
+        crane_x7::CONTROL_PERIOD_SECS,
+    )
+}
+
+/// Runs `looped` for 2000 ticks of `drive` on `plant`, counting allocations; the sink's
+/// ticks and NN steps.
+fn count_loop(
+    looped: &mut fgil_core::control_loop::ControlLoop,
+    plant: &mut fgil_core::control_loop::InertiaPlant,
+    drive: &mut fgil_core::control_loop::Drive<'_>,
+) -> (usize, fgil_core::control_loop::NullSink) {
+    let mut sink = fgil_core::control_loop::NullSink::default();
+    let (mut clock, stop) = (
         SimClock::default(),
         std::sync::atomic::AtomicBool::new(false),
     );
@@ -310,18 +223,84 @@ fn the_whole_control_loop_does_not_allocate() {
     let n = allocations(|| {
         end = Some(
             looped
-                .run(
-                    &mut plant, &mut drive, &mut sink, &mut clock, 2000, 250, &stop,
-                )
+                .run(plant, drive, &mut sink, &mut clock, 2000, 250, &stop)
                 .unwrap(),
         );
     });
+    assert_eq!(end.unwrap().ticks, 2000);
+    (n, sink)
+}
+
+/// A constant reference for playback.
+struct Hold([f64; 8]);
+
+impl fgil_core::control_loop::TickReference for Hold {
+    fn reference(&self, _k: u64, theta_rad: &mut [f64], omega_rad_s: &mut [f64]) {
+        theta_rad.copy_from_slice(&self.0);
+        omega_rad_s.fill(0.0);
+    }
+}
+
+#[test]
+fn playback_force_free_and_bilateral_loops_do_not_allocate() {
+    use fgil_core::control_loop::{ControlLoop, Drive};
+    use fgil_core::robot::crane_x7;
+    use fgil_core::tick::ObserverParams;
+    let q0 = crane_x7::IK_SEED_RAD;
+    let params = ArmParams::crane_x7();
+    let hold = Hold(q0);
+    let friction = ObserverParams::crane_x7().friction;
+    let held = [
+        (crane_x7::LOCKED_AXIS, 0.0),
+        (crane_x7::GRIPPER_AXIS, crane_x7::GRIP_PEN_RAD),
+    ];
+    let bilateral = BilateralController::new(params.clone(), params.clone()).unwrap();
+    let drives = [
+        Drive::Playback {
+            reference: &hold,
+            params: &params,
+        },
+        Drive::ForceFree {
+            params: &params,
+            friction: &friction,
+            held: &held,
+        },
+        Drive::Bilateral {
+            controller: &bilateral,
+            leader_hold: Some((crane_x7::GRIPPER_AXIS, crane_x7::GRIP_PEN_RAD, &params)),
+        },
+    ];
+    for (i, mut drive) in drives.into_iter().enumerate() {
+        let bilateral = i == 2;
+        let mut looped = if bilateral {
+            ControlLoop::with_leader(Rates::default(), primed_observer(&q0), primed_observer(&q0))
+        } else {
+            ControlLoop::new(Rates::default(), primed_observer(&q0))
+        }
+        .unwrap();
+        let mut plant = inertia_plant(if bilateral { 2 } else { 1 });
+        let (n, _) = count_loop(&mut looped, &mut plant, &mut drive);
+        assert_eq!(n, 0, "mode {i}: the loop allocated {n} times in 2000 ticks");
+    }
+}
+
+#[test]
+fn the_whole_control_loop_does_not_allocate() {
+    use fgil_core::blocks::controller::HybridController;
+    use fgil_core::control_loop::{ControlLoop, Drive};
+    use fgil_core::robot::crane_x7;
+    let mut plant = inertia_plant(1);
+    let mut looped =
+        ControlLoop::new(Rates::default(), primed_observer(&crane_x7::IK_SEED_RAD)).unwrap();
+    let (mut rt, mut upper) = (runtime_with("nn_mlp.safetensors", true), recorded_upper());
+    let controller = HybridController::new(ArmParams::crane_x7()).unwrap();
+    let mut drive = Drive::Autonomous {
+        runtime: &mut rt,
+        upper: &mut upper,
+        controller: &controller,
+    };
+    let (n, sink) = count_loop(&mut looped, &mut plant, &mut drive);
     assert_eq!(n, 0, "the loop allocated {n} times in 2000 ticks");
-    let end = end.unwrap();
-    assert_eq!(
-        (end.ticks, sink.ticks, sink.nn_steps),
-        (2000, 2000, 200),
-        "{end:?}"
-    );
+    assert_eq!((sink.ticks, sink.nn_steps), (2000, 200));
     assert_eq!(looped.stats().ticks, 2000);
 }

@@ -247,7 +247,7 @@ pub struct NnPid {
 #[pymethods]
 impl NnPid {
     #[new]
-    #[pyo3(signature = (kp=NnPidGains::PAPER.kp, ki=NnPidGains::PAPER.ki, kd=NnPidGains::PAPER.kd, dt_secs=fgil_core::schedule::Rates::default().nn_period_secs(), derivative_cutoff_hz=fgil_core::robot::crane_x7::PID_DERIVATIVE_CUTOFF_HZ, method="tustin"))]
+    #[pyo3(signature = (kp=NnPidGains::PAPER.kp_rad_per_rad, ki=NnPidGains::PAPER.ki_per_s, kd=NnPidGains::PAPER.kd_secs, dt_secs=fgil_core::schedule::Rates::default().nn_period_secs(), derivative_cutoff_hz=fgil_core::robot::crane_x7::PID_DERIVATIVE_CUTOFF_HZ, method="tustin"))]
     fn new(
         kp: f64,
         ki: f64,
@@ -257,7 +257,7 @@ impl NnPid {
         method: &str,
     ) -> PyResult<Self> {
         let method = self::method(method)?;
-        let gains = NnPidGains { kp, ki, kd };
+        let gains = NnPidGains::new(kp, ki, kd);
         // Validate now; the DOF count comes with the first step.
         CorePid::new(1, gains, dt_secs, derivative_cutoff_hz, method).map_err(core_err)?;
         Ok(Self {
@@ -343,6 +343,10 @@ impl NnPid {
     /// (kp, ki, kd).
     #[getter]
     fn gains(&self) -> (f64, f64, f64) {
-        (self.gains.kp, self.gains.ki, self.gains.kd)
+        (
+            self.gains.kp_rad_per_rad,
+            self.gains.ki_per_s,
+            self.gains.kd_secs,
+        )
     }
 }

@@ -22,7 +22,7 @@ use pyo3::prelude::*;
 fn add_profile(m: &Bound<'_, PyModule>) -> PyResult<()> {
     use fgil_core::robot::crane_x7 as x7;
     let g = x7::PAPER_PID_GAINS;
-    m.add("PAPER_PID_GAINS", (g.kp, g.ki, g.kd))?;
+    m.add("PAPER_PID_GAINS", (g.kp_rad_per_rad, g.ki_per_s, g.kd_secs))?;
     m.add("PID_DERIVATIVE_CUTOFF_HZ", x7::PID_DERIVATIVE_CUTOFF_HZ)?;
     let rates = fgil_core::schedule::Rates::default();
     m.add("CONTROL_PERIOD_SECS", rates.control_period_secs)?;

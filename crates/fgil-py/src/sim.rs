@@ -180,7 +180,7 @@ impl fgil_core::runtime::UpperLayer for PyUpper {
 
 /// One autonomous run (model = None: playback) into `out_dir`; returns what it wrote.
 #[pyfunction]
-#[pyo3(signature = (upper, height_m, out_dir, model=None, pid=Some((NnPidGains::PAPER.kp, NnPidGains::PAPER.ki, NnPidGains::PAPER.kd)), sliding=false, seed=0, log_timing=true, upper_layer=None, ood_sigma=None, ood_fault=false))]
+#[pyo3(signature = (upper, height_m, out_dir, model=None, pid=Some((NnPidGains::PAPER.kp_rad_per_rad, NnPidGains::PAPER.ki_per_s, NnPidGains::PAPER.kd_secs)), sliding=false, seed=0, log_timing=true, upper_layer=None, ood_sigma=None, ood_fault=false))]
 #[allow(clippy::too_many_arguments)]
 pub fn run(
     py: Python<'_>,
@@ -203,7 +203,7 @@ pub fn run(
         None => DriverSpec::Playback,
         Some(model) => DriverSpec::Network {
             model,
-            pid: pid.map(|(kp, ki, kd)| NnPidGains { kp, ki, kd }),
+            pid: pid.map(|(kp, ki, kd)| NnPidGains::new(kp, ki, kd)),
             hold: if sliding {
                 UpperHold::Sliding
             } else {

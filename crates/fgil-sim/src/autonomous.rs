@@ -89,9 +89,15 @@ impl UpperRecord {
         }
         let (cx, cy) = (meta("board_center_x_m")?, meta("board_center_y_m")?);
         let ink = col("ink_position_m").unwrap_or_default();
+        let theta_rad = col("follower_theta_rad")?;
+        if theta_rad.len() < crane_x7::N_AXES {
+            return Err(err(
+                "has no ticks (a teaching interrupted at its start?)".into()
+            ));
+        }
         Ok(Self {
             path: path.to_path_buf(),
-            theta_rad: col("follower_theta_rad")?,
+            theta_rad,
             omega_rad_s: col("follower_omega_rad_s")?,
             nib_x_m: col("nib_position_m")?
                 .chunks_exact(3)
@@ -149,7 +155,7 @@ pub enum Driver {
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
 pub struct RunVariation {
     /// Start-angle offset per axis [rad] (std 3 mrad; none on the locked axis and gripper).
-    pub start_offset_rad: [f64; 8],
+    pub start_offset_rad: [f64; crane_x7::N_AXES],
     /// Coulomb friction scale (0.8–1.2, from a clipped half-normal).
     pub coulomb_scale: f64,
     /// Board height offset [m] (std 0.3 mm).
@@ -161,10 +167,10 @@ impl RunVariation {
     pub fn from_seed(seed: u64) -> Self {
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed ^ 0xA5A5_0001);
         let mut n = |s: f64| Normal::new(0.0, s).map_or(0.0, |d| d.sample(&mut rng));
-        let mut off = [0.0; 8];
+        let mut off = [0.0; crane_x7::N_AXES];
         for (i, o) in off.iter_mut().enumerate() {
             let v = n(0.003);
-            if crane_x7::LEARNED_AXES.contains(&i) && i != 7 {
+            if crane_x7::NIB_AXES.contains(&i) {
                 *o = v;
             }
         }
@@ -311,7 +317,7 @@ pub fn run_autonomous(
     let params = ArmParams::crane_x7();
     let hybrid = HybridController::new(params.clone())?;
     let record = &spec.upper;
-    let mut recorded = record.upper(10)?;
+    let mut recorded = record.upper(crane_x7::NN_EVERY_TICKS as usize)?;
     let upper: &mut dyn UpperLayer = match upper_layer {
         Some(u) => u,
         None => &mut recorded,
@@ -420,9 +426,9 @@ pub fn driver_label(d: &Driver) -> String {
             match params.pid {
                 Some(g) => format!(
                     "{arch} + PID (Kp {}, Ki {}, Kd {}{})",
-                    g.kp,
-                    g.ki,
-                    g.kd,
+                    g.kp_rad_per_rad,
+                    g.ki_per_s,
+                    g.kd_secs,
                     if params.hold == UpperHold::Sliding {
                         ", sliding"
                     } else {

@@ -189,6 +189,14 @@ pub fn check_text(text: &str) -> SimResult<()> {
 /// `text` laid out left to right, characters `height_m` high with 0.25 height of spacing,
 /// centred on the origin, in board coordinates [m] (u right, v up).
 pub fn text_strokes(text: &str, height_m: f64) -> SimResult<Vec<Stroke>> {
+    Ok(text_strokes_by_char(text, height_m)?
+        .into_iter()
+        .flat_map(|(_, strokes)| strokes)
+        .collect())
+}
+
+/// [`text_strokes`], each character with its strokes (a space has none).
+pub fn text_strokes_by_char(text: &str, height_m: f64) -> SimResult<Vec<(char, Vec<Stroke>)>> {
     check_text(text)?;
     let advance = 0.85 * height_m;
     let n = text.chars().count() as f64;
@@ -196,13 +204,15 @@ pub fn text_strokes(text: &str, height_m: f64) -> SimResult<Vec<Stroke>> {
     let mut out = Vec::new();
     for (i, c) in text.chars().enumerate() {
         let x0 = -width / 2.0 + i as f64 * advance;
-        for s in glyph(c)? {
-            out.push(
+        let strokes = glyph(c)?
+            .iter()
+            .map(|s| {
                 s.iter()
                     .map(|[x, y]| [x0 + x * height_m, (y - 0.5) * height_m])
-                    .collect(),
-            );
-        }
+                    .collect()
+            })
+            .collect();
+        out.push((c, strokes));
     }
     Ok(out)
 }

@@ -112,8 +112,13 @@ pub fn world_to_board(b: &BoardParams, p: &Vector3<f64>) -> [f64; 2] {
 
 /// Start angles with the nib at `p` pen-down.
 pub fn start_angles(robot: &Robot, p: &Vector3<f64>) -> SimResult<Vec<f64>> {
-    let seed = [0.0, -0.35, 0.0, -2.2, 0.0, -0.6, 0.0, GRIP_RAD];
-    ik::solve(robot, &seed, &[0, 1, 3, 4, 5, 6], p, &pen_down())
+    ik::solve(
+        robot,
+        &crane_x7::IK_SEED_RAD,
+        &crane_x7::NIB_AXES,
+        p,
+        &pen_down(),
+    )
 }
 
 /// One simulated arm at its start pose, with its observers primed there.
@@ -290,12 +295,21 @@ fn demonstration_plant(
     Ok((plant, follower.observer, leader_observer))
 }
 
-/// The board's normal force on the nib seen by the RFOB: `F̂ = −(J_vᵀ)⁺ τ̂^res` over the seven
-/// arm axes (the reaction torque opposes the load, hence the sign), z component.
+/// The board's normal force on the nib seen by the RFOB: `F̂ = −(J_vᵀ)⁺ τ̂^res` over the arm
+/// axes before the gripper (the reaction torque opposes the load, hence the sign), z component.
 pub fn rfob_normal(robot: &Robot, theta: &[f64], tau_res: &[f64]) -> SimResult<f64> {
+    let arm = crane_x7::GRIPPER_AXIS;
+    if tau_res.len() < arm || theta.len() != crane_x7::N_AXES {
+        return Err(SimError::Config(format!(
+            "rfob_normal needs {} angles and {arm} torques, got {} and {}",
+            crane_x7::N_AXES,
+            theta.len(),
+            tau_res.len()
+        )));
+    }
     let j = robot.jacobian(theta)?;
-    let jv_t = nalgebra::DMatrix::from_fn(7, 3, |r, c| j[(c, r)]);
-    let tau = nalgebra::DVector::from_iterator(7, tau_res[..7].iter().copied());
+    let jv_t = nalgebra::DMatrix::from_fn(arm, 3, |r, c| j[(c, r)]);
+    let tau = nalgebra::DVector::from_iterator(arm, tau_res[..arm].iter().copied());
     let f = jv_t
         .svd(true, true)
         .solve(&tau, 1e-9)

@@ -222,7 +222,7 @@ impl Plan<'_> {
     /// Kp 0 → 2.4 step 0.4; Kd 0 → 1.0 step 0.2 at Kp 1.6; Ki 0 → 10 step 2 at Kp 1.6, Kd 0.2.
     fn gains(&mut self) {
         let mlp =
-            |kp: f64, ki: f64, kd: f64| network(&self.cfg.mlp, Some(NnPidGains { kp, ki, kd }));
+            |kp: f64, ki: f64, kd: f64| network(&self.cfg.mlp, Some(NnPidGains::new(kp, ki, kd)));
         let mut sweep: Vec<(&str, String, DriverSpec)> = Vec::new();
         for i in 0..=6 {
             let kp = 0.4 * f64::from(i);

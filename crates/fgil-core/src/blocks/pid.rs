@@ -6,12 +6,12 @@ use crate::error::{check_finite, CoreError, Result};
 /// Gains of [`NnPid`], equal on all axes as in the paper.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct NnPidGains {
-    /// Proportional gain on the angle error [rad/rad].
-    pub kp: f64,
-    /// Integral gain [1/s].
-    pub ki: f64,
-    /// Derivative gain on the velocity error [s].
-    pub kd: f64,
+    /// Proportional gain Kp on the angle error [rad/rad].
+    pub kp_rad_per_rad: f64,
+    /// Integral gain Ki [1/s].
+    pub ki_per_s: f64,
+    /// Derivative gain Kd on the velocity error [s].
+    pub kd_secs: f64,
 }
 
 /// The range every gain must lie in: a negative gain is positive feedback, and beyond 100 the
@@ -19,10 +19,23 @@ pub struct NnPidGains {
 pub const GAIN_RANGE: (f64, f64) = (0.0, 100.0);
 
 impl NnPidGains {
+    /// `(Kp, Ki, Kd)` in the paper's notation and units: rad/rad, 1/s, s.
+    pub const fn new(kp: f64, ki: f64, kd: f64) -> Self {
+        Self {
+            kp_rad_per_rad: kp,
+            ki_per_s: ki,
+            kd_secs: kd,
+        }
+    }
+
     /// Refuses a gain outside [`GAIN_RANGE`], naming it and the range.
     pub fn validate(&self) -> Result<()> {
         let (lo, hi) = GAIN_RANGE;
-        for (name, value) in [("kp", self.kp), ("ki", self.ki), ("kd", self.kd)] {
+        for (name, value) in [
+            ("kp", self.kp_rad_per_rad),
+            ("ki", self.ki_per_s),
+            ("kd", self.kd_secs),
+        ] {
             if !(lo..=hi).contains(&value) {
                 return Err(CoreError::InvalidParameter {
                     block: "NnPid",
@@ -134,7 +147,11 @@ impl NnPid {
                 check_finite("NnPid", what, i, v)?;
             }
         }
-        let NnPidGains { kp, ki, kd } = self.gains;
+        let NnPidGains {
+            kp_rad_per_rad: kp,
+            ki_per_s: ki,
+            kd_secs: kd,
+        } = self.gains;
         for i in 0..n {
             let e = theta_target[i] - theta_pred[i];
             let integral = self.integrators[i].step_channel(e, i)?;
@@ -197,7 +214,7 @@ mod tests {
         ] {
             let e = NnPid::new(
                 7,
-                NnPidGains { kp, ki, kd },
+                NnPidGains::new(kp, ki, kd),
                 0.02,
                 0.3,
                 Discretization::Tustin,
@@ -206,22 +223,12 @@ mod tests {
             .to_string();
             assert!(e.contains("must be within [0, 100]"), "{e}");
         }
-        assert!(NnPidGains {
-            kp: 100.0,
-            ki: 0.0,
-            kd: 0.0
-        }
-        .validate()
-        .is_ok());
+        assert!(NnPidGains::new(100.0, 0.0, 0.0).validate().is_ok());
     }
 
     #[test]
     fn reproduces_a_hand_computed_sequence() {
-        let gains = NnPidGains {
-            kp: 2.0,
-            ki: 1.0,
-            kd: 0.2,
-        };
+        let gains = NnPidGains::new(2.0, 1.0, 0.2);
         let mut pid = NnPid::new(1, gains, 0.02, 0.3, Discretization::Tustin).unwrap();
         // e = θ − θ̂ and ė = θ̇ − θ̂̇ chosen; θ̂ = 0 and θ̂̇ = 0 so the target is the error.
         let errors = [(0.1, 0.5), (0.2, 0.0), (-0.1, -0.5)];
@@ -247,11 +254,7 @@ mod tests {
 
     #[test]
     fn zero_gains_give_no_correction_and_reset_clears() {
-        let g = NnPidGains {
-            kp: 0.0,
-            ki: 0.0,
-            kd: 0.0,
-        };
+        let g = NnPidGains::new(0.0, 0.0, 0.0);
         let mut pid = NnPid::new(7, g, 0.02, 0.3, Discretization::Tustin).unwrap();
         pid.step(&[1.0; 7], &[0.0; 7], &[1.0; 7], &[0.0; 7])
             .unwrap();
@@ -285,11 +288,7 @@ mod tests {
         assert!(err.contains("expected length 7, got 6"), "{err}");
         assert!(NnPid::new(
             7,
-            NnPidGains {
-                kp: f64::NAN,
-                ki: 0.0,
-                kd: 0.0
-            },
+            NnPidGains::new(f64::NAN, 0.0, 0.0),
             0.02,
             0.3,
             Discretization::Tustin

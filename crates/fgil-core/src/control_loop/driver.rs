@@ -1,7 +1,7 @@
 //! The loop driver: one schedule for every plant.
 
 use super::drive::Drive;
-use super::plant::{Plant, Tick, FOLLOWER, LEADER};
+use super::plant::{Plant, PlantFault, Tick, FOLLOWER, LEADER};
 use super::sink::{LoopSink, NnView, TickRecord};
 use crate::blocks::controller::{
     force_free_law, hold_torque_nm, position_law, ArmParams, BilateralController, Reference,
@@ -24,6 +24,8 @@ pub struct LoopEnd {
     pub faulted: bool,
     /// Ticks at which the controller saturated some axis.
     pub saturated_ticks: u64,
+    /// What the plant reported when it ended the run.
+    pub plant_fault: Option<PlantFault>,
 }
 
 /// The control loop of one arm: its observers, its buffers (sized at construction) and its
@@ -96,8 +98,11 @@ impl ControlLoop {
         }
     }
 
-    /// Runs up to `ticks` ticks of `drive` on `plant`, reporting to `sink`; a fault brakes for
-    /// `brake_ticks` more and ends the run; `stop` ends it at the next tick.
+    /// Runs up to `ticks` ticks of `drive` on `plant`, reporting to `sink`; a fault of the
+    /// runtime brakes for `brake_ticks` more and ends the run; a fault the plant reports ends
+    /// it at once; `stop` ends it at the next tick. A run that ends early (plant fault,
+    /// interrupt, error) calls [`Plant::halt`]. The drive is checked against the loop first
+    /// (axes, rates); each run starts a fresh schedule.
     #[allow(clippy::too_many_arguments)]
     pub fn run<P: Plant, S: LoopSink<P>>(
         &mut self,
@@ -109,6 +114,31 @@ impl ControlLoop {
         brake_ticks: u64,
         stop: &AtomicBool,
     ) -> Result<LoopEnd, P::Error> {
+        self.check_drive(drive)?;
+        self.sched.reset();
+        let result = self.run_ticks(plant, drive, sink, clock, (ticks, brake_ticks), stop);
+        let early = result
+            .as_ref()
+            .map_or(true, |e| e.interrupted || e.plant_fault.is_some());
+        if early {
+            let halted = plant.halt();
+            if result.is_ok() {
+                halted?;
+            }
+        }
+        result
+    }
+
+    /// The tick loop of [`ControlLoop::run`].
+    fn run_ticks<P: Plant, S: LoopSink<P>>(
+        &mut self,
+        plant: &mut P,
+        drive: &mut Drive<'_>,
+        sink: &mut S,
+        clock: &mut dyn Clock,
+        (ticks, brake_ticks): (u64, u64),
+        stop: &AtomicBool,
+    ) -> Result<LoopEnd, P::Error> {
         let mut end = LoopEnd::default();
         let mut brake_until: Option<u64> = None;
         for k in 0..ticks {
@@ -116,6 +146,11 @@ impl ControlLoop {
             if stop.load(Ordering::Relaxed) {
                 end.interrupted = true;
                 sink.event(tick, "interrupted")?;
+                break;
+            }
+            if let Some(f) = plant.fault() {
+                end.plant_fault = Some(f);
+                sink.event(tick, &format!("plant fault: {f}; halting"))?;
                 break;
             }
             if brake_until.is_some_and(|e| k >= e) {
@@ -149,6 +184,43 @@ impl ControlLoop {
             end.ticks += 1;
         }
         Ok(end)
+    }
+
+    /// Refuses a drive the loop cannot run: laws sized for other axes, a runtime whose NN
+    /// period or chunk length is not the schedule's (the PID would integrate at the wrong
+    /// period without a word).
+    fn check_drive(&self, drive: &Drive<'_>) -> CoreResult<()> {
+        let n = self.observer.n_dof();
+        let rates = self.sched.rates();
+        let axes = match drive {
+            Drive::Autonomous {
+                runtime,
+                controller,
+                ..
+            } => {
+                let p = runtime.params();
+                let period_ok = (p.nn_period_secs - rates.nn_period_secs()).abs() < 1e-12;
+                if !period_ok || p.chunk_steps != rates.upper_every_nn as usize {
+                    return Err(CoreError::InvalidParameter {
+                        block: "ControlLoop",
+                        name: "runtime rates",
+                        value: p.nn_period_secs,
+                        why: "the runtime's NN period and chunk length must be the loop's schedule",
+                    });
+                }
+                controller.params().n_dof()
+            }
+            Drive::Playback { params, .. } | Drive::ForceFree { params, .. } => params.n_dof(),
+            Drive::Bilateral { .. } => n, // BilateralController checks its arms' state widths
+        };
+        if axes != n {
+            return Err(CoreError::Shape {
+                what: "the drive's axes",
+                expected: n,
+                got: axes,
+            });
+        }
+        Ok(())
     }
 
     /// The timed part of a tick: read every arm, update the observers, compute and commit the

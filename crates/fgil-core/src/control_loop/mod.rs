@@ -13,10 +13,14 @@
 
 mod drive;
 mod driver;
+mod inertia_plant;
+mod null_sink;
 mod plant;
 mod sink;
 
 pub use drive::{Drive, TickReference};
 pub use driver::{ControlLoop, LoopEnd};
-pub use plant::{Plant, Tick, FOLLOWER, LEADER};
+pub use inertia_plant::InertiaPlant;
+pub use null_sink::NullSink;
+pub use plant::{Plant, PlantFault, Tick, FOLLOWER, LEADER};
 pub use sink::{LoopSink, NnView, TickRecord};

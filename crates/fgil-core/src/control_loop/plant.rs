@@ -32,4 +32,52 @@ pub trait Plant {
     fn write(&mut self, arm: usize, tick: Tick, tau_ref_nm: &[f64]) -> Result<(), Self::Error>;
     /// Lets one control period pass.
     fn advance(&mut self, tick: Tick) -> Result<(), Self::Error>;
+
+    /// What the hardware reported since the last tick that ends the run (a servo's error flag,
+    /// a link that failed): the loop logs it, calls [`Plant::halt`] and stops. Polled once per
+    /// tick after `read`; a simulator reports nothing.
+    fn fault(&mut self) -> Option<PlantFault> {
+        None
+    }
+
+    /// Stops driving the actuators safely when a run ends early (a plant fault, an error, an
+    /// interrupt): a real arm brakes, then turns its torque off. Called once, best effort; a
+    /// simulator has nothing to do.
+    fn halt(&mut self) -> Result<(), Self::Error> {
+        Ok(())
+    }
+}
+
+/// A fault a plant reports (copyable: the tick path does not allocate).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum PlantFault {
+    /// An actuator's own error (e.g. a servo's overload or overheating flag): axis and the
+    /// hardware's error code.
+    Actuator {
+        /// Axis.
+        axis: usize,
+        /// The actuator's error code.
+        code: u8,
+    },
+    /// The link to the hardware failed (no answer, a corrupted packet, a missed deadline).
+    Communication {
+        /// Axis concerned, if one.
+        axis: Option<usize>,
+    },
+}
+
+impl std::fmt::Display for PlantFault {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            PlantFault::Actuator { axis, code } => {
+                write!(f, "axis {axis}: the actuator reports error {code:#04x}")
+            }
+            PlantFault::Communication { axis: Some(a) } => {
+                write!(f, "axis {a}: the link to the hardware failed")
+            }
+            PlantFault::Communication { axis: None } => {
+                write!(f, "the link to the hardware failed")
+            }
+        }
+    }
 }

@@ -159,7 +159,7 @@ mod x86 {
     /// turns eight stored weights into eight f32. One body for every weight precision, so the
     /// kernels differ only in the load and in the target features it needs.
     macro_rules! panel_gemv {
-        ($(#[$doc:meta])* $name:ident, $ty:ty, $features:literal, $load:expr) => {
+        ($(#[$doc:meta])* $name:ident, $ty:ty, $features:literal, $load:ident) => {
             $(#[$doc])*
             #[target_feature(enable = $features)]
             pub(super) unsafe fn $name(w: &[$ty], cols: usize, x: &[f32], b: &[f32], y: &mut [f32]) {
@@ -184,12 +184,28 @@ mod x86 {
         };
     }
 
+    // The loads are functions with the kernel's target features, not closures: a closure
+    // inherits its caller's target features only from Rust 1.86 (the MSRV is 1.85).
+    #[inline]
+    #[target_feature(enable = "avx2,fma")]
+    unsafe fn load_f32(p: *const f32) -> __m256 {
+        // SAFETY: the caller reads eight floats inside the panel.
+        unsafe { _mm256_loadu_ps(p) }
+    }
+
+    #[inline]
+    #[target_feature(enable = "avx2,fma,f16c")]
+    unsafe fn load_f16(p: *const u16) -> __m256 {
+        // SAFETY: the caller reads eight f16 (16 bytes) inside the panel.
+        unsafe { _mm256_cvtph_ps(_mm_loadu_si128(p.cast())) }
+    }
+
     panel_gemv!(
         /// f32 weights.
         gemv_f32,
         f32,
         "avx2,fma",
-        |p: *const f32| _mm256_loadu_ps(p)
+        load_f32
     );
 
     panel_gemv!(
@@ -197,7 +213,7 @@ mod x86 {
         gemv_f16,
         u16,
         "avx2,fma,f16c",
-        |p: *const u16| _mm256_cvtph_ps(_mm_loadu_si128(p.cast()))
+        load_f16
     );
 
     /// `e^y` for `y ≤ 0`: `y = n·ln2 + r`, `|r| ≤ ln2/2`, degree-7 Taylor polynomial of `e^r`

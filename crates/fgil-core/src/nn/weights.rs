@@ -154,6 +154,10 @@ pub struct PolicySpec {
     pub output_order: Vec<String>,
     /// NN step period [s].
     pub nn_period_secs: f64,
+    /// Control period [s].
+    pub control_period_secs: f64,
+    /// Upper-layer chunk length [NN steps] (the horizon of the upper-layer input).
+    pub upper_chunk_steps: u32,
 }
 
 impl PolicySpec {
@@ -168,6 +172,8 @@ impl PolicySpec {
             input_order: INPUT_ORDER.iter().map(|s| s.to_string()).collect(),
             output_order: OUTPUT_ORDER.iter().map(|s| s.to_string()).collect(),
             nn_period_secs: crate::schedule::Rates::default().nn_period_secs(),
+            control_period_secs: crate::schedule::CONTROL_PERIOD_SECS,
+            upper_chunk_steps: crate::schedule::UPPER_EVERY_NN,
         }
     }
 
@@ -443,6 +449,18 @@ impl WeightFile {
             return fail(format!(
                 "was trained at an NN period of {} s, the runtime runs {} s",
                 m.nn_period_secs, spec.nn_period_secs
+            ));
+        }
+        if (m.control_period_secs - spec.control_period_secs).abs() > 1e-9 {
+            return fail(format!(
+                "was trained on logs of a {} s control period, the runtime runs {} s",
+                m.control_period_secs, spec.control_period_secs
+            ));
+        }
+        if m.upper_chunk_steps != spec.upper_chunk_steps {
+            return fail(format!(
+                "was trained with an upper-layer horizon of {} NN steps, the runtime feeds {}",
+                m.upper_chunk_steps, spec.upper_chunk_steps
             ));
         }
         Ok(())

@@ -37,6 +37,13 @@ pub const LEARNED_AXES: [usize; N_AXES - 1] = [0, 1, 3, 4, 5, 6, 7];
 /// The gripper's axis (finger a).
 pub const GRIPPER_AXIS: usize = 7;
 
+/// The arm's axes that place the nib: all but the locked twist joint and the gripper.
+pub const NIB_AXES: [usize; N_AXES - 2] = [0, 1, 3, 4, 5, 6];
+
+/// A pose near the writing posture (elbow up, pen down over the board centre) from which the
+/// start-pose IK begins [rad].
+pub const IK_SEED_RAD: [f64; N_AXES] = [0.0, -0.35, 0.0, -2.2, 0.0, -0.6, 0.0, GRIP_PEN_RAD];
+
 /// The gripper angle that holds the pen [rad].
 pub const GRIP_PEN_RAD: f64 = 0.2;
 
@@ -115,23 +122,11 @@ pub const OBSERVER_CUTOFF_RAD_S: [f64; N_AXES] = [15.0, 15.0, 20.0, 20.0, 20.0, 
 pub const VISCOUS_NMS_PER_RAD: [f64; N_AXES] =
     [0.0501, 0.0, 0.242, 0.0, 0.040, 0.0391, 0.05, 0.021];
 
-/// Share of J_n the simulator attributes to the rotor (its armature); a project choice: the
-/// XM430's reduction 353.5 makes the rotor dominate.
-pub const ARMATURE_SHARE_OF_J_N: f64 = 0.6;
-
-/// Coulomb friction of every simulated joint [N·m]; a project choice (the lab models none, the
-/// URDF's 0.2 N·m is a Gazebo tag).
-pub const SIM_COULOMB_NM: f64 = 0.02;
-
 /// Encoder resolution: Dynamixel present position, pulses per revolution.
 pub const ENCODER_PULSES_PER_REV: u32 = 4096;
 
 /// The paper's PID gains around the network: Kp 2.0 [rad/rad], Ki 0 [1/s], Kd 0.2 [s].
-pub const PAPER_PID_GAINS: NnPidGains = NnPidGains {
-    kp: 2.0,
-    ki: 0.0,
-    kd: 0.2,
-};
+pub const PAPER_PID_GAINS: NnPidGains = NnPidGains::new(2.0, 0.0, 0.2);
 
 /// Cutoff of the PID's pseudo-derivative of `u` [Hz], the paper's.
 pub const PID_DERIVATIVE_CUTOFF_HZ: f64 = 0.3;

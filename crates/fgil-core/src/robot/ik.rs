@@ -339,17 +339,8 @@ mod tests {
             crane_x7::GRIP_PEN_RAD,
         ];
         let pose = robot.forward_kinematics(&want).unwrap();
-        let seed = [
-            0.0,
-            -0.35,
-            0.0,
-            -2.2,
-            0.0,
-            -0.6,
-            0.0,
-            crane_x7::GRIP_PEN_RAD,
-        ];
-        let ik = DiffIk::new(&robot, IkParams::for_nib(vec![0, 1, 3, 4, 5, 6], 0.2)).unwrap();
+        let seed = crane_x7::IK_SEED_RAD;
+        let ik = DiffIk::new(&robot, IkParams::for_nib(crane_x7::NIB_AXES.to_vec(), 0.2)).unwrap();
         let tool = Vector3::z();
         for orientation in [
             Orientation::Full(pose.rotation.to_rotation_matrix()),

@@ -50,13 +50,18 @@ impl PlantParams {
     /// friction and armature share of J_n, the controller's torque limits.
     pub fn crane_x7() -> Self {
         use fgil_core::robot::crane_x7 as x7;
+        // Project choices, not the lab's: 60 % of J_n is the rotor (the XM430's reduction
+        // 353.5 makes it dominate); 0.02 N·m of Coulomb friction (the lab models none, the
+        // URDF's 0.2 N·m is a Gazebo tag).
+        const ARMATURE_SHARE_OF_J_N: f64 = 0.6;
+        const COULOMB_NM: f64 = 0.02;
         Self {
             armature_kgm2: x7::J_N_KGM2
                 .iter()
-                .map(|j| x7::ARMATURE_SHARE_OF_J_N * j)
+                .map(|j| ARMATURE_SHARE_OF_J_N * j)
                 .collect(),
             viscous_nms_per_rad: x7::VISCOUS_NMS_PER_RAD.to_vec(),
-            coulomb_nm: vec![x7::SIM_COULOMB_NM; x7::N_AXES],
+            coulomb_nm: vec![COULOMB_NM; x7::N_AXES],
             tau_max_nm: x7::TAU_MAX_NM.to_vec(),
             encoder_pulses_per_rev: x7::ENCODER_PULSES_PER_REV,
             mimic: MimicMode::Rigid,
