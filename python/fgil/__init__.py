@@ -4,7 +4,7 @@ The control runtime (Rust, `fgil._fgil`) and the CRANE-X7 simulator, one import 
 
     import fgil
     trial = fgil.load_trial("data/line-1_h0mm_t0.mcap")   # dict of numpy arrays
-    policy = fgil.Policy.load("assets/models/mlp.safetensors")
+    policy = fgil.Policy.load("assets/models/mlp/mlp.safetensors")
     y = policy.predict(x)                                  # (35,) -> (42,)
 
 Training lives in `fgil.train` (needs torch: ``pip install .[train]``). Every error FGIL

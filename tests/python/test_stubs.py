@@ -174,6 +174,8 @@ def mismatches(annotation: ast.expr | None, value: Any, defs: dict[str, ast.stmt
         items: list[tuple[ast.expr, Any, str]]
         if a.value.id == "list" and isinstance(value, list):
             items = [(args[0], v, f"{where}[{i}]") for i, v in enumerate(value)]
+        elif a.value.id == "tuple" and isinstance(value, tuple) and len(args) == 2 and isinstance(args[1], ast.Constant) and args[1].value is Ellipsis:
+            items = [(args[0], v, f"{where}[{i}]") for i, v in enumerate(value)]  # tuple[T, ...]
         elif a.value.id == "tuple" and isinstance(value, tuple) and len(value) == len(args):
             items = [(t, v, f"{where}[{i}]") for i, (t, v) in enumerate(zip(args, value))]
         elif a.value.id == "dict" and isinstance(value, dict):

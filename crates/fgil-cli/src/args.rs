@@ -41,6 +41,14 @@ pub enum Command {
     Demo(DemoArgs),
     /// Draw the ink of a log as a PNG, optionally black over a reference log's ink in cyan.
     Render(RenderArgs),
+    /// Plan TEXT without a teaching: the font's strokes as a nib path (hover, press, write,
+    /// lift), timed under speed and acceleration limits, turned into joint angles by QP
+    /// inverse kinematics; written as an upper-layer record (FILE.mcap) that `run` and
+    /// `playback` take like a teaching. Text the arm cannot write is refused, with where.
+    Plan(PlanArgs),
+    /// Plan TEXT and write it autonomously with the network (the shipped MLP by default) and
+    /// the PID: DIR/plan.mcap, then `run`'s DIR/run.mcap, overlay.png and summary.json.
+    Write(WriteArgs),
 }
 
 /// Which experiment.
@@ -146,6 +154,59 @@ pub struct AutonomousArgs {
     pub upper: PathBuf,
     #[command(flatten)]
     pub board: BoardArgs,
+    /// Output directory.
+    #[arg(long)]
+    pub out: PathBuf,
+}
+
+/// What to write and how large.
+#[derive(clap::Args)]
+pub struct TextArgs {
+    /// Text to write in the stroke font (A–Z, 0–9, space).
+    #[arg(long)]
+    pub text: String,
+    /// Character height, with unit.
+    #[arg(long, default_value = "3cm")]
+    pub char_height: String,
+    /// Board height h with unit (`1cm`, `10mm`, `0.01m`).
+    #[arg(long)]
+    pub height: String,
+    /// Writing speed [m/s] (default: the demonstrations').
+    #[arg(long)]
+    pub speed: Option<f64>,
+    /// Track the pen axis only and leave the hand's spin about it to the posture term (the
+    /// wrist keeps its start angle); by default the spin is held in the world, as in every
+    /// demonstration.
+    #[arg(long)]
+    pub free_spin: bool,
+}
+
+/// The options of `plan`.
+#[derive(clap::Args)]
+pub struct PlanArgs {
+    #[command(flatten)]
+    pub text: TextArgs,
+    /// Output MCAP file.
+    #[arg(long)]
+    pub out: PathBuf,
+}
+
+/// The options of `write`.
+#[derive(clap::Args)]
+pub struct WriteArgs {
+    #[command(flatten)]
+    pub text: TextArgs,
+    /// Weight file (default: the shipped MLP).
+    #[arg(long)]
+    pub model: Option<PathBuf>,
+    #[command(flatten)]
+    pub pid: PidArgs,
+    /// Seed of the run-to-run variation.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Leave the wall-clock timing topic out (byte-reproducible log).
+    #[arg(long)]
+    pub no_timing: bool,
     /// Output directory.
     #[arg(long)]
     pub out: PathBuf,

@@ -24,6 +24,8 @@ pub fn run_command(command: Command) -> Result<()> {
             let mlp = a.mlp.map_or_else(|| shipped_model(Shipped::Mlp), Ok)?;
             crate::demo::demo(a.out, mlp)
         }
+        Command::Plan(a) => crate::write::plan(a),
+        Command::Write(a) => crate::write::write(a),
         Command::Render(a) => {
             let options = fgil_log::read::ReadOptions {
                 allow_truncated: a.allow_truncated,

@@ -16,6 +16,7 @@ mod demo;
 mod models;
 mod print;
 mod signals;
+mod write;
 
 use clap::Parser;
 

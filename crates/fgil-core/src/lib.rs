@@ -8,7 +8,11 @@
 //! - [`runtime`]: the hierarchical runtime of an autonomous run — upper layer (trait and
 //!   recorded trajectory), the MLP/LSTM lower layer every NN step, the PID around it, the held
 //!   command, faults and the safe stop.
-//! - [`tick`]: the 2 ms tick of one arm (observers, then a controller).
+//! - [`control_loop`]: the one control loop every mode and every plant runs on — `Plant`
+//!   (`read`, `write`, `advance`, `fault`, `halt`), `Drive` (autonomous, playback, direct
+//!   teaching, bilateral), `LoopSink`, `ControlLoop` with its schedule and deadline statistics.
+//! - [`robot::crane_x7`]: the CRANE-X7 profile, every number of the arm once.
+//! - [`tick`]: the observers of one arm's 2 ms tick (velocity, DOB, RFOB).
 //! - [`schedule`]: the multi-rate schedule (2 ms tick, NN every 10 ticks, upper chunk every
 //!   10 NN steps) driven by a clock passed in, with deadline accounting.
 //!

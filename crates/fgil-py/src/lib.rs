@@ -21,6 +21,8 @@ use pyo3::prelude::*;
 /// profile and the network's layout.
 fn add_profile(m: &Bound<'_, PyModule>) -> PyResult<()> {
     use fgil_core::robot::crane_x7 as x7;
+    use pyo3::types::PyTuple;
+    let py = m.py();
     let g = x7::PAPER_PID_GAINS;
     m.add("PAPER_PID_GAINS", (g.kp_rad_per_rad, g.ki_per_s, g.kd_secs))?;
     m.add("PID_DERIVATIVE_CUTOFF_HZ", x7::PID_DERIVATIVE_CUTOFF_HZ)?;
@@ -28,8 +30,8 @@ fn add_profile(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("CONTROL_PERIOD_SECS", rates.control_period_secs)?;
     m.add("NN_PERIOD_SECS", rates.nn_period_secs())?;
     m.add("UPPER_CHUNK_STEPS", rates.upper_every_nn)?;
-    m.add("CRANE_X7_AXES", x7::AXES)?;
-    m.add("CRANE_X7_LEARNED_AXES", x7::LEARNED_AXES)?;
+    m.add("CRANE_X7_AXES", PyTuple::new(py, x7::AXES)?)?;
+    m.add("CRANE_X7_LEARNED_AXES", PyTuple::new(py, x7::LEARNED_AXES)?)?;
     m.add("CRANE_X7_LOCKED_AXIS", x7::LOCKED_AXIS)?;
     m.add("ENCODER_PULSES_PER_REV", x7::ENCODER_PULSES_PER_REV)?;
     m.add("VELOCITY_LSB_RPM", x7::VELOCITY_LSB_RPM)?;
@@ -38,8 +40,14 @@ fn add_profile(m: &Bound<'_, PyModule>) -> PyResult<()> {
         "XM430_TORQUE_CONSTANT_NM_PER_A",
         x7::XM430_TORQUE_CONSTANT_NM_PER_A,
     )?;
-    m.add("INPUT_ORDER", fgil_core::nn::weights::INPUT_ORDER)?;
-    m.add("OUTPUT_ORDER", fgil_core::nn::weights::OUTPUT_ORDER)?;
+    m.add(
+        "INPUT_ORDER",
+        PyTuple::new(py, fgil_core::nn::weights::INPUT_ORDER)?,
+    )?;
+    m.add(
+        "OUTPUT_ORDER",
+        PyTuple::new(py, fgil_core::nn::weights::OUTPUT_ORDER)?,
+    )?;
     Ok(())
 }
 

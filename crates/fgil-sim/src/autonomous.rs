@@ -57,16 +57,20 @@ pub struct UpperRecord {
 }
 
 impl UpperRecord {
-    /// Reads a direct-teaching log written by `fgil-sim teach`.
+    /// Reads a direct-teaching log written by `fgil-sim teach`, or a plan written by
+    /// `fgil-sim plan` (the same topics).
     pub fn read(path: &Path) -> SimResult<Self> {
         let t = read_trial(path, ReadOptions::default())?;
         let err = |m: String| SimError::Log {
             path: path.display().to_string(),
             message: m,
         };
-        if t.metadata.get("mode").map(String::as_str) != Some("direct_teaching") {
+        let mode = t.metadata.get("mode").map(String::as_str);
+        if !matches!(mode, Some("direct_teaching" | "planned")) {
             return Err(err(
-                "is not a direct-teaching record (make one with `fgil-sim teach`)".into(),
+                "is not an upper-layer record: a direct teaching (`fgil-sim teach`) or a plan \
+                 (`fgil-sim plan`)"
+                    .into(),
             ));
         }
         let meta = |k: &str| -> SimResult<f64> {

@@ -253,7 +253,7 @@ impl DiffIk {
     }
 
     /// Angles that put the nib at `goal` (position within `tol_m`, orientation within
-    /// `tol_rad`) starting from `seed`, the posture `seed` itself; an error naming the goal when
+    /// `tol_rad`) starting from `seed` (damped steps, no posture pull); an error naming the goal when
     /// no angles within the limits reach it in `max_iter` steps.
     pub fn solve(
         &self,
@@ -266,7 +266,8 @@ impl DiffIk {
     ) -> Result<Vec<f64>> {
         let mut q = seed.to_vec();
         for _ in 0..max_iter {
-            let (next, e_p, e_o) = self.step(robot, &q, goal, seed)?;
+            // The posture is the iterate itself: no pull away from the goal, only a damped step.
+            let (next, e_p, e_o) = self.step(robot, &q, goal, &q)?;
             if e_p < tol_m && e_o < tol_rad {
                 return Ok(q);
             }

@@ -3,7 +3,10 @@
 use crate::error::{check_finite, CoreError, Result};
 
 /// Anything that can serve the lower layer's future trajectory: a direct-teaching record, a
-/// planner, a Python model. Called at NN rate every `S` steps, outside the 2 ms tick.
+/// planner, a Python model. Called at NN rate every `S` steps, inside the NN tick: an upper
+/// layer for hardware must fill a chunk without allocating or blocking (e.g. copy from a buffer
+/// another thread fills); the Python upper layer of `fgil.sim.run(upper_layer=…)` takes the GIL
+/// and allocates, which is fine in simulation (its tick timing then includes Python).
 pub trait UpperLayer {
     /// Axes of every point.
     fn n_dof(&self) -> usize;

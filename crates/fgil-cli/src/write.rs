@@ -1,0 +1,76 @@
+//! `plan` and `write`: text without a teaching.
+
+use crate::args::{PlanArgs, TextArgs, WriteArgs};
+use crate::models::{shipped_model, Shipped};
+use crate::print::print_run;
+use crate::signals::stop_flag;
+use anyhow::Result;
+use fgil_core::runtime::UpperHold;
+use fgil_plan::{plan_text, write_plan, PlanParams, Spin, TextPlan};
+use fgil_sim::units::parse_length;
+use fgil_study::runs::{DriverSpec, RunRequest};
+
+fn planned(a: &TextArgs) -> Result<TextPlan> {
+    let mut params = PlanParams::default();
+    if a.free_spin {
+        params.spin = Spin::Free;
+    }
+    if let Some(v) = a.speed {
+        anyhow::ensure!(
+            v.is_finite() && (0.005..=0.2).contains(&v),
+            "--speed {v} m/s is outside 0.005..0.2 m/s"
+        );
+        params.speed_m_s = v;
+    }
+    let t0 = std::time::Instant::now();
+    let plan = plan_text(
+        &a.text,
+        parse_length(&a.char_height)?,
+        parse_length(&a.height)?,
+        &params,
+    )?;
+    say!(
+        "planned {:?}: {:.1} s of writing, {} ticks, IK within {:.1} µm, in {:.1} ms",
+        a.text,
+        plan.path.points.len() as f64 * plan.path.dt_secs,
+        plan.path.points.len(),
+        plan.joints.max_ik_error_m * 1e6,
+        t0.elapsed().as_secs_f64() * 1e3
+    );
+    Ok(plan)
+}
+
+/// `fgil-sim plan`.
+pub fn plan(a: PlanArgs) -> Result<()> {
+    let plan = planned(&a.text)?;
+    say!("{}", write_plan(&plan, &a.out)?.display());
+    Ok(())
+}
+
+/// `fgil-sim write`: the plan, then the run on it.
+pub fn write(a: WriteArgs) -> Result<()> {
+    let model = match a.model {
+        Some(m) => m,
+        None => shipped_model(Shipped::Mlp)?,
+    };
+    fgil_study::runs::load_lower(&model)?; // a wrong model fails before any output
+    let plan = planned(&a.text)?;
+    std::fs::create_dir_all(&a.out)?;
+    let upper = write_plan(&plan, &a.out.join("plan.mcap"))?;
+    let req = RunRequest {
+        upper,
+        height_m: plan.board.height_m,
+        driver: DriverSpec::Network {
+            model,
+            pid: a.pid.gains(),
+            ood: Default::default(),
+            hold: UpperHold::ChunkEnd,
+        },
+        seed: a.seed,
+        out_dir: a.out.clone(),
+        log_timing: !a.no_timing,
+    };
+    let stop = stop_flag()?;
+    print_run(&fgil_study::runs::run(&req, &stop)?);
+    Ok(())
+}

@@ -1,0 +1,145 @@
+//! A planned text as an upper-layer record: the same topics as a direct teaching (follower
+//! joint states, nib pose, ink), mode `planned`, so that `run` and `playback` take it as they
+//! take a teaching, and its ink (the font's strokes on the board) is the reference the runs
+//! are scored against.
+
+use crate::joints::{joint_path, JointPath};
+use crate::path::{nib_path, NibPath, PlanParams};
+use fgil_core::robot::{crane_x7, Robot};
+use fgil_log::staged::Staged;
+use fgil_log::{Topic, TrialLog};
+use fgil_sim::board::BoardParams;
+use fgil_sim::font::{text_strokes_by_char, Stroke};
+use fgil_sim::scene::{board_to_world, pen_down, DT_SECS};
+use fgil_sim::{SimError, SimResult};
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+/// A planned text: what to write, where, the nib path and the joint trajectory.
+#[derive(Debug, Clone)]
+pub struct TextPlan {
+    /// The text.
+    pub text: String,
+    /// Character height [m].
+    pub char_height_m: f64,
+    /// The board.
+    pub board: BoardParams,
+    /// Each character's strokes, board coordinates [m].
+    pub chars: Vec<(char, Vec<Stroke>)>,
+    /// The nib path, every tick.
+    pub path: NibPath,
+    /// The joint trajectory, every tick.
+    pub joints: JointPath,
+}
+
+/// Plans `text` (`char_height_m` high, centred on the board) on the board at `height_m`;
+/// refuses text the arm cannot write — before anything moves — naming the character, where on
+/// the board, and why.
+pub fn plan_text(
+    text: &str,
+    char_height_m: f64,
+    height_m: f64,
+    params: &PlanParams,
+) -> SimResult<TextPlan> {
+    if !(char_height_m.is_finite() && (0.005..=0.2).contains(&char_height_m)) {
+        return Err(SimError::Config(format!(
+            "character height {:.1} mm is outside 5..200 mm",
+            char_height_m * 1e3
+        )));
+    }
+    let board = BoardParams::at_height(height_m)?;
+    let chars = text_strokes_by_char(text, char_height_m)?;
+    let path = nib_path(&chars, params, DT_SECS);
+    let robot = Robot::crane_x7_with_pen()?;
+    let every = crane_x7::NN_EVERY_TICKS as usize;
+    let joints = joint_path(&robot, &board, &path, every, params.spin).map_err(|(i, why)| {
+        let p = &path.points[i.min(path.points.len().saturating_sub(1))];
+        let (c, k) = (chars[p.char_index].0, p.char_index + 1);
+        SimError::Config(format!(
+            "cannot write {text:?}: character {c:?} (#{k}) at (u, v) = ({:.1}, {:.1}) mm on \
+             the board at h = {:.0} mm: {why}",
+            p.uvz_m[0] * 1e3,
+            p.uvz_m[1] * 1e3,
+            height_m * 1e3
+        ))
+    })?;
+    Ok(TextPlan {
+        text: text.to_string(),
+        char_height_m,
+        board,
+        chars,
+        path,
+        joints,
+    })
+}
+
+/// Writes `plan` to `out` (`.mcap`; staged: a failed write leaves no file behind).
+pub fn write_plan(plan: &TextPlan, out: &Path) -> SimResult<PathBuf> {
+    if out.extension().and_then(|e| e.to_str()) != Some("mcap") {
+        return Err(SimError::Config(format!(
+            "{}: a plan is an MCAP log; give a path ending in .mcap",
+            out.display()
+        )));
+    }
+    let staged = Staged::new(out);
+    let mut log = TrialLog::create(staged.path(), &metadata(plan))?;
+    let written = log_ticks(plan, &mut log);
+    let closed = log.finish();
+    written?;
+    closed?;
+    Ok(staged.commit()?)
+}
+
+fn log_ticks(plan: &TextPlan, log: &mut TrialLog) -> SimResult<()> {
+    let n = crane_x7::N_AXES;
+    let q = nalgebra::UnitQuaternion::from_rotation_matrix(&pen_down());
+    let q_xyzw = [q.i, q.j, q.k, q.w];
+    let zeros = [0.0; crane_x7::N_AXES];
+    let dt_ns = (DT_SECS * 1e9).round() as u64;
+    for (k, p) in plan.path.points.iter().enumerate() {
+        let t_ns = k as u64 * dt_ns;
+        let (theta, omega) = (
+            &plan.joints.theta_rad[k * n..(k + 1) * n],
+            &plan.joints.omega_rad_s[k * n..(k + 1) * n],
+        );
+        log.joints(
+            Topic::FollowerJoints,
+            t_ns,
+            &crane_x7::AXES,
+            theta,
+            omega,
+            &zeros,
+        )?;
+        let w = board_to_world(&plan.board, p.uvz_m);
+        log.pose(t_ns, [w.x, w.y, w.z], q_xyzw)?;
+        if p.pressing && p.uvz_m[2] < 0.0 {
+            let ink = board_to_world(&plan.board, [p.uvz_m[0], p.uvz_m[1], 0.0]);
+            log.ink(t_ns, [ink.x, ink.y, ink.z])?;
+        }
+        log.maybe_flush(t_ns)?;
+    }
+    Ok(())
+}
+
+fn metadata(plan: &TextPlan) -> BTreeMap<String, String> {
+    let b = &plan.board;
+    [
+        ("format", "fgil-log/1".to_string()),
+        ("mode", "planned".to_string()),
+        ("drawing", format!("text:{}", plan.text)),
+        ("char_height_m", format!("{}", plan.char_height_m)),
+        ("board_height_m", format!("{}", b.height_m)),
+        ("board_center_x_m", format!("{}", b.center_xy_m[0])),
+        ("board_center_y_m", format!("{}", b.center_xy_m[1])),
+        ("nib_width_m", format!("{}", b.nib_width_m)),
+        ("control_dt_secs", format!("{DT_SECS}")),
+        ("axes", crane_x7::AXES.join(",")),
+        (
+            "max_ik_error_m",
+            format!("{:e}", plan.joints.max_ik_error_m),
+        ),
+    ]
+    .into_iter()
+    .map(|(k, v)| (k.to_string(), v))
+    .collect()
+}
