@@ -24,7 +24,7 @@ from fgil._fgil import (
     WeightsError,
     __version__,
 )
-from fgil import control, filters, robot, sim
+from fgil import control, filters, plan, robot, sim
 from fgil.policy import Policy
 from fgil.trial import load_trial, load_trial_with_info, TrialInfo
 
@@ -44,6 +44,7 @@ __all__ = [
     "TrialInfo",
     "control",
     "filters",
+    "plan",
     "robot",
     "sim",
 ]

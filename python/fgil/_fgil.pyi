@@ -305,3 +305,13 @@ class ResultRow:
     @property
     def dir(self) -> str: ...
     def to_dict(self) -> dict[str, Any]: ...
+
+def solve_box_qp(p: Any, c: Any, lo: Any, hi: Any) -> np.ndarray: ...
+def plan_text(
+    text: str,
+    height_m: float,
+    out: Path,
+    char_height_m: float = 0.03,
+    speed_m_s: float | None = None,
+    free_spin: bool = False,
+) -> tuple[Path, float, int, float]: ...
