@@ -21,6 +21,8 @@ pub(crate) struct AutoSink<'a> {
     /// Nib x (world) at every tick [m].
     pub(crate) nib_x: Vec<f64>,
     learned: Vec<&'static str>,
+    /// The network's input channel names (`block[joint]`), for the out-of-distribution events.
+    input_names: Vec<String>,
 }
 
 impl<'a> AutoSink<'a> {
@@ -29,6 +31,7 @@ impl<'a> AutoSink<'a> {
         log_timing: bool,
         summary: &'a mut AutoSummary,
         ticks: usize,
+        input_names: Vec<String>,
     ) -> Self {
         Self {
             log,
@@ -40,6 +43,7 @@ impl<'a> AutoSink<'a> {
                 .iter()
                 .map(|&i| crane_x7::AXES[i])
                 .collect(),
+            input_names,
         }
     }
 }
@@ -60,7 +64,7 @@ impl LoopSink<SimArmPlant> for AutoSink<'_> {
         self.log
             .arm(topics, t_ns, &crane_x7::AXES, &rec.state, applied)?;
         if let Some(view) = rec.nn {
-            log_nn_step(self.log, t_ns, &self.learned, view)?;
+            log_nn_step(self.log, t_ns, (&self.learned, &self.input_names), view)?;
         }
         let nib = plant.nib()?;
         if nib.contact.inking {
@@ -81,7 +85,12 @@ impl LoopSink<SimArmPlant> for AutoSink<'_> {
 
 /// The NN-step records: the upper layer's point (playback: the replayed angles), and for the
 /// runtime its OOD event, the network's upper input, prediction, command and the PID terms.
-fn log_nn_step(log: &mut TrialLog, t_ns: u64, learned: &[&str], view: NnView<'_>) -> SimResult<()> {
+fn log_nn_step(
+    log: &mut TrialLog,
+    t_ns: u64,
+    (learned, input_names): (&[&str], &[String]),
+    view: NnView<'_>,
+) -> SimResult<()> {
     let empty: [f64; 0] = [];
     let pick = |v: &[f64]| -> Vec<f64> { crane_x7::LEARNED_AXES.iter().map(|&i| v[i]).collect() };
     let rt = match view {
@@ -94,19 +103,19 @@ fn log_nn_step(log: &mut TrialLog, t_ns: u64, learned: &[&str], view: NnView<'_>
         }
         NnView::Network(rt) => rt,
     };
-    if let Some((ch, z)) = rt.ood().entered() {
-        let name = rt.lower().weights().meta.input_channel_name(ch);
+    if let Some((ch, z)) = rt.ood_entered {
+        let name = input_names.get(ch).map_or("?", String::as_str);
         log.event(
             t_ns,
             &format!("out of distribution: input {name} at {z:.1} σ of training"),
         )?;
     }
     let d = learned.len();
-    let (tt, tw) = rt.target();
+    let (tt, tw) = rt.target;
     log.joints(Topic::UpperTarget, t_ns, learned, tt, tw, &empty)?;
-    let (ut, uw) = rt.upper_input();
+    let (ut, uw) = rt.upper_input;
     log.joints(Topic::NnUpperInput, t_ns, learned, ut, uw, &empty)?;
-    let pred = rt.prediction();
+    let pred = rt.prediction;
     log.joints(
         Topic::NnPrediction,
         t_ns,
@@ -115,7 +124,7 @@ fn log_nn_step(log: &mut TrialLog, t_ns: u64, learned: &[&str], view: NnView<'_>
         &pred[d..2 * d],
         &pred[2 * d..],
     )?;
-    let c = rt.command();
+    let c = rt.command;
     log.joints(
         Topic::NnCommand,
         t_ns,
@@ -124,6 +133,6 @@ fn log_nn_step(log: &mut TrialLog, t_ns: u64, learned: &[&str], view: NnView<'_>
         &pick(c.omega_rad_s),
         &pick(c.tau_nm),
     )?;
-    let (u, ud) = rt.pid_output();
+    let (u, ud) = rt.pid;
     Ok(log.joints(Topic::Pid, t_ns, learned, u, ud, &empty)?)
 }

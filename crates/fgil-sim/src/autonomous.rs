@@ -353,7 +353,16 @@ pub fn run_autonomous(
     };
     log.event(0, &format!("start: {}", driver_label(&spec.driver)))?;
     let mut looped = ControlLoop::new(Rates::default(), observer)?;
-    let mut sink = AutoSink::new(log, spec.log_timing, &mut summary, total_ticks);
+    let input_names = match &spec.driver {
+        Driver::Network { lower, .. } => {
+            let meta = &lower.weights().meta;
+            (0..meta.input_dim())
+                .map(|i| meta.input_channel_name(i))
+                .collect()
+        }
+        Driver::Playback => Vec::new(),
+    };
+    let mut sink = AutoSink::new(log, spec.log_timing, &mut summary, total_ticks, input_names);
     let brake_ticks = (BRAKE_SECS / DT_SECS) as u64;
     let end = looped.run(
         &mut plant,

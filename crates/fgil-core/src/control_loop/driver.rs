@@ -2,7 +2,7 @@
 
 use super::drive::Drive;
 use super::plant::{Plant, PlantFault, Tick, FOLLOWER, LEADER};
-use super::sink::{LoopSink, NnView, TickRecord};
+use super::sink::{LoopSink, NnStep, NnView, TickRecord};
 use crate::blocks::controller::{
     force_free_law, hold_torque_nm, position_law, ArmParams, BilateralController, Reference,
 };
@@ -344,7 +344,14 @@ impl ControlLoop {
 
     fn view<'a>(&'a self, drive: &'a Drive<'_>) -> Option<NnView<'a>> {
         match drive {
-            Drive::Autonomous { runtime, .. } => Some(NnView::Network(runtime)),
+            Drive::Autonomous { runtime, .. } => Some(NnView::Network(NnStep {
+                target: runtime.target(),
+                upper_input: runtime.upper_input(),
+                prediction: runtime.prediction(),
+                command: runtime.command(),
+                pid: runtime.pid_output(),
+                ood_entered: runtime.ood().entered(),
+            })),
             Drive::Playback { .. } => Some(NnView::Playback {
                 theta_rad: &self.ref_theta_rad,
                 omega_rad_s: &self.ref_omega_rad_s,

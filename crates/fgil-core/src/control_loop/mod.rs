@@ -23,4 +23,4 @@ pub use driver::{ControlLoop, LoopEnd};
 pub use inertia_plant::InertiaPlant;
 pub use null_sink::NullSink;
 pub use plant::{Plant, PlantFault, Tick, FOLLOWER, LEADER};
-pub use sink::{LoopSink, NnView, TickRecord};
+pub use sink::{LoopSink, NnStep, NnView, TickRecord};

@@ -2,13 +2,31 @@
 
 use super::plant::{Plant, Tick};
 use crate::blocks::controller::ArmState;
-use crate::runtime::{Fault, NnRuntime};
+use crate::runtime::Fault;
+
+/// What the loop ran at a network step, as plain data borrowed from the runtime's buffers
+/// (the learned axes, in the network's order).
+#[derive(Clone, Copy)]
+pub struct NnStep<'a> {
+    /// The PID's target: the upper layer's point of this step (angles, velocities).
+    pub target: (&'a [f64], &'a [f64]),
+    /// The network's upper-layer input (the chunk's end corrected by the PID).
+    pub upper_input: (&'a [f64], &'a [f64]),
+    /// The network's prediction of the next state: angles, velocities, torques.
+    pub prediction: &'a [f64],
+    /// The command held until the next step (all axes).
+    pub command: crate::blocks::controller::Reference<'a>,
+    /// The PID's output `(u, u̇)`.
+    pub pid: (&'a [f64], &'a [f64]),
+    /// An input channel that left the training range this step, and how far [σ].
+    pub ood_entered: Option<(usize, f64)>,
+}
 
 /// What produced the command at a network step.
 #[derive(Clone, Copy)]
 pub enum NnView<'a> {
-    /// The hierarchical runtime (its target, inputs, prediction, command and PID terms).
-    Network(&'a NnRuntime),
+    /// The hierarchical runtime.
+    Network(NnStep<'a>),
     /// Playback: the reference of this tick.
     Playback {
         /// Reference angles [rad].
