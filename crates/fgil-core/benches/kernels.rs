@@ -8,13 +8,14 @@ use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
 use fgil_core::blocks::ArmParams;
 use fgil_core::control_loop::{ControlLoop, Drive, InertiaPlant, NullSink, TickReference};
 use fgil_core::nn::weights::{encode_f32_safetensors, F32Tensors};
-use fgil_core::nn::{KernelOptions, Lstm, Mlp, WeightFile, WeightPrecision};
+use fgil_core::nn::{
+    Architecture, KernelOptions, Lstm, Mlp, PolicySpec, WeightFile, WeightPrecision,
+};
 use fgil_core::robot::{crane_x7, Robot};
 use fgil_core::schedule::{Rates, SimClock};
 use fgil_core::tick::{ArmObserver, ObserverParams};
 use nalgebra::{DMatrix, DVector};
 use rand::{Rng, SeedableRng};
-use std::collections::HashMap;
 use std::hint::black_box;
 use std::path::PathBuf;
 use std::sync::atomic::AtomicBool;
@@ -60,33 +61,16 @@ fn random_tensors(arch: &str, sizes: &[usize]) -> F32Tensors {
 
 /// A weight file of [`random_tensors`] with the runtime's layout.
 fn weight_file(arch: &str, sizes: &[usize]) -> WeightFile {
-    let meta: HashMap<String, String> = [
-        ("fgil.format", fgil_core::nn::weights::FORMAT.to_string()),
-        ("architecture", arch.into()),
-        ("layer_sizes", serde_json::to_string(sizes).unwrap()),
-        (
-            "dof_names",
-            serde_json::to_string(&["a", "b", "c", "d", "e", "f", "g"]).unwrap(),
-        ),
-        (
-            "input_order",
-            "[\"theta\",\"omega\",\"tau\",\"theta_upper\",\"omega_upper\"]".into(),
-        ),
-        (
-            "output_order",
-            "[\"theta\",\"omega\",\"tau\",\"theta_cmd\",\"omega_cmd\",\"tau_cmd\"]".into(),
-        ),
-        ("control_period_secs", "0.002".into()),
-        ("nn_period_secs", "0.02".into()),
-        ("upper_chunk_steps", "10".into()),
-        (
-            "channels",
-            r#"{"rule":"unit","std_floor":{"theta_rad":0.0,"omega_rad_s":0.0,"tau_nm":0.0},"held_inputs":[],"held_outputs":[]}"#.into(),
-        ),
-    ]
-    .into_iter()
-    .map(|(k, v)| (k.to_string(), v))
-    .collect();
+    let kind = if arch == "mlp" {
+        Architecture::Mlp
+    } else {
+        Architecture::Lstm
+    };
+    let meta = PolicySpec::crane_x7().metadata(
+        kind,
+        sizes,
+        r#"{"rule":"unit","std_floor":{"theta_rad":0.0,"omega_rad_s":0.0,"tau_nm":0.0},"held_inputs":[],"held_outputs":[]}"#,
+    );
     let bytes = encode_f32_safetensors(&random_tensors(arch, sizes), meta).unwrap();
     WeightFile::from_bytes(&bytes, PathBuf::from("<bench>")).unwrap()
 }

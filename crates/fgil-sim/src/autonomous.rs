@@ -353,15 +353,7 @@ pub fn run_autonomous(
     };
     log.event(0, &format!("start: {}", driver_label(&spec.driver)))?;
     let mut looped = ControlLoop::new(Rates::default(), observer)?;
-    let input_names = match &spec.driver {
-        Driver::Network { lower, .. } => {
-            let meta = &lower.weights().meta;
-            (0..meta.input_dim())
-                .map(|i| meta.input_channel_name(i))
-                .collect()
-        }
-        Driver::Playback => Vec::new(),
-    };
+    let input_names = input_channel_names(&spec.driver);
     let mut sink = AutoSink::new(log, spec.log_timing, &mut summary, total_ticks, input_names);
     let brake_ticks = (BRAKE_SECS / DT_SECS) as u64;
     let end = looped.run(
@@ -391,6 +383,19 @@ pub fn run_autonomous(
         drawn_uv_m: drawn,
         nib_x_m: nib_x,
     })
+}
+
+/// The network's input channel names (`block[joint]`) for the log's events; none in playback.
+fn input_channel_names(driver: &Driver) -> Vec<String> {
+    match driver {
+        Driver::Network { lower, .. } => {
+            let meta = &lower.weights().meta;
+            (0..meta.input_dim())
+                .map(|i| meta.input_channel_name(i))
+                .collect()
+        }
+        Driver::Playback => Vec::new(),
+    }
 }
 
 /// The follower at its varied start pose over the varied board, and its primed observers.

@@ -22,32 +22,11 @@ pub(crate) fn file_bytes(
     t.insert("norm.input_std".into(), (vec![i], vec![1.0; i]));
     t.insert("norm.output_mean".into(), (vec![o], vec![0.0; o]));
     t.insert("norm.output_std".into(), (vec![o], vec![1.0; o]));
-    let spec = PolicySpec::crane_x7();
-    let mut m: HashMap<String, String> = [
-        ("fgil.format", weights::FORMAT.to_string()),
-        ("architecture", "mlp".into()),
-        ("layer_sizes", serde_json::to_string(sizes).unwrap()),
-        ("activation", "tanh".into()),
-        ("dof_names", serde_json::to_string(&spec.dof_names).unwrap()),
-        (
-            "input_order",
-            serde_json::to_string(&spec.input_order).unwrap(),
-        ),
-        (
-            "output_order",
-            serde_json::to_string(&spec.output_order).unwrap(),
-        ),
-        ("control_period_secs", "0.002".into()),
-        ("nn_period_secs", "0.02".into()),
-        ("upper_chunk_steps", "10".into()),
-        (
-            "channels",
-            r#"{"rule":"floor","std_floor":{"theta_rad":0.0015,"omega_rad_s":0.024,"tau_nm":0.0048},"held_inputs":[],"held_outputs":[]}"#.into(),
-        ),
-    ]
-    .into_iter()
-    .map(|(k, v)| (k.to_string(), v))
-    .collect();
+    let mut m = PolicySpec::crane_x7().metadata(
+        Architecture::Mlp,
+        sizes,
+        r#"{"rule":"floor","std_floor":{"theta_rad":0.0015,"omega_rad_s":0.024,"tau_nm":0.0048},"held_inputs":[],"held_outputs":[]}"#,
+    );
     edit(&mut t, &mut m);
     weights::encode_f32_safetensors(&t, m).unwrap()
 }

@@ -152,12 +152,8 @@ pub struct PolicySpec {
     pub input_order: Vec<String>,
     /// Output blocks, in order.
     pub output_order: Vec<String>,
-    /// NN step period [s].
-    pub nn_period_secs: f64,
-    /// Control period [s].
-    pub control_period_secs: f64,
-    /// Upper-layer chunk length [NN steps] (the horizon of the upper-layer input).
-    pub upper_chunk_steps: u32,
+    /// The rates the runtime runs (control period, NN step, upper-layer chunk).
+    pub rates: crate::schedule::Rates,
 }
 
 impl PolicySpec {
@@ -171,10 +167,55 @@ impl PolicySpec {
                 .collect(),
             input_order: INPUT_ORDER.iter().map(|s| s.to_string()).collect(),
             output_order: OUTPUT_ORDER.iter().map(|s| s.to_string()).collect(),
-            nn_period_secs: crate::schedule::Rates::default().nn_period_secs(),
-            control_period_secs: crate::schedule::CONTROL_PERIOD_SECS,
-            upper_chunk_steps: crate::schedule::UPPER_EVERY_NN,
+            rates: crate::schedule::Rates::default(),
         }
+    }
+
+    /// The metadata a weight file of this layout carries (what `python/fgil/export.py`
+    /// writes), for an `architecture` network of `layer_sizes` with the channel handling
+    /// `channels_json`: for tools and tests that build a weight file in Rust.
+    pub fn metadata(
+        &self,
+        architecture: Architecture,
+        layer_sizes: &[usize],
+        channels_json: &str,
+    ) -> HashMap<String, String> {
+        let json = |v: &[String]| {
+            format!(
+                "[{}]",
+                v.iter()
+                    .map(|s| format!("{s:?}"))
+                    .collect::<Vec<_>>()
+                    .join(",")
+            )
+        };
+        let sizes = format!(
+            "[{}]",
+            layer_sizes
+                .iter()
+                .map(usize::to_string)
+                .collect::<Vec<_>>()
+                .join(",")
+        );
+        [
+            ("fgil.format", FORMAT.to_string()),
+            ("architecture", architecture.as_str().to_string()),
+            ("layer_sizes", sizes),
+            ("activation", "tanh".to_string()),
+            ("dof_names", json(&self.dof_names)),
+            ("input_order", json(&self.input_order)),
+            ("output_order", json(&self.output_order)),
+            (
+                "control_period_secs",
+                format!("{}", self.rates.control_period_secs),
+            ),
+            ("nn_period_secs", format!("{}", self.rates.nn_period_secs())),
+            ("upper_chunk_steps", self.rates.upper_every_nn.to_string()),
+            ("channels", channels_json.to_string()),
+        ]
+        .into_iter()
+        .map(|(k, v)| (k.to_string(), v))
+        .collect()
     }
 
     /// Input width: one value per DOF per input block.
@@ -418,52 +459,64 @@ impl WeightFile {
                 ));
             }
         }
-        if m.dof_names != spec.dof_names {
-            return fail(format!(
-                "DOF order {:?} differs from the runtime's {:?}",
-                m.dof_names, spec.dof_names
-            ));
+        let r = &spec.rates;
+        let close = |a: f64, b: f64| (a - b).abs() <= 1e-9;
+        type Why<'a> = &'a dyn Fn() -> String;
+        let checks: [(bool, Why<'_>); 7] = [
+            (m.dof_names == spec.dof_names, &|| {
+                format!(
+                    "DOF order {:?} differs from the runtime's {:?}",
+                    m.dof_names, spec.dof_names
+                )
+            }),
+            (m.input_order == spec.input_order, &|| {
+                format!(
+                    "input order {:?} differs from the runtime's {:?}",
+                    m.input_order, spec.input_order
+                )
+            }),
+            (m.output_order == spec.output_order, &|| {
+                format!(
+                    "output order {:?} differs from the runtime's {:?}",
+                    m.output_order, spec.output_order
+                )
+            }),
+            (
+                m.input_dim() == spec.input_dim() && m.output_dim() == spec.output_dim(),
+                &|| {
+                    format!(
+                        "maps {} → {}, the runtime needs {} → {}",
+                        m.input_dim(),
+                        m.output_dim(),
+                        spec.input_dim(),
+                        spec.output_dim()
+                    )
+                },
+            ),
+            (close(m.nn_period_secs, r.nn_period_secs()), &|| {
+                format!(
+                    "was trained at an NN period of {} s, the runtime runs {} s",
+                    m.nn_period_secs,
+                    r.nn_period_secs()
+                )
+            }),
+            (close(m.control_period_secs, r.control_period_secs), &|| {
+                format!(
+                    "was trained on logs of a {} s control period, the runtime runs {} s",
+                    m.control_period_secs, r.control_period_secs
+                )
+            }),
+            (m.upper_chunk_steps == r.upper_every_nn, &|| {
+                format!(
+                    "was trained with an upper-layer horizon of {} NN steps, the runtime feeds {}",
+                    m.upper_chunk_steps, r.upper_every_nn
+                )
+            }),
+        ];
+        match checks.iter().find(|(ok, _)| !ok) {
+            Some((_, why)) => fail(why()),
+            None => Ok(()),
         }
-        if m.input_order != spec.input_order {
-            return fail(format!(
-                "input order {:?} differs from the runtime's {:?}",
-                m.input_order, spec.input_order
-            ));
-        }
-        if m.output_order != spec.output_order {
-            return fail(format!(
-                "output order {:?} differs from the runtime's {:?}",
-                m.output_order, spec.output_order
-            ));
-        }
-        if m.input_dim() != spec.input_dim() || m.output_dim() != spec.output_dim() {
-            return fail(format!(
-                "maps {} → {}, the runtime needs {} → {}",
-                m.input_dim(),
-                m.output_dim(),
-                spec.input_dim(),
-                spec.output_dim()
-            ));
-        }
-        if (m.nn_period_secs - spec.nn_period_secs).abs() > 1e-9 {
-            return fail(format!(
-                "was trained at an NN period of {} s, the runtime runs {} s",
-                m.nn_period_secs, spec.nn_period_secs
-            ));
-        }
-        if (m.control_period_secs - spec.control_period_secs).abs() > 1e-9 {
-            return fail(format!(
-                "was trained on logs of a {} s control period, the runtime runs {} s",
-                m.control_period_secs, spec.control_period_secs
-            ));
-        }
-        if m.upper_chunk_steps != spec.upper_chunk_steps {
-            return fail(format!(
-                "was trained with an upper-layer horizon of {} NN steps, the runtime feeds {}",
-                m.upper_chunk_steps, spec.upper_chunk_steps
-            ));
-        }
-        Ok(())
     }
 }
 
