@@ -125,15 +125,10 @@ fn pen_goal(p: Vector3<f64>, spin: Spin) -> NibGoal {
     }
 }
 
-/// The start pose: the nib at `p` pen-down (the full orientation, as a teaching starts), by
-/// the IK iterated from the profile's seed.
-pub fn start_pose(robot: &Robot, p: &Vector3<f64>) -> fgil_core::Result<Vec<f64>> {
-    let ik = DiffIk::new(robot, IkParams::for_nib(crane_x7::NIB_AXES.to_vec(), 0.2))?;
-    let goal = NibGoal {
-        position_world_m: *p,
-        orientation: Orientation::Full(pen_down()),
-    };
-    ik.solve(robot, &crane_x7::IK_SEED_RAD, &goal, 1e-7, 1e-6, 400)
+/// The start pose: the nib at `p` pen-down, as a teaching starts
+/// ([`fgil_sim::scene::start_angles`], the same QP IK iterated).
+pub fn start_pose(robot: &Robot, p: &Vector3<f64>) -> fgil_sim::SimResult<Vec<f64>> {
+    fgil_sim::scene::start_angles(robot, p)
 }
 
 /// Angles at every tick from the solved network steps (linear), velocities from their central

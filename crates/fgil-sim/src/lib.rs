@@ -15,7 +15,6 @@ pub mod board;
 pub mod convert;
 pub mod error;
 pub mod font;
-pub mod ik;
 mod log_tick;
 pub mod operator;
 pub mod plant;

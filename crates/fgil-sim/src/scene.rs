@@ -15,7 +15,6 @@
 use crate::board::{nib_contact, BoardParams, NibContact};
 use crate::error::{SimError, SimResult};
 use crate::font::Stroke;
-use crate::ik;
 use crate::operator::{OperatorParams, Plan, Variation};
 use crate::plant::{physics_world, ArmBodies, PlantParams};
 use crate::sim_plant::{Hand, SimArmPlant};
@@ -110,15 +109,17 @@ pub fn world_to_board(b: &BoardParams, p: &Vector3<f64>) -> [f64; 2] {
     [b.center_xy_m[1] - p.y, p.x - b.center_xy_m[0]]
 }
 
-/// Start angles with the nib at `p` pen-down.
+/// Start angles with the nib at `p` pen-down: fgil-core's QP IK (joint limits as bounds, the
+/// twist joint locked) iterated from the profile's seed to 0.1 nm and 1 nrad; the planner
+/// starts its plans from the same pose.
 pub fn start_angles(robot: &Robot, p: &Vector3<f64>) -> SimResult<Vec<f64>> {
-    ik::solve(
-        robot,
-        &crane_x7::IK_SEED_RAD,
-        &crane_x7::NIB_AXES,
-        p,
-        &pen_down(),
-    )
+    use fgil_core::robot::ik::{DiffIk, IkParams, NibGoal, Orientation};
+    let ik = DiffIk::new(robot, IkParams::for_nib(crane_x7::NIB_AXES.to_vec(), 0.2))?;
+    let goal = NibGoal {
+        position_world_m: *p,
+        orientation: Orientation::Full(pen_down()),
+    };
+    Ok(ik.solve(robot, &crane_x7::IK_SEED_RAD, &goal, 1e-10, 1e-9, 400)?)
 }
 
 /// One simulated arm at its start pose, with its observers primed there.

@@ -108,13 +108,16 @@ fn every_mode_logs_what_it_logged_before() {
 
 /// Recorded before the loop moved (after commit 43da477).
 const GOLDEN: [(&str, &str); 5] = [
+    // Changed once on purpose (issue 12): the start pose of teaching and teleoperation is now
+    // solved by the QP IK (fgil_core::robot::ik) instead of damped least squares; the first
+    // angles differ in their last digits, the study's tables are identical at their precision.
     (
         "direct teaching",
-        "0ba4ebc594429f88e836a671efbfee5ffee2b43767f2043645880f59011cd16b",
+        "b08f193447f33037bdb6c3981a64286e033f3309037542576378467be88dfcac",
     ),
     (
         "bilateral",
-        "9389b1dad5a40d0ef9956ca38bf829d8a4a9bdcefb11886f2636342e8de07424",
+        "51a4d753a01fb6c87f99e8652badd6aff8020107f135a2e92e420f129cfd0941",
     ),
     (
         "playback",
