@@ -4,6 +4,7 @@
 //! batch 1 without allocating: every buffer is sized when the network is built.
 
 mod dense;
+pub mod jacobian;
 pub mod kernel;
 mod lstm;
 mod mlp;
