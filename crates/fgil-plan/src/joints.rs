@@ -54,10 +54,11 @@ pub fn joint_path(
 ) -> Result<JointPath, PathError> {
     let n = crane_x7::N_AXES;
     let pts = &path.points;
-    let first = pts.first().ok_or((0, "the path is empty".to_string()))?;
+    if pts.is_empty() {
+        return Err((0, "the path is empty".to_string()));
+    }
     let world = |i: usize| board_to_world(board, pts[i].uvz_m);
     let q0 = start_pose(robot, &world(0)).map_err(|e| (0, e.to_string()))?;
-    debug_assert!(first.uvz_m[2] >= 0.0);
     let step_dt = every as f64 * path.dt_secs;
     let v_max = crane_x7::NIB_AXES
         .iter()

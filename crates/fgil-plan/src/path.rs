@@ -140,8 +140,9 @@ fn dist(a: &[f64; 3], b: &[f64; 3]) -> f64 {
 fn pieces(stroke: &Stroke, corner_deg: f64) -> Vec<Vec<[f64; 2]>> {
     let mut out = vec![vec![stroke[0]]];
     for i in 1..stroke.len() {
-        let last = out.last_mut().map(|p| p.push(stroke[i]));
-        debug_assert!(last.is_some());
+        if let Some(piece) = out.last_mut() {
+            piece.push(stroke[i]);
+        }
         if let (Some(a), Some(c)) = (stroke.get(i.wrapping_sub(1)), stroke.get(i + 1)) {
             let b = stroke[i];
             let (d1, d2) = ([b[0] - a[0], b[1] - a[1]], [c[0] - b[0], c[1] - b[1]]);

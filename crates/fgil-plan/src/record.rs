@@ -53,7 +53,9 @@ pub fn plan_text(
     let robot = Robot::crane_x7_with_pen()?;
     let every = crane_x7::NN_EVERY_TICKS as usize;
     let joints = joint_path(&robot, &board, &path, every, params.spin).map_err(|(i, why)| {
-        let p = &path.points[i.min(path.points.len().saturating_sub(1))];
+        let Some(p) = path.points.get(i) else {
+            return SimError::Config(format!("cannot write {text:?}: {why}"));
+        };
         let (c, k) = (chars[p.char_index].0, p.char_index + 1);
         SimError::Config(format!(
             "cannot write {text:?}: character {c:?} (#{k}) at (u, v) = ({:.1}, {:.1}) mm on \
