@@ -94,3 +94,38 @@ def test_fgil_sim_write_plans_and_runs_and_refuses_unreachable_text(tmp_path: Pa
     )
     assert bad.returncode != 0 and "character 'H' (#1)" in bad.stderr, bad.stderr
     assert not (tmp_path / "p.mcap").exists()
+
+
+def test_write_refuses_bad_gains_and_outputs_before_touching_anything(tmp_path: Path) -> None:
+    import subprocess
+
+    subprocess.run(["cargo", "build", "--release", "--quiet", "--bin", "fgil-sim"], cwd=ROOT, check=True)
+    exe = ROOT / "target" / "release" / "fgil-sim"
+    out = tmp_path / "w"
+    out.mkdir()
+    (out / "plan.mcap").write_bytes(b"the previous plan")
+    bad_gain = subprocess.run([exe, "write", "--text", "T", "--height", "1cm", "--kp", "nan", "--out", out], capture_output=True, text=True)
+    assert bad_gain.returncode != 0 and "kp" in bad_gain.stderr, bad_gain.stderr
+    (out / "overlay.png").mkdir()
+    a_dir = subprocess.run([exe, "write", "--text", "T", "--height", "1cm", "--out", out], capture_output=True, text=True)
+    assert a_dir.returncode != 0 and "overlay.png is an existing directory" in a_dir.stderr, a_dir.stderr
+    assert (out / "plan.mcap").read_bytes() == b"the previous plan"  # nothing clobbered
+    assert sorted(p.name for p in out.iterdir()) == ["overlay.png", "plan.mcap"]  # nothing left
+
+
+def test_plan_outputs_and_long_text_are_refused_before_planning(tmp_path: Path) -> None:
+    (tmp_path / "d.mcap").mkdir()
+    for out, said in ((tmp_path / "d.mcap", "existing directory"), (tmp_path / "no" / "x.mcap", "does not exist"), (tmp_path / "x.txt", "must end in .mcap")):
+        with pytest.raises(fgil.FgilError, match=said):
+            fgil.plan.text("HI", height_m=0.0, out=out)
+    with pytest.raises(fgil.ParameterError, match="at most 200"):
+        fgil.plan.text("A" * 100_000, height_m=0.0, out=tmp_path / "long.mcap")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["d.mcap"]
+
+
+def test_a_run_never_overwrites_its_inputs(tmp_path: Path) -> None:
+    plan = fgil.plan.text("T", height_m=0.01, out=tmp_path / "run.mcap")  # named like a run output
+    before = plan.path.read_bytes()
+    with pytest.raises(fgil.ParameterError, match="refusing to overwrite an input"):
+        fgil.sim.playback(plan.path, height_m=0.01, out_dir=tmp_path)
+    assert plan.path.read_bytes() == before

@@ -4,9 +4,9 @@ use crate::args::{PlanArgs, TextArgs, WriteArgs};
 use crate::models::{shipped_model, Shipped};
 use crate::print::print_run;
 use crate::signals::stop_flag;
-use anyhow::Result;
+use anyhow::{Context, Result};
 use fgil_core::runtime::UpperHold;
-use fgil_plan::{plan_text, write_plan, PlanParams, Spin, TextPlan};
+use fgil_plan::{check_plan_output, plan_text, write_plan, PlanParams, Spin, TextPlan};
 use fgil_sim::units::parse_length;
 use fgil_study::runs::{DriverSpec, RunRequest};
 
@@ -42,6 +42,9 @@ fn planned(a: &TextArgs) -> Result<TextPlan> {
 
 /// `fgil-sim plan`.
 pub fn plan(a: PlanArgs) -> Result<()> {
+    // Signals first: an interrupt waits for the plan's file to be complete, never cuts it.
+    let _stop = stop_flag()?;
+    check_plan_output(&a.out)?;
     let plan = planned(&a.text)?;
     say!("{}", write_plan(&plan, &a.out)?.display());
     Ok(())
@@ -49,13 +52,21 @@ pub fn plan(a: PlanArgs) -> Result<()> {
 
 /// `fgil-sim write`: the plan, then the run on it.
 pub fn write(a: WriteArgs) -> Result<()> {
+    let stop = stop_flag()?;
     let model = match a.model {
         Some(m) => m,
         None => shipped_model(Shipped::Mlp)?,
     };
-    fgil_study::runs::load_lower(&model)?; // a wrong model fails before any output
+    // Everything that can be refused is refused before any output: the model, the gains, the
+    // output directory and each of its four files (not a directory, not the model).
+    fgil_study::runs::load_lower(&model)?;
+    if let Some(g) = a.pid.gains() {
+        g.validate()?;
+    }
+    check_write_outputs(&a.out, &model)?;
     let plan = planned(&a.text)?;
-    std::fs::create_dir_all(&a.out)?;
+    std::fs::create_dir_all(&a.out)
+        .with_context(|| format!("cannot create the output directory {}", a.out.display()))?;
     let upper = write_plan(&plan, &a.out.join("plan.mcap"))?;
     let req = RunRequest {
         upper,
@@ -70,7 +81,25 @@ pub fn write(a: WriteArgs) -> Result<()> {
         out_dir: a.out.clone(),
         log_timing: !a.no_timing,
     };
-    let stop = stop_flag()?;
     print_run(&fgil_study::runs::run(&req, &stop)?);
+    Ok(())
+}
+
+/// `write`'s outputs, before any work: `out` a directory (or absent), its files of their kind,
+/// none a directory, none the model.
+fn check_write_outputs(out: &std::path::Path, model: &std::path::Path) -> Result<()> {
+    anyhow::ensure!(
+        !out.exists() || out.is_dir(),
+        "output directory {} is an existing file",
+        out.display()
+    );
+    for (name, ext) in [
+        ("plan.mcap", "mcap"),
+        ("run.mcap", "mcap"),
+        ("overlay.png", "png"),
+        ("summary.json", "json"),
+    ] {
+        fgil_log::staged::check_destination(&out.join(name), ext, &[model])?;
+    }
     Ok(())
 }

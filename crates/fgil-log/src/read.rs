@@ -586,15 +586,63 @@ pub fn read_ink_with(path: &Path, options: ReadOptions) -> LogResult<InkLog> {
 }
 
 impl InkLog {
-    /// Ink points in board (u, v) [m], using the board centre stored in the metadata.
+    /// Ink points in board (u, v) [m], using the board centre stored in the metadata (both
+    /// checked: [`board_center_m`], [`ink_to_board`]).
     pub fn board_points(&self) -> LogResult<Vec<[f64; 2]>> {
-        let get = |k: &str| -> LogResult<f64> {
-            self.metadata
-                .get(k)
-                .and_then(|v| v.parse().ok())
-                .ok_or_else(|| LogError::Content(format!("log metadata lacks `{k}`")))
-        };
-        let (cx, cy) = (get("board_center_x_m")?, get("board_center_y_m")?);
-        Ok(self.points.iter().map(|p| [cy - p[1], p[0] - cx]).collect())
+        ink_to_board(&self.points, board_center_m(&self.metadata)?)
+    }
+
+    /// The nib width of the metadata [m], checked to be in (0, 5 cm]; `None` if absent.
+    pub fn nib_width_m(&self) -> LogResult<Option<f64>> {
+        match self.metadata.get("nib_width_m") {
+            None => Ok(None),
+            Some(_) => metadata_number(&self.metadata, "nib_width_m", 1e-6, 0.05).map(Some),
+        }
+    }
+}
+
+/// The metadata number `key`, refused unless it parses and lies in `lo..=hi` (a tampered or
+/// foreign log must not size a raster or a board).
+pub fn metadata_number(
+    metadata: &BTreeMap<String, String>,
+    key: &str,
+    lo: f64,
+    hi: f64,
+) -> LogResult<f64> {
+    let text = metadata
+        .get(key)
+        .ok_or_else(|| LogError::Content(format!("log metadata lacks `{key}`")))?;
+    let v: f64 = text.parse().map_err(|_| {
+        LogError::Content(format!("log metadata `{key}` = {text:?} is not a number"))
+    })?;
+    if !(lo..=hi).contains(&v) {
+        return Err(LogError::Content(format!(
+            "log metadata `{key}` = {text} is outside {lo}..{hi}"
+        )));
+    }
+    Ok(v)
+}
+
+/// The board centre (x, y) of the metadata [m], each within ±10 m.
+pub fn board_center_m(metadata: &BTreeMap<String, String>) -> LogResult<[f64; 2]> {
+    Ok([
+        metadata_number(metadata, "board_center_x_m", -10.0, 10.0)?,
+        metadata_number(metadata, "board_center_y_m", -10.0, 10.0)?,
+    ])
+}
+
+/// Ink points (world) → board (u, v) [m] around `center`; refused unless every point is within
+/// 1 m of the centre (a drawing on the board: the arm reaches less).
+pub fn ink_to_board(points: &[[f64; 3]], [cx, cy]: [f64; 2]) -> LogResult<Vec<[f64; 2]>> {
+    let uv: Vec<[f64; 2]> = points.iter().map(|p| [cy - p[1], p[0] - cx]).collect();
+    match uv
+        .iter()
+        .position(|q| !(q[0].abs() <= 1.0 && q[1].abs() <= 1.0))
+    {
+        Some(i) => Err(LogError::Content(format!(
+            "ink point {i} at (u, v) = ({}, {}) m is not on the board (over 1 m from its centre)",
+            uv[i][0], uv[i][1]
+        ))),
+        None => Ok(uv),
     }
 }

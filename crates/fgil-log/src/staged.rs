@@ -74,6 +74,41 @@ pub fn write_file(dest: &Path, bytes: &[u8]) -> LogResult<()> {
     staged.commit().map(|_| ())
 }
 
+/// Refuses an output that cannot be written or would destroy an input, before any work: `out`
+/// must end in `.ext`, must not be an existing directory, and must be none of `inputs` (the
+/// same file by any path, symlinks included).
+pub fn check_destination(out: &Path, ext: &str, inputs: &[&Path]) -> LogResult<()> {
+    let has_ext = out
+        .extension()
+        .and_then(|e| e.to_str())
+        .is_some_and(|e| e.eq_ignore_ascii_case(ext));
+    let stem_ok = out.file_stem().is_some_and(|s| !s.is_empty() && s != ".");
+    if !has_ext || !stem_ok {
+        return Err(LogError::Content(format!(
+            "output {}: must end in .{ext} (a file name)",
+            out.display()
+        )));
+    }
+    if out.is_dir() {
+        return Err(LogError::Content(format!(
+            "output {} is an existing directory",
+            out.display()
+        )));
+    }
+    let same = |a: &Path, b: &Path| match (a.canonicalize(), b.canonicalize()) {
+        (Ok(a), Ok(b)) => a == b,
+        _ => a == b,
+    };
+    if let Some(i) = inputs.iter().find(|i| same(out, i)) {
+        return Err(LogError::Content(format!(
+            "output {} is the input {}: refusing to overwrite an input",
+            out.display(),
+            i.display()
+        )));
+    }
+    Ok(())
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -19,4 +19,4 @@ pub mod record;
 
 pub use joints::{joint_path, JointPath};
 pub use path::{nib_path, NibPath, PathPoint, PlanParams, Spin};
-pub use record::{plan_text, write_plan, TextPlan};
+pub use record::{check_plan_output, plan_text, write_plan, TextPlan, MAX_TEXT_CHARS};

@@ -32,6 +32,34 @@ pub struct TextPlan {
     pub joints: JointPath,
 }
 
+/// The longest text planned: 200 characters of the smallest height (5 mm) already span
+/// 0.85 m, more than the arm reaches.
+pub const MAX_TEXT_CHARS: usize = 200;
+
+/// Refuses an output a plan cannot be written to, before any planning: a `.mcap` file name,
+/// not an existing directory, in a directory that exists.
+pub fn check_plan_output(out: &Path) -> SimResult<()> {
+    fgil_log::staged::check_destination(out, "mcap", &[])?;
+    match out.parent().filter(|d| !d.as_os_str().is_empty()) {
+        Some(dir) if !dir.is_dir() => Err(SimError::Config(format!(
+            "output {}: the directory {} does not exist",
+            out.display(),
+            dir.display()
+        ))),
+        _ => Ok(()),
+    }
+}
+
+/// `text` for a message: its first 32 characters.
+fn quoted(text: &str) -> String {
+    let head: String = text.chars().take(32).collect();
+    if head.len() < text.len() {
+        format!("{head:?}…")
+    } else {
+        format!("{head:?}")
+    }
+}
+
 /// Plans `text` (`char_height_m` high, centred on the board) on the board at `height_m`;
 /// refuses text the arm cannot write — before anything moves — naming the character, where on
 /// the board, and why.
@@ -47,6 +75,13 @@ pub fn plan_text(
             char_height_m * 1e3
         )));
     }
+    let n = text.chars().count();
+    if n > MAX_TEXT_CHARS {
+        return Err(SimError::Config(format!(
+            "the text {} has {n} characters; at most {MAX_TEXT_CHARS} are planned",
+            quoted(text)
+        )));
+    }
     let board = BoardParams::at_height(height_m)?;
     let chars = text_strokes_by_char(text, char_height_m)?;
     let path = nib_path(&chars, params, DT_SECS);
@@ -54,12 +89,13 @@ pub fn plan_text(
     let every = crane_x7::NN_EVERY_TICKS as usize;
     let joints = joint_path(&robot, &board, &path, every, params.spin).map_err(|(i, why)| {
         let Some(p) = path.points.get(i) else {
-            return SimError::Config(format!("cannot write {text:?}: {why}"));
+            return SimError::Config(format!("cannot write {}: {why}", quoted(text)));
         };
         let (c, k) = (chars[p.char_index].0, p.char_index + 1);
         SimError::Config(format!(
-            "cannot write {text:?}: character {c:?} (#{k}) at (u, v) = ({:.1}, {:.1}) mm on \
-             the board at h = {:.0} mm: {why}",
+            "cannot write {}: character {c:?} (#{k}) at (u, v) = ({:.1}, {:.1}) mm on the \
+             board at h = {:.0} mm: {why}",
+            quoted(text),
             p.uvz_m[0] * 1e3,
             p.uvz_m[1] * 1e3,
             height_m * 1e3
@@ -77,12 +113,7 @@ pub fn plan_text(
 
 /// Writes `plan` to `out` (`.mcap`; staged: a failed write leaves no file behind).
 pub fn write_plan(plan: &TextPlan, out: &Path) -> SimResult<PathBuf> {
-    if out.extension().and_then(|e| e.to_str()) != Some("mcap") {
-        return Err(SimError::Config(format!(
-            "{}: a plan is an MCAP log; give a path ending in .mcap",
-            out.display()
-        )));
-    }
+    check_plan_output(out)?;
     let staged = Staged::new(out);
     let mut log = TrialLog::create(staged.path(), &metadata(plan))?;
     let written = log_ticks(plan, &mut log);

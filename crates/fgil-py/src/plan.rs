@@ -75,6 +75,7 @@ pub fn plan_text(
         params.spin = fgil_plan::Spin::Free;
     }
     py.detach(|| {
+        fgil_plan::check_plan_output(&out)?;
         let plan = fgil_plan::plan_text(text, char_height_m, height_m, &params)?;
         let path = fgil_plan::write_plan(&plan, &out)?;
         let secs = plan.path.points.len() as f64 * plan.path.dt_secs;

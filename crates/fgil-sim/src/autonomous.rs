@@ -23,7 +23,7 @@ use fgil_core::runtime::{
 };
 use fgil_core::schedule::{Rates, SimClock};
 use fgil_core::tick::ArmObserver;
-use fgil_log::read::{read_trial, ReadOptions};
+use fgil_log::read::{board_center_m, ink_to_board, metadata_number, read_trial, ReadOptions};
 use fgil_log::TrialLog;
 use rand::SeedableRng;
 use rand_distr::{Distribution, Normal};
@@ -58,62 +58,49 @@ pub struct UpperRecord {
 
 impl UpperRecord {
     /// Reads a direct-teaching log written by `fgil-sim teach`, or a plan written by
-    /// `fgil-sim plan` (the same topics).
+    /// `fgil-sim plan` (the same topics). A log that is not one, or whose numbers are not those
+    /// of a drawing on this board (non-finite or implausible metadata, angles or ink), is refused
+    /// naming the file and what is wrong, before anything runs.
     pub fn read(path: &Path) -> SimResult<Self> {
         let t = read_trial(path, ReadOptions::default())?;
         let err = |m: String| SimError::Log {
             path: path.display().to_string(),
             message: m,
         };
-        let mode = t.metadata.get("mode").map(String::as_str);
-        if !matches!(mode, Some("direct_teaching" | "planned")) {
-            return Err(err(
-                "is not an upper-layer record: a direct teaching (`fgil-sim teach`) or a plan \
-                 (`fgil-sim plan`)"
-                    .into(),
-            ));
-        }
-        let meta = |k: &str| -> SimResult<f64> {
-            t.metadata
-                .get(k)
-                .and_then(|v| v.parse().ok())
-                .ok_or_else(|| err(format!("metadata lacks `{k}`")))
-        };
-        let col = |k: &str| {
-            t.columns
-                .get(k)
-                .map(|c| c.values.clone())
-                .ok_or_else(|| err(format!("lacks the column `{k}`")))
-        };
-        if t.joint_names != crane_x7::AXES {
-            return Err(err(format!(
-                "joint order {:?} is not the CRANE-X7's",
-                t.joint_names
-            )));
-        }
-        let (cx, cy) = (meta("board_center_x_m")?, meta("board_center_y_m")?);
-        let ink = col("ink_position_m").unwrap_or_default();
-        let theta_rad = col("follower_theta_rad")?;
+        check_header(&t).map_err(err)?;
+        let named = |e: fgil_log::LogError| err(e.to_string());
+        let m = &t.metadata;
+        let max_h = BoardParams::at_height(0.0)?.max_height_m;
+        let center = board_center_m(m).map_err(named)?;
+        let height_m = metadata_number(m, "board_height_m", 0.0, max_h).map_err(named)?;
+        let nib_width_m = metadata_number(m, "nib_width_m", 1e-6, 0.05).map_err(named)?;
+        let col = |k: &str, bound: f64| finite_column(&t, k, bound).map_err(err);
+        let theta_rad = col("follower_theta_rad", 10.0)?;
         if theta_rad.len() < crane_x7::N_AXES {
             return Err(err(
                 "has no ticks (a teaching interrupted at its start?)".into()
             ));
         }
+        let ink_values = match t.columns.contains_key("ink_position_m") {
+            true => col("ink_position_m", 10.0)?,
+            false => Vec::new(), // a teaching that laid no ink
+        };
+        let ink: Vec<[f64; 3]> = ink_values
+            .chunks_exact(3)
+            .map(|p| [p[0], p[1], p[2]])
+            .collect();
         Ok(Self {
             path: path.to_path_buf(),
             theta_rad,
-            omega_rad_s: col("follower_omega_rad_s")?,
-            nib_x_m: col("nib_position_m")?
+            omega_rad_s: col("follower_omega_rad_s", 1e3)?,
+            nib_x_m: col("nib_position_m", 10.0)?
                 .chunks_exact(3)
                 .map(|p| p[0])
                 .collect(),
-            ink_uv_m: ink
-                .chunks_exact(3)
-                .map(|p| [cy - p[1], p[0] - cx])
-                .collect(),
-            height_m: meta("board_height_m")?,
-            nib_width_m: meta("nib_width_m")?,
-            drawing: t.metadata.get("drawing").cloned().unwrap_or_default(),
+            ink_uv_m: ink_to_board(&ink, center).map_err(named)?,
+            height_m,
+            nib_width_m,
+            drawing: m.get("drawing").cloned().unwrap_or_default(),
         })
     }
 
@@ -137,6 +124,45 @@ impl UpperRecord {
             pick(&self.theta_rad),
             pick(&self.omega_rad_s),
         )?)
+    }
+}
+
+/// An upper-layer record's mode and joint order, or why it is not one.
+fn check_header(t: &fgil_log::read::Trial) -> Result<(), String> {
+    let mode = t.metadata.get("mode").map(String::as_str);
+    if !matches!(mode, Some("direct_teaching" | "planned")) {
+        return Err(
+            "is not an upper-layer record: a direct teaching (`fgil-sim teach`) or a \
+                    plan (`fgil-sim plan`)"
+                .into(),
+        );
+    }
+    if t.joint_names != crane_x7::AXES {
+        return Err(format!(
+            "joint order {:?} is not the CRANE-X7's",
+            t.joint_names
+        ));
+    }
+    Ok(())
+}
+
+/// Column `k` of `t`, every value finite and within ±`bound`.
+fn finite_column(t: &fgil_log::read::Trial, k: &str, bound: f64) -> Result<Vec<f64>, String> {
+    let c = t
+        .columns
+        .get(k)
+        .ok_or_else(|| format!("lacks the column `{k}`"))?;
+    match c
+        .values
+        .iter()
+        .position(|v| !(v.is_finite() && v.abs() <= bound))
+    {
+        Some(i) => Err(format!(
+            "column `{k}` holds {} at row {} (not finite or beyond ±{bound})",
+            c.values[i],
+            i / c.width.max(1)
+        )),
+        None => Ok(c.values.clone()),
     }
 }
 

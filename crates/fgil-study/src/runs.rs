@@ -146,6 +146,7 @@ pub fn run_with(
     stop: &AtomicBool,
 ) -> SimResult<RunOutput> {
     BoardParams::at_height(req.height_m)?;
+    check_outputs(req)?;
     let upper = UpperRecord::read(&req.upper)?;
     let limits = Robot::crane_x7_with_pen()?
         .joints()
@@ -198,6 +199,30 @@ pub fn run_with(
         .map_err(|e| SimError::Config(format!("summary: {e}")))?;
     fgil_log::staged::write_file(&json, text.as_bytes())?;
     Ok(out)
+}
+
+/// The run's three outputs, before any work: files of their kind, not directories, and none
+/// of them the upper-layer record or the model (a run never overwrites its inputs).
+fn check_outputs(req: &RunRequest) -> SimResult<()> {
+    let model = match &req.driver {
+        DriverSpec::Network { model, .. } => Some(model.as_path()),
+        DriverSpec::Playback => None,
+    };
+    let inputs: Vec<&Path> = std::iter::once(req.upper.as_path()).chain(model).collect();
+    for (name, ext) in [
+        ("run.mcap", "mcap"),
+        ("overlay.png", "png"),
+        ("summary.json", "json"),
+    ] {
+        crate::session::check_output(&req.out_dir.join(name), ext, &inputs)?;
+    }
+    if req.out_dir.exists() && !req.out_dir.is_dir() {
+        return Err(SimError::Config(format!(
+            "output directory {} is an existing file",
+            req.out_dir.display()
+        )));
+    }
+    Ok(())
 }
 
 /// The log's metadata: what ran, on which board, with which settings.

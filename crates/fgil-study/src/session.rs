@@ -111,28 +111,7 @@ fn spec_of(job: &TrialJob) -> SimResult<TrialSpec> {
 /// Refuses an output that would destroy an input or is not of its kind (issue 13): `out` must
 /// end in `.ext` and be none of `inputs` (the same file by any path).
 pub fn check_output(out: &Path, ext: &str, inputs: &[&Path]) -> SimResult<()> {
-    let has_ext = out
-        .extension()
-        .and_then(|e| e.to_str())
-        .is_some_and(|e| e.eq_ignore_ascii_case(ext));
-    if !has_ext {
-        return Err(SimError::Config(format!(
-            "output {}: must end in .{ext}",
-            out.display()
-        )));
-    }
-    let same = |a: &Path, b: &Path| match (a.canonicalize(), b.canonicalize()) {
-        (Ok(a), Ok(b)) => a == b,
-        _ => a == b,
-    };
-    if let Some(i) = inputs.iter().find(|i| same(out, i)) {
-        return Err(SimError::Config(format!(
-            "output {} is the input {}: refusing to overwrite an input",
-            out.display(),
-            i.display()
-        )));
-    }
-    Ok(())
+    Ok(fgil_log::staged::check_destination(out, ext, inputs)?)
 }
 
 fn ensure_parent(path: &Path) -> SimResult<()> {
@@ -222,11 +201,7 @@ pub fn render_with(
     let inputs: Vec<&Path> = std::iter::once(log).chain(reference).collect();
     check_output(out, "png", &inputs)?;
     let drawn = fgil_log::read::read_ink_with(log, options)?;
-    let width = drawn
-        .metadata
-        .get("nib_width_m")
-        .and_then(|w| w.parse().ok())
-        .unwrap_or(fgil_sim::board::NIB_WIDTH_M);
+    let width = drawn.nib_width_m()?.unwrap_or(fgil_sim::board::NIB_WIDTH_M);
     let pts = drawn.board_points()?;
     let ref_pts = match reference {
         Some(r) => Some(fgil_log::read::read_ink(r)?.board_points()?),

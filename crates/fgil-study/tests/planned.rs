@@ -75,3 +75,68 @@ fn playback_of_a_plan_draws_the_text_and_the_mlp_writes_it() {
         s.drawing.iou
     );
 }
+
+/// An upper record whose metadata or numbers are not a drawing on this board (a tampered or
+/// foreign log) is refused when read, naming what is wrong — not a crash, not garbage metrics.
+#[test]
+fn a_tampered_upper_record_is_refused_naming_the_value() {
+    use fgil_core::robot::crane_x7;
+    use fgil_log::{Topic, TrialLog};
+    use std::collections::BTreeMap;
+    let dir = tempfile::tempdir().unwrap();
+    let good: [(&str, &str); 5] = [
+        ("mode", "planned"),
+        ("board_center_x_m", "0.3"),
+        ("board_center_y_m", "0"),
+        ("board_height_m", "0.01"),
+        ("nib_width_m", "0.002"),
+    ];
+    let write = |name: &str, edit: (&str, &str), theta0: f64| -> PathBuf {
+        let mut meta: BTreeMap<String, String> = good
+            .iter()
+            .map(|(k, v)| (k.to_string(), v.to_string()))
+            .collect();
+        meta.insert(edit.0.to_string(), edit.1.to_string());
+        let path = dir.path().join(name);
+        let mut log = TrialLog::create(&path, &meta).unwrap();
+        for k in 0..5u64 {
+            let mut q = crane_x7::IK_SEED_RAD;
+            q[0] = theta0;
+            log.joints(
+                Topic::FollowerJoints,
+                k * 2_000_000,
+                &crane_x7::AXES,
+                &q,
+                &[0.0; 8],
+                &[0.0; 8],
+            )
+            .unwrap();
+            log.pose(k * 2_000_000, [0.3, 0.0, 0.06], [0.0, 0.0, 0.0, 1.0])
+                .unwrap();
+            log.ink(k * 2_000_000, [0.3, 0.0, 0.06]).unwrap();
+        }
+        log.finish().unwrap();
+        path
+    };
+    let read = |p: &Path| {
+        fgil_sim::autonomous::UpperRecord::read(p)
+            .map(|_| ())
+            .map_err(|e| e.to_string())
+    };
+    assert_eq!(read(&write("ok.mcap", ("drawing", "x"), 0.0)), Ok(()));
+    for (key, value, said) in [
+        ("board_center_x_m", "1e9", "board_center_x_m"),
+        ("board_center_y_m", "inf", "board_center_y_m"),
+        ("board_height_m", "nan", "board_height_m"),
+        ("nib_width_m", "0", "nib_width_m"),
+        ("nib_width_m", "1e9", "nib_width_m"),
+    ] {
+        let e = read(&write("bad.mcap", (key, value), 0.0)).unwrap_err();
+        assert!(e.contains(said), "{key} = {value}: {e}");
+    }
+    let e = read(&write("nan.mcap", ("drawing", "x"), f64::NAN)).unwrap_err();
+    assert!(
+        e.contains("follower_theta_rad") && e.contains("row 0"),
+        "{e}"
+    );
+}

@@ -99,14 +99,44 @@ pub fn solve_box_qp(p: &DMatrix<f64>, c: &[f64], lo: &[f64], hi: &[f64]) -> Resu
     solve_box_qp_clarabel(p, c, lo, hi)
 }
 
+/// The most variables [`solve_box_qp`] takes: it is for small QPs (an IK step has ≤ 8).
+pub const MAX_QP_VARIABLES: usize = 100;
+
 fn check_box_qp(p: &DMatrix<f64>, c: &[f64], lo: &[f64], hi: &[f64]) -> Result<()> {
     let n = c.len();
-    let shape_ok = p.nrows() == n && p.ncols() == n && lo.len() == n && hi.len() == n;
-    let finite = p.iter().chain(c).chain(lo).chain(hi).all(|v| v.is_finite());
-    if !shape_ok || !finite || lo.iter().zip(hi).any(|(l, h)| l > h) {
-        return Err(qp_err(
-            "needs a square P of the size of c, finite data and lo ≤ hi",
-        ));
+    if n == 0 || n > MAX_QP_VARIABLES {
+        return Err(qp_err(&format!(
+            "needs 1..={MAX_QP_VARIABLES} variables, got {n}"
+        )));
+    }
+    if p.nrows() != n || p.ncols() != n || lo.len() != n || hi.len() != n {
+        return Err(qp_err("needs P (n × n), c, lo and hi (n) of one n"));
+    }
+    for (what, v) in [("P", p.as_slice()), ("c", c), ("lo", lo), ("hi", hi)] {
+        if let Some(i) = v.iter().position(|x| !x.is_finite()) {
+            return Err(qp_err(&format!("{what}[{i}] = {} is not finite", v[i])));
+        }
+    }
+    if let Some(i) = (0..n).find(|&i| lo[i] > hi[i]) {
+        return Err(qp_err(&format!(
+            "lo[{i}] = {} > hi[{i}] = {}: needs lo ≤ hi",
+            lo[i], hi[i]
+        )));
+    }
+    Ok(())
+}
+
+/// Refuses a P that is not positive semidefinite.
+fn check_convex(p: &DMatrix<f64>) -> Result<()> {
+    let n = p.nrows();
+    // Convex: the symmetric P the solver reads (its upper triangle) has no negative eigenvalue
+    // beyond rounding. A concave QP's "solution" would be a maximum.
+    let sym = DMatrix::from_fn(n, n, |i, j| p[(i.min(j), i.max(j))]);
+    let min_eig = sym.clone().symmetric_eigenvalues().min();
+    if min_eig < -1e-9 * sym.amax().max(1.0) {
+        return Err(qp_err(&format!(
+            "P is not positive semidefinite (smallest eigenvalue {min_eig:e})"
+        )));
     }
     Ok(())
 }
@@ -119,6 +149,12 @@ pub fn solve_box_qp_clarabel(
     hi: &[f64],
 ) -> Result<Vec<f64>> {
     check_box_qp(p, c, lo, hi)?;
+    check_convex(p)?;
+    clarabel_box_qp(p, c, lo, hi)
+}
+
+/// The checked QP by clarabel.
+fn clarabel_box_qp(p: &DMatrix<f64>, c: &[f64], lo: &[f64], hi: &[f64]) -> Result<Vec<f64>> {
     let n = c.len();
     let mut colptr = vec![0];
     let (mut rowval, mut nzval) = (Vec::new(), Vec::new());
@@ -149,7 +185,15 @@ pub fn solve_box_qp_clarabel(
         .map_err(|e| qp_err(&format!("{e}")))?;
     solver.solve();
     match solver.solution.status {
-        SolverStatus::Solved | SolverStatus::AlmostSolved => Ok(solver.solution.x.clone()),
+        // An interior-point solution lies within ~1e-9 of the bounds it touches: clamp it
+        // into the box so that a bound is never exceeded.
+        SolverStatus::Solved | SolverStatus::AlmostSolved => Ok(solver
+            .solution
+            .x
+            .iter()
+            .zip(lo.iter().zip(hi))
+            .map(|(v, (l, h))| v.clamp(*l, *h))
+            .collect()),
         s => Err(qp_err(&format!("clarabel stopped: {s:?}"))),
     }
 }
