@@ -13,7 +13,7 @@ use fgil_core::robot::crane_x7;
 use fgil_core::robot::ik::{DiffIk, IkParams, NibGoal, Orientation};
 use fgil_core::robot::Robot;
 use fgil_sim::board::BoardParams;
-use fgil_sim::scene::{board_to_world, pen_down};
+use fgil_sim::scene::{board_to_world, pen_down, start_angles};
 
 use nalgebra::Vector3;
 
@@ -58,7 +58,8 @@ pub fn joint_path(
         return Err((0, "the path is empty".to_string()));
     }
     let world = |i: usize| board_to_world(board, pts[i].uvz_m);
-    let q0 = start_pose(robot, &world(0)).map_err(|e| (0, e.to_string()))?;
+    // The start pose as a teaching starts: the same QP IK, full pen-down orientation.
+    let q0 = start_angles(robot, &world(0)).map_err(|e| (0, e.to_string()))?;
     let step_dt = every as f64 * path.dt_secs;
     let v_max = crane_x7::NIB_AXES
         .iter()
@@ -124,12 +125,6 @@ fn pen_goal(p: Vector3<f64>, spin: Spin) -> NibGoal {
         position_world_m: p,
         orientation,
     }
-}
-
-/// The start pose: the nib at `p` pen-down, as a teaching starts
-/// ([`fgil_sim::scene::start_angles`], the same QP IK iterated).
-pub fn start_pose(robot: &Robot, p: &Vector3<f64>) -> fgil_sim::SimResult<Vec<f64>> {
-    fgil_sim::scene::start_angles(robot, p)
 }
 
 /// Angles at every tick from the solved network steps (linear), velocities from their central

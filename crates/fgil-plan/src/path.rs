@@ -143,8 +143,8 @@ fn pieces(stroke: &Stroke, corner_deg: f64) -> Vec<Vec<[f64; 2]>> {
         if let Some(piece) = out.last_mut() {
             piece.push(stroke[i]);
         }
-        if let (Some(a), Some(c)) = (stroke.get(i.wrapping_sub(1)), stroke.get(i + 1)) {
-            let b = stroke[i];
+        if let Some(c) = stroke.get(i + 1) {
+            let (a, b) = (stroke[i - 1], stroke[i]);
             let (d1, d2) = ([b[0] - a[0], b[1] - a[1]], [c[0] - b[0], c[1] - b[1]]);
             let cos = (d1[0] * d2[0] + d1[1] * d2[1]) / (d1[0].hypot(d1[1]) * d2[0].hypot(d2[1]));
             if cos.is_finite() && cos.acos().to_degrees() > corner_deg {
@@ -167,18 +167,23 @@ pub fn nib_path(chars: &[(char, Vec<Stroke>)], p: &PlanParams, dt_secs: f64) -> 
         .enumerate()
         .flat_map(|(i, (_, ss))| ss.iter().filter(|s| s.len() > 1).map(move |s| (i, s)));
     let (hover, depth) = (p.hover_m, -p.press_depth_m);
-    let mut at: Option<[f64; 3]> = None;
     let settle = (p.settle_secs / dt_secs).round() as usize;
-    for (ci, stroke) in strokes {
-        let start = [stroke[0][0], stroke[0][1], hover];
-        let from = *at.get_or_insert_with(|| {
+    let mut strokes = strokes.peekable();
+    // At rest above the first stroke, then from stroke to stroke.
+    let mut at = match strokes.peek() {
+        Some(&(ci, s)) => {
+            let start = [s[0][0], s[0][1], hover];
             out.points
                 .extend(std::iter::repeat_n(point(start, false, ci), settle));
             start
-        });
+        }
+        None => return out,
+    };
+    for (ci, stroke) in strokes {
+        let start = [stroke[0][0], stroke[0][1], hover];
         push_move(
             &mut out,
-            &[from, start],
+            &[at, start],
             p.travel_speed_m_s,
             p.accel_m_s2,
             (false, ci),
@@ -204,7 +209,7 @@ pub fn nib_path(chars: &[(char, Vec<Stroke>)], p: &PlanParams, dt_secs: f64) -> 
             p.accel_m_s2,
             (false, ci),
         );
-        at = Some(up);
+        at = up;
     }
     if let Some(last) = out.points.last().copied() {
         out.points.extend(std::iter::repeat_n(

@@ -9,7 +9,6 @@
 mod arrays;
 mod blocks;
 mod errors;
-#[cfg(feature = "sim")]
 mod plan;
 mod policy;
 mod robot;
@@ -66,7 +65,6 @@ fn _fgil(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(trial::load_trial, m)?)?;
     #[cfg(feature = "sim")]
     sim::register(m)?;
-    #[cfg(feature = "sim")]
     plan::register(m)?;
     Ok(())
 }

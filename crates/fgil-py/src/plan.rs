@@ -1,9 +1,11 @@
-//! `solve_box_qp` and `plan_text`: the planner's QP and the planned upper layer.
+//! `solve_box_qp` (always) and `plan_text` (with the simulator, feature `sim`): the planner's
+//! QP and the planned upper layer.
 
 use crate::arrays::{read_f64, shape_str};
-use crate::errors::{core_err, err, sim_err, Kind};
+use crate::errors::{core_err, err, Kind};
 use numpy::PyArray1;
 use pyo3::prelude::*;
+#[cfg(feature = "sim")]
 use std::path::PathBuf;
 
 /// `argmin ½xᵀPx + cᵀx` subject to `lo ≤ x ≤ hi` (`P` (n, n) symmetric positive semidefinite;
@@ -50,6 +52,7 @@ pub fn solve_box_qp<'py>(
 
 /// Plans `text` and writes it to `out` (`.mcap`), an upper-layer record `run` takes; returns
 /// `(out, seconds of writing, ticks, largest IK error [m])`.
+#[cfg(feature = "sim")]
 #[pyfunction]
 #[pyo3(signature = (text, height_m, out, char_height_m=0.03, speed_m_s=None, free_spin=false))]
 pub fn plan_text(
@@ -86,12 +89,13 @@ pub fn plan_text(
             plan.joints.max_ik_error_m,
         ))
     })
-    .map_err(sim_err)
+    .map_err(crate::errors::sim_err)
 }
 
 /// Adds the planner's functions to the module.
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(solve_box_qp, m)?)?;
+    #[cfg(feature = "sim")]
     m.add_function(wrap_pyfunction!(plan_text, m)?)?;
     Ok(())
 }

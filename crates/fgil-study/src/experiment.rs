@@ -185,12 +185,12 @@ struct Plan<'a> {
 }
 
 /// Where a run belongs: experiment, sweep group ("" outside `gains`), drawing, height [mm].
-type Cell<'a> = (&'static str, &'a str, &'a Item, u32);
+type Place<'a> = (&'static str, &'a str, &'a Item, u32);
 
 impl Plan<'_> {
     fn add(
         &mut self,
-        (experiment, group, item, h_mm): Cell<'_>,
+        (experiment, group, item, h_mm): Place<'_>,
         key: &str,
         driver: DriverSpec,
         seed: u64,

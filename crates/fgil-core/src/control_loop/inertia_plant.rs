@@ -31,11 +31,6 @@ impl InertiaPlant {
         }
     }
 
-    /// The angles of `arm` [rad].
-    pub fn theta_rad(&self, arm: usize) -> &[f64] {
-        &self.theta_rad[arm]
-    }
-
     fn arm_index(&self, arm: usize) -> Result<usize, CoreError> {
         if arm < self.theta_rad.len() {
             Ok(arm)

@@ -249,16 +249,19 @@ impl DiffIk {
         let j_p = DMatrix::from_fn(3, act.len(), |r, c| jac[(r, act[c])]);
         let j_w = DMatrix::from_fn(3, act.len(), |r, c| jac[(3 + r, act[c])]);
         let e_p = goal.position_world_m - pose.translation.vector;
-        let (j_o, e_o) = match goal.orientation {
+        // The orientation task, its error vector and its error angle [rad].
+        let (j_o, e_o, e_o_rad) = match goal.orientation {
             Orientation::Axis { tool, world } => {
                 let a = pose.rotation * tool;
-                (-skew(&a) * &j_w, world - a)
+                (-skew(&a) * &j_w, world - a, a.angle(&world))
             }
             Orientation::Full(r) => {
-                let r_goal = UnitQuaternion::from_rotation_matrix(&r);
-                (j_w, (r_goal * pose.rotation.inverse()).scaled_axis())
+                let e = (UnitQuaternion::from_rotation_matrix(&r) * pose.rotation.inverse())
+                    .scaled_axis();
+                (j_w, e, e.norm())
             }
         };
+        let e_p_m = e_p.norm();
         let w = &self.params;
         let ident = DMatrix::<f64>::identity(act.len(), act.len());
         let p_mat = (j_p.transpose() * &j_p * w.position_weight
@@ -285,15 +288,7 @@ impl DiffIk {
         for (c, &a) in act.iter().enumerate() {
             next[a] = (q[a] + dq[c]).clamp(self.lower_rad[a], self.upper_rad[a]);
         }
-        let e_o_norm = match goal.orientation {
-            Orientation::Axis { .. } => e_o_norm_axis(&pose.rotation, goal),
-            Orientation::Full(_) => e_o_norm_full(&pose.rotation, goal),
-        };
-        Ok((
-            next,
-            e_p_norm(&goal.position_world_m, &pose.translation.vector),
-            e_o_norm,
-        ))
+        Ok((next, e_p_m, e_o_rad))
     }
 
     /// Angles that put the nib at `goal` (position within `tol_m`, orientation within
@@ -323,26 +318,6 @@ impl DiffIk {
              asked orientation",
             p.x, p.y, p.z
         )))
-    }
-}
-
-fn e_p_norm(goal: &Vector3<f64>, at: &Vector3<f64>) -> f64 {
-    (goal - at).norm()
-}
-
-fn e_o_norm_axis(r: &UnitQuaternion<f64>, goal: &NibGoal) -> f64 {
-    match goal.orientation {
-        Orientation::Axis { tool, world } => (r * tool).angle(&world),
-        Orientation::Full(_) => 0.0,
-    }
-}
-
-fn e_o_norm_full(r: &UnitQuaternion<f64>, goal: &NibGoal) -> f64 {
-    match goal.orientation {
-        Orientation::Full(rot) => {
-            (UnitQuaternion::from_rotation_matrix(&rot) * r.inverse()).angle()
-        }
-        Orientation::Axis { .. } => 0.0,
     }
 }
 
