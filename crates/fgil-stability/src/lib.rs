@@ -22,5 +22,8 @@
 //!   are left out.
 
 pub mod lifted;
+pub mod linearizer;
+pub mod map;
+pub mod operating;
 pub mod plant_model;
 pub mod tick_model;

@@ -161,9 +161,17 @@ impl LiftedStep {
 }
 
 /// The largest eigenvalue modulus of `a` and the frequency of that eigenvalue [Hz] at the
-/// sample period `dt_secs` (0 for a real eigenvalue).
+/// sample period `dt_secs` (0 for a real eigenvalue); NaN if the real Schur decomposition does
+/// not converge (nalgebra's `complex_eigenvalues` would iterate for ever).
 pub fn spectral_radius(a: &DMatrix<f64>, dt_secs: f64) -> (f64, f64) {
-    let eig = a.complex_eigenvalues();
+    const MAX_SCHUR_ITERATIONS: usize = 100_000;
+    const SCHUR_EPS: f64 = 1e-12;
+    let mut b = a.clone();
+    balance(&mut b);
+    let Some(schur) = nalgebra::linalg::Schur::try_new(b, SCHUR_EPS, MAX_SCHUR_ITERATIONS) else {
+        return (f64::NAN, f64::NAN);
+    };
+    let eig = schur.complex_eigenvalues();
     let top = eig
         .iter()
         .max_by(|x, y| x.norm().total_cmp(&y.norm()))
@@ -171,4 +179,43 @@ pub fn spectral_radius(a: &DMatrix<f64>, dt_secs: f64) -> (f64, f64) {
         .unwrap_or_default();
     let freq = top.im.atan2(top.re).abs() / (2.0 * std::f64::consts::PI * dt_secs);
     (top.norm(), freq)
+}
+
+/// Balances `a` in place by a diagonal similarity `D⁻¹ A D` (powers of 2, so exact), equalizing
+/// each row's and column's off-diagonal norms (Parlett and Reinsch, 1969, as LAPACK's `gebal`
+/// without permutation). The state mixes radians, rad/s and N·m, so `A`'s entries span many
+/// orders of magnitude; unbalanced, the QR iteration of the Schur form does not converge.
+pub fn balance(a: &mut DMatrix<f64>) {
+    const RADIX: f64 = 2.0;
+    let n = a.nrows();
+    let mut converged = false;
+    while !converged {
+        converged = true;
+        for i in 0..n {
+            let (mut c, mut r) = (0.0, 0.0);
+            for j in (0..n).filter(|&j| j != i) {
+                c += a[(j, i)].abs();
+                r += a[(i, j)].abs();
+            }
+            if c == 0.0 || r == 0.0 {
+                continue;
+            }
+            let (mut f, s) = (1.0, c + r);
+            let (mut c, mut g) = (c, r / RADIX);
+            while c < g {
+                f *= RADIX;
+                c *= RADIX * RADIX;
+            }
+            g = r * RADIX;
+            while c > g {
+                f /= RADIX;
+                c /= RADIX * RADIX;
+            }
+            if (c + r / f) / f < 0.95 * s {
+                converged = false;
+                a.row_mut(i).scale_mut(1.0 / f);
+                a.column_mut(i).scale_mut(f);
+            }
+        }
+    }
 }
