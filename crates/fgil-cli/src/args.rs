@@ -49,6 +49,13 @@ pub enum Command {
     /// Plan TEXT and write it autonomously with the network (the shipped MLP by default) and
     /// the PID: DIR/plan.mcap, then `run`'s DIR/run.mcap, overlay.png and summary.json.
     Write(WriteArgs),
+    /// The stability map of the learned loop: run the upper layer once, linearize the closed
+    /// loop (the MLP's Jacobian, the PID, the observers, the hybrid controller, the arm) at
+    /// every NN step of the run, and report the spectral radius over a grid of PID gains; then
+    /// sweep the paper's gain lines in simulation past its range and compare the predicted and
+    /// the measured onset of oscillation. Writes DIR/stability.json, stability_map.png,
+    /// stability_lines.png, the run (DIR/nominal) and the sweep's runs (DIR/sweep).
+    Analyze(AnalyzeArgs),
 }
 
 /// Which experiment.
@@ -274,4 +281,48 @@ pub struct RenderArgs {
     /// Read a log without its summary (a killed run) up to its last complete chunk.
     #[arg(long)]
     pub allow_truncated: bool,
+}
+
+/// The options of `analyze`.
+#[derive(clap::Args)]
+pub struct AnalyzeArgs {
+    /// Weight file, an MLP (default: the shipped MLP).
+    #[arg(long)]
+    pub model: Option<PathBuf>,
+    /// Upper-layer record (a teaching or a plan).
+    #[arg(long)]
+    pub upper: PathBuf,
+    /// Board height h with unit (`1cm`, `10mm`, `0.01m`).
+    #[arg(long)]
+    pub height: String,
+    /// Seed of the run-to-run variation.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Kp of the run linearized around [rad/rad].
+    #[arg(long, default_value_t = NnPidGains::PAPER.kp_rad_per_rad)]
+    pub kp: f64,
+    /// Ki of that run [1/s].
+    #[arg(long, default_value_t = NnPidGains::PAPER.ki_per_s)]
+    pub ki: f64,
+    /// Kd of that run [s].
+    #[arg(long, default_value_t = NnPidGains::PAPER.kd_secs)]
+    pub kd: f64,
+    /// The map's Kp values: `start:stop:step` or a list `a,b,c`.
+    #[arg(long, default_value = "0:4.8:0.4")]
+    pub map_kp: String,
+    /// The map's Kd values.
+    #[arg(long, default_value = "0:1.2:0.1")]
+    pub map_kd: String,
+    /// The map's Ki values (one map each).
+    #[arg(long, default_value = "0")]
+    pub map_ki: String,
+    /// Linearize every N-th NN step of the run.
+    #[arg(long, default_value_t = 2)]
+    pub every: usize,
+    /// Predict the gain lines without simulating them.
+    #[arg(long)]
+    pub no_sweep: bool,
+    /// Output directory.
+    #[arg(long)]
+    pub out: PathBuf,
 }

@@ -26,6 +26,7 @@ pub fn run_command(command: Command) -> Result<()> {
         }
         Command::Plan(a) => crate::write::plan(a),
         Command::Write(a) => crate::write::write(a),
+        Command::Analyze(a) => crate::analyze::analyze(a),
         Command::Render(a) => {
             let options = fgil_log::read::ReadOptions {
                 allow_truncated: a.allow_truncated,

@@ -26,6 +26,14 @@ fn main() {
     let t0 = std::time::Instant::now();
     let steps: Vec<_> = ops.iter().map(|o| lin.step(o).unwrap()).collect();
     eprintln!("{} steps linearized in {:.2} s", steps.len(), t0.elapsed().as_secs_f64());
+    {
+        let s = &steps[steps.len() / 2];
+        let d = 7;
+        let diag: Vec<String> = (0..d).map(|j| format!("{:.3}", s.net_upper[(j, j)])).collect();
+        println!("dθ̂_j/dθ^u_j at mid run: {:?}", diag);
+        let diagw: Vec<String> = (0..d).map(|j| format!("{:.3}", s.net_upper[(d + j, j)])).collect();
+        println!("dθ̂̇_j/dθ^u_j: {:?}", diagw);
+    }
     let contact: Vec<bool> = ops.iter().map(|o| o.normal_n > 0.0).collect();
     let dt = lin.nn_period_secs();
     let tr = trace(&steps, None, dt);
@@ -44,3 +52,5 @@ fn main() {
         println!("kp {kp:.1} kd {kd:.1}: max {:.3} median {:.3} unstable {:.2} f {:.2} Hz | contact median {:.3} free median {:.3} ({:.2}s)", c.rho_max, c.rho_median, c.unstable_share, c.freq_hz, fgil_stability::map::median(&rc), fgil_stability::map::median(&rf), t0.elapsed().as_secs_f64());
     }
 }
+#[allow(dead_code)]
+fn unused() {}

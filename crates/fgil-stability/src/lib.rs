@@ -21,9 +21,13 @@
 //! - Encoder quantization and Coulomb friction (zero slope while moving, sticking when not)
 //!   are left out.
 
+pub mod analyze;
+pub mod figure;
 pub mod lifted;
 pub mod linearizer;
 pub mod map;
 pub mod operating;
 pub mod plant_model;
+pub mod report;
+pub mod sweep;
 pub mod tick_model;

@@ -101,6 +101,16 @@ impl LiftedStep {
         }
     }
 
+    /// The same step with the plant cut out of the network's loop (its observed state and the
+    /// command's effect zeroed): what is left is the loop the PID closes through the
+    /// network's own prediction, `θ̂ → e → u → θ^upper → θ̂`. The plant's modes stay, decoupled.
+    pub fn prediction_loop_only(&self) -> Self {
+        let mut s = self.clone();
+        s.observe.fill(0.0);
+        s.from_command.fill(0.0);
+        s
+    }
+
     /// Learned axes.
     pub fn n_learned(&self) -> usize {
         self.observe.nrows() / 3

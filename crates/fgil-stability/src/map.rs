@@ -4,6 +4,12 @@ use crate::lifted::{spectral_radius, LiftedStep, PidForm};
 use fgil_core::blocks::NnPidGains;
 use rayon::prelude::*;
 
+/// A step's loop counts as unstable above this spectral radius: growth of less than 0.1 % per
+/// NN step (an e-folding time over 20 s, longer than any writing) is marginal. It keeps out the
+/// eigenvalue 1 of an integral the network does not close (with Ki > 0, the gripper's: its
+/// prediction is a held output and does not respond to its upper input).
+pub const RHO_UNSTABLE: f64 = 1.001;
+
 /// The frozen-time spectral radius at each NN step of a run, for one set of gains.
 #[derive(Debug, Clone, serde::Serialize)]
 pub struct Trace {
@@ -28,10 +34,10 @@ pub struct Cell {
     pub rho_max: f64,
     /// Median ρ along the run.
     pub rho_median: f64,
-    /// Share of the steps with ρ > 1.
+    /// Share of the steps with ρ > [`RHO_UNSTABLE`].
     pub unstable_share: f64,
-    /// Frequency of the largest eigenvalue at the median step [Hz] (the median over the steps
-    /// with ρ > 1 when there are any).
+    /// Frequency of the largest eigenvalue at the median step [Hz] (the median over the
+    /// unstable steps when there are any).
     pub freq_hz: f64,
 }
 
@@ -43,7 +49,7 @@ impl Trace {
             .rho
             .iter()
             .zip(&self.freq_hz)
-            .filter(|(r, _)| **r > 1.0)
+            .filter(|(r, _)| **r > RHO_UNSTABLE)
             .map(|(_, f)| *f)
             .collect();
         let freq_hz = if unstable.is_empty() {
@@ -91,26 +97,27 @@ pub fn trace(steps: &[LiftedStep], pid: Option<&PidForm>, dt_secs: f64) -> Trace
     }
 }
 
-/// Every combination of the gains, as PID forms built by `form`.
-pub fn grid(kp: &[f64], ki: &[f64], kd: &[f64], form: impl Fn(NnPidGains) -> PidForm) -> Vec<PidForm> {
+/// Every combination of the gains (Kp fastest, then Kd, then Ki).
+pub fn grid(kp: &[f64], ki: &[f64], kd: &[f64]) -> Vec<NnPidGains> {
     let mut out = Vec::with_capacity(kp.len() * ki.len() * kd.len());
     for &i in ki {
         for &d in kd {
             for &p in kp {
-                out.push(form(NnPidGains::new(p, i, d)));
+                out.push(NnPidGains::new(p, i, d));
             }
         }
     }
     out
 }
 
-/// The first gain along a line of cells at which `unstable` holds, interpolated linearly on
-/// `value − 1` between the last cell where it did not and the first where it does.
-pub fn onset(line: &[(f64, f64)]) -> Option<f64> {
-    let first = line.iter().position(|&(_, v)| v > 1.0)?;
+/// The first gain along a line `(gain, value)` at which `value` exceeds `level`, interpolated
+/// linearly between the last point below and the first above (the first gain if it starts
+/// above).
+pub fn onset(line: &[(f64, f64)], level: f64) -> Option<f64> {
+    let first = line.iter().position(|&(_, v)| v > level)?;
     if first == 0 {
         return Some(line[0].0);
     }
     let ((g0, v0), (g1, v1)) = (line[first - 1], line[first]);
-    Some(g0 + (1.0 - v0) / (v1 - v0) * (g1 - g0))
+    Some(g0 + (level - v0) / (v1 - v0) * (g1 - g0))
 }
