@@ -34,7 +34,10 @@ pub fn parse_values(option: &str, text: &str) -> Result<Vec<f64>> {
         text.split(',').map(num).collect::<Result<Vec<_>>>()?
     };
     if values.is_empty() || values.len() > MAX_AXIS_VALUES {
-        bail!("{option}: between 1 and {MAX_AXIS_VALUES} values, not {}", values.len());
+        bail!(
+            "{option}: between 1 and {MAX_AXIS_VALUES} values, not {}",
+            values.len()
+        );
     }
     Ok(values)
 }

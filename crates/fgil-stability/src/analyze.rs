@@ -89,7 +89,10 @@ impl AnalyzeRequest {
         }
         UpperRecord::read(&self.setup.upper)?;
         if self.out_dir.is_file() {
-            return bad(&self.out_dir.display().to_string(), "is a file, not a directory".into());
+            return bad(
+                &self.out_dir.display().to_string(),
+                "is a file, not a directory".into(),
+            );
         }
         Ok(())
     }
@@ -103,7 +106,11 @@ pub fn analyze(req: &AnalyzeRequest, stop: &AtomicBool) -> SimResult<Report> {
     let weights = WeightFile::read(&req.setup.model)?;
     let trial = fgil_log::read::read_trial(&nominal.dir.join("run.mcap"), Default::default())?;
     let board = run_board(&req.setup)?;
-    let limits: Vec<(f64, f64)> = Robot::crane_x7_with_pen()?.joints().iter().map(|j| (j.lower, j.upper)).collect();
+    let limits: Vec<(f64, f64)> = Robot::crane_x7_with_pen()?
+        .joints()
+        .iter()
+        .map(|j| (j.lower, j.upper))
+        .collect();
     let lin = Linearizer::crane_x7(&weights, board.clone(), RuntimeParams::crane_x7(limits))?;
     let layout = LogLayout {
         learned: &crane_x7::LEARNED_AXES,
@@ -115,7 +122,10 @@ pub fn analyze(req: &AnalyzeRequest, stop: &AtomicBool) -> SimResult<Report> {
     if ops.is_empty() {
         return Err(SimError::Config("the run is too short to linearize".into()));
     }
-    let steps: Vec<LiftedStep> = ops.par_iter().map(|o| lin.step(o)).collect::<SimResult<_>>()?;
+    let steps: Vec<LiftedStep> = ops
+        .par_iter()
+        .map(|o| lin.step(o))
+        .collect::<SimResult<_>>()?;
     let dt = lin.nn_period_secs();
     let form = |g: NnPidGains| lin.pid(g);
     let map = grid(&req.kp, &req.ki, &req.kd)
@@ -211,14 +221,20 @@ fn line_report(
 }
 
 fn sweep_dir(out: &Path, varied: Varied, value: f64) -> PathBuf {
-    out.join("sweep").join(format!("{}_{value:.2}", varied.name()))
+    out.join("sweep")
+        .join(format!("{}_{value:.2}", varied.name()))
 }
 
 fn write_outputs(req: &AnalyzeRequest, report: &Report) -> SimResult<()> {
-    let json = serde_json::to_string_pretty(report).map_err(|e| SimError::Config(format!("stability.json: {e}")))?;
+    let json = serde_json::to_string_pretty(report)
+        .map_err(|e| SimError::Config(format!("stability.json: {e}")))?;
     fgil_log::staged::write_file(&req.out_dir.join("stability.json"), json.as_bytes())?;
     for (i, &ki) in req.ki.iter().enumerate() {
-        let name = if i == 0 { "stability_map.png".to_string() } else { format!("stability_map_ki{ki}.png") };
+        let name = if i == 0 {
+            "stability_map.png".to_string()
+        } else {
+            format!("stability_map_ki{ki}.png")
+        };
         map_png(&req.out_dir.join(name), report, ki)?;
     }
     lines_png(&req.out_dir.join("stability_lines.png"), report)

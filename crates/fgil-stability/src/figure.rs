@@ -18,7 +18,8 @@ fn err(what: &str) -> impl Fn(String) -> SimError + '_ {
 
 fn register_font() -> SimResult<()> {
     static ONCE: std::sync::OnceLock<bool> = std::sync::OnceLock::new();
-    let ok = *ONCE.get_or_init(|| plotters::style::register_font(FAMILY, FontStyle::Normal, FONT).is_ok());
+    let ok = *ONCE
+        .get_or_init(|| plotters::style::register_font(FAMILY, FontStyle::Normal, FONT).is_ok());
     if ok {
         Ok(())
     } else {
@@ -38,22 +39,30 @@ fn write_png(
     {
         let root = BitMapBackend::with_buffer(&mut rgb, (w, h)).into_drawing_area();
         draw(&root).map_err(err("figure"))?;
-        root.present().map_err(|e| SimError::Config(format!("figure: {e}")))?;
+        root.present()
+            .map_err(|e| SimError::Config(format!("figure: {e}")))?;
     }
     let mut bytes = Vec::new();
     {
         let mut enc = png::Encoder::new(&mut bytes, w, h);
         enc.set_color(png::ColorType::Rgb);
         enc.set_depth(png::BitDepth::Eight);
-        let mut wr = enc.write_header().map_err(|e| SimError::Config(format!("png: {e}")))?;
-        wr.write_image_data(&rgb).map_err(|e| SimError::Config(format!("png: {e}")))?;
+        let mut wr = enc
+            .write_header()
+            .map_err(|e| SimError::Config(format!("png: {e}")))?;
+        wr.write_image_data(&rgb)
+            .map_err(|e| SimError::Config(format!("png: {e}")))?;
     }
     Ok(fgil_log::staged::write_file(path, &bytes)?)
 }
 
 /// Blue below ρ = 1 (full at 0.9), white at 1, red above (full at 2).
 fn rho_color(rho: f64) -> RGBColor {
-    let t = if rho >= 1.0 { (rho - 1.0).min(1.0) } else { ((rho - 1.0) / 0.1).max(-1.0) };
+    let t = if rho >= 1.0 {
+        (rho - 1.0).min(1.0)
+    } else {
+        ((rho - 1.0) / 0.1).max(-1.0)
+    };
     let fade = |x: f64| (255.0 * (1.0 - x.abs())) as u8;
     if t >= 0.0 {
         RGBColor(255, fade(t), fade(t))
@@ -79,7 +88,10 @@ pub fn map_png(path: &Path, report: &Report, ki: f64) -> SimResult<()> {
         let x = (kp[0] - sp / 2.0)..(kp[kp.len() - 1] + sp / 2.0);
         let y = (kd[0] - sd / 2.0)..(kd[kd.len() - 1] + sd / 2.0);
         let mut chart = ChartBuilder::on(root)
-            .caption(format!("median spectral radius of the lifted loop along the run (Ki = {ki})"), (FAMILY, 20))
+            .caption(
+                format!("median spectral radius of the lifted loop along the run (Ki = {ki})"),
+                (FAMILY, 20),
+            )
             .margin(15)
             .x_label_area_size(45)
             .y_label_area_size(55)
@@ -96,25 +108,40 @@ pub fn map_png(path: &Path, report: &Report, ki: f64) -> SimResult<()> {
         chart
             .draw_series(cells.iter().map(|c| {
                 Rectangle::new(
-                    [(c.kp - sp / 2.0, c.kd - sd / 2.0), (c.kp + sp / 2.0, c.kd + sd / 2.0)],
+                    [
+                        (c.kp - sp / 2.0, c.kd - sd / 2.0),
+                        (c.kp + sp / 2.0, c.kd + sd / 2.0),
+                    ],
                     rho_color(c.rho_median).filled(),
                 )
             }))
             .map_err(|e| e.to_string())?;
         chart
             .draw_series(cells.iter().map(|c| {
-                Text::new(format!("{:.2}", c.rho_median), (c.kp - sp * 0.35, c.kd + sd * 0.2), (FAMILY, 10))
+                Text::new(
+                    format!("{:.2}", c.rho_median),
+                    (c.kp - sp * 0.35, c.kd + sd * 0.2),
+                    (FAMILY, 10),
+                )
             }))
             .map_err(|e| e.to_string())?;
         let marks = onset_marks(report);
         chart
-            .draw_series(marks.iter().map(|&(p, d)| Cross::new((p, d), 8, BLACK.stroke_width(3))))
+            .draw_series(
+                marks
+                    .iter()
+                    .map(|&(p, d)| Cross::new((p, d), 8, BLACK.stroke_width(3))),
+            )
             .map_err(|e| e.to_string())?
             .label("onset measured in simulation")
             .legend(|(x, y)| Cross::new((x, y), 6, BLACK.stroke_width(3)));
         let (p, d) = (report.nominal_gains[0], report.nominal_gains[2]);
         chart
-            .draw_series(std::iter::once(Circle::new((p, d), 8, BLACK.stroke_width(2))))
+            .draw_series(std::iter::once(Circle::new(
+                (p, d),
+                8,
+                BLACK.stroke_width(2),
+            )))
             .map_err(|e| e.to_string())?
             .label("the run linearized (its gains)")
             .legend(|(x, y)| Circle::new((x, y), 6, BLACK.stroke_width(2)));
@@ -190,23 +217,54 @@ fn line_panel(area: &Area<'_>, line: &LineReport) -> Result<(), String> {
         .map_err(|e| e.to_string())?;
     let clamp = |v: f64| v.clamp(0.1, 20.0);
     let series = [
-        ("predicted median ρ", BLUE, line.points.iter().map(|p| clamp(p.predicted.rho_median)).collect::<Vec<_>>()),
-        ("predicted max ρ", CYAN, line.points.iter().map(|p| clamp(p.predicted.rho_max)).collect()),
-        ("measured: command index / threshold", RED, line.points.iter().map(|p| clamp(p.index_ratio.unwrap_or(f64::NAN))).collect()),
+        (
+            "predicted median ρ",
+            BLUE,
+            line.points
+                .iter()
+                .map(|p| clamp(p.predicted.rho_median))
+                .collect::<Vec<_>>(),
+        ),
+        (
+            "predicted max ρ",
+            CYAN,
+            line.points
+                .iter()
+                .map(|p| clamp(p.predicted.rho_max))
+                .collect(),
+        ),
+        (
+            "measured: command index / threshold",
+            RED,
+            line.points
+                .iter()
+                .map(|p| clamp(p.index_ratio.unwrap_or(f64::NAN)))
+                .collect(),
+        ),
     ];
     for (label, color, ys) in series {
-        let pts: Vec<(f64, f64)> = g.iter().copied().zip(ys).filter(|(_, y)| y.is_finite()).collect();
+        let pts: Vec<(f64, f64)> = g
+            .iter()
+            .copied()
+            .zip(ys)
+            .filter(|(_, y)| y.is_finite())
+            .collect();
         chart
             .draw_series(LineSeries::new(pts.clone(), color.stroke_width(2)))
             .map_err(|e| e.to_string())?
             .label(label)
-            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], color.stroke_width(2)));
+            .legend(move |(x, y)| {
+                PathElement::new(vec![(x, y), (x + 18, y)], color.stroke_width(2))
+            });
         chart
             .draw_series(pts.iter().map(|&p| Circle::new(p, 3, color.filled())))
             .map_err(|e| e.to_string())?;
     }
     chart
-        .draw_series(LineSeries::new(vec![(g0, 1.0), (g1, 1.0)], BLACK.stroke_width(1)))
+        .draw_series(LineSeries::new(
+            vec![(g0, 1.0), (g1, 1.0)],
+            BLACK.stroke_width(1),
+        ))
         .map_err(|e| e.to_string())?;
     chart
         .configure_series_labels()
@@ -245,18 +303,35 @@ fn trace_panel(area: &Area<'_>, report: &Report) -> Result<(), String> {
         .map_err(|e| e.to_string())?;
     let [kp, ki, kd] = report.nominal_gains;
     for (label, color, rho) in [
-        (format!("PID Kp {kp}, Ki {ki}, Kd {kd}"), RED, &report.trace.rho),
-        ("the network alone".to_string(), BLUE, &report.trace_network_alone.rho),
+        (
+            format!("PID Kp {kp}, Ki {ki}, Kd {kd}"),
+            RED,
+            &report.trace.rho,
+        ),
+        (
+            "the network alone".to_string(),
+            BLUE,
+            &report.trace_network_alone.rho,
+        ),
     ] {
-        let pts: Vec<(f64, f64)> = t.iter().copied().zip(rho.iter().map(|r| r.min(top))).collect();
+        let pts: Vec<(f64, f64)> = t
+            .iter()
+            .copied()
+            .zip(rho.iter().map(|r| r.min(top)))
+            .collect();
         chart
             .draw_series(LineSeries::new(pts, color.stroke_width(2)))
             .map_err(|e| e.to_string())?
             .label(label)
-            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], color.stroke_width(2)));
+            .legend(move |(x, y)| {
+                PathElement::new(vec![(x, y), (x + 18, y)], color.stroke_width(2))
+            });
     }
     chart
-        .draw_series(LineSeries::new(vec![(0.0, 1.0), (t1, 1.0)], BLACK.stroke_width(1)))
+        .draw_series(LineSeries::new(
+            vec![(0.0, 1.0), (t1, 1.0)],
+            BLACK.stroke_width(1),
+        ))
         .map_err(|e| e.to_string())?;
     chart
         .configure_series_labels()

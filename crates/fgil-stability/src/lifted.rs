@@ -83,7 +83,10 @@ impl LiftedStep {
                 b.set_column(block * d + j, &tick.act_a.column(block * n + a));
             }
         }
-        let (mut power, mut sum) = (DMatrix::identity(SLOTS * n, SLOTS * n), DMatrix::zeros(SLOTS * n, SLOTS * n));
+        let (mut power, mut sum) = (
+            DMatrix::identity(SLOTS * n, SLOTS * n),
+            DMatrix::zeros(SLOTS * n, SLOTS * n),
+        );
         for _ in 0..ticks_per_step {
             sum += &power;
             power = &f * &power;
@@ -229,3 +232,6 @@ pub fn balance(a: &mut DMatrix<f64>) {
         }
     }
 }
+
+#[cfg(test)]
+mod tests;

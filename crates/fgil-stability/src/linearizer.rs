@@ -27,7 +27,11 @@ pub struct Linearizer {
 impl Linearizer {
     /// The simulated CRANE-X7 with the MLP of `weights` over `board`, the runtime's settings
     /// (`runtime`: its learned axes, joint limits and margin, NN period, PID cutoff).
-    pub fn crane_x7(weights: &WeightFile, board: BoardParams, runtime: RuntimeParams) -> SimResult<Self> {
+    pub fn crane_x7(
+        weights: &WeightFile,
+        board: BoardParams,
+        runtime: RuntimeParams,
+    ) -> SimResult<Self> {
         let robot = Robot::crane_x7_with_pen()?;
         Ok(Self {
             plant: PlantModel::new(robot, &PlantParams::crane_x7(), board)?,
@@ -41,9 +45,13 @@ impl Linearizer {
     /// The PID of `gains` in the runtime's discrete form.
     pub fn pid(&self, gains: NnPidGains) -> SimResult<PidForm> {
         let r = &self.runtime;
-        let derivative = PseudoDifferentiator::from_hz(r.derivative_cutoff_hz, r.nn_period_secs, r.discretization)?
-            .section()
-            .coeffs();
+        let derivative = PseudoDifferentiator::from_hz(
+            r.derivative_cutoff_hz,
+            r.nn_period_secs,
+            r.discretization,
+        )?
+        .section()
+        .coeffs();
         Ok(PidForm {
             gains,
             dt_secs: r.nn_period_secs,
@@ -71,7 +79,14 @@ impl Linearizer {
         let y = self.net.forward(&op.net_input)?;
         let clamped = self.clamped(&y);
         let ticks = crane_x7::NN_EVERY_TICKS as usize;
-        Ok(LiftedStep::new(&tick, &self.obs, &self.runtime.learned_axes, ticks, &jac, &clamped))
+        Ok(LiftedStep::new(
+            &tick,
+            &self.obs,
+            &self.runtime.learned_axes,
+            ticks,
+            &jac,
+            &clamped,
+        ))
     }
 
     /// Learned axes whose angle command `y` the runtime clamps inside the joint limits.

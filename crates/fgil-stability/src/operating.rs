@@ -46,10 +46,11 @@ pub struct LogLayout<'a> {
 }
 
 fn column<'t>(trial: &'t Trial, name: &str) -> SimResult<(&'t [f64], usize)> {
-    let c = trial
-        .columns
-        .get(name)
-        .ok_or_else(|| SimError::Config(format!("the run's log has no {name} (not an autonomous run?)")))?;
+    let c = trial.columns.get(name).ok_or_else(|| {
+        SimError::Config(format!(
+            "the run's log has no {name} (not an autonomous run?)"
+        ))
+    })?;
     Ok((&c.values, c.width))
 }
 
@@ -58,7 +59,11 @@ fn row(values: &[f64], width: usize, r: usize) -> &[f64] {
 }
 
 /// Every `every`-th NN step of `trial` whose ±5-tick window lies inside the log.
-pub fn operating_points(trial: &Trial, layout: &LogLayout<'_>, every: usize) -> SimResult<Vec<OperatingPoint>> {
+pub fn operating_points(
+    trial: &Trial,
+    layout: &LogLayout<'_>,
+    every: usize,
+) -> SimResult<Vec<OperatingPoint>> {
     let (theta, n) = column(trial, "follower_theta_rad")?;
     let (omega, _) = column(trial, "follower_omega_rad_s")?;
     let (tau_res, _) = column(trial, "follower_tau_res_nm")?;
@@ -94,7 +99,9 @@ pub fn operating_points(trial: &Trial, layout: &LogLayout<'_>, every: usize) -> 
         let th = row(theta, n, i).to_vec();
         let om = row(omega, n, i).to_vec();
         let accel = (0..n)
-            .map(|a| (omega[(i + half) * n + a] - omega[(i - half) * n + a]) / (2.0 * half as f64 * dt))
+            .map(|a| {
+                (omega[(i + half) * n + a] - omega[(i - half) * n + a]) / (2.0 * half as f64 * dt)
+            })
             .collect();
         let mut x = Vec::with_capacity(5 * d);
         x.extend(layout.learned.iter().map(|&a| th[a]));

@@ -203,7 +203,9 @@ impl PlantLinearization {
         q_q += DMatrix::<f64>::identity(n, n);
         phi.view_mut((2 * n, n), (n, n))
             .copy_from(&DMatrix::<f64>::identity(n, n));
-        gamma.view_mut((0, 0), (n, n)).copy_from(&(&v_tau * dt_secs));
+        gamma
+            .view_mut((0, 0), (n, n))
+            .copy_from(&(&v_tau * dt_secs));
         gamma.view_mut((n, 0), (n, n)).copy_from(&v_tau);
         Ok((phi, gamma))
     }

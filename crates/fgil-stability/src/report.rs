@@ -77,7 +77,11 @@ pub const MIN_INDEX_JUMP: f64 = 10.0;
 impl LineReport {
     /// Fills the onsets from the points.
     pub fn with_onsets(mut self) -> Self {
-        let rho: Vec<(f64, f64)> = self.points.iter().map(|p| (p.gain, p.predicted.rho_median)).collect();
+        let rho: Vec<(f64, f64)> = self
+            .points
+            .iter()
+            .map(|p| (p.gain, p.predicted.rho_median))
+            .collect();
         self.predicted_onset = crate::map::onset(&rho, RHO_UNSTABLE);
         let idx: Vec<f64> = self
             .points

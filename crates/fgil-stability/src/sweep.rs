@@ -116,7 +116,12 @@ pub struct SweepSetup {
 }
 
 /// A run of `setup` at `gains` into `dir` (a fgil-study run: log, overlay, summary).
-pub fn run_at(setup: &SweepSetup, gains: NnPidGains, dir: &Path, stop: &AtomicBool) -> SimResult<SweepRun> {
+pub fn run_at(
+    setup: &SweepSetup,
+    gains: NnPidGains,
+    dir: &Path,
+    stop: &AtomicBool,
+) -> SimResult<SweepRun> {
     let req = RunRequest {
         upper: setup.upper.clone(),
         height_m: setup.height_m,

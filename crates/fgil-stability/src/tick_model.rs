@@ -149,7 +149,11 @@ pub fn observed_tau_dis(obs: &ObserverParams, axis: usize, n: usize) -> Vec<(usi
 
 fn coeffs(
     obs: &ObserverParams,
-) -> SimResult<(Vec<FirstOrderCoeffs>, Vec<FirstOrderCoeffs>, Vec<FirstOrderCoeffs>)> {
+) -> SimResult<(
+    Vec<FirstOrderCoeffs>,
+    Vec<FirstOrderCoeffs>,
+    Vec<FirstOrderCoeffs>,
+)> {
     let (dt, m) = (obs.dt_secs, obs.discretization);
     let vel = obs
         .velocity_cutoff_rad_s
@@ -200,7 +204,11 @@ fn observe_matrix(
         // θ_k = q_k; θ̇_k = −d1·wy + n0·q + n1·wx
         u[(z(Slot::Wx, i), z(Slot::Q, i))] = 1.0;
         let c = vel[i];
-        let mut omega = vec![(z(Slot::Wy, i), -c.d1), (z(Slot::Q, i), c.n0), (z(Slot::Wx, i), c.n1)];
+        let mut omega = vec![
+            (z(Slot::Wy, i), -c.d1),
+            (z(Slot::Q, i), c.n0),
+            (z(Slot::Wx, i), c.n1),
+        ];
         add_row(&mut u, z(Slot::Wy, i), &omega);
         // xd = tp + gJ·θ̇;  yd = −d1·dy + n0·xd + n1·dx
         let gj_d = obs.dob_cutoff_rad_s[i] * obs.j_n_kgm2[i];
@@ -252,13 +260,11 @@ fn friction_slope(obs: &ObserverParams, i: usize, omega: f64) -> f64 {
     (obs.friction.torque(i, omega + h) - obs.friction.torque(i, omega - h)) / (2.0 * h)
 }
 
+/// Sparse row terms: (column, weight).
+type Terms = Vec<(usize, f64)>;
+
 /// The law's torque row of `axis` over `z_mid` and the command (3n): `(z terms, a terms)`.
-fn law_row(
-    obs: &ObserverParams,
-    arm: &ArmParams,
-    i: usize,
-    n: usize,
-) -> (Vec<(usize, f64)>, Vec<(usize, f64)>) {
+fn law_row(obs: &ObserverParams, arm: &ArmParams, i: usize, n: usize) -> (Terms, Terms) {
     let (jn, kp, kd) = (arm.j_n_kgm2[i], arm.kp_per_s2[i], arm.kd_per_s[i]);
     let mut zt = observed_tau_dis(obs, i, n);
     if arm.locked.is_some_and(|l| l.index == i) {
@@ -269,7 +275,11 @@ fn law_row(
     zt.extend(scaled(&observed_theta(i, n), -0.5 * jn * kp));
     zt.extend(scaled(&observed_omega(i, n), -0.5 * jn * kd));
     zt.extend(scaled(&observed_tau_res(obs, i, n), -0.5 * arm.kf[i]));
-    let at_ = vec![(i, 0.5 * jn * kp), (n + i, 0.5 * jn * kd), (2 * n + i, -0.5 * arm.kf[i])];
+    let at_ = vec![
+        (i, 0.5 * jn * kp),
+        (n + i, 0.5 * jn * kd),
+        (2 * n + i, -0.5 * arm.kf[i]),
+    ];
     (zt, at_)
 }
 

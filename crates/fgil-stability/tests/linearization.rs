@@ -1,3 +1,4 @@
+#![allow(clippy::unwrap_used)] // test code: a failed unwrap is a failed test
 //! The linear model against the code and the simulator it linearizes: the observers and the
 //! hybrid law against fgil-core's blocks, the plant against rapier, free and pressing.
 
@@ -43,9 +44,18 @@ fn observer_and_law_match_the_blocks() {
         nominal.commit(&tau0);
     }
     let mut perturbed = nominal.clone();
-    let model = PlantModel::new(robot.clone(), &PlantParams::crane_x7(), BoardParams::at_height(0.0).unwrap()).unwrap();
+    let model = PlantModel::new(
+        robot.clone(),
+        &PlantParams::crane_x7(),
+        BoardParams::at_height(0.0).unwrap(),
+    )
+    .unwrap();
     let lin = model.linearize(&q0, &zeros, &zeros).unwrap();
-    let point = TickPoint { theta_rad: &q0, omega_rad_s: &zeros, saturated: &[false; 8] };
+    let point = TickPoint {
+        theta_rad: &q0,
+        omega_rad_s: &zeros,
+        saturated: &[false; 8],
+    };
     let tick = TickModel::new(&obs_p, &arm, &robot, &lin, &point).unwrap();
     let eps = 1e-5;
     let mut z = DVector::zeros(SLOTS * n);
@@ -55,13 +65,21 @@ fn observer_and_law_match_the_blocks() {
         let dq: Vec<f64> = (0..n).map(|i| eps * wiggle(k, i)).collect();
         let da: Vec<f64> = (0..3 * n).map(|i| eps * wiggle(k + 7, i)).collect();
         let qp: Vec<f64> = q0.iter().zip(&dq).map(|(a, b)| a + b).collect();
-        let c_n = Reference { theta_rad: &cmd_theta, omega_rad_s: &zeros, tau_nm: &zeros };
+        let c_n = Reference {
+            theta_rad: &cmd_theta,
+            omega_rad_s: &zeros,
+            tau_nm: &zeros,
+        };
         let s = nominal.update(&q0).unwrap();
         ctrl.step(c_n, s, &mut tau_n).unwrap();
         nominal.commit(&tau_n);
         let ct: Vec<f64> = (0..n).map(|i| cmd_theta[i] + da[i]).collect();
         let (cw, cf) = (&da[n..2 * n], &da[2 * n..]);
-        let c_p = Reference { theta_rad: &ct, omega_rad_s: cw, tau_nm: cf };
+        let c_p = Reference {
+            theta_rad: &ct,
+            omega_rad_s: cw,
+            tau_nm: cf,
+        };
         let s = perturbed.update(&qp).unwrap();
         ctrl.step(c_p, s, &mut tau_p).unwrap();
         perturbed.commit(&tau_p);
@@ -77,7 +95,10 @@ fn observer_and_law_match_the_blocks() {
             worst = worst.max(rel_err(&got, &want));
         }
     }
-    assert!(worst < 1e-3, "linear τ^ref differs from the blocks' by {worst:.2e} (relative)");
+    assert!(
+        worst < 1e-3,
+        "linear τ^ref differs from the blocks' by {worst:.2e} (relative)"
+    );
 }
 
 struct Rig {
@@ -92,7 +113,14 @@ impl Rig {
         let mut params = PlantParams::crane_x7();
         params.coulomb_nm.fill(0.0); // sticking is not linear; the model leaves it out
         params.encoder_pulses_per_rev = 0;
-        let mut arm = ArmBodies::build(&mut world, crane_x7::PEN_URDF, &crane_x7::AXES, params, &Isometry3::identity()).unwrap();
+        let mut arm = ArmBodies::build(
+            &mut world,
+            crane_x7::PEN_URDF,
+            &crane_x7::AXES,
+            params,
+            &Isometry3::identity(),
+        )
+        .unwrap();
         arm.set_angles(&mut world, q0).unwrap();
         Self { world, arm, board }
     }
@@ -101,11 +129,17 @@ impl Rig {
         self.arm.write_torques(tau).unwrap();
         self.arm.apply(&mut self.world);
         if let Some(b) = &self.board {
-            let pose = self.arm.link_pose(&self.world, crane_x7::TOOL_LINK).unwrap();
+            let pose = self
+                .arm
+                .link_pose(&self.world, crane_x7::TOOL_LINK)
+                .unwrap();
             let p = pose.translation.vector;
-            let v = self.arm.point_velocity(&self.world, crane_x7::TOOL_LINK, &p);
+            let v = self
+                .arm
+                .point_velocity(&self.world, crane_x7::TOOL_LINK, &p);
             let c = nib_contact(b, &p, &v, &(pose.rotation * Vector3::z()));
-            self.arm.add_force_at(&mut self.world, crane_x7::TOOL_LINK, &c.force_world_n, &p);
+            self.arm
+                .add_force_at(&mut self.world, crane_x7::TOOL_LINK, &c.force_world_n, &p);
         }
         self.world.step();
     }
@@ -144,7 +178,9 @@ fn plant_error(board: Option<BoardParams>, ticks: usize) -> f64 {
     let q0 = pose();
     let zeros = vec![0.0; q0.len()];
     let n = q0.len();
-    let b = board.clone().unwrap_or(BoardParams::at_height(0.0).unwrap());
+    let b = board
+        .clone()
+        .unwrap_or(BoardParams::at_height(0.0).unwrap());
     let mut model = PlantModel::new(robot.clone(), &PlantParams::crane_x7(), b).unwrap();
     if board.is_none() {
         model.place_board(&q0, -0.05).unwrap(); // 5 cm clear of the nib
@@ -182,7 +218,12 @@ fn plant_matches_rapier_in_free_motion() {
 #[test]
 fn plant_matches_rapier_pressing_on_the_board() {
     let robot = Robot::crane_x7_with_pen().unwrap();
-    let nib_z = robot.forward_kinematics(&pose()).unwrap().translation.vector.z;
+    let nib_z = robot
+        .forward_kinematics(&pose())
+        .unwrap()
+        .translation
+        .vector
+        .z;
     let mut b = BoardParams::at_height(0.0).unwrap();
     b.base_z_m = nib_z + 0.0015; // the nib 1.5 mm into its spring
     b.friction_mu = 0.0;
@@ -211,13 +252,23 @@ fn the_nib_velocity_is_one_step_late() {
         rig.arm.true_angles(&rig.world, &mut q).unwrap();
         rig.arm.true_velocities(&rig.world, &mut v).unwrap();
         let jv = robot.jacobian(&q).unwrap().rows(0, 3) * DVector::from_vec(v);
-        let p = rig.arm.link_pose(&rig.world, crane_x7::TOOL_LINK).unwrap().translation.vector;
+        let p = rig
+            .arm
+            .link_pose(&rig.world, crane_x7::TOOL_LINK)
+            .unwrap()
+            .translation
+            .vector;
         let seen = rig.arm.point_velocity(&rig.world, crane_x7::TOOL_LINK, &p);
         let now = Vector3::new(jv[0], jv[1], jv[2]);
         // within 1 % of the step before's (its Jacobian moved a little), far from this step's
-        assert!((seen - before).norm() <= 1e-2 * before.norm(), "{seen:?} vs {before:?}");
-        assert!((seen - now).norm() > 0.1 * now.norm(), "{seen:?} vs {now:?}");
+        assert!(
+            (seen - before).norm() <= 1e-2 * before.norm(),
+            "{seen:?} vs {before:?}"
+        );
+        assert!(
+            (seen - now).norm() > 0.1 * now.norm(),
+            "{seen:?} vs {now:?}"
+        );
         before = now;
     }
 }
-
