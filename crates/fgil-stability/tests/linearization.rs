@@ -95,6 +95,7 @@ fn observer_and_law_match_the_blocks() {
             worst = worst.max(rel_err(&got, &want));
         }
     }
+    eprintln!("observers and law: worst relative error {worst:.1e}");
     assert!(
         worst < 1e-3,
         "linear τ^ref differs from the blocks' by {worst:.2e} (relative)"
@@ -208,6 +209,7 @@ fn plant_error(board: Option<BoardParams>, ticks: usize) -> f64 {
 #[test]
 fn plant_matches_rapier_in_free_motion() {
     let e = plant_error(None, 25);
+    eprintln!("free motion: δq off by {:.2} %", 100.0 * e);
     assert!(e < 0.05, "free-motion δq off by {:.1} %", 100.0 * e);
 }
 
@@ -228,6 +230,7 @@ fn plant_matches_rapier_pressing_on_the_board() {
     b.base_z_m = nib_z + 0.0015; // the nib 1.5 mm into its spring
     b.friction_mu = 0.0;
     let e = plant_error(Some(b), 25);
+    eprintln!("pressing: δq off by {:.2} %", 100.0 * e);
     assert!(e < 0.05, "pressing δq off by {:.1} %", 100.0 * e);
 }
 
