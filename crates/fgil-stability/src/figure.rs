@@ -12,10 +12,6 @@ use std::path::Path;
 const FONT: &[u8] = include_bytes!("../../../assets/fonts/DejaVuSans.ttf");
 const FAMILY: &str = "sans-serif";
 
-fn err(what: &str) -> impl Fn(String) -> SimError + '_ {
-    move |e| SimError::Config(format!("{what}: {e}"))
-}
-
 fn register_font() -> SimResult<()> {
     static ONCE: std::sync::OnceLock<bool> = std::sync::OnceLock::new();
     let ok = *ONCE
@@ -38,7 +34,7 @@ fn write_png(
     let mut rgb = vec![255u8; (w * h * 3) as usize];
     {
         let root = BitMapBackend::with_buffer(&mut rgb, (w, h)).into_drawing_area();
-        draw(&root).map_err(err("figure"))?;
+        draw(&root).map_err(|e| SimError::Config(format!("figure: {e}")))?;
         root.present()
             .map_err(|e| SimError::Config(format!("figure: {e}")))?;
     }
@@ -71,32 +67,59 @@ fn rho_color(rho: f64) -> RGBColor {
     }
 }
 
+/// A plotters error as text (the drawing closures' error type).
+fn text(e: impl std::fmt::Display) -> String {
+    e.to_string()
+}
+
+/// The series' legend, boxed, at `pos`.
+fn legend<'a, 'b: 'a, CT: plotters::coord::CoordTranslate>(
+    chart: &mut ChartContext<'a, BitMapBackend<'b>, CT>,
+    pos: SeriesLabelPosition,
+    size: u32,
+) -> Result<(), String> {
+    chart
+        .configure_series_labels()
+        .position(pos)
+        .background_style(WHITE.mix(0.8))
+        .border_style(BLACK)
+        .label_font((FAMILY, size))
+        .draw()
+        .map_err(text)
+}
+
+type Flat<'a, 'b> = ChartContext<
+    'a,
+    BitMapBackend<'b>,
+    Cartesian2d<plotters::coord::types::RangedCoordf64, plotters::coord::types::RangedCoordf64>,
+>;
+
+/// The sorted distinct values of one gain over `cells`, and their spacing.
+fn grid_axis(cells: &[&Cell], f: fn(&Cell) -> f64) -> (Vec<f64>, f64) {
+    let mut v: Vec<f64> = cells.iter().map(|c| f(c)).collect();
+    v.sort_by(f64::total_cmp);
+    v.dedup();
+    let step = if v.len() > 1 { v[1] - v[0] } else { 1.0 };
+    (v, step)
+}
+
 /// The map at one Ki: median ρ over Kp × Kd, with the lines' onsets.
 pub fn map_png(path: &Path, report: &Report, ki: f64) -> SimResult<()> {
     let cells: Vec<&Cell> = report.map.iter().filter(|c| c.ki == ki).collect();
-    let axis = |f: fn(&Cell) -> f64| {
-        let mut v: Vec<f64> = cells.iter().map(|c| f(c)).collect();
-        v.sort_by(f64::total_cmp);
-        v.dedup();
-        v
-    };
-    let (kp, kd) = (axis(|c| c.kp), axis(|c| c.kd));
-    let step = |v: &[f64]| if v.len() > 1 { v[1] - v[0] } else { 1.0 };
-    let (sp, sd) = (step(&kp), step(&kd));
+    let ((kp, sp), (kd, sd)) = (grid_axis(&cells, |c| c.kp), grid_axis(&cells, |c| c.kd));
     write_png(path, (900, 700), |root| {
-        root.fill(&WHITE).map_err(|e| e.to_string())?;
+        root.fill(&WHITE).map_err(text)?;
         let x = (kp[0] - sp / 2.0)..(kp[kp.len() - 1] + sp / 2.0);
         let y = (kd[0] - sd / 2.0)..(kd[kd.len() - 1] + sd / 2.0);
+        let caption =
+            format!("median spectral radius of the lifted loop along the run (Ki = {ki})");
         let mut chart = ChartBuilder::on(root)
-            .caption(
-                format!("median spectral radius of the lifted loop along the run (Ki = {ki})"),
-                (FAMILY, 20),
-            )
+            .caption(caption, (FAMILY, 20))
             .margin(15)
             .x_label_area_size(45)
             .y_label_area_size(55)
             .build_cartesian_2d(x, y)
-            .map_err(|e| e.to_string())?;
+            .map_err(text)?;
         chart
             .configure_mesh()
             .x_desc("Kp [rad/rad]")
@@ -104,56 +127,63 @@ pub fn map_png(path: &Path, report: &Report, ki: f64) -> SimResult<()> {
             .label_style((FAMILY, 14))
             .disable_mesh()
             .draw()
-            .map_err(|e| e.to_string())?;
-        chart
-            .draw_series(cells.iter().map(|c| {
-                Rectangle::new(
-                    [
-                        (c.kp - sp / 2.0, c.kd - sd / 2.0),
-                        (c.kp + sp / 2.0, c.kd + sd / 2.0),
-                    ],
-                    rho_color(c.rho_median).filled(),
-                )
-            }))
-            .map_err(|e| e.to_string())?;
-        chart
-            .draw_series(cells.iter().map(|c| {
-                Text::new(
-                    format!("{:.2}", c.rho_median),
-                    (c.kp - sp * 0.35, c.kd + sd * 0.2),
-                    (FAMILY, 10),
-                )
-            }))
-            .map_err(|e| e.to_string())?;
-        let marks = onset_marks(report);
-        chart
-            .draw_series(
-                marks
-                    .iter()
-                    .map(|&(p, d)| Cross::new((p, d), 8, BLACK.stroke_width(3))),
-            )
-            .map_err(|e| e.to_string())?
-            .label("onset measured in simulation")
-            .legend(|(x, y)| Cross::new((x, y), 6, BLACK.stroke_width(3)));
-        let (p, d) = (report.nominal_gains[0], report.nominal_gains[2]);
-        chart
-            .draw_series(std::iter::once(Circle::new(
-                (p, d),
-                8,
-                BLACK.stroke_width(2),
-            )))
-            .map_err(|e| e.to_string())?
-            .label("the run linearized (its gains)")
-            .legend(|(x, y)| Circle::new((x, y), 6, BLACK.stroke_width(2)));
-        chart
-            .configure_series_labels()
-            .position(SeriesLabelPosition::LowerRight)
-            .background_style(WHITE.mix(0.8))
-            .border_style(BLACK)
-            .label_font((FAMILY, 14))
-            .draw()
-            .map_err(|e| e.to_string())
+            .map_err(text)?;
+        heat_cells(&mut chart, &cells, sp, sd)?;
+        map_marks(&mut chart, report)?;
+        legend(&mut chart, SeriesLabelPosition::LowerRight, 14)
     })
+}
+
+/// One coloured cell per gain pair, its median ρ written in it.
+fn heat_cells(chart: &mut Flat<'_, '_>, cells: &[&Cell], sp: f64, sd: f64) -> Result<(), String> {
+    let corners = |c: &Cell| {
+        [
+            (c.kp - sp / 2.0, c.kd - sd / 2.0),
+            (c.kp + sp / 2.0, c.kd + sd / 2.0),
+        ]
+    };
+    chart
+        .draw_series(
+            cells
+                .iter()
+                .map(|c| Rectangle::new(corners(c), rho_color(c.rho_median).filled())),
+        )
+        .map_err(text)?;
+    let label = |c: &Cell| {
+        Text::new(
+            format!("{:.2}", c.rho_median),
+            (c.kp - sp * 0.35, c.kd + sd * 0.2),
+            (FAMILY, 10),
+        )
+    };
+    chart
+        .draw_series(cells.iter().map(|c| label(c)))
+        .map_err(text)?;
+    Ok(())
+}
+
+/// The measured onsets (crosses) and the linearized run's gains (a circle).
+fn map_marks(chart: &mut Flat<'_, '_>, report: &Report) -> Result<(), String> {
+    chart
+        .draw_series(
+            onset_marks(report)
+                .into_iter()
+                .map(|p| Cross::new(p, 8, BLACK.stroke_width(3))),
+        )
+        .map_err(text)?
+        .label("onset measured in simulation")
+        .legend(|p| Cross::new(p, 6, BLACK.stroke_width(3)));
+    let nominal = (report.nominal_gains[0], report.nominal_gains[2]);
+    chart
+        .draw_series(std::iter::once(Circle::new(
+            nominal,
+            8,
+            BLACK.stroke_width(2),
+        )))
+        .map_err(text)?
+        .label("the run linearized (its gains)")
+        .legend(|p| Circle::new(p, 6, BLACK.stroke_width(2)));
+    Ok(())
 }
 
 /// Where each simulated line started to oscillate, in (Kp, Kd).
@@ -191,15 +221,20 @@ pub fn lines_png(path: &Path, report: &Report) -> SimResult<()> {
 
 type Area<'a> = DrawingArea<BitMapBackend<'a>, plotters::coord::Shift>;
 
-fn line_panel(area: &Area<'_>, line: &LineReport) -> Result<(), String> {
-    let g: Vec<f64> = line.points.iter().map(|p| p.gain).collect();
-    let (g0, g1) = (g[0], g[g.len() - 1].max(g[0] + 1e-9));
+/// The gains a line holds, in words.
+fn held_gains(line: &LineReport) -> String {
     let [kp, ki, kd] = line.base;
-    let held = match line.varied {
+    match line.varied {
         crate::sweep::Varied::Kp => format!("Ki {ki}, Kd {kd}"),
         crate::sweep::Varied::Kd => format!("Kp {kp}, Ki {ki}"),
         crate::sweep::Varied::Ki => format!("Kp {kp}, Kd {kd}"),
-    };
+    }
+}
+
+fn line_panel(area: &Area<'_>, line: &LineReport) -> Result<(), String> {
+    let g: Vec<f64> = line.points.iter().map(|p| p.gain).collect();
+    let (g0, g1) = (g[0], g[g.len() - 1].max(g[0] + 1e-9));
+    let held = held_gains(line);
     let name = line.varied.name();
     let mut chart = ChartBuilder::on(area)
         .caption(format!("{name} line ({held})"), (FAMILY, 18))
@@ -207,83 +242,64 @@ fn line_panel(area: &Area<'_>, line: &LineReport) -> Result<(), String> {
         .x_label_area_size(40)
         .y_label_area_size(50)
         .build_cartesian_2d(g0..g1, (0.1f64..20.0).log_scale())
-        .map_err(|e| e.to_string())?;
+        .map_err(text)?;
     chart
         .configure_mesh()
         .x_desc(name)
         .y_desc("ρ; measured index / threshold")
         .label_style((FAMILY, 13))
         .draw()
-        .map_err(|e| e.to_string())?;
+        .map_err(text)?;
     let clamp = |v: f64| v.clamp(0.1, 20.0);
+    let column = |f: &dyn Fn(&crate::report::LinePoint) -> f64| -> Vec<(f64, f64)> {
+        let ys = line.points.iter().map(|p| clamp(f(p)));
+        g.iter()
+            .copied()
+            .zip(ys)
+            .filter(|(_, y)| y.is_finite())
+            .collect()
+    };
     let series = [
         (
             "predicted median ρ",
             BLUE,
-            line.points
-                .iter()
-                .map(|p| clamp(p.predicted.rho_median))
-                .collect::<Vec<_>>(),
+            column(&|p| p.predicted.rho_median),
         ),
-        (
-            "predicted max ρ",
-            CYAN,
-            line.points
-                .iter()
-                .map(|p| clamp(p.predicted.rho_max))
-                .collect(),
-        ),
+        ("predicted max ρ", CYAN, column(&|p| p.predicted.rho_max)),
         (
             "measured: command index / threshold",
             RED,
-            line.points
-                .iter()
-                .map(|p| clamp(p.index_ratio.unwrap_or(f64::NAN)))
-                .collect(),
+            column(&|p| p.index_ratio.unwrap_or(f64::NAN)),
         ),
     ];
-    for (label, color, ys) in series {
-        let pts: Vec<(f64, f64)> = g
-            .iter()
-            .copied()
-            .zip(ys)
-            .filter(|(_, y)| y.is_finite())
-            .collect();
+    for (label, color, pts) in series {
         chart
-            .draw_series(LineSeries::new(pts.clone(), color.stroke_width(2)))
-            .map_err(|e| e.to_string())?
+            .draw_series(pts.iter().map(|&p| Circle::new(p, 3, color.filled())))
+            .map_err(text)?;
+        chart
+            .draw_series(LineSeries::new(pts, color.stroke_width(2)))
+            .map_err(text)?
             .label(label)
             .legend(move |(x, y)| {
                 PathElement::new(vec![(x, y), (x + 18, y)], color.stroke_width(2))
             });
-        chart
-            .draw_series(pts.iter().map(|&p| Circle::new(p, 3, color.filled())))
-            .map_err(|e| e.to_string())?;
     }
     chart
         .draw_series(LineSeries::new(
             vec![(g0, 1.0), (g1, 1.0)],
             BLACK.stroke_width(1),
         ))
-        .map_err(|e| e.to_string())?;
-    chart
-        .configure_series_labels()
-        .position(SeriesLabelPosition::UpperLeft)
-        .background_style(WHITE.mix(0.8))
-        .border_style(BLACK)
-        .label_font((FAMILY, 12))
-        .draw()
-        .map_err(|e| e.to_string())
+        .map_err(text)?;
+    legend(&mut chart, SeriesLabelPosition::UpperLeft, 12)
 }
 
 fn trace_panel(area: &Area<'_>, report: &Report) -> Result<(), String> {
     let t = &report.trace_t_secs;
     let t1 = t.last().copied().unwrap_or(1.0).max(1e-3);
-    let top = report
-        .trace
-        .rho
+    let (pid, alone) = (&report.trace.rho, &report.trace_network_alone.rho);
+    let top = pid
         .iter()
-        .chain(&report.trace_network_alone.rho)
+        .chain(alone)
         .copied()
         .fold(1.1, f64::max)
         .min(10.0);
@@ -293,26 +309,18 @@ fn trace_panel(area: &Area<'_>, report: &Report) -> Result<(), String> {
         .x_label_area_size(40)
         .y_label_area_size(50)
         .build_cartesian_2d(0.0..t1, 0.8..top)
-        .map_err(|e| e.to_string())?;
+        .map_err(text)?;
     chart
         .configure_mesh()
         .x_desc("t [s]")
         .y_desc("ρ(A_k)")
         .label_style((FAMILY, 13))
         .draw()
-        .map_err(|e| e.to_string())?;
+        .map_err(text)?;
     let [kp, ki, kd] = report.nominal_gains;
     for (label, color, rho) in [
-        (
-            format!("PID Kp {kp}, Ki {ki}, Kd {kd}"),
-            RED,
-            &report.trace.rho,
-        ),
-        (
-            "the network alone".to_string(),
-            BLUE,
-            &report.trace_network_alone.rho,
-        ),
+        (format!("PID Kp {kp}, Ki {ki}, Kd {kd}"), RED, pid),
+        ("the network alone".to_string(), BLUE, alone),
     ] {
         let pts: Vec<(f64, f64)> = t
             .iter()
@@ -321,7 +329,7 @@ fn trace_panel(area: &Area<'_>, report: &Report) -> Result<(), String> {
             .collect();
         chart
             .draw_series(LineSeries::new(pts, color.stroke_width(2)))
-            .map_err(|e| e.to_string())?
+            .map_err(text)?
             .label(label)
             .legend(move |(x, y)| {
                 PathElement::new(vec![(x, y), (x + 18, y)], color.stroke_width(2))
@@ -332,12 +340,6 @@ fn trace_panel(area: &Area<'_>, report: &Report) -> Result<(), String> {
             vec![(0.0, 1.0), (t1, 1.0)],
             BLACK.stroke_width(1),
         ))
-        .map_err(|e| e.to_string())?;
-    chart
-        .configure_series_labels()
-        .background_style(WHITE.mix(0.8))
-        .border_style(BLACK)
-        .label_font((FAMILY, 12))
-        .draw()
-        .map_err(|e| e.to_string())
+        .map_err(text)?;
+    legend(&mut chart, SeriesLabelPosition::UpperRight, 12)
 }

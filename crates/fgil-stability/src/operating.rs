@@ -58,71 +58,104 @@ fn row(values: &[f64], width: usize, r: usize) -> &[f64] {
     &values[r * width..(r + 1) * width]
 }
 
+/// The log's columns the operating points are read from (row-major, `n` axes, `d` DOF).
+struct Columns<'t> {
+    theta: &'t [f64],
+    omega: &'t [f64],
+    tau_res: &'t [f64],
+    tau_ref: &'t [f64],
+    time: &'t [f64],
+    nib_p: &'t [f64],
+    nib_f: &'t [f64],
+    up_theta: &'t [f64],
+    up_omega: &'t [f64],
+    nn_time: &'t [f64],
+    n: usize,
+    d: usize,
+}
+
+impl<'t> Columns<'t> {
+    fn of(trial: &'t Trial, layout: &LogLayout<'_>) -> SimResult<Self> {
+        let (theta, n) = column(trial, "follower_theta_rad")?;
+        let (up_theta, d) = column(trial, "nn_upper_input_theta_rad")?;
+        if d != layout.learned.len() || n != layout.tau_max_nm.len() {
+            return Err(SimError::Config(format!(
+                "the log has {n} axes and {d} learned DOF; the analysis expects {} and {}",
+                layout.tau_max_nm.len(),
+                layout.learned.len()
+            )));
+        }
+        Ok(Self {
+            theta,
+            omega: column(trial, "follower_omega_rad_s")?.0,
+            tau_res: column(trial, "follower_tau_res_nm")?.0,
+            tau_ref: column(trial, "follower_tau_ref_nm")?.0,
+            time: column(trial, "time_secs")?.0,
+            nib_p: column(trial, "nib_position_m")?.0,
+            nib_f: column(trial, "nib_force_n")?.0,
+            up_theta,
+            up_omega: column(trial, "nn_upper_input_omega_rad_s")?.0,
+            nn_time: column(trial, "nn_time_secs")?.0,
+            n,
+            d,
+        })
+    }
+
+    /// The point of NN step `k` at tick `i`, accelerations over ±`half` ticks.
+    fn point(&self, layout: &LogLayout<'_>, k: usize, i: usize, half: usize) -> OperatingPoint {
+        let (n, d) = (self.n, self.d);
+        let dt = self.time[1] - self.time[0];
+        let th = row(self.theta, n, i).to_vec();
+        let om = row(self.omega, n, i).to_vec();
+        let (ahead, behind) = (row(self.omega, n, i + half), row(self.omega, n, i - half));
+        let accel = (0..n)
+            .map(|a| (ahead[a] - behind[a]) / (2.0 * half as f64 * dt))
+            .collect();
+        let mut x = Vec::with_capacity(5 * d);
+        x.extend(layout.learned.iter().map(|&a| th[a]));
+        x.extend(layout.learned.iter().map(|&a| om[a]));
+        x.extend(layout.learned.iter().map(|&a| self.tau_res[i * n + a]));
+        x.extend_from_slice(row(self.up_theta, d, k));
+        x.extend_from_slice(row(self.up_omega, d, k));
+        let tau = row(self.tau_ref, n, i);
+        OperatingPoint {
+            nn_step: k,
+            t_secs: self.time[i],
+            theta_rad: th,
+            omega_rad_s: om,
+            accel_rad_s2: accel,
+            net_input: x,
+            saturated: (0..n)
+                .map(|a| tau[a].abs() >= layout.tau_max_nm[a] * (1.0 - 1e-9))
+                .collect(),
+            nib_depth_m: layout.surface_z_m - self.nib_p[i * 3 + 2],
+            normal_n: self.nib_f[i * 3 + 2],
+        }
+    }
+}
+
 /// Every `every`-th NN step of `trial` whose ±5-tick window lies inside the log.
 pub fn operating_points(
     trial: &Trial,
     layout: &LogLayout<'_>,
     every: usize,
 ) -> SimResult<Vec<OperatingPoint>> {
-    let (theta, n) = column(trial, "follower_theta_rad")?;
-    let (omega, _) = column(trial, "follower_omega_rad_s")?;
-    let (tau_res, _) = column(trial, "follower_tau_res_nm")?;
-    let (tau_ref, _) = column(trial, "follower_tau_ref_nm")?;
-    let (time, _) = column(trial, "time_secs")?;
-    let (nib_p, _) = column(trial, "nib_position_m")?;
-    let (nib_f, _) = column(trial, "nib_force_n")?;
-    let (up_theta, d) = column(trial, "nn_upper_input_theta_rad")?;
-    let (up_omega, _) = column(trial, "nn_upper_input_omega_rad_s")?;
-    let (nn_time, _) = column(trial, "nn_time_secs")?;
-    if d != layout.learned.len() || n != layout.tau_max_nm.len() {
-        return Err(SimError::Config(format!(
-            "the log has {n} axes and {d} learned DOF; the analysis expects {} and {}",
-            layout.tau_max_nm.len(),
-            layout.learned.len()
-        )));
-    }
-    let ticks = time.len();
-    let half = 5;
-    let dt = if ticks > 1 { time[1] - time[0] } else { 0.0 };
+    const HALF_WINDOW_TICKS: usize = 5;
+    let c = Columns::of(trial, layout)?;
+    let ticks = c.time.len();
     let mut out = Vec::new();
-    for k in (0..nn_time.len()).step_by(every.max(1)) {
+    for k in (0..c.nn_time.len()).step_by(every.max(1)) {
         let i = k * layout.ticks_per_step;
-        if i < half || i + half >= ticks {
+        if i < HALF_WINDOW_TICKS || i + HALF_WINDOW_TICKS >= ticks {
             continue;
         }
-        if (time[i] - nn_time[k]).abs() > 1e-6 {
+        if (c.time[i] - c.nn_time[k]).abs() > 1e-6 {
             return Err(SimError::Config(format!(
                 "NN step {k} at {:.4} s is not at tick {i} ({:.4} s)",
-                nn_time[k], time[i]
+                c.nn_time[k], c.time[i]
             )));
         }
-        let th = row(theta, n, i).to_vec();
-        let om = row(omega, n, i).to_vec();
-        let accel = (0..n)
-            .map(|a| {
-                (omega[(i + half) * n + a] - omega[(i - half) * n + a]) / (2.0 * half as f64 * dt)
-            })
-            .collect();
-        let mut x = Vec::with_capacity(5 * d);
-        x.extend(layout.learned.iter().map(|&a| th[a]));
-        x.extend(layout.learned.iter().map(|&a| om[a]));
-        x.extend(layout.learned.iter().map(|&a| tau_res[i * n + a]));
-        x.extend_from_slice(row(up_theta, d, k));
-        x.extend_from_slice(row(up_omega, d, k));
-        let saturated = (0..n)
-            .map(|a| tau_ref[i * n + a].abs() >= layout.tau_max_nm[a] * (1.0 - 1e-9))
-            .collect();
-        out.push(OperatingPoint {
-            nn_step: k,
-            t_secs: time[i],
-            theta_rad: th,
-            omega_rad_s: om,
-            accel_rad_s2: accel,
-            net_input: x,
-            saturated,
-            nib_depth_m: layout.surface_z_m - nib_p[i * 3 + 2],
-            normal_n: nib_f[i * 3 + 2],
-        });
+        out.push(c.point(layout, k, i, HALF_WINDOW_TICKS));
     }
     Ok(out)
 }
