@@ -85,7 +85,7 @@ impl LoopSink<SimArmPlant> for AutoSink<'_> {
 
 /// The NN-step records: the upper layer's point (playback: the replayed angles), and for the
 /// runtime its OOD event, the network's upper input, prediction, command and the PID terms.
-fn log_nn_step(
+pub fn log_nn_step(
     log: &mut TrialLog,
     t_ns: u64,
     (learned, input_names): (&[&str], &[String]),

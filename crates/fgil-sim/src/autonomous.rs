@@ -424,8 +424,9 @@ fn input_channel_names(driver: &Driver) -> Vec<String> {
     }
 }
 
-/// The follower at its varied start pose over the varied board, and its primed observers.
-fn setup_plant(spec: &AutoSpec, var: &RunVariation) -> SimResult<(SimArmPlant, ArmObserver)> {
+/// The follower at its varied start pose over the varied board, and its primed observers: what
+/// [`run_autonomous`] runs on (and what an emulated bus of servos puts behind the bytes).
+pub fn setup_plant(spec: &AutoSpec, var: &RunVariation) -> SimResult<(SimArmPlant, ArmObserver)> {
     let max_h = BoardParams::at_height(0.0)?.max_height_m;
     let board = BoardParams::at_height((spec.height_m + var.board_offset_m).clamp(0.0, max_h))?;
     BoardParams::at_height(spec.height_m)?; // the asked height itself must be valid

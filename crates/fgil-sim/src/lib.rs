@@ -23,4 +23,5 @@ pub mod sim_plant;
 mod teach_sink;
 pub mod units;
 
+pub use auto_sink::log_nn_step;
 pub use error::{SimError, SimResult};

@@ -54,6 +54,31 @@ impl SimArmPlant {
             .ok_or_else(|| SimError::Config("the plant has not advanced".into()))
     }
 
+    /// The follower's true (not quantized) angles and velocities: the simulator's ground truth,
+    /// what a servo's own sensors would see.
+    pub fn true_state(
+        &self,
+        theta_rad: &mut [f64],
+        omega_rad_s: &mut [f64],
+    ) -> Result<(), SimError> {
+        let a = self.arm(FOLLOWER)?;
+        a.true_angles(&self.world, theta_rad)?;
+        a.true_velocities(&self.world, omega_rad_s)
+    }
+
+    /// The follower's torques applied at the last step, after saturation [N·m].
+    pub fn applied_torques(&self) -> &[f64] {
+        self.arms[FOLLOWER].applied_torques()
+    }
+
+    /// Where the nib laid ink at the last step, board (u, v) [m]; `None` when it did not.
+    pub fn ink_uv(&self) -> Option<[f64; 2]> {
+        let nib = self.nib.as_ref()?;
+        nib.contact
+            .inking
+            .then(|| crate::scene::world_to_board(&self.board, &nib.contact.point_world_m))
+    }
+
     /// The bodies of `arm`.
     pub(crate) fn arm(&self, arm: usize) -> Result<&ArmBodies, SimError> {
         self.arms.get(arm).ok_or_else(|| no_arm(arm))

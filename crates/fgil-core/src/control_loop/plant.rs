@@ -64,6 +64,16 @@ pub enum PlantFault {
         /// Axis concerned, if one.
         axis: Option<usize>,
     },
+    /// An axis left its joint limits (the driver's own check, not only the runtime's).
+    JointLimit {
+        /// Axis.
+        axis: usize,
+    },
+    /// The loop missed its deadline too many times in a row.
+    Deadline {
+        /// Consecutive late ticks.
+        late_ticks: u32,
+    },
 }
 
 impl std::fmt::Display for PlantFault {
@@ -77,6 +87,10 @@ impl std::fmt::Display for PlantFault {
             }
             PlantFault::Communication { axis: None } => {
                 write!(f, "the link to the hardware failed")
+            }
+            PlantFault::JointLimit { axis } => write!(f, "axis {axis} is outside its joint limits"),
+            PlantFault::Deadline { late_ticks } => {
+                write!(f, "{late_ticks} ticks in a row missed their deadline")
             }
         }
     }

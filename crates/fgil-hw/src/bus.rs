@@ -1,0 +1,287 @@
+//! A Protocol 2.0 bus master over a serial port: ping, read, write, sync read, sync write.
+//!
+//! Every buffer is sized at construction; `sync_read` and `sync_write` (the per-tick calls)
+//! do not allocate. Each call sends one instruction packet and, unless it is a sync write,
+//! waits for the status packets it asks for, at most `timeout` for each.
+
+use crate::packet::{encode, instruction, PacketError, Parser, MAX_PACKET_BYTES};
+use std::io::{ErrorKind, Read, Write};
+use std::time::{Duration, Instant};
+
+/// A byte pipe to the servos: a serial port, a pseudo-terminal.
+pub trait Port {
+    /// Writes all of `bytes`.
+    fn send(&mut self, bytes: &[u8]) -> std::io::Result<()>;
+    /// Reads what arrives within `timeout` into `buf`; `Ok(0)` when nothing did.
+    fn recv(&mut self, buf: &mut [u8], timeout: Duration) -> std::io::Result<usize>;
+}
+
+impl Port for serialport::TTYPort {
+    fn send(&mut self, bytes: &[u8]) -> std::io::Result<()> {
+        self.write_all(bytes)?;
+        self.flush()
+    }
+
+    fn recv(&mut self, buf: &mut [u8], timeout: Duration) -> std::io::Result<usize> {
+        use serialport::SerialPort;
+        self.set_timeout(timeout.max(Duration::from_micros(1)))
+            .map_err(std::io::Error::other)?;
+        match self.read(buf) {
+            Ok(n) => Ok(n),
+            Err(e) if e.kind() == ErrorKind::TimedOut || e.kind() == ErrorKind::WouldBlock => Ok(0),
+            Err(e) => Err(e),
+        }
+    }
+}
+
+/// What went wrong on the bus (copyable: the tick path does not allocate).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
+pub enum BusError {
+    /// The port failed.
+    #[error("the serial port failed: {0:?}")]
+    Io(ErrorKind),
+    /// A servo did not answer in time.
+    #[error("servo {id} did not answer")]
+    Timeout {
+        /// Servo ID.
+        id: u8,
+    },
+    /// Bytes that are not a valid packet.
+    #[error("servo {id}: {error}")]
+    Packet {
+        /// The servo expected.
+        id: u8,
+        /// What was wrong.
+        error: PacketError,
+    },
+    /// A servo answered with an error.
+    #[error("servo {id} reports error {code:#04x}{}", if *.alert { " (hardware alert)" } else { "" })]
+    Servo {
+        /// Servo ID.
+        id: u8,
+        /// The status packet's error code (low 7 bits).
+        code: u8,
+        /// The hardware-alert bit: read Hardware Error Status.
+        alert: bool,
+    },
+    /// A status packet of the wrong size.
+    #[error("servo {id} answered {got} bytes, {want} expected")]
+    Length {
+        /// Servo ID.
+        id: u8,
+        /// Parameter bytes received.
+        got: usize,
+        /// Expected.
+        want: usize,
+    },
+    /// More data than the buffers take.
+    #[error("a packet of more than {MAX_PACKET_BYTES} bytes")]
+    TooLong,
+}
+
+impl From<std::io::Error> for BusError {
+    fn from(e: std::io::Error) -> Self {
+        BusError::Io(e.kind())
+    }
+}
+
+/// Counters of the bus since it opened.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct BusStats {
+    /// Instruction packets sent.
+    pub sent: u64,
+    /// Status packets that timed out.
+    pub timeouts: u64,
+    /// Corrupt packets received.
+    pub corrupt: u64,
+}
+
+/// The bus master.
+#[derive(Debug)]
+pub struct Bus<P: Port> {
+    port: P,
+    tx: Vec<u8>,
+    params: Vec<u8>,
+    rx: Vec<u8>,
+    parser: Parser,
+    timeout: Duration,
+    stats: BusStats,
+}
+
+impl<P: Port> Bus<P> {
+    /// A bus on `port`; each status packet is waited for at most `timeout`.
+    pub fn new(port: P, timeout: Duration) -> Self {
+        Self {
+            port,
+            tx: Vec::with_capacity(MAX_PACKET_BYTES),
+            params: Vec::with_capacity(MAX_PACKET_BYTES),
+            rx: vec![0; MAX_PACKET_BYTES],
+            parser: Parser::default(),
+            timeout,
+            stats: BusStats::default(),
+        }
+    }
+
+    /// Counters.
+    pub fn stats(&self) -> BusStats {
+        self.stats
+    }
+
+    /// The bytes of the last instruction packet sent.
+    pub fn last_sent(&self) -> &[u8] {
+        &self.tx
+    }
+
+    /// Pings `id`: its model number and firmware version.
+    pub fn ping(&mut self, id: u8) -> Result<(u16, u8), BusError> {
+        self.params.clear();
+        self.send(id, instruction::PING)?;
+        let p = self.status(id, 3)?;
+        Ok((u16::from_le_bytes([p[0], p[1]]), p[2]))
+    }
+
+    /// Reads `out.len()` bytes of `id` at `address`.
+    pub fn read(&mut self, id: u8, address: u16, out: &mut [u8]) -> Result<(), BusError> {
+        self.params.clear();
+        self.params.extend_from_slice(&address.to_le_bytes());
+        self.params
+            .extend_from_slice(&(out.len() as u16).to_le_bytes());
+        self.send(id, instruction::READ)?;
+        out.copy_from_slice(self.status(id, out.len())?);
+        Ok(())
+    }
+
+    /// Writes `data` to `id` at `address` and waits for its acknowledgement.
+    pub fn write(&mut self, id: u8, address: u16, data: &[u8]) -> Result<(), BusError> {
+        self.params.clear();
+        self.params.extend_from_slice(&address.to_le_bytes());
+        self.params.extend_from_slice(data);
+        self.send(id, instruction::WRITE)?;
+        self.status(id, 0).map(|_| ())
+    }
+
+    /// Reads `len` bytes at `address` of every servo of `ids` into `out` (`ids.len() × len`,
+    /// in the order of `ids`). A servo that does not answer ends the call with its error.
+    pub fn sync_read(
+        &mut self,
+        ids: &[u8],
+        address: u16,
+        len: u16,
+        out: &mut [u8],
+    ) -> Result<(), BusError> {
+        let len_us = usize::from(len);
+        if out.len() != ids.len() * len_us {
+            return Err(BusError::Length {
+                id: 0,
+                got: out.len(),
+                want: ids.len() * len_us,
+            });
+        }
+        self.params.clear();
+        self.params.extend_from_slice(&address.to_le_bytes());
+        self.params.extend_from_slice(&len.to_le_bytes());
+        self.params.extend_from_slice(ids);
+        self.send(crate::packet::BROADCAST_ID, instruction::SYNC_READ)?;
+        for (k, &id) in ids.iter().enumerate() {
+            let p = self.status(id, len_us)?;
+            out[k * len_us..(k + 1) * len_us].copy_from_slice(p);
+        }
+        Ok(())
+    }
+
+    /// Writes `len` bytes at `address` of every servo of `ids` from `data` (`ids.len() × len`).
+    pub fn sync_write(
+        &mut self,
+        ids: &[u8],
+        address: u16,
+        len: u16,
+        data: &[u8],
+    ) -> Result<(), BusError> {
+        let len_us = usize::from(len);
+        if data.len() != ids.len() * len_us {
+            return Err(BusError::Length {
+                id: 0,
+                got: data.len(),
+                want: ids.len() * len_us,
+            });
+        }
+        self.params.clear();
+        self.params.extend_from_slice(&address.to_le_bytes());
+        self.params.extend_from_slice(&len.to_le_bytes());
+        for (k, &id) in ids.iter().enumerate() {
+            self.params.push(id);
+            self.params
+                .extend_from_slice(&data[k * len_us..(k + 1) * len_us]);
+        }
+        self.send(crate::packet::BROADCAST_ID, instruction::SYNC_WRITE)
+    }
+
+    fn send(&mut self, id: u8, instr: u8) -> Result<(), BusError> {
+        if self.params.len() + 12 > MAX_PACKET_BYTES {
+            return Err(BusError::TooLong);
+        }
+        encode(&mut self.tx, id, instr, &self.params).map_err(|_| BusError::TooLong)?;
+        self.parser.clear(); // a late answer to an earlier packet is not this one's
+        self.port.send(&self.tx)?;
+        self.stats.sent += 1;
+        Ok(())
+    }
+
+    /// Waits for the status packet of `id` with `want` parameter bytes after the error byte.
+    fn status(&mut self, id: u8, want: usize) -> Result<&[u8], BusError> {
+        let deadline = Instant::now() + self.timeout;
+        loop {
+            match self.parser.next_frame() {
+                Some(Ok(f)) if f.instruction == instruction::STATUS && f.id == id => {
+                    return self.check_status(id, want);
+                }
+                Some(Ok(_)) => continue, // an echo of our own packet, or another servo's
+                Some(Err(error)) => {
+                    self.stats.corrupt += 1;
+                    return Err(BusError::Packet { id, error });
+                }
+                None => {}
+            }
+            let left = deadline.saturating_duration_since(Instant::now());
+            if left.is_zero() {
+                self.stats.timeouts += 1;
+                return Err(BusError::Timeout { id });
+            }
+            let n = self.port.recv(&mut self.rx, left)?;
+            self.parser.push(&self.rx[..n]);
+        }
+    }
+
+    fn check_status(&self, id: u8, want: usize) -> Result<&[u8], BusError> {
+        let p = self.parser.params();
+        let Some((&err, data)) = p.split_first() else {
+            return Err(BusError::Length {
+                id,
+                got: 0,
+                want: want + 1,
+            });
+        };
+        if err & 0x7F != 0 {
+            return Err(BusError::Servo {
+                id,
+                code: err & 0x7F,
+                alert: err & 0x80 != 0,
+            });
+        }
+        if data.len() != want {
+            return Err(BusError::Length {
+                id,
+                got: data.len(),
+                want,
+            });
+        }
+        if err & 0x80 != 0 {
+            return Err(BusError::Servo {
+                id,
+                code: 0,
+                alert: true,
+            });
+        }
+        Ok(data)
+    }
+}

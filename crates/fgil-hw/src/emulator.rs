@@ -1,0 +1,257 @@
+//! An emulated bus of Dynamixel servos: control tables at the real addresses, answering
+//! Protocol 2.0 on a port (a pseudo-terminal), backed by a model of the arm.
+//!
+//! Ping, read, write, sync read and sync write are served; EEPROM addresses (below Torque
+//! Enable) refuse writes while the torque is on (access error), as the servos do. A sync write
+//! of Goal Current is one control period: the backend advances the arm with the currents of
+//! the servos whose torque is on and updates the present values. Faults can be injected: a
+//! servo that stops answering, corrupted CRCs, dropped answers, a slow bus.
+
+use crate::bus::Port;
+use crate::packet::{encode, instruction, Parser, BROADCAST_ID, MAX_PACKET_BYTES};
+use crate::table::{addr, Servo};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::Duration;
+
+/// One emulated servo: which it is and its control table.
+#[derive(Debug, Clone)]
+pub struct ServoTable {
+    /// The servo.
+    pub servo: Servo,
+    /// Its control table.
+    pub bytes: [u8; addr::TABLE_BYTES],
+}
+
+/// Firmware version the emulated servos report.
+pub const FIRMWARE_VERSION: u8 = 48;
+
+impl ServoTable {
+    /// A servo as it powers up: position mode, torque off, 12 V, 35 °C.
+    pub fn new(servo: Servo) -> Self {
+        let mut t = Self {
+            servo,
+            bytes: [0; addr::TABLE_BYTES],
+        };
+        t.put(addr::MODEL_NUMBER, &servo.model.number().to_le_bytes());
+        t.put(addr::FIRMWARE_VERSION, &[FIRMWARE_VERSION]);
+        t.put(addr::ID, &[servo.id]);
+        t.put(addr::OPERATING_MODE, &[3]);
+        t.put(addr::PRESENT_INPUT_VOLTAGE, &120u16.to_le_bytes());
+        t.put(addr::PRESENT_TEMPERATURE, &[35]);
+        t
+    }
+
+    /// Writes `data` at `address`.
+    pub fn put(&mut self, address: u16, data: &[u8]) {
+        let a = usize::from(address);
+        self.bytes[a..a + data.len()].copy_from_slice(data);
+    }
+
+    /// A little-endian i16 at `address`.
+    pub fn i16_at(&self, address: u16) -> i16 {
+        let a = usize::from(address);
+        i16::from_le_bytes([self.bytes[a], self.bytes[a + 1]])
+    }
+
+    /// Whether the torque is on.
+    pub fn torque_on(&self) -> bool {
+        self.bytes[usize::from(addr::TORQUE_ENABLE)] != 0
+    }
+}
+
+/// What stands behind the servos.
+pub trait Backend {
+    /// One control period with the goal currents in `servos`; writes their present values.
+    fn step(&mut self, servos: &mut [ServoTable]) -> Result<(), String>;
+}
+
+/// Faults to inject (all off by default), from control period `from_step` on (a sync write of
+/// Goal Current is one period; 0: from the first packet).
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct Faults {
+    /// The period from which the faults act.
+    pub from_step: u64,
+    /// This servo stops answering.
+    pub silent: Option<u8>,
+    /// Every n-th status packet has a corrupted CRC (0: never).
+    pub corrupt_every: u64,
+    /// Every n-th status packet is not sent (0: never).
+    pub drop_every: u64,
+    /// Each answer is delayed this long (a slow bus).
+    pub delay: Duration,
+}
+
+/// The bus of servos on `port`.
+pub struct Emulator<P: Port, B: Backend> {
+    port: P,
+    /// The servos, in bus order.
+    pub servos: Vec<ServoTable>,
+    backend: B,
+    faults: Faults,
+    parser: Parser,
+    rx: Vec<u8>,
+    tx: Vec<u8>,
+    out: Vec<u8>,
+    instructions: u64,
+    statuses: u64,
+    steps: u64,
+}
+
+impl<P: Port, B: Backend> Emulator<P, B> {
+    /// `servos` answering on `port`, backed by `backend`, with `faults`.
+    pub fn new(port: P, servos: &[Servo], backend: B, faults: Faults) -> Self {
+        Self {
+            port,
+            servos: servos.iter().copied().map(ServoTable::new).collect(),
+            backend,
+            faults,
+            parser: Parser::default(),
+            rx: vec![0; MAX_PACKET_BYTES],
+            tx: Vec::with_capacity(MAX_PACKET_BYTES),
+            out: Vec::with_capacity(MAX_PACKET_BYTES),
+            instructions: 0,
+            statuses: 0,
+            steps: 0,
+        }
+    }
+
+    /// The backend.
+    pub fn backend(&self) -> &B {
+        &self.backend
+    }
+
+    /// Serves until `stop` is set or the port fails; returns the backend's error if it fails.
+    pub fn run(&mut self, stop: &AtomicBool) -> Result<(), String> {
+        while !stop.load(Ordering::Relaxed) {
+            let n = self
+                .port
+                .recv(&mut self.rx, Duration::from_millis(5))
+                .map_err(|e| format!("emulator port: {e}"))?;
+            self.parser.push(&self.rx[..n]);
+            while let Some(frame) = self.parser.next_frame() {
+                let Ok(f) = frame else { continue }; // a corrupt instruction gets no answer
+                self.instructions += 1;
+                let params = self.parser.params().to_vec();
+                self.serve(f.id, f.instruction, &params)?;
+            }
+        }
+        Ok(())
+    }
+
+    fn index(&self, id: u8) -> Option<usize> {
+        self.servos.iter().position(|s| s.servo.id == id)
+    }
+
+    fn serve(&mut self, id: u8, instr: u8, p: &[u8]) -> Result<(), String> {
+        let word = |i: usize| p.get(i..i + 2).map(|b| u16::from_le_bytes([b[0], b[1]]));
+        match instr {
+            instruction::PING => {
+                let ids: Vec<u8> = if id == BROADCAST_ID {
+                    self.servos.iter().map(|s| s.servo.id).collect()
+                } else {
+                    vec![id]
+                };
+                for id in ids {
+                    if let Some(i) = self.index(id) {
+                        let t = &self.servos[i].bytes;
+                        let data = [t[0], t[1], t[usize::from(addr::FIRMWARE_VERSION)]];
+                        self.status(id, 0, &data)?;
+                    }
+                }
+            }
+            instruction::READ => {
+                let (Some(a), Some(n), Some(i)) = (word(0), word(2), self.index(id)) else {
+                    return Ok(());
+                };
+                let data = self.range(i, a, n);
+                self.status(
+                    id,
+                    if data.is_some() { 0 } else { 0x07 },
+                    &data.unwrap_or_default(),
+                )?;
+            }
+            instruction::WRITE => {
+                let (Some(a), Some(i)) = (word(0), self.index(id)) else {
+                    return Ok(());
+                };
+                let code = self.write_table(i, a, &p[2..]);
+                self.status(id, code, &[])?;
+            }
+            instruction::SYNC_READ => {
+                let (Some(a), Some(n)) = (word(0), word(2)) else {
+                    return Ok(());
+                };
+                for &id in p.get(4..).unwrap_or_default() {
+                    if let Some(i) = self.index(id) {
+                        let data = self.range(i, a, n).unwrap_or_default();
+                        self.status(id, 0, &data)?;
+                    }
+                }
+            }
+            instruction::SYNC_WRITE => self.sync_write(p)?,
+            _ => {}
+        }
+        Ok(())
+    }
+
+    fn sync_write(&mut self, p: &[u8]) -> Result<(), String> {
+        let (Some(a), Some(n)) = (p.get(0..2), p.get(2..4)) else {
+            return Ok(());
+        };
+        let a = u16::from_le_bytes([a[0], a[1]]);
+        let n = usize::from(u16::from_le_bytes([n[0], n[1]]));
+        for chunk in p[4..].chunks_exact(n + 1) {
+            if let Some(i) = self.index(chunk[0]) {
+                self.write_table(i, a, &chunk[1..]);
+            }
+        }
+        if a == addr::GOAL_CURRENT {
+            self.backend.step(&mut self.servos)?;
+            self.steps += 1;
+        }
+        Ok(())
+    }
+
+    fn range(&self, i: usize, a: u16, n: u16) -> Option<Vec<u8>> {
+        let (a, n) = (usize::from(a), usize::from(n));
+        self.servos[i].bytes.get(a..a + n).map(<[u8]>::to_vec)
+    }
+
+    /// Writes into servo `i`'s table; the status error code (0, or 0x07 access error).
+    fn write_table(&mut self, i: usize, a: u16, data: &[u8]) -> u8 {
+        let t = &mut self.servos[i];
+        let end = usize::from(a) + data.len();
+        let eeprom = a < addr::TORQUE_ENABLE;
+        if end > addr::TABLE_BYTES || (eeprom && t.torque_on()) {
+            return 0x07;
+        }
+        t.put(a, data);
+        0
+    }
+
+    fn status(&mut self, id: u8, error: u8, data: &[u8]) -> Result<(), String> {
+        self.statuses += 1;
+        let f = self.faults;
+        let on = self.steps >= f.from_step;
+        if on && f.silent == Some(id) {
+            return Ok(());
+        }
+        if on && f.drop_every > 0 && self.statuses % f.drop_every == 0 {
+            return Ok(());
+        }
+        self.out.clear();
+        self.out.push(error);
+        self.out.extend_from_slice(data);
+        encode(&mut self.tx, id, instruction::STATUS, &self.out).map_err(|e| e.to_string())?;
+        if on && f.corrupt_every > 0 && self.statuses % f.corrupt_every == 0 {
+            let last = self.tx.len() - 1;
+            self.tx[last] ^= 0x5A;
+        }
+        if on && !f.delay.is_zero() {
+            std::thread::sleep(f.delay);
+        }
+        self.port
+            .send(&self.tx)
+            .map_err(|e| format!("emulator port: {e}"))
+    }
+}

@@ -1,0 +1,17 @@
+//! # fgil-hw
+//!
+//! The real CRANE-X7 on a Dynamixel Protocol 2.0 bus: packets ([`packet`], [`crc`]), the
+//! servos' control table and the arm's servo map ([`table`]), a bus master that does not
+//! allocate per tick ([`bus`]), the arm as a `Plant` of fgil-core's control loop with its own
+//! limits and a watchdog ([`plant`]), and an emulated bus of the arm's servos backed by the
+//! simulator ([`emulator`], [`sim_servos`]) to test all of it without hardware.
+//! See [docs/hardware.md](../../docs/hardware.md).
+
+pub mod bus;
+pub mod crc;
+pub mod emulator;
+pub mod packet;
+pub mod plant;
+pub mod run;
+pub mod sim_servos;
+pub mod table;

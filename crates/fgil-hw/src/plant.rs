@@ -1,0 +1,374 @@
+//! The real arm as a [`Plant`] of fgil-core's control loop.
+//!
+//! Per tick: `read` is one sync read of present current, velocity and position (10 bytes a
+//! servo) and `write` one sync write of goal current; both use buffers sized at construction.
+//! The driver enforces its own limits: torques are clamped to the profile's limits, an angle
+//! outside the joint limits is a fault. A watchdog turns `max_comm_errors` failed reads or
+//! writes in a row, or `max_late_ticks` late writes in a row, into a [`PlantFault`]; the loop
+//! then calls [`Plant::halt`]: a braking hold where the arm is (position loop plus gravity),
+//! then torque off. The torque ramps from zero over `ramp_secs` when a run starts.
+
+use crate::bus::{Bus, BusError, Port};
+use crate::table::{addr, Model, Servo, CURRENT_MODE};
+use fgil_core::blocks::controller::hold_torque_nm;
+use fgil_core::blocks::ArmParams;
+use fgil_core::control_loop::{Plant, PlantFault, Tick};
+use fgil_core::robot::{crane_x7, Robot};
+use fgil_core::CoreError;
+use std::time::{Duration, Instant};
+
+/// Why the hardware cannot run.
+#[derive(Debug, thiserror::Error)]
+pub enum HwError {
+    /// The bus failed.
+    #[error(transparent)]
+    Bus(#[from] BusError),
+    /// A core block refused its input.
+    #[error(transparent)]
+    Core(#[from] CoreError),
+    /// The arm is not the one expected, or not where expected.
+    #[error("{0}")]
+    Setup(String),
+    /// The record, the log or the simulator behind an emulated bus.
+    #[error(transparent)]
+    Sim(#[from] fgil_sim::SimError),
+}
+
+/// The driver's settings.
+#[derive(Debug, Clone)]
+pub struct DriverParams {
+    /// The servos, one per axis.
+    pub servos: Vec<Servo>,
+    /// Torque limit per axis [N·m].
+    pub tau_max_nm: Vec<f64>,
+    /// (lower, upper) limit per axis [rad].
+    pub joint_limits_rad: Vec<(f64, f64)>,
+    /// Failed bus calls in a row that end the run.
+    pub max_comm_errors: u32,
+    /// Late writes in a row (more than `late_factor` periods apart) that end the run.
+    pub max_late_ticks: u32,
+    /// A write later than this many periods after the previous one is late.
+    pub late_factor: f64,
+    /// Control period [s].
+    pub period_secs: f64,
+    /// Torque ramp at start [s].
+    pub ramp_secs: f64,
+    /// Braking hold before the torque goes off [s].
+    pub brake_secs: f64,
+}
+
+impl DriverParams {
+    /// The CRANE-X7: its servos, the profile's torque limits, the URDF's joint limits.
+    pub fn crane_x7(robot: &Robot) -> Self {
+        Self {
+            servos: crate::table::CRANE_X7.to_vec(),
+            tau_max_nm: crane_x7::TAU_MAX_NM.to_vec(),
+            joint_limits_rad: robot.joints().iter().map(|j| (j.lower, j.upper)).collect(),
+            max_comm_errors: 3,
+            max_late_ticks: 5,
+            late_factor: 3.0,
+            period_secs: crane_x7::CONTROL_PERIOD_SECS,
+            ramp_secs: 0.5,
+            brake_secs: 0.3,
+        }
+    }
+}
+
+/// The arm on its bus.
+pub struct DxlPlant<P: Port> {
+    bus: Bus<P>,
+    params: DriverParams,
+    robot: Robot,
+    ids: Vec<u8>,
+    state: Vec<u8>,
+    goal: Vec<u8>,
+    theta: Vec<f64>,
+    comm_errors: u32,
+    late: u32,
+    last_write: Option<Instant>,
+    writes: u64,
+    fault: Option<PlantFault>,
+}
+
+/// What [`DxlPlant::check`] found of one servo.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ServoReport {
+    /// The servo expected.
+    pub servo: Servo,
+    /// Its model number and firmware, if it answered.
+    pub answer: Option<(u16, u8)>,
+    /// Present temperature [°C] and input voltage [V].
+    pub temperature_c: Option<u8>,
+    /// Input voltage [V].
+    pub voltage_v: Option<f64>,
+}
+
+impl ServoReport {
+    /// Whether the servo answered with the model expected.
+    pub fn ok(&self) -> bool {
+        self.answer
+            .is_some_and(|(m, _)| m == self.servo.model.number())
+    }
+}
+
+/// Pings every servo of `servos` and reads its temperature and voltage.
+pub fn check<P: Port>(bus: &mut Bus<P>, servos: &[Servo]) -> Vec<ServoReport> {
+    servos
+        .iter()
+        .map(|&servo| {
+            let answer = bus.ping(servo.id).ok();
+            let mut t = [0u8; 1];
+            let mut v = [0u8; 2];
+            let temperature_c = answer
+                .and_then(|_| bus.read(servo.id, addr::PRESENT_TEMPERATURE, &mut t).ok())
+                .map(|()| t[0]);
+            let voltage_v = answer
+                .and_then(|_| bus.read(servo.id, addr::PRESENT_INPUT_VOLTAGE, &mut v).ok())
+                .map(|()| f64::from(u16::from_le_bytes(v)) / 10.0);
+            ServoReport {
+                servo,
+                answer,
+                temperature_c,
+                voltage_v,
+            }
+        })
+        .collect()
+}
+
+impl<P: Port> DxlPlant<P> {
+    /// Checks every servo (it answers, with the model expected), turns the torque off and
+    /// sets current control; the arm is then limp until [`DxlPlant::enable`].
+    pub fn connect(mut bus: Bus<P>, params: DriverParams, robot: Robot) -> Result<Self, HwError> {
+        for r in check(&mut bus, &params.servos) {
+            let s = r.servo;
+            match r.answer {
+                None => {
+                    return Err(HwError::Setup(format!(
+                        "servo ID {} ({}) does not answer",
+                        s.id,
+                        s.model.name()
+                    )))
+                }
+                Some((m, _)) if m != s.model.number() => {
+                    let found =
+                        Model::of_number(m).map_or(format!("model {m}"), |x| x.name().to_string());
+                    return Err(HwError::Setup(format!(
+                        "servo ID {} is a {found}, expected a {}",
+                        s.id,
+                        s.model.name()
+                    )));
+                }
+                Some(_) => {}
+            }
+        }
+        let n = params.servos.len();
+        let ids: Vec<u8> = params.servos.iter().map(|s| s.id).collect();
+        let mut plant = Self {
+            bus,
+            robot,
+            state: vec![0; n * usize::from(addr::STATE_BYTES)],
+            goal: vec![0; n * 2],
+            theta: vec![0.0; n],
+            ids,
+            params,
+            comm_errors: 0,
+            late: 0,
+            last_write: None,
+            writes: 0,
+            fault: None,
+        };
+        plant.set_torque(false)?;
+        for &id in &plant.ids {
+            plant.bus.write(id, addr::OPERATING_MODE, &[CURRENT_MODE])?;
+        }
+        Ok(plant)
+    }
+
+    /// The present joint angles [rad].
+    pub fn angles(&mut self) -> Result<&[f64], HwError> {
+        self.sync_state()?;
+        Ok(&self.theta)
+    }
+
+    /// Refuses to start unless every axis is within `tolerance_rad` of `expected_rad`.
+    pub fn check_start_pose(
+        &mut self,
+        expected_rad: &[f64],
+        tolerance_rad: f64,
+    ) -> Result<(), HwError> {
+        self.sync_state()?;
+        let far = self
+            .theta
+            .iter()
+            .zip(expected_rad)
+            .enumerate()
+            .find(|(_, (t, e))| (*t - *e).abs() > tolerance_rad);
+        if let Some((axis, (t, e))) = far {
+            return Err(HwError::Setup(format!(
+                "axis {} ({}) is at {t:.3} rad, {:.3} rad from the start pose {e:.3}; move the arm there first",
+                axis,
+                crane_x7::AXES.get(axis).unwrap_or(&"?"),
+                (t - e).abs()
+            )));
+        }
+        Ok(())
+    }
+
+    /// Turns the torque on (with zero goal current: the ramp starts from nothing).
+    pub fn enable(&mut self) -> Result<(), HwError> {
+        self.goal.fill(0);
+        self.bus
+            .sync_write(&self.ids, addr::GOAL_CURRENT, 2, &self.goal)?;
+        self.set_torque(true)?;
+        self.writes = 0;
+        Ok(())
+    }
+
+    fn set_torque(&mut self, on: bool) -> Result<(), BusError> {
+        let v = vec![u8::from(on); self.ids.len()];
+        self.bus.sync_write(&self.ids, addr::TORQUE_ENABLE, 1, &v)
+    }
+
+    /// One sync read into `theta`.
+    fn sync_state(&mut self) -> Result<(), BusError> {
+        self.bus.sync_read(
+            &self.ids,
+            addr::PRESENT_CURRENT,
+            addr::STATE_BYTES,
+            &mut self.state,
+        )?;
+        let len = usize::from(addr::STATE_BYTES);
+        for (i, s) in self.params.servos.iter().enumerate() {
+            let b = &self.state[i * len + 6..i * len + 10];
+            self.theta[i] = s.angle_rad(i32::from_le_bytes([b[0], b[1], b[2], b[3]]));
+        }
+        Ok(())
+    }
+
+    /// Counts a failed bus call; the watchdog's fault after too many in a row.
+    fn comm_failed(&mut self, e: BusError) {
+        self.comm_errors += 1;
+        if self.comm_errors >= self.params.max_comm_errors && self.fault.is_none() {
+            let axis = match e {
+                BusError::Timeout { id }
+                | BusError::Packet { id, .. }
+                | BusError::Servo { id, .. } => self.ids.iter().position(|&x| x == id),
+                _ => None,
+            };
+            self.fault = Some(match e {
+                BusError::Servo {
+                    code, alert: true, ..
+                } => PlantFault::Actuator {
+                    axis: axis.unwrap_or(0),
+                    code,
+                },
+                _ => PlantFault::Communication { axis },
+            });
+        }
+    }
+
+    fn limit_check(&mut self) {
+        let out = self
+            .theta
+            .iter()
+            .zip(&self.params.joint_limits_rad)
+            .position(|(t, (lo, hi))| !(lo..=hi).contains(&t));
+        if let (Some(axis), None) = (out, self.fault) {
+            self.fault = Some(PlantFault::JointLimit { axis });
+        }
+    }
+
+    fn deadline_check(&mut self) {
+        let now = Instant::now();
+        if let Some(last) = self.last_write {
+            let late = now.duration_since(last).as_secs_f64()
+                > self.params.late_factor * self.params.period_secs;
+            self.late = if late { self.late + 1 } else { 0 };
+            if self.late >= self.params.max_late_ticks && self.fault.is_none() {
+                self.fault = Some(PlantFault::Deadline {
+                    late_ticks: self.late,
+                });
+            }
+        }
+        self.last_write = Some(now);
+    }
+}
+
+impl<P: Port> Plant for DxlPlant<P> {
+    type Error = HwError;
+
+    fn read(&mut self, _arm: usize, _tick: Tick, theta_rad: &mut [f64]) -> Result<(), HwError> {
+        match self.sync_state() {
+            Ok(()) => self.comm_errors = 0,
+            Err(e) => self.comm_failed(e), // the last angles stand in until the watchdog trips
+        }
+        self.limit_check();
+        theta_rad.copy_from_slice(&self.theta);
+        Ok(())
+    }
+
+    fn write(&mut self, _arm: usize, _tick: Tick, tau_ref_nm: &[f64]) -> Result<(), HwError> {
+        self.deadline_check();
+        let ramp_ticks = (self.params.ramp_secs / self.params.period_secs).max(1.0);
+        let scale = (self.writes as f64 / ramp_ticks).min(1.0);
+        self.writes += 1;
+        for (i, s) in self.params.servos.iter().enumerate() {
+            let raw = s.current_raw(scale * tau_ref_nm[i], self.params.tau_max_nm[i]);
+            self.goal[2 * i..2 * i + 2].copy_from_slice(&raw.to_le_bytes());
+        }
+        match self
+            .bus
+            .sync_write(&self.ids, addr::GOAL_CURRENT, 2, &self.goal)
+        {
+            Ok(()) => {}
+            Err(e) => self.comm_failed(e),
+        }
+        Ok(())
+    }
+
+    fn advance(&mut self, _tick: Tick) -> Result<(), HwError> {
+        Ok(())
+    }
+
+    fn fault(&mut self) -> Option<PlantFault> {
+        self.fault
+    }
+
+    fn halt(&mut self) -> Result<(), HwError> {
+        let braked = self.brake();
+        let off = self.set_torque(false);
+        braked?;
+        Ok(off?)
+    }
+}
+
+impl<P: Port> DxlPlant<P> {
+    /// Holds the arm where it is for `brake_secs` (the hold law with the gravity model), at the
+    /// control period, best effort: a failed read holds on the last angles, a failed write is
+    /// skipped (the torque goes off after it in any case).
+    fn brake(&mut self) -> Result<(), HwError> {
+        let p = ArmParams::crane_x7();
+        let hold = self.theta.clone();
+        let mut prev = self.theta.clone();
+        let steps = (self.params.brake_secs / self.params.period_secs).ceil() as usize;
+        let period = Duration::from_secs_f64(self.params.period_secs);
+        let mut tau = vec![0.0; hold.len()];
+        for _ in 0..steps {
+            let t0 = Instant::now();
+            let _ = self.sync_state(); // on failure the last angles stand
+            let g = self.robot.gravity_torques(&self.theta)?;
+            for i in 0..hold.len() {
+                let omega = (self.theta[i] - prev[i]) / self.params.period_secs;
+                tau[i] = hold_torque_nm(&p, i, hold[i], self.theta[i], omega) + g[i];
+                let raw = self.params.servos[i].current_raw(tau[i], self.params.tau_max_nm[i]);
+                self.goal[2 * i..2 * i + 2].copy_from_slice(&raw.to_le_bytes());
+            }
+            prev.copy_from_slice(&self.theta);
+            let _ = self
+                .bus
+                .sync_write(&self.ids, addr::GOAL_CURRENT, 2, &self.goal);
+            std::thread::sleep(period.saturating_sub(t0.elapsed()));
+        }
+        Ok(())
+    }
+}

@@ -1,0 +1,146 @@
+//! An autonomous run on the real arm: the same runtime, controller and loop as the simulator's
+//! `run`, with the bus as the plant and the wall clock as the clock; the same MCAP topics
+//! except the simulator's ground truth (nib force, pose, ink), which a real arm does not have.
+
+use crate::bus::Port;
+use crate::plant::{DxlPlant, HwError};
+use fgil_core::blocks::{ArmParams, HybridController, NnPidGains};
+use fgil_core::control_loop::{ControlLoop, Drive, LoopEnd, LoopSink, Plant, Tick, TickRecord};
+use fgil_core::robot::{crane_x7, Robot};
+use fgil_core::runtime::{LowerLayer, NnRuntime, RuntimeParams};
+use fgil_core::schedule::{Clock, DeadlineStats, Rates};
+use fgil_core::tick::{ArmObserver, ObserverParams};
+use fgil_log::write::{Topic, TrialLog};
+use fgil_sim::autonomous::UpperRecord;
+use std::sync::atomic::AtomicBool;
+
+/// One autonomous run on hardware.
+pub struct HwRun<'a> {
+    /// The upper layer's record (its first angles are the start pose).
+    pub upper: &'a UpperRecord,
+    /// The network.
+    pub lower: LowerLayer,
+    /// The PID around it (`None`: the network alone).
+    pub pid: Option<NnPidGains>,
+    /// How far from the record's start pose the arm may stand [rad].
+    pub start_tolerance_rad: f64,
+    /// Settle after the record's end [s].
+    pub settle_secs: f64,
+}
+
+/// What the run did.
+#[derive(Debug, Clone)]
+pub struct HwOutcome {
+    /// How the loop ended.
+    pub end: LoopEnd,
+    /// Its schedule's statistics (period, compute time, misses).
+    pub stats: DeadlineStats,
+}
+
+/// Logs what a real arm knows: joint states, torque references, the NN steps, the timing.
+struct HwSink<'a> {
+    log: &'a mut TrialLog,
+    learned: Vec<&'static str>,
+    input_names: Vec<String>,
+}
+
+impl<P: Port> LoopSink<DxlPlant<P>> for HwSink<'_> {
+    fn event(&mut self, tick: Tick, text: &str) -> Result<(), HwError> {
+        self.log.event(tick.t_ns, text).map_err(log_err)
+    }
+
+    fn record(&mut self, rec: &TickRecord<'_>, _plant: &DxlPlant<P>) -> Result<(), HwError> {
+        let t_ns = rec.tick.t_ns;
+        if let Some(f) = rec.new_fault {
+            self.log.event(t_ns, &f.to_string()).map_err(log_err)?;
+        }
+        let topics = (Topic::FollowerJoints, Topic::FollowerTauRef);
+        self.log
+            .arm(topics, t_ns, &crane_x7::AXES, &rec.state, rec.tau_ref_nm)
+            .map_err(log_err)?;
+        if let Some(view) = rec.nn {
+            fgil_sim::log_nn_step(self.log, t_ns, (&self.learned, &self.input_names), view)?;
+        }
+        self.log
+            .timing(
+                t_ns,
+                rec.tick.k,
+                rec.compute_secs,
+                crane_x7::CONTROL_PERIOD_SECS,
+            )
+            .map_err(log_err)?;
+        self.log.maybe_flush(t_ns).map_err(log_err)
+    }
+}
+
+fn log_err(e: fgil_log::LogError) -> HwError {
+    HwError::Setup(format!("log: {e}"))
+}
+
+/// Runs `run` on `plant` (connected, torque off) into `log` on `clock`: checks the start pose,
+/// primes the observers there, turns the torque on and runs the loop; brakes and turns the
+/// torque off at the end, whatever the end.
+pub fn run_autonomous<P: Port>(
+    plant: &mut DxlPlant<P>,
+    run: HwRun<'_>,
+    log: &mut TrialLog,
+    clock: &mut dyn Clock,
+    stop: &AtomicBool,
+) -> Result<HwOutcome, HwError> {
+    let n = crane_x7::N_AXES;
+    let start: Vec<f64> = run.upper.theta_rad[..n].to_vec();
+    plant.check_start_pose(&start, run.start_tolerance_rad)?;
+    let robot = Robot::crane_x7_with_pen()?;
+    let limits = robot.joints().iter().map(|j| (j.lower, j.upper)).collect();
+    let mut params = RuntimeParams::crane_x7(limits);
+    params.pid = run.pid;
+    let input_names = (0..run.lower.weights().meta.input_dim())
+        .map(|i| run.lower.weights().meta.input_channel_name(i))
+        .collect();
+    let mut runtime = NnRuntime::new(params, run.lower, n)?;
+    let mut observer = ArmObserver::new(robot, &ObserverParams::crane_x7())?;
+    let theta = plant.angles()?.to_vec();
+    observer.update(&theta)?;
+    let g = observer.gravity_nm().to_vec();
+    observer.commit(&g);
+    let hybrid = HybridController::new(ArmParams::crane_x7())?;
+    let mut upper = run.upper.upper(crane_x7::NN_EVERY_TICKS as usize)?;
+    let mut drive = Drive::Autonomous {
+        runtime: &mut runtime,
+        upper: &mut upper,
+        controller: &hybrid,
+    };
+    let ticks = run.upper.ticks() + (run.settle_secs / crane_x7::CONTROL_PERIOD_SECS) as usize;
+    let mut looped = ControlLoop::new(Rates::default(), observer)?;
+    let learned = crane_x7::LEARNED_AXES
+        .iter()
+        .map(|&i| crane_x7::AXES[i])
+        .collect();
+    let mut sink = HwSink {
+        log,
+        learned,
+        input_names,
+    };
+    plant.enable()?;
+    let brake_ticks = (0.3 / crane_x7::CONTROL_PERIOD_SECS) as u64;
+    let result = looped.run(
+        plant,
+        &mut drive,
+        &mut sink,
+        clock,
+        ticks as u64,
+        brake_ticks,
+        stop,
+    );
+    // the loop halts on an early end; a run that completed is stopped here
+    if result
+        .as_ref()
+        .is_ok_and(|e| !e.interrupted && e.plant_fault.is_none())
+    {
+        plant.halt()?;
+    }
+    Ok(HwOutcome {
+        end: result?,
+        stats: looped.stats().clone(),
+    })
+}

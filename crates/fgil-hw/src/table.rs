@@ -1,0 +1,163 @@
+//! The servos' control table, the CRANE-X7's servo map and the unit conversions.
+//!
+//! Addresses and units: ROBOTIS e-Manual, XM430-W350 and XM540-W270 control tables (the same
+//! layout for both; `shared/crane_x7/NOTES.md` §1.4). Model numbers: ROBOTIS's model table
+//! (dynamixel-workbench): XM430-W350 = 1020, XM540-W270 = 1120. IDs, models and the angle
+//! convention `q = (raw − 2048)·2π/4096` with no sign flip: RT's CRANE-X7 ROS packages
+//! (`shared/crane_x7/NOTES.md` §1.4). Torque constants and the lab's current clamps:
+//! fgil-core's CRANE-X7 profile (`robot/crane_x7.rs`).
+
+use fgil_core::robot::crane_x7 as x7;
+
+/// Control-table addresses (RAM area unless noted) and their sizes [bytes].
+pub mod addr {
+    /// Model Number (EEPROM, 2).
+    pub const MODEL_NUMBER: u16 = 0;
+    /// Firmware Version (EEPROM, 1).
+    pub const FIRMWARE_VERSION: u16 = 6;
+    /// ID (EEPROM, 1).
+    pub const ID: u16 = 7;
+    /// Baud Rate (EEPROM, 1).
+    pub const BAUD_RATE: u16 = 8;
+    /// Return Delay Time (EEPROM, 1) [2 µs].
+    pub const RETURN_DELAY_TIME: u16 = 9;
+    /// Operating Mode (EEPROM, 1): 0 current, 3 position.
+    pub const OPERATING_MODE: u16 = 11;
+    /// Torque Enable (1).
+    pub const TORQUE_ENABLE: u16 = 64;
+    /// Hardware Error Status (1).
+    pub const HARDWARE_ERROR_STATUS: u16 = 70;
+    /// Goal Current (2, signed) [2.69 mA].
+    pub const GOAL_CURRENT: u16 = 102;
+    /// Present Current (2, signed) [2.69 mA]; Present Velocity (4) follows at 128 and Present
+    /// Position (4) at 132, so one sync read of 10 bytes from here gets all three.
+    pub const PRESENT_CURRENT: u16 = 126;
+    /// Present Velocity (4, signed) [0.229 rpm].
+    pub const PRESENT_VELOCITY: u16 = 128;
+    /// Present Position (4, signed) [pulse, 4096 per turn].
+    pub const PRESENT_POSITION: u16 = 132;
+    /// Present Input Voltage (2) [0.1 V].
+    pub const PRESENT_INPUT_VOLTAGE: u16 = 144;
+    /// Present Temperature (1) [°C].
+    pub const PRESENT_TEMPERATURE: u16 = 146;
+    /// Size of the emulated table (past Present Temperature).
+    pub const TABLE_BYTES: usize = 256;
+    /// Bytes read each tick from [`PRESENT_CURRENT`]: current, velocity, position.
+    pub const STATE_BYTES: u16 = 10;
+}
+
+/// Operating Mode value of current control.
+pub const CURRENT_MODE: u8 = 0;
+
+/// A servo model.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Model {
+    /// XM430-W350.
+    Xm430W350,
+    /// XM540-W270.
+    Xm540W270,
+}
+
+impl Model {
+    /// The model number it answers to a ping.
+    pub const fn number(self) -> u16 {
+        match self {
+            Model::Xm430W350 => 1020,
+            Model::Xm540W270 => 1120,
+        }
+    }
+
+    /// Its name.
+    pub const fn name(self) -> &'static str {
+        match self {
+            Model::Xm430W350 => "XM430-W350",
+            Model::Xm540W270 => "XM540-W270",
+        }
+    }
+
+    /// The model of a number, if it is one of the arm's.
+    pub fn of_number(n: u16) -> Option<Self> {
+        [Model::Xm430W350, Model::Xm540W270]
+            .into_iter()
+            .find(|m| m.number() == n)
+    }
+
+    /// Torque per ampere as the controller uses it [N·m/A] (the datasheet's constant times
+    /// the lab's correction factor, fgil-core's profile).
+    pub fn torque_constant_nm_per_a(self) -> f64 {
+        let base = match self {
+            Model::Xm430W350 => x7::XM430_TORQUE_CONSTANT_NM_PER_A,
+            Model::Xm540W270 => x7::XM540_TORQUE_CONSTANT_NM_PER_A,
+        };
+        base * x7::LAB_TORQUE_CLAMP_SCALE
+    }
+}
+
+/// One axis's servo.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Servo {
+    /// Bus ID.
+    pub id: u8,
+    /// Model.
+    pub model: Model,
+    /// +1 or −1: the joint angle's sign against the servo's.
+    pub direction: f64,
+    /// The servo's raw position at joint angle 0 [pulse].
+    pub zero_pulse: i32,
+}
+
+/// The CRANE-X7's servos in the order of fgil-core's axes (J1 … J7, gripper): IDs 2 … 9, J2
+/// the XM540-W270, no sign flips, zero at raw 2048.
+pub const CRANE_X7: [Servo; x7::N_AXES] = {
+    const fn s(id: u8, model: Model) -> Servo {
+        Servo {
+            id,
+            model,
+            direction: 1.0,
+            zero_pulse: 2048,
+        }
+    }
+    [
+        s(2, Model::Xm430W350),
+        s(3, Model::Xm540W270),
+        s(4, Model::Xm430W350),
+        s(5, Model::Xm430W350),
+        s(6, Model::Xm430W350),
+        s(7, Model::Xm430W350),
+        s(8, Model::Xm430W350),
+        s(9, Model::Xm430W350),
+    ]
+};
+
+/// Pulses per turn of the position register.
+pub const PULSES_PER_REV: f64 = 4096.0;
+
+impl Servo {
+    /// Joint angle of a raw position [rad].
+    pub fn angle_rad(&self, raw: i32) -> f64 {
+        self.direction * f64::from(raw - self.zero_pulse) * std::f64::consts::TAU / PULSES_PER_REV
+    }
+
+    /// Raw position of a joint angle [pulse].
+    pub fn pulse(&self, angle_rad: f64) -> i32 {
+        (self.direction * angle_rad * PULSES_PER_REV / std::f64::consts::TAU).round() as i32
+            + self.zero_pulse
+    }
+
+    /// Joint velocity of a raw velocity [rad/s].
+    pub fn velocity_rad_s(&self, raw: i32) -> f64 {
+        self.direction * f64::from(raw) * x7::VELOCITY_LSB_RPM * std::f64::consts::TAU / 60.0
+    }
+
+    /// Joint torque of a raw current [N·m].
+    pub fn torque_nm(&self, raw: i16) -> f64 {
+        self.direction * f64::from(raw) * x7::CURRENT_LSB_A * self.model.torque_constant_nm_per_a()
+    }
+
+    /// Raw goal current of a joint torque, rounded and clamped to `±limit_nm` first.
+    pub fn current_raw(&self, tau_nm: f64, limit_nm: f64) -> i16 {
+        let tau = (self.direction * tau_nm).clamp(-limit_nm, limit_nm);
+        let raw = tau / (x7::CURRENT_LSB_A * self.model.torque_constant_nm_per_a());
+        raw.round().clamp(f64::from(i16::MIN), f64::from(i16::MAX)) as i16
+    }
+}

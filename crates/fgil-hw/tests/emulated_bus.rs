@@ -1,0 +1,271 @@
+#![allow(clippy::unwrap_used)] // test code: a failed unwrap is a failed test
+//! The driver against the emulated servos over a pseudo-terminal pair: bus operations, a whole
+//! autonomous writing run at 500 Hz against the direct simulation, and injected faults.
+
+use fgil_core::control_loop::PlantFault;
+use fgil_core::robot::Robot;
+use fgil_core::schedule::WallClock;
+use fgil_hw::bus::{Bus, BusError};
+use fgil_hw::emulator::{Backend, Emulator, Faults, ServoTable};
+use fgil_hw::plant::{DriverParams, DxlPlant};
+use fgil_hw::run::{run_autonomous, HwOutcome, HwRun};
+use fgil_hw::sim_servos::SimServos;
+use fgil_hw::table::{addr, CRANE_X7};
+use fgil_log::TrialLog;
+use fgil_sim::autonomous::{setup_plant, AutoSpec, Driver, RunVariation, UpperRecord};
+use serialport::TTYPort;
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+use std::thread::JoinHandle;
+use std::time::Duration;
+
+const ROOT: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../..");
+/// A status waited for this long: a real bus at 3 Mbps answers in well under 1 ms; the pty and
+/// a loaded test machine need more.
+const TIMEOUT: Duration = Duration::from_millis(20);
+
+/// The runs are real time on 2 cores: one at a time, or the emulators starve each other.
+static ONE_AT_A_TIME: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
+fn serial() -> std::sync::MutexGuard<'static, ()> {
+    ONE_AT_A_TIME
+        .lock()
+        .unwrap_or_else(std::sync::PoisonError::into_inner)
+}
+
+struct Still;
+impl Backend for Still {
+    fn step(&mut self, _servos: &mut [ServoTable]) -> Result<(), String> {
+        Ok(())
+    }
+}
+
+type Served<B> = JoinHandle<Emulator<TTYPort, B>>;
+
+/// The emulator on one end of a pty pair in a thread; the other end for the driver.
+fn serve<B: Backend + Send + 'static>(
+    backend: impl FnOnce(&mut [ServoTable]) -> B + Send + 'static,
+    faults: Faults,
+    stop: Arc<AtomicBool>,
+) -> (TTYPort, Served<B>) {
+    let (ours, theirs) = TTYPort::pair().unwrap();
+    let handle = std::thread::spawn(move || {
+        let mut tables: Vec<ServoTable> = CRANE_X7.iter().copied().map(ServoTable::new).collect();
+        let b = backend(&mut tables);
+        let mut emu = Emulator::new(theirs, &CRANE_X7, b, faults);
+        emu.servos = tables;
+        emu.run(&stop).unwrap();
+        emu
+    });
+    (ours, handle)
+}
+
+#[test]
+fn the_driver_speaks_to_the_emulated_servos() {
+    let _one = serial();
+    let stop = Arc::new(AtomicBool::new(false));
+    let (port, emu) = serve(|_| Still, Faults::default(), stop.clone());
+    let mut bus = Bus::new(port, TIMEOUT);
+    for s in CRANE_X7 {
+        assert_eq!(bus.ping(s.id).unwrap().0, s.model.number(), "ID {}", s.id);
+    }
+    assert!(matches!(bus.ping(42), Err(BusError::Timeout { id: 42 })));
+    bus.write(3, addr::TORQUE_ENABLE, &[1]).unwrap();
+    let err = bus.write(3, addr::OPERATING_MODE, &[0]).unwrap_err();
+    assert!(
+        matches!(err, BusError::Servo { id: 3, code: 7, .. }),
+        "EEPROM with torque on: {err}"
+    );
+    let ids = [2, 3, 4];
+    bus.sync_write(&ids, addr::GOAL_CURRENT, 2, &[1, 0, 2, 0, 0xFF, 0xFF])
+        .unwrap();
+    let mut out = [0u8; 6];
+    bus.sync_read(&ids, addr::GOAL_CURRENT, 2, &mut out)
+        .unwrap();
+    assert_eq!(out, [1, 0, 2, 0, 0xFF, 0xFF]);
+    stop.store(true, Ordering::Relaxed);
+    emu.join().unwrap();
+}
+
+fn teach(dir: &Path) -> PathBuf {
+    use fgil_study::session::{run_job, Drawing, TrialJob};
+    let out = dir.join("teach.mcap");
+    let job = TrialJob::direct_teaching(Drawing::Shape("line-1".into()), 0.0, 1, out.clone());
+    run_job(&job, &AtomicBool::new(false)).unwrap();
+    out
+}
+
+fn lower() -> fgil_core::runtime::LowerLayer {
+    fgil_study::runs::load_lower(&Path::new(ROOT).join("assets/models/mlp/mlp.safetensors"))
+        .unwrap()
+}
+
+/// The simulated arm of a run of `upper` (seed 0, h = 0) behind emulated servos.
+fn sim_backend(upper: &Path) -> impl FnOnce(&mut [ServoTable]) -> SimServos + Send + 'static {
+    let record = UpperRecord::read(upper).unwrap();
+    move |tables| {
+        let spec = AutoSpec {
+            upper: record,
+            height_m: 0.0,
+            driver: Driver::Playback,
+            seed: 0,
+            log_timing: false,
+        };
+        let (plant, _) = setup_plant(&spec, &RunVariation::from_seed(0)).unwrap();
+        SimServos::new(plant, tables).unwrap()
+    }
+}
+
+/// A run of the shipped MLP + PID over the emulated bus; the emulator's ink and the outcome.
+fn hw_run(
+    dir: &Path,
+    upper: &Path,
+    faults: Faults,
+) -> (Result<HwOutcome, String>, Vec<[f64; 2]>, PathBuf) {
+    let _one = serial();
+    let stop = Arc::new(AtomicBool::new(false));
+    let (port, emu) = serve(sim_backend(upper), faults, stop.clone());
+    let robot = Robot::crane_x7_with_pen().unwrap();
+    let mut plant = DxlPlant::connect(
+        Bus::new(port, TIMEOUT),
+        DriverParams::crane_x7(&robot),
+        robot,
+    )
+    .unwrap();
+    let record = UpperRecord::read(upper).unwrap();
+    let log_path = dir.join("hw.mcap");
+    let mut log = TrialLog::create(&log_path, &Default::default()).unwrap();
+    let run = HwRun {
+        upper: &record,
+        lower: lower(),
+        pid: Some(Default::default()),
+        start_tolerance_rad: 0.1,
+        settle_secs: 0.3,
+    };
+    let out = run_autonomous(
+        &mut plant,
+        run,
+        &mut log,
+        &mut WallClock::default(),
+        &AtomicBool::new(false),
+    );
+    log.finish().unwrap();
+    stop.store(true, Ordering::Relaxed);
+    let drawn = emu.join().unwrap().backend().drawn_uv_m.clone();
+    (out.map_err(|e| e.to_string()), drawn, log_path)
+}
+
+#[test]
+fn a_run_over_the_bus_draws_what_the_simulation_draws() {
+    let tmp = tempfile::tempdir().unwrap();
+    let upper = teach(tmp.path());
+    let (out, drawn, log) = hw_run(tmp.path(), &upper, Faults::default());
+    let out = out.unwrap();
+    assert!(
+        out.end.plant_fault.is_none() && !out.end.faulted,
+        "{:?}",
+        out.end
+    );
+    // the direct simulation of the same run
+    let req = fgil_study::runs::RunRequest {
+        upper: upper.clone(),
+        height_m: 0.0,
+        driver: fgil_study::runs::DriverSpec::Network {
+            model: Path::new(ROOT).join("assets/models/mlp/mlp.safetensors"),
+            pid: Some(Default::default()),
+            hold: Default::default(),
+            ood: Default::default(),
+        },
+        seed: 0,
+        out_dir: tmp.path().join("direct"),
+        log_timing: false,
+    };
+    let direct = fgil_study::runs::run(&req, &AtomicBool::new(false)).unwrap();
+    let direct_ink = fgil_log::read::read_ink(&direct.mcap).unwrap();
+    let direct_uv = direct_ink.board_points().unwrap();
+    let m = fgil_study::metrics::compare(&drawn, &direct_uv, fgil_sim::board::NIB_WIDTH_M);
+    eprintln!(
+        "over the bus vs direct: IoU {:.3}, Chamfer {:?} mm; period {:?}",
+        m.iou, m.chamfer_mm, out.stats
+    );
+    assert!(m.iou > 0.7, "IoU {}", m.iou);
+    assert!(m.chamfer_mm.unwrap() < 0.5, "Chamfer {:?}", m.chamfer_mm);
+    let t = fgil_log::read::read_trial(&log, Default::default()).unwrap();
+    assert!(
+        t.columns["nn_cmd_theta_rad"].rows() > 10,
+        "the NN steps are logged"
+    );
+}
+
+#[test]
+fn a_servo_that_stops_answering_trips_the_watchdog() {
+    let tmp = tempfile::tempdir().unwrap();
+    let upper = teach(tmp.path());
+    let faults = Faults {
+        silent: Some(5),
+        from_step: 300,
+        ..Default::default()
+    };
+    let (out, _, log) = hw_run(tmp.path(), &upper, faults);
+    let end = out.unwrap().end;
+    assert!(
+        matches!(
+            end.plant_fault,
+            Some(PlantFault::Communication { axis: Some(3) })
+        ),
+        "{end:?}"
+    );
+    fgil_log::read::read_trial(&log, Default::default()).unwrap();
+}
+
+#[test]
+fn corrupted_answers_trip_it_and_a_dropped_one_does_not() {
+    let tmp = tempfile::tempdir().unwrap();
+    let upper = teach(tmp.path());
+    let (out, _, _) = hw_run(
+        tmp.path(),
+        &upper,
+        Faults {
+            corrupt_every: 2,
+            from_step: 300,
+            ..Default::default()
+        },
+    );
+    assert!(matches!(
+        out.unwrap().end.plant_fault,
+        Some(PlantFault::Communication { .. })
+    ));
+    let (out, _, log) = hw_run(
+        tmp.path(),
+        &upper,
+        Faults {
+            drop_every: 997,
+            from_step: 1,
+            ..Default::default()
+        },
+    );
+    let end = out.unwrap().end;
+    assert!(end.plant_fault.is_none(), "{end:?}");
+    fgil_log::read::read_trial(&log, Default::default()).unwrap();
+}
+
+#[test]
+fn a_slow_bus_misses_deadlines_and_stops() {
+    let tmp = tempfile::tempdir().unwrap();
+    let upper = teach(tmp.path());
+    let (out, _, _) = hw_run(
+        tmp.path(),
+        &upper,
+        Faults {
+            delay: Duration::from_micros(900),
+            from_step: 300,
+            ..Default::default()
+        },
+    );
+    let end = out.unwrap().end;
+    assert!(
+        matches!(end.plant_fault, Some(PlantFault::Deadline { .. })),
+        "{end:?}"
+    );
+}
