@@ -77,6 +77,16 @@ pub enum BusError {
     /// More data than the buffers take.
     #[error("a packet of more than {MAX_PACKET_BYTES} bytes")]
     TooLong,
+    /// A sync call's buffer is not one range per servo.
+    #[error("{got} bytes of data for {servos} servos of {len} bytes each")]
+    DataLength {
+        /// Bytes given.
+        got: usize,
+        /// Servos.
+        servos: usize,
+        /// Bytes per servo.
+        len: usize,
+    },
 }
 
 impl From<std::io::Error> for BusError {
@@ -283,5 +293,24 @@ impl<P: Port> Bus<P> {
             });
         }
         Ok(data)
+    }
+}
+
+/// A port that keeps what is sent and never answers: the bytes a call puts on the wire, for
+/// comparing the driver with another implementation (`fgil-hw encode`).
+#[derive(Debug, Default)]
+pub struct CapturePort {
+    /// Every byte sent.
+    pub sent: Vec<u8>,
+}
+
+impl Port for CapturePort {
+    fn send(&mut self, bytes: &[u8]) -> std::io::Result<()> {
+        self.sent.extend_from_slice(bytes);
+        Ok(())
+    }
+
+    fn recv(&mut self, _buf: &mut [u8], _timeout: Duration) -> std::io::Result<usize> {
+        Ok(0)
     }
 }

@@ -1,0 +1,102 @@
+//! The command line of `fgil-hw`.
+
+use clap::{Parser, Subcommand};
+use fgil_core::blocks::pid::NnPidGains;
+use std::path::PathBuf;
+
+/// The real CRANE-X7 on its Dynamixel Protocol 2.0 bus.
+#[derive(Parser)]
+#[command(version, about)]
+pub struct Cli {
+    /// What to do.
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+/// The subcommands.
+#[derive(Subcommand)]
+pub enum Command {
+    /// List the arm's servos (ID, model, firmware, temperature, voltage); exits non-zero if one
+    /// is missing or not the model expected.
+    Check(PortArgs),
+    /// One autonomous run on the real arm: the upper layer from a record (its first angles
+    /// are the start pose: the arm must stand there), the network every 20 ms with the PID,
+    /// the hybrid controller every 2 ms at 500 Hz. Writes DIR/run.mcap and prints the loop's
+    /// timing. Ctrl-C brakes, turns the torque off and closes the log.
+    Run(RunArgs),
+    /// An emulated bus of the arm's servos on a pseudo-terminal, backed by the simulator at
+    /// the start pose of a record: LINK becomes a serial device the driver (or ROBOTIS's SDK)
+    /// opens like the arm's. Runs until Ctrl-C.
+    Emulate(EmulateArgs),
+    /// Print the instruction packet the driver sends for one operation, in hex (to compare
+    /// with another implementation's bytes).
+    Encode(EncodeArgs),
+}
+
+/// The bus.
+#[derive(clap::Args)]
+pub struct PortArgs {
+    /// Serial device of the bus (e.g. /dev/ttyUSB0).
+    #[arg(long)]
+    pub port: PathBuf,
+    /// Baud rate [bit/s] (the CRANE-X7's default: 3 Mbps).
+    #[arg(long, default_value_t = 3_000_000)]
+    pub baud: u32,
+    /// How long to wait for a servo's answer [ms].
+    #[arg(long, default_value_t = 5.0)]
+    pub timeout_ms: f64,
+}
+
+/// The options of `run`.
+#[derive(clap::Args)]
+pub struct RunArgs {
+    #[command(flatten)]
+    pub port: PortArgs,
+    /// Weight file (default: the shipped MLP).
+    #[arg(long)]
+    pub model: Option<PathBuf>,
+    /// Upper-layer record (a teaching or a plan).
+    #[arg(long)]
+    pub upper: PathBuf,
+    /// Proportional gain.
+    #[arg(long, default_value_t = NnPidGains::PAPER.kp_rad_per_rad)]
+    pub kp: f64,
+    /// Integral gain.
+    #[arg(long, default_value_t = NnPidGains::PAPER.ki_per_s)]
+    pub ki: f64,
+    /// Derivative gain.
+    #[arg(long, default_value_t = NnPidGains::PAPER.kd_secs)]
+    pub kd: f64,
+    /// How far from the record's start pose an axis may stand [rad].
+    #[arg(long, default_value_t = 0.1)]
+    pub start_tolerance: f64,
+    /// Output directory.
+    #[arg(long)]
+    pub out: PathBuf,
+}
+
+/// The options of `emulate`.
+#[derive(clap::Args)]
+pub struct EmulateArgs {
+    /// Where to put the serial device (a symbolic link to the pseudo-terminal).
+    #[arg(long)]
+    pub link: PathBuf,
+    /// The record whose start pose the simulated arm stands in.
+    #[arg(long)]
+    pub upper: PathBuf,
+    /// Board height with unit.
+    #[arg(long, default_value = "0cm")]
+    pub height: String,
+    /// Seed of the run-to-run variation.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+}
+
+/// The options of `encode`.
+#[derive(clap::Args)]
+pub struct EncodeArgs {
+    /// ping ID | read ID ADDRESS LENGTH | write ID ADDRESS BYTE… | sync-read ADDRESS LENGTH
+    /// ID… | sync-write ADDRESS LENGTH ID:HEX…
+    #[arg(required = true, num_args = 1..)]
+    pub op: Vec<String>,
+}

@@ -1,0 +1,34 @@
+//! `fgil-hw`: the real CRANE-X7 on its Dynamixel bus — check the servos, write autonomously
+//! with the shipped network, and an emulated bus of the arm's servos for trying all of it
+//! without hardware. Every error is handled once, here.
+
+/// `println!` that ignores a closed stdout.
+macro_rules! say {
+    ($($t:tt)*) => {{
+        use std::io::Write;
+        let _ = writeln!(std::io::stdout().lock(), $($t)*);
+    }};
+}
+
+mod args;
+mod commands;
+#[path = "../../models.rs"]
+#[allow(dead_code)] // shared with fgil-sim, which also runs the LSTM
+mod models;
+#[path = "../../signals.rs"]
+mod signals;
+
+use clap::Parser;
+
+fn main() -> anyhow::Result<std::process::ExitCode> {
+    let result = commands::run_command(args::Cli::parse().command);
+    match (signals::received_signal(), result) {
+        (None, r) => r,
+        (Some(sig), r) => {
+            if let Err(e) = r {
+                eprintln!("after the interrupt: {e:#}");
+            }
+            Ok(std::process::ExitCode::from((128 + sig).min(255) as u8))
+        }
+    }
+}

@@ -1,0 +1,142 @@
+"""The hardware driver against ROBOTIS's official Python SDK (dynamixel-sdk), the independent
+check of Protocol 2.0: as a client the SDK pings, reads and writes the emulated servos
+(`fgil-hw emulate`, so the emulator speaks the protocol), and for the same operations the
+bytes the SDK puts on the wire equal the bytes our driver puts there (`fgil-hw encode` runs
+the driver's own bus calls on a port that records them)."""
+
+from __future__ import annotations
+
+import os
+import select
+import signal
+import subprocess
+import time
+from pathlib import Path
+
+import pytest
+
+dxl = pytest.importorskip("dynamixel_sdk")
+
+ROOT = Path(__file__).resolve().parents[2]
+BAUD = 1_000_000
+
+
+@pytest.fixture(scope="module")
+def exes() -> tuple[Path, Path]:
+    subprocess.run(["cargo", "build", "--release", "--quiet", "--bin", "fgil-hw", "--bin", "fgil-sim"], cwd=ROOT, check=True)
+    return ROOT / "target" / "release" / "fgil-hw", ROOT / "target" / "release" / "fgil-sim"
+
+
+@pytest.fixture(scope="module")
+def emulated(exes, tmp_path_factory) -> Path:
+    hw, sim = exes
+    d = tmp_path_factory.mktemp("hw")
+    teach = d / "t.mcap"
+    subprocess.run([sim, "teach", "--shape", "line-1", "--height", "0cm", "--out", teach], check=True, capture_output=True)
+    link = d / "ttyDXL"
+    # a child started from a script may inherit SIGINT ignored: give it the default handlers
+    proc = subprocess.Popen(
+        [hw, "emulate", "--link", link, "--upper", teach],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
+    )
+    for _ in range(200):
+        if link.exists():
+            break
+        time.sleep(0.05)
+    assert link.exists(), proc.stderr.read().decode() if proc.poll() is not None else "no link"
+    yield link
+    proc.send_signal(signal.SIGTERM)
+    proc.communicate(timeout=10)  # waits and closes the pipes
+    assert proc.returncode == 128 + signal.SIGTERM
+    assert not link.exists(), "the emulator removes its link"
+
+
+def sdk(port_name: Path):
+    port = dxl.PortHandler(str(port_name))
+    assert port.openPort() and port.setBaudRate(BAUD)
+    return port, dxl.PacketHandler(2.0)
+
+
+def test_the_sdk_talks_to_the_emulated_servos(emulated):
+    port, ph = sdk(emulated)
+    try:
+        model, res, err = ph.ping(port, 3)
+        assert (res, err, model) == (dxl.COMM_SUCCESS, 0, 1120), "J2 is the XM540-W270"
+        model, res, _ = ph.ping(port, 2)
+        assert (res, model) == (dxl.COMM_SUCCESS, 1020)
+        pos, res, err = ph.read4ByteTxRx(port, 2, 132)
+        assert res == dxl.COMM_SUCCESS and err == 0 and abs(pos - 2048) < 1024
+        res, err = ph.write1ByteTxRx(port, 4, 64, 1)
+        assert (res, err) == (dxl.COMM_SUCCESS, 0)
+        res, err = ph.write1ByteTxRx(port, 4, 11, 0)
+        assert res == dxl.COMM_SUCCESS and err == 7, "EEPROM refuses writes while the torque is on"
+        sync = dxl.GroupSyncRead(port, ph, 126, 10)
+        for i in (2, 3, 4):
+            assert sync.addParam(i)
+        assert sync.txRxPacket() == dxl.COMM_SUCCESS
+        assert all(sync.isAvailable(i, 132, 4) for i in (2, 3, 4))
+        write = dxl.GroupSyncWrite(port, ph, 102, 2)
+        assert write.addParam(5, [0x10, 0x00]) and write.addParam(6, [0xF0, 0xFF])
+        assert write.txPacket() == dxl.COMM_SUCCESS
+        cur, res, _ = ph.read2ByteTxRx(port, 6, 102)
+        assert (res, cur) == (dxl.COMM_SUCCESS, 0xFFF0)
+        ph.write1ByteTxRx(port, 4, 64, 0)
+    finally:
+        port.closePort()
+
+
+def captured(op) -> bytes:
+    """The bytes the SDK writes for `op(port, ph)`, read off the other end of a pty."""
+    master, slave = os.openpty()
+    port, ph = sdk(Path(os.ttyname(slave)))
+    try:
+        op(port, ph)
+        out = b""
+        while select.select([master], [], [], 0.2)[0]:
+            out += os.read(master, 4096)
+        return out
+    finally:
+        port.closePort()
+        os.close(master)
+        os.close(slave)
+
+
+def ours(exes, *op: str) -> bytes:
+    out = subprocess.run([exes[0], "encode", *op], check=True, capture_output=True, text=True).stdout
+    return bytes.fromhex(out)
+
+
+def test_our_bytes_are_the_sdks(exes):
+    def sync_read(port, ph):
+        g = dxl.GroupSyncRead(port, ph, 126, 10)
+        for i in range(2, 10):
+            g.addParam(i)
+        g.txPacket()
+
+    def sync_write(port, ph):
+        g = dxl.GroupSyncWrite(port, ph, 102, 2)
+        g.addParam(2, [0x01, 0x02])
+        g.addParam(3, [0xFF, 0xFF])
+        g.addParam(9, [0xFD, 0x00])
+        g.txPacket()
+
+    cases = [
+        (lambda port, ph: ph.ping(port, 2), ["ping", "2"]),
+        (lambda port, ph: ph.readTx(port, 5, 132, 4), ["read", "5", "132", "4"]),
+        (lambda port, ph: ph.write1ByteTxOnly(port, 3, 64, 1), ["write", "3", "64", "1"]),
+        (sync_read, ["sync-read", "126", "10", *[str(i) for i in range(2, 10)]]),
+        (sync_write, ["sync-write", "102", "2", "2:0102", "3:FFFF", "9:FD00"]),
+    ]
+    for op, args in cases:
+        theirs = captured(op)
+        assert theirs, args
+        assert ours(exes, *args) == theirs, f"{args}: ours {ours(exes, *args).hex(' ')} vs the SDK's {theirs.hex(' ')}"
+
+
+def test_no_hardware_is_a_clear_error(exes, tmp_path):
+    r = subprocess.run([exes[0], "check", "--port", tmp_path / "ttyUSB9"], capture_output=True, text=True, env={**os.environ, "RUST_BACKTRACE": "0"})
+    assert r.returncode != 0
+    assert "cannot open the bus" in r.stderr and "dialout" in r.stderr
+    assert "panicked" not in r.stderr
