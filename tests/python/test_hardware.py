@@ -140,3 +140,109 @@ def test_no_hardware_is_a_clear_error(exes, tmp_path):
     assert r.returncode != 0
     assert "cannot open the bus" in r.stderr and "dialout" in r.stderr
     assert "panicked" not in r.stderr
+
+
+@pytest.fixture()
+def emulator(exes, tmp_path):
+    """A fresh emulated arm standing at the start of a taught line (function scope: a run
+    moves it)."""
+    hw, sim = exes
+    teach = tmp_path / "t.mcap"
+    subprocess.run([sim, "teach", "--shape", "line-1", "--height", "0cm", "--out", teach], check=True, capture_output=True)
+    link = tmp_path / "ttyDXL"
+    proc = subprocess.Popen(
+        [hw, "emulate", "--link", link, "--upper", teach],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
+    )
+    for _ in range(200):
+        if link.exists():
+            break
+        time.sleep(0.05)
+    yield link, teach
+    proc.send_signal(signal.SIGTERM)
+    proc.wait(timeout=10)
+
+
+def torque_flags(link: Path) -> list[int]:
+    port, ph = sdk(link)
+    try:
+        return [ph.read1ByteTxRx(port, i, 64)[0] for i in range(2, 10)]
+    finally:
+        port.closePort()
+
+
+def test_ctrl_c_brakes_turns_the_torque_off_and_closes_the_log(exes, emulator, tmp_path):
+    from fgil.trial import load_trial
+
+    link, teach = emulator
+    out = tmp_path / "run"
+    env = {**os.environ, "RUST_BACKTRACE": "0"}
+    proc = subprocess.Popen(
+        [exes[0], "run", "--port", link, "--baud", str(BAUD), "--upper", teach, "--out", out],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        env=env,
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
+    )
+    time.sleep(1.5)
+    proc.send_signal(signal.SIGINT)
+    stdout, stderr = proc.communicate(timeout=20)
+    assert proc.returncode == 128 + signal.SIGINT, stderr
+    assert "interrupted" in stdout and "panicked" not in stderr
+    assert torque_flags(link) == [0] * 8, "every servo's torque is off"
+    t = load_trial(out / "run.mcap")
+    assert len(t["time_secs"]) > 100 and len(t["nn_cmd_theta_rad"]) > 10
+
+
+def test_a_run_refuses_an_arm_far_from_the_start_pose(exes, emulator, tmp_path):
+    link, _ = emulator
+    other = tmp_path / "other.mcap"
+    subprocess.run([exes[1], "teach", "--shape", "line-5", "--height", "0cm", "--out", other], check=True, capture_output=True)
+    r = subprocess.run(
+        [exes[0], "run", "--port", link, "--baud", str(BAUD), "--upper", other, "--out", tmp_path / "run", "--start-tolerance", "0.01"],
+        capture_output=True,
+        text=True,
+        env={**os.environ, "RUST_BACKTRACE": "0"},
+    )
+    assert r.returncode != 0 and "from the start pose" in r.stderr, r.stderr
+    assert torque_flags(link) == [0] * 8, "refused before the torque came on"
+    assert not list((tmp_path / "run").glob("*.mcap")), "no log, not even a partial one"
+
+
+def test_teach_playback_and_collect_on_the_emulated_arms(exes, emulator, tmp_path):
+    """Direct teaching (nobody guides the emulated arm: force-free control holds it), playback
+    of a record, and teleoperation between two emulated arms; a teaching from the "real" arm
+    is an upper layer the simulator's `run` takes."""
+    from fgil.trial import load_trial
+
+    hw, sim = exes
+    link, teach = emulator
+    env = {**os.environ, "RUST_BACKTRACE": "0"}
+    taught = tmp_path / "hw_teach.mcap"
+    subprocess.run([hw, "teach", "--port", link, "--height", "0cm", "--secs", "1", "--out", taught], check=True, capture_output=True, env=env)
+    t = load_trial(taught)
+    assert len(t["time_secs"]) == 500 and "nib_position_m" in t
+    assert abs(t["follower_theta_rad"] - t["follower_theta_rad"][0]).max() < 0.05, "force-free holds a still arm"
+    r = subprocess.run([sim, "run", "--model", ROOT / "assets/models/mlp/mlp.safetensors", "--upper", taught, "--height", "0cm", "--out", tmp_path / "sim"], capture_output=True, text=True, env=env)
+    assert r.returncode == 0, r.stderr
+    subprocess.run([hw, "playback", "--port", link, "--upper", teach, "--out", tmp_path / "pb"], check=True, capture_output=True, env=env)
+    assert len(load_trial(tmp_path / "pb" / "run.mcap")["time_secs"]) > 100
+    leader = tmp_path / "ttyLeader"
+    proc = subprocess.Popen([hw, "emulate", "--link", leader, "--upper", teach], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        for _ in range(200):
+            if leader.exists():
+                break
+            time.sleep(0.05)
+        bil = tmp_path / "bil.mcap"
+        # the follower is where playback left it, the leader at the start: the law pulls them together
+        r = subprocess.run([hw, "collect", "--port", link, "--leader-port", leader, "--height", "0cm", "--secs", "1", "--out", bil], capture_output=True, text=True, env=env)
+        assert r.returncode == 0, r.stderr
+        b = load_trial(bil)
+        assert "leader_theta_rad" in b and len(b["leader_theta_rad"]) == 500
+    finally:
+        proc.send_signal(signal.SIGTERM)
+        proc.wait(timeout=10)

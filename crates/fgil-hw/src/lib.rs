@@ -7,11 +7,13 @@
 //! simulator ([`emulator`], [`sim_servos`]) to test all of it without hardware.
 //! See [docs/hardware.md](../../docs/hardware.md).
 
+pub mod arms;
 pub mod bus;
 pub mod crc;
 pub mod emulator;
 pub mod packet;
 pub mod plant;
 pub mod run;
+pub mod session;
 pub mod sim_servos;
 pub mod table;

@@ -6,7 +6,10 @@
 //! outside the joint limits is a fault. A watchdog turns `max_comm_errors` failed reads or
 //! writes in a row, or `max_late_ticks` late writes in a row, into a [`PlantFault`]; the loop
 //! then calls [`Plant::halt`]: a braking hold where the arm is (position loop plus gravity),
-//! then torque off. The torque ramps from zero over `ramp_secs` when a run starts.
+//! then torque off. When a run starts the controller's torque is ramped in over `ramp_secs`
+//! from the gravity-holding torque of the robot model, `τ = g(θ) + s·(τ^ref − g(θ))`, `s`
+//! from 0 to 1: the arm neither sags (a limp arm ramped from zero falls while the ramp lasts)
+//! nor gets the controller's full correction at once.
 
 use crate::bus::{Bus, BusError, Port};
 use crate::table::{addr, Model, Servo, CURRENT_MODE};
@@ -83,6 +86,8 @@ pub struct DxlPlant<P: Port> {
     state: Vec<u8>,
     goal: Vec<u8>,
     theta: Vec<f64>,
+    gravity: Vec<f64>,
+    workspace: fgil_core::robot::Workspace,
     comm_errors: u32,
     late: u32,
     last_write: Option<Instant>,
@@ -163,12 +168,15 @@ impl<P: Port> DxlPlant<P> {
         }
         let n = params.servos.len();
         let ids: Vec<u8> = params.servos.iter().map(|s| s.id).collect();
+        let workspace = robot.workspace();
         let mut plant = Self {
             bus,
             robot,
             state: vec![0; n * usize::from(addr::STATE_BYTES)],
             goal: vec![0; n * 2],
             theta: vec![0.0; n],
+            gravity: vec![0.0; n],
+            workspace,
             ids,
             params,
             comm_errors: 0,
@@ -214,8 +222,23 @@ impl<P: Port> DxlPlant<P> {
         Ok(())
     }
 
-    /// Turns the torque on (with zero goal current: the ramp starts from nothing).
+    /// Turns the torque on (with zero goal current: the ramp starts from nothing); refuses if
+    /// an axis stands outside its joint limits.
     pub fn enable(&mut self) -> Result<(), HwError> {
+        self.sync_state()?;
+        let out = self
+            .theta
+            .iter()
+            .zip(&self.params.joint_limits_rad)
+            .position(|(t, (lo, hi))| !(lo..=hi).contains(&t));
+        if let Some(axis) = out {
+            let (lo, hi) = self.params.joint_limits_rad[axis];
+            return Err(HwError::Setup(format!(
+                "axis {axis} ({}) stands at {:.3} rad, outside its limits [{lo:.3}, {hi:.3}]; move it back by hand (the torque stays off)",
+                crane_x7::AXES.get(axis).unwrap_or(&"?"),
+                self.theta[axis]
+            )));
+        }
         self.goal.fill(0);
         self.bus
             .sync_write(&self.ids, addr::GOAL_CURRENT, 2, &self.goal)?;
@@ -310,10 +333,18 @@ impl<P: Port> Plant for DxlPlant<P> {
     fn write(&mut self, _arm: usize, _tick: Tick, tau_ref_nm: &[f64]) -> Result<(), HwError> {
         self.deadline_check();
         let ramp_ticks = (self.params.ramp_secs / self.params.period_secs).max(1.0);
-        let scale = (self.writes as f64 / ramp_ticks).min(1.0);
+        let scale = ((self.writes + 1) as f64 / ramp_ticks).min(1.0);
         self.writes += 1;
+        if scale < 1.0 {
+            self.robot
+                .gravity_torques_into(&self.theta, &mut self.workspace, &mut self.gravity)?;
+        }
         for (i, s) in self.params.servos.iter().enumerate() {
-            let raw = s.current_raw(scale * tau_ref_nm[i], self.params.tau_max_nm[i]);
+            let tau = match scale < 1.0 {
+                true => self.gravity[i] + scale * (tau_ref_nm[i] - self.gravity[i]),
+                false => tau_ref_nm[i],
+            };
+            let raw = s.current_raw(tau, self.params.tau_max_nm[i]);
             self.goal[2 * i..2 * i + 2].copy_from_slice(&raw.to_le_bytes());
         }
         match self

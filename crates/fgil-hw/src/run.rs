@@ -37,19 +37,49 @@ pub struct HwOutcome {
     pub stats: DeadlineStats,
 }
 
-/// Logs what a real arm knows: joint states, torque references, the NN steps, the timing.
-struct HwSink<'a> {
-    log: &'a mut TrialLog,
-    learned: Vec<&'static str>,
-    input_names: Vec<String>,
+/// Logs what a real arm knows: joint states and torque references (the leader's too in
+/// teleoperation), the NN steps, the timing, and — when asked — the nib's pose by forward
+/// kinematics of the measured angles (where the simulator logs its ground truth).
+pub(crate) struct HwSink<'a> {
+    pub(crate) log: &'a mut TrialLog,
+    pub(crate) learned: Vec<&'static str>,
+    pub(crate) input_names: Vec<String>,
+    /// The model and its workspace for the nib's pose.
+    pub(crate) kinematics: Option<(Robot, fgil_core::robot::Workspace)>,
 }
 
-impl<P: Port> LoopSink<DxlPlant<P>> for HwSink<'_> {
+impl<'a> HwSink<'a> {
+    pub(crate) fn new(
+        log: &'a mut TrialLog,
+        input_names: Vec<String>,
+        nib_pose: bool,
+    ) -> Result<Self, HwError> {
+        let kinematics = match nib_pose {
+            true => {
+                let r = Robot::crane_x7_with_pen()?;
+                let ws = r.workspace();
+                Some((r, ws))
+            }
+            false => None,
+        };
+        Ok(Self {
+            log,
+            learned: crane_x7::LEARNED_AXES
+                .iter()
+                .map(|&i| crane_x7::AXES[i])
+                .collect(),
+            input_names,
+            kinematics,
+        })
+    }
+}
+
+impl<Q: Plant<Error = HwError>> LoopSink<Q> for HwSink<'_> {
     fn event(&mut self, tick: Tick, text: &str) -> Result<(), HwError> {
         self.log.event(tick.t_ns, text).map_err(log_err)
     }
 
-    fn record(&mut self, rec: &TickRecord<'_>, _plant: &DxlPlant<P>) -> Result<(), HwError> {
+    fn record(&mut self, rec: &TickRecord<'_>, _plant: &Q) -> Result<(), HwError> {
         let t_ns = rec.tick.t_ns;
         if let Some(f) = rec.new_fault {
             self.log.event(t_ns, &f.to_string()).map_err(log_err)?;
@@ -58,6 +88,19 @@ impl<P: Port> LoopSink<DxlPlant<P>> for HwSink<'_> {
         self.log
             .arm(topics, t_ns, &crane_x7::AXES, &rec.state, rec.tau_ref_nm)
             .map_err(log_err)?;
+        if let Some((ls, tau)) = rec.leader {
+            let topics = (Topic::LeaderJoints, Topic::LeaderTauRef);
+            self.log
+                .arm(topics, t_ns, &crane_x7::AXES, &ls, tau)
+                .map_err(log_err)?;
+        }
+        if let Some((robot, ws)) = self.kinematics.as_mut() {
+            let pose = robot.forward_kinematics_into(rec.state.theta_rad, ws)?;
+            let (p, q) = (pose.translation.vector, pose.rotation);
+            self.log
+                .pose(t_ns, [p.x, p.y, p.z], [q.i, q.j, q.k, q.w])
+                .map_err(log_err)?;
+        }
         if let Some(view) = rec.nn {
             fgil_sim::log_nn_step(self.log, t_ns, (&self.learned, &self.input_names), view)?;
         }
@@ -73,7 +116,7 @@ impl<P: Port> LoopSink<DxlPlant<P>> for HwSink<'_> {
     }
 }
 
-fn log_err(e: fgil_log::LogError) -> HwError {
+pub(crate) fn log_err(e: fgil_log::LogError) -> HwError {
     HwError::Setup(format!("log: {e}"))
 }
 
@@ -112,15 +155,7 @@ pub fn run_autonomous<P: Port>(
     };
     let ticks = run.upper.ticks() + (run.settle_secs / crane_x7::CONTROL_PERIOD_SECS) as usize;
     let mut looped = ControlLoop::new(Rates::default(), observer)?;
-    let learned = crane_x7::LEARNED_AXES
-        .iter()
-        .map(|&i| crane_x7::AXES[i])
-        .collect();
-    let mut sink = HwSink {
-        log,
-        learned,
-        input_names,
-    };
+    let mut sink = HwSink::new(log, input_names, false)?;
     plant.enable()?;
     let brake_ticks = (0.3 / crane_x7::CONTROL_PERIOD_SECS) as u64;
     let result = looped.run(

@@ -185,9 +185,16 @@ fn a_run_over_the_bus_draws_what_the_simulation_draws() {
     let direct_ink = fgil_log::read::read_ink(&direct.mcap).unwrap();
     let direct_uv = direct_ink.board_points().unwrap();
     let m = fgil_study::metrics::compare(&drawn, &direct_uv, fgil_sim::board::NIB_WIDTH_M);
+    let (mean, std) = out.stats.period_mean_std_secs().unwrap();
     eprintln!(
-        "over the bus vs direct: IoU {:.3}, Chamfer {:?} mm; period {:?}",
-        m.iou, m.chamfer_mm, out.stats
+        "over the bus vs direct: IoU {:.3}, Chamfer {:.3} mm; period {:.3} ± {:.3} ms, max {:.3} ms, {} of {} missed",
+        m.iou,
+        m.chamfer_mm.unwrap_or(f64::NAN),
+        mean * 1e3,
+        std * 1e3,
+        out.stats.max_period_secs * 1e3,
+        out.stats.missed,
+        out.stats.ticks
     );
     assert!(m.iou > 0.7, "IoU {}", m.iou);
     assert!(m.chamfer_mm.unwrap() < 0.5, "Chamfer {:?}", m.chamfer_mm);

@@ -24,6 +24,17 @@ pub enum Command {
     /// the hybrid controller every 2 ms at 500 Hz. Writes DIR/run.mcap and prints the loop's
     /// timing. Ctrl-C brakes, turns the torque off and closes the log.
     Run(RunArgs),
+    /// Direct teaching on the real arm: force-free control (gravity and friction compensated;
+    /// the twist joint and the gripper held) while you guide the pen, for SECS seconds or
+    /// until Ctrl-C. Writes FILE.mcap, an upper-layer record `run` and `fgil-sim run` take
+    /// (the nib's pose by forward kinematics; no ink or force: a real arm has no such sensor).
+    Teach(TeachArgs),
+    /// Playback of a record on the real arm (its angles as position commands, no force
+    /// control). Writes DIR/run.mcap.
+    Playback(PlaybackArgs),
+    /// Bilateral teleoperation with two arms, each on its own bus: the 4-channel law between
+    /// them, for SECS seconds or until Ctrl-C. Writes FILE.mcap with both arms' topics.
+    Collect(CollectArgs),
     /// An emulated bus of the arm's servos on a pseudo-terminal, backed by the simulator at
     /// the start pose of a record: LINK becomes a serial device the driver (or ROBOTIS's SDK)
     /// opens like the arm's. Runs until Ctrl-C.
@@ -45,6 +56,10 @@ pub struct PortArgs {
     /// How long to wait for a servo's answer [ms].
     #[arg(long, default_value_t = 5.0)]
     pub timeout_ms: f64,
+    /// Torque ramp at start [s]: the controller's torque comes in over this long, from the
+    /// gravity-holding torque.
+    #[arg(long, default_value_t = 0.5)]
+    pub ramp_secs: f64,
 }
 
 /// The options of `run`.
@@ -71,6 +86,61 @@ pub struct RunArgs {
     #[arg(long, default_value_t = 0.1)]
     pub start_tolerance: f64,
     /// Output directory.
+    #[arg(long)]
+    pub out: PathBuf,
+}
+
+/// The options of `teach`.
+#[derive(clap::Args)]
+pub struct TeachArgs {
+    #[command(flatten)]
+    pub port: PortArgs,
+    /// Board height h with unit (recorded for the runs that use the teaching).
+    #[arg(long)]
+    pub height: String,
+    /// How long [s].
+    #[arg(long, default_value_t = 30.0)]
+    pub secs: f64,
+    /// What you draw (recorded in the log).
+    #[arg(long, default_value = "hardware")]
+    pub drawing: String,
+    /// Output MCAP file.
+    #[arg(long)]
+    pub out: PathBuf,
+}
+
+/// The options of `playback`.
+#[derive(clap::Args)]
+pub struct PlaybackArgs {
+    #[command(flatten)]
+    pub port: PortArgs,
+    /// The record to play back (its first angles are the start pose).
+    #[arg(long)]
+    pub upper: PathBuf,
+    /// How far from the record's start pose an axis may stand [rad].
+    #[arg(long, default_value_t = 0.1)]
+    pub start_tolerance: f64,
+    /// Output directory.
+    #[arg(long)]
+    pub out: PathBuf,
+}
+
+/// The options of `collect`.
+#[derive(clap::Args)]
+pub struct CollectArgs {
+    /// The follower's bus (the arm that writes).
+    #[command(flatten)]
+    pub port: PortArgs,
+    /// The leader's bus (the arm you move).
+    #[arg(long)]
+    pub leader_port: PathBuf,
+    /// Board height h with unit.
+    #[arg(long)]
+    pub height: String,
+    /// How long [s].
+    #[arg(long, default_value_t = 30.0)]
+    pub secs: f64,
+    /// Output MCAP file.
     #[arg(long)]
     pub out: PathBuf,
 }

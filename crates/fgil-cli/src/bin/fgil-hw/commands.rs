@@ -1,19 +1,25 @@
 //! One function per subcommand of `fgil-hw`.
 
-use crate::args::{Command, EmulateArgs, EncodeArgs, PortArgs, RunArgs};
+use crate::args::{
+    CollectArgs, Command, EmulateArgs, EncodeArgs, PlaybackArgs, PortArgs, RunArgs, TeachArgs,
+};
 use crate::models::{shipped_model, Shipped};
 use crate::signals::stop_flag;
 use anyhow::{bail, Context, Result};
 use fgil_core::blocks::pid::NnPidGains;
 use fgil_core::robot::{crane_x7, Robot};
 use fgil_core::schedule::WallClock;
+use fgil_hw::arms::Arms;
 use fgil_hw::bus::{Bus, CapturePort};
 use fgil_hw::emulator::{Emulator, Faults, ServoTable};
 use fgil_hw::plant::{check, DriverParams, DxlPlant};
-use fgil_hw::run::{run_autonomous, HwRun};
+use fgil_hw::run::{run_autonomous, HwOutcome, HwRun};
+use fgil_hw::session::{run_session, Session};
 use fgil_hw::sim_servos::SimServos;
 use fgil_hw::table::CRANE_X7;
 use fgil_sim::autonomous::{setup_plant, AutoSpec, Driver, RunVariation, UpperRecord};
+use std::collections::BTreeMap;
+use std::path::Path;
 use std::process::ExitCode;
 use std::time::Duration;
 
@@ -22,6 +28,9 @@ pub fn run_command(command: Command) -> Result<ExitCode> {
     match command {
         Command::Check(a) => check_arm(&a),
         Command::Run(a) => run(a).map(|()| ExitCode::SUCCESS),
+        Command::Teach(a) => teach(&a).map(|()| ExitCode::SUCCESS),
+        Command::Playback(a) => playback(&a).map(|()| ExitCode::SUCCESS),
+        Command::Collect(a) => collect(&a).map(|()| ExitCode::SUCCESS),
         Command::Emulate(a) => emulate(&a).map(|()| ExitCode::SUCCESS),
         Command::Encode(a) => encode_op(&a).map(|()| ExitCode::SUCCESS),
     }
@@ -100,9 +109,8 @@ fn run(a: RunArgs) -> Result<()> {
     }
     fgil_log::staged::check_destination(&log_path, "mcap", &[a.upper.as_path(), model.as_path()])?;
     std::fs::create_dir_all(&a.out).with_context(|| format!("creating {}", a.out.display()))?;
-    let robot = Robot::crane_x7_with_pen()?;
-    let bus = open(&a.port)?;
-    let mut plant = DxlPlant::connect(bus, DriverParams::crane_x7(&robot), robot)?;
+    let mut plant = arm(&a.port)?;
+    plant.check_start_pose(&record.theta_rad[..crane_x7::N_AXES], a.start_tolerance)?;
     let staged = fgil_log::staged::Staged::new(&log_path);
     let meta = [
         ("mode", "autonomous"),
@@ -139,7 +147,10 @@ fn run(a: RunArgs) -> Result<()> {
         std * 1e3,
         s.max_period_secs * 1e3,
         s.missed,
-        s.compute_quantile_secs(0.99).unwrap_or(0.0) * 1e6,
+        s.compute_quantile_secs(0.99)
+            .filter(|c| c.is_finite())
+            .unwrap_or(s.max_compute_secs)
+            * 1e6,
         out.end
             .plant_fault
             .map(|f| format!(" — stopped: {f}"))
@@ -268,4 +279,152 @@ fn parse_hex(hex: &str) -> Result<Vec<u8>> {
             u8::from_str_radix(&hex[i..i + 2], 16).with_context(|| format!("{hex:?} is not hex"))
         })
         .collect()
+}
+
+/// The metadata of a demonstration log, as the simulator writes it (so that `run` reads a
+/// teaching from the real arm like a simulated one).
+fn demo_metadata(mode: &str, drawing: &str, height: &str) -> Result<BTreeMap<String, String>> {
+    let height_m = fgil_sim::units::parse_length(height)?;
+    let board = fgil_sim::board::BoardParams::at_height(height_m)?;
+    Ok([
+        ("format", "fgil-log/1".to_string()),
+        ("mode", mode.to_string()),
+        ("plant", "hardware".to_string()),
+        ("drawing", drawing.to_string()),
+        ("board_height_m", format!("{height_m}")),
+        ("board_center_x_m", format!("{}", board.center_xy_m[0])),
+        ("board_center_y_m", format!("{}", board.center_xy_m[1])),
+        ("nib_width_m", format!("{}", board.nib_width_m)),
+    ]
+    .into_iter()
+    .map(|(k, v)| (k.to_string(), v))
+    .collect())
+}
+
+/// Connects an arm (after the checks that need no bus).
+fn arm(a: &PortArgs) -> Result<DxlPlant<serialport::TTYPort>> {
+    if !(a.ramp_secs.is_finite() && (0.0..=10.0).contains(&a.ramp_secs)) {
+        bail!("--ramp-secs {}: between 0 and 10", a.ramp_secs);
+    }
+    let robot = Robot::crane_x7_with_pen()?;
+    let mut params = DriverParams::crane_x7(&robot);
+    params.ramp_secs = a.ramp_secs;
+    Ok(DxlPlant::connect(open(a)?, params, robot)?)
+}
+
+/// Runs `session` on `arms` into the staged log `out`; prints the loop's timing.
+fn logged_session(
+    mut arms: Arms<serialport::TTYPort>,
+    session: Session<'_>,
+    out: &Path,
+    meta: &BTreeMap<String, String>,
+) -> Result<()> {
+    let staged = fgil_log::staged::Staged::new(out);
+    let mut log = fgil_log::TrialLog::create(staged.path(), meta)?;
+    let stop = stop_flag()?;
+    let outcome = run_session(
+        &mut arms,
+        session,
+        &mut log,
+        &mut WallClock::default(),
+        &stop,
+    );
+    let closed = log.finish();
+    let out = outcome?;
+    closed?;
+    let path = staged.commit()?;
+    print_outcome(&out);
+    say!("{}", path.display());
+    match out.end.plant_fault {
+        Some(f) => bail!("the session stopped: {f} (the arms braked and their torque is off)"),
+        None => Ok(()),
+    }
+}
+
+fn print_outcome(out: &HwOutcome) {
+    let s = &out.stats;
+    let (mean, std) = s.period_mean_std_secs().unwrap_or((0.0, 0.0));
+    say!(
+        "{} ticks, period {:.3} ± {:.3} ms (max {:.3} ms), {} missed, compute p99 {:.0} µs{}{}",
+        out.end.ticks,
+        mean * 1e3,
+        std * 1e3,
+        s.max_period_secs * 1e3,
+        s.missed,
+        s.compute_quantile_secs(0.99)
+            .filter(|c| c.is_finite())
+            .unwrap_or(s.max_compute_secs)
+            * 1e6,
+        out.end
+            .plant_fault
+            .map(|f| format!(" — stopped: {f}"))
+            .unwrap_or_default(),
+        if out.end.interrupted {
+            " — interrupted"
+        } else {
+            ""
+        }
+    );
+}
+
+fn teach(a: &TeachArgs) -> Result<()> {
+    let meta = demo_metadata("direct_teaching", &a.drawing, &a.height)?;
+    fgil_log::staged::check_destination(&a.out, "mcap", &[])?;
+    if !(a.secs.is_finite() && a.secs > 0.0 && a.secs <= 3600.0) {
+        bail!("--secs {}: between 0 and 3600", a.secs);
+    }
+    let arms = Arms {
+        follower: arm(&a.port)?,
+        leader: None,
+    };
+    logged_session(arms, Session::Teach { secs: a.secs }, &a.out, &meta)
+}
+
+fn playback(a: &PlaybackArgs) -> Result<()> {
+    let record = UpperRecord::read(&a.upper)?;
+    if a.out.is_file() {
+        bail!("--out {}: a file, not a directory", a.out.display());
+    }
+    let out = a.out.join("run.mcap");
+    fgil_log::staged::check_destination(&out, "mcap", &[a.upper.as_path()])?;
+    let mut follower = arm(&a.port)?;
+    follower.check_start_pose(&record.theta_rad[..crane_x7::N_AXES], a.start_tolerance)?;
+    std::fs::create_dir_all(&a.out).with_context(|| format!("creating {}", a.out.display()))?;
+    let mut meta = demo_metadata(
+        "playback",
+        &record.drawing,
+        &format!("{}m", record.height_m),
+    )?;
+    meta.insert("upper".into(), a.upper.display().to_string());
+    logged_session(
+        Arms {
+            follower,
+            leader: None,
+        },
+        Session::Playback { upper: &record },
+        &out,
+        &meta,
+    )
+}
+
+fn collect(a: &CollectArgs) -> Result<()> {
+    let meta = demo_metadata("bilateral", "hardware", &a.height)?;
+    fgil_log::staged::check_destination(&a.out, "mcap", &[])?;
+    if a.leader_port == a.port.port {
+        bail!("--leader-port is the follower's --port; each arm has its own bus");
+    }
+    let follower = arm(&a.port)?;
+    let leader = arm(&PortArgs {
+        port: a.leader_port.clone(),
+        ..a.port
+    })?;
+    logged_session(
+        Arms {
+            follower,
+            leader: Some(leader),
+        },
+        Session::Bilateral { secs: a.secs },
+        &a.out,
+        &meta,
+    )
 }

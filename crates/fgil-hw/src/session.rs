@@ -1,0 +1,125 @@
+//! Demonstrations and playback on the real arm, on the same loop and laws as the simulator's:
+//! direct teaching (force-free control: the operator moves the follower; the twist joint and
+//! the gripper held), playback of a record (position control), and bilateral teleoperation
+//! (the 4-channel law between two arms; the leader's gripper held).
+
+use crate::arms::Arms;
+use crate::bus::Port;
+use crate::plant::{DxlPlant, HwError};
+use crate::run::{HwOutcome, HwSink};
+use fgil_core::blocks::{ArmParams, BilateralController};
+use fgil_core::control_loop::{ControlLoop, Drive, Plant};
+use fgil_core::robot::{crane_x7, Robot};
+use fgil_core::schedule::{Clock, Rates};
+use fgil_core::tick::{ArmObserver, ObserverParams};
+use fgil_log::write::TrialLog;
+use fgil_sim::autonomous::UpperRecord;
+use std::sync::atomic::AtomicBool;
+
+/// What a session does.
+pub enum Session<'a> {
+    /// Force-free control of the follower for this long [s].
+    Teach {
+        /// Duration [s].
+        secs: f64,
+    },
+    /// The record's angles as position commands.
+    Playback {
+        /// The record.
+        upper: &'a UpperRecord,
+    },
+    /// Leader and follower coupled for this long [s].
+    Bilateral {
+        /// Duration [s].
+        secs: f64,
+    },
+}
+
+/// The observers of an arm, primed at rest where it stands with gravity held.
+fn primed<P: Port>(plant: &mut DxlPlant<P>) -> Result<ArmObserver, HwError> {
+    let mut obs = ArmObserver::new(Robot::crane_x7_with_pen()?, &ObserverParams::crane_x7())?;
+    let theta = plant.angles()?.to_vec();
+    obs.update(&theta)?;
+    let g = obs.gravity_nm().to_vec();
+    obs.commit(&g);
+    Ok(obs)
+}
+
+fn ticks_of(secs: f64) -> Result<u64, HwError> {
+    if !(secs.is_finite() && secs > 0.0 && secs <= 3600.0) {
+        return Err(HwError::Setup(format!(
+            "a session of {secs} s: between 0 and 3600 s"
+        )));
+    }
+    Ok((secs / crane_x7::CONTROL_PERIOD_SECS).round() as u64)
+}
+
+/// Runs `session` on `arms` (connected, torque off) into `log` on `clock`, the nib's pose by
+/// forward kinematics logged; brakes and turns the torque off at the end, whatever the end.
+pub fn run_session<P: Port>(
+    arms: &mut Arms<P>,
+    session: Session<'_>,
+    log: &mut TrialLog,
+    clock: &mut dyn Clock,
+    stop: &AtomicBool,
+) -> Result<HwOutcome, HwError> {
+    let params = ArmParams::crane_x7();
+    let friction = ObserverParams::crane_x7().friction;
+    let grip = arms.follower.angles()?[crane_x7::GRIPPER_AXIS];
+    let held = [
+        (crane_x7::LOCKED_AXIS, crane_x7::LOCKED_ANGLE_RAD),
+        (crane_x7::GRIPPER_AXIS, grip),
+    ];
+    let bilateral = BilateralController::new(params.clone(), params.clone())?;
+    let follower = primed(&mut arms.follower)?;
+    let (mut drive, mut looped, ticks) = match &session {
+        Session::Teach { secs } => (
+            Drive::ForceFree {
+                params: &params,
+                friction: &friction,
+                held: &held,
+            },
+            ControlLoop::new(Rates::default(), follower)?,
+            ticks_of(*secs)?,
+        ),
+        Session::Playback { upper } => (
+            Drive::Playback {
+                reference: *upper,
+                params: &params,
+            },
+            ControlLoop::new(Rates::default(), follower)?,
+            upper.ticks() as u64,
+        ),
+        Session::Bilateral { secs } => {
+            let leader = arms.leader.as_mut().ok_or_else(|| {
+                HwError::Setup("teleoperation needs the leader arm (--leader-port)".into())
+            })?;
+            let l = primed(leader)?;
+            (
+                Drive::Bilateral {
+                    controller: &bilateral,
+                    leader_hold: Some((crane_x7::GRIPPER_AXIS, grip, &params)),
+                },
+                ControlLoop::with_leader(Rates::default(), follower, l)?,
+                ticks_of(*secs)?,
+            )
+        }
+    };
+    let mut sink = HwSink::new(log, Vec::new(), true)?;
+    arms.follower.enable()?;
+    if let Some(l) = arms.leader.as_mut() {
+        l.enable()?;
+    }
+    let brake_ticks = (0.3 / crane_x7::CONTROL_PERIOD_SECS) as u64;
+    let result = looped.run(arms, &mut drive, &mut sink, clock, ticks, brake_ticks, stop);
+    if result
+        .as_ref()
+        .is_ok_and(|e| !e.interrupted && e.plant_fault.is_none())
+    {
+        arms.halt()?;
+    }
+    Ok(HwOutcome {
+        end: result?,
+        stats: looped.stats().clone(),
+    })
+}
