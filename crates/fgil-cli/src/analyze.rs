@@ -92,10 +92,20 @@ fn print_report(r: &Report, req: &AnalyzeRequest) {
         );
     }
     let out = &req.out_dir;
+    let maps: Vec<String> = req
+        .ki
+        .iter()
+        .enumerate()
+        .map(|(i, &ki)| {
+            out.join(fgil_stability::analyze::map_file(i, ki))
+                .display()
+                .to_string()
+        })
+        .collect();
     say!(
         "{} {} {}",
         out.join("stability.json").display(),
-        out.join("stability_map.png").display(),
+        maps.join(" "),
         out.join("stability_lines.png").display()
     );
 }

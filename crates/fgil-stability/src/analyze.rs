@@ -59,18 +59,7 @@ impl AnalyzeRequest {
     /// Refuses what cannot run, naming it, before any work.
     pub fn validate(&self) -> SimResult<()> {
         let bad = |what: &str, why: String| Err(SimError::Config(format!("{what}: {why}")));
-        for (what, v) in [("--kp", &self.kp), ("--kd", &self.kd), ("--ki", &self.ki)] {
-            if v.is_empty() {
-                return bad(what, "no values".into());
-            }
-            if let Some(x) = v.iter().find(|x| !(x.is_finite() && **x >= 0.0)) {
-                return bad(what, format!("{x} is not a finite gain ≥ 0"));
-            }
-        }
-        let cells = self.kp.len() * self.kd.len() * self.ki.len();
-        if cells > MAX_CELLS {
-            return bad("the map", format!("{cells} cells, at most {MAX_CELLS}"));
-        }
+        self.check_grid()?;
         if self.every == 0 {
             return bad("--every", "must be ≥ 1".into());
         }
@@ -78,6 +67,7 @@ impl AnalyzeRequest {
         for l in &self.lines {
             l.gains.iter().try_for_each(|g| g.validate())?;
         }
+        self.check_sweep_dirs()?;
         BoardParams::at_height(self.setup.height_m)?;
         let w = WeightFile::read(&self.setup.model)?;
         w.check(&PolicySpec::crane_x7(), None)?;
@@ -87,22 +77,103 @@ impl AnalyzeRequest {
                 "an LSTM; the linearization is of the memoryless MLP (an LSTM's state would be part of the loop's)".into(),
             );
         }
-        UpperRecord::read(&self.setup.upper)?;
-        if self.out_dir.is_file() {
+        let record = UpperRecord::read(&self.setup.upper)?;
+        let steps = record.ticks() / crane_x7::NN_EVERY_TICKS as usize;
+        if self.every > steps / 2 {
             return bad(
-                &self.out_dir.display().to_string(),
-                "is a file, not a directory".into(),
+                "--every",
+                format!(
+                    "{}: the record has {steps} NN steps; linearize at two at least",
+                    self.every
+                ),
             );
         }
+        crate::outdir::check(&self.out_dir, &[&self.setup.upper, &self.setup.model])
+    }
+
+    /// The map's gains: each within the PID's range, named by its option; Ki values distinct
+    /// (one map file each).
+    fn check_grid(&self) -> SimResult<()> {
+        let bad = |what: &str, why: String| Err(SimError::Config(format!("{what}: {why}")));
+        for (what, v, gain) in [
+            ("--map-kp", &self.kp, 0usize),
+            ("--map-ki", &self.ki, 1),
+            ("--map-kd", &self.kd, 2),
+        ] {
+            if v.is_empty() {
+                return bad(what, "no values".into());
+            }
+            for &x in v {
+                let mut g = [0.0; 3];
+                g[gain] = x;
+                if let Err(e) = NnPidGains::new(g[0], g[1], g[2]).validate() {
+                    return bad(what, e.to_string());
+                }
+            }
+        }
+        let mut ki = self.ki.clone();
+        ki.sort_by(f64::total_cmp);
+        if ki.windows(2).any(|w| w[0] == w[1]) {
+            return bad("--map-ki", "a value twice (one map each)".into());
+        }
+        let cells = self.kp.len() * self.kd.len() * self.ki.len();
+        if cells > MAX_CELLS {
+            return bad("the map", format!("{cells} cells, at most {MAX_CELLS}"));
+        }
         Ok(())
+    }
+
+    /// Two runs of the sweep may not share a directory.
+    fn check_sweep_dirs(&self) -> SimResult<()> {
+        let mut dirs: Vec<PathBuf> = self
+            .lines
+            .iter()
+            .flat_map(|l| {
+                l.gains
+                    .iter()
+                    .map(|g| sweep_dir(Path::new(""), l.varied, l.varied.of(g)))
+            })
+            .collect();
+        dirs.sort();
+        match dirs.windows(2).find(|w| w[0] == w[1]) {
+            Some(w) => Err(SimError::Config(format!(
+                "the sweep runs twice into {} (gains closer than 0.005)",
+                w[0].display()
+            ))),
+            None => Ok(()),
+        }
     }
 }
 
 /// Runs the analysis; writes `stability.json`, `stability_map*.png`, `stability_lines.png`,
-/// the nominal run and the sweep's runs under `out_dir`.
+/// the nominal run (`nominal/`) and the sweep's runs (`sweep/`) under `out_dir`, replacing a
+/// previous analysis there only once this one is complete. An interrupt (`stop`) ends it
+/// without results, the previous ones intact.
 pub fn analyze(req: &AnalyzeRequest, stop: &AtomicBool) -> SimResult<Report> {
     req.validate()?;
-    let nominal = run_at(&req.setup, req.nominal, &req.out_dir.join("nominal"), stop)?;
+    let work = crate::outdir::WorkDir::create(&req.out_dir)?;
+    let mut report = compute(req, work.path(), stop)?;
+    relative_dirs(&mut report, work.path());
+    write_outputs(req, work.path(), &report)?;
+    work.commit()?;
+    Ok(report)
+}
+
+fn interrupted(stop: &AtomicBool) -> SimResult<()> {
+    match stop.load(std::sync::atomic::Ordering::Relaxed) {
+        true => Err(SimError::Config(
+            "interrupted; the previous analysis is left as it was".into(),
+        )),
+        false => Ok(()),
+    }
+}
+
+/// The run, its linearization, the map and the lines, written under `dir`.
+fn compute(req: &AnalyzeRequest, dir: &Path, stop: &AtomicBool) -> SimResult<Report> {
+    interrupted(stop)?;
+    let nominal = run_at(&req.setup, req.nominal, &dir.join("nominal"), stop);
+    interrupted(stop)?; // what failed after an interrupt is its consequence
+    let nominal = nominal?;
     let weights = WeightFile::read(&req.setup.model)?;
     let trial = fgil_log::read::read_trial(&nominal.dir.join("run.mcap"), Default::default())?;
     let board = run_board(&req.setup)?;
@@ -120,7 +191,10 @@ pub fn analyze(req: &AnalyzeRequest, stop: &AtomicBool) -> SimResult<Report> {
     };
     let ops = operating_points(&trial, &layout, req.every)?;
     if ops.is_empty() {
-        return Err(SimError::Config("the run is too short to linearize".into()));
+        return Err(SimError::Config(format!(
+            "no NN step of the run to linearize at --every {}",
+            req.every
+        )));
     }
     let steps: Vec<LiftedStep> = ops
         .par_iter()
@@ -130,15 +204,19 @@ pub fn analyze(req: &AnalyzeRequest, stop: &AtomicBool) -> SimResult<Report> {
     let form = |g: NnPidGains| lin.pid(g);
     let map = grid(&req.kp, &req.ki, &req.kd)
         .into_iter()
-        .map(|g| Ok(trace(&steps, Some(&form(g)?), dt).cell()))
+        .map(|g| {
+            interrupted(stop)?;
+            Ok(trace(&steps, Some(&form(g)?), dt).cell())
+        })
         .collect::<SimResult<Vec<_>>>()?;
     let cut: Vec<LiftedStep> = steps.iter().map(LiftedStep::prediction_loop_only).collect();
     let lines = req
         .lines
         .iter()
-        .map(|l| line_report(req, l, &steps, &cut, &lin, stop))
+        .map(|l| line_report(req, dir, l, (&steps, &cut), &lin, stop))
         .collect::<SimResult<Vec<_>>>()?;
-    let report = Report {
+    interrupted(stop)?;
+    Ok(Report {
         model: req.setup.model.clone(),
         upper: req.setup.upper.clone(),
         height_m: req.setup.height_m,
@@ -153,9 +231,22 @@ pub fn analyze(req: &AnalyzeRequest, stop: &AtomicBool) -> SimResult<Report> {
         trace_network_alone: trace(&steps, None, dt),
         map,
         lines,
+    })
+}
+
+/// The runs' directories relative to the analysis (the working directory is renamed).
+fn relative_dirs(report: &mut Report, work: &Path) {
+    let rel = |d: &mut PathBuf| {
+        if let Ok(r) = d.strip_prefix(work) {
+            *d = r.to_path_buf();
+        }
     };
-    write_outputs(req, &report)?;
-    Ok(report)
+    rel(&mut report.nominal_run.dir);
+    for p in report.lines.iter_mut().flat_map(|l| l.points.iter_mut()) {
+        if let Some(m) = p.measured.as_mut() {
+            rel(&mut m.dir);
+        }
+    }
 }
 
 fn gains_array(g: &NnPidGains) -> [f64; 3] {
@@ -175,9 +266,9 @@ fn contact_share(ops: &[OperatingPoint]) -> f64 {
 
 fn line_report(
     req: &AnalyzeRequest,
+    dir: &Path,
     line: &GainLine,
-    steps: &[LiftedStep],
-    cut: &[LiftedStep],
+    (steps, cut): (&[LiftedStep], &[LiftedStep]),
     lin: &Linearizer,
     stop: &AtomicBool,
 ) -> SimResult<LineReport> {
@@ -186,8 +277,10 @@ fn line_report(
         line.gains
             .par_iter()
             .map(|g| {
-                let dir = sweep_dir(&req.out_dir, line.varied, line.varied.of(g));
-                run_at(&req.setup, *g, &dir, stop).map(Some)
+                let run_dir = sweep_dir(dir, line.varied, line.varied.of(g));
+                let run = run_at(&req.setup, *g, &run_dir, stop);
+                interrupted(stop)?;
+                run.map(Some)
             })
             .collect::<SimResult<_>>()?
     } else {
@@ -225,17 +318,20 @@ fn sweep_dir(out: &Path, varied: Varied, value: f64) -> PathBuf {
         .join(format!("{}_{value:.2}", varied.name()))
 }
 
-fn write_outputs(req: &AnalyzeRequest, report: &Report) -> SimResult<()> {
+/// The file of the map at the `i`-th Ki value.
+pub fn map_file(i: usize, ki: f64) -> String {
+    match i {
+        0 => "stability_map.png".to_string(),
+        _ => format!("stability_map_ki{ki}.png"),
+    }
+}
+
+fn write_outputs(req: &AnalyzeRequest, dir: &Path, report: &Report) -> SimResult<()> {
     let json = serde_json::to_string_pretty(report)
         .map_err(|e| SimError::Config(format!("stability.json: {e}")))?;
-    fgil_log::staged::write_file(&req.out_dir.join("stability.json"), json.as_bytes())?;
+    fgil_log::staged::write_file(&dir.join(crate::outdir::MARKER), json.as_bytes())?;
     for (i, &ki) in req.ki.iter().enumerate() {
-        let name = if i == 0 {
-            "stability_map.png".to_string()
-        } else {
-            format!("stability_map_ki{ki}.png")
-        };
-        map_png(&req.out_dir.join(name), report, ki)?;
+        map_png(&dir.join(map_file(i, ki)), report, ki)?;
     }
-    lines_png(&req.out_dir.join("stability_lines.png"), report)
+    lines_png(&dir.join("stability_lines.png"), report)
 }

@@ -94,23 +94,50 @@ type Flat<'a, 'b> = ChartContext<
     Cartesian2d<plotters::coord::types::RangedCoordf64, plotters::coord::types::RangedCoordf64>,
 >;
 
-/// The sorted distinct values of one gain over `cells`, and their spacing.
-fn grid_axis(cells: &[&Cell], f: fn(&Cell) -> f64) -> (Vec<f64>, f64) {
+/// The sorted distinct values of one gain over `cells` and each one's cell edges (midway to
+/// its neighbours; half a spacing beyond the ends), so that uneven lists draw true widths.
+fn grid_axis(cells: &[&Cell], f: fn(&Cell) -> f64) -> Vec<(f64, f64, f64)> {
     let mut v: Vec<f64> = cells.iter().map(|c| f(c)).collect();
     v.sort_by(f64::total_cmp);
     v.dedup();
-    let step = if v.len() > 1 { v[1] - v[0] } else { 1.0 };
-    (v, step)
+    let n = v.len();
+    (0..n)
+        .map(|i| {
+            let left = if i > 0 {
+                (v[i] + v[i - 1]) / 2.0
+            } else if n > 1 {
+                v[0] - (v[1] - v[0]) / 2.0
+            } else {
+                v[0] - 0.5
+            };
+            let right = if i + 1 < n {
+                (v[i] + v[i + 1]) / 2.0
+            } else {
+                2.0 * v[i] - left
+            };
+            (v[i], left, right)
+        })
+        .collect()
+}
+
+/// The edges of value `x` on an axis from [`grid_axis`].
+fn edges(axis: &[(f64, f64, f64)], x: f64) -> (f64, f64) {
+    axis.iter()
+        .find(|a| a.0 == x)
+        .map_or((x - 0.5, x + 0.5), |a| (a.1, a.2))
 }
 
 /// The map at one Ki: median ρ over Kp × Kd, with the lines' onsets.
 pub fn map_png(path: &Path, report: &Report, ki: f64) -> SimResult<()> {
     let cells: Vec<&Cell> = report.map.iter().filter(|c| c.ki == ki).collect();
-    let ((kp, sp), (kd, sd)) = (grid_axis(&cells, |c| c.kp), grid_axis(&cells, |c| c.kd));
+    let (kp, kd) = (grid_axis(&cells, |c| c.kp), grid_axis(&cells, |c| c.kd));
+    let (Some(p0), Some(p1), Some(d0), Some(d1)) = (kp.first(), kp.last(), kd.first(), kd.last())
+    else {
+        return Err(SimError::Config(format!("no map cells at Ki = {ki}")));
+    };
+    let (x, y) = (p0.1..p1.2, d0.1..d1.2);
     write_png(path, (900, 700), |root| {
         root.fill(&WHITE).map_err(text)?;
-        let x = (kp[0] - sp / 2.0)..(kp[kp.len() - 1] + sp / 2.0);
-        let y = (kd[0] - sd / 2.0)..(kd[kd.len() - 1] + sd / 2.0);
         let caption =
             format!("median spectral radius of the lifted loop along the run (Ki = {ki})");
         let mut chart = ChartBuilder::on(root)
@@ -128,33 +155,40 @@ pub fn map_png(path: &Path, report: &Report, ki: f64) -> SimResult<()> {
             .disable_mesh()
             .draw()
             .map_err(text)?;
-        heat_cells(&mut chart, &cells, sp, sd)?;
+        heat_cells(&mut chart, &cells, (&kp, &kd))?;
         map_marks(&mut chart, report)?;
         legend(&mut chart, SeriesLabelPosition::LowerRight, 14)
     })
 }
 
-/// One coloured cell per gain pair, its median ρ written in it.
-fn heat_cells(chart: &mut Flat<'_, '_>, cells: &[&Cell], sp: f64, sd: f64) -> Result<(), String> {
+type Axis = [(f64, f64, f64)];
+
+/// One coloured cell per gain pair, its median ρ written in it; grey where the eigenvalues of
+/// half the run's steps or more could not be computed.
+fn heat_cells(
+    chart: &mut Flat<'_, '_>,
+    cells: &[&Cell],
+    (kp, kd): (&Axis, &Axis),
+) -> Result<(), String> {
     let corners = |c: &Cell| {
-        [
-            (c.kp - sp / 2.0, c.kd - sd / 2.0),
-            (c.kp + sp / 2.0, c.kd + sd / 2.0),
-        ]
+        let ((x0, x1), (y0, y1)) = (edges(kp, c.kp), edges(kd, c.kd));
+        [(x0, y0), (x1, y1)]
+    };
+    let color = |c: &Cell| match 2 * c.failed_steps >= c.steps.max(1) {
+        true => RGBColor(160, 160, 160),
+        false => rho_color(c.rho_median),
     };
     chart
         .draw_series(
             cells
                 .iter()
-                .map(|c| Rectangle::new(corners(c), rho_color(c.rho_median).filled())),
+                .map(|c| Rectangle::new(corners(c), color(c).filled())),
         )
         .map_err(text)?;
     let label = |c: &Cell| {
-        Text::new(
-            format!("{:.2}", c.rho_median),
-            (c.kp - sp * 0.35, c.kd + sd * 0.2),
-            (FAMILY, 10),
-        )
+        let [(x0, y0), (x1, y1)] = corners(c);
+        let at = (x0 + 0.15 * (x1 - x0), y0 + 0.7 * (y1 - y0));
+        Text::new(format!("{:.2}", c.rho_median), at, (FAMILY, 10))
     };
     chart
         .draw_series(cells.iter().map(|c| label(c)))

@@ -27,6 +27,7 @@ pub mod lifted;
 pub mod linearizer;
 pub mod map;
 pub mod operating;
+pub mod outdir;
 pub mod plant_model;
 pub mod report;
 pub mod sweep;

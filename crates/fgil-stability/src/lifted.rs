@@ -3,6 +3,7 @@
 //! At NN step `k` (tick `10k`) the loop observes, the runtime runs the PID and the network and
 //! holds the command for ten ticks (`fgil_core::runtime`). With the upper layer's targets held
 //! (they are exogenous), the perturbation `X = [z; u_{k−1}; u̇_{k−1}; θ̂_k; θ̂̇_k; (I_{k−1}; e_{k−1})]`
+//! (`z`: the tick's state, `SLOTS·n` = 80 for the CRANE-X7; 108 states, 122 with the integral)
 //! evolves as
 //!
 //! ```text
@@ -26,11 +27,11 @@ use nalgebra::{DMatrix, DVector};
 /// The gain-independent part of one NN step's linearization.
 #[derive(Debug, Clone)]
 pub struct LiftedStep {
-    /// `C`: the network's observed state from `z_k` (3d × 9n).
+    /// `C`: the network's observed state from `z_k` (3d × 10n).
     pub observe: DMatrix<f64>,
-    /// `F¹⁰` (9n × 9n).
+    /// `F¹⁰` (10n × 10n).
     pub free: DMatrix<f64>,
-    /// `(Σ_{j<10} Fʲ)·B` on the learned axes' command `[θ^cmd; θ̇^cmd; τ^cmd]` (9n × 3d).
+    /// `(Σ_{j<10} Fʲ)·B` on the learned axes' command `[θ^cmd; θ̇^cmd; τ^cmd]` (10n × 3d).
     pub from_command: DMatrix<f64>,
     /// `∂[ŝ; a]/∂s` (6d × 3d).
     pub net_state: DMatrix<f64>,
@@ -174,11 +175,15 @@ impl LiftedStep {
 }
 
 /// The largest eigenvalue modulus of `a` and the frequency of that eigenvalue [Hz] at the
-/// sample period `dt_secs` (0 for a real eigenvalue); NaN if the real Schur decomposition does
+/// sample period `dt_secs` (0 for a positive real eigenvalue, `1/(2T)` for a negative one:
+/// a sign flip every step); NaN for a matrix that is not finite or whose real Schur form does
 /// not converge (nalgebra's `complex_eigenvalues` would iterate for ever).
 pub fn spectral_radius(a: &DMatrix<f64>, dt_secs: f64) -> (f64, f64) {
     const MAX_SCHUR_ITERATIONS: usize = 100_000;
     const SCHUR_EPS: f64 = 1e-12;
+    if !a.iter().all(|x| x.is_finite()) {
+        return (f64::NAN, f64::NAN);
+    }
     let mut b = a.clone();
     balance(&mut b);
     let Some(schur) = nalgebra::linalg::Schur::try_new(b, SCHUR_EPS, MAX_SCHUR_ITERATIONS) else {
@@ -200,9 +205,13 @@ pub fn spectral_radius(a: &DMatrix<f64>, dt_secs: f64) -> (f64, f64) {
 /// orders of magnitude; unbalanced, the QR iteration of the Schur form does not converge.
 pub fn balance(a: &mut DMatrix<f64>) {
     const RADIX: f64 = 2.0;
+    const MAX_SWEEPS: usize = 100;
     let n = a.nrows();
     let mut converged = false;
-    while !converged {
+    for _ in 0..MAX_SWEEPS {
+        if converged {
+            break;
+        }
         converged = true;
         for i in 0..n {
             let (mut c, mut r) = (0.0, 0.0);

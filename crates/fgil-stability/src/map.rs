@@ -34,37 +34,52 @@ pub struct Cell {
     pub rho_max: f64,
     /// Median ρ along the run.
     pub rho_median: f64,
-    /// Share of the steps with ρ > [`RHO_UNSTABLE`].
+    /// Share of the steps with ρ > [`RHO_UNSTABLE`] (a step whose eigenvalues could not be
+    /// computed counts as unstable).
     pub unstable_share: f64,
-    /// Frequency of the largest eigenvalue at the median step [Hz] (the median over the
-    /// unstable steps when there are any).
+    /// The median frequency of the steps' largest eigenvalues [Hz] (over the unstable steps
+    /// when there are any).
     pub freq_hz: f64,
+    /// Steps whose eigenvalues could not be computed (a matrix not finite, a Schur form that
+    /// did not converge); `rho_max` and `rho_median` are over the others.
+    pub failed_steps: usize,
+    /// Steps analysed.
+    pub steps: usize,
 }
 
 impl Trace {
     /// The cell of these gains.
     pub fn cell(&self) -> Cell {
         let [kp, ki, kd] = self.gains.unwrap_or([0.0; 3]);
-        let unstable: Vec<f64> = self
+        let ok: Vec<(f64, f64)> = self
             .rho
             .iter()
             .zip(&self.freq_hz)
-            .filter(|(r, _)| **r > RHO_UNSTABLE)
+            .filter(|(r, _)| r.is_finite())
+            .map(|(&r, &f)| (r, f))
+            .collect();
+        let failed_steps = self.rho.len() - ok.len();
+        let unstable: Vec<f64> = ok
+            .iter()
+            .filter(|(r, _)| *r > RHO_UNSTABLE)
             .map(|(_, f)| *f)
             .collect();
-        let freq_hz = if unstable.is_empty() {
-            median(&self.freq_hz)
-        } else {
-            median(&unstable)
-        };
+        let all_freq: Vec<f64> = ok.iter().map(|(_, f)| *f).collect();
+        let rho: Vec<f64> = ok.iter().map(|(r, _)| *r).collect();
         Cell {
             kp,
             ki,
             kd,
-            rho_max: self.rho.iter().copied().fold(0.0, f64::max),
-            rho_median: median(&self.rho),
-            unstable_share: unstable.len() as f64 / self.rho.len().max(1) as f64,
-            freq_hz,
+            rho_max: rho.iter().copied().fold(0.0, f64::max),
+            rho_median: median(&rho),
+            unstable_share: (unstable.len() + failed_steps) as f64 / self.rho.len().max(1) as f64,
+            freq_hz: median(if unstable.is_empty() {
+                &all_freq
+            } else {
+                &unstable
+            }),
+            failed_steps,
+            steps: self.rho.len(),
         }
     }
 }

@@ -85,20 +85,39 @@ impl<'t> Columns<'t> {
                 layout.learned.len()
             )));
         }
-        Ok(Self {
+        let ticks = theta.len() / n.max(1);
+        let steps = up_theta.len() / d.max(1);
+        // every column of its width and row count, so that indexing below cannot fail
+        let sized = |name: &str, width: usize, rows: usize| -> SimResult<&'t [f64]> {
+            let (v, w) = column(trial, name)?;
+            if w != width || v.len() != width * rows {
+                return Err(SimError::Config(format!(
+                    "the run's log: {name} is {} × {w}, expected {rows} × {width}",
+                    v.len() / w.max(1)
+                )));
+            }
+            Ok(v)
+        };
+        let c = Self {
             theta,
-            omega: column(trial, "follower_omega_rad_s")?.0,
-            tau_res: column(trial, "follower_tau_res_nm")?.0,
-            tau_ref: column(trial, "follower_tau_ref_nm")?.0,
-            time: column(trial, "time_secs")?.0,
-            nib_p: column(trial, "nib_position_m")?.0,
-            nib_f: column(trial, "nib_force_n")?.0,
+            omega: sized("follower_omega_rad_s", n, ticks)?,
+            tau_res: sized("follower_tau_res_nm", n, ticks)?,
+            tau_ref: sized("follower_tau_ref_nm", n, ticks)?,
+            time: sized("time_secs", 1, ticks)?,
+            nib_p: sized("nib_position_m", 3, ticks)?,
+            nib_f: sized("nib_force_n", 3, ticks)?,
             up_theta,
-            up_omega: column(trial, "nn_upper_input_omega_rad_s")?.0,
-            nn_time: column(trial, "nn_time_secs")?.0,
+            up_omega: sized("nn_upper_input_omega_rad_s", d, steps)?,
+            nn_time: sized("nn_time_secs", 1, steps)?,
             n,
             d,
-        })
+        };
+        if ticks < 2 {
+            return Err(SimError::Config(
+                "the run's log has fewer than two ticks".into(),
+            ));
+        }
+        Ok(c)
     }
 
     /// The point of NN step `k` at tick `i`, accelerations over ±`half` ticks.

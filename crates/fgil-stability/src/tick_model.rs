@@ -17,7 +17,7 @@
 //! observe:  θ_k = q_k
 //!           θ̇_k = −d1·wy + n0·θ_k + n1·wx                          (pseudo-differentiator)
 //!           xd = tp + g·J_n·θ̇_k,             yd = −c1·dy + m0·xd + m1·dx,   τ̂^dis = yd − g·J_n·θ̇_k
-//!           xr = xd − G·θ_k − f′·θ̇_k,        yr = (same low-pass),          τ̂^res = yr − g·J_n·θ̇_k
+//!           xr = tp + g_r·J_n·θ̇_k − G·θ_k − f′·θ̇_k,  yr = (its low-pass),  τ̂^res = yr − g_r·J_n·θ̇_k
 //! act:      τ = law(θ^cmd, θ̇^cmd, τ^cmd, θ_k, θ̇_k, τ̂^res, τ̂^dis)     (the 4-channel law; the
 //!           locked joint's position loop); 0 on an axis saturated at the operating point
 //!           [q⁺; v⁺; vp⁺] = Φ [q; v; vp] + Γ τ,  tp = τ
@@ -68,11 +68,11 @@ pub const SLOTS: usize = 10;
 /// with the command `a = [θ^cmd; θ̇^cmd; τ^cmd]` (3n, every axis).
 #[derive(Debug, Clone)]
 pub struct TickModel {
-    /// `z → z_mid` (9n × 9n).
+    /// `z → z_mid` (10n × 10n).
     pub observe: DMatrix<f64>,
-    /// `z_mid → z⁺` with a zero command (9n × 9n).
+    /// `z_mid → z⁺` with a zero command (10n × 10n).
     pub act_z: DMatrix<f64>,
-    /// `a → z⁺` (9n × 3n).
+    /// `a → z⁺` (10n × 3n).
     pub act_a: DMatrix<f64>,
     n: usize,
 }
@@ -256,8 +256,9 @@ fn add_row(m: &mut DMatrix<f64>, row: usize, terms: &[(usize, f64)]) {
 
 /// `∂τ_f/∂θ̇` of the RFOB's friction model at `omega` (central difference).
 fn friction_slope(obs: &ObserverParams, i: usize, omega: f64) -> f64 {
-    let h = 1e-6;
-    (obs.friction.torque(i, omega + h) - obs.friction.torque(i, omega - h)) / (2.0 * h)
+    const STEP_RAD_S: f64 = 1e-6;
+    let f = |w: f64| obs.friction.torque(i, w);
+    (f(omega + STEP_RAD_S) - f(omega - STEP_RAD_S)) / (2.0 * STEP_RAD_S)
 }
 
 /// Sparse row terms: (column, weight).

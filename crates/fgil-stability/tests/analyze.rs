@@ -107,38 +107,28 @@ fn the_map_predicts_what_the_sweep_shows() {
     );
 }
 
+/// `request` with one change.
+fn with(tmp: &Path, f: impl FnOnce(&mut AnalyzeRequest)) -> AnalyzeRequest {
+    let mut r = request(tmp, tmp.join("missing.mcap"), mlp());
+    f(&mut r);
+    r
+}
+
 #[test]
 fn bad_requests_are_refused_before_any_work() {
     let tmp = tempfile::tempdir().unwrap();
-    let upper = tmp.path().join("missing.mcap");
+    let t = tmp.path();
     let lstm = Path::new(ROOT).join("assets/models/lstm/lstm.safetensors");
     let stop = AtomicBool::new(false);
     let cases: Vec<(AnalyzeRequest, &str)> = vec![
-        (request(tmp.path(), upper.clone(), lstm), "LSTM"),
-        (request(tmp.path(), upper.clone(), mlp()), "missing.mcap"),
+        (request(t, t.join("missing.mcap"), lstm), "LSTM"),
+        (with(t, |_| {}), "missing.mcap"),
+        (with(t, |r| r.kp = vec![0.0, -1.0]), "--map-kp"),
+        (with(t, |r| r.kd = vec![1e300]), "--map-kd"),
+        (with(t, |r| r.ki = vec![0.0, 0.0]), "--map-ki"),
+        (with(t, |r| r.every = 0), "--every"),
         (
-            {
-                let mut r = request(tmp.path(), upper.clone(), mlp());
-                r.kp = vec![0.0, -1.0];
-                r
-            },
-            "--kp",
-        ),
-        (
-            {
-                let mut r = request(tmp.path(), upper.clone(), mlp());
-                r.every = 0;
-                r
-            },
-            "--every",
-        ),
-        (
-            {
-                let mut r = request(tmp.path(), upper.clone(), mlp());
-                r.kd = vec![0.1; 200];
-                r.kp = vec![0.1; 200];
-                r
-            },
+            with(t, |r| (r.kd, r.kp) = (vec![0.1; 200], vec![0.1; 200])),
             "cells",
         ),
     ];
@@ -150,4 +140,51 @@ fn bad_requests_are_refused_before_any_work() {
             "{want}: output written before the refusal"
         );
     }
+}
+
+/// The output directory is replaced whole, never mixed, never holding an input.
+#[test]
+fn the_output_is_replaced_only_by_a_complete_analysis() {
+    let tmp = tempfile::tempdir().unwrap();
+    let upper = teach(tmp.path());
+    let mut req = request(tmp.path(), upper.clone(), mlp());
+    req.sweep = false;
+    req.kp = vec![0.0];
+    req.kd = vec![0.0];
+    let mut inside = req.clone();
+    inside.out_dir = tmp.path().to_path_buf(); // holds the teaching
+    let e = analyze(&inside, &AtomicBool::new(false))
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("something other than an analysis"), "{e}");
+    analyze(&req, &AtomicBool::new(false)).unwrap();
+    let json = req.out_dir.join("stability.json");
+    let first = std::fs::read(&json).unwrap();
+    let mut again = req.clone();
+    again.kp = vec![0.0, 1.0];
+    let e = analyze(&again, &AtomicBool::new(true))
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("interrupted"), "{e}");
+    assert_eq!(
+        std::fs::read(&json).unwrap(),
+        first,
+        "the previous analysis is intact"
+    );
+    let partial = std::fs::read_dir(tmp.path())
+        .unwrap()
+        .filter_map(Result::ok)
+        .any(|e| e.file_name().to_string_lossy().contains(".partial-"));
+    assert!(!partial, "no partial directory left");
+    analyze(&again, &AtomicBool::new(false)).unwrap();
+    let v: serde_json::Value = serde_json::from_slice(&std::fs::read(&json).unwrap()).unwrap();
+    assert_eq!(
+        v["map"].as_array().unwrap().len(),
+        2,
+        "the complete one replaced it"
+    );
+    assert_eq!(
+        v["nominal_run"]["dir"], "nominal",
+        "the runs' directories are relative"
+    );
 }
