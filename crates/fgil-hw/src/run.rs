@@ -46,6 +46,8 @@ pub(crate) struct HwSink<'a> {
     pub(crate) input_names: Vec<String>,
     /// The model and its workspace for the nib's pose.
     pub(crate) kinematics: Option<(Robot, fgil_core::robot::Workspace)>,
+    /// When the last tick was recorded: the log's period is the measured one.
+    pub(crate) last: Option<std::time::Instant>,
 }
 
 impl<'a> HwSink<'a> {
@@ -70,6 +72,7 @@ impl<'a> HwSink<'a> {
                 .collect(),
             input_names,
             kinematics,
+            last: None,
         })
     }
 }
@@ -104,13 +107,13 @@ impl<Q: Plant<Error = HwError>> LoopSink<Q> for HwSink<'_> {
         if let Some(view) = rec.nn {
             fgil_sim::log_nn_step(self.log, t_ns, (&self.learned, &self.input_names), view)?;
         }
+        let now = std::time::Instant::now();
+        let period = self.last.map_or(crane_x7::CONTROL_PERIOD_SECS, |t| {
+            now.duration_since(t).as_secs_f64()
+        });
+        self.last = Some(now);
         self.log
-            .timing(
-                t_ns,
-                rec.tick.k,
-                rec.compute_secs,
-                crane_x7::CONTROL_PERIOD_SECS,
-            )
+            .timing(t_ns, rec.tick.k, rec.compute_secs, period)
             .map_err(log_err)?;
         self.log.maybe_flush(t_ns).map_err(log_err)
     }
