@@ -54,30 +54,28 @@ fn ticks_of(secs: f64) -> Result<u64, HwError> {
     Ok((secs / crane_x7::CONTROL_PERIOD_SECS).round() as u64)
 }
 
-/// Runs `session` on `arms` (connected, torque off) into `log` on `clock`, the nib's pose by
-/// forward kinematics logged; brakes and turns the torque off at the end, whatever the end.
-pub fn run_session<P: Port>(
+/// The laws a session runs, built once so that its drive can borrow them.
+struct Laws {
+    params: ArmParams,
+    friction: fgil_core::blocks::FrictionModel,
+    held: [(usize, f64); 2],
+    bilateral: BilateralController,
+}
+
+/// The drive, the loop (with its primed observers) and the ticks of `session`.
+fn setup<'a, P: Port>(
     arms: &mut Arms<P>,
-    session: Session<'_>,
-    log: &mut TrialLog,
-    clock: &mut dyn Clock,
-    stop: &AtomicBool,
-) -> Result<HwOutcome, HwError> {
-    let params = ArmParams::crane_x7();
-    let friction = ObserverParams::crane_x7().friction;
-    let grip = arms.follower.angles()?[crane_x7::GRIPPER_AXIS];
-    let held = [
-        (crane_x7::LOCKED_AXIS, crane_x7::LOCKED_ANGLE_RAD),
-        (crane_x7::GRIPPER_AXIS, grip),
-    ];
-    let bilateral = BilateralController::new(params.clone(), params.clone())?;
+    laws: &'a Laws,
+    session: &Session<'a>,
+) -> Result<(Drive<'a>, ControlLoop, u64), HwError> {
     let follower = primed(&mut arms.follower)?;
-    let (mut drive, mut looped, ticks) = match &session {
+    let grip = laws.held[1].1;
+    Ok(match session {
         Session::Teach { secs } => (
             Drive::ForceFree {
-                params: &params,
-                friction: &friction,
-                held: &held,
+                params: &laws.params,
+                friction: &laws.friction,
+                held: &laws.held,
             },
             ControlLoop::new(Rates::default(), follower)?,
             ticks_of(*secs)?,
@@ -85,7 +83,7 @@ pub fn run_session<P: Port>(
         Session::Playback { upper } => (
             Drive::Playback {
                 reference: *upper,
-                params: &params,
+                params: &laws.params,
             },
             ControlLoop::new(Rates::default(), follower)?,
             upper.ticks() as u64,
@@ -97,14 +95,37 @@ pub fn run_session<P: Port>(
             let l = primed(leader)?;
             (
                 Drive::Bilateral {
-                    controller: &bilateral,
-                    leader_hold: Some((crane_x7::GRIPPER_AXIS, grip, &params)),
+                    controller: &laws.bilateral,
+                    leader_hold: Some((crane_x7::GRIPPER_AXIS, grip, &laws.params)),
                 },
                 ControlLoop::with_leader(Rates::default(), follower, l)?,
                 ticks_of(*secs)?,
             )
         }
+    })
+}
+
+/// Runs `session` on `arms` (connected, torque off) into `log` on `clock`, the nib's pose by
+/// forward kinematics logged; brakes and turns the torque off at the end, whatever the end.
+pub fn run_session<P: Port>(
+    arms: &mut Arms<P>,
+    session: Session<'_>,
+    log: &mut TrialLog,
+    clock: &mut dyn Clock,
+    stop: &AtomicBool,
+) -> Result<HwOutcome, HwError> {
+    let params = ArmParams::crane_x7();
+    let grip = arms.follower.angles()?[crane_x7::GRIPPER_AXIS];
+    let laws = Laws {
+        friction: ObserverParams::crane_x7().friction,
+        held: [
+            (crane_x7::LOCKED_AXIS, crane_x7::LOCKED_ANGLE_RAD),
+            (crane_x7::GRIPPER_AXIS, grip),
+        ],
+        bilateral: BilateralController::new(params.clone(), params.clone())?,
+        params,
     };
+    let (mut drive, mut looped, ticks) = setup(arms, &laws, &session)?;
     let mut sink = HwSink::new(log, Vec::new(), true)?;
     arms.follower.enable()?;
     if let Some(l) = arms.leader.as_mut() {

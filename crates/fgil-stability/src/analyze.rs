@@ -174,32 +174,7 @@ fn compute(req: &AnalyzeRequest, dir: &Path, stop: &AtomicBool) -> SimResult<Rep
     let nominal = run_at(&req.setup, req.nominal, &dir.join("nominal"), stop);
     interrupted(stop)?; // what failed after an interrupt is its consequence
     let nominal = nominal?;
-    let weights = WeightFile::read(&req.setup.model)?;
-    let trial = fgil_log::read::read_trial(&nominal.dir.join("run.mcap"), Default::default())?;
-    let board = run_board(&req.setup)?;
-    let limits: Vec<(f64, f64)> = Robot::crane_x7_with_pen()?
-        .joints()
-        .iter()
-        .map(|j| (j.lower, j.upper))
-        .collect();
-    let lin = Linearizer::crane_x7(&weights, board.clone(), RuntimeParams::crane_x7(limits))?;
-    let layout = LogLayout {
-        learned: &crane_x7::LEARNED_AXES,
-        tau_max_nm: &crane_x7::TAU_MAX_NM,
-        surface_z_m: board.surface_z_m(),
-        ticks_per_step: crane_x7::NN_EVERY_TICKS as usize,
-    };
-    let ops = operating_points(&trial, &layout, req.every)?;
-    if ops.is_empty() {
-        return Err(SimError::Config(format!(
-            "no NN step of the run to linearize at --every {}",
-            req.every
-        )));
-    }
-    let steps: Vec<LiftedStep> = ops
-        .par_iter()
-        .map(|o| lin.step(o))
-        .collect::<SimResult<_>>()?;
+    let (lin, ops, steps) = linearize(req, &nominal.dir.join("run.mcap"))?;
     let dt = lin.nn_period_secs();
     let form = |g: NnPidGains| lin.pid(g);
     let map = grid(&req.kp, &req.ki, &req.kd)
@@ -232,6 +207,40 @@ fn compute(req: &AnalyzeRequest, dir: &Path, stop: &AtomicBool) -> SimResult<Rep
         map,
         lines,
     })
+}
+
+/// The linearizer, the operating points of the run logged at `log` and its lifted steps.
+fn linearize(
+    req: &AnalyzeRequest,
+    log: &Path,
+) -> SimResult<(Linearizer, Vec<OperatingPoint>, Vec<LiftedStep>)> {
+    let weights = WeightFile::read(&req.setup.model)?;
+    let trial = fgil_log::read::read_trial(log, Default::default())?;
+    let board = run_board(&req.setup)?;
+    let limits: Vec<(f64, f64)> = Robot::crane_x7_with_pen()?
+        .joints()
+        .iter()
+        .map(|j| (j.lower, j.upper))
+        .collect();
+    let lin = Linearizer::crane_x7(&weights, board.clone(), RuntimeParams::crane_x7(limits))?;
+    let layout = LogLayout {
+        learned: &crane_x7::LEARNED_AXES,
+        tau_max_nm: &crane_x7::TAU_MAX_NM,
+        surface_z_m: board.surface_z_m(),
+        ticks_per_step: crane_x7::NN_EVERY_TICKS as usize,
+    };
+    let ops = operating_points(&trial, &layout, req.every)?;
+    if ops.is_empty() {
+        return Err(SimError::Config(format!(
+            "no NN step of the run to linearize at --every {}",
+            req.every
+        )));
+    }
+    let steps = ops
+        .par_iter()
+        .map(|o| lin.step(o))
+        .collect::<SimResult<_>>()?;
+    Ok((lin, ops, steps))
 }
 
 /// The runs' directories relative to the analysis (the working directory is renamed).

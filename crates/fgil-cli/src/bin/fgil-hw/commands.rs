@@ -97,33 +97,18 @@ fn run(a: RunArgs) -> Result<()> {
     let gains = NnPidGains::new(a.kp, a.ki, a.kd);
     gains.validate()?;
     let record = UpperRecord::read(&a.upper)?;
-    if !(a.start_tolerance.is_finite() && a.start_tolerance > 0.0 && a.start_tolerance <= 0.5) {
-        bail!(
-            "--start-tolerance {}: between 0 and 0.5 rad",
-            a.start_tolerance
-        );
-    }
-    let log_path = a.out.join("run.mcap");
-    if a.out.is_file() {
-        bail!("--out {}: a file, not a directory", a.out.display());
-    }
-    fgil_log::staged::check_destination(&log_path, "mcap", &[a.upper.as_path(), model.as_path()])?;
-    std::fs::create_dir_all(&a.out).with_context(|| format!("creating {}", a.out.display()))?;
+    check_tolerance(a.start_tolerance)?;
+    let log_path = run_log(&a.out, &[a.upper.as_path(), model.as_path()])?;
     let mut plant = arm(&a.port)?;
     plant.check_start_pose(&record.theta_rad[..crane_x7::N_AXES], a.start_tolerance)?;
     let staged = fgil_log::staged::Staged::new(&log_path);
-    let meta = [
-        ("mode", "autonomous"),
-        ("plant", "hardware"),
-        ("format", "fgil-log/1"),
-    ]
-    .into_iter()
-    .map(|(k, v)| (k.to_string(), v.to_string()))
-    .chain([
-        ("upper".to_string(), a.upper.display().to_string()),
-        ("model".to_string(), model.display().to_string()),
-    ])
-    .collect();
+    let mut meta = demo_metadata(
+        "autonomous",
+        &record.drawing,
+        &format!("{}m", record.height_m),
+    )?;
+    meta.insert("upper".into(), a.upper.display().to_string());
+    meta.insert("model".into(), model.display().to_string());
     let mut log = fgil_log::TrialLog::create(staged.path(), &meta)?;
     let run = HwRun {
         upper: &record,
@@ -138,34 +123,30 @@ fn run(a: RunArgs) -> Result<()> {
     let out = outcome?;
     closed?;
     let path = staged.commit()?;
-    let s = &out.stats;
-    let (mean, std) = s.period_mean_std_secs().unwrap_or((0.0, 0.0));
-    say!(
-        "{} ticks, period {:.3} ± {:.3} ms (max {:.3} ms), {} missed, compute p99 {:.0} µs{}{}",
-        out.end.ticks,
-        mean * 1e3,
-        std * 1e3,
-        s.max_period_secs * 1e3,
-        s.missed,
-        s.compute_quantile_secs(0.99)
-            .filter(|c| c.is_finite())
-            .unwrap_or(s.max_compute_secs)
-            * 1e6,
-        out.end
-            .plant_fault
-            .map(|f| format!(" — stopped: {f}"))
-            .unwrap_or_default(),
-        if out.end.interrupted {
-            " — interrupted"
-        } else {
-            ""
-        }
-    );
+    print_outcome(&out);
     say!("{}", path.display());
     if let Some(f) = out.end.plant_fault {
         bail!("the run stopped: {f} (the arm braked and its torque is off)");
     }
     Ok(())
+}
+
+fn check_tolerance(tol: f64) -> Result<()> {
+    if !(tol.is_finite() && tol > 0.0 && tol <= 0.5) {
+        bail!("--start-tolerance {tol}: between 0 and 0.5 rad");
+    }
+    Ok(())
+}
+
+/// `out/run.mcap`, checked (a directory, none of `inputs`) and its directory made.
+fn run_log(out: &Path, inputs: &[&Path]) -> Result<std::path::PathBuf> {
+    if out.is_file() {
+        bail!("--out {}: a file, not a directory", out.display());
+    }
+    let log_path = out.join("run.mcap");
+    fgil_log::staged::check_destination(&log_path, "mcap", inputs)?;
+    std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
+    Ok(log_path)
 }
 
 fn emulate(a: &EmulateArgs) -> Result<()> {
@@ -382,14 +363,10 @@ fn teach(a: &TeachArgs) -> Result<()> {
 
 fn playback(a: &PlaybackArgs) -> Result<()> {
     let record = UpperRecord::read(&a.upper)?;
-    if a.out.is_file() {
-        bail!("--out {}: a file, not a directory", a.out.display());
-    }
-    let out = a.out.join("run.mcap");
-    fgil_log::staged::check_destination(&out, "mcap", &[a.upper.as_path()])?;
+    check_tolerance(a.start_tolerance)?;
+    let out = run_log(&a.out, &[a.upper.as_path()])?;
     let mut follower = arm(&a.port)?;
     follower.check_start_pose(&record.theta_rad[..crane_x7::N_AXES], a.start_tolerance)?;
-    std::fs::create_dir_all(&a.out).with_context(|| format!("creating {}", a.out.display()))?;
     let mut meta = demo_metadata(
         "playback",
         &record.drawing,
