@@ -27,30 +27,38 @@ def exes() -> tuple[Path, Path]:
     return ROOT / "target" / "release" / "fgil-hw", ROOT / "target" / "release" / "fgil-sim"
 
 
-@pytest.fixture(scope="module")
-def emulated(exes, tmp_path_factory) -> Path:
-    hw, sim = exes
-    d = tmp_path_factory.mktemp("hw")
+def start_emulator(hw: Path, sim: Path, d: Path) -> tuple[subprocess.Popen, Path, Path]:
+    """`fgil-hw emulate` of an arm at the start of a taught line, in `d`: (process, link, teaching).
+    A child started from a script may inherit SIGINT ignored: it gets the default handlers."""
     teach = d / "t.mcap"
     subprocess.run([sim, "teach", "--shape", "line-1", "--height", "0cm", "--out", teach], check=True, capture_output=True)
     link = d / "ttyDXL"
-    # a child started from a script may inherit SIGINT ignored: give it the default handlers
     proc = subprocess.Popen(
         [hw, "emulate", "--link", link, "--upper", teach],
-        stdout=subprocess.PIPE,
+        stdout=subprocess.DEVNULL,
         stderr=subprocess.PIPE,
         preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
     )
     for _ in range(200):
-        if link.exists():
+        if link.exists() or proc.poll() is not None:
             break
         time.sleep(0.05)
     assert link.exists(), proc.stderr.read().decode() if proc.poll() is not None else "no link"
-    yield link
+    return proc, link, teach
+
+
+def stop_emulator(proc: subprocess.Popen, link: Path) -> None:
     proc.send_signal(signal.SIGTERM)
     proc.communicate(timeout=10)  # waits and closes the pipes
     assert proc.returncode == 128 + signal.SIGTERM
     assert not link.exists(), "the emulator removes its link"
+
+
+@pytest.fixture(scope="module")
+def emulated(exes, tmp_path_factory) -> Path:
+    proc, link, _ = start_emulator(*exes, tmp_path_factory.mktemp("hw"))
+    yield link
+    stop_emulator(proc, link)
 
 
 def sdk(port_name: Path):
@@ -146,23 +154,9 @@ def test_no_hardware_is_a_clear_error(exes, tmp_path):
 def emulator(exes, tmp_path):
     """A fresh emulated arm standing at the start of a taught line (function scope: a run
     moves it)."""
-    hw, sim = exes
-    teach = tmp_path / "t.mcap"
-    subprocess.run([sim, "teach", "--shape", "line-1", "--height", "0cm", "--out", teach], check=True, capture_output=True)
-    link = tmp_path / "ttyDXL"
-    proc = subprocess.Popen(
-        [hw, "emulate", "--link", link, "--upper", teach],
-        stdout=subprocess.DEVNULL,
-        stderr=subprocess.DEVNULL,
-        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
-    )
-    for _ in range(200):
-        if link.exists():
-            break
-        time.sleep(0.05)
+    proc, link, teach = start_emulator(*exes, tmp_path)
     yield link, teach
-    proc.send_signal(signal.SIGTERM)
-    proc.wait(timeout=10)
+    stop_emulator(proc, link)
 
 
 def torque_flags(link: Path) -> list[int]:
