@@ -48,11 +48,15 @@ pub fn analyze(a: AnalyzeArgs) -> Result<()> {
         Some(m) => m,
         None => shipped_model(Shipped::Mlp)?,
     };
+    let height_m = match &a.height {
+        Some(h) => parse_length(h)?,
+        None => fgil_sim::autonomous::UpperRecord::read(&a.upper)?.height_m,
+    };
     let req = AnalyzeRequest {
         setup: SweepSetup {
             model,
             upper: a.upper,
-            height_m: parse_length(&a.height)?,
+            height_m,
             seed: a.seed,
         },
         out_dir: a.out,

@@ -292,9 +292,9 @@ pub struct AnalyzeArgs {
     /// Upper-layer record (a teaching or a plan).
     #[arg(long)]
     pub upper: PathBuf,
-    /// Board height h with unit (`1cm`, `10mm`, `0.01m`).
+    /// Board height h with unit (`1cm`, `10mm`, `0.01m`); default: the record's.
     #[arg(long)]
-    pub height: String,
+    pub height: Option<String>,
     /// Seed of the run-to-run variation.
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
