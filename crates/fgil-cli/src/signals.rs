@@ -11,11 +11,17 @@ use std::sync::Arc;
 static RECEIVED: std::sync::OnceLock<Arc<AtomicUsize>> = std::sync::OnceLock::new();
 
 /// SIGINT, SIGTERM and SIGHUP set the returned flag: the run stops at the next tick, closes
-/// its log and writes its summary (`interrupted: true`).
+/// its log and writes its summary (`interrupted: true`). A second one exits at once.
 pub fn stop_flag() -> Result<Arc<AtomicBool>> {
     use signal_hook::consts::{SIGHUP, SIGINT, SIGTERM};
     let stop = Arc::new(AtomicBool::new(false));
     let received = RECEIVED.get_or_init(|| Arc::new(AtomicUsize::new(0)));
+    for sig in [SIGINT, SIGTERM, SIGHUP] {
+        // a second signal ends the process at once (registered first: it sees the flag as the
+        // first signal left it)
+        signal_hook::flag::register_conditional_shutdown(sig, 128 + sig, Arc::clone(&stop))
+            .context("installing the signal handler")?;
+    }
     for sig in [SIGINT, SIGTERM, SIGHUP] {
         signal_hook::flag::register(sig, Arc::clone(&stop))
             .context("installing the signal handler")?;

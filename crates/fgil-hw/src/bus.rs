@@ -14,10 +14,20 @@ pub trait Port {
     fn send(&mut self, bytes: &[u8]) -> std::io::Result<()>;
     /// Reads what arrives within `timeout` into `buf`; `Ok(0)` when nothing did.
     fn recv(&mut self, buf: &mut [u8], timeout: Duration) -> std::io::Result<usize>;
+    /// Drops what was received and not read yet (late answers to an earlier packet).
+    fn discard_input(&mut self) -> std::io::Result<()> {
+        Ok(())
+    }
 }
+
+/// How long a write to the port may block.
+const WRITE_TIMEOUT: Duration = Duration::from_millis(20);
 
 impl Port for serialport::TTYPort {
     fn send(&mut self, bytes: &[u8]) -> std::io::Result<()> {
+        use serialport::SerialPort;
+        self.set_timeout(WRITE_TIMEOUT)
+            .map_err(std::io::Error::other)?;
         self.write_all(bytes)?;
         self.flush()
     }
@@ -28,9 +38,22 @@ impl Port for serialport::TTYPort {
             .map_err(std::io::Error::other)?;
         match self.read(buf) {
             Ok(n) => Ok(n),
-            Err(e) if e.kind() == ErrorKind::TimedOut || e.kind() == ErrorKind::WouldBlock => Ok(0),
+            Err(e)
+                if matches!(
+                    e.kind(),
+                    ErrorKind::TimedOut | ErrorKind::WouldBlock | ErrorKind::Interrupted
+                ) =>
+            {
+                Ok(0)
+            }
             Err(e) => Err(e),
         }
+    }
+
+    fn discard_input(&mut self) -> std::io::Result<()> {
+        use serialport::SerialPort;
+        self.clear(serialport::ClearBuffer::Input)
+            .map_err(std::io::Error::other)
     }
 }
 
@@ -231,7 +254,10 @@ impl<P: Port> Bus<P> {
             return Err(BusError::TooLong);
         }
         encode(&mut self.tx, id, instr, &self.params).map_err(|_| BusError::TooLong)?;
-        self.parser.clear(); // a late answer to an earlier packet is not this one's
+        // a late answer to an earlier packet is not this one's: neither what the parser holds
+        // nor what waits in the port
+        self.parser.clear();
+        self.port.discard_input()?;
         self.port.send(&self.tx)?;
         self.stats.sent += 1;
         Ok(())

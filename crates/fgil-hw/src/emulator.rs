@@ -36,6 +36,8 @@ impl ServoTable {
         t.put(addr::FIRMWARE_VERSION, &[FIRMWARE_VERSION]);
         t.put(addr::ID, &[servo.id]);
         t.put(addr::OPERATING_MODE, &[3]);
+        t.put(addr::STATUS_RETURN_LEVEL, &[2]); // as the CRANE-X7 is set up (Return Delay 0)
+        t.put(addr::PRESENT_POSITION, &servo.zero_pulse.to_le_bytes()); // at joint angle 0
         t.put(addr::PRESENT_INPUT_VOLTAGE, &120u16.to_le_bytes());
         t.put(addr::PRESENT_TEMPERATURE, &[35]);
         t
@@ -123,10 +125,15 @@ impl<P: Port, B: Backend> Emulator<P, B> {
     /// Serves until `stop` is set or the port fails; returns the backend's error if it fails.
     pub fn run(&mut self, stop: &AtomicBool) -> Result<(), String> {
         while !stop.load(Ordering::Relaxed) {
-            let n = self
-                .port
-                .recv(&mut self.rx, Duration::from_millis(5))
-                .map_err(|e| format!("emulator port: {e}"))?;
+            // a client that hung up (its end of the pty closed) is no error: the next one may
+            // open it again
+            let n = match self.port.recv(&mut self.rx, Duration::from_millis(5)) {
+                Ok(n) => n,
+                Err(_) => {
+                    std::thread::sleep(Duration::from_millis(5));
+                    0
+                }
+            };
             self.parser.push(&self.rx[..n]);
             while let Some(frame) = self.parser.next_frame() {
                 let Ok(f) = frame else { continue }; // a corrupt instruction gets no answer
@@ -250,8 +257,19 @@ impl<P: Port, B: Backend> Emulator<P, B> {
         if on && !f.delay.is_zero() {
             std::thread::sleep(f.delay);
         }
-        self.port
-            .send(&self.tx)
-            .map_err(|e| format!("emulator port: {e}"))
+        match self.port.send(&self.tx) {
+            // a client that stopped reading, or hung up: its answer is lost, as on a real bus
+            Err(e)
+                if matches!(
+                    e.kind(),
+                    std::io::ErrorKind::TimedOut
+                        | std::io::ErrorKind::WouldBlock
+                        | std::io::ErrorKind::BrokenPipe
+                ) =>
+            {
+                Ok(())
+            }
+            r => r.map_err(|e| format!("emulator port: {e}")),
+        }
     }
 }

@@ -147,7 +147,9 @@ impl Parser {
         let want = crc16(&self.raw[..total - 2]);
         let got = u16::from_le_bytes([self.raw[total - 2], self.raw[total - 1]]);
         if want != got {
-            self.raw.drain(..total);
+            // only the header goes: the length may be the corrupted byte, and a good packet
+            // may follow inside what it claimed
+            self.raw.drain(..4);
             return Some(Err(PacketError::Crc { got, want }));
         }
         let frame = Frame {

@@ -12,7 +12,7 @@
 //! nor gets the controller's full correction at once.
 
 use crate::bus::{Bus, BusError, Port};
-use crate::table::{addr, Model, Servo, CURRENT_MODE};
+use crate::table::{addr, check_settings, Model, Servo, CURRENT_MODE};
 use fgil_core::blocks::controller::hold_torque_nm;
 use fgil_core::blocks::ArmParams;
 use fgil_core::control_loop::{Plant, PlantFault, Tick};
@@ -46,12 +46,17 @@ pub struct DriverParams {
     pub tau_max_nm: Vec<f64>,
     /// (lower, upper) limit per axis [rad].
     pub joint_limits_rad: Vec<(f64, f64)>,
-    /// Failed bus calls in a row that end the run.
+    /// Failed reads in a row, or failed writes in a row, that end the run.
     pub max_comm_errors: u32,
     /// Late writes in a row (more than `late_factor` periods apart) that end the run.
     pub max_late_ticks: u32,
     /// A write later than this many periods after the previous one is late.
     pub late_factor: f64,
+    /// A gap between two writes longer than this ends the run at once [s].
+    pub max_gap_secs: f64,
+    /// The servos' own Bus Watchdog (address 98), in its 20 ms units: a servo that hears
+    /// nothing for this long stops driving (a crash, `kill -9`, an unplugged cable); 0: off.
+    pub bus_watchdog_20ms: u8,
     /// Control period [s].
     pub period_secs: f64,
     /// Torque ramp at start [s].
@@ -61,6 +66,33 @@ pub struct DriverParams {
 }
 
 impl DriverParams {
+    /// Refuses settings the driver cannot run safely, naming them.
+    pub fn validate(&self) -> Result<(), HwError> {
+        let n = self.servos.len();
+        let bad = |what: &str| Err(HwError::Setup(format!("driver settings: {what}")));
+        if self.tau_max_nm.len() != n || self.joint_limits_rad.len() != n {
+            return bad("one torque limit and one joint range per servo");
+        }
+        if self.tau_max_nm.iter().any(|t| !(t.is_finite() && *t > 0.0)) {
+            return bad("torque limits must be finite and > 0");
+        }
+        let pos = |x: f64| x.is_finite() && x > 0.0;
+        if !(pos(self.period_secs) && pos(self.late_factor) && pos(self.max_gap_secs)) {
+            return bad("period, late factor and largest gap must be finite and > 0");
+        }
+        let nonneg = |x: f64| x.is_finite() && x >= 0.0;
+        if !(nonneg(self.ramp_secs) && nonneg(self.brake_secs))
+            || self.ramp_secs > 10.0
+            || self.brake_secs > 5.0
+        {
+            return bad("ramp within 0–10 s and brake within 0–5 s");
+        }
+        if self.max_comm_errors == 0 || self.max_late_ticks == 0 {
+            return bad("the watchdog's counts must be ≥ 1");
+        }
+        Ok(())
+    }
+
     /// The CRANE-X7: its servos, the profile's torque limits, the URDF's joint limits.
     pub fn crane_x7(robot: &Robot) -> Self {
         Self {
@@ -70,6 +102,8 @@ impl DriverParams {
             max_comm_errors: 3,
             max_late_ticks: 5,
             late_factor: 3.0,
+            max_gap_secs: 0.05,
+            bus_watchdog_20ms: 5,
             period_secs: crane_x7::CONTROL_PERIOD_SECS,
             ramp_secs: 0.5,
             brake_secs: 0.3,
@@ -88,7 +122,9 @@ pub struct DxlPlant<P: Port> {
     theta: Vec<f64>,
     gravity: Vec<f64>,
     workspace: fgil_core::robot::Workspace,
-    comm_errors: u32,
+    read_errors: u32,
+    write_errors: u32,
+    torque_on: bool,
     late: u32,
     last_write: Option<Instant>,
     writes: u64,
@@ -144,6 +180,7 @@ impl<P: Port> DxlPlant<P> {
     /// Checks every servo (it answers, with the model expected), turns the torque off and
     /// sets current control; the arm is then limp until [`DxlPlant::enable`].
     pub fn connect(mut bus: Bus<P>, params: DriverParams, robot: Robot) -> Result<Self, HwError> {
+        params.validate()?;
         for r in check(&mut bus, &params.servos) {
             let s = r.servo;
             match r.answer {
@@ -179,15 +216,24 @@ impl<P: Port> DxlPlant<P> {
             workspace,
             ids,
             params,
-            comm_errors: 0,
+            read_errors: 0,
+            write_errors: 0,
+            torque_on: false,
             late: 0,
             last_write: None,
             writes: 0,
             fault: None,
         };
         plant.set_torque(false)?;
-        for &id in &plant.ids {
-            plant.bus.write(id, addr::OPERATING_MODE, &[CURRENT_MODE])?;
+        for s in plant.params.servos.clone() {
+            check_settings(&mut plant.bus, &s)?;
+            let mut mode = [0u8];
+            plant.bus.read(s.id, addr::OPERATING_MODE, &mut mode)?;
+            if mode[0] != CURRENT_MODE {
+                plant
+                    .bus
+                    .write(s.id, addr::OPERATING_MODE, &[CURRENT_MODE])?; // EEPROM: only if needed
+            }
         }
         Ok(plant)
     }
@@ -242,8 +288,13 @@ impl<P: Port> DxlPlant<P> {
         self.goal.fill(0);
         self.bus
             .sync_write(&self.ids, addr::GOAL_CURRENT, 2, &self.goal)?;
+        self.torque_on = true; // from here on, every way out turns it off (halt, Drop)
         self.set_torque(true)?;
+        let dog = vec![self.params.bus_watchdog_20ms; self.ids.len()];
+        self.bus
+            .sync_write(&self.ids, addr::BUS_WATCHDOG, 1, &dog)?;
         self.writes = 0;
+        self.last_write = None;
         Ok(())
     }
 
@@ -268,10 +319,9 @@ impl<P: Port> DxlPlant<P> {
         Ok(())
     }
 
-    /// Counts a failed bus call; the watchdog's fault after too many in a row.
-    fn comm_failed(&mut self, e: BusError) {
-        self.comm_errors += 1;
-        if self.comm_errors >= self.params.max_comm_errors && self.fault.is_none() {
+    /// The watchdog's fault after `count` failed calls in a row, the last one `e`.
+    fn comm_failed(&mut self, count: u32, e: BusError) {
+        if count >= self.params.max_comm_errors && self.fault.is_none() {
             let axis = match e {
                 BusError::Timeout { id }
                 | BusError::Packet { id, .. }
@@ -304,8 +354,13 @@ impl<P: Port> DxlPlant<P> {
     fn deadline_check(&mut self) {
         let now = Instant::now();
         if let Some(last) = self.last_write {
-            let late = now.duration_since(last).as_secs_f64()
-                > self.params.late_factor * self.params.period_secs;
+            let gap = now.duration_since(last).as_secs_f64();
+            if gap > self.params.max_gap_secs && self.fault.is_none() {
+                self.fault = Some(PlantFault::Deadline {
+                    late_ticks: self.late + 1,
+                });
+            }
+            let late = gap > self.params.late_factor * self.params.period_secs;
             self.late = if late { self.late + 1 } else { 0 };
             if self.late >= self.params.max_late_ticks && self.fault.is_none() {
                 self.fault = Some(PlantFault::Deadline {
@@ -322,8 +377,12 @@ impl<P: Port> Plant for DxlPlant<P> {
 
     fn read(&mut self, _arm: usize, _tick: Tick, theta_rad: &mut [f64]) -> Result<(), HwError> {
         match self.sync_state() {
-            Ok(()) => self.comm_errors = 0,
-            Err(e) => self.comm_failed(e), // the last angles stand in until the watchdog trips
+            Ok(()) => self.read_errors = 0,
+            Err(e) => {
+                // the last angles stand in until the watchdog trips
+                self.read_errors += 1;
+                self.comm_failed(self.read_errors, e);
+            }
         }
         self.limit_check();
         theta_rad.copy_from_slice(&self.theta);
@@ -351,8 +410,11 @@ impl<P: Port> Plant for DxlPlant<P> {
             .bus
             .sync_write(&self.ids, addr::GOAL_CURRENT, 2, &self.goal)
         {
-            Ok(()) => {}
-            Err(e) => self.comm_failed(e),
+            Ok(()) => self.write_errors = 0,
+            Err(e) => {
+                self.write_errors += 1;
+                self.comm_failed(self.write_errors, e);
+            }
         }
         Ok(())
     }
@@ -366,40 +428,93 @@ impl<P: Port> Plant for DxlPlant<P> {
     }
 
     fn halt(&mut self) -> Result<(), HwError> {
-        let braked = self.brake();
-        let off = self.set_torque(false);
-        braked?;
-        Ok(off?)
+        self.brake();
+        self.torque_off()
     }
 }
 
 impl<P: Port> DxlPlant<P> {
-    /// Holds the arm where it is for `brake_secs` (the hold law with the gravity model), at the
-    /// control period, best effort: a failed read holds on the last angles, a failed write is
-    /// skipped (the torque goes off after it in any case).
-    fn brake(&mut self) -> Result<(), HwError> {
+    /// Holds the arm where it is for `brake_secs` (the hold law with the gravity model) at the
+    /// control period, within a wall-clock deadline; stops at the first failed read (on a
+    /// failing bus the angles are not known, and holding on stale ones is worse than letting
+    /// the torque go off).
+    fn brake(&mut self) {
         let p = ArmParams::crane_x7();
         let hold = self.theta.clone();
         let mut prev = self.theta.clone();
-        let steps = (self.params.brake_secs / self.params.period_secs).ceil() as usize;
         let period = Duration::from_secs_f64(self.params.period_secs);
-        let mut tau = vec![0.0; hold.len()];
-        for _ in 0..steps {
+        let deadline = Instant::now() + Duration::from_secs_f64(self.params.brake_secs);
+        while Instant::now() < deadline {
             let t0 = Instant::now();
-            let _ = self.sync_state(); // on failure the last angles stand
-            let g = self.robot.gravity_torques(&self.theta)?;
+            if self.sync_state().is_err() {
+                return;
+            }
+            let Ok(g) = self.robot.gravity_torques(&self.theta) else {
+                return;
+            };
             for i in 0..hold.len() {
                 let omega = (self.theta[i] - prev[i]) / self.params.period_secs;
-                tau[i] = hold_torque_nm(&p, i, hold[i], self.theta[i], omega) + g[i];
-                let raw = self.params.servos[i].current_raw(tau[i], self.params.tau_max_nm[i]);
+                let tau = hold_torque_nm(&p, i, hold[i], self.theta[i], omega) + g[i];
+                let raw = self.params.servos[i].current_raw(tau, self.params.tau_max_nm[i]);
                 self.goal[2 * i..2 * i + 2].copy_from_slice(&raw.to_le_bytes());
             }
             prev.copy_from_slice(&self.theta);
-            let _ = self
+            if self
                 .bus
-                .sync_write(&self.ids, addr::GOAL_CURRENT, 2, &self.goal);
+                .sync_write(&self.ids, addr::GOAL_CURRENT, 2, &self.goal)
+                .is_err()
+            {
+                return;
+            }
             std::thread::sleep(period.saturating_sub(t0.elapsed()));
         }
-        Ok(())
+    }
+
+    /// Zero goal current, torque off (sent three times: a sync write has no answer), the bus
+    /// watchdog cleared, then each servo's Torque Enable read back: an error names the
+    /// servos that did not confirm.
+    pub fn torque_off(&mut self) -> Result<(), HwError> {
+        self.goal.fill(0);
+        let _ = self
+            .bus
+            .sync_write(&self.ids, addr::GOAL_CURRENT, 2, &self.goal);
+        for _ in 0..3 {
+            let _ = self.set_torque(false);
+        }
+        let off = vec![0u8; self.ids.len()];
+        let _ = self.bus.sync_write(&self.ids, addr::BUS_WATCHDOG, 1, &off);
+        let unconfirmed: Vec<u8> = self
+            .ids
+            .clone()
+            .into_iter()
+            .filter(|&id| {
+                // three tries: one corrupted answer is not a servo still driving
+                !(0..3).any(|_| {
+                    let mut t = [1u8];
+                    self.bus.read(id, addr::TORQUE_ENABLE, &mut t).is_ok() && t[0] == 0
+                })
+            })
+            .collect();
+        if unconfirmed.is_empty() {
+            self.torque_on = false;
+            return Ok(());
+        }
+        let after = self
+            .fault
+            .map(|f| format!(" (after: {f})"))
+            .unwrap_or_default();
+        Err(HwError::Setup(format!(
+            "torque off NOT confirmed by servo IDs {unconfirmed:?}{after}: cut the arm's 12 V supply"
+        )))
+    }
+}
+
+impl<P: Port> Drop for DxlPlant<P> {
+    /// Whatever ended the program's use of the arm (an error, a panic), its torque goes off,
+    /// best effort (the servos' bus watchdog stops them if even this fails).
+    fn drop(&mut self) {
+        if self.torque_on {
+            let _ = self.torque_off();
+        }
     }
 }

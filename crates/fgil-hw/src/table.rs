@@ -23,10 +23,18 @@ pub mod addr {
     pub const RETURN_DELAY_TIME: u16 = 9;
     /// Operating Mode (EEPROM, 1): 0 current, 3 position.
     pub const OPERATING_MODE: u16 = 11;
+    /// Drive Mode (EEPROM, 1): bit 0 reverses the direction.
+    pub const DRIVE_MODE: u16 = 10;
+    /// Homing Offset (EEPROM, 4, signed) [pulse].
+    pub const HOMING_OFFSET: u16 = 20;
     /// Torque Enable (1).
     pub const TORQUE_ENABLE: u16 = 64;
+    /// Status Return Level (1): 2 answers every instruction.
+    pub const STATUS_RETURN_LEVEL: u16 = 68;
     /// Hardware Error Status (1).
     pub const HARDWARE_ERROR_STATUS: u16 = 70;
+    /// Bus Watchdog (1) [20 ms]: 0 off; a servo that hears nothing for longer stops driving.
+    pub const BUS_WATCHDOG: u16 = 98;
     /// Goal Current (2, signed) [2.69 mA].
     pub const GOAL_CURRENT: u16 = 102;
     /// Present Current (2, signed) [2.69 mA]; Present Velocity (4) follows at 128 and Present
@@ -154,10 +162,54 @@ impl Servo {
         self.direction * f64::from(raw) * x7::CURRENT_LSB_A * self.model.torque_constant_nm_per_a()
     }
 
-    /// Raw goal current of a joint torque, rounded and clamped to `±limit_nm` first.
+    /// Raw goal current of a joint torque, rounded and clamped to `±limit_nm` first (a
+    /// non-finite torque or limit gives 0).
     pub fn current_raw(&self, tau_nm: f64, limit_nm: f64) -> i16 {
+        if !(limit_nm >= 0.0 && tau_nm.is_finite()) {
+            return 0; // a NaN or negative limit would make `clamp` panic
+        }
         let tau = (self.direction * tau_nm).clamp(-limit_nm, limit_nm);
         let raw = tau / (x7::CURRENT_LSB_A * self.model.torque_constant_nm_per_a());
         raw.round().clamp(f64::from(i16::MIN), f64::from(i16::MAX)) as i16
     }
+}
+
+/// Refuses a servo whose settings would make the driver's numbers wrong: a reversed direction
+/// (Drive Mode bit 0) or a Homing Offset (the angles would be flipped or shifted), a Return
+/// Delay Time (8 servos × the default 0.5 ms do not fit a 2 ms period), a Status Return Level
+/// that does not answer writes.
+pub fn check_settings<P: crate::bus::Port>(
+    bus: &mut crate::bus::Bus<P>,
+    s: &Servo,
+) -> Result<(), crate::plant::HwError> {
+    let setup = |what: String| {
+        Err(crate::plant::HwError::Setup(format!("servo ID {}: {what} (set it with ROBOTIS's Dynamixel Wizard, torque off; see docs/hardware.md)", s.id)))
+    };
+    let mut b = [0u8; 4];
+    bus.read(s.id, addr::STATUS_RETURN_LEVEL, &mut b[..1])?;
+    if b[0] != 2 {
+        return setup(format!(
+            "Status Return Level {} — it must be 2 (answer every instruction)",
+            b[0]
+        ));
+    }
+    bus.read(s.id, addr::RETURN_DELAY_TIME, &mut b[..1])?;
+    if b[0] != 0 {
+        return setup(format!(
+            "Return Delay Time {} × 2 µs — it must be 0 for 500 Hz",
+            b[0]
+        ));
+    }
+    bus.read(s.id, addr::DRIVE_MODE, &mut b[..1])?;
+    if b[0] & 1 != 0 {
+        return setup("Drive Mode reverses the direction — the driver expects bit 0 clear".into());
+    }
+    bus.read(s.id, addr::HOMING_OFFSET, &mut b)?;
+    let offset = i32::from_le_bytes(b);
+    if offset != 0 {
+        return setup(format!(
+            "Homing Offset {offset} pulses — it must be 0 (the zero is raw 2048)"
+        ));
+    }
+    Ok(())
 }

@@ -215,13 +215,12 @@ fn a_servo_that_stops_answering_trips_the_watchdog() {
         ..Default::default()
     };
     let (out, _, log) = hw_run(tmp.path(), &upper, faults);
-    let end = out.unwrap().end;
+    // the others' torque goes off; the silent one cannot confirm it, and the error says so
+    let e = out.unwrap_err();
     assert!(
-        matches!(
-            end.plant_fault,
-            Some(PlantFault::Communication { axis: Some(3) })
-        ),
-        "{end:?}"
+        e.contains("NOT confirmed by servo IDs [5]")
+            && e.contains("axis 3: the link to the hardware failed"),
+        "{e}"
     );
     fgil_log::read::read_trial(&log, Default::default()).unwrap();
 }
@@ -274,5 +273,67 @@ fn a_slow_bus_misses_deadlines_and_stops() {
     assert!(
         matches!(end.plant_fault, Some(PlantFault::Deadline { .. })),
         "{end:?}"
+    );
+}
+
+/// A servo set up otherwise than the driver's numbers assume is refused at connect; a driver
+/// dropped with the torque on (an error, a panic) turns it off.
+#[test]
+fn a_misconfigured_servo_is_refused_and_a_dropped_driver_turns_the_torque_off() {
+    let _one = serial();
+    let robot = Robot::crane_x7_with_pen().unwrap();
+    for (address, value, want) in [
+        (addr::DRIVE_MODE, 1u8, "reverses the direction"),
+        (addr::RETURN_DELAY_TIME, 250, "Return Delay Time 250"),
+    ] {
+        let stop = Arc::new(AtomicBool::new(false));
+        let (port, emu) = serve(
+            move |tables: &mut [ServoTable]| {
+                tables[3].put(address, &[value]);
+                Still
+            },
+            Faults::default(),
+            stop.clone(),
+        );
+        let bus = Bus::new(port, TIMEOUT);
+        let e = DxlPlant::connect(bus, DriverParams::crane_x7(&robot), robot.clone())
+            .err()
+            .unwrap()
+            .to_string();
+        assert!(e.contains("servo ID 5") && e.contains(want), "{e}");
+        stop.store(true, Ordering::Relaxed);
+        emu.join().unwrap();
+    }
+    let stop = Arc::new(AtomicBool::new(false));
+    let at_seed = |tables: &mut [ServoTable]| {
+        for (t, q) in tables
+            .iter_mut()
+            .zip(fgil_core::robot::crane_x7::IK_SEED_RAD)
+        {
+            let raw = t.servo.pulse(q);
+            t.put(addr::PRESENT_POSITION, &raw.to_le_bytes());
+        }
+        Still
+    };
+    let (port, emu) = serve(at_seed, Faults::default(), stop.clone());
+    let mut plant = DxlPlant::connect(
+        Bus::new(port, TIMEOUT),
+        DriverParams::crane_x7(&robot),
+        robot,
+    )
+    .unwrap();
+    plant.enable().unwrap();
+    drop(plant);
+    stop.store(true, Ordering::Relaxed);
+    let emu = emu.join().unwrap();
+    assert!(
+        emu.servos.iter().all(|t| !t.torque_on()),
+        "torque off after the drop"
+    );
+    assert!(
+        emu.servos
+            .iter()
+            .all(|t| t.bytes[usize::from(addr::BUS_WATCHDOG)] == 0),
+        "watchdog cleared"
     );
 }

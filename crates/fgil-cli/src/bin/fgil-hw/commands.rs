@@ -36,18 +36,31 @@ pub fn run_command(command: Command) -> Result<ExitCode> {
     }
 }
 
+/// Baud rates the X-series servos take (e-Manual, Baud Rate (8)).
+const BAUDS: [u32; 8] = [
+    9_600, 57_600, 115_200, 1_000_000, 2_000_000, 3_000_000, 4_000_000, 4_500_000,
+];
+
 fn open(a: &PortArgs) -> Result<Bus<serialport::TTYPort>> {
-    if !(a.timeout_ms.is_finite() && a.timeout_ms > 0.0 && a.timeout_ms <= 1000.0) {
-        bail!("--timeout-ms {}: between 0 and 1000", a.timeout_ms);
+    // a status waited for longer than a few periods leaves the arm on stale angles too long
+    if !(a.timeout_ms.is_finite() && a.timeout_ms > 0.0 && a.timeout_ms <= 20.0) {
+        bail!("--timeout-ms {}: above 0 and at most 20", a.timeout_ms);
+    }
+    if !BAUDS.contains(&a.baud) {
+        bail!("--baud {}: one of {BAUDS:?}", a.baud);
     }
     let port = serialport::new(a.port.to_string_lossy(), a.baud)
         .timeout(Duration::from_millis(1))
         .open_native()
-        .with_context(|| {
-            format!(
-                "cannot open the bus at {} (is the arm's USB adapter plugged in, and are you in the `dialout` group? see docs/hardware.md)",
-                a.port.display()
-            )
+        .map_err(|e| {
+            let hint = match e.kind() {
+                serialport::ErrorKind::NoDevice => "is the arm's USB adapter plugged in?",
+                serialport::ErrorKind::Io(std::io::ErrorKind::PermissionDenied) => {
+                    "are you in the `dialout` group?"
+                }
+                _ => "is the arm's USB adapter plugged in, and are you in the `dialout` group? Another program (or this one, twice) may hold it",
+            };
+            anyhow::anyhow!("cannot open the bus at {}: {e} ({hint} see docs/hardware.md)", a.port.display())
         })?;
     Ok(Bus::new(port, Duration::from_secs_f64(a.timeout_ms / 1e3)))
 }
@@ -201,19 +214,19 @@ fn encode_op(a: &EncodeArgs) -> Result<()> {
     let mut bus = Bus::new(CapturePort::default(), Duration::ZERO);
     let (op, rest) = a.op.split_first().context("no operation")?;
     let sent = match (op.as_str(), rest) {
-        ("ping", [id]) => bus.ping(byte(id)?).map(|_| ()),
+        ("ping", [id]) => bus.ping(servo_id(id)?).map(|_| ()),
         ("read", [id, address, len]) => bus.read(
-            byte(id)?,
+            servo_id(id)?,
             word(address)?,
             &mut vec![0; usize::from(word(len)?)],
         ),
         ("write", [id, address, data @ ..]) if !data.is_empty() => bus.write(
-            byte(id)?,
+            servo_id(id)?,
             word(address)?,
             &data.iter().map(byte).collect::<Result<Vec<_>>>()?,
         ),
         ("sync-read", [address, len, ids @ ..]) if !ids.is_empty() => {
-            let ids = ids.iter().map(byte).collect::<Result<Vec<_>>>()?;
+            let ids = ids.iter().map(servo_id).collect::<Result<Vec<_>>>()?;
             let len = word(len)?;
             bus.sync_read(
                 &ids,
@@ -224,14 +237,19 @@ fn encode_op(a: &EncodeArgs) -> Result<()> {
         }
         ("sync-write", [address, len, items @ ..]) if !items.is_empty() => {
             let (mut ids, mut data) = (Vec::new(), Vec::new());
+            let len = word(len)?;
             for item in items {
                 let (id, hex) = item
                     .split_once(':')
                     .with_context(|| format!("{item:?}: ID:HEX"))?;
-                ids.push(byte(&id.to_string())?);
-                data.extend(parse_hex(hex)?);
+                let bytes = parse_hex(hex)?;
+                if bytes.len() != usize::from(len) {
+                    bail!("{item:?}: {} bytes, the length is {len}", bytes.len());
+                }
+                ids.push(servo_id(&id.to_string())?);
+                data.extend(bytes);
             }
-            bus.sync_write(&ids, word(address)?, word(len)?, &data)
+            bus.sync_write(&ids, word(address)?, len, &data)
         }
         _ => bail!("unknown operation {:?}; see --help", a.op.join(" ")),
     };
@@ -251,7 +269,7 @@ fn encode_op(a: &EncodeArgs) -> Result<()> {
 }
 
 fn parse_hex(hex: &str) -> Result<Vec<u8>> {
-    if hex.len() % 2 != 0 {
+    if hex.len() % 2 != 0 || !hex.bytes().all(|b| b.is_ascii_hexdigit()) {
         bail!("{hex:?}: an even number of hex digits");
     }
     (0..hex.len())
@@ -387,7 +405,11 @@ fn playback(a: &PlaybackArgs) -> Result<()> {
 fn collect(a: &CollectArgs) -> Result<()> {
     let meta = demo_metadata("bilateral", "hardware", &a.height)?;
     fgil_log::staged::check_destination(&a.out, "mcap", &[])?;
-    if a.leader_port == a.port.port {
+    let same = match (a.leader_port.canonicalize(), a.port.port.canonicalize()) {
+        (Ok(l), Ok(f)) => l == f,
+        _ => a.leader_port == a.port.port,
+    };
+    if same {
         bail!("--leader-port is the follower's --port; each arm has its own bus");
     }
     let follower = arm(&a.port)?;
@@ -404,4 +426,13 @@ fn collect(a: &CollectArgs) -> Result<()> {
         &a.out,
         &meta,
     )
+}
+
+/// A servo ID (0–252: 253–255 are the header's and the broadcast's).
+fn servo_id(s: &String) -> Result<u8> {
+    let id: u8 = s.parse().with_context(|| format!("{s:?} is not an ID"))?;
+    if id > 252 {
+        bail!("ID {id}: servo IDs are 0–252");
+    }
+    Ok(id)
 }
