@@ -58,6 +58,7 @@ pub fn analyze(a: AnalyzeArgs) -> Result<()> {
             upper: a.upper,
             height_m,
             seed: a.seed,
+            pid_feedback: a.pid_feedback.feedback(),
         },
         out_dir: a.out,
         nominal: NnPidGains::new(a.kp, a.ki, a.kd),

@@ -58,6 +58,26 @@ pub enum Command {
     Analyze(AnalyzeArgs),
 }
 
+/// What the PID compares the upper layer's target with.
+#[derive(Clone, Copy, Default, clap::ValueEnum)]
+pub enum PidFeedbackArg {
+    /// The network's own prediction (the paper's eq. 1).
+    #[default]
+    Prediction,
+    /// The measured angles and velocities (an ordinary outer loop; not the paper's).
+    Measured,
+}
+
+impl PidFeedbackArg {
+    /// The runtime's setting.
+    pub fn feedback(self) -> fgil_core::runtime::PidFeedback {
+        match self {
+            PidFeedbackArg::Prediction => fgil_core::runtime::PidFeedback::Prediction,
+            PidFeedbackArg::Measured => fgil_core::runtime::PidFeedback::Measured,
+        }
+    }
+}
+
 /// Which experiment.
 #[derive(Clone, Copy, clap::ValueEnum)]
 #[allow(missing_docs)]
@@ -83,6 +103,10 @@ pub struct PidArgs {
     /// Run the network without the PID.
     #[arg(long)]
     no_pid: bool,
+    /// What the PID compares the target with: the network's prediction (the paper) or the
+    /// measured state (docs/stability.md: the paper's form flips from Kp ≈ 2 with this MLP).
+    #[arg(long, value_enum, default_value_t = PidFeedbackArg::Prediction, conflicts_with = "no_pid")]
+    pub pid_feedback: PidFeedbackArg,
 }
 
 impl PidArgs {
@@ -319,6 +343,9 @@ pub struct AnalyzeArgs {
     /// Linearize every N-th NN step of the run.
     #[arg(long, default_value_t = 2)]
     pub every: usize,
+    /// What the PID compares the target with (the paper: the prediction).
+    #[arg(long, value_enum, default_value_t = PidFeedbackArg::Prediction)]
+    pub pid_feedback: PidFeedbackArg,
     /// Predict the gain lines without simulating them.
     #[arg(long)]
     pub no_sweep: bool,

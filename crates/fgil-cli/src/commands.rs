@@ -77,6 +77,7 @@ fn run(a: RunArgs) -> Result<()> {
         UpperHold::ChunkEnd
     };
     let driver = DriverSpec::Network {
+        pid_feedback: a.pid.pid_feedback.feedback(),
         model: a.model,
         pid: a.pid.gains(),
         ood: OodParams {

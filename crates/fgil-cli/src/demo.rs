@@ -36,6 +36,7 @@ pub fn demo(out: PathBuf, mlp: PathBuf) -> Result<()> {
                     upper: upper.clone(),
                     height_m: HEIGHT_M,
                     driver: DriverSpec::Network {
+                        pid_feedback: Default::default(),
                         model: mlp.clone(),
                         pid: *pid,
                         ood: Default::default(),

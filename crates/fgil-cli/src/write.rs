@@ -72,6 +72,7 @@ pub fn write(a: WriteArgs) -> Result<()> {
         upper,
         height_m: plan.board.height_m,
         driver: DriverSpec::Network {
+            pid_feedback: a.pid.pid_feedback.feedback(),
             model,
             pid: a.pid.gains(),
             ood: Default::default(),

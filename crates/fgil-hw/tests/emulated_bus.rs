@@ -172,6 +172,7 @@ fn a_run_over_the_bus_draws_what_the_simulation_draws() {
         upper: upper.clone(),
         height_m: 0.0,
         driver: fgil_study::runs::DriverSpec::Network {
+            pid_feedback: Default::default(),
             model: Path::new(ROOT).join("assets/models/mlp/mlp.safetensors"),
             pid: Some(Default::default()),
             hold: Default::default(),

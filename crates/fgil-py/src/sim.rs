@@ -202,6 +202,7 @@ pub fn run(
     let driver = match model {
         None => DriverSpec::Playback,
         Some(model) => DriverSpec::Network {
+            pid_feedback: Default::default(),
             model,
             pid: pid.map(|(kp, ki, kd)| NnPidGains::new(kp, ki, kd)),
             hold: if sliding {

@@ -470,10 +470,15 @@ pub fn driver_label(d: &Driver) -> String {
             let arch = lower.architecture().as_str();
             match params.pid {
                 Some(g) => format!(
-                    "{arch} + PID (Kp {}, Ki {}, Kd {}{})",
+                    "{arch} + PID (Kp {}, Ki {}, Kd {}{}{})",
                     g.kp_rad_per_rad,
                     g.ki_per_s,
                     g.kd_secs,
+                    if params.pid_feedback == fgil_core::runtime::PidFeedback::Measured {
+                        ", on the measured state"
+                    } else {
+                        ""
+                    },
                     if params.hold == UpperHold::Sliding {
                         ", sliding"
                     } else {

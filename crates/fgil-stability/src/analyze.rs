@@ -197,6 +197,10 @@ fn compute(req: &AnalyzeRequest, dir: &Path, stop: &AtomicBool) -> SimResult<Rep
         height_m: req.setup.height_m,
         seed: req.setup.seed,
         nominal_gains: gains_array(&req.nominal),
+        pid_feedback: match req.setup.pid_feedback {
+            fgil_core::runtime::PidFeedback::Prediction => "prediction".into(),
+            fgil_core::runtime::PidFeedback::Measured => "measured".into(),
+        },
         nominal_run: nominal,
         nn_period_secs: dt,
         every: req.every,
@@ -222,7 +226,9 @@ fn linearize(
         .iter()
         .map(|j| (j.lower, j.upper))
         .collect();
-    let lin = Linearizer::crane_x7(&weights, board.clone(), RuntimeParams::crane_x7(limits))?;
+    let mut runtime = RuntimeParams::crane_x7(limits);
+    runtime.pid_feedback = req.setup.pid_feedback;
+    let lin = Linearizer::crane_x7(&weights, board.clone(), runtime)?;
     let layout = LogLayout {
         learned: &crane_x7::LEARNED_AXES,
         tau_max_nm: &crane_x7::TAU_MAX_NM,

@@ -44,6 +44,8 @@ pub struct LiftedStep {
 pub struct PidForm {
     /// Gains.
     pub gains: NnPidGains,
+    /// What it compares the target with: the prediction (eq. 1) or the measured state.
+    pub feedback: fgil_core::runtime::PidFeedback,
     /// NN period T [s].
     pub dt_secs: f64,
     /// The pseudo-derivative of `u`.
@@ -146,10 +148,18 @@ impl LiftedStep {
         let mut out = DVector::zeros(x.len());
         let mut u = DVector::zeros(d);
         let mut ud = DVector::zeros(d);
+        let s = &self.observe * z;
         if let Some(p) = pid {
             let g = p.gains;
-            let e = -&p_theta;
-            u = &e * g.kp_rad_per_rad - &p_omega * g.kd_secs;
+            // the target is held: the error is minus what is compared with it
+            let (seen_theta, seen_omega) = match p.feedback {
+                fgil_core::runtime::PidFeedback::Prediction => (p_theta, p_omega),
+                fgil_core::runtime::PidFeedback::Measured => {
+                    (s.rows(0, d).into_owned(), s.rows(d, d).into_owned())
+                }
+            };
+            let e = -&seen_theta;
+            u = &e * g.kp_rad_per_rad - &seen_omega * g.kd_secs;
             if integral {
                 let (i_prev, e_prev) = (block(4), block(5));
                 let i_now = i_prev + (&e + e_prev) * (p.dt_secs / 2.0);
@@ -160,7 +170,6 @@ impl LiftedStep {
             let c = p.derivative;
             ud = &u * c.n0 + &u_prev * c.n1 - &ud_prev * c.d1;
         }
-        let s = &self.observe * z;
         let mut upper = DVector::zeros(2 * d);
         upper.rows_mut(0, d).copy_from(&u);
         upper.rows_mut(d, d).copy_from(&ud);

@@ -54,6 +54,7 @@ impl Linearizer {
         .coeffs();
         Ok(PidForm {
             gains,
+            feedback: r.pid_feedback,
             dt_secs: r.nn_period_secs,
             derivative,
         })

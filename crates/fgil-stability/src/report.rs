@@ -17,6 +17,8 @@ pub struct Report {
     pub seed: u64,
     /// The gains of the run linearized around, `[Kp, Ki, Kd]`.
     pub nominal_gains: [f64; 3],
+    /// What the PID compares the target with: `prediction` (eq. 1) or `measured`.
+    pub pid_feedback: String,
     /// That run (a `run` directory).
     pub nominal_run: SweepRun,
     /// NN period [s].

@@ -113,6 +113,8 @@ pub struct SweepSetup {
     pub height_m: f64,
     /// Seed of the run-to-run variation.
     pub seed: u64,
+    /// What the PID compares the target with.
+    pub pid_feedback: fgil_core::runtime::PidFeedback,
 }
 
 /// A run of `setup` at `gains` into `dir` (a fgil-study run: log, overlay, summary).
@@ -126,6 +128,7 @@ pub fn run_at(
         upper: setup.upper.clone(),
         height_m: setup.height_m,
         driver: DriverSpec::Network {
+            pid_feedback: setup.pid_feedback,
             model: setup.model.clone(),
             pid: Some(gains),
             hold: UpperHold::ChunkEnd,

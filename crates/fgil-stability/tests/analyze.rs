@@ -33,6 +33,7 @@ fn request(dir: &Path, upper: PathBuf, model: PathBuf) -> AnalyzeRequest {
             upper,
             height_m: 0.0,
             seed: 0,
+            pid_feedback: Default::default(),
         },
         out_dir: dir.join("an"),
         nominal: NnPidGains::PAPER,
@@ -187,4 +188,26 @@ fn the_output_is_replaced_only_by_a_complete_analysis() {
         v["nominal_run"]["dir"], "nominal",
         "the runs' directories are relative"
     );
+}
+
+/// The PID on the measured state leaves the prediction out of the loop: at Kp 4 the flip
+/// every NN step that the paper's form shows is gone from the map.
+#[test]
+fn measured_feedback_has_no_flip() {
+    let tmp = tempfile::tempdir().unwrap();
+    let upper = teach(tmp.path());
+    let mut req = request(tmp.path(), upper, mlp());
+    req.sweep = false;
+    req.kp = vec![4.0];
+    req.kd = vec![0.0];
+    req.setup.pid_feedback = fgil_core::runtime::PidFeedback::Measured;
+    let r = analyze(&req, &AtomicBool::new(false)).unwrap();
+    let at4 = &r.lines[0].points[1].predicted;
+    assert!(at4.rho_median < 1.2, "ρ {}", at4.rho_median);
+    assert!(
+        (at4.freq_hz - 25.0).abs() > 1.0,
+        "no flip: {} Hz",
+        at4.freq_hz
+    );
+    assert_eq!(r.pid_feedback, "measured");
 }

@@ -85,6 +85,7 @@ fn autonomous(dir: &std::path::Path) {
             drivers.push((
                 label,
                 DriverSpec::Network {
+                    pid_feedback: Default::default(),
                     model: model.clone(),
                     pid,
                     ood: Default::default(),

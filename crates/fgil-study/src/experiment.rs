@@ -147,6 +147,7 @@ fn teach(out: &Path, item: &Item, h_mm: u32, seed: u64, stop: &AtomicBool) -> Si
 
 fn network(model: &Path, pid: Option<NnPidGains>) -> DriverSpec {
     DriverSpec::Network {
+        pid_feedback: Default::default(),
         model: model.to_path_buf(),
         pid,
         ood: Default::default(),

@@ -8,7 +8,9 @@ use crate::session::render;
 use fgil_core::blocks::pid::NnPidGains;
 use fgil_core::nn::{KernelOptions, PolicySpec};
 use fgil_core::robot::Robot;
-use fgil_core::runtime::{LowerLayer, OodParams, RuntimeParams, UpperHold, UpperLayer};
+use fgil_core::runtime::{
+    LowerLayer, OodParams, PidFeedback, RuntimeParams, UpperHold, UpperLayer,
+};
 use fgil_log::staged::Staged;
 use fgil_log::TrialLog;
 use fgil_sim::autonomous::{
@@ -29,6 +31,8 @@ pub enum DriverSpec {
         model: PathBuf,
         /// PID gains; `None` runs the network alone.
         pid: Option<NnPidGains>,
+        /// What the PID compares the target with (the paper: the prediction).
+        pid_feedback: PidFeedback,
         /// Hold the chunk end (the paper) or slide.
         hold: UpperHold,
         /// The out-of-distribution guard (a warning by default).
@@ -117,11 +121,13 @@ fn driver(spec: &DriverSpec, joint_limits: Vec<(f64, f64)>) -> SimResult<Driver>
         DriverSpec::Network {
             model,
             pid,
+            pid_feedback,
             hold,
             ood,
         } => {
             let mut params = RuntimeParams::crane_x7(joint_limits);
             params.pid = *pid;
+            params.pid_feedback = *pid_feedback;
             params.hold = *hold;
             params.ood = *ood;
             params.validate()?; // before any output exists (the runtime is built later)

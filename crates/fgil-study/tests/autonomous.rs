@@ -70,6 +70,7 @@ fn network_and_playback_runs_write_their_log_overlay_and_summary() {
     let upper = teach(dir.path());
     let ticks = read_trial(&upper, ReadOptions::default()).unwrap().columns["time_secs"].rows();
     let net = DriverSpec::Network {
+        pid_feedback: Default::default(),
         model: fixture("nn_mlp.safetensors"),
         pid: Some(NnPidGains::default()),
         ood: Default::default(),
@@ -119,6 +120,7 @@ fn a_non_finite_network_output_brakes_to_a_safe_stop_and_is_logged() {
         }
     });
     let driver = DriverSpec::Network {
+        pid_feedback: Default::default(),
         model: bad,
         pid: None,
         ood: Default::default(),
@@ -168,6 +170,7 @@ fn a_model_of_another_dof_order_is_refused_before_anything_is_written() {
     .unwrap();
     let out = dir.path().join("refused");
     let driver = DriverSpec::Network {
+        pid_feedback: Default::default(),
         model: other,
         pid: None,
         ood: Default::default(),

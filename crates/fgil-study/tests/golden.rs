@@ -57,6 +57,7 @@ fn autonomous(dir: &Path, name: &str, upper: &Path, driver: DriverSpec) -> PathB
 
 fn network(file: &str, hold: UpperHold) -> DriverSpec {
     DriverSpec::Network {
+        pid_feedback: Default::default(),
         model: Path::new(FIXTURES).join(file),
         pid: Some(Default::default()),
         hold,

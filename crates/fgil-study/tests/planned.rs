@@ -58,6 +58,7 @@ fn playback_of_a_plan_draws_the_text_and_the_mlp_writes_it() {
     let model =
         PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../assets/models/mlp/mlp.safetensors");
     let network = DriverSpec::Network {
+        pid_feedback: Default::default(),
         model,
         pid: Some(NnPidGains::PAPER),
         ood: Default::default(),

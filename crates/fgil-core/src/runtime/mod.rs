@@ -44,11 +44,26 @@ pub enum UpperHold {
     Sliding,
 }
 
+/// What the PID compares the upper layer's target with.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum PidFeedback {
+    /// The network's own prediction `θ̂_k, θ̂̇_k` (paper eq. 1). The PID then closes a loop
+    /// through the network's prediction, which flips every NN step once
+    /// `Kp·∂θ̂/∂θ^u` passes 1 (docs/stability.md).
+    #[default]
+    Prediction,
+    /// The measured state `θ_k, θ̇_k` (an ordinary outer position loop around the network):
+    /// not the paper's; it leaves the prediction out of the loop.
+    Measured,
+}
+
 /// Settings of the runtime.
 #[derive(Debug, Clone, PartialEq)]
 pub struct RuntimeParams {
     /// The PID around the network; `None` runs the network alone.
     pub pid: Option<NnPidGains>,
+    /// What the PID compares the target with (the paper: the prediction).
+    pub pid_feedback: PidFeedback,
     /// Cutoff of the pseudo-derivative of `u` [Hz] (paper: 0.3).
     pub derivative_cutoff_hz: f64,
     /// NN step period [s].
@@ -74,6 +89,7 @@ impl RuntimeParams {
     pub fn crane_x7(joint_limits_rad: Vec<(f64, f64)>) -> Self {
         Self {
             pid: Some(NnPidGains::PAPER),
+            pid_feedback: PidFeedback::Prediction,
             derivative_cutoff_hz: crate::robot::crane_x7::PID_DERIVATIVE_CUTOFF_HZ,
             nn_period_secs: crate::schedule::Rates::default().nn_period_secs(),
             chunk_steps: crate::schedule::UPPER_EVERY_NN as usize,
@@ -196,6 +212,7 @@ pub struct NnRuntime {
     next_theta: Vec<f64>,
     next_omega: Vec<f64>,
     pred: Vec<f64>,
+    measured: Vec<f64>,
     u: Vec<f64>,
     u_dot: Vec<f64>,
     upper_theta: Vec<f64>,
@@ -262,6 +279,7 @@ impl NnRuntime {
             next_theta: vec![0.0; d],
             next_omega: vec![0.0; d],
             pred: vec![0.0; 3 * d],
+            measured: vec![0.0; 2 * d],
             u: vec![0.0; d],
             u_dot: vec![0.0; d],
             upper_theta: vec![0.0; d],
@@ -304,7 +322,7 @@ impl NnRuntime {
         if let Some(f) = fault {
             return self.trip(f, state);
         }
-        self.pid_correction()?;
+        self.pid_correction(state)?;
         self.fill_input(state);
         if let Some(f) = self.infer(k) {
             return self.trip(f, state);
@@ -365,14 +383,24 @@ impl NnRuntime {
         None
     }
 
-    /// Eq. 1: the PID's `(u, u̇)` from the target and the network's last prediction (zero
-    /// without a PID).
-    fn pid_correction(&mut self) -> Result<()> {
+    /// Eq. 1: the PID's `(u, u̇)` from the target and the network's last prediction, or the
+    /// measured state ([`PidFeedback`]); zero without a PID.
+    fn pid_correction(&mut self, state: ArmState<'_>) -> Result<()> {
         let d = self.params.learned_axes.len();
+        let feedback = match self.params.pid_feedback {
+            PidFeedback::Prediction => &self.pred[..2 * d],
+            PidFeedback::Measured => {
+                for (j, &a) in self.params.learned_axes.iter().enumerate() {
+                    self.measured[j] = state.theta_rad[a];
+                    self.measured[d + j] = state.omega_rad_s[a];
+                }
+                &self.measured[..]
+            }
+        };
         match self.pid.as_mut() {
             Some(pid) => {
-                let (pt, pw) = self.pred.split_at(d);
-                pid.step(&self.target_theta, pt, &self.target_omega, &pw[..d])?;
+                let (pt, pw) = feedback.split_at(d);
+                pid.step(&self.target_theta, pt, &self.target_omega, pw)?;
                 self.u.copy_from_slice(pid.u());
                 self.u_dot.copy_from_slice(pid.u_dot());
             }

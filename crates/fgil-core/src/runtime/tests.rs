@@ -112,6 +112,28 @@ fn pid_corrects_the_input_with_the_previous_prediction() {
 }
 
 #[test]
+fn measured_feedback_compares_the_target_with_the_measured_angle() {
+    // The network predicts θ̂ = 0, the arm stands at 0.05 rad: with the prediction as feedback
+    // e = θ^u_k, with the measured state e = θ^u_k − 0.05.
+    let mut params = RuntimeParams::crane_x7(limits());
+    params.pid_feedback = PidFeedback::Measured;
+    let mut rt = NnRuntime::new(params, lower(|_| {}), N).unwrap();
+    let mut upper = ramp_upper(100);
+    let (theta, zero) = (vec![0.05; N], vec![0.0; N]);
+    for k in 0..12u64 {
+        rt.nn_step(k, state(&theta, &zero), &mut upper).unwrap();
+        let e = if k == 0 { 0.0 } else { 0.01 * k as f64 - 0.05 };
+        let (u, _) = rt.pid_output();
+        assert!(
+            (u[0] - 2.0 * e).abs() < 1e-12,
+            "k {k}: u {} vs {}",
+            u[0],
+            2.0 * e
+        );
+    }
+}
+
+#[test]
 fn a_nan_angle_brakes_and_stays_stopped() {
     let net = lower(|_| {});
     let mut params = RuntimeParams::crane_x7(limits());

@@ -53,6 +53,7 @@ fn form(kp: f64, ki: f64, kd: f64) -> PidForm {
     let dt = 0.02;
     PidForm {
         gains: NnPidGains::new(kp, ki, kd),
+        feedback: Default::default(),
         dt_secs: dt,
         derivative: PseudoDifferentiator::from_hz(0.3, dt, Discretization::Tustin)
             .unwrap()
