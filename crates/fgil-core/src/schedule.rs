@@ -139,14 +139,15 @@ impl DeadlineStats {
         }
     }
 
-    fn record_begin(&mut self, now_secs: f64) {
-        if let Some(last) = self.last_begin_secs.replace(now_secs) {
-            let p = now_secs - last;
-            self.min_period_secs = self.min_period_secs.min(p);
-            self.max_period_secs = self.max_period_secs.max(p);
-            self.sum_period_secs += p;
-            self.sum_sq_period_secs += p * p;
-        }
+    /// Records a tick's start; the period since the previous start, if there was one.
+    fn record_begin(&mut self, now_secs: f64) -> Option<f64> {
+        let last = self.last_begin_secs.replace(now_secs)?;
+        let p = now_secs - last;
+        self.min_period_secs = self.min_period_secs.min(p);
+        self.max_period_secs = self.max_period_secs.max(p);
+        self.sum_period_secs += p;
+        self.sum_sq_period_secs += p * p;
+        Some(p)
     }
 
     /// Mean and standard deviation of the period between tick starts [s] (`None` before the
@@ -205,6 +206,7 @@ pub struct Scheduler {
     t0_secs: Option<f64>,
     tick: u64,
     begun_at_secs: f64,
+    period_secs: f64,
     stats: DeadlineStats,
 }
 
@@ -217,6 +219,7 @@ impl Scheduler {
             t0_secs: None,
             tick: 0,
             begun_at_secs: 0.0,
+            period_secs: rates.control_period_secs,
             stats: DeadlineStats::new(),
         })
     }
@@ -237,7 +240,10 @@ impl Scheduler {
         let due = t0 + self.tick as f64 * self.rates.control_period_secs;
         self.stats.max_lateness_secs = self.stats.max_lateness_secs.max(now_secs - due);
         self.stats.ticks += 1;
-        self.stats.record_begin(now_secs);
+        self.period_secs = self
+            .stats
+            .record_begin(now_secs)
+            .unwrap_or(self.rates.control_period_secs);
         self.begun_at_secs = now_secs;
         let per_nn = u64::from(self.rates.nn_every_ticks);
         let per_chunk = per_nn * u64::from(self.rates.upper_every_nn);
@@ -247,6 +253,12 @@ impl Scheduler {
             run_network: self.tick % per_nn == 0,
             refresh_upper: self.tick % per_chunk == 0,
         }
+    }
+
+    /// The period between the current tick's start and the previous one's, by the clock the
+    /// loop runs on (the nominal period at the first tick) [s].
+    pub fn period_secs(&self) -> f64 {
+        self.period_secs
     }
 
     /// Ends the current tick at `now_secs`: records its compute time and whether it overran

@@ -94,7 +94,6 @@ pub struct Emulator<P: Port, B: Backend> {
     rx: Vec<u8>,
     tx: Vec<u8>,
     out: Vec<u8>,
-    instructions: u64,
     statuses: u64,
     steps: u64,
 }
@@ -111,7 +110,6 @@ impl<P: Port, B: Backend> Emulator<P, B> {
             rx: vec![0; MAX_PACKET_BYTES],
             tx: Vec::with_capacity(MAX_PACKET_BYTES),
             out: Vec::with_capacity(MAX_PACKET_BYTES),
-            instructions: 0,
             statuses: 0,
             steps: 0,
         }
@@ -137,7 +135,6 @@ impl<P: Port, B: Backend> Emulator<P, B> {
             self.parser.push(&self.rx[..n]);
             while let Some(frame) = self.parser.next_frame() {
                 let Ok(f) = frame else { continue }; // a corrupt instruction gets no answer
-                self.instructions += 1;
                 let params = self.parser.params().to_vec();
                 self.serve(f.id, f.instruction, &params)?;
             }

@@ -46,8 +46,6 @@ pub(crate) struct HwSink<'a> {
     pub(crate) input_names: Vec<String>,
     /// The model and its workspace for the nib's pose.
     pub(crate) kinematics: Option<(Robot, fgil_core::robot::Workspace)>,
-    /// When the last tick was recorded: the log's period is the measured one.
-    pub(crate) last: Option<std::time::Instant>,
 }
 
 impl<'a> HwSink<'a> {
@@ -72,7 +70,6 @@ impl<'a> HwSink<'a> {
                 .collect(),
             input_names,
             kinematics,
-            last: None,
         })
     }
 }
@@ -107,13 +104,8 @@ impl<Q: Plant<Error = HwError>> LoopSink<Q> for HwSink<'_> {
         if let Some(view) = rec.nn {
             fgil_sim::log_nn_step(self.log, t_ns, (&self.learned, &self.input_names), view)?;
         }
-        let now = std::time::Instant::now();
-        let period = self.last.map_or(crane_x7::CONTROL_PERIOD_SECS, |t| {
-            now.duration_since(t).as_secs_f64()
-        });
-        self.last = Some(now);
         self.log
-            .timing(t_ns, rec.tick.k, rec.compute_secs, period)
+            .timing(t_ns, rec.tick.k, rec.compute_secs, rec.period_secs)
             .map_err(log_err)?;
         self.log.maybe_flush(t_ns).map_err(log_err)
     }
@@ -160,17 +152,45 @@ pub fn run_autonomous<P: Port>(
     let mut looped = ControlLoop::new(Rates::default(), observer)?;
     let mut sink = HwSink::new(log, input_names, false)?;
     plant.enable()?;
-    let brake_ticks = (0.3 / crane_x7::CONTROL_PERIOD_SECS) as u64;
+    let looping = Looping {
+        drive: &mut drive,
+        sink: &mut sink,
+        clock,
+        ticks: ticks as u64,
+        stop,
+    };
+    run_to_rest(plant, &mut looped, looping)
+}
+
+/// What one hardware loop runs on, apart from the plant.
+pub(crate) struct Looping<'r, 'a, 'b> {
+    pub(crate) drive: &'r mut Drive<'a>,
+    pub(crate) sink: &'r mut HwSink<'b>,
+    pub(crate) clock: &'r mut dyn Clock,
+    pub(crate) ticks: u64,
+    pub(crate) stop: &'r AtomicBool,
+}
+
+/// Time the arm brakes before its torque goes off when a run ends early [s].
+const BRAKE_SECS: f64 = 0.3;
+
+/// Runs the loop on `plant` (torque on), then brings the arm to rest: the loop halts on an
+/// early end (a fault, an interrupt, an error); a run that completed is halted here.
+pub(crate) fn run_to_rest<Q: Plant<Error = HwError>>(
+    plant: &mut Q,
+    looped: &mut ControlLoop,
+    l: Looping<'_, '_, '_>,
+) -> Result<HwOutcome, HwError> {
+    let brake_ticks = (BRAKE_SECS / crane_x7::CONTROL_PERIOD_SECS) as u64;
     let result = looped.run(
         plant,
-        &mut drive,
-        &mut sink,
-        clock,
-        ticks as u64,
+        l.drive,
+        l.sink,
+        l.clock,
+        l.ticks,
         brake_ticks,
-        stop,
+        l.stop,
     );
-    // the loop halts on an early end; a run that completed is stopped here
     if result
         .as_ref()
         .is_ok_and(|e| !e.interrupted && e.plant_fault.is_none())

@@ -6,9 +6,9 @@
 use crate::arms::Arms;
 use crate::bus::Port;
 use crate::plant::{DxlPlant, HwError};
-use crate::run::{HwOutcome, HwSink};
+use crate::run::{run_to_rest, HwOutcome, HwSink, Looping};
 use fgil_core::blocks::{ArmParams, BilateralController};
-use fgil_core::control_loop::{ControlLoop, Drive, Plant};
+use fgil_core::control_loop::{ControlLoop, Drive};
 use fgil_core::robot::{crane_x7, Robot};
 use fgil_core::schedule::{Clock, Rates};
 use fgil_core::tick::{ArmObserver, ObserverParams};
@@ -131,16 +131,12 @@ pub fn run_session<P: Port>(
     if let Some(l) = arms.leader.as_mut() {
         l.enable()?;
     }
-    let brake_ticks = (0.3 / crane_x7::CONTROL_PERIOD_SECS) as u64;
-    let result = looped.run(arms, &mut drive, &mut sink, clock, ticks, brake_ticks, stop);
-    if result
-        .as_ref()
-        .is_ok_and(|e| !e.interrupted && e.plant_fault.is_none())
-    {
-        arms.halt()?;
-    }
-    Ok(HwOutcome {
-        end: result?,
-        stats: looped.stats().clone(),
-    })
+    let looping = Looping {
+        drive: &mut drive,
+        sink: &mut sink,
+        clock,
+        ticks,
+        stop,
+    };
+    run_to_rest(arms, &mut looped, looping)
 }

@@ -1,7 +1,7 @@
 //! The part of a tick's log every mode writes the same way, after its arm and NN records.
 
 use crate::error::SimResult;
-use crate::scene::{Nib, DT_SECS};
+use crate::scene::Nib;
 use fgil_core::control_loop::TickRecord;
 use fgil_log::TrialLog;
 
@@ -15,7 +15,7 @@ pub(crate) fn log_nib_and_timing(
     let t_ns = rec.tick.t_ns;
     log_nib(log, t_ns, nib)?;
     if log_timing {
-        log.timing(t_ns, rec.tick.k, rec.compute_secs, DT_SECS)?;
+        log.timing(t_ns, rec.tick.k, rec.compute_secs, rec.period_secs)?;
     }
     Ok(log.maybe_flush(t_ns)?)
 }

@@ -177,6 +177,7 @@ impl ControlLoop {
                     .as_ref()
                     .map(|l| (l.observer.state(), l.tau_ref_nm.as_slice())),
                 compute_secs,
+                period_secs: self.sched.period_secs(),
                 nn,
                 new_fault,
             };

@@ -49,6 +49,9 @@ pub struct TickRecord<'a> {
     pub leader: Option<(ArmState<'a>, &'a [f64])>,
     /// Wall time from sensing to the committed command [s].
     pub compute_secs: f64,
+    /// The period since the previous tick began, by the loop's clock (the nominal one at the
+    /// first tick; simulated time against a simulator) [s].
+    pub period_secs: f64,
     /// At a network step: what produced the command (none in direct teaching).
     pub nn: Option<NnView<'a>>,
     /// A fault that began at this tick (the arm now brakes).
