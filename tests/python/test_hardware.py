@@ -19,6 +19,9 @@ dxl = pytest.importorskip("dynamixel_sdk")
 
 ROOT = Path(__file__).resolve().parents[2]
 BAUD = 1_000_000
+# The emulated arm and the driver share a test machine that is not real time: the commands'
+# plumbing is tested here with a laxer stall limit (the watchdog itself: crates/fgil-hw/tests).
+LAX = ["--max-gap-ms", "500"]
 
 
 @pytest.fixture(scope="module")
@@ -174,7 +177,7 @@ def test_ctrl_c_brakes_turns_the_torque_off_and_closes_the_log(exes, emulator, t
     out = tmp_path / "run"
     env = {**os.environ, "RUST_BACKTRACE": "0"}
     proc = subprocess.Popen(
-        [exes[0], "run", "--port", link, "--baud", str(BAUD), "--upper", teach, "--out", out],
+        [exes[0], "run", "--port", link, *LAX, "--baud", str(BAUD), "--upper", teach, "--out", out],
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
@@ -216,13 +219,14 @@ def test_teach_playback_and_collect_on_the_emulated_arms(exes, emulator, tmp_pat
     link, teach = emulator
     env = {**os.environ, "RUST_BACKTRACE": "0"}
     taught = tmp_path / "hw_teach.mcap"
-    subprocess.run([hw, "teach", "--port", link, "--height", "0cm", "--secs", "1", "--out", taught], check=True, capture_output=True, env=env)
+    subprocess.run([hw, "teach", "--port", link, *LAX, "--height", "0cm", "--secs", "1", "--out", taught], check=True, capture_output=True, env=env)
     t = load_trial(taught)
     assert len(t["time_secs"]) == 500 and "nib_position_m" in t
     assert abs(t["follower_theta_rad"] - t["follower_theta_rad"][0]).max() < 0.05, "force-free holds a still arm"
     r = subprocess.run([sim, "run", "--model", ROOT / "assets/models/mlp/mlp.safetensors", "--upper", taught, "--height", "0cm", "--out", tmp_path / "sim"], capture_output=True, text=True, env=env)
     assert r.returncode == 0, r.stderr
-    subprocess.run([hw, "playback", "--port", link, "--upper", teach, "--out", tmp_path / "pb"], check=True, capture_output=True, env=env)
+    r = subprocess.run([hw, "playback", "--port", link, *LAX, "--upper", teach, "--out", tmp_path / "pb"], capture_output=True, text=True, env=env)
+    assert r.returncode == 0, r.stdout + r.stderr
     assert len(load_trial(tmp_path / "pb" / "run.mcap")["time_secs"]) > 100
     leader = tmp_path / "ttyLeader"
     proc = subprocess.Popen([hw, "emulate", "--link", leader, "--upper", teach], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
@@ -233,7 +237,7 @@ def test_teach_playback_and_collect_on_the_emulated_arms(exes, emulator, tmp_pat
             time.sleep(0.05)
         bil = tmp_path / "bil.mcap"
         # the follower is where playback left it, the leader at the start: the law pulls them together
-        r = subprocess.run([hw, "collect", "--port", link, "--leader-port", leader, "--height", "0cm", "--secs", "1", "--out", bil], capture_output=True, text=True, env=env)
+        r = subprocess.run([hw, "collect", "--port", link, *LAX, "--leader-port", leader, "--height", "0cm", "--secs", "1", "--out", bil], capture_output=True, text=True, env=env)
         assert r.returncode == 0, r.stderr
         b = load_trial(bil)
         assert "leader_theta_rad" in b and len(b["leader_theta_rad"]) == 500

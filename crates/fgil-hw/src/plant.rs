@@ -80,6 +80,9 @@ impl DriverParams {
         if !(pos(self.period_secs) && pos(self.late_factor) && pos(self.max_gap_secs)) {
             return bad("period, late factor and largest gap must be finite and > 0");
         }
+        if self.max_gap_secs > 1.0 {
+            return bad("the largest gap between writes at most 1 s");
+        }
         let nonneg = |x: f64| x.is_finite() && x >= 0.0;
         if !(nonneg(self.ramp_secs) && nonneg(self.brake_secs))
             || self.ramp_secs > 10.0

@@ -127,12 +127,11 @@ fn hw_run(
     let stop = Arc::new(AtomicBool::new(false));
     let (port, emu) = serve(sim_backend(upper), faults, stop.clone());
     let robot = Robot::crane_x7_with_pen().unwrap();
-    let mut plant = DxlPlant::connect(
-        Bus::new(port, TIMEOUT),
-        DriverParams::crane_x7(&robot),
-        robot,
-    )
-    .unwrap();
+    let mut params = DriverParams::crane_x7(&robot);
+    // the test machine is not real time: a single stall is not what these tests are about
+    // (the late-tick rule still stands, and the slow-bus test trips it)
+    params.max_gap_secs = 0.5;
+    let mut plant = DxlPlant::connect(Bus::new(port, TIMEOUT), params, robot).unwrap();
     let record = UpperRecord::read(upper).unwrap();
     let log_path = dir.join("hw.mcap");
     let mut log = TrialLog::create(&log_path, &Default::default()).unwrap();

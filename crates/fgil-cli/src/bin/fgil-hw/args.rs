@@ -60,6 +60,10 @@ pub struct PortArgs {
     /// gravity-holding torque.
     #[arg(long, default_value_t = 0.5)]
     pub ramp_secs: f64,
+    /// A gap between two torque writes longer than this stops the run [ms] (the watchdog; on
+    /// a machine that is not real time, e.g. an emulated arm on a busy test machine, raise it).
+    #[arg(long, default_value_t = 50.0)]
+    pub max_gap_ms: f64,
 }
 
 /// The options of `run`.

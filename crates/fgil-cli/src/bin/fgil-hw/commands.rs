@@ -308,6 +308,7 @@ fn arm(a: &PortArgs) -> Result<DxlPlant<serialport::TTYPort>> {
     let robot = Robot::crane_x7_with_pen()?;
     let mut params = DriverParams::crane_x7(&robot);
     params.ramp_secs = a.ramp_secs;
+    params.max_gap_secs = a.max_gap_ms / 1e3; // DriverParams::validate refuses a bad value
     Ok(DxlPlant::connect(open(a)?, params, robot)?)
 }
 
