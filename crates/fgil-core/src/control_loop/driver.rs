@@ -41,6 +41,53 @@ pub struct ControlLoop {
     ref_omega_rad_s: Vec<f64>,
     zeros: Vec<f64>,
     period_ns: u64,
+    run: RunState,
+}
+
+/// What the ticks of the run so far decided, and the tick begun.
+#[derive(Debug, Clone, Copy, Default)]
+struct RunState {
+    end: LoopEnd,
+    brake_ticks: u64,
+    brake_until: Option<u64>,
+    pending: Option<Pending>,
+}
+
+/// A tick between [`ControlLoop::begin_tick`] and [`ControlLoop::end_tick`].
+#[derive(Debug, Clone, Copy)]
+struct Pending {
+    tick: Tick,
+    plan: TickPlan,
+    now_secs: f64,
+    /// Compute time of the first half [s].
+    compute_secs: f64,
+    /// The runtime had faulted before this tick's network step.
+    had_fault: bool,
+    /// The network step waits for the network's output.
+    network: bool,
+}
+
+/// How a tick began.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum TickStart {
+    /// The run is over (interrupted, a plant fault, the brake time after a runtime fault).
+    Ended,
+    /// The tick runs; `network`: its NN step waits for the network's output.
+    Running {
+        /// The network is to run on the runtime's [`crate::runtime::NnRuntime::network_input`].
+        network: bool,
+    },
+}
+
+/// The network's output for a tick that waits for one.
+#[derive(Debug, Clone, Copy)]
+pub enum NetworkOutput<'a> {
+    /// The runtime runs its own network (one run).
+    Own,
+    /// Computed by the caller (a batch of runs sharing one network).
+    Given(&'a [f32]),
+    /// The network refused the input (non-finite).
+    Refused,
 }
 
 /// The leader's observers and buffers (bilateral teleoperation).
@@ -64,6 +111,7 @@ impl ControlLoop {
             ref_theta_rad: vec![0.0; n],
             ref_omega_rad_s: vec![0.0; n],
             zeros: vec![0.0; n],
+            run: RunState::default(),
             period_ns: (rates.control_period_secs * 1e9).round() as u64,
         })
     }
@@ -103,6 +151,10 @@ impl ControlLoop {
     /// it at once; `stop` ends it at the next tick. A run that ends early (plant fault,
     /// interrupt, error) calls [`Plant::halt`]. The drive is checked against the loop first
     /// (axes, rates); each run starts a fresh schedule.
+    ///
+    /// The same as [`ControlLoop::start`], then [`ControlLoop::begin_tick`] and
+    /// [`ControlLoop::end_tick`] (the runtime's own network between them) per tick, then
+    /// [`ControlLoop::finish`].
     #[allow(clippy::too_many_arguments)]
     pub fn run<P: Plant, S: LoopSink<P>>(
         &mut self,
@@ -114,75 +166,156 @@ impl ControlLoop {
         brake_ticks: u64,
         stop: &AtomicBool,
     ) -> Result<LoopEnd, P::Error> {
-        self.check_drive(drive)?;
-        self.sched.reset();
-        let result = self.run_ticks(plant, drive, sink, clock, (ticks, brake_ticks), stop);
-        let early = result
-            .as_ref()
-            .map_or(true, |e| e.interrupted || e.plant_fault.is_some());
-        if early {
-            let halted = plant.halt();
-            if result.is_ok() {
-                halted?;
+        self.start(drive, brake_ticks)?;
+        let mut result = Ok(());
+        for k in 0..ticks {
+            result = match self.begin_tick(plant, drive, sink, clock, k, stop) {
+                Ok(TickStart::Ended) => break,
+                Ok(TickStart::Running { .. }) => {
+                    self.end_tick(plant, drive, sink, NetworkOutput::Own)
+                }
+                Err(e) => Err(e),
+            };
+            if result.is_err() {
+                break;
             }
         }
-        result
+        self.finish(plant, result)
     }
 
-    /// The tick loop of [`ControlLoop::run`].
-    fn run_ticks<P: Plant, S: LoopSink<P>>(
+    /// Starts a run of `drive` (checked against the loop: axes, rates) on a fresh schedule;
+    /// a fault of the runtime will brake for `brake_ticks` before the run ends.
+    pub fn start(&mut self, drive: &Drive<'_>, brake_ticks: u64) -> CoreResult<()> {
+        self.check_drive(drive)?;
+        self.sched.reset();
+        self.run = RunState {
+            brake_ticks,
+            ..RunState::default()
+        };
+        Ok(())
+    }
+
+    /// The first half of tick `k`: the checks that end a run (`stop`, a plant fault, the end
+    /// of a brake), then read every arm, update the observers, and begin a due network step
+    /// up to the network's input. [`TickStart::Running`] says whether that step waits for
+    /// the network's output, given to [`ControlLoop::end_tick`].
+    pub fn begin_tick<P: Plant, S: LoopSink<P>>(
         &mut self,
         plant: &mut P,
         drive: &mut Drive<'_>,
         sink: &mut S,
         clock: &mut dyn Clock,
-        (ticks, brake_ticks): (u64, u64),
+        k: u64,
         stop: &AtomicBool,
+    ) -> Result<TickStart, P::Error> {
+        let tick = self.tick(k);
+        if stop.load(Ordering::Relaxed) {
+            self.run.end.interrupted = true;
+            sink.event(tick, "interrupted")?;
+            return Ok(TickStart::Ended);
+        }
+        if let Some(f) = plant.fault() {
+            self.run.end.plant_fault = Some(f);
+            sink.event(tick, &format!("plant fault: {f}; halting"))?;
+            return Ok(TickStart::Ended);
+        }
+        if self.run.brake_until.is_some_and(|e| k >= e) {
+            self.run.end.faulted = true;
+            return Ok(TickStart::Ended);
+        }
+        clock.wait_until(self.sched.due_secs(k));
+        let now_secs = clock.now_secs();
+        let started = Instant::now();
+        let plan = self.sched.begin_tick(now_secs);
+        plant.read(FOLLOWER, tick, &mut self.theta_rad)?;
+        self.observer.update(&self.theta_rad)?;
+        if let Some(l) = self.leader.as_mut() {
+            plant.read(LEADER, tick, &mut l.theta_rad)?;
+            l.observer.update(&l.theta_rad)?;
+        }
+        let mut network = false;
+        let mut had_fault = false;
+        if let (true, Drive::Autonomous { runtime, upper, .. }) = (plan.run_network, &mut *drive) {
+            had_fault = runtime.fault().is_some();
+            network = runtime.begin_step(plan.nn_step, self.observer.state(), &mut **upper)?;
+        }
+        self.run.pending = Some(Pending {
+            tick,
+            plan,
+            now_secs,
+            compute_secs: started.elapsed().as_secs_f64(),
+            had_fault,
+            network,
+        });
+        Ok(TickStart::Running { network })
+    }
+
+    /// The second half of the tick begun: the network step finished on `output` (when it
+    /// waits for one), the controller, the command committed, written, the plant advanced,
+    /// and the tick recorded.
+    pub fn end_tick<P: Plant, S: LoopSink<P>>(
+        &mut self,
+        plant: &mut P,
+        drive: &mut Drive<'_>,
+        sink: &mut S,
+        output: NetworkOutput<'_>,
+    ) -> Result<(), P::Error> {
+        let p = self.run.pending.take().ok_or(CoreError::InvalidParameter {
+            block: "ControlLoop",
+            name: "end_tick",
+            value: 0.0,
+            why: "a tick ends only after begin_tick started it",
+        })?;
+        let started = Instant::now();
+        let (saturated, new_fault) = self.control(&p, drive, output)?;
+        self.observer.commit(&self.tau_ref_nm);
+        let compute_secs = p.compute_secs + started.elapsed().as_secs_f64();
+        self.sched.end_tick(p.now_secs + compute_secs);
+        plant.write(FOLLOWER, p.tick, &self.tau_ref_nm)?;
+        if let Some(l) = self.leader.as_ref() {
+            plant.write(LEADER, p.tick, &l.tau_ref_nm)?;
+        }
+        plant.advance(p.tick)?;
+        self.run.end.saturated_ticks += u64::from(saturated > 0);
+        if new_fault.is_some() {
+            self.run.brake_until = Some(p.tick.k + self.run.brake_ticks);
+        }
+        let nn = if p.plan.run_network {
+            self.view(drive)
+        } else {
+            None
+        };
+        let rec = TickRecord {
+            tick: p.tick,
+            state: self.observer.state(),
+            tau_ref_nm: &self.tau_ref_nm,
+            leader: self
+                .leader
+                .as_ref()
+                .map(|l| (l.observer.state(), l.tau_ref_nm.as_slice())),
+            compute_secs,
+            period_secs: self.sched.period_secs(),
+            nn,
+            new_fault,
+        };
+        sink.record(&rec, plant)?;
+        self.run.end.ticks += 1;
+        Ok(())
+    }
+
+    /// Ends the run on the ticks' `result`: a run that ended early (plant fault, interrupt,
+    /// error) halts the plant. Returns how it ended.
+    pub fn finish<P: Plant>(
+        &mut self,
+        plant: &mut P,
+        result: Result<(), P::Error>,
     ) -> Result<LoopEnd, P::Error> {
-        let mut end = LoopEnd::default();
-        let mut brake_until: Option<u64> = None;
-        for k in 0..ticks {
-            let tick = self.tick(k);
-            if stop.load(Ordering::Relaxed) {
-                end.interrupted = true;
-                sink.event(tick, "interrupted")?;
-                break;
-            }
-            if let Some(f) = plant.fault() {
-                end.plant_fault = Some(f);
-                sink.event(tick, &format!("plant fault: {f}; halting"))?;
-                break;
-            }
-            if brake_until.is_some_and(|e| k >= e) {
-                end.faulted = true;
-                break;
-            }
-            let (plan, saturated, new_fault, compute_secs) =
-                self.timed_tick(plant, drive, clock, tick)?;
-            end.saturated_ticks += u64::from(saturated > 0);
-            if new_fault.is_some() {
-                brake_until = Some(k + brake_ticks);
-            }
-            let nn = if plan.run_network {
-                self.view(drive)
-            } else {
-                None
-            };
-            let rec = TickRecord {
-                tick,
-                state: self.observer.state(),
-                tau_ref_nm: &self.tau_ref_nm,
-                leader: self
-                    .leader
-                    .as_ref()
-                    .map(|l| (l.observer.state(), l.tau_ref_nm.as_slice())),
-                compute_secs,
-                period_secs: self.sched.period_secs(),
-                nn,
-                new_fault,
-            };
-            sink.record(&rec, plant)?;
-            end.ticks += 1;
+        let end = self.run.end;
+        let early = result.is_err() || end.interrupted || end.plant_fault.is_some();
+        if early {
+            let halted = plant.halt();
+            result?;
+            halted?;
         }
         Ok(end)
     }
@@ -224,61 +357,35 @@ impl ControlLoop {
         Ok(())
     }
 
-    /// The timed part of a tick: read every arm, update the observers, compute and commit the
-    /// command; then write it and let the plant advance (outside the timing). Returns the
-    /// tick's plan, the saturated-axis count, a fault that began, and the compute time.
-    fn timed_tick<P: Plant>(
-        &mut self,
-        plant: &mut P,
-        drive: &mut Drive<'_>,
-        clock: &mut dyn Clock,
-        tick: Tick,
-    ) -> Result<(TickPlan, usize, Option<Fault>, f64), P::Error> {
-        clock.wait_until(self.sched.due_secs(tick.k));
-        let now_secs = clock.now_secs();
-        let started = Instant::now();
-        let plan = self.sched.begin_tick(now_secs);
-        plant.read(FOLLOWER, tick, &mut self.theta_rad)?;
-        self.observer.update(&self.theta_rad)?;
-        if let Some(l) = self.leader.as_mut() {
-            plant.read(LEADER, tick, &mut l.theta_rad)?;
-            l.observer.update(&l.theta_rad)?;
-        }
-        let nn_step = plan.run_network.then_some(plan.nn_step);
-        let (saturated, new_fault) = self.control(nn_step, tick.k, drive)?;
-        self.observer.commit(&self.tau_ref_nm);
-        let compute_secs = started.elapsed().as_secs_f64();
-        self.sched.end_tick(now_secs + compute_secs);
-        plant.write(FOLLOWER, tick, &self.tau_ref_nm)?;
-        if let Some(l) = self.leader.as_ref() {
-            plant.write(LEADER, tick, &l.tau_ref_nm)?;
-        }
-        plant.advance(tick)?;
-        Ok((plan, saturated, new_fault, compute_secs))
-    }
-
     /// This tick's command into `tau_ref_nm`: the network step (if due) and the hybrid
     /// controller, or the position law on the reference. Returns the saturated-axis count and
     /// a fault that began now.
     fn control(
         &mut self,
-        nn_step: Option<u64>,
-        k: u64,
+        p: &Pending,
         drive: &mut Drive<'_>,
+        output: NetworkOutput<'_>,
     ) -> CoreResult<(usize, Option<Fault>)> {
         let state = self.observer.state();
+        let k = p.tick.k;
         match drive {
             Drive::Autonomous {
                 runtime,
-                upper,
                 controller,
+                ..
             } => {
-                let mut new_fault = None;
-                if let Some(step) = nn_step {
-                    let had_fault = runtime.fault().is_some();
-                    runtime.nn_step(step, state, &mut **upper)?;
-                    new_fault = runtime.fault().filter(|_| !had_fault);
+                if p.network {
+                    let step = p.plan.nn_step;
+                    match output {
+                        NetworkOutput::Own => runtime.run_network(step, state),
+                        NetworkOutput::Given(y) => runtime.finish_step(step, state, Some(y))?,
+                        NetworkOutput::Refused => runtime.finish_step(step, state, None)?,
+                    }
                 }
+                let new_fault = match p.plan.run_network {
+                    true => runtime.fault().filter(|_| !p.had_fault),
+                    false => None,
+                };
                 let sat = controller.step(runtime.command(), state, &mut self.tau_ref_nm)?;
                 Ok((sat, new_fault))
             }

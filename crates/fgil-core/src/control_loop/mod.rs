@@ -19,7 +19,7 @@ mod plant;
 mod sink;
 
 pub use drive::{Drive, TickReference};
-pub use driver::{ControlLoop, LoopEnd};
+pub use driver::{ControlLoop, LoopEnd, NetworkOutput, TickStart};
 pub use inertia_plant::InertiaPlant;
 pub use null_sink::NullSink;
 pub use plant::{Plant, PlantFault, Tick, FOLLOWER, LEADER};

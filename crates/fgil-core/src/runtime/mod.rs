@@ -298,13 +298,36 @@ impl NnRuntime {
     /// Faults are latched, not returned: see [`NnRuntime::fault`].
     ///
     /// The phases: joint limits → the upper layer's chunk and the PID's targets → the PID's
-    /// correction → the network's input → the guard and the network → the command.
+    /// correction → the network's input → the guard and the network → the command. The same
+    /// as [`NnRuntime::begin_step`], this runtime's own network, [`NnRuntime::finish_step`].
     pub fn nn_step(
         &mut self,
         k: u64,
         state: ArmState<'_>,
         upper: &mut dyn UpperLayer,
     ) -> Result<()> {
+        if self.begin_step(k, state, upper)? {
+            self.run_network(k, state);
+        }
+        Ok(())
+    }
+
+    /// The second half of a step begun by [`NnRuntime::begin_step`], on this runtime's own
+    /// network.
+    pub fn run_network(&mut self, k: u64, state: ArmState<'_>) {
+        let ok = self.lower.step(&self.x, &mut self.y).is_ok();
+        self.end_step(k, state, ok);
+    }
+
+    /// The first half of NN step `k`, up to the network's input ([`NnRuntime::network_input`]):
+    /// `true` when the network is to run on it, `false` when the step is over (a latched
+    /// fault, or one found now). Lets a caller run many runtimes' networks as one batch.
+    pub fn begin_step(
+        &mut self,
+        k: u64,
+        state: ArmState<'_>,
+        upper: &mut dyn UpperLayer,
+    ) -> Result<bool> {
         if state.theta_rad.len() != self.n_axes || upper.n_dof() != self.n_axes {
             return Err(CoreError::Shape {
                 what: "arm state / upper-layer axes",
@@ -314,21 +337,61 @@ impl NnRuntime {
         }
         if self.fault.is_some() {
             self.ood.clear_entered(); // no check this step: nothing newly out
-            return Ok(());
+            return Ok(false);
         }
         let fault = self
             .limit_fault(k, state)
             .or_else(|| self.advance_upper(k, state, upper));
         if let Some(f) = fault {
-            return self.trip(f, state);
+            self.trip(f, state);
+            return Ok(false);
         }
         self.pid_correction(state)?;
         self.fill_input(state);
-        if let Some(f) = self.infer(k) {
-            return self.trip(f, state);
+        if let Some(f) = self.guard(k) {
+            self.trip(f, state);
+            return Ok(false);
         }
-        self.write_command();
+        Ok(true)
+    }
+
+    /// The network's input of the step begun (physical units, `5 × learned DOF`).
+    pub fn network_input(&self) -> &[f32] {
+        &self.x
+    }
+
+    /// The second half of NN step `k`, on the network's output `y` for
+    /// [`NnRuntime::network_input`] (`6 × learned DOF`), or `None` when the network refused
+    /// that input (non-finite): the command, or the fault.
+    pub fn finish_step(&mut self, k: u64, state: ArmState<'_>, y: Option<&[f32]>) -> Result<()> {
+        if let Some(y) = y {
+            if y.len() != self.y.len() {
+                return Err(CoreError::Shape {
+                    what: "network output",
+                    expected: self.y.len(),
+                    got: y.len(),
+                });
+            }
+            self.y.copy_from_slice(y);
+        }
+        self.end_step(k, state, y.is_some());
         Ok(())
+    }
+
+    /// The output checked, then the command (or the fault).
+    fn end_step(&mut self, k: u64, state: ArmState<'_>, forward_ok: bool) {
+        let fault = match self.y.iter().position(|v| !v.is_finite()) {
+            _ if !forward_ok => Some(Fault::NonFiniteInput { nn_step: k }),
+            Some(channel) => Some(Fault::NonFiniteOutput {
+                nn_step: k,
+                channel,
+            }),
+            None => None,
+        };
+        match fault {
+            Some(f) => self.trip(f, state),
+            None => self.write_command(),
+        }
     }
 
     /// The first axis outside its URDF limits, as a fault.
@@ -428,24 +491,13 @@ impl NnRuntime {
         }
     }
 
-    /// The out-of-distribution guard, the network, and a check of its output.
-    fn infer(&mut self, k: u64) -> Option<Fault> {
-        if let Some((channel, sigma)) = self.ood.check(&self.x) {
-            if self.params.ood.fault {
-                return Some(Fault::OutOfDistribution {
-                    nn_step: k,
-                    channel,
-                    sigma,
-                });
-            }
-        }
-        if self.lower.step(&self.x, &mut self.y).is_err() {
-            return Some(Fault::NonFiniteInput { nn_step: k });
-        }
-        let channel = self.y.iter().position(|v| !v.is_finite())?;
-        Some(Fault::NonFiniteOutput {
+    /// The out-of-distribution guard on the input: a fault when it is asked to fault.
+    fn guard(&mut self, k: u64) -> Option<Fault> {
+        let (channel, sigma) = self.ood.check(&self.x)?;
+        self.params.ood.fault.then_some(Fault::OutOfDistribution {
             nn_step: k,
             channel,
+            sigma,
         })
     }
 
@@ -466,13 +518,12 @@ impl NnRuntime {
         }
     }
 
-    /// Latches `fault` and switches the command to the brake (always `Ok`: faults are state).
-    fn trip(&mut self, fault: Fault, state: ArmState<'_>) -> Result<()> {
+    /// Latches `fault` and switches the command to the brake (faults are state, not errors).
+    fn trip(&mut self, fault: Fault, state: ArmState<'_>) {
         self.fault = Some(fault);
         self.cmd_theta.copy_from_slice(state.theta_rad);
         self.cmd_omega.fill(0.0);
         self.cmd_tau.fill(0.0);
-        Ok(())
     }
 
     /// The command held until the next NN step (all axes; the locked axis is ignored by the law).
