@@ -136,6 +136,22 @@ fn mlp(c: &mut Criterion) {
     g.bench_function("fgil_batch128_f32", |b| {
         b.iter(|| net.forward_batch(black_box(&xs), &mut ys).unwrap())
     });
+    // Batched rollouts' forward: 32 rows, bit-identical to 32 batch-1 calls, against those
+    // calls and against the cache-blocked product (not bit-identical) in the same run.
+    let (xs32, mut ys32) = (&xs[..32 * 35], vec![0f32; 32 * 42]);
+    g.bench_function("fgil_rows32_f32", |b| {
+        b.iter(|| net.forward_rows(black_box(xs32), &mut ys32).unwrap())
+    });
+    g.bench_function("fgil_32x_batch1_f32", |b| {
+        b.iter(|| {
+            for (x, y) in xs32.chunks_exact(35).zip(ys32.chunks_exact_mut(42)) {
+                net.forward(black_box(x), y).unwrap();
+            }
+        })
+    });
+    g.bench_function("fgil_batch32_f32", |b| {
+        b.iter(|| net.forward_batch(black_box(xs32), &mut ys32).unwrap())
+    });
     g.finish();
 }
 

@@ -1,6 +1,9 @@
 //! A dense layer `y = W·x + b` with padded, kernel-ready storage.
 
-use super::kernel::{gemv_f16, gemv_f32, padded, panel_index, Isa, WeightPrecision};
+use super::kernel::{
+    gemv_f16, gemv_f16_rows, gemv_f32, gemv_f32_rows, padded, panel_index, Isa, Rows,
+    WeightPrecision,
+};
 
 #[derive(Debug, Clone)]
 enum Storage {
@@ -70,6 +73,15 @@ impl Dense {
         match &self.weights {
             Storage::F32(w) => gemv_f32(isa, w, self.cols, x, &self.bias, y),
             Storage::F16(w) => gemv_f16(isa, w, self.cols, x, &self.bias, y),
+        }
+    }
+
+    /// [`Dense::apply`] on `rows.n` vectors at once, each bit-identical to `apply` alone; the
+    /// weights stream through the cache once for all of them.
+    pub(crate) fn apply_rows(&self, isa: Isa, rows: Rows<'_>) {
+        match &self.weights {
+            Storage::F32(w) => gemv_f32_rows(isa, w, self.cols, &self.bias, rows),
+            Storage::F16(w) => gemv_f16_rows(isa, w, self.cols, &self.bias, rows),
         }
     }
 

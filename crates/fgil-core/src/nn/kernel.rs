@@ -77,43 +77,119 @@ pub(crate) fn panel_index(r: usize, c: usize, cols: usize) -> usize {
     ((r / LANES) * (cols / LANES) + c / LANES) * LANES * LANES + (r % LANES) * LANES + c % LANES
 }
 
+/// `n` input vectors of a batch: `xs` holds vector `j` at `j·stride..j·stride + cols`, and
+/// `ys` gets its `rows` outputs at `j·stride`.
+#[derive(Debug)]
+pub(crate) struct Rows<'a> {
+    pub(crate) xs: &'a [f32],
+    pub(crate) ys: &'a mut [f32],
+    pub(crate) stride: usize,
+    pub(crate) n: usize,
+}
+
+impl Rows<'_> {
+    fn check(&self, rows: usize, cols: usize) {
+        assert!(
+            cols % LANES == 0
+                && rows % LANES == 0
+                && self.stride >= rows.max(cols)
+                && self.n.saturating_sub(1) * self.stride + cols <= self.xs.len()
+                && self.n.saturating_sub(1) * self.stride + rows <= self.ys.len(),
+            "gemv: buffers too small for {} vectors of {cols} → {rows}",
+            self.n
+        );
+    }
+}
+
 /// `y = W·x + b` for padded f32 `W` (`rows × cols`, panels), `x` (`cols`), `b` and `y` (`rows`).
 pub(crate) fn gemv_f32(isa: Isa, w: &[f32], cols: usize, x: &[f32], b: &[f32], y: &mut [f32]) {
-    debug_assert!(
-        cols % LANES == 0 && y.len() % LANES == 0 && w.len() == y.len() * cols && x.len() >= cols
+    let stride = x.len().max(y.len());
+    gemv_f32_rows(
+        isa,
+        w,
+        cols,
+        b,
+        Rows {
+            xs: x,
+            ys: y,
+            stride,
+            n: 1,
+        },
     );
+}
+
+/// [`gemv_f32`] for each of `rows.n` vectors, each bit-identical to a single call.
+pub(crate) fn gemv_f32_rows(isa: Isa, w: &[f32], cols: usize, b: &[f32], rows: Rows<'_>) {
+    rows.check(b.len(), cols);
+    assert_eq!(w.len(), b.len() * cols, "gemv: weights are not rows × cols");
     match isa {
         #[cfg(target_arch = "x86_64")]
         // SAFETY: the ISA was detected at run time; the slice lengths are checked above.
-        Isa::Avx2Fma | Isa::Avx2FmaF16c => unsafe { x86::gemv_f32(w, cols, x, b, y) },
-        Isa::Portable => {
-            for (r, out) in y.iter_mut().enumerate() {
-                *out = b[r]
-                    + (0..cols)
-                        .map(|c| w[panel_index(r, c, cols)] * x[c])
-                        .sum::<f32>();
-            }
+        Isa::Avx2Fma | Isa::Avx2FmaF16c => unsafe {
+            x86::gemv_f32(
+                w,
+                cols,
+                (rows.xs, rows.stride),
+                b,
+                (rows.ys, rows.stride),
+                rows.n,
+            )
+        },
+        Isa::Portable => portable_rows(b, rows, |r, c| w[panel_index(r, c, cols)], cols),
+    }
+}
+
+/// The portable kernel: one dot product per output, vector by vector.
+fn portable_rows(b: &[f32], rows: Rows<'_>, weight: impl Fn(usize, usize) -> f32, cols: usize) {
+    for j in 0..rows.n {
+        let x = &rows.xs[j * rows.stride..j * rows.stride + cols];
+        let y = &mut rows.ys[j * rows.stride..j * rows.stride + b.len()];
+        for (r, out) in y.iter_mut().enumerate() {
+            *out = b[r] + (0..cols).map(|c| weight(r, c) * x[c]).sum::<f32>();
         }
     }
 }
 
 /// `y = W·x + b` with `W` stored as IEEE f16 bit patterns.
 pub(crate) fn gemv_f16(isa: Isa, w: &[u16], cols: usize, x: &[f32], b: &[f32], y: &mut [f32]) {
-    debug_assert!(
-        cols % LANES == 0 && y.len() % LANES == 0 && w.len() == y.len() * cols && x.len() >= cols
+    let stride = x.len().max(y.len());
+    gemv_f16_rows(
+        isa,
+        w,
+        cols,
+        b,
+        Rows {
+            xs: x,
+            ys: y,
+            stride,
+            n: 1,
+        },
     );
+}
+
+/// [`gemv_f16`] for each of `rows.n` vectors, each bit-identical to a single call.
+pub(crate) fn gemv_f16_rows(isa: Isa, w: &[u16], cols: usize, b: &[f32], rows: Rows<'_>) {
+    rows.check(b.len(), cols);
+    assert_eq!(w.len(), b.len() * cols, "gemv: weights are not rows × cols");
     match isa {
         #[cfg(target_arch = "x86_64")]
         // SAFETY: F16C was detected at run time; the slice lengths are checked above.
-        Isa::Avx2FmaF16c => unsafe { x86::gemv_f16(w, cols, x, b, y) },
-        _ => {
-            for (r, out) in y.iter_mut().enumerate() {
-                *out = b[r]
-                    + (0..cols)
-                        .map(|c| half::f16::from_bits(w[panel_index(r, c, cols)]).to_f32() * x[c])
-                        .sum::<f32>();
-            }
-        }
+        Isa::Avx2FmaF16c => unsafe {
+            x86::gemv_f16(
+                w,
+                cols,
+                (rows.xs, rows.stride),
+                b,
+                (rows.ys, rows.stride),
+                rows.n,
+            )
+        },
+        _ => portable_rows(
+            b,
+            rows,
+            |r, c| half::f16::from_bits(w[panel_index(r, c, cols)]).to_f32(),
+            cols,
+        ),
     }
 }
 
@@ -158,27 +234,47 @@ mod x86 {
     /// (eight independent FMA chains), the weights read as one stream of 8 × 8 tiles; `$load`
     /// turns eight stored weights into eight f32. One body for every weight precision, so the
     /// kernels differ only in the load and in the target features it needs.
+    ///
+    /// `n` input vectors (`xs`, row stride `xstride`) go through each panel of eight rows
+    /// before the next panel: the panel (8 × cols weights, 12.8 KB for 400 columns) is read
+    /// from memory once and from L1 for the other vectors, and every vector's arithmetic is
+    /// exactly that of `n = 1` (same FMA chains, same order), so a batch is bit-identical to
+    /// its rows run one by one.
     macro_rules! panel_gemv {
         ($(#[$doc:meta])* $name:ident, $ty:ty, $features:literal, $load:ident) => {
             $(#[$doc])*
             #[target_feature(enable = $features)]
-            pub(super) unsafe fn $name(w: &[$ty], cols: usize, x: &[f32], b: &[f32], y: &mut [f32]) {
-                let (wp, xp) = (w.as_ptr(), x.as_ptr());
-                for r0 in (0..y.len()).step_by(LANES) {
-                    let mut acc = [_mm256_setzero_ps(); 8];
+            #[allow(clippy::too_many_arguments)]
+            pub(super) unsafe fn $name(
+                w: &[$ty],
+                cols: usize,
+                (xs, xstride): (&[f32], usize),
+                b: &[f32],
+                (ys, ystride): (&mut [f32], usize),
+                n: usize,
+            ) {
+                let rows = b.len();
+                let wp = w.as_ptr();
+                for r0 in (0..rows).step_by(LANES) {
                     let panel = unsafe { wp.add(r0 * cols) };
-                    for c in (0..cols).step_by(LANES) {
-                        // SAFETY: the panel of rows r0..r0+8 holds cols/8 tiles of 64 weights.
-                        let xv = unsafe { _mm256_loadu_ps(xp.add(c)) };
-                        let tile = unsafe { panel.add(c * LANES) };
-                        for (k, a) in acc.iter_mut().enumerate() {
-                            let wv = unsafe { $load(tile.add(k * LANES)) };
-                            *a = _mm256_fmadd_ps(wv, xv, *a);
-                        }
-                    }
                     let bias = unsafe { _mm256_loadu_ps(b.as_ptr().add(r0)) };
-                    let sums = _mm256_add_ps(reduce8(acc), bias);
-                    unsafe { _mm256_storeu_ps(y.as_mut_ptr().add(r0), sums) };
+                    for j in 0..n {
+                        let xp = unsafe { xs.as_ptr().add(j * xstride) };
+                        let mut acc = [_mm256_setzero_ps(); 8];
+                        for c in (0..cols).step_by(LANES) {
+                            // SAFETY: the panel of rows r0..r0+8 holds cols/8 tiles of 64
+                            // weights; vector j holds cols inputs from j·xstride.
+                            let xv = unsafe { _mm256_loadu_ps(xp.add(c)) };
+                            let tile = unsafe { panel.add(c * LANES) };
+                            for (k, a) in acc.iter_mut().enumerate() {
+                                let wv = unsafe { $load(tile.add(k * LANES)) };
+                                *a = _mm256_fmadd_ps(wv, xv, *a);
+                            }
+                        }
+                        let sums = _mm256_add_ps(reduce8(acc), bias);
+                        let yp = unsafe { ys.as_mut_ptr().add(j * ystride + r0) };
+                        unsafe { _mm256_storeu_ps(yp, sums) };
+                    }
                 }
             }
         };

@@ -1,7 +1,7 @@
 //! The paper's memoryless MLP: `x̃ → tanh(W_1 x̃ + b_1) → … → W_L h + b_L → ỹ`.
 
 use super::dense::Dense;
-use super::kernel::{padded, tanh_inplace, Isa, WeightPrecision};
+use super::kernel::{padded, tanh_inplace, Isa, Rows, WeightPrecision};
 use super::{
     check_input, check_output, scratch, Architecture, KernelOptions, PolicySpec, Scaler, WeightFile,
 };
@@ -16,6 +16,9 @@ pub struct Mlp {
     scaler: Scaler,
     buf_a: Vec<f32>,
     buf_b: Vec<f32>,
+    /// Activations of [`Mlp::forward_rows`], `n × width`, grown to the largest batch seen.
+    rows_a: Vec<f32>,
+    rows_b: Vec<f32>,
     file: WeightFile,
 }
 
@@ -73,6 +76,8 @@ impl Mlp {
             scaler: Scaler::new(&file.norm, &file.meta.channels),
             buf_a: scratch(width),
             buf_b: scratch(width),
+            rows_a: Vec::new(),
+            rows_b: Vec::new(),
             file,
         })
     }
@@ -107,27 +112,57 @@ impl Mlp {
         Ok(())
     }
 
+    /// [`Mlp::forward`] on `n` independent inputs at once (`xs` is `n × input_dim`, `ys`
+    /// `n × output_dim`, row-major, physical units): every row's output is bit-identical to
+    /// `forward` on that row alone (the same kernel and order of operations), and the weights
+    /// stream through the cache once per call instead of once per row. What batched rollouts
+    /// use. Allocates only when `n` exceeds every earlier call's.
+    pub fn forward_rows(&mut self, xs: &[f32], ys: &mut [f32]) -> Result<()> {
+        let (din, dout) = (self.file.meta.input_dim(), self.file.meta.output_dim());
+        let n = batch_rows(xs.len(), ys.len(), din, dout)?;
+        let width = self.buf_a.len();
+        for buf in [&mut self.rows_a, &mut self.rows_b] {
+            if buf.len() < n * width {
+                buf.resize(n * width, 0.0);
+            }
+        }
+        for (r, x) in xs.chunks_exact(din).enumerate() {
+            let row = &mut self.rows_a[r * width..(r + 1) * width];
+            row.fill(0.0);
+            self.scaler
+                .normalize_into(x, row)
+                .map_err(|e| batch_error(e, r, din))?;
+        }
+        let (mut a, mut b) = (&mut self.rows_a, &mut self.rows_b);
+        let last = self.layers.len() - 1;
+        for (i, layer) in self.layers.iter().enumerate() {
+            let rows = Rows {
+                xs: &a[..n * width],
+                ys: &mut b[..n * width],
+                stride: width,
+                n,
+            };
+            layer.apply_rows(self.isa, rows);
+            if i < last {
+                for r in 0..n {
+                    tanh_inplace(self.isa, &mut b[r * width..r * width + layer.rows()]);
+                }
+            }
+            std::mem::swap(&mut a, &mut b);
+        }
+        for (r, y) in ys.chunks_exact_mut(dout).enumerate() {
+            self.scaler.denormalize(&a[r * width..r * width + dout], y);
+        }
+        Ok(())
+    }
+
     /// Forward pass on `n` rows at once (`xs` is `n × input_dim`, row-major, physical units).
     ///
     /// f32 weights go through a cache-blocked matrix product (matrixmultiply); f16 weights
     /// through the batch-1 kernel row by row. Allocates its `n`-row buffers.
     pub fn forward_batch(&mut self, xs: &[f32], ys: &mut [f32]) -> Result<()> {
         let (din, dout) = (self.file.meta.input_dim(), self.file.meta.output_dim());
-        if xs.len() % din != 0 {
-            return Err(CoreError::Shape {
-                what: "batch input (rows × input_dim)",
-                expected: din,
-                got: xs.len() % din,
-            });
-        }
-        let n = xs.len() / din;
-        if ys.len() != n * dout {
-            return Err(CoreError::Shape {
-                what: "batch output (rows × output_dim)",
-                expected: n * dout,
-                got: ys.len(),
-            });
-        }
+        let n = batch_rows(xs.len(), ys.len(), din, dout)?;
         if !self.layers.iter().all(Dense::is_f32) {
             for (x, y) in xs.chunks_exact(din).zip(ys.chunks_exact_mut(dout)) {
                 self.forward(x, y)?;
@@ -145,15 +180,7 @@ impl Mlp {
         for (r, x) in xs.chunks_exact(din).enumerate() {
             self.scaler
                 .normalize_into(x, &mut a[r * width..r * width + din])
-                .map_err(|e| match e {
-                    CoreError::NonFinite { channel, value, .. } => CoreError::NonFinite {
-                        block: "network",
-                        signal: "batch input",
-                        channel: r * din + channel,
-                        value,
-                    },
-                    other => other,
-                })?;
+                .map_err(|e| batch_error(e, r, din))?;
         }
         let last = self.layers.len() - 1;
         for (i, layer) in self.layers.iter_mut().enumerate() {
@@ -172,6 +199,39 @@ impl Mlp {
             self.scaler.denormalize(&a[r * width..r * width + dout], y);
         }
         Ok(())
+    }
+}
+
+/// The number of rows of a batch of `x_len` inputs and `y_len` outputs, or why they are not one.
+fn batch_rows(x_len: usize, y_len: usize, din: usize, dout: usize) -> Result<usize> {
+    if x_len % din != 0 {
+        return Err(CoreError::Shape {
+            what: "batch input (rows × input_dim)",
+            expected: din,
+            got: x_len % din,
+        });
+    }
+    let n = x_len / din;
+    if y_len != n * dout {
+        return Err(CoreError::Shape {
+            what: "batch output (rows × output_dim)",
+            expected: n * dout,
+            got: y_len,
+        });
+    }
+    Ok(n)
+}
+
+/// A row's input error, its channel counted over the whole batch.
+fn batch_error(e: CoreError, row: usize, din: usize) -> CoreError {
+    match e {
+        CoreError::NonFinite { channel, value, .. } => CoreError::NonFinite {
+            block: "network",
+            signal: "batch input",
+            channel: row * din + channel,
+            value,
+        },
+        other => other,
     }
 }
 

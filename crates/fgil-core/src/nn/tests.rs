@@ -195,3 +195,46 @@ fn bad_network_input_is_refused() {
         .to_string();
     assert!(e.contains("batch output"), "{e}");
 }
+
+#[test]
+fn forward_rows_is_bit_identical_to_one_row_at_a_time() {
+    let sizes = [35, 64, 72, 42];
+    let bytes = file_bytes(&sizes, |t, _| {
+        for (name, (_, v)) in t.iter_mut().filter(|(k, _)| k.starts_with("mlp.")) {
+            let salt = name.len() as f32;
+            for (i, w) in v.iter_mut().enumerate() {
+                *w = ((i as f32 * 0.7311 + salt).sin() * 0.3).clamp(-0.3, 0.3);
+            }
+        }
+    });
+    let file = WeightFile::from_bytes(&bytes, PathBuf::from("policy.safetensors")).unwrap();
+    for choice in [KernelChoice::Auto, KernelChoice::Portable] {
+        for precision in [WeightPrecision::F32, WeightPrecision::F16] {
+            let options = KernelOptions { choice, precision };
+            let mut mlp = Mlp::from_file(file.clone(), options).unwrap();
+            for n in [1, 3, 17] {
+                let xs: Vec<f32> = (0..n * 35).map(|i| (i as f32 * 0.37).cos() * 2.0).collect();
+                let mut ys = vec![0.0; n * 42];
+                mlp.forward_rows(&xs, &mut ys).unwrap();
+                for (x, y) in xs.chunks_exact(35).zip(ys.chunks_exact(42)) {
+                    let mut one = [0.0; 42];
+                    mlp.forward(x, &mut one).unwrap();
+                    let same = one.iter().zip(y).all(|(a, b)| a.to_bits() == b.to_bits());
+                    assert!(same, "{choice:?} {precision:?} n = {n}: {one:?} vs {y:?}");
+                }
+            }
+            let mut bad = vec![0.0; 2 * 35];
+            bad[35 + 4] = f32::NAN;
+            let e = mlp
+                .forward_rows(&bad, &mut [0.0; 84])
+                .unwrap_err()
+                .to_string();
+            assert!(e.contains("channel 39"), "{e}");
+            let e = mlp
+                .forward_rows(&bad, &mut [0.0; 42])
+                .unwrap_err()
+                .to_string();
+            assert!(e.contains("batch output"), "{e}");
+        }
+    }
+}
