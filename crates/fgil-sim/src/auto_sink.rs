@@ -1,5 +1,6 @@
 //! What an autonomous run records of each tick of the control loop: the MCAP log (the same
-//! topics and order as before the loop moved into fgil-core) and the run's metrics.
+//! topics and order as before the loop moved into fgil-core), when it keeps one, and the
+//! run's metrics, always (an evaluation rollout keeps no log: the metrics are the same).
 
 use crate::autonomous::AutoSummary;
 use crate::error::SimResult;
@@ -11,9 +12,9 @@ use fgil_core::control_loop::{LoopSink, NnView, Tick, TickRecord, FOLLOWER};
 use fgil_core::robot::crane_x7;
 use fgil_log::write::{Topic, TrialLog};
 
-/// The log and the metrics of one autonomous run.
+/// The log (if kept) and the metrics of one autonomous run.
 pub(crate) struct AutoSink<'a> {
-    pub(crate) log: &'a mut TrialLog,
+    pub(crate) log: Option<&'a mut TrialLog>,
     pub(crate) log_timing: bool,
     pub(crate) summary: &'a mut AutoSummary,
     /// Ink points in board coordinates [m].
@@ -27,7 +28,7 @@ pub(crate) struct AutoSink<'a> {
 
 impl<'a> AutoSink<'a> {
     pub(crate) fn new(
-        log: &'a mut TrialLog,
+        log: Option<&'a mut TrialLog>,
         log_timing: bool,
         summary: &'a mut AutoSummary,
         ticks: usize,
@@ -48,31 +49,36 @@ impl<'a> AutoSink<'a> {
     }
 }
 
+impl AutoSink<'_> {
+    /// What the run drew and where the nib went: the ink (board u, v) and the nib's x.
+    pub(crate) fn gathered(self) -> (Vec<[f64; 2]>, Vec<f64>) {
+        (self.drawn, self.nib_x)
+    }
+}
+
 impl LoopSink<SimArmPlant> for AutoSink<'_> {
     fn event(&mut self, tick: Tick, text: &str) -> SimResult<()> {
-        Ok(self.log.event(tick.t_ns, text)?)
+        match self.log.as_deref_mut() {
+            Some(log) => Ok(log.event(tick.t_ns, text)?),
+            None => Ok(()),
+        }
     }
 
     fn record(&mut self, rec: &TickRecord<'_>, plant: &SimArmPlant) -> SimResult<()> {
-        let t_ns = rec.tick.t_ns;
         if let Some(f) = rec.new_fault {
-            self.log.event(t_ns, &f.to_string())?;
             self.summary.fault = Some(f.to_string());
         }
         let applied = plant.arms[FOLLOWER].applied_torques();
-        let topics = (Topic::FollowerJoints, Topic::FollowerTauRef);
-        self.log
-            .arm(topics, t_ns, &crane_x7::AXES, &rec.state, applied)?;
-        if let Some(view) = rec.nn {
-            log_nn_step(self.log, t_ns, (&self.learned, &self.input_names), view)?;
-        }
         let nib = plant.nib()?;
+        if let Some(log) = self.log.as_deref_mut() {
+            let names = (self.learned.as_slice(), self.input_names.as_slice());
+            log_tick(log, rec, (applied, nib), names, self.log_timing)?;
+        }
         if nib.contact.inking {
             self.drawn
                 .push(world_to_board(&plant.board, &nib.contact.point_world_m));
             self.summary.ink_ticks += 1;
         }
-        log_nib_and_timing(self.log, rec, nib, self.log_timing)?;
         for (peak, t) in self.summary.peak_tau_nm.iter_mut().zip(applied) {
             *peak = peak.max(t.abs());
         }
@@ -81,6 +87,26 @@ impl LoopSink<SimArmPlant> for AutoSink<'_> {
         self.summary.ticks += 1;
         Ok(())
     }
+}
+
+/// One tick's records in the log: a fault that began, the arm, the NN step, the nib.
+fn log_tick(
+    log: &mut TrialLog,
+    rec: &TickRecord<'_>,
+    (applied, nib): (&[f64], &crate::scene::Nib),
+    names: (&[&str], &[String]),
+    log_timing: bool,
+) -> SimResult<()> {
+    let t_ns = rec.tick.t_ns;
+    if let Some(f) = rec.new_fault {
+        log.event(t_ns, &f.to_string())?;
+    }
+    let topics = (Topic::FollowerJoints, Topic::FollowerTauRef);
+    log.arm(topics, t_ns, &crane_x7::AXES, &rec.state, applied)?;
+    if let Some(view) = rec.nn {
+        log_nn_step(log, t_ns, names, view)?;
+    }
+    log_nib_and_timing(log, rec, nib, log_timing)
 }
 
 /// The NN-step records: the upper layer's point (playback: the replayed angles), and for the

@@ -8,20 +8,19 @@
 //! runtime (non-finite network output, joint limit) brakes the arm to a stop, is logged on
 //! `/runtime/event`, and ends the run after [`BRAKE_SECS`].
 
-use crate::auto_sink::AutoSink;
 use crate::board::BoardParams;
 use crate::error::{SimError, SimResult};
 use crate::plant::{physics_world, PlantParams};
+use crate::rollout::Rollout;
 use crate::scene::{Arm, DT_SECS};
 use crate::sim_plant::SimArmPlant;
-use fgil_core::blocks::controller::{ArmParams, HybridController};
-use fgil_core::control_loop::{ControlLoop, Drive, TickReference};
+use fgil_core::control_loop::TickReference;
 use fgil_core::robot::crane_x7;
 use fgil_core::robot::Robot;
 use fgil_core::runtime::{
     LowerLayer, NnRuntime, RecordedUpper, RuntimeParams, UpperHold, UpperLayer,
 };
-use fgil_core::schedule::{Rates, SimClock};
+use fgil_core::schedule::SimClock;
 use fgil_core::tick::ArmObserver;
 use fgil_log::read::{board_center_m, ink_to_board, metadata_number, read_trial, ReadOptions};
 use fgil_log::TrialLog;
@@ -307,7 +306,7 @@ pub struct OodChannel {
 }
 
 impl OodSummary {
-    fn of(rt: &NnRuntime) -> Self {
+    pub(crate) fn of(rt: &NnRuntime) -> Self {
         let g = rt.ood();
         let (nn_steps, nn_steps_flagged) = g.steps();
         let (counts, max) = g.per_channel();
@@ -330,98 +329,35 @@ impl OodSummary {
     }
 }
 
-/// Runs `spec` into `log`. The network was loaded and checked by the caller, so a wrong model
-/// never starts the run.
+/// Runs `spec` into `log` (`None`: an evaluation rollout, no log, the same metrics). The
+/// network was loaded and checked by the caller, so a wrong model never starts the run.
 ///
 /// `upper_layer` replaces the record as the source of the chunks (a planner, a Python model);
 /// the record still gives the start pose and the reference of the metrics.
 pub fn run_autonomous(
-    spec: &mut AutoSpec,
+    spec: &AutoSpec,
     upper_layer: Option<&mut dyn UpperLayer>,
-    log: &mut TrialLog,
+    mut log: Option<&mut TrialLog>,
     stop: &AtomicBool,
 ) -> SimResult<AutoOutcome> {
-    let wall0 = std::time::Instant::now();
-    let var = RunVariation::from_seed(spec.seed);
-    let (mut plant, observer) = setup_plant(spec, &var)?;
-    let params = ArmParams::crane_x7();
-    let hybrid = HybridController::new(params.clone())?;
-    let record = &spec.upper;
-    let mut recorded = record.upper(crane_x7::NN_EVERY_TICKS as usize)?;
-    let upper: &mut dyn UpperLayer = match upper_layer {
-        Some(u) => u,
-        None => &mut recorded,
-    };
-    let mut runtime = match &mut spec.driver {
-        Driver::Network { lower, params } => Some(NnRuntime::new(
-            params.clone(),
-            (**lower).clone(),
-            crane_x7::AXES.len(),
-        )?),
-        Driver::Playback => None,
-    };
-    let mut drive = match runtime.as_mut() {
-        Some(runtime) => Drive::Autonomous {
-            runtime,
-            upper,
-            controller: &hybrid,
-        },
-        None => Drive::Playback {
-            reference: record,
-            params: &params,
-        },
-    };
-    let total_ticks = record.ticks() + (SETTLE_SECS / DT_SECS) as usize;
-    let mut summary = AutoSummary {
-        peak_tau_nm: vec![0.0; crane_x7::AXES.len()],
-        variation: Some(var),
-        ..AutoSummary::default()
-    };
-    log.event(0, &format!("start: {}", driver_label(&spec.driver)))?;
-    let mut looped = ControlLoop::new(Rates::default(), observer)?;
-    let input_names = input_channel_names(&spec.driver);
-    let mut sink = AutoSink::new(log, spec.log_timing, &mut summary, total_ticks, input_names);
-    let brake_ticks = (BRAKE_SECS / DT_SECS) as u64;
-    let end = looped.run(
-        &mut plant,
-        &mut drive,
-        &mut sink,
+    let mut rollout = Rollout::new(spec)?;
+    if let Some(log) = log.as_deref_mut() {
+        log.event(0, &format!("start: {}", driver_label(&spec.driver)))?;
+    }
+    let ticks = rollout.total_ticks;
+    let upper_layer = upper_layer.map(|u| u as &mut dyn UpperLayer); // a shorter reborrow
+    let mut lane = rollout.lane(&spec.upper, upper_layer, log, spec.log_timing);
+    let end = lane.looped.run(
+        lane.plant,
+        &mut lane.drive,
+        &mut lane.sink,
         &mut SimClock::default(),
-        total_ticks as u64,
-        brake_ticks,
+        ticks,
+        Rollout::brake_ticks(),
         stop,
     )?;
-    let AutoSink { drawn, nib_x, .. } = sink; // ends its borrow of `summary`
-    summary.interrupted = end.interrupted;
-    summary.saturated_ticks = end.saturated_ticks;
-    summary.secs = summary.ticks as f64 * DT_SECS;
-    let st = looped.stats();
-    summary.timing = TickTiming {
-        mean_us: st.mean_compute_secs() * 1e6,
-        p99_us: st.compute_quantile_secs(0.99).unwrap_or(0.0) * 1e6,
-        max_us: st.max_compute_secs * 1e6,
-        missed: st.missed,
-    };
-    summary.ood = runtime.as_ref().map(OodSummary::of);
-    summary.real_time_factor = summary.secs / wall0.elapsed().as_secs_f64().max(1e-9);
-    Ok(AutoOutcome {
-        summary,
-        drawn_uv_m: drawn,
-        nib_x_m: nib_x,
-    })
-}
-
-/// The network's input channel names (`block[joint]`) for the log's events; none in playback.
-fn input_channel_names(driver: &Driver) -> Vec<String> {
-    match driver {
-        Driver::Network { lower, .. } => {
-            let meta = &lower.weights().meta;
-            (0..meta.input_dim())
-                .map(|i| meta.input_channel_name(i))
-                .collect()
-        }
-        Driver::Playback => Vec::new(),
-    }
+    let gathered = lane.sink.gathered();
+    Ok(rollout.conclude(end, gathered))
 }
 
 /// The follower at its varied start pose over the varied board, and its primed observers: what

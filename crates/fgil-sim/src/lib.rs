@@ -11,6 +11,7 @@
 
 mod auto_sink;
 pub mod autonomous;
+pub mod batch;
 pub mod board;
 pub mod convert;
 pub mod error;
@@ -18,6 +19,7 @@ pub mod font;
 mod log_tick;
 pub mod operator;
 pub mod plant;
+mod rollout;
 pub mod scene;
 pub mod sim_plant;
 mod teach_sink;

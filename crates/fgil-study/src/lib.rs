@@ -1,11 +1,13 @@
 //! # fgil-study
 //!
 //! The paper's study in simulation: datasets of demonstrations ([`session`]), autonomous runs
-//! as requests with their scores ([`runs`]), drawing metrics ([`metrics`]), rasters and PNGs
+//! as requests with their scores ([`runs`]), evaluation rollouts without files, batched
+//! ([`evaluate`]), drawing metrics ([`metrics`]), rasters and PNGs
 //! ([`render`]), SVG charts ([`svg`]) and the experiments of the paper with their report
 //! ([`experiment`]). Errors are the simulator's ([`fgil_sim::SimError`]): every failure here is
 //! a run's, a setting's or a file's.
 
+pub mod evaluate;
 pub mod experiment;
 pub mod metrics;
 mod pool;

@@ -176,14 +176,14 @@ pub fn run_with(
     // and its own log as run.partial-<pid>-<n>.mcap (`staged`).
     let staged_mcap = Staged::new(&req.out_dir.join("run.mcap"));
     let mut log = TrialLog::create(staged_mcap.path(), &meta)?;
-    let mut spec = AutoSpec {
+    let spec = AutoSpec {
         upper,
         height_m: req.height_m,
         driver: drv,
         seed: req.seed,
         log_timing: req.log_timing,
     };
-    let outcome = run_autonomous(&mut spec, upper_layer, &mut log, stop);
+    let outcome = run_autonomous(&spec, upper_layer, Some(&mut log), stop);
     let closed = log.finish(); // whatever happened, what was logged stays readable
     let summary = RunSummary::score(outcome?, &spec.upper);
     closed?;

@@ -1,0 +1,220 @@
+//! Batched rollouts: N autonomous runs of one network (seeds, gains, drawings) stepped in
+//! lockstep on one thread, the network evaluated for all runs due at a tick in one batched
+//! forward ([`Mlp::forward_rows`]) instead of N batch-1 calls.
+//!
+//! Per tick `k`: every live run's [`ControlLoop::begin_tick`] (read, observers, the NN step
+//! up to the network's input); one forward over the inputs gathered; every run's
+//! [`ControlLoop::end_tick`] on its row (controller, plant, metrics). Each run is exactly
+//! [`crate::autonomous::run_autonomous`] without a log: the same [`Rollout`] parts, the same
+//! loop, and an MLP batch whose rows are bit-identical to batch-1 forwards, so a batched run's
+//! outcome equals the single run's bit for bit (tested). An LSTM carries state per run: each
+//! run then steps its own network, still in lockstep.
+
+use crate::autonomous::{AutoOutcome, AutoSpec, Driver, UpperRecord};
+use crate::error::{SimError, SimResult};
+use crate::rollout::{Lane, Rollout};
+use fgil_core::control_loop::{Drive, LoopEnd, NetworkOutput, TickStart};
+use fgil_core::nn::{Mlp, Network};
+use fgil_core::runtime::{LowerLayer, RuntimeParams};
+use fgil_core::schedule::SimClock;
+use std::sync::atomic::AtomicBool;
+
+/// One run of a batch.
+#[derive(Debug, Clone)]
+pub struct BatchRun {
+    /// The upper layer / reference.
+    pub upper: UpperRecord,
+    /// Board height of this run [m].
+    pub height_m: f64,
+    /// Runtime settings (PID gains, PID form, hold, OOD guard).
+    pub params: RuntimeParams,
+    /// Seed of the run-to-run variation.
+    pub seed: u64,
+}
+
+/// Runs every run of `runs` on `lower` in lockstep; one outcome per run, in order. A run
+/// that fails (a plant error) ends alone; the others go on. Every run is set up before any
+/// steps, so bad input fails the batch before any work.
+pub fn run_batch(
+    lower: &LowerLayer,
+    runs: &[BatchRun],
+    stop: &AtomicBool,
+) -> SimResult<Vec<SimResult<AutoOutcome>>> {
+    let specs: Vec<AutoSpec> = runs.iter().map(|r| spec(lower, r)).collect();
+    let mut rollouts = specs
+        .iter()
+        .map(Rollout::new)
+        .collect::<SimResult<Vec<_>>>()?;
+    let mut shared = match lower {
+        LowerLayer::Mlp(m) => Some(m.clone()),
+        LowerLayer::Lstm(_) => None,
+    };
+    let ticks: Vec<u64> = rollouts.iter().map(|r| r.total_ticks).collect();
+    let mut lanes: Vec<Lane<'_>> = rollouts
+        .iter_mut()
+        .zip(&specs)
+        .map(|(r, s)| r.lane(&s.upper, None, None, false))
+        .collect();
+    let ends = lockstep(&mut lanes, &ticks, shared.as_mut(), stop);
+    let gathered: Vec<_> = lanes.into_iter().map(|l| l.sink.gathered()).collect();
+    Ok(rollouts
+        .into_iter()
+        .zip(ends)
+        .zip(gathered)
+        .map(|((r, end), g)| end.map(|e| r.conclude(e, g)))
+        .collect())
+}
+
+/// The single-run spec of `run` on `lower` (no log).
+fn spec(lower: &LowerLayer, run: &BatchRun) -> AutoSpec {
+    AutoSpec {
+        upper: run.upper.clone(),
+        height_m: run.height_m,
+        driver: Driver::Network {
+            lower: Box::new(lower.clone()),
+            params: run.params.clone(),
+        },
+        seed: run.seed,
+        log_timing: false,
+    }
+}
+
+/// A lane still running, or how it ended.
+enum LaneState {
+    Running,
+    Ended(SimResult<LoopEnd>),
+}
+
+/// The lockstep loop over `lanes` (lane `i` runs `ticks[i]` ticks); `shared`: the MLP that
+/// runs every due network step as one batch (`None`: each lane's own network).
+fn lockstep(
+    lanes: &mut [Lane<'_>],
+    ticks: &[u64],
+    mut shared: Option<&mut Mlp>,
+    stop: &AtomicBool,
+) -> Vec<SimResult<LoopEnd>> {
+    let brake = Rollout::brake_ticks();
+    let mut states: Vec<LaneState> = lanes
+        .iter_mut()
+        .map(|l| match l.looped.start(&l.drive, brake) {
+            Ok(()) => LaneState::Running,
+            Err(e) => LaneState::Ended(Err(e.into())),
+        })
+        .collect();
+    let mut clocks = vec![SimClock::default(); lanes.len()];
+    let mut batch = NetworkBatch::default();
+    let mut begun = Vec::with_capacity(lanes.len());
+    let max_ticks = ticks.iter().copied().max().unwrap_or(0);
+    for k in 0..=max_ticks {
+        begun.clear();
+        batch.clear();
+        for (i, lane) in lanes.iter_mut().enumerate() {
+            if !matches!(states[i], LaneState::Running) {
+                continue;
+            }
+            if k == ticks[i] {
+                states[i] = LaneState::Ended(lane.looped.finish(lane.plant, Ok(())));
+                continue;
+            }
+            let l = &mut *lane;
+            match l
+                .looped
+                .begin_tick(l.plant, &mut l.drive, &mut l.sink, &mut clocks[i], k, stop)
+            {
+                Ok(TickStart::Ended) => {
+                    states[i] = LaneState::Ended(lane.looped.finish(lane.plant, Ok(())));
+                }
+                Ok(TickStart::Running { network }) => {
+                    let row = match (network, shared.is_some(), network_input(&lane.drive)) {
+                        (true, true, Some(x)) => Some(batch.push(x)),
+                        _ => None,
+                    };
+                    begun.push((i, row));
+                }
+                Err(e) => states[i] = LaneState::Ended(lane.looped.finish(lane.plant, Err(e))),
+            }
+        }
+        if let Some(net) = shared.as_deref_mut() {
+            batch.forward(net);
+        }
+        for &(i, row) in &begun {
+            let output = row.map_or(NetworkOutput::Own, |r| batch.output(r));
+            let l = &mut lanes[i];
+            if let Err(e) = l
+                .looped
+                .end_tick(l.plant, &mut l.drive, &mut l.sink, output)
+            {
+                states[i] = LaneState::Ended(l.looped.finish(l.plant, Err(e)));
+            }
+        }
+    }
+    states
+        .into_iter()
+        .map(|s| match s {
+            LaneState::Ended(r) => r,
+            LaneState::Running => Err(SimError::Config("a batched run never ended".into())),
+        })
+        .collect()
+}
+
+/// The network input of a runtime's step begun (none in playback).
+fn network_input<'a>(drive: &'a Drive<'_>) -> Option<&'a [f32]> {
+    match drive {
+        Drive::Autonomous { runtime, .. } => Some(runtime.network_input()),
+        _ => None,
+    }
+}
+
+/// The inputs gathered at one tick and their outputs. A row with a non-finite input is left
+/// out of the forward and refused, as the batch-1 network refuses it.
+#[derive(Default)]
+struct NetworkBatch {
+    xs: Vec<f32>,
+    ys: Vec<f32>,
+    /// Per row: its place among the finite rows, or `None` (refused).
+    slot: Vec<Option<usize>>,
+    din: usize,
+    dout: usize,
+}
+
+impl NetworkBatch {
+    fn clear(&mut self) {
+        self.xs.clear();
+        self.slot.clear();
+    }
+
+    /// Adds an input; returns its row.
+    fn push(&mut self, x: &[f32]) -> usize {
+        self.din = x.len();
+        let finite = x.iter().all(|v| v.is_finite());
+        let slot = finite.then(|| self.xs.len() / x.len().max(1));
+        if finite {
+            self.xs.extend_from_slice(x);
+        }
+        self.slot.push(slot);
+        self.slot.len() - 1
+    }
+
+    /// One forward over the finite rows.
+    fn forward(&mut self, net: &mut Mlp) {
+        let n = self.xs.len() / self.din.max(1);
+        self.dout = net.weights().meta.output_dim();
+        self.ys.resize(n * self.dout, 0.0);
+        if n > 0
+            && net
+                .forward_rows(&self.xs, &mut self.ys[..n * self.dout])
+                .is_err()
+        {
+            // The rows are finite and sized by the network's own input: this does not fail;
+            // if it did, every row is refused (a fault of each run, never a wrong command).
+            self.slot.iter_mut().for_each(|s| *s = None);
+        }
+    }
+
+    fn output(&self, row: usize) -> NetworkOutput<'_> {
+        match self.slot[row] {
+            Some(s) => NetworkOutput::Given(&self.ys[s * self.dout..(s + 1) * self.dout]),
+            None => NetworkOutput::Refused,
+        }
+    }
+}

@@ -1,0 +1,153 @@
+//! One autonomous run's parts while it runs: the plant, the loop, the controller, the runtime
+//! and the metrics. [`crate::autonomous::run_autonomous`] runs one; [`crate::batch`] runs many
+//! in lockstep. Both build them here, so a batched run is the same run.
+
+use crate::auto_sink::AutoSink;
+use crate::autonomous::{
+    setup_plant, AutoOutcome, AutoSpec, AutoSummary, Driver, OodSummary, RunVariation, TickTiming,
+    UpperRecord, BRAKE_SECS, SETTLE_SECS,
+};
+use crate::error::SimResult;
+use crate::scene::DT_SECS;
+use crate::sim_plant::SimArmPlant;
+use fgil_core::blocks::controller::{ArmParams, HybridController};
+use fgil_core::control_loop::{ControlLoop, Drive, LoopEnd};
+use fgil_core::robot::crane_x7;
+use fgil_core::runtime::{NnRuntime, RecordedUpper, UpperLayer};
+use fgil_core::schedule::Rates;
+use fgil_log::TrialLog;
+
+/// Everything one run owns while it runs.
+pub(crate) struct Rollout {
+    plant: SimArmPlant,
+    looped: ControlLoop,
+    hybrid: HybridController,
+    params: ArmParams,
+    recorded: RecordedUpper,
+    runtime: Option<NnRuntime>,
+    summary: AutoSummary,
+    input_names: Vec<String>,
+    /// Ticks to run: the record's and the settling time after it.
+    pub(crate) total_ticks: u64,
+    started: std::time::Instant,
+}
+
+/// The loop's pieces of a [`Rollout`], borrowed from it for the run.
+pub(crate) struct Lane<'a> {
+    pub(crate) plant: &'a mut SimArmPlant,
+    pub(crate) looped: &'a mut ControlLoop,
+    pub(crate) drive: Drive<'a>,
+    pub(crate) sink: AutoSink<'a>,
+}
+
+impl Rollout {
+    /// The run of `spec` at its start pose (the network cloned from the driver).
+    pub(crate) fn new(spec: &AutoSpec) -> SimResult<Self> {
+        let started = std::time::Instant::now();
+        let var = RunVariation::from_seed(spec.seed);
+        let (plant, observer) = setup_plant(spec, &var)?;
+        let params = ArmParams::crane_x7();
+        let runtime = match &spec.driver {
+            Driver::Network { lower, params } => Some(NnRuntime::new(
+                params.clone(),
+                (**lower).clone(),
+                crane_x7::AXES.len(),
+            )?),
+            Driver::Playback => None,
+        };
+        Ok(Self {
+            plant,
+            looped: ControlLoop::new(Rates::default(), observer)?,
+            hybrid: HybridController::new(params.clone())?,
+            params,
+            recorded: spec.upper.upper(crane_x7::NN_EVERY_TICKS as usize)?,
+            runtime,
+            summary: AutoSummary {
+                peak_tau_nm: vec![0.0; crane_x7::AXES.len()],
+                variation: Some(var),
+                ..AutoSummary::default()
+            },
+            input_names: input_channel_names(&spec.driver),
+            total_ticks: (spec.upper.ticks() + (SETTLE_SECS / DT_SECS) as usize) as u64,
+            started,
+        })
+    }
+
+    /// Ticks a runtime fault brakes for before the run ends.
+    pub(crate) fn brake_ticks() -> u64 {
+        (BRAKE_SECS / DT_SECS) as u64
+    }
+
+    /// The loop's pieces: the drive (the runtime on `upper_layer` or the record's chunks, or
+    /// playback of `record`) and the sink (into `log`, when kept).
+    pub(crate) fn lane<'a>(
+        &'a mut self,
+        record: &'a UpperRecord,
+        upper_layer: Option<&'a mut dyn UpperLayer>,
+        log: Option<&'a mut TrialLog>,
+        log_timing: bool,
+    ) -> Lane<'a> {
+        let upper: &'a mut dyn UpperLayer = match upper_layer {
+            Some(u) => u,
+            None => &mut self.recorded,
+        };
+        let drive = match self.runtime.as_mut() {
+            Some(runtime) => Drive::Autonomous {
+                runtime,
+                upper,
+                controller: &self.hybrid,
+            },
+            None => Drive::Playback {
+                reference: record,
+                params: &self.params,
+            },
+        };
+        let names = std::mem::take(&mut self.input_names);
+        let ticks = self.total_ticks as usize;
+        Lane {
+            plant: &mut self.plant,
+            looped: &mut self.looped,
+            drive,
+            sink: AutoSink::new(log, log_timing, &mut self.summary, ticks, names),
+        }
+    }
+
+    /// The run's account once its loop `end`ed, with what its sink gathered.
+    pub(crate) fn conclude(
+        mut self,
+        end: LoopEnd,
+        (drawn_uv_m, nib_x_m): (Vec<[f64; 2]>, Vec<f64>),
+    ) -> AutoOutcome {
+        let s = &mut self.summary;
+        s.interrupted = end.interrupted;
+        s.saturated_ticks = end.saturated_ticks;
+        s.secs = s.ticks as f64 * DT_SECS;
+        let st = self.looped.stats();
+        s.timing = TickTiming {
+            mean_us: st.mean_compute_secs() * 1e6,
+            p99_us: st.compute_quantile_secs(0.99).unwrap_or(0.0) * 1e6,
+            max_us: st.max_compute_secs * 1e6,
+            missed: st.missed,
+        };
+        s.ood = self.runtime.as_ref().map(OodSummary::of);
+        s.real_time_factor = s.secs / self.started.elapsed().as_secs_f64().max(1e-9);
+        AutoOutcome {
+            summary: self.summary,
+            drawn_uv_m,
+            nib_x_m,
+        }
+    }
+}
+
+/// The network's input channel names (`block[joint]`) for the log's events; none in playback.
+fn input_channel_names(driver: &Driver) -> Vec<String> {
+    match driver {
+        Driver::Network { lower, .. } => {
+            let meta = &lower.weights().meta;
+            (0..meta.input_dim())
+                .map(|i| meta.input_channel_name(i))
+                .collect()
+        }
+        Driver::Playback => Vec::new(),
+    }
+}

@@ -1,0 +1,138 @@
+//! Evaluation rollouts: autonomous runs scored without files (no 2 ms log, no overlay, no
+//! `summary.json`), N at a time in lockstep sharing one network ([`fgil_sim::batch`]), the
+//! batches on worker threads. What checkpoint scoring and sweeps need; a user-facing run
+//! ([`crate::runs::run`]) keeps its log. A rollout's scores are those of the same run with
+//! its log kept, bit for bit (tested).
+
+use crate::pool::parallel;
+use crate::runs::{load_lower, RunSummary};
+use fgil_core::blocks::pid::NnPidGains;
+use fgil_core::robot::Robot;
+use fgil_core::runtime::{OodParams, PidFeedback, RuntimeParams, UpperHold};
+use fgil_sim::autonomous::UpperRecord;
+use fgil_sim::batch::{run_batch, BatchRun};
+use fgil_sim::board::BoardParams;
+use fgil_sim::{SimError, SimResult};
+use std::collections::HashMap;
+use std::path::{Path, PathBuf};
+use std::sync::atomic::AtomicBool;
+
+/// One rollout to evaluate.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Rollout {
+    /// Direct-teaching record: the upper layer and the reference drawing.
+    pub upper: PathBuf,
+    /// Board height [m].
+    pub height_m: f64,
+    /// Seed of the run-to-run variation.
+    pub seed: u64,
+    /// PID gains; `None` runs the network alone.
+    pub pid: Option<NnPidGains>,
+    /// What the PID compares the target with (the paper: the prediction).
+    pub pid_feedback: PidFeedback,
+    /// Hold the chunk end (the paper) or slide.
+    pub hold: UpperHold,
+    /// The out-of-distribution guard.
+    pub ood: OodParams,
+}
+
+impl Rollout {
+    /// The paper's settings (PID Kp 2, Ki 0, Kd 0.2 on the prediction, chunk end held).
+    pub fn paper(upper: PathBuf, height_m: f64, seed: u64) -> Self {
+        Self {
+            upper,
+            height_m,
+            seed,
+            pid: Some(NnPidGains::default()),
+            pid_feedback: PidFeedback::default(),
+            hold: UpperHold::ChunkEnd,
+            ood: OodParams::default(),
+        }
+    }
+}
+
+/// How rollouts are grouped.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct BatchOptions {
+    /// Rollouts per lockstep batch (one network forward per NN step for all of them).
+    pub batch: usize,
+    /// Batches run at once, one per worker thread.
+    pub threads: usize,
+}
+
+impl Default for BatchOptions {
+    /// 32 rollouts a batch, one thread.
+    fn default() -> Self {
+        Self {
+            batch: 32,
+            threads: 1,
+        }
+    }
+}
+
+/// Scores every rollout of `rollouts` on the network in `model`; one result per rollout, in
+/// order. The model, every record, height and setting is checked before any run starts.
+pub fn evaluate(
+    model: &Path,
+    rollouts: &[Rollout],
+    options: BatchOptions,
+    stop: &AtomicBool,
+) -> SimResult<Vec<SimResult<RunSummary>>> {
+    if options.batch == 0 || options.threads == 0 {
+        return Err(SimError::Config(
+            "a batch needs at least one rollout and one thread".into(),
+        ));
+    }
+    let lower = load_lower(model)?;
+    let records = read_records(rollouts)?;
+    let runs = rollouts
+        .iter()
+        .map(|r| batch_run(r, &records))
+        .collect::<SimResult<Vec<_>>>()?;
+    let chunks: Vec<&[BatchRun]> = runs.chunks(options.batch).collect();
+    let outcomes = parallel(&chunks, options.threads, |_, c| run_batch(&lower, c, stop))?;
+    let mut scored = Vec::with_capacity(runs.len());
+    for (chunk, outs) in chunks.iter().zip(outcomes) {
+        for (run, out) in chunk.iter().zip(outs?) {
+            scored.push(out.map(|o| RunSummary::score(o, &run.upper)));
+        }
+    }
+    Ok(scored)
+}
+
+/// Every distinct upper-layer record, read once.
+fn read_records(rollouts: &[Rollout]) -> SimResult<HashMap<PathBuf, UpperRecord>> {
+    let mut records = HashMap::new();
+    for r in rollouts {
+        if !records.contains_key(&r.upper) {
+            records.insert(r.upper.clone(), UpperRecord::read(&r.upper)?);
+        }
+    }
+    Ok(records)
+}
+
+/// The simulator's run of `r`, its settings checked.
+fn batch_run(r: &Rollout, records: &HashMap<PathBuf, UpperRecord>) -> SimResult<BatchRun> {
+    BoardParams::at_height(r.height_m)?;
+    let limits = Robot::crane_x7_with_pen()?
+        .joints()
+        .iter()
+        .map(|j| (j.lower, j.upper))
+        .collect();
+    let mut params = RuntimeParams::crane_x7(limits);
+    params.pid = r.pid;
+    params.pid_feedback = r.pid_feedback;
+    params.hold = r.hold;
+    params.ood = r.ood;
+    params.validate()?;
+    let upper = records
+        .get(&r.upper)
+        .cloned()
+        .ok_or_else(|| SimError::Config(format!("no record {}", r.upper.display())))?;
+    Ok(BatchRun {
+        upper,
+        height_m: r.height_m,
+        params,
+        seed: r.seed,
+    })
+}

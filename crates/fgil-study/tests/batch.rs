@@ -1,0 +1,138 @@
+#![allow(clippy::unwrap_used)] // test code: a failed unwrap is a failed test
+//! Batched evaluation rollouts equal the single runs with their logs, bit for bit.
+
+use fgil_core::blocks::pid::NnPidGains;
+use fgil_core::runtime::{PidFeedback, UpperHold};
+use fgil_study::evaluate::{evaluate, BatchOptions, Rollout};
+use fgil_study::runs::{run, DriverSpec, RunRequest, RunSummary};
+use fgil_study::session::{run_job, Drawing, TrialJob};
+use std::path::{Path, PathBuf};
+use std::sync::atomic::AtomicBool;
+
+fn shipped_model() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../assets/models/mlp/mlp.safetensors")
+}
+
+fn teach(dir: &Path, shape: &str) -> PathBuf {
+    let out = dir.join(format!("{shape}.mcap"));
+    let job = TrialJob::direct_teaching(Drawing::Shape(shape.into()), 0.01, 3, out.clone());
+    run_job(&job, &AtomicBool::new(false)).unwrap();
+    out
+}
+
+/// A summary as JSON without what the wall clock measures (tick timing, real-time factor).
+fn comparable(s: &RunSummary) -> serde_json::Value {
+    let mut v = serde_json::to_value(s).unwrap();
+    let m = v.as_object_mut().unwrap();
+    m.remove("timing");
+    m.remove("real_time_factor");
+    v
+}
+
+fn single(dir: &Path, model: &Path, r: &Rollout, i: usize) -> RunSummary {
+    let req = RunRequest {
+        upper: r.upper.clone(),
+        height_m: r.height_m,
+        driver: DriverSpec::Network {
+            model: model.to_path_buf(),
+            pid: r.pid,
+            pid_feedback: r.pid_feedback,
+            hold: r.hold,
+            ood: r.ood,
+        },
+        seed: r.seed,
+        out_dir: dir.join(format!("single{i}")),
+        log_timing: false,
+    };
+    run(&req, &AtomicBool::new(false)).unwrap().summary
+}
+
+#[test]
+fn batched_rollouts_equal_single_logged_runs_bit_for_bit() {
+    let dir = tempfile::tempdir().unwrap();
+    let (line, corner) = (teach(dir.path(), "line-1"), teach(dir.path(), "line-3"));
+    let model = shipped_model();
+    let mut rollouts = vec![
+        Rollout::paper(line.clone(), 0.01, 0),
+        Rollout::paper(line.clone(), 0.01, 1),
+        Rollout::paper(corner.clone(), 0.01, 2),
+        Rollout {
+            pid: None,
+            ..Rollout::paper(line.clone(), 0.0, 3)
+        },
+        Rollout {
+            pid: Some(NnPidGains::new(1.0, 0.5, 0.1)),
+            pid_feedback: PidFeedback::Measured,
+            hold: UpperHold::Sliding,
+            ..Rollout::paper(corner, 0.005, 4)
+        },
+    ];
+    rollouts.push(rollouts[0].clone()); // the same run twice in one batch
+    let opts = BatchOptions {
+        batch: 4,
+        threads: 2,
+    };
+    let batched = evaluate(&model, &rollouts, opts, &AtomicBool::new(false)).unwrap();
+    assert_eq!(batched.len(), rollouts.len());
+    for (i, (r, b)) in rollouts.iter().zip(&batched).enumerate() {
+        let b = b.as_ref().unwrap();
+        assert!(b.run.ink_ticks > 0, "rollout {i} drew nothing");
+        let s = single(dir.path(), &model, r, i);
+        assert_eq!(comparable(b), comparable(&s), "rollout {i}");
+    }
+    let one = BatchOptions {
+        batch: 1,
+        threads: 1,
+    };
+    let alone = evaluate(&model, &rollouts[..2], one, &AtomicBool::new(false)).unwrap();
+    for (a, b) in alone.iter().zip(&batched) {
+        assert_eq!(
+            comparable(a.as_ref().unwrap()),
+            comparable(b.as_ref().unwrap())
+        );
+    }
+}
+
+#[test]
+fn bad_rollouts_are_refused_before_any_run() {
+    let dir = tempfile::tempdir().unwrap();
+    let line = teach(dir.path(), "line-1");
+    let model = shipped_model();
+    let stop = AtomicBool::new(false);
+    let opts = BatchOptions::default();
+    let ok = Rollout::paper(line.clone(), 0.01, 0);
+    let cases = [
+        (
+            Rollout {
+                height_m: 5.0,
+                ..ok.clone()
+            },
+            "height",
+        ),
+        (
+            Rollout {
+                upper: dir.path().join("missing.mcap"),
+                ..ok.clone()
+            },
+            "missing.mcap",
+        ),
+        (
+            Rollout {
+                pid: Some(NnPidGains::new(f64::NAN, 0.0, 0.0)),
+                ..ok.clone()
+            },
+            "kp",
+        ),
+    ];
+    for (bad, needle) in cases {
+        let e = evaluate(&model, &[ok.clone(), bad], opts, &stop).unwrap_err();
+        assert!(e.to_string().contains(needle), "{e}");
+    }
+    let e = evaluate(&line, std::slice::from_ref(&ok), opts, &stop).unwrap_err();
+    assert!(e.to_string().contains("line-1.mcap"), "{e}");
+    let zero = BatchOptions {
+        batch: 0,
+        threads: 1,
+    };
+    assert!(evaluate(&model, &[ok], zero, &stop).is_err());
+}
