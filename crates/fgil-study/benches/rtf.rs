@@ -127,4 +127,40 @@ fn autonomous(dir: &std::path::Path) {
             secs / w
         );
     }
+    if model.exists() {
+        evaluation(dir, &upper, &model);
+    }
+}
+
+/// Evaluation rollouts (no log, no overlay, scored in memory): one alone, 32 in one lockstep
+/// batch, and two batches of 32 on two threads; the logged run of the table above is the
+/// baseline, in the same run. Wall time from the model and records on disk to the scores.
+fn evaluation(dir: &std::path::Path, upper: &std::path::Path, model: &std::path::Path) {
+    use fgil_study::evaluate::{evaluate, BatchOptions, Rollout};
+    println!();
+    println!("| evaluation rollouts (paper MLP + PID, circle) | rollouts | wall median of 5 [s] | aggregate real-time factor |");
+    println!("|---|---:|---:|---:|");
+    let _ = dir;
+    for (label, n, batch, threads) in [
+        ("one rollout", 1, 1, 1),
+        ("32 rollouts, one at a time", 32, 1, 1),
+        ("32 rollouts, one batch of 32", 32, 32, 1),
+        ("64 rollouts, two batches of 32 on two threads", 64, 32, 2),
+    ] {
+        let rollouts: Vec<Rollout> = (0..n)
+            .map(|s| Rollout::paper(upper.to_path_buf(), 0.0, s))
+            .collect();
+        let opts = BatchOptions { batch, threads };
+        let mut walls = Vec::new();
+        let mut secs = 0.0;
+        for _ in 0..5 {
+            let t0 = Instant::now();
+            let out = evaluate(model, &rollouts, opts, &AtomicBool::new(false)).unwrap();
+            walls.push(t0.elapsed().as_secs_f64());
+            secs = out.iter().map(|o| o.as_ref().unwrap().run.secs).sum();
+        }
+        walls.sort_by(f64::total_cmp);
+        let w = walls[walls.len() / 2];
+        println!("| {label} | {n} | {w:.4} | {:.0}× |", secs / w);
+    }
 }

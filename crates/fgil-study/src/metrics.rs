@@ -42,17 +42,35 @@ fn thin(p: &[[f64; 2]], n: usize) -> Vec<[f64; 2]> {
     (0..n).map(|i| p[i * p.len() / n]).collect()
 }
 
+/// Mean over `a` of the distance to the nearest point of `b`.
 fn mean_nearest(a: &[[f64; 2]], b: &[[f64; 2]]) -> f64 {
-    let sum: f64 = a
-        .iter()
-        .map(|p| {
-            b.iter()
-                .map(|q| (p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2))
-                .fold(f64::INFINITY, f64::min)
-                .sqrt()
-        })
-        .sum();
+    let mut by_u = b.to_vec();
+    by_u.sort_by(|p, q| p[0].total_cmp(&q[0]));
+    let sum: f64 = a.iter().map(|p| nearest_sq(&by_u, p).sqrt()).sum();
     sum / a.len() as f64
+}
+
+/// The squared distance from `p` to the nearest point of `by_u` (sorted by u): a scan outward
+/// from `p`'s u that stops once the u gap alone exceeds the best. Exactly the minimum of the
+/// brute-force scan (the same squares; a pruned point's square is at least its u gap's), in
+/// about O(√n) per point of a drawing instead of O(n).
+fn nearest_sq(by_u: &[[f64; 2]], p: &[f64; 2]) -> f64 {
+    let d2 = |q: &[f64; 2]| (p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2);
+    let i = by_u.partition_point(|q| q[0] < p[0]);
+    let mut best = f64::INFINITY;
+    for q in &by_u[i..] {
+        if (p[0] - q[0]).powi(2) > best {
+            break;
+        }
+        best = best.min(d2(q));
+    }
+    for q in by_u[..i].iter().rev() {
+        if (p[0] - q[0]).powi(2) > best {
+            break;
+        }
+        best = best.min(d2(q));
+    }
+    best
 }
 
 /// Symmetric Chamfer distance [m] on up to 2000 points of each set.
@@ -77,6 +95,31 @@ pub fn rmse_mm(a: &[f64], b: &[f64]) -> Option<f64> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_pruned_nearest_search_is_the_brute_force_minimum_bit_for_bit() {
+        let pts = |n: usize, s: f64| -> Vec<[f64; 2]> {
+            (0..n)
+                .map(|i| {
+                    let t = i as f64 * s;
+                    let u = (t * 1.7).sin() * 0.03 + (t * 0.31).cos() * 0.01;
+                    [u, (t * 2.3).cos() * 0.02]
+                })
+                .collect()
+        };
+        let (a, mut b) = (pts(700, 0.37), pts(900, 0.11));
+        b.push(b[5]); // a duplicate
+        b.push([a[3][0], 0.5]); // a tie in u
+        let mut by_u = b.clone();
+        by_u.sort_by(|p, q| p[0].total_cmp(&q[0]));
+        for p in &a {
+            let brute = b
+                .iter()
+                .map(|q| (p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2))
+                .fold(f64::INFINITY, f64::min);
+            assert_eq!(nearest_sq(&by_u, p).to_bits(), brute.to_bits());
+        }
+    }
 
     fn line(v: f64, n: usize) -> Vec<[f64; 2]> {
         (0..n).map(|i| [i as f64 * 1e-4, v]).collect()

@@ -7,19 +7,23 @@ use super::{
 };
 use crate::error::{CoreError, Result};
 use std::path::Path;
+use std::sync::Arc;
 
 /// A multilayer perceptron with tanh after every layer but the last.
+///
+/// A clone shares the weights (`Arc`) and has buffers of its own: one network per runtime
+/// costs kilobytes, not the weights' megabytes.
 #[derive(Debug, Clone)]
 pub struct Mlp {
     isa: Isa,
-    layers: Vec<Dense>,
+    layers: Arc<Vec<Dense>>,
     scaler: Scaler,
     buf_a: Vec<f32>,
     buf_b: Vec<f32>,
     /// Activations of [`Mlp::forward_rows`], `n × width`, grown to the largest batch seen.
     rows_a: Vec<f32>,
     rows_b: Vec<f32>,
-    file: WeightFile,
+    file: Arc<WeightFile>,
 }
 
 /// Runs `layers` on the normalized input in the front of `a`; returns the normalized output.
@@ -72,13 +76,13 @@ impl Mlp {
         }
         Ok(Self {
             isa,
-            layers,
+            layers: Arc::new(layers),
             scaler: Scaler::new(&file.norm, &file.meta.channels),
             buf_a: scratch(width),
             buf_b: scratch(width),
             rows_a: Vec::new(),
             rows_b: Vec::new(),
-            file,
+            file: Arc::new(file),
         })
     }
 
@@ -183,7 +187,8 @@ impl Mlp {
                 .map_err(|e| batch_error(e, r, din))?;
         }
         let last = self.layers.len() - 1;
-        for (i, layer) in self.layers.iter_mut().enumerate() {
+        // The row-major copy for the product is made on first use (copy-on-write if shared).
+        for (i, layer) in Arc::make_mut(&mut self.layers).iter_mut().enumerate() {
             layer.apply_batch(&a, width, n, &mut b);
             if i < last {
                 for r in 0..n {
