@@ -1,0 +1,153 @@
+#![allow(clippy::unwrap_used)] // benchmark code
+//! Where one tick of an autonomous rollout goes: the shipped paper MLP + PID on the circle,
+//! no log. Each phase is timed by the wall clock around the same calls the loop makes
+//! (`ControlLoop::begin_tick`, the network, `ControlLoop::end_tick`, and inside it the plant's
+//! `write` + `advance`, timed by a wrapper plant). Median of 5 runs per phase, in µs per tick.
+//! Run: `cargo bench -p fgil-study --bench tick`.
+
+use fgil_core::blocks::controller::{ArmParams, HybridController};
+use fgil_core::control_loop::{
+    ControlLoop, Drive, NetworkOutput, NullSink, Plant, PlantFault, Tick, TickStart,
+};
+use fgil_core::robot::{crane_x7, Robot};
+use fgil_core::runtime::{NnRuntime, RuntimeParams};
+use fgil_core::schedule::{Rates, SimClock};
+use fgil_sim::autonomous::{setup_plant, AutoSpec, Driver, RunVariation, UpperRecord};
+use fgil_sim::sim_plant::SimArmPlant;
+use fgil_sim::SimError;
+use fgil_study::session::{run_job, Drawing, TrialJob};
+use std::sync::atomic::AtomicBool;
+use std::time::Instant;
+
+/// The simulated plant with its `write` + `advance` (nib contact, rapier step) timed.
+struct Timed {
+    inner: SimArmPlant,
+    secs: f64,
+}
+
+impl Plant for Timed {
+    type Error = SimError;
+    fn read(&mut self, arm: usize, tick: Tick, theta: &mut [f64]) -> Result<(), SimError> {
+        self.inner.read(arm, tick, theta)
+    }
+    fn write(&mut self, arm: usize, tick: Tick, tau: &[f64]) -> Result<(), SimError> {
+        let t0 = Instant::now();
+        let r = self.inner.write(arm, tick, tau);
+        self.secs += t0.elapsed().as_secs_f64();
+        r
+    }
+    fn advance(&mut self, tick: Tick) -> Result<(), SimError> {
+        let t0 = Instant::now();
+        let r = self.inner.advance(tick);
+        self.secs += t0.elapsed().as_secs_f64();
+        r
+    }
+    fn fault(&mut self) -> Option<PlantFault> {
+        self.inner.fault()
+    }
+}
+
+/// One rollout's seconds: (begin half, network, end half without the plant, plant), ticks.
+fn rollout(spec: &AutoSpec) -> ([f64; 4], u64) {
+    let Driver::Network { lower, params } = &spec.driver else {
+        unreachable!()
+    };
+    let (plant, observer) = setup_plant(spec, &RunVariation::from_seed(spec.seed)).unwrap();
+    let mut plant = Timed {
+        inner: plant,
+        secs: 0.0,
+    };
+    let mut net = (**lower).clone();
+    let mut runtime = NnRuntime::new(params.clone(), (**lower).clone(), 8).unwrap();
+    let mut upper = spec.upper.upper(crane_x7::NN_EVERY_TICKS as usize).unwrap();
+    let hybrid = HybridController::new(ArmParams::crane_x7()).unwrap();
+    let mut drive = Drive::Autonomous {
+        runtime: &mut runtime,
+        upper: &mut upper,
+        controller: &hybrid,
+    };
+    let mut looped = ControlLoop::new(Rates::default(), observer).unwrap();
+    let (mut sink, mut clock, stop) = (
+        NullSink::default(),
+        SimClock::default(),
+        AtomicBool::new(false),
+    );
+    looped.start(&drive, 250).unwrap();
+    let mut y = vec![0f32; 42];
+    let mut t = [0.0; 4];
+    let ticks = spec.upper.ticks() as u64 + 150;
+    for k in 0..ticks {
+        let t0 = Instant::now();
+        let s = looped
+            .begin_tick(&mut plant, &mut drive, &mut sink, &mut clock, k, &stop)
+            .unwrap();
+        let t1 = Instant::now();
+        if s == (TickStart::Running { network: true }) {
+            let Drive::Autonomous { runtime, .. } = &drive else {
+                unreachable!()
+            };
+            net.step(runtime.network_input(), &mut y).unwrap();
+        }
+        let t2 = Instant::now();
+        let before = plant.secs;
+        looped
+            .end_tick(&mut plant, &mut drive, &mut sink, NetworkOutput::Given(&y))
+            .unwrap();
+        let t3 = Instant::now();
+        let p = plant.secs - before;
+        t[0] += (t1 - t0).as_secs_f64();
+        t[1] += (t2 - t1).as_secs_f64();
+        t[2] += (t3 - t2).as_secs_f64() - p;
+        t[3] += p;
+    }
+    (t, ticks)
+}
+
+fn main() {
+    let dir = tempfile::tempdir().unwrap();
+    let upper_path = dir.path().join("upper.mcap");
+    let job =
+        TrialJob::direct_teaching(Drawing::Shape("circle".into()), 0.0, 0, upper_path.clone());
+    run_job(&job, &AtomicBool::new(false)).unwrap();
+    let model = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("../../assets/models/mlp/mlp.safetensors");
+    let limits = Robot::crane_x7_with_pen()
+        .unwrap()
+        .joints()
+        .iter()
+        .map(|j| (j.lower, j.upper))
+        .collect();
+    let spec = AutoSpec {
+        upper: UpperRecord::read(&upper_path).unwrap(),
+        height_m: 0.0,
+        driver: Driver::Network {
+            lower: Box::new(fgil_study::runs::load_lower(&model).unwrap()),
+            params: RuntimeParams::crane_x7(limits),
+        },
+        seed: 0,
+        log_timing: false,
+    };
+    let mut runs: Vec<([f64; 4], u64)> = (0..5).map(|_| rollout(&spec)).collect();
+    let ticks = runs[0].1 as f64;
+    let names = [
+        "read + observers + runtime up to the network input (`begin_tick`)",
+        "the network (batch 1, f32), averaged over every tick",
+        "runtime from the output + controller + commit (`end_tick` without the plant)",
+        "plant: torques written, nib contact, rapier step",
+    ];
+    println!("| phase of a tick | µs per tick (median of 5 runs) |");
+    println!("|---|---:|");
+    let mut total = 0.0;
+    for (i, name) in names.iter().enumerate() {
+        runs.sort_by(|a, b| a.0[i].total_cmp(&b.0[i]));
+        let us = runs[2].0[i] / ticks * 1e6;
+        total += us;
+        println!("| {name} | {us:.2} |");
+    }
+    println!("| total | {total:.2} |");
+    println!(
+        "(one rollout: {ticks} ticks, {:.2} s simulated; {:.0}× real time at this total)",
+        ticks * 0.002,
+        2000.0 / total
+    );
+}
