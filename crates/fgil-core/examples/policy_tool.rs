@@ -17,7 +17,7 @@ use std::time::Instant;
 
 enum Net {
     Mlp(Mlp),
-    Lstm(Lstm),
+    Lstm(Box<Lstm>), // boxed: far larger than an MLP, whose clone shares its weights
 }
 
 impl Net {
@@ -29,7 +29,7 @@ impl Net {
         };
         Ok(match file.meta.architecture {
             Architecture::Mlp => Net::Mlp(Mlp::from_file(file, options)?),
-            Architecture::Lstm => Net::Lstm(Lstm::from_file(file, options)?),
+            Architecture::Lstm => Net::Lstm(Box::new(Lstm::from_file(file, options)?)),
         })
     }
     fn dims(&self) -> (usize, usize) {

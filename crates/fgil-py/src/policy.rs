@@ -11,7 +11,7 @@ use std::sync::{Mutex, MutexGuard, TryLockError};
 
 enum Net {
     Mlp(Mlp),
-    Lstm(Lstm),
+    Lstm(Box<Lstm>), // boxed: far larger than an MLP, whose clone shares its weights
 }
 
 /// Rows per block of a batch: bounds the kernel's scratch (the MLP's batch buffers grow with
@@ -182,7 +182,9 @@ impl Policy {
         let options = KernelOptions::default();
         let net = match arch {
             Architecture::Mlp => Net::Mlp(Mlp::from_file(file, options).map_err(core_err)?),
-            Architecture::Lstm => Net::Lstm(Lstm::from_file(file, options).map_err(core_err)?),
+            Architecture::Lstm => {
+                Net::Lstm(Box::new(Lstm::from_file(file, options).map_err(core_err)?))
+            }
         };
         Ok(Self {
             net: Mutex::new(net),

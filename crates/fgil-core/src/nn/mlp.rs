@@ -20,9 +20,9 @@ pub struct Mlp {
     scaler: Scaler,
     buf_a: Vec<f32>,
     buf_b: Vec<f32>,
-    /// Activations of [`Mlp::forward_rows`], `n × width`, grown to the largest batch seen.
-    rows_a: Vec<f32>,
-    rows_b: Vec<f32>,
+    /// The two activation buffers of [`Mlp::forward_rows`], `n × width` each, one after the
+    /// other, grown to the largest batch seen.
+    rows: Vec<f32>,
     file: Arc<WeightFile>,
 }
 
@@ -80,8 +80,7 @@ impl Mlp {
             scaler: Scaler::new(&file.norm, &file.meta.channels),
             buf_a: scratch(width),
             buf_b: scratch(width),
-            rows_a: Vec::new(),
-            rows_b: Vec::new(),
+            rows: Vec::new(),
             file: Arc::new(file),
         })
     }
@@ -125,19 +124,17 @@ impl Mlp {
         let (din, dout) = (self.file.meta.input_dim(), self.file.meta.output_dim());
         let n = batch_rows(xs.len(), ys.len(), din, dout)?;
         let width = self.buf_a.len();
-        for buf in [&mut self.rows_a, &mut self.rows_b] {
-            if buf.len() < n * width {
-                buf.resize(n * width, 0.0);
-            }
+        if self.rows.len() < 2 * n * width {
+            self.rows.resize(2 * n * width, 0.0);
         }
+        let (mut a, mut b) = self.rows.split_at_mut(n * width);
         for (r, x) in xs.chunks_exact(din).enumerate() {
-            let row = &mut self.rows_a[r * width..(r + 1) * width];
+            let row = &mut a[r * width..(r + 1) * width];
             row.fill(0.0);
             self.scaler
                 .normalize_into(x, row)
                 .map_err(|e| batch_error(e, r, din))?;
         }
-        let (mut a, mut b) = (&mut self.rows_a, &mut self.rows_b);
         let last = self.layers.len() - 1;
         for (i, layer) in self.layers.iter().enumerate() {
             let rows = Rows {

@@ -10,8 +10,9 @@ use std::path::Path;
 pub enum LowerLayer {
     /// Memoryless: every step is independent.
     Mlp(Mlp),
-    /// Carries its internal state from step to step (the paper's baseline).
-    Lstm(Lstm),
+    /// Carries its internal state from step to step (the paper's baseline). Boxed: its
+    /// state and weights are large next to an MLP, whose clone shares its weights.
+    Lstm(Box<Lstm>),
 }
 
 impl LowerLayer {
@@ -22,7 +23,7 @@ impl LowerLayer {
         file.check(spec, None)?;
         Ok(match file.meta.architecture {
             Architecture::Mlp => LowerLayer::Mlp(Mlp::from_file(file, options)?),
-            Architecture::Lstm => LowerLayer::Lstm(Lstm::from_file(file, options)?),
+            Architecture::Lstm => LowerLayer::Lstm(Box::new(Lstm::from_file(file, options)?)),
         })
     }
 
