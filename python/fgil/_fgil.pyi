@@ -128,6 +128,12 @@ def run(
     ood_sigma: float | None = None,
     ood_fault: bool = False,
 ) -> RunOutput: ...
+def run_batch(
+    model: str,
+    rollouts: list[tuple[str, float, int, tuple[float, float, float] | None, bool, bool, float | None, bool]],
+    batch: int = 32,
+    threads: int = 1,
+) -> list[RunSummary]: ...
 def experiment(which: str, out: str, mlp: str, lstm: str, runs: int = 5, jobs: int | None = None) -> list[ResultRow]: ...
 
 # The simulator's results: frozen, one read-only attribute per field; `to_dict()` gives the

@@ -9,7 +9,7 @@ from __future__ import annotations
 import os
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any, Callable, Sequence
 
 from fgil import _fgil
 
@@ -170,6 +170,41 @@ def _run(upper, model, height_m, out_dir, pid, sliding, seed, log_timing, upper_
     )
 
 
+@dataclass(frozen=True)
+class Rollout:
+    """One evaluation rollout for `run_batch`: the settings of `run` without its files.
+    ``pid_feedback``: what the PID compares the target with, "prediction" (the paper's eq. 1)
+    or "measured" (the measured state; docs/stability.md)."""
+
+    upper: str | os.PathLike[str]
+    height_m: float
+    seed: int = 0
+    pid: tuple[float, float, float] | None = _fgil.PAPER_PID_GAINS
+    pid_feedback: str = "prediction"
+    sliding: bool = False
+    ood_sigma: float | None = None
+    ood_fault: bool = False
+
+    def _as_tuple(self) -> tuple[str, float, int, tuple[float, float, float] | None, bool, bool, float | None, bool]:
+        if self.pid_feedback not in ("prediction", "measured"):
+            raise _fgil.ParameterError(f"pid_feedback must be 'prediction' or 'measured', not {self.pid_feedback!r}")
+        measured = self.pid_feedback == "measured"
+        return (os.fspath(self.upper), self.height_m, self.seed, self.pid, measured, self.sliding, self.ood_sigma, self.ood_fault)
+
+
+def run_batch(
+    model: str | os.PathLike[str], rollouts: Sequence[Rollout], *, batch: int = 32, threads: int = 1
+) -> list[RunSummary]:
+    """Evaluation rollouts of ``model``: each what `run` does, scored in memory (no log,
+    overlay or summary.json), ``batch`` of them stepped in lockstep with one network forward
+    per NN step for all, the batches on ``threads`` threads. Returns one `RunSummary` per
+    rollout, in order: bit-identical to `run`'s with the same settings. Every record, height
+    and setting is checked before any rollout starts (`fgil.ParameterError`,
+    `fgil.WeightsError`, `fgil.LogError`)."""
+    tuples = [r._as_tuple() for r in rollouts]
+    return _fgil.run_batch(os.fspath(model), tuples, batch, threads)
+
+
 def experiment(
     which: str,
     out: str | os.PathLike[str],
@@ -195,6 +230,8 @@ __all__ = [
     "collect",
     "teach",
     "run",
+    "Rollout",
+    "run_batch",
     "playback",
     "experiment",
     "render",

@@ -204,3 +204,44 @@ def test_experiment_refuses_a_model_of_the_other_kind(tmp_path: Path) -> None:
     with pytest.raises(fgil.ParameterError, match="is an lstm network, expected an mlp"):
         fgil.sim.experiment("gains", tmp_path / "g", mlp=FIXTURES / "nn_lstm.safetensors", lstm=FIXTURES / "nn_lstm.safetensors")
     assert not (tmp_path / "g").exists()
+
+
+def _comparable(summary: fgil.sim.RunSummary) -> dict:
+    d = summary.to_dict()
+    d["run"].pop("timing")
+    d["run"].pop("real_time_factor")
+    return d
+
+
+def test_batched_rollouts_equal_the_logged_runs(upper: Path, tmp_path: Path) -> None:
+    model = ROOT / "assets" / "models" / "mlp" / "mlp.safetensors"
+    rollouts = [
+        fgil.sim.Rollout(upper, height_m=0.01, seed=0),
+        fgil.sim.Rollout(upper, height_m=0.005, seed=1, pid=(1.0, 0.0, 0.1), pid_feedback="measured"),
+        fgil.sim.Rollout(upper, height_m=0.01, seed=2, pid=None, sliding=True),
+    ]
+    batched = fgil.sim.run_batch(model, rollouts, batch=2, threads=2)
+    assert len(batched) == 3
+    for r, b in zip(rollouts, batched):
+        assert b.run.ink_ticks > 0
+        if r.pid_feedback == "prediction":  # `fgil.sim.run` has the paper's PID form only
+            single = fgil.sim.run(
+                upper, model=model, height_m=r.height_m, out_dir=tmp_path / str(r.seed), pid=r.pid, sliding=r.sliding, seed=r.seed
+            )
+            assert _comparable(b) == _comparable(single.summary)
+    assert _comparable(fgil.sim.run_batch(model, rollouts[1:2], batch=1)[0]) == _comparable(batched[1])
+
+
+def test_bad_rollouts_are_refused_before_any_run(upper: Path, tmp_path: Path) -> None:
+    model = ROOT / "assets" / "models" / "mlp" / "mlp.safetensors"
+    good = fgil.sim.Rollout(upper, height_m=0.01)
+    with pytest.raises(fgil.ParameterError, match="height"):
+        fgil.sim.run_batch(model, [good, fgil.sim.Rollout(upper, height_m=3.0)])
+    with pytest.raises(fgil.ParameterError, match="pid_feedback"):
+        fgil.sim.run_batch(model, [fgil.sim.Rollout(upper, height_m=0.01, pid_feedback="both")])
+    with pytest.raises(fgil.LogError, match="missing.mcap"):
+        fgil.sim.run_batch(model, [fgil.sim.Rollout(tmp_path / "missing.mcap", height_m=0.01)])
+    with pytest.raises(fgil.WeightsError):
+        fgil.sim.run_batch(upper, [good])
+    with pytest.raises(fgil.ParameterError, match="batch"):
+        fgil.sim.run_batch(model, [good], batch=0)

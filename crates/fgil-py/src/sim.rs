@@ -241,6 +241,68 @@ pub fn run(
     Ok(out.mirror())
 }
 
+/// One evaluation rollout from Python: `(upper, height_m, seed, pid, measured_feedback,
+/// sliding, ood_sigma, ood_fault)`.
+type RolloutTuple = (
+    PathBuf,
+    f64,
+    u64,
+    Option<(f64, f64, f64)>,
+    bool,
+    bool,
+    Option<f64>,
+    bool,
+);
+
+/// Evaluation rollouts of `model` (no files), `batch` at a time in lockstep sharing one
+/// network forward, on `threads` threads; their scores in order. A rollout that fails
+/// raises, naming it, after all have run.
+#[pyfunction]
+#[pyo3(signature = (model, rollouts, batch=32, threads=1))]
+pub fn run_batch(
+    py: Python<'_>,
+    model: PathBuf,
+    rollouts: Vec<RolloutTuple>,
+    batch: usize,
+    threads: usize,
+) -> PyResult<Vec<results::RunSummary>> {
+    use fgil_core::runtime::{OodParams, PidFeedback, UpperHold};
+    use fgil_study::evaluate::{evaluate, BatchOptions, Rollout};
+    let rollouts: Vec<Rollout> = rollouts
+        .into_iter()
+        .map(
+            |(upper, height_m, seed, pid, measured, sliding, sigma, fault)| Rollout {
+                upper,
+                height_m,
+                seed,
+                pid: pid.map(|(kp, ki, kd)| NnPidGains::new(kp, ki, kd)),
+                pid_feedback: match measured {
+                    true => PidFeedback::Measured,
+                    false => PidFeedback::Prediction,
+                },
+                hold: match sliding {
+                    true => UpperHold::Sliding,
+                    false => UpperHold::ChunkEnd,
+                },
+                ood: OodParams {
+                    threshold_sigma: sigma.unwrap_or(OodParams::DEFAULT_SIGMA),
+                    fault,
+                },
+            },
+        )
+        .collect();
+    let options = BatchOptions { batch, threads };
+    let scored = interruptible(py, |stop| evaluate(&model, &rollouts, options, stop))?;
+    scored
+        .into_iter()
+        .enumerate()
+        .map(|(i, r)| {
+            r.map(Mirror::mirror)
+                .map_err(|e| sim_err(fgil_sim::SimError::Config(format!("rollout {i}: {e}"))))
+        })
+        .collect()
+}
+
 /// The paper's experiments (`which`: gains, compare, generalize, all); returns the rows.
 #[pyfunction]
 #[pyo3(signature = (which, out, mlp, lstm, runs=5, jobs=None))]
@@ -289,6 +351,7 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(teach, m)?)?;
     m.add_function(wrap_pyfunction!(render, m)?)?;
     m.add_function(wrap_pyfunction!(run, m)?)?;
+    m.add_function(wrap_pyfunction!(run_batch, m)?)?;
     m.add_function(wrap_pyfunction!(experiment, m)?)?;
     Ok(())
 }
