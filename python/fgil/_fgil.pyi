@@ -133,6 +133,7 @@ def run_batch(
     rollouts: list[tuple[str, float, int, tuple[float, float, float] | None, bool, bool, float | None, bool]],
     batch: int = 32,
     threads: int = 1,
+    f16: bool = False,
 ) -> list[RunSummary]: ...
 def experiment(which: str, out: str, mlp: str, lstm: str, runs: int = 5, jobs: int | None = None) -> list[ResultRow]: ...
 

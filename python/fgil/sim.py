@@ -193,16 +193,21 @@ class Rollout:
 
 
 def run_batch(
-    model: str | os.PathLike[str], rollouts: Sequence[Rollout], *, batch: int = 32, threads: int = 1
+    model: str | os.PathLike[str], rollouts: Sequence[Rollout], *, batch: int = 32, threads: int = 1, weights: str = "f32"
 ) -> list[RunSummary]:
     """Evaluation rollouts of ``model``: each what `run` does, scored in memory (no log,
     overlay or summary.json), ``batch`` of them stepped in lockstep with one network forward
     per NN step for all, the batches on ``threads`` threads. Returns one `RunSummary` per
     rollout, in order: bit-identical to `run`'s with the same settings. Every record, height
     and setting is checked before any rollout starts (`fgil.ParameterError`,
-    `fgil.WeightsError`, `fgil.LogError`)."""
+    `fgil.WeightsError`, `fgil.LogError`).
+
+    ``weights="f16"`` stores the network's weights as f16 (f32 arithmetic): a named option
+    of simulated rollouts only, not the paper's; docs/benchmarks.md measures its effect."""
+    if weights not in ("f32", "f16"):
+        raise _fgil.ParameterError(f"weights must be 'f32' or 'f16', not {weights!r}")
     tuples = [r._as_tuple() for r in rollouts]
-    return _fgil.run_batch(os.fspath(model), tuples, batch, threads)
+    return _fgil.run_batch(os.fspath(model), tuples, batch, threads, weights == "f16")
 
 
 def experiment(

@@ -278,6 +278,29 @@ pub struct ExperimentArgs {
     /// Worker threads (default: the available cores).
     #[arg(long)]
     pub jobs: Option<usize>,
+    /// The networks' weights: f32 (the paper's) or f16, a named option for simulated
+    /// rollouts only (half the memory traffic; its effect on the tables: docs/benchmarks.md).
+    #[arg(long, value_enum, default_value_t = WeightsArg::F32)]
+    pub weights: WeightsArg,
+}
+
+/// How the network's weights are stored.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum WeightsArg {
+    /// 32-bit floats (the paper's; the default).
+    F32,
+    /// 16-bit floats, f32 arithmetic.
+    F16,
+}
+
+impl WeightsArg {
+    /// The runtime's weight storage.
+    pub fn precision(self) -> fgil_core::nn::WeightPrecision {
+        match self {
+            Self::F32 => fgil_core::nn::WeightPrecision::F32,
+            Self::F16 => fgil_core::nn::WeightPrecision::F16,
+        }
+    }
 }
 
 /// The options of `demo`.

@@ -126,6 +126,7 @@ fn experiment(a: ExperimentArgs) -> Result<()> {
         },
         runs: a.runs,
         threads: threads(a.jobs),
+        weights: a.weights.precision(),
     };
     let t0 = std::time::Instant::now();
     let stop = stop_flag()?;

@@ -258,13 +258,14 @@ type RolloutTuple = (
 /// network forward, on `threads` threads; their scores in order. A rollout that fails
 /// raises, naming it, after all have run.
 #[pyfunction]
-#[pyo3(signature = (model, rollouts, batch=32, threads=1))]
+#[pyo3(signature = (model, rollouts, batch=32, threads=1, f16=false))]
 pub fn run_batch(
     py: Python<'_>,
     model: PathBuf,
     rollouts: Vec<RolloutTuple>,
     batch: usize,
     threads: usize,
+    f16: bool,
 ) -> PyResult<Vec<results::RunSummary>> {
     use fgil_core::runtime::{OodParams, PidFeedback, UpperHold};
     use fgil_study::evaluate::{evaluate, BatchOptions, Rollout};
@@ -291,7 +292,15 @@ pub fn run_batch(
             },
         )
         .collect();
-    let options = BatchOptions { batch, threads };
+    let weights = match f16 {
+        true => fgil_core::nn::WeightPrecision::F16,
+        false => fgil_core::nn::WeightPrecision::F32,
+    };
+    let options = BatchOptions {
+        batch,
+        threads,
+        weights,
+    };
     let scored = interruptible(py, |stop| evaluate(&model, &rollouts, options, stop))?;
     scored
         .into_iter()
@@ -339,6 +348,7 @@ pub fn experiment(
         lstm,
         runs,
         threads,
+        weights: fgil_core::nn::WeightPrecision::F32,
     };
     let rows = interruptible(py, |stop| run_study(&cfg, &which, stop))?;
     Ok(rows.mirror())

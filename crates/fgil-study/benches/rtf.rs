@@ -150,7 +150,11 @@ fn evaluation(dir: &std::path::Path, upper: &std::path::Path, model: &std::path:
         let rollouts: Vec<Rollout> = (0..n)
             .map(|s| Rollout::paper(upper.to_path_buf(), 0.0, s))
             .collect();
-        let opts = BatchOptions { batch, threads };
+        let opts = BatchOptions {
+            batch,
+            threads,
+            ..BatchOptions::default()
+        };
         let mut walls = Vec::new();
         let mut secs = 0.0;
         for _ in 0..5 {

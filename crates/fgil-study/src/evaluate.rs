@@ -5,8 +5,9 @@
 //! its log kept, bit for bit (tested).
 
 use crate::pool::parallel;
-use crate::runs::{load_lower, RunSummary};
+use crate::runs::{load_lower_with, RunSummary};
 use fgil_core::blocks::pid::NnPidGains;
+use fgil_core::nn::WeightPrecision;
 use fgil_core::robot::Robot;
 use fgil_core::runtime::{OodParams, PidFeedback, RuntimeParams, UpperHold};
 use fgil_sim::autonomous::UpperRecord;
@@ -51,21 +52,25 @@ impl Rollout {
     }
 }
 
-/// How rollouts are grouped.
+/// How rollouts are grouped, and the network's weight storage.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct BatchOptions {
     /// Rollouts per lockstep batch (one network forward per NN step for all of them).
     pub batch: usize,
     /// Batches run at once, one per worker thread.
     pub threads: usize,
+    /// f32 (the default, the paper's) or f16 weights (a named option: half the memory traffic
+    /// of a forward; its effect on the study's metrics is in docs/benchmarks.md).
+    pub weights: WeightPrecision,
 }
 
 impl Default for BatchOptions {
-    /// 32 rollouts a batch, one thread.
+    /// 32 rollouts a batch, one thread, f32 weights.
     fn default() -> Self {
         Self {
             batch: 32,
             threads: 1,
+            weights: WeightPrecision::F32,
         }
     }
 }
@@ -83,7 +88,7 @@ pub fn evaluate(
             "a batch needs at least one rollout and one thread".into(),
         ));
     }
-    let lower = load_lower(model)?;
+    let lower = load_lower_with(model, options.weights)?;
     let records = read_records(rollouts)?;
     let runs = rollouts
         .iter()

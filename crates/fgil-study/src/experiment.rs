@@ -11,11 +11,11 @@
 //! directory per run, `results.json` and `results.md` (mean ± std), SVG figures and PNG grids.
 
 use crate::pool::parallel;
-use crate::runs::{run, DriverSpec, RunOutput, RunRequest};
+use crate::runs::{run_at_precision, DriverSpec, RunOutput, RunRequest};
 use crate::session::{run_job, Drawing, TrialJob};
 use crate::svg::{line_chart, Series};
 use fgil_core::blocks::pid::NnPidGains;
-use fgil_core::nn::Architecture;
+use fgil_core::nn::{Architecture, WeightPrecision};
 use fgil_core::runtime::UpperHold;
 use fgil_log::read::{read_trial, ReadOptions};
 use fgil_sim::{SimError, SimResult};
@@ -48,6 +48,8 @@ pub struct StudyConfig {
     pub runs: u64,
     /// Worker threads.
     pub threads: usize,
+    /// The networks' weight storage: f32 (the default, the paper's) or f16 (a named option).
+    pub weights: WeightPrecision,
 }
 
 /// A drawing of the study.
@@ -386,7 +388,7 @@ fn run_planned(
     let total = planned.len();
     let done = AtomicUsize::new(0);
     parallel(planned, cfg.threads, |_, p| {
-        let r = run(&p.req, stop);
+        let r = run_at_precision(&p.req, None, cfg.weights, stop);
         let n = done.fetch_add(1, Ordering::Relaxed) + 1;
         if let Ok(o) = &r {
             eprintln!(

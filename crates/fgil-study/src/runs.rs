@@ -6,7 +6,7 @@
 use crate::metrics::{compare, rmse_mm, DrawingMetrics};
 use crate::session::render;
 use fgil_core::blocks::pid::NnPidGains;
-use fgil_core::nn::{KernelOptions, PolicySpec};
+use fgil_core::nn::{KernelOptions, PolicySpec, WeightPrecision};
 use fgil_core::robot::Robot;
 use fgil_core::runtime::{
     LowerLayer, OodParams, PidFeedback, RuntimeParams, UpperHold, UpperLayer,
@@ -108,14 +108,24 @@ impl RunSummary {
 
 /// Loads the weight file and refuses it unless it is what the runtime runs.
 pub fn load_lower(model: &Path) -> SimResult<LowerLayer> {
-    Ok(LowerLayer::load(
-        model,
-        &PolicySpec::crane_x7(),
-        KernelOptions::default(),
-    )?)
+    load_lower_with(model, WeightPrecision::F32)
 }
 
-fn driver(spec: &DriverSpec, joint_limits: Vec<(f64, f64)>) -> SimResult<Driver> {
+/// [`load_lower`] with the weights stored at `precision` (f16: a named option of simulated
+/// rollouts only; its effect on the study is measured in docs/benchmarks.md).
+pub fn load_lower_with(model: &Path, precision: WeightPrecision) -> SimResult<LowerLayer> {
+    let options = KernelOptions {
+        precision,
+        ..KernelOptions::default()
+    };
+    Ok(LowerLayer::load(model, &PolicySpec::crane_x7(), options)?)
+}
+
+fn driver(
+    spec: &DriverSpec,
+    joint_limits: Vec<(f64, f64)>,
+    precision: WeightPrecision,
+) -> SimResult<Driver> {
     Ok(match spec {
         DriverSpec::Playback => Driver::Playback,
         DriverSpec::Network {
@@ -132,7 +142,7 @@ fn driver(spec: &DriverSpec, joint_limits: Vec<(f64, f64)>) -> SimResult<Driver>
             params.ood = *ood;
             params.validate()?; // before any output exists (the runtime is built later)
             Driver::Network {
-                lower: Box::new(load_lower(model)?),
+                lower: Box::new(load_lower_with(model, precision)?),
                 params,
             }
         }
@@ -151,6 +161,17 @@ pub fn run_with(
     upper_layer: Option<&mut dyn UpperLayer>,
     stop: &AtomicBool,
 ) -> SimResult<RunOutput> {
+    run_at_precision(req, upper_layer, WeightPrecision::F32, stop)
+}
+
+/// [`run_with`], the network's weights stored at `precision` (f16: the named option of
+/// simulated rollouts; the default and the paper's is f32).
+pub fn run_at_precision(
+    req: &RunRequest,
+    upper_layer: Option<&mut dyn UpperLayer>,
+    precision: WeightPrecision,
+    stop: &AtomicBool,
+) -> SimResult<RunOutput> {
     BoardParams::at_height(req.height_m)?;
     check_outputs(req)?;
     let upper = UpperRecord::read(&req.upper)?;
@@ -159,7 +180,7 @@ pub fn run_with(
         .iter()
         .map(|j| (j.lower, j.upper))
         .collect();
-    let drv = driver(&req.driver, limits)?;
+    let drv = driver(&req.driver, limits, precision)?;
     let board = BoardParams::at_height(req.height_m)?;
     std::fs::create_dir_all(&req.out_dir).map_err(|e| SimError::Log {
         path: req.out_dir.display().to_string(),

@@ -71,6 +71,7 @@ fn batched_rollouts_equal_single_logged_runs_bit_for_bit() {
     let opts = BatchOptions {
         batch: 4,
         threads: 2,
+        ..BatchOptions::default()
     };
     let batched = evaluate(&model, &rollouts, opts, &AtomicBool::new(false)).unwrap();
     assert_eq!(batched.len(), rollouts.len());
@@ -83,6 +84,7 @@ fn batched_rollouts_equal_single_logged_runs_bit_for_bit() {
     let one = BatchOptions {
         batch: 1,
         threads: 1,
+        ..BatchOptions::default()
     };
     let alone = evaluate(&model, &rollouts[..2], one, &AtomicBool::new(false)).unwrap();
     for (a, b) in alone.iter().zip(&batched) {
@@ -132,7 +134,34 @@ fn bad_rollouts_are_refused_before_any_run() {
     assert!(e.to_string().contains("line-1.mcap"), "{e}");
     let zero = BatchOptions {
         batch: 0,
-        threads: 1,
+        ..BatchOptions::default()
     };
     assert!(evaluate(&model, &[ok], zero, &stop).is_err());
+}
+
+#[test]
+fn f16_weights_batch_bit_identically_and_change_the_run() {
+    use fgil_core::nn::WeightPrecision;
+    let dir = tempfile::tempdir().unwrap();
+    let line = teach(dir.path(), "line-1");
+    let model = shipped_model();
+    let rollouts = [
+        Rollout::paper(line.clone(), 0.01, 0),
+        Rollout::paper(line, 0.01, 1),
+    ];
+    let stop = AtomicBool::new(false);
+    let at = |weights, batch| {
+        let opts = BatchOptions {
+            batch,
+            weights,
+            ..BatchOptions::default()
+        };
+        let out = evaluate(&model, &rollouts, opts, &stop).unwrap();
+        out.iter()
+            .map(|s| comparable(s.as_ref().unwrap()))
+            .collect::<Vec<_>>()
+    };
+    let f16 = at(WeightPrecision::F16, 2);
+    assert_eq!(f16, at(WeightPrecision::F16, 1));
+    assert_ne!(f16, at(WeightPrecision::F32, 2), "f16 weights changed nothing");
 }
