@@ -163,5 +163,9 @@ fn f16_weights_batch_bit_identically_and_change_the_run() {
     };
     let f16 = at(WeightPrecision::F16, 2);
     assert_eq!(f16, at(WeightPrecision::F16, 1));
-    assert_ne!(f16, at(WeightPrecision::F32, 2), "f16 weights changed nothing");
+    assert_ne!(
+        f16,
+        at(WeightPrecision::F32, 2),
+        "f16 weights changed nothing"
+    );
 }

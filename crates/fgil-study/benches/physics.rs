@@ -1,0 +1,52 @@
+#![allow(clippy::unwrap_used)] // benchmark code
+//! The simulated arm alone: playback of the circle (position law, no network, no log) through
+//! the control loop, so nearly all of a tick is the plant (nib contact and the rapier step).
+//! Prints µs per tick, the median and the minimum of 15 runs; the minimum is the undisturbed
+//! cost on a noisy machine. Run: `cargo bench -p fgil-study --bench physics`.
+
+use fgil_core::blocks::controller::ArmParams;
+use fgil_core::control_loop::{ControlLoop, Drive, NullSink};
+use fgil_core::schedule::{Rates, SimClock};
+use fgil_sim::autonomous::{setup_plant, AutoSpec, Driver, RunVariation, UpperRecord};
+use fgil_study::session::{run_job, Drawing, TrialJob};
+use std::sync::atomic::AtomicBool;
+use std::time::Instant;
+
+fn main() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("upper.mcap");
+    let job = TrialJob::direct_teaching(Drawing::Shape("circle".into()), 0.0, 0, path.clone());
+    run_job(&job, &AtomicBool::new(false)).unwrap();
+    let spec = AutoSpec {
+        upper: UpperRecord::read(&path).unwrap(),
+        height_m: 0.0,
+        driver: Driver::Playback,
+        seed: 0,
+        log_timing: false,
+    };
+    let params = ArmParams::crane_x7();
+    let ticks = spec.upper.ticks() as u64;
+    let mut us: Vec<f64> = (0..15)
+        .map(|_| {
+            let (mut plant, observer) = setup_plant(&spec, &RunVariation::from_seed(0)).unwrap();
+            let mut looped = ControlLoop::new(Rates::default(), observer).unwrap();
+            let mut drive = Drive::Playback {
+                reference: &spec.upper,
+                params: &params,
+            };
+            let (mut sink, stop) = (NullSink::default(), AtomicBool::new(false));
+            let t0 = Instant::now();
+            let clock = &mut SimClock::default();
+            looped
+                .run(&mut plant, &mut drive, &mut sink, clock, ticks, 0, &stop)
+                .unwrap();
+            t0.elapsed().as_secs_f64() / ticks as f64 * 1e6
+        })
+        .collect();
+    us.sort_by(f64::total_cmp);
+    println!(
+        "playback through the loop, no log: {:.2} µs per tick median, {:.2} minimum ({ticks} ticks, 15 runs)",
+        us[us.len() / 2],
+        us[0]
+    );
+}
