@@ -13,7 +13,6 @@ import argparse
 import math
 import os
 import sys
-import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -118,21 +117,26 @@ def score(
     seeds: tuple[int, ...] = (0,),
     on_run=None,
 ) -> RolloutScore:
-    """Runs ``weights`` on every case with every run seed (no timing log) and averages what
-    they drew; ``on_run(case, seed, iou, chamfer_mm)`` is called after each run."""
+    """Runs ``weights`` on every case with every run seed and averages what they drew;
+    ``on_run(case, seed, iou, chamfer_mm)`` is called for each run, in order, once all have
+    run. The runs are evaluation rollouts (`fgil.sim.run_batch`: no files, the network batched
+    over the runs, two threads when there are two cores): the same scores as `fgil.sim.run`
+    gives, bit for bit."""
+    plan = [(c, seed) for c in cases for seed in seeds]
+    rollouts = [sim.Rollout(c.upper, height_m=c.height_m, seed=seed, pid=pid) for c, seed in plan]
+    threads = 2 if (os.cpu_count() or 1) >= 2 and len(rollouts) >= 2 else 1
+    batch = max(1, math.ceil(len(rollouts) / threads))
+    summaries = sim.run_batch(weights, rollouts, batch=batch, threads=threads)
     ious, chamfers, faults = [], [], 0
-    with tempfile.TemporaryDirectory(prefix="fgil-rollout-") as tmp:
-        for i, c in enumerate(cases):
-            for seed in seeds:
-                r = sim.run(c.upper, model=weights, height_m=c.height_m, out_dir=Path(tmp) / f"{i}-{seed}", pid=pid, seed=seed, log_timing=False)
-                ch = r.chamfer_mm
-                # A run that drew nothing has no Chamfer distance: count it as the board's scale.
-                chamfer = float(ch) if ch is not None and math.isfinite(ch) else NO_INK_CHAMFER_MM
-                ious.append(r.iou)
-                chamfers.append(chamfer)
-                faults += r.fault is not None
-                if on_run is not None:
-                    on_run(c, seed, r.iou, chamfer)
+    for (c, seed), s in zip(plan, summaries):
+        iou, ch = s.drawing.iou, s.drawing.chamfer_mm
+        # A run that drew nothing has no Chamfer distance: count it as the board's scale.
+        chamfer = float(ch) if ch is not None and math.isfinite(ch) else NO_INK_CHAMFER_MM
+        ious.append(iou)
+        chamfers.append(chamfer)
+        faults += s.run.fault is not None
+        if on_run is not None:
+            on_run(c, seed, iou, chamfer)
     n = len(ious)
     return RolloutScore(sum(ious) / n, sum(chamfers) / n, faults, n)
 

@@ -94,67 +94,92 @@ fn lockstep(
     stop: &AtomicBool,
 ) -> Vec<SimResult<LoopEnd>> {
     let brake = Rollout::brake_ticks();
-    let mut states: Vec<LaneState> = lanes
-        .iter_mut()
-        .map(|l| match l.looped.start(&l.drive, brake) {
-            Ok(()) => LaneState::Running,
-            Err(e) => LaneState::Ended(Err(e.into())),
-        })
-        .collect();
-    let mut clocks = vec![SimClock::default(); lanes.len()];
-    let mut batch = NetworkBatch::default();
-    let mut begun = Vec::with_capacity(lanes.len());
-    let max_ticks = ticks.iter().copied().max().unwrap_or(0);
-    for k in 0..=max_ticks {
-        begun.clear();
-        batch.clear();
-        for (i, lane) in lanes.iter_mut().enumerate() {
-            if !matches!(states[i], LaneState::Running) {
-                continue;
-            }
-            if k == ticks[i] {
-                states[i] = LaneState::Ended(lane.looped.finish(lane.plant, Ok(())));
-                continue;
-            }
-            let l = &mut *lane;
-            match l
-                .looped
-                .begin_tick(l.plant, &mut l.drive, &mut l.sink, &mut clocks[i], k, stop)
-            {
-                Ok(TickStart::Ended) => {
-                    states[i] = LaneState::Ended(lane.looped.finish(lane.plant, Ok(())));
-                }
-                Ok(TickStart::Running { network }) => {
-                    let row = match (network, shared.is_some(), network_input(&lane.drive)) {
-                        (true, true, Some(x)) => Some(batch.push(x)),
-                        _ => None,
-                    };
-                    begun.push((i, row));
-                }
-                Err(e) => states[i] = LaneState::Ended(lane.looped.finish(lane.plant, Err(e))),
-            }
-        }
+    let mut step = Lockstep {
+        states: lanes
+            .iter_mut()
+            .map(|l| match l.looped.start(&l.drive, brake) {
+                Ok(()) => LaneState::Running,
+                Err(e) => LaneState::Ended(Err(e.into())),
+            })
+            .collect(),
+        clocks: vec![SimClock::default(); lanes.len()],
+        lanes,
+        begun: Vec::new(),
+        batch: NetworkBatch::default(),
+    };
+    for k in 0..=ticks.iter().copied().max().unwrap_or(0) {
+        step.begin(k, ticks, shared.is_some(), stop);
         if let Some(net) = shared.as_deref_mut() {
-            batch.forward(net);
+            step.batch.forward(net);
         }
-        for &(i, row) in &begun {
-            let output = row.map_or(NetworkOutput::Own, |r| batch.output(r));
-            let l = &mut lanes[i];
-            if let Err(e) = l
-                .looped
-                .end_tick(l.plant, &mut l.drive, &mut l.sink, output)
-            {
-                states[i] = LaneState::Ended(l.looped.finish(l.plant, Err(e)));
-            }
-        }
+        step.end();
     }
-    states
+    step.states
         .into_iter()
         .map(|s| match s {
             LaneState::Ended(r) => r,
             LaneState::Running => Err(SimError::Config("a batched run never ended".into())),
         })
         .collect()
+}
+
+/// The lanes of a batch between ticks: their states, clocks, and the tick begun.
+struct Lockstep<'l, 'a> {
+    lanes: &'l mut [Lane<'a>],
+    states: Vec<LaneState>,
+    clocks: Vec<SimClock>,
+    /// The lanes whose tick began, with their row of the batch (none: their own network).
+    begun: Vec<(usize, Option<usize>)>,
+    batch: NetworkBatch,
+}
+
+impl Lockstep<'_, '_> {
+    /// Tick `k` of every live lane up to the network (a lane at its last tick ends); the
+    /// inputs due gathered into the batch when `batched`.
+    fn begin(&mut self, k: u64, ticks: &[u64], batched: bool, stop: &AtomicBool) {
+        self.begun.clear();
+        self.batch.clear();
+        for (i, l) in self.lanes.iter_mut().enumerate() {
+            if !matches!(self.states[i], LaneState::Running) {
+                continue;
+            }
+            if k == ticks[i] {
+                self.states[i] = LaneState::Ended(l.looped.finish(l.plant, Ok(())));
+                continue;
+            }
+            let clock = &mut self.clocks[i];
+            match l
+                .looped
+                .begin_tick(l.plant, &mut l.drive, &mut l.sink, clock, k, stop)
+            {
+                Ok(TickStart::Ended) => {
+                    self.states[i] = LaneState::Ended(l.looped.finish(l.plant, Ok(())));
+                }
+                Ok(TickStart::Running { network }) => {
+                    let row = match (network && batched, network_input(&l.drive)) {
+                        (true, Some(x)) => Some(self.batch.push(x)),
+                        _ => None,
+                    };
+                    self.begun.push((i, row));
+                }
+                Err(e) => self.states[i] = LaneState::Ended(l.looped.finish(l.plant, Err(e))),
+            }
+        }
+    }
+
+    /// The rest of the tick of every lane begun, on its row of the batch.
+    fn end(&mut self) {
+        for &(i, row) in &self.begun {
+            let output = row.map_or(NetworkOutput::Own, |r| self.batch.output(r));
+            let l = &mut self.lanes[i];
+            if let Err(e) = l
+                .looped
+                .end_tick(l.plant, &mut l.drive, &mut l.sink, output)
+            {
+                self.states[i] = LaneState::Ended(l.looped.finish(l.plant, Err(e)));
+            }
+        }
+    }
 }
 
 /// The network input of a runtime's step begun (none in playback).

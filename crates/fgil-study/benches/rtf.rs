@@ -133,38 +133,75 @@ fn autonomous(dir: &std::path::Path) {
 }
 
 /// Evaluation rollouts (no log, no overlay, scored in memory): one alone, 32 in one lockstep
-/// batch, and two batches of 32 on two threads; the logged run of the table above is the
-/// baseline, in the same run. Wall time from the model and records on disk to the scores.
+/// batch, and two batches of 32 on two threads, against the logged run of the same rollout
+/// (`runs::run`: log, overlay, summary.json) as the baseline. Seven rounds, each timing all
+/// four in turn; the real-time factors are medians over the rounds, the ratios are taken
+/// round by round (this machine's speed drifts). Wall time from the files on disk to the
+/// scores.
 fn evaluation(dir: &std::path::Path, upper: &std::path::Path, model: &std::path::Path) {
+    use fgil_core::blocks::pid::NnPidGains;
     use fgil_study::evaluate::{evaluate, BatchOptions, Rollout};
-    println!();
-    println!("| evaluation rollouts (paper MLP + PID, circle) | rollouts | wall median of 5 [s] | aggregate real-time factor |");
-    println!("|---|---:|---:|---:|");
-    let _ = dir;
-    for (label, n, batch, threads) in [
-        ("one rollout", 1, 1, 1),
-        ("32 rollouts, one at a time", 32, 1, 1),
-        ("32 rollouts, one batch of 32", 32, 32, 1),
+    use fgil_study::runs::{run, DriverSpec, RunRequest};
+    let logged = RunRequest {
+        upper: upper.to_path_buf(),
+        height_m: 0.0,
+        driver: DriverSpec::Network {
+            pid_feedback: Default::default(),
+            model: model.to_path_buf(),
+            pid: Some(NnPidGains::default()),
+            ood: Default::default(),
+            hold: fgil_core::runtime::UpperHold::ChunkEnd,
+        },
+        seed: 0,
+        out_dir: dir.join("logged"),
+        log_timing: true,
+    };
+    let cases = [
+        ("one evaluation rollout", 1, 1, 1),
+        ("32 rollouts, one lockstep batch, one thread", 32, 32, 1),
         ("64 rollouts, two batches of 32 on two threads", 64, 32, 2),
-    ] {
-        let rollouts: Vec<Rollout> = (0..n)
-            .map(|s| Rollout::paper(upper.to_path_buf(), 0.0, s))
-            .collect();
-        let opts = BatchOptions {
-            batch,
-            threads,
-            ..BatchOptions::default()
-        };
-        let mut walls = Vec::new();
-        let mut secs = 0.0;
-        for _ in 0..5 {
+    ];
+    let mut rtf = vec![Vec::new(); cases.len() + 1];
+    let mut ratio = vec![Vec::new(); cases.len()];
+    for _ in 0..7 {
+        let t0 = Instant::now();
+        let secs = run(&logged, &AtomicBool::new(false))
+            .unwrap()
+            .summary
+            .run
+            .secs;
+        let base = secs / t0.elapsed().as_secs_f64();
+        rtf[0].push(base);
+        for (i, &(_, n, batch, threads)) in cases.iter().enumerate() {
+            let rollouts: Vec<Rollout> = (0..n)
+                .map(|s| Rollout::paper(upper.to_path_buf(), 0.0, s))
+                .collect();
+            let opts = BatchOptions {
+                batch,
+                threads,
+                ..BatchOptions::default()
+            };
             let t0 = Instant::now();
             let out = evaluate(model, &rollouts, opts, &AtomicBool::new(false)).unwrap();
-            walls.push(t0.elapsed().as_secs_f64());
-            secs = out.iter().map(|o| o.as_ref().unwrap().run.secs).sum();
+            let secs: f64 = out.iter().map(|o| o.as_ref().unwrap().run.secs).sum();
+            let r = secs / t0.elapsed().as_secs_f64();
+            rtf[i + 1].push(r);
+            ratio[i].push(r / base);
         }
-        walls.sort_by(f64::total_cmp);
-        let w = walls[walls.len() / 2];
-        println!("| {label} | {n} | {w:.4} | {:.0}× |", secs / w);
+    }
+    let median = |v: &mut Vec<f64>| {
+        v.sort_by(f64::total_cmp);
+        v[v.len() / 2]
+    };
+    println!();
+    println!("| paper MLP + PID, circle (4.7 s) | aggregate real-time factor, median of 7 | ratio to the logged run, median of 7 |");
+    println!("|---|---:|---:|");
+    println!(
+        "| logged run (`run`: log, overlay, summary.json), the baseline | {:.0}× | 1 |",
+        median(&mut rtf[0])
+    );
+    for (i, (label, ..)) in cases.iter().enumerate() {
+        let (r, q) = (median(&mut rtf[i + 1]), median(&mut ratio[i]));
+        println!("| {label} | {r:.0}× | {q:.2} |");
     }
 }
