@@ -3,7 +3,8 @@
 //! no log. Each phase is timed by the wall clock around the same calls the loop makes
 //! (`ControlLoop::begin_tick`, the network, `ControlLoop::end_tick`, and inside it the plant's
 //! `write` + `advance`, timed by a wrapper plant). Median of 5 runs per phase, in µs per tick.
-//! Run: `cargo bench -p fgil-study --bench tick`.
+//! Run: `cargo bench -p fgil-study --bench tick` (`FGIL_BENCH_F16=1`: the network's weights in
+//! f16, the named option of rollouts).
 
 use fgil_core::blocks::controller::{ArmParams, HybridController};
 use fgil_core::control_loop::{
@@ -111,6 +112,11 @@ fn main() {
     run_job(&job, &AtomicBool::new(false)).unwrap();
     let model = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR"))
         .join("../../assets/models/mlp/mlp.safetensors");
+    let precision = match std::env::var_os("FGIL_BENCH_F16") {
+        Some(_) => fgil_core::nn::WeightPrecision::F16,
+        None => fgil_core::nn::WeightPrecision::F32,
+    };
+    println!("weights: {precision:?}");
     let limits = Robot::crane_x7_with_pen()
         .unwrap()
         .joints()
@@ -121,7 +127,7 @@ fn main() {
         upper: UpperRecord::read(&upper_path).unwrap(),
         height_m: 0.0,
         driver: Driver::Network {
-            lower: Box::new(fgil_study::runs::load_lower(&model).unwrap()),
+            lower: Box::new(fgil_study::runs::load_lower_with(&model, precision).unwrap()),
             params: RuntimeParams::crane_x7(limits),
         },
         seed: 0,
@@ -131,7 +137,7 @@ fn main() {
     let ticks = runs[0].1 as f64;
     let names = [
         "read + observers + runtime up to the network input (`begin_tick`)",
-        "the network (batch 1, f32), averaged over every tick",
+        "the network (batch 1), averaged over every tick",
         "runtime from the output + controller + commit (`end_tick` without the plant)",
         "plant: torques written, nib contact, rapier step",
     ];
