@@ -90,9 +90,14 @@ pub fn evaluate(
     }
     let lower = load_lower_with(model, options.weights)?;
     let records = read_records(rollouts)?;
+    let limits: Vec<(f64, f64)> = Robot::crane_x7_with_pen()?
+        .joints()
+        .iter()
+        .map(|j| (j.lower, j.upper))
+        .collect();
     let runs = rollouts
         .iter()
-        .map(|r| batch_run(r, &records))
+        .map(|r| batch_run(r, &records, &limits))
         .collect::<SimResult<Vec<_>>>()?;
     let chunks: Vec<&[BatchRun]> = runs.chunks(options.batch).collect();
     let outcomes = parallel(&chunks, options.threads, |_, c| run_batch(&lower, c, stop))?;
@@ -117,14 +122,13 @@ fn read_records(rollouts: &[Rollout]) -> SimResult<HashMap<PathBuf, UpperRecord>
 }
 
 /// The simulator's run of `r`, its settings checked.
-fn batch_run(r: &Rollout, records: &HashMap<PathBuf, UpperRecord>) -> SimResult<BatchRun> {
+fn batch_run(
+    r: &Rollout,
+    records: &HashMap<PathBuf, UpperRecord>,
+    limits: &[(f64, f64)],
+) -> SimResult<BatchRun> {
     BoardParams::at_height(r.height_m)?;
-    let limits = Robot::crane_x7_with_pen()?
-        .joints()
-        .iter()
-        .map(|j| (j.lower, j.upper))
-        .collect();
-    let mut params = RuntimeParams::crane_x7(limits);
+    let mut params = RuntimeParams::crane_x7(limits.to_vec());
     params.pid = r.pid;
     params.pid_feedback = r.pid_feedback;
     params.hold = r.hold;

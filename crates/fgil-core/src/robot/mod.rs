@@ -121,10 +121,15 @@ mod tests;
 
 impl Robot {
     /// The shipped CRANE-X7 with pen, tool point at the nib, joints checked against
-    /// [`crate::robot::crane_x7::AXES`].
+    /// [`crate::robot::crane_x7::AXES`]. The URDF is a constant: parsed once per process
+    /// (every run builds the model, and batched rollouts build many), then cloned.
     pub fn crane_x7_with_pen() -> Result<Self> {
+        static PARSED: std::sync::OnceLock<Robot> = std::sync::OnceLock::new();
+        if let Some(robot) = PARSED.get() {
+            return Ok(robot.clone());
+        }
         let robot = Self::from_urdf_str(crane_x7::PEN_URDF, crane_x7::TOOL_LINK)?;
         robot.require_joints(&crane_x7::AXES)?;
-        Ok(robot)
+        Ok(PARSED.get_or_init(|| robot).clone())
     }
 }
