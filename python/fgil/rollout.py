@@ -124,8 +124,9 @@ def score(
     gives, bit for bit."""
     plan = [(c, seed) for c in cases for seed in seeds]
     rollouts = [sim.Rollout(c.upper, height_m=c.height_m, seed=seed, pid=pid) for c, seed in plan]
-    threads = 2 if (os.cpu_count() or 1) >= 2 and len(rollouts) >= 2 else 1
-    batch = max(1, math.ceil(len(rollouts) / threads))
+    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
+    threads = 2 if cores >= 2 and len(rollouts) >= 2 else 1
+    batch = min(32, max(1, math.ceil(len(rollouts) / threads)))
     summaries = sim.run_batch(weights, rollouts, batch=batch, threads=threads)
     ious, chamfers, faults = [], [], 0
     for (c, seed), s in zip(plan, summaries):

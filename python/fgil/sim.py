@@ -185,9 +185,19 @@ class Rollout:
     ood_sigma: float | None = None
     ood_fault: bool = False
 
-    def _as_tuple(self) -> tuple[str, float, int, tuple[float, float, float] | None, bool, bool, float | None, bool]:
+    def __post_init__(self) -> None:
+        bad = _fgil.ParameterError
         if self.pid_feedback not in ("prediction", "measured"):
-            raise _fgil.ParameterError(f"pid_feedback must be 'prediction' or 'measured', not {self.pid_feedback!r}")
+            raise bad(f"pid_feedback must be 'prediction' or 'measured', not {self.pid_feedback!r}")
+        if not isinstance(self.seed, int) or isinstance(self.seed, bool) or not 0 <= self.seed < 2**64:
+            raise bad(f"seed must be an integer in [0, 2^64), not {self.seed!r}")
+        if self.pid is not None:
+            if len(self.pid) != 3:
+                raise bad(f"pid must be (Kp, Ki, Kd) or None, not {self.pid!r}")
+            object.__setattr__(self, "pid", tuple(float(g) for g in self.pid))
+        object.__setattr__(self, "height_m", float(self.height_m))
+
+    def _as_tuple(self) -> tuple[str, float, int, tuple[float, float, float] | None, bool, bool, float | None, bool]:
         measured = self.pid_feedback == "measured"
         return (os.fspath(self.upper), self.height_m, self.seed, self.pid, measured, self.sliding, self.ood_sigma, self.ood_fault)
 
@@ -198,7 +208,9 @@ def run_batch(
     """Evaluation rollouts of ``model``: each what `run` does, scored in memory (no log,
     overlay or summary.json), ``batch`` of them stepped in lockstep with one network forward
     per NN step for all, the batches on ``threads`` threads. Returns one `RunSummary` per
-    rollout, in order: bit-identical to `run`'s with the same settings. Every record, height
+    rollout, in order: bit-identical to `run`'s with the same settings but for the wall-clock
+    fields (``run.timing`` covers a rollout's own tick, not the shared forward;
+    ``run.real_time_factor`` is the batch's aggregate). Every record, height
     and setting is checked before any rollout starts (`fgil.ParameterError`,
     `fgil.WeightsError`, `fgil.LogError`).
 
@@ -206,6 +218,9 @@ def run_batch(
     of simulated rollouts only, not the paper's; docs/benchmarks.md measures its effect."""
     if weights not in ("f32", "f16"):
         raise _fgil.ParameterError(f"weights must be 'f32' or 'f16', not {weights!r}")
+    for name, v in (("batch", batch), ("threads", threads)):
+        if not isinstance(v, int) or isinstance(v, bool) or v < 1:
+            raise _fgil.ParameterError(f"{name} must be a positive integer, not {v!r}")
     tuples = [r._as_tuple() for r in rollouts]
     return _fgil.run_batch(os.fspath(model), tuples, batch, threads, weights == "f16")
 

@@ -140,3 +140,56 @@ fn an_interrupt_halts_the_plant_and_a_complete_run_does_not() {
         "{end:?}"
     );
 }
+
+/// The message of the error `r` must be.
+fn order<T: std::fmt::Debug>(r: Result<T, CoreError>) -> String {
+    r.unwrap_err().to_string()
+}
+
+#[test]
+fn tick_steps_out_of_their_order_are_refused() {
+    use fgil_core::control_loop::{NetworkOutput, TickStart};
+    let robot = Robot::crane_x7_with_pen().unwrap();
+    let observer = ArmObserver::new(robot, &ObserverParams::crane_x7()).unwrap();
+    let mut looped = ControlLoop::new(Rates::default(), observer).unwrap();
+    let inner = InertiaPlant::new(
+        1,
+        &crane_x7::IK_SEED_RAD,
+        &crane_x7::J_N_KGM2,
+        crane_x7::CONTROL_PERIOD_SECS,
+    );
+    let mut plant = Faulty {
+        inner,
+        at: None,
+        ticks: 0,
+        halts: 0,
+    };
+    let params = ArmParams::crane_x7();
+    let mut drive = Drive::Playback {
+        reference: &Hold,
+        params: &params,
+    };
+    let (mut sink, mut clock, stop) = (
+        Events::default(),
+        SimClock::default(),
+        AtomicBool::new(false),
+    );
+    let e = order(looped.begin_tick(&mut plant, &mut drive, &mut sink, &mut clock, 0, &stop));
+    assert!(e.contains("begin_tick comes after start"), "{e}");
+    looped.start(&drive, 10).unwrap();
+    let e = order(looped.end_tick(&mut plant, &mut drive, &mut sink, NetworkOutput::Own));
+    assert!(e.contains("end_tick comes after a begin_tick"), "{e}");
+    let s = looped
+        .begin_tick(&mut plant, &mut drive, &mut sink, &mut clock, 0, &stop)
+        .unwrap();
+    assert_eq!(s, TickStart::Running { network: false });
+    let e = order(looped.begin_tick(&mut plant, &mut drive, &mut sink, &mut clock, 1, &stop));
+    assert!(e.contains("after start or end_tick"), "{e}");
+    looped
+        .end_tick(&mut plant, &mut drive, &mut sink, NetworkOutput::Own)
+        .unwrap();
+    let end = looped.finish(&mut plant, Ok(())).unwrap();
+    assert_eq!((end.ticks, plant.ticks, plant.halts), (1, 1, 0));
+    let e = order(looped.begin_tick(&mut plant, &mut drive, &mut sink, &mut clock, 1, &stop));
+    assert!(e.contains("after start"), "{e}");
+}

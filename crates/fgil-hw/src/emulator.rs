@@ -254,19 +254,12 @@ impl<P: Port, B: Backend> Emulator<P, B> {
         if on && !f.delay.is_zero() {
             std::thread::sleep(f.delay);
         }
-        match self.port.send(&self.tx) {
-            // a client that stopped reading, or hung up: its answer is lost, as on a real bus
-            Err(e)
-                if matches!(
-                    e.kind(),
-                    std::io::ErrorKind::TimedOut
-                        | std::io::ErrorKind::WouldBlock
-                        | std::io::ErrorKind::BrokenPipe
-                ) =>
-            {
-                Ok(())
-            }
-            r => r.map_err(|e| format!("emulator port: {e}")),
-        }
+        // A client that stopped reading, or hung up, loses its answer, as on a real bus: a
+        // failed write is never the emulator's end. Which error a hang-up gives depends on
+        // when it comes (a timeout, a broken pipe, or the drain of a pty whose other end
+        // just closed: "flush failed"), so none is told apart; a port that stays broken
+        // shows as a client that gets no answers.
+        let _lost = self.port.send(&self.tx);
+        Ok(())
     }
 }

@@ -307,9 +307,14 @@ pub fn run_batch(
         .enumerate()
         .map(|(i, r)| {
             r.map(Mirror::mirror)
-                .map_err(|e| sim_err(fgil_sim::SimError::Config(format!("rollout {i}: {e}"))))
+                .map_err(|e| naming_rollout(py, i, sim_err(e)))
         })
         .collect()
+}
+
+/// `e`, of the same class, its message prefixed with the rollout that raised it.
+fn naming_rollout(py: Python<'_>, i: usize, e: PyErr) -> PyErr {
+    PyErr::from_type(e.get_type(py), format!("rollout {i}: {}", e.value(py)))
 }
 
 /// The paper's experiments (`which`: gains, compare, generalize, all); returns the rows.

@@ -69,10 +69,13 @@ impl LoopSink<SimArmPlant> for AutoSink<'_> {
             self.summary.fault = Some(f.to_string());
         }
         let applied = plant.arms[FOLLOWER].applied_torques();
-        let nib = plant.nib()?;
         if let Some(log) = self.log.as_deref_mut() {
             let names = (self.learned.as_slice(), self.input_names.as_slice());
-            log_tick(log, rec, (applied, nib), names, self.log_timing)?;
+            log_arm_and_network(log, rec, applied, names)?;
+        }
+        let nib = plant.nib()?;
+        if let Some(log) = self.log.as_deref_mut() {
+            log_nib_and_timing(log, rec, nib, self.log_timing)?;
         }
         if nib.contact.inking {
             self.drawn
@@ -89,13 +92,12 @@ impl LoopSink<SimArmPlant> for AutoSink<'_> {
     }
 }
 
-/// One tick's records in the log: a fault that began, the arm, the NN step, the nib.
-fn log_tick(
+/// A tick's first records in the log: a fault that began, the arm, the NN step.
+fn log_arm_and_network(
     log: &mut TrialLog,
     rec: &TickRecord<'_>,
-    (applied, nib): (&[f64], &crate::scene::Nib),
+    applied: &[f64],
     names: (&[&str], &[String]),
-    log_timing: bool,
 ) -> SimResult<()> {
     let t_ns = rec.tick.t_ns;
     if let Some(f) = rec.new_fault {
@@ -103,10 +105,10 @@ fn log_tick(
     }
     let topics = (Topic::FollowerJoints, Topic::FollowerTauRef);
     log.arm(topics, t_ns, &crane_x7::AXES, &rec.state, applied)?;
-    if let Some(view) = rec.nn {
-        log_nn_step(log, t_ns, names, view)?;
+    match rec.nn {
+        Some(view) => log_nn_step(log, t_ns, names, view),
+        None => Ok(()),
     }
-    log_nib_and_timing(log, rec, nib, log_timing)
 }
 
 /// The NN-step records: the upper layer's point (playback: the replayed angles), and for the

@@ -11,7 +11,7 @@
 use crate::board::BoardParams;
 use crate::error::{SimError, SimResult};
 use crate::plant::{physics_world, PlantParams};
-use crate::rollout::Rollout;
+use crate::run_parts::RunParts;
 use crate::scene::{Arm, DT_SECS};
 use crate::sim_plant::SimArmPlant;
 use fgil_core::control_loop::TickReference;
@@ -258,7 +258,8 @@ pub struct AutoSummary {
     pub ticks: u64,
     /// Timing of the control code.
     pub timing: TickTiming,
-    /// Wall-clock real-time factor of the whole loop (physics, control, network, logging).
+    /// Wall-clock real-time factor of the whole loop (physics, control, network, logging);
+    /// in a batch ([`crate::batch`]), the batch's aggregate.
     pub real_time_factor: f64,
     /// Why the runtime stopped the arm, if it did.
     pub fault: Option<String>,
@@ -340,7 +341,7 @@ pub fn run_autonomous(
     mut log: Option<&mut TrialLog>,
     stop: &AtomicBool,
 ) -> SimResult<AutoOutcome> {
-    let mut rollout = Rollout::new(spec)?;
+    let mut rollout = RunParts::new(spec)?;
     if let Some(log) = log.as_deref_mut() {
         log.event(0, &format!("start: {}", driver_label(&spec.driver)))?;
     }
@@ -353,7 +354,7 @@ pub fn run_autonomous(
         &mut lane.sink,
         &mut SimClock::default(),
         ticks,
-        Rollout::brake_ticks(),
+        RunParts::brake_ticks(),
         stop,
     )?;
     let gathered = lane.sink.gathered();

@@ -5,14 +5,14 @@
 //! Per tick `k`: every live run's [`ControlLoop::begin_tick`] (read, observers, the NN step
 //! up to the network's input); one forward over the inputs gathered; every run's
 //! [`ControlLoop::end_tick`] on its row (controller, plant, metrics). Each run is exactly
-//! [`crate::autonomous::run_autonomous`] without a log: the same [`Rollout`] parts, the same
+//! [`crate::autonomous::run_autonomous`] without a log: the same [`RunParts`] parts, the same
 //! loop, and an MLP batch whose rows are bit-identical to batch-1 forwards, so a batched run's
 //! outcome equals the single run's bit for bit (tested). An LSTM carries state per run: each
 //! run then steps its own network, still in lockstep.
 
 use crate::autonomous::{AutoOutcome, AutoSpec, Driver, UpperRecord};
 use crate::error::{SimError, SimResult};
-use crate::rollout::{Lane, Rollout};
+use crate::run_parts::{Lane, RunParts};
 use fgil_core::control_loop::{Drive, LoopEnd, NetworkOutput, TickStart};
 use fgil_core::nn::{Mlp, Network};
 use fgil_core::runtime::{LowerLayer, RuntimeParams};
@@ -40,10 +40,11 @@ pub fn run_batch(
     runs: &[BatchRun],
     stop: &AtomicBool,
 ) -> SimResult<Vec<SimResult<AutoOutcome>>> {
+    let started = std::time::Instant::now();
     let specs: Vec<AutoSpec> = runs.iter().map(|r| spec(lower, r)).collect();
     let mut rollouts = specs
         .iter()
-        .map(Rollout::new)
+        .map(RunParts::new)
         .collect::<SimResult<Vec<_>>>()?;
     let mut shared = match lower {
         LowerLayer::Mlp(m) => Some(m.clone()),
@@ -57,12 +58,29 @@ pub fn run_batch(
         .collect();
     let ends = lockstep(&mut lanes, &ticks, shared.as_mut(), stop);
     let gathered: Vec<_> = lanes.into_iter().map(|l| l.sink.gathered()).collect();
-    Ok(rollouts
+    let mut outcomes: Vec<SimResult<AutoOutcome>> = rollouts
         .into_iter()
         .zip(ends)
         .zip(gathered)
         .map(|((r, end), g)| end.map(|e| r.conclude(e, g)))
-        .collect())
+        .collect();
+    // A run's share of the wall clock is not its own in a batch: each gets the batch's
+    // aggregate real-time factor.
+    let secs: f64 = outcomes.iter().flatten().map(|o| o.summary.secs).sum();
+    let aggregate = secs / started.elapsed().as_secs_f64().max(1e-9);
+    for o in outcomes.iter_mut().flatten() {
+        o.summary.real_time_factor = aggregate;
+    }
+    Ok(outcomes)
+}
+
+/// Sets up every run of `runs` on `lower` and drops it: what [`run_batch`] refuses, refused
+/// before any run steps, for a caller that splits runs into several batches.
+pub fn check_runs(lower: &LowerLayer, runs: &[BatchRun]) -> SimResult<()> {
+    for r in runs {
+        RunParts::new(&spec(lower, r))?;
+    }
+    Ok(())
 }
 
 /// The single-run spec of `run` on `lower` (no log).
@@ -93,7 +111,7 @@ fn lockstep(
     mut shared: Option<&mut Mlp>,
     stop: &AtomicBool,
 ) -> Vec<SimResult<LoopEnd>> {
-    let brake = Rollout::brake_ticks();
+    let brake = RunParts::brake_ticks();
     let mut step = Lockstep {
         states: lanes
             .iter_mut()

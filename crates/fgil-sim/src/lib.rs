@@ -19,7 +19,7 @@ pub mod font;
 mod log_tick;
 pub mod operator;
 pub mod plant;
-mod rollout;
+mod run_parts;
 pub mod scene;
 pub mod sim_plant;
 mod teach_sink;

@@ -139,23 +139,9 @@ fn autonomous(dir: &std::path::Path) {
 /// round by round (this machine's speed drifts). Wall time from the files on disk to the
 /// scores.
 fn evaluation(dir: &std::path::Path, upper: &std::path::Path, model: &std::path::Path) {
-    use fgil_core::blocks::pid::NnPidGains;
     use fgil_study::evaluate::{evaluate, BatchOptions, Rollout};
-    use fgil_study::runs::{run, DriverSpec, RunRequest};
-    let logged = RunRequest {
-        upper: upper.to_path_buf(),
-        height_m: 0.0,
-        driver: DriverSpec::Network {
-            pid_feedback: Default::default(),
-            model: model.to_path_buf(),
-            pid: Some(NnPidGains::default()),
-            ood: Default::default(),
-            hold: fgil_core::runtime::UpperHold::ChunkEnd,
-        },
-        seed: 0,
-        out_dir: dir.join("logged"),
-        log_timing: true,
-    };
+    use fgil_study::runs::run;
+    let logged = logged_request(dir, upper, model);
     let cases = [
         ("one evaluation rollout", 1, 1, 1),
         ("32 rollouts, one lockstep batch, one thread", 32, 32, 1),
@@ -203,5 +189,27 @@ fn evaluation(dir: &std::path::Path, upper: &std::path::Path, model: &std::path:
     for (i, (label, ..)) in cases.iter().enumerate() {
         let (r, q) = (median(&mut rtf[i + 1]), median(&mut ratio[i]));
         println!("| {label} | {r:.0}× | {q:.2} |");
+    }
+}
+
+/// The user-facing run of the circle (paper MLP + PID, log, overlay, summary.json).
+fn logged_request(
+    dir: &std::path::Path,
+    upper: &std::path::Path,
+    model: &std::path::Path,
+) -> fgil_study::runs::RunRequest {
+    fgil_study::runs::RunRequest {
+        upper: upper.to_path_buf(),
+        height_m: 0.0,
+        driver: fgil_study::runs::DriverSpec::Network {
+            pid_feedback: Default::default(),
+            model: model.to_path_buf(),
+            pid: Some(fgil_core::blocks::pid::NnPidGains::default()),
+            ood: Default::default(),
+            hold: fgil_core::runtime::UpperHold::ChunkEnd,
+        },
+        seed: 0,
+        out_dir: dir.join("logged"),
+        log_timing: true,
     }
 }

@@ -13,7 +13,9 @@ use fgil_core::control_loop::{
 use fgil_core::robot::{crane_x7, Robot};
 use fgil_core::runtime::{NnRuntime, RuntimeParams};
 use fgil_core::schedule::{Rates, SimClock};
-use fgil_sim::autonomous::{setup_plant, AutoSpec, Driver, RunVariation, UpperRecord};
+use fgil_sim::autonomous::{
+    setup_plant, AutoSpec, Driver, RunVariation, UpperRecord, BRAKE_SECS, SETTLE_SECS,
+};
 use fgil_sim::sim_plant::SimArmPlant;
 use fgil_sim::SimError;
 use fgil_study::session::{run_job, Drawing, TrialJob};
@@ -59,7 +61,8 @@ fn rollout(spec: &AutoSpec) -> ([f64; 4], u64) {
         secs: 0.0,
     };
     let mut net = (**lower).clone();
-    let mut runtime = NnRuntime::new(params.clone(), (**lower).clone(), 8).unwrap();
+    let n_axes = crane_x7::AXES.len();
+    let mut runtime = NnRuntime::new(params.clone(), (**lower).clone(), n_axes).unwrap();
     let mut upper = spec.upper.upper(crane_x7::NN_EVERY_TICKS as usize).unwrap();
     let hybrid = HybridController::new(ArmParams::crane_x7()).unwrap();
     let mut drive = Drive::Autonomous {
@@ -73,10 +76,11 @@ fn rollout(spec: &AutoSpec) -> ([f64; 4], u64) {
         SimClock::default(),
         AtomicBool::new(false),
     );
-    looped.start(&drive, 250).unwrap();
+    let per_tick = |secs: f64| (secs / fgil_sim::scene::DT_SECS).round() as u64;
+    looped.start(&drive, per_tick(BRAKE_SECS)).unwrap();
     let mut y = vec![0f32; 42];
     let mut t = [0.0; 4];
-    let ticks = spec.upper.ticks() as u64 + 150;
+    let ticks = spec.upper.ticks() as u64 + per_tick(SETTLE_SECS);
     for k in 0..ticks {
         let t0 = Instant::now();
         let s = looped

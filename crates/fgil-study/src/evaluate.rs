@@ -2,7 +2,8 @@
 //! `summary.json`), N at a time in lockstep sharing one network ([`fgil_sim::batch`]), the
 //! batches on worker threads. What checkpoint scoring and sweeps need; a user-facing run
 //! ([`crate::runs::run`]) keeps its log. A rollout's scores are those of the same run with
-//! its log kept, bit for bit (tested).
+//! its log kept, bit for bit (tested), but for the wall-clock fields: `timing` covers a run's
+//! own tick (not the shared forward), `real_time_factor` is its batch's aggregate.
 
 use crate::pool::parallel;
 use crate::runs::{load_lower_with, RunSummary};
@@ -11,7 +12,7 @@ use fgil_core::nn::WeightPrecision;
 use fgil_core::robot::Robot;
 use fgil_core::runtime::{OodParams, PidFeedback, RuntimeParams, UpperHold};
 use fgil_sim::autonomous::UpperRecord;
-use fgil_sim::batch::{run_batch, BatchRun};
+use fgil_sim::batch::{check_runs, run_batch, BatchRun};
 use fgil_sim::board::BoardParams;
 use fgil_sim::{SimError, SimResult};
 use std::collections::HashMap;
@@ -100,6 +101,9 @@ pub fn evaluate(
         .map(|r| batch_run(r, &records, &limits))
         .collect::<SimResult<Vec<_>>>()?;
     let chunks: Vec<&[BatchRun]> = runs.chunks(options.batch).collect();
+    if chunks.len() > 1 {
+        check_runs(&lower, &runs)?; // one batch checks all its runs before it steps
+    }
     let outcomes = parallel(&chunks, options.threads, |_, c| run_batch(&lower, c, stop))?;
     let mut scored = Vec::with_capacity(runs.len());
     for (chunk, outs) in chunks.iter().zip(outcomes) {

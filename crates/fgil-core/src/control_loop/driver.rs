@@ -51,6 +51,8 @@ struct RunState {
     brake_ticks: u64,
     brake_until: Option<u64>,
     pending: Option<Pending>,
+    /// Between `start` and `finish`.
+    started: bool,
 }
 
 /// A tick between [`ControlLoop::begin_tick`] and [`ControlLoop::end_tick`].
@@ -65,6 +67,16 @@ struct Pending {
     had_fault: bool,
     /// The network step waits for the network's output.
     network: bool,
+}
+
+/// A tick step called out of its order (start → begin_tick → end_tick … → finish).
+fn out_of_order(why: &'static str) -> CoreError {
+    CoreError::InvalidParameter {
+        block: "ControlLoop",
+        name: "tick order",
+        value: 0.0,
+        why,
+    }
 }
 
 /// How a tick began.
@@ -190,6 +202,7 @@ impl ControlLoop {
         self.sched.reset();
         self.run = RunState {
             brake_ticks,
+            started: true,
             ..RunState::default()
         };
         Ok(())
@@ -208,6 +221,9 @@ impl ControlLoop {
         k: u64,
         stop: &AtomicBool,
     ) -> Result<TickStart, P::Error> {
+        if !self.run.started || self.run.pending.is_some() {
+            return Err(out_of_order("begin_tick comes after start or end_tick").into());
+        }
         let tick = self.tick(k);
         if stop.load(Ordering::Relaxed) {
             self.run.end.interrupted = true;
@@ -260,12 +276,8 @@ impl ControlLoop {
         sink: &mut S,
         output: NetworkOutput<'_>,
     ) -> Result<(), P::Error> {
-        let p = self.run.pending.take().ok_or(CoreError::InvalidParameter {
-            block: "ControlLoop",
-            name: "end_tick",
-            value: 0.0,
-            why: "a tick ends only after begin_tick started it",
-        })?;
+        let p = (self.run.pending.take())
+            .ok_or_else(|| out_of_order("end_tick comes after a begin_tick that ran"))?;
         let started = Instant::now();
         let (saturated, new_fault) = self.control(&p, drive, output)?;
         self.observer.commit(&self.tau_ref_nm);
@@ -311,6 +323,8 @@ impl ControlLoop {
         result: Result<(), P::Error>,
     ) -> Result<LoopEnd, P::Error> {
         let end = self.run.end;
+        self.run.started = false;
+        self.run.pending = None;
         let early = result.is_err() || end.interrupted || end.plant_fault.is_some();
         if early {
             let halted = plant.halt();

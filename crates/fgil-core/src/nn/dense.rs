@@ -19,7 +19,7 @@ pub(crate) struct Dense {
     weights: Storage,
     bias: Vec<f32>,
     /// Padded row-major f32 copy for the batched product, made on first use.
-    row_major: Option<Vec<f32>>,
+    row_major: std::sync::OnceLock<Vec<f32>>,
 }
 
 impl Dense {
@@ -53,7 +53,7 @@ impl Dense {
             cols,
             weights,
             bias: b,
-            row_major: None,
+            row_major: std::sync::OnceLock::new(),
         }
     }
 
@@ -102,12 +102,12 @@ impl Dense {
 
     /// `Y = X·Wᵀ + b` for `n` rows of stride `stride` (f32 weights only; others are a no-op
     /// guarded by [`is_f32`](Self::is_f32)).
-    pub(crate) fn apply_batch(&mut self, x: &[f32], stride: usize, n: usize, y: &mut [f32]) {
+    pub(crate) fn apply_batch(&self, x: &[f32], stride: usize, n: usize, y: &mut [f32]) {
         let Storage::F32(panels) = &self.weights else {
             return;
         };
         let (rows, cols) = (self.rows(), self.cols);
-        let w = self.row_major.get_or_insert_with(|| {
+        let w = self.row_major.get_or_init(|| {
             let mut w = vec![0.0; rows * cols];
             for r in 0..rows {
                 for c in 0..cols {

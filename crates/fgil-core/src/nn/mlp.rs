@@ -123,6 +123,9 @@ impl Mlp {
     pub fn forward_rows(&mut self, xs: &[f32], ys: &mut [f32]) -> Result<()> {
         let (din, dout) = (self.file.meta.input_dim(), self.file.meta.output_dim());
         let n = batch_rows(xs.len(), ys.len(), din, dout)?;
+        if n == 0 {
+            return Ok(());
+        }
         let width = self.buf_a.len();
         if self.rows.len() < 2 * n * width {
             self.rows.resize(2 * n * width, 0.0);
@@ -184,8 +187,8 @@ impl Mlp {
                 .map_err(|e| batch_error(e, r, din))?;
         }
         let last = self.layers.len() - 1;
-        // The row-major copy for the product is made on first use (copy-on-write if shared).
-        for (i, layer) in Arc::make_mut(&mut self.layers).iter_mut().enumerate() {
+        // Each layer makes its row-major copy for the product on first use (shared by clones).
+        for (i, layer) in self.layers.iter().enumerate() {
             layer.apply_batch(&a, width, n, &mut b);
             if i < last {
                 for r in 0..n {

@@ -238,3 +238,10 @@ fn forward_rows_is_bit_identical_to_one_row_at_a_time() {
         }
     }
 }
+
+#[test]
+fn an_empty_batch_is_nothing_to_do() {
+    let mut mlp = load(&file_bytes(&SIZES, |_, _| {})).unwrap();
+    mlp.forward_rows(&[], &mut []).unwrap();
+    mlp.forward_batch(&[], &mut []).unwrap();
+}

@@ -18,7 +18,7 @@ use fgil_core::schedule::Rates;
 use fgil_log::TrialLog;
 
 /// Everything one run owns while it runs.
-pub(crate) struct Rollout {
+pub(crate) struct RunParts {
     plant: SimArmPlant,
     looped: ControlLoop,
     hybrid: HybridController,
@@ -32,7 +32,7 @@ pub(crate) struct Rollout {
     started: std::time::Instant,
 }
 
-/// The loop's pieces of a [`Rollout`], borrowed from it for the run.
+/// The loop's pieces of a [`RunParts`], borrowed from it for the run.
 pub(crate) struct Lane<'a> {
     pub(crate) plant: &'a mut SimArmPlant,
     pub(crate) looped: &'a mut ControlLoop,
@@ -40,7 +40,7 @@ pub(crate) struct Lane<'a> {
     pub(crate) sink: AutoSink<'a>,
 }
 
-impl Rollout {
+impl RunParts {
     /// The run of `spec` at its start pose (the network cloned from the driver).
     pub(crate) fn new(spec: &AutoSpec) -> SimResult<Self> {
         let started = std::time::Instant::now();
