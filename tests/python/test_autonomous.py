@@ -245,3 +245,16 @@ def test_bad_rollouts_are_refused_before_any_run(upper: Path, tmp_path: Path) ->
         fgil.sim.run_batch(upper, [good])
     with pytest.raises(fgil.ParameterError, match="batch"):
         fgil.sim.run_batch(model, [good], batch=0)
+
+
+def test_a_rollout_checks_its_settings_when_made(upper: Path) -> None:
+    with pytest.raises(fgil.ParameterError, match="seed"):
+        fgil.sim.Rollout(upper, height_m=0.01, seed=-1)
+    with pytest.raises(fgil.ParameterError, match="pid"):
+        fgil.sim.Rollout(upper, height_m=0.01, pid=(1.0, 0.2))
+    r = fgil.sim.Rollout(upper, height_m=0, pid=[1, 0, 0.2])
+    assert r.pid == (1.0, 0.0, 0.2) and r.height_m == 0.0
+    model = ROOT / "assets" / "models" / "mlp" / "mlp.safetensors"
+    for bad in ({"threads": 0}, {"batch": -3}, {"batch": True}, {"weights": "f8"}):
+        with pytest.raises(fgil.ParameterError):
+            fgil.sim.run_batch(model, [r], **bad)

@@ -69,22 +69,28 @@ impl TickReference for Hold {
     }
 }
 
-fn run(at: Option<u64>, stop: bool) -> (fgil_core::control_loop::LoopEnd, Faulty, Events) {
+/// A loop around the CRANE-X7's observers and a model plant that faults from tick `at`.
+fn rig(at: Option<u64>) -> (ControlLoop, Faulty) {
     let robot = Robot::crane_x7_with_pen().unwrap();
     let observer = ArmObserver::new(robot, &ObserverParams::crane_x7()).unwrap();
-    let mut looped = ControlLoop::new(Rates::default(), observer).unwrap();
+    let looped = ControlLoop::new(Rates::default(), observer).unwrap();
     let inner = InertiaPlant::new(
         1,
         &crane_x7::IK_SEED_RAD,
         &crane_x7::J_N_KGM2,
         crane_x7::CONTROL_PERIOD_SECS,
     );
-    let mut plant = Faulty {
+    let plant = Faulty {
         inner,
         at,
         ticks: 0,
         halts: 0,
     };
+    (looped, plant)
+}
+
+fn run(at: Option<u64>, stop: bool) -> (fgil_core::control_loop::LoopEnd, Faulty, Events) {
+    let (mut looped, mut plant) = rig(at);
     let params = ArmParams::crane_x7();
     let mut drive = Drive::Playback {
         reference: &Hold,
@@ -149,21 +155,7 @@ fn order<T: std::fmt::Debug>(r: Result<T, CoreError>) -> String {
 #[test]
 fn tick_steps_out_of_their_order_are_refused() {
     use fgil_core::control_loop::{NetworkOutput, TickStart};
-    let robot = Robot::crane_x7_with_pen().unwrap();
-    let observer = ArmObserver::new(robot, &ObserverParams::crane_x7()).unwrap();
-    let mut looped = ControlLoop::new(Rates::default(), observer).unwrap();
-    let inner = InertiaPlant::new(
-        1,
-        &crane_x7::IK_SEED_RAD,
-        &crane_x7::J_N_KGM2,
-        crane_x7::CONTROL_PERIOD_SECS,
-    );
-    let mut plant = Faulty {
-        inner,
-        at: None,
-        ticks: 0,
-        halts: 0,
-    };
+    let (mut looped, mut plant) = rig(None);
     let params = ArmParams::crane_x7();
     let mut drive = Drive::Playback {
         reference: &Hold,
