@@ -4,7 +4,6 @@ use crate::args::AnalyzeArgs;
 use crate::models::{shipped_model, Shipped};
 use crate::signals::stop_flag;
 use anyhow::{bail, Context, Result};
-use fgil_core::blocks::NnPidGains;
 use fgil_sim::units::parse_length;
 use fgil_stability::analyze::{analyze as run_analysis, AnalyzeRequest};
 use fgil_stability::report::Report;
@@ -61,7 +60,7 @@ pub fn analyze(a: AnalyzeArgs) -> Result<()> {
             pid_feedback: a.pid_feedback.feedback(),
         },
         out_dir: a.out,
-        nominal: NnPidGains::new(a.kp, a.ki, a.kd),
+        nominal: a.gains.gains(),
         kp: parse_values("--map-kp", &a.map_kp)?,
         kd: parse_values("--map-kd", &a.map_kd)?,
         ki: parse_values("--map-ki", &a.map_ki)?,

@@ -1,5 +1,6 @@
 //! The command line: every subcommand and its options.
 
+use crate::gains::GainArgs;
 use clap::{Parser, Subcommand};
 use fgil_core::blocks::pid::NnPidGains;
 use std::path::PathBuf;
@@ -91,17 +92,10 @@ pub enum WhichArg {
 /// The PID around the network (paper defaults Kp 2.0, Ki 0, Kd 0.2).
 #[derive(clap::Args)]
 pub struct PidArgs {
-    /// Proportional gain.
-    #[arg(long, default_value_t = NnPidGains::PAPER.kp_rad_per_rad, conflicts_with = "no_pid")]
-    kp: f64,
-    /// Integral gain.
-    #[arg(long, default_value_t = NnPidGains::PAPER.ki_per_s, conflicts_with = "no_pid")]
-    ki: f64,
-    /// Derivative gain.
-    #[arg(long, default_value_t = NnPidGains::PAPER.kd_secs, conflicts_with = "no_pid")]
-    kd: f64,
+    #[command(flatten)]
+    gains: GainArgs,
     /// Run the network without the PID.
-    #[arg(long)]
+    #[arg(long, conflicts_with_all = ["kp", "ki", "kd"])]
     no_pid: bool,
     /// What the PID compares the target with: the network's prediction (the paper) or the
     /// measured state (docs/stability.md: the paper's form flips from Kp ≈ 2 with this MLP).
@@ -111,7 +105,7 @@ pub struct PidArgs {
 
 impl PidArgs {
     pub fn gains(&self) -> Option<NnPidGains> {
-        (!self.no_pid).then_some(NnPidGains::new(self.kp, self.ki, self.kd))
+        (!self.no_pid).then_some(self.gains.gains())
     }
 }
 
@@ -345,15 +339,9 @@ pub struct AnalyzeArgs {
     /// Seed of the run-to-run variation.
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
-    /// Kp of the run linearized around [rad/rad].
-    #[arg(long, default_value_t = NnPidGains::PAPER.kp_rad_per_rad)]
-    pub kp: f64,
-    /// Ki of that run [1/s].
-    #[arg(long, default_value_t = NnPidGains::PAPER.ki_per_s)]
-    pub ki: f64,
-    /// Kd of that run [s].
-    #[arg(long, default_value_t = NnPidGains::PAPER.kd_secs)]
-    pub kd: f64,
+    /// The gains of the run linearized around.
+    #[command(flatten)]
+    pub gains: GainArgs,
     /// The map's Kp values: `start:stop:step` or a list `a,b,c`.
     #[arg(long, default_value = "0:4.8:0.4")]
     pub map_kp: String,

@@ -14,6 +14,7 @@ mod analyze;
 mod args;
 mod commands;
 mod demo;
+mod gains;
 mod models;
 mod print;
 mod signals;

@@ -6,11 +6,11 @@
 //! own tick (not the shared forward), `real_time_factor` is its batch's aggregate.
 
 use crate::pool::parallel;
-use crate::runs::{load_lower_with, RunSummary};
+use crate::runs::{load_lower_with, runtime_params, RunSummary};
 use fgil_core::blocks::pid::NnPidGains;
 use fgil_core::nn::WeightPrecision;
 use fgil_core::robot::Robot;
-use fgil_core::runtime::{OodParams, PidFeedback, RuntimeParams, UpperHold};
+use fgil_core::runtime::{OodParams, PidFeedback, UpperHold};
 use fgil_sim::autonomous::UpperRecord;
 use fgil_sim::batch::{check_runs, run_batch, BatchRun};
 use fgil_sim::board::BoardParams;
@@ -132,12 +132,7 @@ fn batch_run(
     limits: &[(f64, f64)],
 ) -> SimResult<BatchRun> {
     BoardParams::at_height(r.height_m)?;
-    let mut params = RuntimeParams::crane_x7(limits.to_vec());
-    params.pid = r.pid;
-    params.pid_feedback = r.pid_feedback;
-    params.hold = r.hold;
-    params.ood = r.ood;
-    params.validate()?;
+    let params = runtime_params(limits.to_vec(), r.pid, r.pid_feedback, r.hold, r.ood)?;
     let upper = records
         .get(&r.upper)
         .cloned()

@@ -134,19 +134,29 @@ fn driver(
             pid_feedback,
             hold,
             ood,
-        } => {
-            let mut params = RuntimeParams::crane_x7(joint_limits);
-            params.pid = *pid;
-            params.pid_feedback = *pid_feedback;
-            params.hold = *hold;
-            params.ood = *ood;
-            params.validate()?; // before any output exists (the runtime is built later)
-            Driver::Network {
-                lower: Box::new(load_lower_with(model, precision)?),
-                params,
-            }
-        }
+        } => Driver::Network {
+            // checked before any output exists (the runtime is built later)
+            params: runtime_params(joint_limits, *pid, *pid_feedback, *hold, *ood)?,
+            lower: Box::new(load_lower_with(model, precision)?),
+        },
     })
+}
+
+/// The CRANE-X7 runtime's settings with these PID, PID form, hold and guard, checked.
+pub(crate) fn runtime_params(
+    joint_limits: Vec<(f64, f64)>,
+    pid: Option<NnPidGains>,
+    pid_feedback: PidFeedback,
+    hold: UpperHold,
+    ood: OodParams,
+) -> SimResult<RuntimeParams> {
+    let mut params = RuntimeParams::crane_x7(joint_limits);
+    params.pid = pid;
+    params.pid_feedback = pid_feedback;
+    params.hold = hold;
+    params.ood = ood;
+    params.validate()?;
+    Ok(params)
 }
 
 /// Runs the request; writes the three files.

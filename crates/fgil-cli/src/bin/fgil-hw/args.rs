@@ -1,7 +1,7 @@
 //! The command line of `fgil-hw`.
 
+use crate::gains::GainArgs;
 use clap::{Parser, Subcommand};
-use fgil_core::blocks::pid::NnPidGains;
 use std::path::PathBuf;
 
 /// The real CRANE-X7 on its Dynamixel Protocol 2.0 bus.
@@ -77,15 +77,8 @@ pub struct RunArgs {
     /// Upper-layer record (a teaching or a plan).
     #[arg(long)]
     pub upper: PathBuf,
-    /// Proportional gain.
-    #[arg(long, default_value_t = NnPidGains::PAPER.kp_rad_per_rad)]
-    pub kp: f64,
-    /// Integral gain.
-    #[arg(long, default_value_t = NnPidGains::PAPER.ki_per_s)]
-    pub ki: f64,
-    /// Derivative gain.
-    #[arg(long, default_value_t = NnPidGains::PAPER.kd_secs)]
-    pub kd: f64,
+    #[command(flatten)]
+    pub gains: GainArgs,
     /// How far from the record's start pose an axis may stand [rad].
     #[arg(long, default_value_t = 0.1)]
     pub start_tolerance: f64,

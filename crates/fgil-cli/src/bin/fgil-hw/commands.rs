@@ -6,7 +6,6 @@ use crate::args::{
 use crate::models::{shipped_model, Shipped};
 use crate::signals::stop_flag;
 use anyhow::{bail, Context, Result};
-use fgil_core::blocks::pid::NnPidGains;
 use fgil_core::robot::{crane_x7, Robot};
 use fgil_core::schedule::WallClock;
 use fgil_hw::arms::Arms;
@@ -107,7 +106,7 @@ fn run(a: RunArgs) -> Result<()> {
         None => shipped_model(Shipped::Mlp)?,
     };
     let lower = fgil_study::runs::load_lower(&model)?;
-    let gains = NnPidGains::new(a.kp, a.ki, a.kd);
+    let gains = a.gains.gains();
     gains.validate()?;
     let record = UpperRecord::read(&a.upper)?;
     check_tolerance(a.start_tolerance)?;

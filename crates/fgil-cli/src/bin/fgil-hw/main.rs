@@ -12,6 +12,8 @@ macro_rules! say {
 
 mod args;
 mod commands;
+#[path = "../../gains.rs"]
+mod gains;
 #[path = "../../models.rs"]
 #[allow(dead_code)] // shared with fgil-sim, which also runs the LSTM
 mod models;
