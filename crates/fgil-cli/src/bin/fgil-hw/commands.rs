@@ -111,15 +111,9 @@ fn run(a: RunArgs) -> Result<()> {
     let record = UpperRecord::read(&a.upper)?;
     check_tolerance(a.start_tolerance)?;
     let log_path = run_log(&a.out, &[a.upper.as_path(), model.as_path()])?;
-    let mut plant = arm(&a.port)?;
-    plant.check_start_pose(&record.theta_rad[..crane_x7::N_AXES], a.start_tolerance)?;
+    let mut plant = arm_at_start(&a.port, &record, a.start_tolerance)?;
     let staged = fgil_log::staged::Staged::new(&log_path);
-    let mut meta = demo_metadata(
-        "autonomous",
-        &record.drawing,
-        &format!("{}m", record.height_m),
-    )?;
-    meta.insert("upper".into(), a.upper.display().to_string());
+    let mut meta = record_metadata("autonomous", &record, &a.upper)?;
     meta.insert("model".into(), model.display().to_string());
     let mut log = fgil_log::TrialLog::create(staged.path(), &meta)?;
     let run = HwRun {
@@ -141,6 +135,29 @@ fn run(a: RunArgs) -> Result<()> {
         bail!("the run stopped: {f} (the arm braked and its torque is off)");
     }
     Ok(())
+}
+
+/// The arm on `port`, refused unless it stands within `tolerance_rad` of `record`'s start.
+fn arm_at_start(
+    port: &PortArgs,
+    record: &UpperRecord,
+    tolerance_rad: f64,
+) -> Result<DxlPlant<serialport::TTYPort>> {
+    let mut plant = arm(port)?;
+    plant.check_start_pose(&record.theta_rad[..crane_x7::N_AXES], tolerance_rad)?;
+    Ok(plant)
+}
+
+/// A run's log metadata: `mode`, the drawing and board of `record`, read from `upper`.
+fn record_metadata(
+    mode: &str,
+    record: &UpperRecord,
+    upper: &Path,
+) -> Result<BTreeMap<String, String>> {
+    let height = format!("{}m", record.height_m);
+    let mut meta = demo_metadata(mode, &record.drawing, &height)?;
+    meta.insert("upper".into(), upper.display().to_string());
+    Ok(meta)
 }
 
 fn check_tolerance(tol: f64) -> Result<()> {
@@ -383,14 +400,8 @@ fn playback(a: &PlaybackArgs) -> Result<()> {
     let record = UpperRecord::read(&a.upper)?;
     check_tolerance(a.start_tolerance)?;
     let out = run_log(&a.out, &[a.upper.as_path()])?;
-    let mut follower = arm(&a.port)?;
-    follower.check_start_pose(&record.theta_rad[..crane_x7::N_AXES], a.start_tolerance)?;
-    let mut meta = demo_metadata(
-        "playback",
-        &record.drawing,
-        &format!("{}m", record.height_m),
-    )?;
-    meta.insert("upper".into(), a.upper.display().to_string());
+    let follower = arm_at_start(&a.port, &record, a.start_tolerance)?;
+    let meta = record_metadata("playback", &record, &a.upper)?;
     logged_session(
         Arms {
             follower,
