@@ -310,20 +310,9 @@ fn line_panel(area: &Area<'_>, line: &LineReport) -> Result<(), String> {
         chart
             .draw_series(pts.iter().map(|&p| Circle::new(p, 3, color.filled())))
             .map_err(text)?;
-        chart
-            .draw_series(LineSeries::new(pts, color.stroke_width(2)))
-            .map_err(text)?
-            .label(label)
-            .legend(move |(x, y)| {
-                PathElement::new(vec![(x, y), (x + 18, y)], color.stroke_width(2))
-            });
+        labelled_line(&mut chart, pts, color, label.to_string())?;
     }
-    chart
-        .draw_series(LineSeries::new(
-            vec![(g0, 1.0), (g1, 1.0)],
-            BLACK.stroke_width(1),
-        ))
-        .map_err(text)?;
+    unit_line(&mut chart, g0, g1)?;
     legend(&mut chart, SeriesLabelPosition::UpperLeft, 12)
 }
 
@@ -361,19 +350,42 @@ fn trace_panel(area: &Area<'_>, report: &Report) -> Result<(), String> {
             .copied()
             .zip(rho.iter().map(|r| r.min(top)))
             .collect();
-        chart
-            .draw_series(LineSeries::new(pts, color.stroke_width(2)))
-            .map_err(text)?
-            .label(label)
-            .legend(move |(x, y)| {
-                PathElement::new(vec![(x, y), (x + 18, y)], color.stroke_width(2))
-            });
+        labelled_line(&mut chart, pts, color, label)?;
     }
+    unit_line(&mut chart, 0.0, t1)?;
+    legend(&mut chart, SeriesLabelPosition::UpperRight, 12)
+}
+
+/// A chart with a linear x axis and any y axis (linear or logarithmic).
+type Line2d<'a, 'b, Y> =
+    ChartContext<'a, BitMapBackend<'b>, Cartesian2d<plotters::coord::types::RangedCoordf64, Y>>;
+
+/// A line through `pts` in `color`, with its entry in the legend.
+fn labelled_line<Y: Ranged<ValueType = f64>>(
+    chart: &mut Line2d<'_, '_, Y>,
+    pts: Vec<(f64, f64)>,
+    color: RGBColor,
+    label: String,
+) -> Result<(), String> {
+    chart
+        .draw_series(LineSeries::new(pts, color.stroke_width(2)))
+        .map_err(text)?
+        .label(label)
+        .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], color.stroke_width(2)));
+    Ok(())
+}
+
+/// The stability boundary ρ = 1 from `x0` to `x1`.
+fn unit_line<Y: Ranged<ValueType = f64>>(
+    chart: &mut Line2d<'_, '_, Y>,
+    x0: f64,
+    x1: f64,
+) -> Result<(), String> {
     chart
         .draw_series(LineSeries::new(
-            vec![(0.0, 1.0), (t1, 1.0)],
+            vec![(x0, 1.0), (x1, 1.0)],
             BLACK.stroke_width(1),
         ))
         .map_err(text)?;
-    legend(&mut chart, SeriesLabelPosition::UpperRight, 12)
+    Ok(())
 }
