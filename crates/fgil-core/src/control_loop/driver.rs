@@ -41,7 +41,7 @@ pub struct ControlLoop {
     ref_omega_rad_s: Vec<f64>,
     zeros: Vec<f64>,
     period_ns: u64,
-    run: RunState,
+    progress: RunState,
 }
 
 /// What the ticks of the run so far decided, and the tick begun.
@@ -123,7 +123,7 @@ impl ControlLoop {
             ref_theta_rad: vec![0.0; n],
             ref_omega_rad_s: vec![0.0; n],
             zeros: vec![0.0; n],
-            run: RunState::default(),
+            progress: RunState::default(),
             period_ns: (rates.control_period_secs * 1e9).round() as u64,
         })
     }
@@ -200,7 +200,7 @@ impl ControlLoop {
     pub fn start(&mut self, drive: &Drive<'_>, brake_ticks: u64) -> CoreResult<()> {
         self.check_drive(drive)?;
         self.sched.reset();
-        self.run = RunState {
+        self.progress = RunState {
             brake_ticks,
             started: true,
             ..RunState::default()
@@ -221,22 +221,22 @@ impl ControlLoop {
         k: u64,
         stop: &AtomicBool,
     ) -> Result<TickStart, P::Error> {
-        if !self.run.started || self.run.pending.is_some() {
+        if !self.progress.started || self.progress.pending.is_some() {
             return Err(out_of_order("begin_tick comes after start or end_tick").into());
         }
         let tick = self.tick(k);
         if stop.load(Ordering::Relaxed) {
-            self.run.end.interrupted = true;
+            self.progress.end.interrupted = true;
             sink.event(tick, "interrupted")?;
             return Ok(TickStart::Ended);
         }
         if let Some(f) = plant.fault() {
-            self.run.end.plant_fault = Some(f);
+            self.progress.end.plant_fault = Some(f);
             sink.event(tick, &format!("plant fault: {f}; halting"))?;
             return Ok(TickStart::Ended);
         }
-        if self.run.brake_until.is_some_and(|e| k >= e) {
-            self.run.end.faulted = true;
+        if self.progress.brake_until.is_some_and(|e| k >= e) {
+            self.progress.end.faulted = true;
             return Ok(TickStart::Ended);
         }
         clock.wait_until(self.sched.due_secs(k));
@@ -255,7 +255,7 @@ impl ControlLoop {
             had_fault = runtime.fault().is_some();
             network = runtime.begin_step(plan.nn_step, self.observer.state(), &mut **upper)?;
         }
-        self.run.pending = Some(Pending {
+        self.progress.pending = Some(Pending {
             tick,
             plan,
             now_secs,
@@ -276,7 +276,7 @@ impl ControlLoop {
         sink: &mut S,
         output: NetworkOutput<'_>,
     ) -> Result<(), P::Error> {
-        let p = (self.run.pending.take())
+        let p = (self.progress.pending.take())
             .ok_or_else(|| out_of_order("end_tick comes after a begin_tick that ran"))?;
         let started = Instant::now();
         let (saturated, new_fault) = self.control(&p, drive, output)?;
@@ -288,9 +288,9 @@ impl ControlLoop {
             plant.write(LEADER, p.tick, &l.tau_ref_nm)?;
         }
         plant.advance(p.tick)?;
-        self.run.end.saturated_ticks += u64::from(saturated > 0);
+        self.progress.end.saturated_ticks += u64::from(saturated > 0);
         if new_fault.is_some() {
-            self.run.brake_until = Some(p.tick.k + self.run.brake_ticks);
+            self.progress.brake_until = Some(p.tick.k + self.progress.brake_ticks);
         }
         let nn = if p.plan.run_network {
             self.view(drive)
@@ -311,7 +311,7 @@ impl ControlLoop {
             new_fault,
         };
         sink.record(&rec, plant)?;
-        self.run.end.ticks += 1;
+        self.progress.end.ticks += 1;
         Ok(())
     }
 
@@ -322,9 +322,9 @@ impl ControlLoop {
         plant: &mut P,
         result: Result<(), P::Error>,
     ) -> Result<LoopEnd, P::Error> {
-        let end = self.run.end;
-        self.run.started = false;
-        self.run.pending = None;
+        let end = self.progress.end;
+        self.progress.started = false;
+        self.progress.pending = None;
         let early = result.is_err() || end.interrupted || end.plant_fault.is_some();
         if early {
             let halted = plant.halt();

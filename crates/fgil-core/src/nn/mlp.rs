@@ -121,6 +121,38 @@ impl Mlp {
     /// stream through the cache once per call instead of once per row. What batched rollouts
     /// use. Allocates only when `n` exceeds every earlier call's.
     pub fn forward_rows(&mut self, xs: &[f32], ys: &mut [f32]) -> Result<()> {
+        self.forward_many(xs, ys, |layer, isa, rows| layer.apply_rows(isa, rows))
+    }
+
+    /// Forward pass on `n` rows at once (`xs` is `n × input_dim`, row-major, physical units).
+    ///
+    /// f32 weights go through a cache-blocked matrix product (matrixmultiply); f16 weights
+    /// through the batch-1 kernel row by row. Not bit-identical to [`Mlp::forward`] (another
+    /// order of sums); allocates only when `n` exceeds every earlier call's.
+    pub fn forward_batch(&mut self, xs: &[f32], ys: &mut [f32]) -> Result<()> {
+        if !self.layers.iter().all(Dense::is_f32) {
+            let (din, dout) = (self.file.meta.input_dim(), self.file.meta.output_dim());
+            batch_rows(xs.len(), ys.len(), din, dout)?;
+            for (x, y) in xs.chunks_exact(din).zip(ys.chunks_exact_mut(dout)) {
+                self.forward(x, y)?;
+            }
+            return Ok(());
+        }
+        // Each layer makes its row-major copy for the product on first use (shared by clones).
+        self.forward_many(xs, ys, |layer, _, r| {
+            layer.apply_batch(r.xs, r.stride, r.n, r.ys);
+        })
+    }
+
+    /// `n` rows through the layers: each normalized into its padded row of the activation
+    /// buffers, `apply` from one buffer into the other per layer (tanh between), then
+    /// denormalized. Allocates only when `n` exceeds every earlier call's.
+    fn forward_many(
+        &mut self,
+        xs: &[f32],
+        ys: &mut [f32],
+        apply: impl Fn(&Dense, Isa, Rows<'_>),
+    ) -> Result<()> {
         let (din, dout) = (self.file.meta.input_dim(), self.file.meta.output_dim());
         let n = batch_rows(xs.len(), ys.len(), din, dout)?;
         if n == 0 {
@@ -146,56 +178,10 @@ impl Mlp {
                 stride: width,
                 n,
             };
-            layer.apply_rows(self.isa, rows);
+            apply(layer, self.isa, rows);
             if i < last {
                 for r in 0..n {
                     tanh_inplace(self.isa, &mut b[r * width..r * width + layer.rows()]);
-                }
-            }
-            std::mem::swap(&mut a, &mut b);
-        }
-        for (r, y) in ys.chunks_exact_mut(dout).enumerate() {
-            self.scaler.denormalize(&a[r * width..r * width + dout], y);
-        }
-        Ok(())
-    }
-
-    /// Forward pass on `n` rows at once (`xs` is `n × input_dim`, row-major, physical units).
-    ///
-    /// f32 weights go through a cache-blocked matrix product (matrixmultiply); f16 weights
-    /// through the batch-1 kernel row by row. Allocates its `n`-row buffers.
-    pub fn forward_batch(&mut self, xs: &[f32], ys: &mut [f32]) -> Result<()> {
-        let (din, dout) = (self.file.meta.input_dim(), self.file.meta.output_dim());
-        let n = batch_rows(xs.len(), ys.len(), din, dout)?;
-        if !self.layers.iter().all(Dense::is_f32) {
-            for (x, y) in xs.chunks_exact(din).zip(ys.chunks_exact_mut(dout)) {
-                self.forward(x, y)?;
-            }
-            return Ok(());
-        }
-        let width = padded(
-            self.layers
-                .iter()
-                .map(|l| l.rows().max(l.cols()))
-                .max()
-                .unwrap_or(0),
-        );
-        let (mut a, mut b) = (vec![0f32; n * width], vec![0f32; n * width]);
-        for (r, x) in xs.chunks_exact(din).enumerate() {
-            self.scaler
-                .normalize_into(x, &mut a[r * width..r * width + din])
-                .map_err(|e| batch_error(e, r, din))?;
-        }
-        let last = self.layers.len() - 1;
-        // Each layer makes its row-major copy for the product on first use (shared by clones).
-        for (i, layer) in self.layers.iter().enumerate() {
-            layer.apply_batch(&a, width, n, &mut b);
-            if i < last {
-                for r in 0..n {
-                    super::kernel::tanh_inplace(
-                        self.isa,
-                        &mut b[r * width..r * width + layer.rows()],
-                    );
                 }
             }
             std::mem::swap(&mut a, &mut b);
