@@ -112,10 +112,8 @@ fn run(a: RunArgs) -> Result<()> {
     check_tolerance(a.start_tolerance)?;
     let log_path = run_log(&a.out, &[a.upper.as_path(), model.as_path()])?;
     let mut plant = arm_at_start(&a.port, &record, a.start_tolerance)?;
-    let staged = fgil_log::staged::Staged::new(&log_path);
     let mut meta = record_metadata("autonomous", &record, &a.upper)?;
     meta.insert("model".into(), model.display().to_string());
-    let mut log = fgil_log::TrialLog::create(staged.path(), &meta)?;
     let run = HwRun {
         upper: &record,
         lower,
@@ -123,18 +121,10 @@ fn run(a: RunArgs) -> Result<()> {
         start_tolerance_rad: a.start_tolerance,
         settle_secs: 0.5,
     };
-    let stop = stop_flag()?;
-    let outcome = run_autonomous(&mut plant, run, &mut log, &mut WallClock::default(), &stop);
-    let closed = log.finish();
-    let out = outcome?;
-    closed?;
-    let path = staged.commit()?;
-    print_outcome(&out);
-    say!("{}", path.display());
-    if let Some(f) = out.end.plant_fault {
-        bail!("the run stopped: {f} (the arm braked and its torque is off)");
-    }
-    Ok(())
+    let stopped = ("run", "the arm braked and its torque is off");
+    logged(&log_path, &meta, stopped, |log, stop| {
+        run_autonomous(&mut plant, run, log, &mut WallClock::default(), stop)
+    })
 }
 
 /// The arm on `port`, refused unless it stands within `tolerance_rad` of `record`'s start.
@@ -335,16 +325,27 @@ fn logged_session(
     out: &Path,
     meta: &BTreeMap<String, String>,
 ) -> Result<()> {
+    let stopped = ("session", "the arms braked and their torque is off");
+    logged(out, meta, stopped, |log, stop| {
+        run_session(&mut arms, session, log, &mut WallClock::default(), stop)
+    })
+}
+
+/// `work` into a log at `out` (staged: committed once closed, kept whatever happened), its
+/// account printed; a plant fault that ended it is an error, `(what, braked)` in its words.
+fn logged(
+    out: &Path,
+    meta: &BTreeMap<String, String>,
+    (what, braked): (&str, &str),
+    work: impl FnOnce(
+        &mut fgil_log::TrialLog,
+        &std::sync::atomic::AtomicBool,
+    ) -> Result<HwOutcome, fgil_hw::plant::HwError>,
+) -> Result<()> {
     let staged = fgil_log::staged::Staged::new(out);
     let mut log = fgil_log::TrialLog::create(staged.path(), meta)?;
     let stop = stop_flag()?;
-    let outcome = run_session(
-        &mut arms,
-        session,
-        &mut log,
-        &mut WallClock::default(),
-        &stop,
-    );
+    let outcome = work(&mut log, &stop);
     let closed = log.finish();
     let out = outcome?;
     closed?;
@@ -352,7 +353,7 @@ fn logged_session(
     print_outcome(&out);
     say!("{}", path.display());
     match out.end.plant_fault {
-        Some(f) => bail!("the session stopped: {f} (the arms braked and their torque is off)"),
+        Some(f) => bail!("the {what} stopped: {f} ({braked})"),
         None => Ok(()),
     }
 }
