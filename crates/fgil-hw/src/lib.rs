@@ -11,6 +11,10 @@ pub mod arms;
 pub mod bus;
 pub mod crc;
 pub mod emulator;
+mod log_entry;
+pub mod log_queue;
+#[cfg(test)]
+mod log_queue_bench;
 pub mod packet;
 pub mod plant;
 pub mod run;

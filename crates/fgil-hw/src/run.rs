@@ -3,9 +3,10 @@
 //! except the simulator's ground truth (nib force, pose, ink), which a real arm does not have.
 
 use crate::bus::Port;
+use crate::log_queue::{queue, write_all, Entry, Shared, LOG_QUEUE_ENTRIES};
 use crate::plant::{DxlPlant, HwError};
 use fgil_core::blocks::{ArmParams, HybridController, NnPidGains};
-use fgil_core::control_loop::{ControlLoop, Drive, LoopEnd, LoopSink, Plant, Tick, TickRecord};
+use fgil_core::control_loop::{ControlLoop, Drive, LoopEnd, Plant, TickRecord};
 use fgil_core::robot::{crane_x7, Robot};
 use fgil_core::runtime::{LowerLayer, NnRuntime, RuntimeParams};
 use fgil_core::schedule::{Clock, DeadlineStats, Rates};
@@ -35,6 +36,9 @@ pub struct HwOutcome {
     pub end: LoopEnd,
     /// Its schedule's statistics (period, compute time, misses).
     pub stats: DeadlineStats,
+    /// Log entries (ticks, events) dropped because the log's queue was full: the disk fell
+    /// more than [`LOG_QUEUE_ENTRIES`] entries behind. Also an event at the log's end.
+    pub log_dropped: u64,
 }
 
 /// Logs what a real arm knows: joint states and torque references (the leader's too in
@@ -74,12 +78,20 @@ impl<'a> HwSink<'a> {
     }
 }
 
-impl<Q: Plant<Error = HwError>> LoopSink<Q> for HwSink<'_> {
-    fn event(&mut self, tick: Tick, text: &str) -> Result<(), HwError> {
-        self.log.event(tick.t_ns, text).map_err(log_err)
+impl HwSink<'_> {
+    /// One entry of the loop's log queue.
+    pub(crate) fn write(&mut self, entry: &Entry) -> Result<(), HwError> {
+        match entry {
+            Entry::Event { t_ns, text } => self.write_event(*t_ns, text.as_str()),
+            Entry::Tick(t) => self.write_tick(&t.view()),
+        }
     }
 
-    fn record(&mut self, rec: &TickRecord<'_>, _plant: &Q) -> Result<(), HwError> {
+    pub(crate) fn write_event(&mut self, t_ns: u64, text: &str) -> Result<(), HwError> {
+        self.log.event(t_ns, text).map_err(log_err)
+    }
+
+    pub(crate) fn write_tick(&mut self, rec: &TickRecord<'_>) -> Result<(), HwError> {
         let t_ns = rec.tick.t_ns;
         if let Some(f) = rec.new_fault {
             self.log.event(t_ns, &f.to_string()).map_err(log_err)?;
@@ -174,31 +186,47 @@ pub(crate) struct Looping<'r, 'a, 'b> {
 /// Time the arm brakes before its torque goes off when a run ends early [s].
 const BRAKE_SECS: f64 = 0.3;
 
-/// Runs the loop on `plant` (torque on), then brings the arm to rest: the loop halts on an
-/// early end (a fault, an interrupt, an error); a run that completed is halted here.
+/// Runs the loop on `plant` (torque on), its log written on a thread of its own
+/// ([`crate::log_queue`]), then brings the arm to rest: the loop halts on an early end (a
+/// fault, an interrupt, an error, a failed log writer); a run that completed is halted here.
 pub(crate) fn run_to_rest<Q: Plant<Error = HwError>>(
     plant: &mut Q,
     looped: &mut ControlLoop,
     l: Looping<'_, '_, '_>,
 ) -> Result<HwOutcome, HwError> {
     let brake_ticks = (BRAKE_SECS / crane_x7::CONTROL_PERIOD_SECS) as u64;
-    let result = looped.run(
-        plant,
-        l.drive,
-        l.sink,
-        l.clock,
-        l.ticks,
-        brake_ticks,
-        l.stop,
-    );
+    let Looping {
+        drive,
+        sink,
+        clock,
+        ticks,
+        stop,
+    } = l;
+    let shared = Shared::default();
+    let (mut queued, mut consumer) = queue(LOG_QUEUE_ENTRIES, &shared);
+    let (result, written) = std::thread::scope(|s| {
+        let writer = std::thread::Builder::new()
+            .name("fgil-log-writer".into())
+            .spawn_scoped(s, || write_all(&mut consumer, sink, &shared))
+            .map_err(|e| HwError::Setup(format!("log: cannot start its writer thread: {e}")))?;
+        let finish = shared.finish_on_drop();
+        let result = looped.run(plant, drive, &mut queued, clock, ticks, brake_ticks, stop);
+        drop(finish);
+        let written = writer
+            .join()
+            .unwrap_or_else(|_| Err(HwError::Setup("log: its writer thread panicked".into())));
+        Ok::<_, HwError>((result, written))
+    })?;
     if result
         .as_ref()
         .is_ok_and(|e| !e.interrupted && e.plant_fault.is_none())
     {
         plant.halt()?;
     }
+    written?; // a failed writer's own error, the cause of the loop's
     Ok(HwOutcome {
         end: result?,
         stats: looped.stats().clone(),
+        log_dropped: shared.dropped(),
     })
 }

@@ -382,6 +382,12 @@ fn print_outcome(out: &HwOutcome) {
             ""
         }
     );
+    if out.log_dropped > 0 {
+        say!(
+            "the disk fell behind: {} log entries dropped (an event in the log says so)",
+            out.log_dropped
+        );
+    }
 }
 
 fn teach(a: &TeachArgs) -> Result<()> {
