@@ -6,12 +6,30 @@
 //! of Goal Current is one control period: the backend advances the arm with the currents of
 //! the servos whose torque is on and updates the present values. Faults can be injected: a
 //! servo that stops answering, corrupted CRCs, dropped answers, a slow bus.
+//!
+//! The Bus Watchdog (address 98) is emulated as ROBOTIS's e-Manual describes it: a servo whose
+//! torque is on and whose watchdog is set (1–127, × 20 ms) and that hears no instruction packet
+//! for longer stops, its watchdog reads −1 and its goal values refuse writes (Data Range
+//! Error) until 0 is written to the watchdog. Two choices where the manual is silent: a packet
+//! is heard by the servo it names and, when broadcast (sync read and write), by every servo;
+//! and in current control (the CRANE-X7's mode) "stops" is a goal current of 0, no drive.
 
 use crate::bus::Port;
 use crate::packet::{encode, instruction, Parser, BROADCAST_ID, MAX_PACKET_BYTES};
 use crate::table::{addr, Servo};
+use std::ops::Range;
 use std::sync::atomic::{AtomicBool, Ordering};
-use std::time::Duration;
+use std::time::{Duration, Instant};
+
+/// The goal values (Goal PWM 100 to Goal Position 116..120) a tripped Bus Watchdog locks.
+const GOAL_VALUES: Range<usize> = 100..120;
+/// The Bus Watchdog's value once it tripped (−1).
+const WATCHDOG_TRIPPED: u8 = 0xFF;
+/// The Bus Watchdog's unit.
+const WATCHDOG_UNIT: Duration = Duration::from_millis(20);
+/// Protocol 2.0 status errors.
+const DATA_RANGE_ERROR: u8 = 0x04;
+const ACCESS_ERROR: u8 = 0x07;
 
 /// One emulated servo: which it is and its control table.
 #[derive(Debug, Clone)]
@@ -59,6 +77,20 @@ impl ServoTable {
     pub fn torque_on(&self) -> bool {
         self.bytes[usize::from(addr::TORQUE_ENABLE)] != 0
     }
+
+    /// Whether its Bus Watchdog tripped (and has not been cleared).
+    pub fn watchdog_tripped(&self) -> bool {
+        self.bytes[usize::from(addr::BUS_WATCHDOG)] == WATCHDOG_TRIPPED
+    }
+
+    /// Trips the Bus Watchdog if it is armed and `silence` is longer than it allows.
+    fn watch(&mut self, silence: Duration) {
+        let set = self.bytes[usize::from(addr::BUS_WATCHDOG)];
+        if self.torque_on() && (1..=127).contains(&set) && silence > WATCHDOG_UNIT * set.into() {
+            self.put(addr::BUS_WATCHDOG, &[WATCHDOG_TRIPPED]);
+            self.put(addr::GOAL_CURRENT, &0i16.to_le_bytes());
+        }
+    }
 }
 
 /// What stands behind the servos.
@@ -96,6 +128,8 @@ pub struct Emulator<P: Port, B: Backend> {
     out: Vec<u8>,
     statuses: u64,
     steps: u64,
+    /// When each servo last heard an instruction packet.
+    heard: Vec<Instant>,
 }
 
 impl<P: Port, B: Backend> Emulator<P, B> {
@@ -112,6 +146,7 @@ impl<P: Port, B: Backend> Emulator<P, B> {
             out: Vec::with_capacity(MAX_PACKET_BYTES),
             statuses: 0,
             steps: 0,
+            heard: vec![Instant::now(); servos.len()],
         }
     }
 
@@ -135,11 +170,26 @@ impl<P: Port, B: Backend> Emulator<P, B> {
             self.parser.push(&self.rx[..n]);
             while let Some(frame) = self.parser.next_frame() {
                 let Ok(f) = frame else { continue }; // a corrupt instruction gets no answer
+                self.hear(f.id);
                 let params = self.parser.params().to_vec();
                 self.serve(f.id, f.instruction, &params)?;
             }
+            let now = Instant::now();
+            for (t, heard) in self.servos.iter_mut().zip(&self.heard) {
+                t.watch(now.duration_since(*heard));
+            }
         }
         Ok(())
+    }
+
+    /// An instruction packet for `id` (every servo for a broadcast) reached the bus.
+    fn hear(&mut self, id: u8) {
+        let now = Instant::now();
+        for (t, heard) in self.servos.iter().zip(&mut self.heard) {
+            if id == BROADCAST_ID || t.servo.id == id {
+                *heard = now;
+            }
+        }
     }
 
     fn index(&self, id: u8) -> Option<usize> {
@@ -170,7 +220,7 @@ impl<P: Port, B: Backend> Emulator<P, B> {
                 let data = self.range(i, a, n);
                 self.status(
                     id,
-                    if data.is_some() { 0 } else { 0x07 },
+                    if data.is_some() { 0 } else { ACCESS_ERROR },
                     &data.unwrap_or_default(),
                 )?;
             }
@@ -221,13 +271,19 @@ impl<P: Port, B: Backend> Emulator<P, B> {
         self.servos[i].bytes.get(a..a + n).map(<[u8]>::to_vec)
     }
 
-    /// Writes into servo `i`'s table; the status error code (0, or 0x07 access error).
+    /// Writes into servo `i`'s table; the status error code (0; an access error for EEPROM
+    /// with the torque on or past the table; a data range error for a goal value locked by a
+    /// tripped Bus Watchdog).
     fn write_table(&mut self, i: usize, a: u16, data: &[u8]) -> u8 {
         let t = &mut self.servos[i];
         let end = usize::from(a) + data.len();
         let eeprom = a < addr::TORQUE_ENABLE;
         if end > addr::TABLE_BYTES || (eeprom && t.torque_on()) {
-            return 0x07;
+            return ACCESS_ERROR;
+        }
+        let goal = usize::from(a) < GOAL_VALUES.end && end > GOAL_VALUES.start;
+        if goal && t.watchdog_tripped() {
+            return DATA_RANGE_ERROR;
         }
         t.put(a, data);
         0

@@ -2,7 +2,7 @@
 //! The driver against the emulated servos over a pseudo-terminal pair: bus operations, a whole
 //! autonomous writing run at 500 Hz against the direct simulation, and injected faults.
 
-use fgil_core::control_loop::PlantFault;
+use fgil_core::control_loop::{Plant, PlantFault};
 use fgil_core::robot::Robot;
 use fgil_core::schedule::WallClock;
 use fgil_hw::bus::{Bus, BusError};
@@ -88,6 +88,98 @@ fn the_driver_speaks_to_the_emulated_servos() {
     emu.join().unwrap();
 }
 
+/// The servos' Bus Watchdog, as the e-Manual has it: armed with the torque on, a servo that
+/// hears nothing for longer stops (goal current 0), reads −1 there and refuses goal values
+/// until 0 is written; a servo still spoken to, or with its torque off, does not trip.
+#[test]
+fn the_bus_watchdog_stops_a_servo_that_hears_nothing() {
+    let _one = serial();
+    let stop = Arc::new(AtomicBool::new(false));
+    let (port, emu) = serve(|_| Still, Faults::default(), stop.clone());
+    let mut bus = Bus::new(port, TIMEOUT);
+    for id in [2, 3, 4] {
+        bus.write(id, addr::BUS_WATCHDOG, &[1]).unwrap(); // 20 ms
+    }
+    for id in [2, 3] {
+        bus.write(id, addr::TORQUE_ENABLE, &[1]).unwrap();
+        bus.write(id, addr::GOAL_CURRENT, &[9, 0]).unwrap();
+    }
+    for _ in 0..20 {
+        // servo 3 is spoken to every 5 ms; 2 and 4 hear nothing for 100 ms
+        bus.write(3, addr::GOAL_CURRENT, &[9, 0]).unwrap();
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    let dog = |bus: &mut Bus<TTYPort>, id| {
+        let mut b = [0u8; 1];
+        bus.read(id, addr::BUS_WATCHDOG, &mut b).unwrap();
+        b[0]
+    };
+    assert_eq!(dog(&mut bus, 2), 0xFF, "tripped");
+    assert_eq!(
+        (dog(&mut bus, 3), dog(&mut bus, 4)),
+        (1, 1),
+        "spoken to; torque off"
+    );
+    let mut goal = [0u8; 2];
+    bus.read(2, addr::GOAL_CURRENT, &mut goal).unwrap();
+    assert_eq!(goal, [0, 0], "stopped: no current");
+    let err = bus.write(2, addr::GOAL_CURRENT, &[9, 0]).unwrap_err();
+    assert!(
+        matches!(err, BusError::Servo { id: 2, code: 4, .. }),
+        "a locked goal value: {err}"
+    );
+    bus.write(2, addr::BUS_WATCHDOG, &[0]).unwrap(); // clears the error
+    bus.write(2, addr::GOAL_CURRENT, &[9, 0]).unwrap();
+    stop.store(true, Ordering::Relaxed);
+    emu.join().unwrap();
+}
+
+/// A driver that falls silent with the torque on (a killed process): the Bus Watchdog the
+/// driver armed at enable (100 ms) stops every servo.
+#[test]
+fn a_driver_that_falls_silent_is_stopped_by_the_servos() {
+    let _one = serial();
+    let robot = Robot::crane_x7_with_pen().unwrap();
+    let stop = Arc::new(AtomicBool::new(false));
+    let at_seed = |tables: &mut [ServoTable]| {
+        for (t, q) in tables
+            .iter_mut()
+            .zip(fgil_core::robot::crane_x7::IK_SEED_RAD)
+        {
+            let raw = t.servo.pulse(q);
+            t.put(addr::PRESENT_POSITION, &raw.to_le_bytes());
+        }
+        Still
+    };
+    let (port, emu) = serve(at_seed, Faults::default(), stop.clone());
+    let params = DriverParams::crane_x7(&robot);
+    let silence = Duration::from_millis(20 * u64::from(params.bus_watchdog_20ms) + 150);
+    let mut plant = DxlPlant::connect(Bus::new(port, TIMEOUT), params, robot).unwrap();
+    plant.enable().unwrap();
+    let tau_nm = [0.5; fgil_core::robot::crane_x7::N_AXES];
+    for k in 0..100 {
+        // through the torque ramp: the goal currents are well off zero when it falls silent
+        let tick = fgil_core::control_loop::Tick {
+            k,
+            t_ns: k * 2_000_000,
+            t_secs: k as f64 * 0.002,
+        };
+        plant.write(0, tick, &tau_nm).unwrap();
+    }
+    std::thread::sleep(silence);
+    stop.store(true, Ordering::Relaxed);
+    let emu = emu.join().unwrap();
+    assert!(emu
+        .servos
+        .iter()
+        .all(|t| t.torque_on() && t.watchdog_tripped()));
+    assert!(
+        emu.servos.iter().all(|t| t.i16_at(addr::GOAL_CURRENT) == 0),
+        "no drive"
+    );
+    drop(plant); // to a bus nobody serves: best effort, as on a real one
+}
+
 fn teach(dir: &Path) -> PathBuf {
     use fgil_study::session::{run_job, Drawing, TrialJob};
     let out = dir.join("teach.mcap");
@@ -131,6 +223,9 @@ fn hw_run(
     // the test machine is not real time: a single stall is not what these tests are about
     // (the late-tick rule still stands, and the slow-bus test trips it)
     params.max_gap_secs = 0.5;
+    // nor is the emulator: its Bus Watchdog at the longest (2.54 s), so that a stall of the
+    // machine is not a watchdog stop (`a_driver_that_falls_silent…` tests the real setting)
+    params.bus_watchdog_20ms = 127;
     let mut plant = DxlPlant::connect(Bus::new(port, TIMEOUT), params, robot).unwrap();
     let record = UpperRecord::read(upper).unwrap();
     let log_path = dir.join("hw.mcap");
