@@ -184,6 +184,31 @@ impl<P: Port> Bus<P> {
         Ok(())
     }
 
+    /// [`Self::read`] that also takes the data of a status packet whose only error is the
+    /// alert bit (a servo that shut down still answers reads: its Torque Enable, its Hardware
+    /// Error Status); other errors are errors.
+    pub fn read_alerted(&mut self, id: u8, address: u16, out: &mut [u8]) -> Result<(), BusError> {
+        match self.read(id, address, out) {
+            Err(BusError::Servo {
+                code: 0,
+                alert: true,
+                ..
+            }) => {
+                // the frame was checked (length included) before the alert was reported
+                out.copy_from_slice(&self.parser.params()[1..]);
+                Ok(())
+            }
+            other => other,
+        }
+    }
+
+    /// `id`'s Hardware Error Status (why it shut down, when its answers carry the alert bit).
+    pub fn read_hardware_error(&mut self, id: u8) -> Result<u8, BusError> {
+        let mut b = [0u8; 1];
+        self.read_alerted(id, crate::table::addr::HARDWARE_ERROR_STATUS, &mut b)?;
+        Ok(b[0])
+    }
+
     /// Writes `data` to `id` at `address` and waits for its acknowledgement.
     pub fn write(&mut self, id: u8, address: u16, data: &[u8]) -> Result<(), BusError> {
         self.params.clear();

@@ -5,7 +5,8 @@
 //! Enable) refuse writes while the torque is on (access error), as the servos do. A sync write
 //! of Goal Current is one control period: the backend advances the arm with the currents of
 //! the servos whose torque is on and updates the present values. Faults can be injected: a
-//! servo that stops answering, corrupted CRCs, dropped answers, a slow bus.
+//! servo that stops answering, corrupted CRCs, dropped answers, a slow bus, a servo that shuts
+//! down (its Hardware Error Status set, its torque off, the alert bit in its status packets).
 //!
 //! The Bus Watchdog (address 98) is emulated as ROBOTIS's e-Manual describes it: a servo whose
 //! torque is on and whose watchdog is set (1–127, × 20 ms) and that hears no instruction packet
@@ -30,6 +31,8 @@ const WATCHDOG_UNIT: Duration = Duration::from_millis(20);
 /// Protocol 2.0 status errors.
 const DATA_RANGE_ERROR: u8 = 0x04;
 const ACCESS_ERROR: u8 = 0x07;
+/// The status packet's alert bit: the servo's Hardware Error Status is not 0.
+const ALERT_BIT: u8 = 0x80;
 
 /// One emulated servo: which it is and its control table.
 #[derive(Debug, Clone)]
@@ -113,6 +116,9 @@ pub struct Faults {
     pub drop_every: u64,
     /// Each answer is delayed this long (a slow bus).
     pub delay: Duration,
+    /// This servo (ID) shuts down with these Hardware Error Status bits (e.g. 0x20, overload):
+    /// its torque goes off, and its status packets carry the alert bit from then on.
+    pub shutdown: Option<(u8, u8)>,
 }
 
 /// The bus of servos on `port`.
@@ -262,8 +268,23 @@ impl<P: Port, B: Backend> Emulator<P, B> {
         if a == addr::GOAL_CURRENT {
             self.backend.step(&mut self.servos)?;
             self.steps += 1;
+            self.inject_shutdown();
         }
         Ok(())
+    }
+
+    /// [`Faults::shutdown`], once its period has come: what a servo does on a shutdown.
+    fn inject_shutdown(&mut self) {
+        let Some((id, bits)) = self.faults.shutdown else {
+            return;
+        };
+        if let (true, Some(i)) = (self.steps >= self.faults.from_step, self.index(id)) {
+            let t = &mut self.servos[i];
+            if t.bytes[usize::from(addr::HARDWARE_ERROR_STATUS)] == 0 {
+                t.put(addr::HARDWARE_ERROR_STATUS, &[bits]);
+                t.put(addr::TORQUE_ENABLE, &[0]);
+            }
+        }
     }
 
     fn range(&self, i: usize, a: u16, n: u16) -> Option<Vec<u8>> {
@@ -299,8 +320,11 @@ impl<P: Port, B: Backend> Emulator<P, B> {
         if on && f.drop_every > 0 && self.statuses % f.drop_every == 0 {
             return Ok(());
         }
+        let alert = self
+            .index(id)
+            .is_some_and(|i| self.servos[i].bytes[usize::from(addr::HARDWARE_ERROR_STATUS)] != 0);
         self.out.clear();
-        self.out.push(error);
+        self.out.push(if alert { error | ALERT_BIT } else { error });
         self.out.extend_from_slice(data);
         encode(&mut self.tx, id, instruction::STATUS, &self.out).map_err(|e| e.to_string())?;
         if on && f.corrupt_every > 0 && self.statuses % f.corrupt_every == 0 {

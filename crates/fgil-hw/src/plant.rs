@@ -332,11 +332,15 @@ impl<P: Port> DxlPlant<P> {
                 _ => None,
             };
             self.fault = Some(match e {
+                // the servo shut down: its Hardware Error Status says why (one read, once, as
+                // the run ends); if even that fails, the status packet's own error code
                 BusError::Servo {
-                    code, alert: true, ..
+                    id,
+                    code,
+                    alert: true,
                 } => PlantFault::Actuator {
                     axis: axis.unwrap_or(0),
-                    code,
+                    code: self.bus.read_hardware_error(id).unwrap_or(code),
                 },
                 _ => PlantFault::Communication { axis },
             });
@@ -494,7 +498,9 @@ impl<P: Port> DxlPlant<P> {
                 // three tries: one corrupted answer is not a servo still driving
                 !(0..3).any(|_| {
                     let mut t = [1u8];
-                    self.bus.read(id, addr::TORQUE_ENABLE, &mut t).is_ok() && t[0] == 0
+                    // a servo that shut down answers with the alert bit, its torque off
+                    let read = self.bus.read_alerted(id, addr::TORQUE_ENABLE, &mut t);
+                    read.is_ok() && t[0] == 0
                 })
             })
             .collect();
@@ -519,5 +525,16 @@ impl<P: Port> Drop for DxlPlant<P> {
         if self.torque_on {
             let _ = self.torque_off();
         }
+    }
+}
+
+/// `fault` in words, a servo's shutdown with the errors its Hardware Error Status names
+/// (e.g. "axis 3: the actuator reports error 0x20 (overload)").
+pub fn describe_fault(fault: &PlantFault) -> String {
+    match fault {
+        PlantFault::Actuator { code, .. } => {
+            format!("{fault} ({})", crate::table::hardware_error_names(*code))
+        }
+        _ => fault.to_string(),
     }
 }

@@ -6,7 +6,7 @@ use crate::bus::Port;
 use crate::log_queue::{queue, write_all, Entry, Shared, LOG_QUEUE_ENTRIES};
 use crate::plant::{DxlPlant, HwError};
 use fgil_core::blocks::{ArmParams, HybridController, NnPidGains};
-use fgil_core::control_loop::{ControlLoop, Drive, LoopEnd, Plant, TickRecord};
+use fgil_core::control_loop::{ControlLoop, Drive, LoopEnd, Plant, PlantFault, TickRecord};
 use fgil_core::robot::{crane_x7, Robot};
 use fgil_core::runtime::{LowerLayer, NnRuntime, RuntimeParams};
 use fgil_core::schedule::{Clock, DeadlineStats, Rates};
@@ -224,6 +224,16 @@ pub(crate) fn run_to_rest<Q: Plant<Error = HwError>>(
         plant.halt()?;
     }
     written?; // a failed writer's own error, the cause of the loop's
+    if let Ok(LoopEnd {
+        plant_fault: Some(f @ PlantFault::Actuator { .. }),
+        ticks,
+        ..
+    }) = &result
+    {
+        // the loop logged the fault's code; what the servo's register names is the driver's
+        let t_ns = (*ticks as f64 * crane_x7::CONTROL_PERIOD_SECS * 1e9) as u64;
+        sink.write_event(t_ns, &crate::plant::describe_fault(f))?;
+    }
     Ok(HwOutcome {
         end: result?,
         stats: looped.stats().clone(),

@@ -101,6 +101,34 @@ impl Model {
     }
 }
 
+/// The X series' Hardware Error Status bits (ROBOTIS e-Manual, "Shutdown (63)"), each a
+/// shutdown: the servo clears its Torque Enable and needs a reboot.
+pub const HARDWARE_ERRORS: [(u8, &str); 5] = [
+    (0x01, "input voltage"),
+    (0x04, "overheating"),
+    (0x08, "motor encoder"),
+    (0x10, "electrical shock"),
+    (0x20, "overload"),
+];
+
+/// The errors named by a Hardware Error Status byte, e.g. "overload, overheating"; unknown
+/// bits as hex.
+pub fn hardware_error_names(bits: u8) -> String {
+    let mut names: Vec<String> = HARDWARE_ERRORS
+        .iter()
+        .filter(|(b, _)| bits & b != 0)
+        .map(|(_, n)| (*n).to_string())
+        .collect();
+    let known = HARDWARE_ERRORS.iter().fold(0, |a, (b, _)| a | b);
+    if bits & !known != 0 {
+        names.push(format!("bits {:#04x}", bits & !known));
+    }
+    match names.is_empty() {
+        true => "no hardware error".into(),
+        false => names.join(", "),
+    }
+}
+
 /// One axis's servo.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Servo {
@@ -212,4 +240,20 @@ pub fn check_settings<P: crate::bus::Port>(
         ));
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::hardware_error_names;
+
+    #[test]
+    fn hardware_error_bits_are_named() {
+        assert_eq!(hardware_error_names(0x24), "overheating, overload");
+        assert_eq!(
+            hardware_error_names(0x11),
+            "input voltage, electrical shock"
+        );
+        assert_eq!(hardware_error_names(0x42), "bits 0x42");
+        assert_eq!(hardware_error_names(0), "no hardware error");
+    }
 }

@@ -320,6 +320,32 @@ fn a_servo_that_stops_answering_trips_the_watchdog() {
     fgil_log::read::read_trial(&log, Default::default()).unwrap();
 }
 
+/// A servo that shuts down (overload) mid-run: the run stops on an actuator fault whose code
+/// is the servo's Hardware Error Status, read back over the bus, and the log names it.
+#[test]
+fn a_servo_that_shuts_down_is_named_with_its_hardware_error() {
+    let tmp = tempfile::tempdir().unwrap();
+    let upper = teach(tmp.path());
+    let faults = Faults {
+        shutdown: Some((5, 0x20)),
+        from_step: 300,
+        ..Default::default()
+    };
+    let (out, _, log) = hw_run(tmp.path(), &upper, faults);
+    let fault = out.unwrap().end.plant_fault.unwrap();
+    assert_eq!(
+        fault,
+        PlantFault::Actuator {
+            axis: 3,
+            code: 0x20
+        }
+    );
+    let said = fgil_hw::plant::describe_fault(&fault);
+    assert!(said.ends_with("(overload)"), "{said}");
+    let t = fgil_log::read::read_trial(&log, Default::default()).unwrap();
+    assert!(t.events.iter().any(|(_, e)| e == &said), "{:?}", t.events);
+}
+
 #[test]
 fn corrupted_answers_trip_it_and_a_dropped_one_does_not() {
     let tmp = tempfile::tempdir().unwrap();

@@ -11,6 +11,7 @@ use fgil_core::schedule::WallClock;
 use fgil_hw::arms::Arms;
 use fgil_hw::bus::{Bus, CapturePort};
 use fgil_hw::emulator::{Emulator, Faults, ServoTable};
+use fgil_hw::plant::describe_fault;
 use fgil_hw::plant::{check, DriverParams, DxlPlant};
 use fgil_hw::run::{run_autonomous, HwOutcome, HwRun};
 use fgil_hw::session::{run_session, Session};
@@ -353,7 +354,7 @@ fn logged(
     print_outcome(&out);
     say!("{}", path.display());
     match out.end.plant_fault {
-        Some(f) => bail!("the {what} stopped: {f} ({braked})"),
+        Some(f) => bail!("the {what} stopped: {} ({braked})", describe_fault(&f)),
         None => Ok(()),
     }
 }
@@ -374,7 +375,7 @@ fn print_outcome(out: &HwOutcome) {
             * 1e6,
         out.end
             .plant_fault
-            .map(|f| format!(" — stopped: {f}"))
+            .map(|f| format!(" — stopped: {}", describe_fault(&f)))
             .unwrap_or_default(),
         if out.end.interrupted {
             " — interrupted"
