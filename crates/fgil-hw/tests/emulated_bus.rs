@@ -43,6 +43,18 @@ impl Backend for Still {
 
 type Served<B> = JoinHandle<Emulator<TTYPort, B>>;
 
+/// Servos standing at the IK seed pose (inside every joint limit), backed by nothing.
+fn at_seed(tables: &mut [ServoTable]) -> Still {
+    for (t, q) in tables
+        .iter_mut()
+        .zip(fgil_core::robot::crane_x7::IK_SEED_RAD)
+    {
+        let raw = t.servo.pulse(q);
+        t.put(addr::PRESENT_POSITION, &raw.to_le_bytes());
+    }
+    Still
+}
+
 /// The emulator on one end of a pty pair in a thread; the other end for the driver.
 fn serve<B: Backend + Send + 'static>(
     backend: impl FnOnce(&mut [ServoTable]) -> B + Send + 'static,
@@ -141,16 +153,6 @@ fn a_driver_that_falls_silent_is_stopped_by_the_servos() {
     let _one = serial();
     let robot = Robot::crane_x7_with_pen().unwrap();
     let stop = Arc::new(AtomicBool::new(false));
-    let at_seed = |tables: &mut [ServoTable]| {
-        for (t, q) in tables
-            .iter_mut()
-            .zip(fgil_core::robot::crane_x7::IK_SEED_RAD)
-        {
-            let raw = t.servo.pulse(q);
-            t.put(addr::PRESENT_POSITION, &raw.to_le_bytes());
-        }
-        Still
-    };
     let (port, emu) = serve(at_seed, Faults::default(), stop.clone());
     let params = DriverParams::crane_x7(&robot);
     let silence = Duration::from_millis(20 * u64::from(params.bus_watchdog_20ms) + 150);
@@ -426,16 +428,6 @@ fn a_misconfigured_servo_is_refused_and_a_dropped_driver_turns_the_torque_off() 
         emu.join().unwrap();
     }
     let stop = Arc::new(AtomicBool::new(false));
-    let at_seed = |tables: &mut [ServoTable]| {
-        for (t, q) in tables
-            .iter_mut()
-            .zip(fgil_core::robot::crane_x7::IK_SEED_RAD)
-        {
-            let raw = t.servo.pulse(q);
-            t.put(addr::PRESENT_POSITION, &raw.to_le_bytes());
-        }
-        Still
-    };
     let (port, emu) = serve(at_seed, Faults::default(), stop.clone());
     let mut plant = DxlPlant::connect(
         Bus::new(port, TIMEOUT),
