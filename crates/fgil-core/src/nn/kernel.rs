@@ -87,7 +87,18 @@ pub(crate) struct Rows<'a> {
     pub(crate) n: usize,
 }
 
-impl Rows<'_> {
+impl<'a> Rows<'a> {
+    /// One vector: `xs` in, `ys` out.
+    fn one(xs: &'a [f32], ys: &'a mut [f32]) -> Self {
+        let stride = xs.len().max(ys.len());
+        Self {
+            xs,
+            ys,
+            stride,
+            n: 1,
+        }
+    }
+
     fn check(&self, rows: usize, cols: usize) {
         assert!(
             cols % LANES == 0
@@ -103,19 +114,7 @@ impl Rows<'_> {
 
 /// `y = W·x + b` for padded f32 `W` (`rows × cols`, panels), `x` (`cols`), `b` and `y` (`rows`).
 pub(crate) fn gemv_f32(isa: Isa, w: &[f32], cols: usize, x: &[f32], b: &[f32], y: &mut [f32]) {
-    let stride = x.len().max(y.len());
-    gemv_f32_rows(
-        isa,
-        w,
-        cols,
-        b,
-        Rows {
-            xs: x,
-            ys: y,
-            stride,
-            n: 1,
-        },
-    );
+    gemv_f32_rows(isa, w, cols, b, Rows::one(x, y));
 }
 
 /// [`gemv_f32`] for each of `rows.n` vectors, each bit-identical to a single call.
@@ -152,19 +151,7 @@ fn portable_rows(b: &[f32], rows: Rows<'_>, weight: impl Fn(usize, usize) -> f32
 
 /// `y = W·x + b` with `W` stored as IEEE f16 bit patterns.
 pub(crate) fn gemv_f16(isa: Isa, w: &[u16], cols: usize, x: &[f32], b: &[f32], y: &mut [f32]) {
-    let stride = x.len().max(y.len());
-    gemv_f16_rows(
-        isa,
-        w,
-        cols,
-        b,
-        Rows {
-            xs: x,
-            ys: y,
-            stride,
-            n: 1,
-        },
-    );
+    gemv_f16_rows(isa, w, cols, b, Rows::one(x, y));
 }
 
 /// [`gemv_f16`] for each of `rows.n` vectors, each bit-identical to a single call.
