@@ -22,13 +22,15 @@ use std::ops::Range;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
-/// The goal values (Goal PWM 100 to Goal Position 116..120) a tripped Bus Watchdog locks.
-const GOAL_VALUES: Range<usize> = 100..120;
+/// The goal values a tripped Bus Watchdog locks: Goal PWM, Current and Velocity (100..108) and
+/// Goal Position (116..120); the profile between them (108..116) stays writable.
+const GOAL_VALUES: [Range<usize>; 2] = [100..108, 116..120];
 /// The Bus Watchdog's value once it tripped (−1).
 const WATCHDOG_TRIPPED: u8 = 0xFF;
 /// The Bus Watchdog's unit.
 const WATCHDOG_UNIT: Duration = Duration::from_millis(20);
 /// Protocol 2.0 status errors.
+const RESULT_FAIL: u8 = 0x01;
 const DATA_RANGE_ERROR: u8 = 0x04;
 const ACCESS_ERROR: u8 = 0x07;
 /// The status packet's alert bit: the servo's Hardware Error Status is not 0.
@@ -86,6 +88,34 @@ impl ServoTable {
         self.bytes[usize::from(addr::BUS_WATCHDOG)] == WATCHDOG_TRIPPED
     }
 
+    /// Why a write of `data` to `range` is refused, if it is: a goal value locked by a tripped
+    /// Bus Watchdog, a Bus Watchdog value outside 0–127 or, tripped, other than 0 (which
+    /// clears it) — data range errors; the torque back on after a shutdown, which needs a
+    /// reboot — a result fail (the emulator's choice: the e-Manual names no error for it).
+    fn refuses(&self, range: Range<usize>, data: &[u8]) -> Option<u8> {
+        let at = |a: u16| {
+            range
+                .contains(&usize::from(a))
+                .then(|| data[usize::from(a) - range.start])
+        };
+        let locked = GOAL_VALUES
+            .iter()
+            .any(|g| range.start < g.end && range.end > g.start);
+        if locked && self.watchdog_tripped() {
+            return Some(DATA_RANGE_ERROR);
+        }
+        if let Some(v) = at(addr::BUS_WATCHDOG) {
+            if v > 127 || (self.watchdog_tripped() && v != 0) {
+                return Some(DATA_RANGE_ERROR);
+            }
+        }
+        let shut_down = self.bytes[usize::from(addr::HARDWARE_ERROR_STATUS)] != 0;
+        if shut_down && at(addr::TORQUE_ENABLE).is_some_and(|v| v != 0) {
+            return Some(RESULT_FAIL);
+        }
+        None
+    }
+
     /// Trips the Bus Watchdog if it is armed and `silence` is longer than it allows.
     fn watch(&mut self, silence: Duration) {
         let set = self.bytes[usize::from(addr::BUS_WATCHDOG)];
@@ -116,8 +146,9 @@ pub struct Faults {
     pub drop_every: u64,
     /// Each answer is delayed this long (a slow bus).
     pub delay: Duration,
-    /// This servo (ID) shuts down with these Hardware Error Status bits (e.g. 0x20, overload):
-    /// its torque goes off, and its status packets carry the alert bit from then on.
+    /// This servo (ID) shuts down with these Hardware Error Status bits (e.g. 0x20, overload),
+    /// whatever its Shutdown mask (63) says: its torque goes off and stays off, and its status
+    /// packets carry the alert bit from then on.
     pub shutdown: Option<(u8, u8)>,
 }
 
@@ -302,9 +333,8 @@ impl<P: Port, B: Backend> Emulator<P, B> {
         if end > addr::TABLE_BYTES || (eeprom && t.torque_on()) {
             return ACCESS_ERROR;
         }
-        let goal = usize::from(a) < GOAL_VALUES.end && end > GOAL_VALUES.start;
-        if goal && t.watchdog_tripped() {
-            return DATA_RANGE_ERROR;
+        if let Some(code) = t.refuses(usize::from(a)..end, data) {
+            return code;
         }
         t.put(a, data);
         0

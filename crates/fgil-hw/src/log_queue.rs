@@ -17,8 +17,8 @@ use std::time::Duration;
 /// before the loop starts).
 pub const LOG_QUEUE_ENTRIES: usize = 2048;
 
-/// How long the writer sleeps when the ring is empty: ten ticks at a time, not one, so that
-/// it wakes (and may take a core from the loop) 50 times a second.
+/// How long the writer sleeps when it has emptied the ring (it drains without pause while
+/// there are entries): ten ticks, not one, so that an idle writer wakes 50 times a second.
 const WRITER_POLL: Duration = Duration::from_millis(20);
 
 /// Bytes of an event's text kept (longer texts are cut at a character boundary).
@@ -107,7 +107,7 @@ pub(crate) struct QueuedSink<'s> {
 impl QueuedSink<'_> {
     fn push(&mut self, entry: Entry) -> Result<(), HwError> {
         if self.shared.failed.load(Ordering::Acquire) {
-            return Err(HwError::Setup("log: the log writer failed".into()));
+            return Err(HwError::LogWriter);
         }
         if self.producer.push(entry).is_err() {
             self.shared.dropped.fetch_add(1, Ordering::AcqRel);
@@ -147,14 +147,42 @@ fn yield_to_the_loop() {
     }
 }
 
+/// Where the writer puts the entries: the hardware log ([`HwSink`]), or a test's.
+pub(crate) trait EntryWriter {
+    /// One entry of the queue.
+    fn write(&mut self, entry: &Entry) -> Result<(), HwError>;
+    /// An event of the writer's own.
+    fn write_event(&mut self, t_ns: u64, text: &str) -> Result<(), HwError>;
+}
+
+impl EntryWriter for HwSink<'_> {
+    fn write(&mut self, entry: &Entry) -> Result<(), HwError> {
+        HwSink::write(self, entry)
+    }
+
+    fn write_event(&mut self, t_ns: u64, text: &str) -> Result<(), HwError> {
+        HwSink::write_event(self, t_ns, text)
+    }
+}
+
 /// The writer's thread: every entry into `sink` in order until the loop is done and the ring
 /// empty, then the count of dropped entries as an event.
 pub(crate) fn write_all(
     consumer: &mut Consumer<Entry>,
-    sink: &mut HwSink<'_>,
+    sink: &mut impl EntryWriter,
     shared: &Shared,
 ) -> Result<(), HwError> {
     yield_to_the_loop();
+    // a writer that panics fails as one that errs: the loop's next tick ends the run
+    struct FailOnUnwind<'s>(&'s Shared);
+    impl Drop for FailOnUnwind<'_> {
+        fn drop(&mut self) {
+            if std::thread::panicking() {
+                self.0.failed.store(true, Ordering::Release);
+            }
+        }
+    }
+    let _guard = FailOnUnwind(shared);
     let mut last_t_ns = 0;
     let written = loop {
         match consumer.pop() {
@@ -267,13 +295,52 @@ pub(crate) mod tests {
             .any(|(_, e)| e.starts_with("log queue full: 1 ")));
     }
 
+    /// Takes `ok` entries, then fails (as a full disk) or panics.
+    struct Failing {
+        ok: usize,
+        panics: bool,
+    }
+
+    impl EntryWriter for Failing {
+        fn write(&mut self, _entry: &Entry) -> Result<(), HwError> {
+            match (self.ok, self.panics) {
+                (0, true) => panic!("the writer's dependency panicked"),
+                (0, false) => Err(HwError::Setup("log: No space left on device".into())),
+                _ => {
+                    self.ok -= 1;
+                    Ok(())
+                }
+            }
+        }
+
+        fn write_event(&mut self, _t_ns: u64, _text: &str) -> Result<(), HwError> {
+            Ok(())
+        }
+    }
+
+    /// A writer that fails, or panics, makes the loop's next record an error (the loop then
+    /// ends the run and the arm brakes), and returns its own error.
     #[test]
     fn a_failed_writer_refuses_the_next_record() {
-        let shared = Shared::default();
-        let (mut sink, _consumer) = queue(4, &shared);
-        sink.push_tick(&record(0)).unwrap();
-        shared.failed.store(true, Ordering::Release);
-        assert!(sink.push_tick(&record(1)).is_err());
-        assert!(sink.push_event(0, "late").is_err());
+        for panics in [false, true] {
+            let shared = Shared::default();
+            let (mut sink, mut consumer) = queue(8, &shared);
+            for k in 0..3 {
+                sink.push_tick(&record(k)).unwrap();
+            }
+            let mut failing = Failing { ok: 2, panics };
+            let written = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+                write_all(&mut consumer, &mut failing, &shared)
+            }));
+            match written {
+                Ok(w) => assert!(!panics && w.unwrap_err().to_string().contains("No space")),
+                Err(_) => assert!(panics),
+            }
+            assert!(matches!(
+                sink.push_tick(&record(3)),
+                Err(HwError::LogWriter)
+            ));
+            assert!(sink.push_event(0, "late").is_err());
+        }
     }
 }

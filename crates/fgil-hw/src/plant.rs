@@ -35,6 +35,9 @@ pub enum HwError {
     /// The record, the log or the simulator behind an emulated bus.
     #[error(transparent)]
     Sim(#[from] fgil_sim::SimError),
+    /// The log's writer thread failed (its own error is reported when the run has ended).
+    #[error("log: the log writer failed")]
+    LogWriter,
 }
 
 /// The driver's settings.
@@ -92,6 +95,9 @@ impl DriverParams {
         }
         if self.max_comm_errors == 0 || self.max_late_ticks == 0 {
             return bad("the watchdog's counts must be ≥ 1");
+        }
+        if !(1..=127).contains(&self.bus_watchdog_20ms) {
+            return bad("the servos' Bus Watchdog within 1–127 (× 20 ms; 0 would disarm it)");
         }
         Ok(())
     }

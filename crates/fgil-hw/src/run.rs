@@ -3,7 +3,7 @@
 //! except the simulator's ground truth (nib force, pose, ink), which a real arm does not have.
 
 use crate::bus::Port;
-use crate::log_queue::{queue, write_all, Entry, Shared, LOG_QUEUE_ENTRIES};
+use crate::log_queue::{queue, write_all, Entry, QueuedSink, Shared, LOG_QUEUE_ENTRIES};
 use crate::plant::{DxlPlant, HwError};
 use fgil_core::blocks::{ArmParams, HybridController, NnPidGains};
 use fgil_core::control_loop::{ControlLoop, Drive, LoopEnd, Plant, PlantFault, TickRecord};
@@ -188,13 +188,15 @@ const BRAKE_SECS: f64 = 0.3;
 
 /// Runs the loop on `plant` (torque on), its log written on a thread of its own
 /// ([`crate::log_queue`]), then brings the arm to rest: the loop halts on an early end (a
-/// fault, an interrupt, an error, a failed log writer); a run that completed is halted here.
+/// fault, an interrupt, an error, a failed log writer); a run that completed is halted here,
+/// before the log's writer is waited for.
 pub(crate) fn run_to_rest<Q: Plant<Error = HwError>>(
     plant: &mut Q,
     looped: &mut ControlLoop,
     l: Looping<'_, '_, '_>,
 ) -> Result<HwOutcome, HwError> {
-    let brake_ticks = (BRAKE_SECS / crane_x7::CONTROL_PERIOD_SECS) as u64;
+    let shared = Shared::default();
+    let (mut queued, mut consumer) = queue(LOG_QUEUE_ENTRIES, &shared);
     let Looping {
         drive,
         sink,
@@ -202,41 +204,140 @@ pub(crate) fn run_to_rest<Q: Plant<Error = HwError>>(
         ticks,
         stop,
     } = l;
-    let shared = Shared::default();
-    let (mut queued, mut consumer) = queue(LOG_QUEUE_ENTRIES, &shared);
-    let (result, written) = std::thread::scope(|s| {
-        let writer = std::thread::Builder::new()
+    let mut ticking = Ticking {
+        drive,
+        clock,
+        ticks,
+        stop,
+    };
+    let (result, halted, written) = std::thread::scope(|s| {
+        let spawned = std::thread::Builder::new()
             .name("fgil-log-writer".into())
-            .spawn_scoped(s, || write_all(&mut consumer, sink, &shared))
-            .map_err(|e| HwError::Setup(format!("log: cannot start its writer thread: {e}")))?;
-        let finish = shared.finish_on_drop();
-        let result = looped.run(plant, drive, &mut queued, clock, ticks, brake_ticks, stop);
-        drop(finish);
+            .spawn_scoped(s, || write_all(&mut consumer, sink, &shared));
+        let writer = match spawned {
+            Ok(w) => w,
+            Err(e) => {
+                let _ = plant.halt(); // the torque is on: brake and turn it off first
+                return Err(HwError::Setup(format!("log: cannot start its writer: {e}")));
+            }
+        };
+        let (result, halted) = loop_then_rest(plant, looped, &mut queued, &shared, &mut ticking);
         let written = writer
             .join()
             .unwrap_or_else(|_| Err(HwError::Setup("log: its writer thread panicked".into())));
-        Ok::<_, HwError>((result, written))
+        Ok((result, halted, written))
     })?;
-    if result
-        .as_ref()
-        .is_ok_and(|e| !e.interrupted && e.plant_fault.is_none())
-    {
-        plant.halt()?;
-    }
-    written?; // a failed writer's own error, the cause of the loop's
-    if let Ok(LoopEnd {
-        plant_fault: Some(f @ PlantFault::Actuator { .. }),
-        ticks,
-        ..
-    }) = &result
-    {
-        // the loop logged the fault's code; what the servo's register names is the driver's
-        let t_ns = (*ticks as f64 * crane_x7::CONTROL_PERIOD_SECS * 1e9) as u64;
-        sink.write_event(t_ns, &crate::plant::describe_fault(f))?;
-    }
     Ok(HwOutcome {
-        end: result?,
+        end: settle(result, halted, written)?,
         stats: looped.stats().clone(),
         log_dropped: shared.dropped(),
     })
+}
+
+/// The one error to report of a run, its loop's, its halt's and its log's, or how it ended:
+/// an arm not brought to rest first; then the writer's own error where it ended the loop;
+/// both where each failed alone; a log that failed after the run's end, with that end.
+fn settle(
+    result: Result<LoopEnd, HwError>,
+    halted: Result<(), HwError>,
+    written: Result<(), HwError>,
+) -> Result<LoopEnd, HwError> {
+    halted?;
+    match (result, written) {
+        (Ok(end), Ok(())) => Ok(end),
+        (Err(e), Ok(())) => Err(e),
+        (Err(HwError::LogWriter), Err(w)) => Err(w),
+        (Err(e), Err(w)) => Err(HwError::Setup(format!("{e} (the log failed too: {w})"))),
+        (Ok(end), Err(w)) => Err(HwError::Setup(format!(
+            "{w} (the run had ended: {})",
+            ended(&end)
+        ))),
+    }
+}
+
+/// The loop; then the shutdown of a servo named in the log, the writer told that nothing more
+/// comes, and a run that completed halted.
+fn loop_then_rest<Q: Plant<Error = HwError>>(
+    plant: &mut Q,
+    looped: &mut ControlLoop,
+    queued: &mut QueuedSink<'_>,
+    shared: &Shared,
+    l: &mut Ticking<'_, '_>,
+) -> (Result<LoopEnd, HwError>, Result<(), HwError>) {
+    let brake_ticks = (BRAKE_SECS / crane_x7::CONTROL_PERIOD_SECS) as u64;
+    let finish = shared.finish_on_drop(); // even if the loop unwinds
+    let result = looped.run(
+        plant,
+        l.drive,
+        queued,
+        l.clock,
+        l.ticks,
+        brake_ticks,
+        l.stop,
+    );
+    if let Ok(end) = &result {
+        if let Some(f @ PlantFault::Actuator { .. }) = end.plant_fault {
+            // the loop logged the fault's code; what the servo's register names is the driver's
+            let t_ns = (end.ticks as f64 * crane_x7::CONTROL_PERIOD_SECS * 1e9) as u64;
+            let _ = queued.push_event(t_ns, &crate::plant::describe_fault(&f)); // else: failed
+        }
+    }
+    drop(finish);
+    let halted = match &result {
+        Ok(e) if !e.interrupted && e.plant_fault.is_none() => plant.halt(),
+        _ => Ok(()),
+    };
+    (result, halted)
+}
+
+/// What the loop runs on, apart from the plant and the log.
+struct Ticking<'r, 'a> {
+    drive: &'r mut Drive<'a>,
+    clock: &'r mut dyn Clock,
+    ticks: u64,
+    stop: &'r AtomicBool,
+}
+
+/// How a run ended, in words.
+fn ended(end: &LoopEnd) -> String {
+    match (end.plant_fault, end.interrupted, end.faulted) {
+        (Some(f), ..) => format!("stopped: {}", crate::plant::describe_fault(&f)),
+        (None, true, _) => "interrupted".into(),
+        (None, false, true) => "braked after a fault of the runtime".into(),
+        (None, false, false) => format!("completed, {} ticks", end.ticks),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    #![allow(clippy::unwrap_used)]
+    use super::*;
+
+    fn end() -> LoopEnd {
+        LoopEnd {
+            ticks: 7,
+            ..LoopEnd::default()
+        }
+    }
+
+    fn err(m: &str) -> Result<(), HwError> {
+        Err(HwError::Setup(m.into()))
+    }
+
+    #[test]
+    fn a_run_reports_one_error_and_the_right_one() {
+        let said = |r: Result<LoopEnd, HwError>| r.unwrap_err().to_string();
+        let bus = || Err(HwError::Setup("bus".into()));
+        assert_eq!(settle(Ok(end()), Ok(()), Ok(())).unwrap().ticks, 7);
+        assert_eq!(said(settle(Ok(end()), err("halt"), err("disk"))), "halt");
+        assert_eq!(
+            said(settle(Err(HwError::LogWriter), Ok(()), err("disk"))),
+            "disk"
+        );
+        assert_eq!(said(settle(bus(), Ok(()), Ok(()))), "bus");
+        let both = said(settle(bus(), Ok(()), err("disk")));
+        assert_eq!(both, "bus (the log failed too: disk)");
+        let after = said(settle(Ok(end()), Ok(()), err("disk")));
+        assert_eq!(after, "disk (the run had ended: completed, 7 ticks)");
+    }
 }

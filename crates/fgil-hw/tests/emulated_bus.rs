@@ -109,15 +109,14 @@ fn the_bus_watchdog_stops_a_servo_that_hears_nothing() {
     let stop = Arc::new(AtomicBool::new(false));
     let (port, emu) = serve(|_| Still, Faults::default(), stop.clone());
     let mut bus = Bus::new(port, TIMEOUT);
-    for id in [2, 3, 4] {
-        bus.write(id, addr::BUS_WATCHDOG, &[1]).unwrap(); // 20 ms
-    }
-    for id in [2, 3] {
-        bus.write(id, addr::TORQUE_ENABLE, &[1]).unwrap();
+    // armed last, so that no stall of this machine between the writes trips it early: 2 and 4
+    // at 20 ms, 4 with its torque off; 3 at 100 ms, spoken to every 5 ms
+    for (id, torque, dog) in [(2, 1, 1), (3, 1, 5), (4, 0, 1)] {
         bus.write(id, addr::GOAL_CURRENT, &[9, 0]).unwrap();
+        bus.write(id, addr::TORQUE_ENABLE, &[torque]).unwrap();
+        bus.write(id, addr::BUS_WATCHDOG, &[dog]).unwrap();
     }
     for _ in 0..20 {
-        // servo 3 is spoken to every 5 ms; 2 and 4 hear nothing for 100 ms
         bus.write(3, addr::GOAL_CURRENT, &[9, 0]).unwrap();
         std::thread::sleep(Duration::from_millis(5));
     }
@@ -129,7 +128,7 @@ fn the_bus_watchdog_stops_a_servo_that_hears_nothing() {
     assert_eq!(dog(&mut bus, 2), 0xFF, "tripped");
     assert_eq!(
         (dog(&mut bus, 3), dog(&mut bus, 4)),
-        (1, 1),
+        (5, 1),
         "spoken to; torque off"
     );
     let mut goal = [0u8; 2];
@@ -140,7 +139,13 @@ fn the_bus_watchdog_stops_a_servo_that_hears_nothing() {
         matches!(err, BusError::Servo { id: 2, code: 4, .. }),
         "a locked goal value: {err}"
     );
-    bus.write(2, addr::BUS_WATCHDOG, &[0]).unwrap(); // clears the error
+    bus.write(2, 112, &[0; 4]).unwrap(); // Profile Velocity: not a goal value
+    let refused = bus.write(2, addr::BUS_WATCHDOG, &[5]).unwrap_err(); // only 0 clears it
+    assert!(
+        matches!(refused, BusError::Servo { code: 4, .. }),
+        "{refused}"
+    );
+    bus.write(2, addr::BUS_WATCHDOG, &[0]).unwrap();
     bus.write(2, addr::GOAL_CURRENT, &[9, 0]).unwrap();
     stop.store(true, Ordering::Relaxed);
     emu.join().unwrap();
@@ -217,6 +222,23 @@ fn hw_run(
     upper: &Path,
     faults: Faults,
 ) -> (Result<HwOutcome, String>, Vec<[f64; 2]>, PathBuf) {
+    let log_path = dir.join("hw.mcap");
+    let (out, emu, closed) = hw_run_into(upper, faults, &log_path);
+    closed.unwrap();
+    (out, emu.backend().drawn_uv_m.clone(), log_path)
+}
+
+/// [`hw_run`] into a log at `log_path`: the outcome, the emulator as it ended, and how the log
+/// closed.
+fn hw_run_into(
+    upper: &Path,
+    faults: Faults,
+    log_path: &Path,
+) -> (
+    Result<HwOutcome, String>,
+    Emulator<TTYPort, SimServos>,
+    Result<(), String>,
+) {
     let _one = serial();
     let stop = Arc::new(AtomicBool::new(false));
     let (port, emu) = serve(sim_backend(upper), faults, stop.clone());
@@ -230,8 +252,7 @@ fn hw_run(
     params.bus_watchdog_20ms = 127;
     let mut plant = DxlPlant::connect(Bus::new(port, TIMEOUT), params, robot).unwrap();
     let record = UpperRecord::read(upper).unwrap();
-    let log_path = dir.join("hw.mcap");
-    let mut log = TrialLog::create(&log_path, &Default::default()).unwrap();
+    let mut log = TrialLog::create(log_path, &Default::default()).unwrap();
     let run = HwRun {
         upper: &record,
         lower: lower(),
@@ -246,10 +267,10 @@ fn hw_run(
         &mut WallClock::default(),
         &AtomicBool::new(false),
     );
-    log.finish().unwrap();
+    let closed = log.finish().map(|_| ()).map_err(|e| e.to_string());
+    drop(plant);
     stop.store(true, Ordering::Relaxed);
-    let drawn = emu.join().unwrap().backend().drawn_uv_m.clone();
-    (out.map_err(|e| e.to_string()), drawn, log_path)
+    (out.map_err(|e| e.to_string()), emu.join().unwrap(), closed)
 }
 
 #[test]
