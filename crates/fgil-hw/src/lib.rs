@@ -15,6 +15,8 @@ mod log_entry;
 pub mod log_queue;
 #[cfg(test)]
 mod log_queue_bench;
+#[cfg(test)]
+mod no_alloc_tests;
 pub mod packet;
 pub mod plant;
 pub mod run;
