@@ -194,6 +194,52 @@ def test_ctrl_c_brakes_turns_the_torque_off_and_closes_the_log(exes, emulator, t
     assert len(t["time_secs"]) > 100 and len(t["nn_cmd_theta_rad"]) > 10
 
 
+def test_a_killed_run_is_stopped_by_the_servos_watchdog(exes, emulator, tmp_path):
+    """SIGKILL mid-run (no brake, no torque off from the driver): the Bus Watchdog the driver
+    armed (100 ms) stops every emulated servo: it reads -1 (255), its goal current is 0."""
+    link, teach = emulator
+    proc = subprocess.Popen(
+        [exes[0], "run", "--port", link, *LAX, "--baud", str(BAUD), "--upper", teach, "--out", tmp_path / "run"],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
+    time.sleep(1.5)
+    proc.kill()
+    proc.wait(timeout=10)
+    time.sleep(0.3)
+    port, ph = sdk(link)
+    try:
+        dogs = [ph.read1ByteTxRx(port, i, 98)[0] for i in range(2, 10)]
+        goals = [ph.read2ByteTxRx(port, i, 102)[0] for i in range(2, 10)]
+    finally:
+        port.closePort()
+    assert dogs == [255] * 8, dogs
+    assert goals == [0] * 8, goals
+
+
+def test_a_real_time_run_is_entered_or_refused_before_the_torque(exes, emulator, tmp_path):
+    """`--rt-priority`: where the machine allows SCHED_FIFO (root, or the limits) the run goes
+    as any (here interrupted); where it does not, it is refused before the bus is opened."""
+    link, teach = emulator
+    proc = subprocess.Popen(
+        [exes[0], "run", "--port", link, *LAX, "--baud", str(BAUD), "--upper", teach, "--out", tmp_path / "run", "--rt-priority", "10"],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        env={**os.environ, "RUST_BACKTRACE": "0"},
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
+    )
+    time.sleep(1.5)
+    proc.send_signal(signal.SIGINT)
+    stdout, stderr = proc.communicate(timeout=20)
+    if "refused" in stderr:
+        assert proc.returncode == 1 and "ulimit -r" in stderr, stderr
+        assert not list((tmp_path / "run").glob("*.mcap")), "refused before any log"
+    else:
+        assert proc.returncode == 128 + signal.SIGINT and "interrupted" in stdout, stderr
+    assert torque_flags(link) == [0] * 8
+
+
 def test_a_run_refuses_an_arm_far_from_the_start_pose(exes, emulator, tmp_path):
     link, _ = emulator
     other = tmp_path / "other.mcap"

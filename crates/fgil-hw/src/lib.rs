@@ -19,6 +19,7 @@ mod log_queue_bench;
 mod no_alloc_tests;
 pub mod packet;
 pub mod plant;
+pub mod realtime;
 pub mod run;
 pub mod session;
 pub mod sim_servos;

@@ -64,6 +64,12 @@ pub struct PortArgs {
     /// a machine that is not real time, e.g. an emulated arm on a busy test machine, raise it).
     #[arg(long, default_value_t = 50.0)]
     pub max_gap_ms: f64,
+    /// Run the control loop's thread in Linux's SCHED_FIFO at this priority (1–99), the
+    /// process's memory locked; refused before anything else without the privileges
+    /// (CAP_SYS_NICE and CAP_IPC_LOCK, or `ulimit -r` / `ulimit -l`). Default: the ordinary
+    /// scheduler.
+    #[arg(long)]
+    pub rt_priority: Option<u8>,
 }
 
 /// The options of `run`.

@@ -102,6 +102,7 @@ fn check_arm(a: &PortArgs) -> Result<ExitCode> {
 
 fn run(a: RunArgs) -> Result<()> {
     // everything that can be refused is, before the bus is opened
+    let _rt = real_time(&a.port)?;
     let model = match a.model {
         Some(m) => m,
         None => shipped_model(Shipped::Mlp)?,
@@ -126,6 +127,14 @@ fn run(a: RunArgs) -> Result<()> {
     logged(&log_path, &meta, stopped, |log, stop| {
         run_autonomous(&mut plant, run, log, &mut WallClock::default(), stop)
     })
+}
+
+/// The loop's thread real time if `--rt-priority` asks (held until the command returns).
+fn real_time(port: &PortArgs) -> Result<Option<fgil_hw::realtime::RealTime>> {
+    Ok(port
+        .rt_priority
+        .map(fgil_hw::realtime::RealTime::enter)
+        .transpose()?)
 }
 
 /// The arm on `port`, refused unless it stands within `tolerance_rad` of `record`'s start.
@@ -392,6 +401,7 @@ fn print_outcome(out: &HwOutcome) {
 }
 
 fn teach(a: &TeachArgs) -> Result<()> {
+    let _rt = real_time(&a.port)?;
     let meta = demo_metadata("direct_teaching", &a.drawing, &a.height)?;
     fgil_log::staged::check_destination(&a.out, "mcap", &[])?;
     if !(a.secs.is_finite() && a.secs > 0.0 && a.secs <= 3600.0) {
@@ -405,6 +415,7 @@ fn teach(a: &TeachArgs) -> Result<()> {
 }
 
 fn playback(a: &PlaybackArgs) -> Result<()> {
+    let _rt = real_time(&a.port)?;
     let record = UpperRecord::read(&a.upper)?;
     check_tolerance(a.start_tolerance)?;
     let out = run_log(&a.out, &[a.upper.as_path()])?;
@@ -422,6 +433,7 @@ fn playback(a: &PlaybackArgs) -> Result<()> {
 }
 
 fn collect(a: &CollectArgs) -> Result<()> {
+    let _rt = real_time(&a.port)?;
     let meta = demo_metadata("bilateral", "hardware", &a.height)?;
     fgil_log::staged::check_destination(&a.out, "mcap", &[])?;
     let same = match (a.leader_port.canonicalize(), a.port.port.canonicalize()) {
