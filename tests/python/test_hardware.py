@@ -139,6 +139,7 @@ def test_our_bytes_are_the_sdks(exes):
         (lambda port, ph: ph.write1ByteTxOnly(port, 3, 64, 1), ["write", "3", "64", "1"]),
         (sync_read, ["sync-read", "126", "10", *[str(i) for i in range(2, 10)]]),
         (sync_write, ["sync-write", "102", "2", "2:0102", "3:FFFF", "9:FD00"]),
+        (lambda port, ph: ph.reboot(port, 4), ["reboot", "4"]),
     ]
     for op, args in cases:
         theirs = captured(op)
@@ -238,6 +239,24 @@ def test_a_real_time_run_is_entered_or_refused_before_the_torque(exes, emulator,
     else:
         assert proc.returncode == 128 + signal.SIGINT and "interrupted" in stdout, stderr
     assert torque_flags(link) == [0] * 8
+
+
+def test_reboot_restarts_the_servos_asked_and_only_those_that_shut_down(exes, emulator):
+    link, _ = emulator
+    env = {**os.environ, "RUST_BACKTRACE": "0"}
+    hw = [exes[0], "reboot", "--port", link, "--baud", str(BAUD)]
+    r = subprocess.run(hw, capture_output=True, text=True, env=env)
+    assert r.returncode == 0 and "nothing to reboot" in r.stdout, r.stderr
+    port, ph = sdk(link)
+    try:
+        assert ph.write1ByteTxRx(port, 5, 64, 1) == (dxl.COMM_SUCCESS, 0)  # torque on
+    finally:
+        port.closePort()
+    r = subprocess.run([*hw, "--id", "5"], capture_output=True, text=True, env=env)
+    assert r.returncode == 0 and "servo ID 5: restarted, torque off, no error" in r.stdout, r.stderr
+    assert torque_flags(link) == [0] * 8, "the reboot turned servo 5's torque off"
+    r = subprocess.run([*hw, "--id", "42"], capture_output=True, text=True, env=env)
+    assert r.returncode == 1 and "not one of the arm's servos" in r.stderr, r.stderr
 
 
 def test_a_run_refuses_an_arm_far_from_the_start_pose(exes, emulator, tmp_path):

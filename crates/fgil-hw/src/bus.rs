@@ -173,6 +173,38 @@ impl<P: Port> Bus<P> {
         Ok((u16::from_le_bytes([p[0], p[1]]), p[2]))
     }
 
+    /// [`Self::ping`] that also takes the answer of a servo whose status carries the alert bit
+    /// (it shut down): its model and firmware, and whether the alert was set.
+    pub fn ping_alerted(&mut self, id: u8) -> Result<((u16, u8), bool), BusError> {
+        match self.ping(id) {
+            Ok(m) => Ok((m, false)),
+            Err(BusError::Servo {
+                code: 0,
+                alert: true,
+                ..
+            }) => {
+                // the frame was checked (length included) before the alert was reported
+                let p = &self.parser.params()[1..];
+                Ok(((u16::from_le_bytes([p[0], p[1]]), p[2]), true))
+            }
+            Err(e) => Err(e),
+        }
+    }
+
+    /// Reboots `id` and waits for its acknowledgement (sent before it restarts).
+    pub fn reboot(&mut self, id: u8) -> Result<(), BusError> {
+        self.params.clear();
+        self.send(id, instruction::REBOOT)?;
+        match self.status(id, 0) {
+            Err(BusError::Servo {
+                code: 0,
+                alert: true,
+                ..
+            }) => Ok(()), // the shut-down servo acknowledges, then restarts cleared
+            other => other.map(|_| ()),
+        }
+    }
+
     /// Reads `out.len()` bytes of `id` at `address`.
     pub fn read(&mut self, id: u8, address: u16, out: &mut [u8]) -> Result<(), BusError> {
         self.params.clear();

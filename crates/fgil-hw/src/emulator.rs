@@ -1,7 +1,7 @@
 //! An emulated bus of Dynamixel servos: control tables at the real addresses, answering
 //! Protocol 2.0 on a port (a pseudo-terminal), backed by a model of the arm.
 //!
-//! Ping, read, write, sync read and sync write are served; EEPROM addresses (below Torque
+//! Ping, read, write, sync read, sync write and reboot are served; EEPROM addresses (below Torque
 //! Enable) refuse writes while the torque is on (access error), as the servos do. A sync write
 //! of Goal Current is one control period: the backend advances the arm with the currents of
 //! the servos whose torque is on and updates the present values. Faults can be injected: a
@@ -81,6 +81,20 @@ impl ServoTable {
     /// Whether the torque is on.
     pub fn torque_on(&self) -> bool {
         self.bytes[usize::from(addr::TORQUE_ENABLE)] != 0
+    }
+
+    /// What a REBOOT does: the RAM area (Torque Enable on) back to power-up values, the
+    /// hardware errors and the Bus Watchdog cleared, the EEPROM kept; the present values (what
+    /// the sensors read) stay as they are.
+    pub fn reboot(&mut self) {
+        let fresh = ServoTable::new(self.servo);
+        let present =
+            usize::from(addr::PRESENT_CURRENT)..usize::from(addr::PRESENT_TEMPERATURE) + 1;
+        for a in usize::from(addr::TORQUE_ENABLE)..addr::TABLE_BYTES {
+            if !present.contains(&a) {
+                self.bytes[a] = fresh.bytes[a];
+            }
+        }
     }
 
     /// Whether its Bus Watchdog tripped (and has not been cleared).
@@ -167,6 +181,8 @@ pub struct Emulator<P: Port, B: Backend> {
     steps: u64,
     /// When each servo last heard an instruction packet.
     heard: Vec<Instant>,
+    /// [`Faults::shutdown`] happened (once: a reboot clears it for good).
+    shut_down: bool,
 }
 
 impl<P: Port, B: Backend> Emulator<P, B> {
@@ -184,6 +200,7 @@ impl<P: Port, B: Backend> Emulator<P, B> {
             statuses: 0,
             steps: 0,
             heard: vec![Instant::now(); servos.len()],
+            shut_down: false,
         }
     }
 
@@ -279,6 +296,12 @@ impl<P: Port, B: Backend> Emulator<P, B> {
                     }
                 }
             }
+            instruction::REBOOT => {
+                if let Some(i) = self.index(id) {
+                    self.status(id, 0, &[])?; // acknowledged before the restart
+                    self.servos[i].reboot();
+                }
+            }
             instruction::SYNC_WRITE => self.sync_write(p)?,
             _ => {}
         }
@@ -309,12 +332,12 @@ impl<P: Port, B: Backend> Emulator<P, B> {
         let Some((id, bits)) = self.faults.shutdown else {
             return;
         };
-        if let (true, Some(i)) = (self.steps >= self.faults.from_step, self.index(id)) {
+        let due = self.steps >= self.faults.from_step && !self.shut_down;
+        if let (true, Some(i)) = (due, self.index(id)) {
             let t = &mut self.servos[i];
-            if t.bytes[usize::from(addr::HARDWARE_ERROR_STATUS)] == 0 {
-                t.put(addr::HARDWARE_ERROR_STATUS, &[bits]);
-                t.put(addr::TORQUE_ENABLE, &[0]);
-            }
+            t.put(addr::HARDWARE_ERROR_STATUS, &[bits]);
+            t.put(addr::TORQUE_ENABLE, &[0]);
+            self.shut_down = true;
         }
     }
 

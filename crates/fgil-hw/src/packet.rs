@@ -28,6 +28,8 @@ pub mod instruction {
     pub const READ: u8 = 0x02;
     /// Write bytes at `address`.
     pub const WRITE: u8 = 0x03;
+    /// Reboot: the servo restarts, its RAM (torque, errors, goals) back to power-up values.
+    pub const REBOOT: u8 = 0x08;
     /// Read the same range of several servos; each answers in the order asked.
     pub const SYNC_READ: u8 = 0x82;
     /// Write the same range of several servos in one packet; none answers.

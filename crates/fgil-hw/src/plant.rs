@@ -151,6 +151,8 @@ pub struct ServoReport {
     pub temperature_c: Option<u8>,
     /// Input voltage [V].
     pub voltage_v: Option<f64>,
+    /// Its Hardware Error Status, when its answers carry the alert bit (it shut down).
+    pub hardware_error: Option<u8>,
 }
 
 impl ServoReport {
@@ -161,25 +163,38 @@ impl ServoReport {
     }
 }
 
-/// Pings every servo of `servos` and reads its temperature and voltage.
+/// Pings every servo of `servos` and reads its temperature and voltage, and its Hardware
+/// Error Status if it shut down (a shut-down servo still answers, with the alert bit).
 pub fn check<P: Port>(bus: &mut Bus<P>, servos: &[Servo]) -> Vec<ServoReport> {
     servos
         .iter()
         .map(|&servo| {
-            let answer = bus.ping(servo.id).ok();
+            let pinged = bus.ping_alerted(servo.id).ok();
+            let answer = pinged.map(|(a, _)| a);
             let mut t = [0u8; 1];
             let mut v = [0u8; 2];
             let temperature_c = answer
-                .and_then(|_| bus.read(servo.id, addr::PRESENT_TEMPERATURE, &mut t).ok())
+                .and_then(|_| {
+                    bus.read_alerted(servo.id, addr::PRESENT_TEMPERATURE, &mut t)
+                        .ok()
+                })
                 .map(|()| t[0]);
             let voltage_v = answer
-                .and_then(|_| bus.read(servo.id, addr::PRESENT_INPUT_VOLTAGE, &mut v).ok())
+                .and_then(|_| {
+                    bus.read_alerted(servo.id, addr::PRESENT_INPUT_VOLTAGE, &mut v)
+                        .ok()
+                })
                 .map(|()| f64::from(u16::from_le_bytes(v)) / 10.0);
+            let hardware_error = match pinged {
+                Some((_, true)) => bus.read_hardware_error(servo.id).ok(),
+                _ => None,
+            };
             ServoReport {
                 servo,
                 answer,
                 temperature_c,
                 voltage_v,
+                hardware_error,
             }
         })
         .collect()
@@ -210,6 +225,14 @@ impl<P: Port> DxlPlant<P> {
                     )));
                 }
                 Some(_) => {}
+            }
+            if let Some(bits) = r.hardware_error {
+                return Err(HwError::Setup(format!(
+                    "servo ID {} ({}) shut down: {}; reboot it (`fgil-hw reboot --port …`) or power-cycle the arm",
+                    s.id,
+                    s.model.name(),
+                    crate::table::hardware_error_names(bits)
+                )));
             }
         }
         let n = params.servos.len();

@@ -151,6 +151,36 @@ fn the_bus_watchdog_stops_a_servo_that_hears_nothing() {
     emu.join().unwrap();
 }
 
+/// A servo that shut down still answers, with the alert bit: `check` reads why, and a REBOOT
+/// clears it (torque off, the error gone), after which the arm connects.
+#[test]
+fn a_shut_down_servo_is_reported_and_a_reboot_clears_it() {
+    let _one = serial();
+    let stop = Arc::new(AtomicBool::new(false));
+    let shut = |tables: &mut [ServoTable]| {
+        tables[3].put(addr::HARDWARE_ERROR_STATUS, &[0x24]); // overheating and overload
+        at_seed(tables)
+    };
+    let (port, emu) = serve(shut, Faults::default(), stop.clone());
+    let mut bus = Bus::new(port, TIMEOUT);
+    let reports = fgil_hw::plant::check(&mut bus, &CRANE_X7);
+    let errors: Vec<Option<u8>> = reports.iter().map(|r| r.hardware_error).collect();
+    assert_eq!(errors[3], Some(0x24));
+    assert!(errors
+        .iter()
+        .enumerate()
+        .all(|(i, e)| i == 3 || e.is_none()));
+    assert!(reports.iter().all(|r| r.ok() && r.temperature_c.is_some()));
+    bus.reboot(5).unwrap();
+    let again = fgil_hw::plant::check(&mut bus, &CRANE_X7);
+    assert!(again.iter().all(|r| r.hardware_error.is_none()));
+    let robot = Robot::crane_x7_with_pen().unwrap();
+    let params = DriverParams::crane_x7(&robot);
+    DxlPlant::connect(bus, params, robot).unwrap();
+    stop.store(true, Ordering::Relaxed);
+    emu.join().unwrap();
+}
+
 /// A driver that falls silent with the torque on (a killed process): the Bus Watchdog the
 /// driver armed at enable (100 ms) stops every servo.
 #[test]
@@ -429,6 +459,11 @@ fn a_misconfigured_servo_is_refused_and_a_dropped_driver_turns_the_torque_off() 
     for (address, value, want) in [
         (addr::DRIVE_MODE, 1u8, "reverses the direction"),
         (addr::RETURN_DELAY_TIME, 250, "Return Delay Time 250"),
+        (
+            addr::HARDWARE_ERROR_STATUS,
+            0x20,
+            "shut down: overload; reboot it",
+        ),
     ] {
         let stop = Arc::new(AtomicBool::new(false));
         let (port, emu) = serve(

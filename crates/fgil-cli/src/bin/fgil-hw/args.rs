@@ -35,6 +35,10 @@ pub enum Command {
     /// Bilateral teleoperation with two arms, each on its own bus: the 4-channel law between
     /// them, for SECS seconds or until Ctrl-C. Writes FILE.mcap with both arms' topics.
     Collect(CollectArgs),
+    /// Reboot servos that shut down (overload, overheating, …: `check` names them), or those
+    /// given with --id: each restarts with its torque off and its errors cleared. Exits
+    /// non-zero if one does not come back clear.
+    Reboot(RebootArgs),
     /// An emulated bus of the arm's servos on a pseudo-terminal, backed by the simulator at
     /// the start pose of a record: LINK becomes a serial device the driver (or ROBOTIS's SDK)
     /// opens like the arm's. Runs until Ctrl-C.
@@ -165,11 +169,22 @@ pub struct EmulateArgs {
     pub seed: u64,
 }
 
+/// The options of `reboot`.
+#[derive(clap::Args)]
+pub struct RebootArgs {
+    /// The bus.
+    #[command(flatten)]
+    pub port: PortArgs,
+    /// Servo IDs to reboot (default: every servo of the arm that reports a shutdown).
+    #[arg(long = "id")]
+    pub ids: Vec<u8>,
+}
+
 /// The options of `encode`.
 #[derive(clap::Args)]
 pub struct EncodeArgs {
     /// ping ID | read ID ADDRESS LENGTH | write ID ADDRESS BYTE… | sync-read ADDRESS LENGTH
-    /// ID… | sync-write ADDRESS LENGTH ID:HEX…
+    /// ID… | sync-write ADDRESS LENGTH ID:HEX… | reboot ID
     #[arg(required = true, num_args = 1..)]
     pub op: Vec<String>,
 }

@@ -1,7 +1,8 @@
 //! One function per subcommand of `fgil-hw`.
 
 use crate::args::{
-    CollectArgs, Command, EmulateArgs, EncodeArgs, PlaybackArgs, PortArgs, RunArgs, TeachArgs,
+    CollectArgs, Command, EmulateArgs, EncodeArgs, PlaybackArgs, PortArgs, RebootArgs, RunArgs,
+    TeachArgs,
 };
 use crate::models::{shipped_model, Shipped};
 use crate::signals::stop_flag;
@@ -11,12 +12,11 @@ use fgil_core::schedule::WallClock;
 use fgil_hw::arms::Arms;
 use fgil_hw::bus::{Bus, CapturePort};
 use fgil_hw::emulator::{Emulator, Faults, ServoTable};
-use fgil_hw::plant::describe_fault;
-use fgil_hw::plant::{check, DriverParams, DxlPlant};
+use fgil_hw::plant::{check, describe_fault, DriverParams, DxlPlant};
 use fgil_hw::run::{run_autonomous, HwOutcome, HwRun};
 use fgil_hw::session::{run_session, Session};
 use fgil_hw::sim_servos::SimServos;
-use fgil_hw::table::CRANE_X7;
+use fgil_hw::table::{hardware_error_names, CRANE_X7};
 use fgil_sim::autonomous::{setup_plant, AutoSpec, Driver, RunVariation, UpperRecord};
 use std::collections::BTreeMap;
 use std::path::Path;
@@ -31,6 +31,7 @@ pub fn run_command(command: Command) -> Result<ExitCode> {
         Command::Teach(a) => teach(&a).map(|()| ExitCode::SUCCESS),
         Command::Playback(a) => playback(&a).map(|()| ExitCode::SUCCESS),
         Command::Collect(a) => collect(&a).map(|()| ExitCode::SUCCESS),
+        Command::Reboot(a) => reboot(&a),
         Command::Emulate(a) => emulate(&a).map(|()| ExitCode::SUCCESS),
         Command::Encode(a) => encode_op(&a).map(|()| ExitCode::SUCCESS),
     }
@@ -68,21 +69,24 @@ fn open(a: &PortArgs) -> Result<Bus<serialport::TTYPort>> {
 fn check_arm(a: &PortArgs) -> Result<ExitCode> {
     let mut bus = open(a)?;
     let reports = check(&mut bus, &CRANE_X7);
-    say!("| axis | ID | expected | found | firmware | temperature [°C] | voltage [V] |");
-    say!("|---|---:|---|---|---:|---:|---:|");
+    say!(
+        "| axis | ID | expected | found | firmware | temperature [°C] | voltage [V] | shut down |"
+    );
+    say!("|---|---:|---|---|---:|---:|---:|---|");
     let opt = |v: Option<String>| v.unwrap_or_else(|| "–".into());
     for (axis, r) in crane_x7::AXES.iter().zip(&reports) {
         let found = r.answer.map(|(m, _)| {
             fgil_hw::table::Model::of_number(m).map_or(format!("model {m}"), |x| x.name().into())
         });
         say!(
-            "| {axis} | {} | {} | {} | {} | {} | {} |",
+            "| {axis} | {} | {} | {} | {} | {} | {} | {} |",
             r.servo.id,
             r.servo.model.name(),
             opt(found).replace('–', "no answer"),
             opt(r.answer.map(|(_, f)| f.to_string())),
             opt(r.temperature_c.map(|t| t.to_string())),
-            opt(r.voltage_v.map(|v| format!("{v:.1}")))
+            opt(r.voltage_v.map(|v| format!("{v:.1}"))),
+            opt(r.hardware_error.map(hardware_error_names))
         );
     }
     let bad = reports.iter().filter(|r| !r.ok()).count();
@@ -93,12 +97,63 @@ fn check_arm(a: &PortArgs) -> Result<ExitCode> {
         );
         return Ok(ExitCode::FAILURE);
     }
+    let shut = reports
+        .iter()
+        .filter(|r| r.hardware_error.is_some())
+        .count();
+    if shut > 0 {
+        eprintln!("{shut} servos shut down: `fgil-hw reboot --port …` restarts them");
+        return Ok(ExitCode::FAILURE);
+    }
     say!(
         "all {} servos answer with the models expected",
         reports.len()
     );
     Ok(ExitCode::SUCCESS)
 }
+
+fn reboot(a: &RebootArgs) -> Result<ExitCode> {
+    let known: Vec<u8> = CRANE_X7.iter().map(|s| s.id).collect();
+    if let Some(id) = a.ids.iter().find(|id| !known.contains(id)) {
+        bail!("--id {id}: not one of the arm's servos {known:?}");
+    }
+    let mut bus = open(&a.port)?;
+    let ids: Vec<u8> = match a.ids.is_empty() {
+        false => a.ids.clone(),
+        true => check(&mut bus, &CRANE_X7)
+            .iter()
+            .filter(|r| r.hardware_error.is_some())
+            .map(|r| r.servo.id)
+            .collect(),
+    };
+    if ids.is_empty() {
+        say!("no servo reports a shutdown: nothing to reboot");
+        return Ok(ExitCode::SUCCESS);
+    }
+    for &id in &ids {
+        bus.reboot(id)?;
+    }
+    std::thread::sleep(REBOOT_WAIT);
+    let after = check(&mut bus, &CRANE_X7);
+    let mut clear = true;
+    for r in after.iter().filter(|r| ids.contains(&r.servo.id)) {
+        let state = match (r.answer, r.hardware_error) {
+            (None, _) => "does not answer".to_string(),
+            (Some(_), Some(bits)) => format!("still shut down: {}", hardware_error_names(bits)),
+            (Some(_), None) => "restarted, torque off, no error".to_string(),
+        };
+        clear &= state.starts_with("restarted");
+        say!("servo ID {}: {state}", r.servo.id);
+    }
+    Ok(if clear {
+        ExitCode::SUCCESS
+    } else {
+        ExitCode::FAILURE
+    })
+}
+
+/// How long rebooted servos are given before they are checked again.
+const REBOOT_WAIT: Duration = Duration::from_millis(500);
 
 fn run(a: RunArgs) -> Result<()> {
     // everything that can be refused is, before the bus is opened
@@ -251,6 +306,7 @@ fn encode_op(a: &EncodeArgs) -> Result<()> {
                 &mut vec![0; ids.len() * usize::from(len)],
             )
         }
+        ("reboot", [id]) => bus.reboot(servo_id(id)?),
         ("sync-write", [address, len, items @ ..]) if !items.is_empty() => {
             let (mut ids, mut data) = (Vec::new(), Vec::new());
             let len = word(len)?;
