@@ -16,9 +16,9 @@ pub struct Cli {
 /// The subcommands.
 #[derive(Subcommand)]
 pub enum Command {
-    /// List the arm's servos (ID, model, firmware, temperature, voltage); exits non-zero if one
-    /// is missing or not the model expected.
-    Check(PortArgs),
+    /// List the arm's servos (ID, model, firmware, temperature, voltage, shutdown); exits
+    /// non-zero if one is missing, not the model expected, or shut down.
+    Check(BusArgs),
     /// One autonomous run on the real arm: the upper layer from a record (its first angles
     /// are the start pose: the arm must stand there), the network every 20 ms with the PID,
     /// the hybrid controller every 2 ms at 500 Hz. Writes DIR/run.mcap and prints the loop's
@@ -49,8 +49,8 @@ pub enum Command {
 }
 
 /// The bus.
-#[derive(clap::Args)]
-pub struct PortArgs {
+#[derive(clap::Args, Clone)]
+pub struct BusArgs {
     /// Serial device of the bus (e.g. /dev/ttyUSB0).
     #[arg(long)]
     pub port: PathBuf,
@@ -60,6 +60,14 @@ pub struct PortArgs {
     /// How long to wait for a servo's answer [ms].
     #[arg(long, default_value_t = 5.0)]
     pub timeout_ms: f64,
+}
+
+/// The bus, and the arm driven on it.
+#[derive(clap::Args)]
+pub struct PortArgs {
+    /// The bus.
+    #[command(flatten)]
+    pub bus: BusArgs,
     /// Torque ramp at start [s]: the controller's torque comes in over this long, from the
     /// gravity-holding torque.
     #[arg(long, default_value_t = 0.5)]
@@ -174,7 +182,7 @@ pub struct EmulateArgs {
 pub struct RebootArgs {
     /// The bus.
     #[command(flatten)]
-    pub port: PortArgs,
+    pub bus: BusArgs,
     /// Servo IDs to reboot (default: every servo of the arm that reports a shutdown).
     #[arg(long = "id")]
     pub ids: Vec<u8>,

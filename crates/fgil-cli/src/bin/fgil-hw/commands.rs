@@ -1,8 +1,8 @@
 //! One function per subcommand of `fgil-hw`.
 
 use crate::args::{
-    CollectArgs, Command, EmulateArgs, EncodeArgs, PlaybackArgs, PortArgs, RebootArgs, RunArgs,
-    TeachArgs,
+    BusArgs, CollectArgs, Command, EmulateArgs, EncodeArgs, PlaybackArgs, PortArgs, RebootArgs,
+    RunArgs, TeachArgs,
 };
 use crate::models::{shipped_model, Shipped};
 use crate::signals::stop_flag;
@@ -42,7 +42,7 @@ const BAUDS: [u32; 8] = [
     9_600, 57_600, 115_200, 1_000_000, 2_000_000, 3_000_000, 4_000_000, 4_500_000,
 ];
 
-fn open(a: &PortArgs) -> Result<Bus<serialport::TTYPort>> {
+fn open(a: &BusArgs) -> Result<Bus<serialport::TTYPort>> {
     // a status waited for longer than a few periods leaves the arm on stale angles too long
     if !(a.timeout_ms.is_finite() && a.timeout_ms > 0.0 && a.timeout_ms <= 20.0) {
         bail!("--timeout-ms {}: above 0 and at most 20", a.timeout_ms);
@@ -66,7 +66,7 @@ fn open(a: &PortArgs) -> Result<Bus<serialport::TTYPort>> {
     Ok(Bus::new(port, Duration::from_secs_f64(a.timeout_ms / 1e3)))
 }
 
-fn check_arm(a: &PortArgs) -> Result<ExitCode> {
+fn check_arm(a: &BusArgs) -> Result<ExitCode> {
     let mut bus = open(a)?;
     let reports = check(&mut bus, &CRANE_X7);
     say!(
@@ -117,7 +117,7 @@ fn reboot(a: &RebootArgs) -> Result<ExitCode> {
     if let Some(id) = a.ids.iter().find(|id| !known.contains(id)) {
         bail!("--id {id}: not one of the arm's servos {known:?}");
     }
-    let mut bus = open(&a.port)?;
+    let mut bus = open(&a.bus)?;
     let ids: Vec<u8> = match a.ids.is_empty() {
         false => a.ids.clone(),
         true => check(&mut bus, &CRANE_X7)
@@ -381,7 +381,7 @@ fn arm(a: &PortArgs) -> Result<DxlPlant<serialport::TTYPort>> {
     let mut params = DriverParams::crane_x7(&robot);
     params.ramp_secs = a.ramp_secs;
     params.max_gap_secs = a.max_gap_ms / 1e3; // DriverParams::validate refuses a bad value
-    Ok(DxlPlant::connect(open(a)?, params, robot)?)
+    Ok(DxlPlant::connect(open(&a.bus)?, params, robot)?)
 }
 
 /// Runs `session` on `arms` into the staged log `out`; prints the loop's timing.
@@ -492,16 +492,19 @@ fn collect(a: &CollectArgs) -> Result<()> {
     let _rt = real_time(&a.port)?;
     let meta = demo_metadata("bilateral", "hardware", &a.height)?;
     fgil_log::staged::check_destination(&a.out, "mcap", &[])?;
-    let same = match (a.leader_port.canonicalize(), a.port.port.canonicalize()) {
+    let same = match (a.leader_port.canonicalize(), a.port.bus.port.canonicalize()) {
         (Ok(l), Ok(f)) => l == f,
-        _ => a.leader_port == a.port.port,
+        _ => a.leader_port == a.port.bus.port,
     };
     if same {
         bail!("--leader-port is the follower's --port; each arm has its own bus");
     }
     let follower = arm(&a.port)?;
     let leader = arm(&PortArgs {
-        port: a.leader_port.clone(),
+        bus: BusArgs {
+            port: a.leader_port.clone(),
+            ..a.port.bus.clone()
+        },
         ..a.port
     })?;
     logged_session(
