@@ -234,7 +234,7 @@ def test_a_real_time_run_is_entered_or_refused_before_the_torque(exes, emulator,
     proc.send_signal(signal.SIGINT)
     stdout, stderr = proc.communicate(timeout=20)
     if "refused" in stderr:
-        assert proc.returncode == 1 and "ulimit -r" in stderr, stderr
+        assert proc.returncode == 1 and "ulimit" in stderr, stderr
         assert not list((tmp_path / "run").glob("*.mcap")), "refused before any log"
     else:
         assert proc.returncode == 128 + signal.SIGINT and "interrupted" in stdout, stderr

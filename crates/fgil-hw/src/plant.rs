@@ -151,7 +151,8 @@ pub struct ServoReport {
     pub temperature_c: Option<u8>,
     /// Input voltage [V].
     pub voltage_v: Option<f64>,
-    /// Its Hardware Error Status, when its answers carry the alert bit (it shut down).
+    /// Its Hardware Error Status when its answers carry the alert bit (it shut down); 0 if
+    /// the register could not be read.
     pub hardware_error: Option<u8>,
 }
 
@@ -186,7 +187,8 @@ pub fn check<P: Port>(bus: &mut Bus<P>, servos: &[Servo]) -> Vec<ServoReport> {
                 })
                 .map(|()| f64::from(u16::from_le_bytes(v)) / 10.0);
             let hardware_error = match pinged {
-                Some((_, true)) => bus.read_hardware_error(servo.id).ok(),
+                // alerted: shut down, even if why cannot be read (0: cause unknown)
+                Some((_, true)) => Some(bus.read_hardware_error(servo.id).unwrap_or(0)),
                 _ => None,
             };
             ServoReport {

@@ -3,10 +3,10 @@
 //! and the process's memory locked in RAM (no page fault from swapping in the tick), as
 //! ros2_control's real-time tools do. Entered before the torque comes on, left when dropped.
 //!
-//! Both need privileges: `CAP_SYS_NICE` or an rtprio limit at least the priority
-//! (`ulimit -r`), and `CAP_IPC_LOCK` or a memlock limit at least the process's size
-//! (`ulimit -l`), e.g. from `/etc/security/limits.conf` for a `realtime` group. A refusal is
-//! an error that names them, and leaves the thread as it was.
+//! Both need privileges: root, or an rtprio limit at least the priority (`ulimit -r`) and an
+//! unlimited memlock limit (`ulimit -l`; a bounded one would fail allocations mid-run, since
+//! future pages are locked too), e.g. from `/etc/security/limits.conf` for a `realtime`
+//! group. A refusal is an error that names them, and leaves the thread as it was.
 
 use crate::plant::HwError;
 
@@ -54,6 +54,10 @@ fn enter_linux(priority: u8) -> Result<RealTime, HwError> {
                 errno()
             )));
         }
+        if let Err(e) = memlock_unbounded() {
+            libc::sched_setscheduler(0, policy, &param);
+            return Err(e);
+        }
         if libc::mlockall(libc::MCL_CURRENT | libc::MCL_FUTURE) != 0 {
             let e = errno();
             libc::sched_setscheduler(0, policy, &param);
@@ -65,6 +69,31 @@ fn enter_linux(priority: u8) -> Result<RealTime, HwError> {
             previous: (policy, param),
         })
     }
+}
+
+/// Refuses a bounded memlock limit: with future pages locked, every allocation past the limit
+/// would fail, mid-run with the torque on; the run grows to ~100 MB after its start, so only
+/// an unlimited limit (or root, whom the limit does not bind) is safe.
+#[cfg(target_os = "linux")]
+fn memlock_unbounded() -> Result<(), HwError> {
+    let mut lim = libc::rlimit {
+        rlim_cur: 0,
+        rlim_max: 0,
+    };
+    // SAFETY: plain system calls with a valid pointer.
+    let (got, root) = unsafe {
+        (
+            libc::getrlimit(libc::RLIMIT_MEMLOCK, &mut lim) == 0,
+            libc::geteuid() == 0,
+        )
+    };
+    if root || (got && lim.rlim_cur == libc::RLIM_INFINITY) {
+        return Ok(());
+    }
+    Err(HwError::Setup(format!(
+        "the memlock limit is {} kB: a real-time run locks all its memory as it grows (~100 MB), so it needs the limit unlimited (`ulimit -l unlimited`, or `@realtime - memlock unlimited` in /etc/security/limits.conf) or root",
+        lim.rlim_cur / 1024
+    )))
 }
 
 #[cfg(not(target_os = "linux"))]

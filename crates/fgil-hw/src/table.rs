@@ -112,7 +112,7 @@ pub const HARDWARE_ERRORS: [(u8, &str); 5] = [
 ];
 
 /// The errors named by a Hardware Error Status byte, e.g. "overload, overheating"; unknown
-/// bits as hex.
+/// bits as hex; "cause unknown" for none.
 pub fn hardware_error_names(bits: u8) -> String {
     let mut names: Vec<String> = HARDWARE_ERRORS
         .iter()
@@ -124,7 +124,7 @@ pub fn hardware_error_names(bits: u8) -> String {
         names.push(format!("bits {:#04x}", bits & !known));
     }
     match names.is_empty() {
-        true => "no hardware error".into(),
+        true => "cause unknown".into(), // a shutdown whose register reads 0 or could not be read
         false => names.join(", "),
     }
 }
@@ -254,6 +254,6 @@ mod tests {
             "input voltage, electrical shock"
         );
         assert_eq!(hardware_error_names(0x42), "bits 0x42");
-        assert_eq!(hardware_error_names(0), "no hardware error");
+        assert_eq!(hardware_error_names(0), "cause unknown");
     }
 }

@@ -54,16 +54,29 @@ fn open(a: &BusArgs) -> Result<Bus<serialport::TTYPort>> {
         .timeout(Duration::from_millis(1))
         .open_native()
         .map_err(|e| {
-            let hint = match e.kind() {
-                serialport::ErrorKind::NoDevice => "is the arm's USB adapter plugged in?",
-                serialport::ErrorKind::Io(std::io::ErrorKind::PermissionDenied) => {
-                    "are you in the `dialout` group?"
-                }
-                _ => "is the arm's USB adapter plugged in, and are you in the `dialout` group? Another program (or this one, twice) may hold it",
-            };
-            anyhow::anyhow!("cannot open the bus at {}: {e} ({hint} see docs/hardware.md)", a.port.display())
+            let hint = open_hint(&a.port, &e);
+            anyhow::anyhow!(
+                "cannot open the bus at {}: {e} ({hint}; see docs/hardware.md)",
+                a.port.display()
+            )
         })?;
     Ok(Bus::new(port, Duration::from_secs_f64(a.timeout_ms / 1e3)))
+}
+
+/// What to look at when the serial device at `path` does not open with `e`.
+fn open_hint(path: &Path, e: &serialport::Error) -> &'static str {
+    let not_a_tty = std::fs::metadata(path).is_ok_and(|m| m.is_file() || m.is_dir());
+    match e.kind() {
+        _ if not_a_tty => "it is a file or a directory, not a serial device",
+        _ if e.description.contains("exclusive") => {
+            "another program holds it: a run, ROBOTIS's Wizard, or this command twice"
+        }
+        serialport::ErrorKind::NoDevice => "is the arm's USB adapter plugged in?",
+        serialport::ErrorKind::Io(std::io::ErrorKind::PermissionDenied) => {
+            "are you in the `dialout` group?"
+        }
+        _ => "is the arm's USB adapter plugged in, and are you in the `dialout` group?",
+    }
 }
 
 fn check_arm(a: &BusArgs) -> Result<ExitCode> {
@@ -90,19 +103,18 @@ fn check_arm(a: &BusArgs) -> Result<ExitCode> {
         );
     }
     let bad = reports.iter().filter(|r| !r.ok()).count();
-    if bad > 0 {
-        eprintln!(
-            "{bad} of {} servos missing or not the model expected",
-            reports.len()
-        );
-        return Ok(ExitCode::FAILURE);
-    }
     let shut = reports
         .iter()
         .filter(|r| r.hardware_error.is_some())
         .count();
+    let n = reports.len();
+    if bad > 0 {
+        eprintln!("{bad} of {n} servos missing or not the model expected");
+    }
     if shut > 0 {
-        eprintln!("{shut} servos shut down: `fgil-hw reboot --port …` restarts them");
+        eprintln!("{shut} of {n} servos shut down: `fgil-hw reboot --port …` restarts them");
+    }
+    if bad + shut > 0 {
         return Ok(ExitCode::FAILURE);
     }
     say!(
@@ -118,32 +130,26 @@ fn reboot(a: &RebootArgs) -> Result<ExitCode> {
         bail!("--id {id}: not one of the arm's servos {known:?}");
     }
     let mut bus = open(&a.bus)?;
-    let ids: Vec<u8> = match a.ids.is_empty() {
-        false => a.ids.clone(),
-        true => check(&mut bus, &CRANE_X7)
-            .iter()
-            .filter(|r| r.hardware_error.is_some())
-            .map(|r| r.servo.id)
-            .collect(),
-    };
+    let mut ids = a.ids.clone();
+    ids.sort_unstable();
+    ids.dedup();
+    if ids.is_empty() {
+        ids = shut_down(&mut bus)?;
+    }
     if ids.is_empty() {
         say!("no servo reports a shutdown: nothing to reboot");
         return Ok(ExitCode::SUCCESS);
     }
-    for &id in &ids {
-        bus.reboot(id)?;
-    }
-    std::thread::sleep(REBOOT_WAIT);
-    let after = check(&mut bus, &CRANE_X7);
+    // every servo asked is rebooted, whatever another one answers
+    let sent: Vec<_> = ids.iter().map(|&id| (id, bus.reboot(id))).collect();
     let mut clear = true;
-    for r in after.iter().filter(|r| ids.contains(&r.servo.id)) {
-        let state = match (r.answer, r.hardware_error) {
-            (None, _) => "does not answer".to_string(),
-            (Some(_), Some(bits)) => format!("still shut down: {}", hardware_error_names(bits)),
-            (Some(_), None) => "restarted, torque off, no error".to_string(),
+    for (id, sent) in sent {
+        let state = match sent {
+            Err(e) => format!("the reboot was not acknowledged: {e}"),
+            Ok(()) => restarted(&mut bus, id),
         };
         clear &= state.starts_with("restarted");
-        say!("servo ID {}: {state}", r.servo.id);
+        say!("servo ID {id}: {state}");
     }
     Ok(if clear {
         ExitCode::SUCCESS
@@ -152,8 +158,47 @@ fn reboot(a: &RebootArgs) -> Result<ExitCode> {
     })
 }
 
-/// How long rebooted servos are given before they are checked again.
-const REBOOT_WAIT: Duration = Duration::from_millis(500);
+/// The arm's servos that report a shutdown; an error if one does not answer at all.
+fn shut_down(bus: &mut Bus<serialport::TTYPort>) -> Result<Vec<u8>> {
+    let reports = check(bus, &CRANE_X7);
+    let id = |r: &fgil_hw::plant::ServoReport| r.servo.id;
+    let silent: Vec<u8> = reports
+        .iter()
+        .filter(|r| r.answer.is_none())
+        .map(id)
+        .collect();
+    if !silent.is_empty() {
+        bail!("servo IDs {silent:?} do not answer (is the arm's 12 V on?); `--id N` reboots one by its ID");
+    }
+    Ok(reports
+        .iter()
+        .filter(|r| r.hardware_error.is_some())
+        .map(id)
+        .collect())
+}
+
+/// How long a rebooted servo is given to answer again, and how often it is asked.
+const REBOOT_WAIT: Duration = Duration::from_secs(3);
+const REBOOT_POLL: Duration = Duration::from_millis(50);
+
+/// Servo `id`'s state after its reboot, once it answers again (or the wait is over).
+fn restarted(bus: &mut Bus<serialport::TTYPort>, id: u8) -> String {
+    let t0 = std::time::Instant::now();
+    loop {
+        match bus.ping_alerted(id) {
+            Ok((_, false)) => return "restarted, torque off, no error".into(),
+            Ok((_, true)) => {
+                let bits = bus.read_hardware_error(id).unwrap_or(0);
+                return format!("still shut down: {}", hardware_error_names(bits));
+            }
+            Err(_) if t0.elapsed() < REBOOT_WAIT => std::thread::sleep(REBOOT_POLL),
+            Err(e) => {
+                let secs = REBOOT_WAIT.as_secs();
+                return format!("does not answer {secs} s after its reboot: {e}");
+            }
+        }
+    }
+}
 
 fn run(a: RunArgs) -> Result<()> {
     // everything that can be refused is, before the bus is opened
