@@ -30,6 +30,7 @@ pub mod nn;
 pub mod robot;
 pub mod runtime;
 pub mod schedule;
+pub mod testing;
 pub mod tick;
 
 pub use error::{CoreError, Result};

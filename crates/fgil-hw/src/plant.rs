@@ -157,6 +157,28 @@ pub struct ServoReport {
 }
 
 impl ServoReport {
+    /// Refused, naming the servo, unless it answered with the model expected and has not shut
+    /// down.
+    pub fn usable(&self) -> Result<(), HwError> {
+        let s = self.servo;
+        let refused = match (self.answer, self.hardware_error) {
+            (None, _) => format!("servo ID {} ({}) does not answer", s.id, s.model.name()),
+            (Some((m, _)), _) if m != s.model.number() => {
+                let found =
+                    Model::of_number(m).map_or(format!("model {m}"), |x| x.name().to_string());
+                format!("servo ID {} is a {found}, expected a {}", s.id, s.model.name())
+            }
+            (Some(_), Some(bits)) => format!(
+                "servo ID {} ({}) shut down: {}; reboot it (`fgil-hw reboot --port …`) or power-cycle the arm",
+                s.id,
+                s.model.name(),
+                crate::table::hardware_error_names(bits)
+            ),
+            (Some(_), None) => return Ok(()),
+        };
+        Err(HwError::Setup(refused))
+    }
+
     /// Whether the servo answered with the model expected.
     pub fn ok(&self) -> bool {
         self.answer
@@ -208,34 +230,7 @@ impl<P: Port> DxlPlant<P> {
     pub fn connect(mut bus: Bus<P>, params: DriverParams, robot: Robot) -> Result<Self, HwError> {
         params.validate()?;
         for r in check(&mut bus, &params.servos) {
-            let s = r.servo;
-            match r.answer {
-                None => {
-                    return Err(HwError::Setup(format!(
-                        "servo ID {} ({}) does not answer",
-                        s.id,
-                        s.model.name()
-                    )))
-                }
-                Some((m, _)) if m != s.model.number() => {
-                    let found =
-                        Model::of_number(m).map_or(format!("model {m}"), |x| x.name().to_string());
-                    return Err(HwError::Setup(format!(
-                        "servo ID {} is a {found}, expected a {}",
-                        s.id,
-                        s.model.name()
-                    )));
-                }
-                Some(_) => {}
-            }
-            if let Some(bits) = r.hardware_error {
-                return Err(HwError::Setup(format!(
-                    "servo ID {} ({}) shut down: {}; reboot it (`fgil-hw reboot --port …`) or power-cycle the arm",
-                    s.id,
-                    s.model.name(),
-                    crate::table::hardware_error_names(bits)
-                )));
-            }
+            r.usable()?;
         }
         let n = params.servos.len();
         let ids: Vec<u8> = params.servos.iter().map(|s| s.id).collect();

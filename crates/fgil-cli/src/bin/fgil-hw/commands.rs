@@ -353,19 +353,8 @@ fn encode_op(a: &EncodeArgs) -> Result<()> {
         }
         ("reboot", [id]) => bus.reboot(servo_id(id)?),
         ("sync-write", [address, len, items @ ..]) if !items.is_empty() => {
-            let (mut ids, mut data) = (Vec::new(), Vec::new());
             let len = word(len)?;
-            for item in items {
-                let (id, hex) = item
-                    .split_once(':')
-                    .with_context(|| format!("{item:?}: ID:HEX"))?;
-                let bytes = parse_hex(hex)?;
-                if bytes.len() != usize::from(len) {
-                    bail!("{item:?}: {} bytes, the length is {len}", bytes.len());
-                }
-                ids.push(servo_id(&id.to_string())?);
-                data.extend(bytes);
-            }
+            let (ids, data) = sync_write_items(items, len)?;
             bus.sync_write(&ids, word(address)?, len, &data)
         }
         _ => bail!("unknown operation {:?}; see --help", a.op.join(" ")),
@@ -383,6 +372,23 @@ fn encode_op(a: &EncodeArgs) -> Result<()> {
             .join(" ")
     );
     Ok(())
+}
+
+/// `ID:HEX` items of a sync write, each `len` bytes: the IDs and their data in order.
+fn sync_write_items(items: &[String], len: u16) -> Result<(Vec<u8>, Vec<u8>)> {
+    let (mut ids, mut data) = (Vec::new(), Vec::new());
+    for item in items {
+        let (id, hex) = item
+            .split_once(':')
+            .with_context(|| format!("{item:?}: ID:HEX"))?;
+        let bytes = parse_hex(hex)?;
+        if bytes.len() != usize::from(len) {
+            bail!("{item:?}: {} bytes, the length is {len}", bytes.len());
+        }
+        ids.push(servo_id(&id.to_string())?);
+        data.extend(bytes);
+    }
+    Ok((ids, data))
 }
 
 fn parse_hex(hex: &str) -> Result<Vec<u8>> {
