@@ -167,71 +167,45 @@ impl<P: Port> Bus<P> {
 
     /// Pings `id`: its model number and firmware version.
     pub fn ping(&mut self, id: u8) -> Result<(u16, u8), BusError> {
-        self.params.clear();
-        self.send(id, instruction::PING)?;
-        let p = self.status(id, 3)?;
-        Ok((u16::from_le_bytes([p[0], p[1]]), p[2]))
+        let (m, alert) = self.ping_alerted(id)?;
+        no_alert(id, alert).map(|()| m)
     }
 
     /// [`Self::ping`] that also takes the answer of a servo whose status carries the alert bit
     /// (it shut down): its model and firmware, and whether the alert was set.
     pub fn ping_alerted(&mut self, id: u8) -> Result<((u16, u8), bool), BusError> {
-        match self.ping(id) {
-            Ok(m) => Ok((m, false)),
-            Err(BusError::Servo {
-                code: 0,
-                alert: true,
-                ..
-            }) => {
-                // the frame was checked (length included) before the alert was reported
-                let p = &self.parser.params()[1..];
-                Ok(((u16::from_le_bytes([p[0], p[1]]), p[2]), true))
-            }
-            Err(e) => Err(e),
-        }
+        self.params.clear();
+        self.send(id, instruction::PING)?;
+        let (p, alert) = self.status_alerted(id, 3)?;
+        Ok(((u16::from_le_bytes([p[0], p[1]]), p[2]), alert))
     }
 
-    /// Reboots `id` and waits for its acknowledgement (sent before it restarts).
+    /// Reboots `id` and waits for its acknowledgement (sent before it restarts; a shut-down
+    /// servo's carries the alert bit).
     pub fn reboot(&mut self, id: u8) -> Result<(), BusError> {
         self.params.clear();
         self.send(id, instruction::REBOOT)?;
-        match self.status(id, 0) {
-            Err(BusError::Servo {
-                code: 0,
-                alert: true,
-                ..
-            }) => Ok(()), // the shut-down servo acknowledges, then restarts cleared
-            other => other.map(|_| ()),
-        }
+        self.status_alerted(id, 0).map(|_| ())
     }
 
     /// Reads `out.len()` bytes of `id` at `address`.
     pub fn read(&mut self, id: u8, address: u16, out: &mut [u8]) -> Result<(), BusError> {
+        let alert = self.read_alerted(id, address, out)?;
+        no_alert(id, alert)
+    }
+
+    /// [`Self::read`] that also takes the data of a status packet whose only error is the
+    /// alert bit (a servo that shut down still answers reads: its Torque Enable, its Hardware
+    /// Error Status); whether the alert was set.
+    pub fn read_alerted(&mut self, id: u8, address: u16, out: &mut [u8]) -> Result<bool, BusError> {
         self.params.clear();
         self.params.extend_from_slice(&address.to_le_bytes());
         self.params
             .extend_from_slice(&(out.len() as u16).to_le_bytes());
         self.send(id, instruction::READ)?;
-        out.copy_from_slice(self.status(id, out.len())?);
-        Ok(())
-    }
-
-    /// [`Self::read`] that also takes the data of a status packet whose only error is the
-    /// alert bit (a servo that shut down still answers reads: its Torque Enable, its Hardware
-    /// Error Status); other errors are errors.
-    pub fn read_alerted(&mut self, id: u8, address: u16, out: &mut [u8]) -> Result<(), BusError> {
-        match self.read(id, address, out) {
-            Err(BusError::Servo {
-                code: 0,
-                alert: true,
-                ..
-            }) => {
-                // the frame was checked (length included) before the alert was reported
-                out.copy_from_slice(&self.parser.params()[1..]);
-                Ok(())
-            }
-            other => other,
-        }
+        let (data, alert) = self.status_alerted(id, out.len())?;
+        out.copy_from_slice(data);
+        Ok(alert)
     }
 
     /// `id`'s Hardware Error Status (why it shut down, when its answers carry the alert bit).
@@ -320,8 +294,15 @@ impl<P: Port> Bus<P> {
         Ok(())
     }
 
-    /// Waits for the status packet of `id` with `want` parameter bytes after the error byte.
+    /// Waits for the status packet of `id` with `want` parameter bytes after the error byte;
+    /// the alert bit is an error.
     fn status(&mut self, id: u8, want: usize) -> Result<&[u8], BusError> {
+        let (data, alert) = self.status_alerted(id, want)?;
+        no_alert(id, alert).map(|()| data)
+    }
+
+    /// [`Self::status`], its data and whether the alert bit was set (other errors are errors).
+    fn status_alerted(&mut self, id: u8, want: usize) -> Result<(&[u8], bool), BusError> {
         let deadline = Instant::now() + self.timeout;
         loop {
             match self.parser.next_frame() {
@@ -345,7 +326,7 @@ impl<P: Port> Bus<P> {
         }
     }
 
-    fn check_status(&self, id: u8, want: usize) -> Result<&[u8], BusError> {
+    fn check_status(&self, id: u8, want: usize) -> Result<(&[u8], bool), BusError> {
         let p = self.parser.params();
         let Some((&err, data)) = p.split_first() else {
             return Err(BusError::Length {
@@ -368,14 +349,19 @@ impl<P: Port> Bus<P> {
                 want,
             });
         }
-        if err & 0x80 != 0 {
-            return Err(BusError::Servo {
-                id,
-                code: 0,
-                alert: true,
-            });
-        }
-        Ok(data)
+        Ok((data, err & 0x80 != 0))
+    }
+}
+
+/// The alert bit as the error of a call that does not take it.
+fn no_alert(id: u8, alert: bool) -> Result<(), BusError> {
+    match alert {
+        true => Err(BusError::Servo {
+            id,
+            code: 0,
+            alert: true,
+        }),
+        false => Ok(()),
     }
 }
 

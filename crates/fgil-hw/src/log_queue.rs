@@ -7,7 +7,6 @@
 
 use crate::log_entry::TickEntry;
 use crate::plant::HwError;
-use crate::run::HwSink;
 use fgil_core::control_loop::{LoopSink, Plant, Tick, TickRecord};
 use rtrb::{Consumer, Producer, RingBuffer};
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
@@ -147,22 +146,12 @@ fn yield_to_the_loop() {
     }
 }
 
-/// Where the writer puts the entries: the hardware log ([`HwSink`]), or a test's.
+/// Where the writer puts the entries: the hardware log (`run::HwSink`), or a test's.
 pub(crate) trait EntryWriter {
     /// One entry of the queue.
     fn write(&mut self, entry: &Entry) -> Result<(), HwError>;
     /// An event of the writer's own.
     fn write_event(&mut self, t_ns: u64, text: &str) -> Result<(), HwError>;
-}
-
-impl EntryWriter for HwSink<'_> {
-    fn write(&mut self, entry: &Entry) -> Result<(), HwError> {
-        HwSink::write(self, entry)
-    }
-
-    fn write_event(&mut self, t_ns: u64, text: &str) -> Result<(), HwError> {
-        HwSink::write_event(self, t_ns, text)
-    }
 }
 
 /// The writer's thread: every entry into `sink` in order until the loop is done and the ring
@@ -173,16 +162,17 @@ pub(crate) fn write_all(
     shared: &Shared,
 ) -> Result<(), HwError> {
     yield_to_the_loop();
-    // a writer that panics fails as one that errs: the loop's next tick ends the run
-    struct FailOnUnwind<'s>(&'s Shared);
-    impl Drop for FailOnUnwind<'_> {
+    // unless it returns Ok, the writer failed (an error or a panic): the loop's next tick
+    // ends the run
+    struct FailedUnlessOk<'s>(&'s Shared, bool);
+    impl Drop for FailedUnlessOk<'_> {
         fn drop(&mut self) {
-            if std::thread::panicking() {
+            if !self.1 {
                 self.0.failed.store(true, Ordering::Release);
             }
         }
     }
-    let _guard = FailOnUnwind(shared);
+    let mut guard = FailedUnlessOk(shared, false);
     let mut last_t_ns = 0;
     let written = loop {
         match consumer.pop() {
@@ -202,17 +192,14 @@ pub(crate) fn write_all(
             Err(_) => std::thread::sleep(WRITER_POLL),
         }
     };
-    if written.is_err() {
-        shared.failed.store(true, Ordering::Release);
-    }
     written?;
-    match shared.dropped() {
-        0 => Ok(()),
-        n => sink.write_event(
-            last_t_ns,
-            &format!("log queue full: {n} entries not logged (of the loop's ticks and events)"),
-        ),
+    if let n @ 1.. = shared.dropped() {
+        let text =
+            format!("log queue full: {n} entries not logged (of the loop's ticks and events)");
+        sink.write_event(last_t_ns, &text)?;
     }
+    guard.1 = true;
+    Ok(())
 }
 
 #[cfg(test)]
@@ -220,6 +207,7 @@ pub(crate) mod tests {
     #![allow(clippy::unwrap_used)]
     use super::*;
     use crate::log_entry::Values;
+    use crate::run::HwSink;
     use fgil_core::blocks::controller::ArmState;
     use fgil_core::robot::crane_x7::N_AXES;
     use fgil_log::write::TrialLog;

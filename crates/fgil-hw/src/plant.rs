@@ -201,13 +201,13 @@ pub fn check<P: Port>(bus: &mut Bus<P>, servos: &[Servo]) -> Vec<ServoReport> {
                     bus.read_alerted(servo.id, addr::PRESENT_TEMPERATURE, &mut t)
                         .ok()
                 })
-                .map(|()| t[0]);
+                .map(|_| t[0]);
             let voltage_v = answer
                 .and_then(|_| {
                     bus.read_alerted(servo.id, addr::PRESENT_INPUT_VOLTAGE, &mut v)
                         .ok()
                 })
-                .map(|()| f64::from(u16::from_le_bytes(v)) / 10.0);
+                .map(|_| f64::from(u16::from_le_bytes(v)) / 10.0);
             let hardware_error = match pinged {
                 // alerted: shut down, even if why cannot be read (0: cause unknown)
                 Some((_, true)) => Some(bus.read_hardware_error(servo.id).unwrap_or(0)),

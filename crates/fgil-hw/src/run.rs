@@ -3,7 +3,9 @@
 //! except the simulator's ground truth (nib force, pose, ink), which a real arm does not have.
 
 use crate::bus::Port;
-use crate::log_queue::{queue, write_all, Entry, QueuedSink, Shared, LOG_QUEUE_ENTRIES};
+use crate::log_queue::{
+    queue, write_all, Entry, EntryWriter, QueuedSink, Shared, LOG_QUEUE_ENTRIES,
+};
 use crate::plant::{DxlPlant, HwError};
 use fgil_core::blocks::{ArmParams, HybridController, NnPidGains};
 use fgil_core::control_loop::{ControlLoop, Drive, LoopEnd, Plant, PlantFault, TickRecord};
@@ -78,19 +80,21 @@ impl<'a> HwSink<'a> {
     }
 }
 
-impl HwSink<'_> {
-    /// One entry of the loop's log queue.
-    pub(crate) fn write(&mut self, entry: &Entry) -> Result<(), HwError> {
+impl EntryWriter for HwSink<'_> {
+    fn write(&mut self, entry: &Entry) -> Result<(), HwError> {
         match entry {
             Entry::Event { t_ns, text } => self.write_event(*t_ns, text.as_str()),
             Entry::Tick(t) => self.write_tick(&t.view()),
         }
     }
 
-    pub(crate) fn write_event(&mut self, t_ns: u64, text: &str) -> Result<(), HwError> {
+    fn write_event(&mut self, t_ns: u64, text: &str) -> Result<(), HwError> {
         self.log.event(t_ns, text).map_err(log_err)
     }
+}
 
+impl HwSink<'_> {
+    /// One tick's topics.
     pub(crate) fn write_tick(&mut self, rec: &TickRecord<'_>) -> Result<(), HwError> {
         let t_ns = rec.tick.t_ns;
         if let Some(f) = rec.new_fault {
