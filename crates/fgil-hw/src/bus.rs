@@ -4,7 +4,7 @@
 //! do not allocate. Each call sends one instruction packet and, unless it is a sync write,
 //! waits for the status packets it asks for, at most `timeout` for each.
 
-use crate::packet::{encode, instruction, PacketError, Parser, MAX_PACKET_BYTES};
+use crate::packet::{encode, instruction, PacketError, Parser, ALERT_BIT, MAX_PACKET_BYTES};
 use std::io::{ErrorKind, Read, Write};
 use std::time::{Duration, Instant};
 
@@ -335,11 +335,11 @@ impl<P: Port> Bus<P> {
                 want: want + 1,
             });
         };
-        if err & 0x7F != 0 {
+        if err & !ALERT_BIT != 0 {
             return Err(BusError::Servo {
                 id,
-                code: err & 0x7F,
-                alert: err & 0x80 != 0,
+                code: err & !ALERT_BIT,
+                alert: err & ALERT_BIT != 0,
             });
         }
         if data.len() != want {
@@ -349,7 +349,7 @@ impl<P: Port> Bus<P> {
                 want,
             });
         }
-        Ok((data, err & 0x80 != 0))
+        Ok((data, err & ALERT_BIT != 0))
     }
 }
 

@@ -16,8 +16,8 @@
 //! and in current control (the CRANE-X7's mode) "stops" is a goal current of 0, no drive.
 
 use crate::bus::Port;
-use crate::packet::{encode, instruction, Parser, BROADCAST_ID, MAX_PACKET_BYTES};
-use crate::table::{addr, Servo};
+use crate::packet::{encode, instruction, Parser, ALERT_BIT, BROADCAST_ID, MAX_PACKET_BYTES};
+use crate::table::{addr, Servo, BUS_WATCHDOG_SETTINGS};
 use std::ops::Range;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
@@ -33,8 +33,6 @@ const WATCHDOG_UNIT: Duration = Duration::from_millis(20);
 const RESULT_FAIL: u8 = 0x01;
 const DATA_RANGE_ERROR: u8 = 0x04;
 const ACCESS_ERROR: u8 = 0x07;
-/// The status packet's alert bit: the servo's Hardware Error Status is not 0.
-const ALERT_BIT: u8 = 0x80;
 
 /// One emulated servo: which it is and its control table.
 #[derive(Debug, Clone)]
@@ -97,6 +95,11 @@ impl ServoTable {
         }
     }
 
+    /// Whether it shut down (its Hardware Error Status is not 0) and has not been rebooted.
+    pub fn shut_down(&self) -> bool {
+        self.bytes[usize::from(addr::HARDWARE_ERROR_STATUS)] != 0
+    }
+
     /// Whether its Bus Watchdog tripped (and has not been cleared).
     pub fn watchdog_tripped(&self) -> bool {
         self.bytes[usize::from(addr::BUS_WATCHDOG)] == WATCHDOG_TRIPPED
@@ -119,12 +122,12 @@ impl ServoTable {
             return Some(DATA_RANGE_ERROR);
         }
         if let Some(v) = at(addr::BUS_WATCHDOG) {
-            if v > 127 || (self.watchdog_tripped() && v != 0) {
+            let valid = v == 0 || BUS_WATCHDOG_SETTINGS.contains(&v);
+            if !valid || (self.watchdog_tripped() && v != 0) {
                 return Some(DATA_RANGE_ERROR);
             }
         }
-        let shut_down = self.bytes[usize::from(addr::HARDWARE_ERROR_STATUS)] != 0;
-        if shut_down && at(addr::TORQUE_ENABLE).is_some_and(|v| v != 0) {
+        if self.shut_down() && at(addr::TORQUE_ENABLE).is_some_and(|v| v != 0) {
             return Some(RESULT_FAIL);
         }
         None
@@ -133,7 +136,8 @@ impl ServoTable {
     /// Trips the Bus Watchdog if it is armed and `silence` is longer than it allows.
     fn watch(&mut self, silence: Duration) {
         let set = self.bytes[usize::from(addr::BUS_WATCHDOG)];
-        if self.torque_on() && (1..=127).contains(&set) && silence > WATCHDOG_UNIT * set.into() {
+        let armed = BUS_WATCHDOG_SETTINGS.contains(&set);
+        if self.torque_on() && armed && silence > WATCHDOG_UNIT * set.into() {
             self.put(addr::BUS_WATCHDOG, &[WATCHDOG_TRIPPED]);
             self.put(addr::GOAL_CURRENT, &0i16.to_le_bytes());
         }
@@ -347,8 +351,7 @@ impl<P: Port, B: Backend> Emulator<P, B> {
     }
 
     /// Writes into servo `i`'s table; the status error code (0; an access error for EEPROM
-    /// with the torque on or past the table; a data range error for a goal value locked by a
-    /// tripped Bus Watchdog).
+    /// with the torque on or past the table; else what [`ServoTable::refuses`] says).
     fn write_table(&mut self, i: usize, a: u16, data: &[u8]) -> u8 {
         let t = &mut self.servos[i];
         let end = usize::from(a) + data.len();
@@ -373,9 +376,7 @@ impl<P: Port, B: Backend> Emulator<P, B> {
         if on && f.drop_every > 0 && self.statuses % f.drop_every == 0 {
             return Ok(());
         }
-        let alert = self
-            .index(id)
-            .is_some_and(|i| self.servos[i].bytes[usize::from(addr::HARDWARE_ERROR_STATUS)] != 0);
+        let alert = self.index(id).is_some_and(|i| self.servos[i].shut_down());
         self.out.clear();
         self.out.push(if alert { error | ALERT_BIT } else { error });
         self.out.extend_from_slice(data);

@@ -16,6 +16,10 @@ use crate::crc::crc16;
 pub const HEADER: [u8; 4] = [0xFF, 0xFF, 0xFD, 0x00];
 /// The ID every servo obeys (and none answers, except to sync read).
 pub const BROADCAST_ID: u8 = 0xFE;
+
+/// The status packet error byte's alert bit: the servo's Hardware Error Status is not 0 (it
+/// shut down); the low 7 bits are the instruction's own error.
+pub const ALERT_BIT: u8 = 0x80;
 /// Largest packet the bus and the emulator handle [bytes] (a sync read of 9 servos × 10 bytes
 /// is 38; a status of 10 bytes is 21).
 pub const MAX_PACKET_BYTES: usize = 512;

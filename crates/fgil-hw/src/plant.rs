@@ -96,7 +96,7 @@ impl DriverParams {
         if self.max_comm_errors == 0 || self.max_late_ticks == 0 {
             return bad("the watchdog's counts must be ≥ 1");
         }
-        if !(1..=127).contains(&self.bus_watchdog_20ms) {
+        if !crate::table::BUS_WATCHDOG_SETTINGS.contains(&self.bus_watchdog_20ms) {
             return bad("the servos' Bus Watchdog within 1–127 (× 20 ms; 0 would disarm it)");
         }
         Ok(())

@@ -101,6 +101,9 @@ impl Model {
     }
 }
 
+/// The Bus Watchdog's armed settings (× 20 ms); 0 disarms it, −1 (0xFF) reads as tripped.
+pub const BUS_WATCHDOG_SETTINGS: std::ops::RangeInclusive<u8> = 1..=127;
+
 /// The X series' Hardware Error Status bits (ROBOTIS e-Manual, "Shutdown (63)"), each a
 /// shutdown: the servo clears its Torque Enable and needs a reboot.
 pub const HARDWARE_ERRORS: [(u8, &str); 5] = [
