@@ -241,6 +241,34 @@ pub struct WeightFile {
     tensors: HashMap<String, (Vec<usize>, Vec<f32>)>,
 }
 
+/// The smallest normalization std accepted. The network works on `(x − μ)/σ`: a σ of 1e-38
+/// (an f32 denormal) turns a deviation of one encoder count into ~1e35 normalized units, which
+/// saturates every tanh (and a product with it can overflow to inf). No channel the runtime
+/// feeds or commands is resolved that finely: the trainer's smallest std is a physical floor
+/// (≥ 1.5e-3) or 1 (`unit`), so such a value is a corrupt or foreign file.
+pub const MIN_STD: f32 = 1e-12;
+
+/// Refuses a std tensor with a value below [`MIN_STD`] (zero and negatives included), naming
+/// the tensor and index. Non-finite values were refused when the tensors were read.
+fn check_std(name: &str, v: &[f32]) -> std::result::Result<(), String> {
+    match v.iter().position(|s| s.is_nan() || *s < MIN_STD) {
+        Some(k) => {
+            // Display writes 1e-38 as 38 zeros and a one: the exponent form is the readable one.
+            let s = v[k];
+            let shown = if s != 0.0 && s.abs() < 1e-4 {
+                format!("{s:e}")
+            } else {
+                format!("{s}")
+            };
+            Err(format!(
+                "'{name}'[{k}] = {shown} must be > 0, at least {MIN_STD:e} (no channel is \
+                 resolved that finely: a corrupt or foreign file)"
+            ))
+        }
+        None => Ok(()),
+    }
+}
+
 fn parse_json<T: serde::de::DeserializeOwned>(
     raw: &BTreeMap<String, String>,
     key: &str,
@@ -325,9 +353,7 @@ impl WeightFile {
             ("norm.input_std", &file.norm.input_std),
             ("norm.output_std", &file.norm.output_std),
         ] {
-            if let Some(k) = v.iter().position(|s| *s <= 0.0) {
-                return Err(fail(format!("'{name}'[{k}] = {} must be > 0", v[k])));
-            }
+            check_std(name, v).map_err(fail)?;
         }
         Ok(file)
     }
@@ -407,6 +433,20 @@ impl WeightFile {
                 "channels.rule '{}' is neither 'floor' nor 'unit'",
                 c.rule
             ));
+        }
+        let f = &c.std_floor;
+        for (name, v) in [
+            ("theta_rad", f.theta_rad),
+            ("omega_rad_s", f.omega_rad_s),
+            ("tau_nm", f.tau_nm),
+        ] {
+            // A floor is a lower bound on a std (0: none); a negative one is no physical
+            // resolution, and a file that records it was not written by the trainer.
+            if !(v.is_finite() && v >= 0.0) {
+                return Err(format!(
+                    "channels.std_floor.{name} = {v} must be finite and ≥ 0"
+                ));
+            }
         }
         let (i, o) = (layer_sizes[0], layer_sizes[layer_sizes.len() - 1]);
         for (name, held, dim) in [
@@ -544,4 +584,53 @@ pub fn encode_f32_safetensors(
         views.push((name.as_str(), view));
     }
     safetensors::tensor::serialize(views, Some(metadata)).map_err(|e| err(e.to_string()))
+}
+
+#[cfg(test)]
+mod tests {
+    use crate::nn::tests::file_bytes;
+    use crate::nn::WeightFile;
+    use std::path::PathBuf;
+
+    fn err(bytes: &[u8]) -> String {
+        WeightFile::from_bytes(bytes, PathBuf::from("w.safetensors"))
+            .unwrap_err()
+            .to_string()
+    }
+
+    const SIZES: [usize; 3] = [35, 8, 42];
+
+    #[test]
+    fn a_tiny_or_negative_std_is_refused_naming_the_tensor_and_index() {
+        for (value, shown) in [
+            (1e-38_f32, "1e-38"),
+            (-1.0, "-1"),
+            (1e-13, "1e-13"),
+            (0.0, "0"),
+        ] {
+            let e = err(&file_bytes(&SIZES, |t, _| {
+                t.get_mut("norm.input_std").unwrap().1[4] = value;
+            }));
+            let want = format!("'norm.input_std'[4] = {shown} must be > 0, at least 1e-12");
+            assert!(e.contains(&want), "{e}");
+        }
+        let ok = file_bytes(&SIZES, |t, _| {
+            t.get_mut("norm.output_std").unwrap().1[0] = 1e-12;
+        });
+        assert!(WeightFile::from_bytes(&ok, PathBuf::from("w")).is_ok());
+    }
+
+    #[test]
+    fn a_negative_std_floor_is_refused_naming_it() {
+        let e = err(&file_bytes(&SIZES, |_, m| {
+            m.insert(
+                "channels".into(),
+                r#"{"rule":"floor","std_floor":{"theta_rad":0.0015,"omega_rad_s":-0.024,"tau_nm":0.0048},"held_inputs":[],"held_outputs":[]}"#.into(),
+            );
+        }));
+        assert!(
+            e.contains("channels.std_floor.omega_rad_s = -0.024 must be finite and ≥ 0"),
+            "{e}"
+        );
+    }
 }
