@@ -137,6 +137,39 @@ def test_robot_errors_name_the_file(tmp_path: Path) -> None:
         fgil.robot.Robot.from_urdf(urdf, tool="no_such_link")
 
 
+def test_a_urdf_no_robot_could_be_is_an_error_not_a_crash(tmp_path: Path) -> None:
+    """Issue 25: 20 000 nested elements segfaulted Python (the XML parser's recursion); negative
+    inertia, no mass, an infinite limit and a non-unit axis loaded silently. Run in a child
+    process, so that a crash is this test's failure rather than the end of the suite."""
+    import subprocess
+    import sys
+
+    urdf = (ROOT / "assets" / "crane_x7" / "crane_x7_pen.urdf").read_text()
+    cases = {
+        "deep": "<a>" * 20_000 + "</a>" * 20_000,
+        "inertia": urdf.replace('ixx="0.000325"', 'ixx="-0.000325"', 1),
+        "limit": urdf.replace('lower="-2.96365"', 'lower="-inf"', 1),
+        "axis": urdf.replace('<axis xyz="0 0 1"/>', '<axis xyz="0 0 2"/>', 1),
+    }
+    for name, text in cases.items():
+        assert text != urdf, name
+        (tmp_path / f"{name}.urdf").write_text(text)
+    code = (
+        "import sys, fgil\n"
+        "for p in sys.argv[1:]:\n"
+        "    try:\n"
+        "        fgil.robot.Robot.from_urdf(p, tool='pen_nib_link')\n"
+        "        print('loaded', p)\n"
+        "    except fgil.UrdfError as e:\n"
+        "        print('refused', e)\n"
+    )
+    paths = [str(tmp_path / f"{n}.urdf") for n in cases]
+    r = subprocess.run([sys.executable, "-c", code, *paths], capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0, (r.returncode, r.stderr[-2000:])
+    lines = r.stdout.splitlines()
+    assert len(lines) == len(cases) and all(line.startswith("refused") for line in lines), lines
+
+
 def test_sim_teach_returns_its_record(tmp_path: Path) -> None:
     r = fgil.sim.teach(tmp_path / "a.mcap", height_m=0.01, text="A", seed=1)
     assert r.mcap.exists() and r.png.exists()

@@ -258,3 +258,81 @@ def test_a_rollout_checks_its_settings_when_made(upper: Path) -> None:
     for bad in ({"threads": 0}, {"batch": -3}, {"batch": True}, {"weights": "f8"}):
         with pytest.raises(fgil.ParameterError):
             fgil.sim.run_batch(model, [r], **bad)
+
+
+def test_an_interrupted_experiment_starts_nothing_more_and_keeps_the_previous_tables(fgil_sim: Path, tmp_path: Path) -> None:
+    """Issue 25: an interrupted `experiment` started every queued run (66 empty partial logs),
+    printed the interrupted run as a result and replaced the previous complete summary."""
+    out = tmp_path / "g"
+    out.mkdir()
+    previous = {"results.md": "# the previous complete study\n", "results.json": "[]\n"}
+    for name, text in previous.items():
+        (out / name).write_text(text)
+    cmd = [str(fgil_sim), "experiment", "gains", "--jobs", "1", "--out", str(out), "--mlp", str(FIXTURES / "nn_mlp.safetensors")]
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+    deadline = time.monotonic() + 120
+    while not list(out.glob("gains/*/*/run.mcap")) and time.monotonic() < deadline:
+        time.sleep(0.05)  # until the first run is done: the interrupt lands among the runs
+    proc.send_signal(signal.SIGINT)
+    _, stderr = proc.communicate(timeout=120)
+    assert proc.returncode == 128 + signal.SIGINT, stderr
+    for name, text in previous.items():
+        assert (out / name).read_text() == text, f"{name} was replaced by a study cut short"
+    runs = list(out.glob("gains/*/*"))
+    assert 1 <= len(runs) <= 3 and len(runs) < 19, [str(r) for r in runs]
+    assert not list(out.rglob("*.partial-*")), "every run that started ended complete"
+    assert "IoU" not in "".join(line for line in stderr.splitlines() if "interrupted" in line)
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (["--runs", "0"], "--runs 0: must be in 1..=1000"),
+        (["--runs", "1000000000"], "--runs 1000000000: must be in 1..=1000"),
+        (["--jobs", "0"], "--jobs 0: must be in 1..=256"),
+        (["--jobs", "100000"], "--jobs 100000: must be in 1..=256"),
+    ],
+)
+def test_experiment_counts_are_bounded_before_any_work(fgil_sim: Path, tmp_path: Path, args: list[str], message: str) -> None:
+    out = tmp_path / "s"
+    r = subprocess.run([str(fgil_sim), "experiment", "all", "--out", str(out), *args], capture_output=True, text=True, timeout=60)
+    assert r.returncode == 1 and message in r.stderr, r.stderr
+    assert not out.exists(), "refused before any file"
+
+
+def test_collect_and_batches_bound_their_threads(fgil_sim: Path, upper: Path, tmp_path: Path) -> None:
+    r = subprocess.run([str(fgil_sim), "collect", "--jobs", "0", "--out", str(tmp_path / "d")], capture_output=True, text=True, timeout=60)
+    assert r.returncode == 1 and "--jobs 0: must be in 1..=256" in r.stderr, r.stderr
+    rollout = fgil.sim.Rollout(upper, height_m=0.01)
+    with pytest.raises(fgil.ParameterError, match="threads 100000: must be in 1..=256"):
+        fgil.sim.run_batch(FIXTURES / "nn_mlp.safetensors", [rollout], threads=100_000)
+
+
+def test_demo_refuses_a_model_its_table_would_mislabel(fgil_sim: Path, tmp_path: Path) -> None:
+    """`demo --mlp lstm.safetensors` labelled the LSTM's rows "MLP"."""
+    r = subprocess.run([str(fgil_sim), "demo", "--mlp", str(FIXTURES / "nn_lstm.safetensors"), "--out", str(tmp_path / "d")], capture_output=True, text=True, timeout=60)
+    assert r.returncode == 1 and "is an lstm network, expected an mlp" in r.stderr, r.stderr
+    assert not (tmp_path / "d").exists()
+
+
+def test_a_run_that_faults_exits_1_with_its_outputs(fgil_sim: Path, upper: Path, tmp_path: Path) -> None:
+    """`fgil-sim run` exited 0 on a FAULT (the hardware command exits 1)."""
+    out = tmp_path / "r"
+    cmd = [str(fgil_sim), "run", "--model", str(FIXTURES / "nn_mlp.safetensors"), "--upper", str(upper), "--height", "1cm", "--ood-sigma", "0.01", "--ood-fault", "--no-timing", "--out", str(out)]
+    r = subprocess.run(cmd, capture_output=True, text=True, timeout=120)
+    assert r.returncode == 1 and "FAULT" in r.stdout and "fault" in r.stderr, (r.stdout, r.stderr)
+    assert json.loads((out / "summary.json").read_text())["fault"] is not None
+
+
+@pytest.mark.parametrize(("command", "flag"), [(["write", "--text", "T"], "--model"), (["demo"], "--mlp")])
+def test_a_missing_shipped_model_names_the_commands_own_flag(fgil_sim: Path, tmp_path: Path, command: list[str], flag: str) -> None:
+    """The hint said "--mlp / --lstm" to commands whose option is --model."""
+    import os
+    import shutil
+
+    exe = tmp_path / "bin" / "fgil-sim"
+    exe.parent.mkdir()
+    shutil.copy(fgil_sim, exe)  # no assets/models above it
+    env = {k: v for k, v in os.environ.items() if k != "FGIL_MODELS_DIR"}
+    r = subprocess.run([str(exe), *command, "--out", str(tmp_path / "o")], capture_output=True, text=True, env=env, timeout=60)
+    assert r.returncode == 1 and f"pass the weight file ({flag} FILE)" in r.stderr, r.stderr

@@ -195,6 +195,31 @@ def test_ctrl_c_brakes_turns_the_torque_off_and_closes_the_log(exes, emulator, t
     assert len(t["time_secs"]) > 100 and len(t["nn_cmd_theta_rad"]) > 10
 
 
+def test_a_file_size_limit_brakes_and_turns_the_torque_off(exes, emulator, tmp_path):
+    """Under `ulimit -f` the log's write crosses the limit mid-run: SIGXFSZ at its default
+    action killed the driver with the torque on (exit 153, no message); caught, the write fails
+    with "File too large" and the run ends as any failed run does: brake, torque off, exit 1."""
+    import resource
+
+    link, teach = emulator
+
+    def limited() -> None:
+        signal.signal(signal.SIGXFSZ, signal.SIG_DFL)
+        resource.setrlimit(resource.RLIMIT_FSIZE, (32 * 1024, 32 * 1024))
+
+    r = subprocess.run(
+        [exes[0], "run", "--port", link, *LAX, "--baud", str(BAUD), "--upper", teach, "--out", tmp_path / "run"],
+        capture_output=True,
+        text=True,
+        env={**os.environ, "RUST_BACKTRACE": "0"},
+        preexec_fn=limited,
+        timeout=60,
+    )
+    assert r.returncode == 1, (r.returncode, r.stderr)
+    assert "File too large" in r.stderr and "panicked" not in r.stderr, r.stderr
+    assert torque_flags(link) == [0] * 8, "every servo's torque is off"
+
+
 def test_a_killed_run_is_stopped_by_the_servos_watchdog(exes, emulator, tmp_path):
     """SIGKILL mid-run (no brake, no torque off from the driver): the Bus Watchdog the driver
     armed (100 ms) stops every emulated servo: it reads -1 (255), its goal current is 0."""

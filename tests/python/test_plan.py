@@ -1,4 +1,4 @@
-"""The planner: its QP against SciPy, a planned text written in closed loop, refusals."""
+"""The planner: its QP against the KKT-certified optimum, a planned text written in closed loop, refusals."""
 
 from __future__ import annotations
 
@@ -6,7 +6,6 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from scipy.optimize import minimize
 
 import fgil
 from fgil import _fgil
@@ -15,21 +14,31 @@ ROOT = Path(__file__).resolve().parents[2]
 MLP = ROOT / "assets" / "models" / "mlp" / "mlp.safetensors"
 
 
-def scipy_box_qp(p: np.ndarray, c: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
-    """The same QP by SciPy's L-BFGS-B with the exact gradient: an independent solver."""
-    res = minimize(
-        lambda x: 0.5 * x @ p @ x + c @ x,
-        np.clip(np.zeros_like(c), lo, hi),
-        jac=lambda x: p @ x + c,
-        bounds=list(zip(lo, hi)),
-        method="L-BFGS-B",
-        options={"ftol": 1e-15, "gtol": 1e-12, "maxiter": 10_000},
-    )
-    assert res.success, res.message
-    return res.x
+def exact_box_qp(p: np.ndarray, c: np.ndarray, lo: np.ndarray, hi: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """The exact optimum of the strictly convex box QP, certified by its KKT conditions.
+
+    The active set is read off the solver's `x`; on it the optimum solves one linear system
+    exactly (the free variables' gradient is zero, the others sit on their bounds). If that
+    point satisfies every KKT condition (feasible; at a lower bound the gradient is ≥ 0, at an
+    upper bound ≤ 0) it is *the* optimum: P is positive definite, so the optimum is unique
+    and KKT is sufficient. An oracle that cannot fail to converge (SciPy's L-BFGS-B, the
+    previous reference, ended "ABNORMAL" on one of these instances with SciPy 1.17)."""
+    tol = 1e-7 * (1.0 + np.abs(lo) + np.abs(hi))
+    at_lo, at_hi = x <= lo + tol, x >= hi - tol
+    free = ~(at_lo | at_hi)
+    ref = np.where(at_lo, lo, np.where(at_hi, hi, 0.0))
+    if free.any():
+        rhs = -(c[free] + p[np.ix_(free, ~free)] @ ref[~free])
+        ref[free] = np.linalg.solve(p[np.ix_(free, free)], rhs)
+    g = p @ ref + c
+    scale = 1e-9 * (1.0 + np.abs(g).max())
+    assert np.all(ref >= lo - 1e-12) and np.all(ref <= hi + 1e-12), "the active set read off x is not feasible"
+    assert np.all(g[at_lo] >= -scale) and np.all(g[at_hi] <= scale), "a bound's multiplier has the wrong sign"
+    assert np.all(np.abs(g[free]) <= scale), "the free gradient is not zero"
+    return ref
 
 
-def test_the_qp_matches_scipy_on_random_instances_with_active_bounds() -> None:
+def test_the_qp_matches_the_kkt_certified_optimum_on_random_instances_with_active_bounds() -> None:
     rng = np.random.default_rng(7)
     active_seen = 0
     for _ in range(200):
@@ -40,13 +49,23 @@ def test_the_qp_matches_scipy_on_random_instances_with_active_bounds() -> None:
         lo = -rng.uniform(0.05, 1.0, n)
         hi = rng.uniform(0.05, 1.0, n)
         x = _fgil.solve_box_qp(p, c, lo, hi)
-        ref = scipy_box_qp(p, c, lo, hi)
-        f = lambda v: 0.5 * v @ p @ v + c @ v  # noqa: E731
+        ref = exact_box_qp(p, c, lo, hi, x)
         assert np.all(x >= lo - 1e-9) and np.all(x <= hi + 1e-9)
-        assert f(x) <= f(ref) + 1e-7 * (1.0 + abs(f(ref)))
-        assert np.allclose(x, ref, atol=1e-4), (x, ref)
+        assert np.allclose(x, ref, atol=1e-6), (x, ref)
         active_seen += int(np.any(np.isclose(ref, lo, atol=1e-8) | np.isclose(ref, hi, atol=1e-8)))
     assert active_seen > 100, active_seen  # most instances have a bound active
+
+
+def test_the_kkt_oracle_refuses_a_point_that_is_not_the_optimum() -> None:
+    """The oracle can fail: an unconstrained optimum, a wrong active set, a point off it."""
+    p, c = np.diag([1.0, 2.0]), np.array([-0.5, 0.2])
+    lo, hi = -np.ones(2), np.ones(2)
+    np.testing.assert_allclose(exact_box_qp(p, c, lo, hi, np.array([0.5, -0.1])), [0.5, -0.1])
+    with pytest.raises(AssertionError, match="multiplier"):
+        exact_box_qp(p, c, lo, hi, np.array([1.0, -0.1]))  # x0 pinned at hi, its gradient > 0
+    p, c = np.eye(2), np.array([-5.0, 0.0])  # optimum (1, 0): x0 at hi
+    with pytest.raises(AssertionError, match="not feasible"):
+        exact_box_qp(p, c, lo, hi, np.array([0.2, 0.0]))  # read as free: solves to 5
 
 
 def test_the_qp_refuses_bad_input() -> None:

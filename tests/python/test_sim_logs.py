@@ -191,8 +191,10 @@ def test_an_interrupted_collect_lists_only_complete_trials_and_resumes(fgil_sim:
 
 def _file_size_limit(limit_bytes: int):
     def apply() -> None:
-        # Over RLIMIT_FSIZE a write fails (EFBIG) instead of the process being killed by SIGXFSZ.
-        signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
+        # As a shell's `ulimit -f` leaves it: SIGXFSZ at its default action, which kills the
+        # process (exit 153) unless it catches the signal; the commands do (issue 25), so the
+        # write fails with EFBIG and takes the error path.
+        signal.signal(signal.SIGXFSZ, signal.SIG_DFL)
         resource.setrlimit(resource.RLIMIT_FSIZE, (limit_bytes, limit_bytes))
 
     return apply

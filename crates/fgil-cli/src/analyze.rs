@@ -45,7 +45,7 @@ pub fn parse_values(option: &str, text: &str) -> Result<Vec<f64>> {
 pub fn analyze(a: AnalyzeArgs) -> Result<()> {
     let model = match a.model {
         Some(m) => m,
-        None => shipped_model(Shipped::Mlp)?,
+        None => shipped_model(Shipped::Mlp, "--model")?,
     };
     let height_m = match &a.height {
         Some(h) => parse_length(h)?,

@@ -21,7 +21,9 @@ pub fn run_command(command: Command) -> Result<()> {
         Command::Playback(a) => playback(a),
         Command::Experiment(a) => experiment(a),
         Command::Demo(a) => {
-            let mlp = a.mlp.map_or_else(|| shipped_model(Shipped::Mlp), Ok)?;
+            let mlp = a
+                .mlp
+                .map_or_else(|| shipped_model(Shipped::Mlp, "--mlp"), Ok)?;
             crate::demo::demo(a.out, mlp)
         }
         Command::Plan(a) => crate::write::plan(a),
@@ -104,8 +106,13 @@ fn autonomous(a: AutonomousArgs, driver: DriverSpec) -> Result<()> {
         log_timing: !a.board.no_timing,
     };
     let stop = stop_flag()?;
-    print_run(&fgil_study::runs::run(&req, &stop)?);
-    Ok(())
+    let out = fgil_study::runs::run(&req, &stop)?;
+    print_run(&out);
+    // a fault is not a success, as `fgil-hw run` says too: its outputs are kept, exit 1
+    match &out.summary.run.fault {
+        Some(f) => bail!("the run stopped on a fault: {f}"),
+        None => Ok(()),
+    }
 }
 
 fn experiment(a: ExperimentArgs) -> Result<()> {
@@ -117,15 +124,17 @@ fn experiment(a: ExperimentArgs) -> Result<()> {
     };
     let cfg = StudyConfig {
         out: a.out.clone(),
-        mlp: a.mlp.map_or_else(|| shipped_model(Shipped::Mlp), Ok)?,
+        mlp: a
+            .mlp
+            .map_or_else(|| shipped_model(Shipped::Mlp, "--mlp"), Ok)?,
         lstm: match a.lstm {
             Some(path) => path,
             // Only `compare` runs the LSTM: the other experiments do not need one shipped.
-            None if which.contains(&Which::Compare) => shipped_model(Shipped::Lstm)?,
-            None => shipped_model(Shipped::Lstm).unwrap_or_default(),
+            None if which.contains(&Which::Compare) => shipped_model(Shipped::Lstm, "--lstm")?,
+            None => shipped_model(Shipped::Lstm, "--lstm").unwrap_or_default(),
         },
         runs: a.runs,
-        threads: threads(a.jobs),
+        threads: fgil_study::pool::threads_or_cores(a.jobs),
         weights: a.weights.precision(),
     };
     let t0 = std::time::Instant::now();
@@ -140,26 +149,22 @@ fn experiment(a: ExperimentArgs) -> Result<()> {
     Ok(())
 }
 
-/// Worker threads: as asked, or one per available core.
-fn threads(jobs: Option<usize>) -> usize {
-    jobs.unwrap_or_else(|| {
-        std::thread::available_parallelism()
-            .map(|n| n.get())
-            .unwrap_or(1)
-    })
-}
-
 fn collect(a: CollectArgs) -> Result<()> {
     let stop = stop_flag()?;
     let t0 = std::time::Instant::now();
     let (out, seed) = (&a.out, a.seed);
-    let manifest =
-        fgil_study::session::collect(out, seed, threads(a.jobs), &stop, &|n, total, e| {
+    let manifest = fgil_study::session::collect(
+        out,
+        seed,
+        fgil_study::pool::threads_or_cores(a.jobs),
+        &stop,
+        &|n, total, e| {
             eprintln!(
                 "[{n:>2}/{total}] {} ({:.1} s, {} ink ticks)",
                 e.file, e.summary.secs, e.summary.ink_ticks
             );
-        })?;
+        },
+    )?;
     let total = fgil_study::session::dataset_jobs(out, seed).len();
     say!(
         "{} of {total} trials in {:.1} s → {}{}",

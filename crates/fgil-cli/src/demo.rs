@@ -13,12 +13,14 @@ use std::sync::atomic::AtomicBool;
 pub fn demo(out: PathBuf, mlp: PathBuf) -> Result<()> {
     let t0 = std::time::Instant::now();
     let stop = stop_flag()?;
-    fgil_study::runs::load_lower(&mlp).with_context(|| {
-        format!(
-            "the demo's model {} (retrain: see assets/models/README.md)",
-            mlp.display()
-        )
-    })?;
+    // the flag is --mlp and every row says "MLP": another kind is refused, not mislabelled
+    fgil_study::experiment::expect_kind(&mlp, fgil_core::nn::Architecture::Mlp, "--mlp")
+        .with_context(|| {
+            format!(
+                "the demo's model {} (retrain: see assets/models/README.md)",
+                mlp.display()
+            )
+        })?;
     let upper = teach_abcd(&out, &stop)?;
     let g = NnPidGains::PAPER;
     let with_pid = format!(

@@ -29,7 +29,8 @@ impl Shipped {
 /// The weight file of `which`: under `$FGIL_MODELS_DIR` when it is set; otherwise under
 /// `assets/models` (a source checkout: `target/release/fgil-sim`) or `share/fgil/models` (an
 /// install prefix) of the nearest directory above the executable that has it.
-pub fn shipped_model(which: Shipped) -> Result<PathBuf> {
+/// `flag` is the command's option that names a weight file instead (for the hint).
+pub fn shipped_model(which: Shipped, flag: &str) -> Result<PathBuf> {
     let rel = which.relative();
     if let Some(dir) = std::env::var_os(MODELS_DIR_ENV) {
         let path = Path::new(&dir).join(rel);
@@ -52,7 +53,7 @@ pub fn shipped_model(which: Shipped) -> Result<PathBuf> {
     found.with_context(|| {
         format!(
             "no shipped {rel} above {} (in assets/models or share/fgil/models); \
-             pass the weight file (--mlp / --lstm) or set {MODELS_DIR_ENV}",
+             pass the weight file ({flag} FILE) or set {MODELS_DIR_ENV}",
             exe.display()
         )
     })
@@ -70,8 +71,8 @@ mod tests {
         std::fs::create_dir_all(dir.path().join("mlp")).expect("a models directory");
         std::fs::write(dir.path().join("mlp/mlp.safetensors"), b"weights").expect("a file");
         std::env::set_var(MODELS_DIR_ENV, dir.path());
-        let found = shipped_model(Shipped::Mlp);
-        let missing = shipped_model(Shipped::Lstm);
+        let found = shipped_model(Shipped::Mlp, "--mlp");
+        let missing = shipped_model(Shipped::Lstm, "--lstm");
         std::env::remove_var(MODELS_DIR_ENV);
         assert_eq!(
             found.expect("the MLP under the variable"),
@@ -83,7 +84,8 @@ mod tests {
             "{e}"
         );
         // Unset, the checkout's assets are found above target/…/deps/ (where the test runs).
-        let checkout = shipped_model(Shipped::Mlp).expect("the shipped MLP of this checkout");
+        let checkout =
+            shipped_model(Shipped::Mlp, "--mlp").expect("the shipped MLP of this checkout");
         assert!(
             checkout.ends_with("assets/models/mlp/mlp.safetensors"),
             "{checkout:?}"

@@ -1,39 +1,72 @@
-//! Termination signals: a run stops at the next tick, closes its log, and the process exits
-//! 128 + the signal.
+//! The signal policy of every command, installed once, first thing in `main` (before any
+//! work, so that no signal meets a default handler during set-up):
+//!
+//! - SIGINT, SIGTERM and SIGHUP: the command stops at its next check (a run at the next tick,
+//!   a study before its next run), closes its outputs and the process exits 128 + the signal;
+//!   a second one exits at once. Installed whatever the process inherited (a command started
+//!   from a script may inherit SIGINT ignored).
+//! - SIGXFSZ (a file-size limit, `ulimit -f`): caught, so that the write that crossed the
+//!   limit fails with "File too large" and takes the error path — on the arm, brake and torque
+//!   off — instead of the default action, which kills the process with the torque on.
+//! - SIGPIPE: ignored by the Rust runtime already (a closed stdout is an error, `say!`).
 
 use anyhow::{Context, Result};
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
-use std::sync::Arc;
+use std::sync::{Arc, OnceLock};
 
-/// The last termination signal received (0: none), so that the process can exit 128 + it, as
-/// shells report a process ended by a signal: a script tells an interrupted run from a
-/// finished one (issue 13).
-static RECEIVED: std::sync::OnceLock<Arc<AtomicUsize>> = std::sync::OnceLock::new();
+/// The process's stop flag and the last termination signal received (0: none), so that the
+/// process can exit 128 + it, as shells report a process ended by a signal.
+struct Installed {
+    stop: Arc<AtomicBool>,
+    received: Arc<AtomicUsize>,
+    /// SIGXFSZ seen: a write crossed a file-size limit (its error says so; kept for tests).
+    _file_size: Arc<AtomicBool>,
+}
 
-/// SIGINT, SIGTERM and SIGHUP set the returned flag: the run stops at the next tick, closes
-/// its log and writes its summary (`interrupted: true`). A second one exits at once.
-pub fn stop_flag() -> Result<Arc<AtomicBool>> {
-    use signal_hook::consts::{SIGHUP, SIGINT, SIGTERM};
+static INSTALLED: OnceLock<Installed> = OnceLock::new();
+
+/// Installs the policy above; idempotent.
+pub fn install() -> Result<()> {
+    if INSTALLED.get().is_some() {
+        return Ok(());
+    }
+    use signal_hook::consts::{SIGHUP, SIGINT, SIGTERM, SIGXFSZ};
     let stop = Arc::new(AtomicBool::new(false));
-    let received = RECEIVED.get_or_init(|| Arc::new(AtomicUsize::new(0)));
+    let received = Arc::new(AtomicUsize::new(0));
+    let file_size = Arc::new(AtomicBool::new(false));
+    let ctx = "installing the signal handlers";
     for sig in [SIGINT, SIGTERM, SIGHUP] {
         // a second signal ends the process at once (registered first: it sees the flag as the
         // first signal left it)
         signal_hook::flag::register_conditional_shutdown(sig, 128 + sig, Arc::clone(&stop))
-            .context("installing the signal handler")?;
+            .context(ctx)?;
     }
     for sig in [SIGINT, SIGTERM, SIGHUP] {
-        signal_hook::flag::register(sig, Arc::clone(&stop))
-            .context("installing the signal handler")?;
-        signal_hook::flag::register_usize(sig, Arc::clone(received), sig as usize)
-            .context("installing the signal handler")?;
+        signal_hook::flag::register(sig, Arc::clone(&stop)).context(ctx)?;
+        signal_hook::flag::register_usize(sig, Arc::clone(&received), sig as usize).context(ctx)?;
     }
-    Ok(stop)
+    signal_hook::flag::register(SIGXFSZ, Arc::clone(&file_size)).context(ctx)?;
+    let _ = INSTALLED.set(Installed {
+        stop,
+        received,
+        _file_size: file_size,
+    });
+    Ok(())
 }
 
-pub fn received_signal() -> Option<usize> {
-    RECEIVED
+/// The process's stop flag: set by SIGINT, SIGTERM or SIGHUP.
+pub fn stop_flag() -> Result<Arc<AtomicBool>> {
+    install()?;
+    let i = INSTALLED
         .get()
-        .map(|r| r.load(Ordering::Relaxed))
+        .context("the signal handlers are not installed")?;
+    Ok(Arc::clone(&i.stop))
+}
+
+/// The termination signal received, if any.
+pub fn received_signal() -> Option<usize> {
+    INSTALLED
+        .get()
+        .map(|i| i.received.load(Ordering::Relaxed))
         .filter(|&s| s != 0)
 }

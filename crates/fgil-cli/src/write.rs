@@ -55,7 +55,7 @@ pub fn write(a: WriteArgs) -> Result<()> {
     let stop = stop_flag()?;
     let model = match a.model {
         Some(m) => m,
-        None => shipped_model(Shipped::Mlp)?,
+        None => shipped_model(Shipped::Mlp, "--model")?,
     };
     // Everything that can be refused is refused before any output: the model, the gains, the
     // output directory and each of its four files (not a directory, not the model).
@@ -65,8 +65,13 @@ pub fn write(a: WriteArgs) -> Result<()> {
     }
     check_write_outputs(&a.out, &model)?;
     let plan = planned(&a.text)?;
+    anyhow::ensure!(
+        !stop.load(std::sync::atomic::Ordering::Relaxed),
+        "interrupted while planning: nothing written"
+    );
     std::fs::create_dir_all(&a.out)
         .with_context(|| format!("cannot create the output directory {}", a.out.display()))?;
+    let previous = PreviousPlan::keep(&a.out.join("plan.mcap"))?;
     let upper = write_plan(&plan, &a.out.join("plan.mcap"))?;
     let req = RunRequest {
         upper,
@@ -82,8 +87,58 @@ pub fn write(a: WriteArgs) -> Result<()> {
         out_dir: a.out.clone(),
         log_timing: !a.no_timing,
     };
-    print_run(&fgil_study::runs::run(&req, &stop)?);
-    Ok(())
+    let out = match fgil_study::runs::run(&req, &stop) {
+        Ok(out) => out,
+        Err(e) => {
+            // the run's own outputs are staged and untouched: put the plan back beside them
+            previous.restore()?;
+            return Err(e.into());
+        }
+    };
+    previous.discard();
+    print_run(&out);
+    match &out.summary.run.fault {
+        Some(f) => anyhow::bail!("the run stopped on a fault: {f}"),
+        None => Ok(()),
+    }
+}
+
+/// The previous `plan.mcap` of a `write`, kept (hard-linked) under a temporary name while
+/// the new plan is run: a run that fails puts it back, so that the directory keeps the
+/// previous plan beside the previous run's outputs (they were replaced as a pair before).
+struct PreviousPlan {
+    plan: std::path::PathBuf,
+    kept: Option<std::path::PathBuf>,
+}
+
+impl PreviousPlan {
+    fn keep(plan: &std::path::Path) -> Result<Self> {
+        let kept = plan.with_extension(format!("previous-{}.mcap", std::process::id()));
+        let kept = match std::fs::hard_link(plan, &kept) {
+            Ok(()) => Some(kept),
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => None,
+            Err(e) => return Err(e).with_context(|| format!("keeping {}", plan.display())),
+        };
+        Ok(Self {
+            plan: plan.to_path_buf(),
+            kept,
+        })
+    }
+
+    fn restore(self) -> Result<()> {
+        match &self.kept {
+            Some(k) => std::fs::rename(k, &self.plan)
+                .with_context(|| format!("restoring {} from {}", self.plan.display(), k.display())),
+            None => std::fs::remove_file(&self.plan)
+                .with_context(|| format!("removing the new {}", self.plan.display())),
+        }
+    }
+
+    fn discard(self) {
+        if let Some(k) = &self.kept {
+            let _ = std::fs::remove_file(k);
+        }
+    }
 }
 
 /// `write`'s outputs, before any work: `out` a directory (or absent), its files of their kind,

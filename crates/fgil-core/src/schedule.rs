@@ -166,8 +166,10 @@ impl DeadlineStats {
         self.histogram[bin] += 1;
     }
 
-    /// Compute-time quantile `q` in [0, 1] from the 1 µs histogram [s] (upper bin edge;
-    /// `None` before any tick ended, `f64::INFINITY` if it falls in the overflow bin).
+    /// Compute-time quantile `q` in [0, 1] from the 1 µs histogram [s]: an upper bound, the
+    /// upper edge of its bin, or the largest compute time if it falls in the overflow bin (a
+    /// loaded machine; it used to be reported as infinite, and written to JSON as `null`);
+    /// `None` before any tick ended.
     pub fn compute_quantile_secs(&self, q: f64) -> Option<f64> {
         let total: u64 = self.histogram.iter().sum();
         if total == 0 {
@@ -179,7 +181,7 @@ impl DeadlineStats {
             seen += count;
             if seen >= rank {
                 return Some(if bin == HISTOGRAM_BINS - 1 {
-                    f64::INFINITY
+                    self.max_compute_secs
                 } else {
                     (bin + 1) as f64 * 1e-6
                 });
@@ -349,6 +351,20 @@ impl Clock for WallClock {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A loaded machine: compute times past the histogram's last bin give a finite quantile,
+    /// bounded by the largest (it was infinite, printed `inf` and written `null`).
+    #[test]
+    fn a_quantile_in_the_overflow_bin_is_the_largest_time_not_infinity() {
+        let mut s = Scheduler::new(Rates::default()).unwrap();
+        for (k, compute) in [3e-3, 5e-3, 4e-3].into_iter().enumerate() {
+            let now = k as f64 * 0.01;
+            s.begin_tick(now);
+            s.end_tick(now + compute);
+        }
+        let p99 = s.stats().compute_quantile_secs(0.99).unwrap();
+        assert!(p99.is_finite() && (p99 - 5e-3).abs() < 1e-12, "{p99}");
+    }
 
     #[test]
     fn periodicity_is_the_time_between_tick_starts() {

@@ -23,6 +23,11 @@ pub trait Port {
 /// How long a write to the port may block.
 const WRITE_TIMEOUT: Duration = Duration::from_millis(20);
 
+/// How long [`Bus::patiently`] waits for an answer: a servo answers within its Return Delay
+/// (0 here) plus the packet's time on the wire (< 1 ms at 1 Mbps); 250 ms is a host that was
+/// busy elsewhere, and a missing servo costs no more than that.
+pub const PATIENT_TIMEOUT: Duration = Duration::from_millis(250);
+
 impl Port for serialport::TTYPort {
     fn send(&mut self, bytes: &[u8]) -> std::io::Result<()> {
         use serialport::SerialPort;
@@ -153,6 +158,18 @@ impl<P: Port> Bus<P> {
             timeout,
             stats: BusStats::default(),
         }
+    }
+
+    /// Runs `f` with each answer waited for at least [`PATIENT_TIMEOUT`]: set-up, checks and
+    /// the confirmation of a stop are not real time, so a slow answer (a loaded host, an
+    /// adapter's latency) is waited for instead of being taken for a servo that is not there.
+    /// The loop's own timeout is back when `f` returns.
+    pub fn patiently<R>(&mut self, f: impl FnOnce(&mut Self) -> R) -> R {
+        let fast = self.timeout;
+        self.timeout = fast.max(PATIENT_TIMEOUT);
+        let r = f(self);
+        self.timeout = fast;
+        r
     }
 
     /// Counters.

@@ -189,6 +189,10 @@ impl ServoReport {
 /// Pings every servo of `servos` and reads its temperature and voltage, and its Hardware
 /// Error Status if it shut down (a shut-down servo still answers, with the alert bit).
 pub fn check<P: Port>(bus: &mut Bus<P>, servos: &[Servo]) -> Vec<ServoReport> {
+    bus.patiently(|bus| check_each(bus, servos))
+}
+
+fn check_each<P: Port>(bus: &mut Bus<P>, servos: &[Servo]) -> Vec<ServoReport> {
     servos
         .iter()
         .map(|&servo| {
@@ -254,16 +258,18 @@ impl<P: Port> DxlPlant<P> {
             fault: None,
         };
         plant.set_torque(false)?;
-        for s in plant.params.servos.clone() {
-            check_settings(&mut plant.bus, &s)?;
-            let mut mode = [0u8];
-            plant.bus.read(s.id, addr::OPERATING_MODE, &mut mode)?;
-            if mode[0] != CURRENT_MODE {
-                plant
-                    .bus
-                    .write(s.id, addr::OPERATING_MODE, &[CURRENT_MODE])?; // EEPROM: only if needed
+        let servos = plant.params.servos.clone();
+        plant.bus.patiently(|bus| -> Result<(), HwError> {
+            for s in servos {
+                check_settings(bus, &s)?;
+                let mut mode = [0u8];
+                bus.read(s.id, addr::OPERATING_MODE, &mut mode)?;
+                if mode[0] != CURRENT_MODE {
+                    bus.write(s.id, addr::OPERATING_MODE, &[CURRENT_MODE])?; // EEPROM: if needed
+                }
             }
-        }
+            Ok(())
+        })?;
         Ok(plant)
     }
 
@@ -279,7 +285,10 @@ impl<P: Port> DxlPlant<P> {
         expected_rad: &[f64],
         tolerance_rad: f64,
     ) -> Result<(), HwError> {
-        self.sync_state()?;
+        // before the loop: not real time (see Bus::patiently)
+        let (bus, ids, state) = (&mut self.bus, &self.ids, &mut self.state);
+        bus.patiently(|bus| bus.sync_read(ids, addr::PRESENT_CURRENT, addr::STATE_BYTES, state))?;
+        self.decode_angles();
         let far = self
             .theta
             .iter()
@@ -340,12 +349,17 @@ impl<P: Port> DxlPlant<P> {
             addr::STATE_BYTES,
             &mut self.state,
         )?;
+        self.decode_angles();
+        Ok(())
+    }
+
+    /// `theta` from the Present Position bytes of the last state read.
+    fn decode_angles(&mut self) {
         let len = usize::from(addr::STATE_BYTES);
         for (i, s) in self.params.servos.iter().enumerate() {
             let b = &self.state[i * len + 6..i * len + 10];
             self.theta[i] = s.angle_rad(i32::from_le_bytes([b[0], b[1], b[2], b[3]]));
         }
-        Ok(())
     }
 
     /// The watchdog's fault after `count` failed calls in a row, the last one `e`.
@@ -516,20 +530,22 @@ impl<P: Port> DxlPlant<P> {
         }
         let off = vec![0u8; self.ids.len()];
         let _ = self.bus.sync_write(&self.ids, addr::BUS_WATCHDOG, 1, &off);
-        let unconfirmed: Vec<u8> = self
-            .ids
-            .clone()
-            .into_iter()
-            .filter(|&id| {
-                // three tries: one corrupted answer is not a servo still driving
-                !(0..3).any(|_| {
-                    let mut t = [1u8];
-                    // a servo that shut down answers with the alert bit, its torque off
-                    let read = self.bus.read_alerted(id, addr::TORQUE_ENABLE, &mut t);
-                    read.is_ok() && t[0] == 0
+        let ids = self.ids.clone();
+        // waited for patiently: the loop is over, and a loaded host's late answer is not a
+        // servo still driving (it used to fail the confirmation under load)
+        let unconfirmed: Vec<u8> = self.bus.patiently(|bus| {
+            ids.into_iter()
+                .filter(|&id| {
+                    // three tries: one corrupted answer is not a servo still driving
+                    !(0..3).any(|_| {
+                        let mut t = [1u8];
+                        // a servo that shut down answers with the alert bit, its torque off
+                        let read = bus.read_alerted(id, addr::TORQUE_ENABLE, &mut t);
+                        read.is_ok() && t[0] == 0
+                    })
                 })
-            })
-            .collect();
+                .collect()
+        });
         if unconfirmed.is_empty() {
             self.torque_on = false;
             return Ok(());

@@ -391,7 +391,12 @@ fn read_messages(
     let mut reader = LinearReader::new_with_options(
         LinearReaderOptions::default()
             .with_skip_end_magic(options.allow_truncated)
-            .with_record_length_limit(MAX_RECORD_BYTES),
+            .with_record_length_limit(MAX_RECORD_BYTES)
+            // every checksum the file carries is checked: a flipped bit in a compressed chunk
+            // used to decode into a different run without an error
+            .with_validate_chunk_crcs(true)
+            .with_validate_data_section_crc(true)
+            .with_validate_summary_section_crc(true),
     );
     // Channel id → index into `topics` (None: a topic this reader does not know).
     let mut channels: std::collections::HashMap<u16, Option<usize>> = Default::default();
@@ -483,6 +488,11 @@ fn assemble(trial: &mut Trial, topics: Vec<TopicColumns>) -> Result<(), String> 
         .find(|t| t.topic.rate() == Rate::NnStep && !t.stamps.is_empty())
         .map(|t| t.stamps.clone())
         .unwrap_or_default();
+    check_cadence("the follower's ticks", &ticks)?;
+    check_cadence("the network steps", &steps)?;
+    for t in topics.iter().filter(|t| t.topic.rate() == Rate::Sparse) {
+        check_order(t.topic.name(), &t.stamps)?;
+    }
     let rows_tick = aligned_rows(&topics, Rate::Tick, &ticks, trial.truncated)?;
     let rows_nn = aligned_rows(&topics, Rate::NnStep, &steps, trial.truncated)?;
     let mut time = Column::new(1, ColumnKind::F64);
@@ -513,6 +523,56 @@ fn assemble(trial: &mut Trial, topics: Vec<TopicColumns>) -> Result<(), String> 
         }
     }
     Ok(())
+}
+
+/// A stamp in whole nanoseconds (the writer's unit; exact for any log shorter than a year).
+fn stamp_ns(t_secs: f64) -> i64 {
+    (t_secs * 1e9).round() as i64
+}
+
+/// Refuses periodic stamps that are not: a gap (a deleted chunk, a lost tick), a repeat or a
+/// step back (a duplicated or swapped chunk) would be read as a teaching with a second missing
+/// or time running backwards, and played back as a step (issue 25). The period is the first
+/// step's; every other must equal it to 1 ns.
+fn check_cadence(what: &str, stamps: &[f64]) -> Result<(), String> {
+    let [first, second, ..] = stamps else {
+        return Ok(());
+    };
+    let dt = stamp_ns(*second) - stamp_ns(*first);
+    if dt <= 0 {
+        return Err(format!(
+            "{what} run backwards or repeat at message 1 ({first} s, then {second} s): \
+             a damaged or edited log"
+        ));
+    }
+    let bad = stamps
+        .windows(2)
+        .position(|w| (stamp_ns(w[1]) - stamp_ns(w[0]) - dt).abs() > 1);
+    match bad {
+        None => Ok(()),
+        Some(i) => Err(format!(
+            "{what} are not periodic: message {} is stamped {} s after {} s where the period is \
+             {} s (a gap, a repeat or a step back: a damaged or edited log)",
+            i + 1,
+            stamps[i + 1],
+            stamps[i],
+            dt as f64 * 1e-9
+        )),
+    }
+}
+
+/// Refuses stamps that step back (events and ink are sparse, but in time order).
+fn check_order(topic: &str, stamps: &[f64]) -> Result<(), String> {
+    match stamps.windows(2).position(|w| w[1] < w[0]) {
+        None => Ok(()),
+        Some(i) => Err(format!(
+            "{topic} message {} is stamped {} s, before the previous one ({} s): a damaged or \
+             edited log",
+            i + 1,
+            stamps[i + 1],
+            stamps[i]
+        )),
+    }
 }
 
 /// Rows shared by every topic of `rate`: all must carry the reference stamps (a truncated

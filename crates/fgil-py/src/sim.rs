@@ -55,11 +55,7 @@ pub fn collect(
     seed: u64,
     jobs: Option<usize>,
 ) -> PyResult<Vec<results::ManifestEntry>> {
-    let threads = jobs.unwrap_or_else(|| {
-        std::thread::available_parallelism()
-            .map(|n| n.get())
-            .unwrap_or(1)
-    });
+    let threads = fgil_study::pool::threads_or_cores(jobs);
     let manifest = interruptible(py, |stop| {
         fgil_study::session::collect(&out, seed, threads, stop, &|_, _, _| {})
     })?;
@@ -342,11 +338,7 @@ pub fn experiment(
             ))
         }
     };
-    let threads = jobs.unwrap_or_else(|| {
-        std::thread::available_parallelism()
-            .map(|n| n.get())
-            .unwrap_or(1)
-    });
+    let threads = fgil_study::pool::threads_or_cores(jobs);
     let cfg = StudyConfig {
         out,
         mlp,

@@ -22,8 +22,9 @@ use std::sync::atomic::AtomicBool;
 /// One run of a batch.
 #[derive(Debug, Clone)]
 pub struct BatchRun {
-    /// The upper layer / reference.
-    pub upper: UpperRecord,
+    /// The upper layer / reference, shared by the runs of one record (a clone per run made
+    /// memory grow with the number of rollouts, whatever the batch size).
+    pub upper: std::sync::Arc<UpperRecord>,
     /// Board height of this run [m].
     pub height_m: f64,
     /// Runtime settings (PID gains, PID form, hold, OOD guard).
@@ -86,7 +87,7 @@ pub fn check_runs(lower: &LowerLayer, runs: &[BatchRun]) -> SimResult<()> {
 /// The single-run spec of `run` on `lower` (no log).
 fn spec(lower: &LowerLayer, run: &BatchRun) -> AutoSpec {
     AutoSpec {
-        upper: run.upper.clone(),
+        upper: UpperRecord::clone(&run.upper),
         height_m: run.height_m,
         driver: Driver::Network {
             lower: Box::new(lower.clone()),

@@ -18,6 +18,7 @@ use fgil_sim::{SimError, SimResult};
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::AtomicBool;
+use std::sync::Arc;
 
 /// One rollout to evaluate.
 #[derive(Debug, Clone, PartialEq)]
@@ -84,11 +85,12 @@ pub fn evaluate(
     options: BatchOptions,
     stop: &AtomicBool,
 ) -> SimResult<Vec<SimResult<RunSummary>>> {
-    if options.batch == 0 || options.threads == 0 {
+    if options.batch == 0 {
         return Err(SimError::Config(
-            "a batch needs at least one rollout and one thread".into(),
+            "batch 0: a batch needs at least one rollout".into(),
         ));
     }
+    crate::pool::check_threads(options.threads, "threads")?;
     let lower = load_lower_with(model, options.weights)?;
     let records = read_records(rollouts)?;
     let limits: Vec<(f64, f64)> = Robot::crane_x7_with_pen()?
@@ -104,22 +106,29 @@ pub fn evaluate(
     if chunks.len() > 1 {
         check_runs(&lower, &runs)?; // one batch checks all its runs before it steps
     }
-    let outcomes = parallel(&chunks, options.threads, |_, c| run_batch(&lower, c, stop))?;
-    let mut scored = Vec::with_capacity(runs.len());
-    for (chunk, outs) in chunks.iter().zip(outcomes) {
-        for (run, out) in chunk.iter().zip(outs?) {
-            scored.push(out.map(|o| RunSummary::score(o, &run.upper)));
-        }
+    // scored in the worker, so that only the summaries outlive a batch
+    let scored = parallel(&chunks, options.threads, |_, c| {
+        let outs = run_batch(&lower, c, stop)?;
+        Ok::<_, SimError>(
+            c.iter()
+                .zip(outs)
+                .map(|(run, out)| out.map(|o| RunSummary::score(o, &run.upper)))
+                .collect::<Vec<_>>(),
+        )
+    })?;
+    let mut all = Vec::with_capacity(runs.len());
+    for batch in scored {
+        all.extend(batch?);
     }
-    Ok(scored)
+    Ok(all)
 }
 
 /// Every distinct upper-layer record, read once.
-fn read_records(rollouts: &[Rollout]) -> SimResult<HashMap<PathBuf, UpperRecord>> {
+fn read_records(rollouts: &[Rollout]) -> SimResult<HashMap<PathBuf, Arc<UpperRecord>>> {
     let mut records = HashMap::new();
     for r in rollouts {
         if !records.contains_key(&r.upper) {
-            records.insert(r.upper.clone(), UpperRecord::read(&r.upper)?);
+            records.insert(r.upper.clone(), Arc::new(UpperRecord::read(&r.upper)?));
         }
     }
     Ok(records)
@@ -128,7 +137,7 @@ fn read_records(rollouts: &[Rollout]) -> SimResult<HashMap<PathBuf, UpperRecord>
 /// The simulator's run of `r`, its settings checked.
 fn batch_run(
     r: &Rollout,
-    records: &HashMap<PathBuf, UpperRecord>,
+    records: &HashMap<PathBuf, Arc<UpperRecord>>,
     limits: &[(f64, f64)],
 ) -> SimResult<BatchRun> {
     BoardParams::at_height(r.height_m)?;

@@ -312,7 +312,7 @@ fn uppers_needed(which: &[Which]) -> Vec<(Item, u32)> {
 }
 
 /// Loads `path` (checked against the runtime) and refuses it unless it is a `kind` network.
-fn expect_kind(path: &Path, kind: Architecture, flag: &str) -> SimResult<()> {
+pub fn expect_kind(path: &Path, kind: Architecture, flag: &str) -> SimResult<()> {
     let got = crate::runs::load_lower(path)?.architecture();
     if got == kind {
         Ok(())
@@ -334,6 +334,7 @@ pub fn run_study(
 ) -> SimResult<Vec<ResultRow>> {
     // Refuse bad models before any work (every experiment runs the MLP), and a model of the
     // other kind: the tables would call an LSTM "MLP" (issue 13).
+    cfg.validate()?;
     expect_kind(&cfg.mlp, Architecture::Mlp, "--mlp")?;
     if which.contains(&Which::Compare) {
         expect_kind(&cfg.lstm, Architecture::Lstm, "--lstm")?;
@@ -342,9 +343,12 @@ pub fn run_study(
         path: cfg.out.display().to_string(),
         message: format!("cannot create the output directory: {e}"),
     })?;
-    let uppers = teach_uppers(cfg, which, stop)?;
+    let uppers = teach_uppers(cfg, which, stop);
+    interrupted_before_tables(stop, "the teachings")?;
+    let uppers = uppers?;
     let planned = plan(cfg, which, &uppers);
     let outputs = run_planned(cfg, &planned, stop)?;
+    interrupted_before_tables(stop, "the runs")?;
     let mut rows = Vec::with_capacity(planned.len());
     let mut timing = Vec::with_capacity(planned.len());
     for (p, o) in planned.iter().zip(outputs) {
@@ -362,6 +366,34 @@ pub fn run_study(
     Ok(rows)
 }
 
+/// The most runs per cell: the paper ran 5; a bound on what a typo (`--runs 1e9`) can plan.
+pub const MAX_RUNS_PER_CELL: u64 = 1000;
+
+impl StudyConfig {
+    /// Refuses counts out of range, naming the option, before any work.
+    pub fn validate(&self) -> SimResult<()> {
+        if !(1..=MAX_RUNS_PER_CELL).contains(&self.runs) {
+            return Err(SimError::Config(format!(
+                "--runs {}: must be in 1..={MAX_RUNS_PER_CELL}",
+                self.runs
+            )));
+        }
+        crate::pool::check_threads(self.threads, "--jobs")
+    }
+}
+
+/// An interrupted study stops before its tables: the previous complete `results.*` stay as
+/// they were (tables of a study cut short would replace them with partial numbers).
+fn interrupted_before_tables(stop: &AtomicBool, after: &str) -> SimResult<()> {
+    match stop.load(Ordering::Relaxed) {
+        true => Err(SimError::Config(format!(
+            "interrupted during {after}: the runs that ended are kept in their directories; \
+             results.json and results.md are not written (the previous ones, if any, stay)"
+        ))),
+        false => Ok(()),
+    }
+}
+
 /// Teaches every upper layer `which` needs (in parallel); keyed by (drawing, height [mm]).
 fn teach_uppers(
     cfg: &StudyConfig,
@@ -370,6 +402,7 @@ fn teach_uppers(
 ) -> SimResult<BTreeMap<(String, u32), PathBuf>> {
     let needed = uppers_needed(which);
     let taught = parallel(&needed, cfg.threads, |_, (item, h)| {
+        not_started_if_stopped(stop)?;
         teach(&cfg.out, item, *h, teach_seed(item, *h), stop)
     })?;
     let mut uppers = BTreeMap::new();
@@ -377,6 +410,15 @@ fn teach_uppers(
         uppers.insert((item.key.to_string(), *h), p?);
     }
     Ok(uppers)
+}
+
+/// A queued job is not started once the study is interrupted (it used to start every queued
+/// run, each leaving an empty partial log).
+fn not_started_if_stopped(stop: &AtomicBool) -> SimResult<()> {
+    match stop.load(Ordering::Relaxed) {
+        true => Err(SimError::Config("not started: interrupted".into())),
+        false => Ok(()),
+    }
 }
 
 /// Every planned run (in parallel), with a progress line on stderr as each finishes.
@@ -388,9 +430,11 @@ fn run_planned(
     let total = planned.len();
     let done = AtomicUsize::new(0);
     parallel(planned, cfg.threads, |_, p| {
+        not_started_if_stopped(stop)?;
         let r = run_at_precision(&p.req, None, cfg.weights, stop);
         let n = done.fetch_add(1, Ordering::Relaxed) + 1;
-        if let Ok(o) = &r {
+        // a run cut short by the interrupt is not a result
+        if let Some(o) = r.as_ref().ok().filter(|o| !o.summary.run.interrupted) {
             eprintln!(
                 "[{n:>3}/{total}] {} {} h{}mm {} seed {}: IoU {:.3}",
                 p.experiment,

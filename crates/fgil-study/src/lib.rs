@@ -10,7 +10,7 @@
 pub mod evaluate;
 pub mod experiment;
 pub mod metrics;
-mod pool;
+pub mod pool;
 pub mod render;
 pub mod runs;
 pub mod session;

@@ -308,6 +308,7 @@ pub fn collect(
     stop: &AtomicBool,
     progress: &(dyn Fn(usize, usize, &ManifestEntry) + Sync),
 ) -> SimResult<Vec<ManifestEntry>> {
+    crate::pool::check_threads(threads, "--jobs")?;
     std::fs::create_dir_all(dir).map_err(|e| SimError::Log {
         path: dir.display().to_string(),
         message: format!("cannot create the dataset directory: {e}"),

@@ -1,6 +1,6 @@
 //! Building a [`Robot`] from URDF text (urdf-rs).
 
-use super::{Body, Drive, JointInfo, Motion, Robot, STANDARD_GRAVITY};
+use super::{urdf_checks, Body, Drive, JointInfo, Motion, Robot, STANDARD_GRAVITY};
 use crate::error::{CoreError, Result};
 use nalgebra::{Isometry3, Matrix3, Translation3, UnitQuaternion, Vector3};
 use std::collections::HashMap;
@@ -75,6 +75,15 @@ impl Robot {
     }
 
     fn from_urdf_str_named(text: &str, tool_link: &str, source: &str) -> Result<Self> {
+        if urdf_checks::xml_depth(text, urdf_checks::MAX_XML_DEPTH) > urdf_checks::MAX_XML_DEPTH {
+            return Err(urdf_err(
+                source,
+                format!(
+                    "nests elements deeper than {} levels: not a robot description",
+                    urdf_checks::MAX_XML_DEPTH
+                ),
+            ));
+        }
         let urdf = urdf_rs::read_from_string(text)
             .map_err(|e| urdf_err(source, format!("does not parse: {e}")))?;
         let tree = Tree::of(&urdf, source)?;
@@ -100,6 +109,15 @@ impl Robot {
                 com_in_body,
                 inertia_in_body,
             });
+        }
+        if let Some(link) = urdf_checks::massless_moving_body(&bodies) {
+            return Err(urdf_err(
+                source,
+                format!(
+                    "link '{link}' moves with its joint but it and every link it carries have \
+                     no mass: the mass matrix would be singular"
+                ),
+            ));
         }
         let Some(tool_body) = bodies.iter().position(|b| b.link_name == tool_link) else {
             let names: Vec<&str> = bodies.iter().map(|b| b.link_name.as_str()).collect();
@@ -249,6 +267,25 @@ fn joint_info(j: &urdf_rs::Joint, source: &str) -> Result<JointInfo> {
             ),
         ));
     }
+    let finite = [j.limit.effort, j.limit.velocity]
+        .into_iter()
+        .chain(
+            (!continuous)
+                .then_some([j.limit.lower, j.limit.upper])
+                .into_iter()
+                .flatten(),
+        )
+        .all(f64::is_finite);
+    if !finite || j.limit.effort < 0.0 || j.limit.velocity < 0.0 {
+        return Err(urdf_err(
+            source,
+            format!(
+                "joint '{}': limits lower {} upper {} effort {} velocity {} must be finite \
+                 (effort and velocity ≥ 0; a joint without position limits is `continuous`)",
+                j.name, j.limit.lower, j.limit.upper, j.limit.effort, j.limit.velocity
+            ),
+        ));
+    }
     let (lower, upper) = if continuous {
         (f64::NEG_INFINITY, f64::INFINITY)
     } else {
@@ -296,6 +333,12 @@ fn link_inertia(
             ),
         ));
     }
+    if let Some(problem) = urdf_checks::inertia_problem(&inertia) {
+        return Err(urdf_err(
+            source,
+            format!("link '{link_name}' has an inertia that no rigid body has: {problem}"),
+        ));
+    }
     Ok((
         mass,
         frame.translation.vector,
@@ -330,10 +373,13 @@ fn joint_parts(
         None
     } else {
         let norm = axis.norm();
-        if !(norm.is_finite() && norm > 1e-12) {
+        if !(norm.is_finite() && (norm - 1.0).abs() <= urdf_checks::AXIS_LENGTH_TOLERANCE) {
             return Err(urdf_err(
                 source,
-                format!("joint '{}' has a zero or non-finite axis", j.name),
+                format!(
+                    "joint '{}' has axis {:?} of length {norm}: must be a unit vector",
+                    j.name, j.axis.xyz.0
+                ),
             ));
         }
         Some(match &j.mimic {

@@ -171,3 +171,57 @@ fn bad_urdf_is_refused_with_what_and_where() {
         .to_string()
         .contains("channel 4"));
 }
+
+/// A URDF whose numbers no rigid body has, or nested past any robot description, is refused
+/// naming what is wrong (issue 25: these loaded silently, and 20 000 nested elements
+/// overflowed the parser's stack and killed the process).
+#[test]
+fn a_urdf_no_rigid_body_could_be_is_refused_naming_the_problem() {
+    let u = crane_x7::PEN_URDF;
+    let first = |from: &str, to: &str| {
+        assert!(u.contains(from), "{from} is in the URDF");
+        u.replacen(from, to, 1)
+    };
+    let all_massless = zero_masses(u);
+    let cases = [
+        (
+            first(r#"ixx="0.000325""#, r#"ixx="-0.000325""#),
+            "principal moments",
+        ),
+        (all_massless, "no mass"),
+        (
+            first(r#"lower="-2.96365""#, r#"lower="-inf""#),
+            "must be finite",
+        ),
+        (
+            first(r#"<axis xyz="0 0 1"/>"#, r#"<axis xyz="0 0 2"/>"#),
+            "unit vector",
+        ),
+        (
+            format!("{}{}", "<a>".repeat(20_000), "</a>".repeat(20_000)),
+            "nests elements deeper than 64",
+        ),
+    ];
+    for (text, want) in cases {
+        let err = Robot::from_urdf_str(&text, crane_x7::TOOL_LINK)
+            .err()
+            .map(|e| e.to_string())
+            .unwrap_or_default();
+        assert!(err.contains(want), "want {want:?}: {err:?}");
+    }
+}
+
+/// The URDF with every `<mass value="…"/>` set to 0.
+fn zero_masses(u: &str) -> String {
+    let mut out = String::new();
+    let mut rest = u;
+    while let Some(k) = rest.find("<mass value=\"") {
+        let start = k + "<mass value=\"".len();
+        let end = start + rest[start..].find('"').unwrap_or(0);
+        out.push_str(&rest[..start]);
+        out.push('0');
+        rest = &rest[end..];
+    }
+    out.push_str(rest);
+    out
+}

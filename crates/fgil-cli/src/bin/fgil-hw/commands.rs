@@ -205,7 +205,7 @@ fn run(a: RunArgs) -> Result<()> {
     let _rt = real_time(&a.port)?;
     let model = match a.model {
         Some(m) => m,
-        None => shipped_model(Shipped::Mlp)?,
+        None => shipped_model(Shipped::Mlp, "--model")?,
     };
     let lower = fgil_study::runs::load_lower(&model)?;
     let gains = a.gains.gains();
@@ -463,12 +463,20 @@ fn logged(
     let mut log = fgil_log::TrialLog::create(staged.path(), meta)?;
     let stop = stop_flag()?;
     let outcome = work(&mut log, &stop);
-    let closed = log.finish();
-    let out = outcome?;
-    closed?;
-    let path = staged.commit()?;
+    // the log is the record of what the arm did: kept under its name whatever ended the run
+    // (a faulted run's stayed under its partial name, unprinted)
+    let kept = log
+        .finish()
+        .map_err(anyhow::Error::from)
+        .and_then(|_| Ok(staged.commit()?));
+    match (&outcome, &kept) {
+        (_, Ok(path)) => say!("{}", path.display()),
+        (Err(_), Err(e)) => eprintln!("the log was not kept: {e:#}"),
+        (Ok(_), Err(_)) => {}
+    }
+    let out = outcome?; // the run's error first: it is the cause
+    kept?;
     print_outcome(&out);
-    say!("{}", path.display());
     match out.end.plant_fault {
         Some(f) => bail!("the {what} stopped: {} ({braked})", describe_fault(&f)),
         None => Ok(()),

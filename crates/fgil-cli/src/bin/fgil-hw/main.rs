@@ -23,6 +23,8 @@ mod signals;
 use clap::Parser;
 
 fn main() -> anyhow::Result<std::process::ExitCode> {
+    // before anything else: no signal may meet a default handler during set-up
+    signals::install()?;
     let result = commands::run_command(args::Cli::parse().command);
     match (signals::received_signal(), result) {
         (None, r) => r,
