@@ -220,6 +220,39 @@ def test_a_file_size_limit_brakes_and_turns_the_torque_off(exes, emulator, tmp_p
     assert torque_flags(link) == [0] * 8, "every servo's torque is off"
 
 
+def test_a_run_whose_bus_dies_keeps_and_prints_its_log(exes, tmp_path):
+    """The emulated arm dies mid-run (SIGKILL: no answers, its pty gone): the driver faults,
+    cannot confirm the torque off and says so (exit 1). Its log is the record of what the arm
+    did: it used to stay under its partial name, unprinted; now it is closed, kept under its
+    name and printed."""
+    from fgil.trial import load_trial
+
+    proc, link, teach = start_emulator(*exes, tmp_path)
+    out = tmp_path / "run"
+    try:
+        run = subprocess.Popen(
+            [exes[0], "run", "--port", link, *LAX, "--baud", str(BAUD), "--upper", teach, "--out", out],
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+            text=True,
+            env={**os.environ, "RUST_BACKTRACE": "0"},
+        )
+        deadline = time.monotonic() + 30
+        while not list(out.glob("*.partial-*")) and time.monotonic() < deadline:
+            time.sleep(0.05)
+        time.sleep(1.0)
+        proc.kill()
+        stdout, stderr = run.communicate(timeout=60)
+    finally:
+        proc.kill()
+        proc.wait(timeout=10)
+        link.unlink(missing_ok=True)
+    assert run.returncode == 1 and "panicked" not in stderr, (run.returncode, stderr)
+    assert str(out / "run.mcap") in stdout, stdout
+    assert not list(out.glob("*.partial-*")), "the log is under its name"
+    assert len(load_trial(out / "run.mcap")["time_secs"]) > 100
+
+
 def test_a_killed_run_is_stopped_by_the_servos_watchdog(exes, emulator, tmp_path):
     """SIGKILL mid-run (no brake, no torque off from the driver): the Bus Watchdog the driver
     armed (100 ms) stops every emulated servo: it reads -1 (255), its goal current is 0."""

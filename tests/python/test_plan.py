@@ -132,6 +132,36 @@ def test_write_refuses_bad_gains_and_outputs_before_touching_anything(tmp_path: 
     assert sorted(p.name for p in out.iterdir()) == ["overlay.png", "plan.mcap"]  # nothing left
 
 
+def test_a_write_whose_run_fails_keeps_the_previous_plan_beside_the_previous_run(tmp_path: Path) -> None:
+    """Issue 25: `write` replaced plan.mcap, then its run failed, leaving the new plan beside the
+    previous run's run.mcap. A file-size limit that the new plan fits under but its run log
+    does not makes the run fail after the plan is written."""
+    import resource
+    import signal
+    import subprocess
+
+    subprocess.run(["cargo", "build", "--release", "--quiet", "--bin", "fgil-sim"], cwd=ROOT, check=True)
+    exe = ROOT / "target" / "release" / "fgil-sim"
+    out = tmp_path / "w"
+    first = subprocess.run([exe, "write", "--text", "T", "--height", "1cm", "--no-timing", "--out", out], capture_output=True, text=True)
+    assert first.returncode == 0, first.stderr
+    before = {n: (out / n).read_bytes() for n in ("plan.mcap", "run.mcap", "summary.json")}
+    probe = tmp_path / "i.mcap"
+    assert subprocess.run([exe, "plan", "--text", "I", "--height", "1cm", "--out", probe], capture_output=True).returncode == 0
+    limit = max(probe.stat().st_size, len(before["plan.mcap"])) + 4096
+    assert limit < len(before["run.mcap"]), "the run log must be the larger file"
+
+    def limited() -> None:
+        signal.signal(signal.SIGXFSZ, signal.SIG_DFL)
+        resource.setrlimit(resource.RLIMIT_FSIZE, (limit, limit))
+
+    second = subprocess.run([exe, "write", "--text", "I", "--height", "1cm", "--no-timing", "--out", out], capture_output=True, text=True, preexec_fn=limited)
+    assert second.returncode == 1 and "File too large" in second.stderr, second.stderr
+    for name, data in before.items():
+        assert (out / name).read_bytes() == data, f"{name} is not the previous one"
+    assert not list(out.glob("plan.previous-*")), "the kept plan is not left behind"
+
+
 def test_plan_outputs_and_long_text_are_refused_before_planning(tmp_path: Path) -> None:
     (tmp_path / "d.mcap").mkdir()
     for out, said in ((tmp_path / "d.mcap", "existing directory"), (tmp_path / "no" / "x.mcap", "does not exist"), (tmp_path / "x.txt", "must end in .mcap")):

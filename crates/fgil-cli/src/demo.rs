@@ -49,14 +49,18 @@ pub fn demo(out: PathBuf, mlp: PathBuf) -> Result<()> {
                     log_timing: true,
                 };
                 let stop = &stop;
-                s.spawn(move || fgil_study::runs::run(&req, stop))
+                std::thread::Builder::new()
+                    .spawn_scoped(s, move || fgil_study::runs::run(&req, stop))
+                    .context("cannot start a demo run's thread")
             })
-            .collect();
-        handles
-            .into_iter()
-            .map(|h| h.join().map_err(|_| anyhow::anyhow!("a demo run panicked")))
-            .collect::<Vec<_>>()
-    });
+            .collect::<Result<Vec<_>>>()?;
+        Ok::<_, anyhow::Error>(
+            handles
+                .into_iter()
+                .map(|h| h.join().map_err(|_| anyhow::anyhow!("a demo run panicked")))
+                .collect::<Vec<_>>(),
+        )
+    })?;
     say!("\nMLP on the unseen board height h = 1 cm, \"ABCD\" (upper layer: the teaching above)\n");
     say!("| run | IoU | Chamfer [mm] | x RMSE [mm] | ink coverage | tick p99 [µs] | overlay |");
     say!("|---|---:|---:|---:|---:|---:|---|");

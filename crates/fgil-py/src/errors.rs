@@ -166,3 +166,9 @@ pub fn sim_err(e: fgil_sim::SimError) -> PyErr {
         SimError::Config(_) | SimError::UnknownGlyph(_) => err(Kind::Parameter, e.to_string()),
     }
 }
+
+/// An operating-system failure (e.g. no thread could be started) as Python's `OSError`, with
+/// what was being done.
+pub fn os_err(doing: &str, e: std::io::Error) -> PyErr {
+    pyo3::exceptions::PyOSError::new_err(format!("{doing}: {e}"))
+}

@@ -24,7 +24,11 @@ fn interruptible<T: Send>(
     let stop = AtomicBool::new(false);
     let mut interrupt = None;
     let result = std::thread::scope(|s| {
-        let handle = s.spawn(|| work(&stop));
+        // a machine out of threads is an OSError, not a panic across the boundary
+        let handle = std::thread::Builder::new()
+            .name("fgil-sim".into())
+            .spawn_scoped(s, || work(&stop))
+            .map_err(|e| crate::errors::os_err("cannot start the simulation's thread", e))?;
         while !handle.is_finished() {
             py.detach(|| std::thread::sleep(Duration::from_millis(20)));
             if let Err(e) = py.check_signals() {
@@ -32,12 +36,12 @@ fn interruptible<T: Send>(
                 interrupt = Some(e);
             }
         }
-        handle.join()
+        Ok(handle.join())
     });
     if let Some(e) = interrupt {
         return Err(e);
     }
-    match result {
+    match result? {
         Ok(r) => r.map_err(sim_err),
         Err(_) => Err(err(
             Kind::Parameter,
