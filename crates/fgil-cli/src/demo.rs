@@ -13,12 +13,14 @@ use std::sync::atomic::AtomicBool;
 pub fn demo(out: PathBuf, mlp: PathBuf) -> Result<()> {
     let t0 = std::time::Instant::now();
     let stop = stop_flag()?;
-    fgil_study::runs::load_lower(&mlp).with_context(|| {
-        format!(
-            "the demo's model {} (retrain: see assets/models/README.md)",
-            mlp.display()
-        )
-    })?;
+    // the flag is --mlp and every row says "MLP": another kind is refused, not mislabelled
+    fgil_study::experiment::expect_kind(&mlp, fgil_core::nn::Architecture::Mlp, "--mlp")
+        .with_context(|| {
+            format!(
+                "the demo's model {} (retrain: see assets/models/README.md)",
+                mlp.display()
+            )
+        })?;
     let upper = teach_abcd(&out, &stop)?;
     let g = NnPidGains::PAPER;
     let with_pid = format!(
@@ -47,14 +49,18 @@ pub fn demo(out: PathBuf, mlp: PathBuf) -> Result<()> {
                     log_timing: true,
                 };
                 let stop = &stop;
-                s.spawn(move || fgil_study::runs::run(&req, stop))
+                std::thread::Builder::new()
+                    .spawn_scoped(s, move || fgil_study::runs::run(&req, stop))
+                    .context("cannot start a demo run's thread")
             })
-            .collect();
-        handles
-            .into_iter()
-            .map(|h| h.join().map_err(|_| anyhow::anyhow!("a demo run panicked")))
-            .collect::<Vec<_>>()
-    });
+            .collect::<Result<Vec<_>>>()?;
+        Ok::<_, anyhow::Error>(
+            handles
+                .into_iter()
+                .map(|h| h.join().map_err(|_| anyhow::anyhow!("a demo run panicked")))
+                .collect::<Vec<_>>(),
+        )
+    })?;
     say!("\nMLP on the unseen board height h = 1 cm, \"ABCD\" (upper layer: the teaching above)\n");
     say!("| run | IoU | Chamfer [mm] | x RMSE [mm] | ink coverage | tick p99 [µs] | overlay |");
     say!("|---|---:|---:|---:|---:|---:|---|");
