@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import json
 from dataclasses import dataclass
-from pathlib import Path
+from pathlib import Path, PurePosixPath
 
 import numpy as np
 
@@ -171,12 +171,53 @@ def read_manifest(data_dir: Path) -> tuple[list[Path], list[Path], dict]:
         raise LogError(f"{path}: lacks the 'train' and 'validation' lists")
     if manifest.get("complete") is False:
         raise ParameterError(f"{path}: the dataset is incomplete (an interrupted collect); run `fgil-sim collect --out {data_dir}` again to finish it")
-    try:
-        train = [data_dir / f for f in manifest["train"]]
-        val = [data_dir / f for f in manifest["validation"]]
-    except (KeyError, TypeError):
-        raise LogError(f"{path}: lacks the 'train' and 'validation' lists") from None
-    return train, val, manifest
+    lists = [manifest.get(k) for k in ("train", "validation")]
+    if not all(isinstance(v, list) for v in lists):
+        raise LogError(f"{path}: lacks the 'train' and 'validation' lists")
+    train, val = _check_manifest(path, manifest)
+    return [data_dir / f for f in train], [data_dir / f for f in val], manifest
+
+
+#: The ``format`` of the manifests `fgil-sim collect` writes (a hand-written one may omit it).
+MANIFEST_FORMAT = "fgil-dataset/1"
+
+
+def _trial_names(path: Path, key: str, names: list) -> list[str]:
+    """The trial files of list ``key``, normalized: non-empty relative paths that stay inside
+    the dataset folder (training reads what the manifest names, so ``../`` or an absolute
+    path would read files of another dataset, or any file), each listed once."""
+    out: list[str] = []
+    seen: set[str] = set()
+    for i, name in enumerate(names):
+        parts = PurePosixPath(name).parts if isinstance(name, str) else ()
+        if not parts or PurePosixPath(name).is_absolute() or ".." in parts or "\\" in name:
+            raise LogError(f"{path}: '{key}'[{i}] = {name!r} is not a file name inside the dataset folder")
+        norm = str(PurePosixPath(*parts))
+        if norm in seen:
+            raise LogError(f"{path}: '{key}' lists {norm!r} twice")
+        seen.add(norm)
+        out.append(norm)
+    if not out:
+        raise LogError(f"{path}: '{key}' is empty")
+    return out
+
+
+def _check_manifest(path: Path, manifest: dict) -> tuple[list[str], list[str]]:
+    """The train and validation names, or an error naming the key of what training cannot
+    trust: a foreign format, a trial name outside the folder, or a validation trial that is
+    also trained on (the validation loss, and the checkpoint kept by it, would measure memory
+    instead of generalization)."""
+    fmt = manifest.get("format", MANIFEST_FORMAT)
+    if fmt != MANIFEST_FORMAT:
+        raise LogError(f"{path}: 'format' = {fmt!r} is not {MANIFEST_FORMAT!r}")
+    if not isinstance(manifest.get("complete", True), bool):
+        raise LogError(f"{path}: 'complete' = {manifest['complete']!r} is not true or false")
+    train = _trial_names(path, "train", manifest["train"])
+    val = _trial_names(path, "validation", manifest["validation"])
+    shared = sorted(set(train) & set(val))
+    if shared:
+        raise LogError(f"{path}: 'validation' shares {len(shared)} of its {len(val)} trials with 'train' (e.g. {shared[0]!r}); a validation trial must not be trained on")
+    return train, val
 
 
 #: Physical floors of a channel's spread, per quantity: the resolution of the CRANE-X7's

@@ -7,6 +7,8 @@ file whose metadata do not match what it runs.
 from __future__ import annotations
 
 import json
+import math
+import os
 from pathlib import Path
 
 import numpy as np
@@ -14,6 +16,7 @@ import torch
 from safetensors.numpy import save_file
 
 from fgil import _fgil
+from fgil._fgil import ParameterError
 from fgil.layout import CRANE_X7_DOF_NAMES, INPUT_ORDER, OUTPUT_ORDER
 
 #: Version 2 adds the required ``channels`` entry (issue 9): which channels are held at their
@@ -29,6 +32,25 @@ NOTHING_HELD = {
     "held_inputs": [],
     "held_outputs": [],
 }
+
+
+#: The runtime's smallest normalization std (``MIN_STD`` in crates/fgil-core/src/nn/weights.rs):
+#: a file the runtime would refuse is not written.
+MIN_STD = 1e-12
+
+
+def _check_stats(stats: dict[str, np.ndarray], channels: dict) -> None:
+    """Refuses what the runtime refuses, naming the tensor and index: non-finite statistics,
+    a std below `MIN_STD` (zero, negative, denormal), a std floor negative or non-finite."""
+    for name, v in stats.items():
+        bad = np.flatnonzero(~np.isfinite(v) | ((v < MIN_STD) if name.endswith("_std") else False))
+        if bad.size:
+            want = f"finite and >= {MIN_STD:g}" if name.endswith("_std") else "finite"
+            raise ParameterError(f"{name}[{bad[0]}] = {float(v[bad[0]]):g} must be {want}")
+    floors = channels.get("std_floor") if isinstance(channels, dict) else None
+    for k, f in (floors or {}).items():
+        if isinstance(f, bool) or not isinstance(f, (int, float)) or not (math.isfinite(f) and f >= 0):
+            raise ParameterError(f"channels.std_floor.{k} = {f!r} must be finite and >= 0")
 
 
 def export(
@@ -56,6 +78,7 @@ def export(
         "norm.output_std": output_std,
     }
     tensors.update({k: np.ascontiguousarray(np.asarray(v, dtype=np.float32)) for k, v in stats.items()})
+    _check_stats({k: tensors[k] for k in stats}, channels)
     metadata = {
         "fgil.format": FORMAT,
         "architecture": model.architecture,
@@ -74,4 +97,26 @@ def export(
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     save_file(tensors, str(path), metadata=metadata)
+    give_output_mode(path)
     return path
+
+
+def _umask() -> int:
+    """This process's umask, read without changing it where Linux reports it (os.umask can
+    only be read by setting it, which races with threads creating files)."""
+    try:
+        for line in Path("/proc/self/status").read_text().splitlines():
+            if line.startswith("Umask:"):
+                return int(line.split()[1], 8)
+    except (OSError, ValueError, IndexError):
+        pass
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return mask
+
+
+def give_output_mode(path: str | Path) -> None:
+    """Gives ``path`` the mode ``open()`` gives a new file under the umask (0644 under umask
+    022). safetensors writes through a private temporary file, so its files were 0600: a
+    weight file or checkpoint that the group (or a robot's service account) could not read."""
+    os.chmod(path, 0o666 & ~_umask())

@@ -10,6 +10,9 @@ distance over them, with the PID the runtime uses by default.
 from __future__ import annotations
 
 import argparse
+import functools
+import hashlib
+import json
 import math
 import os
 import sys
@@ -92,20 +95,73 @@ SETS = {
 }
 
 
+def _sha256(path: Path) -> str:
+    h = hashlib.sha256()
+    with open(path, "rb") as f:
+        for block in iter(lambda: f.read(1 << 20), b""):
+            h.update(block)
+    return h.hexdigest()
+
+
+@functools.lru_cache(maxsize=1)
+def _simulator_sha256() -> str:
+    """The content of the code that makes the teachings (the native module: simulator, robot
+    model and teacher): a rebuilt one may teach differently, so it keys the cache."""
+    return _sha256(Path(_fgil.__file__))
+
+
+def _recipe(kind: str, what: str, height_m: float, char_m: float, seed: int) -> dict:
+    """Everything a cached teaching is computed from."""
+    return {"kind": kind, "what": what, "height_m": height_m, "char_height_m": char_m, "seed": seed, "fgil": fgil.__version__, "simulator_sha256": _simulator_sha256()}
+
+
+def _cached(path: Path, index: Path, recipe: dict) -> bool:
+    """Whether ``path`` is the teaching of ``recipe``, intact: its index names the recipe and
+    the sha256 of its bytes. A replaced, edited, truncated or foreign entry is not (and is
+    taught again); so is one whose index is missing or unreadable."""
+    try:
+        entry = json.loads(index.read_text())
+    except (OSError, ValueError):
+        return False
+    if not isinstance(entry, dict) or entry.get("recipe") != recipe or not path.is_file():
+        return False
+    return entry.get("sha256") == _sha256(path)
+
+
+def _teach_into(path: Path, index: Path, recipe: dict) -> None:
+    """Teaches ``recipe`` under temporary names, then renames the record and its index into
+    place: an interrupted teaching, or another training filling the same cache, never leaves
+    a half record (and a record whose index lags is taught again, not trusted)."""
+    tmp = path.with_name(f".{path.stem}.{os.getpid()}.tmp.mcap")
+    args = {"text": recipe["what"]} if recipe["kind"] == "text" else {"shape": recipe["what"]}
+    sim.teach(tmp, height_m=recipe["height_m"], char_height_m=recipe["char_height_m"], seed=recipe["seed"], log_timing=False, **args)
+    tmp.with_suffix(".png").unlink(missing_ok=True)
+    tmp_index = index.with_name(f".{index.name}.{os.getpid()}.tmp")
+    tmp_index.write_text(json.dumps({"recipe": recipe, "sha256": _sha256(tmp)}, indent=1))
+    tmp.replace(path)
+    tmp_index.replace(index)
+
+
 def teach_cases(cache_dir: Path, drawings=ROLLOUT_SET, seed: int = ROLLOUT_TEACH_SEED) -> list[RolloutCase]:
-    """Direct teachings of ``drawings`` in ``cache_dir`` (made once, reused), as a rollout set."""
+    """Direct teachings of ``drawings`` in ``cache_dir`` (made once, reused), as a rollout set.
+
+    An entry is keyed by the sha256 of its recipe (drawing, heights, seed, the simulator's own
+    bytes) and reused only while its bytes hash as recorded in its index (``<entry>.json``):
+    the scores it gives choose the kept checkpoint, so a replaced or damaged one is taught
+    again, never trusted."""
+    if cache_dir.exists() and not cache_dir.is_dir():
+        raise fgil.ParameterError(f"rollout cache {cache_dir}: exists and is not a directory")
     cache_dir.mkdir(parents=True, exist_ok=True)
     cases = []
     for kind, what, height_m, char_m in drawings:
-        path = cache_dir / f"{kind}-{what}_h{round(height_m * 1000)}mm_c{round(char_m * 1000)}mm_s{seed}.mcap"
-        if not path.is_file():
-            # Taught under a temporary name and renamed: an interrupted teaching, or another
-            # training filling the same cache, never leaves a half record that would be reused.
-            tmp = path.with_name(f".{path.stem}.{os.getpid()}.tmp.mcap")
-            args = {"text": what} if kind == "text" else {"shape": what}
-            sim.teach(tmp, height_m=height_m, char_height_m=char_m, seed=seed, log_timing=False, **args)
-            tmp.with_suffix(".png").unlink(missing_ok=True)
-            tmp.replace(path)
+        recipe = _recipe(kind, what, height_m, char_m, seed)
+        key = hashlib.sha256(json.dumps(recipe, sort_keys=True).encode()).hexdigest()[:16]
+        path = cache_dir / f"{kind}-{what}_h{round(height_m * 1000)}mm_c{round(char_m * 1000)}mm_s{seed}_{key}.mcap"
+        index = path.with_suffix(".json")
+        if path.exists() and not path.is_file():
+            raise fgil.ParameterError(f"rollout cache entry {path}: is not a regular file; remove it")
+        if not _cached(path, index, recipe):
+            _teach_into(path, index, recipe)
         cases.append(RolloutCase(path, height_m))
     return cases
 
@@ -153,6 +209,8 @@ def main(argv: list[str] | None = None) -> int:
     args = p.parse_args(argv)
     try:
         seeds = tuple(int(x) for x in args.seeds.split(","))
+        if any(not 0 <= x < 2**64 for x in seeds):
+            raise fgil.ParameterError(f"--seeds {args.seeds}: run seeds are integers in 0..2^64-1")
         if not args.model.is_file():
             raise fgil.WeightsError(f"{args.model}: no such weight file")
         drawings, teach_seed = SETS[args.set]
@@ -165,6 +223,9 @@ def main(argv: list[str] | None = None) -> int:
     except (ValueError, fgil.FgilError) as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
+    except OSError as e:  # e.g. a read-only --cache: said, not a traceback
+        print(f"error: {e}", file=sys.stderr)
+        return 1
     print(f"mean over {s.runs} runs: IoU {s.iou:.3f}  Chamfer {s.chamfer_mm:.2f} mm  faults {s.faults}")
     return 0
 

@@ -10,7 +10,8 @@ kept; ``--preset paper`` is the paper as read. Every choice and its measured eff
 `docs/training.md` and `docs/results.md`.
 
 Writes into ``--out``: ``<model>.safetensors`` (the runtime's weight file, with the training
-settings in its metadata), ``metrics.json``, ``loss.png`` and ``checkpoint.pt`` (``--resume``).
+settings in its metadata), ``metrics.json``, ``loss.png`` and ``checkpoint.pt`` (``--resume``; a
+safetensors file with JSON metadata, never a pickle, checked whole before it is used).
 """
 
 from __future__ import annotations
@@ -20,6 +21,7 @@ import contextlib
 import copy
 import json
 import math
+import os
 import signal
 import sys
 import threading
@@ -38,7 +40,7 @@ except ModuleNotFoundError as e:  # pragma: no cover - depends on the install
 
 from fgil._fgil import FgilError, ParameterError, WeightsError
 from fgil.dataset import ChannelRule, DatasetConfig, Sequences, build_sequences, channels_metadata, normalization, read_manifest
-from fgil.export import export
+from fgil.export import export, give_output_mode
 from fgil.layout import INPUT_ORDER
 from fgil.models import PAPER_LSTM_SIZES, PAPER_MLP_SIZES, Lstm, Mlp
 from fgil.rollout import score, teach_cases
@@ -53,6 +55,18 @@ QUICK_LSTM_SIZES = (35, 32, 32, 42)
 #: filter (the sentence read literally); "normalized": white noise in normalized units, drawn
 #: afresh for every batch (the first release's reading); "none".
 NOISE_READINGS = ("raw", "normalized", "none")
+
+
+def _usable_cpus() -> int:
+    return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else max(os.cpu_count() or 1, 1)
+
+
+#: The most torch CPU threads a run may ask for: 4 × the CPUs this process may use. More only
+#: slows torch's kernels down (they split work finer than there are cores), and a count in the
+#: tens of thousands crashed torch's thread pool (a segfault, not an error).
+MAX_THREADS = 4 * _usable_cpus()
+#: Seeds go to torch (a signed 64-bit seed) and numpy (non-negative only).
+MAX_SEED = 2**63 - 1
 
 
 @dataclass
@@ -105,6 +119,31 @@ class TrainConfig:
             raise ParameterError(f"select {self.select!r}: expected 'val_loss' or 'rollout'")
         if self.select == "rollout" and self.rollout_every < 1:
             raise ParameterError("select 'rollout' needs rollout_every >= 1")
+        self._check_numbers()
+
+    def _check_numbers(self) -> None:
+        """Every count and size in its range, before any work (the CLI's flags are named)."""
+        ranges = [
+            ("epochs", self.epochs, 1, None),
+            ("batch_size", self.batch_size, 1, None),
+            ("rollout_every", self.rollout_every, 0, None),
+            ("lstm_window", self.lstm_window, 0, None),
+            ("threads", self.threads, 0, MAX_THREADS),
+            ("seed", self.seed, 0, MAX_SEED),
+        ]
+        if self.patience is not None:
+            ranges.append(("patience", self.patience, 1, None))
+        for name, v, lo, hi in ranges:
+            if isinstance(v, bool) or not isinstance(v, int) or v < lo or (hi is not None and v > hi):
+                span = f"in {lo}..{hi}" if hi is not None else f"an integer >= {lo}"
+                why = f" (4 × the {_usable_cpus()} usable CPUs; 0: torch's default)" if name == "threads" else ""
+                raise ParameterError(f"{name} = {v!r} (--{name.replace('_', '-')}): must be {span}{why}")
+        positive = [("lr", self.lr), *([("max_minutes", self.max_minutes)] if self.max_minutes is not None else [])]
+        for name, v in positive:
+            if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
+                raise ParameterError(f"{name} = {v!r} (--{name.replace('_', '-')}): must be a finite number > 0")
+        if not (isinstance(self.noise_variance, (int, float)) and math.isfinite(self.noise_variance) and self.noise_variance >= 0):
+            raise ParameterError(f"noise_variance = {self.noise_variance!r} (--noise-variance): must be a finite number >= 0")
 
 
 def _loader(n: int, batch: int, gen: torch.Generator):
@@ -145,16 +184,22 @@ def _windows(seqs: Sequences, length: int) -> Sequences:
 
 def _load_network(model: nn.Module, path: Path) -> None:
     """Copies the network tensors of a weight file into ``model`` (not its normalization)."""
+    from safetensors import SafetensorError
     from safetensors.torch import load_file
 
+    if not path.is_file():  # a FIFO or a device would be read (or mapped) without end
+        raise WeightsError(f"--init-weights {path}: not a regular file")
     try:
         tensors = load_file(str(path))
-    except (OSError, RuntimeError) as e:
+    except (OSError, RuntimeError, SafetensorError) as e:
         raise WeightsError(f"--init-weights {path}: cannot read ({e})") from None
     net = {k: v for k, v in tensors.items() if not k.startswith("norm.")}
     want = model.state_dict()
-    if set(net) != set(want) or any(net[k].shape != want[k].shape for k in want):
+    if set(net) != set(want) or any(net[k].shape != want[k].shape or net[k].dtype != want[k].dtype for k in want):
         raise WeightsError(f"--init-weights {path}: its tensors do not match a {model.architecture} of sizes {list(model.layer_sizes)}")
+    bad = next((k for k in sorted(net) if not bool(torch.isfinite(net[k]).all())), None)
+    if bad is not None:
+        raise WeightsError(f"--init-weights {path}: tensor '{bad}' has a non-finite value")
     model.load_state_dict(net)
 
 
@@ -193,10 +238,16 @@ def _plot(history: list[dict], best_epoch: int, path: Path, title: str) -> None:
 
 
 def _atomic_write(path: Path, write) -> None:
-    """``write(tmp)`` then rename over ``path``: a reader never sees a half-written file."""
-    tmp = path.with_name(f".{path.name}.tmp")
-    write(tmp)
-    tmp.replace(path)
+    """``write(tmp)`` then rename over ``path``: a reader never sees a half-written file. The
+    temporary name is this process's (two runs writing one folder never share one), and the
+    file gets the mode of a normal file under the umask, whatever its writer gave it."""
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    try:
+        write(tmp)
+        give_output_mode(tmp)
+        tmp.replace(path)
+    finally:
+        tmp.unlink(missing_ok=True)
 
 
 def _config_key(cfg: TrainConfig) -> dict:
@@ -210,7 +261,7 @@ def _config_key(cfg: TrainConfig) -> dict:
 class _Run:
     """The state of one training run, so that the best checkpoint can be written at any time."""
 
-    def __init__(self, data_dir: Path, out_dir: Path, cfg: TrainConfig) -> None:
+    def __init__(self, data_dir: Path, out_dir: Path, cfg: TrainConfig, resume: bool = False) -> None:
         self.cfg, self.data_dir, self.out_dir = cfg, data_dir, out_dir
         torch.manual_seed(cfg.seed)
         if cfg.threads > 0:
@@ -218,8 +269,33 @@ class _Run:
         self.device = _device(cfg.device)
         self.gen = torch.Generator().manual_seed(cfg.seed)
         self.lstm = cfg.model == "lstm"
-        t_load = time.perf_counter()
+        # Every input is checked before the data are loaded (seconds): the manifest, the output
+        # folder, the warm start and the checkpoint to resume from.
         train_files, val_files, self.manifest = read_manifest(data_dir)
+        _check_out_dir(out_dir, data_dir)
+        self.model = (Lstm if self.lstm else Mlp)(cfg.layer_sizes)
+        if cfg.init_weights:
+            _load_network(self.model, Path(cfg.init_weights))
+        self.model = self.model.to(self.device)
+        self.opt = torch.optim.Adam(self.model.parameters(), lr=cfg.lr)
+        self.history: list[dict] = []
+        self.best = {"score": (math.inf,), "epoch": 0, "state": copy.deepcopy(self.model.state_dict())}
+        self.samples = 0
+        self.secs_before = 0.0  # wall time of earlier sittings of a resumed run
+        if resume:
+            self.resume()
+        self._load(train_files, val_files)
+        self.stopped = "epochs"
+        self._mark = None
+        self.t0 = time.perf_counter()
+        # The rollout set's teachings are cached in the run's own folder, never in the dataset
+        # (an input, perhaps read-only or shared), and checked against their hashes at every
+        # scoring (`fgil.rollout.teach_cases`).
+        self.cache_dir = out_dir / "rollout_uppers"
+
+    def _load(self, train_files: list[Path], val_files: list[Path]) -> None:
+        """The training and validation pairs, normalized, on the device."""
+        cfg, t_load = self.cfg, time.perf_counter()
         data = cfg.data
         if cfg.noise == "raw":
             data = replace(data, raw_input_noise_variance=cfg.noise_variance, noise_seed=cfg.seed)
@@ -236,20 +312,6 @@ class _Run:
             "train_files": len(train_files),
             "val_files": len(val_files),
         }
-        self.model = (Lstm if self.lstm else Mlp)(cfg.layer_sizes)
-        if cfg.init_weights:
-            _load_network(self.model, Path(cfg.init_weights))
-        self.model = self.model.to(self.device)
-        self.opt = torch.optim.Adam(self.model.parameters(), lr=cfg.lr)
-        self.history: list[dict] = []
-        self.best = {"score": (math.inf,), "epoch": 0, "state": copy.deepcopy(self.model.state_dict())}
-        self.samples = 0
-        self.stopped = "epochs"
-        self.secs_before = 0.0  # wall time of earlier sittings of a resumed run
-        self._mark = None
-        self.t0 = time.perf_counter()
-        # The rollout set's teachings are cached beside the dataset (they depend on nothing else).
-        self.rollout_cases = teach_cases(data_dir / "rollout_uppers") if cfg.rollout_every > 0 else []
 
     def _tensors(self, tr: Sequences, va: Sequences) -> None:
         dev = self.device
@@ -347,10 +409,11 @@ class _Run:
     def rollout(self) -> dict:
         """Closed-loop score of the current weights on the validation rollout set."""
         self.out_dir.mkdir(parents=True, exist_ok=True)
-        path = self.out_dir / f".rollout.{self.cfg.model}.safetensors"
+        cases = teach_cases(self.cache_dir)
+        path = self.out_dir / f".rollout.{self.cfg.model}.{os.getpid()}.safetensors"
         self._export(self.model, path, {})
         try:
-            r = score(path, self.rollout_cases)
+            r = score(path, cases)
         finally:
             path.unlink(missing_ok=True)
         return {"rollout_iou": r.iou, "rollout_chamfer_mm": r.chamfer_mm, "rollout_faults": r.faults}
@@ -413,40 +476,181 @@ class _Run:
         if self.history:
             title = f"{cfg.model} {list(cfg.layer_sizes)}"
             _atomic_write(self.out_dir / "loss.png", lambda tmp: _plot(self.history, self.best["epoch"], tmp, title))
-        _atomic_write(self.out_dir / "checkpoint.pt", lambda tmp: torch.save(self.state(), tmp))
+        _atomic_write(self.out_dir / "checkpoint.pt", lambda tmp: _write_checkpoint(tmp, *self.state()))
         metrics["weights"] = str(weights)
         return metrics
 
-    def state(self) -> dict:
-        return {
+    def state(self) -> tuple[dict[str, torch.Tensor], dict]:
+        """What ``--resume`` continues from: the tensors (model, kept model, Adam's moments, the
+        RNG states) and the rest of the state as plain JSON values."""
+        tensors = {f"model/{k}": v for k, v in self.model.state_dict().items()}
+        tensors.update({f"best/{k}": v for k, v in self.best["state"].items()})
+        for i, st in self.opt.state_dict()["state"].items():
+            tensors.update({f"optimizer/{i}/{k}": v for k, v in st.items()})
+        tensors.update({"rng/generator": self.gen.get_state(), "rng/torch": torch.get_rng_state()})
+        values = {
+            "format": CHECKPOINT_FORMAT,
             "config": _config_key(self.cfg),
-            "model": self.model.state_dict(),
-            "optimizer": self.opt.state_dict(),
-            "generator": self.gen.get_state(),
-            "torch_rng": torch.get_rng_state(),
             "history": self.history,
-            "best": self.best,
+            "best": {"score": list(self.best["score"]), "epoch": self.best["epoch"]},
             "samples": self.samples,
             "wall_secs": self.wall_secs(),
         }
+        return tensors, values
 
     def resume(self) -> int:
-        """Loads ``checkpoint.pt`` from the output directory; returns the last epoch run."""
+        """Loads ``checkpoint.pt`` from the output directory, checked whole before any of it is
+        used; returns the last epoch run."""
         path = self.out_dir / "checkpoint.pt"
         if not path.is_file():
             raise ParameterError(f"{path}: nothing to resume (run without --resume first)")
-        # On the CPU: the RNG states must stay CPU tensors; load_state_dict moves the rest.
-        st = torch.load(path, map_location="cpu", weights_only=False)
-        if st["config"] != _config_key(self.cfg):
-            diff = sorted(k for k in st["config"] if st["config"][k] != _config_key(self.cfg).get(k))
+        tensors, values = _read_checkpoint(path)
+        saved, want = values["config"], json.loads(json.dumps(_config_key(self.cfg)))  # as JSON stores it
+        if saved != want:
+            diff = sorted(k for k in set(saved) | set(want) if saved.get(k) != want.get(k))
             raise ParameterError(f"{path}: was trained with other settings ({', '.join(diff)}); resume with the same ones")
-        self.model.load_state_dict(st["model"])
-        self.opt.load_state_dict(st["optimizer"])
-        self.gen.set_state(st["generator"])
-        torch.set_rng_state(st["torch_rng"])
-        self.history, self.best, self.samples = st["history"], st["best"], st["samples"]
-        self.secs_before = st["wall_secs"]
+        _check_checkpoint_tensors(path, tensors, self._expected_tensors(len(values["history"]) > 0))
+
+        def part(prefix: str) -> dict[str, torch.Tensor]:
+            return {k[len(prefix) :]: v for k, v in tensors.items() if k.startswith(prefix)}
+
+        self.model.load_state_dict(part("model/"))
+        opt = self.opt.state_dict()  # this run's param_groups: the settings are the same
+        n = len(list(self.model.parameters()))
+        opt["state"] = {i: part(f"optimizer/{i}/") for i in range(n) if f"optimizer/{i}/step" in tensors}
+        self.opt.load_state_dict(opt)
+        self.gen.set_state(tensors["rng/generator"])
+        torch.set_rng_state(tensors["rng/torch"])
+        self.best = {"score": tuple(values["best"]["score"]), "epoch": values["best"]["epoch"], "state": part("best/")}
+        self.history, self.samples = values["history"], values["samples"]
+        self.secs_before = values["wall_secs"]
         return len(self.history)
+
+    def _expected_tensors(self, stepped: bool) -> dict[str, tuple[torch.Size, torch.dtype]]:
+        """Name → (shape, dtype) of every tensor a checkpoint of this run holds; Adam's state
+        only once it has stepped (a run interrupted in its first epoch has none)."""
+        want = {}
+        for k, v in self.model.state_dict().items():
+            want[f"model/{k}"] = want[f"best/{k}"] = (v.shape, v.dtype)
+        if stepped:
+            for i, p in enumerate(self.model.parameters()):
+                want[f"optimizer/{i}/step"] = (torch.Size([]), torch.float32)
+                want[f"optimizer/{i}/exp_avg"] = want[f"optimizer/{i}/exp_avg_sq"] = (p.shape, p.dtype)
+        want["rng/generator"] = (self.gen.get_state().shape, torch.uint8)
+        want["rng/torch"] = (torch.get_rng_state().shape, torch.uint8)
+        return want
+
+
+#: The layout of ``checkpoint.pt`` since pickles are no longer read: a safetensors file (tensors
+#: only, parsed by a bounded reader) whose metadata hold the rest of the state as JSON. A
+#: pickle (``torch.save``, what earlier releases wrote) runs code when it is loaded, so a
+#: crafted ``checkpoint.pt`` could run anything; it is refused unread.
+CHECKPOINT_FORMAT = "fgil-checkpoint/1"
+
+
+def _write_checkpoint(path: Path, tensors: dict[str, torch.Tensor], values: dict) -> None:
+    from safetensors.torch import save_file
+
+    # Copies: safetensors refuses tensors that share memory, and the file must own its bytes.
+    owned = {k: v.detach().cpu().clone().contiguous() for k, v in tensors.items()}
+    save_file(owned, str(path), metadata={"fgil.checkpoint": json.dumps(values)})
+
+
+def _read_checkpoint(path: Path) -> tuple[dict[str, torch.Tensor], dict]:
+    """The tensors and values of a checkpoint, or `fgil.WeightsError` saying what is wrong."""
+    from safetensors import SafetensorError, safe_open
+
+    try:
+        with safe_open(str(path), "pt") as f:
+            meta = f.metadata() or {}
+            tensors = {k: f.get_tensor(k) for k in f.keys()}
+    except (SafetensorError, OSError, RuntimeError, ValueError) as e:
+        raise _bad_checkpoint(path, _unreadable_why(path, e)) from None
+    try:
+        values = json.loads(meta["fgil.checkpoint"])
+    except (KeyError, TypeError, json.JSONDecodeError) as e:
+        raise _bad_checkpoint(path, f"lacks a readable 'fgil.checkpoint' record ({e!r})") from None
+    _check_checkpoint_values(path, values)
+    return tensors, values
+
+
+def _unreadable_why(path: Path, e: Exception) -> str:
+    """Why a checkpoint is not a safetensors file: a pickle is named as such (it is never
+    unpickled), anything else is damaged."""
+    try:
+        with open(path, "rb") as f:
+            head = f.read(2)
+    except OSError:
+        head = b""
+    # torch.save writes a zip archive of pickles; a bare pickle (protocol 2+) starts with 0x80.
+    if head == b"PK" or head[:1] == b"\x80":
+        return "is a pickle (an earlier release's checkpoint, or a crafted file) and is never loaded: unpickling can run code"
+    return f"damaged or not a checkpoint ({e})"
+
+
+def _bad_checkpoint(path: Path, why: str) -> WeightsError:
+    return WeightsError(f"{path}: {why}; train again without --resume")
+
+
+def _is_number(v) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool)
+
+
+def _check_checkpoint_values(path: Path, v) -> None:
+    """The JSON part: every value the run reads, of its type (a hand-edited or foreign record
+    is refused, naming the key, instead of failing later in the run)."""
+    if not isinstance(v, dict) or v.get("format") != CHECKPOINT_FORMAT:
+        got = v.get("format") if isinstance(v, dict) else type(v).__name__
+        raise _bad_checkpoint(path, f"format {got!r} is not {CHECKPOINT_FORMAT!r}")
+    if not isinstance(v.get("config"), dict):
+        raise _bad_checkpoint(path, "'config' is not a record of settings")
+    hist = v.get("history")
+    if not isinstance(hist, list) or not all(isinstance(h, dict) for h in hist):
+        raise _bad_checkpoint(path, "'history' is not a list of epochs")
+    for i, h in enumerate(hist):
+        if h.get("epoch") != i + 1 or isinstance(h.get("epoch"), bool):
+            raise _bad_checkpoint(path, f"'history'[{i}] is epoch {h.get('epoch')!r}, expected {i + 1}")
+        bad = [k for k in ("train_loss", "val_loss", "wall_secs") if not _is_number(h.get(k))]
+        bad += [k for k in ("rollout_iou", "rollout_chamfer_mm", "rollout_faults") if k in h and not _is_number(h[k])]
+        if bad:
+            raise _bad_checkpoint(path, f"'history'[{i}] lacks a number for {', '.join(bad)}")
+    best = v.get("best")
+    score = best.get("score") if isinstance(best, dict) else None
+    if not isinstance(score, list) or not 1 <= len(score) <= 2 or not all(_is_number(x) for x in score):
+        raise _bad_checkpoint(path, "'best.score' is not a list of one or two numbers")
+    epoch = best.get("epoch")
+    if isinstance(epoch, bool) or not isinstance(epoch, int) or not 0 <= epoch <= len(hist):
+        raise _bad_checkpoint(path, f"'best.epoch' = {epoch!r} is not an epoch of the history (0..{len(hist)})")
+    samples, secs = v.get("samples"), v.get("wall_secs")
+    if isinstance(samples, bool) or not isinstance(samples, int) or samples < 0:
+        raise _bad_checkpoint(path, f"'samples' = {samples!r} is not a count")
+    if not _is_number(secs) or not math.isfinite(secs) or secs < 0:
+        raise _bad_checkpoint(path, f"'wall_secs' = {secs!r} is not a duration")
+
+
+def _check_checkpoint_tensors(path: Path, tensors: dict[str, torch.Tensor], want: dict) -> None:
+    """Exactly the tensors of this run, of their shapes and dtypes, and finite: a NaN in the
+    weights or in Adam's moments would silently poison every later epoch."""
+    missing, extra = sorted(set(want) - set(tensors)), sorted(set(tensors) - set(want))
+    if missing or extra:
+        raise _bad_checkpoint(path, f"holds other tensors than this run's (missing {missing[:3]}, unexpected {extra[:3]})")
+    for name, (shape, dtype) in want.items():
+        t = tensors[name]
+        if t.shape != shape or t.dtype != dtype:
+            raise _bad_checkpoint(path, f"tensor '{name}' is {t.dtype} {list(t.shape)}, expected {dtype} {list(shape)}")
+        if t.is_floating_point() and not bool(torch.isfinite(t).all()):
+            i = int((~torch.isfinite(t)).flatten().nonzero()[0])
+            raise _bad_checkpoint(path, f"tensor '{name}' has a non-finite value ({t.flatten()[i].item()}) at flat index {i}: it cannot be resumed")
+
+
+def _check_out_dir(out_dir: Path, data_dir: Path) -> None:
+    """The output folder is a folder (or will be one) and not inside the dataset, an input that
+    training never writes."""
+    if out_dir.exists() and not out_dir.is_dir():
+        raise ParameterError(f"--out {out_dir}: exists and is not a directory")
+    out, data = out_dir.resolve(), data_dir.resolve()
+    if out == data or data in out.parents:
+        raise ParameterError(f"--out {out_dir} is inside the dataset folder {data_dir}: training never writes into its input; choose another folder")
 
 
 def train(
@@ -455,12 +659,12 @@ def train(
     """Trains, keeps the best checkpoint (by ``cfg.select``), exports it; returns the metrics.
 
     The kept checkpoint and the resumable state are also written every ``save_every_secs`` and
-    on Ctrl-C/SIGTERM, so an interrupted run keeps its best model and ``resume=True`` goes on
+    on Ctrl-C/SIGTERM/SIGHUP, so an interrupted run keeps its best model and ``resume=True`` goes on
     from where it stopped (for the MLP, bit-identical to an uninterrupted run)."""
     from tqdm import tqdm
 
-    run = _Run(data_dir, out_dir, cfg)
-    first = run.resume() + 1 if resume else 1
+    run = _Run(data_dir, out_dir, cfg, resume=resume)
+    first = len(run.history) + 1
     last_save = time.perf_counter()
     bar = tqdm(range(first, cfg.epochs + 1), desc=f"train {cfg.model}", unit="epoch", disable=not progress, file=sys.stderr)
     epoch = first
@@ -489,14 +693,19 @@ def train(
         return run.save()
 
 
+#: The signals that stop a run after writing everything: Ctrl-C, `kill`, and a closed terminal
+#: or ssh session (SIGHUP, whose default action would kill the run without its checkpoint).
+STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
+
+
 @contextlib.contextmanager
 def _signals_deferred():
-    """A second Ctrl-C/SIGTERM must not cut the final files short: the signals are ignored
+    """A second Ctrl-C/SIGTERM/SIGHUP must not cut the final files short: the signals are ignored
     while they are written (from the main thread; elsewhere Python delivers none)."""
     if threading.current_thread() is not threading.main_thread():
         yield
         return
-    old = {s: signal.signal(s, signal.SIG_IGN) for s in (signal.SIGINT, signal.SIGTERM)}
+    old = {s: signal.signal(s, signal.SIG_IGN) for s in STOP_SIGNALS}
     try:
         yield
     finally:
@@ -535,11 +744,11 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--model", choices=["mlp", "lstm"], required=True)
     p.add_argument("--out", type=Path, required=True, help="output directory")
     p.add_argument("--preset", choices=sorted(PRESETS), default="fgil", help="fgil (default, best in closed loop) or paper (the paper as read); the flags below override it")
-    p.add_argument("--epochs", type=int, help="epochs (paper: 5000; --quick: 4)")
+    p.add_argument("--epochs", type=int, help="epochs, >= 1 (paper: 5000; --quick: 4)")
     p.add_argument("--resume", action="store_true", help="continue the run in --out from its checkpoint.pt (same settings)")
     p.add_argument("--quick", action="store_true", help=f"small networks ({QUICK_MLP_SIZES} / {QUICK_LSTM_SIZES}) and 4 epochs, for tests")
-    p.add_argument("--patience", type=int, help="stop after this many epochs without a better kept score")
-    p.add_argument("--max-minutes", type=float, help="stop after this much wall time in this sitting (the best checkpoint is kept)")
+    p.add_argument("--patience", type=int, help="stop after this many epochs (>= 1) without a better kept score")
+    p.add_argument("--max-minutes", type=float, help="stop after this much wall time (> 0) in this sitting (the best checkpoint is kept)")
     p.add_argument("--channels", choices=["floor", "unit"], help="constant channels: held at their training value with physical std floors (floor) or scaled by 1 (unit)")
     p.add_argument("--noise", choices=NOISE_READINGS, help="input noise reading: raw (physical units, before the low-pass), normalized (per batch), none")
     p.add_argument("--noise-variance", type=float, help=f"variance of that noise (default {_DEFAULT.noise_variance}; paper: 0.01)")
@@ -550,10 +759,15 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--rollout-every", type=int, help="score closed-loop rollouts of the validation trials every N epochs (0: never)")
     p.add_argument("--lstm-window", type=int, default=0, help="LSTM: truncated backpropagation over windows of N NN steps (0: whole sequences)")
     p.add_argument("--init-weights", type=Path, help="warm start from the network weights of this weight file (same architecture)")
-    p.add_argument("--lr", type=float, default=_DEFAULT.lr)
-    p.add_argument("--batch-size", type=int, default=_DEFAULT.batch_size)
-    p.add_argument("--seed", type=int, default=_DEFAULT.seed)
-    p.add_argument("--threads", type=int, default=_DEFAULT.threads, help="torch CPU threads (0: torch's default)")
+    p.add_argument("--lr", type=float, default=_DEFAULT.lr, help=f"Adam's learning rate, finite and > 0 (default {_DEFAULT.lr})")
+    p.add_argument("--batch-size", type=int, default=_DEFAULT.batch_size, help=f">= 1 (default {_DEFAULT.batch_size})")
+    p.add_argument("--seed", type=int, default=_DEFAULT.seed, help=f"0..2^63-1 (default {_DEFAULT.seed})")
+    p.add_argument(
+        "--threads",
+        type=int,
+        default=_DEFAULT.threads,
+        help=f"torch CPU threads, 0..{MAX_THREADS}: at most 4 × the {_usable_cpus()} CPUs this process may use (more only slows the kernels, and huge counts crash torch's thread pool); 0: torch's default",
+    )
     p.add_argument("--device", choices=["cpu", "cuda", "auto"], default=_DEFAULT.device, help="where to train (auto: CUDA if torch sees it)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     return p
@@ -585,10 +799,7 @@ def config_from_args(args: argparse.Namespace) -> TrainConfig:
     else:
         sizes = PAPER_LSTM_SIZES if args.model == "lstm" else PAPER_MLP_SIZES
     epochs = args.epochs if args.epochs is not None else (4 if args.quick else _DEFAULT.epochs)
-    if epochs < 1 or args.batch_size < 1 or not args.lr > 0 or not pick["noise_variance"] >= 0:
-        raise ParameterError("--epochs, --batch-size and --lr must be positive, --noise-variance not negative")
-    if pick["rollout_every"] < 0 or args.lstm_window < 0:
-        raise ParameterError("--rollout-every and --lstm-window must not be negative")
+    # Every range is checked by TrainConfig itself (one place for the API and the CLI).
     return TrainConfig(
         model=args.model,
         layer_sizes=tuple(sizes),
@@ -614,16 +825,19 @@ def config_from_args(args: argparse.Namespace) -> TrainConfig:
 
 def main(argv: list[str] | None = None) -> int:
     args = _parser().parse_args(argv)
-    # SIGINT (also when started in the background, where it is ignored by default) and SIGTERM
-    # stop the run after exporting the best checkpoint so far.
-    signal.signal(signal.SIGINT, _interrupt)
-    signal.signal(signal.SIGTERM, _interrupt)
+    # SIGINT (also when started in the background, where it is ignored by default), SIGTERM and
+    # SIGHUP stop the run after exporting the best checkpoint so far.
+    for s in STOP_SIGNALS:
+        signal.signal(s, _interrupt)
     try:
         cfg = config_from_args(args)
         m = train(args.data, args.out, cfg, progress=not args.no_progress, resume=args.resume)
     except (FgilError, ValueError) as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
+    except OSError as e:  # e.g. --out on a full or read-only disk: said, not a traceback
+        print(f"error: {e}", file=sys.stderr)
+        return 1
     except KeyboardInterrupt:
         print("interrupted before the first epoch: nothing written", file=sys.stderr)
         return 128 + (_SIGNAL_SEEN[0] if _SIGNAL_SEEN else signal.SIGINT)
@@ -634,7 +848,8 @@ def main(argv: list[str] | None = None) -> int:
     )
     if m["stopped_by"] != "interrupted":
         return 0
-    # As shells report a process ended by a signal: 128 + its number (SIGINT 130, SIGTERM 143).
+    # As shells report a process ended by a signal: 128 + its number (SIGINT 130, SIGTERM 143,
+    # SIGHUP 129).
     return 128 + (_SIGNAL_SEEN[0] if _SIGNAL_SEEN else signal.SIGINT)
 
 

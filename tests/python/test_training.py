@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 import torch
 from safetensors import safe_open
+from safetensors.torch import load_file
 
 import fgil
 from fgil.layout import INPUT_ORDER
@@ -96,9 +97,8 @@ def test_a_resumed_run_equals_an_uninterrupted_one(dataset: Path, tmp_path: Path
     train(dataset, tmp_path / "split", quick(epochs=2), progress=False)
     split = train(dataset, tmp_path / "split", quick(epochs=4), progress=False, resume=True)
     assert [h["val_loss"] for h in split["history"]] == [h["val_loss"] for h in whole["history"]]
-    a = torch.load(tmp_path / "whole" / "checkpoint.pt", weights_only=False)["model"]
-    b = torch.load(tmp_path / "split" / "checkpoint.pt", weights_only=False)["model"]
-    assert all(torch.equal(a[k], b[k]) for k in a)
+    a, b = (load_file(str(tmp_path / run / "checkpoint.pt")) for run in ("whole", "split"))
+    assert set(a) == set(b) and all(torch.equal(a[k], b[k]) for k in a if k.startswith(("model/", "best/", "optimizer/")))
     assert split["train_secs"] >= split["history"][1]["wall_secs"]
     with pytest.raises(fgil.ParameterError, match="other settings"):
         train(dataset, tmp_path / "split", quick(epochs=6, lr=1e-3), progress=False, resume=True)

@@ -1,0 +1,404 @@
+"""Training under hostile or damaged input: checkpoints that are never unpickled and are
+checked whole, counts in range before any work, SIGHUP, manifests that cannot leak validation
+trials or escape their folder, a rollout cache keyed by content and kept out of the dataset,
+weight files with impossible statistics, and outputs of the ordinary mode."""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+from safetensors import safe_open
+from safetensors.torch import save_file
+
+import fgil
+from fgil.train import MAX_THREADS, QUICK_MLP_SIZES, TrainConfig, train
+
+CLI = [sys.executable, "-m", "fgil.train"]
+
+
+def quick(**kw) -> TrainConfig:
+    base = dict(model="mlp", layer_sizes=QUICK_MLP_SIZES, epochs=1, threads=1, select="val_loss", rollout_every=0)
+    return TrainConfig(**{**base, **kw})
+
+
+def run_cli(*args: str, timeout: float = 120) -> subprocess.CompletedProcess:
+    return subprocess.run([*CLI, *args], capture_output=True, text=True, timeout=timeout)
+
+
+def assert_one_line_error(r: subprocess.CompletedProcess, code: int, *words: str) -> None:
+    """A user error: the exit code, one line on stderr naming the problem, no traceback."""
+    assert r.returncode == code, r.stderr
+    assert "Traceback" not in r.stderr and r.stderr.count("\n") == 1, r.stderr
+    assert r.stderr.startswith("error: ") and all(w in r.stderr for w in words), r.stderr
+
+
+@pytest.fixture(scope="module")
+def trained(dataset: Path, tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """A run of one epoch, whose checkpoint the tests below damage (in copies)."""
+    out = tmp_path_factory.mktemp("trained")
+    train(dataset, out, quick(), progress=False)
+    return out
+
+
+def copy_run(trained: Path, tmp_path: Path) -> Path:
+    out = tmp_path / "run"
+    shutil.copytree(trained, out)
+    return out
+
+
+# -- 1, 2: checkpoints ---------------------------------------------------------------------
+
+
+class _Marker:
+    """Unpickling this creates a file: what a crafted checkpoint could do instead."""
+
+    def __init__(self, path: Path) -> None:
+        self.path = str(path)
+
+    def __reduce__(self):
+        return (exec, (f"open({self.path!r}, 'w').close()",))
+
+
+def test_a_crafted_pickle_checkpoint_runs_nothing(dataset: Path, trained: Path, tmp_path: Path) -> None:
+    out = copy_run(trained, tmp_path)
+    marker = tmp_path / "pwned"
+    torch.save({"config": _Marker(marker), "model": {}}, out / "checkpoint.pt")
+    r = run_cli("--data", str(dataset), "--model", "mlp", "--out", str(out), "--quick", "--epochs", "1", "--select", "val_loss", "--rollout-every", "0", "--threads", "1", "--resume", "--no-progress")
+    assert not marker.exists(), "the checkpoint was unpickled"
+    assert_one_line_error(r, 2, "pickle", "never loaded", "without --resume")
+
+
+def test_an_old_pickled_checkpoint_says_to_restart(dataset: Path, trained: Path, tmp_path: Path) -> None:
+    """A checkpoint of an earlier release (torch.save of plain state) is refused with the fix."""
+    out = copy_run(trained, tmp_path)
+    torch.save({"model": {"mlp.0.weight": torch.zeros(2)}, "history": []}, out / "checkpoint.pt")
+    with pytest.raises(fgil.WeightsError, match="is a pickle .* train again without --resume"):
+        train(dataset, out, quick(), progress=False, resume=True)
+
+
+def _edit_checkpoint(path: Path, edit) -> None:
+    with safe_open(str(path), "pt") as f:
+        meta = f.metadata()
+        tensors = {k: f.get_tensor(k) for k in f.keys()}
+    values = json.loads(meta["fgil.checkpoint"])
+    edit(tensors, values)
+    save_file(tensors, str(path), metadata={"fgil.checkpoint": json.dumps(values)})
+
+
+def _set(tensors: dict, name: str, index: int, value: float) -> None:
+    t = tensors[name].clone()
+    t.view(-1)[index] = value
+    tensors[name] = t
+
+
+DAMAGE = {
+    "truncated": (lambda p: p.write_bytes(p.read_bytes()[: p.stat().st_size // 2]), "damaged or not a checkpoint"),
+    "random bytes": (lambda p: p.write_bytes(np.random.default_rng(0).bytes(5000)), "damaged or not a checkpoint"),
+    "empty": (lambda p: p.write_bytes(b""), "damaged or not a checkpoint"),
+    "a missing tensor": (lambda p: _edit_checkpoint(p, lambda t, v: t.pop("optimizer/0/exp_avg")), r"missing \['optimizer/0/exp_avg'\]"),
+    "a wrong shape": (lambda p: _edit_checkpoint(p, lambda t, v: t.update({"model/mlp.0.weight": torch.zeros(64, 34)})), r"'model/mlp.0.weight' is torch.float32 \[64, 34\], expected torch.float32 \[64, 35\]"),
+    "a wrong dtype": (lambda p: _edit_checkpoint(p, lambda t, v: t.update({"rng/torch": t["rng/torch"].float()})), "'rng/torch' is torch.float32"),
+    "a NaN weight": (lambda p: _edit_checkpoint(p, lambda t, v: _set(t, "model/mlp.1.bias", 3, float("nan"))), r"'model/mlp.1.bias' has a non-finite value \(nan\) at flat index 3"),
+    "an inf in Adam's state": (lambda p: _edit_checkpoint(p, lambda t, v: _set(t, "optimizer/2/exp_avg_sq", 7, float("inf"))), r"'optimizer/2/exp_avg_sq' has a non-finite value \(inf\) at flat index 7"),
+    "a NaN in the kept model": (lambda p: _edit_checkpoint(p, lambda t, v: _set(t, "best/mlp.0.weight", 0, float("nan"))), "'best/mlp.0.weight' has a non-finite value"),
+    "no history": (lambda p: _edit_checkpoint(p, lambda t, v: v.pop("history")), "'history' is not a list"),
+    "a history out of order": (lambda p: _edit_checkpoint(p, lambda t, v: v["history"][0].update(epoch=5)), r"'history'\[0\] is epoch 5, expected 1"),
+    "a loss that is text": (lambda p: _edit_checkpoint(p, lambda t, v: v["history"][0].update(val_loss="low")), r"'history'\[0\] lacks a number for val_loss"),
+    "a kept epoch never run": (lambda p: _edit_checkpoint(p, lambda t, v: v["best"].update(epoch=9)), r"'best.epoch' = 9"),
+    "a foreign format": (lambda p: _edit_checkpoint(p, lambda t, v: v.update(format="other/1")), "format 'other/1'"),
+    "no record": (lambda p: save_file({"a": torch.zeros(1)}, str(p)), "lacks a readable 'fgil.checkpoint' record"),
+}
+
+
+@pytest.mark.parametrize("damage", sorted(DAMAGE))
+def test_a_damaged_checkpoint_is_refused_naming_why(dataset: Path, trained: Path, tmp_path: Path, damage: str) -> None:
+    out = copy_run(trained, tmp_path)
+    apply, message = DAMAGE[damage]
+    apply(out / "checkpoint.pt")
+    before = (out / "mlp.safetensors").read_bytes()
+    t0 = time.perf_counter()
+    with pytest.raises(fgil.WeightsError, match=message) as e:
+        train(dataset, out, quick(epochs=2), progress=False, resume=True)
+    assert "checkpoint.pt" in str(e.value) and "without --resume" in str(e.value)
+    assert time.perf_counter() - t0 < 1.5, "refused before the data are loaded"
+    assert (out / "mlp.safetensors").read_bytes() == before, "nothing written"
+
+
+def test_a_damaged_checkpoint_is_one_line_on_the_cli(dataset: Path, trained: Path, tmp_path: Path) -> None:
+    out = copy_run(trained, tmp_path)
+    _edit_checkpoint(out / "checkpoint.pt", lambda t, v: _set(t, "model/mlp.0.weight", 2, float("nan")))
+    r = run_cli("--data", str(dataset), "--model", "mlp", "--out", str(out), "--quick", "--epochs", "2", "--select", "val_loss", "--rollout-every", "0", "--threads", "1", "--resume", "--no-progress")
+    assert_one_line_error(r, 2, "'model/mlp.0.weight'", "non-finite")
+
+
+def test_the_checkpoint_holds_no_pickle_and_resumes(dataset: Path, trained: Path, tmp_path: Path) -> None:
+    out = copy_run(trained, tmp_path)
+    head = (out / "checkpoint.pt").read_bytes()[:16]
+    assert not head.startswith(b"PK") and head[:1] != b"\x80"
+    with safe_open(str(out / "checkpoint.pt"), "pt") as f:
+        assert json.loads(f.metadata()["fgil.checkpoint"])["format"] == "fgil-checkpoint/1"
+    m = train(dataset, out, quick(epochs=2), progress=False, resume=True)
+    assert [h["epoch"] for h in m["history"]] == [1, 2]
+
+
+# -- 3: counts in range, before any work ---------------------------------------------------
+
+
+@pytest.mark.parametrize(
+    ("kw", "message"),
+    [
+        ({"threads": 100000}, rf"threads = 100000 \(--threads\): must be in 0..{MAX_THREADS}"),
+        ({"threads": -1}, "threads = -1"),
+        ({"epochs": 0}, r"epochs = 0 \(--epochs\): must be an integer >= 1"),
+        ({"batch_size": 0}, "batch_size = 0"),
+        ({"batch_size": -5}, "batch_size = -5"),
+        ({"patience": 0}, "patience = 0"),
+        ({"lstm_window": -1}, "lstm_window = -1"),
+        ({"rollout_every": -2}, "rollout_every = -2"),
+        ({"seed": -1}, "seed = -1"),
+        ({"epochs": 2.5}, "epochs = 2.5"),
+        ({"lr": float("inf")}, "lr = inf"),
+        ({"lr": float("nan")}, "lr = nan"),
+        ({"max_minutes": 0.0}, "max_minutes = 0.0"),
+        ({"noise_variance": float("nan")}, "noise_variance = nan"),
+    ],
+)
+def test_counts_outside_their_range_are_refused(kw: dict, message: str) -> None:
+    with pytest.raises(fgil.ParameterError, match=message):
+        quick(**kw)
+
+
+def test_the_cli_refuses_a_bad_count_before_any_work(tmp_path: Path) -> None:
+    out = tmp_path / "out"
+    for flags, name in ((["--threads", "100000"], "--threads"), (["--threads", "-3"], "--threads"), (["--epochs", "0"], "--epochs"), (["--batch-size", "0"], "--batch-size"), (["--patience", "-1"], "--patience")):
+        r = run_cli("--data", str(tmp_path / "no-such-dataset"), "--model", "mlp", "--out", str(out), "--quick", *flags)
+        assert_one_line_error(r, 2, name)
+        assert not out.exists()
+    r = run_cli("--help")
+    assert f"0..{MAX_THREADS}" in " ".join(r.stdout.split()) and "4 × the" in r.stdout, r.stdout
+    assert MAX_THREADS == 4 * len(os.sched_getaffinity(0))
+
+
+# -- 4: SIGHUP -------------------------------------------------------------------------------
+
+
+def test_sighup_keeps_the_best_checkpoint(dataset: Path, tmp_path: Path) -> None:
+    out = tmp_path / "hup"
+    cmd = [*CLI, "--data", str(dataset), "--model", "mlp", "--out", str(out), "--quick", "--epochs", "100000", "--select", "val_loss", "--rollout-every", "0", "--threads", "1"]
+    seen: list[bytes] = []
+    with subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE) as proc:
+        reader = threading.Thread(target=lambda: seen.extend(iter(lambda: proc.stderr.read1(4096), b"")), daemon=True)
+        reader.start()
+        deadline = time.monotonic() + 120
+        while b"val=" not in b"".join(seen) and time.monotonic() < deadline and proc.poll() is None:
+            time.sleep(0.2)  # the progress bar shows the losses once an epoch is done
+        proc.send_signal(signal.SIGHUP)
+        proc.wait(timeout=120)
+        reader.join(timeout=10)
+    stderr = b"".join(seen).decode(errors="replace")
+    assert proc.returncode == 129, stderr  # 128 + SIGHUP: interrupted, everything written
+    metrics = json.loads((out / "metrics.json").read_text())
+    assert metrics["stopped_by"] == "interrupted" and metrics["epochs_run"] >= 1
+    assert fgil.Policy.load(out / "mlp.safetensors").metadata["training"]["best_epoch"] == metrics["best_epoch"]
+    resumed = train(dataset, out, quick(epochs=metrics["epochs_run"] + 1, noise="normalized", select="val_loss"), progress=False, resume=True)
+    assert resumed["epochs_run"] == metrics["epochs_run"] + 1
+
+
+# -- 6: manifests ------------------------------------------------------------------------------
+
+
+GOOD = {"format": "fgil-dataset/1", "complete": True, "train": ["a.mcap", "b.mcap"], "validation": ["c.mcap"]}
+
+
+@pytest.mark.parametrize(
+    ("edit", "message"),
+    [
+        ({"validation": ["a.mcap", "b.mcap"]}, r"'validation' shares 2 of its 2 trials with 'train' \(e.g. 'a.mcap'\)"),
+        ({"validation": ["c.mcap", "./b.mcap"]}, "'validation' shares 1 of its 2 trials with 'train'"),
+        ({"train": ["../other/a.mcap"]}, r"'train'\[0\] = '../other/a.mcap' is not a file name inside the dataset folder"),
+        ({"validation": ["/etc/passwd"]}, r"'validation'\[0\] = '/etc/passwd' is not a file name inside"),
+        ({"train": ["a.mcap", "sub/../../x.mcap"]}, r"'train'\[1\]"),
+        ({"train": ["a.mcap", 3]}, r"'train'\[1\] = 3"),
+        ({"train": [""]}, r"'train'\[0\] = ''"),
+        ({"train": ["a.mcap", "a.mcap"]}, "'train' lists 'a.mcap' twice"),
+        ({"validation": []}, "'validation' is empty"),
+        ({"format": "fgil-dataset/9"}, "'format' = 'fgil-dataset/9' is not 'fgil-dataset/1'"),
+        ({"complete": "yes"}, "'complete' = 'yes'"),
+    ],
+)
+def test_a_manifest_that_leaks_or_escapes_is_refused(tmp_path: Path, edit: dict, message: str) -> None:
+    from fgil.dataset import read_manifest
+
+    (tmp_path / "manifest.json").write_text(json.dumps({**GOOD, **edit}))
+    with pytest.raises(fgil.LogError, match=message):
+        read_manifest(tmp_path)
+
+
+def test_a_good_manifest_reads_with_or_without_format(tmp_path: Path) -> None:
+    from fgil.dataset import read_manifest
+
+    for doc in (GOOD, {k: v for k, v in GOOD.items() if k != "format"}, {**GOOD, "train": ["./a.mcap", "sub/b.mcap"]}):
+        (tmp_path / "manifest.json").write_text(json.dumps(doc))
+        train_files, val_files, _ = read_manifest(tmp_path)
+        assert train_files[0] == tmp_path / "a.mcap" and val_files == [tmp_path / "c.mcap"]
+
+
+def test_the_cli_names_the_manifest_key(tmp_path: Path) -> None:
+    (tmp_path / "manifest.json").write_text(json.dumps({**GOOD, "validation": GOOD["train"]}))
+    r = run_cli("--data", str(tmp_path), "--model", "mlp", "--out", str(tmp_path / "out"), "--quick")
+    assert_one_line_error(r, 2, "'validation' shares", "'train'")
+
+
+# -- 7, 8: the rollout cache ---------------------------------------------------------------
+
+
+def _tree(root: Path) -> dict[str, tuple[int, int]]:
+    return {str(p.relative_to(root)): (p.stat().st_mtime_ns, p.stat().st_size) for p in [root, *sorted(root.rglob("*"))]}
+
+
+def test_the_rollout_cache_is_keyed_by_content(tmp_path: Path) -> None:
+    from fgil.rollout import ROLLOUT_SET, teach_cases
+
+    drawings = ROLLOUT_SET[:2]
+    first = teach_cases(tmp_path, drawings)
+    a, b = (c.upper for c in first)
+    index_a = json.loads(a.with_suffix(".json").read_text())
+    good_a = a.read_bytes()
+    stamps = {p: p.stat().st_mtime_ns for p in (a, b)}
+    assert [c.upper for c in teach_cases(tmp_path, drawings)] == [a, b]
+    assert {p: p.stat().st_mtime_ns for p in (a, b)} == stamps, "an intact entry is reused"
+    # Replaced by another teaching: a valid log, but not this drawing's.
+    a.write_bytes(b.read_bytes())
+    teach_cases(tmp_path, drawings)
+    assert a.read_bytes() != b.read_bytes() and json.loads(a.with_suffix(".json").read_text())["recipe"] == index_a["recipe"]
+    assert fgil.load_trial_with_info(a)[1].truncated is False
+    # Damaged (truncated), then its index edited to claim another recipe: taught again.
+    for damage in (lambda: a.write_bytes(good_a[:1000]), lambda: a.with_suffix(".json").write_text(json.dumps({**index_a, "recipe": {**index_a["recipe"], "seed": 8}})), lambda: a.with_suffix(".json").unlink()):
+        damage()
+        teach_cases(tmp_path, drawings)
+        entry = json.loads(a.with_suffix(".json").read_text())
+        assert entry["recipe"] == index_a["recipe"] and entry["sha256"] == _sha256(a)
+        assert not fgil.load_trial_with_info(a)[1].truncated
+    assert b.stat().st_mtime_ns == stamps[b], "the other entry was not touched"
+
+
+def _sha256(path: Path) -> str:
+    import hashlib
+
+    return hashlib.sha256(path.read_bytes()).hexdigest()
+
+
+def test_training_never_writes_into_its_dataset(dataset: Path, tmp_path: Path) -> None:
+    data = tmp_path / "data"
+    shutil.copytree(dataset, data, ignore=shutil.ignore_patterns("rollout_uppers"))
+    before = _tree(data)
+    modes = {p: p.stat().st_mode for p in [data, *data.rglob("*")]}
+    for p in modes:
+        p.chmod(p.stat().st_mode & ~0o222)  # read-only (a root user could still write: the listing says)
+    try:
+        out = tmp_path / "out"
+        m = train(data, out, quick(epochs=1, select="rollout", rollout_every=1), progress=False)
+        assert "rollout_iou" in m["history"][0]
+        assert _tree(data) == before, "the dataset folder was written"
+        assert len(list((out / "rollout_uppers").glob("*.mcap"))) == 6
+        with pytest.raises(fgil.ParameterError, match="inside the dataset folder"):
+            train(data, data / "runs", quick(), progress=False)
+        with pytest.raises(fgil.ParameterError, match="inside the dataset folder"):
+            train(data, data, quick(), progress=False)
+    finally:
+        for p, mode in modes.items():
+            p.chmod(mode)
+    assert _tree(data) == before
+
+
+# -- 5: weight files with impossible statistics -------------------------------------------
+
+
+def _weights_with(tmp_path: Path, **edit) -> Path:
+    from fgil.export import NOTHING_HELD, export
+    from fgil.models import Mlp
+
+    path = export(Mlp((35, 8, 42)), tmp_path / "ok.safetensors", input_mean=np.zeros(35), input_std=np.ones(35), output_mean=np.zeros(42), output_std=np.ones(42), channels=NOTHING_HELD)
+    with safe_open(str(path), "pt") as f:
+        meta, tensors = f.metadata(), {k: f.get_tensor(k) for k in f.keys()}
+    for name, (i, v) in edit.items():
+        _set(tensors, name.replace("__", "."), i, v)
+    bad = tmp_path / "bad.safetensors"
+    save_file(tensors, str(bad), metadata=meta)
+    return bad
+
+
+@pytest.mark.parametrize(("value", "shown"), [(1e-38, "1e-38"), (-2.0, "-2"), (0.0, "0"), (1e-20, "1e-20")])
+def test_the_runtime_refuses_a_tiny_or_negative_std(tmp_path: Path, value: float, shown: str) -> None:
+    bad = _weights_with(tmp_path, norm__input_std=(4, value))
+    with pytest.raises(fgil.WeightsError, match=rf"'norm.input_std'\[4\] = {shown} must be > 0, at least 1e-12"):
+        fgil.Policy.load(bad)
+    bad = _weights_with(tmp_path, norm__output_std=(41, value))
+    with pytest.raises(fgil.WeightsError, match=r"'norm.output_std'\[41\]"):
+        fgil.Policy.load(bad)
+
+
+def test_the_runtime_refuses_a_negative_std_floor(tmp_path: Path) -> None:
+    from fgil.export import NOTHING_HELD
+
+    path = _weights_with(tmp_path)
+    with safe_open(str(path), "pt") as f:
+        meta, tensors = f.metadata(), {k: f.get_tensor(k) for k in f.keys()}
+    meta["channels"] = json.dumps({**NOTHING_HELD, "std_floor": {"theta_rad": 0.0, "omega_rad_s": 0.0, "tau_nm": -0.1}})
+    save_file(tensors, str(path), metadata=meta)
+    with pytest.raises(fgil.WeightsError, match=r"channels.std_floor.tau_nm = -0.1 must be finite and ≥ 0"):
+        fgil.Policy.load(path)
+
+
+def test_export_refuses_statistics_the_runtime_would_refuse(tmp_path: Path) -> None:
+    from fgil.export import NOTHING_HELD, export
+    from fgil.models import Mlp
+
+    std = np.ones(35)
+    std[3] = 1e-38
+    with pytest.raises(fgil.ParameterError, match=r"input_std\[3\] = 1e-38"):
+        export(Mlp((35, 8, 42)), tmp_path / "w.safetensors", input_mean=np.zeros(35), input_std=std, output_mean=np.zeros(42), output_std=np.ones(42), channels=NOTHING_HELD)
+    with pytest.raises(fgil.ParameterError, match=r"std_floor.theta_rad = -1"):
+        export(Mlp((35, 8, 42)), tmp_path / "w.safetensors", input_mean=np.zeros(35), input_std=np.ones(35), output_mean=np.zeros(42), output_std=np.ones(42), channels={**NOTHING_HELD, "std_floor": {"theta_rad": -1.0, "omega_rad_s": 0.0, "tau_nm": 0.0}})
+    assert not (tmp_path / "w.safetensors").exists()
+
+
+# -- 10: modes of the outputs ----------------------------------------------------------------
+
+
+@pytest.mark.parametrize("umask", [0o022, 0o027])
+def test_outputs_get_the_mode_of_a_normal_file(dataset: Path, tmp_path: Path, umask: int) -> None:
+    from fgil.export import NOTHING_HELD, export
+    from fgil.models import Mlp
+
+    old = os.umask(umask)
+    try:
+        out = tmp_path / "run"
+        train(dataset, out, quick(), progress=False)
+        w = export(Mlp((35, 8, 42)), tmp_path / "w.safetensors", input_mean=np.zeros(35), input_std=np.ones(35), output_mean=np.zeros(42), output_std=np.ones(42), channels=NOTHING_HELD)
+    finally:
+        os.umask(old)
+    want = 0o666 & ~umask
+    files = [w, *(out / n for n in ("mlp.safetensors", "metrics.json", "loss.png", "checkpoint.pt"))]
+    assert {f.name: oct(f.stat().st_mode & 0o777) for f in files} == {f.name: oct(want) for f in files}
+    assert sorted(p.name for p in out.iterdir()) == ["checkpoint.pt", "loss.png", "metrics.json", "mlp.safetensors"], "no temporary left"
+
+
+def test_a_bad_warm_start_is_refused_before_the_data(dataset: Path, tmp_path: Path) -> None:
+    junk = tmp_path / "junk.safetensors"
+    junk.write_bytes(np.random.default_rng(1).bytes(300))
+    for path, message in ((junk, "cannot read"), (tmp_path, "not a regular file")):
+        with pytest.raises(fgil.WeightsError, match=f"--init-weights .*{message}"):
+            train(dataset, tmp_path / "out", quick(init_weights=str(path)), progress=False)
+    assert not (tmp_path / "out").exists()
