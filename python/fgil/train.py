@@ -694,7 +694,8 @@ def train(
 
 
 #: The signals that stop a run after writing everything: Ctrl-C, `kill`, and a closed terminal
-#: or ssh session (SIGHUP, whose default action would kill the run without its checkpoint).
+#: or ssh session (SIGHUP, whose default action would kill the run without its checkpoint;
+#: under `nohup` it stays ignored).
 STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
 
 
@@ -826,9 +827,11 @@ def config_from_args(args: argparse.Namespace) -> TrainConfig:
 def main(argv: list[str] | None = None) -> int:
     args = _parser().parse_args(argv)
     # SIGINT (also when started in the background, where it is ignored by default), SIGTERM and
-    # SIGHUP stop the run after exporting the best checkpoint so far.
+    # SIGHUP stop the run after exporting the best checkpoint so far. A SIGHUP ignored by the
+    # parent stays ignored: that is `nohup`, asking the run to outlive its terminal.
     for s in STOP_SIGNALS:
-        signal.signal(s, _interrupt)
+        if s != signal.SIGHUP or signal.getsignal(s) is not signal.SIG_IGN:
+            signal.signal(s, _interrupt)
     try:
         cfg = config_from_args(args)
         m = train(args.data, args.out, cfg, progress=not args.no_progress, resume=args.resume)

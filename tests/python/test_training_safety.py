@@ -215,6 +215,22 @@ def test_sighup_keeps_the_best_checkpoint(dataset: Path, tmp_path: Path) -> None
     assert resumed["epochs_run"] == metrics["epochs_run"] + 1
 
 
+def test_under_nohup_a_sighup_is_still_ignored(dataset: Path, tmp_path: Path) -> None:
+    """`nohup` asks a run to outlive its terminal: the inherited SIG_IGN is kept."""
+    nohup = shutil.which("nohup")
+    if nohup is None:
+        pytest.skip("no nohup here")
+    cmd = [nohup, *CLI, "--data", str(dataset), "--model", "mlp", "--out", str(tmp_path / "o"), "--quick", "--epochs", "100000", "--select", "val_loss", "--rollout-every", "0", "--threads", "1", "--no-progress"]
+    with subprocess.Popen(cmd, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, cwd=tmp_path) as proc:
+        time.sleep(4)
+        proc.send_signal(signal.SIGHUP)
+        time.sleep(2)
+        assert proc.poll() is None, "a SIGHUP under nohup stopped the run"
+        proc.send_signal(signal.SIGTERM)
+        _, stderr = proc.communicate(timeout=120)
+    assert proc.returncode == 143, stderr
+
+
 # -- 6: manifests ------------------------------------------------------------------------------
 
 
