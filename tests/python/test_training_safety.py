@@ -121,17 +121,22 @@ DAMAGE = {
 }
 
 
+def _no_data_load(*_args, **_kw):
+    raise AssertionError("the data were loaded before the input was refused")
+
+
 @pytest.mark.parametrize("damage", sorted(DAMAGE))
-def test_a_damaged_checkpoint_is_refused_naming_why(dataset: Path, trained: Path, tmp_path: Path, damage: str) -> None:
+def test_a_damaged_checkpoint_is_refused_naming_why(dataset: Path, trained: Path, tmp_path: Path, damage: str, monkeypatch: pytest.MonkeyPatch) -> None:
+    import fgil.train as ft
+
     out = copy_run(trained, tmp_path)
     apply, message = DAMAGE[damage]
     apply(out / "checkpoint.pt")
     before = (out / "mlp.safetensors").read_bytes()
-    t0 = time.perf_counter()
+    monkeypatch.setattr(ft, "build_sequences", _no_data_load)
     with pytest.raises(fgil.WeightsError, match=message) as e:
         train(dataset, out, quick(epochs=2), progress=False, resume=True)
     assert "checkpoint.pt" in str(e.value) and "without --resume" in str(e.value)
-    assert time.perf_counter() - t0 < 1.5, "refused before the data are loaded"
     assert (out / "mlp.safetensors").read_bytes() == before, "nothing written"
 
 
@@ -411,7 +416,10 @@ def test_outputs_get_the_mode_of_a_normal_file(dataset: Path, tmp_path: Path, um
     assert sorted(p.name for p in out.iterdir()) == ["checkpoint.pt", "loss.png", "metrics.json", "mlp.safetensors"], "no temporary left"
 
 
-def test_a_bad_warm_start_is_refused_before_the_data(dataset: Path, tmp_path: Path) -> None:
+def test_a_bad_warm_start_is_refused_before_the_data(dataset: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    import fgil.train as ft
+
+    monkeypatch.setattr(ft, "build_sequences", _no_data_load)
     junk = tmp_path / "junk.safetensors"
     junk.write_bytes(np.random.default_rng(1).bytes(300))
     for path, message in ((junk, "cannot read"), (tmp_path, "not a regular file")):
