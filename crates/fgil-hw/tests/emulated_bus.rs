@@ -280,9 +280,6 @@ fn hw_run_into(
     // nor is the emulator: its Bus Watchdog at the longest (2.54 s), so that a stall of the
     // machine is not a watchdog stop (`a_driver_that_falls_silent…` tests the real setting)
     params.bus_watchdog_20ms = 127;
-    // nor are the answers' times: a loaded machine can miss three 20 ms timeouts in a row
-    // (a 60 ms stall, well inside the gap allowed above); ten is a bus that is failing
-    params.max_comm_errors = 10;
     let mut plant = DxlPlant::connect(Bus::new(port, TIMEOUT), params, robot).unwrap();
     let record = UpperRecord::read(upper).unwrap();
     let mut log = TrialLog::create(log_path, &Default::default()).unwrap();

@@ -23,7 +23,7 @@ fn interruptible<T: Send>(
 ) -> PyResult<T> {
     let stop = AtomicBool::new(false);
     let mut interrupt = None;
-    let result = std::thread::scope(|s| {
+    let result = std::thread::scope(|s| -> PyResult<std::thread::Result<SimResult<T>>> {
         // a machine out of threads is an OSError, not a panic across the boundary
         let handle = std::thread::Builder::new()
             .name("fgil-sim".into())
