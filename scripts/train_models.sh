@@ -21,8 +21,8 @@ mkdir -p runs
 init=runs/lstm_release1.safetensors
 [[ -f $init ]] || git show 47c0464:assets/models/lstm/lstm.safetensors > "$init" \
     || { echo "error: commit 47c0464 is not in this clone (a shallow clone?): git fetch --unshallow" >&2; exit 1; }
-# The rollout set's teachings, made once before the two trainings share them.
-.venv/bin/python -c 'from pathlib import Path; from fgil.rollout import teach_cases; teach_cases(Path("data/paper/rollout_uppers"))'
+# Each training teaches its rollout set into its own --out/rollout_uppers (never into the
+# dataset), so the two can run side by side.
 train() { .venv/bin/python -m fgil.train --data data/paper --threads 1 --no-progress "${resume[@]}" "$@"; }
 train --model mlp --out runs/mlp --epochs "$EPOCHS_MLP" &
 mlp=$!

@@ -106,7 +106,7 @@ def main() -> None:
     if args.upper is not None:
         upper, height_m = args.upper, args.height
     else:
-        (case,) = [c for c in teach_cases(args.data / "rollout_uppers", ROLLOUT_SET, ROLLOUT_TEACH_SEED) if "circle" in c.upper.name]
+        (case,) = [c for c in teach_cases(args.out / "rollout_uppers", ROLLOUT_SET, ROLLOUT_TEACH_SEED) if "circle" in c.upper.name]
         upper, height_m = case.upper, case.height_m
     for i, m in enumerate(args.model):
         d = closed_loop(m, upper, height_m, args.out / str(i))

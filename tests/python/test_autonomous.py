@@ -336,3 +336,30 @@ def test_a_missing_shipped_model_names_the_commands_own_flag(fgil_sim: Path, tmp
     env = {k: v for k, v in os.environ.items() if k != "FGIL_MODELS_DIR"}
     r = subprocess.run([str(exe), *command, "--out", str(tmp_path / "o")], capture_output=True, text=True, env=env, timeout=60)
     assert r.returncode == 1 and f"pass the weight file ({flag} FILE)" in r.stderr, r.stderr
+
+
+def test_run_batch_memory_is_bounded_by_the_batch_not_the_rollouts(upper: Path, tmp_path: Path) -> None:
+    """Issue 25: `run_batch` with 10 000 rollouts grew past 3.4 GB in 4 s whatever `batch` (a
+    copy of the record per rollout, made before any ran). The records are shared now: a child
+    process given 10 000 rollouts stays far below that for 8 s (then it is killed)."""
+    import sys
+
+    code = (
+        "import sys, fgil\n"
+        "r = fgil.sim.Rollout(sys.argv[1], height_m=0.01)\n"
+        "fgil.sim.run_batch(sys.argv[2], [r] * 10_000, batch=8, threads=1)\n"
+    )
+    proc = subprocess.Popen([sys.executable, "-c", code, str(upper), str(FIXTURES / "nn_mlp.safetensors")], stderr=subprocess.PIPE)
+    peak_kib = 0
+    try:
+        deadline = time.monotonic() + 8.0
+        while time.monotonic() < deadline and proc.poll() is None:
+            with open(f"/proc/{proc.pid}/status") as f:
+                rss = next(line for line in f if line.startswith("VmRSS"))
+            peak_kib = max(peak_kib, int(rss.split()[1]))
+            time.sleep(0.2)
+        assert proc.poll() is None, proc.stderr.read().decode() if proc.stderr else ""
+    finally:
+        proc.kill()
+        proc.communicate(timeout=30)
+    assert 0 < peak_kib < 1024 * 1024, f"{peak_kib / 1024:.0f} MiB"

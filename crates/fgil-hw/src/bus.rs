@@ -172,6 +172,21 @@ impl<P: Port> Bus<P> {
         r
     }
 
+    /// Reads and drops what arrives until the line has been quiet for `quiet` (at most
+    /// `4 × quiet + 100 ms` in all): after a failed exchange, the rest of an earlier answer
+    /// (the statuses of a sync read the driver stopped listening to) must not meet the next
+    /// packet's answer. Not for the loop: it waits.
+    pub fn drain(&mut self, quiet: Duration) -> Result<(), BusError> {
+        let deadline = Instant::now() + 4 * quiet + Duration::from_millis(100);
+        while Instant::now() < deadline {
+            if self.port.recv(&mut self.rx, quiet)? == 0 {
+                break;
+            }
+        }
+        self.parser.clear();
+        Ok(())
+    }
+
     /// Counters.
     pub fn stats(&self) -> BusStats {
         self.stats

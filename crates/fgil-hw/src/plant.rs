@@ -535,15 +535,7 @@ impl<P: Port> DxlPlant<P> {
         // servo still driving (it used to fail the confirmation under load)
         let unconfirmed: Vec<u8> = self.bus.patiently(|bus| {
             ids.into_iter()
-                .filter(|&id| {
-                    // three tries: one corrupted answer is not a servo still driving
-                    !(0..3).any(|_| {
-                        let mut t = [1u8];
-                        // a servo that shut down answers with the alert bit, its torque off
-                        let read = bus.read_alerted(id, addr::TORQUE_ENABLE, &mut t);
-                        read.is_ok() && t[0] == 0
-                    })
-                })
+                .filter(|&id| !confirms_off(bus, id))
                 .collect()
         });
         if unconfirmed.is_empty() {
@@ -559,6 +551,27 @@ impl<P: Port> DxlPlant<P> {
         )))
     }
 }
+
+/// Tries to confirm servo `id`'s torque off: [`CONFIRM_TRIES`] reads of Torque Enable, the
+/// line drained quiet between them (a corrupted or stray answer is not a servo still driving;
+/// the rest of an earlier sync read's statuses, still arriving, failed all three tries once).
+fn confirms_off<P: Port>(bus: &mut Bus<P>, id: u8) -> bool {
+    (0..CONFIRM_TRIES).any(|k| {
+        if k > 0 && bus.drain(CONFIRM_QUIET).is_err() {
+            return false;
+        }
+        let mut t = [1u8];
+        // a servo that shut down answers with the alert bit, its torque off
+        let read = bus.read_alerted(id, addr::TORQUE_ENABLE, &mut t);
+        read.is_ok() && t[0] == 0
+    })
+}
+
+/// Reads of a servo's Torque Enable before its torque off is called unconfirmed.
+const CONFIRM_TRIES: usize = 5;
+/// How long the line must be quiet between two of them: longer than a status packet takes at
+/// the slowest baud rate the driver takes (9 600 bps: ~15 ms for a 14-byte status).
+const CONFIRM_QUIET: Duration = Duration::from_millis(20);
 
 impl<P: Port> Drop for DxlPlant<P> {
     /// Whatever ended the program's use of the arm (an error, a panic), its torque goes off,

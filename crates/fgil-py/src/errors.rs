@@ -169,6 +169,7 @@ pub fn sim_err(e: fgil_sim::SimError) -> PyErr {
 
 /// An operating-system failure (e.g. no thread could be started) as Python's `OSError`, with
 /// what was being done.
+#[cfg(feature = "sim")]
 pub fn os_err(doing: &str, e: std::io::Error) -> PyErr {
     pyo3::exceptions::PyOSError::new_err(format!("{doing}: {e}"))
 }
