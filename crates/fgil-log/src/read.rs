@@ -398,8 +398,7 @@ fn read_messages(
             .with_validate_data_section_crc(true)
             .with_validate_summary_section_crc(true),
     );
-    // Channel id → index into `topics` (None: a topic this reader does not know).
-    let mut channels: std::collections::HashMap<u16, Option<usize>> = Default::default();
+    let mut pass = Pass::default();
     let (mut rest, mut count) = (bytes, 0usize);
     while let Some(event) = reader.next_event() {
         let damage = match event {
@@ -413,7 +412,7 @@ fn read_messages(
             Ok(LinearReadEvent::Record { data, opcode }) => {
                 match mcap::parse_record(opcode, data) {
                     Ok(record) => {
-                        count += take_record(record, &mut channels, trial, topics)?;
+                        count += take_record(record, &mut pass, trial, topics)?;
                         continue;
                     }
                     Err(e) => e,
@@ -431,13 +430,59 @@ fn read_messages(
              reads up to the last complete chunk)"
         ));
     }
-    Ok(())
+    pass.check_counts()
+}
+
+/// What the message pass keeps besides the columns.
+#[derive(Default)]
+struct Pass {
+    /// Channel id → index into `topics` (None: a topic this reader does not know).
+    channels: std::collections::HashMap<u16, Option<usize>>,
+    /// Messages read, per channel id.
+    counted: BTreeMap<u16, u64>,
+    /// The summary's message count and its counts per channel id (a writer may leave the
+    /// latter empty), if the file has its summary.
+    summary: Option<(u64, BTreeMap<u16, u64>)>,
+}
+
+impl Pass {
+    /// Refuses a file whose data does not hold the messages its summary counts: a chunk
+    /// deleted at the end, or repeated, with the checksums recomputed or cleared.
+    fn check_counts(&self) -> Result<(), String> {
+        let Some((total, summary)) = &self.summary else {
+            return Ok(());
+        };
+        let read: u64 = self.counted.values().sum();
+        if read != *total {
+            return Err(format!(
+                "the data holds {read} messages where the file's summary counts {total}: a \
+                 chunk is missing or repeated (a damaged or edited log)"
+            ));
+        }
+        if summary.is_empty() {
+            return Ok(());
+        }
+        let want = |id: &u16| summary.get(id).copied().unwrap_or(0);
+        let ids = summary.keys().chain(self.counted.keys());
+        match ids
+            .into_iter()
+            .find(|id| self.counted.get(id).copied().unwrap_or(0) != want(id))
+        {
+            None => Ok(()),
+            Some(id) => Err(format!(
+                "channel {id} holds {} messages where the file's summary counts {}: a chunk \
+                 is missing or repeated (a damaged or edited log)",
+                self.counted.get(id).copied().unwrap_or(0),
+                want(id)
+            )),
+        }
+    }
 }
 
 /// Files one record of the message pass; returns 1 for a message, else 0.
 fn take_record(
     record: mcap::records::Record<'_>,
-    channels: &mut std::collections::HashMap<u16, Option<usize>>,
+    pass: &mut Pass,
     trial: &mut Trial,
     topics: &mut [TopicColumns],
 ) -> Result<usize, String> {
@@ -445,11 +490,16 @@ fn take_record(
     match record {
         Record::Channel(c) => {
             let known = topics.iter().position(|t| t.topic.name() == c.topic);
-            channels.insert(c.id, known);
+            pass.channels.insert(c.id, known);
+            Ok(0)
+        }
+        Record::Statistics(st) => {
+            pass.summary = Some((st.message_count, st.channel_message_counts));
             Ok(0)
         }
         Record::Message { header, data } => {
-            let Some(known) = channels.get(&header.channel_id) else {
+            *pass.counted.entry(header.channel_id).or_default() += 1;
+            let Some(known) = pass.channels.get(&header.channel_id) else {
                 return Err(format!(
                     "a message on channel {}, which the file never declares",
                     header.channel_id
@@ -488,6 +538,13 @@ fn assemble(trial: &mut Trial, topics: Vec<TopicColumns>) -> Result<(), String> 
         .find(|t| t.topic.rate() == Rate::NnStep && !t.stamps.is_empty())
         .map(|t| t.stamps.clone())
         .unwrap_or_default();
+    if ticks[0] != 0.0 {
+        return Err(format!(
+            "the follower's first tick is stamped {} s, not 0 s: the log's start is missing \
+             (a damaged or edited log)",
+            ticks[0]
+        ));
+    }
     check_cadence("the follower's ticks", &ticks)?;
     check_cadence("the network steps", &steps)?;
     for t in topics.iter().filter(|t| t.topic.rate() == Rate::Sparse) {

@@ -80,8 +80,10 @@ fn damaged(bytes: &[u8]) -> Vec<(String, Vec<u8>)> {
     let c = chunks(bytes);
     assert!(c.len() >= 3, "{} chunks", c.len());
     let (a, b) = (c[1].clone(), c[2].clone());
+    let last = c[c.len() - 1].clone();
     let mut v = vec![
         ("chunk 1 deleted".into(), splice(bytes, a.clone(), &[])),
+        ("the last chunk deleted".into(), splice(bytes, last, &[])),
         (
             "chunk 1 duplicated".into(),
             splice(bytes, a.end..a.end, &bytes[a.clone()]),
@@ -125,12 +127,14 @@ fn a_deleted_duplicated_swapped_or_emptied_chunk_is_refused() {
     }
 }
 
-/// Single bit flips in the compressed bytes of every chunk (spread over each chunk): each is
-/// refused by the chunk's CRC (before: some decoded into a different run, no error).
+/// Single bit flips in the compressed bytes of every chunk (spread over each chunk): with the
+/// file's checksums, each is refused (before: some decoded into a different run, no error);
+/// with the data section's CRC cleared, each is refused by its chunk's CRC or decodes into
+/// the very same run (a flip the decompressor never reads).
 #[test]
 fn a_flipped_bit_in_a_compressed_chunk_is_refused() {
     let dir = tempfile::tempdir().unwrap();
-    let bytes = without_data_crc(trial_bytes(dir.path()));
+    let bytes = trial_bytes(dir.path());
     let clean = read(dir.path(), &bytes).unwrap();
     let mut flips = 0;
     for chunk in chunks(&bytes) {
@@ -141,12 +145,15 @@ fn a_flipped_bit_in_a_compressed_chunk_is_refused() {
             let mut b = bytes.clone();
             b[at] ^= 1 << (k % 8);
             flips += 1;
-            if let Ok(t) = read(dir.path(), &b) {
+            assert!(
+                read(dir.path(), &b).is_err(),
+                "a flip at byte {at} read without an error"
+            );
+            if let Ok(t) = read(dir.path(), &without_data_crc(b)) {
                 assert!(
                     t.columns == clean.columns,
                     "a flip at byte {at} read as a different run"
                 );
-                panic!("a flip at byte {at} read without an error");
             }
         }
     }
