@@ -324,7 +324,7 @@ def test_a_run_that_faults_exits_1_with_its_outputs(fgil_sim: Path, upper: Path,
     assert json.loads((out / "summary.json").read_text())["fault"] is not None
 
 
-@pytest.mark.parametrize(("command", "flag"), [(["write", "--text", "T"], "--model"), (["demo"], "--mlp")])
+@pytest.mark.parametrize(("command", "flag"), [(["write", "--text", "T", "--height", "1cm"], "--model"), (["demo"], "--mlp")])
 def test_a_missing_shipped_model_names_the_commands_own_flag(fgil_sim: Path, tmp_path: Path, command: list[str], flag: str) -> None:
     """The hint said "--mlp / --lstm" to commands whose option is --model."""
     import os

@@ -245,7 +245,7 @@ def test_a_run_whose_bus_dies_keeps_and_prints_its_log(exes, tmp_path):
         stdout, stderr = run.communicate(timeout=60)
     finally:
         proc.kill()
-        proc.wait(timeout=10)
+        proc.communicate(timeout=10)  # waits and closes its pipe
         link.unlink(missing_ok=True)
     assert run.returncode == 1 and "panicked" not in stderr, (run.returncode, stderr)
     assert str(out / "run.mcap") in stdout, stdout

@@ -17,24 +17,35 @@ MLP = ROOT / "assets" / "models" / "mlp" / "mlp.safetensors"
 def exact_box_qp(p: np.ndarray, c: np.ndarray, lo: np.ndarray, hi: np.ndarray, x: np.ndarray) -> np.ndarray:
     """The exact optimum of the strictly convex box QP, certified by its KKT conditions.
 
-    The active set is read off the solver's `x`; on it the optimum solves one linear system
-    exactly (the free variables' gradient is zero, the others sit on their bounds). If that
-    point satisfies every KKT condition (feasible; at a lower bound the gradient is ≥ 0, at an
-    upper bound ≤ 0) it is *the* optimum: P is positive definite, so the optimum is unique
-    and KKT is sufficient. An oracle that cannot fail to converge (SciPy's L-BFGS-B, the
-    previous reference, ended "ABNORMAL" on one of these instances with SciPy 1.17)."""
-    tol = 1e-7 * (1.0 + np.abs(lo) + np.abs(hi))
+    A primal-dual active-set iteration started from the solver's `x` (an interior-point
+    solver stops a little inside a bound, so the set read off `x` may miss one): on an active
+    set the optimum solves one linear system exactly (the free variables' gradient is zero,
+    the others sit on their bounds); a free variable past a bound joins the set, a bound
+    whose multiplier has the wrong sign leaves it, until neither happens. The point it ends
+    on is checked against every KKT condition (feasible; at a lower bound the gradient is
+    ≥ 0, at an upper bound ≤ 0): P is positive definite, so that point is *the* optimum. An
+    oracle that cannot fail to converge unnoticed (SciPy's L-BFGS-B, the previous reference,
+    ended "ABNORMAL" on one of these instances with SciPy 1.17)."""
+    np.linalg.cholesky(p)  # the certificate needs P positive definite: raises otherwise
+    n = len(c)
+    tol = 1e-6 * (1.0 + np.maximum(np.abs(lo), np.abs(hi)))
     at_lo, at_hi = x <= lo + tol, x >= hi - tol
-    free = ~(at_lo | at_hi)
-    ref = np.where(at_lo, lo, np.where(at_hi, hi, 0.0))
-    if free.any():
-        rhs = -(c[free] + p[np.ix_(free, ~free)] @ ref[~free])
-        ref[free] = np.linalg.solve(p[np.ix_(free, free)], rhs)
-    g = p @ ref + c
-    scale = 1e-9 * (1.0 + np.abs(g).max())
-    assert np.all(ref >= lo - 1e-12) and np.all(ref <= hi + 1e-12), "the active set read off x is not feasible"
+    for _ in range(4 * n + 4):
+        free = ~(at_lo | at_hi)
+        ref = np.where(at_lo, lo, np.where(at_hi, hi, 0.0))
+        if free.any():
+            rhs = -(c[free] + p[np.ix_(free, ~free)] @ ref[~free])
+            ref[free] = np.linalg.solve(p[np.ix_(free, free)], rhs)
+        g = p @ ref + c
+        scale = 1e-9 * (1.0 + np.abs(g).max())
+        below, above = free & (ref < lo), free & (ref > hi)
+        wrong_lo, wrong_hi = at_lo & (g < -scale), at_hi & (g > scale)
+        if not (below.any() or above.any() or wrong_lo.any() or wrong_hi.any()):
+            break
+        at_lo, at_hi = (at_lo & ~wrong_lo) | below, (at_hi & ~wrong_hi) | above
+    assert np.all(ref >= lo - 1e-12) and np.all(ref <= hi + 1e-12), "not feasible"
     assert np.all(g[at_lo] >= -scale) and np.all(g[at_hi] <= scale), "a bound's multiplier has the wrong sign"
-    assert np.all(np.abs(g[free]) <= scale), "the free gradient is not zero"
+    assert np.all(np.abs(g[~(at_lo | at_hi)]) <= scale), "the free gradient is not zero"
     return ref
 
 
@@ -51,21 +62,25 @@ def test_the_qp_matches_the_kkt_certified_optimum_on_random_instances_with_activ
         x = _fgil.solve_box_qp(p, c, lo, hi)
         ref = exact_box_qp(p, c, lo, hi, x)
         assert np.all(x >= lo - 1e-9) and np.all(x <= hi + 1e-9)
-        assert np.allclose(x, ref, atol=1e-6), (x, ref)
+        f = lambda v: 0.5 * v @ p @ v + c @ v  # noqa: E731
+        # an interior-point solver stops ~1e-5 inside a bound: close to the optimum, and as good
+        assert np.allclose(x, ref, atol=1e-4), (x, ref)
+        assert f(x) <= f(ref) + 1e-7 * (1.0 + abs(f(ref)))
         active_seen += int(np.any(np.isclose(ref, lo, atol=1e-8) | np.isclose(ref, hi, atol=1e-8)))
     assert active_seen > 100, active_seen  # most instances have a bound active
 
 
-def test_the_kkt_oracle_refuses_a_point_that_is_not_the_optimum() -> None:
-    """The oracle can fail: an unconstrained optimum, a wrong active set, a point off it."""
+def test_the_kkt_oracle_finds_the_optimum_from_a_wrong_start_and_certifies_it() -> None:
+    """The oracle is exact from any start (a wrong active set is corrected, not trusted), and
+    it refuses a problem where KKT certifies nothing (P not positive definite)."""
     p, c = np.diag([1.0, 2.0]), np.array([-0.5, 0.2])
     lo, hi = -np.ones(2), np.ones(2)
-    np.testing.assert_allclose(exact_box_qp(p, c, lo, hi, np.array([0.5, -0.1])), [0.5, -0.1])
-    with pytest.raises(AssertionError, match="multiplier"):
-        exact_box_qp(p, c, lo, hi, np.array([1.0, -0.1]))  # x0 pinned at hi, its gradient > 0
-    p, c = np.eye(2), np.array([-5.0, 0.0])  # optimum (1, 0): x0 at hi
-    with pytest.raises(AssertionError, match="not feasible"):
-        exact_box_qp(p, c, lo, hi, np.array([0.2, 0.0]))  # read as free: solves to 5
+    for start in ([0.5, -0.1], [1.0, -0.1], [-1.0, 1.0], [0.0, 0.0]):
+        np.testing.assert_allclose(exact_box_qp(p, c, lo, hi, np.array(start)), [0.5, -0.1], atol=1e-15)
+    p, c = np.eye(2), np.array([-5.0, 0.0])  # the optimum (1, 0): x0 at its upper bound
+    np.testing.assert_allclose(exact_box_qp(p, c, lo, hi, np.array([0.2, 0.0])), [1.0, 0.0], atol=1e-15)
+    with pytest.raises(np.linalg.LinAlgError):
+        exact_box_qp(-np.eye(2), np.array([0.1, 0.1]), lo, hi, np.zeros(2))  # concave: KKT is no certificate
 
 
 def test_the_qp_refuses_bad_input() -> None:
