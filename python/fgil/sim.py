@@ -6,10 +6,13 @@ and readable) and raises KeyboardInterrupt.
 
 from __future__ import annotations
 
+import numbers
 import os
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Callable, Sequence
+
+import numpy as np
 
 from fgil import _fgil
 
@@ -24,6 +27,38 @@ RunVariation = _fgil.RunVariation
 OodSummary = _fgil.OodSummary
 OodChannel = _fgil.OodChannel
 ResultRow = _fgil.ResultRow
+
+#: The native module's ranges of the counts it takes, checked here first so that a count
+#: outside them is a `fgil.ParameterError` naming the parameter and its range (not a bare
+#: ``OverflowError`` from the conversion to an unsigned integer, nor a bool taken as 1).
+#: Worker threads (``MAX_THREADS`` in crates/fgil-study/src/pool.rs).
+MAX_THREADS = 256
+#: Runs per cell of an experiment (``MAX_RUNS_PER_CELL`` in crates/fgil-study/src/experiment.rs).
+MAX_RUNS = 1000
+#: Seeds and batch sizes are unsigned 64-bit integers natively.
+_U64_MAX = 2**64 - 1
+
+
+def _show(v: Any) -> str:
+    """``v`` for a message: an integer too long to print (over 128 bits) by its size."""
+    if isinstance(v, int) and not isinstance(v, bool) and v.bit_length() > 128:
+        return f"<{'a negative' if v < 0 else 'an'} integer of {v.bit_length()} bits>"
+    return repr(v)
+
+
+def _count(name: str, v: Any, lo: int, hi: int, *, none: str | None = None) -> int | None:
+    """``v`` as an int in ``lo..=hi`` (``None`` allowed when ``none`` says what it means), or
+    `fgil.ParameterError` naming ``name`` and the range. Integers of numpy are integers; a bool
+    is not a count."""
+    if v is None and none is not None:
+        return None
+    span = f"{lo}..={hi}" if hi != _U64_MAX else f"{lo}..=2^64-1"
+    also = f", or None ({none})" if none is not None else ""
+    if isinstance(v, (bool, np.bool_)) or not isinstance(v, numbers.Integral):
+        raise _fgil.ParameterError(f"{name} {_show(v)}: must be an integer in {span}{also}, not a {type(v).__name__}")
+    if not lo <= int(v) <= hi:  # as the native module words it (`fgil_study::pool::check_threads`)
+        raise _fgil.ParameterError(f"{name} {_show(int(v))}: must be in {span}{also}")
+    return int(v)
 
 
 @dataclass(frozen=True)
@@ -50,6 +85,8 @@ class TeachResult:
 
 def collect(out: str | os.PathLike[str], *, seed: int = 0, jobs: int | None = None) -> list[DatasetTrial]:
     """Records the paper's dataset into ``out`` (70 bilateral trials + ``manifest.json``)."""
+    seed = _count("seed", seed, 0, _U64_MAX)
+    jobs = _count("jobs", jobs, 1, MAX_THREADS, none="the available cores")
     out = Path(out)
     return [
         DatasetTrial(
@@ -78,6 +115,7 @@ def teach(
     """One direct-teaching record of ``text`` (A–Z, 0–9, space) or ``shape`` (circle,
     circle-1, circle-2, line-1 … line-5) on a board ``height_m`` high → ``out`` (.mcap) and its
     ink (.png beside it). Bad input raises `fgil.ParameterError` before any file is written."""
+    seed = _count("seed", seed, 0, _U64_MAX)
     out = Path(out)
     s = _fgil.teach(os.fspath(out), height_m, text, shape, char_height_m, seed, log_timing)
     return TeachResult(mcap=out, png=out.with_suffix(".png"), summary=s)
@@ -155,6 +193,7 @@ def playback(
 
 
 def _run(upper, model, height_m, out_dir, pid, sliding, seed, log_timing, upper_layer, ood_sigma=None, ood_fault=False) -> RunResult:
+    seed = _count("seed", seed, 0, _U64_MAX)
     out = Path(out_dir)
     o = _fgil.run(os.fspath(upper), height_m, os.fspath(out), model, pid, sliding, seed, log_timing, upper_layer, ood_sigma, ood_fault)
     return RunResult(
@@ -189,8 +228,7 @@ class Rollout:
         bad = _fgil.ParameterError
         if self.pid_feedback not in ("prediction", "measured"):
             raise bad(f"pid_feedback must be 'prediction' or 'measured', not {self.pid_feedback!r}")
-        if not isinstance(self.seed, int) or isinstance(self.seed, bool) or not 0 <= self.seed < 2**64:
-            raise bad(f"seed must be an integer in [0, 2^64), not {self.seed!r}")
+        object.__setattr__(self, "seed", _count("seed", self.seed, 0, _U64_MAX))
         if self.pid is not None:
             if len(self.pid) != 3:
                 raise bad(f"pid must be (Kp, Ki, Kd) or None, not {self.pid!r}")
@@ -218,9 +256,11 @@ def run_batch(
     of simulated rollouts only, not the paper's; docs/benchmarks.md measures its effect."""
     if weights not in ("f32", "f16"):
         raise _fgil.ParameterError(f"weights must be 'f32' or 'f16', not {weights!r}")
-    for name, v in (("batch", batch), ("threads", threads)):
-        if not isinstance(v, int) or isinstance(v, bool) or v < 1:
-            raise _fgil.ParameterError(f"{name} must be a positive integer, not {v!r}")
+    batch = _count("batch", batch, 1, _U64_MAX)
+    threads = _count("threads", threads, 1, MAX_THREADS)
+    bad = next((i for i, r in enumerate(rollouts) if not isinstance(r, Rollout)), None)
+    if bad is not None:
+        raise _fgil.ParameterError(f"rollouts[{bad}] = {_show(rollouts[bad])}: must be a fgil.sim.Rollout")
     tuples = [r._as_tuple() for r in rollouts]
     return _fgil.run_batch(os.fspath(model), tuples, batch, threads, weights == "f16")
 
@@ -237,6 +277,8 @@ def experiment(
     """The paper's experiments (``which``: "gains", "compare", "generalize" or "all"), as
     ``fgil-sim experiment``: every run, ``results.md``/``results.json`` and the figures in
     ``out``; returns the rows of ``results.json``."""
+    runs = _count("runs", runs, 1, MAX_RUNS)
+    jobs = _count("jobs", jobs, 1, MAX_THREADS, none="the available cores")
     return _fgil.experiment(which, os.fspath(out), os.fspath(mlp), os.fspath(lstm), runs, jobs)
 
 

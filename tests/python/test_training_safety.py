@@ -426,3 +426,50 @@ def test_a_bad_warm_start_is_refused_before_the_data(dataset: Path, tmp_path: Pa
         with pytest.raises(fgil.WeightsError, match=f"--init-weights .*{message}"):
             train(dataset, tmp_path / "out", quick(init_weights=str(path)), progress=False)
     assert not (tmp_path / "out").exists()
+
+
+# -- 11: the simulator's counts from Python ------------------------------------------------
+
+
+def _sim_calls(tmp_path: Path):
+    sim = fgil.sim
+    model = Path(__file__).resolve().parents[2] / "crates/fgil-core/tests/fixtures/nn_mlp.safetensors"
+    r = sim.Rollout(tmp_path / "upper.mcap", height_m=0.0)
+    out = tmp_path / "out"
+    return {
+        "collect jobs 2^64": (lambda: sim.collect(out, jobs=2**64), "jobs 18446744073709551616: must be in 1..=256"),
+        "collect jobs -1": (lambda: sim.collect(out, jobs=-1), "jobs -1: must be in 1..=256"),
+        "collect jobs True": (lambda: sim.collect(out, jobs=True), "jobs True: must be an integer in 1..=256.*not a bool"),
+        "collect jobs 2.0": (lambda: sim.collect(out, jobs=2.0), "jobs 2.0: must be an integer"),
+        "collect seed -1": (lambda: sim.collect(out, seed=-1), r"seed -1: must be in 0..=2\^64-1"),
+        "collect seed 2^64": (lambda: sim.collect(out, seed=2**64), "seed 18446744073709551616: must be in 0"),
+        "teach seed 10^400": (lambda: sim.teach(tmp_path / "t.mcap", height_m=0.0, shape="line-1", seed=10**400), "seed <an integer of 1329 bits>: must be in 0"),
+        "run seed -1": (lambda: sim.run(tmp_path / "u.mcap", model=model, height_m=0.0, out_dir=out, seed=-1), "seed -1"),
+        "playback seed False": (lambda: sim.playback(tmp_path / "u.mcap", height_m=0.0, out_dir=out, seed=False), "seed False: must be an integer"),
+        "run_batch threads -1": (lambda: sim.run_batch(model, [r], threads=-1), "threads -1: must be in 1..=256"),
+        "run_batch threads 2^64": (lambda: sim.run_batch(model, [r], threads=2**64), "threads 18446744073709551616"),
+        "run_batch batch -1": (lambda: sim.run_batch(model, [r], batch=-1), r"batch -1: must be in 1..=2\^64-1"),
+        "run_batch batch 2^64": (lambda: sim.run_batch(model, [r], batch=2**64), "batch 18446744073709551616"),
+        "run_batch not a rollout": (lambda: sim.run_batch(model, [r, (1, 2)]), r"rollouts\[1\] = \(1, 2\): must be a fgil.sim.Rollout"),
+        "rollout seed 2^64": (lambda: sim.Rollout(tmp_path / "u.mcap", height_m=0.0, seed=2**64), "seed 18446744073709551616"),
+        "experiment runs 2^64": (lambda: sim.experiment("gains", out, mlp=model, lstm=model, runs=2**64), "runs 18446744073709551616: must be in 1..=1000"),
+        "experiment runs True": (lambda: sim.experiment("gains", out, mlp=model, lstm=model, runs=True), "runs True: must be an integer"),
+        "experiment jobs 0": (lambda: sim.experiment("gains", out, mlp=model, lstm=model, jobs=0), "jobs 0: must be in 1..=256"),
+    }
+
+
+@pytest.mark.parametrize("case", sorted(_sim_calls(Path("/nonexistent"))))
+def test_the_simulators_counts_are_refused_naming_the_range(tmp_path: Path, case: str) -> None:
+    """A count beyond 64 bits or negative was a bare OverflowError (no name, no range), and a
+    bool was taken as 1 (`collect(jobs=True)` ran): now a ParameterError before any work."""
+    call, message = _sim_calls(tmp_path)[case]
+    with pytest.raises(fgil.ParameterError, match=message):
+        call()
+    assert sorted(p.name for p in tmp_path.iterdir()) == [], "nothing written"
+
+
+def test_numpy_integers_are_counts(tmp_path: Path) -> None:
+    r = fgil.sim.Rollout(tmp_path / "u.mcap", height_m=0.0, seed=np.uint64(3))
+    assert r.seed == 3 and type(r.seed) is int
+    with pytest.raises(fgil.ParameterError, match="batch 0"):
+        fgil.sim.run_batch(tmp_path / "m.safetensors", [r], batch=np.int64(0))
