@@ -16,7 +16,10 @@ settings that cannot make pairs) and `fgil.LogError` (a log or manifest missing 
 
 from __future__ import annotations
 
+import hashlib
 import json
+import os
+import stat
 from dataclasses import dataclass
 from pathlib import Path, PurePosixPath
 
@@ -175,6 +178,7 @@ def read_manifest(data_dir: Path) -> tuple[list[Path], list[Path], dict]:
     if not all(isinstance(v, list) for v in lists):
         raise LogError(f"{path}: lacks the 'train' and 'validation' lists")
     train, val = _check_manifest(path, manifest)
+    _check_files(path, data_dir, {"train": train, "validation": val})
     return [data_dir / f for f in train], [data_dir / f for f in val], manifest
 
 
@@ -218,6 +222,58 @@ def _check_manifest(path: Path, manifest: dict) -> tuple[list[str], list[str]]:
     if shared:
         raise LogError(f"{path}: 'validation' shares {len(shared)} of its {len(val)} trials with 'train' (e.g. {shared[0]!r}); a validation trial must not be trained on")
     return train, val
+
+
+def _check_files(path: Path, data_dir: Path, lists: dict[str, list[str]]) -> None:
+    """What the names resolve to: every trial a regular file inside the dataset folder once
+    every symlink is followed (a link out of it, or a directory link such as ``up -> ..`` in
+    ``up/ds/x.mcap``, reads another folder's files), and no file listed twice under any name:
+    two entries that are one file (a symlink, a hard link, ``up//ds/x.mcap`` for ``x.mcap``;
+    compared by device and inode) or a byte-for-byte copy would train on a validation trial, or
+    weigh one trial twice."""
+    root = os.path.realpath(data_dir)
+    seen: dict[tuple[int, int], tuple[str, int, str]] = {}
+    sizes: dict[int, list[tuple[str, int, str, str]]] = {}
+    for key, names in lists.items():
+        for i, name in enumerate(names):
+            where = f"'{key}'[{i}] = {name!r}"
+            real = os.path.realpath(os.path.join(data_dir, name))
+            if os.path.commonpath([root, real]) != root:
+                raise LogError(f"{path}: {where} resolves to {real}, outside the dataset folder {root}")
+            try:
+                st = os.stat(real)
+            except FileNotFoundError:
+                raise LogError(f"{path}: {where}: no such file in the dataset folder") from None
+            except OSError as e:
+                raise LogError(f"{path}: {where}: cannot be read ({e.strerror})") from None
+            if not stat.S_ISREG(st.st_mode):
+                raise LogError(f"{path}: {where} is not a regular file")
+            first = seen.setdefault((st.st_dev, st.st_ino), (key, i, name))
+            if first != (key, i, name):
+                raise LogError(f"{path}: {where} is the same file as {_alias(first, key)}")
+            sizes.setdefault(st.st_size, []).append((key, i, name, real))
+    # Copies: only files of equal size can be equal, so few (if any) are read.
+    for group in (g for g in sizes.values() if len(g) > 1):
+        digests: dict[str, tuple[str, int, str]] = {}
+        for key, i, name, real in group:
+            first = digests.setdefault(_sha256(real), (key, i, name))
+            if first != (key, i, name):
+                raise LogError(f"{path}: '{key}'[{i}] = {name!r} has the same bytes as {_alias(first, key)}")
+
+
+def _alias(first: tuple[str, int, str], key: str) -> str:
+    """The entry ``first`` for a message about an entry of list ``key`` that duplicates it."""
+    k, i, name = first
+    why = "a validation trial must not be trained on" if k != key else "a trial is listed once"
+    return f"'{k}'[{i}] = {name!r} ({why})"
+
+
+def _sha256(path: str) -> str:
+    h = hashlib.sha256()
+    with open(path, "rb") as f:
+        for block in iter(lambda: f.read(1 << 20), b""):
+            h.update(block)
+    return h.hexdigest()
 
 
 #: Physical floors of a channel's spread, per quantity: the resolution of the CRANE-X7's

@@ -266,13 +266,77 @@ def test_a_manifest_that_leaks_or_escapes_is_refused(tmp_path: Path, edit: dict,
         read_manifest(tmp_path)
 
 
+def _trial_files(folder: Path, *names: str) -> None:
+    """Files named as trials, each of its own bytes (read_manifest does not decode them)."""
+    for name in names:
+        (folder / name).parent.mkdir(parents=True, exist_ok=True)
+        (folder / name).write_bytes(f"a trial of its own: {name}".encode())
+
+
 def test_a_good_manifest_reads_with_or_without_format(tmp_path: Path) -> None:
     from fgil.dataset import read_manifest
 
+    _trial_files(tmp_path, "a.mcap", "b.mcap", "c.mcap", "sub/b.mcap")
     for doc in (GOOD, {k: v for k, v in GOOD.items() if k != "format"}, {**GOOD, "train": ["./a.mcap", "sub/b.mcap"]}):
         (tmp_path / "manifest.json").write_text(json.dumps(doc))
         train_files, val_files, _ = read_manifest(tmp_path)
         assert train_files[0] == tmp_path / "a.mcap" and val_files == [tmp_path / "c.mcap"]
+
+
+def _linked_dataset(tmp_path: Path) -> Path:
+    """A dataset folder ``ds`` of trials a, b, c, beside a folder ``other`` of one trial x, with
+    the links a manifest could use to reach outside, or to name one file twice."""
+    ds, other = tmp_path / "ds", tmp_path / "other"
+    ds.mkdir()
+    other.mkdir()
+    _trial_files(ds, "a.mcap", "b.mcap", "c.mcap")
+    _trial_files(other, "x.mcap")
+    (ds / "ext.mcap").symlink_to(other / "x.mcap")  # a trial that is a link out of the folder
+    (ds / "up").symlink_to("..")  # a directory link: up/other/x.mcap is other's trial
+    (ds / "a_link.mcap").symlink_to("a.mcap")
+    os.link(ds / "a.mcap", ds / "a_hard.mcap")
+    shutil.copyfile(ds / "a.mcap", ds / "a_copy.mcap")
+    (ds / "inside.mcap").symlink_to("c.mcap")  # a link within the folder: fine alone
+    (ds / "dir.mcap").mkdir()
+    return ds
+
+
+@pytest.mark.parametrize(
+    ("edit", "message"),
+    [
+        ({"train": ["a.mcap", "ext.mcap"]}, r"'train'\[1\] = 'ext.mcap' resolves to .*/other/x.mcap, outside the dataset folder"),
+        ({"validation": ["up/other/x.mcap"]}, r"'validation'\[0\] = 'up/other/x.mcap' resolves to .*/other/x.mcap, outside"),
+        ({"validation": ["a_link.mcap"]}, r"'validation'\[0\] = 'a_link.mcap' is the same file as 'train'\[0\] = 'a.mcap' \(a validation trial must not be trained on\)"),
+        ({"validation": ["a_hard.mcap"]}, r"'validation'\[0\] = 'a_hard.mcap' is the same file as 'train'\[0\] = 'a.mcap'"),
+        ({"validation": ["up//ds/a.mcap"]}, r"'validation'\[0\] = 'up/ds/a.mcap' is the same file as 'train'\[0\] = 'a.mcap'"),
+        ({"validation": ["a_copy.mcap"]}, r"'validation'\[0\] = 'a_copy.mcap' has the same bytes as 'train'\[0\] = 'a.mcap'"),
+        ({"train": ["a.mcap", "b.mcap", "a_hard.mcap"]}, r"'train'\[2\] = 'a_hard.mcap' is the same file as 'train'\[0\] = 'a.mcap' \(a trial is listed once\)"),
+        ({"train": ["a.mcap", "up/ds/b.mcap", "b.mcap"]}, r"'train'\[2\] = 'b.mcap' is the same file as 'train'\[1\]"),
+        ({"train": ["a.mcap", "missing.mcap"]}, r"'train'\[1\] = 'missing.mcap': no such file in the dataset folder"),
+        ({"validation": ["dir.mcap"]}, r"'validation'\[0\] = 'dir.mcap' is not a regular file"),
+    ],
+)
+def test_a_manifest_is_checked_against_the_files_it_resolves_to(tmp_path: Path, edit: dict, message: str) -> None:
+    """Links defeated the name checks: a trial linked out of the folder, a directory link
+    `up -> ..`, validation trials that were training files under another name (symlink, hard
+    link, `up//ds/...`), one file listed twice, a copy."""
+    from fgil.dataset import read_manifest
+
+    ds = _linked_dataset(tmp_path)
+    (ds / "manifest.json").write_text(json.dumps({**GOOD, **edit}))
+    with pytest.raises(fgil.LogError, match=message):
+        read_manifest(ds)
+    # A link that stays inside the folder and names no other entry's file is a trial.
+    (ds / "manifest.json").write_text(json.dumps({**GOOD, "validation": ["inside.mcap"]}))
+    assert read_manifest(ds)[1] == [ds / "inside.mcap"]
+
+
+def test_the_cli_refuses_a_trial_outside_the_folder(tmp_path: Path) -> None:
+    ds = _linked_dataset(tmp_path)
+    (ds / "manifest.json").write_text(json.dumps({**GOOD, "validation": ["up/other/x.mcap"]}))
+    r = run_cli("--data", str(ds), "--model", "mlp", "--out", str(tmp_path / "out"), "--quick")
+    assert_one_line_error(r, 2, "'validation'[0] = 'up/other/x.mcap' resolves to", "outside the dataset folder")
+    assert not (tmp_path / "out").exists()
 
 
 def test_the_cli_names_the_manifest_key(tmp_path: Path) -> None:
