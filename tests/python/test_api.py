@@ -147,6 +147,7 @@ def test_a_urdf_no_robot_could_be_is_an_error_not_a_crash(tmp_path: Path) -> Non
     urdf = (ROOT / "assets" / "crane_x7" / "crane_x7_pen.urdf").read_text()
     cases = {
         "deep": "<a>" * 20_000 + "</a>" * 20_000,
+        "deep_quoted": '<x a="/>">' * 20_000 + "</x>" * 20_000,  # a `/>` in a value ends no tag
         "inertia": urdf.replace('ixx="0.000325"', 'ixx="-0.000325"', 1),
         "limit": urdf.replace('lower="-2.96365"', 'lower="-inf"', 1),
         "axis": urdf.replace('<axis xyz="0 0 1"/>', '<axis xyz="0 0 2"/>', 1),

@@ -253,6 +253,29 @@ def test_a_run_whose_bus_dies_keeps_and_prints_its_log(exes, tmp_path):
     assert len(load_trial(out / "run.mcap")["time_secs"]) > 100
 
 
+def test_a_second_ctrl_c_still_brakes_and_turns_the_torque_off(exes, emulator, tmp_path):
+    """Ctrl-C pressed twice: the second used to end the process at once, the torque on (the
+    servos' watchdog the only stop). On the arm a second signal waits for the stop to finish."""
+    link, teach = emulator
+    out = tmp_path / "run"
+    proc = subprocess.Popen(
+        [exes[0], "run", "--port", link, *LAX, "--baud", str(BAUD), "--upper", teach, "--out", out],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        env={**os.environ, "RUST_BACKTRACE": "0"},
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
+    )
+    time.sleep(1.5)
+    proc.send_signal(signal.SIGINT)
+    time.sleep(0.003)
+    proc.send_signal(signal.SIGINT)
+    stdout, stderr = proc.communicate(timeout=20)
+    assert proc.returncode == 128 + signal.SIGINT, stderr
+    assert torque_flags(link) == [0] * 8, "every servo's torque is off"
+    assert str(out / "run.mcap") in stdout, stdout
+
+
 def test_a_killed_run_is_stopped_by_the_servos_watchdog(exes, emulator, tmp_path):
     """SIGKILL mid-run (no brake, no torque off from the driver): the Bus Watchdog the driver
     armed (100 ms) stops every emulated servo: it reads -1 (255), its goal current is 0."""

@@ -153,13 +153,34 @@ def test_quick_train_export_load_predict(dataset: Path, tmp_path: Path, arch: st
     print(f"{arch} --quick round trip: {time.perf_counter() - t0:.1f} s")
 
 
+def wait_for_epoch(proc: subprocess.Popen, epochs: int, timeout_secs: float = 600.0) -> bytes:
+    """Reads the training's progress bar (stderr) until `epochs` epochs are done: what the
+    test waits for is the event, not a time (a loaded machine loaded the data in more than the
+    8 s this test used to sleep, and the signal then came before any epoch)."""
+    import os
+    import re
+    import select
+
+    seen = b""
+
+    def done() -> int:
+        return max((int(n) for n in re.findall(rb"(\d+)/\d+ \[", seen)), default=0)
+
+    deadline = time.monotonic() + timeout_secs
+    while done() < epochs and time.monotonic() < deadline and proc.poll() is None:
+        if select.select([proc.stderr], [], [], 1.0)[0]:
+            seen += os.read(proc.stderr.fileno(), 65536)
+    assert done() >= epochs, seen[-2000:]
+    return seen
+
+
 def test_sigterm_keeps_the_best_checkpoint(dataset: Path, tmp_path: Path) -> None:
     import signal as sig
 
     out = tmp_path / "term"
-    cmd = [sys.executable, "-m", "fgil.train", "--data", str(dataset), "--model", "mlp", "--out", str(out), "--quick", "--epochs", "100000", "--no-progress", "--threads", "1"]
-    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    time.sleep(8)  # loading the data takes ~2 s, a --quick epoch ~1 s
+    cmd = [sys.executable, "-m", "fgil.train", "--data", str(dataset), "--model", "mlp", "--out", str(out), "--quick", "--epochs", "100000", "--threads", "1"]
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    wait_for_epoch(proc, 1)
     proc.send_signal(sig.SIGTERM)
     _, stderr = proc.communicate(timeout=120)
     assert proc.returncode == 143, stderr  # 128 + SIGTERM: interrupted, everything written

@@ -3,7 +3,8 @@
 //!
 //! - SIGINT, SIGTERM and SIGHUP: the command stops at its next check (a run at the next tick,
 //!   a study before its next run), closes its outputs and the process exits 128 + the signal;
-//!   a second one exits at once. Installed whatever the process inherited (a command started
+//!   a second one exits at once in the simulator, and does nothing more on the arm (the stop
+//!   the first began must reach brake and torque off). Installed whatever the process inherited (a command started
 //!   from a script may inherit SIGINT ignored).
 //! - SIGXFSZ (a file-size limit, `ulimit -f`): caught, so that the write that crossed the
 //!   limit fails with "File too large" and takes the error path — on the arm, brake and torque
@@ -25,8 +26,19 @@ struct Installed {
 
 static INSTALLED: OnceLock<Installed> = OnceLock::new();
 
-/// Installs the policy above; idempotent.
-pub fn install() -> Result<()> {
+/// What a second termination signal does.
+#[derive(Clone, Copy, PartialEq, Eq)]
+#[allow(dead_code)] // this file is compiled into both binaries; each uses one variant
+pub enum Second {
+    /// Exits at once (the simulator: nothing moves, the outputs are staged).
+    ExitsAtOnce,
+    /// Nothing more than the first (the arm: the stop that the first began — brake, torque
+    /// off — must finish; it is bounded in time, and the servos' watchdog covers a hang).
+    Waits,
+}
+
+/// Installs the policy above; idempotent (the first call's `second` stands).
+pub fn install(second: Second) -> Result<()> {
     if INSTALLED.get().is_some() {
         return Ok(());
     }
@@ -38,8 +50,10 @@ pub fn install() -> Result<()> {
     for sig in [SIGINT, SIGTERM, SIGHUP] {
         // a second signal ends the process at once (registered first: it sees the flag as the
         // first signal left it)
-        signal_hook::flag::register_conditional_shutdown(sig, 128 + sig, Arc::clone(&stop))
-            .context(ctx)?;
+        if second == Second::ExitsAtOnce {
+            signal_hook::flag::register_conditional_shutdown(sig, 128 + sig, Arc::clone(&stop))
+                .context(ctx)?;
+        }
     }
     for sig in [SIGINT, SIGTERM, SIGHUP] {
         signal_hook::flag::register(sig, Arc::clone(&stop)).context(ctx)?;
@@ -56,7 +70,6 @@ pub fn install() -> Result<()> {
 
 /// The process's stop flag: set by SIGINT, SIGTERM or SIGHUP.
 pub fn stop_flag() -> Result<Arc<AtomicBool>> {
-    install()?;
     let i = INSTALLED
         .get()
         .context("the signal handlers are not installed")?;

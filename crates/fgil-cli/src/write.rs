@@ -72,7 +72,13 @@ pub fn write(a: WriteArgs) -> Result<()> {
     std::fs::create_dir_all(&a.out)
         .with_context(|| format!("cannot create the output directory {}", a.out.display()))?;
     let previous = PreviousPlan::keep(&a.out.join("plan.mcap"))?;
-    let upper = write_plan(&plan, &a.out.join("plan.mcap"))?;
+    let upper = match write_plan(&plan, &a.out.join("plan.mcap")) {
+        Ok(upper) => upper,
+        Err(e) => {
+            previous.discard(); // the plan is staged: the previous one is still in place
+            return Err(e.into());
+        }
+    };
     let req = RunRequest {
         upper,
         height_m: plan.board.height_m,

@@ -315,6 +315,11 @@ pub fn read_trial(path: &Path, options: ReadOptions) -> LogResult<Trial> {
     };
     let bytes = fgil_core::input::read_bounded(path, fgil_core::input::MAX_LOG_BYTES)
         .map_err(|e| err(format!("cannot read: {e}")))?;
+    // a file that ends in the magic is complete: damage inside it is damage, never read as
+    // truncation (a flipped chunk header read as a shorter run with `allow_truncated`)
+    let options = ReadOptions {
+        allow_truncated: options.allow_truncated && !bytes.ends_with(mcap::MAGIC),
+    };
     let mut trial = Trial::default();
     let mut topics: Vec<TopicColumns> = Topic::ALL.iter().map(|t| TopicColumns::new(*t)).collect();
     let read_opts = if options.allow_truncated {
@@ -327,6 +332,11 @@ pub fn read_trial(path: &Path, options: ReadOptions) -> LogResult<Trial> {
     for (index, rec) in records.enumerate() {
         match rec {
             Ok(mcap::records::Record::Metadata(m)) if m.name == "fgil" => {
+                if !trial.metadata.is_empty() {
+                    return Err(err(format!(
+                        "record {index}: a second `fgil` metadata record (a log has one)"
+                    )));
+                }
                 trial.metadata = m.metadata
             }
             Ok(mcap::records::Record::Chunk { header, data }) => {
@@ -547,8 +557,19 @@ fn assemble(trial: &mut Trial, topics: Vec<TopicColumns>) -> Result<(), String> 
     }
     check_cadence("the follower's ticks", &ticks)?;
     check_cadence("the network steps", &steps)?;
+    check_on_ticks("the network steps", &steps, &ticks)?;
+    if steps.first().is_some_and(|&t| t != ticks[0]) {
+        return Err(format!(
+            "the first network step is stamped {} s, not at the first tick ({} s): a damaged \
+             or edited log",
+            steps[0], ticks[0]
+        ));
+    }
     for t in topics.iter().filter(|t| t.topic.rate() == Rate::Sparse) {
         check_order(t.topic.name(), &t.stamps)?;
+    }
+    if let Some(ink) = topics.iter().find(|t| t.topic == Topic::Ink) {
+        check_on_ticks(ink.topic.name(), &ink.stamps, &ticks)?;
     }
     let rows_tick = aligned_rows(&topics, Rate::Tick, &ticks, trial.truncated)?;
     let rows_nn = aligned_rows(&topics, Rate::NnStep, &steps, trial.truncated)?;
@@ -614,6 +635,25 @@ fn check_cadence(what: &str, stamps: &[f64]) -> Result<(), String> {
             stamps[i + 1],
             stamps[i],
             dt as f64 * 1e-9
+        )),
+    }
+}
+
+/// Refuses stamps of `what` that are not stamps of the follower's ticks (the network steps
+/// and the ink are taken at ticks: one shifted, or stamped past the log's end, is an edit).
+fn check_on_ticks(what: &str, stamps: &[f64], ticks: &[f64]) -> Result<(), String> {
+    let on_tick = |t: f64| {
+        let ns = stamp_ns(t);
+        ticks.binary_search_by(|k| stamp_ns(*k).cmp(&ns)).is_ok()
+    };
+    match stamps.iter().position(|&t| !on_tick(t)) {
+        None => Ok(()),
+        Some(i) => Err(format!(
+            "{what} message {i} is stamped {} s, which is no tick of the follower's (ticks \
+             from {} s to {} s): a damaged or edited log",
+            stamps[i],
+            ticks.first().copied().unwrap_or(0.0),
+            ticks.last().copied().unwrap_or(0.0)
         )),
     }
 }

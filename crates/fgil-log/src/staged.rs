@@ -54,6 +54,12 @@ impl Staged {
         &self.dest
     }
 
+    /// Removes the temporary file (an output with nothing in it: a run interrupted before
+    /// its first tick), leaving any previous file of the destination as it was.
+    pub fn discard(self) {
+        let _ = std::fs::remove_file(&self.partial);
+    }
+
     /// Renames the complete file into place, replacing a previous one, and returns its path.
     pub fn commit(self) -> LogResult<PathBuf> {
         std::fs::rename(&self.partial, &self.dest).map_err(|e| LogError::File {

@@ -67,6 +67,12 @@ impl UpperRecord {
             message: m,
         };
         check_header(&t).map_err(err)?;
+        if let Some((t_secs, _)) = t.events.iter().find(|(_, e)| e == "interrupted") {
+            return Err(err(format!(
+                "is a record cut short by an interrupt (its log says so at {t_secs:.3} s): \
+                 record it again"
+            )));
+        }
         let named = |e: fgil_log::LogError| err(e.to_string());
         let m = &t.metadata;
         let max_h = BoardParams::at_height(0.0)?.max_height_m;
@@ -80,6 +86,7 @@ impl UpperRecord {
                 "has no ticks (a teaching interrupted at its start?)".into()
             ));
         }
+        check_continuous(&theta_rad).map_err(err)?;
         let ink_values = match t.columns.contains_key("ink_position_m") {
             true => col("ink_position_m", 10.0)?,
             false => Vec::new(), // a teaching that laid no ink
@@ -124,6 +131,29 @@ impl UpperRecord {
             pick(&self.omega_rad_s),
         )?)
     }
+}
+
+/// The largest step of a joint between two ticks of a record [rad]: the fastest per-joint
+/// speed the lab's guard allows (20 rad/s, the hand and gripper) over one 2 ms tick, 15× what
+/// a teaching moves (≤ 0.0015 rad a tick). A larger one is an edited record (ticks swapped
+/// with checksums recomputed), which playback would command as a step.
+const MAX_STEP_RAD: f64 = 20.0 * crane_x7::CONTROL_PERIOD_SECS;
+
+/// Refuses a record whose angles jump between two ticks, naming the axis and the tick.
+fn check_continuous(theta_rad: &[f64]) -> Result<(), String> {
+    let n = crane_x7::N_AXES;
+    let rows: Vec<&[f64]> = theta_rad.chunks_exact(n).collect();
+    for (k, w) in rows.windows(2).enumerate() {
+        if let Some(axis) = (0..n).find(|&i| (w[1][i] - w[0][i]).abs() > MAX_STEP_RAD) {
+            return Err(format!(
+                "axis {axis} moves {:.4} rad between ticks {k} and {} (at most {MAX_STEP_RAD} \
+                 rad a tick): not a recorded motion",
+                w[1][axis] - w[0][axis],
+                k + 1
+            ));
+        }
+    }
+    Ok(())
 }
 
 /// An upper-layer record's mode and joint order, or why it is not one.

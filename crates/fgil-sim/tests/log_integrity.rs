@@ -159,3 +159,28 @@ fn a_flipped_bit_in_a_compressed_chunk_is_refused() {
     }
     assert!(flips >= 75, "{flips}");
 }
+
+/// A complete file (it ends in the magic) with damage inside is refused even when truncation
+/// is allowed: `allow_truncated` read a damaged chunk header as the end of a shorter run.
+#[test]
+fn allow_truncated_does_not_excuse_damage_in_a_complete_file() {
+    let dir = tempfile::tempdir().unwrap();
+    let bytes = trial_bytes(dir.path());
+    let allow = ReadOptions {
+        allow_truncated: true,
+    };
+    for (what, b) in damaged(&bytes) {
+        let p = dir.path().join("damaged.mcap");
+        std::fs::write(&p, &b).unwrap();
+        assert!(
+            read_trial(&p, allow).is_err(),
+            "{what}: read with allow_truncated"
+        );
+    }
+    let cut = dir.path().join("cut.mcap");
+    std::fs::write(&cut, &bytes[..bytes.len() * 2 / 3]).unwrap();
+    assert!(
+        read_trial(&cut, allow).unwrap().truncated,
+        "a cut file is still read"
+    );
+}

@@ -142,8 +142,19 @@ fn teach(out: &Path, item: &Item, h_mm: u32, seed: u64, stop: &AtomicBool) -> Si
         (None, Some(s)) => Drawing::Shape(s.into()),
         (None, None) => return Err(SimError::Config("a drawing needs text or a shape".into())),
     };
-    let job = TrialJob::direct_teaching(drawing, f64::from(h_mm) * 1e-3, seed, path.clone());
-    run_job(&job, stop)?;
+    // taught beside its place and moved there only if complete: an interrupted study keeps
+    // the previous teaching beside the previous tables (it was replaced by the cut one)
+    let taught = path.with_extension(format!("teaching-{}.mcap", std::process::id()));
+    let job = TrialJob::direct_teaching(drawing, f64::from(h_mm) * 1e-3, seed, taught.clone());
+    let summary = run_job(&job, stop)?;
+    if summary.interrupted {
+        let _ = std::fs::remove_file(&taught);
+        return Err(SimError::Config(format!("{}: interrupted", path.display())));
+    }
+    std::fs::rename(&taught, &path).map_err(|e| SimError::Log {
+        path: path.display().to_string(),
+        message: format!("cannot move the teaching into place: {e}"),
+    })?;
     Ok(path)
 }
 

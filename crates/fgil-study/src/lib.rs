@@ -15,3 +15,9 @@ pub mod render;
 pub mod runs;
 pub mod session;
 pub mod svg;
+
+/// The error of a run or teaching interrupted before its first tick: it wrote nothing (no
+/// empty log under the final name or a partial one), and the previous outputs stay.
+pub(crate) fn interrupted_before_the_first_tick() -> fgil_sim::SimError {
+    fgil_sim::SimError::Config("interrupted before the first tick: nothing written".into())
+}

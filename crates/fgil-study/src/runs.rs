@@ -216,8 +216,13 @@ pub fn run_at_precision(
     };
     let outcome = run_autonomous(&spec, upper_layer, Some(&mut log), stop);
     let closed = log.finish(); // whatever happened, what was logged stays readable
-    let summary = RunSummary::score(outcome?, &spec.upper);
+    let outcome = outcome?;
     closed?;
+    if outcome.summary.ticks == 0 {
+        staged_mcap.discard(); // no tick: nothing to keep, and the previous run stays
+        return Err(crate::interrupted_before_the_first_tick());
+    }
+    let summary = RunSummary::score(outcome, &spec.upper);
     let png = req.out_dir.join("overlay.png");
     render(staged_mcap.path(), Some(&req.upper), &png)?;
     let mcap = staged_mcap.commit()?;

@@ -182,6 +182,10 @@ pub fn run_job(job: &TrialJob, stop: &AtomicBool) -> SimResult<TrialSummary> {
     let closed = log.finish();
     let summary = summary?;
     closed?;
+    if summary.ticks == 0 {
+        staged.discard(); // no tick: nothing to keep, and the previous file stays
+        return Err(crate::interrupted_before_the_first_tick());
+    }
     staged.commit()?;
     Ok(summary)
 }
@@ -317,21 +321,28 @@ pub fn collect(
     let previous = previous_trials(dir, seed);
     let results = run_jobs(&work, &previous, threads, stop, progress)?;
     let mut manifest = Vec::with_capacity(results.len());
+    let mut first_error = None;
     for (i, r) in results {
-        let entry = r.map_err(|e| match e {
-            e @ SimError::Log { .. } => e, // already names its file
-            other => SimError::Config(format!("trial {}: {other}", work[i].1.file)),
-        })?;
-        match entry {
-            Some(e) => manifest.push(e),
-            None => {
+        match r {
+            Ok(Some(e)) => manifest.push(e),
+            Ok(None) => {
                 let _ = std::fs::remove_file(&work[i].0.out); // cut short: not a demonstration
+            }
+            Err(e) => {
+                first_error.get_or_insert(match e {
+                    e @ SimError::Log { .. } => e, // already names its file
+                    other => SimError::Config(format!("trial {}: {other}", work[i].1.file)),
+                });
             }
         }
     }
+    // the trials that completed are listed whatever failed: the same command resumes
     let complete = manifest.len() == work.len();
     write_manifest(dir, seed, &manifest, complete)?;
-    Ok(manifest)
+    match first_error {
+        Some(e) => Err(e),
+        None => Ok(manifest),
+    }
 }
 
 type JobResult = (usize, SimResult<Option<ManifestEntry>>);
@@ -346,20 +357,29 @@ fn run_jobs(
 ) -> SimResult<Vec<JobResult>> {
     use std::sync::atomic::{AtomicUsize, Ordering::Relaxed};
     let done = AtomicUsize::new(0);
+    // after a failure no new trial starts (a full disk made every queued one fail in turn)
+    let failed = std::sync::atomic::AtomicBool::new(false);
     let results = crate::pool::parallel(work, threads, |i, (job, entry)| {
-        if stop.load(Relaxed) {
-            return None; // interrupted: no new trial
+        if stop.load(Relaxed) || failed.load(Relaxed) {
+            return None; // interrupted or failed: no new trial
         }
         let r = match previous.get(&entry.file) {
             Some(kept) => Ok(Some(kept.clone())),
-            None => run_job(job, stop).map(|summary| {
-                let interrupted = summary.interrupted;
-                let e = ManifestEntry {
-                    summary,
-                    ..entry.clone()
-                };
-                (!interrupted).then_some(e)
-            }),
+            None => match run_job(job, stop) {
+                Ok(summary) => {
+                    let interrupted = summary.interrupted;
+                    let e = ManifestEntry {
+                        summary,
+                        ..entry.clone()
+                    };
+                    Ok((!interrupted).then_some(e))
+                }
+                Err(_) if stop.load(Relaxed) => Ok(None), // cut before its first tick
+                Err(e) => {
+                    failed.store(true, Relaxed);
+                    Err(e)
+                }
+            },
         };
         if let Ok(Some(e)) = &r {
             progress(done.fetch_add(1, Relaxed) + 1, work.len(), e);

@@ -18,17 +18,25 @@ fn urdf_err(source_name: &str, message: impl Into<String>) -> CoreError {
 const MAX_OFFSET_M: f64 = 10.0;
 const MAX_LINK_MASS_KG: f64 = 1.0e3;
 const MAX_LINK_INERTIA_KG_M2: f64 = 1.0e3;
+/// An angle in an origin, a joint limit [rad or m] or a mimic offset: any robot's are within a
+/// few turns (1e308 passed as finite and turned the dynamics to NaN).
+const MAX_ANGLE_RAD: f64 = 100.0;
+/// A joint's effort [N·m or N], speed [rad/s or m/s], damping and friction.
+const MAX_JOINT_RATING: f64 = 1.0e6;
+/// A mimic joint's multiplier (1e308 gave gravity torques of -4e304 N·m).
+const MAX_MIMIC_MULTIPLIER: f64 = 100.0;
 
 /// The pose of an `<origin>`, refused unless finite and within [`MAX_OFFSET_M`].
 fn pose(p: &urdf_rs::Pose, what: &str, source: &str) -> Result<Isometry3<f64>> {
     let [x, y, z] = p.xyz.0;
     let [r, pi, yaw] = p.rpy.0;
     let offset_ok = [x, y, z].iter().all(|v| v.abs() <= MAX_OFFSET_M);
-    if !(offset_ok && [r, pi, yaw].iter().all(|v| v.is_finite())) {
+    if !(offset_ok && [r, pi, yaw].iter().all(|v| v.abs() <= MAX_ANGLE_RAD)) {
         return Err(urdf_err(
             source,
             format!(
-                "{what} has origin xyz {:?} rpy {:?}: must be finite, within ±{MAX_OFFSET_M} m",
+                "{what} has origin xyz {:?} rpy {:?}: must be finite, within ±{MAX_OFFSET_M} m \
+                 and ±{MAX_ANGLE_RAD} rad",
                 p.xyz.0, p.rpy.0
             ),
         ));
@@ -267,21 +275,19 @@ fn joint_info(j: &urdf_rs::Joint, source: &str) -> Result<JointInfo> {
             ),
         ));
     }
-    let finite = [j.limit.effort, j.limit.velocity]
-        .into_iter()
-        .chain(
-            (!continuous)
-                .then_some([j.limit.lower, j.limit.upper])
-                .into_iter()
-                .flatten(),
-        )
-        .all(f64::is_finite);
-    if !finite || j.limit.effort < 0.0 || j.limit.velocity < 0.0 {
+    let ratings = [j.limit.effort, j.limit.velocity, damping, friction];
+    let ratings_ok = ratings.iter().all(|v| (0.0..=MAX_JOINT_RATING).contains(v));
+    let range_ok = continuous
+        || [j.limit.lower, j.limit.upper]
+            .iter()
+            .all(|v| v.abs() <= MAX_ANGLE_RAD);
+    if !(ratings_ok && range_ok) {
         return Err(urdf_err(
             source,
             format!(
-                "joint '{}': limits lower {} upper {} effort {} velocity {} must be finite \
-                 (effort and velocity ≥ 0; a joint without position limits is `continuous`)",
+                "joint '{}': limits lower {} upper {} (within ±{MAX_ANGLE_RAD}; a joint without \
+                 position limits is `continuous`), effort {} velocity {} damping {damping} \
+                 friction {friction} (in [0, {MAX_JOINT_RATING:e}]): must be finite and in range",
                 j.name, j.limit.lower, j.limit.upper, j.limit.effort, j.limit.velocity
             ),
         ));
@@ -399,11 +405,12 @@ fn joint_parts(
                     ));
                 };
                 let (multiplier, offset) = (m.multiplier.unwrap_or(1.0), m.offset.unwrap_or(0.0));
-                if !(multiplier.is_finite() && offset.is_finite()) {
+                if !(multiplier.abs() <= MAX_MIMIC_MULTIPLIER && offset.abs() <= MAX_ANGLE_RAD) {
                     return Err(urdf_err(
                         source,
                         format!(
-                            "joint '{}' has a non-finite mimic multiplier or offset",
+                            "joint '{}' has mimic multiplier {multiplier} and offset {offset}: \
+                             must be finite, within ±{MAX_MIMIC_MULTIPLIER} and ±{MAX_ANGLE_RAD}",
                             j.name
                         ),
                     ));

@@ -198,6 +198,23 @@ fn a_urdf_no_rigid_body_could_be_is_refused_naming_the_problem() {
             "unit vector",
         ),
         (
+            first(r#"upper="2.97132""#, r#"upper="1e308""#),
+            "must be finite and in range",
+        ),
+        (first(r#"rpy="0 0 0""#, r#"rpy="1e308 0 0""#), "rpy"),
+        (
+            first(r#"multiplier="1""#, r#"multiplier="1e308""#),
+            "mimic multiplier",
+        ),
+        (
+            format!(
+                "{}{}",
+                r#"<x a="/>">"#.repeat(20_000),
+                "</x>".repeat(20_000)
+            ),
+            "nests elements deeper than 64",
+        ),
+        (
             format!("{}{}", "<a>".repeat(20_000), "</a>".repeat(20_000)),
             "nests elements deeper than 64",
         ),

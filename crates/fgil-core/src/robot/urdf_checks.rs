@@ -10,31 +10,28 @@ use super::Body;
 pub(super) const MAX_XML_DEPTH: usize = 64;
 
 /// The deepest element nesting of `text`, scanning tags only (comments, processing
-/// instructions, CDATA and declarations skipped; a malformed document is the parser's to
-/// refuse). Stops counting past `limit + 1`.
+/// instructions, CDATA and declarations skipped; attribute values read as values, so a `>` or
+/// `/>` inside quotes ends no tag; a malformed document is the parser's to refuse). Stops
+/// counting past `limit + 1`.
 pub(super) fn xml_depth(text: &str, limit: usize) -> usize {
-    let b = text.as_bytes();
     let (mut depth, mut deepest, mut i) = (0usize, 0usize, 0usize);
-    let skip_to = |from: usize, end: &str| {
-        text[from..]
-            .find(end)
-            .map_or(b.len(), |k| from + k + end.len())
-    };
     while let Some(k) = text[i..].find('<') {
         let at = i + k;
         let rest = &text[at..];
         i = if rest.starts_with("<!--") {
-            skip_to(at, "-->")
+            skip_past(text, at + 4, "-->")
         } else if rest.starts_with("<![CDATA[") {
-            skip_to(at, "]]>")
+            skip_past(text, at + 9, "]]>")
         } else if rest.starts_with("<?") {
-            skip_to(at, "?>")
-        } else if rest.starts_with("<!") || rest.starts_with("</") {
-            depth = depth.saturating_sub(usize::from(rest.starts_with("</")));
-            skip_to(at, ">")
+            skip_past(text, at + 2, "?>")
+        } else if rest.starts_with("<!") {
+            skip_past(text, at + 2, ">")
+        } else if rest.starts_with("</") {
+            depth = depth.saturating_sub(1);
+            skip_past(text, at + 2, ">")
         } else {
-            let end = skip_to(at, ">");
-            if !text[at..end].ends_with("/>") {
+            let (end, self_closing) = tag_end(text, at + 1);
+            if !self_closing {
                 depth += 1;
                 deepest = deepest.max(depth);
                 if deepest > limit {
@@ -45,6 +42,36 @@ pub(super) fn xml_depth(text: &str, limit: usize) -> usize {
         };
     }
     deepest
+}
+
+/// The index just past the first `end` at or after `from` (the text's end if none).
+fn skip_past(text: &str, from: usize, end: &str) -> usize {
+    text.get(from..)
+        .and_then(|t| t.find(end))
+        .map_or(text.len(), |k| from + k + end.len())
+}
+
+/// The index just past the `>` that ends the start tag whose name begins at `from`, quoted
+/// attribute values skipped, and whether the tag closes itself (`/>`).
+fn tag_end(text: &str, from: usize) -> (usize, bool) {
+    let b = text.as_bytes();
+    let (mut j, mut last) = (from, b' ');
+    while j < b.len() {
+        match b[j] {
+            q @ (b'"' | b'\'') => {
+                j = b[j + 1..]
+                    .iter()
+                    .position(|&c| c == q)
+                    .map_or(b.len(), |k| j + 1 + k);
+                last = q;
+            }
+            b'>' => return (j + 1, last == b'/'),
+            c if !c.is_ascii_whitespace() => last = c,
+            _ => {}
+        }
+        j += 1;
+    }
+    (b.len(), false)
 }
 
 /// Why a link's inertia about its centre of mass is not a rigid body's, if it is not: its
@@ -99,6 +126,16 @@ mod tests {
         assert_eq!(xml_depth(t, 64), 4);
         let deep = "<a>".repeat(20_000);
         assert_eq!(xml_depth(&deep, 64), 65, "stops past the limit");
+        // a `/>` or `>` inside an attribute value ends no tag (it hid 20 000 levels)
+        let quoted = r#"<x a="/>">"#.repeat(100) + &r#"<y b='/>'>"#.repeat(100);
+        assert_eq!(xml_depth(&quoted, 64), 65);
+        let flat = r#"<r>"#.to_string() + &r#"<gazebo reference="a>b"/>"#.repeat(70) + "</r>";
+        assert_eq!(xml_depth(&flat, 64), 1, "siblings, not nested");
+        assert_eq!(
+            xml_depth("<r><!--><a><b><c>--></r>", 64),
+            1,
+            "a comment that opens with >"
+        );
     }
 
     #[test]

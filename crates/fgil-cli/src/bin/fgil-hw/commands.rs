@@ -464,13 +464,24 @@ fn logged(
     let stop = stop_flag()?;
     let outcome = work(&mut log, &stop);
     // the log is the record of what the arm did: kept under its name whatever ended the run
-    // (a faulted run's stayed under its partial name, unprinted)
-    let kept = log
-        .finish()
-        .map_err(anyhow::Error::from)
-        .and_then(|_| Ok(staged.commit()?));
+    // (a faulted run's stayed under its partial name, unprinted), unless it holds no tick (an
+    // interrupt during set-up replaced the previous log with an unreadable one)
+    let closed = log.finish().map_err(anyhow::Error::from);
+    let has_ticks = match &outcome {
+        Ok(o) => o.end.ticks > 0,
+        Err(_) => fgil_log::read::read_trial(staged.path(), Default::default()).is_ok(),
+    };
+    let kept = match (closed, has_ticks) {
+        (Ok(_), false) => {
+            staged.discard();
+            Ok(None)
+        }
+        (Ok(_), true) => staged.commit().map(Some).map_err(anyhow::Error::from),
+        (Err(e), _) => Err(e),
+    };
     match (&outcome, &kept) {
-        (_, Ok(path)) => say!("{}", path.display()),
+        (_, Ok(Some(path))) => say!("{}", path.display()),
+        (_, Ok(None)) => eprintln!("no tick ran: no log written (a previous one stays)"),
         (Err(_), Err(e)) => eprintln!("the log was not kept: {e:#}"),
         (Ok(_), Err(_)) => {}
     }

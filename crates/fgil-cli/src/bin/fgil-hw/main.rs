@@ -24,7 +24,7 @@ use clap::Parser;
 
 fn main() -> anyhow::Result<std::process::ExitCode> {
     // before anything else: no signal may meet a default handler during set-up
-    signals::install()?;
+    signals::install(signals::Second::Waits)?;
     let result = commands::run_command(args::Cli::parse().command);
     match (signals::received_signal(), result) {
         (None, r) => r,
