@@ -67,6 +67,14 @@ def _usable_cpus() -> int:
 MAX_THREADS = 4 * _usable_cpus()
 #: Seeds go to torch (a signed 64-bit seed) and numpy (non-negative only).
 MAX_SEED = 2**63 - 1
+#: Adam's learning rate: at most 10 (the paper's is 1e-4; far above 1 every step overshoots,
+#: and 1e308 overflowed Adam's float32 step size into a RuntimeError), at least a float32's
+#: smallest normal number (below it the rate rounds towards 0 in float32).
+MAX_LR = 10.0
+MIN_LR = float(np.finfo(np.float32).tiny)
+#: The input noise's variance: at most 100 (a std of 10, in σ or physical units; the paper's is
+#: 0.01), so that the noise fits float32 and the inputs stay numbers.
+MAX_NOISE_VARIANCE = 100.0
 
 
 @dataclass
@@ -140,10 +148,13 @@ class TrainConfig:
                 raise ParameterError(f"{name} = {v!r} (--{name.replace('_', '-')}): must be {span}{why}")
         positive = [("lr", self.lr), *([("max_minutes", self.max_minutes)] if self.max_minutes is not None else [])]
         for name, v in positive:
-            if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
+            if not (_is_number(v) and math.isfinite(v) and v > 0):
                 raise ParameterError(f"{name} = {v!r} (--{name.replace('_', '-')}): must be a finite number > 0")
-        if not (isinstance(self.noise_variance, (int, float)) and math.isfinite(self.noise_variance) and self.noise_variance >= 0):
-            raise ParameterError(f"noise_variance = {self.noise_variance!r} (--noise-variance): must be a finite number >= 0")
+        if not MIN_LR <= self.lr <= MAX_LR:
+            raise ParameterError(f"lr = {self.lr!r} (--lr): must be in [{MIN_LR:.3g}, {MAX_LR:g}] (Adam runs in float32; the paper's rate is 1e-4)")
+        v = self.noise_variance
+        if not (_is_number(v) and math.isfinite(v) and 0 <= v <= MAX_NOISE_VARIANCE):
+            raise ParameterError(f"noise_variance = {v!r} (--noise-variance): must be a finite number in [0, {MAX_NOISE_VARIANCE:g}]")
 
 
 def _loader(n: int, batch: int, gen: torch.Generator):
@@ -348,20 +359,33 @@ class _Run:
                 xb = xb + noise_std * torch.randn(xb.shape, generator=self.gen).to(self.device) * self.noise_mask
             self.opt.zero_grad(set_to_none=True)
             loss = self.loss(_forward(model, xb), yb)
+            value = loss.item()
+            if not math.isfinite(value):  # before the step: it would make the weights NaN
+                raise self._diverged(epoch, "training", value)
             loss.backward()
             self.opt.step()
-            total += loss.item() * len(xb)
+            total += value * len(xb)
             n += len(xb)
         self.samples += n * (self.x_tr.shape[1] if self.lstm else 1)
         model.eval()
         with torch.no_grad():
             val = self.loss(_forward(model, self.x_va), self.y_va).item()
+        if not (math.isfinite(val) and math.isfinite(total)):
+            raise self._diverged(epoch, "validation" if math.isfinite(total) else "training", val if math.isfinite(total) else total)
         h = {"epoch": epoch, "train_loss": total / n, "val_loss": val, "wall_secs": self.wall_secs()}
         if cfg.rollout_every > 0 and epoch % cfg.rollout_every == 0:
             h.update(self.rollout())
         self._consider(h)
         # Last: until here an interrupt rolls the whole epoch back (see `rollback`).
         self.history.append(h)
+
+    def _diverged(self, epoch: int, which: str, value: float) -> TrainingDiverged:
+        cfg = self.cfg
+        noise = f", noise variance {cfg.noise_variance:g}" if cfg.noise != "none" else ""
+        return TrainingDiverged(
+            f"the {which} loss became {value} in epoch {epoch}: training diverged (learning rate {cfg.lr:g}{noise}; "
+            f"try a smaller --lr); nothing written for this run, the files already in {self.out_dir} are kept"
+        )
 
     def mark(self, epoch: int) -> None:
         """Remembers the state at the start of ``epoch`` (a few MB, copied in milliseconds)."""
@@ -653,6 +677,11 @@ def _check_out_dir(out_dir: Path, data_dir: Path) -> None:
         raise ParameterError(f"--out {out_dir} is inside the dataset folder {data_dir}: training never writes into its input; choose another folder")
 
 
+class TrainingDiverged(ParameterError):
+    """The losses stopped being numbers (a learning rate too high for the data): the run
+    stops at once and writes nothing (a model of NaNs, or the epoch before it, is no result)."""
+
+
 def train(
     data_dir: Path, out_dir: Path, cfg: TrainConfig, progress: bool = True, save_every_secs: float = 300.0, resume: bool = False
 ) -> dict:
@@ -660,7 +689,12 @@ def train(
 
     The kept checkpoint and the resumable state are also written every ``save_every_secs`` and
     on Ctrl-C/SIGTERM/SIGHUP, so an interrupted run keeps its best model and ``resume=True`` goes on
-    from where it stopped (for the MLP, bit-identical to an uninterrupted run)."""
+    from where it stopped (for the MLP, bit-identical to an uninterrupted run).
+
+    Nothing is written without a trained epoch to keep: interrupted before its first epoch
+    is complete, the run raises KeyboardInterrupt and leaves ``out_dir`` as it was (a previous
+    run's model is not replaced by the untrained network); losses that become NaN or infinite
+    raise `TrainingDiverged` (a `fgil.ParameterError`), also writing nothing."""
     from tqdm import tqdm
 
     run = _Run(data_dir, out_dir, cfg, resume=resume)
@@ -688,8 +722,12 @@ def train(
     except KeyboardInterrupt:
         run.stopped = "interrupted"
         run.rollback(epoch)
+        if not run.history:  # not one epoch complete: nothing to keep, nothing is replaced
+            raise
     with _signals_deferred():
         run.finish()
+        if run.best["epoch"] == 0:  # no epoch with a score to keep (cannot happen with finite losses)
+            raise TrainingDiverged(f"no epoch of this run has a score to keep: nothing written, the files already in {out_dir} are kept")
         return run.save()
 
 
@@ -760,7 +798,7 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--rollout-every", type=int, help="score closed-loop rollouts of the validation trials every N epochs (0: never)")
     p.add_argument("--lstm-window", type=int, default=0, help="LSTM: truncated backpropagation over windows of N NN steps (0: whole sequences)")
     p.add_argument("--init-weights", type=Path, help="warm start from the network weights of this weight file (same architecture)")
-    p.add_argument("--lr", type=float, default=_DEFAULT.lr, help=f"Adam's learning rate, finite and > 0 (default {_DEFAULT.lr})")
+    p.add_argument("--lr", type=float, default=_DEFAULT.lr, help=f"Adam's learning rate, {MIN_LR:.3g} to {MAX_LR:g} (default {_DEFAULT.lr})")
     p.add_argument("--batch-size", type=int, default=_DEFAULT.batch_size, help=f">= 1 (default {_DEFAULT.batch_size})")
     p.add_argument("--seed", type=int, default=_DEFAULT.seed, help=f"0..2^63-1 (default {_DEFAULT.seed})")
     p.add_argument(
@@ -842,7 +880,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"error: {e}", file=sys.stderr)
         return 1
     except KeyboardInterrupt:
-        print("interrupted before the first epoch: nothing written", file=sys.stderr)
+        print(f"interrupted before the first epoch was complete: nothing written (the files already in {args.out} are kept)", file=sys.stderr)
         return 128 + (_SIGNAL_SEEN[0] if _SIGNAL_SEEN else signal.SIGINT)
     print(
         f"{m['weights']}: kept epoch {m['best_epoch']} of {m['epochs_run']} by {m['selected_by']} "

@@ -175,6 +175,12 @@ def test_the_checkpoint_holds_no_pickle_and_resumes(dataset: Path, trained: Path
         ({"epochs": 2.5}, "epochs = 2.5"),
         ({"lr": float("inf")}, "lr = inf"),
         ({"lr": float("nan")}, "lr = nan"),
+        ({"lr": 1e30}, r"lr = 1e\+30 \(--lr\): must be in \[1.18e-38, 10\]"),
+        ({"lr": 1e308}, r"lr = 1e\+308 \(--lr\): must be in"),
+        ({"lr": 10.5}, "lr = 10.5"),
+        ({"lr": 1e-45}, "lr = 1e-45"),
+        ({"lr": True}, "lr = True"),
+        ({"noise_variance": 1e6}, r"noise_variance = 1000000.0 \(--noise-variance\): must be a finite number in \[0, 100\]"),
         ({"max_minutes": 0.0}, "max_minutes = 0.0"),
         ({"noise_variance": float("nan")}, "noise_variance = nan"),
     ],
@@ -186,7 +192,7 @@ def test_counts_outside_their_range_are_refused(kw: dict, message: str) -> None:
 
 def test_the_cli_refuses_a_bad_count_before_any_work(tmp_path: Path) -> None:
     out = tmp_path / "out"
-    for flags, name in ((["--threads", "100000"], "--threads"), (["--threads", "-3"], "--threads"), (["--epochs", "0"], "--epochs"), (["--batch-size", "0"], "--batch-size"), (["--patience", "-1"], "--patience")):
+    for flags, name in ((["--lr", "1e30"], "--lr"), (["--lr", "1e308"], "--lr"), (["--threads", "100000"], "--threads"), (["--threads", "-3"], "--threads"), (["--epochs", "0"], "--epochs"), (["--batch-size", "0"], "--batch-size"), (["--patience", "-1"], "--patience")):
         r = run_cli("--data", str(tmp_path / "no-such-dataset"), "--model", "mlp", "--out", str(out), "--quick", *flags)
         assert_one_line_error(r, 2, name)
         assert not out.exists()
@@ -537,3 +543,94 @@ def test_numpy_integers_are_counts(tmp_path: Path) -> None:
     assert r.seed == 3 and type(r.seed) is int
     with pytest.raises(fgil.ParameterError, match="batch 0"):
         fgil.sim.run_batch(tmp_path / "m.safetensors", [r], batch=np.int64(0))
+
+
+# -- 12: no untrained or diverged model is ever written --------------------------------------
+
+
+def _outputs(out: Path) -> dict[str, bytes]:
+    return {p.name: p.read_bytes() for p in sorted(out.iterdir()) if p.is_file()}
+
+
+def test_an_interrupt_before_the_first_epoch_keeps_the_previous_model(dataset: Path, trained: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """Interrupted inside its first epoch, a run wrote the random initial network over the
+    trained model in --out ("kept epoch 0 of 0 ... MSE inf", exit 130)."""
+    import fgil.train as ft
+
+    out = copy_run(trained, tmp_path)
+    before = _outputs(out)
+    real, calls = ft._Run.loss, {"n": 0}
+
+    def interrupted(self, pred, target):
+        calls["n"] += 1
+        if calls["n"] == 5:
+            raise KeyboardInterrupt
+        return real(self, pred, target)
+
+    monkeypatch.setattr(ft._Run, "loss", interrupted)
+    with pytest.raises(KeyboardInterrupt):
+        train(dataset, out, quick(epochs=3), progress=False)
+    assert _outputs(out) == before, "the previous run's files are kept"
+    calls["n"] = 0
+    with pytest.raises(KeyboardInterrupt):  # the same into a new folder: none is made
+        train(dataset, tmp_path / "new", quick(epochs=3), progress=False)
+    assert not (tmp_path / "new").exists()
+
+
+def test_a_sigint_in_the_first_epoch_writes_nothing_and_exits_130(dataset: Path, trained: Path, tmp_path: Path) -> None:
+    out = copy_run(trained, tmp_path)
+    before = _outputs(out)
+    # The paper's MLP: its first epoch takes seconds, so the signal lands inside it.
+    cmd = [*CLI, "--data", str(dataset), "--model", "mlp", "--out", str(out), "--epochs", "30", "--select", "val_loss", "--rollout-every", "0", "--threads", "1"]
+    seen: list[bytes] = []
+    with subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE) as proc:
+        reader = threading.Thread(target=lambda: seen.extend(iter(lambda: proc.stderr.read1(4096), b"")), daemon=True)
+        reader.start()
+        deadline = time.monotonic() + 120
+        while b"train mlp" not in b"".join(seen) and time.monotonic() < deadline and proc.poll() is None:
+            time.sleep(0.05)  # the progress bar appears once the data are loaded
+        proc.send_signal(signal.SIGINT)
+        stdout, _ = proc.communicate(timeout=120)
+        reader.join(timeout=10)
+    stderr = b"".join(seen).decode(errors="replace")
+    assert proc.returncode == 130, stderr
+    assert "Traceback" not in stderr and "interrupted before the first epoch was complete: nothing written" in stderr, stderr
+    assert b"kept epoch" not in stdout
+    assert _outputs(out) == before, "the trained model was replaced"
+
+
+@pytest.mark.parametrize("where", ["a training batch", "the validation loss"])
+def test_a_run_whose_losses_stop_being_numbers_writes_nothing(dataset: Path, trained: Path, tmp_path: Path, where: str, monkeypatch: pytest.MonkeyPatch) -> None:
+    """`--lr 1e30` exited 0 with "kept epoch 0 ... MSE nan": losses that become NaN or infinite
+    stop the run with an error, and nothing new is written (not the epoch before either)."""
+    import fgil.train as ft
+
+    out = copy_run(trained, tmp_path)
+    before = _outputs(out)
+    real = ft._Run.loss
+
+    def poisoned(self, pred, target):
+        loss = real(self, pred, target)
+        epoch2 = len(self.history) == 1
+        is_val = pred.shape[0] == self.x_va.shape[0] and not torch.is_grad_enabled()
+        hit = epoch2 and (is_val if where == "the validation loss" else not is_val)
+        return loss * float("nan") if hit else loss
+
+    monkeypatch.setattr(ft._Run, "loss", poisoned)
+    which = "validation" if where == "the validation loss" else "training"
+    with pytest.raises(ft.TrainingDiverged, match=rf"the {which} loss became nan in epoch 2: training diverged \(learning rate 0.0001.*nothing written"):
+        train(dataset, out, quick(epochs=3), progress=False)
+    assert _outputs(out) == before
+
+
+def test_the_cli_says_a_diverged_run_in_one_line(dataset: Path, tmp_path: Path) -> None:
+    # A run made to diverge from outside: a hook that poisons the first loss, loaded by -c.
+    code = (
+        "import sys, fgil.train as ft; real = ft._Run.loss; "
+        "ft._Run.loss = lambda self, p, t: real(self, p, t) * float('inf'); "
+        "sys.argv = ['fgil.train', *sys.argv[1:]]; sys.exit(ft.main())"
+    )
+    out = tmp_path / "out"
+    r = subprocess.run([sys.executable, "-c", code, "--data", str(dataset), "--model", "mlp", "--out", str(out), "--quick", "--select", "val_loss", "--rollout-every", "0", "--threads", "1", "--no-progress"], capture_output=True, text=True, timeout=120)
+    assert_one_line_error(r, 2, "the training loss became", "in epoch 1: training diverged", "nothing written")
+    assert not (out / "mlp.safetensors").exists() and not (out / "checkpoint.pt").exists()
