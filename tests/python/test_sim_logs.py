@@ -249,3 +249,21 @@ def test_two_writers_of_one_path_leave_one_complete_log(tmp_path: Path) -> None:
     cols, info = fgil.load_trial_with_info(out)
     assert not info.truncated and info.metadata["seed"] in ("1", "2") and len(cols["time_secs"]) > 500
     assert not list(tmp_path.glob("same.partial-*")), "no staged file is left behind"
+
+
+def test_collect_stops_at_a_failure_and_lists_what_completed(fgil_sim: Path, tmp_path: Path) -> None:
+    """A file-size limit that some trials exceed: `collect` used to start every queued trial
+    after the first "File too large" (each leaving a partial) and wrote no manifest. It stops
+    starting trials and lists the ones that completed, so the same command resumes."""
+    import json
+
+    out = tmp_path / "d"
+    cmd = [str(fgil_sim), "collect", "--jobs", "1", "--out", str(out)]
+    r = subprocess.run(cmd, capture_output=True, text=True, preexec_fn=_file_size_limit(1 << 20), timeout=600)
+    assert r.returncode == 1 and "File too large" in r.stderr, r.stderr
+    partials = list(out.glob("*.partial-*"))
+    assert len(partials) <= 1, partials  # the one that failed; nothing started after it
+    manifest = json.loads((out / "manifest.json").read_text())
+    complete = {p.name for p in out.glob("*.mcap")} - {p.name for p in partials}
+    listed = set(manifest["train"]) | set(manifest["validation"])
+    assert manifest["complete"] is False and listed == complete, (listed, complete)

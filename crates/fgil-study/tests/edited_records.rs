@@ -153,8 +153,15 @@ fn a_record_cut_short_by_an_interrupt_is_no_upper_layer() {
     for k in 0..10 {
         let q = crane_x7::IK_SEED_RAD;
         let t = k * TICK_NS;
-        log.joints(Topic::FollowerJoints, t, &crane_x7::AXES, &q, &[0.0; 8], &[0.0; 8])
-            .unwrap();
+        log.joints(
+            Topic::FollowerJoints,
+            t,
+            &crane_x7::AXES,
+            &q,
+            &[0.0; 8],
+            &[0.0; 8],
+        )
+        .unwrap();
         log.pose(t, [0.3, 0.0, 0.06], [0.0, 0.0, 0.0, 1.0]).unwrap();
     }
     log.event(9 * TICK_NS, "interrupted").unwrap();
