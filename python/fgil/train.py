@@ -19,9 +19,11 @@ from __future__ import annotations
 import argparse
 import contextlib
 import copy
+import hashlib
 import json
 import math
 import os
+import re
 import signal
 import sys
 import threading
@@ -43,7 +45,7 @@ from fgil.dataset import ChannelRule, DatasetConfig, Sequences, build_sequences,
 from fgil.export import export, give_output_mode
 from fgil.layout import INPUT_ORDER
 from fgil.models import PAPER_LSTM_SIZES, PAPER_MLP_SIZES, Lstm, Mlp
-from fgil.rollout import score, teach_cases
+from fgil.rollout import ROLLOUT_SET, score, teach_cases
 
 QUICK_MLP_SIZES = (35, 64, 64, 42)
 QUICK_LSTM_SIZES = (35, 32, 32, 42)
@@ -296,6 +298,8 @@ class _Run:
         if resume:
             self.resume()
         self._load(train_files, val_files)
+        if resume:
+            self._check_resumed_counts()
         self.stopped = "epochs"
         self._mark = None
         self.t0 = time.perf_counter()
@@ -519,8 +523,26 @@ class _Run:
             "best": {"score": list(self.best["score"]), "epoch": self.best["epoch"]},
             "samples": self.samples,
             "wall_secs": self.wall_secs(),
+            **self.per_epoch(),
         }
         return tensors, values
+
+    def per_epoch(self) -> dict[str, int]:
+        """The optimizer steps and samples of one epoch on this run's data: a checkpoint's Adam
+        step count and sample count are these times its epochs."""
+        n = len(self.x_tr)
+        return {"steps_per_epoch": math.ceil(n / self.cfg.batch_size), "samples_per_epoch": n * (self.x_tr.shape[1] if self.lstm else 1)}
+
+    def _check_resumed_counts(self) -> None:
+        """The resumed checkpoint's epochs are epochs of this data (checked once it is loaded):
+        other data under the same settings would continue another run's optimizer state."""
+        saved, here = self._resumed_per_epoch, self.per_epoch()
+        if saved != here:
+            path = self.out_dir / "checkpoint.pt"
+            raise ParameterError(
+                f"{path}: was trained on other data ({saved['steps_per_epoch']} optimizer steps, {saved['samples_per_epoch']} samples per epoch; "
+                f"{self.data_dir} gives {here['steps_per_epoch']} and {here['samples_per_epoch']}); resume it on its own dataset, or train again without --resume"
+            )
 
     def resume(self) -> int:
         """Loads ``checkpoint.pt`` from the output directory, checked whole before any of it is
@@ -533,7 +555,7 @@ class _Run:
         if saved != want:
             diff = sorted(k for k in set(saved) | set(want) if saved.get(k) != want.get(k))
             raise ParameterError(f"{path}: was trained with other settings ({', '.join(diff)}); resume with the same ones")
-        _check_checkpoint_tensors(path, tensors, self._expected_tensors(len(values["history"]) > 0))
+        _check_checkpoint_tensors(path, tensors, self._expected_tensors(len(values["history"]) > 0), values)
 
         def part(prefix: str) -> dict[str, torch.Tensor]:
             return {k[len(prefix) :]: v for k, v in tensors.items() if k.startswith(prefix)}
@@ -548,6 +570,7 @@ class _Run:
         self.best = {"score": tuple(values["best"]["score"]), "epoch": values["best"]["epoch"], "state": part("best/")}
         self.history, self.samples = values["history"], values["samples"]
         self.secs_before = values["wall_secs"]
+        self._resumed_per_epoch = {k: values[k] for k in ("steps_per_epoch", "samples_per_epoch")}
         return len(self.history)
 
     def _expected_tensors(self, stepped: bool) -> dict[str, tuple[torch.Size, torch.dtype]]:
@@ -568,8 +591,40 @@ class _Run:
 #: The layout of ``checkpoint.pt`` since pickles are no longer read: a safetensors file (tensors
 #: only, parsed by a bounded reader) whose metadata hold the rest of the state as JSON. A
 #: pickle (``torch.save``, what earlier releases wrote) runs code when it is loaded, so a
-#: crafted ``checkpoint.pt`` could run anything; it is refused unread.
-CHECKPOINT_FORMAT = "fgil-checkpoint/1"
+#: crafted ``checkpoint.pt`` could run anything; it is refused unread. Version 2 adds the
+#: sha256 of the whole state and the per-epoch counts (version 1 is refused: no checksum).
+CHECKPOINT_FORMAT = "fgil-checkpoint/2"
+#: The keys of a checkpoint's record, and of an epoch of its history (the rollout keys are
+#: there together or not at all).
+_RECORD_KEYS = {"format", "config", "history", "best", "samples", "wall_secs", "steps_per_epoch", "samples_per_epoch", "sha256"}
+_EPOCH_KEYS = {"epoch", "train_loss", "val_loss", "wall_secs"}
+_ROLLOUT_KEYS = {"rollout_iou", "rollout_chamfer_mm", "rollout_faults"}
+#: The deepest nesting of a record's JSON (this release's is 4): deeper is refused before it is
+#: parsed (100 000 levels made the parser raise RecursionError).
+MAX_RECORD_DEPTH = 16
+#: The largest count a checkpoint may hold (samples, steps): exact in a float64.
+MAX_COUNT = 2**53
+#: The longest wall time a checkpoint may record [s]: ten years.
+MAX_WALL_SECS = 10 * 365.25 * 86400
+#: The largest mean Chamfer distance of a rollout [mm] (the board is 0.2 m wide; a run that
+#: lays no ink counts 100 mm).
+MAX_CHAMFER_MM = 1e4
+#: A float32 counts every integer up to this; Adam's step count saturates there.
+_F32_EXACT = 2**24
+
+
+def _checkpoint_sha256(tensors: dict[str, torch.Tensor], values: dict) -> str:
+    """sha256 of every tensor (name, dtype, shape, bytes) and of the record without its
+    ``sha256``, serialized canonically (sorted keys; a float as repr writes it, so the value read
+    back serializes the same)."""
+    h = hashlib.sha256()
+    for name in sorted(tensors):
+        t = tensors[name].detach().cpu().contiguous()
+        h.update(json.dumps([name, str(t.dtype), list(t.shape)]).encode() + b"\0")
+        h.update(t.reshape(-1).numpy().tobytes())
+    rest = {k: v for k, v in values.items() if k != "sha256"}
+    h.update(json.dumps(rest, sort_keys=True).encode())
+    return h.hexdigest()
 
 
 def _write_checkpoint(path: Path, tensors: dict[str, torch.Tensor], values: dict) -> None:
@@ -577,7 +632,20 @@ def _write_checkpoint(path: Path, tensors: dict[str, torch.Tensor], values: dict
 
     # Copies: safetensors refuses tensors that share memory, and the file must own its bytes.
     owned = {k: v.detach().cpu().clone().contiguous() for k, v in tensors.items()}
+    values = json.loads(json.dumps(values))  # hashed as it will be read back
+    values["sha256"] = _checkpoint_sha256(owned, values)
     save_file(owned, str(path), metadata={"fgil.checkpoint": json.dumps(values)})
+
+
+def _json_depth(text: str) -> int:
+    """How deep the arrays and objects of JSON ``text`` nest, counted without parsing it
+    (linear time: escapes dropped, then strings, then everything but brackets)."""
+    bare = re.sub(r'"[^"]*"', "", re.sub(r"\\.", "", text, flags=re.S))
+    brackets = np.frombuffer(re.sub(r"[^\[\]{}]", "", bare).encode(), np.uint8)
+    if not brackets.size:
+        return 0
+    steps = np.where((brackets == ord("[")) | (brackets == ord("{")), 1, -1)
+    return int(np.cumsum(steps).max())
 
 
 def _read_checkpoint(path: Path) -> tuple[dict[str, torch.Tensor], dict]:
@@ -590,10 +658,23 @@ def _read_checkpoint(path: Path) -> tuple[dict[str, torch.Tensor], dict]:
             tensors = {k: f.get_tensor(k) for k in f.keys()}
     except (SafetensorError, OSError, RuntimeError, ValueError) as e:
         raise _bad_checkpoint(path, _unreadable_why(path, e)) from None
+    record = meta.get("fgil.checkpoint")
+    if not isinstance(record, str):
+        raise _bad_checkpoint(path, "lacks a readable 'fgil.checkpoint' record (none)")
+    depth = _json_depth(record)
+    if depth > MAX_RECORD_DEPTH:
+        raise _bad_checkpoint(path, f"its 'fgil.checkpoint' record nests {depth} levels deep (at most {MAX_RECORD_DEPTH})")
     try:
-        values = json.loads(meta["fgil.checkpoint"])
-    except (KeyError, TypeError, json.JSONDecodeError) as e:
-        raise _bad_checkpoint(path, f"lacks a readable 'fgil.checkpoint' record ({e!r})") from None
+        values = json.loads(record)
+    except (ValueError, RecursionError) as e:  # JSONDecodeError, an integer of over 4300 digits
+        raise _bad_checkpoint(path, f"lacks a readable 'fgil.checkpoint' record ({str(e)[:200]})") from None
+    if not isinstance(values, dict) or values.get("format") != CHECKPOINT_FORMAT:
+        got = values.get("format") if isinstance(values, dict) else type(values).__name__
+        if got == "fgil-checkpoint/1":
+            raise _bad_checkpoint(path, "is of an earlier release (format 'fgil-checkpoint/1', without a checksum)")
+        raise _bad_checkpoint(path, f"format {_short(got)} is not {CHECKPOINT_FORMAT!r}")
+    if values.get("sha256") != _checkpoint_sha256(tensors, values):
+        raise _bad_checkpoint(path, "its tensors or record do not match the sha256 they were written with (damaged or edited since)")
     _check_checkpoint_values(path, values)
     return tensors, values
 
@@ -620,41 +701,108 @@ def _is_number(v) -> bool:
     return isinstance(v, (int, float)) and not isinstance(v, bool)
 
 
-def _check_checkpoint_values(path: Path, v) -> None:
-    """The JSON part: every value the run reads, of its type (a hand-edited or foreign record
-    is refused, naming the key, instead of failing later in the run)."""
-    if not isinstance(v, dict) or v.get("format") != CHECKPOINT_FORMAT:
-        got = v.get("format") if isinstance(v, dict) else type(v).__name__
-        raise _bad_checkpoint(path, f"format {got!r} is not {CHECKPOINT_FORMAT!r}")
-    if not isinstance(v.get("config"), dict):
-        raise _bad_checkpoint(path, "'config' is not a record of settings")
-    hist = v.get("history")
+def _short(v) -> str:
+    """``v`` for a message, cut to 60 characters (a record may hold anything)."""
+    if isinstance(v, int) and not isinstance(v, bool) and v.bit_length() > 128:
+        return f"<an integer of {v.bit_length()} bits>"
+    r = repr(v)
+    return r if len(r) <= 60 else r[:57] + "..."
+
+
+def _is_count(v, lo: int = 0, hi: int = MAX_COUNT) -> bool:
+    return isinstance(v, int) and not isinstance(v, bool) and lo <= v <= hi
+
+
+def _in_range(v, lo: float, hi: float) -> bool:
+    return _is_number(v) and math.isfinite(v) and lo <= v <= hi
+
+
+def _selection(select: str, hist: list[dict]) -> tuple[int, list[float]]:
+    """The epoch and score ``_Run._consider`` keeps over ``hist``: the first best."""
+    best: tuple = (math.inf,)
+    epoch = 0
+    for h in hist:
+        if select == "val_loss":
+            score: tuple = (h["val_loss"],)
+        elif "rollout_iou" in h:
+            score = (-h["rollout_iou"], h["val_loss"])
+        else:
+            continue
+        if score < best:
+            best, epoch = score, h["epoch"]
+    return epoch, list(best)
+
+
+def _check_checkpoint_values(path: Path, v: dict) -> None:
+    """The JSON part: every value the run reads, of its type, in its range and finite, and
+    consistent with the others (the history's epochs in order and in time, the kept epoch the
+    one the history selects, the counts those of the epochs run); an unknown key is refused."""
+
+    def bad(why: str) -> WeightsError:
+        return _bad_checkpoint(path, why)
+
+    if set(v) != _RECORD_KEYS:
+        raise bad(f"its record has other keys than a checkpoint's (missing {sorted(_RECORD_KEYS - set(v))}, unexpected {sorted(set(v) - _RECORD_KEYS)[:3]})")
+    if not isinstance(v["config"], dict):
+        raise bad("'config' is not a record of settings")
+    hist = v["history"]
     if not isinstance(hist, list) or not all(isinstance(h, dict) for h in hist):
-        raise _bad_checkpoint(path, "'history' is not a list of epochs")
+        raise bad("'history' is not a list of epochs")
+    last_secs = 0.0
     for i, h in enumerate(hist):
         if h.get("epoch") != i + 1 or isinstance(h.get("epoch"), bool):
-            raise _bad_checkpoint(path, f"'history'[{i}] is epoch {h.get('epoch')!r}, expected {i + 1}")
-        bad = [k for k in ("train_loss", "val_loss", "wall_secs") if not _is_number(h.get(k))]
-        bad += [k for k in ("rollout_iou", "rollout_chamfer_mm", "rollout_faults") if k in h and not _is_number(h[k])]
-        if bad:
-            raise _bad_checkpoint(path, f"'history'[{i}] lacks a number for {', '.join(bad)}")
-    best = v.get("best")
-    score = best.get("score") if isinstance(best, dict) else None
+            raise bad(f"'history'[{i}] is epoch {_short(h.get('epoch'))}, expected {i + 1}")
+        keys = set(h)
+        missing = sorted((_EPOCH_KEYS | (_ROLLOUT_KEYS if keys & _ROLLOUT_KEYS else set())) - keys)
+        if missing:
+            raise bad(f"'history'[{i}] lacks a number for {', '.join(missing)}")
+        if keys - _EPOCH_KEYS - _ROLLOUT_KEYS:
+            raise bad(f"'history'[{i}] has keys no epoch has: {sorted(keys - _EPOCH_KEYS - _ROLLOUT_KEYS)[:3]}")
+        wrong = [k for k in ("train_loss", "val_loss", "wall_secs", *sorted(keys & _ROLLOUT_KEYS)) if not _is_number(h[k])]
+        if wrong:
+            raise bad(f"'history'[{i}] lacks a number for {', '.join(wrong)}")
+        ranges = {
+            "train_loss": (0.0, math.inf, "a finite loss >= 0"),
+            "val_loss": (0.0, math.inf, "a finite loss >= 0"),
+            "wall_secs": (last_secs, MAX_WALL_SECS, f"a time in [{last_secs:g}, {MAX_WALL_SECS:g}] s (the epochs are in time order)"),
+            "rollout_iou": (0.0, 1.0, "an IoU in [0, 1]"),
+            "rollout_chamfer_mm": (0.0, MAX_CHAMFER_MM, f"a distance in [0, {MAX_CHAMFER_MM:g}] mm"),
+        }
+        for k, (lo, hi, what) in ranges.items():
+            if k in h and not _in_range(h[k], lo, hi):
+                raise bad(f"'history'[{i}].{k} = {_short(h[k])} is not {what}")
+        if "rollout_faults" in h and not _is_count(h["rollout_faults"], 0, len(ROLLOUT_SET)):
+            raise bad(f"'history'[{i}].rollout_faults = {_short(h['rollout_faults'])} is not a count of faults in 0..{len(ROLLOUT_SET)}")
+        last_secs = h["wall_secs"]
+    best = v["best"]
+    if not isinstance(best, dict) or set(best) != {"score", "epoch"}:
+        raise bad("'best' is not a record of the kept epoch and its score")
+    score, epoch = best["score"], best["epoch"]
     if not isinstance(score, list) or not 1 <= len(score) <= 2 or not all(_is_number(x) for x in score):
-        raise _bad_checkpoint(path, "'best.score' is not a list of one or two numbers")
-    epoch = best.get("epoch")
-    if isinstance(epoch, bool) or not isinstance(epoch, int) or not 0 <= epoch <= len(hist):
-        raise _bad_checkpoint(path, f"'best.epoch' = {epoch!r} is not an epoch of the history (0..{len(hist)})")
-    samples, secs = v.get("samples"), v.get("wall_secs")
-    if isinstance(samples, bool) or not isinstance(samples, int) or samples < 0:
-        raise _bad_checkpoint(path, f"'samples' = {samples!r} is not a count")
-    if not _is_number(secs) or not math.isfinite(secs) or secs < 0:
-        raise _bad_checkpoint(path, f"'wall_secs' = {secs!r} is not a duration")
+        raise bad("'best.score' is not a list of one or two numbers")
+    if not _is_count(epoch, 0, len(hist)):
+        raise bad(f"'best.epoch' = {_short(epoch)} is not an epoch of the history (0..{len(hist)})")
+    select = v["config"].get("select")
+    if select not in ("val_loss", "rollout"):
+        raise bad(f"'config.select' = {_short(select)} is not 'val_loss' or 'rollout'")
+    want_epoch, want_score = _selection(select, hist)
+    if epoch != want_epoch or [float(x) for x in score] != want_score:
+        raise bad(f"'best' (epoch {epoch}, score {_short(score)}) is not what its history selects by {select} (epoch {want_epoch}, score {want_score})")
+    spe, sape = v["steps_per_epoch"], v["samples_per_epoch"]
+    if not _is_count(sape, 1) or not _is_count(spe, 1, sape):
+        raise bad(f"'steps_per_epoch' = {_short(spe)}, 'samples_per_epoch' = {_short(sape)} are not counts (1 <= steps <= samples <= 2^53)")
+    samples = v["samples"]
+    if not _is_count(samples) or samples != len(hist) * sape:
+        raise bad(f"'samples' = {_short(samples)} is not the {len(hist)} epochs' {len(hist) * sape} samples")
+    secs = v["wall_secs"]
+    if not _in_range(secs, last_secs, MAX_WALL_SECS):
+        raise bad(f"'wall_secs' = {_short(secs)} is not a duration in [{last_secs:g}, {MAX_WALL_SECS:g}] s")
 
 
-def _check_checkpoint_tensors(path: Path, tensors: dict[str, torch.Tensor], want: dict) -> None:
-    """Exactly the tensors of this run, of their shapes and dtypes, and finite: a NaN in the
-    weights or in Adam's moments would silently poison every later epoch."""
+def _check_checkpoint_tensors(path: Path, tensors: dict[str, torch.Tensor], want: dict, values: dict) -> None:
+    """Exactly the tensors of this run, of their shapes and dtypes, finite, and of their range:
+    Adam's second moments >= 0 and its step count that of the epochs run, the RNG states ones
+    torch can restore (a NaN or a negative moment would silently poison every later epoch)."""
     missing, extra = sorted(set(want) - set(tensors)), sorted(set(tensors) - set(want))
     if missing or extra:
         raise _bad_checkpoint(path, f"holds other tensors than this run's (missing {missing[:3]}, unexpected {extra[:3]})")
@@ -665,6 +813,21 @@ def _check_checkpoint_tensors(path: Path, tensors: dict[str, torch.Tensor], want
         if t.is_floating_point() and not bool(torch.isfinite(t).all()):
             i = int((~torch.isfinite(t)).flatten().nonzero()[0])
             raise _bad_checkpoint(path, f"tensor '{name}' has a non-finite value ({t.flatten()[i].item()}) at flat index {i}: it cannot be resumed")
+        if name.endswith("/exp_avg_sq") and bool((t < 0).any()):
+            i = int((t < 0).flatten().nonzero()[0])
+            raise _bad_checkpoint(path, f"tensor '{name}' has a negative second moment ({t.flatten()[i].item()}) at flat index {i}")
+    steps = len(values["history"]) * values["steps_per_epoch"]
+    # Adam counts its steps in a float32: exact up to 2^24, where adding 1 no longer changes it.
+    lo, hi = (steps, steps) if steps <= _F32_EXACT else (_F32_EXACT, steps)
+    for name in sorted(k for k in want if k.endswith("/step")):
+        step = float(tensors[name])
+        if not (step.is_integer() and lo <= step <= hi):
+            raise _bad_checkpoint(path, f"tensor '{name}' = {step:g} is not the {steps} optimizer steps of its {len(values['history'])} epochs")
+    for name in ("rng/generator", "rng/torch"):
+        try:
+            torch.Generator().set_state(tensors[name])  # a scratch generator: nothing is changed
+        except (RuntimeError, ValueError, TypeError) as e:
+            raise _bad_checkpoint(path, f"tensor '{name}' is not a state of torch's random generator ({str(e)[:100]})") from None
 
 
 def _check_out_dir(out_dir: Path, data_dir: Path) -> None:

@@ -87,13 +87,44 @@ def test_an_old_pickled_checkpoint_says_to_restart(dataset: Path, trained: Path,
         train(dataset, out, quick(), progress=False, resume=True)
 
 
-def _edit_checkpoint(path: Path, edit) -> None:
+def _edit_checkpoint(path: Path, edit, sign: bool = True) -> None:
+    """``edit(tensors, values)`` applied to a checkpoint, signed again (its sha256 recomputed,
+    as a crafted file would be) unless ``sign`` is False: the checks of the values themselves
+    are then what refuses it."""
+    from fgil.train import _checkpoint_sha256
+
     with safe_open(str(path), "pt") as f:
         meta = f.metadata()
         tensors = {k: f.get_tensor(k) for k in f.keys()}
     values = json.loads(meta["fgil.checkpoint"])
     edit(tensors, values)
+    if sign and isinstance(values, dict):
+        values = json.loads(json.dumps(values))
+        values["sha256"] = _checkpoint_sha256(tensors, values)
     save_file(tensors, str(path), metadata={"fgil.checkpoint": json.dumps(values)})
+
+
+def _raw_record(path: Path, record: str) -> None:
+    """The checkpoint's tensors with ``record`` as its metadata, verbatim."""
+    with safe_open(str(path), "pt") as f:
+        tensors = {k: f.get_tensor(k) for k in f.keys()}
+    save_file(tensors, str(path), metadata={"fgil.checkpoint": record})
+
+
+def _flip_a_tensor_bit(path: Path) -> None:
+    """One bit of the tensor data flipped (the header, and so the record, intact)."""
+    b = bytearray(path.read_bytes())
+    start = 8 + int.from_bytes(b[:8], "little")
+    b[start + (len(b) - start) // 2] ^= 0x01
+    path.write_bytes(bytes(b))
+
+
+def _with_rollouts(v: dict, iou=0.5, chamfer=3.0, faults=0) -> None:
+    v["history"][0].update(rollout_iou=iou, rollout_chamfer_mm=chamfer, rollout_faults=faults)
+
+
+def _deep(levels: int) -> str:
+    return "[" * levels + "]" * levels
 
 
 def _set(tensors: dict, name: str, index: int, value: float) -> None:
@@ -112,13 +143,55 @@ DAMAGE = {
     "a NaN weight": (lambda p: _edit_checkpoint(p, lambda t, v: _set(t, "model/mlp.1.bias", 3, float("nan"))), r"'model/mlp.1.bias' has a non-finite value \(nan\) at flat index 3"),
     "an inf in Adam's state": (lambda p: _edit_checkpoint(p, lambda t, v: _set(t, "optimizer/2/exp_avg_sq", 7, float("inf"))), r"'optimizer/2/exp_avg_sq' has a non-finite value \(inf\) at flat index 7"),
     "a NaN in the kept model": (lambda p: _edit_checkpoint(p, lambda t, v: _set(t, "best/mlp.0.weight", 0, float("nan"))), "'best/mlp.0.weight' has a non-finite value"),
-    "no history": (lambda p: _edit_checkpoint(p, lambda t, v: v.pop("history")), "'history' is not a list"),
+    "no history": (lambda p: _edit_checkpoint(p, lambda t, v: v.pop("history")), r"other keys than a checkpoint's \(missing \['history'\]"),
+    "history not a list": (lambda p: _edit_checkpoint(p, lambda t, v: v.update(history={})), "'history' is not a list"),
     "a history out of order": (lambda p: _edit_checkpoint(p, lambda t, v: v["history"][0].update(epoch=5)), r"'history'\[0\] is epoch 5, expected 1"),
     "a loss that is text": (lambda p: _edit_checkpoint(p, lambda t, v: v["history"][0].update(val_loss="low")), r"'history'\[0\] lacks a number for val_loss"),
     "a kept epoch never run": (lambda p: _edit_checkpoint(p, lambda t, v: v["best"].update(epoch=9)), r"'best.epoch' = 9"),
     "a foreign format": (lambda p: _edit_checkpoint(p, lambda t, v: v.update(format="other/1")), "format 'other/1'"),
     "no record": (lambda p: save_file({"a": torch.zeros(1)}, str(p)), "lacks a readable 'fgil.checkpoint' record"),
+    # -- the re-audit: values of the right type, out of their range or inconsistent
+    "Adam's step negative": (lambda p: _edit_checkpoint(p, lambda t, v: t.update({"optimizer/0/step": torch.tensor(-1.0)})), r"'optimizer/0/step' = -1 is not the \d+ optimizer steps of its 1 epochs"),
+    "Adam's step 3e38": (lambda p: _edit_checkpoint(p, lambda t, v: t.update({"optimizer/3/step": torch.tensor(3e38)})), "'optimizer/3/step' = 3e\\+38 is not the"),
+    "Adam's step fractional": (lambda p: _edit_checkpoint(p, lambda t, v: t.update({"optimizer/1/step": t["optimizer/1/step"] + 0.5})), "'optimizer/1/step' = .* is not the"),
+    "Adam's step one more": (lambda p: _edit_checkpoint(p, lambda t, v: t.update({"optimizer/2/step": t["optimizer/2/step"] + 1})), "'optimizer/2/step' = .* is not the"),
+    "a negative second moment": (lambda p: _edit_checkpoint(p, lambda t, v: t.update({"optimizer/0/exp_avg_sq": -t["optimizer/0/exp_avg_sq"] - 1.0})), r"'optimizer/0/exp_avg_sq' has a negative second moment \(-1.*\) at flat index 0"),
+    "a random torch RNG state": (lambda p: _edit_checkpoint(p, lambda t, v: t.update({"rng/torch": torch.randint(0, 256, t["rng/torch"].shape, dtype=torch.uint8, generator=torch.Generator().manual_seed(1))})), "'rng/torch' is not a state of torch's random generator"),
+    "a random data RNG state": (lambda p: _edit_checkpoint(p, lambda t, v: t.update({"rng/generator": torch.randint(0, 256, t["rng/generator"].shape, dtype=torch.uint8, generator=torch.Generator().manual_seed(2))})), "'rng/generator' is not a state of torch's random generator"),
+    "a NaN score": (lambda p: _edit_checkpoint(p, lambda t, v: v["best"].update(score=[float("nan")])), r"'best' \(epoch 1, score \[nan\]\) is not what its history selects by val_loss \(epoch 1, score"),
+    "a score of -inf": (lambda p: _edit_checkpoint(p, lambda t, v: v["best"].update(score=[float("-inf")])), r"'best' \(epoch 1, score \[-inf\]\) is not what"),
+    "a score of another epoch": (lambda p: _edit_checkpoint(p, lambda t, v: v["best"].update(score=[-1e30])), r"score \[-1e\+30\]\) is not what its history selects"),
+    "kept epoch 0 of 1": (lambda p: _edit_checkpoint(p, lambda t, v: v["best"].update(epoch=0, score=[float("inf")])), r"'best' \(epoch 0, score \[inf\]\) is not what its history selects by val_loss \(epoch 1"),
+    "a kept epoch of 1.0": (lambda p: _edit_checkpoint(p, lambda t, v: v["best"].update(epoch=1.0)), r"'best.epoch' = 1.0 is not an epoch"),
+    "a NaN validation loss": (lambda p: _edit_checkpoint(p, lambda t, v: v["history"][0].update(val_loss=float("nan"))), r"'history'\[0\].val_loss = nan is not a finite loss >= 0"),
+    "an infinite training loss": (lambda p: _edit_checkpoint(p, lambda t, v: v["history"][0].update(train_loss=float("inf"))), r"'history'\[0\].train_loss = inf is not a finite loss"),
+    "a negative loss": (lambda p: _edit_checkpoint(p, lambda t, v: v["history"][0].update(train_loss=-0.5)), r"'history'\[0\].train_loss = -0.5 is not"),
+    "an IoU of 2.5": (lambda p: _edit_checkpoint(p, lambda t, v: _with_rollouts(v, iou=2.5)), r"'history'\[0\].rollout_iou = 2.5 is not an IoU in \[0, 1\]"),
+    "an IoU alone": (lambda p: _edit_checkpoint(p, lambda t, v: v["history"][0].update(rollout_iou=0.5)), r"'history'\[0\] lacks a number for rollout_chamfer_mm, rollout_faults"),
+    "a NaN Chamfer distance": (lambda p: _edit_checkpoint(p, lambda t, v: _with_rollouts(v, chamfer=float("nan"))), r"rollout_chamfer_mm = nan is not a distance"),
+    "more faults than rollouts": (lambda p: _edit_checkpoint(p, lambda t, v: _with_rollouts(v, faults=7)), r"rollout_faults = 7 is not a count of faults in 0..6"),
+    "an epoch before its predecessor": (lambda p: _edit_checkpoint(p, lambda t, v: v["history"][0].update(wall_secs=-1.0)), r"'history'\[0\].wall_secs = -1.0 is not a time"),
+    "samples 10^400": (lambda p: _edit_checkpoint(p, lambda t, v: v.update(samples=10**400)), r"'samples' = <an integer of 1329 bits> is not the 1 epochs' \d+ samples"),
+    "samples one more": (lambda p: _edit_checkpoint(p, lambda t, v: v.update(samples=v["samples"] + 1)), r"'samples' = \d+ is not the 1 epochs'"),
+    "no steps per epoch": (lambda p: _edit_checkpoint(p, lambda t, v: v.update(steps_per_epoch=0)), r"'steps_per_epoch' = 0, 'samples_per_epoch' = \d+ are not counts"),
+    "a wall time of 1e308": (lambda p: _edit_checkpoint(p, lambda t, v: v.update(wall_secs=1e308)), r"'wall_secs' = 1e\+308 is not a duration"),
+    "an unknown key": (lambda p: _edit_checkpoint(p, lambda t, v: v.update(zzz=1)), r"unexpected \['zzz'\]"),
+    "an unknown key in an epoch": (lambda p: _edit_checkpoint(p, lambda t, v: v["history"][0].update(extra=[])), r"'history'\[0\] has keys no epoch has: \['extra'\]"),
+    "the previous format": (lambda p: _edit_checkpoint(p, lambda t, v: v.update(format="fgil-checkpoint/1")), "is of an earlier release .*without a checksum"),
+    "a record nested 100 000 deep": (lambda p: _raw_record(p, _deep(100_000)), "record nests 100000 levels deep \\(at most 16\\)"),
+    "a setting nested 100 000 deep": (lambda p: _raw_record(p, _read_record(p)[:-1] + ', "deep": ' + '{"a": ' * 100_000 + "null" + "}" * 100_000 + "}"), "record nests 100001 levels deep"),
+    "an integer of 5000 digits": (lambda p: _raw_record(p, '{"samples": ' + "9" * 5000 + "}"), "lacks a readable 'fgil.checkpoint' record \\(Exceeds the limit"),
+    # -- damage that keeps every value plausible: only the checksum tells
+    "a bit flipped in a tensor": (_flip_a_tensor_bit, "do not match the sha256 they were written with"),
+    "a loss edited, not signed": (lambda p: _edit_checkpoint(p, lambda t, v: v["history"][0].update(val_loss=v["history"][0]["val_loss"] * 0.5), sign=False), "do not match the sha256"),
+    "a weight edited, not signed": (lambda p: _edit_checkpoint(p, lambda t, v: _set(t, "best/mlp.0.weight", 0, 0.25), sign=False), "do not match the sha256"),
+    "no checksum": (lambda p: _edit_checkpoint(p, lambda t, v: v.pop("sha256"), sign=False), "do not match the sha256"),
 }
+
+
+def _read_record(path: Path) -> str:
+    with safe_open(str(path), "pt") as f:
+        return f.metadata()["fgil.checkpoint"]
 
 
 def _no_data_load(*_args, **_kw):
@@ -147,12 +220,43 @@ def test_a_damaged_checkpoint_is_one_line_on_the_cli(dataset: Path, trained: Pat
     assert_one_line_error(r, 2, "'model/mlp.0.weight'", "non-finite")
 
 
+@pytest.mark.parametrize("damage", ["Adam's step negative", "a random data RNG state", "a record nested 100 000 deep", "samples 10^400", "a negative second moment", "a bit flipped in a tensor"])
+def test_the_re_audits_checkpoints_are_one_line_on_the_cli(dataset: Path, trained: Path, tmp_path: Path, damage: str) -> None:
+    """Each was a traceback (ZeroDivisionError, "Invalid mt19937 state", RecursionError), a run
+    lost to an OverflowError at its end, NaN losses, or a silent resume."""
+    out = copy_run(trained, tmp_path)
+    DAMAGE[damage][0](out / "checkpoint.pt")
+    before = _outputs(out)
+    r = run_cli("--data", str(dataset), "--model", "mlp", "--out", str(out), "--quick", "--epochs", "4", "--select", "val_loss", "--rollout-every", "0", "--threads", "1", "--resume", "--no-progress")
+    assert_one_line_error(r, 2, "checkpoint.pt", "train again without --resume")
+    assert _outputs(out) == before
+
+
+def test_a_checkpoint_resumes_only_on_its_own_data(dataset: Path, trained: Path, tmp_path: Path) -> None:
+    """The same settings on other trials would continue another run's Adam state and counts."""
+    from fgil.dataset import read_manifest
+
+    train_files, val_files, _ = read_manifest(dataset)
+    other = tmp_path / "other"
+    other.mkdir()
+    for f in [*train_files[:-5], *val_files]:
+        os.link(f, other / f.name)
+    manifest = {"format": "fgil-dataset/1", "complete": True, "train": [f.name for f in train_files[:-5]], "validation": [f.name for f in val_files]}
+    (other / "manifest.json").write_text(json.dumps(manifest))
+    out = copy_run(trained, tmp_path)
+    before = _outputs(out)
+    with pytest.raises(fgil.ParameterError, match=r"checkpoint.pt: was trained on other data \(\d+ optimizer steps, \d+ samples per epoch; .*other gives"):
+        train(other, out, quick(epochs=2), progress=False, resume=True)
+    assert _outputs(out) == before
+
+
 def test_the_checkpoint_holds_no_pickle_and_resumes(dataset: Path, trained: Path, tmp_path: Path) -> None:
     out = copy_run(trained, tmp_path)
     head = (out / "checkpoint.pt").read_bytes()[:16]
     assert not head.startswith(b"PK") and head[:1] != b"\x80"
     with safe_open(str(out / "checkpoint.pt"), "pt") as f:
-        assert json.loads(f.metadata()["fgil.checkpoint"])["format"] == "fgil-checkpoint/1"
+        record = json.loads(f.metadata()["fgil.checkpoint"])
+    assert record["format"] == "fgil-checkpoint/2" and len(record["sha256"]) == 64
     m = train(dataset, out, quick(epochs=2), progress=False, resume=True)
     assert [h["epoch"] for h in m["history"]] == [1, 2]
 
