@@ -31,7 +31,21 @@ import time
 from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 
-import numpy as np
+
+def _stop_while_starting(signum, frame):  # noqa: ARG001 - signal handler signature
+    """A stop signal before `main` has installed its own handlers: torch takes seconds to import,
+    and a SIGINT there was a KeyboardInterrupt traceback, a SIGHUP or SIGTERM the default
+    action. Nothing has been written yet: one line, and the exit status a shell reports."""
+    os.write(2, f"interrupted by {signal.Signals(signum).name} while starting: nothing written\n".encode())
+    os._exit(128 + signum)
+
+
+if __name__ == "__main__":  # `python -m fgil.train`: before the heavy imports below
+    for _s in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP):
+        if _s != signal.SIGHUP or signal.getsignal(_s) is not signal.SIG_IGN:  # `nohup` kept
+            signal.signal(_s, _stop_while_starting)
+
+import numpy as np  # noqa: E402 - after the signal handlers of `python -m fgil.train`
 
 try:
     import torch
@@ -1025,24 +1039,37 @@ def config_from_args(args: argparse.Namespace) -> TrainConfig:
     )
 
 
+def _exiting() -> None:
+    """From here the process only reports and exits: a further stop signal is ignored (it
+    would otherwise be a KeyboardInterrupt traceback in the middle of the report)."""
+    if threading.current_thread() is threading.main_thread():
+        for s in STOP_SIGNALS:
+            signal.signal(s, signal.SIG_IGN)
+
+
 def main(argv: list[str] | None = None) -> int:
     args = _parser().parse_args(argv)
     # SIGINT (also when started in the background, where it is ignored by default), SIGTERM and
     # SIGHUP stop the run after exporting the best checkpoint so far. A SIGHUP ignored by the
-    # parent stays ignored: that is `nohup`, asking the run to outlive its terminal.
+    # parent stays ignored: that is `nohup`, asking the run to outlive its terminal. (Until
+    # here, under `python -m`, `_stop_while_starting` exits at once.)
     for s in STOP_SIGNALS:
         if s != signal.SIGHUP or signal.getsignal(s) is not signal.SIG_IGN:
             signal.signal(s, _interrupt)
     try:
         cfg = config_from_args(args)
         m = train(args.data, args.out, cfg, progress=not args.no_progress, resume=args.resume)
+        _exiting()
     except (FgilError, ValueError) as e:
+        _exiting()
         print(f"error: {e}", file=sys.stderr)
         return 2
     except OSError as e:  # e.g. --out on a full or read-only disk: said, not a traceback
+        _exiting()
         print(f"error: {e}", file=sys.stderr)
         return 1
     except KeyboardInterrupt:
+        _exiting()
         print(f"interrupted before the first epoch was complete: nothing written (the files already in {args.out} are kept)", file=sys.stderr)
         return 128 + (_SIGNAL_SEEN[0] if _SIGNAL_SEEN else signal.SIGINT)
     print(

@@ -5,6 +5,7 @@ weight files with impossible statistics, and outputs of the ordinary mode."""
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import shutil
@@ -738,3 +739,55 @@ def test_the_cli_says_a_diverged_run_in_one_line(dataset: Path, tmp_path: Path) 
     r = subprocess.run([sys.executable, "-c", code, "--data", str(dataset), "--model", "mlp", "--out", str(out), "--quick", "--select", "val_loss", "--rollout-every", "0", "--threads", "1", "--no-progress"], capture_output=True, text=True, timeout=120)
     assert_one_line_error(r, 2, "the training loss became", "in epoch 1: training diverged", "nothing written")
     assert not (out / "mlp.safetensors").exists() and not (out / "checkpoint.pt").exists()
+
+
+# -- 13: a stop signal while starting (torch imports for seconds) -----------------------------
+
+
+def _start_and_signal_inside_torchs_import(cmd: list[str], sig: int, preexec=None) -> subprocess.Popen:
+    """Starts ``cmd`` and sends ``sig`` once torch's shared library is mapped: the signal lands
+    while torch is being imported (a second or more), before `main` runs."""
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, preexec_fn=preexec)
+    deadline = time.monotonic() + 60
+    while proc.poll() is None and time.monotonic() < deadline:
+        with contextlib.suppress(OSError):
+            if "libtorch" in Path(f"/proc/{proc.pid}/maps").read_text():
+                break
+        time.sleep(0.002)
+    assert proc.poll() is None, "the command ended before torch was imported"
+    proc.send_signal(sig)
+    return proc
+
+
+def _default_stop_signals() -> None:
+    for s in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP):
+        signal.signal(s, signal.SIG_DFL)
+
+
+@pytest.mark.skipif(not Path("/proc/self/maps").exists(), reason="needs /proc/<pid>/maps")
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGHUP, signal.SIGTERM])
+def test_a_stop_signal_while_torch_is_imported_is_one_line_and_128_plus_its_number(tmp_path: Path, sig: int) -> None:
+    """SIGINT there was a KeyboardInterrupt traceback (exit -2), SIGHUP and SIGTERM killed the
+    process by their default action (-1, -15)."""
+    out = tmp_path / "out"
+    cmd = [*CLI, "--data", str(tmp_path / "no-dataset"), "--model", "mlp", "--out", str(out), "--quick", "--no-progress"]
+    proc = _start_and_signal_inside_torchs_import(cmd, sig, preexec=_default_stop_signals)
+    _, stderr = proc.communicate(timeout=60)
+    assert proc.returncode == 128 + sig, stderr
+    assert stderr == f"interrupted by {signal.Signals(sig).name} while starting: nothing written\n", stderr
+    assert not out.exists()
+
+
+@pytest.mark.skipif(not Path("/proc/self/maps").exists(), reason="needs /proc/<pid>/maps")
+def test_under_nohup_a_sighup_while_starting_is_still_ignored(dataset: Path, tmp_path: Path) -> None:
+    def nohup() -> None:
+        _default_stop_signals()
+        signal.signal(signal.SIGHUP, signal.SIG_IGN)
+
+    cmd = [*CLI, "--data", str(dataset), "--model", "mlp", "--out", str(tmp_path / "o"), "--quick", "--epochs", "100000", "--select", "val_loss", "--rollout-every", "0", "--threads", "1", "--no-progress"]
+    proc = _start_and_signal_inside_torchs_import(cmd, signal.SIGHUP, preexec=nohup)
+    time.sleep(1.0)
+    assert proc.poll() is None, proc.communicate()
+    proc.send_signal(signal.SIGTERM)
+    _, stderr = proc.communicate(timeout=120)
+    assert proc.returncode == 143 and "Traceback" not in stderr, stderr
