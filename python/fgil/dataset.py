@@ -256,7 +256,7 @@ def _check_files(path: Path, data_dir: Path, lists: dict[str, list[str]]) -> Non
     for group in (g for g in sizes.values() if len(g) > 1):
         digests: dict[str, tuple[str, int, str]] = {}
         for key, i, name, real in group:
-            first = digests.setdefault(_sha256(real), (key, i, name))
+            first = digests.setdefault(sha256_of_file(real), (key, i, name))
             if first != (key, i, name):
                 raise LogError(f"{path}: '{key}'[{i}] = {name!r} has the same bytes as {_alias(first, key)}")
 
@@ -268,7 +268,8 @@ def _alias(first: tuple[str, int, str], key: str) -> str:
     return f"'{k}'[{i}] = {name!r} ({why})"
 
 
-def _sha256(path: str) -> str:
+def sha256_of_file(path: str | os.PathLike[str]) -> str:
+    """The sha256 of the file at ``path`` (hex), read in 1 MiB blocks."""
     h = hashlib.sha256()
     with open(path, "rb") as f:
         for block in iter(lambda: f.read(1 << 20), b""):

@@ -21,6 +21,7 @@ from pathlib import Path
 
 import fgil
 from fgil import _fgil, sim
+from fgil.dataset import sha256_of_file
 
 #: The runtime's default PID (Kp, Ki, Kd), the paper's comparison gains (from fgil-core).
 DEFAULT_PID: tuple[float, float, float] = _fgil.PAPER_PID_GAINS
@@ -95,19 +96,11 @@ SETS = {
 }
 
 
-def _sha256(path: Path) -> str:
-    h = hashlib.sha256()
-    with open(path, "rb") as f:
-        for block in iter(lambda: f.read(1 << 20), b""):
-            h.update(block)
-    return h.hexdigest()
-
-
 @functools.lru_cache(maxsize=1)
 def _simulator_sha256() -> str:
     """The content of the code that makes the teachings (the native module: simulator, robot
     model and teacher): a rebuilt one may teach differently, so it keys the cache."""
-    return _sha256(Path(_fgil.__file__))
+    return sha256_of_file(Path(_fgil.__file__))
 
 
 def _recipe(kind: str, what: str, height_m: float, char_m: float, seed: int) -> dict:
@@ -125,7 +118,7 @@ def _cached(path: Path, index: Path, recipe: dict) -> bool:
         return False
     if not isinstance(entry, dict) or entry.get("recipe") != recipe or not path.is_file():
         return False
-    return entry.get("sha256") == _sha256(path)
+    return entry.get("sha256") == sha256_of_file(path)
 
 
 def _teach_into(path: Path, index: Path, recipe: dict) -> None:
@@ -137,7 +130,7 @@ def _teach_into(path: Path, index: Path, recipe: dict) -> None:
     sim.teach(tmp, height_m=recipe["height_m"], char_height_m=recipe["char_height_m"], seed=recipe["seed"], log_timing=False, **args)
     tmp.with_suffix(".png").unlink(missing_ok=True)
     tmp_index = index.with_name(f".{index.name}.{os.getpid()}.tmp")
-    tmp_index.write_text(json.dumps({"recipe": recipe, "sha256": _sha256(tmp)}, indent=1))
+    tmp_index.write_text(json.dumps({"recipe": recipe, "sha256": sha256_of_file(tmp)}, indent=1))
     tmp.replace(path)
     tmp_index.replace(index)
 

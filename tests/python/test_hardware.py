@@ -171,6 +171,20 @@ def torque_flags(link: Path) -> list[int]:
         port.closePort()
 
 
+def hw_run(exes, link: Path, teach: Path, out: Path, *extra: str) -> subprocess.Popen:
+    """`fgil-hw run` of `teach` on the emulated arm at `link` into `out`, its pipes captured, with
+    SIGINT at its default whatever the test runner left (a child of a script may inherit it
+    ignored)."""
+    return subprocess.Popen(
+        [exes[0], "run", "--port", link, *LAX, "--baud", str(BAUD), "--upper", teach, "--out", out, *extra],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        env={**os.environ, "RUST_BACKTRACE": "0"},
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
+    )
+
+
 def test_ctrl_c_brakes_turns_the_torque_off_and_closes_the_log(exes, emulator, tmp_path):
     from fgil.trial import load_trial
 
@@ -258,14 +272,7 @@ def test_a_second_ctrl_c_still_brakes_and_turns_the_torque_off(exes, emulator, t
     servos' watchdog the only stop). On the arm a second signal waits for the stop to finish."""
     link, teach = emulator
     out = tmp_path / "run"
-    proc = subprocess.Popen(
-        [exes[0], "run", "--port", link, *LAX, "--baud", str(BAUD), "--upper", teach, "--out", out],
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
-        env={**os.environ, "RUST_BACKTRACE": "0"},
-        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
-    )
+    proc = hw_run(exes, link, teach, out)
     time.sleep(1.5)
     proc.send_signal(signal.SIGINT)
     time.sleep(0.003)
@@ -303,14 +310,7 @@ def test_a_real_time_run_is_entered_or_refused_before_the_torque(exes, emulator,
     """`--rt-priority`: where the machine allows SCHED_FIFO (root, or the limits) the run goes
     as any (here interrupted); where it does not, it is refused before the bus is opened."""
     link, teach = emulator
-    proc = subprocess.Popen(
-        [exes[0], "run", "--port", link, *LAX, "--baud", str(BAUD), "--upper", teach, "--out", tmp_path / "run", "--rt-priority", "10"],
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
-        env={**os.environ, "RUST_BACKTRACE": "0"},
-        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
-    )
+    proc = hw_run(exes, link, teach, tmp_path / "run", "--rt-priority", "10")
     time.sleep(1.5)
     proc.send_signal(signal.SIGINT)
     stdout, stderr = proc.communicate(timeout=20)

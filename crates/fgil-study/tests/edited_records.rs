@@ -13,8 +13,19 @@ use std::sync::atomic::AtomicBool;
 
 const TICK_NS: u64 = 2_000_000;
 
-/// A planned record of `ticks` ticks; `edit` may change a tick's angles or add stamps.
+/// A planned record of `ticks` ticks; `edit` may change a tick's angles.
 fn record(dir: &Path, name: &str, ticks: u64, edit: impl Fn(u64, &mut [f64; 8])) -> PathBuf {
+    record_with(dir, name, ticks, edit, &[])
+}
+
+/// [`record`] with `events` (tick, text) logged after the ticks.
+fn record_with(
+    dir: &Path,
+    name: &str,
+    ticks: u64,
+    edit: impl Fn(u64, &mut [f64; 8]),
+    events: &[(u64, &str)],
+) -> PathBuf {
     let meta: BTreeMap<String, String> = [
         ("mode", "planned"),
         ("board_center_x_m", "0.3"),
@@ -42,6 +53,9 @@ fn record(dir: &Path, name: &str, ticks: u64, edit: impl Fn(u64, &mut [f64; 8]))
         )
         .unwrap();
         log.pose(t, [0.3, 0.0, 0.06], [0.0, 0.0, 0.0, 1.0]).unwrap();
+    }
+    for (k, text) in events {
+        log.event(k * TICK_NS, text).unwrap();
     }
     log.finish().unwrap();
     path
@@ -144,28 +158,7 @@ fn an_interrupt_before_the_first_tick_writes_nothing_and_keeps_the_previous_outp
 #[test]
 fn a_record_cut_short_by_an_interrupt_is_no_upper_layer() {
     let dir = tempfile::tempdir().unwrap();
-    let meta: BTreeMap<String, String> = [("mode", "planned"), ("board_center_x_m", "0.3")]
-        .iter()
-        .map(|(k, v)| (k.to_string(), v.to_string()))
-        .collect();
-    let path = dir.path().join("cut.mcap");
-    let mut log = TrialLog::create(&path, &meta).unwrap();
-    for k in 0..10 {
-        let q = crane_x7::IK_SEED_RAD;
-        let t = k * TICK_NS;
-        log.joints(
-            Topic::FollowerJoints,
-            t,
-            &crane_x7::AXES,
-            &q,
-            &[0.0; 8],
-            &[0.0; 8],
-        )
-        .unwrap();
-        log.pose(t, [0.3, 0.0, 0.06], [0.0, 0.0, 0.0, 1.0]).unwrap();
-    }
-    log.event(9 * TICK_NS, "interrupted").unwrap();
-    log.finish().unwrap();
+    let path = record_with(dir.path(), "cut.mcap", 10, |_, _| {}, &[(9, "interrupted")]);
     let e = read(&path).unwrap_err();
     assert!(e.contains("cut short by an interrupt"), "{e}");
 }
