@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 import fgil
-from conftest import ROOT
+from conftest import ROOT, wait_for_file
 
 FIXTURES = ROOT / "crates" / "fgil-core" / "tests" / "fixtures"
 
@@ -76,7 +76,7 @@ def test_a_killed_run_leaves_a_readable_log_and_the_previous_run(fgil_sim: Path,
     fgil.sim.teach(long_upper, height_m=0.0, text="ABCDABCDABCD", char_height_m=0.02, log_timing=False)
     cmd = [str(fgil_sim), "run", "--model", model, "--upper", str(long_upper), "--height", "0cm", "--out", str(out)]
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
-    time.sleep(0.15)
+    wait_for_file(out, "run.partial-*.mcap", proc, min_bytes=512 * 1024)  # a whole chunk
     proc.send_signal(signal.SIGKILL)
     proc.communicate(timeout=60)
     # Issue 13 item 4: the killed run clobbered nothing; its log is under the temporary name.
@@ -96,7 +96,7 @@ def test_a_killed_run_leaves_a_readable_log_and_the_previous_run(fgil_sim: Path,
         out2 = tmp_path / f"interrupted-{sig.name}"
         cmd[-1] = str(out2)
         proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-        time.sleep(0.15)
+        wait_for_file(out2, "run.partial-*.mcap", proc)
         proc.send_signal(sig)
         stdout, stderr = proc.communicate(timeout=60)
         assert proc.returncode == 128 + sig, stderr

@@ -15,6 +15,8 @@ from pathlib import Path
 
 import pytest
 
+from conftest import wait_for_file
+
 dxl = pytest.importorskip("dynamixel_sdk")
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -199,7 +201,7 @@ def test_ctrl_c_brakes_turns_the_torque_off_and_closes_the_log(exes, emulator, t
         env=env,
         preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
     )
-    time.sleep(1.5)
+    wait_for_file(out, "run.partial-*.mcap", proc)  # among the ticks, torque on
     proc.send_signal(signal.SIGINT)
     stdout, stderr = proc.communicate(timeout=20)
     assert proc.returncode == 128 + signal.SIGINT, stderr
@@ -273,7 +275,7 @@ def test_a_second_ctrl_c_still_brakes_and_turns_the_torque_off(exes, emulator, t
     link, teach = emulator
     out = tmp_path / "run"
     proc = hw_run(exes, link, teach, out)
-    time.sleep(1.5)
+    wait_for_file(out, "run.partial-*.mcap", proc)  # among the ticks, torque on
     proc.send_signal(signal.SIGINT)
     time.sleep(0.003)
     proc.send_signal(signal.SIGINT)
@@ -292,7 +294,7 @@ def test_a_killed_run_is_stopped_by_the_servos_watchdog(exes, emulator, tmp_path
         stdout=subprocess.DEVNULL,
         stderr=subprocess.DEVNULL,
     )
-    time.sleep(1.5)
+    wait_for_file(tmp_path / "run", "run.partial-*.mcap", proc)  # among the ticks, torque on
     proc.kill()
     proc.wait(timeout=10)
     time.sleep(0.3)
@@ -311,7 +313,7 @@ def test_a_real_time_run_is_entered_or_refused_before_the_torque(exes, emulator,
     as any (here interrupted); where it does not, it is refused before the bus is opened."""
     link, teach = emulator
     proc = hw_run(exes, link, teach, tmp_path / "run", "--rt-priority", "10")
-    time.sleep(1.5)
+    wait_for_file(tmp_path / "run", "run.partial-*.mcap", proc)  # among the ticks, torque on
     proc.send_signal(signal.SIGINT)
     stdout, stderr = proc.communicate(timeout=20)
     if "refused" in stderr:

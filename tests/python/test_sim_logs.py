@@ -14,7 +14,7 @@ import pytest
 from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
 
-from conftest import ROOT
+from conftest import ROOT, wait_for_file
 
 JOINTS = "/follower/joint_states"
 
@@ -106,7 +106,7 @@ def test_sigint_keeps_a_readable_log(fgil_sim: Path, tmp_path: Path) -> None:
     out = tmp_path / "long.mcap"
     cmd = [str(fgil_sim), "teach", "--text", "ABCDABCDABCD", "--char-height", "2cm", "--height", "0cm", "--out", str(out)]
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    time.sleep(0.25)
+    wait_for_file(tmp_path, "long.partial-*.mcap", proc)
     proc.send_signal(signal.SIGINT)
     stdout, stderr = proc.communicate(timeout=60)
     assert proc.returncode == 130, stderr  # 128 + SIGINT: interrupted, log closed
@@ -123,7 +123,7 @@ def test_a_killed_run_keeps_its_flushed_chunks(fgil_sim: Path, tmp_path: Path) -
     out = tmp_path / "killed.mcap"
     cmd = [str(fgil_sim), "teach", "--text", "ABCDABCDABCD", "--char-height", "2cm", "--height", "0cm", "--out", str(out)]
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
-    time.sleep(0.3)
+    wait_for_file(tmp_path, "killed.partial-*.mcap", proc, min_bytes=512 * 1024)  # a whole chunk
     proc.kill()
     proc.communicate(timeout=60)
     # Issue 13 item 4: nothing under the final name; the partial log keeps the extension.
@@ -170,7 +170,8 @@ def test_an_interrupted_collect_lists_only_complete_trials_and_resumes(fgil_sim:
 
     out = tmp_path / "data"
     proc = subprocess.Popen([str(fgil_sim), "collect", "--out", str(out), "--jobs", "1"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    time.sleep(1.0)
+    wait_for_file(out, "*_t[0-9].mcap", proc, min_bytes=1)  # a trial complete, under its name
+    wait_for_file(out, "*.partial-*.mcap", proc)  # and the next one among its ticks
     proc.send_signal(signal.SIGINT)
     stdout, stderr = proc.communicate(timeout=120)
     assert proc.returncode == 130, stderr
