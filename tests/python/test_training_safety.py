@@ -695,8 +695,11 @@ def test_a_sigint_in_the_first_epoch_writes_nothing_and_exits_130(dataset: Path,
         while b"train mlp" not in b"".join(seen) and time.monotonic() < deadline and proc.poll() is None:
             time.sleep(0.05)  # the progress bar appears once the data are loaded
         proc.send_signal(signal.SIGINT)
-        stdout, _ = proc.communicate(timeout=120)
+        # stderr has one reader, the thread (communicate() also read it, and under load took the
+        # final line from it)
+        proc.wait(timeout=120)
         reader.join(timeout=10)
+        stdout = proc.stdout.read()
     stderr = b"".join(seen).decode(errors="replace")
     assert proc.returncode == 130, stderr
     assert "Traceback" not in stderr and "interrupted before the first epoch was complete: nothing written" in stderr, stderr
