@@ -20,8 +20,6 @@ use std::sync::{Arc, OnceLock};
 struct Installed {
     stop: Arc<AtomicBool>,
     received: Arc<AtomicUsize>,
-    /// SIGXFSZ seen: a write crossed a file-size limit (its error says so; kept for tests).
-    _file_size: Arc<AtomicBool>,
 }
 
 static INSTALLED: OnceLock<Installed> = OnceLock::new();
@@ -45,7 +43,6 @@ pub fn install(second: Second) -> Result<()> {
     use signal_hook::consts::{SIGHUP, SIGINT, SIGTERM, SIGXFSZ};
     let stop = Arc::new(AtomicBool::new(false));
     let received = Arc::new(AtomicUsize::new(0));
-    let file_size = Arc::new(AtomicBool::new(false));
     let ctx = "installing the signal handlers";
     for sig in [SIGINT, SIGTERM, SIGHUP] {
         // a second signal ends the process at once (registered first: it sees the flag as the
@@ -59,12 +56,10 @@ pub fn install(second: Second) -> Result<()> {
         signal_hook::flag::register(sig, Arc::clone(&stop)).context(ctx)?;
         signal_hook::flag::register_usize(sig, Arc::clone(&received), sig as usize).context(ctx)?;
     }
-    signal_hook::flag::register(SIGXFSZ, Arc::clone(&file_size)).context(ctx)?;
-    let _ = INSTALLED.set(Installed {
-        stop,
-        received,
-        _file_size: file_size,
-    });
+    // caught only so that the default action (exit, torque on) never runs: the write's own
+    // error (EFBIG) is what reports it
+    signal_hook::flag::register(SIGXFSZ, Arc::new(AtomicBool::new(false))).context(ctx)?;
+    let _ = INSTALLED.set(Installed { stop, received });
     Ok(())
 }
 
