@@ -64,6 +64,44 @@ class Filter:
     def filter(self, signal: Any) -> np.ndarray: ...
     def reset(self) -> None: ...
 
+class PidGains:
+    def __init__(self, *, kp: float = 2.0, ki: float = 0.0, kd: float = 0.2) -> None: ...
+    @property
+    def kp(self) -> float: ...
+    @property
+    def ki(self) -> float: ...
+    @property
+    def kd(self) -> float: ...
+
+class RunSettings:
+    def __init__(
+        self,
+        *,
+        pid: PidGains | None = ...,
+        pid_feedback: str = "prediction",
+        sliding: bool = False,
+        ood_sigma: float = 6.0,
+        ood_fault: bool = False,
+        brake_secs: float = 0.5,
+        settle_secs: float = 0.3,
+    ) -> None: ...
+    @staticmethod
+    def paper() -> RunSettings: ...
+    @property
+    def pid(self) -> PidGains | None: ...
+    @property
+    def pid_feedback(self) -> str: ...
+    @property
+    def sliding(self) -> bool: ...
+    @property
+    def ood_sigma(self) -> float: ...
+    @property
+    def ood_fault(self) -> bool: ...
+    @property
+    def brake_secs(self) -> float: ...
+    @property
+    def settle_secs(self) -> float: ...
+
 class NnPid:
     def __init__(
         self,
@@ -119,18 +157,21 @@ def run(
     upper: str,
     height_m: float,
     out_dir: str,
+    *,
     model: str | None = None,
-    pid: tuple[float, float, float] | None = ...,
-    sliding: bool = False,
+    settings: RunSettings | None = None,
     seed: int = 0,
     log_timing: bool = True,
     upper_layer: Callable[[int], tuple[Any, Any]] | None = None,
-    ood_sigma: float | None = None,
-    ood_fault: bool = False,
 ) -> RunOutput: ...
+
+class Rollout:
+    def __init__(self, upper: str, *, height_m: float, seed: int = 0, settings: RunSettings | None = None) -> None: ...
+
 def run_batch(
     model: str,
-    rollouts: list[tuple[str, float, int, tuple[float, float, float] | None, bool, bool, float | None, bool]],
+    rollouts: list[Rollout],
+    *,
     batch: int = 32,
     threads: int = 1,
     f16: bool = False,

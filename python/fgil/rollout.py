@@ -24,7 +24,6 @@ from fgil import _fgil, sim
 from fgil.dataset import sha256_of_file
 
 #: The runtime's default PID (Kp, Ki, Kd), the paper's comparison gains (from fgil-core).
-DEFAULT_PID: tuple[float, float, float] = _fgil.PAPER_PID_GAINS
 
 
 @dataclass(frozen=True)
@@ -162,17 +161,18 @@ def teach_cases(cache_dir: Path, drawings=ROLLOUT_SET, seed: int = ROLLOUT_TEACH
 def score(
     weights: Path,
     cases: list[RolloutCase],
-    pid: tuple[float, float, float] | None = DEFAULT_PID,
+    settings: sim.RunSettings | None = None,
     seeds: tuple[int, ...] = (0,),
     on_run=None,
 ) -> RolloutScore:
-    """Runs ``weights`` on every case with every run seed and averages what they drew;
+    """Runs ``weights`` on every case with every run seed and ``settings`` (None: the
+    paper's, the default of `fgil.sim.run`) and averages what they drew;
     ``on_run(case, seed, iou, chamfer_mm)`` is called for each run, in order, once all have
     run. The runs are evaluation rollouts (`fgil.sim.run_batch`: no files, the network batched
     over the runs, two threads when there are two cores): the same scores as `fgil.sim.run`
     gives, bit for bit."""
     plan = [(c, seed) for c in cases for seed in seeds]
-    rollouts = [sim.Rollout(c.upper, height_m=c.height_m, seed=seed, pid=pid) for c, seed in plan]
+    rollouts = [sim.Rollout(c.upper, height_m=c.height_m, seed=seed, settings=settings) for c, seed in plan]
     cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
     threads = 2 if cores >= 2 and len(rollouts) >= 2 else 1
     batch = min(32, max(1, math.ceil(len(rollouts) / threads)))
@@ -212,7 +212,8 @@ def main(argv: list[str] | None = None) -> int:
         def show(c: RolloutCase, seed: int, iou: float, chamfer: float) -> None:
             print(f"{c.upper.stem:40s} seed {seed}: IoU {iou:.3f}  Chamfer {chamfer:6.2f} mm")
 
-        s = score(args.model, cases, None if args.no_pid else DEFAULT_PID, seeds, show)
+        settings = sim.RunSettings(pid=None) if args.no_pid else None
+        s = score(args.model, cases, settings, seeds, show)
     except (ValueError, fgil.FgilError) as e:
         print(f"error: {e}", file=sys.stderr)
         return 2

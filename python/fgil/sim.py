@@ -154,24 +154,28 @@ class RunResult:
         return self.summary.run.fault
 
 
+RunSettings = _fgil.RunSettings
+PidGains = _fgil.PidGains
+
+
 def run(
     upper: str | os.PathLike[str],
     *,
     model: str | os.PathLike[str],
     height_m: float,
     out_dir: str | os.PathLike[str],
-    pid: tuple[float, float, float] | None = _fgil.PAPER_PID_GAINS,
-    sliding: bool = False,
+    settings: RunSettings | None = None,
     seed: int = 0,
     log_timing: bool = True,
     upper_layer: Callable[[int], tuple[Any, Any]] | None = None,
-    ood_sigma: float | None = None,
-    ood_fault: bool = False,
 ) -> RunResult:
     """One autonomous run (what ``fgil-sim run`` does): the upper layer from the
-    direct-teaching record ``upper``, the network ``model`` every 20 ms with the PID ``pid``
-    = (Kp, Ki, Kd) around it (None: no PID), the hybrid controller every 2 ms. A model that
-    does not match the runtime raises `fgil.WeightsError` before anything moves.
+    direct-teaching record ``upper``, the network ``model`` every 20 ms with the PID around it,
+    the hybrid controller every 2 ms. ``settings`` (a `RunSettings`; None: the paper's, as
+    ``fgil-sim run``'s defaults) chooses the PID gains (``pid=None``: the network alone), what
+    the PID compares the target with, hold or slide, the out-of-distribution guard, brake and
+    settle. A model that does not match the runtime raises `fgil.WeightsError` before anything
+    moves.
 
     ``upper_layer``, if given, replaces the record as the upper layer (the record still gives
     the start pose and the reference drawing): ``upper_layer(k0)`` returns ``(theta, omega)``,
@@ -180,22 +184,44 @@ def run(
     a stop, the log records the fault, and the exception is re-raised after the run.
 
     Every network input is checked against the training statistics of ``model``: beyond
-    ``ood_sigma`` σ (None: the runtime's default, 6) it is logged on ``/runtime/event`` and counted in ``summary.run.ood``;
-    ``ood_fault=True`` brakes to a stop instead."""
-    return _run(upper, os.fspath(model), height_m, out_dir, pid, sliding, seed, log_timing, upper_layer, ood_sigma, ood_fault)
+    ``settings.ood_sigma`` σ it is logged on ``/runtime/event`` and counted in
+    ``summary.run.ood``; ``ood_fault=True`` brakes to a stop instead."""
+    return _run(upper, os.fspath(model), height_m, out_dir, settings, seed, log_timing, upper_layer)
 
 
 def playback(
-    upper: str | os.PathLike[str], *, height_m: float, out_dir: str | os.PathLike[str], seed: int = 0, log_timing: bool = True
+    upper: str | os.PathLike[str],
+    *,
+    height_m: float,
+    out_dir: str | os.PathLike[str],
+    settings: RunSettings | None = None,
+    seed: int = 0,
+    log_timing: bool = True,
 ) -> RunResult:
-    """The baseline: the record's angles replayed as position commands, no force control."""
-    return _run(upper, None, height_m, out_dir, None, False, seed, log_timing, None)
+    """The baseline: the record's angles replayed as position commands, no force control
+    (of ``settings``, only the brake and the settle apply)."""
+    return _run(upper, None, height_m, out_dir, settings, seed, log_timing, None)
 
 
-def _run(upper, model, height_m, out_dir, pid, sliding, seed, log_timing, upper_layer, ood_sigma=None, ood_fault=False) -> RunResult:
+def _settings(settings: object) -> RunSettings | None:
+    if settings is not None and not isinstance(settings, RunSettings):
+        raise _fgil.ParameterError(f"settings = {_show(settings)}: must be a fgil.RunSettings or None")
+    return settings
+
+
+def _run(upper, model, height_m, out_dir, settings, seed, log_timing, upper_layer) -> RunResult:
     seed = _count("seed", seed, 0, _U64_MAX)
     out = Path(out_dir)
-    o = _fgil.run(os.fspath(upper), height_m, os.fspath(out), model, pid, sliding, seed, log_timing, upper_layer, ood_sigma, ood_fault)
+    o = _fgil.run(
+        os.fspath(upper),
+        height_m,
+        os.fspath(out),
+        model=model,
+        settings=_settings(settings),
+        seed=seed,
+        log_timing=log_timing,
+        upper_layer=upper_layer,
+    )
     return RunResult(
         mcap=o.mcap,
         png=o.png,
@@ -211,33 +237,21 @@ def _run(upper, model, height_m, out_dir, pid, sliding, seed, log_timing, upper_
 
 @dataclass(frozen=True)
 class Rollout:
-    """One evaluation rollout for `run_batch`: the settings of `run` without its files.
-    ``pid_feedback``: what the PID compares the target with, "prediction" (the paper's eq. 1)
-    or "measured" (the measured state; docs/stability.md)."""
+    """One evaluation rollout for `run_batch`: the record, the board height, the seed and the
+    `RunSettings` of `run` (None: the paper's), without its files."""
 
     upper: str | os.PathLike[str]
     height_m: float
     seed: int = 0
-    pid: tuple[float, float, float] | None = _fgil.PAPER_PID_GAINS
-    pid_feedback: str = "prediction"
-    sliding: bool = False
-    ood_sigma: float | None = None
-    ood_fault: bool = False
+    settings: RunSettings | None = None
 
     def __post_init__(self) -> None:
-        bad = _fgil.ParameterError
-        if self.pid_feedback not in ("prediction", "measured"):
-            raise bad(f"pid_feedback must be 'prediction' or 'measured', not {self.pid_feedback!r}")
         object.__setattr__(self, "seed", _count("seed", self.seed, 0, _U64_MAX))
-        if self.pid is not None:
-            if len(self.pid) != 3:
-                raise bad(f"pid must be (Kp, Ki, Kd) or None, not {self.pid!r}")
-            object.__setattr__(self, "pid", tuple(float(g) for g in self.pid))
         object.__setattr__(self, "height_m", float(self.height_m))
+        _settings(self.settings)
 
-    def _as_tuple(self) -> tuple[str, float, int, tuple[float, float, float] | None, bool, bool, float | None, bool]:
-        measured = self.pid_feedback == "measured"
-        return (os.fspath(self.upper), self.height_m, self.seed, self.pid, measured, self.sliding, self.ood_sigma, self.ood_fault)
+    def _native(self) -> Any:
+        return _fgil.Rollout(os.fspath(self.upper), height_m=self.height_m, seed=self.seed, settings=self.settings)
 
 
 def run_batch(
@@ -261,8 +275,8 @@ def run_batch(
     bad = next((i for i, r in enumerate(rollouts) if not isinstance(r, Rollout)), None)
     if bad is not None:
         raise _fgil.ParameterError(f"rollouts[{bad}] = {_show(rollouts[bad])}: must be a fgil.sim.Rollout")
-    tuples = [r._as_tuple() for r in rollouts]
-    return _fgil.run_batch(os.fspath(model), tuples, batch, threads, weights == "f16")
+    native = [r._native() for r in rollouts]
+    return _fgil.run_batch(os.fspath(model), native, batch=batch, threads=threads, f16=weights == "f16")
 
 
 def experiment(

@@ -43,14 +43,14 @@ def main() -> None:
     print("| text, h | upper layer | driver | IoU | Chamfer [mm] |\n|---|---|---|---:|---:|")
     for i, (text, h) in enumerate(CASES):
         for kind, upper in upper_layers(args.out, text, h, i == 0).items():
-            for label, pid in (("MLP + PID", fgil._fgil.PAPER_PID_GAINS), ("MLP", None), ("playback", "playback")):
+            for label, pid in (("MLP + PID", fgil.PidGains()), ("MLP", None), ("playback", "playback")):
                 ious, chamfers = [], []
                 for s in seeds:
                     run_dir = args.out / f"{upper.stem}_{label.replace(' ', '').replace('+', '_')}_s{s}"
                     if pid == "playback":
                         r = fgil.sim.playback(upper, height_m=h, out_dir=run_dir, seed=s, log_timing=False)
                     else:
-                        r = fgil.sim.run(upper, model=MLP, height_m=h, out_dir=run_dir, pid=pid, seed=s, log_timing=False)
+                        r = fgil.sim.run(upper, model=MLP, height_m=h, out_dir=run_dir, settings=fgil.RunSettings(pid=pid), seed=s, log_timing=False)
                     ious.append(r.iou)
                     chamfers.append(r.chamfer_mm if r.chamfer_mm is not None else np.nan)
                 print(f"| {text}, {h * 100:.0f} cm | {kind} | {label} | {np.mean(ious):.3f} | {np.nanmean(chamfers):.2f} |")

@@ -31,7 +31,7 @@ def fgil_sim() -> Path:
 
 
 def test_run_and_playback_from_python(upper: Path, tmp_path: Path) -> None:
-    r = fgil.sim.run(upper, model=FIXTURES / "nn_lstm.safetensors", height_m=0.01, out_dir=tmp_path / "lstm", pid=(1.6, 0.0, 0.2))
+    r = fgil.sim.run(upper, model=FIXTURES / "nn_lstm.safetensors", height_m=0.01, out_dir=tmp_path / "lstm", settings=fgil.RunSettings(pid=fgil.PidGains(kp=1.6, ki=0.0, kd=0.2)))
     assert r.mcap.exists() and r.png.exists() and r.summary_json.exists()
     s = json.loads(r.summary_json.read_text())
     for key in ("iou", "chamfer_mm", "x_rmse_mm", "ink_coverage", "peak_tau_nm", "timing", "real_time_factor"):
@@ -217,18 +217,18 @@ def test_batched_rollouts_equal_the_logged_runs(upper: Path, tmp_path: Path) -> 
     model = ROOT / "assets" / "models" / "mlp" / "mlp.safetensors"
     rollouts = [
         fgil.sim.Rollout(upper, height_m=0.01, seed=0),
-        fgil.sim.Rollout(upper, height_m=0.005, seed=1, pid=(1.0, 0.0, 0.1), pid_feedback="measured"),
-        fgil.sim.Rollout(upper, height_m=0.01, seed=2, pid=None, sliding=True),
+        fgil.sim.Rollout(
+            upper, height_m=0.005, seed=1, settings=fgil.RunSettings(pid=fgil.PidGains(kp=1.0, kd=0.1), pid_feedback="measured")
+        ),
+        fgil.sim.Rollout(upper, height_m=0.01, seed=2, settings=fgil.RunSettings(pid=None, sliding=True, settle_secs=0.5)),
     ]
     batched = fgil.sim.run_batch(model, rollouts, batch=2, threads=2)
     assert len(batched) == 3
     for r, b in zip(rollouts, batched):
         assert b.run.ink_ticks > 0
-        if r.pid_feedback == "prediction":  # `fgil.sim.run` has the paper's PID form only
-            single = fgil.sim.run(
-                upper, model=model, height_m=r.height_m, out_dir=tmp_path / str(r.seed), pid=r.pid, sliding=r.sliding, seed=r.seed
-            )
-            assert _comparable(b) == _comparable(single.summary)
+        single = fgil.sim.run(upper, model=model, height_m=r.height_m, out_dir=tmp_path / str(r.seed), settings=r.settings, seed=r.seed)
+        assert _comparable(b) == _comparable(single.summary)
+    assert batched[2].run.ticks == batched[0].run.ticks + 100  # 0.2 s more settle at 2 ms
     assert _comparable(fgil.sim.run_batch(model, rollouts[1:2], batch=1)[0]) == _comparable(batched[1])
 
 
@@ -237,8 +237,8 @@ def test_bad_rollouts_are_refused_before_any_run(upper: Path, tmp_path: Path) ->
     good = fgil.sim.Rollout(upper, height_m=0.01)
     with pytest.raises(fgil.ParameterError, match="height"):
         fgil.sim.run_batch(model, [good, fgil.sim.Rollout(upper, height_m=3.0)])
-    with pytest.raises(fgil.ParameterError, match="pid_feedback"):
-        fgil.sim.run_batch(model, [fgil.sim.Rollout(upper, height_m=0.01, pid_feedback="both")])
+    with pytest.raises(fgil.ParameterError, match="settings"):
+        fgil.sim.run_batch(model, [fgil.sim.Rollout(upper, height_m=0.01, settings=(2.0, 0.0, 0.2))])
     with pytest.raises(fgil.LogError, match="missing.mcap"):
         fgil.sim.run_batch(model, [fgil.sim.Rollout(tmp_path / "missing.mcap", height_m=0.01)])
     with pytest.raises(fgil.WeightsError):
@@ -250,10 +250,10 @@ def test_bad_rollouts_are_refused_before_any_run(upper: Path, tmp_path: Path) ->
 def test_a_rollout_checks_its_settings_when_made(upper: Path) -> None:
     with pytest.raises(fgil.ParameterError, match="seed"):
         fgil.sim.Rollout(upper, height_m=0.01, seed=-1)
-    with pytest.raises(fgil.ParameterError, match="pid"):
-        fgil.sim.Rollout(upper, height_m=0.01, pid=(1.0, 0.2))
-    r = fgil.sim.Rollout(upper, height_m=0, pid=[1, 0, 0.2])
-    assert r.pid == (1.0, 0.0, 0.2) and r.height_m == 0.0
+    with pytest.raises(fgil.ParameterError, match="settings"):
+        fgil.sim.Rollout(upper, height_m=0.01, settings=(1.0, 0.2))
+    r = fgil.sim.Rollout(upper, height_m=0, settings=fgil.RunSettings(pid=fgil.PidGains(kp=1)))
+    assert r.settings is not None and r.settings.pid == fgil.PidGains(kp=1.0, ki=0.0, kd=0.2) and r.height_m == 0.0
     model = ROOT / "assets" / "models" / "mlp" / "mlp.safetensors"
     for bad in ({"threads": 0}, {"batch": -3}, {"batch": True}, {"weights": "f8"}):
         with pytest.raises(fgil.ParameterError):

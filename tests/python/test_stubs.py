@@ -260,7 +260,7 @@ def test_results_have_their_stubbed_types(tmp_path: pathlib.Path) -> None:
     played = fgil.sim.playback(upper, height_m=0.01, out_dir=tmp_path / "pb", log_timing=False)
     for r in (ran, played):
         assert result_problems(r.summary) == []
-    out = native.run(str(upper), 0.01, str(tmp_path / "again"), str(FIXTURES / "nn_mlp.safetensors"), log_timing=False)
+    out = native.run(str(upper), 0.01, str(tmp_path / "again"), model=str(FIXTURES / "nn_mlp.safetensors"), log_timing=False)
     assert result_problems(out) == []
 
 

@@ -57,7 +57,10 @@ pub fn analyze(a: AnalyzeArgs) -> Result<()> {
             upper: a.upper,
             height_m,
             seed: a.seed,
-            pid_feedback: a.pid_feedback.feedback(),
+            settings: fgil_core::session::RunSettings {
+                pid_feedback: a.pid_feedback.feedback(),
+                ..fgil_core::session::RunSettings::paper()
+            },
         },
         out_dir: a.out,
         nominal: a.gains.gains(),

@@ -1,8 +1,8 @@
 //! The command line: every subcommand and its options.
 
 use crate::gains::GainArgs;
+use crate::run_settings::{EndArgs, PidFeedbackArg, RunSettingsArgs};
 use clap::{Parser, Subcommand};
-use fgil_core::blocks::pid::NnPidGains;
 use std::path::PathBuf;
 
 /// `fgil-sim`.
@@ -59,26 +59,6 @@ pub enum Command {
     Analyze(AnalyzeArgs),
 }
 
-/// What the PID compares the upper layer's target with.
-#[derive(Clone, Copy, Default, clap::ValueEnum)]
-pub enum PidFeedbackArg {
-    /// The network's own prediction (the paper's eq. 1).
-    #[default]
-    Prediction,
-    /// The measured angles and velocities (an ordinary outer loop; not the paper's).
-    Measured,
-}
-
-impl PidFeedbackArg {
-    /// The runtime's setting.
-    pub fn feedback(self) -> fgil_core::runtime::PidFeedback {
-        match self {
-            PidFeedbackArg::Prediction => fgil_core::runtime::PidFeedback::Prediction,
-            PidFeedbackArg::Measured => fgil_core::runtime::PidFeedback::Measured,
-        }
-    }
-}
-
 /// Which experiment.
 #[derive(Clone, Copy, clap::ValueEnum)]
 #[allow(missing_docs)]
@@ -87,26 +67,6 @@ pub enum WhichArg {
     Compare,
     Generalize,
     All,
-}
-
-/// The PID around the network (paper defaults Kp 2.0, Ki 0, Kd 0.2).
-#[derive(clap::Args)]
-pub struct PidArgs {
-    #[command(flatten)]
-    gains: GainArgs,
-    /// Run the network without the PID.
-    #[arg(long, conflicts_with_all = ["kp", "ki", "kd"])]
-    no_pid: bool,
-    /// What the PID compares the target with: the network's prediction (the paper) or the
-    /// measured state (docs/stability.md: the paper's form flips from Kp ≈ 2 with this MLP).
-    #[arg(long, value_enum, default_value_t = PidFeedbackArg::Prediction, conflicts_with = "no_pid")]
-    pub pid_feedback: PidFeedbackArg,
-}
-
-impl PidArgs {
-    pub fn gains(&self) -> Option<NnPidGains> {
-        (!self.no_pid).then_some(self.gains.gains())
-    }
 }
 
 /// The options of `collect`.
@@ -135,6 +95,7 @@ pub struct TeachArgs {
     /// Character height, with unit.
     #[arg(long, default_value = "3cm")]
     pub char_height: String,
+    /// The board, the seed and the log.
     #[command(flatten)]
     pub board: BoardArgs,
     /// Output MCAP file.
@@ -145,38 +106,35 @@ pub struct TeachArgs {
 /// The options of `run`.
 #[derive(clap::Args)]
 pub struct RunArgs {
-    /// Weight file (from `python -m fgil.train`).
+    /// Weight file (default: the shipped MLP).
     #[arg(long)]
-    pub model: PathBuf,
+    pub model: Option<PathBuf>,
+    /// The record, the board and the output.
     #[command(flatten)]
     pub common: AutonomousArgs,
+    /// The run's settings (the same options as `fgil-hw run`).
     #[command(flatten)]
-    pub pid: PidArgs,
-    /// Slide the upper-layer input (always 10 steps ahead) instead of holding the chunk end.
-    #[arg(long)]
-    pub sliding: bool,
-    /// A network input beyond this many training σ is out of distribution (logged on
-    /// /runtime/event and counted in summary.json).
-    #[arg(long, default_value_t = fgil_core::runtime::OodParams::DEFAULT_SIGMA)]
-    pub ood_sigma: f64,
-    /// Brake to a stop on the first out-of-distribution input instead of warning.
-    #[arg(long)]
-    pub ood_fault: bool,
+    pub settings: RunSettingsArgs,
 }
 
 /// The options of `playback`.
 #[derive(clap::Args)]
 pub struct PlaybackArgs {
+    /// The record, the board and the output.
     #[command(flatten)]
     pub common: AutonomousArgs,
+    /// Brake and settle (the same options as `fgil-hw playback`).
+    #[command(flatten)]
+    pub end: EndArgs,
 }
 
 /// What every autonomous run (`run`, `playback`) takes.
 #[derive(clap::Args)]
 pub struct AutonomousArgs {
-    /// Direct-teaching record (from `teach`): the upper layer.
+    /// Upper-layer record (a teaching or a plan).
     #[arg(long)]
     pub upper: PathBuf,
+    /// The board, the seed and the log.
     #[command(flatten)]
     pub board: BoardArgs,
     /// Output directory.
@@ -209,6 +167,7 @@ pub struct TextArgs {
 /// The options of `plan`.
 #[derive(clap::Args)]
 pub struct PlanArgs {
+    /// What to write.
     #[command(flatten)]
     pub text: TextArgs,
     /// Output MCAP file.
@@ -219,13 +178,15 @@ pub struct PlanArgs {
 /// The options of `write`.
 #[derive(clap::Args)]
 pub struct WriteArgs {
+    /// What to write.
     #[command(flatten)]
     pub text: TextArgs,
     /// Weight file (default: the shipped MLP).
     #[arg(long)]
     pub model: Option<PathBuf>,
+    /// The run's settings (the same options as `run`).
     #[command(flatten)]
-    pub pid: PidArgs,
+    pub settings: RunSettingsArgs,
     /// Seed of the run-to-run variation.
     #[arg(long, default_value_t = 0)]
     pub seed: u64,

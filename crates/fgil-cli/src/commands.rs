@@ -5,7 +5,7 @@ use crate::models::{shipped_model, Shipped};
 use crate::print::print_run;
 use crate::signals::stop_flag;
 use anyhow::{bail, Result};
-use fgil_core::runtime::{OodParams, UpperHold};
+use fgil_core::session::RunSettings;
 use fgil_sim::scene::Mode;
 use fgil_sim::units::parse_length;
 use fgil_study::experiment::{run_study, StudyConfig, Which};
@@ -73,40 +73,33 @@ fn teach(a: TeachArgs) -> Result<()> {
 }
 
 fn run(a: RunArgs) -> Result<()> {
-    let hold = if a.sliding {
-        UpperHold::Sliding
-    } else {
-        UpperHold::ChunkEnd
+    let settings = a.settings.settings()?; // refused before the model is looked for
+    let model = match a.model {
+        Some(m) => m,
+        None => shipped_model(Shipped::Mlp, "--model")?,
     };
-    let driver = DriverSpec::Network {
-        pid_feedback: a.pid.pid_feedback.feedback(),
-        model: a.model,
-        pid: a.pid.gains(),
-        ood: OodParams {
-            threshold_sigma: a.ood_sigma,
-            fault: a.ood_fault,
-        },
-        hold,
-    };
-    autonomous(a.common, driver)
+    autonomous(a.common, DriverSpec::Network { model }, settings)
 }
 
 fn playback(a: PlaybackArgs) -> Result<()> {
-    autonomous(a.common, DriverSpec::Playback)
+    let settings = a.end.settings()?;
+    autonomous(a.common, DriverSpec::Playback, settings)
 }
 
-/// One autonomous run of `driver`, printed.
-fn autonomous(a: AutonomousArgs, driver: DriverSpec) -> Result<()> {
+/// One autonomous run of `driver` with `settings`, printed.
+fn autonomous(a: AutonomousArgs, driver: DriverSpec, settings: RunSettings) -> Result<()> {
     let req = RunRequest {
         upper: a.upper,
         height_m: parse_length(&a.board.height)?,
         driver,
+        settings,
+        weights: Default::default(),
         seed: a.board.seed,
         out_dir: a.out,
         log_timing: !a.board.no_timing,
     };
     let stop = stop_flag()?;
-    let out = fgil_study::runs::run(&req, &stop)?;
+    let out = fgil_study::runs::run(&req, None, &stop)?;
     print_run(&out);
     // a fault is not a success, as `fgil-hw run` says too: its outputs are kept, exit 1
     match &out.summary.run.fault {

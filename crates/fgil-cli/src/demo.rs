@@ -3,7 +3,7 @@
 use crate::signals::stop_flag;
 use anyhow::{Context, Result};
 use fgil_core::blocks::pid::NnPidGains;
-use fgil_core::runtime::UpperHold;
+use fgil_core::session::RunSettings;
 use fgil_study::runs::{DriverSpec, RunRequest};
 use fgil_study::session::{render, run_job, Drawing, TrialJob};
 use std::path::{Path, PathBuf};
@@ -37,20 +37,19 @@ pub fn demo(out: PathBuf, mlp: PathBuf) -> Result<()> {
                 let req = RunRequest {
                     upper: upper.clone(),
                     height_m: HEIGHT_M,
-                    driver: DriverSpec::Network {
-                        pid_feedback: Default::default(),
-                        model: mlp.clone(),
+                    driver: DriverSpec::Network { model: mlp.clone() },
+                    settings: RunSettings {
                         pid: *pid,
-                        ood: Default::default(),
-                        hold: UpperHold::ChunkEnd,
+                        ..RunSettings::paper()
                     },
+                    weights: Default::default(),
                     seed: 0,
                     out_dir: out.join(if i == 0 { "mlp" } else { "mlp_pid" }),
                     log_timing: true,
                 };
                 let stop = &stop;
                 std::thread::Builder::new()
-                    .spawn_scoped(s, move || fgil_study::runs::run(&req, stop))
+                    .spawn_scoped(s, move || fgil_study::runs::run(&req, None, stop))
                     .context("cannot start a demo run's thread")
             })
             .collect::<Result<Vec<_>>>()?;

@@ -11,16 +11,15 @@ macro_rules! say {
 }
 
 mod analyze;
-mod args;
 mod commands;
 mod demo;
-mod gains;
 mod models;
 mod print;
 mod signals;
 mod write;
 
 use clap::Parser;
+use fgil_cli::args;
 
 fn main() -> anyhow::Result<std::process::ExitCode> {
     // before anything else: no signal may meet a default handler during set-up

@@ -5,7 +5,6 @@ use crate::models::{shipped_model, Shipped};
 use crate::print::print_run;
 use crate::signals::stop_flag;
 use anyhow::{Context, Result};
-use fgil_core::runtime::UpperHold;
 use fgil_plan::{check_plan_output, plan_text, write_plan, PlanParams, Spin, TextPlan};
 use fgil_sim::units::parse_length;
 use fgil_study::runs::{DriverSpec, RunRequest};
@@ -60,9 +59,7 @@ pub fn write(a: WriteArgs) -> Result<()> {
     // Everything that can be refused is refused before any output: the model, the gains, the
     // output directory and each of its four files (not a directory, not the model).
     fgil_study::runs::load_lower(&model)?;
-    if let Some(g) = a.pid.gains() {
-        g.validate()?;
-    }
+    let settings = a.settings.settings()?;
     check_write_outputs(&a.out, &model)?;
     let plan = planned(&a.text)?;
     anyhow::ensure!(
@@ -82,18 +79,14 @@ pub fn write(a: WriteArgs) -> Result<()> {
     let req = RunRequest {
         upper,
         height_m: plan.board.height_m,
-        driver: DriverSpec::Network {
-            pid_feedback: a.pid.pid_feedback.feedback(),
-            model,
-            pid: a.pid.gains(),
-            ood: Default::default(),
-            hold: UpperHold::ChunkEnd,
-        },
+        driver: DriverSpec::Network { model },
+        settings,
+        weights: Default::default(),
         seed: a.seed,
         out_dir: a.out.clone(),
         log_timing: !a.no_timing,
     };
-    let out = match fgil_study::runs::run(&req, &stop) {
+    let out = match fgil_study::runs::run(&req, None, &stop) {
         Ok(out) => out,
         Err(e) => {
             // the run's own outputs are staged and untouched: put the plan back beside them

@@ -11,6 +11,8 @@
 //! - [`control_loop`]: the one control loop every mode and every plant runs on — `Plant`
 //!   (`read`, `write`, `advance`, `fault`, `halt`), `Drive` (autonomous, playback, direct
 //!   teaching, bilateral), `LoopSink`, `ControlLoop` with its schedule and deadline statistics.
+//! - [`session`]: [`session::RunSettings`] (a run's choices, validated once) and
+//!   [`session::Session`], the builder every plant's autonomous run and playback goes through.
 //! - [`robot::crane_x7`]: the CRANE-X7 profile, every number of the arm once.
 //! - [`tick`]: the observers of one arm's 2 ms tick (velocity, DOB, RFOB).
 //! - [`schedule`]: the multi-rate schedule (2 ms tick, NN every 10 ticks, upper chunk every
@@ -30,6 +32,7 @@ pub mod nn;
 pub mod robot;
 pub mod runtime;
 pub mod schedule;
+pub mod session;
 pub mod testing;
 pub mod tick;
 

@@ -123,6 +123,15 @@ impl ArmObserver {
         self.theta.len()
     }
 
+    /// The (lower, upper) limit of every axis of its robot model [rad].
+    pub fn joint_limits_rad(&self) -> Vec<(f64, f64)> {
+        self.robot
+            .joints()
+            .iter()
+            .map(|j| (j.lower, j.upper))
+            .collect()
+    }
+
     /// Updates every estimate from this tick's encoder angles [rad].
     pub fn update(&mut self, theta_rad: &[f64]) -> Result<ArmState<'_>> {
         if theta_rad.len() != self.n_dof() {

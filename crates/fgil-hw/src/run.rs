@@ -1,34 +1,34 @@
-//! An autonomous run on the real arm: the same runtime, controller and loop as the simulator's
-//! `run`, with the bus as the plant and the wall clock as the clock; the same MCAP topics
-//! except the simulator's ground truth (nib force, pose, ink), which a real arm does not have.
+//! An autonomous run or a playback on the real arm: the session the simulator's `run` builds
+//! ([`fgil_core::session::Session`]: the same settings, runtime, controller and loop), with
+//! the bus as the plant and the wall clock as the clock; the same MCAP topics except the
+//! simulator's ground truth (nib force, pose, ink), which a real arm does not have.
 
 use crate::bus::Port;
 use crate::log_queue::{
     queue, write_all, Entry, EntryWriter, QueuedSink, Shared, LOG_QUEUE_ENTRIES,
 };
 use crate::plant::{DxlPlant, HwError};
-use fgil_core::blocks::{ArmParams, HybridController, NnPidGains};
+use crate::session::primed;
+use fgil_core::blocks::ArmParams;
 use fgil_core::control_loop::{ControlLoop, Drive, LoopEnd, Plant, PlantFault, TickRecord};
 use fgil_core::robot::{crane_x7, Robot};
-use fgil_core::runtime::{LowerLayer, NnRuntime, RuntimeParams};
-use fgil_core::schedule::{Clock, DeadlineStats, Rates};
-use fgil_core::tick::{ArmObserver, ObserverParams};
+use fgil_core::runtime::LowerLayer;
+use fgil_core::schedule::{Clock, DeadlineStats};
+use fgil_core::session::{RunSettings, Session, SessionSpec};
 use fgil_log::write::{Topic, TrialLog};
 use fgil_sim::autonomous::UpperRecord;
 use std::sync::atomic::AtomicBool;
 
-/// One autonomous run on hardware.
+/// One autonomous run (or playback) on hardware.
 pub struct HwRun<'a> {
     /// The upper layer's record (its first angles are the start pose).
     pub upper: &'a UpperRecord,
-    /// The network.
-    pub lower: LowerLayer,
-    /// The PID around it (`None`: the network alone).
-    pub pid: Option<NnPidGains>,
+    /// The network; `None`: playback of the record.
+    pub lower: Option<LowerLayer>,
+    /// The run's settings, the simulator's type and defaults.
+    pub settings: RunSettings,
     /// How far from the record's start pose the arm may stand [rad].
     pub start_tolerance_rad: f64,
-    /// Settle after the record's end [s].
-    pub settle_secs: f64,
 }
 
 /// What the run did.
@@ -132,8 +132,8 @@ pub(crate) fn log_err(e: fgil_log::LogError) -> HwError {
 }
 
 /// Runs `run` on `plant` (connected, torque off) into `log` on `clock`: checks the start pose,
-/// primes the observers there, turns the torque on and runs the loop; brakes and turns the
-/// torque off at the end, whatever the end.
+/// primes the observers there, builds the session, turns the torque on and runs the loop;
+/// brakes and turns the torque off at the end, whatever the end.
 pub fn run_autonomous<P: Port>(
     plant: &mut DxlPlant<P>,
     run: HwRun<'_>,
@@ -141,41 +141,40 @@ pub fn run_autonomous<P: Port>(
     clock: &mut dyn Clock,
     stop: &AtomicBool,
 ) -> Result<HwOutcome, HwError> {
-    let n = crane_x7::N_AXES;
-    let start: Vec<f64> = run.upper.theta_rad[..n].to_vec();
-    plant.check_start_pose(&start, run.start_tolerance_rad)?;
-    let robot = Robot::crane_x7_with_pen()?;
-    let limits = robot.joints().iter().map(|j| (j.lower, j.upper)).collect();
-    let mut params = RuntimeParams::crane_x7(limits);
-    params.pid = run.pid;
-    let input_names = (0..run.lower.weights().meta.input_dim())
-        .map(|i| run.lower.weights().meta.input_channel_name(i))
-        .collect();
-    let mut runtime = NnRuntime::new(params, run.lower, n)?;
-    let mut observer = ArmObserver::new(robot, &ObserverParams::crane_x7())?;
-    let theta = plant.angles()?.to_vec();
-    observer.update(&theta)?;
-    let g = observer.gravity_nm().to_vec();
-    observer.commit(&g);
-    let hybrid = HybridController::new(ArmParams::crane_x7())?;
-    let mut upper = run.upper.upper(crane_x7::NN_EVERY_TICKS as usize)?;
-    let mut drive = Drive::Autonomous {
-        runtime: &mut runtime,
-        upper: &mut upper,
-        controller: &hybrid,
+    plant.check_start_pose(
+        &run.upper.theta_rad[..crane_x7::N_AXES],
+        run.start_tolerance_rad,
+    )?;
+    let input_names = match &run.lower {
+        Some(lower) => {
+            let meta = &lower.weights().meta;
+            (0..meta.input_dim())
+                .map(|i| meta.input_channel_name(i))
+                .collect()
+        }
+        None => Vec::new(),
     };
-    let ticks = run.upper.ticks() + (run.settle_secs / crane_x7::CONTROL_PERIOD_SECS) as usize;
-    let mut looped = ControlLoop::new(Rates::default(), observer)?;
-    let mut sink = HwSink::new(log, input_names, false)?;
+    // playback logs the nib's pose by kinematics; a network run spares its tick the cost
+    let mut sink = HwSink::new(log, input_names, run.lower.is_none())?;
+    let mut session = Session::new(SessionSpec {
+        lower: run.lower,
+        settings: run.settings,
+        record: run.upper.view(),
+        observer: primed(plant)?,
+        params: ArmParams::crane_x7(),
+    })?;
+    let (ticks, brake_ticks) = (session.ticks(), session.brake_ticks());
+    let (looped, mut drive) = session.lane(run.upper, None);
     plant.enable()?;
     let looping = Looping {
         drive: &mut drive,
         sink: &mut sink,
         clock,
-        ticks: ticks as u64,
+        ticks,
+        brake_ticks,
         stop,
     };
-    run_to_rest(plant, &mut looped, looping)
+    run_to_rest(plant, looped, looping)
 }
 
 /// What one hardware loop runs on, apart from the plant.
@@ -184,11 +183,10 @@ pub(crate) struct Looping<'r, 'a, 'b> {
     pub(crate) sink: &'r mut HwSink<'b>,
     pub(crate) clock: &'r mut dyn Clock,
     pub(crate) ticks: u64,
+    /// Ticks a fault brakes for before the torque goes off.
+    pub(crate) brake_ticks: u64,
     pub(crate) stop: &'r AtomicBool,
 }
-
-/// Time the arm brakes before its torque goes off when a run ends early [s].
-const BRAKE_SECS: f64 = 0.3;
 
 /// Runs the loop on `plant` (torque on), its log written on a thread of its own
 /// ([`crate::log_queue`]), then brings the arm to rest: the loop halts on an early end (a
@@ -206,12 +204,14 @@ pub(crate) fn run_to_rest<Q: Plant<Error = HwError>>(
         sink,
         clock,
         ticks,
+        brake_ticks,
         stop,
     } = l;
     let mut ticking = Ticking {
         drive,
         clock,
         ticks,
+        brake_ticks,
         stop,
     };
     let (result, halted, written) = std::thread::scope(|s| {
@@ -268,7 +268,6 @@ fn loop_then_rest<Q: Plant<Error = HwError>>(
     shared: &Shared,
     l: &mut Ticking<'_, '_>,
 ) -> (Result<LoopEnd, HwError>, Result<(), HwError>) {
-    let brake_ticks = (BRAKE_SECS / crane_x7::CONTROL_PERIOD_SECS) as u64;
     let finish = shared.finish_on_drop(); // even if the loop unwinds
     let result = looped.run(
         plant,
@@ -276,7 +275,7 @@ fn loop_then_rest<Q: Plant<Error = HwError>>(
         queued,
         l.clock,
         l.ticks,
-        brake_ticks,
+        l.brake_ticks,
         l.stop,
     );
     if let Ok(end) = &result {
@@ -299,6 +298,7 @@ struct Ticking<'r, 'a> {
     drive: &'r mut Drive<'a>,
     clock: &'r mut dyn Clock,
     ticks: u64,
+    brake_ticks: u64,
     stop: &'r AtomicBool,
 }
 

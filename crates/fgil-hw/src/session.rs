@@ -1,7 +1,7 @@
-//! Demonstrations and playback on the real arm, on the same loop and laws as the simulator's:
-//! direct teaching (force-free control: the operator moves the follower; the twist joint and
-//! the gripper held), playback of a record (position control), and bilateral teleoperation
-//! (the 4-channel law between two arms; the leader's gripper held).
+//! Demonstrations on the real arm, on the same loop and laws as the simulator's: direct
+//! teaching (force-free control: the operator moves the follower; the twist joint and the
+//! gripper held) and bilateral teleoperation (the 4-channel law between two arms; the leader's
+//! gripper held). Playback is a session of [`crate::run::run_autonomous`] without a network.
 
 use crate::arms::Arms;
 use crate::bus::Port;
@@ -11,22 +11,17 @@ use fgil_core::blocks::{ArmParams, BilateralController};
 use fgil_core::control_loop::{ControlLoop, Drive};
 use fgil_core::robot::{crane_x7, Robot};
 use fgil_core::schedule::{Clock, Rates};
+use fgil_core::session::RunSettings;
 use fgil_core::tick::{ArmObserver, ObserverParams};
 use fgil_log::write::TrialLog;
-use fgil_sim::autonomous::UpperRecord;
 use std::sync::atomic::AtomicBool;
 
 /// What a session does.
-pub enum Session<'a> {
+pub enum Session {
     /// Force-free control of the follower for this long [s].
     Teach {
         /// Duration [s].
         secs: f64,
-    },
-    /// The record's angles as position commands.
-    Playback {
-        /// The record.
-        upper: &'a UpperRecord,
     },
     /// Leader and follower coupled for this long [s].
     Bilateral {
@@ -36,7 +31,7 @@ pub enum Session<'a> {
 }
 
 /// The observers of an arm, primed at rest where it stands with gravity held.
-fn primed<P: Port>(plant: &mut DxlPlant<P>) -> Result<ArmObserver, HwError> {
+pub(crate) fn primed<P: Port>(plant: &mut DxlPlant<P>) -> Result<ArmObserver, HwError> {
     let mut obs = ArmObserver::new(Robot::crane_x7_with_pen()?, &ObserverParams::crane_x7())?;
     let theta = plant.angles()?.to_vec();
     obs.update(&theta)?;
@@ -66,7 +61,7 @@ struct Laws {
 fn setup<'a, P: Port>(
     arms: &mut Arms<P>,
     laws: &'a Laws,
-    session: &Session<'a>,
+    session: &Session,
 ) -> Result<(Drive<'a>, ControlLoop, u64), HwError> {
     let follower = primed(&mut arms.follower)?;
     let grip = laws.held[1].1;
@@ -79,14 +74,6 @@ fn setup<'a, P: Port>(
             },
             ControlLoop::new(Rates::default(), follower)?,
             ticks_of(*secs)?,
-        ),
-        Session::Playback { upper } => (
-            Drive::Playback {
-                reference: *upper,
-                params: &laws.params,
-            },
-            ControlLoop::new(Rates::default(), follower)?,
-            upper.ticks() as u64,
         ),
         Session::Bilateral { secs } => {
             let leader = arms.leader.as_mut().ok_or_else(|| {
@@ -109,7 +96,7 @@ fn setup<'a, P: Port>(
 /// forward kinematics logged; brakes and turns the torque off at the end, whatever the end.
 pub fn run_session<P: Port>(
     arms: &mut Arms<P>,
-    session: Session<'_>,
+    session: Session,
     log: &mut TrialLog,
     clock: &mut dyn Clock,
     stop: &AtomicBool,
@@ -136,6 +123,7 @@ pub fn run_session<P: Port>(
         sink: &mut sink,
         clock,
         ticks,
+        brake_ticks: RunSettings::ticks_of(RunSettings::BRAKE_SECS, crane_x7::CONTROL_PERIOD_SECS),
         stop,
     };
     run_to_rest(arms, &mut looped, looping)

@@ -5,6 +5,7 @@
 use fgil_core::control_loop::{Plant, PlantFault};
 use fgil_core::robot::Robot;
 use fgil_core::schedule::WallClock;
+use fgil_core::session::RunSettings;
 use fgil_hw::bus::{Bus, BusError};
 use fgil_hw::emulator::{Backend, Emulator, Faults, ServoTable};
 use fgil_hw::plant::{DriverParams, DxlPlant};
@@ -12,7 +13,7 @@ use fgil_hw::run::{run_autonomous, HwOutcome, HwRun};
 use fgil_hw::sim_servos::SimServos;
 use fgil_hw::table::{addr, CRANE_X7};
 use fgil_log::TrialLog;
-use fgil_sim::autonomous::{setup_plant, AutoSpec, Driver, RunVariation, UpperRecord};
+use fgil_sim::autonomous::{setup_plant, RunVariation, UpperRecord};
 use serialport::TTYPort;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -234,14 +235,7 @@ fn lower() -> fgil_core::runtime::LowerLayer {
 fn sim_backend(upper: &Path) -> impl FnOnce(&mut [ServoTable]) -> SimServos + Send + 'static {
     let record = UpperRecord::read(upper).unwrap();
     move |tables| {
-        let spec = AutoSpec {
-            upper: record,
-            height_m: 0.0,
-            driver: Driver::Playback,
-            seed: 0,
-            log_timing: false,
-        };
-        let (plant, _) = setup_plant(&spec, &RunVariation::from_seed(0)).unwrap();
+        let (plant, _) = setup_plant(&record, 0.0, &RunVariation::from_seed(0)).unwrap();
         SimServos::new(plant, tables).unwrap()
     }
 }
@@ -285,10 +279,9 @@ fn hw_run_into(
     let mut log = TrialLog::create(log_path, &Default::default()).unwrap();
     let run = HwRun {
         upper: &record,
-        lower: lower(),
-        pid: Some(Default::default()),
+        lower: Some(lower()),
+        settings: RunSettings::paper(), // what the direct simulation below runs with
         start_tolerance_rad: 0.1,
-        settle_secs: 0.3,
     };
     let out = run_autonomous(
         &mut plant,
@@ -319,17 +312,15 @@ fn a_run_over_the_bus_draws_what_the_simulation_draws() {
         upper: upper.clone(),
         height_m: 0.0,
         driver: fgil_study::runs::DriverSpec::Network {
-            pid_feedback: Default::default(),
             model: Path::new(ROOT).join("assets/models/mlp/mlp.safetensors"),
-            pid: Some(Default::default()),
-            hold: Default::default(),
-            ood: Default::default(),
         },
+        settings: RunSettings::paper(),
+        weights: Default::default(),
         seed: 0,
         out_dir: tmp.path().join("direct"),
         log_timing: false,
     };
-    let direct = fgil_study::runs::run(&req, &AtomicBool::new(false)).unwrap();
+    let direct = fgil_study::runs::run(&req, None, &AtomicBool::new(false)).unwrap();
     let direct_ink = fgil_log::read::read_ink(&direct.mcap).unwrap();
     let direct_uv = direct_ink.board_points().unwrap();
     let m = fgil_study::metrics::compare(&drawn, &direct_uv, fgil_sim::board::NIB_WIDTH_M);

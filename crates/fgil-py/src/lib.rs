@@ -12,6 +12,7 @@ mod errors;
 mod plan;
 mod policy;
 mod robot;
+mod settings;
 #[cfg(feature = "sim")]
 mod sim;
 mod trial;
@@ -61,6 +62,8 @@ fn _fgil(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<blocks::Filter>()?;
     m.add_class::<blocks::NnPid>()?;
     m.add_class::<robot::Robot>()?;
+    m.add_class::<settings::PidGains>()?;
+    m.add_class::<settings::RunSettings>()?;
     m.add_function(wrap_pyfunction!(blocks::zero_phase_low_pass, m)?)?;
     m.add_function(wrap_pyfunction!(trial::load_trial, m)?)?;
     #[cfg(feature = "sim")]

@@ -5,7 +5,7 @@
 mod results;
 
 use crate::errors::{err, sim_err, Kind};
-use fgil_core::blocks::pid::NnPidGains;
+use crate::settings::{or_paper, RunSettings};
 use fgil_sim::scene::Mode;
 use fgil_sim::SimResult;
 use fgil_study::session::{Drawing, TrialJob};
@@ -178,9 +178,10 @@ impl fgil_core::runtime::UpperLayer for PyUpper {
     }
 }
 
-/// One autonomous run (model = None: playback) into `out_dir`; returns what it wrote.
+/// One autonomous run (model = None: playback) into `out_dir` with `settings` (None: the
+/// paper's); returns what it wrote.
 #[pyfunction]
-#[pyo3(signature = (upper, height_m, out_dir, model=None, pid=Some((NnPidGains::PAPER.kp_rad_per_rad, NnPidGains::PAPER.ki_per_s, NnPidGains::PAPER.kd_secs)), sliding=false, seed=0, log_timing=true, upper_layer=None, ood_sigma=None, ood_fault=false))]
+#[pyo3(signature = (upper, height_m, out_dir, *, model=None, settings=None, seed=0, log_timing=true, upper_layer=None))]
 #[allow(clippy::too_many_arguments)]
 pub fn run(
     py: Python<'_>,
@@ -188,38 +189,21 @@ pub fn run(
     height_m: f64,
     out_dir: PathBuf,
     model: Option<PathBuf>,
-    pid: Option<(f64, f64, f64)>,
-    sliding: bool,
+    settings: Option<RunSettings>,
     seed: u64,
     log_timing: bool,
     upper_layer: Option<Py<PyAny>>,
-    ood_sigma: Option<f64>,
-    ood_fault: bool,
 ) -> PyResult<results::RunOutput> {
-    use fgil_core::blocks::pid::NnPidGains;
-    use fgil_core::runtime::{OodParams, UpperHold};
     use fgil_study::runs::{DriverSpec, RunRequest};
-    let driver = match model {
-        None => DriverSpec::Playback,
-        Some(model) => DriverSpec::Network {
-            pid_feedback: Default::default(),
-            model,
-            pid: pid.map(|(kp, ki, kd)| NnPidGains::new(kp, ki, kd)),
-            hold: if sliding {
-                UpperHold::Sliding
-            } else {
-                UpperHold::ChunkEnd
-            },
-            ood: OodParams {
-                threshold_sigma: ood_sigma.unwrap_or(OodParams::DEFAULT_SIGMA),
-                fault: ood_fault,
-            },
-        },
-    };
     let req = RunRequest {
         upper,
         height_m,
-        driver,
+        driver: match model {
+            None => DriverSpec::Playback,
+            Some(model) => DriverSpec::Network { model },
+        },
+        settings: or_paper(settings),
+        weights: Default::default(),
         seed,
         out_dir,
         log_timing,
@@ -233,7 +217,7 @@ pub fn run(
         let u = custom
             .as_mut()
             .map(|c| c as &mut dyn fgil_core::runtime::UpperLayer);
-        fgil_study::runs::run_with(&req, u, stop)
+        fgil_study::runs::run(&req, u, stop)
     })?;
     if let Some(e) = custom.and_then(|c| c.error) {
         return Err(e);
@@ -241,57 +225,43 @@ pub fn run(
     Ok(out.mirror())
 }
 
-/// One evaluation rollout from Python: `(upper, height_m, seed, pid, measured_feedback,
-/// sliding, ood_sigma, ood_fault)`.
-type RolloutTuple = (
-    PathBuf,
-    f64,
-    u64,
-    Option<(f64, f64, f64)>,
-    bool,
-    bool,
-    Option<f64>,
-    bool,
-);
+/// One evaluation rollout: a record, a board height, a seed and the run's settings.
+#[pyclass(module = "fgil._fgil", frozen, from_py_object)]
+#[derive(Clone)]
+pub struct Rollout {
+    inner: fgil_study::evaluate::Rollout,
+}
+
+#[pymethods]
+impl Rollout {
+    #[new]
+    #[pyo3(signature = (upper, *, height_m, seed=0, settings=None))]
+    fn new(upper: PathBuf, height_m: f64, seed: u64, settings: Option<RunSettings>) -> Self {
+        let inner = fgil_study::evaluate::Rollout {
+            upper,
+            height_m,
+            seed,
+            settings: or_paper(settings),
+        };
+        Self { inner }
+    }
+}
 
 /// Evaluation rollouts of `model` (no files), `batch` at a time in lockstep sharing one
 /// network forward, on `threads` threads; their scores in order. A rollout that fails
 /// raises, naming it, after all have run.
 #[pyfunction]
-#[pyo3(signature = (model, rollouts, batch=32, threads=1, f16=false))]
+#[pyo3(signature = (model, rollouts, *, batch=32, threads=1, f16=false))]
 pub fn run_batch(
     py: Python<'_>,
     model: PathBuf,
-    rollouts: Vec<RolloutTuple>,
+    rollouts: Vec<Rollout>,
     batch: usize,
     threads: usize,
     f16: bool,
 ) -> PyResult<Vec<results::RunSummary>> {
-    use fgil_core::runtime::{OodParams, PidFeedback, UpperHold};
-    use fgil_study::evaluate::{evaluate, BatchOptions, Rollout};
-    let rollouts: Vec<Rollout> = rollouts
-        .into_iter()
-        .map(
-            |(upper, height_m, seed, pid, measured, sliding, sigma, fault)| Rollout {
-                upper,
-                height_m,
-                seed,
-                pid: pid.map(|(kp, ki, kd)| NnPidGains::new(kp, ki, kd)),
-                pid_feedback: match measured {
-                    true => PidFeedback::Measured,
-                    false => PidFeedback::Prediction,
-                },
-                hold: match sliding {
-                    true => UpperHold::Sliding,
-                    false => UpperHold::ChunkEnd,
-                },
-                ood: OodParams {
-                    threshold_sigma: sigma.unwrap_or(OodParams::DEFAULT_SIGMA),
-                    fault,
-                },
-            },
-        )
-        .collect();
+    use fgil_study::evaluate::{evaluate, BatchOptions};
+    let rollouts: Vec<_> = rollouts.into_iter().map(|r| r.inner).collect();
     let weights = match f16 {
         true => fgil_core::nn::WeightPrecision::F16,
         false => fgil_core::nn::WeightPrecision::F32,
@@ -363,6 +333,7 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(render, m)?)?;
     m.add_function(wrap_pyfunction!(run, m)?)?;
     m.add_function(wrap_pyfunction!(run_batch, m)?)?;
+    m.add_class::<Rollout>()?;
     m.add_function(wrap_pyfunction!(experiment, m)?)?;
     Ok(())
 }

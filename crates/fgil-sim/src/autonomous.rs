@@ -6,7 +6,8 @@
 //! held command; the plant and the nib contact; the log. The same [`NnRuntime`] and
 //! [`HybridController`] run on hardware; only the plant and the clock differ. A fault of the
 //! runtime (non-finite network output, joint limit) brakes the arm to a stop, is logged on
-//! `/runtime/event`, and ends the run after [`BRAKE_SECS`].
+//! `/runtime/event`, and ends the run after the settings' brake time. The run is assembled
+//! by [`fgil_core::session::Session`], as on hardware.
 
 use crate::board::BoardParams;
 use crate::error::{SimError, SimResult};
@@ -17,10 +18,9 @@ use crate::sim_plant::SimArmPlant;
 use fgil_core::control_loop::TickReference;
 use fgil_core::robot::crane_x7;
 use fgil_core::robot::Robot;
-use fgil_core::runtime::{
-    LowerLayer, NnRuntime, RecordedUpper, RuntimeParams, UpperHold, UpperLayer,
-};
+use fgil_core::runtime::{LowerLayer, NnRuntime, UpperLayer};
 use fgil_core::schedule::SimClock;
+use fgil_core::session::{RecordView, RunSettings};
 use fgil_core::tick::ArmObserver;
 use fgil_log::read::{board_center_m, ink_to_board, metadata_number, read_trial, ReadOptions};
 use fgil_log::TrialLog;
@@ -28,11 +28,6 @@ use rand::SeedableRng;
 use rand_distr::{Distribution, Normal};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::AtomicBool;
-
-/// Time the arm brakes after a fault before the run ends [s].
-pub const BRAKE_SECS: f64 = 0.5;
-/// Time after the upper layer's last point before the run ends [s].
-pub const SETTLE_SECS: f64 = 0.3;
 
 /// A direct-teaching record used as the upper layer, and as the reference of the metrics.
 #[derive(Debug, Clone)]
@@ -115,21 +110,13 @@ impl UpperRecord {
         self.theta_rad.len() / crane_x7::AXES.len()
     }
 
-    /// The record resampled to NN steps (every `every`-th tick): the upper layer.
-    pub fn upper(&self, every: usize) -> SimResult<RecordedUpper> {
-        let n = crane_x7::AXES.len();
-        let pick = |v: &[f64]| -> Vec<f64> {
-            v.chunks_exact(n)
-                .step_by(every.max(1))
-                .flatten()
-                .copied()
-                .collect()
-        };
-        Ok(RecordedUpper::new(
-            n,
-            pick(&self.theta_rad),
-            pick(&self.omega_rad_s),
-        )?)
+    /// The record as the session builder takes it.
+    pub fn view(&self) -> RecordView<'_> {
+        RecordView {
+            n_axes: crane_x7::AXES.len(),
+            theta_rad: &self.theta_rad,
+            omega_rad_s: &self.omega_rad_s,
+        }
     }
 }
 
@@ -199,14 +186,19 @@ fn finite_column(t: &fgil_log::read::Trial, k: &str, bound: f64) -> Result<Vec<f
 #[derive(Debug)]
 pub enum Driver {
     /// The hierarchical runtime on a network (loaded and checked before the run).
-    Network {
-        /// The lower layer.
-        lower: Box<LowerLayer>,
-        /// Runtime settings (PID gains or none, hold).
-        params: RuntimeParams,
-    },
+    Network(Box<LowerLayer>),
     /// The record's angles replayed as position commands at 2 ms, no force control.
     Playback,
+}
+
+impl Driver {
+    /// The network, if any.
+    pub fn lower(&self) -> Option<&LowerLayer> {
+        match self {
+            Driver::Network(lower) => Some(lower),
+            Driver::Playback => None,
+        }
+    }
 }
 
 /// Run-to-run variation of an autonomous run, from its seed: start angles, joint friction and
@@ -252,6 +244,8 @@ pub struct AutoSpec {
     pub height_m: f64,
     /// What drives the arm.
     pub driver: Driver,
+    /// The run's settings (PID, hold, guard, brake and settle), checked by the builder.
+    pub settings: RunSettings,
     /// Seed of the run-to-run variation.
     pub seed: u64,
     /// Log wall-clock timing (not byte-reproducible).
@@ -373,7 +367,10 @@ pub fn run_autonomous(
 ) -> SimResult<AutoOutcome> {
     let mut rollout = RunParts::new(spec)?;
     if let Some(log) = log.as_deref_mut() {
-        log.event(0, &format!("start: {}", driver_label(&spec.driver)))?;
+        log.event(
+            0,
+            &format!("start: {}", driver_label(&spec.driver, &spec.settings)),
+        )?;
     }
     let ticks = rollout.total_ticks;
     let upper_layer = upper_layer.map(|u| u as &mut dyn UpperLayer); // a shorter reborrow
@@ -384,19 +381,24 @@ pub fn run_autonomous(
         &mut lane.sink,
         &mut SimClock::default(),
         ticks,
-        RunParts::brake_ticks(),
+        lane.brake_ticks,
         stop,
     )?;
     let gathered = lane.sink.gathered();
     Ok(rollout.conclude(end, gathered))
 }
 
-/// The follower at its varied start pose over the varied board, and its primed observers: what
-/// [`run_autonomous`] runs on (and what an emulated bus of servos puts behind the bytes).
-pub fn setup_plant(spec: &AutoSpec, var: &RunVariation) -> SimResult<(SimArmPlant, ArmObserver)> {
+/// The follower at `upper`'s start pose, varied, over the board at `height_m`, varied, and its
+/// primed observers: what [`run_autonomous`] runs on (and what an emulated bus of servos puts
+/// behind the bytes).
+pub fn setup_plant(
+    upper: &UpperRecord,
+    height_m: f64,
+    var: &RunVariation,
+) -> SimResult<(SimArmPlant, ArmObserver)> {
     let max_h = BoardParams::at_height(0.0)?.max_height_m;
-    let board = BoardParams::at_height((spec.height_m + var.board_offset_m).clamp(0.0, max_h))?;
-    BoardParams::at_height(spec.height_m)?; // the asked height itself must be valid
+    let board = BoardParams::at_height((height_m + var.board_offset_m).clamp(0.0, max_h))?;
+    BoardParams::at_height(height_m)?; // the asked height itself must be valid
     let robot = Robot::crane_x7_with_pen()?;
     let mut plant = PlantParams::crane_x7();
     plant
@@ -405,7 +407,7 @@ pub fn setup_plant(spec: &AutoSpec, var: &RunVariation) -> SimResult<(SimArmPlan
         .for_each(|c| *c *= var.coulomb_scale);
     let n = crane_x7::AXES.len();
     let q0: Vec<f64> = (0..n)
-        .map(|i| spec.upper.theta_rad[i] + var.start_offset_rad[i])
+        .map(|i| upper.theta_rad[i] + var.start_offset_rad[i])
         .collect();
     let mut world = physics_world(DT_SECS, 1);
     let arm = Arm::new(&mut world, &robot, &plant, &q0)?;
@@ -429,31 +431,10 @@ impl TickReference for UpperRecord {
     }
 }
 
-/// A short description of the driver, for logs and tables.
-pub fn driver_label(d: &Driver) -> String {
+/// A short description of the driver with `settings`, for logs and tables.
+pub fn driver_label(d: &Driver, settings: &RunSettings) -> String {
     match d {
         Driver::Playback => "playback".into(),
-        Driver::Network { lower, params } => {
-            let arch = lower.architecture().as_str();
-            match params.pid {
-                Some(g) => format!(
-                    "{arch} + PID (Kp {}, Ki {}, Kd {}{}{})",
-                    g.kp_rad_per_rad,
-                    g.ki_per_s,
-                    g.kd_secs,
-                    if params.pid_feedback == fgil_core::runtime::PidFeedback::Measured {
-                        ", on the measured state"
-                    } else {
-                        ""
-                    },
-                    if params.hold == UpperHold::Sliding {
-                        ", sliding"
-                    } else {
-                        ""
-                    }
-                ),
-                None => format!("{arch}, no PID"),
-            }
-        }
+        Driver::Network(lower) => settings.label(lower.architecture().as_str()),
     }
 }

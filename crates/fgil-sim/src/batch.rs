@@ -15,8 +15,9 @@ use crate::error::{SimError, SimResult};
 use crate::run_parts::{Lane, RunParts};
 use fgil_core::control_loop::{Drive, LoopEnd, NetworkOutput, TickStart};
 use fgil_core::nn::{Mlp, Network};
-use fgil_core::runtime::{LowerLayer, RuntimeParams};
+use fgil_core::runtime::LowerLayer;
 use fgil_core::schedule::SimClock;
+use fgil_core::session::RunSettings;
 use std::sync::atomic::AtomicBool;
 
 /// One run of a batch.
@@ -27,8 +28,8 @@ pub struct BatchRun {
     pub upper: std::sync::Arc<UpperRecord>,
     /// Board height of this run [m].
     pub height_m: f64,
-    /// Runtime settings (PID gains, PID form, hold, OOD guard).
-    pub params: RuntimeParams,
+    /// The run's settings (PID gains, PID form, hold, OOD guard, brake and settle).
+    pub settings: RunSettings,
     /// Seed of the run-to-run variation.
     pub seed: u64,
 }
@@ -89,10 +90,8 @@ fn spec(lower: &LowerLayer, run: &BatchRun) -> AutoSpec {
     AutoSpec {
         upper: UpperRecord::clone(&run.upper),
         height_m: run.height_m,
-        driver: Driver::Network {
-            lower: Box::new(lower.clone()),
-            params: run.params.clone(),
-        },
+        driver: Driver::Network(Box::new(lower.clone())),
+        settings: run.settings,
         seed: run.seed,
         log_timing: false,
     }
@@ -112,11 +111,10 @@ fn lockstep(
     mut shared: Option<&mut Mlp>,
     stop: &AtomicBool,
 ) -> Vec<SimResult<LoopEnd>> {
-    let brake = RunParts::brake_ticks();
     let mut step = Lockstep {
         states: lanes
             .iter_mut()
-            .map(|l| match l.looped.start(&l.drive, brake) {
+            .map(|l| match l.looped.start(&l.drive, l.brake_ticks) {
                 Ok(()) => LaneState::Running,
                 Err(e) => LaneState::Ended(Err(e.into())),
             })

@@ -5,26 +5,22 @@
 use crate::auto_sink::AutoSink;
 use crate::autonomous::{
     setup_plant, AutoOutcome, AutoSpec, AutoSummary, Driver, OodSummary, RunVariation, TickTiming,
-    UpperRecord, BRAKE_SECS, SETTLE_SECS,
+    UpperRecord,
 };
 use crate::error::SimResult;
 use crate::scene::DT_SECS;
 use crate::sim_plant::SimArmPlant;
-use fgil_core::blocks::controller::{ArmParams, HybridController};
+use fgil_core::blocks::controller::ArmParams;
 use fgil_core::control_loop::{ControlLoop, Drive, LoopEnd};
 use fgil_core::robot::crane_x7;
-use fgil_core::runtime::{NnRuntime, RecordedUpper, UpperLayer};
-use fgil_core::schedule::Rates;
+use fgil_core::runtime::UpperLayer;
+use fgil_core::session::{Session, SessionSpec};
 use fgil_log::TrialLog;
 
-/// Everything one run owns while it runs.
+/// Everything one run owns while it runs: the simulated plant and the session built on it.
 pub(crate) struct RunParts {
     plant: SimArmPlant,
-    looped: ControlLoop,
-    hybrid: HybridController,
-    params: ArmParams,
-    recorded: RecordedUpper,
-    runtime: Option<NnRuntime>,
+    session: Session,
     summary: AutoSummary,
     input_names: Vec<String>,
     /// Ticks to run: the record's and the settling time after it.
@@ -38,6 +34,8 @@ pub(crate) struct Lane<'a> {
     pub(crate) looped: &'a mut ControlLoop,
     pub(crate) drive: Drive<'a>,
     pub(crate) sink: AutoSink<'a>,
+    /// Ticks a runtime fault brakes for before the run ends.
+    pub(crate) brake_ticks: u64,
 }
 
 impl RunParts {
@@ -45,37 +43,26 @@ impl RunParts {
     pub(crate) fn new(spec: &AutoSpec) -> SimResult<Self> {
         let started = std::time::Instant::now();
         let var = RunVariation::from_seed(spec.seed);
-        let (plant, observer) = setup_plant(spec, &var)?;
-        let params = ArmParams::crane_x7();
-        let runtime = match &spec.driver {
-            Driver::Network { lower, params } => Some(NnRuntime::new(
-                params.clone(),
-                (**lower).clone(),
-                crane_x7::AXES.len(),
-            )?),
-            Driver::Playback => None,
-        };
+        let (plant, observer) = setup_plant(&spec.upper, spec.height_m, &var)?;
+        let session = Session::new(SessionSpec {
+            lower: spec.driver.lower().cloned(),
+            settings: spec.settings,
+            record: spec.upper.view(),
+            observer,
+            params: ArmParams::crane_x7(),
+        })?;
         Ok(Self {
             plant,
-            looped: ControlLoop::new(Rates::default(), observer)?,
-            hybrid: HybridController::new(params.clone())?,
-            params,
-            recorded: spec.upper.upper(crane_x7::NN_EVERY_TICKS as usize)?,
-            runtime,
+            total_ticks: session.ticks(),
+            session,
             summary: AutoSummary {
                 peak_tau_nm: vec![0.0; crane_x7::AXES.len()],
                 variation: Some(var),
                 ..AutoSummary::default()
             },
             input_names: input_channel_names(&spec.driver),
-            total_ticks: (spec.upper.ticks() + (SETTLE_SECS / DT_SECS) as usize) as u64,
             started,
         })
-    }
-
-    /// Ticks a runtime fault brakes for before the run ends.
-    pub(crate) fn brake_ticks() -> u64 {
-        (BRAKE_SECS / DT_SECS) as u64
     }
 
     /// The loop's pieces: the drive (the runtime on `upper_layer` or the record's chunks, or
@@ -87,28 +74,16 @@ impl RunParts {
         log: Option<&'a mut TrialLog>,
         log_timing: bool,
     ) -> Lane<'a> {
-        let upper: &'a mut dyn UpperLayer = match upper_layer {
-            Some(u) => u,
-            None => &mut self.recorded,
-        };
-        let drive = match self.runtime.as_mut() {
-            Some(runtime) => Drive::Autonomous {
-                runtime,
-                upper,
-                controller: &self.hybrid,
-            },
-            None => Drive::Playback {
-                reference: record,
-                params: &self.params,
-            },
-        };
         let names = std::mem::take(&mut self.input_names);
         let ticks = self.total_ticks as usize;
+        let brake_ticks = self.session.brake_ticks();
+        let (looped, drive) = self.session.lane(record, upper_layer);
         Lane {
             plant: &mut self.plant,
-            looped: &mut self.looped,
+            looped,
             drive,
             sink: AutoSink::new(log, log_timing, &mut self.summary, ticks, names),
+            brake_ticks,
         }
     }
 
@@ -122,14 +97,14 @@ impl RunParts {
         s.interrupted = end.interrupted;
         s.saturated_ticks = end.saturated_ticks;
         s.secs = s.ticks as f64 * DT_SECS;
-        let st = self.looped.stats();
+        let st = self.session.stats();
         s.timing = TickTiming {
             mean_us: st.mean_compute_secs() * 1e6,
             p99_us: st.compute_quantile_secs(0.99).unwrap_or(0.0) * 1e6,
             max_us: st.max_compute_secs * 1e6,
             missed: st.missed,
         };
-        s.ood = self.runtime.as_ref().map(OodSummary::of);
+        s.ood = self.session.runtime().map(OodSummary::of);
         s.real_time_factor = s.secs / self.started.elapsed().as_secs_f64().max(1e-9);
         AutoOutcome {
             summary: self.summary,
@@ -141,13 +116,13 @@ impl RunParts {
 
 /// The network's input channel names (`block[joint]`) for the log's events; none in playback.
 fn input_channel_names(driver: &Driver) -> Vec<String> {
-    match driver {
-        Driver::Network { lower, .. } => {
+    match driver.lower() {
+        Some(lower) => {
             let meta = &lower.weights().meta;
             (0..meta.input_dim())
                 .map(|i| meta.input_channel_name(i))
                 .collect()
         }
-        Driver::Playback => Vec::new(),
+        None => Vec::new(),
     }
 }

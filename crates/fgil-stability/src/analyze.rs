@@ -10,7 +10,6 @@ use crate::sweep::{run_at, GainLine, SweepSetup, Varied};
 use fgil_core::blocks::NnPidGains;
 use fgil_core::nn::{Architecture, PolicySpec, WeightFile};
 use fgil_core::robot::{crane_x7, Robot};
-use fgil_core::runtime::RuntimeParams;
 use fgil_sim::autonomous::{RunVariation, UpperRecord};
 use fgil_sim::board::BoardParams;
 use fgil_sim::{SimError, SimResult};
@@ -197,7 +196,7 @@ fn compute(req: &AnalyzeRequest, dir: &Path, stop: &AtomicBool) -> SimResult<Rep
         height_m: req.setup.height_m,
         seed: req.setup.seed,
         nominal_gains: gains_array(&req.nominal),
-        pid_feedback: match req.setup.pid_feedback {
+        pid_feedback: match req.setup.settings.pid_feedback {
             fgil_core::runtime::PidFeedback::Prediction => "prediction".into(),
             fgil_core::runtime::PidFeedback::Measured => "measured".into(),
         },
@@ -226,8 +225,7 @@ fn linearize(
         .iter()
         .map(|j| (j.lower, j.upper))
         .collect();
-    let mut runtime = RuntimeParams::crane_x7(limits);
-    runtime.pid_feedback = req.setup.pid_feedback;
+    let runtime = req.setup.settings.runtime_params(limits);
     let lin = Linearizer::crane_x7(&weights, board.clone(), runtime)?;
     let layout = LogLayout {
         learned: &crane_x7::LEARNED_AXES,

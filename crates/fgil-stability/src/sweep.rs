@@ -13,7 +13,7 @@
 //! on the measured angles (the arm's oscillation) and on the network's angle command.
 
 use fgil_core::blocks::NnPidGains;
-use fgil_core::runtime::{OodParams, UpperHold};
+use fgil_core::session::RunSettings;
 use fgil_log::read::Trial;
 use fgil_sim::{SimError, SimResult};
 use fgil_study::runs::{DriverSpec, RunRequest};
@@ -113,8 +113,9 @@ pub struct SweepSetup {
     pub height_m: f64,
     /// Seed of the run-to-run variation.
     pub seed: u64,
-    /// What the PID compares the target with.
-    pub pid_feedback: fgil_core::runtime::PidFeedback,
+    /// The runs' settings (the PID form, hold, guard, brake, settle); each run of a sweep
+    /// replaces their gains with its own.
+    pub settings: RunSettings,
 }
 
 /// A run of `setup` at `gains` into `dir` (a fgil-study run: log, overlay, summary).
@@ -128,17 +129,18 @@ pub fn run_at(
         upper: setup.upper.clone(),
         height_m: setup.height_m,
         driver: DriverSpec::Network {
-            pid_feedback: setup.pid_feedback,
             model: setup.model.clone(),
-            pid: Some(gains),
-            hold: UpperHold::ChunkEnd,
-            ood: OodParams::default(),
         },
+        settings: RunSettings {
+            pid: Some(gains),
+            ..setup.settings
+        },
+        weights: Default::default(),
         seed: setup.seed,
         out_dir: dir.to_path_buf(),
         log_timing: false,
     };
-    let out = fgil_study::runs::run(&req, stop)?;
+    let out = fgil_study::runs::run(&req, None, stop)?;
     let trial = fgil_log::read::read_trial(&out.mcap, Default::default())?;
     let s = &out.summary;
     Ok(SweepRun {

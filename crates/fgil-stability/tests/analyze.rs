@@ -33,7 +33,7 @@ fn request(dir: &Path, upper: PathBuf, model: PathBuf) -> AnalyzeRequest {
             upper,
             height_m: 0.0,
             seed: 0,
-            pid_feedback: Default::default(),
+            settings: Default::default(),
         },
         out_dir: dir.join("an"),
         nominal: NnPidGains::PAPER,
@@ -200,7 +200,7 @@ fn measured_feedback_has_no_flip() {
     req.sweep = false;
     req.kp = vec![4.0];
     req.kd = vec![0.0];
-    req.setup.pid_feedback = fgil_core::runtime::PidFeedback::Measured;
+    req.setup.settings.pid_feedback = fgil_core::runtime::PidFeedback::Measured;
     let r = analyze(&req, &AtomicBool::new(false)).unwrap();
     let at4 = &r.lines[0].points[1].predicted;
     assert!(at4.rho_median < 1.2, "ρ {}", at4.rho_median);

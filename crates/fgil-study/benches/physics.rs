@@ -7,7 +7,7 @@
 use fgil_core::blocks::controller::ArmParams;
 use fgil_core::control_loop::{ControlLoop, Drive, NullSink};
 use fgil_core::schedule::{Rates, SimClock};
-use fgil_sim::autonomous::{setup_plant, AutoSpec, Driver, RunVariation, UpperRecord};
+use fgil_sim::autonomous::{setup_plant, RunVariation, UpperRecord};
 use fgil_study::session::{run_job, Drawing, TrialJob};
 use std::sync::atomic::AtomicBool;
 use std::time::Instant;
@@ -17,21 +17,16 @@ fn main() {
     let path = dir.path().join("upper.mcap");
     let job = TrialJob::direct_teaching(Drawing::Shape("circle".into()), 0.0, 0, path.clone());
     run_job(&job, &AtomicBool::new(false)).unwrap();
-    let spec = AutoSpec {
-        upper: UpperRecord::read(&path).unwrap(),
-        height_m: 0.0,
-        driver: Driver::Playback,
-        seed: 0,
-        log_timing: false,
-    };
+    let upper = UpperRecord::read(&path).unwrap();
     let params = ArmParams::crane_x7();
-    let ticks = spec.upper.ticks() as u64;
+    let ticks = upper.ticks() as u64;
     let mut us: Vec<f64> = (0..15)
         .map(|_| {
-            let (mut plant, observer) = setup_plant(&spec, &RunVariation::from_seed(0)).unwrap();
+            let (mut plant, observer) =
+                setup_plant(&upper, 0.0, &RunVariation::from_seed(0)).unwrap();
             let mut looped = ControlLoop::new(Rates::default(), observer).unwrap();
             let mut drive = Drive::Playback {
-                reference: &spec.upper,
+                reference: &upper,
                 params: &params,
             };
             let (mut sink, stop) = (NullSink::default(), AtomicBool::new(false));

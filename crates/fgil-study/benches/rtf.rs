@@ -4,6 +4,7 @@
 //! with the mimic finger welded (the default) and coupled (the baseline, one DoF more), in the
 //! same run. Run: `cargo bench -p fgil-study --bench rtf`.
 
+use fgil_core::session::RunSettings;
 use fgil_log::TrialLog;
 use fgil_sim::board::BoardParams;
 use fgil_sim::operator::{OperatorParams, Variation};
@@ -68,7 +69,6 @@ fn main() {
 /// logging, on the circle, for playback and for the shipped paper-size MLP ± PID.
 fn autonomous(dir: &std::path::Path) {
     use fgil_core::blocks::pid::NnPidGains;
-    use fgil_core::runtime::UpperHold;
     use fgil_study::runs::{run, DriverSpec, RunRequest};
     use fgil_study::session::{run_job, Drawing, TrialJob};
     let upper = dir.join("upper.mcap");
@@ -76,22 +76,23 @@ fn autonomous(dir: &std::path::Path) {
     run_job(&job, &AtomicBool::new(false)).unwrap();
     let model = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR"))
         .join("../../assets/models/mlp/mlp.safetensors");
-    let mut drivers = vec![("playback (position control)", DriverSpec::Playback)];
+    let mut drivers = vec![(
+        "playback (position control)",
+        (DriverSpec::Playback, RunSettings::paper()),
+    )];
     if model.exists() {
         for (label, pid) in [
             ("paper MLP, no PID", None),
             ("paper MLP + PID", Some(NnPidGains::default())),
         ] {
-            drivers.push((
-                label,
-                DriverSpec::Network {
-                    pid_feedback: Default::default(),
-                    model: model.clone(),
-                    pid,
-                    ood: Default::default(),
-                    hold: UpperHold::ChunkEnd,
-                },
-            ));
+            let settings = RunSettings {
+                pid,
+                ..RunSettings::paper()
+            };
+            let driver = DriverSpec::Network {
+                model: model.clone(),
+            };
+            drivers.push((label, (driver, settings)));
         }
     } else {
         println!(
@@ -109,13 +110,15 @@ fn autonomous(dir: &std::path::Path) {
             let req = RunRequest {
                 upper: upper.clone(),
                 height_m: 0.0,
-                driver: driver.clone(),
+                driver: driver.0.clone(),
+                settings: driver.1,
+                weights: Default::default(),
                 seed: 0,
                 out_dir: dir.join(format!("auto{i}")),
                 log_timing: true,
             };
             let t0 = Instant::now();
-            let o = run(&req, &AtomicBool::new(false)).unwrap();
+            let o = run(&req, None, &AtomicBool::new(false)).unwrap();
             walls.push(t0.elapsed().as_secs_f64());
             secs = o.summary.run.secs;
             p99 = o.summary.run.timing.p99_us;
@@ -151,7 +154,7 @@ fn evaluation(dir: &std::path::Path, upper: &std::path::Path, model: &std::path:
     let mut ratio = vec![Vec::new(); cases.len()];
     for _ in 0..7 {
         let t0 = Instant::now();
-        let secs = run(&logged, &AtomicBool::new(false))
+        let secs = run(&logged, None, &AtomicBool::new(false))
             .unwrap()
             .summary
             .run
@@ -202,12 +205,10 @@ fn logged_request(
         upper: upper.to_path_buf(),
         height_m: 0.0,
         driver: fgil_study::runs::DriverSpec::Network {
-            pid_feedback: Default::default(),
             model: model.to_path_buf(),
-            pid: Some(fgil_core::blocks::pid::NnPidGains::default()),
-            ood: Default::default(),
-            hold: fgil_core::runtime::UpperHold::ChunkEnd,
         },
+        settings: RunSettings::paper(),
+        weights: Default::default(),
         seed: 0,
         out_dir: dir.join("logged"),
         log_timing: true,

@@ -6,16 +6,11 @@
 //! Run: `cargo bench -p fgil-study --bench tick` (`FGIL_BENCH_F16=1`: the network's weights in
 //! f16, the named option of rollouts).
 
-use fgil_core::blocks::controller::{ArmParams, HybridController};
-use fgil_core::control_loop::{
-    ControlLoop, Drive, NetworkOutput, NullSink, Plant, PlantFault, Tick, TickStart,
-};
-use fgil_core::robot::{crane_x7, Robot};
-use fgil_core::runtime::{NnRuntime, RuntimeParams};
-use fgil_core::schedule::{Rates, SimClock};
-use fgil_sim::autonomous::{
-    setup_plant, AutoSpec, Driver, RunVariation, UpperRecord, BRAKE_SECS, SETTLE_SECS,
-};
+use fgil_core::blocks::controller::ArmParams;
+use fgil_core::control_loop::{Drive, NetworkOutput, NullSink, Plant, PlantFault, Tick, TickStart};
+use fgil_core::schedule::SimClock;
+use fgil_core::session::{RunSettings, Session, SessionSpec};
+use fgil_sim::autonomous::{setup_plant, AutoSpec, Driver, RunVariation, UpperRecord};
 use fgil_sim::sim_plant::SimArmPlant;
 use fgil_sim::SimError;
 use fgil_study::session::{run_job, Drawing, TrialJob};
@@ -52,35 +47,34 @@ impl Plant for Timed {
 
 /// One rollout's seconds: (begin half, network, end half without the plant, plant), ticks.
 fn rollout(spec: &AutoSpec) -> ([f64; 4], u64) {
-    let Driver::Network { lower, params } = &spec.driver else {
+    let Driver::Network(lower) = &spec.driver else {
         unreachable!()
     };
-    let (plant, observer) = setup_plant(spec, &RunVariation::from_seed(spec.seed)).unwrap();
+    let var = RunVariation::from_seed(spec.seed);
+    let (plant, observer) = setup_plant(&spec.upper, spec.height_m, &var).unwrap();
     let mut plant = Timed {
         inner: plant,
         secs: 0.0,
     };
     let mut net = (**lower).clone();
-    let n_axes = crane_x7::AXES.len();
-    let mut runtime = NnRuntime::new(params.clone(), (**lower).clone(), n_axes).unwrap();
-    let mut upper = spec.upper.upper(crane_x7::NN_EVERY_TICKS as usize).unwrap();
-    let hybrid = HybridController::new(ArmParams::crane_x7()).unwrap();
-    let mut drive = Drive::Autonomous {
-        runtime: &mut runtime,
-        upper: &mut upper,
-        controller: &hybrid,
-    };
-    let mut looped = ControlLoop::new(Rates::default(), observer).unwrap();
+    let mut session = Session::new(SessionSpec {
+        lower: Some((**lower).clone()),
+        settings: spec.settings,
+        record: spec.upper.view(),
+        observer,
+        params: ArmParams::crane_x7(),
+    })
+    .unwrap();
+    let (ticks, brake_ticks) = (session.ticks(), session.brake_ticks());
+    let (looped, mut drive) = session.lane(&spec.upper, None);
     let (mut sink, mut clock, stop) = (
         NullSink::default(),
         SimClock::default(),
         AtomicBool::new(false),
     );
-    let per_tick = |secs: f64| (secs / fgil_sim::scene::DT_SECS).round() as u64;
-    looped.start(&drive, per_tick(BRAKE_SECS)).unwrap();
+    looped.start(&drive, brake_ticks).unwrap();
     let mut y = vec![0f32; 42];
     let mut t = [0.0; 4];
-    let ticks = spec.upper.ticks() as u64 + per_tick(SETTLE_SECS);
     for k in 0..ticks {
         let t0 = Instant::now();
         let s = looped
@@ -121,19 +115,12 @@ fn main() {
         None => fgil_core::nn::WeightPrecision::F32,
     };
     println!("weights: {precision:?}");
-    let limits = Robot::crane_x7_with_pen()
-        .unwrap()
-        .joints()
-        .iter()
-        .map(|j| (j.lower, j.upper))
-        .collect();
+    let lower = fgil_study::runs::load_lower_with(&model, precision).unwrap();
     let spec = AutoSpec {
         upper: UpperRecord::read(&upper_path).unwrap(),
         height_m: 0.0,
-        driver: Driver::Network {
-            lower: Box::new(fgil_study::runs::load_lower_with(&model, precision).unwrap()),
-            params: RuntimeParams::crane_x7(limits),
-        },
+        driver: Driver::Network(Box::new(lower)),
+        settings: RunSettings::paper(),
         seed: 0,
         log_timing: false,
     };

@@ -6,11 +6,9 @@
 //! own tick (not the shared forward), `real_time_factor` is its batch's aggregate.
 
 use crate::pool::parallel;
-use crate::runs::{load_lower_with, runtime_params, RunSummary};
-use fgil_core::blocks::pid::NnPidGains;
+use crate::runs::{load_lower_with, RunSummary};
 use fgil_core::nn::WeightPrecision;
-use fgil_core::robot::Robot;
-use fgil_core::runtime::{OodParams, PidFeedback, UpperHold};
+use fgil_core::session::RunSettings;
 use fgil_sim::autonomous::UpperRecord;
 use fgil_sim::batch::{check_runs, run_batch, BatchRun};
 use fgil_sim::board::BoardParams;
@@ -29,27 +27,18 @@ pub struct Rollout {
     pub height_m: f64,
     /// Seed of the run-to-run variation.
     pub seed: u64,
-    /// PID gains; `None` runs the network alone.
-    pub pid: Option<NnPidGains>,
-    /// What the PID compares the target with (the paper: the prediction).
-    pub pid_feedback: PidFeedback,
-    /// Hold the chunk end (the paper) or slide.
-    pub hold: UpperHold,
-    /// The out-of-distribution guard.
-    pub ood: OodParams,
+    /// The run's settings.
+    pub settings: RunSettings,
 }
 
 impl Rollout {
-    /// The paper's settings (PID Kp 2, Ki 0, Kd 0.2 on the prediction, chunk end held).
+    /// The paper's settings ([`RunSettings::paper`]).
     pub fn paper(upper: PathBuf, height_m: f64, seed: u64) -> Self {
         Self {
             upper,
             height_m,
             seed,
-            pid: Some(NnPidGains::default()),
-            pid_feedback: PidFeedback::default(),
-            hold: UpperHold::ChunkEnd,
-            ood: OodParams::default(),
+            settings: RunSettings::paper(),
         }
     }
 }
@@ -93,14 +82,9 @@ pub fn evaluate(
     crate::pool::check_threads(options.threads, "threads")?;
     let lower = load_lower_with(model, options.weights)?;
     let records = read_records(rollouts)?;
-    let limits: Vec<(f64, f64)> = Robot::crane_x7_with_pen()?
-        .joints()
-        .iter()
-        .map(|j| (j.lower, j.upper))
-        .collect();
     let runs = rollouts
         .iter()
-        .map(|r| batch_run(r, &records, &limits))
+        .map(|r| batch_run(r, &records))
         .collect::<SimResult<Vec<_>>>()?;
     let chunks: Vec<&[BatchRun]> = runs.chunks(options.batch).collect();
     if chunks.len() > 1 {
@@ -135,13 +119,9 @@ fn read_records(rollouts: &[Rollout]) -> SimResult<HashMap<PathBuf, Arc<UpperRec
 }
 
 /// The simulator's run of `r`, its settings checked.
-fn batch_run(
-    r: &Rollout,
-    records: &HashMap<PathBuf, Arc<UpperRecord>>,
-    limits: &[(f64, f64)],
-) -> SimResult<BatchRun> {
+fn batch_run(r: &Rollout, records: &HashMap<PathBuf, Arc<UpperRecord>>) -> SimResult<BatchRun> {
     BoardParams::at_height(r.height_m)?;
-    let params = runtime_params(limits.to_vec(), r.pid, r.pid_feedback, r.hold, r.ood)?;
+    r.settings.validate()?;
     let upper = records
         .get(&r.upper)
         .cloned()
@@ -149,7 +129,7 @@ fn batch_run(
     Ok(BatchRun {
         upper,
         height_m: r.height_m,
-        params,
+        settings: r.settings,
         seed: r.seed,
     })
 }

@@ -11,12 +11,12 @@
 //! directory per run, `results.json` and `results.md` (mean ± std), SVG figures and PNG grids.
 
 use crate::pool::parallel;
-use crate::runs::{run_at_precision, DriverSpec, RunOutput, RunRequest};
+use crate::runs::{run, DriverSpec, RunOutput, RunRequest};
 use crate::session::{run_job, Drawing, TrialJob};
 use crate::svg::{line_chart, Series};
 use fgil_core::blocks::pid::NnPidGains;
 use fgil_core::nn::{Architecture, WeightPrecision};
-use fgil_core::runtime::UpperHold;
+use fgil_core::session::RunSettings;
 use fgil_log::read::{read_trial, ReadOptions};
 use fgil_sim::{SimError, SimResult};
 use std::collections::BTreeMap;
@@ -158,14 +158,22 @@ fn teach(out: &Path, item: &Item, h_mm: u32, seed: u64, stop: &AtomicBool) -> Si
     Ok(path)
 }
 
-fn network(model: &Path, pid: Option<NnPidGains>) -> DriverSpec {
-    DriverSpec::Network {
-        pid_feedback: Default::default(),
-        model: model.to_path_buf(),
+/// What drives a run of the study, and its settings.
+type Driving = (DriverSpec, RunSettings);
+
+/// The network in `model` with the paper's settings but the PID `pid`.
+fn network(model: &Path, pid: Option<NnPidGains>) -> Driving {
+    let model = model.to_path_buf();
+    let settings = RunSettings {
         pid,
-        ood: Default::default(),
-        hold: UpperHold::ChunkEnd,
-    }
+        ..RunSettings::paper()
+    };
+    (DriverSpec::Network { model }, settings)
+}
+
+/// Playback of the record (the paper's brake and settle).
+fn playback() -> Driving {
+    (DriverSpec::Playback, RunSettings::paper())
 }
 
 /// The runs of the experiments in `which`, in the order of the tables.
@@ -206,7 +214,7 @@ impl Plan<'_> {
         &mut self,
         (experiment, group, item, h_mm): Place<'_>,
         key: &str,
-        driver: DriverSpec,
+        (driver, settings): Driving,
         seed: u64,
     ) {
         let sep = if group.is_empty() { "" } else { "_" };
@@ -226,6 +234,8 @@ impl Plan<'_> {
                 upper: self.uppers[&(item.key.to_string(), h_mm)].clone(),
                 height_m: f64::from(h_mm) * 1e-3,
                 driver,
+                settings,
+                weights: self.cfg.weights,
                 seed,
                 out_dir: dir,
                 log_timing: false,
@@ -237,7 +247,7 @@ impl Plan<'_> {
     fn gains(&mut self) {
         let mlp =
             |kp: f64, ki: f64, kd: f64| network(&self.cfg.mlp, Some(NnPidGains::new(kp, ki, kd)));
-        let mut sweep: Vec<(&str, String, DriverSpec)> = Vec::new();
+        let mut sweep: Vec<(&str, String, Driving)> = Vec::new();
         for i in 0..=6 {
             let kp = 0.4 * f64::from(i);
             sweep.push(("kp", format!("kp_{kp:.1}"), mlp(kp, 0.0, 0.0)));
@@ -261,7 +271,7 @@ impl Plan<'_> {
         for item in [CIRCLE, A, B] {
             for seed in 0..self.cfg.runs {
                 let drivers = [
-                    ("playback", DriverSpec::Playback),
+                    ("playback", playback()),
                     ("lstm", network(&self.cfg.lstm, None)),
                     ("lstm_pid", network(&self.cfg.lstm, paper)),
                     ("mlp", network(&self.cfg.mlp, None)),
@@ -442,7 +452,7 @@ fn run_planned(
     let done = AtomicUsize::new(0);
     parallel(planned, cfg.threads, |_, p| {
         not_started_if_stopped(stop)?;
-        let r = run_at_precision(&p.req, None, cfg.weights, stop);
+        let r = run(&p.req, None, stop);
         let n = done.fetch_add(1, Ordering::Relaxed) + 1;
         // a run cut short by the interrupt is not a result
         if let Some(o) = r.as_ref().ok().filter(|o| !o.summary.run.interrupted) {

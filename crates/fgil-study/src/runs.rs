@@ -5,12 +5,9 @@
 
 use crate::metrics::{compare, rmse_mm, DrawingMetrics};
 use crate::session::render;
-use fgil_core::blocks::pid::NnPidGains;
 use fgil_core::nn::{KernelOptions, PolicySpec, WeightPrecision};
-use fgil_core::robot::Robot;
-use fgil_core::runtime::{
-    LowerLayer, OodParams, PidFeedback, RuntimeParams, UpperHold, UpperLayer,
-};
+use fgil_core::runtime::{LowerLayer, UpperLayer};
+use fgil_core::session::RunSettings;
 use fgil_log::staged::Staged;
 use fgil_log::TrialLog;
 use fgil_sim::autonomous::{
@@ -22,21 +19,13 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::AtomicBool;
 
-/// What drives the run, as files and settings.
+/// What drives the run, as files.
 #[derive(Debug, Clone, PartialEq)]
 pub enum DriverSpec {
     /// A weight file run by the hierarchical runtime.
     Network {
         /// The weight file.
         model: PathBuf,
-        /// PID gains; `None` runs the network alone.
-        pid: Option<NnPidGains>,
-        /// What the PID compares the target with (the paper: the prediction).
-        pid_feedback: PidFeedback,
-        /// Hold the chunk end (the paper) or slide.
-        hold: UpperHold,
-        /// The out-of-distribution guard (a warning by default).
-        ood: OodParams,
     },
     /// Playback of the record.
     Playback,
@@ -51,6 +40,11 @@ pub struct RunRequest {
     pub height_m: f64,
     /// Driver.
     pub driver: DriverSpec,
+    /// The run's settings (the PID and its form, hold, guard, brake and settle).
+    pub settings: RunSettings,
+    /// The network's weight storage: f32 (the paper's, the default) or f16 (a named option
+    /// of simulated rollouts; its effect on the study is in docs/benchmarks.md).
+    pub weights: WeightPrecision,
     /// Seed of the run-to-run variation.
     pub seed: u64,
     /// Output directory.
@@ -121,82 +115,34 @@ pub fn load_lower_with(model: &Path, precision: WeightPrecision) -> SimResult<Lo
     Ok(LowerLayer::load(model, &PolicySpec::crane_x7(), options)?)
 }
 
-fn driver(
-    spec: &DriverSpec,
-    joint_limits: Vec<(f64, f64)>,
-    precision: WeightPrecision,
-) -> SimResult<Driver> {
+fn driver(spec: &DriverSpec, precision: WeightPrecision) -> SimResult<Driver> {
     Ok(match spec {
         DriverSpec::Playback => Driver::Playback,
-        DriverSpec::Network {
-            model,
-            pid,
-            pid_feedback,
-            hold,
-            ood,
-        } => Driver::Network {
-            // checked before any output exists (the runtime is built later)
-            params: runtime_params(joint_limits, *pid, *pid_feedback, *hold, *ood)?,
-            lower: Box::new(load_lower_with(model, precision)?),
-        },
+        DriverSpec::Network { model } => {
+            Driver::Network(Box::new(load_lower_with(model, precision)?))
+        }
     })
 }
 
-/// The CRANE-X7 runtime's settings with these PID, PID form, hold and guard, checked.
-pub(crate) fn runtime_params(
-    joint_limits: Vec<(f64, f64)>,
-    pid: Option<NnPidGains>,
-    pid_feedback: PidFeedback,
-    hold: UpperHold,
-    ood: OodParams,
-) -> SimResult<RuntimeParams> {
-    let mut params = RuntimeParams::crane_x7(joint_limits);
-    params.pid = pid;
-    params.pid_feedback = pid_feedback;
-    params.hold = hold;
-    params.ood = ood;
-    params.validate()?;
-    Ok(params)
-}
-
-/// Runs the request; writes the three files.
-pub fn run(req: &RunRequest, stop: &AtomicBool) -> SimResult<RunOutput> {
-    run_with(req, None, stop)
-}
-
-/// [`run`] with another source of the upper layer's chunks (the record then only gives the
-/// start pose and the reference drawing).
-pub fn run_with(
+/// Runs the request; writes the three files. `upper_layer`, if given, replaces the record as
+/// the source of the chunks (a planner, a Python model); the record then gives the start pose
+/// and the reference drawing.
+pub fn run(
     req: &RunRequest,
     upper_layer: Option<&mut dyn UpperLayer>,
     stop: &AtomicBool,
 ) -> SimResult<RunOutput> {
-    run_at_precision(req, upper_layer, WeightPrecision::F32, stop)
-}
-
-/// [`run_with`], the network's weights stored at `precision` (f16: the named option of
-/// simulated rollouts; the default and the paper's is f32).
-pub fn run_at_precision(
-    req: &RunRequest,
-    upper_layer: Option<&mut dyn UpperLayer>,
-    precision: WeightPrecision,
-    stop: &AtomicBool,
-) -> SimResult<RunOutput> {
+    req.settings.validate()?;
     BoardParams::at_height(req.height_m)?;
     check_outputs(req)?;
     let upper = UpperRecord::read(&req.upper)?;
-    let limits = Robot::crane_x7_with_pen()?
-        .joints()
-        .iter()
-        .map(|j| (j.lower, j.upper))
-        .collect();
-    let drv = driver(&req.driver, limits, precision)?;
+    let drv = driver(&req.driver, req.weights)?;
     let board = BoardParams::at_height(req.height_m)?;
     std::fs::create_dir_all(&req.out_dir).map_err(|e| SimError::Log {
         path: req.out_dir.display().to_string(),
         message: format!("cannot create the output directory: {e}"),
     })?;
-    let label = driver_label(&drv);
+    let label = driver_label(&drv, &req.settings);
     let model = match &req.driver {
         DriverSpec::Network { model, .. } => Some(model.clone()),
         DriverSpec::Playback => None,
@@ -211,6 +157,7 @@ pub fn run_at_precision(
         upper,
         height_m: req.height_m,
         driver: drv,
+        settings: req.settings,
         seed: req.seed,
         log_timing: req.log_timing,
     };

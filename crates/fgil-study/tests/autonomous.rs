@@ -2,7 +2,7 @@
 //! Autonomous runs: the runtime in the loop, playback, faults and refusals.
 
 use fgil_core::blocks::pid::NnPidGains;
-use fgil_core::runtime::UpperHold;
+use fgil_core::session::RunSettings;
 use fgil_log::read::{read_trial, ReadOptions};
 use fgil_study::runs::{run, DriverSpec, RunRequest};
 use fgil_study::session::{run_job, Drawing, TrialJob};
@@ -53,11 +53,20 @@ fn edited_model(dir: &Path, edit: impl Fn(&str, &mut Vec<f32>)) -> PathBuf {
     out
 }
 
-fn request(upper: &Path, driver: DriverSpec, out: &Path) -> RunRequest {
+/// What drives a run, and its PID.
+type Driving = (DriverSpec, Option<NnPidGains>);
+
+/// A run of `driver` with the paper's settings, but the PID `pid`.
+fn request(upper: &Path, (driver, pid): Driving, out: &Path) -> RunRequest {
     RunRequest {
         upper: upper.to_path_buf(),
         height_m: 0.01,
         driver,
+        settings: RunSettings {
+            pid,
+            ..RunSettings::paper()
+        },
+        weights: Default::default(),
         seed: 1,
         out_dir: out.to_path_buf(),
         log_timing: true,
@@ -69,16 +78,20 @@ fn network_and_playback_runs_write_their_log_overlay_and_summary() {
     let dir = tempfile::tempdir().unwrap();
     let upper = teach(dir.path());
     let ticks = read_trial(&upper, ReadOptions::default()).unwrap().columns["time_secs"].rows();
-    let net = DriverSpec::Network {
-        pid_feedback: Default::default(),
-        model: fixture("nn_mlp.safetensors"),
-        pid: Some(NnPidGains::default()),
-        ood: Default::default(),
-        hold: UpperHold::ChunkEnd,
-    };
-    for (name, driver) in [("net", net), ("playback", DriverSpec::Playback)] {
+    let net = (
+        DriverSpec::Network {
+            model: fixture("nn_mlp.safetensors"),
+        },
+        Some(NnPidGains::default()),
+    );
+    for (name, driver) in [("net", net), ("playback", (DriverSpec::Playback, None))] {
         let out = dir.path().join(name);
-        let o = run(&request(&upper, driver, &out), &AtomicBool::new(false)).unwrap();
+        let o = run(
+            &request(&upper, driver, &out),
+            None,
+            &AtomicBool::new(false),
+        )
+        .unwrap();
         assert!(out.join("summary.json").exists() && o.png.exists());
         let t = read_trial(&o.mcap, ReadOptions::default()).unwrap();
         let rows = t.columns["time_secs"].rows();
@@ -119,15 +132,14 @@ fn a_non_finite_network_output_brakes_to_a_safe_stop_and_is_logged() {
             v[40 * w..41 * w].fill(f32::MAX);
         }
     });
-    let driver = DriverSpec::Network {
-        pid_feedback: Default::default(),
-        model: bad,
-        pid: None,
-        ood: Default::default(),
-        hold: UpperHold::ChunkEnd,
-    };
+    let driver = (DriverSpec::Network { model: bad }, None);
     let out = dir.path().join("nan");
-    let o = run(&request(&upper, driver, &out), &AtomicBool::new(false)).unwrap();
+    let o = run(
+        &request(&upper, driver, &out),
+        None,
+        &AtomicBool::new(false),
+    )
+    .unwrap();
     let fault = o.summary.run.fault.clone().unwrap();
     assert!(
         fault.contains("not finite") && fault.contains("braking"),
@@ -169,16 +181,14 @@ fn a_model_of_another_dof_order_is_refused_before_anything_is_written() {
     )
     .unwrap();
     let out = dir.path().join("refused");
-    let driver = DriverSpec::Network {
-        pid_feedback: Default::default(),
-        model: other,
-        pid: None,
-        ood: Default::default(),
-        hold: UpperHold::ChunkEnd,
-    };
-    let e = run(&request(&upper, driver, &out), &AtomicBool::new(false))
-        .unwrap_err()
-        .to_string();
+    let driver = (DriverSpec::Network { model: other }, None);
+    let e = run(
+        &request(&upper, driver, &out),
+        None,
+        &AtomicBool::new(false),
+    )
+    .unwrap_err()
+    .to_string();
     assert!(
         e.contains("other.safetensors") && e.contains("DOF order"),
         "{e}"
@@ -186,7 +196,12 @@ fn a_model_of_another_dof_order_is_refused_before_anything_is_written() {
     assert!(!out.exists(), "nothing written");
     // A bilateral log is not an upper layer.
     let e = run(
-        &request(&fixture("nn_mlp.safetensors"), DriverSpec::Playback, &out),
+        &request(
+            &fixture("nn_mlp.safetensors"),
+            (DriverSpec::Playback, None),
+            &out,
+        ),
+        None,
         &AtomicBool::new(false),
     )
     .unwrap_err()

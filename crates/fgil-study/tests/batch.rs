@@ -3,6 +3,7 @@
 
 use fgil_core::blocks::pid::NnPidGains;
 use fgil_core::runtime::{PidFeedback, UpperHold};
+use fgil_core::session::RunSettings;
 use fgil_study::evaluate::{evaluate, BatchOptions, Rollout};
 use fgil_study::runs::{run, DriverSpec, RunRequest, RunSummary};
 use fgil_study::session::{run_job, Drawing, TrialJob};
@@ -35,16 +36,14 @@ fn single(dir: &Path, model: &Path, r: &Rollout, i: usize) -> RunSummary {
         height_m: r.height_m,
         driver: DriverSpec::Network {
             model: model.to_path_buf(),
-            pid: r.pid,
-            pid_feedback: r.pid_feedback,
-            hold: r.hold,
-            ood: r.ood,
         },
+        settings: r.settings,
+        weights: Default::default(),
         seed: r.seed,
         out_dir: dir.join(format!("single{i}")),
         log_timing: false,
     };
-    run(&req, &AtomicBool::new(false)).unwrap().summary
+    run(&req, None, &AtomicBool::new(false)).unwrap().summary
 }
 
 #[test]
@@ -57,13 +56,20 @@ fn batched_rollouts_equal_single_logged_runs_bit_for_bit() {
         Rollout::paper(line.clone(), 0.01, 1),
         Rollout::paper(corner.clone(), 0.01, 2),
         Rollout {
-            pid: None,
+            settings: RunSettings {
+                pid: None,
+                ..RunSettings::paper()
+            },
             ..Rollout::paper(line.clone(), 0.0, 3)
         },
         Rollout {
-            pid: Some(NnPidGains::new(1.0, 0.5, 0.1)),
-            pid_feedback: PidFeedback::Measured,
-            hold: UpperHold::Sliding,
+            settings: RunSettings {
+                pid: Some(NnPidGains::new(1.0, 0.5, 0.1)),
+                pid_feedback: PidFeedback::Measured,
+                hold: UpperHold::Sliding,
+                settle_secs: 0.5,
+                ..RunSettings::paper()
+            },
             ..Rollout::paper(corner, 0.005, 4)
         },
     ];
@@ -120,10 +126,23 @@ fn bad_rollouts_are_refused_before_any_run() {
         ),
         (
             Rollout {
-                pid: Some(NnPidGains::new(f64::NAN, 0.0, 0.0)),
+                settings: RunSettings {
+                    pid: Some(NnPidGains::new(f64::NAN, 0.0, 0.0)),
+                    ..RunSettings::paper()
+                },
                 ..ok.clone()
             },
             "kp",
+        ),
+        (
+            Rollout {
+                settings: RunSettings {
+                    brake_secs: -1.0,
+                    ..RunSettings::paper()
+                },
+                ..ok.clone()
+            },
+            "brake_secs",
         ),
     ];
     for (bad, needle) in cases {

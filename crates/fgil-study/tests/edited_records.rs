@@ -118,6 +118,8 @@ fn playback(upper: &Path, out: &Path) -> RunRequest {
         upper: upper.to_path_buf(),
         height_m: 0.0,
         driver: DriverSpec::Playback,
+        settings: Default::default(),
+        weights: Default::default(),
         seed: 0,
         out_dir: out.to_path_buf(),
         log_timing: false,
@@ -132,10 +134,10 @@ fn an_interrupt_before_the_first_tick_writes_nothing_and_keeps_the_previous_outp
     let dir = tempfile::tempdir().unwrap();
     let upper = record(dir.path(), "plan.mcap", 300, |_, _| {});
     let out = dir.path().join("run");
-    run(&playback(&upper, &out), &AtomicBool::new(false)).unwrap();
+    run(&playback(&upper, &out), None, &AtomicBool::new(false)).unwrap();
     let before = std::fs::read(out.join("run.mcap")).unwrap();
     let stopped = AtomicBool::new(true);
-    let e = run(&playback(&upper, &out), &stopped)
+    let e = run(&playback(&upper, &out), None, &stopped)
         .unwrap_err()
         .to_string();
     assert!(e.contains("interrupted before the first tick"), "{e}");

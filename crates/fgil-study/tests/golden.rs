@@ -7,7 +7,8 @@
 //!
 //! Digests hold for x86_64 Linux with this toolchain (rapier and libm are not bit-portable).
 
-use fgil_core::runtime::{OodParams, UpperHold};
+use fgil_core::runtime::UpperHold;
+use fgil_core::session::RunSettings;
 use fgil_sim::scene::Mode;
 use fgil_study::runs::{run, DriverSpec, RunRequest};
 use fgil_study::session::{run_job, Drawing, TrialJob};
@@ -43,26 +44,29 @@ fn trial(dir: &Path, name: &str, mode: Mode, shape: &str, height_m: f64, seed: u
     out
 }
 
-fn autonomous(dir: &Path, name: &str, upper: &Path, driver: DriverSpec) -> PathBuf {
+fn autonomous(dir: &Path, name: &str, upper: &Path, (driver, settings): Driving) -> PathBuf {
     let req = RunRequest {
         upper: upper.to_path_buf(),
         height_m: 0.01,
         driver,
+        settings,
+        weights: Default::default(),
         seed: 2,
         out_dir: dir.join(name),
         log_timing: false,
     };
-    run(&req, &AtomicBool::new(false)).unwrap().mcap
+    run(&req, None, &AtomicBool::new(false)).unwrap().mcap
 }
 
-fn network(file: &str, hold: UpperHold) -> DriverSpec {
-    DriverSpec::Network {
-        pid_feedback: Default::default(),
-        model: Path::new(FIXTURES).join(file),
-        pid: Some(Default::default()),
+type Driving = (DriverSpec, RunSettings);
+
+fn network(file: &str, hold: UpperHold) -> Driving {
+    let model = Path::new(FIXTURES).join(file);
+    let settings = RunSettings {
         hold,
-        ood: OodParams::default(),
-    }
+        ..RunSettings::paper()
+    };
+    (DriverSpec::Network { model }, settings)
 }
 
 #[test]
@@ -78,7 +82,12 @@ fn every_mode_logs_what_it_logged_before() {
         ),
         (
             "playback",
-            autonomous(d, "playback", &teach, DriverSpec::Playback),
+            autonomous(
+                d,
+                "playback",
+                &teach,
+                (DriverSpec::Playback, RunSettings::paper()),
+            ),
         ),
         (
             "MLP + PID, hold",

@@ -2,8 +2,7 @@
 //! A planned text in closed loop: playback draws the font's strokes, the shipped MLP with the
 //! PID writes it.
 
-use fgil_core::blocks::pid::NnPidGains;
-use fgil_core::runtime::UpperHold;
+use fgil_core::session::RunSettings;
 use fgil_plan::{plan_text, write_plan, PlanParams};
 use fgil_study::metrics::chamfer_m;
 use fgil_study::runs::{run, DriverSpec, RunRequest};
@@ -36,11 +35,13 @@ fn run_on(upper: &Path, driver: DriverSpec, out: PathBuf) -> fgil_study::runs::R
         upper: upper.to_path_buf(),
         height_m: 0.01,
         driver,
+        settings: RunSettings::paper(),
+        weights: Default::default(),
         seed: 0,
         out_dir: out,
         log_timing: false,
     };
-    run(&req, &AtomicBool::new(false)).unwrap()
+    run(&req, None, &AtomicBool::new(false)).unwrap()
 }
 
 #[test]
@@ -57,13 +58,7 @@ fn playback_of_a_plan_draws_the_text_and_the_mlp_writes_it() {
     assert!(chamfer <= 1e-3, "playback Chamfer {:.2} mm", chamfer * 1e3);
     let model =
         PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../assets/models/mlp/mlp.safetensors");
-    let network = DriverSpec::Network {
-        pid_feedback: Default::default(),
-        model,
-        pid: Some(NnPidGains::PAPER),
-        ood: Default::default(),
-        hold: UpperHold::ChunkEnd,
-    };
+    let network = DriverSpec::Network { model };
     let written = run_on(&upper, network, dir.path().join("mlp_pid"));
     let s = &written.summary;
     assert!(s.run.fault.is_none(), "{:?}", s.run.fault);

@@ -1,6 +1,6 @@
 //! The command line of `fgil-hw`.
 
-use crate::gains::GainArgs;
+use crate::run_settings::{EndArgs, RunSettingsArgs};
 use clap::{Parser, Subcommand};
 use std::path::PathBuf;
 
@@ -87,6 +87,7 @@ pub struct PortArgs {
 /// The options of `run`.
 #[derive(clap::Args)]
 pub struct RunArgs {
+    /// The bus and the arm on it.
     #[command(flatten)]
     pub port: PortArgs,
     /// Weight file (default: the shipped MLP).
@@ -95,8 +96,9 @@ pub struct RunArgs {
     /// Upper-layer record (a teaching or a plan).
     #[arg(long)]
     pub upper: PathBuf,
+    /// The run's settings (the same options as `fgil-sim run`).
     #[command(flatten)]
-    pub gains: GainArgs,
+    pub settings: RunSettingsArgs,
     /// How far from the record's start pose an axis may stand [rad].
     #[arg(long, default_value_t = 0.1)]
     pub start_tolerance: f64,
@@ -108,6 +110,7 @@ pub struct RunArgs {
 /// The options of `teach`.
 #[derive(clap::Args)]
 pub struct TeachArgs {
+    /// The bus and the arm on it.
     #[command(flatten)]
     pub port: PortArgs,
     /// Board height h with unit (recorded for the runs that use the teaching).
@@ -127,11 +130,15 @@ pub struct TeachArgs {
 /// The options of `playback`.
 #[derive(clap::Args)]
 pub struct PlaybackArgs {
+    /// The bus and the arm on it.
     #[command(flatten)]
     pub port: PortArgs,
-    /// The record to play back (its first angles are the start pose).
+    /// Upper-layer record (a teaching or a plan).
     #[arg(long)]
     pub upper: PathBuf,
+    /// Brake and settle (the same options as `fgil-sim playback`).
+    #[command(flatten)]
+    pub end: EndArgs,
     /// How far from the record's start pose an axis may stand [rad].
     #[arg(long, default_value_t = 0.1)]
     pub start_tolerance: f64,
@@ -144,6 +151,7 @@ pub struct PlaybackArgs {
 #[derive(clap::Args)]
 pub struct CollectArgs {
     /// The follower's bus (the arm that writes).
+    /// The bus and the arm on it.
     #[command(flatten)]
     pub port: PortArgs,
     /// The leader's bus (the arm you move).

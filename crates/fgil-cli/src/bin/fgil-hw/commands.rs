@@ -17,7 +17,7 @@ use fgil_hw::run::{run_autonomous, HwOutcome, HwRun};
 use fgil_hw::session::{run_session, Session};
 use fgil_hw::sim_servos::SimServos;
 use fgil_hw::table::{hardware_error_names, CRANE_X7};
-use fgil_sim::autonomous::{setup_plant, AutoSpec, Driver, RunVariation, UpperRecord};
+use fgil_sim::autonomous::{setup_plant, RunVariation, UpperRecord};
 use std::collections::BTreeMap;
 use std::path::Path;
 use std::process::ExitCode;
@@ -207,9 +207,8 @@ fn run(a: RunArgs) -> Result<()> {
         Some(m) => m,
         None => shipped_model(Shipped::Mlp, "--model")?,
     };
+    let settings = a.settings.settings()?;
     let lower = fgil_study::runs::load_lower(&model)?;
-    let gains = a.gains.gains();
-    gains.validate()?;
     let record = UpperRecord::read(&a.upper)?;
     check_tolerance(a.start_tolerance)?;
     let log_path = run_log(&a.out, &[a.upper.as_path(), model.as_path()])?;
@@ -218,10 +217,9 @@ fn run(a: RunArgs) -> Result<()> {
     meta.insert("model".into(), model.display().to_string());
     let run = HwRun {
         upper: &record,
-        lower,
-        pid: Some(gains),
+        lower: Some(lower),
+        settings,
         start_tolerance_rad: a.start_tolerance,
-        settle_secs: 0.5,
     };
     let stopped = ("run", "the arm braked and its torque is off");
     logged(&log_path, &meta, stopped, |log, stop| {
@@ -287,14 +285,7 @@ fn emulate(a: &EmulateArgs) -> Result<()> {
             a.link.display()
         );
     }
-    let spec = AutoSpec {
-        upper: record,
-        height_m,
-        driver: Driver::Playback,
-        seed: a.seed,
-        log_timing: false,
-    };
-    let (plant, _) = setup_plant(&spec, &RunVariation::from_seed(a.seed))?;
+    let (plant, _) = setup_plant(&record, height_m, &RunVariation::from_seed(a.seed))?;
     let (master, slave) = serialport::TTYPort::pair().context("opening a pseudo-terminal pair")?;
     let name = serialport::SerialPort::name(&slave).context("the pseudo-terminal has no name")?;
     std::os::unix::fs::symlink(&name, &a.link)
@@ -438,7 +429,7 @@ fn arm(a: &PortArgs) -> Result<DxlPlant<serialport::TTYPort>> {
 /// Runs `session` on `arms` into the staged log `out`; prints the loop's timing.
 fn logged_session(
     mut arms: Arms<serialport::TTYPort>,
-    session: Session<'_>,
+    session: Session,
     out: &Path,
     meta: &BTreeMap<String, String>,
 ) -> Result<()> {
@@ -542,20 +533,22 @@ fn teach(a: &TeachArgs) -> Result<()> {
 
 fn playback(a: &PlaybackArgs) -> Result<()> {
     let _rt = real_time(&a.port)?;
+    let settings = a.end.settings()?;
     let record = UpperRecord::read(&a.upper)?;
     check_tolerance(a.start_tolerance)?;
     let out = run_log(&a.out, &[a.upper.as_path()])?;
-    let follower = arm_at_start(&a.port, &record, a.start_tolerance)?;
+    let mut plant = arm_at_start(&a.port, &record, a.start_tolerance)?;
     let meta = record_metadata("playback", &record, &a.upper)?;
-    logged_session(
-        Arms {
-            follower,
-            leader: None,
-        },
-        Session::Playback { upper: &record },
-        &out,
-        &meta,
-    )
+    let run = HwRun {
+        upper: &record,
+        lower: None,
+        settings,
+        start_tolerance_rad: a.start_tolerance,
+    };
+    let stopped = ("playback", "the arm braked and its torque is off");
+    logged(&out, &meta, stopped, |log, stop| {
+        run_autonomous(&mut plant, run, log, &mut WallClock::default(), stop)
+    })
 }
 
 fn collect(a: &CollectArgs) -> Result<()> {

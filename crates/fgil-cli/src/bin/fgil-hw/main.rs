@@ -10,10 +10,7 @@ macro_rules! say {
     }};
 }
 
-mod args;
 mod commands;
-#[path = "../../gains.rs"]
-mod gains;
 #[path = "../../models.rs"]
 #[allow(dead_code)] // shared with fgil-sim, which also runs the LSTM
 mod models;
@@ -21,6 +18,7 @@ mod models;
 mod signals;
 
 use clap::Parser;
+use fgil_cli::hw_args as args;
 
 fn main() -> anyhow::Result<std::process::ExitCode> {
     // before anything else: no signal may meet a default handler during set-up

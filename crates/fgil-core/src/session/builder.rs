@@ -1,0 +1,172 @@
+//! The session builder: a lower layer (or playback), the run's settings, an upper-layer record
+//! and the plant's primed observers become the loop, the runtime and the controller. Only the
+//! plant, the sink and the clock stay with the caller.
+
+use super::RunSettings;
+use crate::blocks::controller::{ArmParams, HybridController};
+use crate::control_loop::{ControlLoop, Drive, LoopEnd, LoopSink, Plant, TickReference};
+use crate::error::{CoreError, Result};
+use crate::runtime::{LowerLayer, NnRuntime, RecordedUpper, UpperLayer};
+use crate::schedule::{Clock, DeadlineStats, Rates};
+use crate::tick::ArmObserver;
+use std::sync::atomic::AtomicBool;
+
+/// An upper-layer record at the control rate: `T × n_axes` angles and velocities, row-major.
+#[derive(Debug, Clone, Copy)]
+pub struct RecordView<'a> {
+    /// Axes per row.
+    pub n_axes: usize,
+    /// Angles, one row per control tick [rad].
+    pub theta_rad: &'a [f64],
+    /// Velocities, one row per control tick [rad/s].
+    pub omega_rad_s: &'a [f64],
+}
+
+impl RecordView<'_> {
+    /// Control ticks recorded.
+    pub fn ticks(&self) -> usize {
+        self.theta_rad.len() / self.n_axes.max(1)
+    }
+
+    /// The record resampled to NN steps (every `every`-th tick): the upper layer's points.
+    fn upper(&self, every: usize) -> Result<RecordedUpper> {
+        let pick = |v: &[f64]| -> Vec<f64> {
+            v.chunks_exact(self.n_axes.max(1))
+                .step_by(every.max(1))
+                .flatten()
+                .copied()
+                .collect()
+        };
+        RecordedUpper::new(self.n_axes, pick(self.theta_rad), pick(self.omega_rad_s))
+    }
+}
+
+/// What a session is built from.
+pub struct SessionSpec<'a> {
+    /// The network, run by the hierarchical runtime; `None`: playback of the record.
+    pub lower: Option<LowerLayer>,
+    /// The run's settings (checked here too).
+    pub settings: RunSettings,
+    /// The upper layer's record: its chunks, and the reference of playback.
+    pub record: RecordView<'a>,
+    /// The plant's observers, primed where the arm stands.
+    pub observer: ArmObserver,
+    /// The laws' gains and torque limits.
+    pub params: ArmParams,
+}
+
+/// One autonomous session, plant-independent: the loop with its observers and schedule, the
+/// runtime (none in playback), the hybrid controller, the record's upper layer, and the ticks
+/// to run and to brake.
+pub struct Session {
+    looped: ControlLoop,
+    runtime: Option<NnRuntime>,
+    hybrid: HybridController,
+    params: ArmParams,
+    recorded: RecordedUpper,
+    settings: RunSettings,
+    ticks: u64,
+    brake_ticks: u64,
+}
+
+impl Session {
+    /// Builds the session of `spec` at the paper's rates; refuses bad settings, a network the
+    /// runtime cannot run, or a record that does not fit the arm, before anything moves.
+    pub fn new(spec: SessionSpec<'_>) -> Result<Self> {
+        spec.settings.validate()?;
+        let rates = Rates::default();
+        let n = spec.observer.n_dof();
+        if spec.record.n_axes != n || spec.record.ticks() == 0 {
+            return Err(CoreError::Shape {
+                what: "upper-layer record (T × the arm's axes)",
+                expected: n,
+                got: spec.record.n_axes,
+            });
+        }
+        let runtime = match spec.lower {
+            Some(lower) => {
+                let limits = spec.observer.joint_limits_rad();
+                let params = spec.settings.runtime_params(limits);
+                Some(NnRuntime::new(params, lower, n)?)
+            }
+            None => None,
+        };
+        let dt = rates.control_period_secs;
+        let settle = RunSettings::ticks_of(spec.settings.settle_secs, dt);
+        Ok(Self {
+            recorded: spec.record.upper(rates.nn_every_ticks as usize)?,
+            ticks: spec.record.ticks() as u64 + settle,
+            brake_ticks: RunSettings::ticks_of(spec.settings.brake_secs, dt),
+            looped: ControlLoop::new(rates, spec.observer)?,
+            hybrid: HybridController::new(spec.params.clone())?,
+            params: spec.params,
+            runtime,
+            settings: spec.settings,
+        })
+    }
+
+    /// The loop and its drive: the runtime on `upper` (`None`: the record's chunks), or
+    /// playback of `reference` (the record, per tick).
+    pub fn lane<'a>(
+        &'a mut self,
+        reference: &'a dyn TickReference,
+        upper: Option<&'a mut dyn UpperLayer>,
+    ) -> (&'a mut ControlLoop, Drive<'a>) {
+        let upper: &'a mut dyn UpperLayer = match upper {
+            Some(u) => u,
+            None => &mut self.recorded,
+        };
+        let drive = match self.runtime.as_mut() {
+            Some(runtime) => Drive::Autonomous {
+                runtime,
+                upper,
+                controller: &self.hybrid,
+            },
+            None => Drive::Playback {
+                reference,
+                params: &self.params,
+            },
+        };
+        (&mut self.looped, drive)
+    }
+
+    /// Runs the whole session on `plant` into `sink` on `clock` until its ticks are done, a
+    /// fault has braked for the settings' time, or `stop` is set.
+    pub fn run<'a, P: Plant, S: LoopSink<P>>(
+        &'a mut self,
+        plant: &mut P,
+        (reference, upper): (&'a dyn TickReference, Option<&'a mut dyn UpperLayer>),
+        sink: &mut S,
+        clock: &mut dyn Clock,
+        stop: &AtomicBool,
+    ) -> std::result::Result<LoopEnd, P::Error> {
+        let (ticks, brake) = (self.ticks, self.brake_ticks);
+        let (looped, mut drive) = self.lane(reference, upper);
+        looped.run(plant, &mut drive, sink, clock, ticks, brake, stop)
+    }
+
+    /// Ticks to run: the record's and the settle after it.
+    pub fn ticks(&self) -> u64 {
+        self.ticks
+    }
+
+    /// Ticks a fault brakes for before the run ends.
+    pub fn brake_ticks(&self) -> u64 {
+        self.brake_ticks
+    }
+
+    /// The settings it was built with.
+    pub fn settings(&self) -> &RunSettings {
+        &self.settings
+    }
+
+    /// The runtime (none in playback).
+    pub fn runtime(&self) -> Option<&NnRuntime> {
+        self.runtime.as_ref()
+    }
+
+    /// The loop's deadline statistics.
+    pub fn stats(&self) -> &DeadlineStats {
+        self.looped.stats()
+    }
+}
