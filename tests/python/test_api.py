@@ -187,7 +187,7 @@ def test_sim_results_are_typed_frozen_objects(tmp_path: Path) -> None:
     assert isinstance(s.ticks, int) and isinstance(s.secs, float) and s.interrupted is False
     assert repr(s).startswith(f"TrialSummary(secs={s.secs!r}, ticks={s.ticks}, ")
     d = s.to_dict()
-    assert d["ticks"] == s.ticks and list(d)[-1] == "interrupted"
+    assert d["ticks"] == s.ticks and list(d)[-2:] == ["interrupted", "fault"] and d["fault"] is None
     with pytest.raises(AttributeError):
         s.ticks = 0  # type: ignore[misc]
     taught = fgil.sim.teach(tmp_path / "b.mcap", height_m=0.0, shape="line-1", log_timing=False)

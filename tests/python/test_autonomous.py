@@ -15,6 +15,10 @@ import fgil
 from conftest import ROOT, wait_for_file
 
 FIXTURES = ROOT / "crates" / "fgil-core" / "tests" / "fixtures"
+# The shipped networks, for runs that must complete: a fixture's random weights command angles
+# the safety supervisor's tracking guard stops at the first tick (docs/safety.md).
+SHIPPED_MLP = ROOT / "assets" / "models" / "mlp" / "mlp.safetensors"
+SHIPPED_LSTM = ROOT / "assets" / "models" / "lstm" / "lstm.safetensors"
 
 
 @pytest.fixture(scope="module")
@@ -31,7 +35,7 @@ def fgil_sim() -> Path:
 
 
 def test_run_and_playback_from_python(upper: Path, tmp_path: Path) -> None:
-    r = fgil.sim.run(upper, model=FIXTURES / "nn_lstm.safetensors", height_m=0.01, out_dir=tmp_path / "lstm", settings=fgil.RunSettings(pid=fgil.PidGains(kp=1.6, ki=0.0, kd=0.2)))
+    r = fgil.sim.run(upper, model=SHIPPED_LSTM, height_m=0.01, out_dir=tmp_path / "lstm", settings=fgil.RunSettings(pid=fgil.PidGains(kp=1.6, ki=0.0, kd=0.2)))
     assert r.mcap.exists() and r.png.exists() and r.summary_json.exists()
     s = json.loads(r.summary_json.read_text())
     for key in ("iou", "chamfer_mm", "x_rmse_mm", "ink_coverage", "peak_tau_nm", "timing", "real_time_factor"):
@@ -68,7 +72,7 @@ def test_gains_outside_their_range_are_refused_before_any_file(fgil_sim: Path, u
 
 def test_a_killed_run_leaves_a_readable_log_and_the_previous_run(fgil_sim: Path, upper: Path, tmp_path: Path) -> None:
     out = tmp_path / "killed"
-    model = str(FIXTURES / "nn_mlp.safetensors")
+    model = str(SHIPPED_MLP)
     first = subprocess.run([str(fgil_sim), "run", "--model", model, "--upper", str(upper), "--height", "1cm", "--out", str(out)], capture_output=True, text=True, timeout=120)
     assert first.returncode == 0, first.stderr
     before = {f: (out / f).read_bytes() for f in ("run.mcap", "summary.json", "overlay.png")}
@@ -152,7 +156,7 @@ def recorded_upper_layer(record: Path):
 
 
 def test_a_python_upper_layer_drives_the_same_runtime(upper: Path, tmp_path: Path) -> None:
-    model = FIXTURES / "nn_mlp.safetensors"
+    model = SHIPPED_MLP
     rust = fgil.sim.run(upper, model=model, height_m=0.01, out_dir=tmp_path / "rust", log_timing=False)
     py = fgil.sim.run(upper, model=model, height_m=0.01, out_dir=tmp_path / "py", log_timing=False, upper_layer=recorded_upper_layer(upper))
     assert py.mcap.read_bytes() == rust.mcap.read_bytes(), "same points, same run"

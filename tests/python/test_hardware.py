@@ -373,9 +373,6 @@ def test_teach_playback_and_collect_on_the_emulated_arms(exes, emulator, tmp_pat
     assert abs(t["follower_theta_rad"] - t["follower_theta_rad"][0]).max() < 0.05, "force-free holds a still arm"
     r = subprocess.run([sim, "run", "--model", ROOT / "assets/models/mlp/mlp.safetensors", "--upper", taught, "--height", "0cm", "--out", tmp_path / "sim"], capture_output=True, text=True, env=env)
     assert r.returncode == 0, r.stderr
-    r = subprocess.run([hw, "playback", "--port", link, *LAX, "--upper", teach, "--out", tmp_path / "pb"], capture_output=True, text=True, env=env)
-    assert r.returncode == 0, r.stdout + r.stderr
-    assert len(load_trial(tmp_path / "pb" / "run.mcap")["time_secs"]) > 100
     leader = tmp_path / "ttyLeader"
     proc = subprocess.Popen([hw, "emulate", "--link", leader, "--upper", teach], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     try:
@@ -384,11 +381,19 @@ def test_teach_playback_and_collect_on_the_emulated_arms(exes, emulator, tmp_pat
                 break
             time.sleep(0.05)
         bil = tmp_path / "bil.mcap"
-        # the follower is where playback left it, the leader at the start: the law pulls them together
-        r = subprocess.run([hw, "collect", "--port", link, *LAX, "--leader-port", leader, "--height", "0cm", "--secs", "1", "--out", bil], capture_output=True, text=True, env=env)
+        collect = [hw, "collect", "--port", link, *LAX, "--leader-port", leader, "--height", "0cm", "--secs", "1", "--out", bil]
+        # both arms stand at the teaching's start
+        r = subprocess.run(collect, capture_output=True, text=True, env=env)
         assert r.returncode == 0, r.stderr
         b = load_trial(bil)
         assert "leader_theta_rad" in b and len(b["leader_theta_rad"]) == 500
+        r = subprocess.run([hw, "playback", "--port", link, *LAX, "--upper", teach, "--out", tmp_path / "pb"], capture_output=True, text=True, env=env)
+        assert r.returncode == 0, r.stdout + r.stderr
+        assert len(load_trial(tmp_path / "pb" / "run.mcap")["time_secs"]) > 100
+        # now the follower stands where playback left it, the leader at the start: the 4-channel
+        # law would pull them together at once; the supervisor's tracking guard stops it
+        r = subprocess.run(collect, capture_output=True, text=True, env=env)
+        assert r.returncode == 1 and "tracking guard" in r.stderr, r.stderr
     finally:
         proc.send_signal(signal.SIGTERM)
         proc.wait(timeout=10)

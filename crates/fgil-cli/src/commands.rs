@@ -69,7 +69,11 @@ fn teach(a: TeachArgs) -> Result<()> {
         if s.interrupted { " — interrupted, log closed" } else { "" }
     );
     say!("{}: the ink", png.display());
-    Ok(())
+    // the log is kept (it shows what happened), but a stopped demonstration is not a success
+    match &s.fault {
+        Some(f) => bail!("the demonstration stopped on a fault: {f}"),
+        None => Ok(()),
+    }
 }
 
 fn run(a: RunArgs) -> Result<()> {

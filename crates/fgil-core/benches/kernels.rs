@@ -185,7 +185,12 @@ impl TickReference for Sines {
 fn tick(c: &mut Criterion) {
     let robot = Robot::crane_x7_with_pen().unwrap();
     let observer = ArmObserver::new(robot, &ObserverParams::crane_x7()).unwrap();
-    let mut looped = ControlLoop::new(Rates::default(), observer).unwrap();
+    let mut looped = ControlLoop::new(
+        Rates::default(),
+        observer.clone(),
+        fgil_core::control_loop::SafetyLimits::crane_x7(observer.joint_limits_rad()),
+    )
+    .unwrap();
     let params = ArmParams::crane_x7();
     let mut drive = Drive::Playback {
         reference: &Sines,

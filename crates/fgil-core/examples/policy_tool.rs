@@ -192,7 +192,11 @@ fn loop_tick_samples(iters: usize) -> Result<Vec<f64>> {
     use fgil_core::robot::{crane_x7, Robot};
     use fgil_core::tick::{ArmObserver, ObserverParams};
     let observer = ArmObserver::new(Robot::crane_x7_with_pen()?, &ObserverParams::crane_x7())?;
-    let mut looped = ControlLoop::new(fgil_core::schedule::Rates::default(), observer)?;
+    let mut looped = ControlLoop::new(
+        fgil_core::schedule::Rates::default(),
+        observer.clone(),
+        fgil_core::control_loop::SafetyLimits::crane_x7(observer.joint_limits_rad()),
+    )?;
     let params = fgil_core::blocks::ArmParams::crane_x7();
     let mut drive = Drive::Playback {
         reference: &HoldSeed,

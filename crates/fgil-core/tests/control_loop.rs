@@ -73,7 +73,12 @@ impl TickReference for Hold {
 fn rig(at: Option<u64>) -> (ControlLoop, Faulty) {
     let robot = Robot::crane_x7_with_pen().unwrap();
     let observer = ArmObserver::new(robot, &ObserverParams::crane_x7()).unwrap();
-    let looped = ControlLoop::new(Rates::default(), observer).unwrap();
+    let looped = ControlLoop::new(
+        Rates::default(),
+        observer.clone(),
+        fgil_core::control_loop::SafetyLimits::crane_x7(observer.joint_limits_rad()),
+    )
+    .unwrap();
     let inner = InertiaPlant::new(
         1,
         &crane_x7::IK_SEED_RAD,

@@ -168,6 +168,20 @@ fn inertia_plant(arms: usize) -> fgil_core::control_loop::InertiaPlant {
     )
 }
 
+/// Limits no run of these model plants reaches: a model arm without gravity drifts under the
+/// force-free law, and the fixture networks command anything; these tests count allocations
+/// over whole runs. (The supervisor's own trip and brake: the test after them.)
+fn unbounded() -> fgil_core::control_loop::SafetyLimits {
+    fgil_core::control_loop::SafetyLimits {
+        joint_limits_rad: vec![(-1e3, 1e3); 8],
+        velocity_limit_rad_s: vec![1e6; 8],
+        tracking_error_rad: vec![1e6; 8],
+        command_tracking_error_rad: vec![1e6; 8],
+        max_saturated_secs: 1e6,
+        saturation_window_secs: 1e6,
+    }
+}
+
 /// Runs `looped` for 2000 ticks of `drive` on `plant`, counting allocations; the sink's
 /// ticks and NN steps.
 fn count_loop(
@@ -188,7 +202,8 @@ fn count_loop(
                 .unwrap(),
         );
     });
-    assert_eq!(end.unwrap().ticks, 2000);
+    let end = end.unwrap();
+    assert_eq!(end.ticks, 2000, "{:?}", end.fault.map(|f| f.to_string()));
     (n, sink)
 }
 
@@ -234,9 +249,14 @@ fn playback_force_free_and_bilateral_loops_do_not_allocate() {
     for (i, mut drive) in drives.into_iter().enumerate() {
         let bilateral = i == 2;
         let mut looped = if bilateral {
-            ControlLoop::with_leader(Rates::default(), primed_observer(&q0), primed_observer(&q0))
+            ControlLoop::with_leader(
+                Rates::default(),
+                primed_observer(&q0),
+                primed_observer(&q0),
+                unbounded(),
+            )
         } else {
-            ControlLoop::new(Rates::default(), primed_observer(&q0))
+            ControlLoop::new(Rates::default(), primed_observer(&q0), unbounded())
         }
         .unwrap();
         let mut plant = inertia_plant(if bilateral { 2 } else { 1 });
@@ -251,8 +271,12 @@ fn the_whole_control_loop_does_not_allocate() {
     use fgil_core::control_loop::{ControlLoop, Drive};
     use fgil_core::robot::crane_x7;
     let mut plant = inertia_plant(1);
-    let mut looped =
-        ControlLoop::new(Rates::default(), primed_observer(&crane_x7::IK_SEED_RAD)).unwrap();
+    let mut looped = ControlLoop::new(
+        Rates::default(),
+        primed_observer(&crane_x7::IK_SEED_RAD),
+        unbounded(),
+    )
+    .unwrap();
     let (mut rt, mut upper) = (runtime_with("nn_mlp.safetensors", true), recorded_upper());
     let controller = HybridController::new(ArmParams::crane_x7()).unwrap();
     let mut drive = Drive::Autonomous {
@@ -264,4 +288,47 @@ fn the_whole_control_loop_does_not_allocate() {
     assert_eq!(n, 0, "the loop allocated {n} times in 2000 ticks");
     assert_eq!((sink.ticks, sink.nn_steps), (2000, 200));
     assert_eq!(looped.stats().ticks, 2000);
+}
+
+#[test]
+fn a_supervisor_fault_and_its_brake_do_not_allocate() {
+    use fgil_core::control_loop::{ControlLoop, Drive, NullSink, SafetyLimits};
+    use fgil_core::robot::crane_x7;
+    use fgil_core::runtime::Fault;
+    let q0 = crane_x7::IK_SEED_RAD;
+    let observer = primed_observer(&q0);
+    let safety = SafetyLimits::crane_x7(observer.joint_limits_rad());
+    let mut looped = ControlLoop::new(Rates::default(), observer, safety).unwrap();
+    let mut far = q0;
+    far[3] += 0.3; // 0.3 rad from where the arm stands: past the 0.1 rad tracking bound
+    let (params, hold) = (ArmParams::crane_x7(), Hold(far));
+    let mut drive = Drive::Playback {
+        reference: &hold,
+        params: &params,
+    };
+    let mut plant = inertia_plant(1);
+    let (mut sink, mut clock) = (NullSink::default(), SimClock::default());
+    let stop = std::sync::atomic::AtomicBool::new(false);
+    let mut end = None;
+    let n = allocations(|| {
+        let r = looped.run(
+            &mut plant, &mut drive, &mut sink, &mut clock, 2000, 250, &stop,
+        );
+        end = Some(r.unwrap());
+    });
+    assert_eq!(n, 0, "the trip and the brake allocated {n} times");
+    let end = end.unwrap();
+    assert!(
+        matches!(
+            end.fault,
+            Some(Fault::Tracking {
+                tick: 0,
+                axis: 3,
+                ..
+            })
+        ),
+        "{:?}",
+        end.fault
+    );
+    assert!(end.faulted && end.ticks == 250, "{end:?}");
 }

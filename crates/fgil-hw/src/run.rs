@@ -10,7 +10,9 @@ use crate::log_queue::{
 use crate::plant::{DxlPlant, HwError};
 use crate::session::primed;
 use fgil_core::blocks::ArmParams;
-use fgil_core::control_loop::{ControlLoop, Drive, LoopEnd, Plant, PlantFault, TickRecord};
+use fgil_core::control_loop::{
+    ControlLoop, Drive, LoopEnd, Plant, PlantFault, SafetyLimits, TickRecord,
+};
 use fgil_core::robot::{crane_x7, Robot};
 use fgil_core::runtime::LowerLayer;
 use fgil_core::schedule::{Clock, DeadlineStats};
@@ -145,23 +147,20 @@ pub fn run_autonomous<P: Port>(
         &run.upper.theta_rad[..crane_x7::N_AXES],
         run.start_tolerance_rad,
     )?;
-    let input_names = match &run.lower {
-        Some(lower) => {
-            let meta = &lower.weights().meta;
-            (0..meta.input_dim())
-                .map(|i| meta.input_channel_name(i))
-                .collect()
-        }
-        None => Vec::new(),
-    };
+    let input_names = (run.lower.as_ref())
+        .map(|l| l.weights().meta.input_channel_names())
+        .unwrap_or_default();
     // playback logs the nib's pose by kinematics; a network run spares its tick the cost
     let mut sink = HwSink::new(log, input_names, run.lower.is_none())?;
+    let observer = primed(plant)?;
+    let safety = SafetyLimits::crane_x7(observer.joint_limits_rad());
     let mut session = Session::new(SessionSpec {
         lower: run.lower,
         settings: run.settings,
         record: run.upper.view(),
-        observer: primed(plant)?,
+        observer,
         params: ArmParams::crane_x7(),
+        safety,
     })?;
     let (ticks, brake_ticks) = (session.ticks(), session.brake_ticks());
     let (looped, mut drive) = session.lane(run.upper, None);
@@ -304,11 +303,11 @@ struct Ticking<'r, 'a> {
 
 /// How a run ended, in words.
 fn ended(end: &LoopEnd) -> String {
-    match (end.plant_fault, end.interrupted, end.faulted) {
+    match (end.plant_fault, end.interrupted, end.fault) {
         (Some(f), ..) => format!("stopped: {}", crate::plant::describe_fault(&f)),
         (None, true, _) => "interrupted".into(),
-        (None, false, true) => "braked after a fault of the runtime".into(),
-        (None, false, false) => format!("completed, {} ticks", end.ticks),
+        (None, false, Some(f)) => format!("braked after a fault: {f}"),
+        (None, false, None) => format!("completed, {} ticks", end.ticks),
     }
 }
 

@@ -8,7 +8,7 @@ use crate::bus::Port;
 use crate::plant::{DxlPlant, HwError};
 use crate::run::{run_to_rest, HwOutcome, HwSink, Looping};
 use fgil_core::blocks::{ArmParams, BilateralController};
-use fgil_core::control_loop::{ControlLoop, Drive};
+use fgil_core::control_loop::{ControlLoop, Drive, SafetyLimits};
 use fgil_core::robot::{crane_x7, Robot};
 use fgil_core::schedule::{Clock, Rates};
 use fgil_core::session::RunSettings;
@@ -64,6 +64,7 @@ fn setup<'a, P: Port>(
     session: &Session,
 ) -> Result<(Drive<'a>, ControlLoop, u64), HwError> {
     let follower = primed(&mut arms.follower)?;
+    let safety = SafetyLimits::crane_x7(follower.joint_limits_rad());
     let grip = laws.held[1].1;
     Ok(match session {
         Session::Teach { secs } => (
@@ -72,7 +73,7 @@ fn setup<'a, P: Port>(
                 friction: &laws.friction,
                 held: &laws.held,
             },
-            ControlLoop::new(Rates::default(), follower)?,
+            ControlLoop::new(Rates::default(), follower, safety)?,
             ticks_of(*secs)?,
         ),
         Session::Bilateral { secs } => {
@@ -85,7 +86,7 @@ fn setup<'a, P: Port>(
                     controller: &laws.bilateral,
                     leader_hold: Some((crane_x7::GRIPPER_AXIS, grip, &laws.params)),
                 },
-                ControlLoop::with_leader(Rates::default(), follower, l)?,
+                ControlLoop::with_leader(Rates::default(), follower, l, safety)?,
                 ticks_of(*secs)?,
             )
         }

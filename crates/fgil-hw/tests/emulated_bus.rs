@@ -252,6 +252,19 @@ fn hw_run(
     (out, emu.backend().drawn_uv_m.clone(), log_path)
 }
 
+/// The arm of a run over the emulated bus on `port`, connected.
+fn run_plant(port: TTYPort) -> DxlPlant<TTYPort> {
+    let robot = Robot::crane_x7_with_pen().unwrap();
+    let mut params = DriverParams::crane_x7(&robot);
+    // the test machine is not real time: a single stall is not what these tests are about
+    // (the late-tick rule still stands, and the slow-bus test trips it)
+    params.max_gap_secs = 0.5;
+    // nor is the emulator: its Bus Watchdog at the longest (2.54 s), so that a stall of the
+    // machine is not a watchdog stop (`a_driver_that_falls_silent…` tests the real setting)
+    params.bus_watchdog_20ms = 127;
+    DxlPlant::connect(Bus::new(port, TIMEOUT), params, robot).unwrap()
+}
+
 /// [`hw_run`] into a log at `log_path`: the outcome, the emulator as it ended, and how the log
 /// closed.
 fn hw_run_into(
@@ -266,15 +279,7 @@ fn hw_run_into(
     let _one = serial();
     let stop = Arc::new(AtomicBool::new(false));
     let (port, emu) = serve(sim_backend(upper), faults, stop.clone());
-    let robot = Robot::crane_x7_with_pen().unwrap();
-    let mut params = DriverParams::crane_x7(&robot);
-    // the test machine is not real time: a single stall is not what these tests are about
-    // (the late-tick rule still stands, and the slow-bus test trips it)
-    params.max_gap_secs = 0.5;
-    // nor is the emulator: its Bus Watchdog at the longest (2.54 s), so that a stall of the
-    // machine is not a watchdog stop (`a_driver_that_falls_silent…` tests the real setting)
-    params.bus_watchdog_20ms = 127;
-    let mut plant = DxlPlant::connect(Bus::new(port, TIMEOUT), params, robot).unwrap();
+    let mut plant = run_plant(port);
     let record = UpperRecord::read(upper).unwrap();
     let mut log = TrialLog::create(log_path, &Default::default()).unwrap();
     let run = HwRun {
@@ -495,5 +500,61 @@ fn a_misconfigured_servo_is_refused_and_a_dropped_driver_turns_the_torque_off() 
             .iter()
             .all(|t| t.bytes[usize::from(addr::BUS_WATCHDOG)] == 0),
         "watchdog cleared"
+    );
+}
+
+/// The safety supervisor on the arm (issue 23): a record whose J4 ramps 0.3 rad in 20 ms
+/// (within a record's per-tick bound) is more than the arm follows; the tracking guard stops
+/// the playback at the ramp, names the axis, the arm brakes for the brake time and the log
+/// says why.
+#[test]
+fn a_playback_the_arm_cannot_follow_is_stopped_by_the_tracking_guard() {
+    use fgil_core::runtime::Fault;
+    let tmp = tempfile::tempdir().unwrap();
+    let upper = teach(tmp.path());
+    let _one = serial();
+    let stop = Arc::new(AtomicBool::new(false));
+    let (port, emu) = serve(sim_backend(&upper), Faults::default(), stop.clone());
+    let mut plant = run_plant(port);
+    let mut record = UpperRecord::read(&upper).unwrap();
+    let (n, axis, from) = (fgil_core::robot::crane_x7::N_AXES, 3, 300);
+    for k in from..record.ticks() {
+        record.theta_rad[k * n + axis] += 0.3 * ((k - from) as f64 / 10.0).min(1.0);
+    }
+    let log_path = tmp.path().join("runaway.mcap");
+    let mut log = TrialLog::create(&log_path, &Default::default()).unwrap();
+    let run = HwRun {
+        upper: &record,
+        lower: None,
+        settings: RunSettings::paper(),
+        start_tolerance_rad: 0.1,
+    };
+    let out = run_autonomous(
+        &mut plant,
+        run,
+        &mut log,
+        &mut WallClock::default(),
+        &AtomicBool::new(false),
+    );
+    log.finish().unwrap();
+    drop(plant);
+    stop.store(true, Ordering::Relaxed);
+    emu.join().unwrap();
+    let end = out.unwrap().end;
+    let Some(Fault::Tracking { tick, axis: 3, .. }) = end.fault else {
+        panic!("{:?}", end.fault);
+    };
+    assert!(
+        (from as u64..from as u64 + 10).contains(&tick),
+        "tick {tick}"
+    );
+    let brake = RunSettings::ticks_of(RunSettings::BRAKE_SECS, 0.002);
+    assert!(end.faulted && end.ticks == tick + brake, "{end:?}");
+    let events = fgil_log::read::read_trial(&log_path, Default::default())
+        .unwrap()
+        .events;
+    assert!(
+        events.iter().any(|(_, e)| e.contains("tracking guard")),
+        "{events:?}"
     );
 }

@@ -68,6 +68,12 @@ impl UpperRecord {
                  record it again"
             )));
         }
+        if let Some((t_secs, e)) = t.events.iter().find(|(_, e)| e.ends_with(FAULT_SUFFIX)) {
+            return Err(err(format!(
+                "is a record stopped by a fault (its log says so at {t_secs:.3} s: {e}): \
+                 record it again"
+            )));
+        }
         let named = |e: fgil_log::LogError| err(e.to_string());
         let m = &t.metadata;
         let max_h = BoardParams::at_height(0.0)?.max_height_m;
@@ -119,6 +125,10 @@ impl UpperRecord {
         }
     }
 }
+
+/// How every fault's text ends (`fgil_core::runtime::Fault`'s `Display`), the runtime's or the
+/// supervisor's: a record whose log holds one stopped short of what was meant.
+const FAULT_SUFFIX: &str = "; braking to a stop";
 
 /// The largest step of a joint between two ticks of a record [rad]: the fastest per-joint
 /// speed the lab's guard allows (20 rad/s, the hand and gripper) over one 2 ms tick, 15× what

@@ -11,7 +11,7 @@ use crate::error::SimResult;
 use crate::scene::DT_SECS;
 use crate::sim_plant::SimArmPlant;
 use fgil_core::blocks::controller::ArmParams;
-use fgil_core::control_loop::{ControlLoop, Drive, LoopEnd};
+use fgil_core::control_loop::{ControlLoop, Drive, LoopEnd, SafetyLimits};
 use fgil_core::robot::crane_x7;
 use fgil_core::runtime::UpperLayer;
 use fgil_core::session::{Session, SessionSpec};
@@ -44,12 +44,14 @@ impl RunParts {
         let started = std::time::Instant::now();
         let var = RunVariation::from_seed(spec.seed);
         let (plant, observer) = setup_plant(&spec.upper, spec.height_m, &var)?;
+        let safety = SafetyLimits::crane_x7(observer.joint_limits_rad());
         let session = Session::new(SessionSpec {
             lower: spec.driver.lower().cloned(),
             settings: spec.settings,
             record: spec.upper.view(),
             observer,
             params: ArmParams::crane_x7(),
+            safety,
         })?;
         Ok(Self {
             plant,
@@ -116,13 +118,7 @@ impl RunParts {
 
 /// The network's input channel names (`block[joint]`) for the log's events; none in playback.
 fn input_channel_names(driver: &Driver) -> Vec<String> {
-    match driver.lower() {
-        Some(lower) => {
-            let meta = &lower.weights().meta;
-            (0..meta.input_dim())
-                .map(|i| meta.input_channel_name(i))
-                .collect()
-        }
-        None => Vec::new(),
-    }
+    (driver.lower())
+        .map(|l| l.weights().meta.input_channel_names())
+        .unwrap_or_default()
 }

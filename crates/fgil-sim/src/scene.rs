@@ -20,7 +20,7 @@ use crate::plant::{physics_world, ArmBodies, PlantParams};
 use crate::sim_plant::{Hand, SimArmPlant};
 use crate::teach_sink::TeachSink;
 use fgil_core::blocks::controller::{ArmParams, BilateralController};
-use fgil_core::control_loop::{ControlLoop, Drive, FOLLOWER, LEADER};
+use fgil_core::control_loop::{ControlLoop, Drive, SafetyLimits, FOLLOWER, LEADER};
 use fgil_core::robot::{crane_x7, Robot};
 use fgil_core::schedule::{Rates, SimClock};
 use fgil_core::tick::{ArmObserver, ObserverParams};
@@ -88,6 +88,8 @@ pub struct TrialSummary {
     pub action_reaction_residual: f64,
     /// Whether SIGINT stopped the run early.
     pub interrupted: bool,
+    /// Why the safety supervisor stopped the demonstration, if it did.
+    pub fault: Option<String>,
 }
 
 /// The pen-down orientation of the nib frame: tool z along world −z.
@@ -230,13 +232,14 @@ pub fn run_trial(
         (crane_x7::LOCKED_AXIS, crane_x7::LOCKED_ANGLE_RAD),
         (GRIPPER, GRIP_RAD),
     ];
+    let safety = SafetyLimits::crane_x7(follower.joint_limits_rad());
     let (mut drive, mut looped) = match leader {
         Some(l) => (
             Drive::Bilateral {
                 controller: &bilateral,
                 leader_hold: Some((GRIPPER, GRIP_RAD, &params)),
             },
-            ControlLoop::with_leader(Rates::default(), follower, l)?,
+            ControlLoop::with_leader(Rates::default(), follower, l, safety)?,
         ),
         None => (
             Drive::ForceFree {
@@ -244,7 +247,7 @@ pub fn run_trial(
                 friction: &friction,
                 held: &held,
             },
-            ControlLoop::new(Rates::default(), follower)?,
+            ControlLoop::new(Rates::default(), follower, safety)?,
         ),
     };
     let mut sink = TeachSink::new(log, spec.log_timing, robot, &plan.targets);

@@ -54,6 +54,7 @@ impl<'a> TeachSink<'a> {
     pub(crate) fn finish(self, end: LoopEnd) -> TrialSummary {
         let mut summary = self.summary;
         summary.interrupted = end.interrupted;
+        summary.fault = end.fault.map(|f| f.to_string());
         summary.secs = summary.ticks as f64 * DT_SECS;
         if summary.steady_ticks > 0 {
             summary.steady_rfob_normal_n = self.est_sum_n / summary.steady_ticks as f64;
@@ -102,6 +103,9 @@ impl LoopSink<SimArmPlant> for TeachSink<'_> {
 
     fn record(&mut self, rec: &TickRecord<'_>, plant: &SimArmPlant) -> SimResult<()> {
         let t_ns = rec.tick.t_ns;
+        if let Some(f) = rec.new_fault {
+            self.log.event(t_ns, &f.to_string())?;
+        }
         let topics = (Topic::FollowerJoints, Topic::FollowerTauRef);
         self.log.arm(
             topics,

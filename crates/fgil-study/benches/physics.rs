@@ -24,7 +24,12 @@ fn main() {
         .map(|_| {
             let (mut plant, observer) =
                 setup_plant(&upper, 0.0, &RunVariation::from_seed(0)).unwrap();
-            let mut looped = ControlLoop::new(Rates::default(), observer).unwrap();
+            let mut looped = ControlLoop::new(
+                Rates::default(),
+                observer.clone(),
+                fgil_core::control_loop::SafetyLimits::crane_x7(observer.joint_limits_rad()),
+            )
+            .unwrap();
             let mut drive = Drive::Playback {
                 reference: &upper,
                 params: &params,

@@ -7,7 +7,9 @@
 //! f16, the named option of rollouts).
 
 use fgil_core::blocks::controller::ArmParams;
-use fgil_core::control_loop::{Drive, NetworkOutput, NullSink, Plant, PlantFault, Tick, TickStart};
+use fgil_core::control_loop::{
+    Drive, NetworkOutput, NullSink, Plant, PlantFault, SafetyLimits, Tick, TickStart,
+};
 use fgil_core::schedule::SimClock;
 use fgil_core::session::{RunSettings, Session, SessionSpec};
 use fgil_sim::autonomous::{setup_plant, AutoSpec, Driver, RunVariation, UpperRecord};
@@ -57,12 +59,14 @@ fn rollout(spec: &AutoSpec) -> ([f64; 4], u64) {
         secs: 0.0,
     };
     let mut net = (**lower).clone();
+    let safety = SafetyLimits::crane_x7(observer.joint_limits_rad());
     let mut session = Session::new(SessionSpec {
         lower: Some((**lower).clone()),
         settings: spec.settings,
         record: spec.upper.view(),
         observer,
         params: ArmParams::crane_x7(),
+        safety,
     })
     .unwrap();
     let (ticks, brake_ticks) = (session.ticks(), session.brake_ticks());

@@ -366,6 +366,15 @@ fn run_jobs(
         let r = match previous.get(&entry.file) {
             Some(kept) => Ok(Some(kept.clone())),
             None => match run_job(job, stop) {
+                // a demonstration the supervisor stopped is not one: the dataset fails
+                Ok(summary) if summary.fault.is_some() => {
+                    failed.store(true, Relaxed);
+                    Err(SimError::Config(format!(
+                        "{}: {}",
+                        job.out.display(),
+                        summary.fault.unwrap_or_default()
+                    )))
+                }
                 Ok(summary) => {
                     let interrupted = summary.interrupted;
                     let e = ManifestEntry {

@@ -78,10 +78,12 @@ fn network_and_playback_runs_write_their_log_overlay_and_summary() {
     let dir = tempfile::tempdir().unwrap();
     let upper = teach(dir.path());
     let ticks = read_trial(&upper, ReadOptions::default()).unwrap().columns["time_secs"].rows();
+    // the shipped MLP: a fixture's random weights command angles the supervisor's tracking
+    // guard stops at the first tick (as it should)
+    let shipped =
+        PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../assets/models/mlp/mlp.safetensors");
     let net = (
-        DriverSpec::Network {
-            model: fixture("nn_mlp.safetensors"),
-        },
+        DriverSpec::Network { model: shipped },
         Some(NnPidGains::default()),
     );
     for (name, driver) in [("net", net), ("playback", (DriverSpec::Playback, None))] {

@@ -164,3 +164,16 @@ fn a_record_cut_short_by_an_interrupt_is_no_upper_layer() {
     let e = read(&path).unwrap_err();
     assert!(e.contains("cut short by an interrupt"), "{e}");
 }
+
+/// A teaching the supervisor stopped is not what was meant (issue 23): refused, with the fault.
+#[test]
+fn a_record_stopped_by_a_fault_is_no_upper_layer() {
+    let dir = tempfile::tempdir().unwrap();
+    let fault = "tick 7: velocity guard: the follower's axis 2 at 2.50 rad/s is beyond its 2 rad/s; braking to a stop";
+    let path = record_with(dir.path(), "stopped.mcap", 10, |_, _| {}, &[(7, fault)]);
+    let e = read(&path).unwrap_err();
+    assert!(
+        e.contains("stopped by a fault") && e.contains("velocity guard"),
+        "{e}"
+    );
+}

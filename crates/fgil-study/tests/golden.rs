@@ -16,7 +16,9 @@ use sha2::{Digest, Sha256};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::AtomicBool;
 
-const FIXTURES: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../fgil-core/tests/fixtures");
+/// The shipped networks: runs that complete (a fixture's random weights command angles the
+/// supervisor's tracking guard stops at the first tick, which would leave little to compare).
+const MODELS: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../../assets/models");
 
 fn digest(log: &Path) -> String {
     let bytes = std::fs::read(log).unwrap();
@@ -61,7 +63,7 @@ fn autonomous(dir: &Path, name: &str, upper: &Path, (driver, settings): Driving)
 type Driving = (DriverSpec, RunSettings);
 
 fn network(file: &str, hold: UpperHold) -> Driving {
-    let model = Path::new(FIXTURES).join(file);
+    let model = Path::new(MODELS).join(file);
     let settings = RunSettings {
         hold,
         ..RunSettings::paper()
@@ -95,7 +97,7 @@ fn every_mode_logs_what_it_logged_before() {
                 d,
                 "mlp",
                 &teach,
-                network("nn_mlp.safetensors", UpperHold::ChunkEnd),
+                network("mlp/mlp.safetensors", UpperHold::ChunkEnd),
             ),
         ),
         (
@@ -104,7 +106,7 @@ fn every_mode_logs_what_it_logged_before() {
                 d,
                 "lstm",
                 &teach,
-                network("nn_lstm.safetensors", UpperHold::Sliding),
+                network("lstm/lstm.safetensors", UpperHold::Sliding),
             ),
         ),
     ];
@@ -133,12 +135,16 @@ const GOLDEN: [(&str, &str); 5] = [
         "playback",
         "a93d43f127ba2bb5ca1d054b7192418540573303b2726e4dfe6ec91883e1eb35",
     ),
+    // Changed once on purpose (issue 23): the network cases run the shipped networks instead
+    // of the fixtures, whose random weights the safety supervisor now stops at the first tick.
+    // These two digests were recorded at the commit before the supervisor (cc7388a) and are
+    // the same after it: the supervisor changes nothing in a run it does not stop.
     (
         "MLP + PID, hold",
-        "738a08b0ab75eec8d7e13bfe629dcf0402512273ea388903ed18dd38f730a70e",
+        "8692fadb1b4389f3b829da9525bf38fe10a9f3c2b107eadc1f02e5062e52b6f9",
     ),
     (
         "LSTM + PID, sliding",
-        "4cd450d9c651b170460371aeee4f818cc158ddec8667c621fd7c49a3d884ec48",
+        "f9ae557278040d45d1dd847df52cb464cd2dc4563e8745059c4d6eff1aeceb40",
     ),
 ];

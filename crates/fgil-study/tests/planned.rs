@@ -136,3 +136,40 @@ fn a_tampered_upper_record_is_refused_naming_the_value() {
         "{e}"
     );
 }
+
+/// Issue 23: playback of "QUIZ 7" at h = 6 mm with run seed 5 swings the base joint into a
+/// growing 2.5 Hz oscillation (docs/safety.md: J1's observers at 15 rad/s below its position
+/// loop's 16 rad/s) and, unguarded, spent ~1 900 ticks at the torque limit while the pen swept
+/// arcs across the board. The supervisor's tracking guard stops it; seed 2 runs clean.
+#[test]
+fn the_playback_runaway_of_a_planned_text_is_stopped_by_the_tracking_guard() {
+    let dir = tempfile::tempdir().unwrap();
+    let plan = plan_text("QUIZ 7", 0.03, 0.006, &PlanParams::default()).unwrap();
+    let upper = write_plan(&plan, &dir.path().join("plan.mcap")).unwrap();
+    let playback = |seed: u64| {
+        let req = RunRequest {
+            upper: upper.clone(),
+            height_m: 0.006,
+            driver: DriverSpec::Playback,
+            settings: RunSettings::paper(),
+            weights: Default::default(),
+            seed,
+            out_dir: dir.path().join(format!("seed{seed}")),
+            log_timing: false,
+        };
+        run(&req, None, &AtomicBool::new(false)).unwrap().summary
+    };
+    let runaway = playback(5);
+    let fault = runaway.run.fault.clone().unwrap_or_default();
+    assert!(
+        fault.contains("tracking guard") && fault.contains("axis 0"),
+        "{fault:?}"
+    );
+    assert_eq!(
+        runaway.run.saturated_ticks, 0,
+        "stopped before it saturated"
+    );
+    let clean = playback(2);
+    assert_eq!(clean.run.fault, None);
+    assert!(clean.drawing.iou > 0.3, "{}", clean.drawing.iou);
+}

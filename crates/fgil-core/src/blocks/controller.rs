@@ -302,6 +302,11 @@ impl BilateralController {
         Ok(Self { leader, follower })
     }
 
+    /// The leader's and the follower's parameters.
+    pub fn params(&self) -> (&ArmParams, &ArmParams) {
+        (&self.leader, &self.follower)
+    }
+
     /// One tick: writes both torque references; returns the number of saturated axes.
     pub fn step(
         &self,

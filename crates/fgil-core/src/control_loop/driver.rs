@@ -1,8 +1,10 @@
 //! The loop driver: one schedule for every plant.
 
 use super::drive::Drive;
+use super::guard::{ArmTick, Guard};
 use super::plant::{Plant, PlantFault, Tick, FOLLOWER, LEADER};
 use super::sink::{LoopSink, NnStep, NnView, TickRecord};
+use super::supervisor::{SafetyLimits, Tracked};
 use crate::blocks::controller::{
     force_free_law, hold_torque_nm, position_law, ArmParams, BilateralController, Reference,
 };
@@ -14,7 +16,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 
 /// How a run of the loop ended.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct LoopEnd {
     /// Ticks run.
     pub ticks: u64,
@@ -22,6 +24,8 @@ pub struct LoopEnd {
     pub interrupted: bool,
     /// A fault ended it after the brake time.
     pub faulted: bool,
+    /// The fault that began the brake (the runtime's or the supervisor's), if any.
+    pub fault: Option<Fault>,
     /// Ticks at which the controller saturated some axis.
     pub saturated_ticks: u64,
     /// What the plant reported when it ended the run.
@@ -34,6 +38,7 @@ pub struct LoopEnd {
 pub struct ControlLoop {
     sched: Scheduler,
     observer: ArmObserver,
+    guard: Guard,
     leader: Option<LeaderArm>,
     theta_rad: Vec<f64>,
     tau_ref_nm: Vec<f64>,
@@ -111,11 +116,12 @@ struct LeaderArm {
 
 impl ControlLoop {
     /// A loop at `rates` around the follower's `observer` (already primed at the plant's
-    /// first reading).
-    pub fn new(rates: Rates, observer: ArmObserver) -> CoreResult<Self> {
+    /// first reading), its safety supervisor enforcing `safety` whatever the drive.
+    pub fn new(rates: Rates, observer: ArmObserver, safety: SafetyLimits) -> CoreResult<Self> {
         let n = observer.n_dof();
         Ok(Self {
             sched: Scheduler::new(rates)?,
+            guard: Guard::new(safety, n, rates.control_period_secs)?,
             observer,
             leader: None,
             theta_rad: vec![0.0; n],
@@ -128,14 +134,17 @@ impl ControlLoop {
         })
     }
 
-    /// A loop of two arms (bilateral teleoperation): the follower's and the leader's observers.
+    /// A loop of two arms (bilateral teleoperation): the follower's and the leader's observers,
+    /// both arms supervised under `safety`.
     pub fn with_leader(
         rates: Rates,
         follower: ArmObserver,
         leader: ArmObserver,
+        safety: SafetyLimits,
     ) -> CoreResult<Self> {
         let n = leader.n_dof();
-        let mut looped = Self::new(rates, follower)?;
+        let mut looped = Self::new(rates, follower, safety)?;
+        looped.guard.add_leader();
         looped.leader = Some(LeaderArm {
             observer: leader,
             theta_rad: vec![0.0; n],
@@ -200,6 +209,7 @@ impl ControlLoop {
     pub fn start(&mut self, drive: &Drive<'_>, brake_ticks: u64) -> CoreResult<()> {
         self.check_drive(drive)?;
         self.sched.reset();
+        self.guard.reset();
         self.progress = RunState {
             brake_ticks,
             started: true,
@@ -279,7 +289,14 @@ impl ControlLoop {
         let p = (self.progress.pending.take())
             .ok_or_else(|| out_of_order("end_tick comes after a begin_tick that ran"))?;
         let started = Instant::now();
-        let (saturated, new_fault) = self.control(&p, drive, output)?;
+        let (saturated, runtime_fault) = self.control(&p, drive, output)?;
+        let new_fault = match (runtime_fault, self.progress.brake_until) {
+            (None, None) => self.supervise(p.tick.k, drive),
+            (f, _) => f,
+        };
+        if self.guard.braking() {
+            self.brake(drive);
+        }
         self.observer.commit(&self.tau_ref_nm);
         let compute_secs = p.compute_secs + started.elapsed().as_secs_f64();
         self.sched.end_tick(p.now_secs + compute_secs);
@@ -291,6 +308,7 @@ impl ControlLoop {
         self.progress.end.saturated_ticks += u64::from(saturated > 0);
         if new_fault.is_some() {
             self.progress.brake_until = Some(p.tick.k + self.progress.brake_ticks);
+            self.progress.end.fault = new_fault;
         }
         let nn = if p.plan.run_network {
             self.view(drive)
@@ -464,6 +482,52 @@ impl ControlLoop {
         Ok(sat)
     }
 
+    /// The supervisor's check of this tick's state and command (every arm), with what the
+    /// drive tracks: the network's angle command, the record, the leader.
+    fn supervise(&mut self, k: u64, drive: &Drive<'_>) -> Option<Fault> {
+        let (params, leader_params) = drive_params(drive);
+        let reference = match drive {
+            Drive::Autonomous { runtime, .. } => {
+                Some(Tracked::Command(runtime.command().theta_rad))
+            }
+            Drive::Playback { .. } => Some(Tracked::Position(&self.ref_theta_rad)),
+            Drive::Bilateral { .. } => self
+                .leader
+                .as_ref()
+                .map(|l| Tracked::Position(l.observer.state().theta_rad)),
+            Drive::ForceFree { .. } => None,
+        };
+        let follower = ArmTick {
+            state: self.observer.state(),
+            tau_ref_nm: &self.tau_ref_nm,
+            tau_max_nm: &params.tau_max_nm,
+            reference,
+        };
+        let leader = match (self.leader.as_ref(), leader_params) {
+            (Some(l), Some(lp)) => Some(ArmTick {
+                state: l.observer.state(),
+                tau_ref_nm: &l.tau_ref_nm,
+                tau_max_nm: &lp.tau_max_nm,
+                reference: None,
+            }),
+            _ => None,
+        };
+        self.guard.check(k, follower, leader)
+    }
+
+    /// The guard's brake in place of the drive's command, on every arm (the leader's
+    /// observers take it as their command).
+    fn brake(&mut self, drive: &Drive<'_>) {
+        let (params, leader_params) = drive_params(drive);
+        let state = self.observer.state();
+        self.guard.brake(false, params, state, &mut self.tau_ref_nm);
+        if let (Some(l), Some(lp)) = (self.leader.as_mut(), leader_params) {
+            self.guard
+                .brake(true, lp, l.observer.state(), &mut l.tau_ref_nm);
+            l.observer.commit(&l.tau_ref_nm);
+        }
+    }
+
     fn view<'a>(&'a self, drive: &'a Drive<'_>) -> Option<NnView<'a>> {
         match drive {
             Drive::Autonomous { runtime, .. } => Some(NnView::Network(NnStep {
@@ -479,6 +543,18 @@ impl ControlLoop {
                 omega_rad_s: &self.ref_omega_rad_s,
             }),
             Drive::ForceFree { .. } | Drive::Bilateral { .. } => None,
+        }
+    }
+}
+
+/// The laws' parameters of the follower, and of the leader in teleoperation.
+fn drive_params<'a>(drive: &'a Drive<'_>) -> (&'a ArmParams, Option<&'a ArmParams>) {
+    match drive {
+        Drive::Autonomous { controller, .. } => (controller.params(), None),
+        Drive::Playback { params, .. } | Drive::ForceFree { params, .. } => (params, None),
+        Drive::Bilateral { controller, .. } => {
+            let (leader, follower) = controller.params();
+            (follower, Some(leader))
         }
     }
 }

@@ -13,10 +13,12 @@
 
 mod drive;
 mod driver;
+mod guard;
 mod inertia_plant;
 mod null_sink;
 mod plant;
 mod sink;
+mod supervisor;
 
 pub use drive::{Drive, TickReference};
 pub use driver::{ControlLoop, LoopEnd, NetworkOutput, TickStart};
@@ -24,3 +26,4 @@ pub use inertia_plant::InertiaPlant;
 pub use null_sink::NullSink;
 pub use plant::{Plant, PlantFault, Tick, FOLLOWER, LEADER};
 pub use sink::{LoopSink, NnStep, NnView, TickRecord};
+pub use supervisor::{SafetyLimits, Supervisor, Tracked, Watched};

@@ -141,6 +141,13 @@ impl ModelMeta {
             _ => format!("input {i}"),
         }
     }
+
+    /// Every input channel's `block[dof]`, in order (the names of the OOD guard's events).
+    pub fn input_channel_names(&self) -> Vec<String> {
+        (0..self.input_dim())
+            .map(|i| self.input_channel_name(i))
+            .collect()
+    }
 }
 
 /// What the runtime will feed the network and read from it; a file must match it.

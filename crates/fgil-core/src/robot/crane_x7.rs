@@ -114,6 +114,31 @@ pub const TAU_MAX_NM: [f64; N_AXES] = [
     TAU_MAX_XM430_NM,
 ];
 
+/// The lab's velocity abort [rad/s]: its loop ends when |θ̇| of an axis exceeds these (J1…J7,
+/// gripper; the lab's `params.h` l.25, `../shared/crane_x7/NOTES.md` §2.1). The supervisor's
+/// velocity guard. Measured peaks here: 0.8 rad/s (the LSTM on "ABCD"), 0.63 rad/s (the 70
+/// teleoperation trials, leader and follower).
+pub const VELOCITY_LIMIT_RAD_S: [f64; N_AXES] = [6.0, 6.0, 2.0, 6.0, 8.0, 8.0, 20.0, 20.0];
+
+/// The tracking guard under position tracking (playback's record, teleoperation's leader)
+/// [rad]: a project choice, 2.5× the largest error measured in normal runs (0.039 rad, J4 in
+/// playback of a planned text; 0.023 rad over the 70 teleoperation trials). The playback
+/// runaway of docs/safety.md passes it with the nib 4 cm off its path.
+pub const TRACKING_ERROR_RAD: f64 = 0.1;
+
+/// The tracking guard against the network's held angle command [rad]: a project choice, 2.3×
+/// the largest |θ^cmd − θ| measured in normal autonomous runs (0.151 rad, the LSTM + PID on
+/// "ABCD"; 0.138 rad the shipped MLP + PID): the hybrid law trades position for force, so an
+/// arm pressing the board stands off its angle command.
+pub const COMMAND_TRACKING_ERROR_RAD: f64 = 0.35;
+
+/// The saturation guard: an axis at its torque limit for more than this [s] …
+pub const MAX_SATURATED_SECS: f64 = 0.05;
+
+/// … in total within the last this long [s] (a project choice: no normal run measured
+/// saturates at all; the playback runaway spends 19 % of its ticks there).
+pub const SATURATION_WINDOW_SECS: f64 = 0.5;
+
 /// One cutoff g per axis for the velocity pseudo-derivative, the DOB and the RFOB [rad/s]
 /// ("擬似微分、DOBともにカットオフ周波数").
 pub const OBSERVER_CUTOFF_RAD_S: [f64; N_AXES] = [15.0, 15.0, 20.0, 20.0, 20.0, 20.0, 20.0, 20.0];

@@ -123,7 +123,8 @@ impl RuntimeParams {
     }
 }
 
-/// Why the runtime stopped the arm.
+/// Why the arm was stopped: by the runtime (at an NN step) or by the loop's safety
+/// supervisor (at a control tick, [`crate::control_loop::Supervisor`]).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Fault {
     /// The network produced NaN or ±inf.
@@ -161,6 +162,58 @@ pub enum Fault {
         /// The angle [rad].
         theta_rad: f64,
     },
+    /// The supervisor's joint-limit guard: a measured angle left its limits.
+    Joint {
+        /// Control tick.
+        tick: u64,
+        /// The arm ([`crate::control_loop::FOLLOWER`] or [`crate::control_loop::LEADER`]).
+        arm: usize,
+        /// Axis.
+        axis: usize,
+        /// The angle [rad].
+        theta_rad: f64,
+    },
+    /// The supervisor's velocity guard: an axis moved faster than its limit.
+    Velocity {
+        /// Control tick.
+        tick: u64,
+        /// The arm ([`crate::control_loop::FOLLOWER`] or [`crate::control_loop::LEADER`]).
+        arm: usize,
+        /// Axis.
+        axis: usize,
+        /// The velocity [rad/s].
+        omega_rad_s: f64,
+        /// Its limit [rad/s].
+        limit_rad_s: f64,
+    },
+    /// The supervisor's saturation guard: an axis stayed at its torque limit too long.
+    Saturation {
+        /// Control tick.
+        tick: u64,
+        /// The arm ([`crate::control_loop::FOLLOWER`] or [`crate::control_loop::LEADER`]).
+        arm: usize,
+        /// Axis.
+        axis: usize,
+        /// The time at the limit allowed [s].
+        secs: f64,
+        /// Within this window [s].
+        window_secs: f64,
+        /// The command [N·m].
+        tau_nm: f64,
+    },
+    /// The supervisor's tracking guard: an axis stood too far from what it tracks.
+    Tracking {
+        /// Control tick.
+        tick: u64,
+        /// The arm ([`crate::control_loop::FOLLOWER`] or [`crate::control_loop::LEADER`]).
+        arm: usize,
+        /// Axis.
+        axis: usize,
+        /// Reference − measured [rad].
+        error_rad: f64,
+        /// The bound [rad].
+        bound_rad: f64,
+    },
 }
 
 impl std::fmt::Display for Fault {
@@ -193,7 +246,63 @@ impl std::fmt::Display for Fault {
                 f,
                 "NN step {nn_step}: axis {axis} at {theta_rad:.4} rad is outside its limits; braking to a stop"
             ),
+            Fault::Joint {
+                tick,
+                arm,
+                axis,
+                theta_rad,
+            } => write!(
+                f,
+                "tick {tick}: joint-limit guard: {} axis {axis} at {theta_rad:.4} rad is outside its limits; braking to a stop",
+                arm_name(*arm)
+
+            ),
+            Fault::Velocity {
+                tick,
+                arm,
+                axis,
+                omega_rad_s,
+                limit_rad_s,
+            } => write!(
+                f,
+                "tick {tick}: velocity guard: {} axis {axis} at {omega_rad_s:.2} rad/s is beyond its {limit_rad_s} rad/s; braking to a stop",
+                arm_name(*arm)
+
+            ),
+            Fault::Saturation {
+                tick,
+                arm,
+                axis,
+                secs,
+                window_secs,
+                tau_nm,
+            } => write!(
+                f,
+                "tick {tick}: saturation guard: {} axis {axis} at its torque limit ({tau_nm:.2} N·m) for more than {secs} s of the last {window_secs} s; braking to a stop",
+                arm_name(*arm)
+
+            ),
+            Fault::Tracking {
+                tick,
+                arm,
+                axis,
+                error_rad,
+                bound_rad,
+            } => write!(
+                f,
+                "tick {tick}: tracking guard: {} axis {axis} is {error_rad:.4} rad from its reference (bound ±{bound_rad} rad); braking to a stop",
+                arm_name(*arm)
+
+            ),
         }
+    }
+}
+
+/// "the follower's" or "the leader's".
+fn arm_name(arm: usize) -> &'static str {
+    match arm {
+        crate::control_loop::LEADER => "the leader's",
+        _ => "the follower's",
     }
 }
 

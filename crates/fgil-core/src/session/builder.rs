@@ -4,7 +4,9 @@
 
 use super::RunSettings;
 use crate::blocks::controller::{ArmParams, HybridController};
-use crate::control_loop::{ControlLoop, Drive, LoopEnd, LoopSink, Plant, TickReference};
+use crate::control_loop::{
+    ControlLoop, Drive, LoopEnd, LoopSink, Plant, SafetyLimits, TickReference,
+};
 use crate::error::{CoreError, Result};
 use crate::runtime::{LowerLayer, NnRuntime, RecordedUpper, UpperLayer};
 use crate::schedule::{Clock, DeadlineStats, Rates};
@@ -53,6 +55,8 @@ pub struct SessionSpec<'a> {
     pub observer: ArmObserver,
     /// The laws' gains and torque limits.
     pub params: ArmParams,
+    /// What the loop's safety supervisor enforces (the arm's profile).
+    pub safety: SafetyLimits,
 }
 
 /// One autonomous session, plant-independent: the loop with its observers and schedule, the
@@ -97,7 +101,7 @@ impl Session {
             recorded: spec.record.upper(rates.nn_every_ticks as usize)?,
             ticks: spec.record.ticks() as u64 + settle,
             brake_ticks: RunSettings::ticks_of(spec.settings.brake_secs, dt),
-            looped: ControlLoop::new(rates, spec.observer)?,
+            looped: ControlLoop::new(rates, spec.observer, spec.safety)?,
             hybrid: HybridController::new(spec.params.clone())?,
             params: spec.params,
             runtime,

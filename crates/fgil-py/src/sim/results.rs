@@ -170,6 +170,8 @@ result_class! {
         action_reaction_residual: f64,
         /// Whether a signal stopped the trial early.
         interrupted: bool,
+        /// Why the safety supervisor stopped the demonstration, if it did.
+        fault: Option<String>,
     }
 }
 

@@ -479,9 +479,11 @@ fn logged(
     let out = outcome?; // the run's error first: it is the cause
     kept?;
     print_outcome(&out);
-    match out.end.plant_fault {
-        Some(f) => bail!("the {what} stopped: {} ({braked})", describe_fault(&f)),
-        None => Ok(()),
+    match (out.end.plant_fault, out.end.fault) {
+        (Some(f), _) => bail!("the {what} stopped: {} ({braked})", describe_fault(&f)),
+        // the runtime's or the supervisor's fault: the arm braked for the brake time
+        (None, Some(f)) => bail!("the {what} stopped on a fault: {f} ({braked})"),
+        (None, None) => Ok(()),
     }
 }
 
@@ -499,10 +501,11 @@ fn print_outcome(out: &HwOutcome) {
             .filter(|c| c.is_finite())
             .unwrap_or(s.max_compute_secs)
             * 1e6,
-        out.end
-            .plant_fault
-            .map(|f| format!(" — stopped: {}", describe_fault(&f)))
-            .unwrap_or_default(),
+        match (out.end.plant_fault, out.end.fault) {
+            (Some(f), _) => format!(" — stopped: {}", describe_fault(&f)),
+            (None, Some(f)) => format!(" — stopped on a fault: {f}"),
+            (None, None) => String::new(),
+        },
         if out.end.interrupted {
             " — interrupted"
         } else {
