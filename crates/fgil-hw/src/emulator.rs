@@ -17,7 +17,7 @@
 
 use crate::bus::Port;
 use crate::packet::{encode, instruction, Parser, ALERT_BIT, BROADCAST_ID, MAX_PACKET_BYTES};
-use crate::table::{addr, Servo, BUS_WATCHDOG_SETTINGS};
+use crate::table::{addr, Servo, BUS_WATCHDOG_SETTINGS, CRANE_X7, CRANE_X7_POSITION_LIMITS_PULSE};
 use std::ops::Range;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
@@ -46,22 +46,55 @@ pub struct ServoTable {
 /// Firmware version the emulated servos report.
 pub const FIRMWARE_VERSION: u8 = 48;
 
+/// Baud Rate (8) register value of 3 Mbps (e-Manual), the CRANE-X7's speed.
+const BAUD_3M: u8 = 5;
+
 impl ServoTable {
-    /// A servo as it powers up: position mode, torque off, 12 V, 35 °C.
+    /// A servo as it leaves the factory but for its ID, as it powers up: position mode, torque
+    /// off, the e-Manual's limits (Current Limit and Velocity Limit of its model, positions
+    /// 0–4095, Shutdown 52), 12 V, 35 °C.
     pub fn new(servo: Servo) -> Self {
         let mut t = Self {
             servo,
             bytes: [0; addr::TABLE_BYTES],
         };
-        t.put(addr::MODEL_NUMBER, &servo.model.number().to_le_bytes());
+        let m = servo.model;
+        t.put(addr::MODEL_NUMBER, &m.number().to_le_bytes());
         t.put(addr::FIRMWARE_VERSION, &[FIRMWARE_VERSION]);
         t.put(addr::ID, &[servo.id]);
+        t.put(addr::BAUD_RATE, &[BAUD_3M]);
         t.put(addr::OPERATING_MODE, &[3]);
+        t.put(
+            addr::CURRENT_LIMIT,
+            &m.default_current_limit_raw().to_le_bytes(),
+        );
+        t.put(
+            addr::VELOCITY_LIMIT,
+            &m.default_velocity_limit_raw().to_le_bytes(),
+        );
+        t.put(addr::MAX_POSITION_LIMIT, &4095i32.to_le_bytes());
+        t.put(addr::MIN_POSITION_LIMIT, &0i32.to_le_bytes());
+        t.put(addr::SHUTDOWN, &[52]); // overload, electrical shock, overheating
         t.put(addr::STATUS_RETURN_LEVEL, &[2]); // as the CRANE-X7 is set up (Return Delay 0)
         t.put(addr::PRESENT_POSITION, &servo.zero_pulse.to_le_bytes()); // at joint angle 0
         t.put(addr::PRESENT_INPUT_VOLTAGE, &120u16.to_le_bytes());
         t.put(addr::PRESENT_TEMPERATURE, &[35]);
         t
+    }
+
+    /// The CRANE-X7's servos as RT ships the arm: [`ServoTable::new`] with RT's Min and Max
+    /// Position Limits ([`CRANE_X7_POSITION_LIMITS_PULSE`]).
+    pub fn crane_x7() -> Vec<Self> {
+        CRANE_X7
+            .iter()
+            .zip(CRANE_X7_POSITION_LIMITS_PULSE)
+            .map(|(&servo, (min, max))| {
+                let mut t = ServoTable::new(servo);
+                t.put(addr::MIN_POSITION_LIMIT, &min.to_le_bytes());
+                t.put(addr::MAX_POSITION_LIMIT, &max.to_le_bytes());
+                t
+            })
+            .collect()
     }
 
     /// Writes `data` at `address`.
@@ -74,6 +107,12 @@ impl ServoTable {
     pub fn i16_at(&self, address: u16) -> i16 {
         let a = usize::from(address);
         i16::from_le_bytes([self.bytes[a], self.bytes[a + 1]])
+    }
+
+    /// A little-endian u16 at `address`.
+    pub fn u16_at(&self, address: u16) -> u16 {
+        let a = usize::from(address);
+        u16::from_le_bytes([self.bytes[a], self.bytes[a + 1]])
     }
 
     /// Whether the torque is on.
@@ -120,6 +159,16 @@ impl ServoTable {
             .any(|g| range.start < g.end && range.end > g.start);
         if locked && self.watchdog_tripped() {
             return Some(DATA_RANGE_ERROR);
+        }
+        // Goal Current's range is ±Current Limit (e-Manual): beyond it, refused; the old goal
+        // stays (a sync write gets no status, so its sender never hears of it)
+        let goal = usize::from(addr::GOAL_CURRENT);
+        if range.start <= goal && goal + 2 <= range.end {
+            let g = &data[goal - range.start..goal - range.start + 2];
+            let limit = self.u16_at(addr::CURRENT_LIMIT);
+            if i16::from_le_bytes([g[0], g[1]]).unsigned_abs() > limit {
+                return Some(DATA_RANGE_ERROR);
+            }
         }
         if let Some(v) = at(addr::BUS_WATCHDOG) {
             let valid = v == 0 || BUS_WATCHDOG_SETTINGS.contains(&v);

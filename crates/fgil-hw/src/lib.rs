@@ -17,6 +17,7 @@ pub mod log_queue;
 mod log_queue_bench;
 #[cfg(test)]
 mod no_alloc_tests;
+pub mod own_limits;
 pub mod packet;
 pub mod plant;
 pub mod realtime;

@@ -12,7 +12,7 @@
 //! nor gets the controller's full correction at once.
 
 use crate::bus::{Bus, BusError, Port};
-use crate::table::{addr, check_settings, Model, Servo, CURRENT_MODE};
+use crate::table::{addr, check_settings, read_limits, Model, Servo, ServoLimits, CURRENT_MODE};
 use fgil_core::blocks::controller::hold_torque_nm;
 use fgil_core::blocks::ArmParams;
 use fgil_core::control_loop::{Plant, PlantFault, Tick};
@@ -138,6 +138,21 @@ pub struct DxlPlant<P: Port> {
     last_write: Option<Instant>,
     writes: u64,
     fault: Option<PlantFault>,
+    /// Each servo's own limits, read at connect.
+    own: Vec<ServoLimits>,
+}
+
+/// The limits of an arm on its bus, per axis.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ArmLimits {
+    /// (lower, upper) [rad]: the tighter of the URDF's and the servo's position limits.
+    pub joint_limits_rad: Vec<(f64, f64)>,
+    /// |τ| [N·m]: the tighter of the controller's and the servo's Current Limit.
+    pub tau_max_nm: Vec<f64>,
+    /// The servos' Velocity Limits [rad/s].
+    pub velocity_limit_rad_s: Vec<f64>,
+    /// What each servo's EEPROM said.
+    pub own: Vec<ServoLimits>,
 }
 
 /// What [`DxlPlant::check`] found of one servo.
@@ -256,6 +271,7 @@ impl<P: Port> DxlPlant<P> {
             last_write: None,
             writes: 0,
             fault: None,
+            own: Vec::with_capacity(n),
         };
         plant.set_torque(false)?;
         let servos = plant.params.servos.clone();
@@ -270,7 +286,49 @@ impl<P: Port> DxlPlant<P> {
             }
             Ok(())
         })?;
+        plant.adopt_own_limits()?;
         Ok(plant)
+    }
+
+    /// Reads every servo's own limits and takes the tighter of them and the driver's: the
+    /// joint range of its Min/Max Position Limit (which the servo itself ignores in current
+    /// mode), the torque of its Current Limit (a goal beyond it the servo refuses and keeps the
+    /// old one). A servo whose range excludes everything the driver allows is refused.
+    fn adopt_own_limits(&mut self) -> Result<(), HwError> {
+        let servos = self.params.servos.clone();
+        let own = self.bus.patiently(|bus| {
+            servos
+                .iter()
+                .map(|s| read_limits(bus, s))
+                .collect::<Result<Vec<_>, HwError>>()
+        })?;
+        for (i, l) in own.iter().enumerate() {
+            let (lo, hi) = self.params.joint_limits_rad[i];
+            let (own_lo, own_hi) = l.range_rad;
+            let tight = (lo.max(own_lo), hi.min(own_hi));
+            let tau = self.params.tau_max_nm[i].min(l.current_limit_nm);
+            if tight.0 >= tight.1 || tau.is_nan() || tau <= 0.0 {
+                return Err(HwError::Setup(format!(
+                    "servo ID {}: its own limits (positions {:.3}…{:.3} rad, Current Limit {} × 2.69 mA) leave the driver's ({lo:.3}…{hi:.3} rad) nothing to run in",
+                    servos[i].id, own_lo, own_hi, l.current_limit_raw
+                )));
+            }
+            self.params.joint_limits_rad[i] = tight;
+            self.params.tau_max_nm[i] = tau;
+        }
+        self.own = own;
+        Ok(())
+    }
+
+    /// The limits the driver enforces (the tighter of its settings and the servos' own) and
+    /// the servos' Velocity Limits: what the loop's supervisor and laws are given on this arm.
+    pub fn limits(&self) -> ArmLimits {
+        ArmLimits {
+            joint_limits_rad: self.params.joint_limits_rad.clone(),
+            tau_max_nm: self.params.tau_max_nm.clone(),
+            velocity_limit_rad_s: self.own.iter().map(|l| l.velocity_limit_rad_s).collect(),
+            own: self.own.clone(),
+        }
     }
 
     /// The present joint angles [rad].

@@ -7,12 +7,10 @@ use crate::bus::Port;
 use crate::log_queue::{
     queue, write_all, Entry, EntryWriter, QueuedSink, Shared, LOG_QUEUE_ENTRIES,
 };
+use crate::own_limits;
 use crate::plant::{DxlPlant, HwError};
 use crate::session::primed;
-use fgil_core::blocks::ArmParams;
-use fgil_core::control_loop::{
-    ControlLoop, Drive, LoopEnd, Plant, PlantFault, SafetyLimits, TickRecord,
-};
+use fgil_core::control_loop::{ControlLoop, Drive, LoopEnd, Plant, PlantFault, TickRecord};
 use fgil_core::robot::{crane_x7, Robot};
 use fgil_core::runtime::LowerLayer;
 use fgil_core::schedule::{Clock, DeadlineStats};
@@ -152,15 +150,16 @@ pub fn run_autonomous<P: Port>(
         .unwrap_or_default();
     // playback logs the nib's pose by kinematics; a network run spares its tick the cost
     let mut sink = HwSink::new(log, input_names, run.lower.is_none())?;
-    let observer = primed(plant)?;
-    let safety = SafetyLimits::crane_x7(observer.joint_limits_rad());
+    // the laws clamp to the servos' Current Limits, the supervisor faults inside their own
+    // position and velocity limits
+    let limits = plant.limits();
     let mut session = Session::new(SessionSpec {
         lower: run.lower,
         settings: run.settings,
         record: run.upper.view(),
-        observer,
-        params: ArmParams::crane_x7(),
-        safety,
+        observer: primed(plant)?,
+        params: own_limits::arm_params(&limits),
+        safety: own_limits::safety(&[&limits]),
     })?;
     let (ticks, brake_ticks) = (session.ticks(), session.brake_ticks());
     let (looped, mut drive) = session.lane(run.upper, None);

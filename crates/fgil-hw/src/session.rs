@@ -5,6 +5,7 @@
 
 use crate::arms::Arms;
 use crate::bus::Port;
+use crate::own_limits;
 use crate::plant::{DxlPlant, HwError};
 use crate::run::{run_to_rest, HwOutcome, HwSink, Looping};
 use fgil_core::blocks::{ArmParams, BilateralController};
@@ -52,6 +53,7 @@ fn ticks_of(secs: f64) -> Result<u64, HwError> {
 /// The laws a session runs, built once so that its drive can borrow them.
 struct Laws {
     params: ArmParams,
+    safety: SafetyLimits,
     friction: fgil_core::blocks::FrictionModel,
     held: [(usize, f64); 2],
     bilateral: BilateralController,
@@ -64,7 +66,7 @@ fn setup<'a, P: Port>(
     session: &Session,
 ) -> Result<(Drive<'a>, ControlLoop, u64), HwError> {
     let follower = primed(&mut arms.follower)?;
-    let safety = SafetyLimits::crane_x7(follower.joint_limits_rad());
+    let safety = laws.safety.clone();
     let grip = laws.held[1].1;
     Ok(match session {
         Session::Teach { secs } => (
@@ -102,7 +104,20 @@ pub fn run_session<P: Port>(
     clock: &mut dyn Clock,
     stop: &AtomicBool,
 ) -> Result<HwOutcome, HwError> {
-    let params = ArmParams::crane_x7();
+    // each arm's laws clamp to its servos' Current Limits; the supervisor faults inside both
+    // arms' own position and velocity limits
+    let follower = arms.follower.limits();
+    let leader = arms.leader.as_ref().map(DxlPlant::limits);
+    let params = own_limits::arm_params(&follower);
+    let leader_params = leader
+        .as_ref()
+        .map_or(params.clone(), own_limits::arm_params);
+    let safety = own_limits::safety(
+        &[Some(&follower), leader.as_ref()]
+            .into_iter()
+            .flatten()
+            .collect::<Vec<_>>(),
+    );
     let grip = arms.follower.angles()?[crane_x7::GRIPPER_AXIS];
     let laws = Laws {
         friction: ObserverParams::crane_x7().friction,
@@ -110,8 +125,9 @@ pub fn run_session<P: Port>(
             (crane_x7::LOCKED_AXIS, crane_x7::LOCKED_ANGLE_RAD),
             (crane_x7::GRIPPER_AXIS, grip),
         ],
-        bilateral: BilateralController::new(params.clone(), params.clone())?,
+        bilateral: BilateralController::new(leader_params, params.clone())?,
         params,
+        safety,
     };
     let (mut drive, mut looped, ticks) = setup(arms, &laws, &session)?;
     let mut sink = HwSink::new(log, Vec::new(), true)?;

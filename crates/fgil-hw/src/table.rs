@@ -27,6 +27,16 @@ pub mod addr {
     pub const DRIVE_MODE: u16 = 10;
     /// Homing Offset (EEPROM, 4, signed) [pulse].
     pub const HOMING_OFFSET: u16 = 20;
+    /// Current Limit (EEPROM, 2) [2.69 mA]: Goal Current's range is ±this.
+    pub const CURRENT_LIMIT: u16 = 38;
+    /// Velocity Limit (EEPROM, 4) [0.229 rpm].
+    pub const VELOCITY_LIMIT: u16 = 44;
+    /// Max Position Limit (EEPROM, 4) [pulse]; in position modes only.
+    pub const MAX_POSITION_LIMIT: u16 = 48;
+    /// Min Position Limit (EEPROM, 4) [pulse]; in position modes only.
+    pub const MIN_POSITION_LIMIT: u16 = 52;
+    /// Shutdown (EEPROM, 1): the Hardware Error Status bits that shut the servo down.
+    pub const SHUTDOWN: u16 = 63;
     /// Torque Enable (1).
     pub const TORQUE_ENABLE: u16 = 64;
     /// Status Return Level (1): 2 answers every instruction.
@@ -88,6 +98,24 @@ impl Model {
         [Model::Xm430W350, Model::Xm540W270]
             .into_iter()
             .find(|m| m.number() == n)
+    }
+
+    /// Current Limit (38) as it leaves the factory [2.69 mA] (e-Manual: XM430-W350 1193,
+    /// XM540-W270 2047).
+    pub const fn default_current_limit_raw(self) -> u16 {
+        match self {
+            Model::Xm430W350 => 1193,
+            Model::Xm540W270 => 2047,
+        }
+    }
+
+    /// Velocity Limit (44) as it leaves the factory [0.229 rpm] (e-Manual: XM430-W350 350,
+    /// XM540-W270 128).
+    pub const fn default_velocity_limit_raw(self) -> u32 {
+        match self {
+            Model::Xm430W350 => 350,
+            Model::Xm540W270 => 128,
+        }
     }
 
     /// Torque per ampere as the controller uses it [N·m/A] (the datasheet's constant times
@@ -168,6 +196,21 @@ pub const CRANE_X7: [Servo; x7::N_AXES] = {
     ]
 };
 
+/// Min and Max Position Limit (52, 48) of the CRANE-X7's servos as RT configures them, in the
+/// order of [`CRANE_X7`] [pulse]: RT's `manipulator_links.csv` (`../shared/crane_x7/NOTES.md`
+/// §1.4; J1 ±157°, J2 ±90°, J3 ±157°, J4 −160…0°, J5 ±157°, J6 ±90°, J7 ±167°, gripper
+/// −5…90°). The emulator's arm has them; the driver reads the real arm's own.
+pub const CRANE_X7_POSITION_LIMITS_PULSE: [(i32, i32); x7::N_AXES] = [
+    (262, 3834),
+    (1024, 3072),
+    (262, 3834),
+    (228, 2048),
+    (262, 3834),
+    (1024, 3072),
+    (148, 3948),
+    (1991, 3072),
+];
+
 /// Pulses per turn of the position register.
 pub const PULSES_PER_REV: f64 = 4096.0;
 
@@ -181,6 +224,17 @@ impl Servo {
     pub fn pulse(&self, angle_rad: f64) -> i32 {
         (self.direction * angle_rad * PULSES_PER_REV / std::f64::consts::TAU).round() as i32
             + self.zero_pulse
+    }
+
+    /// The joint range of the servo's Min and Max Position Limit [rad], lower first.
+    pub fn range_rad(&self, min_pulse: i32, max_pulse: i32) -> (f64, f64) {
+        let (a, b) = (self.angle_rad(min_pulse), self.angle_rad(max_pulse));
+        (a.min(b), a.max(b))
+    }
+
+    /// The torque of a Current Limit [N·m] (its magnitude).
+    pub fn current_limit_nm(&self, raw: u16) -> f64 {
+        f64::from(raw) * x7::CURRENT_LSB_A * self.model.torque_constant_nm_per_a()
     }
 
     /// Joint velocity of a raw velocity [rad/s].
@@ -243,6 +297,41 @@ pub fn check_settings<P: crate::bus::Port>(
         ));
     }
     Ok(())
+}
+
+/// What one servo's EEPROM allows, in joint units.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ServoLimits {
+    /// Min/Max Position Limit (52/48) as a joint range [rad], lower first.
+    pub range_rad: (f64, f64),
+    /// Current Limit (38) [2.69 mA].
+    pub current_limit_raw: u16,
+    /// Current Limit as a torque [N·m].
+    pub current_limit_nm: f64,
+    /// Velocity Limit (44) [rad/s].
+    pub velocity_limit_rad_s: f64,
+}
+
+/// Reads servo `s`'s own limits (Current, Velocity, Max and Min Position Limit).
+pub fn read_limits<P: crate::bus::Port>(
+    bus: &mut crate::bus::Bus<P>,
+    s: &Servo,
+) -> Result<ServoLimits, crate::plant::HwError> {
+    let mut b = [0u8; 4];
+    bus.read(s.id, addr::CURRENT_LIMIT, &mut b[..2])?;
+    let current_limit_raw = u16::from_le_bytes([b[0], b[1]]);
+    bus.read(s.id, addr::VELOCITY_LIMIT, &mut b)?;
+    let velocity_raw = i32::from_le_bytes(b);
+    bus.read(s.id, addr::MAX_POSITION_LIMIT, &mut b)?;
+    let max_pulse = i32::from_le_bytes(b);
+    bus.read(s.id, addr::MIN_POSITION_LIMIT, &mut b)?;
+    let min_pulse = i32::from_le_bytes(b);
+    Ok(ServoLimits {
+        range_rad: s.range_rad(min_pulse, max_pulse),
+        current_limit_raw,
+        current_limit_nm: s.current_limit_nm(current_limit_raw),
+        velocity_limit_rad_s: s.velocity_rad_s(velocity_raw).abs(),
+    })
 }
 
 #[cfg(test)]

@@ -64,7 +64,7 @@ fn serve<B: Backend + Send + 'static>(
 ) -> (TTYPort, Served<B>) {
     let (ours, theirs) = TTYPort::pair().unwrap();
     let handle = std::thread::spawn(move || {
-        let mut tables: Vec<ServoTable> = CRANE_X7.iter().copied().map(ServoTable::new).collect();
+        let mut tables = ServoTable::crane_x7();
         let b = backend(&mut tables);
         let mut emu = Emulator::new(theirs, &CRANE_X7, b, faults);
         emu.servos = tables;
@@ -557,4 +557,152 @@ fn a_playback_the_arm_cannot_follow_is_stopped_by_the_tracking_guard() {
         events.iter().any(|(_, e)| e.contains("tracking guard")),
         "{events:?}"
     );
+}
+
+/// Issue 23: the driver trusted the URDF's limits, wider than the arm's own (J1 ±170° where
+/// RT's servos are set to ±157°, J4 2.4° past its 0° stop) and never read the Current Limit.
+/// It reads each servo's Min/Max Position Limit, Current Limit and Velocity Limit at connect,
+/// takes the tighter, and no goal exceeds the Current Limit.
+#[test]
+fn the_servos_own_limits_bound_the_driver_and_every_goal() {
+    let _one = serial();
+    let stop = Arc::new(AtomicBool::new(false));
+    let lowered = |t: &mut [ServoTable]| {
+        t[4].put(addr::CURRENT_LIMIT, &300u16.to_le_bytes()); // J5: 0.81 A
+        at_seed(t);
+        LargestGoals(vec![0; t.len()])
+    };
+    let (port, emu) = serve(lowered, Faults::default(), stop.clone());
+    let robot = Robot::crane_x7_with_pen().unwrap();
+    let urdf_j1 = robot.joints()[0].upper;
+    let mut plant = DxlPlant::connect(
+        Bus::new(port, TIMEOUT),
+        DriverParams::crane_x7(&robot),
+        robot,
+    )
+    .unwrap();
+    let l = plant.limits();
+    let deg = |d: f64| d.to_radians();
+    assert!(
+        urdf_j1 > deg(160.0),
+        "the URDF's J1 is the wider one: {urdf_j1}"
+    );
+    assert!(
+        (l.joint_limits_rad[0].1 - deg(157.0)).abs() < 2e-3,
+        "{:?}",
+        l.joint_limits_rad[0]
+    );
+    assert!(
+        l.joint_limits_rad[3].1 <= 1e-12,
+        "J4 stops at 0: {:?}",
+        l.joint_limits_rad[3]
+    );
+    let j5_nm = 300.0 * 2.69e-3 * 1.783 * 1.3;
+    assert!(
+        (l.tau_max_nm[4] - j5_nm).abs() < 1e-9,
+        "{}",
+        l.tau_max_nm[4]
+    );
+    let j2_rad_s = 128.0 * 0.229 * std::f64::consts::TAU / 60.0;
+    assert!((l.velocity_limit_rad_s[1] - j2_rad_s).abs() < 1e-9);
+    plant.enable().unwrap();
+    let tau_nm = [10.0; fgil_core::robot::crane_x7::N_AXES];
+    for k in 0..400 {
+        // past the 0.5 s torque ramp: the clamp, not the ramp, bounds the goals
+        let tick = fgil_core::control_loop::Tick {
+            k,
+            t_ns: k * 2_000_000,
+            t_secs: k as f64 * 0.002,
+        };
+        plant.write(0, tick, &tau_nm).unwrap();
+    }
+    plant.halt().unwrap();
+    drop(plant);
+    stop.store(true, Ordering::Relaxed);
+    let largest = emu.join().unwrap().backend().0.clone();
+    assert_eq!(
+        largest[4], 300,
+        "J5 at its Current Limit, not beyond: {largest:?}"
+    );
+    assert_eq!(
+        largest[0], 526,
+        "J1 at the lab's clamp (below its 1193): {largest:?}"
+    );
+}
+
+/// A backend that stands still and keeps each servo's largest |Goal Current| of any period.
+struct LargestGoals(Vec<u16>);
+
+impl Backend for LargestGoals {
+    fn step(&mut self, servos: &mut [ServoTable]) -> Result<(), String> {
+        for (m, t) in self.0.iter_mut().zip(servos.iter()) {
+            *m = (*m).max(t.i16_at(addr::GOAL_CURRENT).unsigned_abs());
+        }
+        Ok(())
+    }
+}
+
+/// The emulated servos are the e-Manual's: their factory limits (with RT's position limits on
+/// the CRANE-X7), Baud Rate 3 Mbps, Shutdown 52; a Goal Current beyond the Current Limit is
+/// refused with a data range error and the old goal stays.
+#[test]
+fn the_emulated_servos_have_the_e_manual_s_table_and_refuse_goals_beyond_the_current_limit() {
+    let _one = serial();
+    let stop = Arc::new(AtomicBool::new(false));
+    let (port, emu) = serve(|_| Still, Faults::default(), stop.clone());
+    let mut bus = Bus::new(port, TIMEOUT);
+    let read = |bus: &mut Bus<TTYPort>, id: u8, a: u16, n: usize| {
+        let mut b = [0u8; 4];
+        bus.read(id, a, &mut b[..n]).unwrap();
+        i32::from_le_bytes(b)
+    };
+    assert_eq!(read(&mut bus, 2, addr::CURRENT_LIMIT, 2), 1193); // XM430-W350
+    assert_eq!(read(&mut bus, 3, addr::CURRENT_LIMIT, 2), 2047); // XM540-W270
+    assert_eq!(read(&mut bus, 2, addr::VELOCITY_LIMIT, 4), 350);
+    assert_eq!(read(&mut bus, 3, addr::VELOCITY_LIMIT, 4), 128);
+    assert_eq!(read(&mut bus, 5, addr::MIN_POSITION_LIMIT, 4), 228); // J4, RT's
+    assert_eq!(read(&mut bus, 5, addr::MAX_POSITION_LIMIT, 4), 2048);
+    assert_eq!(read(&mut bus, 2, addr::BAUD_RATE, 1), 5);
+    assert_eq!(read(&mut bus, 2, addr::SHUTDOWN, 1), 52);
+    bus.write(2, addr::GOAL_CURRENT, &100i16.to_le_bytes())
+        .unwrap();
+    let err = bus
+        .write(2, addr::GOAL_CURRENT, &(-1194i16).to_le_bytes())
+        .unwrap_err();
+    assert!(
+        matches!(err, BusError::Servo { id: 2, code: 4, .. }),
+        "{err}"
+    );
+    assert_eq!(
+        read(&mut bus, 2, addr::GOAL_CURRENT, 2),
+        100,
+        "the old goal stays"
+    );
+    stop.store(true, Ordering::Relaxed);
+    emu.join().unwrap();
+}
+
+/// A servo whose own position limits leave nothing of the driver's range is refused, named.
+#[test]
+fn a_servo_whose_own_range_leaves_nothing_is_refused() {
+    let _one = serial();
+    let stop = Arc::new(AtomicBool::new(false));
+    let shut = |t: &mut [ServoTable]| {
+        t[6].put(addr::MIN_POSITION_LIMIT, &2048i32.to_le_bytes()); // J7: 0 … 0
+        t[6].put(addr::MAX_POSITION_LIMIT, &2048i32.to_le_bytes());
+        at_seed(t)
+    };
+    let (port, emu) = serve(shut, Faults::default(), stop.clone());
+    let robot = Robot::crane_x7_with_pen().unwrap();
+    let e = DxlPlant::connect(
+        Bus::new(port, TIMEOUT),
+        DriverParams::crane_x7(&robot),
+        robot,
+    )
+    .err()
+    .map(|e| e.to_string())
+    .unwrap_or_default();
+    assert!(e.contains("servo ID 8") && e.contains("own limits"), "{e}");
+    stop.store(true, Ordering::Relaxed);
+    emu.join().unwrap();
 }

@@ -290,7 +290,7 @@ fn emulate(a: &EmulateArgs) -> Result<()> {
     let name = serialport::SerialPort::name(&slave).context("the pseudo-terminal has no name")?;
     std::os::unix::fs::symlink(&name, &a.link)
         .with_context(|| format!("linking {}", a.link.display()))?;
-    let mut tables: Vec<ServoTable> = CRANE_X7.iter().copied().map(ServoTable::new).collect();
+    let mut tables = ServoTable::crane_x7();
     let backend = SimServos::new(plant, &mut tables).map_err(anyhow::Error::msg)?;
     let mut emu = Emulator::new(master, &CRANE_X7, backend, Faults::default());
     emu.servos = tables;
