@@ -2,7 +2,10 @@
 //! Protocol 2.0 on a port (a pseudo-terminal), backed by a model of the arm.
 //!
 //! Ping, read, write, sync read, sync write and reboot are served; EEPROM addresses (below Torque
-//! Enable) refuse writes while the torque is on (access error), as the servos do. A sync write
+//! Enable) refuse writes while the torque is on (access error), as the servos do. As the
+//! e-Manual has them: the factory table of each model (Current Limit, Velocity Limit, position
+//! limits, Shutdown), a Goal Current beyond the Current Limit refused (data range error, the
+//! old goal kept), and a change of Operating Mode setting Goal Current to the Current Limit. A sync write
 //! of Goal Current is one control period: the backend advances the arm with the currents of
 //! the servos whose torque is on and updates the present values. Faults can be injected: a
 //! servo that stops answering, corrupted CRCs, dropped answers, a slow bus, a servo that shuts
@@ -411,7 +414,15 @@ impl<P: Port, B: Backend> Emulator<P, B> {
         if let Some(code) = t.refuses(usize::from(a)..end, data) {
             return code;
         }
+        let mode = usize::from(addr::OPERATING_MODE);
+        let switched =
+            (usize::from(a)..end).contains(&mode) && data[mode - usize::from(a)] != t.bytes[mode];
         t.put(a, data);
+        if switched {
+            // e-Manual, Operating Mode (11): a change sets Goal Current to the Current Limit
+            let limit = t.u16_at(addr::CURRENT_LIMIT);
+            t.put(addr::GOAL_CURRENT, &limit.to_le_bytes());
+        }
         0
     }
 

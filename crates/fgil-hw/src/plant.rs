@@ -189,15 +189,22 @@ impl ServoReport {
                 s.model.name(),
                 crate::table::hardware_error_names(bits)
             ),
+            (Some((_, fw)), None) if fw < crate::table::MIN_FIRMWARE => format!(
+                "servo ID {} ({}) runs firmware v{fw}: its Bus Watchdog, which stops it when the computer falls silent, needs v{} or later; update it with ROBOTIS's Dynamixel Wizard",
+                s.id,
+                s.model.name(),
+                crate::table::MIN_FIRMWARE
+            ),
             (Some(_), None) => return Ok(()),
         };
         Err(HwError::Setup(refused))
     }
 
-    /// Whether the servo answered with the model expected.
+    /// Whether the servo answered with the model expected and a firmware the driver can use.
     pub fn ok(&self) -> bool {
-        self.answer
-            .is_some_and(|(m, _)| m == self.servo.model.number())
+        self.answer.is_some_and(|(m, fw)| {
+            m == self.servo.model.number() && fw >= crate::table::MIN_FIRMWARE
+        })
     }
 }
 
@@ -381,17 +388,64 @@ impl<P: Port> DxlPlant<P> {
                 self.theta[axis]
             )));
         }
-        self.goal.fill(0);
-        self.bus
-            .sync_write(&self.ids, addr::GOAL_CURRENT, 2, &self.goal)?;
+        self.zero_goals_confirmed()?;
         self.torque_on = true; // from here on, every way out turns it off (halt, Drop)
         self.set_torque(true)?;
-        let dog = vec![self.params.bus_watchdog_20ms; self.ids.len()];
-        self.bus
-            .sync_write(&self.ids, addr::BUS_WATCHDOG, 1, &dog)?;
+        self.arm_watchdog_confirmed()?;
         self.writes = 0;
         self.last_write = None;
         Ok(())
+    }
+
+    /// Goal Current 0 on every servo, each write acknowledged and the goals read back, before
+    /// the torque comes on: switching Operating Mode set them to the Current Limit (e-Manual),
+    /// and a lost packet of an unanswered sync write would be full current for a tick.
+    fn zero_goals_confirmed(&mut self) -> Result<(), HwError> {
+        self.goal.fill(0);
+        let (bus, ids, goal) = (&mut self.bus, &self.ids, &mut self.goal);
+        bus.patiently(|bus| -> Result<(), HwError> {
+            for &id in ids {
+                bus.write(id, addr::GOAL_CURRENT, &0i16.to_le_bytes())
+                    .map_err(|e| {
+                        HwError::Setup(format!(
+                            "servo ID {id}: Goal Current 0 not taken ({e}); the torque stays off"
+                        ))
+                    })?;
+            }
+            bus.sync_read(ids, addr::GOAL_CURRENT, 2, goal)?;
+            Ok(())
+        })?;
+        let held = goal.chunks_exact(2).position(|g| g != [0, 0]);
+        if let Some(i) = held {
+            let g = i16::from_le_bytes([goal[2 * i], goal[2 * i + 1]]);
+            goal.fill(0);
+            return Err(HwError::Setup(format!(
+                "servo ID {}: Goal Current reads {g} × 2.69 mA after 0 was written; the torque stays off",
+                ids[i]
+            )));
+        }
+        Ok(())
+    }
+
+    /// The servos' Bus Watchdog set and read back (the torque is on: a servo that does not
+    /// hold the setting would go on driving if the computer fell silent).
+    fn arm_watchdog_confirmed(&mut self) -> Result<(), HwError> {
+        let want = self.params.bus_watchdog_20ms;
+        let dog = vec![want; self.ids.len()];
+        let mut got = vec![0u8; self.ids.len()];
+        let (bus, ids) = (&mut self.bus, &self.ids);
+        bus.patiently(|bus| -> Result<(), HwError> {
+            bus.sync_write(ids, addr::BUS_WATCHDOG, 1, &dog)?;
+            bus.sync_read(ids, addr::BUS_WATCHDOG, 1, &mut got)?;
+            Ok(())
+        })?;
+        match got.iter().position(|&g| g != want) {
+            Some(i) => Err(HwError::Setup(format!(
+                "servo ID {}: Bus Watchdog reads {} after {want} was written",
+                ids[i], got[i]
+            ))),
+            None => Ok(()),
+        }
     }
 
     fn set_torque(&mut self, on: bool) -> Result<(), BusError> {

@@ -129,6 +129,14 @@ impl Model {
     }
 }
 
+/// The oldest firmware the driver runs on: the Bus Watchdog (98) and Drive Mode (10) need
+/// v38 (e-Manual).
+pub const MIN_FIRMWARE: u8 = 38;
+
+/// Drive Mode (10) bit 3, "Torque On by Goal Update" (e-Manual): a goal written would turn the
+/// torque on by itself.
+pub const TORQUE_ON_BY_GOAL_UPDATE: u8 = 0x08;
+
 /// The Bus Watchdog's armed settings (× 20 ms); 0 disarms it, −1 (0xFF) reads as tripped.
 pub const BUS_WATCHDOG_SETTINGS: std::ops::RangeInclusive<u8> = 1..=127;
 
@@ -259,10 +267,10 @@ impl Servo {
     }
 }
 
-/// Refuses a servo whose settings would make the driver's numbers wrong: a reversed direction
-/// (Drive Mode bit 0) or a Homing Offset (the angles would be flipped or shifted), a Return
-/// Delay Time (8 servos × the default 0.5 ms do not fit a 2 ms period), a Status Return Level
-/// that does not answer writes.
+/// Refuses a servo whose settings would make the driver's numbers wrong or its stop unsafe: a
+/// reversed direction (Drive Mode bit 0: the angles would be flipped), Torque On by Goal
+/// Update (Drive Mode bit 3), a Return Delay Time (8 servos × the default 0.5 ms do not fit a
+/// 2 ms period), a Status Return Level that does not answer writes.
 pub fn check_settings<P: crate::bus::Port>(
     bus: &mut crate::bus::Bus<P>,
     s: &Servo,
@@ -289,13 +297,15 @@ pub fn check_settings<P: crate::bus::Port>(
     if b[0] & 1 != 0 {
         return setup("Drive Mode reverses the direction — the driver expects bit 0 clear".into());
     }
-    bus.read(s.id, addr::HOMING_OFFSET, &mut b)?;
-    let offset = i32::from_le_bytes(b);
-    if offset != 0 {
-        return setup(format!(
-            "Homing Offset {offset} pulses — it must be 0 (the zero is raw 2048)"
-        ));
+    if b[0] & TORQUE_ON_BY_GOAL_UPDATE != 0 {
+        return setup(
+            "Drive Mode bit 3 (Torque On by Goal Update) is set — a goal written would turn \
+             the torque on by itself, past the driver's torque-off; clear it"
+                .into(),
+        );
     }
+    // A Homing Offset is accepted: Present Position includes it, and the driver's zero is
+    // where Present Position reads 2048, as RT's packages read it; `check` shows it.
     Ok(())
 }
 
