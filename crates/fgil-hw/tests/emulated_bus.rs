@@ -794,3 +794,27 @@ fn goals_are_zeroed_and_confirmed_before_the_torque_comes_on() {
         "no period ran a goal"
     );
 }
+
+/// A Homing Offset is a calibration, not a fault: Present Position includes it, and the
+/// driver's zero is where Present Position reads 2048 (issue 23: refusing it with "set it to
+/// 0" would have moved a calibrated joint's zero).
+#[test]
+fn a_homing_offset_is_accepted() {
+    let _one = serial();
+    let stop = Arc::new(AtomicBool::new(false));
+    let offset = |t: &mut [ServoTable]| {
+        t[3].put(addr::HOMING_OFFSET, &(-37i32).to_le_bytes());
+        at_seed(t)
+    };
+    let (port, emu) = serve(offset, Faults::default(), stop.clone());
+    let robot = Robot::crane_x7_with_pen().unwrap();
+    let plant = DxlPlant::connect(
+        Bus::new(port, TIMEOUT),
+        DriverParams::crane_x7(&robot),
+        robot,
+    );
+    assert!(plant.is_ok(), "{:?}", plant.err().map(|e| e.to_string()));
+    drop(plant);
+    stop.store(true, Ordering::Relaxed);
+    emu.join().unwrap();
+}
