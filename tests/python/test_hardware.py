@@ -391,9 +391,9 @@ def test_teach_playback_and_collect_on_the_emulated_arms(exes, emulator, tmp_pat
         assert r.returncode == 0, r.stdout + r.stderr
         assert len(load_trial(tmp_path / "pb" / "run.mcap")["time_secs"]) > 100
         # now the follower stands where playback left it, the leader at the start: the 4-channel
-        # law would pull them together at once; the supervisor's tracking guard stops it
+        # law would pull them together at once; refused before the torque comes on
         r = subprocess.run(collect, capture_output=True, text=True, env=env)
-        assert r.returncode == 1 and "tracking guard" in r.stderr, r.stderr
+        assert r.returncode == 1 and "apart on axis" in r.stderr, r.stderr
     finally:
         proc.send_signal(signal.SIGTERM)
         proc.wait(timeout=10)

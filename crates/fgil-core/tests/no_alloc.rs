@@ -177,8 +177,8 @@ fn unbounded() -> fgil_core::control_loop::SafetyLimits {
         velocity_limit_rad_s: vec![1e6; 8],
         tracking_error_rad: vec![1e6; 8],
         command_tracking_error_rad: vec![1e6; 8],
-        max_saturated_secs: 1e6,
-        saturation_window_secs: 1e6,
+        max_saturated_secs: 1.0, // more than every tick of the window: never
+        saturation_window_secs: 1.0,
     }
 }
 

@@ -19,6 +19,11 @@ use fgil_log::write::{Topic, TrialLog};
 use fgil_sim::autonomous::UpperRecord;
 use std::sync::atomic::AtomicBool;
 
+/// The farthest an axis may stand from where a run starts [rad]: half the supervisor's
+/// position-tracking bound, which it checks from the first tick (the record's start in
+/// playback; the leader in teleoperation).
+pub const MAX_START_TOLERANCE_RAD: f64 = fgil_core::robot::crane_x7::TRACKING_ERROR_RAD / 2.0;
+
 /// One autonomous run (or playback) on hardware.
 pub struct HwRun<'a> {
     /// The upper layer's record (its first angles are the start pose).

@@ -41,6 +41,24 @@ pub(crate) fn primed<P: Port>(plant: &mut DxlPlant<P>) -> Result<ArmObserver, Hw
     Ok(obs)
 }
 
+/// Refuses teleoperation between arms that stand apart: the 4-channel law would pull them
+/// together at once, and the supervisor stops at its tracking bound from the first tick.
+fn check_together(follower_rad: &[f64], leader_rad: &[f64]) -> Result<(), HwError> {
+    let max = crate::run::MAX_START_TOLERANCE_RAD;
+    let apart = (follower_rad.iter().zip(leader_rad))
+        .map(|(f, l)| (l - f).abs())
+        .enumerate()
+        .find(|(_, d)| *d > max);
+    match apart {
+        Some((axis, d)) => Err(HwError::Setup(format!(
+            "the leader and the follower stand {d:.3} rad apart on axis {axis} ({}); bring them \
+             within {max} rad of each other first (the torque stays off)",
+            crane_x7::AXES.get(axis).unwrap_or(&"?")
+        ))),
+        None => Ok(()),
+    }
+}
+
 fn ticks_of(secs: f64) -> Result<u64, HwError> {
     if !(secs.is_finite() && secs > 0.0 && secs <= 3600.0) {
         return Err(HwError::Setup(format!(
@@ -83,6 +101,7 @@ fn setup<'a, P: Port>(
                 HwError::Setup("teleoperation needs the leader arm (--leader-port)".into())
             })?;
             let l = primed(leader)?;
+            check_together(follower.state().theta_rad, l.state().theta_rad)?;
             (
                 Drive::Bilateral {
                     controller: &laws.bilateral,

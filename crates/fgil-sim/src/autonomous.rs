@@ -68,7 +68,8 @@ impl UpperRecord {
                  record it again"
             )));
         }
-        if let Some((t_secs, e)) = t.events.iter().find(|(_, e)| e.ends_with(FAULT_SUFFIX)) {
+        let stopped = |e: &str| e.ends_with(FAULT_SUFFIX) || e.starts_with(PLANT_FAULT_PREFIX);
+        if let Some((t_secs, e)) = t.events.iter().find(|(_, e)| stopped(e)) {
             return Err(err(format!(
                 "is a record stopped by a fault (its log says so at {t_secs:.3} s: {e}): \
                  record it again"
@@ -129,6 +130,9 @@ impl UpperRecord {
 /// How every fault's text ends (`fgil_core::runtime::Fault`'s `Display`), the runtime's or the
 /// supervisor's: a record whose log holds one stopped short of what was meant.
 const FAULT_SUFFIX: &str = "; braking to a stop";
+
+/// How the loop logs a fault the plant reported (a servo, the bus): the run ended at once.
+const PLANT_FAULT_PREFIX: &str = "plant fault: ";
 
 /// The largest step of a joint between two ticks of a record [rad]: the fastest per-joint
 /// speed the lab's guard allows (20 rad/s, the hand and gripper) over one 2 ms tick, 15× what

@@ -23,6 +23,7 @@ use fgil_core::blocks::controller::{ArmParams, BilateralController};
 use fgil_core::control_loop::{ControlLoop, Drive, SafetyLimits, FOLLOWER, LEADER};
 use fgil_core::robot::{crane_x7, Robot};
 use fgil_core::schedule::{Rates, SimClock};
+use fgil_core::session::RunSettings;
 use fgil_core::tick::{ArmObserver, ObserverParams};
 use fgil_log::TrialLog;
 use nalgebra::{Isometry3, Matrix3, Rotation3, Vector3};
@@ -258,7 +259,8 @@ pub fn run_trial(
         &mut sink,
         &mut SimClock::default(),
         ticks,
-        0,
+        // a supervisor's fault brakes as in every other mode (and as on the arm)
+        RunSettings::ticks_of(RunSettings::BRAKE_SECS, DT_SECS),
         stop,
     )?;
     Ok(sink.finish(end))

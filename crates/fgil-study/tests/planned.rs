@@ -157,9 +157,10 @@ fn the_playback_runaway_of_a_planned_text_is_stopped_by_the_tracking_guard() {
             out_dir: dir.path().join(format!("seed{seed}")),
             log_timing: false,
         };
-        run(&req, None, &AtomicBool::new(false)).unwrap().summary
+        run(&req, None, &AtomicBool::new(false)).unwrap()
     };
-    let runaway = playback(5);
+    let out = playback(5);
+    let runaway = out.summary;
     let fault = runaway.run.fault.clone().unwrap_or_default();
     assert!(
         fault.contains("tracking guard") && fault.contains("axis 0"),
@@ -169,7 +170,23 @@ fn the_playback_runaway_of_a_planned_text_is_stopped_by_the_tracking_guard() {
         runaway.run.saturated_ticks, 0,
         "stopped before it saturated"
     );
-    let clean = playback(2);
+    // the brake (a PD on the angles of the fault with the gravity model, not the DOB that
+    // oscillates here) stops J1 within 0.1 s and holds it
+    let t = fgil_log::read::read_trial(&out.mcap, Default::default()).unwrap();
+    let omega = &t.columns["follower_omega_rad_s"].values;
+    let n = fgil_core::robot::crane_x7::N_AXES;
+    let ticks = omega.len() / n;
+    let j1_after = |from: usize| {
+        (from..ticks)
+            .map(|k| omega[k * n].abs())
+            .fold(0.0, f64::max)
+    };
+    assert!(
+        j1_after(ticks - 200) < 0.1,
+        "J1 {} rad/s while braking",
+        j1_after(ticks - 200)
+    );
+    let clean = playback(2).summary;
     assert_eq!(clean.run.fault, None);
     assert!(clean.drawing.iou > 0.3, "{}", clean.drawing.iou);
 }

@@ -22,7 +22,7 @@ pub struct LoopEnd {
     pub ticks: u64,
     /// Stopped by the caller's flag (a signal).
     pub interrupted: bool,
-    /// A fault ended it after the brake time.
+    /// A fault stopped the arm: it braked for the brake time (or until the run's last tick).
     pub faulted: bool,
     /// The fault that began the brake (the runtime's or the supervisor's), if any.
     pub fault: Option<Fault>,
@@ -290,9 +290,15 @@ impl ControlLoop {
             .ok_or_else(|| out_of_order("end_tick comes after a begin_tick that ran"))?;
         let started = Instant::now();
         let (saturated, runtime_fault) = self.control(&p, drive, output)?;
-        let new_fault = match (runtime_fault, self.progress.brake_until) {
-            (None, None) => self.supervise(p.tick.k, drive),
-            (f, _) => f,
+        // the supervisor checks every tick, the runtime's brake included, until it trips
+        let guard_fault = match self.guard.braking() {
+            true => None,
+            false => self.supervise(p.tick.k, drive),
+        };
+        // the run's first fault is the one: a later one neither renames it nor moves the brake
+        let new_fault = match self.progress.end.fault {
+            Some(_) => None,
+            None => runtime_fault.or(guard_fault),
         };
         if self.guard.braking() {
             self.brake(drive);
@@ -309,6 +315,7 @@ impl ControlLoop {
         if new_fault.is_some() {
             self.progress.brake_until = Some(p.tick.k + self.progress.brake_ticks);
             self.progress.end.fault = new_fault;
+            self.progress.end.faulted = true;
         }
         let nn = if p.plan.run_network {
             self.view(drive)
@@ -519,11 +526,10 @@ impl ControlLoop {
     /// observers take it as their command).
     fn brake(&mut self, drive: &Drive<'_>) {
         let (params, leader_params) = drive_params(drive);
-        let state = self.observer.state();
-        self.guard.brake(false, params, state, &mut self.tau_ref_nm);
+        self.guard
+            .brake(false, params, &self.observer, &mut self.tau_ref_nm);
         if let (Some(l), Some(lp)) = (self.leader.as_mut(), leader_params) {
-            self.guard
-                .brake(true, lp, l.observer.state(), &mut l.tau_ref_nm);
+            self.guard.brake(true, lp, &l.observer, &mut l.tau_ref_nm);
             l.observer.commit(&l.tau_ref_nm);
         }
     }

@@ -1,12 +1,17 @@
 //! The loop's guard: a [`Supervisor`] on every arm, and after its first fault the brake, which
-//! holds the angles measured at the fault under the position law (zero velocity, no force)
-//! whatever the drive was, until the loop ends the run.
+//! holds the angles measured at the fault whatever the drive was, until the loop ends the run:
+//! the PD of the position law with the robot model's gravity in place of the disturbance
+//! observer's estimate, `τ = J_n (Kp (θ_fault − θ) − Kd θ̇) + g(θ)`. Not the DOB: with the arm's
+//! inertia well above J_n, the DOB-compensated loop is what oscillates in the playback runaway
+//! (docs/safety.md), and it went on oscillating through a brake that kept it (J1 0.5–0.96 rad/s
+//! for the whole 0.5 s); a PD on the rigid arm is stable whatever its inertia.
 
 use super::supervisor::{SafetyLimits, Supervisor, Tracked, Watched};
 use super::{FOLLOWER, LEADER};
 use crate::blocks::controller::{position_law, ArmParams, ArmState, Reference};
 use crate::error::Result;
 use crate::runtime::Fault;
+use crate::tick::ArmObserver;
 
 /// One arm's tick as the guard sees it: its state, its command and what it tracks.
 pub(super) struct ArmTick<'a> {
@@ -97,14 +102,20 @@ impl Guard {
         fault
     }
 
-    /// The brake's command of the follower (`leader`: false) or the leader into `tau_ref_nm`.
+    /// The brake's command of the follower (`leader`: false) or the leader into `tau_ref_nm`,
+    /// from its observer's state and gravity model.
     pub(super) fn brake(
         &self,
         leader: bool,
         params: &ArmParams,
-        state: ArmState<'_>,
+        observer: &ArmObserver,
         tau_ref_nm: &mut [f64],
     ) {
+        let measured = observer.state();
+        let state = ArmState {
+            tau_dis_nm: observer.gravity_nm(),
+            ..measured
+        };
         let hold = match leader {
             true => &self.leader_hold_rad,
             false => &self.hold_rad,

@@ -19,6 +19,9 @@
 use crate::error::{CoreError, Result};
 use crate::runtime::Fault;
 
+/// The longest saturation window [s]: its ring holds one flag per tick and axis.
+pub const MAX_SATURATION_WINDOW_SECS: f64 = 10.0;
+
 /// What the supervisor enforces on one arm: the arm's profile, not a user's choice.
 #[derive(Debug, Clone, PartialEq)]
 pub struct SafetyLimits {
@@ -101,13 +104,14 @@ impl SafetyLimits {
         if !positive(self.max_saturated_secs) {
             return Err(bad("max_saturated_secs", self.max_saturated_secs));
         }
-        match self.saturation_window_secs >= self.max_saturated_secs {
+        let window = self.saturation_window_secs;
+        match window >= self.max_saturated_secs && window <= MAX_SATURATION_WINDOW_SECS {
             true => Ok(()),
             false => Err(CoreError::InvalidParameter {
                 block: "SafetyLimits",
                 name: "saturation_window_secs",
                 value: self.saturation_window_secs,
-                why: "must be at least max_saturated_secs",
+                why: "must be at least max_saturated_secs and at most 10 s",
             }),
         }
     }
@@ -354,9 +358,11 @@ mod tests {
         let mut l = limits();
         l.joint_limits_rad[0] = (1.0, -1.0);
         assert!(named(l).contains("joint_limits_rad"));
-        let mut l = limits();
-        l.saturation_window_secs = 0.01;
-        assert!(named(l).contains("saturation_window_secs"));
+        for window in [0.01, 11.0] {
+            let mut l = limits();
+            l.saturation_window_secs = window;
+            assert!(named(l).contains("saturation_window_secs"), "{window}");
+        }
         let mut l = limits();
         l.tracking_error_rad.pop();
         assert!(named(l).contains("tracking_error_rad"));

@@ -89,7 +89,8 @@ impl Session {
         }
         let runtime = match spec.lower {
             Some(lower) => {
-                let limits = spec.observer.joint_limits_rad();
+                // the arm's limits (on hardware the tighter of the URDF's and the servos')
+                let limits = spec.safety.joint_limits_rad.clone();
                 let params = spec.settings.runtime_params(limits);
                 Some(NnRuntime::new(params, lower, n)?)
             }

@@ -99,8 +99,9 @@ pub struct RunArgs {
     /// The run's settings (the same options as `fgil-sim run`).
     #[command(flatten)]
     pub settings: RunSettingsArgs,
-    /// How far from the record's start pose an axis may stand [rad].
-    #[arg(long, default_value_t = 0.1)]
+    /// How far from the record's start pose an axis may stand [rad] (at most half the
+    /// supervisor's tracking bound).
+    #[arg(long, default_value_t = fgil_hw::run::MAX_START_TOLERANCE_RAD)]
     pub start_tolerance: f64,
     /// Output directory.
     #[arg(long)]
@@ -139,8 +140,9 @@ pub struct PlaybackArgs {
     /// Brake and settle (the same options as `fgil-sim playback`).
     #[command(flatten)]
     pub end: EndArgs,
-    /// How far from the record's start pose an axis may stand [rad].
-    #[arg(long, default_value_t = 0.1)]
+    /// How far from the record's start pose an axis may stand [rad] (at most half the
+    /// supervisor's tracking bound).
+    #[arg(long, default_value_t = fgil_hw::run::MAX_START_TOLERANCE_RAD)]
     pub start_tolerance: f64,
     /// Output directory.
     #[arg(long)]

@@ -259,8 +259,12 @@ fn record_metadata(
 }
 
 fn check_tolerance(tol: f64) -> Result<()> {
-    if !(tol.is_finite() && tol > 0.0 && tol <= 0.5) {
-        bail!("--start-tolerance {tol}: between 0 and 0.5 rad");
+    let max = fgil_hw::run::MAX_START_TOLERANCE_RAD;
+    if !(tol.is_finite() && tol > 0.0 && tol <= max) {
+        bail!(
+            "--start-tolerance {tol}: between 0 and {max} rad (half the supervisor's tracking \
+             bound: an arm that stood farther off would be stopped at the first tick)"
+        );
     }
     Ok(())
 }
