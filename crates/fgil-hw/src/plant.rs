@@ -151,8 +151,6 @@ pub struct ArmLimits {
     pub tau_max_nm: Vec<f64>,
     /// The servos' Velocity Limits [rad/s].
     pub velocity_limit_rad_s: Vec<f64>,
-    /// What each servo's EEPROM said.
-    pub own: Vec<ServoLimits>,
 }
 
 /// What [`DxlPlant::check`] found of one servo.
@@ -334,7 +332,6 @@ impl<P: Port> DxlPlant<P> {
             joint_limits_rad: self.params.joint_limits_rad.clone(),
             tau_max_nm: self.params.tau_max_nm.clone(),
             velocity_limit_rad_s: self.own.iter().map(|l| l.velocity_limit_rad_s).collect(),
-            own: self.own.clone(),
         }
     }
 

@@ -173,11 +173,6 @@ impl Supervisor {
         })
     }
 
-    /// The limits it enforces.
-    pub fn limits(&self) -> &SafetyLimits {
-        &self.limits
-    }
-
     /// Forgets the saturation windows (a new run).
     pub fn reset(&mut self) {
         self.window.fill(false);

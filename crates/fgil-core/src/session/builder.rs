@@ -4,14 +4,11 @@
 
 use super::RunSettings;
 use crate::blocks::controller::{ArmParams, HybridController};
-use crate::control_loop::{
-    ControlLoop, Drive, LoopEnd, LoopSink, Plant, SafetyLimits, TickReference,
-};
+use crate::control_loop::{ControlLoop, Drive, SafetyLimits, TickReference};
 use crate::error::{CoreError, Result};
 use crate::runtime::{LowerLayer, NnRuntime, RecordedUpper, UpperLayer};
-use crate::schedule::{Clock, DeadlineStats, Rates};
+use crate::schedule::{DeadlineStats, Rates};
 use crate::tick::ArmObserver;
-use std::sync::atomic::AtomicBool;
 
 /// An upper-layer record at the control rate: `T × n_axes` angles and velocities, row-major.
 #[derive(Debug, Clone, Copy)]
@@ -68,7 +65,6 @@ pub struct Session {
     hybrid: HybridController,
     params: ArmParams,
     recorded: RecordedUpper,
-    settings: RunSettings,
     ticks: u64,
     brake_ticks: u64,
 }
@@ -106,7 +102,6 @@ impl Session {
             hybrid: HybridController::new(spec.params.clone())?,
             params: spec.params,
             runtime,
-            settings: spec.settings,
         })
     }
 
@@ -135,21 +130,6 @@ impl Session {
         (&mut self.looped, drive)
     }
 
-    /// Runs the whole session on `plant` into `sink` on `clock` until its ticks are done, a
-    /// fault has braked for the settings' time, or `stop` is set.
-    pub fn run<'a, P: Plant, S: LoopSink<P>>(
-        &'a mut self,
-        plant: &mut P,
-        (reference, upper): (&'a dyn TickReference, Option<&'a mut dyn UpperLayer>),
-        sink: &mut S,
-        clock: &mut dyn Clock,
-        stop: &AtomicBool,
-    ) -> std::result::Result<LoopEnd, P::Error> {
-        let (ticks, brake) = (self.ticks, self.brake_ticks);
-        let (looped, mut drive) = self.lane(reference, upper);
-        looped.run(plant, &mut drive, sink, clock, ticks, brake, stop)
-    }
-
     /// Ticks to run: the record's and the settle after it.
     pub fn ticks(&self) -> u64 {
         self.ticks
@@ -158,11 +138,6 @@ impl Session {
     /// Ticks a fault brakes for before the run ends.
     pub fn brake_ticks(&self) -> u64 {
         self.brake_ticks
-    }
-
-    /// The settings it was built with.
-    pub fn settings(&self) -> &RunSettings {
-        &self.settings
     }
 
     /// The runtime (none in playback).
