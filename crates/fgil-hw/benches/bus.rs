@@ -12,7 +12,7 @@ use std::time::{Duration, Instant};
 
 struct Still;
 impl Backend for Still {
-    fn step(&mut self, _s: &mut [ServoTable]) -> Result<(), String> {
+    fn step(&mut self, _s: &mut [ServoTable], _drive_nm: &[f64]) -> Result<(), String> {
         Ok(())
     }
 }

@@ -265,6 +265,30 @@ impl<P: Port> Bus<P> {
         len: u16,
         out: &mut [u8],
     ) -> Result<(), BusError> {
+        self.sync_read_with(ids, address, len, out, false)
+            .map(|_| ())
+    }
+
+    /// [`Self::sync_read`] that also takes the data of servos whose status carries the alert
+    /// bit (shut down, still answering): whether one did. A stop holds the others.
+    pub fn sync_read_alerted(
+        &mut self,
+        ids: &[u8],
+        address: u16,
+        len: u16,
+        out: &mut [u8],
+    ) -> Result<bool, BusError> {
+        self.sync_read_with(ids, address, len, out, true)
+    }
+
+    fn sync_read_with(
+        &mut self,
+        ids: &[u8],
+        address: u16,
+        len: u16,
+        out: &mut [u8],
+        alerts_too: bool,
+    ) -> Result<bool, BusError> {
         let len_us = usize::from(len);
         if out.len() != ids.len() * len_us {
             return Err(BusError::Length {
@@ -278,11 +302,19 @@ impl<P: Port> Bus<P> {
         self.params.extend_from_slice(&len.to_le_bytes());
         self.params.extend_from_slice(ids);
         self.send(crate::packet::BROADCAST_ID, instruction::SYNC_READ)?;
+        let mut alerted = false;
         for (k, &id) in ids.iter().enumerate() {
-            let p = self.status(id, len_us)?;
+            let p = match alerts_too {
+                true => {
+                    let (p, alert) = self.status_alerted(id, len_us)?;
+                    alerted |= alert;
+                    p
+                }
+                false => self.status(id, len_us)?,
+            };
             out[k * len_us..(k + 1) * len_us].copy_from_slice(p);
         }
-        Ok(())
+        Ok(alerted)
     }
 
     /// Writes `len` bytes at `address` of every servo of `ids` from `data` (`ids.len() × len`).

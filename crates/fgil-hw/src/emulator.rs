@@ -20,7 +20,10 @@
 
 use crate::bus::Port;
 use crate::packet::{encode, instruction, Parser, ALERT_BIT, BROADCAST_ID, MAX_PACKET_BYTES};
-use crate::table::{addr, Servo, BUS_WATCHDOG_SETTINGS, CRANE_X7, CRANE_X7_POSITION_LIMITS_PULSE};
+use crate::servo_firmware::{Firmware, PWM_FULL};
+use crate::table::{
+    addr, Servo, BUS_WATCHDOG_SETTINGS, CRANE_X7, CRANE_X7_POSITION_LIMITS_PULSE, CURRENT_MODE,
+};
 use std::ops::Range;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
@@ -32,6 +35,8 @@ const GOAL_VALUES: [Range<usize>; 2] = [100..108, 116..120];
 const WATCHDOG_TRIPPED: u8 = 0xFF;
 /// The Bus Watchdog's unit.
 const WATCHDOG_UNIT: Duration = Duration::from_millis(20);
+/// One emulated period [s]: the arm's control period.
+const PERIOD_SECS: f64 = fgil_core::robot::crane_x7::CONTROL_PERIOD_SECS;
 /// Protocol 2.0 status errors.
 const RESULT_FAIL: u8 = 0x01;
 const DATA_RANGE_ERROR: u8 = 0x04;
@@ -75,11 +80,18 @@ impl ServoTable {
             addr::VELOCITY_LIMIT,
             &m.default_velocity_limit_raw().to_le_bytes(),
         );
+        t.put(addr::PWM_LIMIT, &(PWM_FULL as u16).to_le_bytes());
         t.put(addr::MAX_POSITION_LIMIT, &4095i32.to_le_bytes());
         t.put(addr::MIN_POSITION_LIMIT, &0i32.to_le_bytes());
         t.put(addr::SHUTDOWN, &[52]); // overload, electrical shock, overheating
         t.put(addr::STATUS_RETURN_LEVEL, &[2]); // as the CRANE-X7 is set up (Return Delay 0)
+        t.put(
+            addr::POSITION_P_GAIN,
+            &m.default_position_p_gain().to_le_bytes(),
+        );
+        t.put(addr::GOAL_PWM, &(PWM_FULL as u16).to_le_bytes());
         t.put(addr::PRESENT_POSITION, &servo.zero_pulse.to_le_bytes()); // at joint angle 0
+        t.put(addr::GOAL_POSITION, &servo.zero_pulse.to_le_bytes());
         t.put(addr::PRESENT_INPUT_VOLTAGE, &120u16.to_le_bytes());
         t.put(addr::PRESENT_TEMPERATURE, &[35]);
         t
@@ -110,6 +122,18 @@ impl ServoTable {
     pub fn i16_at(&self, address: u16) -> i16 {
         let a = usize::from(address);
         i16::from_le_bytes([self.bytes[a], self.bytes[a + 1]])
+    }
+
+    /// A little-endian i32 at `address`.
+    pub fn i32_at(&self, address: u16) -> i32 {
+        let a = usize::from(address);
+        let b = &self.bytes[a..a + 4];
+        i32::from_le_bytes([b[0], b[1], b[2], b[3]])
+    }
+
+    /// A little-endian u32 at `address`.
+    pub fn u32_at(&self, address: u16) -> u32 {
+        self.i32_at(address) as u32
     }
 
     /// A little-endian u16 at `address`.
@@ -173,6 +197,26 @@ impl ServoTable {
                 return Some(DATA_RANGE_ERROR);
             }
         }
+        // Goal Position's range is Min…Max Position Limit, Goal PWM's ±PWM Limit (e-Manual)
+        let goal_pos = usize::from(addr::GOAL_POSITION);
+        if range.start <= goal_pos && goal_pos + 4 <= range.end {
+            let g = &data[goal_pos - range.start..goal_pos - range.start + 4];
+            let g = i32::from_le_bytes([g[0], g[1], g[2], g[3]]);
+            let (lo, hi) = (
+                self.i32_at(addr::MIN_POSITION_LIMIT),
+                self.i32_at(addr::MAX_POSITION_LIMIT),
+            );
+            if !(lo..=hi).contains(&g) {
+                return Some(DATA_RANGE_ERROR);
+            }
+        }
+        let goal_pwm = usize::from(addr::GOAL_PWM);
+        if range.start <= goal_pwm && goal_pwm + 2 <= range.end {
+            let g = &data[goal_pwm - range.start..goal_pwm - range.start + 2];
+            if i16::from_le_bytes([g[0], g[1]]).unsigned_abs() > self.u16_at(addr::PWM_LIMIT) {
+                return Some(DATA_RANGE_ERROR);
+            }
+        }
         if let Some(v) = at(addr::BUS_WATCHDOG) {
             let valid = v == 0 || BUS_WATCHDOG_SETTINGS.contains(&v);
             if !valid || (self.watchdog_tripped() && v != 0) {
@@ -198,12 +242,14 @@ impl ServoTable {
 
 /// What stands behind the servos.
 pub trait Backend {
-    /// One control period with the goal currents in `servos`; writes their present values.
-    fn step(&mut self, servos: &mut [ServoTable]) -> Result<(), String>;
+    /// One control period with each servo driving the joint torque `drive_nm` (what its mode
+    /// makes of its goals: [`Firmware::drive_nm`]); writes their present values.
+    fn step(&mut self, servos: &mut [ServoTable], drive_nm: &[f64]) -> Result<(), String>;
 }
 
-/// Faults to inject (all off by default), from control period `from_step` on (a sync write of
-/// Goal Current is one period; 0: from the first packet).
+/// Faults to inject (all off by default), from the host's `from_step`-th period on (its sync
+/// writes of Goal Current, the periods of a run, counted; the arm's periods under the servos'
+/// own control are not; 0: from the first packet).
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct Faults {
     /// The period from which the faults act.
@@ -220,6 +266,9 @@ pub struct Faults {
     /// whatever its Shutdown mask (63) says: its torque goes off and stays off, and its status
     /// packets carry the alert bit from then on.
     pub shutdown: Option<(u8, u8)>,
+    /// This servo (ID) refuses every write to its goal values (Data Range Error), as one whose
+    /// goals a tripped Bus Watchdog locks does, from the first packet on.
+    pub locked_goals: Option<u8>,
 }
 
 /// The bus of servos on `port`.
@@ -239,6 +288,14 @@ pub struct Emulator<P: Port, B: Backend> {
     heard: Vec<Instant>,
     /// [`Faults::shutdown`] happened (once: a reboot clears it for good).
     shut_down: bool,
+    /// Each servo's controller.
+    firmware: Vec<Firmware>,
+    /// What each servo drives this period [N·m].
+    drive_nm: Vec<f64>,
+    /// The world runs: a torque has come on (before, the arm rests where it was placed).
+    started: bool,
+    /// When the arm last advanced a period.
+    last_step: Instant,
 }
 
 impl<P: Port, B: Backend> Emulator<P, B> {
@@ -257,6 +314,10 @@ impl<P: Port, B: Backend> Emulator<P, B> {
             steps: 0,
             heard: vec![Instant::now(); servos.len()],
             shut_down: false,
+            firmware: vec![Firmware::default(); servos.len()],
+            drive_nm: vec![0.0; servos.len()],
+            started: false,
+            last_step: Instant::now(),
         }
     }
 
@@ -268,9 +329,13 @@ impl<P: Port, B: Backend> Emulator<P, B> {
     /// Serves until `stop` is set or the port fails; returns the backend's error if it fails.
     pub fn run(&mut self, stop: &AtomicBool) -> Result<(), String> {
         while !stop.load(Ordering::Relaxed) {
+            let wait = match self.host_clocked() {
+                true => Duration::from_millis(5),
+                false => Duration::from_micros(500), // the world's own clock ticks
+            };
             // a client that hung up (its end of the pty closed) is no error: the next one may
             // open it again
-            let n = match self.port.recv(&mut self.rx, Duration::from_millis(5)) {
+            let n = match self.port.recv(&mut self.rx, wait) {
                 Ok(n) => n,
                 Err(_) => {
                     std::thread::sleep(Duration::from_millis(5));
@@ -288,7 +353,57 @@ impl<P: Port, B: Backend> Emulator<P, B> {
             for (t, heard) in self.servos.iter_mut().zip(&self.heard) {
                 t.watch(now.duration_since(*heard));
             }
+            self.run_free()?;
         }
+        Ok(())
+    }
+
+    /// Whether the host is the clock: a servo drives its goal current (current mode, torque
+    /// on, watchdog not tripped), and the host's sync write of Goal Current is each period.
+    /// That keeps a closed-loop run over the bus deterministic on a loaded machine; the one
+    /// thing it cannot show is a servo running on its last goal current while the host is
+    /// late (the Bus Watchdog's trip, by the wall clock, is shown).
+    fn host_clocked(&self) -> bool {
+        self.servos.iter().any(|t| {
+            let mode = t.bytes[usize::from(addr::OPERATING_MODE)];
+            t.torque_on() && mode == CURRENT_MODE && !t.watchdog_tripped()
+        })
+    }
+
+    /// Otherwise, once the world runs, the arm advances with the wall clock: held by the
+    /// servos' own position control, or limp and falling (at most 5 periods at once: a
+    /// stalled emulator does not jump).
+    fn run_free(&mut self) -> Result<(), String> {
+        if !self.started || self.host_clocked() {
+            self.last_step = Instant::now();
+            return Ok(());
+        }
+        let period = Duration::from_secs_f64(PERIOD_SECS);
+        for _ in 0..5 {
+            if self.last_step.elapsed() < period {
+                break;
+            }
+            self.step_world()?;
+            self.last_step += period;
+        }
+        if self.last_step.elapsed() > period {
+            self.last_step = Instant::now();
+        }
+        Ok(())
+    }
+
+    /// One period of the arm: what each servo drives, then the backend.
+    fn step_world(&mut self) -> Result<(), String> {
+        for ((f, t), d) in self
+            .firmware
+            .iter_mut()
+            .zip(&self.servos)
+            .zip(&mut self.drive_nm)
+        {
+            *d = f.drive_nm(t, PERIOD_SECS);
+        }
+        self.backend.step(&mut self.servos, &self.drive_nm)?;
+        self.inject_shutdown();
         Ok(())
     }
 
@@ -375,10 +490,10 @@ impl<P: Port, B: Backend> Emulator<P, B> {
                 self.write_table(i, a, &chunk[1..]);
             }
         }
-        if a == addr::GOAL_CURRENT {
-            self.backend.step(&mut self.servos)?;
+        if a == addr::GOAL_CURRENT && self.host_clocked() {
             self.steps += 1;
-            self.inject_shutdown();
+            self.step_world()?;
+            self.last_step = Instant::now();
         }
         Ok(())
     }
@@ -414,9 +529,18 @@ impl<P: Port, B: Backend> Emulator<P, B> {
         if let Some(code) = t.refuses(usize::from(a)..end, data) {
             return code;
         }
+        let goals = GOAL_VALUES
+            .iter()
+            .any(|g| usize::from(a) < g.end && end > g.start);
+        if goals && self.faults.locked_goals == Some(t.servo.id) {
+            return DATA_RANGE_ERROR;
+        }
         let mode = usize::from(addr::OPERATING_MODE);
         let switched =
             (usize::from(a)..end).contains(&mode) && data[mode - usize::from(a)] != t.bytes[mode];
+        let torque = usize::from(addr::TORQUE_ENABLE);
+        self.started |=
+            (usize::from(a)..end).contains(&torque) && data[torque - usize::from(a)] != 0;
         t.put(a, data);
         if switched {
             // e-Manual, Operating Mode (11): a change sets Goal Current to the Current Limit

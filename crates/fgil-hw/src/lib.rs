@@ -22,6 +22,7 @@ pub mod packet;
 pub mod plant;
 pub mod realtime;
 pub mod run;
+pub mod servo_firmware;
 pub mod session;
 pub mod sim_servos;
 pub mod table;

@@ -6,10 +6,17 @@
 //! outside the joint limits is a fault. A watchdog turns `max_comm_errors` failed reads or
 //! writes in a row, or `max_late_ticks` late writes in a row, into a [`PlantFault`]; the loop
 //! then calls [`Plant::halt`]: a braking hold where the arm is (position loop plus gravity),
-//! then torque off. When a run starts the controller's torque is ramped in over `ramp_secs`
+//! then what [`OnStop`] says — by default the servos' own position control holds the arm
+//! with the pen lifted, torque on ([`posture`]). When a run starts the controller's torque is ramped in over `ramp_secs`
 //! from the gravity-holding torque of the robot model, `τ = g(θ) + s·(τ^ref − g(θ))`, `s`
 //! from 0 to 1: the arm neither sags (a limp arm ramped from zero falls while the ramp lasts)
 //! nor gets the controller's full correction at once.
+
+mod posture;
+mod rest;
+
+pub use posture::{MoveLimits, MoveReport};
+pub use rest::{OnStop, LIFT_M};
 
 use crate::bus::{Bus, BusError, Port};
 use crate::table::{addr, check_settings, read_limits, Model, Servo, ServoLimits, CURRENT_MODE};
@@ -64,8 +71,14 @@ pub struct DriverParams {
     pub period_secs: f64,
     /// Torque ramp at start [s].
     pub ramp_secs: f64,
-    /// Braking hold before the torque goes off [s].
+    /// Braking hold before the arm is handed to [`DriverParams::on_stop`] [s].
     pub brake_secs: f64,
+    /// What every stop ends with once the arm has braked.
+    pub on_stop: OnStop,
+    /// How moves under the servos' position control go (to a start, a lift, a park).
+    pub moves: MoveLimits,
+    /// The rest pose of [`OnStop::Park`] and `fgil-hw park` [rad].
+    pub park_rad: Vec<f64>,
 }
 
 impl DriverParams {
@@ -99,7 +112,10 @@ impl DriverParams {
         if !crate::table::BUS_WATCHDOG_SETTINGS.contains(&self.bus_watchdog_20ms) {
             return bad("the servos' Bus Watchdog within 1–127 (× 20 ms; 0 would disarm it)");
         }
-        Ok(())
+        if self.park_rad.len() != n {
+            return bad("one park angle per servo");
+        }
+        self.moves.validate()
     }
 
     /// The CRANE-X7: its servos, the profile's torque limits, the URDF's joint limits.
@@ -116,6 +132,9 @@ impl DriverParams {
             period_secs: crane_x7::CONTROL_PERIOD_SECS,
             ramp_secs: 0.5,
             brake_secs: 0.3,
+            on_stop: OnStop::Hold,
+            moves: MoveLimits::GENTLE,
+            park_rad: crane_x7::PARK_RAD.to_vec(),
         }
     }
 }
@@ -140,6 +159,21 @@ pub struct DxlPlant<P: Port> {
     fault: Option<PlantFault>,
     /// Each servo's own limits, read at connect.
     own: Vec<ServoLimits>,
+    /// Who drives the arm.
+    mode: Mode,
+    /// How long the last mode switch left the arm limp [s].
+    limp_secs: f64,
+}
+
+/// Who drives the arm.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Mode {
+    /// Torque off.
+    Limp,
+    /// The servos' own position control, torque on.
+    Holding,
+    /// The driver's goal currents, torque on.
+    Current,
 }
 
 /// The limits of an arm on its bus, per axis.
@@ -249,8 +283,11 @@ fn check_each<P: Port>(bus: &mut Bus<P>, servos: &[Servo]) -> Vec<ServoReport> {
 }
 
 impl<P: Port> DxlPlant<P> {
-    /// Checks every servo (it answers, with the model expected), turns the torque off and
-    /// sets current control; the arm is then limp until [`DxlPlant::enable`].
+    /// Checks every servo (it answers, with the model expected, settings the driver can use)
+    /// and reads its own limits, without dropping the arm: an arm held by the servos' position
+    /// control stays held, one left driving in current control (a program that died) is held
+    /// where it stands at once, a limp one stays limp until [`DxlPlant::hold_here`] or
+    /// [`DxlPlant::enable`].
     pub fn connect(mut bus: Bus<P>, params: DriverParams, robot: Robot) -> Result<Self, HwError> {
         params.validate()?;
         for r in check(&mut bus, &params.servos) {
@@ -277,22 +314,55 @@ impl<P: Port> DxlPlant<P> {
             writes: 0,
             fault: None,
             own: Vec::with_capacity(n),
+            mode: Mode::Limp,
+            limp_secs: 0.0,
         };
-        plant.set_torque(false)?;
         let servos = plant.params.servos.clone();
         plant.bus.patiently(|bus| -> Result<(), HwError> {
             for s in servos {
                 check_settings(bus, &s)?;
-                let mut mode = [0u8];
-                bus.read(s.id, addr::OPERATING_MODE, &mut mode)?;
-                if mode[0] != CURRENT_MODE {
-                    bus.write(s.id, addr::OPERATING_MODE, &[CURRENT_MODE])?; // EEPROM: if needed
-                }
             }
             Ok(())
         })?;
         plant.adopt_own_limits()?;
+        plant.adopt_mode()?;
         Ok(plant)
+    }
+
+    /// Takes the arm as it is found (see [`DxlPlant::connect`]); a tripped Bus Watchdog of an
+    /// earlier run is cleared (its goals refuse writes until then).
+    fn adopt_mode(&mut self) -> Result<(), HwError> {
+        let n = self.ids.len();
+        let (mut torque, mut mode) = (vec![0u8; n], vec![0u8; n]);
+        let (bus, ids) = (&mut self.bus, &self.ids);
+        bus.patiently(|bus| -> Result<(), HwError> {
+            bus.sync_write(ids, addr::BUS_WATCHDOG, 1, &vec![0; n])?;
+            bus.sync_read(ids, addr::TORQUE_ENABLE, 1, &mut torque)?;
+            bus.sync_read(ids, addr::OPERATING_MODE, 1, &mut mode)?;
+            Ok(())
+        })?;
+        let held = |i: usize| torque[i] != 0 && mode[i] == crate::table::POSITION_MODE;
+        if torque.iter().all(|&t| t == 0) {
+            self.mode = Mode::Limp;
+        } else if (0..n).all(held) {
+            (self.mode, self.torque_on) = (Mode::Holding, true);
+        } else {
+            (self.mode, self.torque_on) = (Mode::Current, true);
+            let moves = self.params.moves;
+            self.hold_here(&moves)?;
+        }
+        Ok(())
+    }
+
+    /// How long the last switch of Operating Mode left the arm limp [s] (the packets between
+    /// torque off and torque on).
+    pub fn limp_secs(&self) -> f64 {
+        self.limp_secs
+    }
+
+    /// Whether the servos' own position control holds the arm.
+    pub fn held(&self) -> bool {
+        self.mode == Mode::Holding
     }
 
     /// Reads every servo's own limits and takes the tighter of them and the driver's: the
@@ -368,10 +438,11 @@ impl<P: Port> DxlPlant<P> {
         Ok(())
     }
 
-    /// Turns the torque on (with zero goal current: the ramp starts from nothing); refuses if
-    /// an axis stands outside its joint limits.
+    /// Hands the arm to current control, torque on with zero goal current (the ramp starts
+    /// from the gravity torque); refuses if an axis stands outside its joint limits. From
+    /// position control, the switch leaves the arm limp for [`DxlPlant::limp_secs`].
     pub fn enable(&mut self) -> Result<(), HwError> {
-        self.sync_state()?;
+        self.sync_state_patiently()?;
         let out = self
             .theta
             .iter()
@@ -385,9 +456,15 @@ impl<P: Port> DxlPlant<P> {
                 self.theta[axis]
             )));
         }
+        let switched = Instant::now();
+        if self.mode != Mode::Current {
+            self.switch_mode(CURRENT_MODE)?;
+        }
         self.zero_goals_confirmed()?;
-        self.torque_on = true; // from here on, every way out turns it off (halt, Drop)
+        self.torque_on = true; // from here on, every way out brakes and rests (halt, Drop)
+        self.mode = Mode::Current;
         self.set_torque(true)?;
+        self.limp_secs = switched.elapsed().as_secs_f64();
         self.arm_watchdog_confirmed()?;
         self.writes = 0;
         self.last_write = None;
@@ -448,6 +525,16 @@ impl<P: Port> DxlPlant<P> {
     fn set_torque(&mut self, on: bool) -> Result<(), BusError> {
         let v = vec![u8::from(on); self.ids.len()];
         self.bus.sync_write(&self.ids, addr::TORQUE_ENABLE, 1, &v)
+    }
+
+    /// One sync read into `theta`, waited for patiently (not in the loop); a servo that shut
+    /// down still gives its angle.
+    fn sync_state_patiently(&mut self) -> Result<(), BusError> {
+        let (bus, ids, state) = (&mut self.bus, &self.ids, &mut self.state);
+        let (at, n) = (addr::PRESENT_CURRENT, addr::STATE_BYTES);
+        bus.patiently(|bus| bus.sync_read_alerted(ids, at, n, state))?;
+        self.decode_angles();
+        Ok(())
     }
 
     /// One sync read into `theta`.
@@ -584,8 +671,10 @@ impl<P: Port> Plant for DxlPlant<P> {
     }
 
     fn halt(&mut self) -> Result<(), HwError> {
-        self.brake();
-        self.torque_off()
+        if self.mode == Mode::Current {
+            self.brake();
+        }
+        self.rest()
     }
 }
 
@@ -648,7 +737,7 @@ impl<P: Port> DxlPlant<P> {
                 .collect()
         });
         if unconfirmed.is_empty() {
-            self.torque_on = false;
+            (self.torque_on, self.mode) = (false, Mode::Limp);
             return Ok(());
         }
         let after = self
@@ -683,11 +772,23 @@ const CONFIRM_TRIES: usize = 5;
 const CONFIRM_QUIET: Duration = Duration::from_millis(20);
 
 impl<P: Port> Drop for DxlPlant<P> {
-    /// Whatever ended the program's use of the arm (an error, a panic), its torque goes off,
-    /// best effort (the servos' bus watchdog stops them if even this fails).
+    /// Whatever ended the program's use of the arm (an error, a panic): an arm in current
+    /// control is handed to the servos' position control where it stands (or its torque goes
+    /// off with [`OnStop::Limp`], or if that fails), best effort; the servos' Bus Watchdog
+    /// stops them if even this fails. A held arm stays held.
     fn drop(&mut self) {
-        if self.torque_on {
-            let _ = self.torque_off();
+        let hold = self.params.on_stop != OnStop::Limp;
+        match (self.torque_on, self.mode) {
+            (true, Mode::Current) if hold => {
+                let moves = self.params.moves;
+                if self.hold_here(&moves).is_err() {
+                    let _ = self.torque_off();
+                }
+            }
+            (true, Mode::Current | Mode::Limp) => {
+                let _ = self.torque_off();
+            }
+            _ => {}
         }
     }
 }

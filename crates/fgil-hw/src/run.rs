@@ -136,9 +136,10 @@ pub(crate) fn log_err(e: fgil_log::LogError) -> HwError {
     HwError::Setup(format!("log: {e}"))
 }
 
-/// Runs `run` on `plant` (connected, torque off) into `log` on `clock`: checks the start pose,
-/// primes the observers there, builds the session, turns the torque on and runs the loop;
-/// brakes and turns the torque off at the end, whatever the end.
+/// Runs `run` on `plant` (connected) into `log` on `clock`: moves the arm to the start pose
+/// under the servos' own position control, primes the observers there, builds the session,
+/// switches to current control and runs the loop; at the end, whatever the end, brakes and
+/// rests as the driver's [`OnStop`](crate::plant::OnStop) says.
 pub fn run_autonomous<P: Port>(
     plant: &mut DxlPlant<P>,
     run: HwRun<'_>,
@@ -146,7 +147,7 @@ pub fn run_autonomous<P: Port>(
     clock: &mut dyn Clock,
     stop: &AtomicBool,
 ) -> Result<HwOutcome, HwError> {
-    plant.check_start_pose(
+    let moved = plant.start_at(
         &run.upper.theta_rad[..crane_x7::N_AXES],
         run.start_tolerance_rad,
     )?;
@@ -169,6 +170,14 @@ pub fn run_autonomous<P: Port>(
     let (ticks, brake_ticks) = (session.ticks(), session.brake_ticks());
     let (looped, mut drive) = session.lane(run.upper, None);
     plant.enable()?;
+    let said = format!(
+        "moved to the start pose under the servos' position control in {:.2} s ({:.3} rad off at most, {:.2} rad/s at the fastest); limp {:.1} ms switching to current control",
+        moved.secs,
+        moved.error_rad,
+        moved.fastest_rad_s,
+        plant.limp_secs() * 1e3
+    );
+    sink.write_event(0, &said)?;
     let looping = Looping {
         drive: &mut drive,
         sink: &mut sink,

@@ -16,6 +16,8 @@ pub struct SimServos {
     tau: Vec<f64>,
     /// Ink laid, board (u, v) [m], one point per inking step.
     pub drawn_uv_m: Vec<[f64; 2]>,
+    /// The nib's height above the board, one per step [m]: the ground truth of a stop.
+    pub nib_above_board_m: Vec<f64>,
 }
 
 impl SimServos {
@@ -30,6 +32,7 @@ impl SimServos {
             omega: vec![0.0; n],
             tau: vec![0.0; n],
             drawn_uv_m: Vec::new(),
+            nib_above_board_m: Vec::new(),
         };
         s.present(servos)?;
         Ok(s)
@@ -56,15 +59,8 @@ impl SimServos {
 }
 
 impl Backend for SimServos {
-    fn step(&mut self, servos: &mut [ServoTable]) -> Result<(), String> {
-        for (i, t) in servos.iter().enumerate() {
-            let on = t.torque_on();
-            self.tau[i] = if on {
-                t.servo.torque_nm(t.i16_at(addr::GOAL_CURRENT))
-            } else {
-                0.0
-            };
-        }
+    fn step(&mut self, servos: &mut [ServoTable], drive_nm: &[f64]) -> Result<(), String> {
+        self.tau.copy_from_slice(drive_nm);
         let period_ns = (crane_x7::CONTROL_PERIOD_SECS * 1e9).round() as u64;
         let tick = Tick {
             k: self.k,
@@ -79,6 +75,8 @@ impl Backend for SimServos {
         if let Some(uv) = self.plant.ink_uv() {
             self.drawn_uv_m.push(uv);
         }
+        self.nib_above_board_m
+            .extend(self.plant.nib_above_board_m());
         self.present(servos)
     }
 }

@@ -27,6 +27,8 @@ pub mod addr {
     pub const DRIVE_MODE: u16 = 10;
     /// Homing Offset (EEPROM, 4, signed) [pulse].
     pub const HOMING_OFFSET: u16 = 20;
+    /// PWM Limit (EEPROM, 2) [0.113 %]: Goal PWM's range is ±this (885: 100 %).
+    pub const PWM_LIMIT: u16 = 36;
     /// Current Limit (EEPROM, 2) [2.69 mA]: Goal Current's range is ±this.
     pub const CURRENT_LIMIT: u16 = 38;
     /// Velocity Limit (EEPROM, 4) [0.229 rpm].
@@ -45,8 +47,23 @@ pub mod addr {
     pub const HARDWARE_ERROR_STATUS: u16 = 70;
     /// Bus Watchdog (1) [20 ms]: 0 off; a servo that hears nothing for longer stops driving.
     pub const BUS_WATCHDOG: u16 = 98;
+    /// Position D Gain (2); I (82) and P (84) follow: the position controller's PID.
+    pub const POSITION_D_GAIN: u16 = 80;
+    /// Position I Gain (2).
+    pub const POSITION_I_GAIN: u16 = 82;
+    /// Position P Gain (2).
+    pub const POSITION_P_GAIN: u16 = 84;
+    /// Goal PWM (2, signed) [0.113 %]: in Position Control Mode the limit of the PID's output.
+    pub const GOAL_PWM: u16 = 100;
     /// Goal Current (2, signed) [2.69 mA].
     pub const GOAL_CURRENT: u16 = 102;
+    /// Profile Acceleration (4) [214.577 rev/min²]; 0: unbounded.
+    pub const PROFILE_ACCELERATION: u16 = 108;
+    /// Profile Velocity (4) [0.229 rpm]; 0: unbounded.
+    pub const PROFILE_VELOCITY: u16 = 112;
+    /// Goal Position (4, signed) [pulse]: in Position Control Mode, within Min/Max Position
+    /// Limit.
+    pub const GOAL_POSITION: u16 = 116;
     /// Present Current (2, signed) [2.69 mA]; Present Velocity (4) follows at 128 and Present
     /// Position (4) at 132, so one sync read of 10 bytes from here gets all three.
     pub const PRESENT_CURRENT: u16 = 126;
@@ -66,6 +83,9 @@ pub mod addr {
 
 /// Operating Mode value of current control.
 pub const CURRENT_MODE: u8 = 0;
+/// Operating Mode value of position control (the servo's own PID, its profile, its position
+/// limits).
+pub const POSITION_MODE: u8 = 3;
 
 /// A servo model.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -116,6 +136,28 @@ impl Model {
             Model::Xm430W350 => 350,
             Model::Xm540W270 => 128,
         }
+    }
+
+    /// Stall torque at 12 V [N·m] (e-Manual datasheets: XM430-W350 4.1, XM540-W270 10.6).
+    pub const fn stall_torque_nm(self) -> f64 {
+        match self {
+            Model::Xm430W350 => 4.1,
+            Model::Xm540W270 => 10.6,
+        }
+    }
+
+    /// No-load speed at 12 V [rad/s] (e-Manual datasheets: 46 and 30 rpm).
+    pub fn no_load_speed_rad_s(self) -> f64 {
+        let rpm = match self {
+            Model::Xm430W350 => 46.0,
+            Model::Xm540W270 => 30.0,
+        };
+        rpm * std::f64::consts::TAU / 60.0
+    }
+
+    /// Position P Gain (84) as it leaves the factory (e-Manual: 800 on both; I and D 0).
+    pub const fn default_position_p_gain(self) -> u16 {
+        800
     }
 
     /// Torque per ampere as the controller uses it [N·m/A] (the datasheet's constant times
@@ -179,28 +221,34 @@ pub struct Servo {
     pub direction: f64,
     /// The servo's raw position at joint angle 0 [pulse].
     pub zero_pulse: i32,
+    /// Position D, I and P Gain (80, 82, 84) the driver holds and moves the arm with.
+    pub position_gains: [u16; 3],
 }
 
 /// The CRANE-X7's servos in the order of fgil-core's axes (J1 … J7, gripper): IDs 2 … 9, J2
-/// the XM540-W270, no sign flips, zero at raw 2048.
+/// the XM540-W270, no sign flips, zero at raw 2048. Position gains (D, I, P): RT's
+/// `manipulator_links.csv` for IDs 2–8 (P/I/D 1000/300/200, 2200/500/500, 3000/800/1000,
+/// 1600/400/400, 800/200/200, 800/100/200, 800/100/200; `../shared/crane_x7/NOTES.md` §1.4);
+/// the gripper (ID 9, not in the CSV) the e-Manual's factory 800/0/0.
 pub const CRANE_X7: [Servo; x7::N_AXES] = {
-    const fn s(id: u8, model: Model) -> Servo {
+    const fn s(id: u8, model: Model, p: u16, i: u16, d: u16) -> Servo {
         Servo {
             id,
             model,
             direction: 1.0,
             zero_pulse: 2048,
+            position_gains: [d, i, p],
         }
     }
     [
-        s(2, Model::Xm430W350),
-        s(3, Model::Xm540W270),
-        s(4, Model::Xm430W350),
-        s(5, Model::Xm430W350),
-        s(6, Model::Xm430W350),
-        s(7, Model::Xm430W350),
-        s(8, Model::Xm430W350),
-        s(9, Model::Xm430W350),
+        s(2, Model::Xm430W350, 1000, 300, 200),
+        s(3, Model::Xm540W270, 2200, 500, 500),
+        s(4, Model::Xm430W350, 3000, 800, 1000),
+        s(5, Model::Xm430W350, 1600, 400, 400),
+        s(6, Model::Xm430W350, 800, 200, 200),
+        s(7, Model::Xm430W350, 800, 100, 200),
+        s(8, Model::Xm430W350, 800, 100, 200),
+        s(9, Model::Xm430W350, 800, 0, 0),
     ]
 };
 
@@ -243,6 +291,15 @@ impl Servo {
     /// The torque of a Current Limit [N·m] (its magnitude).
     pub fn current_limit_nm(&self, raw: u16) -> f64 {
         f64::from(raw) * x7::CURRENT_LSB_A * self.model.torque_constant_nm_per_a()
+    }
+
+    /// The static stiffness of its position control at its [`Servo::position_gains`]
+    /// [N·m/rad]: the e-Manual's chain, P/128 of PWM per pulse of error, 885 of PWM the
+    /// stall torque at 12 V (see `servo_firmware`). What a held joint sags under a load.
+    pub fn position_stiffness_nm_per_rad(&self) -> f64 {
+        let p = f64::from(self.position_gains[2]);
+        p / 128.0 / crate::servo_firmware::PWM_FULL * self.model.stall_torque_nm() * PULSES_PER_REV
+            / std::f64::consts::TAU
     }
 
     /// Joint velocity of a raw velocity [rad/s].
@@ -320,6 +377,8 @@ pub struct ServoLimits {
     pub current_limit_nm: f64,
     /// Velocity Limit (44) [rad/s].
     pub velocity_limit_rad_s: f64,
+    /// PWM Limit (36) [0.113 %]: Goal PWM's range in position control.
+    pub pwm_limit_raw: u16,
 }
 
 /// Reads servo `s`'s own limits (Current, Velocity, Max and Min Position Limit).
@@ -336,7 +395,10 @@ pub fn read_limits<P: crate::bus::Port>(
     let max_pulse = i32::from_le_bytes(b);
     bus.read(s.id, addr::MIN_POSITION_LIMIT, &mut b)?;
     let min_pulse = i32::from_le_bytes(b);
+    bus.read(s.id, addr::PWM_LIMIT, &mut b[..2])?;
+    let pwm_limit_raw = u16::from_le_bytes([b[0], b[1]]);
     Ok(ServoLimits {
+        pwm_limit_raw,
         range_rad: s.range_rad(min_pulse, max_pulse),
         current_limit_raw,
         current_limit_nm: s.current_limit_nm(current_limit_raw),

@@ -7,72 +7,20 @@ use fgil_core::robot::Robot;
 use fgil_core::schedule::WallClock;
 use fgil_core::session::RunSettings;
 use fgil_hw::bus::{Bus, BusError};
-use fgil_hw::emulator::{Backend, Emulator, Faults, ServoTable};
-use fgil_hw::plant::{DriverParams, DxlPlant};
-use fgil_hw::run::{run_autonomous, HwOutcome, HwRun};
-use fgil_hw::sim_servos::SimServos;
+use fgil_hw::emulator::{Backend, Faults, ServoTable};
+use fgil_hw::plant::{DriverParams, DxlPlant, OnStop};
+use fgil_hw::run::{run_autonomous, HwRun};
 use fgil_hw::table::{addr, CRANE_X7};
 use fgil_log::TrialLog;
-use fgil_sim::autonomous::{setup_plant, RunVariation, UpperRecord};
+use fgil_sim::autonomous::UpperRecord;
 use serialport::TTYPort;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
-use std::thread::JoinHandle;
 use std::time::Duration;
 
-const ROOT: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../..");
-/// A status waited for this long: a real bus at 3 Mbps answers in well under 1 ms; the pty and
-/// a loaded test machine need more.
-const TIMEOUT: Duration = Duration::from_millis(20);
-
-/// The runs are real time on 2 cores: one at a time, or the emulators starve each other.
-static ONE_AT_A_TIME: std::sync::Mutex<()> = std::sync::Mutex::new(());
-
-fn serial() -> std::sync::MutexGuard<'static, ()> {
-    ONE_AT_A_TIME
-        .lock()
-        .unwrap_or_else(std::sync::PoisonError::into_inner)
-}
-
-struct Still;
-impl Backend for Still {
-    fn step(&mut self, _servos: &mut [ServoTable]) -> Result<(), String> {
-        Ok(())
-    }
-}
-
-type Served<B> = JoinHandle<Emulator<TTYPort, B>>;
-
-/// Servos standing at the IK seed pose (inside every joint limit), backed by nothing.
-fn at_seed(tables: &mut [ServoTable]) -> Still {
-    for (t, q) in tables
-        .iter_mut()
-        .zip(fgil_core::robot::crane_x7::IK_SEED_RAD)
-    {
-        let raw = t.servo.pulse(q);
-        t.put(addr::PRESENT_POSITION, &raw.to_le_bytes());
-    }
-    Still
-}
-
-/// The emulator on one end of a pty pair in a thread; the other end for the driver.
-fn serve<B: Backend + Send + 'static>(
-    backend: impl FnOnce(&mut [ServoTable]) -> B + Send + 'static,
-    faults: Faults,
-    stop: Arc<AtomicBool>,
-) -> (TTYPort, Served<B>) {
-    let (ours, theirs) = TTYPort::pair().unwrap();
-    let handle = std::thread::spawn(move || {
-        let mut tables = ServoTable::crane_x7();
-        let b = backend(&mut tables);
-        let mut emu = Emulator::new(theirs, &CRANE_X7, b, faults);
-        emu.servos = tables;
-        emu.run(&stop).unwrap();
-        emu
-    });
-    (ours, handle)
-}
+mod common;
+use common::*;
 
 #[test]
 fn the_driver_speaks_to_the_emulated_servos() {
@@ -218,89 +166,6 @@ fn a_driver_that_falls_silent_is_stopped_by_the_servos() {
     drop(plant); // to a bus nobody serves: best effort, as on a real one
 }
 
-fn teach(dir: &Path) -> PathBuf {
-    use fgil_study::session::{run_job, Drawing, TrialJob};
-    let out = dir.join("teach.mcap");
-    let job = TrialJob::direct_teaching(Drawing::Shape("line-1".into()), 0.0, 1, out.clone());
-    run_job(&job, &AtomicBool::new(false)).unwrap();
-    out
-}
-
-fn lower() -> fgil_core::runtime::LowerLayer {
-    fgil_study::runs::load_lower(&Path::new(ROOT).join("assets/models/mlp/mlp.safetensors"))
-        .unwrap()
-}
-
-/// The simulated arm of a run of `upper` (seed 0, h = 0) behind emulated servos.
-fn sim_backend(upper: &Path) -> impl FnOnce(&mut [ServoTable]) -> SimServos + Send + 'static {
-    let record = UpperRecord::read(upper).unwrap();
-    move |tables| {
-        let (plant, _) = setup_plant(&record, 0.0, &RunVariation::from_seed(0)).unwrap();
-        SimServos::new(plant, tables).unwrap()
-    }
-}
-
-/// A run of the shipped MLP + PID over the emulated bus; the emulator's ink and the outcome.
-fn hw_run(
-    dir: &Path,
-    upper: &Path,
-    faults: Faults,
-) -> (Result<HwOutcome, String>, Vec<[f64; 2]>, PathBuf) {
-    let log_path = dir.join("hw.mcap");
-    let (out, emu, closed) = hw_run_into(upper, faults, &log_path);
-    closed.unwrap();
-    (out, emu.backend().drawn_uv_m.clone(), log_path)
-}
-
-/// The arm of a run over the emulated bus on `port`, connected.
-fn run_plant(port: TTYPort) -> DxlPlant<TTYPort> {
-    let robot = Robot::crane_x7_with_pen().unwrap();
-    let mut params = DriverParams::crane_x7(&robot);
-    // the test machine is not real time: a single stall is not what these tests are about
-    // (the late-tick rule still stands, and the slow-bus test trips it)
-    params.max_gap_secs = 0.5;
-    // nor is the emulator: its Bus Watchdog at the longest (2.54 s), so that a stall of the
-    // machine is not a watchdog stop (`a_driver_that_falls_silent…` tests the real setting)
-    params.bus_watchdog_20ms = 127;
-    DxlPlant::connect(Bus::new(port, TIMEOUT), params, robot).unwrap()
-}
-
-/// [`hw_run`] into a log at `log_path`: the outcome, the emulator as it ended, and how the log
-/// closed.
-fn hw_run_into(
-    upper: &Path,
-    faults: Faults,
-    log_path: &Path,
-) -> (
-    Result<HwOutcome, String>,
-    Emulator<TTYPort, SimServos>,
-    Result<(), String>,
-) {
-    let _one = serial();
-    let stop = Arc::new(AtomicBool::new(false));
-    let (port, emu) = serve(sim_backend(upper), faults, stop.clone());
-    let mut plant = run_plant(port);
-    let record = UpperRecord::read(upper).unwrap();
-    let mut log = TrialLog::create(log_path, &Default::default()).unwrap();
-    let run = HwRun {
-        upper: &record,
-        lower: Some(lower()),
-        settings: RunSettings::paper(), // what the direct simulation below runs with
-        start_tolerance_rad: 0.1,
-    };
-    let out = run_autonomous(
-        &mut plant,
-        run,
-        &mut log,
-        &mut WallClock::default(),
-        &AtomicBool::new(false),
-    );
-    let closed = log.finish().map(|_| ()).map_err(|e| e.to_string());
-    drop(plant);
-    stop.store(true, Ordering::Relaxed);
-    (out.map_err(|e| e.to_string()), emu.join().unwrap(), closed)
-}
-
 #[test]
 fn a_run_over_the_bus_draws_what_the_simulation_draws() {
     let tmp = tempfile::tempdir().unwrap();
@@ -428,10 +293,14 @@ fn corrupted_answers_trip_it_and_a_dropped_one_does_not() {
             ..Default::default()
         },
     );
-    assert!(matches!(
-        out.unwrap().end.plant_fault,
-        Some(PlantFault::Communication { .. })
-    ));
+    // a bus that loses every other answer cannot hand the arm to the servos' position
+    // control: the torque goes off, and the error says after what
+    let e = out.unwrap_err();
+    assert!(
+        e.contains("could not be held by its servos after axis 1: the link to the hardware failed")
+            && e.ends_with("its torque is off"),
+        "{e}"
+    );
     let (out, _, log) = hw_run(
         tmp.path(),
         &upper,
@@ -469,7 +338,7 @@ fn a_slow_bus_misses_deadlines_and_stops() {
 /// A servo set up otherwise than the driver's numbers assume is refused at connect; a driver
 /// dropped with the torque on (an error, a panic) turns it off.
 #[test]
-fn a_misconfigured_servo_is_refused_and_a_dropped_driver_turns_the_torque_off() {
+fn a_misconfigured_servo_is_refused_and_a_dropped_driver_holds_the_arm() {
     let _one = serial();
     let robot = Robot::crane_x7_with_pen().unwrap();
     for (address, value, want) in [
@@ -506,22 +375,37 @@ fn a_misconfigured_servo_is_refused_and_a_dropped_driver_turns_the_torque_off() 
     let mut plant = DxlPlant::connect(
         Bus::new(port, TIMEOUT),
         DriverParams::crane_x7(&robot),
-        robot,
+        robot.clone(),
     )
     .unwrap();
     plant.enable().unwrap();
-    drop(plant);
+    drop(plant); // an error, a panic: the servos' position control holds the arm
     stop.store(true, Ordering::Relaxed);
     let emu = emu.join().unwrap();
-    assert!(
-        emu.servos.iter().all(|t| !t.torque_on()),
-        "torque off after the drop"
-    );
+    let held = |t: &ServoTable| {
+        t.torque_on() && t.bytes[usize::from(addr::OPERATING_MODE)] == fgil_hw::table::POSITION_MODE
+    };
+    assert!(emu.servos.iter().all(held), "held after the drop");
     assert!(
         emu.servos
             .iter()
             .all(|t| t.bytes[usize::from(addr::BUS_WATCHDOG)] == 0),
-        "watchdog cleared"
+        "watchdog off: the servos hold without the host"
+    );
+    // limp only when asked
+    let stop = Arc::new(AtomicBool::new(false));
+    let (port, emu) = serve(at_seed, Faults::default(), stop.clone());
+    let params = DriverParams {
+        on_stop: OnStop::Limp,
+        ..DriverParams::crane_x7(&robot)
+    };
+    let mut plant = DxlPlant::connect(Bus::new(port, TIMEOUT), params, robot).unwrap();
+    plant.enable().unwrap();
+    drop(plant);
+    stop.store(true, Ordering::Relaxed);
+    assert!(
+        emu.join().unwrap().servos.iter().all(|t| !t.torque_on()),
+        "limp"
     );
 }
 
@@ -597,12 +481,11 @@ fn the_servos_own_limits_bound_the_driver_and_every_goal() {
     let (port, emu) = serve(lowered, Faults::default(), stop.clone());
     let robot = Robot::crane_x7_with_pen().unwrap();
     let urdf_j1 = robot.joints()[0].upper;
-    let mut plant = DxlPlant::connect(
-        Bus::new(port, TIMEOUT),
-        DriverParams::crane_x7(&robot),
-        robot,
-    )
-    .unwrap();
+    let params = DriverParams {
+        on_stop: OnStop::Limp, // an arm that cannot move (this backend) cannot be lifted
+        ..DriverParams::crane_x7(&robot)
+    };
+    let mut plant = DxlPlant::connect(Bus::new(port, TIMEOUT), params, robot).unwrap();
     let l = plant.limits();
     let deg = |d: f64| d.to_radians();
     assert!(
@@ -656,9 +539,13 @@ fn the_servos_own_limits_bound_the_driver_and_every_goal() {
 struct LargestGoals(Vec<u16>);
 
 impl Backend for LargestGoals {
-    fn step(&mut self, servos: &mut [ServoTable]) -> Result<(), String> {
+    fn step(&mut self, servos: &mut [ServoTable], _drive_nm: &[f64]) -> Result<(), String> {
         for (m, t) in self.0.iter_mut().zip(servos.iter()) {
-            *m = (*m).max(t.i16_at(addr::GOAL_CURRENT).unsigned_abs());
+            // a goal current drives in current mode only (a mode switch sets it to the limit)
+            let mode = t.bytes[usize::from(addr::OPERATING_MODE)];
+            if t.torque_on() && mode == fgil_hw::table::CURRENT_MODE {
+                *m = (*m).max(t.i16_at(addr::GOAL_CURRENT).unsigned_abs());
+            }
         }
         Ok(())
     }
@@ -731,18 +618,18 @@ fn a_servo_whose_own_range_leaves_nothing_is_refused() {
 
 /// Issue 23: a change of Operating Mode sets Goal Current to the Current Limit (e-Manual), and
 /// the driver zeroed it with one unanswered sync write before the torque came on. Now each
-/// servo's zero is acknowledged and read back: a servo that refuses it (here, its Bus Watchdog
-/// tripped by an earlier session: goal values locked) stops the start with the torque off,
-/// where it would have driven its Current Limit.
+/// servo's zero is acknowledged and read back: a servo that refuses it (here, its goal values
+/// locked, as a tripped Bus Watchdog locks them) stops the start with the torque off, where
+/// it would have driven its Current Limit.
 #[test]
 fn goals_are_zeroed_and_confirmed_before_the_torque_comes_on() {
     let _one = serial();
     let stop = Arc::new(AtomicBool::new(false));
-    let tripped = |t: &mut [ServoTable]| {
-        t[2].put(addr::BUS_WATCHDOG, &[0xFF]); // J3 (ID 4), never cleared
-        at_seed(t)
+    let locked = Faults {
+        locked_goals: Some(4), // J3
+        ..Faults::default()
     };
-    let (port, emu) = serve(tripped, Faults::default(), stop.clone());
+    let (port, emu) = serve(at_seed, locked, stop.clone());
     let robot = Robot::crane_x7_with_pen().unwrap();
     let mut plant = DxlPlant::connect(
         Bus::new(port, TIMEOUT),

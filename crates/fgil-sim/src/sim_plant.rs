@@ -71,6 +71,13 @@ impl SimArmPlant {
         self.arms[FOLLOWER].applied_torques()
     }
 
+    /// The nib's height above the board's surface at the last step [m] (below 0: pressed
+    /// into it); `None` before the first step.
+    pub fn nib_above_board_m(&self) -> Option<f64> {
+        let nib = self.nib.as_ref()?;
+        Some(nib.p.z - self.board.surface_z_m())
+    }
+
     /// Where the nib laid ink at the last step, board (u, v) [m]; `None` when it did not.
     pub fn ink_uv(&self) -> Option<[f64; 2]> {
         let nib = self.nib.as_ref()?;

@@ -1,0 +1,97 @@
+//! What every stop ends with, once the arm has braked: [`OnStop`].
+
+use super::{DxlPlant, HwError};
+use crate::bus::Port;
+use fgil_core::control_loop::PlantFault;
+use fgil_core::robot::crane_x7;
+use fgil_core::robot::ik::{DiffIk, IkParams, NibGoal, Orientation};
+use nalgebra::Vector3;
+
+/// How far a stop lifts the pen, back along its own axis [m]: off the board with room to
+/// spare (the simulator's nib is pressed at most a few millimetres into it).
+pub const LIFT_M: f64 = 0.03;
+
+/// What a stop — a finished run, a fault, Ctrl-C, an error — ends with.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum OnStop {
+    /// The pen lifted [`LIFT_M`] back along its axis and the arm held there by the servos'
+    /// own position control, torque on (where it stands if no lift is reachable).
+    #[default]
+    Hold,
+    /// Moved to the rest pose ([`super::DriverParams::park_rad`]) and held there.
+    Park,
+    /// Torque off: the arm falls unless something holds it. Only when asked.
+    Limp,
+}
+
+impl<P: Port> DxlPlant<P> {
+    /// [`DriverParams::on_stop`](super::DriverParams::on_stop): the arm held (after a lift or
+    /// a move to the rest pose), or limp. If it cannot be held, its torque is turned off and
+    /// the error says so.
+    pub fn rest(&mut self) -> Result<(), HwError> {
+        let moves = self.params.moves;
+        // a servo that shut down is limp until rebooted: the others hold where they stand
+        let shut_down = matches!(self.fault, Some(PlantFault::Actuator { .. }));
+        let goal = match (self.params.on_stop, shut_down) {
+            (OnStop::Limp, _) => return self.torque_off(),
+            (_, true) | (OnStop::Hold, _) => None,
+            (OnStop::Park, false) => Some(self.params.park_rad.clone()),
+        };
+        if let Err(e) = self.hold_here(&moves) {
+            let off = match self.torque_off() {
+                Ok(()) => "its torque is off".to_string(),
+                Err(o) => o.to_string(),
+            };
+            let after = self
+                .fault
+                .map(|f| format!(" after {f}"))
+                .unwrap_or_default();
+            return Err(HwError::Setup(format!(
+                "the arm could not be held by its servos{after} ({e}): {off}"
+            )));
+        }
+        let lift = self.params.on_stop == OnStop::Hold && !shut_down;
+        let goal = goal.or_else(|| lift.then(|| self.lifted_pose()).flatten());
+        match goal {
+            Some(q) => self.move_to(&q, &moves).map(|_| ()),
+            None => Ok(()), // no lift within the limits: held where it stands
+        }
+    }
+
+    /// Moves the arm to the rest pose and holds it there (`fgil-hw park`).
+    pub fn park(&mut self) -> Result<super::MoveReport, HwError> {
+        let (moves, park) = (self.params.moves, self.params.park_rad.clone());
+        self.hold_here(&moves)?;
+        self.move_to(&park, &moves)
+    }
+
+    /// [`Self::lifted_from`] where the arm stands.
+    fn lifted_pose(&self) -> Option<Vec<f64>> {
+        self.lifted_from(&self.theta)
+    }
+
+    /// The angles that put the nib [`LIFT_M`] back along the pen's axis from where it is at
+    /// `theta_rad`, the pen's direction kept; `None` if no angles within the limits do.
+    pub(super) fn lifted_from(&self, theta_rad: &[f64]) -> Option<Vec<f64>> {
+        let pose = self.robot.forward_kinematics(theta_rad).ok()?;
+        let axis: Vector3<f64> = pose.rotation * Vector3::z(); // the pen points to the nib along its z
+        let goal = NibGoal {
+            position_world_m: pose.translation.vector - axis * LIFT_M,
+            orientation: Orientation::Axis {
+                tool: Vector3::z(),
+                world: axis,
+            },
+        };
+        let ik = DiffIk::new(
+            &self.robot,
+            IkParams::for_nib(crane_x7::NIB_AXES.to_vec(), 0.05),
+        )
+        .ok()?;
+        let q = ik
+            .solve(&self.robot, theta_rad, &goal, 1e-3, 0.02, 300)
+            .ok()?;
+        let inside = (q.iter().zip(&self.params.joint_limits_rad))
+            .all(|(t, (lo, hi))| (lo..=hi).contains(&t));
+        inside.then_some(q)
+    }
+}

@@ -1,0 +1,168 @@
+#![allow(clippy::unwrap_used, dead_code)] // test code; each test binary uses a part
+//! What the emulated-bus tests share: the emulator on a pseudo-terminal in a thread, the
+//! simulated arm behind it, a taught record, the driver connected for a run, one run.
+
+use fgil_core::robot::Robot;
+use fgil_core::schedule::WallClock;
+use fgil_core::session::RunSettings;
+use fgil_hw::bus::Bus;
+use fgil_hw::emulator::{Backend, Emulator, Faults, ServoTable};
+use fgil_hw::plant::{DriverParams, DxlPlant};
+use fgil_hw::run::{run_autonomous, HwOutcome, HwRun};
+use fgil_hw::sim_servos::SimServos;
+use fgil_hw::table::{addr, CRANE_X7};
+use fgil_log::TrialLog;
+use fgil_sim::autonomous::{setup_plant, RunVariation, UpperRecord};
+use serialport::TTYPort;
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+use std::thread::JoinHandle;
+use std::time::Duration;
+
+pub const ROOT: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../..");
+/// A status waited for this long: a real bus at 3 Mbps answers in well under 1 ms; the pty and
+/// a loaded test machine need more.
+pub const TIMEOUT: Duration = Duration::from_millis(20);
+
+/// The runs are real time on 2 cores: one at a time, or the emulators starve each other.
+pub static ONE_AT_A_TIME: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
+pub fn serial() -> std::sync::MutexGuard<'static, ()> {
+    ONE_AT_A_TIME
+        .lock()
+        .unwrap_or_else(std::sync::PoisonError::into_inner)
+}
+
+pub struct Still;
+impl Backend for Still {
+    fn step(&mut self, _servos: &mut [ServoTable], _drive_nm: &[f64]) -> Result<(), String> {
+        Ok(())
+    }
+}
+
+pub type Served<B> = JoinHandle<Emulator<TTYPort, B>>;
+
+/// Servos standing at the IK seed pose (inside every joint limit), backed by nothing.
+pub fn at_seed(tables: &mut [ServoTable]) -> Still {
+    for (t, q) in tables
+        .iter_mut()
+        .zip(fgil_core::robot::crane_x7::IK_SEED_RAD)
+    {
+        let raw = t.servo.pulse(q);
+        t.put(addr::PRESENT_POSITION, &raw.to_le_bytes());
+    }
+    Still
+}
+
+/// The emulator on one end of a pty pair in a thread; the other end for the driver.
+pub fn serve<B: Backend + Send + 'static>(
+    backend: impl FnOnce(&mut [ServoTable]) -> B + Send + 'static,
+    faults: Faults,
+    stop: Arc<AtomicBool>,
+) -> (TTYPort, Served<B>) {
+    let (ours, theirs) = TTYPort::pair().unwrap();
+    let handle = std::thread::spawn(move || {
+        let mut tables = ServoTable::crane_x7();
+        let b = backend(&mut tables);
+        let mut emu = Emulator::new(theirs, &CRANE_X7, b, faults);
+        emu.servos = tables;
+        emu.run(&stop).unwrap();
+        emu
+    });
+    (ours, handle)
+}
+
+pub fn teach(dir: &Path) -> PathBuf {
+    teach_shape(dir, "line-1")
+}
+
+/// A direct teaching of the study's `shape` (seed 1) in the simulator, into `dir`.
+pub fn teach_shape(dir: &Path, shape: &str) -> PathBuf {
+    use fgil_study::session::{run_job, Drawing, TrialJob};
+    let out = dir.join(format!("{shape}.mcap"));
+    let job = TrialJob::direct_teaching(Drawing::Shape(shape.into()), 0.0, 1, out.clone());
+    run_job(&job, &AtomicBool::new(false)).unwrap();
+    out
+}
+
+pub fn lower() -> fgil_core::runtime::LowerLayer {
+    fgil_study::runs::load_lower(&Path::new(ROOT).join("assets/models/mlp/mlp.safetensors"))
+        .unwrap()
+}
+
+/// The simulated arm of a run of `upper` (seed 0, h = 0) behind emulated servos.
+pub fn sim_backend(upper: &Path) -> impl FnOnce(&mut [ServoTable]) -> SimServos + Send + 'static {
+    let record = UpperRecord::read(upper).unwrap();
+    move |tables| {
+        let (plant, _) = setup_plant(&record, 0.0, &RunVariation::from_seed(0)).unwrap();
+        SimServos::new(plant, tables).unwrap()
+    }
+}
+
+/// A run of the shipped MLP + PID over the emulated bus; the emulator's ink and the outcome.
+pub fn hw_run(
+    dir: &Path,
+    upper: &Path,
+    faults: Faults,
+) -> (Result<HwOutcome, String>, Vec<[f64; 2]>, PathBuf) {
+    let log_path = dir.join("hw.mcap");
+    let (out, emu, closed) = hw_run_into(upper, faults, &log_path);
+    closed.unwrap();
+    (out, emu.backend().drawn_uv_m.clone(), log_path)
+}
+
+/// The arm of a run over the emulated bus on `port`, connected.
+pub fn run_plant(port: TTYPort) -> DxlPlant<TTYPort> {
+    run_plant_with(port, |_| {})
+}
+
+/// [`run_plant`] with its settings edited by `edit` first.
+pub fn run_plant_with(port: TTYPort, edit: impl FnOnce(&mut DriverParams)) -> DxlPlant<TTYPort> {
+    let robot = Robot::crane_x7_with_pen().unwrap();
+    let mut params = DriverParams::crane_x7(&robot);
+    // the test machine is not real time: a single stall is not what these tests are about
+    // (the late-tick rule still stands, and the slow-bus test trips it)
+    params.max_gap_secs = 0.5;
+    // nor is the emulator: its Bus Watchdog at the longest (2.54 s), so that a stall of the
+    // machine is not a watchdog stop (`a_driver_that_falls_silent…` tests the real setting)
+    params.bus_watchdog_20ms = 127;
+    edit(&mut params);
+    DxlPlant::connect(Bus::new(port, TIMEOUT), params, robot).unwrap()
+}
+
+/// [`hw_run`] into a log at `log_path`: the outcome, the emulator as it ended, and how the log
+/// closed.
+pub fn hw_run_into(
+    upper: &Path,
+    faults: Faults,
+    log_path: &Path,
+) -> (
+    Result<HwOutcome, String>,
+    Emulator<TTYPort, SimServos>,
+    Result<(), String>,
+) {
+    let _one = serial();
+    let stop = Arc::new(AtomicBool::new(false));
+    let (port, emu) = serve(sim_backend(upper), faults, stop.clone());
+    let mut plant = run_plant(port);
+    let record = UpperRecord::read(upper).unwrap();
+    let mut log = TrialLog::create(log_path, &Default::default()).unwrap();
+    let run = HwRun {
+        upper: &record,
+        lower: Some(lower()),
+        settings: RunSettings::paper(), // what the direct simulation below runs with
+        start_tolerance_rad: 0.1,
+    };
+    let out = run_autonomous(
+        &mut plant,
+        run,
+        &mut log,
+        &mut WallClock::default(),
+        &AtomicBool::new(false),
+    );
+    let closed = log.finish().map(|_| ()).map_err(|e| e.to_string());
+    drop(plant);
+    stop.store(true, Ordering::Relaxed);
+    (out.map_err(|e| e.to_string()), emu.join().unwrap(), closed)
+}
