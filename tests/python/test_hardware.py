@@ -173,6 +173,17 @@ def torque_flags(link: Path) -> list[int]:
         port.closePort()
 
 
+def held(link: Path) -> bool:
+    """Whether every servo holds the arm by its own position control: torque on, Operating
+    Mode 3, Bus Watchdog off (so that it keeps holding without a host)."""
+    port, ph = sdk(link)
+    try:
+        read = [(ph.read1ByteTxRx(port, i, 64)[0], ph.read1ByteTxRx(port, i, 11)[0], ph.read1ByteTxRx(port, i, 98)[0]) for i in range(2, 10)]
+    finally:
+        port.closePort()
+    return read == [(1, 3, 0)] * 8
+
+
 def hw_run(exes, link: Path, teach: Path, out: Path, *extra: str) -> subprocess.Popen:
     """`fgil-hw run` of `teach` on the emulated arm at `link` into `out`, its pipes captured, with
     SIGINT at its default whatever the test runner left (a child of a script may inherit it
@@ -187,7 +198,7 @@ def hw_run(exes, link: Path, teach: Path, out: Path, *extra: str) -> subprocess.
     )
 
 
-def test_ctrl_c_brakes_turns_the_torque_off_and_closes_the_log(exes, emulator, tmp_path):
+def test_ctrl_c_brakes_holds_the_arm_and_closes_the_log(exes, emulator, tmp_path):
     from fgil.trial import load_trial
 
     link, teach = emulator
@@ -206,15 +217,15 @@ def test_ctrl_c_brakes_turns_the_torque_off_and_closes_the_log(exes, emulator, t
     stdout, stderr = proc.communicate(timeout=20)
     assert proc.returncode == 128 + signal.SIGINT, stderr
     assert "interrupted" in stdout and "panicked" not in stderr
-    assert torque_flags(link) == [0] * 8, "every servo's torque is off"
+    assert held(link), "the servos hold the arm"
     t = load_trial(out / "run.mcap")
     assert len(t["time_secs"]) > 100 and len(t["nn_cmd_theta_rad"]) > 10
 
 
-def test_a_file_size_limit_brakes_and_turns_the_torque_off(exes, emulator, tmp_path):
+def test_a_file_size_limit_brakes_and_holds_the_arm(exes, emulator, tmp_path):
     """Under `ulimit -f` the log's write crosses the limit mid-run: SIGXFSZ at its default
     action killed the driver with the torque on (exit 153, no message); caught, the write fails
-    with "File too large" and the run ends as any failed run does: brake, torque off, exit 1."""
+    with "File too large" and the run ends as any failed run does: brake, hold, exit 1."""
     import resource
 
     link, teach = emulator
@@ -233,12 +244,12 @@ def test_a_file_size_limit_brakes_and_turns_the_torque_off(exes, emulator, tmp_p
     )
     assert r.returncode == 1, (r.returncode, r.stderr)
     assert "File too large" in r.stderr and "panicked" not in r.stderr, r.stderr
-    assert torque_flags(link) == [0] * 8, "every servo's torque is off"
+    assert held(link), "the servos hold the arm"
 
 
 def test_a_run_whose_bus_dies_keeps_and_prints_its_log(exes, tmp_path):
     """The emulated arm dies mid-run (SIGKILL: no answers, its pty gone): the driver faults,
-    cannot confirm the torque off and says so (exit 1). Its log is the record of what the arm
+    can neither hold the arm nor confirm the torque off, and says so (exit 1). Its log is the record of what the arm
     did: it used to stay under its partial name, unprinted; now it is closed, kept under its
     name and printed."""
     from fgil.trial import load_trial
@@ -253,10 +264,7 @@ def test_a_run_whose_bus_dies_keeps_and_prints_its_log(exes, tmp_path):
             text=True,
             env={**os.environ, "RUST_BACKTRACE": "0"},
         )
-        deadline = time.monotonic() + 30
-        while not list(out.glob("*.partial-*")) and time.monotonic() < deadline:
-            time.sleep(0.05)
-        time.sleep(1.0)
+        wait_for_file(out, "run.partial-*.mcap", run)  # among the ticks
         proc.kill()
         stdout, stderr = run.communicate(timeout=60)
     finally:
@@ -269,7 +277,7 @@ def test_a_run_whose_bus_dies_keeps_and_prints_its_log(exes, tmp_path):
     assert len(load_trial(out / "run.mcap")["time_secs"]) > 100
 
 
-def test_a_second_ctrl_c_still_brakes_and_turns_the_torque_off(exes, emulator, tmp_path):
+def test_a_second_ctrl_c_still_brakes_and_holds_the_arm(exes, emulator, tmp_path):
     """Ctrl-C pressed twice: the second used to end the process at once, the torque on (the
     servos' watchdog the only stop). On the arm a second signal waits for the stop to finish."""
     link, teach = emulator
@@ -281,7 +289,7 @@ def test_a_second_ctrl_c_still_brakes_and_turns_the_torque_off(exes, emulator, t
     proc.send_signal(signal.SIGINT)
     stdout, stderr = proc.communicate(timeout=20)
     assert proc.returncode == 128 + signal.SIGINT, stderr
-    assert torque_flags(link) == [0] * 8, "every servo's torque is off"
+    assert held(link), "the servos hold the arm"
     assert str(out / "run.mcap") in stdout, stdout
 
 
@@ -321,7 +329,7 @@ def test_a_real_time_run_is_entered_or_refused_before_the_torque(exes, emulator,
         assert not list((tmp_path / "run").glob("*.mcap")), "refused before any log"
     else:
         assert proc.returncode == 128 + signal.SIGINT and "interrupted" in stdout, stderr
-    assert torque_flags(link) == [0] * 8
+    assert held(link) or torque_flags(link) == [0] * 8, "held after a run, never on after a refusal"
 
 
 def test_reboot_restarts_the_servos_asked_and_only_those_that_shut_down(exes, emulator):
@@ -342,19 +350,32 @@ def test_reboot_restarts_the_servos_asked_and_only_those_that_shut_down(exes, em
     assert r.returncode == 1 and "not one of the arm's servos" in r.stderr, r.stderr
 
 
-def test_a_run_refuses_an_arm_far_from_the_start_pose(exes, emulator, tmp_path):
+def test_a_run_moves_the_arm_to_its_start_and_park_and_limp_do_what_they_say(exes, emulator, tmp_path):
+    """The emulated arm stands at the start of one line; a playback of another moves it there
+    first under the servos' position control (the log says how), then `park` takes it to the
+    rest pose and leaves it held, and only `limp` turns the torque off."""
+    from mcap.reader import make_reader
+
     link, _ = emulator
     other = tmp_path / "other.mcap"
     subprocess.run([exes[1], "teach", "--shape", "line-5", "--height", "0cm", "--out", other], check=True, capture_output=True)
-    r = subprocess.run(
-        [exes[0], "run", "--port", link, "--baud", str(BAUD), "--upper", other, "--out", tmp_path / "run", "--start-tolerance", "0.01"],
-        capture_output=True,
-        text=True,
-        env={**os.environ, "RUST_BACKTRACE": "0"},
-    )
-    assert r.returncode != 0 and "from the start pose" in r.stderr, r.stderr
-    assert torque_flags(link) == [0] * 8, "refused before the torque came on"
-    assert not list((tmp_path / "run").glob("*.mcap")), "no log, not even a partial one"
+    env = {**os.environ, "RUST_BACKTRACE": "0"}
+    hw = [exes[0], "playback", "--port", link, *LAX, "--baud", str(BAUD), "--upper", other, "--out", tmp_path / "run"]
+    r = subprocess.run([*hw, "--start-tolerance", "0.2"], capture_output=True, text=True, env=env)
+    assert r.returncode == 1 and "--start-tolerance" in r.stderr, r.stderr
+    r = subprocess.run(hw, capture_output=True, text=True, env=env)
+    assert r.returncode == 0, r.stderr
+    with open(tmp_path / "run" / "run.mcap", "rb") as f:
+        events = [m.data for _, _, m in make_reader(f).iter_messages(topics=["/runtime/event"])]
+    assert any(b"moved to the start pose under the servos' position control" in e for e in events), events
+    assert held(link)
+    bus = ["--port", link, "--baud", str(BAUD)]
+    r = subprocess.run([exes[0], "park", *bus], capture_output=True, text=True, env=env)
+    assert r.returncode == 0 and "parked in" in r.stdout, r.stderr
+    assert held(link), "parked and held"
+    r = subprocess.run([exes[0], "limp", *bus], capture_output=True, text=True, env=env)
+    assert r.returncode == 0 and "torque off" in r.stdout, r.stderr
+    assert torque_flags(link) == [0] * 8
 
 
 def test_teach_playback_and_collect_on_the_emulated_arms(exes, emulator, tmp_path):
@@ -367,12 +388,6 @@ def test_teach_playback_and_collect_on_the_emulated_arms(exes, emulator, tmp_pat
     link, teach = emulator
     env = {**os.environ, "RUST_BACKTRACE": "0"}
     taught = tmp_path / "hw_teach.mcap"
-    subprocess.run([hw, "teach", "--port", link, *LAX, "--height", "0cm", "--secs", "1", "--out", taught], check=True, capture_output=True, env=env)
-    t = load_trial(taught)
-    assert len(t["time_secs"]) == 500 and "nib_position_m" in t
-    assert abs(t["follower_theta_rad"] - t["follower_theta_rad"][0]).max() < 0.05, "force-free holds a still arm"
-    r = subprocess.run([sim, "run", "--model", ROOT / "assets/models/mlp/mlp.safetensors", "--upper", taught, "--height", "0cm", "--out", tmp_path / "sim"], capture_output=True, text=True, env=env)
-    assert r.returncode == 0, r.stderr
     leader = tmp_path / "ttyLeader"
     proc = subprocess.Popen([hw, "emulate", "--link", leader, "--upper", teach], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     try:
@@ -387,11 +402,18 @@ def test_teach_playback_and_collect_on_the_emulated_arms(exes, emulator, tmp_pat
         assert r.returncode == 0, r.stderr
         b = load_trial(bil)
         assert "leader_theta_rad" in b and len(b["leader_theta_rad"]) == 500
+        # (each arm's stop lifted its pen: the follower is taught from there)
+        subprocess.run([hw, "teach", "--port", link, *LAX, "--height", "0cm", "--secs", "1", "--out", taught], check=True, capture_output=True, env=env)
+        t = load_trial(taught)
+        assert len(t["time_secs"]) == 500 and "nib_position_m" in t
+        assert abs(t["follower_theta_rad"] - t["follower_theta_rad"][0]).max() < 0.05, "force-free holds a still arm"
+        r = subprocess.run([sim, "run", "--model", ROOT / "assets/models/mlp/mlp.safetensors", "--upper", taught, "--height", "0cm", "--out", tmp_path / "sim"], capture_output=True, text=True, env=env)
+        assert r.returncode == 0, r.stderr
         r = subprocess.run([hw, "playback", "--port", link, *LAX, "--upper", teach, "--out", tmp_path / "pb"], capture_output=True, text=True, env=env)
         assert r.returncode == 0, r.stdout + r.stderr
         assert len(load_trial(tmp_path / "pb" / "run.mcap")["time_secs"]) > 100
-        # now the follower stands where playback left it, the leader at the start: the 4-channel
-        # law would pull them together at once; refused before the torque comes on
+        # now the follower stands where playback left it, the leader where collect did: the
+        # 4-channel law would pull them together at once; refused before the loop starts
         r = subprocess.run(collect, capture_output=True, text=True, env=env)
         assert r.returncode == 1 and "apart on axis" in r.stderr, r.stderr
     finally:

@@ -28,8 +28,9 @@ fn options(cmd: &clap::Command, sub: &str) -> BTreeMap<String, Shown> {
 
 /// The simulator's plant: the board, its variation and the log's timing topic.
 const SIM_ONLY: [&str; 3] = ["height", "seed", "no-timing"];
-/// The hardware's plant: the bus, the torque ramp, the watchdog, the scheduler, the start.
-const HW_ONLY: [&str; 7] = [
+/// The hardware's plant: the bus, the torque ramp, the watchdog, the scheduler, the start, and
+/// what the servos do after a stop (a simulated run ends with its world).
+const HW_ONLY: [&str; 8] = [
     "port",
     "baud",
     "timeout-ms",
@@ -37,6 +38,7 @@ const HW_ONLY: [&str; 7] = [
     "max-gap-ms",
     "rt-priority",
     "start-tolerance",
+    "on-stop",
 ];
 
 fn compare(sub: &str) {

@@ -4,6 +4,7 @@
 use crate::bus::Port;
 use crate::plant::{DxlPlant, HwError};
 use fgil_core::control_loop::{Plant, PlantFault, Tick, FOLLOWER, LEADER};
+use std::time::{Duration, Instant};
 
 /// The arms the loop drives.
 pub struct Arms<P: Port> {
@@ -46,9 +47,25 @@ impl<P: Port> Plant for Arms<P> {
             .or_else(|| self.leader.as_mut().and_then(DxlPlant::fault))
     }
 
+    /// Both arms brake together, tick by tick, then each is handed to its servos before
+    /// either moves: one arm's brake or lift must not leave the other's bus silent past its
+    /// Bus Watchdog (the leader used to trip and fall while the follower braked).
     fn halt(&mut self) -> Result<(), HwError> {
-        let f = self.follower.halt();
-        let l = self.leader.as_mut().map_or(Ok(()), DxlPlant::halt);
-        f.and(l)
+        let Some(leader) = self.leader.as_mut() else {
+            return self.follower.halt();
+        };
+        let f = &mut self.follower;
+        let (mut fb, mut lb) = (f.brake_start(), leader.brake_start());
+        let period = Duration::from_secs_f64(fgil_core::robot::crane_x7::CONTROL_PERIOD_SECS);
+        let deadline = Instant::now() + Duration::from_secs_f64(f.brake_secs());
+        while Instant::now() < deadline {
+            let t0 = Instant::now();
+            f.brake_tick(&mut fb);
+            leader.brake_tick(&mut lb);
+            std::thread::sleep(period.saturating_sub(t0.elapsed()));
+        }
+        let (fh, lh) = (f.rest_hold(), leader.rest_hold());
+        let (fm, lm) = (f.rest_move(), leader.rest_move());
+        fh.and(lh).and(fm).and(lm)
     }
 }

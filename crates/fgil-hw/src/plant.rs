@@ -12,16 +12,16 @@
 //! from 0 to 1: the arm neither sags (a limp arm ramped from zero falls while the ramp lasts)
 //! nor gets the controller's full correction at once.
 
+mod brake;
 mod posture;
 mod rest;
 
+pub use brake::Braking;
 pub use posture::{MoveLimits, MoveReport};
 pub use rest::{OnStop, LIFT_M};
 
 use crate::bus::{Bus, BusError, Port};
 use crate::table::{addr, check_settings, read_limits, Model, Servo, ServoLimits, CURRENT_MODE};
-use fgil_core::blocks::controller::hold_torque_nm;
-use fgil_core::blocks::ArmParams;
 use fgil_core::control_loop::{Plant, PlantFault, Tick};
 use fgil_core::robot::{crane_x7, Robot};
 use fgil_core::CoreError;
@@ -671,50 +671,12 @@ impl<P: Port> Plant for DxlPlant<P> {
     }
 
     fn halt(&mut self) -> Result<(), HwError> {
-        if self.mode == Mode::Current {
-            self.brake();
-        }
+        self.brake();
         self.rest()
     }
 }
 
 impl<P: Port> DxlPlant<P> {
-    /// Holds the arm where it is for `brake_secs` (the hold law with the gravity model) at the
-    /// control period, within a wall-clock deadline; stops at the first failed read (on a
-    /// failing bus the angles are not known, and holding on stale ones is worse than letting
-    /// the torque go off).
-    fn brake(&mut self) {
-        let p = ArmParams::crane_x7();
-        let hold = self.theta.clone();
-        let mut prev = self.theta.clone();
-        let period = Duration::from_secs_f64(self.params.period_secs);
-        let deadline = Instant::now() + Duration::from_secs_f64(self.params.brake_secs);
-        while Instant::now() < deadline {
-            let t0 = Instant::now();
-            if self.sync_state().is_err() {
-                return;
-            }
-            let Ok(g) = self.robot.gravity_torques(&self.theta) else {
-                return;
-            };
-            for i in 0..hold.len() {
-                let omega = (self.theta[i] - prev[i]) / self.params.period_secs;
-                let tau = hold_torque_nm(&p, i, hold[i], self.theta[i], omega) + g[i];
-                let raw = self.params.servos[i].current_raw(tau, self.params.tau_max_nm[i]);
-                self.goal[2 * i..2 * i + 2].copy_from_slice(&raw.to_le_bytes());
-            }
-            prev.copy_from_slice(&self.theta);
-            if self
-                .bus
-                .sync_write(&self.ids, addr::GOAL_CURRENT, 2, &self.goal)
-                .is_err()
-            {
-                return;
-            }
-            std::thread::sleep(period.saturating_sub(t0.elapsed()));
-        }
-    }
-
     /// Zero goal current, torque off (sent three times: a sync write has no answer), the bus
     /// watchdog cleared, then each servo's Torque Enable read back: an error names the
     /// servos that did not confirm.

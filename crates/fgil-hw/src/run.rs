@@ -150,6 +150,7 @@ pub fn run_autonomous<P: Port>(
     let moved = plant.start_at(
         &run.upper.theta_rad[..crane_x7::N_AXES],
         run.start_tolerance_rad,
+        stop,
     )?;
     let input_names = (run.lower.as_ref())
         .map(|l| l.weights().meta.input_channel_names())

@@ -155,3 +155,25 @@ fn a_run_starts_from_wherever_the_arm_rests() {
     );
     assert!((moved_in - there).abs() < 0.05, "{moved_in} vs {there}");
 }
+
+/// The rest pose is inside every servo's own range as RT sets them, and its nib stands well
+/// above the board (the first choice, the forearm folded down, put it below the board's
+/// plane: `park` never arrived).
+#[test]
+fn the_rest_pose_is_inside_the_servos_ranges_and_above_the_board() {
+    use fgil_core::robot::{crane_x7, Robot};
+    use fgil_hw::table::{CRANE_X7, CRANE_X7_POSITION_LIMITS_PULSE};
+    for ((s, (lo, hi)), q) in CRANE_X7
+        .iter()
+        .zip(CRANE_X7_POSITION_LIMITS_PULSE)
+        .zip(crane_x7::PARK_RAD)
+    {
+        let (lo, hi) = s.range_rad(lo, hi);
+        assert!(q > lo + 0.05 && q < hi - 0.05, "servo ID {}: {q} in {lo}…{hi}", s.id);
+    }
+    let robot = Robot::crane_x7_with_pen().unwrap();
+    let nib = robot.forward_kinematics(&crane_x7::PARK_RAD).unwrap();
+    let board = fgil_sim::board::BoardParams::at_height(0.0).unwrap();
+    let above = nib.translation.vector.z - board.surface_z_m();
+    assert!(above > 0.1, "the nib {above} m above the board");
+}

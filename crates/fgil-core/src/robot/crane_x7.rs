@@ -48,9 +48,11 @@ pub const IK_SEED_RAD: [f64; N_AXES] = [0.0, -0.35, 0.0, -2.2, 0.0, -0.6, 0.0, G
 pub const GRIP_PEN_RAD: f64 = 0.2;
 
 /// The rest pose of a stop that parks the arm (`fgil-hw park`, `--on-stop park`) [rad]: the
-/// project's choice, the forearm folded back along the upright upper arm (little gravity
-/// torque on J2 and J4, the nib far above the board), the pen still gripped.
-pub const PARK_RAD: [f64; N_AXES] = [0.0, 0.0, 0.0, -2.6, 0.0, -0.5, 0.0, GRIP_PEN_RAD];
+/// project's choice, the upper arm upright and the forearm level (a small gravity torque on
+/// J2, every axis well inside its limits), the pen pointing down with the nib 25 cm out and
+/// 14 cm above the board, still gripped. (Folding the forearm down along the upper arm put
+/// the nib below the board's plane.)
+pub const PARK_RAD: [f64; N_AXES] = [0.0, 0.0, 0.0, -1.57, 0.0, -1.5, 0.0, GRIP_PEN_RAD];
 
 /// The project's URDF with the hand and pen (`assets/crane_x7/crane_x7_pen.urdf`); the joint
 /// limits are read from it.

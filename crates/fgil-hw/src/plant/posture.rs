@@ -11,6 +11,7 @@
 use super::{DxlPlant, HwError, Mode};
 use crate::bus::Port;
 use crate::table::{addr, CURRENT_MODE, POSITION_MODE};
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
 /// How a move under the servos' position control may go.
@@ -87,6 +88,12 @@ impl<P: Port> DxlPlant<P> {
     /// Watchdog off): goals, gains and profile written and read back first, then the mode
     /// switch with the arm limp for as long as its packets take.
     pub fn hold_here(&mut self, limits: &MoveLimits) -> Result<(), HwError> {
+        self.take_hold(limits)?;
+        self.settle()
+    }
+
+    /// [`Self::hold_here`] but for the wait to settle: a few packets.
+    pub(super) fn take_hold(&mut self, limits: &MoveLimits) -> Result<(), HwError> {
         limits.validate()?;
         self.sync_state_patiently()?;
         let goal: Vec<f64> = self.theta.clone();
@@ -99,14 +106,13 @@ impl<P: Port> DxlPlant<P> {
             self.limp_secs = switched.elapsed().as_secs_f64();
             self.mode = Mode::Holding;
         }
-        self.disarm_watchdog()?;
-        self.settle()
+        self.disarm_watchdog()
     }
 
     /// Waits until the held arm is at rest (every axis slower than [`AT_REST_RAD_S`] at three
     /// watches in a row), at most [`SETTLE_SECS`]: a move that began while the hand-over
     /// still rang would start from where the arm swung to.
-    fn settle(&mut self) -> Result<(), HwError> {
+    pub(super) fn settle(&mut self) -> Result<(), HwError> {
         let began = Instant::now();
         let (mut prev, mut prev_t, mut calm) = (self.theta.clone(), began, 0);
         while calm < 3 && began.elapsed().as_secs_f64() < SETTLE_SECS {
@@ -130,6 +136,16 @@ impl<P: Port> DxlPlant<P> {
         target_rad: &[f64],
         limits: &MoveLimits,
     ) -> Result<MoveReport, HwError> {
+        self.move_until(target_rad, limits, &AtomicBool::new(false))
+    }
+
+    /// [`Self::move_to`] that `stop` (Ctrl-C) ends where the arm stands, still held.
+    fn move_until(
+        &mut self,
+        target_rad: &[f64],
+        limits: &MoveLimits,
+        stop: &AtomicBool,
+    ) -> Result<MoveReport, HwError> {
         if self.mode != Mode::Holding {
             return Err(HwError::Setup(
                 "a move needs the arm held (hold_here)".into(),
@@ -146,26 +162,28 @@ impl<P: Port> DxlPlant<P> {
         let planned = far / limits.speed_rad_s + limits.speed_rad_s / limits.accel_rad_s2;
         let start: Vec<f64> = self.theta.clone();
         self.write_position_goals(target_rad, Some(&start), limits)?;
-        self.watch_move(target_rad, limits, 2.0 * planned + 3.0)
+        self.watch_move(target_rad, limits, 2.0 * planned + 3.0, stop)
     }
 
     /// Holds the arm, moves it to `pose_rad` — from above: first to the pose
     /// [`LIFT_M`](super::LIFT_M) back along the pen from it, so that the pen does not drag
     /// across the board on the way — and refuses to go on unless every axis stands within
-    /// `tolerance_rad` of it: where a run starts.
+    /// `tolerance_rad` of it: where a run starts. `stop` (Ctrl-C) ends the move where the arm
+    /// stands, still held.
     pub fn start_at(
         &mut self,
         pose_rad: &[f64],
         tolerance_rad: f64,
+        stop: &AtomicBool,
     ) -> Result<MoveReport, HwError> {
         let moves = self.params.moves;
         self.hold_here(&moves)?;
         let above = self.lifted_from(pose_rad);
         let first = match above {
-            Some(q) => Some(self.move_to(&q, &moves)?),
+            Some(q) => Some(self.move_until(&q, &moves, stop)?),
             None => None, // no pose above it within the limits: straight there
         };
-        let mut moved = self.move_to(pose_rad, &moves)?;
+        let mut moved = self.move_until(pose_rad, &moves, stop)?;
         if let Some(f) = first {
             moved.secs += f.secs;
             moved.fastest_rad_s = moved.fastest_rad_s.max(f.fastest_rad_s);
@@ -179,6 +197,7 @@ impl<P: Port> DxlPlant<P> {
         target_rad: &[f64],
         limits: &MoveLimits,
         timeout_secs: f64,
+        stop: &AtomicBool,
     ) -> Result<MoveReport, HwError> {
         let began = Instant::now();
         let (mut fastest, mut prev, mut prev_t) = (0.0f64, self.theta.clone(), began);
@@ -209,12 +228,21 @@ impl<P: Port> DxlPlant<P> {
                     fastest_rad_s: fastest,
                 });
             }
-            if secs > timeout_secs {
+            if stop.load(Ordering::Relaxed) {
                 self.stop_where_it_stands(limits)?;
-                return Err(HwError::Setup(format!(
-                    "the move did not arrive within {timeout_secs:.1} s: an axis is still {error_rad:.3} rad from its goal (blocked, or too heavy for {:.0} % drive?); held where it stands",
-                    limits.drive_fraction * 100.0
-                )));
+                return Err(HwError::Setup(
+                    "interrupted during the move: the servos hold the arm where it stands".into(),
+                ));
+            }
+            if secs > timeout_secs {
+                let axis = farthest(&self.theta, target_rad);
+                let at = (self.theta[axis], target_rad[axis]);
+                self.stop_where_it_stands(limits)?;
+                let what = format!(
+                    "the move did not arrive within {timeout_secs:.1} s: it stands at {:.3} rad, {error_rad:.3} from its goal {:.3} (blocked, or too heavy for {:.0} % drive?); held where it stands",
+                    at.0, at.1, limits.drive_fraction * 100.0
+                );
+                return Err(self.axis_error(axis, &what));
             }
             prev.copy_from_slice(&self.theta);
             prev_t = now;
@@ -423,4 +451,10 @@ impl<P: Port> DxlPlant<P> {
         let name = fgil_core::robot::crane_x7::AXES.get(axis).unwrap_or(&"?");
         HwError::Setup(format!("axis {axis} ({name}): {what}"))
     }
+}
+
+/// The axis farthest from its goal.
+fn farthest(theta_rad: &[f64], goal_rad: &[f64]) -> usize {
+    let off = |i: usize| (theta_rad[i] - goal_rad[i]).abs();
+    (0..theta_rad.len()).fold(0, |m, i| if off(i) > off(m) { i } else { m })
 }

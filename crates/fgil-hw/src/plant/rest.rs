@@ -26,18 +26,22 @@ pub enum OnStop {
 
 impl<P: Port> DxlPlant<P> {
     /// [`DriverParams::on_stop`](super::DriverParams::on_stop): the arm held (after a lift or
-    /// a move to the rest pose), or limp. If it cannot be held, its torque is turned off and
-    /// the error says so.
+    /// a move to the rest pose), or limp: [`Self::rest_hold`], then [`Self::rest_move`].
     pub fn rest(&mut self) -> Result<(), HwError> {
+        self.rest_hold()?;
+        self.rest_move()
+    }
+
+    /// The first half of a rest, a few packets: the arm in its servos' hands (or limp). If it
+    /// cannot be held, its torque is turned off and the error says so. Two arms take it one
+    /// after the other before either moves (a second arm's watchdog must not wait for the
+    /// first's settling).
+    pub fn rest_hold(&mut self) -> Result<(), HwError> {
         let moves = self.params.moves;
-        // a servo that shut down is limp until rebooted: the others hold where they stand
-        let shut_down = matches!(self.fault, Some(PlantFault::Actuator { .. }));
-        let goal = match (self.params.on_stop, shut_down) {
-            (OnStop::Limp, _) => return self.torque_off(),
-            (_, true) | (OnStop::Hold, _) => None,
-            (OnStop::Park, false) => Some(self.params.park_rad.clone()),
-        };
-        if let Err(e) = self.hold_here(&moves) {
+        if self.params.on_stop == OnStop::Limp {
+            return self.torque_off();
+        }
+        if let Err(e) = self.take_hold(&moves) {
             let off = match self.torque_off() {
                 Ok(()) => "its torque is off".to_string(),
                 Err(o) => o.to_string(),
@@ -50,11 +54,29 @@ impl<P: Port> DxlPlant<P> {
                 "the arm could not be held by its servos{after} ({e}): {off}"
             )));
         }
-        let lift = self.params.on_stop == OnStop::Hold && !shut_down;
-        let goal = goal.or_else(|| lift.then(|| self.lifted_pose()).flatten());
+        Ok(())
+    }
+
+    /// The second half: the held arm settles, then lifts its pen ([`OnStop::Hold`]) or goes
+    /// to the rest pose ([`OnStop::Park`]) — neither after a servo shut down (it is limp until
+    /// rebooted: the others hold where they stand).
+    pub fn rest_move(&mut self) -> Result<(), HwError> {
+        if !self.held() {
+            return Ok(());
+        }
+        self.settle()?;
+        let shut_down = matches!(self.fault, Some(PlantFault::Actuator { .. }));
+        let goal = match (self.params.on_stop, shut_down) {
+            (_, true) | (OnStop::Limp, _) => None,
+            (OnStop::Hold, false) => self.lifted_pose(), // none within the limits: stay
+            (OnStop::Park, false) => Some(self.params.park_rad.clone()),
+        };
         match goal {
-            Some(q) => self.move_to(&q, &moves).map(|_| ()),
-            None => Ok(()), // no lift within the limits: held where it stands
+            Some(q) => {
+                let moves = self.params.moves;
+                self.move_to(&q, &moves).map(|_| ())
+            }
+            None => Ok(()),
         }
     }
 

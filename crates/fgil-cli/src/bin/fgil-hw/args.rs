@@ -19,10 +19,11 @@ pub enum Command {
     /// List the arm's servos (ID, model, firmware, temperature, voltage, shutdown); exits
     /// non-zero if one is missing, not the model expected, or shut down.
     Check(BusArgs),
-    /// One autonomous run on the real arm: the upper layer from a record (its first angles
-    /// are the start pose: the arm must stand there), the network every 20 ms with the PID,
-    /// the hybrid controller every 2 ms at 500 Hz. Writes DIR/run.mcap and prints the loop's
-    /// timing. Ctrl-C brakes, turns the torque off and closes the log.
+    /// One autonomous run on the real arm: the servos' own position control moves the arm to
+    /// the record's first angles (from above, over seconds), then the network every 20 ms
+    /// with the PID, the hybrid controller every 2 ms at 500 Hz. Writes DIR/run.mcap and
+    /// prints the loop's timing. Every stop (the end, a fault, Ctrl-C) brakes, then does
+    /// what --on-stop says, and closes the log.
     Run(RunArgs),
     /// Direct teaching on the real arm: force-free control (gravity and friction compensated;
     /// the twist joint and the gripper held) while you guide the pen, for SECS seconds or
@@ -35,6 +36,12 @@ pub enum Command {
     /// Bilateral teleoperation with two arms, each on its own bus: the 4-channel law between
     /// them, for SECS seconds or until Ctrl-C. Writes FILE.mcap with both arms' topics.
     Collect(CollectArgs),
+    /// Move the arm to its rest pose under the servos' own position control and leave it
+    /// held there, torque on (it keeps holding after this program exits).
+    Park(BusArgs),
+    /// Turn the torque off: the arm falls unless something holds it. Only this command and
+    /// `--on-stop limp` do.
+    Limp(BusArgs),
     /// Reboot servos that shut down (overload, overheating, …: `check` names them), or those
     /// given with --id: each restarts with its torque off and its errors cleared. Exits
     /// non-zero if one does not come back clear.
@@ -82,6 +89,34 @@ pub struct PortArgs {
     /// scheduler.
     #[arg(long)]
     pub rt_priority: Option<u8>,
+    /// What every stop ends with, once the arm has braked — the end, a fault, Ctrl-C, an
+    /// error: `hold` lifts the pen 3 cm along its axis and leaves the arm to the servos' own
+    /// position control, torque on (it keeps holding if this program dies); `park` moves it
+    /// to the rest pose and holds it there; `limp` turns the torque off (the arm falls unless
+    /// something holds it).
+    #[arg(long, value_enum, default_value_t = OnStopArg::Hold)]
+    pub on_stop: OnStopArg,
+}
+
+/// `--on-stop`'s values: [`fgil_hw::plant::OnStop`].
+#[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
+pub enum OnStopArg {
+    /// Pen lifted, arm held by the servos.
+    Hold,
+    /// Moved to the rest pose and held.
+    Park,
+    /// Torque off.
+    Limp,
+}
+
+impl From<OnStopArg> for fgil_hw::plant::OnStop {
+    fn from(a: OnStopArg) -> Self {
+        match a {
+            OnStopArg::Hold => Self::Hold,
+            OnStopArg::Park => Self::Park,
+            OnStopArg::Limp => Self::Limp,
+        }
+    }
 }
 
 /// The options of `run`.
@@ -99,8 +134,8 @@ pub struct RunArgs {
     /// The run's settings (the same options as `fgil-sim run`).
     #[command(flatten)]
     pub settings: RunSettingsArgs,
-    /// How far from the record's start pose an axis may stand [rad] (at most half the
-    /// supervisor's tracking bound).
+    /// How far from the record's start pose an axis may stand once moved there [rad] (at
+    /// most half the supervisor's tracking bound).
     #[arg(long, default_value_t = fgil_hw::run::MAX_START_TOLERANCE_RAD)]
     pub start_tolerance: f64,
     /// Output directory.
@@ -140,8 +175,8 @@ pub struct PlaybackArgs {
     /// Brake and settle (the same options as `fgil-sim playback`).
     #[command(flatten)]
     pub end: EndArgs,
-    /// How far from the record's start pose an axis may stand [rad] (at most half the
-    /// supervisor's tracking bound).
+    /// How far from the record's start pose an axis may stand once moved there [rad] (at
+    /// most half the supervisor's tracking bound).
     #[arg(long, default_value_t = fgil_hw::run::MAX_START_TOLERANCE_RAD)]
     pub start_tolerance: f64,
     /// Output directory.

@@ -1,8 +1,8 @@
 //! One function per subcommand of `fgil-hw`.
 
 use crate::args::{
-    BusArgs, CollectArgs, Command, EmulateArgs, EncodeArgs, PlaybackArgs, PortArgs, RebootArgs,
-    RunArgs, TeachArgs,
+    BusArgs, CollectArgs, Command, EmulateArgs, EncodeArgs, OnStopArg, PlaybackArgs, PortArgs,
+    RebootArgs, RunArgs, TeachArgs,
 };
 use crate::models::{shipped_model, Shipped};
 use crate::signals::stop_flag;
@@ -31,6 +31,8 @@ pub fn run_command(command: Command) -> Result<ExitCode> {
         Command::Teach(a) => teach(&a).map(|()| ExitCode::SUCCESS),
         Command::Playback(a) => playback(&a).map(|()| ExitCode::SUCCESS),
         Command::Collect(a) => collect(&a).map(|()| ExitCode::SUCCESS),
+        Command::Park(a) => park(&a).map(|()| ExitCode::SUCCESS),
+        Command::Limp(a) => limp(&a).map(|()| ExitCode::SUCCESS),
         Command::Reboot(a) => reboot(&a),
         Command::Emulate(a) => emulate(&a).map(|()| ExitCode::SUCCESS),
         Command::Encode(a) => encode_op(&a).map(|()| ExitCode::SUCCESS),
@@ -212,7 +214,7 @@ fn run(a: RunArgs) -> Result<()> {
     let record = UpperRecord::read(&a.upper)?;
     check_tolerance(a.start_tolerance)?;
     let log_path = run_log(&a.out, &[a.upper.as_path(), model.as_path()])?;
-    let mut plant = arm_at_start(&a.port, &record, a.start_tolerance)?;
+    let mut plant = arm(&a.port)?;
     let mut meta = record_metadata("autonomous", &record, &a.upper)?;
     meta.insert("model".into(), model.display().to_string());
     let run = HwRun {
@@ -221,7 +223,7 @@ fn run(a: RunArgs) -> Result<()> {
         settings,
         start_tolerance_rad: a.start_tolerance,
     };
-    let stopped = ("run", "the arm braked and its torque is off");
+    let stopped = ("run", stopped_as(a.port.on_stop));
     logged(&log_path, &meta, stopped, |log, stop| {
         run_autonomous(&mut plant, run, log, &mut WallClock::default(), stop)
     })
@@ -235,15 +237,40 @@ fn real_time(port: &PortArgs) -> Result<Option<fgil_hw::realtime::RealTime>> {
         .transpose()?)
 }
 
-/// The arm on `port`, refused unless it stands within `tolerance_rad` of `record`'s start.
-fn arm_at_start(
-    port: &PortArgs,
-    record: &UpperRecord,
-    tolerance_rad: f64,
-) -> Result<DxlPlant<serialport::TTYPort>> {
-    let mut plant = arm(port)?;
-    plant.check_start_pose(&record.theta_rad[..crane_x7::N_AXES], tolerance_rad)?;
-    Ok(plant)
+/// What the arm was left as, in words, after a stop with `on_stop`.
+fn stopped_as(on_stop: OnStopArg) -> &'static str {
+    match on_stop {
+        OnStopArg::Hold => "the arm braked; its servos hold it, the pen lifted",
+        OnStopArg::Park => "the arm braked; its servos hold it at the rest pose",
+        OnStopArg::Limp => "the arm braked and its torque is off",
+    }
+}
+
+/// `fgil-hw park`: the rest pose, held by the servos.
+fn park(a: &BusArgs) -> Result<()> {
+    let robot = Robot::crane_x7_with_pen()?;
+    let params = DriverParams::crane_x7(&robot);
+    let mut plant = DxlPlant::connect(open(a)?, params, robot)?;
+    let moved = plant.park()?;
+    say!(
+        "parked in {:.1} s ({:.3} rad off at most): the servos hold the arm, torque on; `fgil-hw limp` lets it go",
+        moved.secs,
+        moved.error_rad
+    );
+    Ok(())
+}
+
+/// `fgil-hw limp`: torque off.
+fn limp(a: &BusArgs) -> Result<()> {
+    let robot = Robot::crane_x7_with_pen()?;
+    let params = DriverParams {
+        on_stop: fgil_hw::plant::OnStop::Limp,
+        ..DriverParams::crane_x7(&robot)
+    };
+    let mut plant = DxlPlant::connect(open(a)?, params, robot)?;
+    plant.torque_off()?;
+    say!("torque off: the arm is limp");
+    Ok(())
 }
 
 /// A run's log metadata: `mode`, the drawing and board of `record`, read from `upper`.
@@ -426,6 +453,7 @@ fn arm(a: &PortArgs) -> Result<DxlPlant<serialport::TTYPort>> {
     let robot = Robot::crane_x7_with_pen()?;
     let mut params = DriverParams::crane_x7(&robot);
     params.ramp_secs = a.ramp_secs;
+    params.on_stop = a.on_stop.into();
     params.max_gap_secs = a.max_gap_ms / 1e3; // DriverParams::validate refuses a bad value
     Ok(DxlPlant::connect(open(&a.bus)?, params, robot)?)
 }
@@ -436,8 +464,9 @@ fn logged_session(
     session: Session,
     out: &Path,
     meta: &BTreeMap<String, String>,
+    on_stop: OnStopArg,
 ) -> Result<()> {
-    let stopped = ("session", "the arms braked and their torque is off");
+    let stopped = ("session", stopped_as(on_stop));
     logged(out, meta, stopped, |log, stop| {
         run_session(&mut arms, session, log, &mut WallClock::default(), stop)
     })
@@ -535,7 +564,14 @@ fn teach(a: &TeachArgs) -> Result<()> {
         follower: arm(&a.port)?,
         leader: None,
     };
-    logged_session(arms, Session::Teach { secs: a.secs }, &a.out, &meta)
+    let on_stop = a.port.on_stop;
+    logged_session(
+        arms,
+        Session::Teach { secs: a.secs },
+        &a.out,
+        &meta,
+        on_stop,
+    )
 }
 
 fn playback(a: &PlaybackArgs) -> Result<()> {
@@ -544,7 +580,7 @@ fn playback(a: &PlaybackArgs) -> Result<()> {
     let record = UpperRecord::read(&a.upper)?;
     check_tolerance(a.start_tolerance)?;
     let out = run_log(&a.out, &[a.upper.as_path()])?;
-    let mut plant = arm_at_start(&a.port, &record, a.start_tolerance)?;
+    let mut plant = arm(&a.port)?;
     let meta = record_metadata("playback", &record, &a.upper)?;
     let run = HwRun {
         upper: &record,
@@ -552,7 +588,7 @@ fn playback(a: &PlaybackArgs) -> Result<()> {
         settings,
         start_tolerance_rad: a.start_tolerance,
     };
-    let stopped = ("playback", "the arm braked and its torque is off");
+    let stopped = ("playback", stopped_as(a.port.on_stop));
     logged(&out, &meta, stopped, |log, stop| {
         run_autonomous(&mut plant, run, log, &mut WallClock::default(), stop)
     })
@@ -585,6 +621,7 @@ fn collect(a: &CollectArgs) -> Result<()> {
         Session::Bilateral { secs: a.secs },
         &a.out,
         &meta,
+        a.port.on_stop,
     )
 }
 
