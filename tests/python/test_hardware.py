@@ -100,6 +100,29 @@ def test_the_sdk_talks_to_the_emulated_servos(emulated):
         port.closePort()
 
 
+def test_the_sdk_bulk_reads_and_maps_indirect_addresses(emulated):
+    """The SDK's GroupBulkRead (instruction 0x92: each servo its own address and length) and
+    indirect addresses (RT's ROS 2 driver maps its goals and present values so): Indirect
+    Address 1–4 of servo 2 pointed at Present Position, Indirect Data 1–4 read it."""
+    port, ph = sdk(emulated)
+    try:
+        bulk = dxl.GroupBulkRead(port, ph)
+        assert bulk.addParam(2, 132, 4) and bulk.addParam(3, 7, 1)
+        assert bulk.txRxPacket() == dxl.COMM_SUCCESS
+        pos = bulk.getData(2, 132, 4)
+        assert bulk.getData(3, 7, 1) == 3, "servo 3's ID"
+        for k in range(4):
+            assert ph.write2ByteTxRx(port, 2, 168 + 2 * k, 132 + k) == (dxl.COMM_SUCCESS, 0)
+        mapped, res, err = ph.read4ByteTxRx(port, 2, 224)
+        assert (res, err) == (dxl.COMM_SUCCESS, 0) and mapped == pos, (mapped, pos)
+        _, res, err = ph.read1ByteTxRx(port, 2, 634)
+        assert res == dxl.COMM_SUCCESS and err == 7, "the second block lies past the emulated table"
+        for k in range(4):  # back to their own data, as they power up
+            ph.write2ByteTxRx(port, 2, 168 + 2 * k, 224 + k)
+    finally:
+        port.closePort()
+
+
 def captured(op) -> bytes:
     """The bytes the SDK writes for `op(port, ph)`, read off the other end of a pty."""
     master, slave = os.openpty()

@@ -18,6 +18,8 @@
 //! is heard by the servo it names and, when broadcast (sync read and write), by every servo;
 //! and in current control (the CRANE-X7's mode) "stops" is a goal current of 0, no drive.
 
+mod indirect;
+
 use crate::bus::Port;
 use crate::packet::{encode, instruction, Parser, ALERT_BIT, BROADCAST_ID, MAX_PACKET_BYTES};
 use crate::servo_firmware::{Firmware, PWM_FULL};
@@ -94,6 +96,7 @@ impl ServoTable {
         t.put(addr::GOAL_POSITION, &servo.zero_pulse.to_le_bytes());
         t.put(addr::PRESENT_INPUT_VOLTAGE, &120u16.to_le_bytes());
         t.put(addr::PRESENT_TEMPERATURE, &[35]);
+        t.reset_indirect();
         t
     }
 
@@ -269,6 +272,13 @@ pub struct Faults {
     /// This servo (ID) refuses every write to its goal values (Data Range Error), as one whose
     /// goals a tripped Bus Watchdog locks does, from the first packet on.
     pub locked_goals: Option<u8>,
+    /// The USB adapter's latency timer: the answers to each instruction reach the host this
+    /// long after the servos sent them (an FTDI adapter's default is 16 ms; the udev rule of
+    /// docs/hardware.md sets 1 ms). Acts from the first packet on.
+    pub usb_latency: Duration,
+    /// The servos' current loop: the torque that drives the arm follows what the servo asks
+    /// for as a first-order lag of this time constant (zero: at once).
+    pub current_lag: Duration,
 }
 
 /// The bus of servos on `port`.
@@ -296,6 +306,10 @@ pub struct Emulator<P: Port, B: Backend> {
     started: bool,
     /// When the arm last advanced a period.
     last_step: Instant,
+    /// The torque each servo's current loop delivers [N·m] ([`Faults::current_lag`]).
+    flowing_nm: Vec<f64>,
+    /// The latency of this instruction's answers is paid ([`Faults::usb_latency`]).
+    latency_paid: bool,
 }
 
 impl<P: Port, B: Backend> Emulator<P, B> {
@@ -318,6 +332,8 @@ impl<P: Port, B: Backend> Emulator<P, B> {
             drive_nm: vec![0.0; servos.len()],
             started: false,
             last_step: Instant::now(),
+            flowing_nm: vec![0.0; servos.len()],
+            latency_paid: false,
         }
     }
 
@@ -346,6 +362,7 @@ impl<P: Port, B: Backend> Emulator<P, B> {
             while let Some(frame) = self.parser.next_frame() {
                 let Ok(f) = frame else { continue }; // a corrupt instruction gets no answer
                 self.hear(f.id);
+                self.latency_paid = false;
                 let params = self.parser.params().to_vec();
                 self.serve(f.id, f.instruction, &params)?;
             }
@@ -394,13 +411,16 @@ impl<P: Port, B: Backend> Emulator<P, B> {
 
     /// One period of the arm: what each servo drives, then the backend.
     fn step_world(&mut self) -> Result<(), String> {
-        for ((f, t), d) in self
-            .firmware
-            .iter_mut()
-            .zip(&self.servos)
-            .zip(&mut self.drive_nm)
-        {
-            *d = f.drive_nm(t, PERIOD_SECS);
+        let lag = self.faults.current_lag.as_secs_f64();
+        let follow = match lag > 0.0 {
+            true => 1.0 - (-PERIOD_SECS / lag).exp(),
+            false => 1.0,
+        };
+        let servos = self.firmware.iter_mut().zip(&self.servos);
+        let out = self.drive_nm.iter_mut().zip(&mut self.flowing_nm);
+        for ((f, t), (d, flowing)) in servos.zip(out) {
+            *flowing += follow * (f.drive_nm(t, PERIOD_SECS) - *flowing);
+            *d = *flowing;
         }
         self.backend.step(&mut self.servos, &self.drive_nm)?;
         self.inject_shutdown();
@@ -467,6 +487,17 @@ impl<P: Port, B: Backend> Emulator<P, B> {
                     }
                 }
             }
+            instruction::BULK_READ => {
+                // (ID, address, length) five bytes each; answered in the order asked
+                for item in p.chunks_exact(5) {
+                    let a = u16::from_le_bytes([item[1], item[2]]);
+                    let n = u16::from_le_bytes([item[3], item[4]]);
+                    if let Some(i) = self.index(item[0]) {
+                        let data = self.range(i, a, n).unwrap_or_default();
+                        self.status(item[0], 0, &data)?;
+                    }
+                }
+            }
             instruction::REBOOT => {
                 if let Some(i) = self.index(id) {
                     self.status(id, 0, &[])?; // acknowledged before the restart
@@ -514,12 +545,29 @@ impl<P: Port, B: Backend> Emulator<P, B> {
 
     fn range(&self, i: usize, a: u16, n: u16) -> Option<Vec<u8>> {
         let (a, n) = (usize::from(a), usize::from(n));
-        self.servos[i].bytes.get(a..a + n).map(<[u8]>::to_vec)
+        self.servos[i].read_range(a..a + n)
     }
 
-    /// Writes into servo `i`'s table; the status error code (0; an access error for EEPROM
-    /// with the torque on or past the table; else what [`ServoTable::refuses`] says).
+    /// Writes into servo `i`'s table, Indirect Data where its addresses point; the status
+    /// error code of the first part refused (0 if none).
     fn write_table(&mut self, i: usize, a: u16, data: &[u8]) -> u8 {
+        let runs = self.servos[i].write_runs(usize::from(a), data);
+        let mut code = 0;
+        for (to, bytes) in runs {
+            let c = match u16::try_from(to) {
+                Ok(to) => self.write_direct(i, to, &bytes),
+                Err(_) => ACCESS_ERROR,
+            };
+            if code == 0 {
+                code = c;
+            }
+        }
+        code
+    }
+
+    /// Writes into servo `i`'s table at `a`; the status error code (0; an access error for
+    /// EEPROM with the torque on or past the table; else what [`ServoTable::refuses`] says).
+    fn write_direct(&mut self, i: usize, a: u16, data: &[u8]) -> u8 {
         let t = &mut self.servos[i];
         let end = usize::from(a) + data.len();
         let eeprom = a < addr::TORQUE_ENABLE;
@@ -571,6 +619,10 @@ impl<P: Port, B: Backend> Emulator<P, B> {
         }
         if on && !f.delay.is_zero() {
             std::thread::sleep(f.delay);
+        }
+        if !self.latency_paid && !f.usb_latency.is_zero() {
+            std::thread::sleep(f.usb_latency); // once per instruction: its answers come together
+            self.latency_paid = true;
         }
         // A client that stopped reading, or hung up, loses its answer, as on a real bus: a
         // failed write is never the emulator's end. Which error a hang-up gives depends on

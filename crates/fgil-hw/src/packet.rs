@@ -38,6 +38,8 @@ pub mod instruction {
     pub const SYNC_READ: u8 = 0x82;
     /// Write the same range of several servos in one packet; none answers.
     pub const SYNC_WRITE: u8 = 0x83;
+    /// Bulk read (each servo its own address and length; the emulator answers it).
+    pub const BULK_READ: u8 = 0x92;
     /// A servo's answer.
     pub const STATUS: u8 = 0x55;
 }

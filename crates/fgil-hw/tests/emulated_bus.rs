@@ -705,3 +705,82 @@ fn a_homing_offset_is_accepted() {
     stop.store(true, Ordering::Relaxed);
     emu.join().unwrap();
 }
+
+/// An FTDI adapter's default latency timer (16 ms: every answer that late) cannot carry a
+/// 500 Hz loop: the run stops on the late-write rule at once, not on stale angles (the udev
+/// rule of docs/hardware.md sets it to 1 ms).
+#[test]
+fn the_usb_adapter_s_default_latency_stops_the_run() {
+    let tmp = tempfile::tempdir().unwrap();
+    let upper = teach(tmp.path());
+    let faults = Faults {
+        usb_latency: Duration::from_millis(16),
+        ..Default::default()
+    };
+    let (out, _, _) = hw_run(tmp.path(), &upper, faults);
+    let end = out.unwrap().end;
+    assert!(
+        matches!(end.plant_fault, Some(PlantFault::Deadline { .. })) && end.ticks < 50,
+        "{end:?}"
+    );
+}
+
+/// A backend that stands still and keeps what J1's servo drives, period by period.
+struct Driven(Vec<f64>);
+
+impl Backend for Driven {
+    fn step(&mut self, _servos: &mut [ServoTable], drive_nm: &[f64]) -> Result<(), String> {
+        self.0.push(drive_nm[0]);
+        Ok(())
+    }
+}
+
+/// The emulated current loop as a first-order lag: a torque asked for at once flows as
+/// 1 − e^(−t/τ) of it (τ = 10 ms: 63 % after five 2 ms periods).
+#[test]
+fn the_servos_current_loop_lags_as_a_first_order_loop() {
+    let _one = serial();
+    let stop = Arc::new(AtomicBool::new(false));
+    let faults = Faults {
+        current_lag: Duration::from_millis(10),
+        ..Default::default()
+    };
+    let standing = |t: &mut [ServoTable]| {
+        at_seed(t);
+        Driven(Vec::new())
+    };
+    let (port, emu) = serve(standing, faults, stop.clone());
+    let robot = Robot::crane_x7_with_pen().unwrap();
+    let params = DriverParams {
+        on_stop: OnStop::Limp,
+        ramp_secs: 0.0,
+        ..DriverParams::crane_x7(&robot)
+    };
+    let mut plant = DxlPlant::connect(Bus::new(port, TIMEOUT), params, robot).unwrap();
+    plant.enable().unwrap();
+    let tau_nm = [0.5; fgil_core::robot::crane_x7::N_AXES];
+    for k in 0..20 {
+        let tick = fgil_core::control_loop::Tick {
+            k,
+            t_ns: k * 2_000_000,
+            t_secs: k as f64 * 0.002,
+        };
+        plant.write(0, tick, &tau_nm).unwrap();
+    }
+    plant.halt().unwrap();
+    drop(plant);
+    stop.store(true, Ordering::Relaxed);
+    let driven = emu.join().unwrap().backend().0.clone();
+    let first = driven.iter().position(|&d| d > 0.0).unwrap();
+    let asked = CRANE_X7[0].torque_nm(CRANE_X7[0].current_raw(0.5, f64::INFINITY));
+    let share = |k: usize| driven[first + k] / asked;
+    let want = |k: usize| 1.0 - (-(k as f64 + 1.0) * 0.002 / 0.010).exp();
+    for k in [0, 4, 14] {
+        assert!(
+            (share(k) - want(k)).abs() < 1e-9,
+            "period {k}: {} vs {}",
+            share(k),
+            want(k)
+        );
+    }
+}

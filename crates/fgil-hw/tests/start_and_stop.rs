@@ -169,7 +169,11 @@ fn the_rest_pose_is_inside_the_servos_ranges_and_above_the_board() {
         .zip(crane_x7::PARK_RAD)
     {
         let (lo, hi) = s.range_rad(lo, hi);
-        assert!(q > lo + 0.05 && q < hi - 0.05, "servo ID {}: {q} in {lo}…{hi}", s.id);
+        assert!(
+            q > lo + 0.05 && q < hi - 0.05,
+            "servo ID {}: {q} in {lo}…{hi}",
+            s.id
+        );
     }
     let robot = Robot::crane_x7_with_pen().unwrap();
     let nib = robot.forward_kinematics(&crane_x7::PARK_RAD).unwrap();
