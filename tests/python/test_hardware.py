@@ -442,3 +442,27 @@ def test_teach_playback_and_collect_on_the_emulated_arms(exes, emulator, tmp_pat
     finally:
         proc.send_signal(signal.SIGTERM)
         proc.wait(timeout=10)
+
+
+def test_identify_writes_a_calibration_that_check_reports_and_runs_load(exes, emulator, tmp_path):
+    """`identify` on the emulated arm (the nominal one: every taken constant within 5 % of 1),
+    its file reported by `check`; a file that is not a calibration is refused before the bus
+    is opened, naming the key."""
+    import json
+
+    link, _ = emulator
+    env = {**os.environ, "RUST_BACKTRACE": "0"}
+    cal = tmp_path / "cal.json"
+    bus = ["--port", link, "--baud", str(BAUD)]
+    r = subprocess.run([exes[0], "identify", *bus, *LAX, "--out", cal], capture_output=True, text=True, env=env, timeout=180)
+    assert r.returncode == 0 and str(cal) in r.stdout, r.stderr
+    c = json.loads(cal.read_text())
+    assert c["format"] == "fgil-calibration/1" and all(abs(s - 1.0) < 0.05 for s in c["torque_scale"]), c["torque_scale"]
+    assert held(link), "identify ends as every stop does"
+    r = subprocess.run([exes[0], "check", *bus, "--calibration", cal], capture_output=True, text=True, env=env)
+    assert r.returncode == 0 and f"calibration {cal}" in r.stdout, r.stdout + r.stderr
+    c["torque_scale"][1] = 9.0
+    bad = tmp_path / "bad.json"
+    bad.write_text(json.dumps(c))
+    r = subprocess.run([exes[0], "check", "--port", tmp_path / "no-such-port", "--calibration", bad], capture_output=True, text=True, env=env)
+    assert r.returncode == 1 and "'torque_scale'" in r.stderr, r.stderr

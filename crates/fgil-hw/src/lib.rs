@@ -11,6 +11,7 @@ pub mod arms;
 pub mod bus;
 pub mod crc;
 pub mod emulator;
+pub mod identify;
 mod log_entry;
 pub mod log_queue;
 #[cfg(test)]

@@ -79,6 +79,9 @@ pub struct DriverParams {
     pub moves: MoveLimits,
     /// The rest pose of [`OnStop::Park`] and `fgil-hw park` [rad].
     pub park_rad: Vec<f64>,
+    /// The arm's calibration (`fgil-hw identify`): its torque-constant scales convert every
+    /// torque to current, its friction and pen are the observer's (nominal: none loaded).
+    pub calibration: crate::identify::calibration::Calibration,
 }
 
 impl DriverParams {
@@ -115,6 +118,7 @@ impl DriverParams {
         if self.park_rad.len() != n {
             return bad("one park angle per servo");
         }
+        self.calibration.validate()?;
         self.moves.validate()
     }
 
@@ -135,6 +139,7 @@ impl DriverParams {
             on_stop: OnStop::Hold,
             moves: MoveLimits::GENTLE,
             park_rad: crane_x7::PARK_RAD.to_vec(),
+            calibration: crate::identify::calibration::Calibration::nominal(),
         }
     }
 }
@@ -360,6 +365,26 @@ impl<P: Port> DxlPlant<P> {
         self.limp_secs
     }
 
+    /// Servo `i`'s goal current for a joint torque: by its calibrated constant, within the
+    /// driver's current clamp.
+    fn goal_raw(&self, i: usize, s: &crate::table::Servo, tau_nm: f64) -> i16 {
+        let scale = self.params.calibration.torque_scale[i];
+        s.current_raw(tau_nm / scale, self.params.tau_max_nm[i])
+    }
+
+    /// The torques the last goal currents command, by the nominal constants [N·m]: what
+    /// calibration regresses (it allocates: not for the loop).
+    pub fn commanded_nm(&self) -> Vec<f64> {
+        (self.params.servos.iter().enumerate())
+            .map(|(i, s)| s.torque_nm(i16::from_le_bytes([self.goal[2 * i], self.goal[2 * i + 1]])))
+            .collect()
+    }
+
+    /// The calibration the driver runs with.
+    pub fn calibration(&self) -> &crate::identify::calibration::Calibration {
+        &self.params.calibration
+    }
+
     /// Whether the servos' own position control holds the arm.
     pub fn held(&self) -> bool {
         self.mode == Mode::Holding
@@ -400,7 +425,11 @@ impl<P: Port> DxlPlant<P> {
     pub fn limits(&self) -> ArmLimits {
         ArmLimits {
             joint_limits_rad: self.params.joint_limits_rad.clone(),
-            tau_max_nm: self.params.tau_max_nm.clone(),
+            // the current clamps, in true torque
+            tau_max_nm: (self.params.tau_max_nm.iter())
+                .zip(&self.params.calibration.torque_scale)
+                .map(|(t, s)| t * s)
+                .collect(),
             velocity_limit_rad_s: self.own.iter().map(|l| l.velocity_limit_rad_s).collect(),
         }
     }
@@ -646,7 +675,7 @@ impl<P: Port> Plant for DxlPlant<P> {
                 true => self.gravity[i] + scale * (tau_ref_nm[i] - self.gravity[i]),
                 false => tau_ref_nm[i],
             };
-            let raw = s.current_raw(tau, self.params.tau_max_nm[i]);
+            let raw = self.goal_raw(i, s, tau);
             self.goal[2 * i..2 * i + 2].copy_from_slice(&raw.to_le_bytes());
         }
         match self

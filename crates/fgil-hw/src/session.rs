@@ -10,7 +10,7 @@ use crate::plant::{DxlPlant, HwError};
 use crate::run::{run_to_rest, HwOutcome, HwSink, Looping};
 use fgil_core::blocks::{ArmParams, BilateralController};
 use fgil_core::control_loop::{ControlLoop, Drive, SafetyLimits};
-use fgil_core::robot::{crane_x7, Robot};
+use fgil_core::robot::crane_x7;
 use fgil_core::schedule::{Clock, Rates};
 use fgil_core::session::RunSettings;
 use fgil_core::tick::{ArmObserver, ObserverParams};
@@ -33,7 +33,8 @@ pub enum Session {
 
 /// The observers of an arm, primed at rest where it stands with gravity held.
 pub(crate) fn primed<P: Port>(plant: &mut DxlPlant<P>) -> Result<ArmObserver, HwError> {
-    let mut obs = ArmObserver::new(Robot::crane_x7_with_pen()?, &ObserverParams::crane_x7())?;
+    let cal = plant.calibration();
+    let mut obs = ArmObserver::new(cal.robot()?, &cal.observer_params())?;
     let theta = plant.angles()?.to_vec();
     obs.update(&theta)?;
     let g = obs.gravity_nm().to_vec();

@@ -18,6 +18,9 @@ pub struct SimServos {
     pub drawn_uv_m: Vec<[f64; 2]>,
     /// The nib's height above the board, one per step [m]: the ground truth of a stop.
     pub nib_above_board_m: Vec<f64>,
+    /// Each servo's true torque per ampere over the nominal one the driver assumes: an arm
+    /// that is not the nominal one (1: nominal).
+    pub torque_scale: Vec<f64>,
 }
 
 impl SimServos {
@@ -33,6 +36,7 @@ impl SimServos {
             tau: vec![0.0; n],
             drawn_uv_m: Vec::new(),
             nib_above_board_m: Vec::new(),
+            torque_scale: vec![1.0; n],
         };
         s.present(servos)?;
         Ok(s)
@@ -49,7 +53,9 @@ impl SimServos {
             let s = t.servo;
             let pos = s.pulse(self.theta[i]);
             let vel = (s.direction * self.omega[i] / rpm_lsb).round() as i32;
-            let cur = s.current_raw(applied.get(i).copied().unwrap_or(0.0), f64::INFINITY);
+            // the current that flows for the torque applied, at the servo's true constant
+            let tau = applied.get(i).copied().unwrap_or(0.0) / self.torque_scale[i];
+            let cur = s.current_raw(tau, f64::INFINITY);
             t.put(addr::PRESENT_POSITION, &pos.to_le_bytes());
             t.put(addr::PRESENT_VELOCITY, &vel.to_le_bytes());
             t.put(addr::PRESENT_CURRENT, &cur.to_le_bytes());
@@ -60,7 +66,9 @@ impl SimServos {
 
 impl Backend for SimServos {
     fn step(&mut self, servos: &mut [ServoTable], drive_nm: &[f64]) -> Result<(), String> {
-        self.tau.copy_from_slice(drive_nm);
+        for ((t, d), k) in self.tau.iter_mut().zip(drive_nm).zip(&self.torque_scale) {
+            *t = d * k;
+        }
         let period_ns = (crane_x7::CONTROL_PERIOD_SECS * 1e9).round() as u64;
         let tick = Tick {
             k: self.k,

@@ -18,6 +18,7 @@ pub mod error;
 pub mod font;
 mod log_tick;
 pub mod operator;
+pub mod pen_urdf;
 pub mod plant;
 mod run_parts;
 pub mod scene;

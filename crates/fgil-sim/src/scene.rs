@@ -138,9 +138,20 @@ impl Arm {
         plant: &PlantParams,
         q0: &[f64],
     ) -> SimResult<Self> {
+        Self::with_urdf(world, robot, crane_x7::PEN_URDF, plant, q0)
+    }
+
+    /// [`Arm::new`] whose bodies are `urdf`'s (an arm that is not the nominal one).
+    pub(crate) fn with_urdf(
+        world: &mut PhysicsWorld,
+        robot: &Robot,
+        urdf: &str,
+        plant: &PlantParams,
+        q0: &[f64],
+    ) -> SimResult<Self> {
         let mut bodies = ArmBodies::build(
             world,
-            crane_x7::PEN_URDF,
+            urdf,
             &crane_x7::AXES,
             plant.clone(),
             &Isometry3::identity(),

@@ -60,7 +60,7 @@ impl<P: Port> DxlPlant<P> {
         for i in 0..b.hold.len() {
             let omega = (self.theta[i] - b.prev[i]) / self.params.period_secs;
             let tau = hold_torque_nm(&p, i, b.hold[i], self.theta[i], omega) + g[i];
-            let raw = self.params.servos[i].current_raw(tau, self.params.tau_max_nm[i]);
+            let raw = self.goal_raw(i, &self.params.servos[i], tau);
             self.goal[2 * i..2 * i + 2].copy_from_slice(&raw.to_le_bytes());
         }
         b.prev.copy_from_slice(&self.theta);

@@ -18,7 +18,7 @@ pub struct Cli {
 pub enum Command {
     /// List the arm's servos (ID, model, firmware, temperature, voltage, shutdown); exits
     /// non-zero if one is missing, not the model expected, or shut down.
-    Check(BusArgs),
+    Check(CheckArgs),
     /// One autonomous run on the real arm: the servos' own position control moves the arm to
     /// the record's first angles (from above, over seconds), then the network every 20 ms
     /// with the PID, the hybrid controller every 2 ms at 500 Hz. Writes DIR/run.mcap and
@@ -36,6 +36,12 @@ pub enum Command {
     /// Bilateral teleoperation with two arms, each on its own bus: the 4-channel law between
     /// them, for SECS seconds or until Ctrl-C. Writes FILE.mcap with both arms' topics.
     Collect(CollectArgs),
+    /// Calibrate the arm: from its rest pose, an excitation of its six nib axes (about 24 s,
+    /// the nib kept 3 cm above the board) in current control, then a least-squares fit of
+    /// each joint's torque constant, Coulomb and viscous friction; writes FILE (JSON) for
+    /// `--calibration`. Weigh the pen first (`--pen-mass`): its mass is not separable from
+    /// J2's torque constant by this excitation.
+    Identify(IdentifyArgs),
     /// Move the arm to its rest pose under the servos' own position control and leave it
     /// held there, torque on (it keeps holding after this program exits).
     Park(BusArgs),
@@ -96,6 +102,24 @@ pub struct PortArgs {
     /// something holds it).
     #[arg(long, value_enum, default_value_t = OnStopArg::Hold)]
     pub on_stop: OnStopArg,
+    /// A calibration written by `fgil-hw identify`: its torque constants turn every torque
+    /// into current, its friction and pen are the observer's. Default: the nominal arm.
+    #[arg(long)]
+    pub calibration: Option<PathBuf>,
+}
+
+/// The options of `identify`.
+#[derive(clap::Args)]
+pub struct IdentifyArgs {
+    /// The bus and the arm on it.
+    #[command(flatten)]
+    pub port: PortArgs,
+    /// The pen's mass as weighed, gripped as in every run [kg] (the URDF's: 0.02).
+    #[arg(long, default_value_t = 0.02)]
+    pub pen_mass: f64,
+    /// Output calibration file (JSON).
+    #[arg(long)]
+    pub out: PathBuf,
 }
 
 /// `--on-stop`'s values: [`fgil_hw::plant::OnStop`].
@@ -203,6 +227,17 @@ pub struct CollectArgs {
     /// Output MCAP file.
     #[arg(long)]
     pub out: PathBuf,
+}
+
+/// The options of `check`.
+#[derive(clap::Args)]
+pub struct CheckArgs {
+    /// The bus.
+    #[command(flatten)]
+    pub bus: BusArgs,
+    /// A calibration to report (what `run --calibration` would load).
+    #[arg(long)]
+    pub calibration: Option<PathBuf>,
 }
 
 /// The options of `emulate`.

@@ -1,8 +1,8 @@
 //! One function per subcommand of `fgil-hw`.
 
 use crate::args::{
-    BusArgs, CollectArgs, Command, EmulateArgs, EncodeArgs, OnStopArg, PlaybackArgs, PortArgs,
-    RebootArgs, RunArgs, TeachArgs,
+    BusArgs, CheckArgs, CollectArgs, Command, EmulateArgs, EncodeArgs, IdentifyArgs, OnStopArg,
+    PlaybackArgs, PortArgs, RebootArgs, RunArgs, TeachArgs,
 };
 use crate::models::{shipped_model, Shipped};
 use crate::signals::stop_flag;
@@ -12,6 +12,7 @@ use fgil_core::schedule::WallClock;
 use fgil_hw::arms::Arms;
 use fgil_hw::bus::{Bus, CapturePort};
 use fgil_hw::emulator::{Emulator, Faults, ServoTable};
+use fgil_hw::identify::calibration::Calibration;
 use fgil_hw::plant::{check, describe_fault, DriverParams, DxlPlant};
 use fgil_hw::run::{run_autonomous, HwOutcome, HwRun};
 use fgil_hw::session::{run_session, Session};
@@ -31,6 +32,7 @@ pub fn run_command(command: Command) -> Result<ExitCode> {
         Command::Teach(a) => teach(&a).map(|()| ExitCode::SUCCESS),
         Command::Playback(a) => playback(&a).map(|()| ExitCode::SUCCESS),
         Command::Collect(a) => collect(&a).map(|()| ExitCode::SUCCESS),
+        Command::Identify(a) => identify(&a).map(|()| ExitCode::SUCCESS),
         Command::Park(a) => park(&a).map(|()| ExitCode::SUCCESS),
         Command::Limp(a) => limp(&a).map(|()| ExitCode::SUCCESS),
         Command::Reboot(a) => reboot(&a),
@@ -81,8 +83,9 @@ fn open_hint(path: &Path, e: &serialport::Error) -> &'static str {
     }
 }
 
-fn check_arm(a: &BusArgs) -> Result<ExitCode> {
-    let mut bus = open(a)?;
+fn check_arm(a: &CheckArgs) -> Result<ExitCode> {
+    let cal = calibration(a.calibration.as_deref())?; // a bad file: said before the bus
+    let mut bus = open(&a.bus)?;
     let reports = check(&mut bus, &CRANE_X7);
     say!(
         "| axis | ID | expected | found | firmware | temperature [°C] | voltage [V] | shut down |"
@@ -123,7 +126,70 @@ fn check_arm(a: &BusArgs) -> Result<ExitCode> {
         "all {} servos answer with the models expected",
         reports.len()
     );
+    say!("{}", calibration_summary(a.calibration.as_deref(), &cal));
     Ok(ExitCode::SUCCESS)
+}
+
+/// The calibration of `path`, or the nominal arm's.
+fn calibration(path: Option<&Path>) -> Result<Calibration> {
+    Ok(match path {
+        Some(p) => Calibration::read(p)?,
+        None => Calibration::nominal(),
+    })
+}
+
+/// One line on the calibration a run would load.
+fn calibration_summary(path: Option<&Path>, cal: &Calibration) -> String {
+    let Some(p) = path else {
+        return "no calibration: the nominal torque constants, friction and pen (`fgil-hw identify` writes one; `--calibration FILE` loads it)".into();
+    };
+    let scales: Vec<String> = (crane_x7::AXES.iter().zip(&cal.torque_scale))
+        .filter(|(_, s)| **s != 1.0)
+        .map(|(a, s)| format!("{a} ×{s:.3}"))
+        .collect();
+    format!(
+        "calibration {}: torque constants {}, pen {:.0} g",
+        p.display(),
+        if scales.is_empty() {
+            "nominal".into()
+        } else {
+            scales.join(", ")
+        },
+        cal.pen_mass_kg * 1e3
+    )
+}
+
+/// `fgil-hw identify`: excitation, fit, file.
+fn identify(a: &IdentifyArgs) -> Result<()> {
+    use fgil_hw::identify::{excite, fit::fit, Excitation};
+    if !(a.pen_mass.is_finite() && (0.0..=0.5).contains(&a.pen_mass)) {
+        bail!("--pen-mass {}: within 0–0.5 kg", a.pen_mass);
+    }
+    fgil_log::staged::check_destination(&a.out, "json", &[])?;
+    let _rt = real_time(&a.port)?;
+    let mut plant = arm(&a.port)?;
+    let stop = stop_flag()?;
+    let rec = excite(&mut plant, &Excitation::crane_x7(), &stop)?;
+    let cal = Calibration::from_fits(fit(&rec, a.pen_mass)?, a.pen_mass);
+    cal.write(&a.out)?;
+    for f in &cal.fits {
+        let taken = cal.torque_scale[f.axis] == f.torque_scale;
+        say!(
+            "{}: torque constant ×{:.3} ± {:.3}, Coulomb {:.3} N·m, viscous {:.3} N·m·s/rad{}",
+            crane_x7::AXES[f.axis],
+            f.torque_scale,
+            f.torque_scale_std,
+            f.coulomb_nm,
+            f.viscous_nms_per_rad,
+            if taken {
+                ""
+            } else {
+                " (not tight enough: nominal kept)"
+            }
+        );
+    }
+    say!("{}", a.out.display());
+    Ok(())
 }
 
 fn reboot(a: &RebootArgs) -> Result<ExitCode> {
@@ -450,10 +516,12 @@ fn arm(a: &PortArgs) -> Result<DxlPlant<serialport::TTYPort>> {
     if !(a.ramp_secs.is_finite() && (0.0..=10.0).contains(&a.ramp_secs)) {
         bail!("--ramp-secs {}: between 0 and 10", a.ramp_secs);
     }
-    let robot = Robot::crane_x7_with_pen()?;
+    let cal = calibration(a.calibration.as_deref())?;
+    let robot = cal.robot()?;
     let mut params = DriverParams::crane_x7(&robot);
     params.ramp_secs = a.ramp_secs;
     params.on_stop = a.on_stop.into();
+    params.calibration = cal;
     params.max_gap_secs = a.max_gap_ms / 1e3; // DriverParams::validate refuses a bad value
     Ok(DxlPlant::connect(open(&a.bus)?, params, robot)?)
 }
@@ -606,11 +674,13 @@ fn collect(a: &CollectArgs) -> Result<()> {
         bail!("--leader-port is the follower's --port; each arm has its own bus");
     }
     let follower = arm(&a.port)?;
+    // the leader is another arm: `--calibration` is the follower's, the leader nominal
     let leader = arm(&PortArgs {
         bus: BusArgs {
             port: a.leader_port.clone(),
             ..a.port.bus.clone()
         },
+        calibration: None,
         ..a.port
     })?;
     logged_session(

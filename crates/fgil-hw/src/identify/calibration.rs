@@ -1,0 +1,193 @@
+//! A calibration of the arm: what [`super::fit`] found, kept where it is trustworthy, written
+//! to a file that runs load (`fgil-hw run --calibration FILE`) and `check` reports.
+
+use super::fit::{JointFit, URDF_PEN_KG};
+use super::Recording;
+use crate::plant::HwError;
+use fgil_core::robot::{crane_x7, Robot};
+use fgil_core::tick::{ArmObserver, ObserverParams};
+use std::path::Path;
+
+/// The file's format tag.
+pub const FORMAT: &str = "fgil-calibration/1";
+/// A joint's scale and friction are taken when the scale's standard error is below this share
+/// of it…
+pub const MAX_SCALE_REL_STD: f64 = 0.02;
+/// …and the rigid-body torque it carried is this many times the fit's residual (a standard
+/// error says nothing of a model's bias: J1, which carries no gravity, passed the first rule
+/// at ×1.14 on the nominal arm).
+pub const MIN_RIGID_OVER_RESIDUAL: f64 = 50.0;
+
+/// Per axis: the torque-constant scale (true torque per ampere over the nominal), the RFOB's
+/// friction; the pen's mass; and the fits they came from.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Calibration {
+    /// [`FORMAT`].
+    pub format: String,
+    /// True over nominal torque per ampere, per axis (1: nominal, or not identified).
+    pub torque_scale: Vec<f64>,
+    /// Coulomb level per axis [N·m].
+    pub coulomb_nm: Vec<f64>,
+    /// Viscous coefficient per axis [N·m·s/rad].
+    pub viscous_nms_per_rad: Vec<f64>,
+    /// The pen's mass, as weighed [kg].
+    pub pen_mass_kg: f64,
+    /// Every joint's fit, taken or not.
+    pub fits: Vec<JointFit>,
+}
+
+impl Calibration {
+    /// The nominal arm: scales 1, the RFOB's nominal friction, the URDF's pen.
+    pub fn nominal() -> Self {
+        let f = ObserverParams::crane_x7().friction;
+        Self {
+            format: FORMAT.into(),
+            torque_scale: vec![1.0; crane_x7::N_AXES],
+            coulomb_nm: f.coulomb_nm,
+            viscous_nms_per_rad: f.viscous_nms_per_rad,
+            pen_mass_kg: URDF_PEN_KG,
+            fits: Vec::new(),
+        }
+    }
+
+    /// The nominal arm with a pen of `pen_kg` and each fit taken where it is tight (see
+    /// [`MAX_SCALE_REL_STD`] and [`MIN_RIGID_OVER_RESIDUAL`]).
+    pub fn from_fits(fits: Vec<JointFit>, pen_kg: f64) -> Self {
+        let mut c = Self::nominal();
+        c.pen_mass_kg = pen_kg;
+        for f in &fits {
+            let pinned = f.rigid_body_rms_nm > MIN_RIGID_OVER_RESIDUAL * f.residual_rms_nm;
+            if f.torque_scale_std < MAX_SCALE_REL_STD * f.torque_scale && pinned {
+                c.torque_scale[f.axis] = f.torque_scale;
+                c.coulomb_nm[f.axis] = f.coulomb_nm.max(0.0);
+                c.viscous_nms_per_rad[f.axis] = f.viscous_nms_per_rad.max(0.0);
+            }
+        }
+        c.fits = fits;
+        c
+    }
+
+    /// Refuses a file that is not a calibration of this arm, naming the key.
+    pub fn validate(&self) -> Result<(), HwError> {
+        let n = crane_x7::N_AXES;
+        let bad = |what: &str| Err(HwError::Setup(format!("calibration: {what}")));
+        if self.format != FORMAT {
+            return bad(&format!("'format' = {:?} is not {FORMAT:?}", self.format));
+        }
+        for (key, v) in [
+            ("torque_scale", &self.torque_scale),
+            ("coulomb_nm", &self.coulomb_nm),
+            ("viscous_nms_per_rad", &self.viscous_nms_per_rad),
+        ] {
+            if v.len() != n || v.iter().any(|x| !x.is_finite() || *x < 0.0) {
+                return bad(&format!("'{key}' must be {n} finite values ≥ 0"));
+            }
+        }
+        if self.torque_scale.iter().any(|s| !(0.5..=2.0).contains(s)) {
+            return bad("'torque_scale' outside 0.5–2 (a torque constant off by a factor of two is a wiring or a model error, not a calibration)");
+        }
+        if !(self.pen_mass_kg.is_finite() && (0.0..=0.5).contains(&self.pen_mass_kg)) {
+            return bad("'pen_mass_kg' within 0–0.5");
+        }
+        Ok(())
+    }
+
+    /// The robot model of the calibrated arm (its pen's mass).
+    pub fn robot(&self) -> Result<Robot, HwError> {
+        let urdf = fgil_sim::pen_urdf::with_pen_mass(crane_x7::PEN_URDF, self.pen_mass_kg)?;
+        Ok(Robot::from_urdf_str(&urdf, crane_x7::TOOL_LINK)?)
+    }
+
+    /// The RFOB's parameters with this friction.
+    pub fn observer_params(&self) -> ObserverParams {
+        let mut p = ObserverParams::crane_x7();
+        p.friction.coulomb_nm = self.coulomb_nm.clone();
+        p.friction.viscous_nms_per_rad = self.viscous_nms_per_rad.clone();
+        p
+    }
+
+    /// Reads and validates a calibration file.
+    pub fn read(path: &Path) -> Result<Self, HwError> {
+        let text = std::fs::read_to_string(path)
+            .map_err(|e| HwError::Setup(format!("calibration {}: {e}", path.display())))?;
+        let c: Self = serde_json::from_str(&text)
+            .map_err(|e| HwError::Setup(format!("calibration {}: {e}", path.display())))?;
+        c.validate()
+            .map_err(|e| HwError::Setup(format!("{}: {e}", path.display())))?;
+        Ok(c)
+    }
+
+    /// Writes it to `path` (a temporary name first, then renamed: a failed write leaves no
+    /// half file).
+    pub fn write(&self, path: &Path) -> Result<(), HwError> {
+        let io = |e: std::io::Error| HwError::Setup(format!("calibration {}: {e}", path.display()));
+        let text = serde_json::to_string_pretty(self)
+            .map_err(|e| HwError::Setup(format!("calibration: {e}")))?;
+        let tmp = path.with_extension("json.partial");
+        std::fs::write(&tmp, text + "\n").map_err(io)?;
+        std::fs::rename(&tmp, path).map_err(io)
+    }
+}
+
+/// The RFOB's reaction-torque estimate over `rec` (free motion: the truth is zero) with the
+/// model of `cal`, RMS per axis after its first second [N·m]: what a calibration removes.
+pub fn rfob_error_rms(rec: &Recording, cal: &Calibration) -> Result<Vec<f64>, HwError> {
+    let mut obs = ArmObserver::new(cal.robot()?, &cal.observer_params())?;
+    let n = crane_x7::N_AXES;
+    let skip = (1.0 / rec.dt_secs) as usize;
+    let (mut sum, mut count) = (vec![0.0; n], 0usize);
+    let mut tau = vec![0.0; n];
+    for (k, (q, t)) in rec.theta_rad.iter().zip(&rec.tau_cmd_nm).enumerate() {
+        let st = obs.update(q)?;
+        if k >= skip {
+            sum.iter_mut()
+                .zip(st.tau_res_nm)
+                .for_each(|(s, r)| *s += r * r);
+            count += 1;
+        }
+        tau.iter_mut()
+            .zip(t.iter().zip(&cal.torque_scale))
+            .for_each(|(o, (t, s))| *o = t * s);
+        obs.commit(&tau);
+    }
+    Ok(sum
+        .iter()
+        .map(|s| (s / count.max(1) as f64).sqrt())
+        .collect())
+}
+
+#[cfg(test)]
+mod tests {
+    #![allow(clippy::unwrap_used)]
+    use super::*;
+
+    /// A calibration written is read back as it was; a file that is not one is refused,
+    /// naming the key, before anything else.
+    #[test]
+    fn a_calibration_round_trips_and_a_bad_one_is_refused_by_key() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("cal.json");
+        let mut c = Calibration::nominal();
+        c.torque_scale[1] = 0.87;
+        c.pen_mass_kg = 0.07;
+        c.write(&path).unwrap();
+        assert_eq!(Calibration::read(&path).unwrap(), c);
+        for (edit, key) in [
+            (r#""format": "fgil-calibration/1""#, r#""format": "x""#),
+            ("0.87", "7.0"),
+            ("0.07", "-1.0"),
+        ] {
+            let text = std::fs::read_to_string(&path)
+                .unwrap()
+                .replacen(edit, key, 1);
+            std::fs::write(dir.path().join("bad.json"), text).unwrap();
+            let e = Calibration::read(&dir.path().join("bad.json"))
+                .unwrap_err()
+                .to_string();
+            let named = ["'format'", "'torque_scale'", "'pen_mass_kg'"];
+            assert!(named.iter().any(|k| e.contains(k)), "{e}");
+        }
+        let e = Calibration::read(&dir.path().join("none.json")).unwrap_err();
+        assert!(e.to_string().contains("none.json"), "{e}");
+    }
+}
