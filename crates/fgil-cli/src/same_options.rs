@@ -28,9 +28,10 @@ fn options(cmd: &clap::Command, sub: &str) -> BTreeMap<String, Shown> {
 
 /// The simulator's plant: the board, its variation and the log's timing topic.
 const SIM_ONLY: [&str; 3] = ["height", "seed", "no-timing"];
-/// The hardware's plant: the bus, the torque ramp, the watchdog, the scheduler, the start, and
-/// what the servos do after a stop (a simulated run ends with its world).
-const HW_ONLY: [&str; 8] = [
+/// The hardware's plant: the bus, the torque ramp, the watchdog, the scheduler, the start,
+/// what the servos do after a stop (a simulated run ends with its world), the arm's
+/// calibration (the simulator's arm is the nominal one).
+const HW_ONLY: [&str; 9] = [
     "port",
     "baud",
     "timeout-ms",
@@ -39,6 +40,7 @@ const HW_ONLY: [&str; 8] = [
     "rt-priority",
     "start-tolerance",
     "on-stop",
+    "calibration",
 ];
 
 fn compare(sub: &str) {

@@ -5,7 +5,8 @@
 //! Enable) refuse writes while the torque is on (access error), as the servos do. As the
 //! e-Manual has them: the factory table of each model (Current Limit, Velocity Limit, position
 //! limits, Shutdown), a Goal Current beyond the Current Limit refused (data range error, the
-//! old goal kept), and a change of Operating Mode setting Goal Current to the Current Limit. A sync write
+//! old goal kept), and a change of Operating Mode resetting the gains, the profile, Goal PWM
+//! and Goal Current ([`ServoTable::mode_switched`]). A sync write
 //! of Goal Current is one control period: the backend advances the arm with the currents of
 //! the servos whose torque is on and updates the present values. Faults can be injected: a
 //! servo that stops answering, corrupted CRCs, dropped answers, a slow bus, a servo that shuts
@@ -143,6 +144,21 @@ impl ServoTable {
     pub fn u16_at(&self, address: u16) -> u16 {
         let a = usize::from(address);
         u16::from_le_bytes([self.bytes[a], self.bytes[a + 1]])
+    }
+
+    /// What a change of Operating Mode resets (e-Manual, Operating Mode (11)): the gains to
+    /// their factory values for the mode (Position P 800, I and D 0 here; the velocity and
+    /// feedforward gains are not emulated), Profile Velocity and Acceleration to 0, Goal PWM
+    /// to the PWM Limit and Goal Current to the Current Limit.
+    pub fn mode_switched(&mut self) {
+        let p = self.servo.model.default_position_p_gain();
+        self.put(addr::POSITION_D_GAIN, &[0, 0, 0, 0]); // D (80) and I (82)
+        self.put(addr::POSITION_P_GAIN, &p.to_le_bytes());
+        self.put(addr::PROFILE_ACCELERATION, &[0; 8]); // and Profile Velocity (112)
+        let pwm = self.u16_at(addr::PWM_LIMIT);
+        self.put(addr::GOAL_PWM, &pwm.to_le_bytes());
+        let current = self.u16_at(addr::CURRENT_LIMIT);
+        self.put(addr::GOAL_CURRENT, &current.to_le_bytes());
     }
 
     /// Whether the torque is on.
@@ -591,9 +607,7 @@ impl<P: Port, B: Backend> Emulator<P, B> {
             (usize::from(a)..end).contains(&torque) && data[torque - usize::from(a)] != 0;
         t.put(a, data);
         if switched {
-            // e-Manual, Operating Mode (11): a change sets Goal Current to the Current Limit
-            let limit = t.u16_at(addr::CURRENT_LIMIT);
-            t.put(addr::GOAL_CURRENT, &limit.to_le_bytes());
+            t.mode_switched();
         }
         0
     }

@@ -13,7 +13,8 @@
 //! with the lab's stiffness (its K_p, K_d times J_n). Before anything moves the whole
 //! trajectory is checked: inside every joint's limits, the nib at least
 //! [`MIN_NIB_CLEARANCE_M`] above the board's plane. While it runs, a tracking error beyond
-//! [`MAX_TRACKING_RAD`] or a speed beyond the lab's limits stops it (brake, hold).
+//! [`MAX_TRACKING_RAD`], a speed beyond the lab's limits or the measured nib within a third
+//! of that clearance stops it (brake, hold).
 
 pub mod calibration;
 pub mod fit;
@@ -159,7 +160,7 @@ pub fn excite<P: Port>(
     )?;
     plant.start_at(&ex.center_rad, crate::run::MAX_START_TOLERANCE_RAD, stop)?;
     plant.enable()?;
-    let swung = swing(plant, ex, &robot, stop);
+    let swung = swing(plant, ex, &robot, board_surface_z_m()?, stop);
     let halted = plant.halt();
     let rec = swung?;
     halted?;
@@ -176,6 +177,7 @@ fn swing<P: Port>(
     plant: &mut DxlPlant<P>,
     ex: &Excitation,
     robot: &Robot,
+    board_z_m: f64,
     stop: &AtomicBool,
 ) -> Result<Recording, HwError> {
     let n = ex.center_rad.len();
@@ -204,6 +206,17 @@ fn swing<P: Port>(
         let omega = qd.update(&q);
         ex.at(t, &mut q_d, &mut qd_d);
         guard(&q, &q_d, omega)?;
+        let nib_z = robot
+            .forward_kinematics_into(&q, &mut ws)?
+            .translation
+            .vector
+            .z;
+        if nib_z - board_z_m < MIN_NIB_CLEARANCE_M / 3.0 {
+            return Err(HwError::Setup(format!(
+                "identify stopped: the nib {:.0} mm above the board",
+                (nib_z - board_z_m) * 1e3
+            )));
+        }
         robot.gravity_torques_into(&q, &mut ws, &mut tau)?;
         for i in 0..n {
             let (kp, kd) = (crane_x7::KP_PER_S2[i], crane_x7::KD_PER_S[i]);

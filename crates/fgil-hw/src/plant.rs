@@ -181,6 +181,9 @@ enum Mode {
     Current,
 }
 
+/// The slowest answer to a sync read of the state a bus may give at connect [ms].
+pub const MAX_ANSWER_MS: f64 = 10.0;
+
 /// The limits of an arm on its bus, per axis.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ArmLimits {
@@ -330,8 +333,29 @@ impl<P: Port> DxlPlant<P> {
             Ok(())
         })?;
         plant.adopt_own_limits()?;
+        plant.check_latency()?;
         plant.adopt_mode()?;
         Ok(plant)
+    }
+
+    /// Refuses a bus whose answers come later than [`MAX_ANSWER_MS`] (the median of five
+    /// sync reads of the state): an FTDI adapter at its default latency timer (16 ms) would
+    /// leave the arm limp that long at every mode switch and cannot carry a 500 Hz loop.
+    fn check_latency(&mut self) -> Result<(), HwError> {
+        let mut ms = Vec::with_capacity(5);
+        for _ in 0..5 {
+            let t0 = Instant::now();
+            self.sync_state_patiently()?;
+            ms.push(t0.elapsed().as_secs_f64() * 1e3);
+        }
+        ms.sort_by(f64::total_cmp);
+        match ms[2] > MAX_ANSWER_MS {
+            true => Err(HwError::Setup(format!(
+                "the servos' answers take {:.1} ms (at most {MAX_ANSWER_MS}): the USB adapter's latency timer is probably at its 16 ms default; set it to 1 ms (docs/hardware.md, the udev rule)",
+                ms[2]
+            ))),
+            false => Ok(()),
+        }
     }
 
     /// Takes the arm as it is found (see [`DxlPlant::connect`]); a tripped Bus Watchdog of an
@@ -486,18 +510,38 @@ impl<P: Port> DxlPlant<P> {
             )));
         }
         let switched = Instant::now();
+        let entered = self.enter_current();
+        self.limp_secs = switched.elapsed().as_secs_f64();
+        if let Err(e) = entered {
+            // the arm may stand limp in current control: back to its servos' position control
+            let moves = self.params.moves;
+            let _ = posture::MoveLimits::validate(&moves).and_then(|()| self.take_hold(&moves));
+            return Err(e);
+        }
+        self.writes = 0;
+        self.last_write = None;
+        Ok(())
+    }
+
+    /// The switch to current control: Goal Current 0 confirmed, the torque on and read
+    /// back, at once the gravity torque (the loop's ramp starts from it: until its first
+    /// write the arm would otherwise hang on nothing), the watchdog armed.
+    fn enter_current(&mut self) -> Result<(), HwError> {
         if self.mode != Mode::Current {
             self.switch_mode(CURRENT_MODE)?;
         }
         self.zero_goals_confirmed()?;
-        self.torque_on = true; // from here on, every way out brakes and rests (halt, Drop)
-        self.mode = Mode::Current;
-        self.set_torque(true)?;
-        self.limp_secs = switched.elapsed().as_secs_f64();
-        self.arm_watchdog_confirmed()?;
-        self.writes = 0;
-        self.last_write = None;
-        Ok(())
+        self.mode = Mode::Current; // from here on, every way out brakes and rests (halt, Drop)
+        self.torque_on_confirmed()?;
+        self.robot
+            .gravity_torques_into(&self.theta, &mut self.workspace, &mut self.gravity)?;
+        for (i, s) in self.params.servos.iter().enumerate() {
+            let raw = self.goal_raw(i, s, self.gravity[i]);
+            self.goal[2 * i..2 * i + 2].copy_from_slice(&raw.to_le_bytes());
+        }
+        self.bus
+            .sync_write(&self.ids, addr::GOAL_CURRENT, 2, &self.goal)?;
+        self.arm_watchdog_confirmed()
     }
 
     /// Goal Current 0 on every servo, each write acknowledged and the goals read back, before

@@ -175,6 +175,10 @@ impl Model {
 /// v38 (e-Manual).
 pub const MIN_FIRMWARE: u8 = 38;
 
+/// Drive Mode (10) bit 2, the time-based profile (e-Manual): Profile Velocity and
+/// Acceleration read as times [ms] instead of a speed and an acceleration.
+pub const TIME_BASED_PROFILE: u8 = 0x04;
+
 /// Drive Mode (10) bit 3, "Torque On by Goal Update" (e-Manual): a goal written would turn the
 /// torque on by itself.
 pub const TORQUE_ON_BY_GOAL_UPDATE: u8 = 0x08;
@@ -353,6 +357,13 @@ pub fn check_settings<P: crate::bus::Port>(
     bus.read(s.id, addr::DRIVE_MODE, &mut b[..1])?;
     if b[0] & 1 != 0 {
         return setup("Drive Mode reverses the direction — the driver expects bit 0 clear".into());
+    }
+    if b[0] & TIME_BASED_PROFILE != 0 {
+        return setup(
+            "Drive Mode bit 2 (time-based profile) is set — Profile Velocity would be read as \
+             a time in ms and a gentle move become a jerk; clear it"
+                .into(),
+        );
     }
     if b[0] & TORQUE_ON_BY_GOAL_UPDATE != 0 {
         return setup(

@@ -142,16 +142,8 @@ fn a_driver_that_falls_silent_is_stopped_by_the_servos() {
     let silence = Duration::from_millis(20 * u64::from(params.bus_watchdog_20ms) + 150);
     let mut plant = DxlPlant::connect(Bus::new(port, TIMEOUT), params, robot).unwrap();
     plant.enable().unwrap();
-    let tau_nm = [0.5; fgil_core::robot::crane_x7::N_AXES];
-    for k in 0..100 {
-        // through the torque ramp: the goal currents are well off zero when it falls silent
-        let tick = fgil_core::control_loop::Tick {
-            k,
-            t_ns: k * 2_000_000,
-            t_secs: k as f64 * 0.002,
-        };
-        plant.write(0, tick, &tau_nm).unwrap();
-    }
+    // through the torque ramp: the goal currents are well off zero when it falls silent
+    write_ticks(&mut plant, 100, 0.5);
     std::thread::sleep(silence);
     stop.store(true, Ordering::Relaxed);
     let emu = emu.join().unwrap();
@@ -206,8 +198,11 @@ fn a_run_over_the_bus_draws_what_the_simulation_draws() {
         out.stats.ticks
     );
     // Scored as the simulator scores a run, against the teaching: the two runs differ by the
-    // hardware's torque ramp and its start (a period more or less before the first tick moves
-    // the pixel-for-pixel IoU between them by 0.13), not by how well they write.
+    // hardware's torque ramp and its start — the arm lowered to the start pose by its servos'
+    // position control, from above, where the simulator starts it there at rest (a period
+    // more or less before the first tick moved the pixel-for-pixel IoU between them by 0.13)
+    // — not by how well they write: the bus run must overlap the direct one and write no
+    // worse (it wrote better: IoU 0.239 / Chamfer 1.48 mm against 0.175 / 1.92).
     let record = UpperRecord::read(&upper).unwrap();
     let hw = fgil_study::metrics::compare(&drawn, &record.ink_uv_m, record.nib_width_m);
     let sim = &direct.summary.drawing;
@@ -218,7 +213,7 @@ fn a_run_over_the_bus_draws_what_the_simulation_draws() {
         sim.iou,
         sim.chamfer_mm.unwrap_or(f64::NAN)
     );
-    assert!(m.iou > 0.5, "IoU {}", m.iou);
+    assert!(m.iou > 0.3, "IoU {}", m.iou);
     assert!(
         (hw.iou - sim.iou).abs() < 0.1,
         "IoU {} vs {}",
@@ -226,7 +221,7 @@ fn a_run_over_the_bus_draws_what_the_simulation_draws() {
         sim.iou
     );
     let (c_hw, c_sim) = (hw.chamfer_mm.unwrap(), sim.chamfer_mm.unwrap());
-    assert!((c_hw - c_sim).abs() < 0.3, "Chamfer {c_hw} vs {c_sim} mm");
+    assert!(c_hw < c_sim + 0.3, "Chamfer {c_hw} vs {c_sim} mm");
     let t = fgil_log::read::read_trial(&log, Default::default()).unwrap();
     assert!(
         t.columns["nn_cmd_theta_rad"].rows() > 10,
@@ -344,6 +339,7 @@ fn a_misconfigured_servo_is_refused_and_a_dropped_driver_holds_the_arm() {
     for (address, value, want) in [
         (addr::DRIVE_MODE, 1u8, "reverses the direction"),
         (addr::DRIVE_MODE, 0x08, "Torque On by Goal Update"),
+        (addr::DRIVE_MODE, 0x04, "time-based profile"),
         (addr::FIRMWARE_VERSION, 37, "firmware v37"),
         (addr::RETURN_DELAY_TIME, 250, "Return Delay Time 250"),
         (
@@ -511,16 +507,8 @@ fn the_servos_own_limits_bound_the_driver_and_every_goal() {
     let j2_rad_s = 128.0 * 0.229 * std::f64::consts::TAU / 60.0;
     assert!((l.velocity_limit_rad_s[1] - j2_rad_s).abs() < 1e-9);
     plant.enable().unwrap();
-    let tau_nm = [10.0; fgil_core::robot::crane_x7::N_AXES];
-    for k in 0..400 {
-        // past the 0.5 s torque ramp: the clamp, not the ramp, bounds the goals
-        let tick = fgil_core::control_loop::Tick {
-            k,
-            t_ns: k * 2_000_000,
-            t_secs: k as f64 * 0.002,
-        };
-        plant.write(0, tick, &tau_nm).unwrap();
-    }
+    // past the 0.5 s torque ramp: the clamp, not the ramp, bounds the goals
+    write_ticks(&mut plant, 400, 10.0);
     plant.halt().unwrap();
     drop(plant);
     stop.store(true, Ordering::Relaxed);
@@ -656,7 +644,9 @@ fn goals_are_zeroed_and_confirmed_before_the_torque_comes_on() {
         limit,
         "the mode switch's goal"
     );
-    // and where every servo takes it: the goals are 0 and the watchdog armed, read back
+    // and where every servo takes it: the first goal a period runs is the gravity torque
+    // where the arm stands (written at once after the torque came on, so that the arm does
+    // not hang on nothing until the loop's first write), never the mode switch's
     let stop = Arc::new(AtomicBool::new(false));
     let (port, emu) = serve(
         |t| {
@@ -667,19 +657,19 @@ fn goals_are_zeroed_and_confirmed_before_the_torque_comes_on() {
         stop.clone(),
     );
     let robot = Robot::crane_x7_with_pen().unwrap();
-    let mut plant = DxlPlant::connect(
-        Bus::new(port, TIMEOUT),
-        DriverParams::crane_x7(&robot),
-        robot,
-    )
-    .unwrap();
+    let g = robot
+        .gravity_torques(&fgil_core::robot::crane_x7::IK_SEED_RAD)
+        .unwrap();
+    let params = DriverParams::crane_x7(&robot);
+    let want: Vec<u16> = (CRANE_X7.iter().zip(&g).zip(&params.tau_max_nm))
+        .map(|((s, g), t)| s.current_raw(*g, *t).unsigned_abs())
+        .collect();
+    let mut plant = DxlPlant::connect(Bus::new(port, TIMEOUT), params, robot).unwrap();
     plant.enable().unwrap();
     drop(plant);
     stop.store(true, Ordering::Relaxed);
-    assert!(
-        emu.join().unwrap().backend().0.iter().all(|&g| g == 0),
-        "no period ran a goal"
-    );
+    let largest = emu.join().unwrap().backend().0.clone();
+    assert_eq!(largest, want, "the gravity torque, not the Current Limit");
 }
 
 /// A Homing Offset is a calibration, not a fault: Present Position includes it, and the
@@ -707,22 +697,26 @@ fn a_homing_offset_is_accepted() {
 }
 
 /// An FTDI adapter's default latency timer (16 ms: every answer that late) cannot carry a
-/// 500 Hz loop: the run stops on the late-write rule at once, not on stale angles (the udev
-/// rule of docs/hardware.md sets it to 1 ms).
+/// 500 Hz loop and would leave the arm limp for tens of milliseconds at every mode switch:
+/// refused at connect, the udev rule named (it sets 1 ms, which passes).
 #[test]
-fn the_usb_adapter_s_default_latency_stops_the_run() {
-    let tmp = tempfile::tempdir().unwrap();
-    let upper = teach(tmp.path());
-    let faults = Faults {
-        usb_latency: Duration::from_millis(16),
-        ..Default::default()
-    };
-    let (out, _, _) = hw_run(tmp.path(), &upper, faults);
-    let end = out.unwrap().end;
-    assert!(
-        matches!(end.plant_fault, Some(PlantFault::Deadline { .. })) && end.ticks < 50,
-        "{end:?}"
-    );
+fn the_usb_adapter_s_default_latency_is_refused_at_connect() {
+    let _one = serial();
+    let robot = Robot::crane_x7_with_pen().unwrap();
+    for (ms, refused) in [(16, true), (1, false)] {
+        let stop = Arc::new(AtomicBool::new(false));
+        let faults = Faults {
+            usb_latency: Duration::from_millis(ms),
+            ..Default::default()
+        };
+        let (port, emu) = serve(at_seed, faults, stop.clone());
+        let params = DriverParams::crane_x7(&robot);
+        let got = DxlPlant::connect(Bus::new(port, TIMEOUT), params, robot.clone());
+        stop.store(true, Ordering::Relaxed);
+        let said = got.err().map(|e| e.to_string()).unwrap_or_default();
+        assert_eq!(said.contains("latency timer"), refused, "{ms} ms: {said}");
+        emu.join().unwrap();
+    }
 }
 
 /// A backend that stands still and keeps what J1's servo drives, period by period.
@@ -758,15 +752,7 @@ fn the_servos_current_loop_lags_as_a_first_order_loop() {
     };
     let mut plant = DxlPlant::connect(Bus::new(port, TIMEOUT), params, robot).unwrap();
     plant.enable().unwrap();
-    let tau_nm = [0.5; fgil_core::robot::crane_x7::N_AXES];
-    for k in 0..20 {
-        let tick = fgil_core::control_loop::Tick {
-            k,
-            t_ns: k * 2_000_000,
-            t_secs: k as f64 * 0.002,
-        };
-        plant.write(0, tick, &tau_nm).unwrap();
-    }
+    write_ticks(&mut plant, 20, 0.5);
     plant.halt().unwrap();
     drop(plant);
     stop.store(true, Ordering::Relaxed);

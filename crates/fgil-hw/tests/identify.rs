@@ -110,7 +110,7 @@ fn identify_finds_an_arm_that_is_not_the_nominal_one() {
 }
 
 /// The driver turns torques into currents by the calibration's constants: J2 calibrated at
-/// ×0.5 gets twice the current for the same torque.
+/// ×0.8 gets 1.25 times the current for the same torque.
 #[test]
 fn a_calibrated_driver_commands_the_current_of_the_true_constant() {
     use fgil_core::control_loop::{Plant, Tick};
@@ -138,10 +138,10 @@ fn a_calibrated_driver_commands_the_current_of_the_true_constant() {
         emu.join().unwrap();
         nominal_nm
     };
-    let (nominal, calibrated) = (goal(1.0), goal(0.5));
+    let (nominal, calibrated) = (goal(1.0), goal(0.8));
     let lsb = CRANE_X7[1].torque_nm(1);
     assert!(
-        (calibrated - 2.0 * nominal).abs() <= lsb,
+        (calibrated - 1.25 * nominal).abs() <= 1.5 * lsb, // two roundings
         "{nominal} → {calibrated}"
     );
 }

@@ -83,11 +83,11 @@ impl Calibration {
                 return bad(&format!("'{key}' must be {n} finite values ≥ 0"));
             }
         }
-        if self.torque_scale.iter().any(|s| !(0.5..=2.0).contains(s)) {
-            return bad("'torque_scale' outside 0.5–2 (a torque constant off by a factor of two is a wiring or a model error, not a calibration)");
+        if self.torque_scale.iter().any(|s| !(0.7..=1.3).contains(s)) {
+            return bad("'torque_scale' outside 0.7–1.3 (the sources' constants differ by ±30 % at most; more is a wiring or a model error, not a calibration)");
         }
-        if !(self.pen_mass_kg.is_finite() && (0.0..=0.5).contains(&self.pen_mass_kg)) {
-            return bad("'pen_mass_kg' within 0–0.5");
+        if !(self.pen_mass_kg.is_finite() && (0.0..=0.2).contains(&self.pen_mass_kg)) {
+            return bad("'pen_mass_kg' within 0–0.2 (a pen, not a payload)");
         }
         Ok(())
     }

@@ -75,11 +75,13 @@ const PROFILE_ACCEL_RAD_S2: f64 = 214.577 * std::f64::consts::TAU / 3600.0;
 /// The largest sag a goal is corrected for [rad]: beyond it the stiffness model is not
 /// trusted (a servo whose gains are not the driver's).
 const MAX_SAG_RAD: f64 = 0.1;
-/// Slower than this, an axis is at rest [rad/s] (a pulse in 30 ms: the encoder's 1.5 mrad
-/// over a watch is 0.077 rad/s, so "at rest" means no pulse moved).
-const AT_REST_RAD_S: f64 = 0.05;
+/// Slower than this, an axis is at rest [rad/s]: two pulses of the encoder (1.5 mrad each)
+/// in a watch, so that a servo dithering by one pulse at its goal has arrived.
+const AT_REST_RAD_S: f64 = 2.0 * std::f64::consts::TAU / 4096.0 / 0.02;
 /// The longest a hand-over is waited for to settle [s].
 const SETTLE_SECS: f64 = 1.0;
+/// How far a move's nib may dip below both its ends [m].
+const DIP_M: f64 = 0.01;
 /// How often a move is watched.
 const WATCH_EVERY: Duration = Duration::from_millis(20);
 
@@ -95,18 +97,63 @@ impl<P: Port> DxlPlant<P> {
     /// [`Self::hold_here`] but for the wait to settle: a few packets.
     pub(super) fn take_hold(&mut self, limits: &MoveLimits) -> Result<(), HwError> {
         limits.validate()?;
+        self.clear_tripped_watchdog()?; // a tripped one locks the goals
         self.sync_state_patiently()?;
         let goal: Vec<f64> = self.theta.clone();
-        self.write_position_goals(&goal, None, limits)?;
-        if self.mode != Mode::Holding {
-            let switched = Instant::now();
-            self.switch_mode(POSITION_MODE)?;
-            self.torque_on = true;
-            self.set_torque(true)?;
-            self.limp_secs = switched.elapsed().as_secs_f64();
-            self.mode = Mode::Holding;
+        if self.mode == Mode::Holding {
+            self.write_position_goals(&goal, None, limits)?;
+            return self.disarm_watchdog();
         }
+        // the switch resets the gains, the profile and Goal PWM (e-Manual, Operating Mode):
+        // the goals are written after it, the arm limp meanwhile
+        let switched = Instant::now();
+        let held = self
+            .switch_mode(POSITION_MODE)
+            .and_then(|()| self.write_position_goals(&goal, None, limits))
+            .and_then(|()| self.torque_on_confirmed());
+        self.limp_secs = switched.elapsed().as_secs_f64();
+        held?;
+        self.mode = Mode::Holding;
         self.disarm_watchdog()
+    }
+
+    /// Torque Enable 1 written and read back from every servo, up to three times (a sync
+    /// write has no answer: a lost one would leave the arm limp while the driver believed
+    /// it held); a servo that shut down is let be (it cannot, until rebooted).
+    pub(super) fn torque_on_confirmed(&mut self) -> Result<(), HwError> {
+        self.torque_on = true;
+        let n = self.ids.len();
+        let (mut on, mut err) = (vec![0u8; n], vec![0u8; n]);
+        for _ in 0..3 {
+            self.set_torque(true)?;
+            let (bus, ids) = (&mut self.bus, &self.ids);
+            bus.patiently(|bus| -> Result<(), HwError> {
+                bus.sync_read_alerted(ids, addr::TORQUE_ENABLE, 1, &mut on)?;
+                bus.sync_read_alerted(ids, addr::HARDWARE_ERROR_STATUS, 1, &mut err)?;
+                Ok(())
+            })?;
+            if (0..n).all(|i| on[i] == 1 || err[i] != 0) {
+                return Ok(());
+            }
+        }
+        let i = (0..n).find(|&i| on[i] != 1 && err[i] == 0).unwrap_or(0);
+        Err(HwError::Setup(format!(
+            "servo ID {}: Torque Enable reads {} after three writes of 1",
+            self.ids[i], on[i]
+        )))
+    }
+
+    /// A Bus Watchdog tripped by an earlier silence cleared (0 written, read back), before
+    /// goals are written: while tripped it refuses them.
+    fn clear_tripped_watchdog(&mut self) -> Result<(), HwError> {
+        let n = self.ids.len();
+        let mut got = vec![0u8; n];
+        let (bus, ids) = (&mut self.bus, &self.ids);
+        bus.patiently(|bus| bus.sync_read_alerted(ids, addr::BUS_WATCHDOG, 1, &mut got))?;
+        match got.contains(&0xFF) {
+            true => self.disarm_watchdog(),
+            false => Ok(()),
+        }
     }
 
     /// Waits until the held arm is at rest (every axis slower than [`AT_REST_RAD_S`] at three
@@ -161,6 +208,7 @@ impl<P: Port> DxlPlant<P> {
             .fold(0.0, f64::max);
         let planned = far / limits.speed_rad_s + limits.speed_rad_s / limits.accel_rad_s2;
         let start: Vec<f64> = self.theta.clone();
+        self.no_dip(&start, target_rad)?;
         self.write_position_goals(target_rad, Some(&start), limits)?;
         self.watch_move(target_rad, limits, 2.0 * planned + 3.0, stop)
     }
@@ -178,18 +226,46 @@ impl<P: Port> DxlPlant<P> {
     ) -> Result<MoveReport, HwError> {
         let moves = self.params.moves;
         self.hold_here(&moves)?;
-        let above = self.lifted_from(pose_rad);
-        let first = match above {
-            Some(q) => Some(self.move_until(&q, &moves, stop)?),
-            None => None, // no pose above it within the limits: straight there
+        // up where it stands, across above the start, down to it (a leg with no pose within
+        // the limits is left out)
+        let legs = [self.lifted_pose(), self.lifted_from(pose_rad)];
+        let mut moved = MoveReport {
+            secs: 0.0,
+            error_rad: 0.0,
+            fastest_rad_s: 0.0,
         };
-        let mut moved = self.move_until(pose_rad, &moves, stop)?;
-        if let Some(f) = first {
-            moved.secs += f.secs;
-            moved.fastest_rad_s = moved.fastest_rad_s.max(f.fastest_rad_s);
+        for q in legs.into_iter().flatten().chain([pose_rad.to_vec()]) {
+            let m = self.move_until(&q, &moves, stop)?;
+            moved.secs += m.secs;
+            moved.fastest_rad_s = moved.fastest_rad_s.max(m.fastest_rad_s);
+            moved.error_rad = m.error_rad;
         }
         self.check_start_pose(pose_rad, tolerance_rad)?;
         Ok(moved)
+    }
+
+    /// Refuses a straight move in joint space that would take the nib more than [`DIP_M`]
+    /// below both its ends (through the board, most likely), checked at 40 points.
+    fn no_dip(&self, from_rad: &[f64], to_rad: &[f64]) -> Result<(), HwError> {
+        let z = |q: &[f64]| -> Result<f64, HwError> {
+            Ok(self.robot.forward_kinematics(q)?.translation.vector.z)
+        };
+        let floor = z(from_rad)?.min(z(to_rad)?) - DIP_M;
+        let mut q = from_rad.to_vec();
+        for k in 1..40 {
+            let s = f64::from(k) / 40.0;
+            for (i, v) in q.iter_mut().enumerate() {
+                *v = from_rad[i] + s * (to_rad[i] - from_rad[i]);
+            }
+            let below = floor - z(&q)?;
+            if below > 0.0 {
+                return Err(HwError::Setup(format!(
+                    "the straight move would take the nib {:.0} mm below both its ends (through the board?); refused, the arm held where it stands: move it higher first (`fgil-hw park`)",
+                    (below + DIP_M) * 1e3
+                )));
+            }
+        }
+        Ok(())
     }
 
     fn watch_move(
@@ -207,7 +283,7 @@ impl<P: Port> DxlPlant<P> {
             let now = Instant::now();
             let dt = now.duration_since(prev_t).as_secs_f64();
             let speed = |i: usize| (self.theta[i] - prev[i]).abs() / dt;
-            let over = (0..self.theta.len()).find(|&i| speed(i) > self.move_speed_limit(i));
+            let over = (0..self.theta.len()).find(|&i| speed(i) > self.move_speed_limit(i, limits));
             fastest = (0..self.theta.len()).map(speed).fold(fastest, f64::max);
             let error_rad = (self.theta.iter().zip(target_rad))
                 .map(|(t, g)| (t - g).abs())
@@ -216,7 +292,7 @@ impl<P: Port> DxlPlant<P> {
             if let Some(axis) = over {
                 let at = speed(axis);
                 self.stop_where_it_stands(limits)?;
-                return Err(self.axis_error(axis, &format!("moved at {at:.2} rad/s, over its limit of {:.2}; stopped and held where it stands", self.move_speed_limit(axis))));
+                return Err(self.axis_error(axis, &format!("moved at {at:.2} rad/s, over its limit of {:.2}; stopped and held where it stands", self.move_speed_limit(axis, limits))));
             }
             // arrived: close, and at rest (a servo's profile may still be braking)
             let resting =
@@ -249,8 +325,9 @@ impl<P: Port> DxlPlant<P> {
         }
     }
 
-    /// The tighter of the servo's own Velocity Limit and the profile's guard.
-    fn move_speed_limit(&self, axis: usize) -> f64 {
+    /// The move's speed guard: the tightest of the servo's own Velocity Limit, the lab's,
+    /// and twice the planned speed (a servo set to a time-based profile, or running away).
+    fn move_speed_limit(&self, axis: usize, limits: &MoveLimits) -> f64 {
         let own = self
             .own
             .get(axis)
@@ -259,7 +336,8 @@ impl<P: Port> DxlPlant<P> {
             .get(axis)
             .copied()
             .unwrap_or(f64::INFINITY);
-        own.min(lab)
+        // twice the planned speed and two encoder pulses a watch
+        own.min(lab).min(2.0 * limits.speed_rad_s + AT_REST_RAD_S)
     }
 
     fn stop_where_it_stands(&mut self, limits: &MoveLimits) -> Result<(), HwError> {
@@ -338,8 +416,10 @@ impl<P: Port> DxlPlant<P> {
             b[16..20].copy_from_slice(&goal.to_le_bytes());
         }
         self.write_verified(addr::GOAL_PWM, 20, &block, Some(2..8))?;
+        // RT's P and D; no I: with the sag in the goal an integrator would add it twice
         let gains: Vec<u8> = (self.params.servos.iter())
-            .flat_map(|s| s.position_gains.iter().flat_map(|g| g.to_le_bytes()))
+            .flat_map(|s| [s.position_gains[0], 0, s.position_gains[2]])
+            .flat_map(u16::to_le_bytes)
             .collect();
         self.write_verified(addr::POSITION_D_GAIN, 6, &gains, None)
     }

@@ -6,6 +6,7 @@ use fgil_core::control_loop::PlantFault;
 use fgil_core::robot::crane_x7;
 use fgil_core::robot::ik::{DiffIk, IkParams, NibGoal, Orientation};
 use nalgebra::Vector3;
+use std::sync::atomic::AtomicBool;
 
 /// How far a stop lifts the pen, back along its own axis [m]: off the board with room to
 /// spare (the simulator's nib is pressed at most a few millimetres into it).
@@ -80,15 +81,15 @@ impl<P: Port> DxlPlant<P> {
         }
     }
 
-    /// Moves the arm to the rest pose and holds it there (`fgil-hw park`).
-    pub fn park(&mut self) -> Result<super::MoveReport, HwError> {
-        let (moves, park) = (self.params.moves, self.params.park_rad.clone());
-        self.hold_here(&moves)?;
-        self.move_to(&park, &moves)
+    /// Moves the arm to the rest pose — its pen lifted first where it stands — and holds it
+    /// there (`fgil-hw park`); `stop` (Ctrl-C) ends the move where the arm stands, held.
+    pub fn park(&mut self, stop: &AtomicBool) -> Result<super::MoveReport, HwError> {
+        let park = self.params.park_rad.clone();
+        self.start_at(&park, crate::run::MAX_START_TOLERANCE_RAD, stop)
     }
 
     /// [`Self::lifted_from`] where the arm stands.
-    fn lifted_pose(&self) -> Option<Vec<f64>> {
+    pub(super) fn lifted_pose(&self) -> Option<Vec<f64>> {
         self.lifted_from(&self.theta)
     }
 

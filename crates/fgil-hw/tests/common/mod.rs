@@ -166,3 +166,17 @@ pub fn hw_run_into(
     stop.store(true, Ordering::Relaxed);
     (out.map_err(|e| e.to_string()), emu.join().unwrap(), closed)
 }
+
+/// `ticks` periods of goal torque `tau_nm` on every axis, the loop's way (a write a period).
+pub fn write_ticks(plant: &mut DxlPlant<TTYPort>, ticks: u64, tau_nm: f64) {
+    use fgil_core::control_loop::{Plant, Tick};
+    let tau = [tau_nm; fgil_core::robot::crane_x7::N_AXES];
+    for k in 0..ticks {
+        let tick = Tick {
+            k,
+            t_ns: k * 2_000_000,
+            t_secs: k as f64 * 0.002,
+        };
+        plant.write(0, tick, &tau).unwrap();
+    }
+}

@@ -162,8 +162,8 @@ fn calibration_summary(path: Option<&Path>, cal: &Calibration) -> String {
 /// `fgil-hw identify`: excitation, fit, file.
 fn identify(a: &IdentifyArgs) -> Result<()> {
     use fgil_hw::identify::{excite, fit::fit, Excitation};
-    if !(a.pen_mass.is_finite() && (0.0..=0.5).contains(&a.pen_mass)) {
-        bail!("--pen-mass {}: within 0–0.5 kg", a.pen_mass);
+    if !(a.pen_mass.is_finite() && (0.0..=0.2).contains(&a.pen_mass)) {
+        bail!("--pen-mass {}: within 0–0.2 kg", a.pen_mass);
     }
     fgil_log::staged::check_destination(&a.out, "json", &[])?;
     let _rt = real_time(&a.port)?;
@@ -317,7 +317,8 @@ fn park(a: &BusArgs) -> Result<()> {
     let robot = Robot::crane_x7_with_pen()?;
     let params = DriverParams::crane_x7(&robot);
     let mut plant = DxlPlant::connect(open(a)?, params, robot)?;
-    let moved = plant.park()?;
+    let stop = stop_flag()?;
+    let moved = plant.park(&stop)?;
     say!(
         "parked in {:.1} s ({:.3} rad off at most): the servos hold the arm, torque on; `fgil-hw limp` lets it go",
         moved.secs,
