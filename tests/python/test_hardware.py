@@ -350,9 +350,10 @@ def test_a_real_time_run_is_entered_or_refused_before_the_torque(exes, emulator,
     if "refused" in stderr:
         assert proc.returncode == 1 and "ulimit" in stderr, stderr
         assert not list((tmp_path / "run").glob("*.mcap")), "refused before any log"
+        assert torque_flags(link) == [0] * 8, "refused before the torque came on"
     else:
         assert proc.returncode == 128 + signal.SIGINT and "interrupted" in stdout, stderr
-    assert held(link) or torque_flags(link) == [0] * 8, "held after a run, never on after a refusal"
+        assert held(link), "held after the run"
 
 
 def test_reboot_restarts_the_servos_asked_and_only_those_that_shut_down(exes, emulator):

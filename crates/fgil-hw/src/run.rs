@@ -152,6 +152,12 @@ pub fn run_autonomous<P: Port>(
         run.start_tolerance_rad,
         stop,
     )?;
+    if stop.load(std::sync::atomic::Ordering::Relaxed) {
+        // between the move and the switch: no switch for a run that will not run
+        return Err(HwError::Setup(
+            "interrupted at the start pose: the servos hold the arm".into(),
+        ));
+    }
     let input_names = (run.lower.as_ref())
         .map(|l| l.weights().meta.input_channel_names())
         .unwrap_or_default();

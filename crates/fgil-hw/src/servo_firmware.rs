@@ -110,7 +110,8 @@ impl Firmware {
             PROFILE_ACCELERATION_REV_MIN2 / 3600.0,
         );
         let to_go = goal - self.desired_pulse;
-        if v_max.is_infinite() && a_max.is_infinite() {
+        if v_max.is_infinite() {
+            // Profile Velocity 0: a step to the goal, whatever the acceleration (e-Manual)
             self.desired_pulse = goal;
             self.desired_pulse_s = 0.0;
             return;

@@ -98,8 +98,13 @@ impl<P: Port> DxlPlant<P> {
     pub(super) fn lifted_from(&self, theta_rad: &[f64]) -> Option<Vec<f64>> {
         let pose = self.robot.forward_kinematics(theta_rad).ok()?;
         let axis: Vector3<f64> = pose.rotation * Vector3::z(); // the pen points to the nib along its z
+                                                               // back along the pen, or straight up if that would go down (a pen pointing up)
+        let back = match (-axis).z < 0.0 {
+            true => Vector3::z(),
+            false => -axis,
+        };
         let goal = NibGoal {
-            position_world_m: pose.translation.vector - axis * LIFT_M,
+            position_world_m: pose.translation.vector + back * LIFT_M,
             orientation: Orientation::Axis {
                 tool: Vector3::z(),
                 world: axis,
