@@ -515,7 +515,8 @@ impl<P: Port> DxlPlant<P> {
         if let Err(e) = entered {
             // the arm may stand limp in current control: back to its servos' position control
             let moves = self.params.moves;
-            let _ = posture::MoveLimits::validate(&moves).and_then(|()| self.take_hold(&moves));
+            let _ = posture::MoveLimits::validate(&moves)
+                .and_then(|()| self.take_hold_retrying(&moves));
             return Err(e);
         }
         self.writes = 0;

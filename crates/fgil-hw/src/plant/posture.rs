@@ -90,8 +90,24 @@ impl<P: Port> DxlPlant<P> {
     /// Watchdog off): goals, gains and profile written and read back first, then the mode
     /// switch with the arm limp for as long as its packets take.
     pub fn hold_here(&mut self, limits: &MoveLimits) -> Result<(), HwError> {
-        self.take_hold(limits)?;
+        self.take_hold_retrying(limits)?;
         self.settle()
+    }
+
+    /// [`Self::take_hold`] up to three times, the line drained quiet before each: the answers
+    /// of the loop's or the brake's last reads may still be arriving (a loaded host stopped
+    /// waiting for them), and one of them taken for the hold's own failed it, and the torque
+    /// went off. Each step is safe to repeat.
+    pub(super) fn take_hold_retrying(&mut self, limits: &MoveLimits) -> Result<(), HwError> {
+        let mut last = Ok(());
+        for _ in 0..3 {
+            let _ = self.bus.drain(super::CONFIRM_QUIET);
+            last = self.take_hold(limits);
+            if last.is_ok() {
+                break;
+            }
+        }
+        last
     }
 
     /// [`Self::hold_here`] but for the wait to settle: a few packets.

@@ -42,7 +42,7 @@ impl<P: Port> DxlPlant<P> {
         if self.params.on_stop == OnStop::Limp {
             return self.torque_off();
         }
-        if let Err(e) = self.take_hold(&moves) {
+        if let Err(e) = self.take_hold_retrying(&moves) {
             let off = match self.torque_off() {
                 Ok(()) => "its torque is off".to_string(),
                 Err(o) => o.to_string(),
