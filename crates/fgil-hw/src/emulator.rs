@@ -25,7 +25,8 @@ use crate::bus::Port;
 use crate::packet::{encode, instruction, Parser, ALERT_BIT, BROADCAST_ID, MAX_PACKET_BYTES};
 use crate::servo_firmware::{Firmware, PWM_FULL};
 use crate::table::{
-    addr, Servo, BUS_WATCHDOG_SETTINGS, CRANE_X7, CRANE_X7_POSITION_LIMITS_PULSE, CURRENT_MODE,
+    addr, Servo, BUS_WATCHDOG_SETTINGS, BUS_WATCHDOG_UNIT_SECS, CRANE_X7,
+    CRANE_X7_POSITION_LIMITS_PULSE, CURRENT_MODE,
 };
 use std::ops::Range;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -37,7 +38,7 @@ const GOAL_VALUES: [Range<usize>; 2] = [100..108, 116..120];
 /// The Bus Watchdog's value once it tripped (−1).
 const WATCHDOG_TRIPPED: u8 = 0xFF;
 /// The Bus Watchdog's unit.
-const WATCHDOG_UNIT: Duration = Duration::from_millis(20);
+const WATCHDOG_UNIT: Duration = Duration::from_millis((BUS_WATCHDOG_UNIT_SECS * 1e3) as u64);
 /// One emulated period [s]: the arm's control period.
 const PERIOD_SECS: f64 = fgil_core::robot::crane_x7::CONTROL_PERIOD_SECS;
 /// Protocol 2.0 status errors.

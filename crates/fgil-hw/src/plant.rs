@@ -13,10 +13,12 @@
 //! nor gets the controller's full correction at once.
 
 mod brake;
+mod params;
 mod posture;
 mod rest;
 
 pub use brake::Braking;
+pub use params::DriverParams;
 pub use posture::{MoveLimits, MoveReport};
 pub use rest::{OnStop, LIFT_M};
 
@@ -45,103 +47,6 @@ pub enum HwError {
     /// The log's writer thread failed (its own error is reported when the run has ended).
     #[error("log: the log writer failed")]
     LogWriter,
-}
-
-/// The driver's settings.
-#[derive(Debug, Clone)]
-pub struct DriverParams {
-    /// The servos, one per axis.
-    pub servos: Vec<Servo>,
-    /// Torque limit per axis [N·m].
-    pub tau_max_nm: Vec<f64>,
-    /// (lower, upper) limit per axis [rad].
-    pub joint_limits_rad: Vec<(f64, f64)>,
-    /// Failed reads in a row, or failed writes in a row, that end the run.
-    pub max_comm_errors: u32,
-    /// Late writes in a row (more than `late_factor` periods apart) that end the run.
-    pub max_late_ticks: u32,
-    /// A write later than this many periods after the previous one is late.
-    pub late_factor: f64,
-    /// A gap between two writes longer than this ends the run at once [s].
-    pub max_gap_secs: f64,
-    /// The servos' own Bus Watchdog (address 98), in its 20 ms units: a servo that hears
-    /// nothing for this long stops driving (a crash, `kill -9`, an unplugged cable); 0: off.
-    pub bus_watchdog_20ms: u8,
-    /// Control period [s].
-    pub period_secs: f64,
-    /// Torque ramp at start [s].
-    pub ramp_secs: f64,
-    /// Braking hold before the arm is handed to [`DriverParams::on_stop`] [s].
-    pub brake_secs: f64,
-    /// What every stop ends with once the arm has braked.
-    pub on_stop: OnStop,
-    /// How moves under the servos' position control go (to a start, a lift, a park).
-    pub moves: MoveLimits,
-    /// The rest pose of [`OnStop::Park`] and `fgil-hw park` [rad].
-    pub park_rad: Vec<f64>,
-    /// The arm's calibration (`fgil-hw identify`): its torque-constant scales convert every
-    /// torque to current, its friction and pen are the observer's (nominal: none loaded).
-    pub calibration: crate::identify::calibration::Calibration,
-}
-
-impl DriverParams {
-    /// Refuses settings the driver cannot run safely, naming them.
-    pub fn validate(&self) -> Result<(), HwError> {
-        let n = self.servos.len();
-        let bad = |what: &str| Err(HwError::Setup(format!("driver settings: {what}")));
-        if self.tau_max_nm.len() != n || self.joint_limits_rad.len() != n {
-            return bad("one torque limit and one joint range per servo");
-        }
-        if self.tau_max_nm.iter().any(|t| !(t.is_finite() && *t > 0.0)) {
-            return bad("torque limits must be finite and > 0");
-        }
-        let pos = |x: f64| x.is_finite() && x > 0.0;
-        if !(pos(self.period_secs) && pos(self.late_factor) && pos(self.max_gap_secs)) {
-            return bad("period, late factor and largest gap must be finite and > 0");
-        }
-        if self.max_gap_secs > 1.0 {
-            return bad("the largest gap between writes at most 1 s");
-        }
-        let nonneg = |x: f64| x.is_finite() && x >= 0.0;
-        if !(nonneg(self.ramp_secs) && nonneg(self.brake_secs))
-            || self.ramp_secs > 10.0
-            || self.brake_secs > 5.0
-        {
-            return bad("ramp within 0–10 s and brake within 0–5 s");
-        }
-        if self.max_comm_errors == 0 || self.max_late_ticks == 0 {
-            return bad("the watchdog's counts must be ≥ 1");
-        }
-        if !crate::table::BUS_WATCHDOG_SETTINGS.contains(&self.bus_watchdog_20ms) {
-            return bad("the servos' Bus Watchdog within 1–127 (× 20 ms; 0 would disarm it)");
-        }
-        if self.park_rad.len() != n {
-            return bad("one park angle per servo");
-        }
-        self.calibration.validate()?;
-        self.moves.validate()
-    }
-
-    /// The CRANE-X7: its servos, the profile's torque limits, the URDF's joint limits.
-    pub fn crane_x7(robot: &Robot) -> Self {
-        Self {
-            servos: crate::table::CRANE_X7.to_vec(),
-            tau_max_nm: crane_x7::TAU_MAX_NM.to_vec(),
-            joint_limits_rad: robot.joints().iter().map(|j| (j.lower, j.upper)).collect(),
-            max_comm_errors: 3,
-            max_late_ticks: 5,
-            late_factor: 3.0,
-            max_gap_secs: 0.05,
-            bus_watchdog_20ms: 5,
-            period_secs: crane_x7::CONTROL_PERIOD_SECS,
-            ramp_secs: 0.5,
-            brake_secs: 0.3,
-            on_stop: OnStop::Hold,
-            moves: MoveLimits::GENTLE,
-            park_rad: crane_x7::PARK_RAD.to_vec(),
-            calibration: crate::identify::calibration::Calibration::nominal(),
-        }
-    }
 }
 
 /// The arm on its bus.

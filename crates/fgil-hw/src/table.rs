@@ -183,8 +183,12 @@ pub const TIME_BASED_PROFILE: u8 = 0x04;
 /// torque on by itself.
 pub const TORQUE_ON_BY_GOAL_UPDATE: u8 = 0x08;
 
-/// The Bus Watchdog's armed settings (× 20 ms); 0 disarms it, −1 (0xFF) reads as tripped.
+/// The Bus Watchdog's armed settings (× [`BUS_WATCHDOG_UNIT_SECS`]); 0 disarms it, −1 (0xFF)
+/// reads as tripped.
 pub const BUS_WATCHDOG_SETTINGS: std::ops::RangeInclusive<u8> = 1..=127;
+
+/// The Bus Watchdog's unit (ROBOTIS e-Manual, "Bus Watchdog (98)": 20 ms) [s].
+pub const BUS_WATCHDOG_UNIT_SECS: f64 = 0.020;
 
 /// The X series' Hardware Error Status bits (ROBOTIS e-Manual, "Shutdown (63)"), each a
 /// shutdown: the servo clears its Torque Enable and needs a reboot.

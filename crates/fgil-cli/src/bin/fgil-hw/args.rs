@@ -87,6 +87,7 @@ pub struct PortArgs {
     pub ramp_secs: f64,
     /// A gap between two torque writes longer than this stops the run [ms] (the watchdog; on
     /// a machine that is not real time, e.g. an emulated arm on a busy test machine, raise it).
+    /// The servos' own Bus Watchdog (100 ms) is set beyond it: the host's guard fires first.
     #[arg(long, default_value_t = 50.0)]
     pub max_gap_ms: f64,
     /// Run the control loop's thread in Linux's SCHED_FIFO at this priority (1–99), the

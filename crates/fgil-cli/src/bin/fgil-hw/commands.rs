@@ -523,7 +523,7 @@ fn arm(a: &PortArgs) -> Result<DxlPlant<serialport::TTYPort>> {
     params.ramp_secs = a.ramp_secs;
     params.on_stop = a.on_stop.into();
     params.calibration = cal;
-    params.max_gap_secs = a.max_gap_ms / 1e3; // DriverParams::validate refuses a bad value
+    params.set_max_gap_secs(a.max_gap_ms / 1e3); // DriverParams::validate refuses a bad value
     Ok(DxlPlant::connect(open(&a.bus)?, params, robot)?)
 }
 
