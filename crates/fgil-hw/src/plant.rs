@@ -447,7 +447,7 @@ impl<P: Port> DxlPlant<P> {
         }
         self.bus
             .sync_write(&self.ids, addr::GOAL_CURRENT, 2, &self.goal)?;
-        self.arm_watchdog_confirmed()
+        self.set_watchdog_confirmed(self.params.bus_watchdog_20ms)
     }
 
     /// Goal Current 0 on every servo, each write acknowledged and the goals read back, before
@@ -480,16 +480,17 @@ impl<P: Port> DxlPlant<P> {
         Ok(())
     }
 
-    /// The servos' Bus Watchdog set and read back (the torque is on: a servo that does not
-    /// hold the setting would go on driving if the computer fell silent).
-    fn arm_watchdog_confirmed(&mut self) -> Result<(), HwError> {
-        let want = self.params.bus_watchdog_20ms;
+    /// The servos' Bus Watchdog set to `want` and read back: armed in current control (a
+    /// servo that does not hold it would go on driving if the computer fell silent), 0 when
+    /// the servos hold the arm themselves (a held arm keeps holding when the host falls silent).
+    fn set_watchdog_confirmed(&mut self, want: u8) -> Result<(), HwError> {
         let dog = vec![want; self.ids.len()];
-        let mut got = vec![0u8; self.ids.len()];
+        let mut got = vec![!want; self.ids.len()];
         let (bus, ids) = (&mut self.bus, &self.ids);
         bus.patiently(|bus| -> Result<(), HwError> {
             bus.sync_write(ids, addr::BUS_WATCHDOG, 1, &dog)?;
-            bus.sync_read(ids, addr::BUS_WATCHDOG, 1, &mut got)?;
+            // a servo that shut down still answers (and still holds a watchdog)
+            bus.sync_read_alerted(ids, addr::BUS_WATCHDOG, 1, &mut got)?;
             Ok(())
         })?;
         match got.iter().position(|&g| g != want) {

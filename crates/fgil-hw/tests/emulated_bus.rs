@@ -4,14 +4,11 @@
 
 use fgil_core::control_loop::{Plant, PlantFault};
 use fgil_core::robot::Robot;
-use fgil_core::schedule::WallClock;
 use fgil_core::session::RunSettings;
 use fgil_hw::bus::{Bus, BusError};
 use fgil_hw::emulator::{Backend, Faults, ServoTable};
 use fgil_hw::plant::{DriverParams, DxlPlant, OnStop};
-use fgil_hw::run::{run_autonomous, HwRun};
 use fgil_hw::table::{addr, CRANE_X7};
-use fgil_log::TrialLog;
 use fgil_sim::autonomous::UpperRecord;
 use serialport::TTYPort;
 use std::path::Path;
@@ -410,34 +407,14 @@ fn a_playback_the_arm_cannot_follow_is_stopped_by_the_tracking_guard() {
     use fgil_core::runtime::Fault;
     let tmp = tempfile::tempdir().unwrap();
     let upper = teach(tmp.path());
-    let _one = serial();
-    let stop = Arc::new(AtomicBool::new(false));
-    let (port, emu) = serve(sim_backend(&upper), Faults::default(), stop.clone());
-    let mut plant = run_plant(port);
     let mut record = UpperRecord::read(&upper).unwrap();
     let (n, axis, from) = (fgil_core::robot::crane_x7::N_AXES, 3, 300);
     for k in from..record.ticks() {
         record.theta_rad[k * n + axis] += 0.3 * ((k - from) as f64 / 10.0).min(1.0);
     }
     let log_path = tmp.path().join("runaway.mcap");
-    let mut log = TrialLog::create(&log_path, &Default::default()).unwrap();
-    let run = HwRun {
-        upper: &record,
-        lower: None,
-        settings: RunSettings::paper(),
-        start_tolerance_rad: 0.1,
-    };
-    let out = run_autonomous(
-        &mut plant,
-        run,
-        &mut log,
-        &mut WallClock::default(),
-        &AtomicBool::new(false),
-    );
-    log.finish().unwrap();
-    drop(plant);
-    stop.store(true, Ordering::Relaxed);
-    emu.join().unwrap();
+    let (out, _, closed) = run_record_into(&upper, &record, None, Faults::default(), &log_path);
+    closed.unwrap();
     let end = out.unwrap().end;
     let Some(Fault::Tracking { tick, axis: 3, .. }) = end.fault else {
         panic!("{:?}", end.fault);

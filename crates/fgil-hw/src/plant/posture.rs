@@ -118,7 +118,7 @@ impl<P: Port> DxlPlant<P> {
         let goal: Vec<f64> = self.theta.clone();
         if self.mode == Mode::Holding {
             self.write_position_goals(&goal, None, limits)?;
-            return self.disarm_watchdog();
+            return self.set_watchdog_confirmed(0);
         }
         // the switch resets the gains, the profile and Goal PWM (e-Manual, Operating Mode):
         // the goals are written after it, the arm limp meanwhile
@@ -130,7 +130,7 @@ impl<P: Port> DxlPlant<P> {
         self.limp_secs = switched.elapsed().as_secs_f64();
         held?;
         self.mode = Mode::Holding;
-        self.disarm_watchdog()
+        self.set_watchdog_confirmed(0)
     }
 
     /// Torque Enable 1 written and read back from every servo, up to three times (a sync
@@ -167,7 +167,7 @@ impl<P: Port> DxlPlant<P> {
         let (bus, ids) = (&mut self.bus, &self.ids);
         bus.patiently(|bus| bus.sync_read_alerted(ids, addr::BUS_WATCHDOG, 1, &mut got))?;
         match got.contains(&0xFF) {
-            true => self.disarm_watchdog(),
+            true => self.set_watchdog_confirmed(0),
             false => Ok(()),
         }
     }
@@ -512,26 +512,6 @@ impl<P: Port> DxlPlant<P> {
                 };
                 Ok(())
             }
-        }
-    }
-
-    /// The Bus Watchdog off and read back: a held arm keeps holding when the host falls
-    /// silent.
-    fn disarm_watchdog(&mut self) -> Result<(), HwError> {
-        let n = self.ids.len();
-        let mut got = vec![1u8; n];
-        let (bus, ids) = (&mut self.bus, &self.ids);
-        bus.patiently(|bus| -> Result<(), HwError> {
-            bus.sync_write(ids, addr::BUS_WATCHDOG, 1, &vec![0; n])?;
-            bus.sync_read_alerted(ids, addr::BUS_WATCHDOG, 1, &mut got)?;
-            Ok(())
-        })?;
-        match got.iter().position(|&g| g != 0) {
-            Some(i) => Err(HwError::Setup(format!(
-                "servo ID {}: Bus Watchdog reads {} after 0 was written",
-                ids[i], got[i]
-            ))),
-            None => Ok(()),
         }
     }
 

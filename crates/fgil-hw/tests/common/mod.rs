@@ -142,16 +142,32 @@ pub fn hw_run_into(
     Emulator<TTYPort, SimServos>,
     Result<(), String>,
 ) {
+    let record = UpperRecord::read(upper).unwrap();
+    run_record_into(upper, &record, Some(lower()), faults, log_path)
+}
+
+/// A run over the bus of the arm emulated at the start of the teaching `upper`, of `record`
+/// with `lower` (`None`: playback) into a log at `log_path`: as [`hw_run_into`].
+pub fn run_record_into(
+    upper: &Path,
+    record: &UpperRecord,
+    lower: Option<fgil_core::runtime::LowerLayer>,
+    faults: Faults,
+    log_path: &Path,
+) -> (
+    Result<HwOutcome, String>,
+    Emulator<TTYPort, SimServos>,
+    Result<(), String>,
+) {
     let _one = serial();
     let stop = Arc::new(AtomicBool::new(false));
     let (port, emu) = serve(sim_backend(upper), faults, stop.clone());
     let mut plant = run_plant(port);
-    let record = UpperRecord::read(upper).unwrap();
     let mut log = TrialLog::create(log_path, &Default::default()).unwrap();
     let run = HwRun {
-        upper: &record,
-        lower: Some(lower()),
-        settings: RunSettings::paper(), // what the direct simulation below runs with
+        upper: record,
+        lower,
+        settings: RunSettings::paper(), // what the direct simulation runs with
         start_tolerance_rad: 0.1,
     };
     let out = run_autonomous(
