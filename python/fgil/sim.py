@@ -302,8 +302,16 @@ def render(log: str | os.PathLike[str], out: str | os.PathLike[str], *, referenc
     return Path(out)
 
 
+def compare_ink(log: str | os.PathLike[str], reference: str | os.PathLike[str]) -> DrawingMetrics:
+    """How the ink of ``log`` matches ``reference``'s (IoU, ink coverage, Chamfer), at the
+    reference's nib width: a run against its teaching, or an emulated arm's ink log
+    (``fgil-hw emulate --ink``) against a simulated run's."""
+    return _fgil.compare_ink(os.fspath(log), os.fspath(reference))
+
+
 __all__ = [
     "collect",
+    "compare_ink",
     "teach",
     "run",
     "Rollout",

@@ -81,6 +81,13 @@ pub struct CollectArgs {
     /// Worker threads (default: the available cores).
     #[arg(long)]
     pub jobs: Option<usize>,
+    /// Only these shapes, comma-separated (default: all seven), each trial the same as in
+    /// the whole dataset (a smaller dataset for a test or a rehearsal on the bus).
+    #[arg(long, value_delimiter = ',')]
+    pub shapes: Option<Vec<String>>,
+    /// Trials per shape and height, 2–5 (the last is the validation trial).
+    #[arg(long, default_value_t = fgil_study::session::DATASET_TRIALS)]
+    pub trials: u32,
 }
 
 /// The options of `teach`.

@@ -35,6 +35,16 @@ pub fn run_command(command: Command) -> Result<()> {
             };
             fgil_study::session::render_with(&a.log, a.reference.as_deref(), &a.out, options)?;
             say!("{}", a.out.display());
+            if let Some(r) = &a.reference {
+                let m = fgil_study::session::compare_ink(&a.log, r, options)?;
+                say!(
+                    "against {}: IoU {:.3}, ink coverage {:.3}, Chamfer {}",
+                    r.display(),
+                    m.iou,
+                    m.ink_coverage,
+                    m.chamfer_mm.map_or("— (no ink)".into(), |c| format!("{c:.2} mm"))
+                );
+            }
             Ok(())
         }
     }
@@ -150,9 +160,16 @@ fn collect(a: CollectArgs) -> Result<()> {
     let stop = stop_flag()?;
     let t0 = std::time::Instant::now();
     let (out, seed) = (&a.out, a.seed);
-    let manifest = fgil_study::session::collect(
+    let all = fgil_study::session::DatasetPart::all();
+    let part = fgil_study::session::DatasetPart {
+        shapes: a.shapes.unwrap_or(all.shapes),
+        trials: a.trials,
+    };
+    part.validate()?; // before the directory is made
+    let manifest = fgil_study::session::collect_part(
         out,
         seed,
+        &part,
         fgil_study::pool::threads_or_cores(a.jobs),
         &stop,
         &|n, total, e| {
@@ -162,7 +179,7 @@ fn collect(a: CollectArgs) -> Result<()> {
             );
         },
     )?;
-    let total = fgil_study::session::dataset_jobs(out, seed).len();
+    let total = fgil_study::session::dataset_part_jobs(out, seed, &part).len();
     say!(
         "{} of {total} trials in {:.1} s → {}{}",
         manifest.len(),

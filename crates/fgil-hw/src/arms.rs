@@ -15,6 +15,19 @@ pub struct Arms<P: Port> {
 }
 
 impl<P: Port> Arms<P> {
+    /// Every arm to current control, then every Bus Watchdog armed: a follower armed while
+    /// the leader's hand-over (acknowledged writes, each waited for) kept its bus silent
+    /// would trip and fall.
+    pub fn enable(&mut self) -> Result<(), HwError> {
+        let Some(leader) = self.leader.as_mut() else {
+            return self.follower.enable();
+        };
+        self.follower.enable_unarmed()?;
+        leader.enable_unarmed()?;
+        self.follower.arm_watchdog()?;
+        leader.arm_watchdog()
+    }
+
     fn arm(&mut self, arm: usize) -> Result<&mut DxlPlant<P>, HwError> {
         match (arm, self.leader.as_mut()) {
             (FOLLOWER, _) => Ok(&mut self.follower),

@@ -186,6 +186,12 @@ impl ServoTable {
         self.bytes[usize::from(addr::HARDWARE_ERROR_STATUS)] != 0
     }
 
+    /// Whether it drives its Goal Current: current control, torque on, watchdog not tripped.
+    pub fn drives_current(&self) -> bool {
+        let mode = self.bytes[usize::from(addr::OPERATING_MODE)];
+        self.torque_on() && mode == CURRENT_MODE && !self.watchdog_tripped()
+    }
+
     /// Whether its Bus Watchdog tripped (and has not been cleared).
     pub fn watchdog_tripped(&self) -> bool {
         self.bytes[usize::from(addr::BUS_WATCHDOG)] == WATCHDOG_TRIPPED
@@ -398,10 +404,7 @@ impl<P: Port, B: Backend> Emulator<P, B> {
     /// thing it cannot show is a servo running on its last goal current while the host is
     /// late (the Bus Watchdog's trip, by the wall clock, is shown).
     fn host_clocked(&self) -> bool {
-        self.servos.iter().any(|t| {
-            let mode = t.bytes[usize::from(addr::OPERATING_MODE)];
-            t.torque_on() && mode == CURRENT_MODE && !t.watchdog_tripped()
-        })
+        self.servos.iter().any(ServoTable::drives_current)
     }
 
     /// Otherwise, once the world runs, the arm advances with the wall clock: held by the

@@ -397,9 +397,17 @@ impl<P: Port> DxlPlant<P> {
     }
 
     /// Hands the arm to current control, torque on with zero goal current (the ramp starts
-    /// from the gravity torque); refuses if an axis stands outside its joint limits. From
-    /// position control, the switch leaves the arm limp for [`DxlPlant::limp_secs`].
+    /// from the gravity torque), its Bus Watchdog armed; refuses if an axis stands outside
+    /// its joint limits. From position control, the switch leaves the arm limp for
+    /// [`DxlPlant::limp_secs`].
     pub fn enable(&mut self) -> Result<(), HwError> {
+        self.enable_unarmed()?;
+        self.arm_watchdog()
+    }
+
+    /// [`Self::enable`] but the watchdog: for two arms, whose buses one thread serves, each
+    /// armed once both are enabled ([`crate::arms::Arms::enable`]).
+    pub(crate) fn enable_unarmed(&mut self) -> Result<(), HwError> {
         self.sync_state_patiently()?;
         let out = self
             .theta
@@ -409,7 +417,7 @@ impl<P: Port> DxlPlant<P> {
         if let Some(axis) = out {
             let (lo, hi) = self.params.joint_limits_rad[axis];
             return Err(HwError::Setup(format!(
-                "axis {axis} ({}) stands at {:.3} rad, outside its limits [{lo:.3}, {hi:.3}]; move it back by hand (the torque stays off)",
+                "axis {axis} ({}) stands at {:.3} rad, outside its limits [{lo:.3}, {hi:.3}]; move it back (it stays as it was: held by its servos, or limp)",
                 crane_x7::AXES.get(axis).unwrap_or(&"?"),
                 self.theta[axis]
             )));
@@ -420,8 +428,7 @@ impl<P: Port> DxlPlant<P> {
         if let Err(e) = entered {
             // the arm may stand limp in current control: back to its servos' position control
             let moves = self.params.moves;
-            let _ = posture::MoveLimits::validate(&moves)
-                .and_then(|()| self.take_hold_retrying(&moves));
+            let _ = self.take_hold_retrying(&moves);
             return Err(e);
         }
         self.writes = 0;
@@ -429,9 +436,20 @@ impl<P: Port> DxlPlant<P> {
         Ok(())
     }
 
+    /// The Bus Watchdog armed in current control (on failure the arm goes back to its
+    /// servos' position control).
+    pub(crate) fn arm_watchdog(&mut self) -> Result<(), HwError> {
+        let armed = self.set_watchdog_confirmed(self.params.bus_watchdog_20ms);
+        if armed.is_err() {
+            let moves = self.params.moves;
+            let _ = self.take_hold_retrying(&moves);
+        }
+        armed
+    }
+
     /// The switch to current control: Goal Current 0 confirmed, the torque on and read
     /// back, at once the gravity torque (the loop's ramp starts from it: until its first
-    /// write the arm would otherwise hang on nothing), the watchdog armed.
+    /// write the arm would otherwise hang on nothing).
     fn enter_current(&mut self) -> Result<(), HwError> {
         if self.mode != Mode::Current {
             self.switch_mode(CURRENT_MODE)?;
@@ -445,9 +463,9 @@ impl<P: Port> DxlPlant<P> {
             let raw = self.goal_raw(i, s, self.gravity[i]);
             self.goal[2 * i..2 * i + 2].copy_from_slice(&raw.to_le_bytes());
         }
-        self.bus
-            .sync_write(&self.ids, addr::GOAL_CURRENT, 2, &self.goal)?;
-        self.set_watchdog_confirmed(self.params.bus_watchdog_20ms)
+        Ok(self
+            .bus
+            .sync_write(&self.ids, addr::GOAL_CURRENT, 2, &self.goal)?)
     }
 
     /// Goal Current 0 on every servo, each write acknowledged and the goals read back, before

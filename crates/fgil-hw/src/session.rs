@@ -151,10 +151,7 @@ pub fn run_session<P: Port>(
     };
     let (mut drive, mut looped, ticks) = setup(arms, &laws, &session)?;
     let mut sink = HwSink::new(log, Vec::new(), true)?;
-    arms.follower.enable()?;
-    if let Some(l) = arms.leader.as_mut() {
-        l.enable()?;
-    }
+    arms.enable()?;
     let looping = Looping {
         drive: &mut drive,
         sink: &mut sink,

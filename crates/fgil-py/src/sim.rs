@@ -117,6 +117,19 @@ pub fn render(
         .map_err(sim_err)
 }
 
+/// How the ink of `log` matches that of `reference` (at the reference's nib width).
+#[pyfunction]
+pub fn compare_ink(
+    py: Python<'_>,
+    log: PathBuf,
+    reference: PathBuf,
+) -> PyResult<results::DrawingMetrics> {
+    let m = py
+        .detach(|| fgil_study::session::compare_ink(&log, &reference, Default::default()))
+        .map_err(sim_err)?;
+    Ok(m.mirror())
+}
+
 /// An upper layer implemented in Python: `callback(k0) -> (theta, omega)`, each (S, n_axes)
 /// [rad, rad/s] for NN steps k0+1 … k0+S. A Python exception becomes an upper-layer fault
 /// (the arm brakes to a stop) and is re-raised after the run.
@@ -331,6 +344,7 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(collect, m)?)?;
     m.add_function(wrap_pyfunction!(teach, m)?)?;
     m.add_function(wrap_pyfunction!(render, m)?)?;
+    m.add_function(wrap_pyfunction!(compare_ink, m)?)?;
     m.add_function(wrap_pyfunction!(run, m)?)?;
     m.add_function(wrap_pyfunction!(run_batch, m)?)?;
     m.add_class::<Rollout>()?;

@@ -76,6 +76,21 @@ impl BoardParams {
     pub fn surface_z_m(&self) -> f64 {
         self.base_z_m + self.height_m
     }
+
+    /// The board as a log's metadata records it (what `fgil_log::read` reads back to put ink
+    /// on the board): height, surface, centre, nib width.
+    pub fn log_metadata(&self) -> Vec<(String, String)> {
+        [
+            ("board_height_m", self.height_m),
+            ("board_surface_z_m", self.surface_z_m()),
+            ("board_center_x_m", self.center_xy_m[0]),
+            ("board_center_y_m", self.center_xy_m[1]),
+            ("nib_width_m", self.nib_width_m),
+        ]
+        .into_iter()
+        .map(|(k, v)| (k.to_string(), format!("{v}")))
+        .collect()
+    }
 }
 
 /// The nib's contact at one instant.

@@ -312,6 +312,38 @@ fn demonstration_plant(
     Ok((plant, follower.observer, leader_observer))
 }
 
+/// One arm of a bilateral demonstration alone in its own world at the start pose, for an
+/// emulated bus (`fgil-hw emulate`): the follower over the board, or (`leader`) the leader
+/// with the operator's hand on it and no board — the two arms of [`run_trial`]'s
+/// teleoperation, each behind its own servos, the 4-channel law between them run by the host.
+pub fn bus_demonstration_arm(
+    spec: &TrialSpec,
+    prepared: &Prepared,
+    leader: bool,
+) -> SimResult<SimArmPlant> {
+    let Prepared { robot, plan, q0 } = prepared;
+    let mut world = physics_world(DT_SECS, 1);
+    let arm = Arm::new(&mut world, robot, &spec.plant, q0)?;
+    let mut plant = SimArmPlant::new(world, vec![arm.bodies], spec.board.clone());
+    if leader {
+        plant.board_contact = false;
+        plant.hand = Some(Hand {
+            operator: spec.operator.clone(),
+            variation: spec.variation,
+            targets: plan.targets.clone(),
+            arm: FOLLOWER, // the only arm of its world
+        });
+    }
+    Ok(plant)
+}
+
+impl Prepared {
+    /// How long the operator's plan lasts [s]: a demonstration's length.
+    pub fn plan_secs(&self) -> f64 {
+        self.plan.targets.len() as f64 * DT_SECS
+    }
+}
+
 /// The board's normal force on the nib seen by the RFOB: `F̂ = −(J_vᵀ)⁺ τ̂^res` over the arm
 /// axes before the gripper (the reaction torque opposes the load, hence the sign), z component.
 pub fn rfob_normal(robot: &Robot, theta: &[f64], tau_res: &[f64]) -> SimResult<f64> {

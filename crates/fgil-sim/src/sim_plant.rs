@@ -22,6 +22,11 @@ pub struct SimArmPlant {
     /// The simulated operator's hand, if any: on the follower (direct teaching) or on the
     /// leader (teleoperation).
     pub(crate) hand: Option<Hand>,
+    /// Whether the hand holds its arm now ([`Self::set_hand_on`]).
+    hand_on: bool,
+    /// Whether the first arm's nib meets the board (not for a leader alone in its world: it
+    /// writes in the air, as in the teleoperation of [`crate::scene::run_trial`]).
+    pub(crate) board_contact: bool,
 }
 
 /// The operator's hand guiding the arm by its pen: a Cartesian impedance towards the plan's
@@ -44,6 +49,8 @@ impl SimArmPlant {
             board,
             nib: None,
             hand: None,
+            hand_on: true,
+            board_contact: true,
         }
     }
 
@@ -80,10 +87,26 @@ impl SimArmPlant {
 
     /// Where the nib laid ink at the last step, board (u, v) [m]; `None` when it did not.
     pub fn ink_uv(&self) -> Option<[f64; 2]> {
+        self.ink_world_m()
+            .map(|p| crate::scene::world_to_board(&self.board, &p))
+    }
+
+    /// Where the nib laid ink at the last step, world frame [m]; `None` when it did not.
+    pub fn ink_world_m(&self) -> Option<nalgebra::Vector3<f64>> {
         let nib = self.nib.as_ref()?;
-        nib.contact
-            .inking
-            .then(|| crate::scene::world_to_board(&self.board, &nib.contact.point_world_m))
+        nib.contact.inking.then_some(nib.contact.point_world_m)
+    }
+
+    /// The operator's hand takes (`true`, the default) or lets go of its arm: an emulated
+    /// leader's operator holds it while the host's run drives the servos' current, and lets
+    /// go when the run ends (the stop lifts the arm, as on a real leader).
+    pub fn set_hand_on(&mut self, on: bool) {
+        self.hand_on = on;
+    }
+
+    /// The board the nib writes on.
+    pub fn board(&self) -> &BoardParams {
+        &self.board
     }
 
     /// The bodies of `arm`.
@@ -92,12 +115,14 @@ impl SimArmPlant {
     }
 
     /// Applies the hand's wrench of tick `k` at the pen (after the nib's force, as the trial
-    /// loop always did).
+    /// loop always did); past its plan the hand holds the plan's last target (a session on
+    /// the emulated bus may outlast the plan).
     fn apply_hand(&mut self, h: &Hand, k: usize, t_secs: f64) -> Result<(), SimError> {
+        let last = h.targets.len().saturating_sub(1);
         let target = h
             .targets
-            .get(k)
-            .ok_or_else(|| SimError::Config(format!("no operator target for tick {k}")))?;
+            .get(k.min(last))
+            .ok_or_else(|| SimError::Config("the operator has no plan".into()))?;
         let tr = tremor(&h.operator, &h.variation, t_secs);
         let p_star = board_to_world(
             &self.board,
@@ -148,13 +173,18 @@ impl Plant for SimArmPlant {
 
     fn advance(&mut self, tick: Tick) -> Result<(), SimError> {
         // The contact from the pose before the step, its force applied during it.
-        self.nib = Some(nib_step(
-            &mut self.world,
-            &self.arms[FOLLOWER],
-            &self.board,
-        )?);
+        if self.board_contact {
+            self.nib = Some(nib_step(
+                &mut self.world,
+                &self.arms[FOLLOWER],
+                &self.board,
+            )?);
+        }
         if let Some(h) = self.hand.take() {
-            let applied = self.apply_hand(&h, tick.k as usize, tick.t_secs);
+            let applied = match self.hand_on {
+                true => self.apply_hand(&h, tick.k as usize, tick.t_secs),
+                false => Ok(()),
+            };
             self.hand = Some(h);
             applied?;
         }

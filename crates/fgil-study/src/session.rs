@@ -93,8 +93,8 @@ impl TrialJob {
     }
 }
 
-/// Checks the job and prepares its output directory before any simulation.
-fn spec_of(job: &TrialJob) -> SimResult<TrialSpec> {
+/// The trial `job` describes (its drawing, board and operator), checked; nothing is written.
+pub fn spec_of(job: &TrialJob) -> SimResult<TrialSpec> {
     let strokes = job.drawing.strokes()?;
     let board = BoardParams::at_height(job.height_m)?;
     Ok(TrialSpec {
@@ -223,6 +223,19 @@ pub fn render_with(
     write_png(out, &a, b.as_ref())
 }
 
+/// How the ink of `log` matches that of `reference` (IoU, coverage, Chamfer; at the
+/// reference's nib width), each read with `options`.
+pub fn compare_ink(
+    log: &Path,
+    reference: &Path,
+    options: fgil_log::read::ReadOptions,
+) -> SimResult<crate::metrics::DrawingMetrics> {
+    let drawn = fgil_log::read::read_ink_with(log, options)?.board_points()?;
+    let r = fgil_log::read::read_ink_with(reference, options)?;
+    let width = r.nib_width_m()?.unwrap_or(fgil_sim::board::NIB_WIDTH_M);
+    Ok(crate::metrics::compare(&drawn, &r.board_points()?, width))
+}
+
 /// One entry of the dataset manifest.
 #[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
 pub struct ManifestEntry {
@@ -242,17 +255,78 @@ pub struct ManifestEntry {
     pub summary: TrialSummary,
 }
 
+/// The dataset's shapes (the paper's 5 lines and 2 circles).
+pub const DATASET_SHAPES: [&str; 7] = [
+    "line-1", "line-2", "line-3", "line-4", "line-5", "circle-1", "circle-2",
+];
+
+/// Trials per shape and height in the paper's dataset.
+pub const DATASET_TRIALS: u32 = 5;
+
+/// Which part of the dataset to record: a smaller one for a test or a rehearsal, each of its
+/// trials the same (file, seed) as in the whole dataset.
+#[derive(Debug, Clone, PartialEq)]
+pub struct DatasetPart {
+    /// Shapes of [`DATASET_SHAPES`] (all: the paper's).
+    pub shapes: Vec<String>,
+    /// Trials per shape and height, 2–5: the first ones; the last is the validation trial.
+    pub trials: u32,
+}
+
+impl DatasetPart {
+    /// The paper's whole dataset.
+    pub fn all() -> Self {
+        Self {
+            shapes: DATASET_SHAPES.iter().map(|s| s.to_string()).collect(),
+            trials: DATASET_TRIALS,
+        }
+    }
+
+    /// Refuses an unknown shape, a shape twice, or a trial count outside 2–5.
+    pub fn validate(&self) -> SimResult<()> {
+        if !(2..=DATASET_TRIALS).contains(&self.trials) {
+            return Err(SimError::Config(format!(
+                "{} trials per shape and height: 2–{DATASET_TRIALS} (one is the validation trial)",
+                self.trials
+            )));
+        }
+        for (i, s) in self.shapes.iter().enumerate() {
+            if !DATASET_SHAPES.contains(&s.as_str()) || self.shapes[..i].contains(s) {
+                return Err(SimError::Config(format!(
+                    "dataset shape {s:?}: one of {} (each once)",
+                    DATASET_SHAPES.join(", ")
+                )));
+            }
+        }
+        match self.shapes.is_empty() {
+            true => Err(SimError::Config("no dataset shape".into())),
+            false => Ok(()),
+        }
+    }
+}
+
 /// The paper's dataset jobs: 5 lines and 2 circles at h = 0 and 2 cm, 5 trials each; trial 4
 /// of every group is validation (14 files), the rest training (56).
 pub fn dataset_jobs(dir: &Path, seed: u64) -> Vec<(TrialJob, ManifestEntry)> {
-    let shapes = [
-        "line-1", "line-2", "line-3", "line-4", "line-5", "circle-1", "circle-2",
-    ];
+    dataset_part_jobs(dir, seed, &DatasetPart::all())
+}
+
+/// The jobs of `part` of the dataset, each with its file name and seed in the whole one; the
+/// last trial of every group is validation.
+pub fn dataset_part_jobs(
+    dir: &Path,
+    seed: u64,
+    part: &DatasetPart,
+) -> Vec<(TrialJob, ManifestEntry)> {
     let mut out = Vec::new();
-    for shape in shapes {
-        for h_mm in [0u32, 20] {
-            for trial in 0..5u32 {
-                let i = out.len() as u64;
+    for (si, shape) in DATASET_SHAPES.iter().enumerate() {
+        if !part.shapes.iter().any(|s| s == shape) {
+            continue;
+        }
+        for (hi, h_mm) in [0u32, 20].into_iter().enumerate() {
+            for trial in 0..part.trials {
+                // the index in the whole dataset: a part's trial is the whole one's
+                let i = ((si * 2 + hi) as u64) * u64::from(DATASET_TRIALS) + u64::from(trial);
                 let s = seed.wrapping_mul(1_000_003).wrapping_add(i);
                 let file = format!("{shape}_h{h_mm}mm_t{trial}.mcap");
                 let job = TrialJob {
@@ -269,7 +343,11 @@ pub fn dataset_jobs(dir: &Path, seed: u64) -> Vec<(TrialJob, ManifestEntry)> {
                     height_m: job.height_m,
                     trial,
                     seed: s,
-                    split: if trial == 4 { "validation" } else { "train" }.to_string(),
+                    split: match trial + 1 == part.trials {
+                        true => "validation",
+                        false => "train",
+                    }
+                    .to_string(),
                     summary: TrialSummary::default(),
                 };
                 out.push((job, entry));
@@ -312,12 +390,25 @@ pub fn collect(
     stop: &AtomicBool,
     progress: &(dyn Fn(usize, usize, &ManifestEntry) + Sync),
 ) -> SimResult<Vec<ManifestEntry>> {
+    collect_part(dir, seed, &DatasetPart::all(), threads, stop, progress)
+}
+
+/// [`collect`] of `part` of the dataset.
+pub fn collect_part(
+    dir: &Path,
+    seed: u64,
+    part: &DatasetPart,
+    threads: usize,
+    stop: &AtomicBool,
+    progress: &(dyn Fn(usize, usize, &ManifestEntry) + Sync),
+) -> SimResult<Vec<ManifestEntry>> {
     crate::pool::check_threads(threads, "--jobs")?;
+    part.validate()?;
     std::fs::create_dir_all(dir).map_err(|e| SimError::Log {
         path: dir.display().to_string(),
         message: format!("cannot create the dataset directory: {e}"),
     })?;
-    let work = dataset_jobs(dir, seed);
+    let work = dataset_part_jobs(dir, seed, part);
     let previous = previous_trials(dir, seed);
     let results = run_jobs(&work, &previous, threads, stop, progress)?;
     let mut manifest = Vec::with_capacity(results.len());
@@ -364,7 +455,11 @@ fn run_jobs(
             return None; // interrupted or failed: no new trial
         }
         let r = match previous.get(&entry.file) {
-            Some(kept) => Ok(Some(kept.clone())),
+            // kept, in this part's split (a trial is validation in a part that ends with it)
+            Some(kept) => Ok(Some(ManifestEntry {
+                split: entry.split.clone(),
+                ..kept.clone()
+            })),
             None => match run_job(job, stop) {
                 // a demonstration the supervisor stopped is not one: the dataset fails
                 Ok(summary) if summary.fault.is_some() => {

@@ -243,19 +243,44 @@ pub struct CheckArgs {
 
 /// The options of `emulate`.
 #[derive(clap::Args)]
+#[command(group(clap::ArgGroup::new("drawing").args(["shape", "text"])))]
 pub struct EmulateArgs {
     /// Where to put the serial device (a symbolic link to the pseudo-terminal).
     #[arg(long)]
     pub link: PathBuf,
-    /// The record whose start pose the simulated arm stands in.
+    /// The record whose start pose the simulated arm stands in (an arm for `run`,
+    /// `playback`, `teach`).
+    #[arg(long, required_unless_present_any = ["shape", "text"], conflicts_with_all = ["shape", "text"])]
+    pub upper: Option<PathBuf>,
+    /// Instead of a record: an arm of the bilateral demonstration of this shape (circle,
+    /// circle-1, circle-2, line-1 … line-5) as `fgil-sim collect` records it, at the start
+    /// of the operator's plan (the follower; with `--operator` the leader).
+    #[arg(long, conflicts_with = "text")]
+    pub shape: Option<String>,
+    /// The same for text in the stroke font (A–Z, 0–9, space).
     #[arg(long)]
-    pub upper: PathBuf,
+    pub text: Option<String>,
+    /// Character height of `--text`, with unit.
+    #[arg(long, default_value = "3cm")]
+    pub char_height: String,
+    /// The demonstration's leader: the simulated operator's hand moves it along the plan
+    /// from the first period the host drives current (no board: it writes in the air, the
+    /// follower's contact comes back through the 4-channel law), and holds the plan's end.
+    #[arg(long, requires = "drawing")]
+    pub operator: bool,
     /// Board height with unit.
     #[arg(long, default_value = "0cm")]
     pub height: String,
-    /// Seed of the run-to-run variation.
+    /// Seed of the variation: run to run with `--upper`, the operator's with `--shape` or
+    /// `--text` (the seed of `fgil-sim collect`'s manifest).
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
+    /// Write the emulated arm's ground truth to this MCAP log when the emulator stops: its
+    /// true joint angles, velocities and torques every period and the ink its nib laid, as a
+    /// simulated run logs them (`fgil-sim render`, `fgil.sim.compare_ink`, `fgil.load_trial`
+    /// read it). Kept in memory until then: 64 kB per second emulated.
+    #[arg(long)]
+    pub truth: Option<PathBuf>,
 }
 
 /// The options of `reboot`.

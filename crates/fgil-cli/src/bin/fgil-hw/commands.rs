@@ -20,7 +20,8 @@ use fgil_hw::sim_servos::SimServos;
 use fgil_hw::table::{hardware_error_names, CRANE_X7};
 use fgil_sim::autonomous::{setup_plant, RunVariation, UpperRecord};
 use std::collections::BTreeMap;
-use std::path::Path;
+use fgil_study::session::Drawing;
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::time::Duration;
 
@@ -374,22 +375,64 @@ fn run_log(out: &Path, inputs: &[&Path]) -> Result<std::path::PathBuf> {
     Ok(log_path)
 }
 
-fn emulate(a: &EmulateArgs) -> Result<()> {
-    let record = UpperRecord::read(&a.upper)?;
+/// The simulated arm `emulate` serves: at a record's start, or one arm of a demonstration.
+fn emulated_arm(a: &EmulateArgs) -> Result<fgil_sim::sim_plant::SimArmPlant> {
     let height_m = fgil_sim::units::parse_length(&a.height)?;
+    let drawing = match (&a.upper, &a.shape, &a.text) {
+        (Some(upper), None, None) => {
+            let record = UpperRecord::read(upper)?;
+            let var = RunVariation::from_seed(a.seed);
+            return Ok(setup_plant(&record, height_m, &var)?.0);
+        }
+        (None, Some(shape), None) => Drawing::Shape(shape.clone()),
+        (None, None, Some(text)) => Drawing::Text {
+            text: text.clone(),
+            char_height_m: fgil_sim::units::parse_length(&a.char_height)?,
+        },
+        _ => bail!("give one of --upper, --shape or --text"),
+    };
+    let job = fgil_study::session::TrialJob {
+        mode: fgil_sim::scene::Mode::Bilateral,
+        drawing,
+        height_m,
+        seed: a.seed,
+        out: PathBuf::new(), // nothing is logged
+        log_timing: false,
+    };
+    let spec = fgil_study::session::spec_of(&job)?;
+    let prepared = fgil_sim::scene::prepare(&spec)?;
+    say!(
+        "the {} of the demonstration: {:.2} s of the operator's plan",
+        if a.operator { "leader" } else { "follower" },
+        prepared.plan_secs()
+    );
+    Ok(fgil_sim::scene::bus_demonstration_arm(
+        &spec,
+        &prepared,
+        a.operator,
+    )?)
+}
+
+fn emulate(a: &EmulateArgs) -> Result<()> {
     if a.link.exists() || a.link.is_symlink() {
         bail!(
             "{} exists; the emulator makes it, give a new path",
             a.link.display()
         );
     }
-    let (plant, _) = setup_plant(&record, height_m, &RunVariation::from_seed(a.seed))?;
+    if let Some(truth) = &a.truth {
+        fgil_log::staged::check_destination(truth, "mcap", &[])?;
+    }
+    let plant = emulated_arm(a)?;
     let (master, slave) = serialport::TTYPort::pair().context("opening a pseudo-terminal pair")?;
     let name = serialport::SerialPort::name(&slave).context("the pseudo-terminal has no name")?;
     std::os::unix::fs::symlink(&name, &a.link)
         .with_context(|| format!("linking {}", a.link.display()))?;
     let mut tables = ServoTable::crane_x7();
-    let backend = SimServos::new(plant, &mut tables).map_err(anyhow::Error::msg)?;
+    let mut backend = SimServos::new(plant, &mut tables).map_err(anyhow::Error::msg)?;
+    if a.truth.is_some() {
+        backend.truth = Some(Vec::new());
+    }
     let mut emu = Emulator::new(master, &CRANE_X7, backend, Faults::default());
     emu.servos = tables;
     say!(
@@ -401,7 +444,41 @@ fn emulate(a: &EmulateArgs) -> Result<()> {
     let served = emu.run(&stop).map_err(anyhow::Error::msg);
     let _ = std::fs::remove_file(&a.link);
     drop(slave); // held open until here, so that the master never sees a hang-up
+    if let Some(truth) = &a.truth {
+        write_truth(truth, emu.backend())?;
+    }
     served
+}
+
+/// The ground truth `servos` kept, as the simulator logs a run (its board in the metadata),
+/// written to a temporary name and moved into place.
+fn write_truth(path: &Path, servos: &SimServos) -> Result<()> {
+    use fgil_log::write::Topic;
+    let mut meta: BTreeMap<String, String> = servos.board().log_metadata().into_iter().collect();
+    meta.insert("format".into(), "fgil-log/1".into());
+    meta.insert("plant".into(), "emulated".into());
+    meta.insert("axes".into(), crane_x7::AXES.join(","));
+    let staged = fgil_log::staged::Staged::new(path);
+    let mut log = fgil_log::TrialLog::create(staged.path(), &meta)?;
+    let (mut ink, mut periods) = (servos.ink_world_m.iter().peekable(), 0);
+    for (t_ns, [theta, omega, tau]) in servos.truth.iter().flatten() {
+        // no RFOB here: the torque each joint got goes on the applied-torque topic
+        log.joints(Topic::FollowerJoints, *t_ns, &crane_x7::AXES, theta, omega, &[])?;
+        log.joints(Topic::FollowerTauRef, *t_ns, &crane_x7::AXES, &[], &[], tau)?;
+        while let Some((_, p)) = ink.next_if(|(t, _)| t <= t_ns) {
+            log.ink(*t_ns, *p)?;
+        }
+        log.maybe_flush(*t_ns)?;
+        periods += 1;
+    }
+    log.finish()?;
+    staged.commit()?;
+    say!(
+        "{}: {periods} periods, {} ink points",
+        path.display(),
+        servos.ink_world_m.len()
+    );
+    Ok(())
 }
 
 fn encode_op(a: &EncodeArgs) -> Result<()> {
@@ -497,19 +574,16 @@ fn parse_hex(hex: &str) -> Result<Vec<u8>> {
 fn demo_metadata(mode: &str, drawing: &str, height: &str) -> Result<BTreeMap<String, String>> {
     let height_m = fgil_sim::units::parse_length(height)?;
     let board = fgil_sim::board::BoardParams::at_height(height_m)?;
-    Ok([
-        ("format", "fgil-log/1".to_string()),
-        ("mode", mode.to_string()),
-        ("plant", "hardware".to_string()),
-        ("drawing", drawing.to_string()),
-        ("board_height_m", format!("{height_m}")),
-        ("board_center_x_m", format!("{}", board.center_xy_m[0])),
-        ("board_center_y_m", format!("{}", board.center_xy_m[1])),
-        ("nib_width_m", format!("{}", board.nib_width_m)),
-    ]
-    .into_iter()
-    .map(|(k, v)| (k.to_string(), v))
-    .collect())
+    let mut meta: BTreeMap<String, String> = board.log_metadata().into_iter().collect();
+    for (k, v) in [
+        ("format", "fgil-log/1"),
+        ("mode", mode),
+        ("plant", "hardware"),
+        ("drawing", drawing),
+    ] {
+        meta.insert(k.into(), v.into());
+    }
+    Ok(meta)
 }
 
 /// Connects an arm (after the checks that need no bus).
