@@ -34,7 +34,8 @@ import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-BIN = ROOT / "target" / "release"
+#: The binaries (FGIL_BIN: another build's, e.g. a copy kept while the tree is rebuilt).
+BIN = Path(os.environ.get("FGIL_BIN", ROOT / "target" / "release"))
 
 
 def run(cmd: list, **kw) -> subprocess.CompletedProcess:
@@ -72,31 +73,47 @@ def sim_collect(data: Path, shapes: str | None, trials: int, seed: int) -> dict:
     return json.loads((data / "manifest.json").read_text())
 
 
-def bus_trial(entry: dict, out: Path, max_gap_ms: float) -> None:
-    """One demonstration of the simulator's dataset recorded again over two emulated buses."""
+#: Attempts at a demonstration: on a machine that is not real time the driver's deadline
+#: guard may stop one (as it would on the arm), and the operator records it again.
+ATTEMPTS = 3
+
+
+def bus_trial(entry: dict, out: Path, max_gap_ms: float) -> int:
+    """One demonstration of the simulator's dataset recorded again over two emulated buses;
+    the attempts it took. A stopped attempt's log is kept aside as ``<file>.failed-<n>.mcap``."""
     height = f"{entry['height_m']}m"
     scene = ["--shape", entry["shape"], "--height", height, "--seed", entry["seed"]]
-    with tempfile.TemporaryDirectory() as d:
-        leader, follower = Path(d) / "leader", Path(d) / "follower"
-        with emulated([*scene, "--operator"], leader), emulated(scene, follower):
-            collect = [BIN / "fgil-hw", "collect", "--port", follower, "--leader-port", leader, "--max-gap-ms", max_gap_ms]
-            run([*collect, "--height", height, "--secs", entry["summary"]["secs"], "--out", out])
+    for attempt in range(1, ATTEMPTS + 1):
+        with tempfile.TemporaryDirectory() as d:
+            leader, follower = Path(d) / "leader", Path(d) / "follower"
+            with emulated([*scene, "--operator"], leader), emulated(scene, follower):
+                collect = [BIN / "fgil-hw", "collect", "--port", follower, "--leader-port", leader, "--max-gap-ms", max_gap_ms]
+                try:
+                    run([*collect, "--height", height, "--secs", entry["summary"]["secs"], "--out", out])
+                    return attempt
+                except RuntimeError as e:
+                    print(f"  attempt {attempt}: {str(e).splitlines()[-1]}", flush=True)
+                    if out.exists():
+                        out.replace(out.with_suffix(f".failed-{attempt}.mcap"))
+    raise RuntimeError(f"{out.name}: {ATTEMPTS} attempts failed")
 
 
-def bus_collect(manifest: dict, data: Path, max_gap_ms: float) -> None:
+def bus_collect(manifest: dict, data: Path, max_gap_ms: float) -> dict[str, int]:
     """Every trial of ``manifest`` over the bus into ``data`` (a trial already there is kept),
-    and its manifest, with the same split."""
+    and its manifest, with the same split; the trials that took more than one attempt."""
     data.mkdir(parents=True, exist_ok=True)
+    attempts = {}
     for i, e in enumerate(manifest["trials"]):
         out = data / e["file"]
-        if not out.exists():
+        if not out.exists():  # (a failed attempt's log is moved aside: what is here is whole)
             print(f"[{i + 1}/{len(manifest['trials'])}] {e['file']} over the bus", flush=True)
-            bus_trial(e, out, max_gap_ms)
+            attempts[e["file"]] = bus_trial(e, out, max_gap_ms)
     doc = {k: manifest[k] for k in ("format", "seed", "train", "validation")}
     doc.update(complete=True, plant="emulated bus", trials=[{**e, "summary": None} for e in manifest["trials"]])
     tmp = data / f".manifest.json.{os.getpid()}"
     tmp.write_text(json.dumps(doc, indent=2))
     tmp.replace(data / "manifest.json")
+    return {f: n for f, n in attempts.items() if n > 1}
 
 
 def train(data: Path, out: Path, train_args: list[str]) -> Path:
@@ -189,7 +206,7 @@ def main(argv: list[str] | None = None) -> int:
     sim_data, bus_data = a.out / "sim_data", a.out / "bus_data"
     t0 = time.monotonic()
     manifest = sim_collect(sim_data, a.shapes, a.trials, a.seed)
-    bus_collect(manifest, bus_data, a.max_gap_ms)
+    retried = bus_collect(manifest, bus_data, a.max_gap_ms)
     deviation = compare_datasets(sim_data, bus_data, manifest)
     collected = time.monotonic() - t0
     models = {"sim": train(sim_data, a.out / "sim_model", train_args), "bus": train(bus_data, a.out / "bus_model", train_args)}
@@ -197,6 +214,7 @@ def main(argv: list[str] | None = None) -> int:
     scores = evaluate(a.out, models, a.eval.split(","), a.eval_height, a.max_gap_ms)
     report = {
         "trials": len(manifest["trials"]),
+        "trials_recorded_again_this_sitting": retried,
         "train_args": train_args,
         "largest_deviation_bus_vs_sim_data": deviation,
         "drawings": scores,

@@ -318,7 +318,8 @@ def test_a_second_ctrl_c_still_brakes_and_holds_the_arm(exes, emulator, tmp_path
 
 def test_a_killed_run_is_stopped_by_the_servos_watchdog(exes, emulator, tmp_path):
     """SIGKILL mid-run (no brake, no torque off from the driver): the Bus Watchdog the driver
-    armed (100 ms) stops every emulated servo: it reads -1 (255), its goal current is 0."""
+    armed stops every emulated servo: it reads -1 (255), its goal current is 0. (100 ms by
+    default; one unit beyond `--max-gap-ms 500` here: 520 ms.)"""
     link, teach = emulator
     proc = subprocess.Popen(
         [exes[0], "run", "--port", link, *LAX, "--baud", str(BAUD), "--upper", teach, "--out", tmp_path / "run"],
@@ -328,7 +329,7 @@ def test_a_killed_run_is_stopped_by_the_servos_watchdog(exes, emulator, tmp_path
     wait_for_file(tmp_path / "run", "run.partial-*.mcap", proc)  # among the ticks, torque on
     proc.kill()
     proc.wait(timeout=10)
-    time.sleep(0.3)
+    time.sleep(1.5)  # three times the watchdog: an emulator starved by a busy machine still watches
     port, ph = sdk(link)
     try:
         dogs = [ph.read1ByteTxRx(port, i, 98)[0] for i in range(2, 10)]

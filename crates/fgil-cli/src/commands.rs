@@ -42,7 +42,8 @@ pub fn run_command(command: Command) -> Result<()> {
                     r.display(),
                     m.iou,
                     m.ink_coverage,
-                    m.chamfer_mm.map_or("— (no ink)".into(), |c| format!("{c:.2} mm"))
+                    m.chamfer_mm
+                        .map_or("— (no ink)".into(), |c| format!("{c:.2} mm"))
                 );
             }
             Ok(())

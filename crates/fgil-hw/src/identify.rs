@@ -152,7 +152,7 @@ pub fn excite<P: Port>(
     ex: &Excitation,
     stop: &AtomicBool,
 ) -> Result<Recording, HwError> {
-    let robot = Robot::crane_x7_with_pen()?;
+    let robot = plant.calibration().robot()?; // the arm as the driver knows it
     ex.check(
         &robot,
         &plant.limits().joint_limits_rad,

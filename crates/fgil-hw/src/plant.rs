@@ -479,7 +479,7 @@ impl<P: Port> DxlPlant<P> {
                 bus.write(id, addr::GOAL_CURRENT, &0i16.to_le_bytes())
                     .map_err(|e| {
                         HwError::Setup(format!(
-                            "servo ID {id}: Goal Current 0 not taken ({e}); the torque stays off"
+                            "servo ID {id}: Goal Current 0 not taken ({e}); the arm goes back to its servos' hold"
                         ))
                     })?;
             }
@@ -491,7 +491,7 @@ impl<P: Port> DxlPlant<P> {
             let g = i16::from_le_bytes([goal[2 * i], goal[2 * i + 1]]);
             goal.fill(0);
             return Err(HwError::Setup(format!(
-                "servo ID {}: Goal Current reads {g} × 2.69 mA after 0 was written; the torque stays off",
+                "servo ID {}: Goal Current reads {g} × 2.69 mA after 0 was written; the arm goes back to its servos' hold",
                 ids[i]
             )));
         }

@@ -147,6 +147,13 @@ pub fn run_autonomous<P: Port>(
     clock: &mut dyn Clock,
     stop: &AtomicBool,
 ) -> Result<HwOutcome, HwError> {
+    let max = MAX_START_TOLERANCE_RAD;
+    if !(run.start_tolerance_rad > 0.0 && run.start_tolerance_rad <= max) {
+        return Err(HwError::Setup(format!(
+            "a start tolerance of {} rad: within 0–{max} rad (half the supervisor's tracking bound)",
+            run.start_tolerance_rad
+        )));
+    }
     let moved = plant.start_at(
         &run.upper.theta_rad[..crane_x7::N_AXES],
         run.start_tolerance_rad,
@@ -202,7 +209,7 @@ pub(crate) struct Looping<'r, 'a, 'b> {
     pub(crate) sink: &'r mut HwSink<'b>,
     pub(crate) clock: &'r mut dyn Clock,
     pub(crate) ticks: u64,
-    /// Ticks a fault brakes for before the torque goes off.
+    /// Ticks a fault brakes for before the arm is handed to its servos (the driver's stop).
     pub(crate) brake_ticks: u64,
     pub(crate) stop: &'r AtomicBool,
 }

@@ -23,15 +23,15 @@
 //! position, PWM) are not emulated: such a servo drives nothing.
 
 use crate::emulator::ServoTable;
-use crate::table::{addr, CURRENT_MODE, POSITION_MODE, PULSES_PER_REV};
+use crate::table::{
+    addr, CURRENT_MODE, POSITION_MODE, PROFILE_ACCELERATION_UNIT_REV_MIN2, PULSES_PER_REV,
+};
+// Profile Velocity's unit is Present Velocity's
+use fgil_core::robot::crane_x7::VELOCITY_LSB_RPM;
 use std::f64::consts::TAU;
 
 /// Goal PWM and PWM Limit at 100 % duty (e-Manual: 885 = 100 %).
 pub const PWM_FULL: f64 = 885.0;
-/// Profile Velocity's unit [rpm].
-const PROFILE_VELOCITY_RPM: f64 = 0.229;
-/// Profile Acceleration's unit [rev/min²].
-const PROFILE_ACCELERATION_REV_MIN2: f64 = 214.577;
 
 /// One servo's controller state: its desired trajectory and its PID's memory.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
@@ -87,7 +87,7 @@ impl Firmware {
             + gain(addr::POSITION_D_GAIN, 16.0) * (e - self.last_error);
         self.last_error = e;
         let duty = pwm.clamp(-limit, limit) / PWM_FULL;
-        let rpm_lsb = PROFILE_VELOCITY_RPM * TAU / 60.0;
+        let rpm_lsb = VELOCITY_LSB_RPM * TAU / 60.0;
         let omega_rad_s = f64::from(t.i32_at(addr::PRESENT_VELOCITY)) * rpm_lsb;
         let m = t.servo.model;
         let tau = m.stall_torque_nm() * (duty - omega_rad_s / m.no_load_speed_rad_s());
@@ -101,13 +101,10 @@ impl Firmware {
             0 => f64::INFINITY,
             r => f64::from(r) * unit_per_s * PULSES_PER_REV,
         };
-        let v_max = per_s(
-            t.u32_at(addr::PROFILE_VELOCITY),
-            PROFILE_VELOCITY_RPM / 60.0,
-        );
+        let v_max = per_s(t.u32_at(addr::PROFILE_VELOCITY), VELOCITY_LSB_RPM / 60.0);
         let a_max = per_s(
             t.u32_at(addr::PROFILE_ACCELERATION),
-            PROFILE_ACCELERATION_REV_MIN2 / 3600.0,
+            PROFILE_ACCELERATION_UNIT_REV_MIN2 / 3600.0,
         );
         let to_go = goal - self.desired_pulse;
         if v_max.is_infinite() {

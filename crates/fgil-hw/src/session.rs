@@ -13,7 +13,7 @@ use fgil_core::control_loop::{ControlLoop, Drive, SafetyLimits};
 use fgil_core::robot::crane_x7;
 use fgil_core::schedule::{Clock, Rates};
 use fgil_core::session::RunSettings;
-use fgil_core::tick::{ArmObserver, ObserverParams};
+use fgil_core::tick::ArmObserver;
 use fgil_log::write::TrialLog;
 use std::sync::atomic::AtomicBool;
 
@@ -53,7 +53,7 @@ fn check_together(follower_rad: &[f64], leader_rad: &[f64]) -> Result<(), HwErro
     match apart {
         Some((axis, d)) => Err(HwError::Setup(format!(
             "the leader and the follower stand {d:.3} rad apart on axis {axis} ({}); bring them \
-             within {max} rad of each other first (the torque stays off)",
+             within {max} rad of each other first (each stays as it was)",
             crane_x7::AXES.get(axis).unwrap_or(&"?")
         ))),
         None => Ok(()),
@@ -115,8 +115,9 @@ fn setup<'a, P: Port>(
     })
 }
 
-/// Runs `session` on `arms` (connected, torque off) into `log` on `clock`, the nib's pose by
-/// forward kinematics logged; brakes and turns the torque off at the end, whatever the end.
+/// Runs `session` on `arms` (connected, where they stand) into `log` on `clock`, the nib's
+/// pose by forward kinematics logged; at the end, whatever the end, each arm brakes and rests
+/// as its driver's [`OnStop`](crate::plant::OnStop) says.
 pub fn run_session<P: Port>(
     arms: &mut Arms<P>,
     session: Session,
@@ -140,7 +141,8 @@ pub fn run_session<P: Port>(
     );
     let grip = arms.follower.angles()?[crane_x7::GRIPPER_AXIS];
     let laws = Laws {
-        friction: ObserverParams::crane_x7().friction,
+        // force-free control cancels the follower's friction as its calibration found it
+        friction: arms.follower.calibration().observer_params().friction,
         held: [
             (crane_x7::LOCKED_AXIS, crane_x7::LOCKED_ANGLE_RAD),
             (crane_x7::GRIPPER_AXIS, grip),

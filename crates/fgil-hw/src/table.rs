@@ -187,6 +187,10 @@ pub const TORQUE_ON_BY_GOAL_UPDATE: u8 = 0x08;
 /// reads as tripped.
 pub const BUS_WATCHDOG_SETTINGS: std::ops::RangeInclusive<u8> = 1..=127;
 
+/// The unit of Profile Acceleration (108) [rev/min²] (e-Manual); Profile Velocity (112) is
+/// in Present Velocity's unit, [`fgil_core::robot::crane_x7::VELOCITY_LSB_RPM`].
+pub const PROFILE_ACCELERATION_UNIT_REV_MIN2: f64 = 214.577;
+
 /// The Bus Watchdog's unit (ROBOTIS e-Manual, "Bus Watchdog (98)": 20 ms) [s].
 pub const BUS_WATCHDOG_UNIT_SECS: f64 = 0.020;
 
@@ -229,7 +233,9 @@ pub struct Servo {
     pub direction: f64,
     /// The servo's raw position at joint angle 0 [pulse].
     pub zero_pulse: i32,
-    /// Position D, I and P Gain (80, 82, 84) the driver holds and moves the arm with.
+    /// Position D, I and P Gain (80, 82, 84) of RT's packages. The driver holds and moves the
+    /// arm with the D and the P; it writes I 0 (its goal already carries the sag's
+    /// correction: an integrator would add it twice), so the I here is RT's, for reference.
     pub position_gains: [u16; 3],
 }
 

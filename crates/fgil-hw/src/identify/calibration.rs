@@ -17,6 +17,9 @@ pub const MAX_SCALE_REL_STD: f64 = 0.02;
 /// error says nothing of a model's bias: J1, which carries no gravity, passed the first rule
 /// at ×1.14 on the nominal arm).
 pub const MIN_RIGID_OVER_RESIDUAL: f64 = 50.0;
+/// The torque-constant scales a calibration may hold: the sources' constants differ by ±30 %
+/// at most; more is a wiring or a model error, not a calibration.
+pub const TORQUE_SCALE_RANGE: std::ops::RangeInclusive<f64> = 0.7..=1.3;
 
 /// Per axis: the torque-constant scale (true torque per ampere over the nominal), the RFOB's
 /// friction; the pen's mass; and the fits they came from.
@@ -51,13 +54,17 @@ impl Calibration {
     }
 
     /// The nominal arm with a pen of `pen_kg` and each fit taken where it is tight (see
-    /// [`MAX_SCALE_REL_STD`] and [`MIN_RIGID_OVER_RESIDUAL`]).
-    pub fn from_fits(fits: Vec<JointFit>, pen_kg: f64) -> Self {
+    /// [`MAX_SCALE_REL_STD`] and [`MIN_RIGID_OVER_RESIDUAL`]) and its scale plausible
+    /// ([`TORQUE_SCALE_RANGE`]); a fit with a number that is not finite is left out (JSON has
+    /// no NaN: the file could not be read back).
+    pub fn from_fits(mut fits: Vec<JointFit>, pen_kg: f64) -> Self {
         let mut c = Self::nominal();
         c.pen_mass_kg = pen_kg;
+        fits.retain(JointFit::is_finite);
         for f in &fits {
             let pinned = f.rigid_body_rms_nm > MIN_RIGID_OVER_RESIDUAL * f.residual_rms_nm;
-            if f.torque_scale_std < MAX_SCALE_REL_STD * f.torque_scale && pinned {
+            let plausible = TORQUE_SCALE_RANGE.contains(&f.torque_scale);
+            if f.torque_scale_std < MAX_SCALE_REL_STD * f.torque_scale && pinned && plausible {
                 c.torque_scale[f.axis] = f.torque_scale;
                 c.coulomb_nm[f.axis] = f.coulomb_nm.max(0.0);
                 c.viscous_nms_per_rad[f.axis] = f.viscous_nms_per_rad.max(0.0);
@@ -83,7 +90,11 @@ impl Calibration {
                 return bad(&format!("'{key}' must be {n} finite values ≥ 0"));
             }
         }
-        if self.torque_scale.iter().any(|s| !(0.7..=1.3).contains(s)) {
+        if self
+            .torque_scale
+            .iter()
+            .any(|s| !TORQUE_SCALE_RANGE.contains(s))
+        {
             return bad("'torque_scale' outside 0.7–1.3 (the sources' constants differ by ±30 % at most; more is a wiring or a model error, not a calibration)");
         }
         if !(self.pen_mass_kg.is_finite() && (0.0..=0.2).contains(&self.pen_mass_kg)) {
@@ -120,6 +131,7 @@ impl Calibration {
     /// Writes it to `path` (a temporary name first, then renamed: a failed write leaves no
     /// half file).
     pub fn write(&self, path: &Path) -> Result<(), HwError> {
+        self.validate()?; // never a file that `read` refuses
         let io = |e: std::io::Error| HwError::Setup(format!("calibration {}: {e}", path.display()));
         let text = serde_json::to_string_pretty(self)
             .map_err(|e| HwError::Setup(format!("calibration: {e}")))?;
@@ -189,5 +201,31 @@ mod tests {
         }
         let e = Calibration::read(&dir.path().join("none.json")).unwrap_err();
         assert!(e.to_string().contains("none.json"), "{e}");
+    }
+
+    /// What `identify` writes, `read` takes: a tight fit outside the plausible scales, or one
+    /// with a number that is not finite, stays nominal and the file reads back.
+    #[test]
+    fn fits_that_a_calibration_could_not_hold_stay_nominal() {
+        let fit = |axis, torque_scale| JointFit {
+            axis,
+            torque_scale,
+            torque_scale_std: 1e-4,
+            coulomb_nm: 0.01,
+            viscous_nms_per_rad: 0.1,
+            armature_kgm2: 0.0,
+            residual_rms_nm: 0.001,
+            rigid_body_rms_nm: 1.0,
+        };
+        let mut nan = fit(3, 0.9);
+        nan.armature_kgm2 = f64::NAN;
+        let c = Calibration::from_fits(vec![fit(1, 0.9), fit(2, 1.6), nan], 0.02);
+        assert_eq!(c.torque_scale[1], 0.9, "tight and plausible: taken");
+        assert_eq!(c.torque_scale[2], 1.0, "×1.6: nominal");
+        assert_eq!(c.torque_scale[3], 1.0, "not finite: nominal");
+        assert_eq!(c.fits.len(), 2, "the NaN fit left out");
+        let dir = tempfile::tempdir().unwrap();
+        c.write(&dir.path().join("c.json")).unwrap();
+        assert_eq!(Calibration::read(&dir.path().join("c.json")).unwrap(), c);
     }
 }

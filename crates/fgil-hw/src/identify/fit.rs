@@ -57,6 +57,23 @@ pub struct JointFit {
     pub rigid_body_rms_nm: f64,
 }
 
+impl JointFit {
+    /// Whether every number of the fit is finite.
+    pub fn is_finite(&self) -> bool {
+        [
+            self.torque_scale,
+            self.torque_scale_std,
+            self.coulomb_nm,
+            self.viscous_nms_per_rad,
+            self.armature_kgm2,
+            self.residual_rms_nm,
+            self.rigid_body_rms_nm,
+        ]
+        .iter()
+        .all(|x| x.is_finite())
+    }
+}
+
 /// The smoothed signals and their derivatives, trimmed and subsampled.
 struct Signals {
     q: Vec<Vec<f64>>,

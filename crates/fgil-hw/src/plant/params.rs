@@ -22,7 +22,7 @@ pub struct DriverParams {
     /// A gap between two writes longer than this ends the run at once [s].
     pub max_gap_secs: f64,
     /// The servos' own Bus Watchdog (address 98), in its 20 ms units: a servo that hears
-    /// nothing for this long stops driving (a crash, `kill -9`, an unplugged cable); 0: off.
+    /// nothing for this long stops driving (a crash, `kill -9`, an unplugged cable); 1–127.
     pub bus_watchdog_20ms: u8,
     /// Control period [s].
     pub period_secs: f64,
@@ -96,7 +96,8 @@ impl DriverParams {
     pub fn set_max_gap_secs(&mut self, secs: f64) {
         self.max_gap_secs = secs;
         if secs.is_finite() && self.bus_watchdog_secs() <= secs {
-            let units = (secs / BUS_WATCHDOG_UNIT_SECS).floor() + 1.0;
+            // (+1e-9: 0.58 / 0.02 is 28.999…; the watchdog must be a whole unit beyond)
+            let units = (secs / BUS_WATCHDOG_UNIT_SECS + 1e-9).floor() + 1.0;
             self.bus_watchdog_20ms = units.min(f64::from(u8::MAX)) as u8;
         }
     }
@@ -141,6 +142,11 @@ mod tests {
         p.set_max_gap_secs(0.5);
         p.validate().unwrap();
         assert_eq!(p.bus_watchdog_20ms, 26, "one unit beyond 500 ms");
+        for ms in 1..=1000 {
+            let mut q = params();
+            q.set_max_gap_secs(f64::from(ms) / 1e3);
+            q.validate().unwrap_or_else(|e| panic!("{ms} ms: {e}"));
+        }
         p.set_max_gap_secs(0.01); // a shorter gap keeps the longer watchdog
         assert_eq!(p.bus_watchdog_20ms, 26);
         p.max_gap_secs = 0.5;

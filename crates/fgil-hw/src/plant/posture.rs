@@ -69,9 +69,11 @@ pub struct MoveReport {
 }
 
 /// The unit of Profile Velocity [rad/s] (0.229 rpm).
-const PROFILE_VELOCITY_RAD_S: f64 = 0.229 * std::f64::consts::TAU / 60.0;
+const PROFILE_VELOCITY_RAD_S: f64 =
+    fgil_core::robot::crane_x7::VELOCITY_LSB_RPM * std::f64::consts::TAU / 60.0;
 /// The unit of Profile Acceleration [rad/s²] (214.577 rev/min²).
-const PROFILE_ACCEL_RAD_S2: f64 = 214.577 * std::f64::consts::TAU / 3600.0;
+const PROFILE_ACCEL_RAD_S2: f64 =
+    crate::table::PROFILE_ACCELERATION_UNIT_REV_MIN2 * std::f64::consts::TAU / 3600.0;
 /// The largest sag a goal is corrected for [rad]: beyond it the stiffness model is not
 /// trusted (a servo whose gains are not the driver's).
 const MAX_SAG_RAD: f64 = 0.1;
@@ -240,7 +242,16 @@ impl<P: Port> DxlPlant<P> {
         tolerance_rad: f64,
         stop: &AtomicBool,
     ) -> Result<MoveReport, HwError> {
-        let moves = self.params.moves;
+        if !(tolerance_rad.is_finite() && tolerance_rad > 0.0) {
+            return Err(HwError::Setup(format!(
+                "a start tolerance of {tolerance_rad} rad: finite and > 0"
+            )));
+        }
+        // a move arrives within the start's tolerance when that is the tighter
+        let moves = MoveLimits {
+            tolerance_rad: self.params.moves.tolerance_rad.min(tolerance_rad),
+            ..self.params.moves
+        };
         self.hold_here(&moves)?;
         // up where it stands, across above the start, down to it (a leg with no pose within
         // the limits is left out)
@@ -418,7 +429,8 @@ impl<P: Port> DxlPlant<P> {
             let snap = from.is_none() && (lo..=hi).contains(&s.pulse(goal_rad[i]));
             let units = |x: f64, unit: f64| match snap {
                 true => 0,
-                false => ((x * share / unit).ceil() as u32).max(1),
+                // the nearest unit (0.5 rad/s² is 1.3 units: up would be 50 % more)
+                false => ((x * share / unit).round() as u32).max(1),
             };
             let pwm_limit = self.own.get(i).map_or(885, |l| l.pwm_limit_raw);
             let pwm = (f64::from(pwm_limit) * limits.drive_fraction).round() as i16;

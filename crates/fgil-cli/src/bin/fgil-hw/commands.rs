@@ -19,8 +19,8 @@ use fgil_hw::session::{run_session, Session};
 use fgil_hw::sim_servos::SimServos;
 use fgil_hw::table::{hardware_error_names, CRANE_X7};
 use fgil_sim::autonomous::{setup_plant, RunVariation, UpperRecord};
-use std::collections::BTreeMap;
 use fgil_study::session::Drawing;
+use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::time::Duration;
@@ -35,7 +35,7 @@ pub fn run_command(command: Command) -> Result<ExitCode> {
         Command::Collect(a) => collect(&a).map(|()| ExitCode::SUCCESS),
         Command::Identify(a) => identify(&a).map(|()| ExitCode::SUCCESS),
         Command::Park(a) => park(&a).map(|()| ExitCode::SUCCESS),
-        Command::Limp(a) => limp(&a).map(|()| ExitCode::SUCCESS),
+        Command::Limp(a) => limp(&a),
         Command::Reboot(a) => reboot(&a),
         Command::Emulate(a) => emulate(&a).map(|()| ExitCode::SUCCESS),
         Command::Encode(a) => encode_op(&a).map(|()| ExitCode::SUCCESS),
@@ -185,8 +185,15 @@ fn identify(a: &IdentifyArgs) -> Result<()> {
             if taken {
                 ""
             } else {
-                " (not tight enough: nominal kept)"
+                " (not tight enough, or outside 0.7–1.3: nominal kept)"
             }
+        );
+    }
+    let fitted: Vec<usize> = cal.fits.iter().map(|f| f.axis).collect();
+    for &axis in crane_x7::NIB_AXES.iter().filter(|a| !fitted.contains(a)) {
+        say!(
+            "{}: no fit (a number was not finite): nominal kept",
+            crane_x7::AXES[axis]
         );
     }
     say!("{}", a.out.display());
@@ -328,17 +335,34 @@ fn park(a: &BusArgs) -> Result<()> {
     Ok(())
 }
 
-/// `fgil-hw limp`: torque off.
-fn limp(a: &BusArgs) -> Result<()> {
-    let robot = Robot::crane_x7_with_pen()?;
-    let params = DriverParams {
-        on_stop: fgil_hw::plant::OnStop::Limp,
-        ..DriverParams::crane_x7(&robot)
-    };
-    let mut plant = DxlPlant::connect(open(a)?, params, robot)?;
-    plant.torque_off()?;
-    say!("torque off: the arm is limp");
-    Ok(())
+/// `fgil-hw limp`: torque off, servo by servo on the bare bus, each write acknowledged: no
+/// check of the driver's may stand between the user and a limp arm (a servo that shut down,
+/// a slow adapter, a setting the driver refuses would otherwise leave it held).
+fn limp(a: &BusArgs) -> Result<ExitCode> {
+    use fgil_hw::table::addr;
+    let mut bus = open(a)?;
+    let mut all = true;
+    for s in CRANE_X7.iter() {
+        let mut off = bus.patiently(|b| b.write(s.id, addr::TORQUE_ENABLE, &[0]));
+        for _ in 0..2 {
+            if off.is_err() {
+                off = bus.patiently(|b| b.write(s.id, addr::TORQUE_ENABLE, &[0]));
+            }
+        }
+        all &= off.is_ok();
+        if let Err(e) = off {
+            say!("servo ID {}: torque off not acknowledged: {e}", s.id);
+        }
+    }
+    match all {
+        true => say!("torque off: the arm is limp"),
+        false => say!("the servos above may still hold their joints"),
+    }
+    Ok(if all {
+        ExitCode::SUCCESS
+    } else {
+        ExitCode::FAILURE
+    })
 }
 
 /// A run's log metadata: `mode`, the drawing and board of `record`, read from `upper`.
@@ -407,9 +431,7 @@ fn emulated_arm(a: &EmulateArgs) -> Result<fgil_sim::sim_plant::SimArmPlant> {
         prepared.plan_secs()
     );
     Ok(fgil_sim::scene::bus_demonstration_arm(
-        &spec,
-        &prepared,
-        a.operator,
+        &spec, &prepared, a.operator,
     )?)
 }
 
@@ -463,7 +485,14 @@ fn write_truth(path: &Path, servos: &SimServos) -> Result<()> {
     let (mut ink, mut periods) = (servos.ink_world_m.iter().peekable(), 0);
     for (t_ns, [theta, omega, tau]) in servos.truth.iter().flatten() {
         // no RFOB here: the torque each joint got goes on the applied-torque topic
-        log.joints(Topic::FollowerJoints, *t_ns, &crane_x7::AXES, theta, omega, &[])?;
+        log.joints(
+            Topic::FollowerJoints,
+            *t_ns,
+            &crane_x7::AXES,
+            theta,
+            omega,
+            &[],
+        )?;
         log.joints(Topic::FollowerTauRef, *t_ns, &crane_x7::AXES, &[], &[], tau)?;
         while let Some((_, p)) = ink.next_if(|(t, _)| t <= t_ns) {
             log.ink(*t_ns, *p)?;
