@@ -313,7 +313,9 @@ def test_sighup_keeps_the_best_checkpoint(dataset: Path, tmp_path: Path) -> None
     out = tmp_path / "hup"
     cmd = [*CLI, "--data", str(dataset), "--model", "mlp", "--out", str(out), "--quick", "--epochs", "100000", "--select", "val_loss", "--rollout-every", "0", "--threads", "1"]
     seen: list[bytes] = []
-    with subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE) as proc:
+    # the stop signals as a terminal's child has them: a suite run under `nohup` passes its
+    # ignored SIGHUP on, and the run (rightly) kept going (the CI's 120 s timeout)
+    with subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, preexec_fn=_default_stop_signals) as proc:
         reader = threading.Thread(target=lambda: seen.extend(iter(lambda: proc.stderr.read1(4096), b"")), daemon=True)
         reader.start()
         deadline = time.monotonic() + 120
