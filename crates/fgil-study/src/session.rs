@@ -522,3 +522,43 @@ fn write_manifest(
         text.as_bytes(),
     )?)
 }
+
+#[cfg(test)]
+mod tests {
+    #![allow(clippy::unwrap_used)]
+    use super::*;
+
+    /// A part of the dataset is the whole one's trials (same file, same seed), its last trial
+    /// of each group the validation; a part that is no part is refused by name.
+    #[test]
+    fn a_dataset_part_is_the_whole_one_s_trials() {
+        let dir = Path::new("d");
+        let whole = dataset_jobs(dir, 7);
+        assert_eq!(whole.len(), 70);
+        let part = DatasetPart {
+            shapes: vec!["circle-1".into(), "line-2".into()],
+            trials: 2,
+        };
+        part.validate().unwrap();
+        let jobs = dataset_part_jobs(dir, 7, &part);
+        assert_eq!(jobs.len(), 2 * 2 * 2);
+        for (job, e) in &jobs {
+            let (w, we) = whole.iter().find(|(_, we)| we.file == e.file).unwrap();
+            assert_eq!((job.seed, e.seed, &job.out), (w.seed, we.seed, &w.out));
+            let last = e.trial + 1 == part.trials;
+            assert_eq!(e.split == "validation", last, "{}", e.file);
+        }
+        let bad = |shapes: &[&str], trials| {
+            let p = DatasetPart {
+                shapes: shapes.iter().map(|s| s.to_string()).collect(),
+                trials,
+            };
+            p.validate().unwrap_err().to_string()
+        };
+        assert!(bad(&["line-9"], 2).contains("line-9"));
+        assert!(bad(&["line-1", "line-1"], 2).contains("each once"));
+        assert!(bad(&["line-1"], 1).contains("2–5"));
+        assert!(bad(&["line-1"], 6).contains("2–5"));
+        assert!(bad(&[], 2).contains("no dataset shape"));
+    }
+}
