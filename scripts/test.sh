@@ -21,6 +21,12 @@ if cargo tree -p fgil-py --no-default-features -e normal | grep -q rapier; then
     exit 1
 fi
 
+step "the real arm's driver without the simulator"
+if cargo tree -p fgil-hw -e normal | grep -q rapier; then
+    echo "fgil-hw (the real arm's driver) depends on rapier: the emulator belongs in fgil-emu" >&2
+    exit 1
+fi
+
 step "cargo test (release: the simulation tests run real physics)"
 cargo test --release
 

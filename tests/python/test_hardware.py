@@ -22,7 +22,7 @@ dxl = pytest.importorskip("dynamixel_sdk")
 ROOT = Path(__file__).resolve().parents[2]
 BAUD = 1_000_000
 # The emulated arm and the driver share a test machine that is not real time: the commands'
-# plumbing is tested here with a laxer stall limit (the watchdog itself: crates/fgil-hw/tests).
+# plumbing is tested here with a laxer stall limit (the watchdog itself: crates/fgil-emu/tests).
 LAX = ["--max-gap-ms", "500"]
 
 

@@ -49,7 +49,7 @@ pub fn analyze(a: AnalyzeArgs) -> Result<()> {
     };
     let height_m = match &a.height {
         Some(h) => parse_length(h)?,
-        None => fgil_sim::autonomous::UpperRecord::read(&a.upper)?.height_m,
+        None => fgil_log::record::UpperRecord::read(&a.upper)?.height_m,
     };
     let req = AnalyzeRequest {
         setup: SweepSetup {

@@ -146,30 +146,23 @@ pub struct Recording {
 
 /// Runs `ex` on `plant`: moves the arm to its centre and holds it, runs the excitation in
 /// current control at the control period on the wall clock, then brakes and rests as the
-/// driver's stop says. `stop` (Ctrl-C) ends it early, the arm braked and held.
+/// driver's stop says. `stop` (Ctrl-C) ends it early, the arm braked and held. The nib stays
+/// clear of the board whose surface is at `board_surface_z_m` (world).
 pub fn excite<P: Port>(
     plant: &mut DxlPlant<P>,
     ex: &Excitation,
+    board_surface_z_m: f64,
     stop: &AtomicBool,
 ) -> Result<Recording, HwError> {
     let robot = plant.calibration().robot()?; // the arm as the driver knows it
-    ex.check(
-        &robot,
-        &plant.limits().joint_limits_rad,
-        board_surface_z_m()?,
-    )?;
+    ex.check(&robot, &plant.limits().joint_limits_rad, board_surface_z_m)?;
     plant.start_at(&ex.center_rad, crate::run::MAX_START_TOLERANCE_RAD, stop)?;
     plant.enable()?;
-    let swung = swing(plant, ex, &robot, board_surface_z_m()?, stop);
+    let swung = swing(plant, ex, &robot, board_surface_z_m, stop);
     let halted = plant.halt();
     let rec = swung?;
     halted?;
     Ok(rec)
-}
-
-/// The board's surface as the simulator assumes it (h = 0) [m].
-fn board_surface_z_m() -> Result<f64, HwError> {
-    Ok(fgil_sim::board::BoardParams::at_height(0.0)?.surface_z_m())
 }
 
 /// The excitation's loop (torque on, current control).

@@ -3,14 +3,14 @@
 //! The real CRANE-X7 on a Dynamixel Protocol 2.0 bus: packets ([`packet`], [`crc`]), the
 //! servos' control table and the arm's servo map ([`table`]), a bus master that does not
 //! allocate per tick ([`bus`]), the arm as a `Plant` of fgil-core's control loop with its own
-//! limits and a watchdog ([`plant`]), and an emulated bus of the arm's servos backed by the
-//! simulator ([`emulator`], [`sim_servos`]) to test all of it without hardware.
+//! limits and a watchdog ([`plant`]), calibration ([`identify`]) and the sessions on the arm
+//! ([`run`], [`session`]). It builds without the simulator: the emulated bus that tests it
+//! is the `fgil-emu` crate.
 //! See [docs/hardware.md](../../docs/hardware.md).
 
 pub mod arms;
 pub mod bus;
 pub mod crc;
-pub mod emulator;
 pub mod identify;
 mod log_entry;
 pub mod log_queue;
@@ -23,7 +23,5 @@ pub mod packet;
 pub mod plant;
 pub mod realtime;
 pub mod run;
-pub mod servo_firmware;
 pub mod session;
-pub mod sim_servos;
 pub mod table;

@@ -41,9 +41,9 @@ pub enum HwError {
     /// The arm is not the one expected, or not where expected.
     #[error("{0}")]
     Setup(String),
-    /// The record, the log or the simulator behind an emulated bus.
+    /// The record or the log.
     #[error(transparent)]
-    Sim(#[from] fgil_sim::SimError),
+    Log(#[from] fgil_log::LogError),
     /// The log's writer thread failed (its own error is reported when the run has ended).
     #[error("log: the log writer failed")]
     LogWriter,

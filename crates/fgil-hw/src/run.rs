@@ -15,8 +15,8 @@ use fgil_core::robot::{crane_x7, Robot};
 use fgil_core::runtime::LowerLayer;
 use fgil_core::schedule::{Clock, DeadlineStats};
 use fgil_core::session::{RunSettings, Session, SessionSpec};
+use fgil_log::record::UpperRecord;
 use fgil_log::write::{Topic, TrialLog};
-use fgil_sim::autonomous::UpperRecord;
 use std::sync::atomic::AtomicBool;
 
 /// The farthest an axis may stand from where a run starts [rad]: half the supervisor's
@@ -123,7 +123,12 @@ impl HwSink<'_> {
                 .map_err(log_err)?;
         }
         if let Some(view) = rec.nn {
-            fgil_sim::log_nn_step(self.log, t_ns, (&self.learned, &self.input_names), view)?;
+            fgil_log::nn_step::log_nn_step(
+                self.log,
+                t_ns,
+                (&self.learned, &self.input_names),
+                view,
+            )?;
         }
         self.log
             .timing(t_ns, rec.tick.k, rec.compute_secs, rec.period_secs)

@@ -81,6 +81,9 @@ pub mod addr {
     pub const STATE_BYTES: u16 = 10;
 }
 
+/// Goal PWM and PWM Limit at 100 % duty (e-Manual: 885 = 100 %).
+pub const PWM_FULL: f64 = 885.0;
+
 /// Operating Mode value of current control.
 pub const CURRENT_MODE: u8 = 0;
 /// Operating Mode value of position control (the servo's own PID, its profile, its position
@@ -312,8 +315,7 @@ impl Servo {
     /// stall torque at 12 V (see `servo_firmware`). What a held joint sags under a load.
     pub fn position_stiffness_nm_per_rad(&self) -> f64 {
         let p = f64::from(self.position_gains[2]);
-        p / 128.0 / crate::servo_firmware::PWM_FULL * self.model.stall_torque_nm() * PULSES_PER_REV
-            / std::f64::consts::TAU
+        p / 128.0 / PWM_FULL * self.model.stall_torque_nm() * PULSES_PER_REV / std::f64::consts::TAU
     }
 
     /// Joint velocity of a raw velocity [rad/s].

@@ -13,7 +13,9 @@
 
 pub mod cdr;
 pub mod error;
+pub mod nn_step;
 pub mod read;
+pub mod record;
 pub mod staged;
 pub mod write;
 

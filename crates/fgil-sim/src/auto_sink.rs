@@ -8,8 +8,9 @@ use crate::log_tick::log_nib_and_timing;
 use crate::scene::world_to_board;
 use crate::sim_plant::SimArmPlant;
 
-use fgil_core::control_loop::{LoopSink, NnView, Tick, TickRecord, FOLLOWER};
+use fgil_core::control_loop::{LoopSink, Tick, TickRecord, FOLLOWER};
 use fgil_core::robot::crane_x7;
+use fgil_log::nn_step::log_nn_step;
 use fgil_log::write::{Topic, TrialLog};
 
 /// The log (if kept) and the metrics of one autonomous run.
@@ -106,61 +107,7 @@ fn log_arm_and_network(
     let topics = (Topic::FollowerJoints, Topic::FollowerTauRef);
     log.arm(topics, t_ns, &crane_x7::AXES, &rec.state, applied)?;
     match rec.nn {
-        Some(view) => log_nn_step(log, t_ns, names, view),
+        Some(view) => Ok(log_nn_step(log, t_ns, names, view)?),
         None => Ok(()),
     }
-}
-
-/// The NN-step records: the upper layer's point (playback: the replayed angles), and for the
-/// runtime its OOD event, the network's upper input, prediction, command and the PID terms.
-pub fn log_nn_step(
-    log: &mut TrialLog,
-    t_ns: u64,
-    (learned, input_names): (&[&str], &[String]),
-    view: NnView<'_>,
-) -> SimResult<()> {
-    let empty: [f64; 0] = [];
-    let pick = |v: &[f64]| -> Vec<f64> { crane_x7::LEARNED_AXES.iter().map(|&i| v[i]).collect() };
-    let rt = match view {
-        NnView::Playback {
-            theta_rad,
-            omega_rad_s,
-        } => {
-            let (theta, omega) = (pick(theta_rad), pick(omega_rad_s));
-            return Ok(log.joints(Topic::UpperTarget, t_ns, learned, &theta, &omega, &empty)?);
-        }
-        NnView::Network(rt) => rt,
-    };
-    if let Some((ch, z)) = rt.ood_entered {
-        let name = input_names.get(ch).map_or("?", String::as_str);
-        log.event(
-            t_ns,
-            &format!("out of distribution: input {name} at {z:.1} σ of training"),
-        )?;
-    }
-    let d = learned.len();
-    let (tt, tw) = rt.target;
-    log.joints(Topic::UpperTarget, t_ns, learned, tt, tw, &empty)?;
-    let (ut, uw) = rt.upper_input;
-    log.joints(Topic::NnUpperInput, t_ns, learned, ut, uw, &empty)?;
-    let pred = rt.prediction;
-    log.joints(
-        Topic::NnPrediction,
-        t_ns,
-        learned,
-        &pred[..d],
-        &pred[d..2 * d],
-        &pred[2 * d..],
-    )?;
-    let c = rt.command;
-    log.joints(
-        Topic::NnCommand,
-        t_ns,
-        learned,
-        &pick(c.theta_rad),
-        &pick(c.omega_rad_s),
-        &pick(c.tau_nm),
-    )?;
-    let (u, ud) = rt.pid;
-    Ok(log.joints(Topic::Pid, t_ns, learned, u, ud, &empty)?)
 }

@@ -15,186 +15,18 @@ use crate::plant::{physics_world, PlantParams};
 use crate::run_parts::RunParts;
 use crate::scene::{Arm, DT_SECS};
 use crate::sim_plant::SimArmPlant;
-use fgil_core::control_loop::TickReference;
 use fgil_core::robot::crane_x7;
 use fgil_core::robot::Robot;
 use fgil_core::runtime::{LowerLayer, NnRuntime, UpperLayer};
 use fgil_core::schedule::SimClock;
-use fgil_core::session::{RecordView, RunSettings};
+use fgil_core::session::RunSettings;
 use fgil_core::tick::ArmObserver;
-use fgil_log::read::{board_center_m, ink_to_board, metadata_number, read_trial, ReadOptions};
+use fgil_log::record::UpperRecord;
 use fgil_log::TrialLog;
 use rand::SeedableRng;
 use rand_distr::{Distribution, Normal};
-use std::path::{Path, PathBuf};
+
 use std::sync::atomic::AtomicBool;
-
-/// A direct-teaching record used as the upper layer, and as the reference of the metrics.
-#[derive(Debug, Clone)]
-pub struct UpperRecord {
-    /// The file.
-    pub path: PathBuf,
-    /// Follower angles, 2 ms, `T × 8` [rad].
-    pub theta_rad: Vec<f64>,
-    /// Follower velocities, 2 ms, `T × 8` [rad/s].
-    pub omega_rad_s: Vec<f64>,
-    /// Nib x (world) at every tick [m].
-    pub nib_x_m: Vec<f64>,
-    /// Its ink in board coordinates [m].
-    pub ink_uv_m: Vec<[f64; 2]>,
-    /// Board height it was taught on [m].
-    pub height_m: f64,
-    /// Nib width [m].
-    pub nib_width_m: f64,
-    /// What was drawn (metadata `drawing`).
-    pub drawing: String,
-}
-
-impl UpperRecord {
-    /// Reads a direct-teaching log written by `fgil-sim teach`, or a plan written by
-    /// `fgil-sim plan` (the same topics). A log that is not one, or whose numbers are not those
-    /// of a drawing on this board (non-finite or implausible metadata, angles or ink), is refused
-    /// naming the file and what is wrong, before anything runs.
-    pub fn read(path: &Path) -> SimResult<Self> {
-        let t = read_trial(path, ReadOptions::default())?;
-        let err = |m: String| SimError::Log {
-            path: path.display().to_string(),
-            message: m,
-        };
-        check_header(&t).map_err(err)?;
-        if let Some((t_secs, _)) = t.events.iter().find(|(_, e)| e == "interrupted") {
-            return Err(err(format!(
-                "is a record cut short by an interrupt (its log says so at {t_secs:.3} s): \
-                 record it again"
-            )));
-        }
-        let stopped = |e: &str| e.ends_with(FAULT_SUFFIX) || e.starts_with(PLANT_FAULT_PREFIX);
-        if let Some((t_secs, e)) = t.events.iter().find(|(_, e)| stopped(e)) {
-            return Err(err(format!(
-                "is a record stopped by a fault (its log says so at {t_secs:.3} s: {e}): \
-                 record it again"
-            )));
-        }
-        let named = |e: fgil_log::LogError| err(e.to_string());
-        let m = &t.metadata;
-        let max_h = BoardParams::at_height(0.0)?.max_height_m;
-        let center = board_center_m(m).map_err(named)?;
-        let height_m = metadata_number(m, "board_height_m", 0.0, max_h).map_err(named)?;
-        let nib_width_m = metadata_number(m, "nib_width_m", 1e-6, 0.05).map_err(named)?;
-        let col = |k: &str, bound: f64| finite_column(&t, k, bound).map_err(err);
-        let theta_rad = col("follower_theta_rad", 10.0)?;
-        if theta_rad.len() < crane_x7::N_AXES {
-            return Err(err(
-                "has no ticks (a teaching interrupted at its start?)".into()
-            ));
-        }
-        check_continuous(&theta_rad).map_err(err)?;
-        let ink_values = match t.columns.contains_key("ink_position_m") {
-            true => col("ink_position_m", 10.0)?,
-            false => Vec::new(), // a teaching that laid no ink
-        };
-        let ink: Vec<[f64; 3]> = ink_values
-            .chunks_exact(3)
-            .map(|p| [p[0], p[1], p[2]])
-            .collect();
-        Ok(Self {
-            path: path.to_path_buf(),
-            theta_rad,
-            omega_rad_s: col("follower_omega_rad_s", 1e3)?,
-            nib_x_m: col("nib_position_m", 10.0)?
-                .chunks_exact(3)
-                .map(|p| p[0])
-                .collect(),
-            ink_uv_m: ink_to_board(&ink, center).map_err(named)?,
-            height_m,
-            nib_width_m,
-            drawing: m.get("drawing").cloned().unwrap_or_default(),
-        })
-    }
-
-    /// Number of 2 ms ticks.
-    pub fn ticks(&self) -> usize {
-        self.theta_rad.len() / crane_x7::AXES.len()
-    }
-
-    /// The record as the session builder takes it.
-    pub fn view(&self) -> RecordView<'_> {
-        RecordView {
-            n_axes: crane_x7::AXES.len(),
-            theta_rad: &self.theta_rad,
-            omega_rad_s: &self.omega_rad_s,
-        }
-    }
-}
-
-/// How every fault's text ends (`fgil_core::runtime::Fault`'s `Display`), the runtime's or the
-/// supervisor's: a record whose log holds one stopped short of what was meant.
-const FAULT_SUFFIX: &str = "; braking to a stop";
-
-/// How the loop logs a fault the plant reported (a servo, the bus): the run ended at once.
-const PLANT_FAULT_PREFIX: &str = "plant fault: ";
-
-/// The largest step of a joint between two ticks of a record [rad]: the fastest per-joint
-/// speed the lab's guard allows (20 rad/s, the hand and gripper) over one 2 ms tick, 15× what
-/// a teaching moves (≤ 0.0015 rad a tick). A larger one is an edited record (ticks swapped
-/// with checksums recomputed), which playback would command as a step.
-const MAX_STEP_RAD: f64 = 20.0 * crane_x7::CONTROL_PERIOD_SECS;
-
-/// Refuses a record whose angles jump between two ticks, naming the axis and the tick.
-fn check_continuous(theta_rad: &[f64]) -> Result<(), String> {
-    let n = crane_x7::N_AXES;
-    let rows: Vec<&[f64]> = theta_rad.chunks_exact(n).collect();
-    for (k, w) in rows.windows(2).enumerate() {
-        if let Some(axis) = (0..n).find(|&i| (w[1][i] - w[0][i]).abs() > MAX_STEP_RAD) {
-            return Err(format!(
-                "axis {axis} moves {:.4} rad between ticks {k} and {} (at most {MAX_STEP_RAD} \
-                 rad a tick): not a recorded motion",
-                w[1][axis] - w[0][axis],
-                k + 1
-            ));
-        }
-    }
-    Ok(())
-}
-
-/// An upper-layer record's mode and joint order, or why it is not one.
-fn check_header(t: &fgil_log::read::Trial) -> Result<(), String> {
-    let mode = t.metadata.get("mode").map(String::as_str);
-    if !matches!(mode, Some("direct_teaching" | "planned")) {
-        return Err(
-            "is not an upper-layer record: a direct teaching (`fgil-sim teach`) or a \
-                    plan (`fgil-sim plan`)"
-                .into(),
-        );
-    }
-    if t.joint_names != crane_x7::AXES {
-        return Err(format!(
-            "joint order {:?} is not the CRANE-X7's",
-            t.joint_names
-        ));
-    }
-    Ok(())
-}
-
-/// Column `k` of `t`, every value finite and within ±`bound`.
-fn finite_column(t: &fgil_log::read::Trial, k: &str, bound: f64) -> Result<Vec<f64>, String> {
-    let c = t
-        .columns
-        .get(k)
-        .ok_or_else(|| format!("lacks the column `{k}`"))?;
-    match c
-        .values
-        .iter()
-        .position(|v| !(v.is_finite() && v.abs() <= bound))
-    {
-        Some(i) => Err(format!(
-            "column `{k}` holds {} at row {} (not finite or beyond ±{bound})",
-            c.values[i],
-            i / c.width.max(1)
-        )),
-        None => Ok(c.values.clone()),
-    }
-}
 
 /// What drives the follower.
 #[derive(Debug)]
@@ -443,7 +275,10 @@ impl ArmTruth {
         if self.pen_extra_kg == 0.0 {
             return Ok(crane_x7::PEN_URDF.to_string());
         }
-        crate::pen_urdf::with_pen_mass(crane_x7::PEN_URDF, 0.02 + self.pen_extra_kg)
+        Ok(fgil_core::robot::pen_urdf::with_pen_mass(
+            crane_x7::PEN_URDF,
+            crane_x7::PEN_MASS_KG + self.pen_extra_kg,
+        )?)
     }
 }
 
@@ -478,20 +313,6 @@ pub fn setup_plant_as(
         SimArmPlant::new(world, vec![arm.bodies], board),
         arm.observer,
     ))
-}
-
-impl TickReference for UpperRecord {
-    fn reference(&self, k: u64, theta_rad: &mut [f64], omega_rad_s: &mut [f64]) {
-        let n = crane_x7::AXES.len();
-        let k = k as usize;
-        let i = k.min(UpperRecord::ticks(self) - 1) * n;
-        theta_rad.copy_from_slice(&self.theta_rad[i..i + n]);
-        if k < UpperRecord::ticks(self) {
-            omega_rad_s.copy_from_slice(&self.omega_rad_s[i..i + n]);
-        } else {
-            omega_rad_s.fill(0.0);
-        }
-    }
 }
 
 /// A short description of the driver with `settings`, for logs and tables.

@@ -10,7 +10,7 @@
 //! outcome equals the single run's bit for bit (tested). An LSTM carries state per run: each
 //! run then steps its own network, still in lockstep.
 
-use crate::autonomous::{AutoOutcome, AutoSpec, Driver, UpperRecord};
+use crate::autonomous::{AutoOutcome, AutoSpec, Driver};
 use crate::error::{SimError, SimResult};
 use crate::run_parts::{Lane, RunParts};
 use fgil_core::control_loop::{Drive, LoopEnd, NetworkOutput, TickStart};
@@ -18,6 +18,7 @@ use fgil_core::nn::{Mlp, Network};
 use fgil_core::runtime::LowerLayer;
 use fgil_core::schedule::SimClock;
 use fgil_core::session::RunSettings;
+use fgil_log::record::UpperRecord;
 use std::sync::atomic::AtomicBool;
 
 /// One run of a batch.

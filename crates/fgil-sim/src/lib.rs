@@ -18,7 +18,6 @@ pub mod error;
 pub mod font;
 mod log_tick;
 pub mod operator;
-pub mod pen_urdf;
 pub mod plant;
 mod run_parts;
 pub mod scene;
@@ -26,5 +25,4 @@ pub mod sim_plant;
 mod teach_sink;
 pub mod units;
 
-pub use auto_sink::log_nn_step;
 pub use error::{SimError, SimResult};

@@ -5,7 +5,6 @@
 use crate::auto_sink::AutoSink;
 use crate::autonomous::{
     setup_plant, AutoOutcome, AutoSpec, AutoSummary, Driver, OodSummary, RunVariation, TickTiming,
-    UpperRecord,
 };
 use crate::error::SimResult;
 use crate::scene::DT_SECS;
@@ -15,6 +14,7 @@ use fgil_core::control_loop::{ControlLoop, Drive, LoopEnd, SafetyLimits};
 use fgil_core::robot::crane_x7;
 use fgil_core::runtime::UpperLayer;
 use fgil_core::session::{Session, SessionSpec};
+use fgil_log::record::UpperRecord;
 use fgil_log::TrialLog;
 
 /// Everything one run owns while it runs: the simulated plant and the session built on it.

@@ -7,7 +7,8 @@
 use fgil_core::blocks::controller::ArmParams;
 use fgil_core::control_loop::{ControlLoop, Drive, NullSink};
 use fgil_core::schedule::{Rates, SimClock};
-use fgil_sim::autonomous::{setup_plant, RunVariation, UpperRecord};
+use fgil_log::record::UpperRecord;
+use fgil_sim::autonomous::{setup_plant, RunVariation};
 use fgil_study::session::{run_job, Drawing, TrialJob};
 use std::sync::atomic::AtomicBool;
 use std::time::Instant;

@@ -12,7 +12,8 @@ use fgil_core::control_loop::{
 };
 use fgil_core::schedule::SimClock;
 use fgil_core::session::{RunSettings, Session, SessionSpec};
-use fgil_sim::autonomous::{setup_plant, AutoSpec, Driver, RunVariation, UpperRecord};
+use fgil_log::record::UpperRecord;
+use fgil_sim::autonomous::{setup_plant, AutoSpec, Driver, RunVariation};
 use fgil_sim::sim_plant::SimArmPlant;
 use fgil_sim::SimError;
 use fgil_study::session::{run_job, Drawing, TrialJob};

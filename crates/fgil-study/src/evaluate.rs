@@ -9,7 +9,7 @@ use crate::pool::parallel;
 use crate::runs::{load_lower_with, RunSummary};
 use fgil_core::nn::WeightPrecision;
 use fgil_core::session::RunSettings;
-use fgil_sim::autonomous::UpperRecord;
+use fgil_log::record::UpperRecord;
 use fgil_sim::batch::{check_runs, run_batch, BatchRun};
 use fgil_sim::board::BoardParams;
 use fgil_sim::{SimError, SimResult};

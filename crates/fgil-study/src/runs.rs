@@ -8,10 +8,11 @@ use crate::session::render;
 use fgil_core::nn::{KernelOptions, PolicySpec, WeightPrecision};
 use fgil_core::runtime::{LowerLayer, UpperLayer};
 use fgil_core::session::RunSettings;
+use fgil_log::record::UpperRecord;
 use fgil_log::staged::Staged;
 use fgil_log::TrialLog;
 use fgil_sim::autonomous::{
-    driver_label, run_autonomous, AutoOutcome, AutoSpec, AutoSummary, Driver, UpperRecord,
+    driver_label, run_autonomous, AutoOutcome, AutoSpec, AutoSummary, Driver,
 };
 use fgil_sim::board::BoardParams;
 use fgil_sim::{SimError, SimResult};

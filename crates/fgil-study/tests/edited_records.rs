@@ -62,7 +62,7 @@ fn record_with(
 }
 
 fn read(p: &Path) -> Result<(), String> {
-    fgil_sim::autonomous::UpperRecord::read(p)
+    fgil_log::record::UpperRecord::read(p)
         .map(|_| ())
         .map_err(|e| e.to_string())
 }

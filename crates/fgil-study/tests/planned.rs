@@ -115,7 +115,7 @@ fn a_tampered_upper_record_is_refused_naming_the_value() {
         path
     };
     let read = |p: &Path| {
-        fgil_sim::autonomous::UpperRecord::read(p)
+        fgil_log::record::UpperRecord::read(p)
             .map(|_| ())
             .map_err(|e| e.to_string())
     };

@@ -84,6 +84,10 @@ fn out_of_order(why: &'static str) -> CoreError {
     }
 }
 
+/// How the loop logs a fault the plant reported (a servo, the bus): the run ended at once (a
+/// record whose log holds one is refused as an upper layer).
+pub const PLANT_FAULT_PREFIX: &str = "plant fault: ";
+
 /// How a tick began.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum TickStart {
@@ -242,7 +246,7 @@ impl ControlLoop {
         }
         if let Some(f) = plant.fault() {
             self.progress.end.plant_fault = Some(f);
-            sink.event(tick, &format!("plant fault: {f}; halting"))?;
+            sink.event(tick, &format!("{PLANT_FAULT_PREFIX}{f}; halting"))?;
             return Ok(TickStart::Ended);
         }
         if self.progress.brake_until.is_some_and(|e| k >= e) {

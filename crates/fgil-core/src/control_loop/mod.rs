@@ -21,7 +21,7 @@ mod sink;
 mod supervisor;
 
 pub use drive::{Drive, TickReference};
-pub use driver::{ControlLoop, LoopEnd, NetworkOutput, TickStart};
+pub use driver::{ControlLoop, LoopEnd, NetworkOutput, TickStart, PLANT_FAULT_PREFIX};
 pub use inertia_plant::InertiaPlant;
 pub use null_sink::NullSink;
 pub use plant::{Plant, PlantFault, Tick, FOLLOWER, LEADER};

@@ -58,6 +58,9 @@ pub const PARK_RAD: [f64; N_AXES] = [0.0, 0.0, 0.0, -1.57, 0.0, -1.5, 0.0, GRIP_
 /// limits are read from it.
 pub const PEN_URDF: &str = include_str!("../../../../assets/crane_x7/crane_x7_pen.urdf");
 
+/// The pen's mass in [`PEN_URDF`] [kg] (checked against the file by a test).
+pub const PEN_MASS_KG: f64 = 0.02;
+
 /// The tool link of [`PEN_URDF`]: the pen's nib.
 pub const TOOL_LINK: &str = "pen_nib_link";
 

@@ -9,6 +9,7 @@ pub mod crane_x7;
 mod dynamics;
 pub mod ik;
 mod load;
+pub mod pen_urdf;
 mod urdf_checks;
 
 pub use dynamics::Workspace;

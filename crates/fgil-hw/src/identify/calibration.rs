@@ -1,7 +1,7 @@
 //! A calibration of the arm: what [`super::fit`] found, kept where it is trustworthy, written
 //! to a file that runs load (`fgil-hw run --calibration FILE`) and `check` reports.
 
-use super::fit::{JointFit, URDF_PEN_KG};
+use super::fit::JointFit;
 use super::Recording;
 use crate::plant::HwError;
 use fgil_core::robot::{crane_x7, Robot};
@@ -48,7 +48,7 @@ impl Calibration {
             torque_scale: vec![1.0; crane_x7::N_AXES],
             coulomb_nm: f.coulomb_nm,
             viscous_nms_per_rad: f.viscous_nms_per_rad,
-            pen_mass_kg: URDF_PEN_KG,
+            pen_mass_kg: crane_x7::PEN_MASS_KG,
             fits: Vec::new(),
         }
     }
@@ -105,7 +105,7 @@ impl Calibration {
 
     /// The robot model of the calibrated arm (its pen's mass).
     pub fn robot(&self) -> Result<Robot, HwError> {
-        let urdf = fgil_sim::pen_urdf::with_pen_mass(crane_x7::PEN_URDF, self.pen_mass_kg)?;
+        let urdf = fgil_core::robot::pen_urdf::with_pen_mass(crane_x7::PEN_URDF, self.pen_mass_kg)?;
         Ok(Robot::from_urdf_str(&urdf, crane_x7::TOOL_LINK)?)
     }
 

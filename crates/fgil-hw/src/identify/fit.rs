@@ -31,8 +31,6 @@ pub const SMOOTHING_HZ: f64 = 3.0;
 pub const EDGE_SECS: f64 = 1.0;
 /// One sample in this many periods.
 pub const EVERY: usize = 5;
-/// The URDF's pen [kg].
-pub const URDF_PEN_KG: f64 = 0.02;
 
 /// One joint's fit.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -85,7 +83,7 @@ struct Signals {
 /// Fits every nib axis of `rec` (see the module), the pen weighing `pen_kg`.
 pub fn fit(rec: &Recording, pen_kg: f64) -> Result<Vec<JointFit>, HwError> {
     let s = signals(rec)?;
-    let urdf = fgil_sim::pen_urdf::with_pen_mass(crane_x7::PEN_URDF, pen_kg)?;
+    let urdf = fgil_core::robot::pen_urdf::with_pen_mass(crane_x7::PEN_URDF, pen_kg)?;
     let model = Robot::from_urdf_str(&urdf, crane_x7::TOOL_LINK)?;
     let tau_rb = inverse_dynamics(&s, &model)?;
     let omega_s = fgil_core::tick::ObserverParams::crane_x7()

@@ -9,16 +9,17 @@ use crate::signals::stop_flag;
 use anyhow::{bail, Context, Result};
 use fgil_core::robot::{crane_x7, Robot};
 use fgil_core::schedule::WallClock;
+use fgil_emu::emulator::{Emulator, Faults, ServoTable};
+use fgil_emu::sim_servos::SimServos;
 use fgil_hw::arms::Arms;
 use fgil_hw::bus::{Bus, CapturePort};
-use fgil_hw::emulator::{Emulator, Faults, ServoTable};
 use fgil_hw::identify::calibration::Calibration;
 use fgil_hw::plant::{check, describe_fault, DriverParams, DxlPlant};
 use fgil_hw::run::{run_autonomous, HwOutcome, HwRun};
 use fgil_hw::session::{run_session, Session};
-use fgil_hw::sim_servos::SimServos;
 use fgil_hw::table::{hardware_error_names, CRANE_X7};
-use fgil_sim::autonomous::{setup_plant, RunVariation, UpperRecord};
+use fgil_log::record::UpperRecord;
+use fgil_sim::autonomous::{setup_plant, RunVariation};
 use fgil_study::session::Drawing;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -170,7 +171,9 @@ fn identify(a: &IdentifyArgs) -> Result<()> {
     let _rt = real_time(&a.port)?;
     let mut plant = arm(&a.port)?;
     let stop = stop_flag()?;
-    let rec = excite(&mut plant, &Excitation::crane_x7(), &stop)?;
+    // the lowest board of the setup (h = 0): the excitation stays clear of any
+    let board_z_m = fgil_sim::board::BoardParams::at_height(0.0)?.surface_z_m();
+    let rec = excite(&mut plant, &Excitation::crane_x7(), board_z_m, &stop)?;
     let cal = Calibration::from_fits(fit(&rec, a.pen_mass)?, a.pen_mass);
     cal.write(&a.out)?;
     for f in &cal.fits {

@@ -8,12 +8,13 @@ mod common;
 use common::*;
 
 use fgil_core::robot::crane_x7;
-use fgil_hw::emulator::{Faults, ServoTable};
+use fgil_emu::emulator::{Faults, ServoTable};
+use fgil_emu::sim_servos::SimServos;
 use fgil_hw::identify::calibration::{rfob_error_rms, Calibration};
 use fgil_hw::identify::{excite, fit::fit, Excitation, Recording};
 use fgil_hw::plant::OnStop;
-use fgil_hw::sim_servos::SimServos;
-use fgil_sim::autonomous::{setup_plant_as, ArmTruth, RunVariation, UpperRecord};
+use fgil_log::record::UpperRecord;
+use fgil_sim::autonomous::{setup_plant_as, ArmTruth, RunVariation};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 
@@ -56,13 +57,22 @@ fn identify_finds_an_arm_that_is_not_the_nominal_one() {
     };
     let (port, emu) = serve(backend, Faults::default(), stop.clone());
     let mut plant = run_plant_with(port, |p| p.on_stop = OnStop::Hold);
-    let rec = excite(&mut plant, &Excitation::crane_x7(), &AtomicBool::new(false)).unwrap();
+    let board_z_m = fgil_sim::board::BoardParams::at_height(0.0)
+        .unwrap()
+        .surface_z_m();
+    let rec = excite(
+        &mut plant,
+        &Excitation::crane_x7(),
+        board_z_m,
+        &AtomicBool::new(false),
+    )
+    .unwrap();
     drop(plant);
     stop.store(true, Ordering::Relaxed);
     emu.join().unwrap();
 
     let (fitted, held_out) = (split(&rec, 0.6, true), split(&rec, 0.6, false));
-    let pen_kg = 0.02 + TRUTH.pen_extra_kg; // weighed
+    let pen_kg = crane_x7::PEN_MASS_KG + TRUTH.pen_extra_kg; // weighed
     let cal = Calibration::from_fits(fit(&fitted, pen_kg).unwrap(), pen_kg);
     for f in &cal.fits {
         eprintln!(

@@ -21,12 +21,12 @@
 
 mod indirect;
 
-use crate::bus::Port;
-use crate::packet::{encode, instruction, Parser, ALERT_BIT, BROADCAST_ID, MAX_PACKET_BYTES};
-use crate::servo_firmware::{Firmware, PWM_FULL};
-use crate::table::{
+use crate::servo_firmware::Firmware;
+use fgil_hw::bus::Port;
+use fgil_hw::packet::{encode, instruction, Parser, ALERT_BIT, BROADCAST_ID, MAX_PACKET_BYTES};
+use fgil_hw::table::{
     addr, Servo, BUS_WATCHDOG_SETTINGS, BUS_WATCHDOG_UNIT_SECS, CRANE_X7,
-    CRANE_X7_POSITION_LIMITS_PULSE, CURRENT_MODE,
+    CRANE_X7_POSITION_LIMITS_PULSE, CURRENT_MODE, PWM_FULL,
 };
 use std::ops::Range;
 use std::sync::atomic::{AtomicBool, Ordering};

@@ -5,14 +5,15 @@
 use fgil_core::robot::Robot;
 use fgil_core::schedule::WallClock;
 use fgil_core::session::RunSettings;
+use fgil_emu::emulator::{Backend, Emulator, Faults, ServoTable};
+use fgil_emu::sim_servos::SimServos;
 use fgil_hw::bus::Bus;
-use fgil_hw::emulator::{Backend, Emulator, Faults, ServoTable};
 use fgil_hw::plant::{DriverParams, DxlPlant};
 use fgil_hw::run::{run_autonomous, HwOutcome, HwRun};
-use fgil_hw::sim_servos::SimServos;
 use fgil_hw::table::{addr, CRANE_X7};
+use fgil_log::record::UpperRecord;
 use fgil_log::TrialLog;
-use fgil_sim::autonomous::{setup_plant, RunVariation, UpperRecord};
+use fgil_sim::autonomous::{setup_plant, RunVariation};
 use serialport::TTYPort;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};

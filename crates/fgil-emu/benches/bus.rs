@@ -3,8 +3,8 @@
 //! sync read (present current, velocity, position of the 8 servos) and sync write (goal
 //! current), and their share of the 2 ms period. Run: `cargo bench -p fgil-hw --bench bus`.
 
+use fgil_emu::emulator::{Backend, Emulator, Faults, ServoTable};
 use fgil_hw::bus::Bus;
-use fgil_hw::emulator::{Backend, Emulator, Faults, ServoTable};
 use fgil_hw::table::{addr, CRANE_X7};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;

@@ -1,11 +1,14 @@
 //! The pen's mass in the project's URDF, changed: an arm whose pen is not the nominal one.
 
-use crate::error::{SimError, SimResult};
+use crate::error::{CoreError, Result};
 
 /// `urdf` with `pen_link`'s mass set to `mass_kg` and its inertia scaled with it (the same
 /// pen, denser). An error if the URDF has no `pen_link` with a mass and an inertia.
-pub fn with_pen_mass(urdf: &str, mass_kg: f64) -> SimResult<String> {
-    let missing = || SimError::Config("the URDF has no pen_link with <mass> and <inertia>".into());
+pub fn with_pen_mass(urdf: &str, mass_kg: f64) -> Result<String> {
+    let missing = || CoreError::Urdf {
+        source_name: "<string>".into(),
+        message: "has no pen_link with <mass> and <inertia>".into(),
+    };
     let link = urdf.find("<link name=\"pen_link\">").ok_or_else(missing)?;
     let end = link + urdf[link..].find("</inertial>").ok_or_else(missing)?;
     let inertial = &urdf[link..end];
@@ -53,7 +56,7 @@ mod tests {
     /// its horizontal lever, and nothing else of the arm changes.
     #[test]
     fn a_heavier_pen_weighs_on_the_arm_and_only_the_pen_changes() {
-        use fgil_core::robot::{crane_x7, Robot};
+        use crate::robot::{crane_x7, Robot};
         let urdf = with_pen_mass(crane_x7::PEN_URDF, 0.07).unwrap();
         let heavy = Robot::from_urdf_str(&urdf, crane_x7::TOOL_LINK).unwrap();
         let nominal = Robot::crane_x7_with_pen().unwrap();
@@ -70,5 +73,14 @@ mod tests {
             g0[1]
         );
         assert!(with_pen_mass("<robot/>", 0.07).is_err());
+    }
+
+    /// The profile's pen mass is the URDF's.
+    #[test]
+    fn the_profiles_pen_is_the_urdfs() {
+        use crate::robot::crane_x7;
+        let at = crane_x7::PEN_URDF.find("<link name=\"pen_link\">").unwrap();
+        let mass = attribute(&crane_x7::PEN_URDF[at..], "<mass", "value").unwrap();
+        assert_eq!(mass, crane_x7::PEN_MASS_KG);
     }
 }

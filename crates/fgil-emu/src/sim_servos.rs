@@ -7,9 +7,9 @@
 //! to its start under the servos' position control, and lets go when the run ends.
 
 use crate::emulator::{Backend, ServoTable};
-use crate::table::addr;
 use fgil_core::control_loop::{Plant, Tick, FOLLOWER};
 use fgil_core::robot::crane_x7;
+use fgil_hw::table::addr;
 use fgil_sim::sim_plant::SimArmPlant;
 
 /// The simulator as the servos' backend; it also keeps the ink the nib laid.

@@ -5,11 +5,11 @@
 use fgil_core::control_loop::{Plant, PlantFault};
 use fgil_core::robot::Robot;
 use fgil_core::session::RunSettings;
+use fgil_emu::emulator::{Backend, Faults, ServoTable};
 use fgil_hw::bus::{Bus, BusError};
-use fgil_hw::emulator::{Backend, Faults, ServoTable};
 use fgil_hw::plant::{DriverParams, DxlPlant, OnStop};
 use fgil_hw::table::{addr, CRANE_X7};
-use fgil_sim::autonomous::UpperRecord;
+use fgil_log::record::UpperRecord;
 use serialport::TTYPort;
 use std::path::Path;
 use std::sync::atomic::{AtomicBool, Ordering};

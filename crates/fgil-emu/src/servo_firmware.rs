@@ -23,15 +23,12 @@
 //! position, PWM) are not emulated: such a servo drives nothing.
 
 use crate::emulator::ServoTable;
-use crate::table::{
-    addr, CURRENT_MODE, POSITION_MODE, PROFILE_ACCELERATION_UNIT_REV_MIN2, PULSES_PER_REV,
+use fgil_hw::table::{
+    addr, CURRENT_MODE, POSITION_MODE, PROFILE_ACCELERATION_UNIT_REV_MIN2, PULSES_PER_REV, PWM_FULL,
 };
 // Profile Velocity's unit is Present Velocity's
 use fgil_core::robot::crane_x7::VELOCITY_LSB_RPM;
 use std::f64::consts::TAU;
-
-/// Goal PWM and PWM Limit at 100 % duty (e-Manual: 885 = 100 %).
-pub const PWM_FULL: f64 = 885.0;
 
 /// One servo's controller state: its desired trajectory and its PID's memory.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
@@ -132,7 +129,7 @@ impl Firmware {
 mod tests {
     #![allow(clippy::unwrap_used)]
     use super::*;
-    use crate::table::CRANE_X7;
+    use fgil_hw::table::CRANE_X7;
 
     fn servo_at(pulse: i32) -> ServoTable {
         let mut t = ServoTable::new(CRANE_X7[0]);

@@ -7,13 +7,13 @@ mod common;
 use common::*;
 
 use fgil_core::session::RunSettings;
-use fgil_hw::emulator::{Emulator, Faults};
+use fgil_emu::emulator::{Emulator, Faults};
+use fgil_emu::sim_servos::SimServos;
 use fgil_hw::plant::{MoveLimits, OnStop};
 use fgil_hw::run::{run_autonomous, HwOutcome, HwRun, MAX_START_TOLERANCE_RAD};
-use fgil_hw::sim_servos::SimServos;
 use fgil_hw::table::{addr, POSITION_MODE};
+use fgil_log::record::UpperRecord;
 use fgil_log::TrialLog;
-use fgil_sim::autonomous::UpperRecord;
 use serialport::TTYPort;
 use std::path::Path;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -94,7 +94,7 @@ fn every_stop_lifts_the_pen_and_the_servos_keep_holding_the_arm() {
     );
     assert!(lo > 0.02, "lifted off the board: {lo} m");
     assert!(hi - lo < 1e-3, "held still: {lo}…{hi} m");
-    let held = |t: &fgil_hw::emulator::ServoTable| {
+    let held = |t: &fgil_emu::emulator::ServoTable| {
         t.torque_on()
             && t.bytes[usize::from(addr::OPERATING_MODE)] == POSITION_MODE
             && t.bytes[usize::from(addr::BUS_WATCHDOG)] == 0

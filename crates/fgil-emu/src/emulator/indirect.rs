@@ -70,7 +70,7 @@ impl ServoTable {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::table::{addr, CRANE_X7};
+    use fgil_hw::table::{addr, CRANE_X7};
 
     /// Indirect Data 1–4 mapped to Present Position read it; 5–6 mapped to Goal Current write
     /// it (one run), the others are themselves.
