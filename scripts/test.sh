@@ -8,6 +8,9 @@ cd "$(dirname "$0")/.."
 
 step() { printf '\n==> %s\n' "$*"; }
 
+step "the crates' READMEs: what each may depend on, and the paths the docs name"
+python3 scripts/check_crates.py
+
 step "cargo fmt --check"
 cargo fmt --all --check
 

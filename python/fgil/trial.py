@@ -1,4 +1,4 @@
-"""One MCAP trial as numpy arrays, decoded in Rust (`fgil-sim`'s reader)."""
+"""One MCAP trial as numpy arrays, decoded in Rust (fgil-log's reader)."""
 
 from __future__ import annotations
 

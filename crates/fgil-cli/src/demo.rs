@@ -22,7 +22,7 @@ pub fn demo(out: PathBuf, mlp: PathBuf) -> Result<()> {
             )
         })?;
     let upper = teach_abcd(&out, &stop)?;
-    let g = NnPidGains::PAPER;
+    let g = fgil_core::robot::crane_x7::PAPER_PID_GAINS;
     let with_pid = format!(
         "with PID (Kp {}, Ki {}, Kd {})",
         g.kp_rad_per_rad, g.ki_per_s, g.kd_secs

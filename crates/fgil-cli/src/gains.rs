@@ -7,13 +7,13 @@ use fgil_core::blocks::pid::NnPidGains;
 #[derive(clap::Args, Debug, Clone, Copy)]
 pub struct GainArgs {
     /// Proportional gain [rad/rad].
-    #[arg(long, default_value_t = NnPidGains::PAPER.kp_rad_per_rad)]
+    #[arg(long, default_value_t = fgil_core::robot::crane_x7::PAPER_PID_GAINS.kp_rad_per_rad)]
     pub kp: f64,
     /// Integral gain [1/s].
-    #[arg(long, default_value_t = NnPidGains::PAPER.ki_per_s)]
+    #[arg(long, default_value_t = fgil_core::robot::crane_x7::PAPER_PID_GAINS.ki_per_s)]
     pub ki: f64,
     /// Derivative gain [s].
-    #[arg(long, default_value_t = NnPidGains::PAPER.kd_secs)]
+    #[arg(long, default_value_t = fgil_core::robot::crane_x7::PAPER_PID_GAINS.kd_secs)]
     pub kd: f64,
 }
 

@@ -2,7 +2,7 @@
 //! The real-time paths allocate nothing: a counting global allocator watches them.
 
 use fgil_core::blocks::controller::{ArmState, BilateralController};
-use fgil_core::blocks::{ArmParams, Discretization, NnPid, NnPidGains};
+use fgil_core::blocks::{ArmParams, Discretization, NnPid};
 use fgil_core::nn::{KernelOptions, Lstm, Mlp, WeightFile};
 use fgil_core::schedule::{Rates, SimClock};
 use fgil_core::testing::{allocations, CountingAlloc};
@@ -20,7 +20,14 @@ fn fixture(name: &str) -> PathBuf {
 #[test]
 fn bilateral_and_pid_steps_do_not_allocate() {
     let c = BilateralController::new(ArmParams::crane_x7(), ArmParams::crane_x7()).unwrap();
-    let mut pid = NnPid::new(7, NnPidGains::default(), 0.02, 0.3, Discretization::Tustin).unwrap();
+    let mut pid = NnPid::new(
+        7,
+        fgil_core::robot::crane_x7::PAPER_PID_GAINS,
+        0.02,
+        0.3,
+        Discretization::Tustin,
+    )
+    .unwrap();
     let z = [0.0; 8];
     let (mut tl, mut tf) = ([0.0; 8], [0.0; 8]);
     let n = allocations(|| {

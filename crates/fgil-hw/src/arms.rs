@@ -2,7 +2,8 @@
 //! on its own bus (the lab's setup: one USB adapter per arm).
 
 use crate::bus::Port;
-use crate::plant::{DxlPlant, HwError};
+use crate::error::HwError;
+use crate::plant::DxlPlant;
 use fgil_core::control_loop::{Plant, PlantFault, Tick, FOLLOWER, LEADER};
 use std::time::{Duration, Instant};
 

@@ -18,9 +18,13 @@
 
 pub mod calibration;
 pub mod fit;
+mod recording;
+
+pub use recording::Recording;
 
 use crate::bus::Port;
-use crate::plant::{DxlPlant, HwError};
+use crate::error::HwError;
+use crate::plant::DxlPlant;
 use fgil_core::control_loop::{Plant, Tick, FOLLOWER};
 use fgil_core::robot::{crane_x7, Robot};
 use std::f64::consts::TAU;
@@ -133,17 +137,6 @@ impl Excitation {
     }
 }
 
-/// What the arm did during an excitation, one row per 2 ms period.
-#[derive(Debug, Clone, Default, PartialEq)]
-pub struct Recording {
-    /// The period [s].
-    pub dt_secs: f64,
-    /// Measured angles [rad].
-    pub theta_rad: Vec<Vec<f64>>,
-    /// The torques commanded, as the servos' goal currents times the nominal constants [N·m].
-    pub tau_cmd_nm: Vec<Vec<f64>>,
-}
-
 /// Runs `ex` on `plant`: moves the arm to its centre and holds it, runs the excitation in
 /// current control at the control period on the wall clock, then brakes and rests as the
 /// driver's stop says. `stop` (Ctrl-C) ends it early, the arm braked and held. The nib stays
@@ -156,7 +149,7 @@ pub fn excite<P: Port>(
 ) -> Result<Recording, HwError> {
     let robot = plant.calibration().robot()?; // the arm as the driver knows it
     ex.check(&robot, &plant.limits().joint_limits_rad, board_surface_z_m)?;
-    plant.start_at(&ex.center_rad, crate::run::MAX_START_TOLERANCE_RAD, stop)?;
+    plant.start_at(&ex.center_rad, crate::plant::MAX_START_TOLERANCE_RAD, stop)?;
     plant.enable()?;
     let swung = swing(plant, ex, &robot, board_surface_z_m, stop);
     let halted = plant.halt();

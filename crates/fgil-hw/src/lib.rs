@@ -11,6 +11,7 @@
 pub mod arms;
 pub mod bus;
 pub mod crc;
+pub mod error;
 pub mod identify;
 mod log_entry;
 pub mod log_queue;
@@ -23,5 +24,6 @@ pub mod packet;
 pub mod plant;
 pub mod realtime;
 pub mod run;
+pub mod servo_settings;
 pub mod session;
 pub mod table;

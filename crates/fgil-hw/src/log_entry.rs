@@ -2,7 +2,7 @@
 //! thread ([`crate::log_queue`]) without allocating. [`TickEntry::copy`] takes the loop's
 //! borrowed [`TickRecord`] apart into arrays; [`TickEntry::view`] lends it back as one.
 
-use crate::plant::HwError;
+use crate::error::HwError;
 use fgil_core::blocks::controller::{ArmState, Reference};
 use fgil_core::control_loop::{NnStep, NnView, Tick, TickRecord};
 use fgil_core::robot::crane_x7::N_AXES;

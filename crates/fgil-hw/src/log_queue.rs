@@ -5,8 +5,8 @@
 //! the end and returned. A writer that fails ends the loop at its next tick, and its error is
 //! the one reported.
 
+use crate::error::HwError;
 use crate::log_entry::TickEntry;
-use crate::plant::HwError;
 use fgil_core::control_loop::{LoopSink, Plant, Tick, TickRecord};
 use rtrb::{Consumer, Producer, RingBuffer};
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};

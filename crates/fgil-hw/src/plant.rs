@@ -19,35 +19,16 @@ mod rest;
 
 pub use brake::Braking;
 pub use params::DriverParams;
-pub use posture::{MoveLimits, MoveReport};
+pub use posture::{MoveLimits, MoveReport, MAX_START_TOLERANCE_RAD};
 pub use rest::{OnStop, LIFT_M};
 
 use crate::bus::{Bus, BusError, Port};
-use crate::table::{addr, check_settings, read_limits, Model, Servo, ServoLimits, CURRENT_MODE};
+pub(crate) use crate::error::HwError;
+use crate::servo_settings::{check_settings, read_limits};
+use crate::table::{addr, Model, Servo, ServoLimits, CURRENT_MODE};
 use fgil_core::control_loop::{Plant, PlantFault, Tick};
 use fgil_core::robot::{crane_x7, Robot};
-use fgil_core::CoreError;
 use std::time::{Duration, Instant};
-
-/// Why the hardware cannot run.
-#[derive(Debug, thiserror::Error)]
-pub enum HwError {
-    /// The bus failed.
-    #[error(transparent)]
-    Bus(#[from] BusError),
-    /// A core block refused its input.
-    #[error(transparent)]
-    Core(#[from] CoreError),
-    /// The arm is not the one expected, or not where expected.
-    #[error("{0}")]
-    Setup(String),
-    /// The record or the log.
-    #[error(transparent)]
-    Log(#[from] fgil_log::LogError),
-    /// The log's writer thread failed (its own error is reported when the run has ended).
-    #[error("log: the log writer failed")]
-    LogWriter,
-}
 
 /// The arm on its bus.
 pub struct DxlPlant<P: Port> {

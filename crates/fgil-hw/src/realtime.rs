@@ -8,7 +8,7 @@
 //! future pages are locked too), e.g. from `/etc/security/limits.conf` for a `realtime`
 //! group. A refusal is an error that names them, and leaves the thread as it was.
 
-use crate::plant::HwError;
+use crate::error::HwError;
 
 /// The calling thread in `SCHED_FIFO`, memory locked, until dropped (then as before).
 #[derive(Debug)]

@@ -4,25 +4,21 @@
 //! simulator's ground truth (nib force, pose, ink), which a real arm does not have.
 
 use crate::bus::Port;
+use crate::error::HwError;
 use crate::log_queue::{
     queue, write_all, Entry, EntryWriter, QueuedSink, Shared, LOG_QUEUE_ENTRIES,
 };
 use crate::own_limits;
-use crate::plant::{DxlPlant, HwError};
-use crate::session::primed;
+use crate::plant::{DxlPlant, MAX_START_TOLERANCE_RAD};
 use fgil_core::control_loop::{ControlLoop, Drive, LoopEnd, Plant, PlantFault, TickRecord};
 use fgil_core::robot::{crane_x7, Robot};
 use fgil_core::runtime::LowerLayer;
 use fgil_core::schedule::{Clock, DeadlineStats};
 use fgil_core::session::{RunSettings, Session, SessionSpec};
 use fgil_log::record::UpperRecord;
+use fgil_core::tick::ArmObserver;
 use fgil_log::write::{Topic, TrialLog};
 use std::sync::atomic::AtomicBool;
-
-/// The farthest an axis may stand from where a run starts [rad]: half the supervisor's
-/// position-tracking bound, which it checks from the first tick (the record's start in
-/// playback; the leader in teleoperation).
-pub const MAX_START_TOLERANCE_RAD: f64 = fgil_core::robot::crane_x7::TRACKING_ERROR_RAD / 2.0;
 
 /// One autonomous run (or playback) on hardware.
 pub struct HwRun<'a> {
@@ -341,6 +337,17 @@ fn ended(end: &LoopEnd) -> String {
         (None, false, Some(f)) => format!("braked after a fault: {f}"),
         (None, false, None) => format!("completed, {} ticks", end.ticks),
     }
+}
+
+/// The observers of an arm, primed at rest where it stands with gravity held.
+pub(crate) fn primed<P: Port>(plant: &mut DxlPlant<P>) -> Result<ArmObserver, HwError> {
+    let cal = plant.calibration();
+    let mut obs = ArmObserver::new(cal.robot()?, &cal.observer_params())?;
+    let theta = plant.angles()?.to_vec();
+    obs.update(&theta)?;
+    let g = obs.gravity_nm().to_vec();
+    obs.commit(&g);
+    Ok(obs)
 }
 
 #[cfg(test)]

@@ -5,15 +5,15 @@
 
 use crate::arms::Arms;
 use crate::bus::Port;
+use crate::error::HwError;
 use crate::own_limits;
-use crate::plant::{DxlPlant, HwError};
-use crate::run::{run_to_rest, HwOutcome, HwSink, Looping};
+use crate::plant::DxlPlant;
+use crate::run::{primed, run_to_rest, HwOutcome, HwSink, Looping};
 use fgil_core::blocks::{ArmParams, BilateralController};
 use fgil_core::control_loop::{ControlLoop, Drive, SafetyLimits};
 use fgil_core::robot::crane_x7;
 use fgil_core::schedule::{Clock, Rates};
 use fgil_core::session::RunSettings;
-use fgil_core::tick::ArmObserver;
 use fgil_log::write::TrialLog;
 use std::sync::atomic::AtomicBool;
 
@@ -31,21 +31,10 @@ pub enum Session {
     },
 }
 
-/// The observers of an arm, primed at rest where it stands with gravity held.
-pub(crate) fn primed<P: Port>(plant: &mut DxlPlant<P>) -> Result<ArmObserver, HwError> {
-    let cal = plant.calibration();
-    let mut obs = ArmObserver::new(cal.robot()?, &cal.observer_params())?;
-    let theta = plant.angles()?.to_vec();
-    obs.update(&theta)?;
-    let g = obs.gravity_nm().to_vec();
-    obs.commit(&g);
-    Ok(obs)
-}
-
 /// Refuses teleoperation between arms that stand apart: the 4-channel law would pull them
 /// together at once, and the supervisor stops at its tracking bound from the first tick.
 fn check_together(follower_rad: &[f64], leader_rad: &[f64]) -> Result<(), HwError> {
-    let max = crate::run::MAX_START_TOLERANCE_RAD;
+    let max = crate::plant::MAX_START_TOLERANCE_RAD;
     let apart = (follower_rad.iter().zip(leader_rad))
         .map(|(f, l)| (l - f).abs())
         .enumerate()

@@ -17,7 +17,7 @@ pub struct PidGains {
 #[pymethods]
 impl PidGains {
     #[new]
-    #[pyo3(signature = (*, kp=NnPidGains::PAPER.kp_rad_per_rad, ki=NnPidGains::PAPER.ki_per_s, kd=NnPidGains::PAPER.kd_secs))]
+    #[pyo3(signature = (*, kp=fgil_core::robot::crane_x7::PAPER_PID_GAINS.kp_rad_per_rad, ki=fgil_core::robot::crane_x7::PAPER_PID_GAINS.ki_per_s, kd=fgil_core::robot::crane_x7::PAPER_PID_GAINS.kd_secs))]
     fn new(kp: f64, ki: f64, kd: f64) -> PyResult<Self> {
         let inner = NnPidGains::new(kp, ki, kd);
         inner.validate().map_err(core_err)?;
@@ -74,7 +74,7 @@ fn feedback(name: &str) -> PyResult<PidFeedback> {
 #[pymethods]
 impl RunSettings {
     #[new]
-    #[pyo3(signature = (*, pid=Some(PidGains { inner: NnPidGains::PAPER }), pid_feedback="prediction", sliding=false, ood_sigma=OodParams::DEFAULT_SIGMA, ood_fault=false, brake_secs=Core::BRAKE_SECS, settle_secs=Core::SETTLE_SECS))]
+    #[pyo3(signature = (*, pid=Some(PidGains { inner: fgil_core::robot::crane_x7::PAPER_PID_GAINS }), pid_feedback="prediction", sliding=false, ood_sigma=OodParams::DEFAULT_SIGMA, ood_fault=false, brake_secs=Core::BRAKE_SECS, settle_secs=Core::SETTLE_SECS))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         pid: Option<PidGains>,

@@ -36,7 +36,7 @@ fn request(dir: &Path, upper: PathBuf, model: PathBuf) -> AnalyzeRequest {
             settings: Default::default(),
         },
         out_dir: dir.join("an"),
-        nominal: NnPidGains::PAPER,
+        nominal: fgil_core::robot::crane_x7::PAPER_PID_GAINS,
         kp: vec![0.0, 4.0],
         kd: vec![0.0, 0.6],
         ki: vec![0.0],

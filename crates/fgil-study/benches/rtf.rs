@@ -68,7 +68,6 @@ fn main() {
 /// Sim in the loop: physics + observers + the runtime (network every 20 ms) + controller +
 /// logging, on the circle, for playback and for the shipped paper-size MLP ± PID.
 fn autonomous(dir: &std::path::Path) {
-    use fgil_core::blocks::pid::NnPidGains;
     use fgil_study::runs::{run, DriverSpec, RunRequest};
     use fgil_study::session::{run_job, Drawing, TrialJob};
     let upper = dir.join("upper.mcap");
@@ -83,7 +82,10 @@ fn autonomous(dir: &std::path::Path) {
     if model.exists() {
         for (label, pid) in [
             ("paper MLP, no PID", None),
-            ("paper MLP + PID", Some(NnPidGains::default())),
+            (
+                "paper MLP + PID",
+                Some(fgil_core::robot::crane_x7::PAPER_PID_GAINS),
+            ),
         ] {
             let settings = RunSettings {
                 pid,

@@ -267,7 +267,7 @@ impl Plan<'_> {
 
     /// Playback, LSTM ± PID, MLP ± PID on circle, "A", "B" at h = 0, every seed.
     fn compare(&mut self) {
-        let paper = Some(NnPidGains::PAPER);
+        let paper = Some(fgil_core::robot::crane_x7::PAPER_PID_GAINS);
         for item in [CIRCLE, A, B] {
             for seed in 0..self.cfg.runs {
                 let drivers = [
@@ -286,7 +286,7 @@ impl Plan<'_> {
 
     /// MLP ± PID on "2", "3", "ABCD"×4 at every height, every seed.
     fn generalize(&mut self) {
-        let paper = Some(NnPidGains::PAPER);
+        let paper = Some(fgil_core::robot::crane_x7::PAPER_PID_GAINS);
         for item in [TWO, THREE, ABCD4] {
             for h in HEIGHTS_MM {
                 for seed in 0..self.cfg.runs {

@@ -84,7 +84,7 @@ fn network_and_playback_runs_write_their_log_overlay_and_summary() {
         PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../assets/models/mlp/mlp.safetensors");
     let net = (
         DriverSpec::Network { model: shipped },
-        Some(NnPidGains::default()),
+        Some(fgil_core::robot::crane_x7::PAPER_PID_GAINS),
     );
     for (name, driver) in [("net", net), ("playback", (DriverSpec::Playback, None))] {
         let out = dir.path().join(name);

@@ -49,19 +49,6 @@ impl NnPidGains {
     }
 }
 
-impl NnPidGains {
-    /// The paper's comparison gains, the project's default everywhere (CLI, Python, study):
-    /// Kp 2.0, Ki 0, Kd 0.2.
-    pub const PAPER: Self = crate::robot::crane_x7::PAPER_PID_GAINS;
-}
-
-impl Default for NnPidGains {
-    /// [`NnPidGains::PAPER`].
-    fn default() -> Self {
-        Self::PAPER
-    }
-}
-
 /// PID correction of the upper-layer input, run once per NN step (`dt_secs` = 20 ms).
 ///
 /// With the upper-layer target `θ_{k+1}, θ̇_{k+1}` and the network's prediction
@@ -172,20 +159,6 @@ impl NnPid {
         &self.u_dot
     }
 
-    /// Writes the corrected network input `θ^upper = θ_end + u`, `θ̇^upper = θ̇_end + u̇`.
-    pub fn correct(
-        &self,
-        theta_end: &[f64],
-        omega_end: &[f64],
-        theta_upper: &mut [f64],
-        omega_upper: &mut [f64],
-    ) {
-        for i in 0..self.n_dof() {
-            theta_upper[i] = theta_end[i] + self.u[i];
-            omega_upper[i] = omega_end[i] + self.u_dot[i];
-        }
-    }
-
     /// Clears the integral, the differentiator and the outputs.
     pub fn reset(&mut self) {
         self.integrators
@@ -246,10 +219,6 @@ mod tests {
                 pid.u_dot()[0]
             );
         }
-        let (mut th, mut om) = ([0.0], [0.0]);
-        pid.correct(&[1.0], &[2.0], &mut th, &mut om);
-        assert!((th[0] - (1.0 - 0.295)).abs() < 1e-12);
-        assert!((om[0] - (2.0 + u_dot_2)).abs() < 1e-12);
     }
 
     #[test]
@@ -259,8 +228,14 @@ mod tests {
         pid.step(&[1.0; 7], &[0.0; 7], &[1.0; 7], &[0.0; 7])
             .unwrap();
         assert!(pid.u().iter().chain(pid.u_dot()).all(|&v| v == 0.0));
-        let mut pid =
-            NnPid::new(7, NnPidGains::default(), 0.02, 0.3, Discretization::Tustin).unwrap();
+        let mut pid = NnPid::new(
+            7,
+            crate::robot::crane_x7::PAPER_PID_GAINS,
+            0.02,
+            0.3,
+            Discretization::Tustin,
+        )
+        .unwrap();
         pid.step(&[1.0; 7], &[0.0; 7], &[1.0; 7], &[0.0; 7])
             .unwrap();
         pid.reset();
@@ -269,8 +244,14 @@ mod tests {
 
     #[test]
     fn bad_input_names_the_signal_and_axis() {
-        let mut pid =
-            NnPid::new(7, NnPidGains::default(), 0.02, 0.3, Discretization::Tustin).unwrap();
+        let mut pid = NnPid::new(
+            7,
+            crate::robot::crane_x7::PAPER_PID_GAINS,
+            0.02,
+            0.3,
+            Discretization::Tustin,
+        )
+        .unwrap();
         let mut pred = [0.0; 7];
         pred[3] = f64::NAN;
         let err = pid

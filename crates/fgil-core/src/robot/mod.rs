@@ -111,11 +111,6 @@ impl Robot {
     pub fn gravity(&self) -> Vector3<f64> {
         self.gravity
     }
-
-    /// Changes the gravity vector.
-    pub fn set_gravity(&mut self, gravity_m_s2: Vector3<f64>) {
-        self.gravity = gravity_m_s2;
-    }
 }
 
 #[cfg(test)]

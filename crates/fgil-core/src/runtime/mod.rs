@@ -88,7 +88,7 @@ impl RuntimeParams {
     /// The paper's settings on the CRANE-X7 (PID Kp 2.0, Ki 0, Kd 0.2; hold the chunk end).
     pub fn crane_x7(joint_limits_rad: Vec<(f64, f64)>) -> Self {
         Self {
-            pid: Some(NnPidGains::PAPER),
+            pid: Some(crate::robot::crane_x7::PAPER_PID_GAINS),
             pid_feedback: PidFeedback::Prediction,
             derivative_cutoff_hz: crate::robot::crane_x7::PID_DERIVATIVE_CUTOFF_HZ,
             nn_period_secs: crate::schedule::Rates::default().nn_period_secs(),

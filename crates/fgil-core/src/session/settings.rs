@@ -36,7 +36,7 @@ impl RunSettings {
     /// the chunk's end held, the guard warning at 6 σ.
     pub const fn paper() -> Self {
         Self {
-            pid: Some(NnPidGains::PAPER),
+            pid: Some(crate::robot::crane_x7::PAPER_PID_GAINS),
             pid_feedback: PidFeedback::Prediction,
             hold: UpperHold::ChunkEnd,
             ood: OodParams {

@@ -169,7 +169,7 @@ pub fn run_record_into(
         upper: record,
         lower,
         settings: RunSettings::paper(), // what the direct simulation runs with
-        start_tolerance_rad: fgil_hw::run::MAX_START_TOLERANCE_RAD,
+        start_tolerance_rad: fgil_hw::plant::MAX_START_TOLERANCE_RAD,
     };
     let out = run_autonomous(
         &mut plant,

@@ -2,8 +2,8 @@
 //! to a file that runs load (`fgil-hw run --calibration FILE`) and `check` reports.
 
 use super::fit::JointFit;
-use super::Recording;
-use crate::plant::HwError;
+use super::recording::Recording;
+use crate::error::HwError;
 use fgil_core::robot::{crane_x7, Robot};
 use fgil_core::tick::{ArmObserver, ObserverParams};
 use std::path::Path;

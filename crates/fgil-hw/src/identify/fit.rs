@@ -19,8 +19,8 @@
 //! alike), differentiated by central differences, trimmed of [`EDGE_SECS`] at each end and
 //! taken every [`EVERY`] periods.
 
-use super::Recording;
-use crate::plant::HwError;
+use super::recording::Recording;
+use crate::error::HwError;
 use fgil_core::blocks::filter::{Discretization, LowPass};
 use fgil_core::robot::{crane_x7, Robot};
 use nalgebra::{DMatrix, DVector};

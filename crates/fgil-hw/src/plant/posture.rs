@@ -14,6 +14,11 @@ use crate::table::{addr, CURRENT_MODE, POSITION_MODE};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
+/// The farthest an axis may stand from where a run starts [rad]: half the supervisor's
+/// position-tracking bound, which it checks from the first tick (the record's start in
+/// playback; the leader in teleoperation).
+pub const MAX_START_TOLERANCE_RAD: f64 = fgil_core::robot::crane_x7::TRACKING_ERROR_RAD / 2.0;
+
 /// How a move under the servos' position control may go.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct MoveLimits {

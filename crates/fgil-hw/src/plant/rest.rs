@@ -85,7 +85,7 @@ impl<P: Port> DxlPlant<P> {
     /// there (`fgil-hw park`); `stop` (Ctrl-C) ends the move where the arm stands, held.
     pub fn park(&mut self, stop: &AtomicBool) -> Result<super::MoveReport, HwError> {
         let park = self.params.park_rad.clone();
-        self.start_at(&park, crate::run::MAX_START_TOLERANCE_RAD, stop)
+        self.start_at(&park, crate::plant::MAX_START_TOLERANCE_RAD, stop)
     }
 
     /// [`Self::lifted_from`] where the arm stands.

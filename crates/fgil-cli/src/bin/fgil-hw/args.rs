@@ -161,7 +161,7 @@ pub struct RunArgs {
     pub settings: RunSettingsArgs,
     /// How far from the record's start pose an axis may stand once moved there [rad] (at
     /// most half the supervisor's tracking bound).
-    #[arg(long, default_value_t = fgil_hw::run::MAX_START_TOLERANCE_RAD)]
+    #[arg(long, default_value_t = fgil_hw::plant::MAX_START_TOLERANCE_RAD)]
     pub start_tolerance: f64,
     /// Output directory.
     #[arg(long)]
@@ -202,7 +202,7 @@ pub struct PlaybackArgs {
     pub end: EndArgs,
     /// How far from the record's start pose an axis may stand once moved there [rad] (at
     /// most half the supervisor's tracking bound).
-    #[arg(long, default_value_t = fgil_hw::run::MAX_START_TOLERANCE_RAD)]
+    #[arg(long, default_value_t = fgil_hw::plant::MAX_START_TOLERANCE_RAD)]
     pub start_tolerance: f64,
     /// Output directory.
     #[arg(long)]

@@ -381,7 +381,7 @@ fn record_metadata(
 }
 
 fn check_tolerance(tol: f64) -> Result<()> {
-    let max = fgil_hw::run::MAX_START_TOLERANCE_RAD;
+    let max = fgil_hw::plant::MAX_START_TOLERANCE_RAD;
     if !(tol.is_finite() && tol > 0.0 && tol <= max) {
         bail!(
             "--start-tolerance {tol}: between 0 and {max} rad (half the supervisor's tracking \
@@ -656,7 +656,7 @@ fn logged(
     work: impl FnOnce(
         &mut fgil_log::TrialLog,
         &std::sync::atomic::AtomicBool,
-    ) -> Result<HwOutcome, fgil_hw::plant::HwError>,
+    ) -> Result<HwOutcome, fgil_hw::error::HwError>,
 ) -> Result<()> {
     let staged = fgil_log::staged::Staged::new(out);
     let mut log = fgil_log::TrialLog::create(staged.path(), meta)?;
