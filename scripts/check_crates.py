@@ -8,6 +8,9 @@ its forbidden dependencies:
    tree, however deep.
 2. **Paths.** Every file path a README or a doc under docs/ names in backticks or links exists
    (relative to the file, to the crate's ``src/``, or to the repository).
+3. **No import circle between files.** In each crate, the files that name each other through
+   ``crate::`` and ``super::`` paths (test modules left out) form no cycle: a file's
+   dependencies can be read before it.
 
 Needs only ``cargo metadata`` (no build). Exit status 1 with every finding printed.
 """
@@ -131,8 +134,76 @@ def check_paths() -> list[str]:
     return found
 
 
+def module_file(src: Path, parts: list[str]) -> Path | None:
+    """The file that defines the longest prefix of the module path ``parts`` under ``src``."""
+    for n in range(len(parts), 0, -1):
+        base = src.joinpath(*parts[:n])
+        for f in (base.with_suffix(".rs"), base / "mod.rs"):
+            if f.exists():
+                return f
+    return None
+
+
+def imports(src: Path, f: Path) -> set[Path]:
+    """The files of its crate that ``f`` names (outside its test module and comments)."""
+    text = f.read_text().split("#[cfg(test)]")[0]
+    text = re.sub(r"//[^\n]*", "", text)
+    rel = f.relative_to(src).with_suffix("")
+    here = [p for p in rel.parts if p not in ("mod", "lib")]
+    found = set()
+    for m in re.finditer(r"\b(crate|super)((?:::\w+)+)", text):
+        rest = m.group(2).split("::")[1:]
+        parts = rest if m.group(1) == "crate" else here[:-1] + rest
+        target = module_file(src, parts)
+        if target is not None and target != f:
+            found.add(target)
+    return found
+
+
+def cycles(graph: dict[Path, set[Path]]) -> list[list[Path]]:
+    """The strongly connected components of more than one file (Tarjan)."""
+    index: dict[Path, int] = {}
+    low: dict[Path, int] = {}
+    stack: list[Path] = []
+    found: list[list[Path]] = []
+
+    def visit(v: Path) -> None:
+        index[v] = low[v] = len(index)
+        stack.append(v)
+        for w in graph.get(v, ()):
+            if w not in index:
+                visit(w)
+                low[v] = min(low[v], low[w])
+            elif w in stack:
+                low[v] = min(low[v], index[w])
+        if low[v] == index[v]:
+            comp = []
+            while True:
+                w = stack.pop()
+                comp.append(w)
+                if w == v:
+                    break
+            if len(comp) > 1:
+                found.append(comp)
+
+    for v in sorted(graph):
+        if v not in index:
+            visit(v)
+    return found
+
+
+def check_circles() -> list[str]:
+    found = []
+    for src in sorted((ROOT / "crates").glob("*/src")):
+        graph = {f: imports(src, f) for f in src.rglob("*.rs")}
+        for comp in cycles(graph):
+            names = ", ".join(sorted(str(f.relative_to(src)) for f in comp))
+            found.append(f"{src.parent.name}: the files {names} import each other in a circle")
+    return found
+
+
 def main() -> int:
-    found = check_dependencies(metadata()) + check_paths()
+    found = check_dependencies(metadata()) + check_paths() + check_circles()
     for f in found:
         print(f, file=sys.stderr)
     return 1 if found else 0

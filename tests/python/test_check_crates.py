@@ -47,5 +47,20 @@ def test_what_is_a_path_and_what_is_not():
         assert check.candidate(not_a_path) is None, not_a_path
 
 
+def test_files_that_import_each_other_are_found(tmp_path):
+    src = tmp_path / "crates" / "c" / "src"
+    (src / "a").mkdir(parents=True)
+    (src / "lib.rs").write_text("pub mod a;\npub mod b;\n")
+    (src / "a" / "mod.rs").write_text("mod inner;\nuse crate::b::B;\n")
+    (src / "a" / "inner.rs").write_text("pub struct X; // crate::b::B in a comment is no import\n")
+    (src / "b.rs").write_text("use crate::a::inner::X;\n#[cfg(test)]\nmod t { use crate::a::A; }\n")
+    graph = {f: check.imports(src, f) for f in src.rglob("*.rs")}
+    assert check.cycles(graph) == []  # a -> b -> a/inner; the test module's a is left out
+    (src / "b.rs").write_text("use crate::a::A;\n")
+    graph = {f: check.imports(src, f) for f in src.rglob("*.rs")}
+    assert [sorted(p.name for p in c) for c in check.cycles(graph)] == [["b.rs", "mod.rs"]]
+
+
 def test_the_repository_passes():
     assert check.check_paths() == []
+    assert check.check_circles() == []

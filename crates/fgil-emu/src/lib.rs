@@ -9,4 +9,5 @@
 
 pub mod emulator;
 pub mod servo_firmware;
+pub mod servo_table;
 pub mod sim_servos;

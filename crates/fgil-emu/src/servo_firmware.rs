@@ -22,7 +22,7 @@
 //! holds), the torque staying on. Other modes (velocity, extended position, current-based
 //! position, PWM) are not emulated: such a servo drives nothing.
 
-use crate::emulator::ServoTable;
+use crate::servo_table::ServoTable;
 use fgil_hw::table::{
     addr, CURRENT_MODE, POSITION_MODE, PROFILE_ACCELERATION_UNIT_REV_MIN2, PULSES_PER_REV, PWM_FULL,
 };

@@ -15,8 +15,8 @@ use fgil_core::robot::{crane_x7, Robot};
 use fgil_core::runtime::LowerLayer;
 use fgil_core::schedule::{Clock, DeadlineStats};
 use fgil_core::session::{RunSettings, Session, SessionSpec};
-use fgil_log::record::UpperRecord;
 use fgil_core::tick::ArmObserver;
+use fgil_log::record::UpperRecord;
 use fgil_log::write::{Topic, TrialLog};
 use std::sync::atomic::AtomicBool;
 

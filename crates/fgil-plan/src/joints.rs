@@ -13,7 +13,7 @@ use fgil_core::robot::crane_x7;
 use fgil_core::robot::ik::{DiffIk, IkParams, NibGoal, Orientation};
 use fgil_core::robot::Robot;
 use fgil_sim::board::BoardParams;
-use fgil_sim::scene::{board_to_world, pen_down, start_angles};
+use fgil_sim::frames::{board_to_world, pen_down, start_angles};
 
 use nalgebra::Vector3;
 

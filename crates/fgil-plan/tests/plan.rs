@@ -3,7 +3,7 @@
 
 use fgil_core::robot::{crane_x7, Robot};
 use fgil_plan::{plan_text, write_plan, PlanParams};
-use fgil_sim::scene::board_to_world;
+use fgil_sim::frames::board_to_world;
 
 /// At every 2 ms tick — the solved network steps and the interpolated ticks between them —
 /// the forward kinematics of the planned angles puts the nib within 0.1 mm of the planned path.

@@ -2,10 +2,10 @@
 //! topics and order as before the loop moved into fgil-core), when it keeps one, and the
 //! run's metrics, always (an evaluation rollout keeps no log: the metrics are the same).
 
-use crate::autonomous::AutoSummary;
+use crate::autonomous::spec::AutoSummary;
 use crate::error::SimResult;
+use crate::frames::world_to_board;
 use crate::log_tick::log_nib_and_timing;
-use crate::scene::world_to_board;
 use crate::sim_plant::SimArmPlant;
 
 use fgil_core::control_loop::{LoopSink, Tick, TickRecord, FOLLOWER};

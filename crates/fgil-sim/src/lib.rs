@@ -9,6 +9,7 @@
 //! - Only revolute joints are simulated; the arm has no colliders (links may pass through each
 //!   other and the board; only the pen nib touches the board, through its spring).
 
+mod arm;
 mod auto_sink;
 pub mod autonomous;
 pub mod batch;
@@ -16,13 +17,16 @@ pub mod board;
 pub mod convert;
 pub mod error;
 pub mod font;
+pub mod frames;
 mod log_tick;
+mod nib;
 pub mod operator;
 pub mod plant;
 mod run_parts;
 pub mod scene;
 pub mod sim_plant;
 mod teach_sink;
+pub mod trial_summary;
 pub mod units;
 
 pub use error::{SimError, SimResult};

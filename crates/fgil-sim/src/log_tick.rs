@@ -1,7 +1,7 @@
 //! The part of a tick's log every mode writes the same way, after its arm and NN records.
 
 use crate::error::SimResult;
-use crate::scene::Nib;
+use crate::nib::Nib;
 use fgil_core::control_loop::TickRecord;
 use fgil_log::TrialLog;
 

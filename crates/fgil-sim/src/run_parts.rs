@@ -3,11 +3,12 @@
 //! in lockstep. Both build them here, so a batched run is the same run.
 
 use crate::auto_sink::AutoSink;
-use crate::autonomous::{
-    setup_plant, AutoOutcome, AutoSpec, AutoSummary, Driver, OodSummary, RunVariation, TickTiming,
+use crate::autonomous::setup::setup_plant;
+use crate::autonomous::spec::{
+    AutoOutcome, AutoSpec, AutoSummary, Driver, OodSummary, RunVariation, TickTiming,
 };
 use crate::error::SimResult;
-use crate::scene::DT_SECS;
+use crate::plant::DT_SECS;
 use crate::sim_plant::SimArmPlant;
 use fgil_core::blocks::controller::ArmParams;
 use fgil_core::control_loop::{ControlLoop, Drive, LoopEnd, SafetyLimits};

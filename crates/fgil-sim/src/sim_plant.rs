@@ -3,9 +3,10 @@
 
 use crate::board::BoardParams;
 use crate::error::SimError;
+use crate::frames::{board_to_world, pen_down};
+use crate::nib::{nib_step, Nib};
 use crate::operator::{hand_wrench, tremor, OperatorParams, Target, Variation};
 use crate::plant::ArmBodies;
-use crate::scene::{board_to_world, nib_step, pen_down, Nib};
 use fgil_core::control_loop::{Plant, Tick, FOLLOWER};
 use fgil_core::robot::crane_x7;
 use rapier3d_f64::prelude::PhysicsWorld;
@@ -88,7 +89,7 @@ impl SimArmPlant {
     /// Where the nib laid ink at the last step, board (u, v) [m]; `None` when it did not.
     pub fn ink_uv(&self) -> Option<[f64; 2]> {
         self.ink_world_m()
-            .map(|p| crate::scene::world_to_board(&self.board, &p))
+            .map(|p| crate::frames::world_to_board(&self.board, &p))
     }
 
     /// Where the nib laid ink at the last step, world frame [m]; `None` when it did not.

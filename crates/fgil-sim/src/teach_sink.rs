@@ -4,9 +4,11 @@
 
 use crate::error::SimResult;
 use crate::log_tick::log_nib_and_timing;
+use crate::nib::rfob_normal;
 use crate::operator::Target;
-use crate::scene::{rfob_normal, TrialSummary, DT_SECS};
+use crate::plant::DT_SECS;
 use crate::sim_plant::SimArmPlant;
+use crate::trial_summary::TrialSummary;
 use fgil_core::blocks::controller::ArmState;
 use fgil_core::control_loop::LoopEnd;
 use fgil_core::control_loop::{LoopSink, Tick, TickRecord, FOLLOWER, LEADER};

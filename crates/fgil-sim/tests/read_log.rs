@@ -11,7 +11,7 @@ use std::collections::BTreeMap;
 use std::path::Path;
 use std::sync::atomic::AtomicBool;
 
-fn write_trial(path: &Path, mode: Mode) -> fgil_sim::scene::TrialSummary {
+fn write_trial(path: &Path, mode: Mode) -> fgil_sim::trial_summary::TrialSummary {
     let spec = TrialSpec {
         mode,
         strokes: fgil_sim::font::shape_strokes("line-1").unwrap(),

@@ -6,7 +6,8 @@ use fgil_log::TrialLog;
 use fgil_sim::board::BoardParams;
 use fgil_sim::operator::{OperatorParams, Variation};
 use fgil_sim::plant::PlantParams;
-use fgil_sim::scene::{prepare, run_trial, Mode, TrialSpec, TrialSummary};
+use fgil_sim::scene::{prepare, run_trial, Mode, TrialSpec};
+use fgil_sim::trial_summary::TrialSummary;
 use std::collections::BTreeMap;
 use std::sync::atomic::AtomicBool;
 

@@ -8,7 +8,8 @@ use fgil_sim::board::BoardParams;
 use fgil_sim::font::{shape_strokes, text_strokes, Stroke};
 use fgil_sim::operator::{OperatorParams, Variation};
 use fgil_sim::plant::PlantParams;
-use fgil_sim::scene::{prepare, run_trial, Mode, TrialSpec, TrialSummary};
+use fgil_sim::scene::{prepare, run_trial, Mode, TrialSpec};
+use fgil_sim::trial_summary::TrialSummary;
 use fgil_sim::{SimError, SimResult};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -166,7 +167,7 @@ pub fn run_job(job: &TrialJob, stop: &AtomicBool) -> SimResult<TrialSummary> {
         ),
         (
             "control_dt_secs".to_string(),
-            format!("{}", fgil_sim::scene::DT_SECS),
+            format!("{}", fgil_sim::plant::DT_SECS),
         ),
         (
             "axes".to_string(),

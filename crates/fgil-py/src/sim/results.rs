@@ -147,7 +147,7 @@ macro_rules! result_class {
 
 result_class! {
     /// What a simulated trial did (the numbers `fgil-sim teach` and `collect` print).
-    TrialSummary mirrors fgil_sim::scene::TrialSummary {
+    TrialSummary mirrors fgil_sim::trial_summary::TrialSummary {
         /// Simulated duration [s].
         secs: f64,
         /// Ticks run.

@@ -1,32 +1,12 @@
-//! Autonomous writing: the follower alone, driven by the hierarchical runtime (an upper layer
-//! from a direct-teaching record, the network every 20 ms, the PID, the hybrid controller
-//! every 2 ms) or by playback of the record (angles as position commands, no force control).
-//!
-//! Per tick `k`: encoders → observers; every 10th tick the NN step; the controller with the
-//! held command; the plant and the nib contact; the log. The same [`NnRuntime`] and
-//! [`HybridController`] run on hardware; only the plant and the clock differ. A fault of the
-//! runtime (non-finite network output, joint limit) brakes the arm to a stop, is logged on
-//! `/runtime/event`, and ends the run after the settings' brake time. The run is assembled
-//! by [`fgil_core::session::Session`], as on hardware.
+//! What an autonomous run is given and what it returns: the driver, the variation of the
+//! plant, the run's spec, its summary and outcome, the OOD guard's summary.
 
-use crate::board::BoardParams;
-use crate::error::{SimError, SimResult};
-use crate::plant::{physics_world, PlantParams};
-use crate::run_parts::RunParts;
-use crate::scene::{Arm, DT_SECS};
-use crate::sim_plant::SimArmPlant;
 use fgil_core::robot::crane_x7;
-use fgil_core::robot::Robot;
-use fgil_core::runtime::{LowerLayer, NnRuntime, UpperLayer};
-use fgil_core::schedule::SimClock;
+use fgil_core::runtime::{LowerLayer, NnRuntime};
 use fgil_core::session::RunSettings;
-use fgil_core::tick::ArmObserver;
 use fgil_log::record::UpperRecord;
-use fgil_log::TrialLog;
 use rand::SeedableRng;
 use rand_distr::{Distribution, Normal};
-
-use std::sync::atomic::AtomicBool;
 
 /// What drives the follower.
 #[derive(Debug)]
@@ -198,121 +178,6 @@ impl OodSummary {
             channels,
         }
     }
-}
-
-/// Runs `spec` into `log` (`None`: an evaluation rollout, no log, the same metrics). The
-/// network was loaded and checked by the caller, so a wrong model never starts the run.
-///
-/// `upper_layer` replaces the record as the source of the chunks (a planner, a Python model);
-/// the record still gives the start pose and the reference of the metrics.
-pub fn run_autonomous(
-    spec: &AutoSpec,
-    upper_layer: Option<&mut dyn UpperLayer>,
-    mut log: Option<&mut TrialLog>,
-    stop: &AtomicBool,
-) -> SimResult<AutoOutcome> {
-    let mut rollout = RunParts::new(spec)?;
-    if let Some(log) = log.as_deref_mut() {
-        log.event(
-            0,
-            &format!("start: {}", driver_label(&spec.driver, &spec.settings)),
-        )?;
-    }
-    let ticks = rollout.total_ticks;
-    let upper_layer = upper_layer.map(|u| u as &mut dyn UpperLayer); // a shorter reborrow
-    let mut lane = rollout.lane(&spec.upper, upper_layer, log, spec.log_timing);
-    let end = lane.looped.run(
-        lane.plant,
-        &mut lane.drive,
-        &mut lane.sink,
-        &mut SimClock::default(),
-        ticks,
-        lane.brake_ticks,
-        stop,
-    )?;
-    let gathered = lane.sink.gathered();
-    Ok(rollout.conclude(end, gathered))
-}
-
-/// The follower at `upper`'s start pose, varied, over the board at `height_m`, varied, and its
-/// primed observers: what [`run_autonomous`] runs on (and what an emulated bus of servos puts
-/// behind the bytes).
-pub fn setup_plant(
-    upper: &UpperRecord,
-    height_m: f64,
-    var: &RunVariation,
-) -> SimResult<(SimArmPlant, ArmObserver)> {
-    setup_plant_as(upper, height_m, var, &ArmTruth::nominal())
-}
-
-/// An arm that is not the nominal one, as a real arm is not: what calibration has to find.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct ArmTruth {
-    /// Every joint's Coulomb and viscous friction times this.
-    pub friction_scale: f64,
-    /// A pen this much heavier than the URDF's 20 g [kg] (its centre where the URDF has it).
-    pub pen_extra_kg: f64,
-}
-
-impl ArmTruth {
-    /// The nominal arm: the profile's friction, the URDF's pen.
-    pub const fn nominal() -> Self {
-        Self {
-            friction_scale: 1.0,
-            pen_extra_kg: 0.0,
-        }
-    }
-
-    /// The URDF of this arm: the project's with its pen's mass (and inertia) scaled.
-    pub fn urdf(&self) -> SimResult<String> {
-        let friction = self.friction_scale.is_finite() && self.friction_scale > 0.0;
-        let pen = self.pen_extra_kg.is_finite() && self.pen_extra_kg > -0.02;
-        if !(friction && pen) {
-            return Err(SimError::Config(format!(
-                "arm truth {self:?}: friction scale > 0, pen at least as heavy as nothing"
-            )));
-        }
-        if self.pen_extra_kg == 0.0 {
-            return Ok(crane_x7::PEN_URDF.to_string());
-        }
-        Ok(fgil_core::robot::pen_urdf::with_pen_mass(
-            crane_x7::PEN_URDF,
-            crane_x7::PEN_MASS_KG + self.pen_extra_kg,
-        )?)
-    }
-}
-
-/// [`setup_plant`] of an arm whose friction and pen are `truth`'s.
-pub fn setup_plant_as(
-    upper: &UpperRecord,
-    height_m: f64,
-    var: &RunVariation,
-    truth: &ArmTruth,
-) -> SimResult<(SimArmPlant, ArmObserver)> {
-    let max_h = BoardParams::at_height(0.0)?.max_height_m;
-    let board = BoardParams::at_height((height_m + var.board_offset_m).clamp(0.0, max_h))?;
-    BoardParams::at_height(height_m)?; // the asked height itself must be valid
-    let urdf = truth.urdf()?;
-    let robot = Robot::from_urdf_str(&urdf, crane_x7::TOOL_LINK)?;
-    let mut plant = PlantParams::crane_x7();
-    plant
-        .coulomb_nm
-        .iter_mut()
-        .for_each(|c| *c *= var.coulomb_scale * truth.friction_scale);
-    plant
-        .viscous_nms_per_rad
-        .iter_mut()
-        .for_each(|v| *v *= truth.friction_scale);
-    let n = crane_x7::AXES.len();
-    let q0: Vec<f64> = (0..n)
-        .map(|i| upper.theta_rad[i] + var.start_offset_rad[i])
-        .collect();
-    let mut world = physics_world(DT_SECS, 1);
-    let arm = Arm::with_urdf(&mut world, &robot, &urdf, &plant, &q0)?;
-    Ok((
-        SimArmPlant::new(world, vec![arm.bodies], board),
-        arm.observer,
-    ))
 }
 
 /// A short description of the driver with `settings`, for logs and tables.

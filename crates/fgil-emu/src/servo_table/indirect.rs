@@ -45,7 +45,7 @@ impl ServoTable {
 
     /// The `range` of the table as a read returns it, indirect bytes resolved; `None` past
     /// the table.
-    pub(super) fn read_range(&self, range: Range<usize>) -> Option<Vec<u8>> {
+    pub(crate) fn read_range(&self, range: Range<usize>) -> Option<Vec<u8>> {
         if range.end > self.bytes.len() {
             return None;
         }
@@ -54,7 +54,7 @@ impl ServoTable {
 
     /// What a write of `data` at `a` writes: runs of consecutive addresses (one run, `a`
     /// itself, unless it covers Indirect Data).
-    pub(super) fn write_runs(&self, a: usize, data: &[u8]) -> Vec<(usize, Vec<u8>)> {
+    pub(crate) fn write_runs(&self, a: usize, data: &[u8]) -> Vec<(usize, Vec<u8>)> {
         let mut runs: Vec<(usize, Vec<u8>)> = Vec::new();
         for (k, &b) in data.iter().enumerate() {
             let to = self.resolved(a + k);
