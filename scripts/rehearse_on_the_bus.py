@@ -78,7 +78,7 @@ def sim_collect(data: Path, shapes: str | None, trials: int, seed: int) -> dict:
 ATTEMPTS = 3
 
 
-def bus_trial(entry: dict, out: Path, max_gap_ms: float) -> int:
+def bus_trial(entry: dict, out: Path, lax: list[str]) -> int:
     """One demonstration of the simulator's dataset recorded again over two emulated buses;
     the attempts it took. A stopped attempt's log is kept aside as ``<file>.failed-<n>.mcap``."""
     height = f"{entry['height_m']}m"
@@ -87,7 +87,7 @@ def bus_trial(entry: dict, out: Path, max_gap_ms: float) -> int:
         with tempfile.TemporaryDirectory() as d:
             leader, follower = Path(d) / "leader", Path(d) / "follower"
             with emulated([*scene, "--operator"], leader), emulated(scene, follower):
-                collect = [BIN / "fgil-hw", "collect", "--port", follower, "--leader-port", leader, "--max-gap-ms", max_gap_ms]
+                collect = [BIN / "fgil-hw", "collect", "--port", follower, "--leader-port", leader, *lax]
                 try:
                     run([*collect, "--height", height, "--secs", entry["summary"]["secs"], "--out", out])
                     return attempt
@@ -98,7 +98,7 @@ def bus_trial(entry: dict, out: Path, max_gap_ms: float) -> int:
     raise RuntimeError(f"{out.name}: {ATTEMPTS} attempts failed")
 
 
-def bus_collect(manifest: dict, data: Path, max_gap_ms: float) -> dict[str, int]:
+def bus_collect(manifest: dict, data: Path, lax: list[str]) -> dict[str, int]:
     """Every trial of ``manifest`` over the bus into ``data`` (a trial already there is kept),
     and its manifest, with the same split; the trials that took more than one attempt."""
     data.mkdir(parents=True, exist_ok=True)
@@ -107,7 +107,7 @@ def bus_collect(manifest: dict, data: Path, max_gap_ms: float) -> dict[str, int]
         out = data / e["file"]
         if not out.exists():  # (a failed attempt's log is moved aside: what is here is whole)
             print(f"[{i + 1}/{len(manifest['trials'])}] {e['file']} over the bus", flush=True)
-            attempts[e["file"]] = bus_trial(e, out, max_gap_ms)
+            attempts[e["file"]] = bus_trial(e, out, lax)
     doc = {k: manifest[k] for k in ("format", "seed", "train", "validation")}
     doc.update(complete=True, plant="emulated bus", trials=[{**e, "summary": None} for e in manifest["trials"]])
     tmp = data / f".manifest.json.{os.getpid()}"
@@ -137,7 +137,7 @@ def sim_run(model: Path, teach: Path, height: str, out: Path) -> Path:
     return out / "run.mcap"
 
 
-def bus_run(model: Path, teach: Path, height: str, out: Path, max_gap_ms: float) -> Path:
+def bus_run(model: Path, teach: Path, height: str, out: Path, lax: list[str]) -> Path:
     """The model writing the teaching with ``fgil-hw run`` on an emulated arm; the emulator's
     ground truth (its ink)."""
     truth = out / "truth.mcap"
@@ -147,11 +147,11 @@ def bus_run(model: Path, teach: Path, height: str, out: Path, max_gap_ms: float)
     with tempfile.TemporaryDirectory() as d:
         link = Path(d) / "arm"
         with emulated(["--upper", teach, "--height", height, "--truth", truth], link):
-            run([BIN / "fgil-hw", "run", "--port", link, "--max-gap-ms", max_gap_ms, "--model", model, "--upper", teach, "--out", out / "hw"])
+            run([BIN / "fgil-hw", "run", "--port", link, *lax, "--model", model, "--upper", teach, "--out", out / "hw"])
     return truth
 
 
-def evaluate(dir_: Path, models: dict[str, Path], teach_args: list[str], height: str, max_gap_ms: float) -> dict:
+def evaluate(dir_: Path, models: dict[str, Path], teach_args: list[str], height: str, lax: list[str]) -> dict:
     """Each model's drawing of the evaluation teaching in the simulator and over the bus,
     scored against the teaching; the bus pipeline's against the simulator pipeline's."""
     from fgil.sim import compare_ink
@@ -163,7 +163,7 @@ def evaluate(dir_: Path, models: dict[str, Path], teach_args: list[str], height:
     drawings = {}
     for data, model in models.items():
         drawings[f"{data} data, simulator"] = sim_run(model, teach, height, dir_ / "eval" / f"{data}_sim")
-        drawings[f"{data} data, bus"] = bus_run(model, teach, height, dir_ / "eval" / f"{data}_bus", max_gap_ms)
+        drawings[f"{data} data, bus"] = bus_run(model, teach, height, dir_ / "eval" / f"{data}_bus", lax)
 
     def scored(log: Path, ref: Path) -> dict:
         m = compare_ink(log, ref)
@@ -200,18 +200,20 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--eval", default="--text,ABCD", help="the evaluation teaching's drawing, fgil-sim teach options comma-separated (default: --text,ABCD)")
     p.add_argument("--eval-height", default="1cm", help="its board height (default 1cm: the demo's unseen height)")
     p.add_argument("--max-gap-ms", type=float, default=500.0, help="fgil-hw's gap guard (the emulated bus on a machine that is not real time)")
+    p.add_argument("--timeout-ms", type=float, default=20.0, help="fgil-hw's wait for a servo's answer (the emulator is a process of its own: on a busy machine it answers late)")
     p.add_argument("train_args", nargs="*", help="after --: python -m fgil.train's options (default: --epochs 40 --threads 1, the shipped MLP's)")
     a = p.parse_args(argv)
     train_args = a.train_args or ["--epochs", "40", "--threads", "1"]
     sim_data, bus_data = a.out / "sim_data", a.out / "bus_data"
     t0 = time.monotonic()
     manifest = sim_collect(sim_data, a.shapes, a.trials, a.seed)
-    retried = bus_collect(manifest, bus_data, a.max_gap_ms)
+    lax = ["--max-gap-ms", str(a.max_gap_ms), "--timeout-ms", str(a.timeout_ms)]
+    retried = bus_collect(manifest, bus_data, lax)
     deviation = compare_datasets(sim_data, bus_data, manifest)
     collected = time.monotonic() - t0
     models = {"sim": train(sim_data, a.out / "sim_model", train_args), "bus": train(bus_data, a.out / "bus_model", train_args)}
     trained = time.monotonic() - t0 - collected
-    scores = evaluate(a.out, models, a.eval.split(","), a.eval_height, a.max_gap_ms)
+    scores = evaluate(a.out, models, a.eval.split(","), a.eval_height, lax)
     report = {
         "trials": len(manifest["trials"]),
         "trials_recorded_again_this_sitting": retried,

@@ -22,8 +22,11 @@ dxl = pytest.importorskip("dynamixel_sdk")
 ROOT = Path(__file__).resolve().parents[2]
 BAUD = 1_000_000
 # The emulated arm and the driver share a test machine that is not real time: the commands'
-# plumbing is tested here with a laxer stall limit (the watchdog itself: crates/fgil-emu/tests).
-LAX = ["--max-gap-ms", "500"]
+# plumbing is tested here with a laxer stall limit and a longer wait for each answer (the
+# emulator is a process of its own: with every core busy it answers a 5 ms wait late three
+# times in a row, and identify stopped on "the link to the hardware failed"); the watchdog
+# and the link's faults themselves: crates/fgil-emu/tests.
+LAX = ["--max-gap-ms", "500", "--timeout-ms", "20"]
 
 
 @pytest.fixture(scope="module")

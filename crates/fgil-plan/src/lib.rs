@@ -13,6 +13,7 @@
 //! - The path is planned for the nib pressed a fixed depth into its spring; the pressing force
 //!   is the lower layer's to produce.
 
+pub mod error;
 pub mod joints;
 pub mod path;
 pub mod record;

@@ -3,6 +3,7 @@
 //! take a teaching, and its ink (the font's strokes on the board) is the reference the runs
 //! are scored against.
 
+use crate::error::{PlanError, PlanResult};
 use crate::joints::{joint_path, JointPath};
 use crate::path::{nib_path, NibPath, PlanParams};
 use fgil_core::robot::{crane_x7, Robot};
@@ -12,7 +13,6 @@ use fgil_sim::board::BoardParams;
 use fgil_sim::font::{text_strokes_by_char, Stroke};
 use fgil_sim::frames::{board_to_world, pen_down};
 use fgil_sim::plant::DT_SECS;
-use fgil_sim::{SimError, SimResult};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
@@ -39,10 +39,10 @@ pub const MAX_TEXT_CHARS: usize = 200;
 
 /// Refuses an output a plan cannot be written to, before any planning: a `.mcap` file name,
 /// not an existing directory, in a directory that exists.
-pub fn check_plan_output(out: &Path) -> SimResult<()> {
+pub fn check_plan_output(out: &Path) -> PlanResult<()> {
     fgil_log::staged::check_destination(out, "mcap", &[])?;
     match out.parent().filter(|d| !d.as_os_str().is_empty()) {
-        Some(dir) if !dir.is_dir() => Err(SimError::Config(format!(
+        Some(dir) if !dir.is_dir() => Err(PlanError::Config(format!(
             "output {}: the directory {} does not exist",
             out.display(),
             dir.display()
@@ -69,16 +69,16 @@ pub fn plan_text(
     char_height_m: f64,
     height_m: f64,
     params: &PlanParams,
-) -> SimResult<TextPlan> {
+) -> PlanResult<TextPlan> {
     if !(char_height_m.is_finite() && (0.005..=0.2).contains(&char_height_m)) {
-        return Err(SimError::Config(format!(
+        return Err(PlanError::Config(format!(
             "character height {:.1} mm is outside 5..200 mm",
             char_height_m * 1e3
         )));
     }
     let n = text.chars().count();
     if n > MAX_TEXT_CHARS {
-        return Err(SimError::Config(format!(
+        return Err(PlanError::Config(format!(
             "the text {} has {n} characters; at most {MAX_TEXT_CHARS} are planned",
             quoted(text)
         )));
@@ -90,10 +90,10 @@ pub fn plan_text(
     let every = crane_x7::NN_EVERY_TICKS as usize;
     let joints = joint_path(&robot, &board, &path, every, params.spin).map_err(|(i, why)| {
         let Some(p) = path.points.get(i) else {
-            return SimError::Config(format!("cannot write {}: {why}", quoted(text)));
+            return PlanError::Config(format!("cannot write {}: {why}", quoted(text)));
         };
         let (c, k) = (chars[p.char_index].0, p.char_index + 1);
-        SimError::Config(format!(
+        PlanError::Config(format!(
             "cannot write {}: character {c:?} (#{k}) at (u, v) = ({:.1}, {:.1}) mm on the \
              board at h = {:.0} mm: {why}",
             quoted(text),
@@ -113,7 +113,7 @@ pub fn plan_text(
 }
 
 /// Writes `plan` to `out` (`.mcap`; staged: a failed write leaves no file behind).
-pub fn write_plan(plan: &TextPlan, out: &Path) -> SimResult<PathBuf> {
+pub fn write_plan(plan: &TextPlan, out: &Path) -> PlanResult<PathBuf> {
     check_plan_output(out)?;
     let staged = Staged::new(out);
     let mut log = TrialLog::create(staged.path(), &metadata(plan))?;
@@ -124,7 +124,7 @@ pub fn write_plan(plan: &TextPlan, out: &Path) -> SimResult<PathBuf> {
     Ok(staged.commit()?)
 }
 
-fn log_ticks(plan: &TextPlan, log: &mut TrialLog) -> SimResult<()> {
+fn log_ticks(plan: &TextPlan, log: &mut TrialLog) -> PlanResult<()> {
     let n = crane_x7::N_AXES;
     let q = nalgebra::UnitQuaternion::from_rotation_matrix(&pen_down());
     let q_xyzw = [q.i, q.j, q.k, q.w];

@@ -167,6 +167,46 @@ pub fn sim_err(e: fgil_sim::SimError) -> PyErr {
     }
 }
 
+/// An error of the simulator's crates as its Python class: the simulator's, the study's and
+/// the planner's each map here (a setting out of range: `ParameterError`; a file: `LogError`;
+/// what the simulator carries inside: as [`sim_err`]).
+#[cfg(feature = "sim")]
+pub trait ToPyErr {
+    /// The Python exception.
+    fn to_py(self) -> PyErr;
+}
+
+#[cfg(feature = "sim")]
+impl ToPyErr for fgil_sim::SimError {
+    fn to_py(self) -> PyErr {
+        sim_err(self)
+    }
+}
+
+#[cfg(feature = "sim")]
+impl ToPyErr for fgil_study::error::StudyError {
+    fn to_py(self) -> PyErr {
+        use fgil_study::error::StudyError;
+        match self {
+            StudyError::Sim(e) => sim_err(e),
+            StudyError::File { .. } => err(Kind::Log, self.to_string()),
+            StudyError::Config(_) => err(Kind::Parameter, self.to_string()),
+        }
+    }
+}
+
+#[cfg(feature = "sim")]
+impl ToPyErr for fgil_plan::error::PlanError {
+    fn to_py(self) -> PyErr {
+        use fgil_plan::error::PlanError;
+        match self {
+            PlanError::Sim(e) => sim_err(e),
+            PlanError::File { .. } => err(Kind::Log, self.to_string()),
+            PlanError::Config(_) => err(Kind::Parameter, self.to_string()),
+        }
+    }
+}
+
 /// An operating-system failure (e.g. no thread could be started) as Python's `OSError`, with
 /// what was being done.
 #[cfg(feature = "sim")]

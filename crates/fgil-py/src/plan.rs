@@ -82,14 +82,14 @@ pub fn plan_text(
         let plan = fgil_plan::plan_text(text, char_height_m, height_m, &params)?;
         let path = fgil_plan::write_plan(&plan, &out)?;
         let secs = plan.path.points.len() as f64 * plan.path.dt_secs;
-        Ok((
+        Ok::<_, fgil_plan::error::PlanError>((
             path,
             secs,
             plan.path.points.len(),
             plan.joints.max_ik_error_m,
         ))
     })
-    .map_err(crate::errors::sim_err)
+    .map_err(crate::errors::ToPyErr::to_py)
 }
 
 /// Adds the planner's functions to the module.

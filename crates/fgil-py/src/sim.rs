@@ -4,10 +4,9 @@
 
 mod results;
 
-use crate::errors::{err, sim_err, Kind};
+use crate::errors::{err, Kind, ToPyErr};
 use crate::settings::{or_paper, RunSettings};
 use fgil_sim::scene::Mode;
-use fgil_sim::SimResult;
 use fgil_study::session::{Drawing, TrialJob};
 use pyo3::prelude::*;
 use results::Mirror;
@@ -17,13 +16,13 @@ use std::time::Duration;
 
 /// Runs `work` on a thread, polling Python signals; a KeyboardInterrupt sets the stop flag
 /// (the work then closes its logs) and is re-raised once the work returns.
-fn interruptible<T: Send>(
+fn interruptible<T: Send, E: ToPyErr + Send>(
     py: Python<'_>,
-    work: impl FnOnce(&AtomicBool) -> SimResult<T> + Send,
+    work: impl FnOnce(&AtomicBool) -> Result<T, E> + Send,
 ) -> PyResult<T> {
     let stop = AtomicBool::new(false);
     let mut interrupt = None;
-    let result = std::thread::scope(|s| -> PyResult<std::thread::Result<SimResult<T>>> {
+    let result = std::thread::scope(|s| -> PyResult<std::thread::Result<Result<T, E>>> {
         // a machine out of threads is an OSError, not a panic across the boundary
         let handle = std::thread::Builder::new()
             .name("fgil-sim".into())
@@ -42,7 +41,7 @@ fn interruptible<T: Send>(
         return Err(e);
     }
     match result? {
-        Ok(r) => r.map_err(sim_err),
+        Ok(r) => r.map_err(ToPyErr::to_py),
         Err(_) => Err(err(
             Kind::Parameter,
             "the simulation thread panicked (a bug: please report)",
@@ -99,7 +98,7 @@ pub fn teach(
     let summary = interruptible(py, |stop| {
         let s = fgil_study::session::run_job(&job, stop)?;
         fgil_study::session::render(&out, None, &out.with_extension("png"))?;
-        Ok(s)
+        Ok::<_, fgil_study::error::StudyError>(s)
     })?;
     Ok(summary.mirror())
 }
@@ -114,7 +113,7 @@ pub fn render(
     reference: Option<PathBuf>,
 ) -> PyResult<()> {
     py.detach(|| fgil_study::session::render(&log, reference.as_deref(), &out))
-        .map_err(sim_err)
+        .map_err(ToPyErr::to_py)
 }
 
 /// How the ink of `log` matches that of `reference` (at the reference's nib width).
@@ -126,7 +125,7 @@ pub fn compare_ink(
 ) -> PyResult<results::DrawingMetrics> {
     let m = py
         .detach(|| fgil_study::session::compare_ink(&log, &reference, Default::default()))
-        .map_err(sim_err)?;
+        .map_err(ToPyErr::to_py)?;
     Ok(m.mirror())
 }
 
@@ -290,7 +289,7 @@ pub fn run_batch(
         .enumerate()
         .map(|(i, r)| {
             r.map(Mirror::mirror)
-                .map_err(|e| naming_rollout(py, i, sim_err(e)))
+                .map_err(|e| naming_rollout(py, i, e.to_py()))
         })
         .collect()
 }

@@ -1,5 +1,6 @@
 //! `fgil-sim analyze`: run, linearize along the run, map, sweep, compare, write.
 
+use crate::error::{StabilityError, StabilityResult};
 use crate::figure::{lines_png, map_png};
 use crate::lifted::LiftedStep;
 use crate::linearizer::Linearizer;
@@ -13,7 +14,6 @@ use fgil_core::robot::{crane_x7, Robot};
 use fgil_log::record::UpperRecord;
 use fgil_sim::autonomous::RunVariation;
 use fgil_sim::board::BoardParams;
-use fgil_sim::{SimError, SimResult};
 use rayon::prelude::*;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::AtomicBool;
@@ -57,8 +57,8 @@ impl AnalyzeRequest {
     }
 
     /// Refuses what cannot run, naming it, before any work.
-    pub fn validate(&self) -> SimResult<()> {
-        let bad = |what: &str, why: String| Err(SimError::Config(format!("{what}: {why}")));
+    pub fn validate(&self) -> StabilityResult<()> {
+        let bad = |what: &str, why: String| Err(StabilityError::Config(format!("{what}: {why}")));
         self.check_grid()?;
         if self.every == 0 {
             return bad("--every", "must be ≥ 1".into());
@@ -93,8 +93,8 @@ impl AnalyzeRequest {
 
     /// The map's gains: each within the PID's range, named by its option; Ki values distinct
     /// (one map file each).
-    fn check_grid(&self) -> SimResult<()> {
-        let bad = |what: &str, why: String| Err(SimError::Config(format!("{what}: {why}")));
+    fn check_grid(&self) -> StabilityResult<()> {
+        let bad = |what: &str, why: String| Err(StabilityError::Config(format!("{what}: {why}")));
         for (what, v, gain) in [
             ("--map-kp", &self.kp, 0usize),
             ("--map-ki", &self.ki, 1),
@@ -124,7 +124,7 @@ impl AnalyzeRequest {
     }
 
     /// Two runs of the sweep may not share a directory.
-    fn check_sweep_dirs(&self) -> SimResult<()> {
+    fn check_sweep_dirs(&self) -> StabilityResult<()> {
         let mut dirs: Vec<PathBuf> = self
             .lines
             .iter()
@@ -136,7 +136,7 @@ impl AnalyzeRequest {
             .collect();
         dirs.sort();
         match dirs.windows(2).find(|w| w[0] == w[1]) {
-            Some(w) => Err(SimError::Config(format!(
+            Some(w) => Err(StabilityError::Config(format!(
                 "the sweep runs twice into {} (gains closer than 0.005)",
                 w[0].display()
             ))),
@@ -149,7 +149,7 @@ impl AnalyzeRequest {
 /// the nominal run (`nominal/`) and the sweep's runs (`sweep/`) under `out_dir`, replacing a
 /// previous analysis there only once this one is complete. An interrupt (`stop`) ends it
 /// without results, the previous ones intact.
-pub fn analyze(req: &AnalyzeRequest, stop: &AtomicBool) -> SimResult<Report> {
+pub fn analyze(req: &AnalyzeRequest, stop: &AtomicBool) -> StabilityResult<Report> {
     req.validate()?;
     let work = crate::outdir::WorkDir::create(&req.out_dir)?;
     let mut report = compute(req, work.path(), stop)?;
@@ -159,9 +159,9 @@ pub fn analyze(req: &AnalyzeRequest, stop: &AtomicBool) -> SimResult<Report> {
     Ok(report)
 }
 
-fn interrupted(stop: &AtomicBool) -> SimResult<()> {
+fn interrupted(stop: &AtomicBool) -> StabilityResult<()> {
     match stop.load(std::sync::atomic::Ordering::Relaxed) {
-        true => Err(SimError::Config(
+        true => Err(StabilityError::Config(
             "interrupted; the previous analysis is left as it was".into(),
         )),
         false => Ok(()),
@@ -169,7 +169,7 @@ fn interrupted(stop: &AtomicBool) -> SimResult<()> {
 }
 
 /// The run, its linearization, the map and the lines, written under `dir`.
-fn compute(req: &AnalyzeRequest, dir: &Path, stop: &AtomicBool) -> SimResult<Report> {
+fn compute(req: &AnalyzeRequest, dir: &Path, stop: &AtomicBool) -> StabilityResult<Report> {
     interrupted(stop)?;
     let nominal = run_at(&req.setup, req.nominal, &dir.join("nominal"), stop);
     interrupted(stop)?; // what failed after an interrupt is its consequence
@@ -183,13 +183,13 @@ fn compute(req: &AnalyzeRequest, dir: &Path, stop: &AtomicBool) -> SimResult<Rep
             interrupted(stop)?;
             Ok(trace(&steps, Some(&form(g)?), dt).cell())
         })
-        .collect::<SimResult<Vec<_>>>()?;
+        .collect::<StabilityResult<Vec<_>>>()?;
     let cut: Vec<LiftedStep> = steps.iter().map(LiftedStep::prediction_loop_only).collect();
     let lines = req
         .lines
         .iter()
         .map(|l| line_report(req, dir, l, (&steps, &cut), &lin, stop))
-        .collect::<SimResult<Vec<_>>>()?;
+        .collect::<StabilityResult<Vec<_>>>()?;
     interrupted(stop)?;
     Ok(Report {
         model: req.setup.model.clone(),
@@ -217,7 +217,7 @@ fn compute(req: &AnalyzeRequest, dir: &Path, stop: &AtomicBool) -> SimResult<Rep
 fn linearize(
     req: &AnalyzeRequest,
     log: &Path,
-) -> SimResult<(Linearizer, Vec<OperatingPoint>, Vec<LiftedStep>)> {
+) -> StabilityResult<(Linearizer, Vec<OperatingPoint>, Vec<LiftedStep>)> {
     let weights = WeightFile::read(&req.setup.model)?;
     let trial = fgil_log::read::read_trial(log, Default::default())?;
     let board = run_board(&req.setup)?;
@@ -236,7 +236,7 @@ fn linearize(
     };
     let ops = operating_points(&trial, &layout, req.every)?;
     if ops.is_empty() {
-        return Err(SimError::Config(format!(
+        return Err(StabilityError::Config(format!(
             "no NN step of the run to linearize at --every {}",
             req.every
         )));
@@ -244,7 +244,7 @@ fn linearize(
     let steps = ops
         .par_iter()
         .map(|o| lin.step(o))
-        .collect::<SimResult<_>>()?;
+        .collect::<StabilityResult<_>>()?;
     Ok((lin, ops, steps))
 }
 
@@ -268,10 +268,12 @@ fn gains_array(g: &NnPidGains) -> [f64; 3] {
 }
 
 /// The board of the run as the simulator placed it (the seed's height offset included).
-fn run_board(setup: &SweepSetup) -> SimResult<BoardParams> {
+fn run_board(setup: &SweepSetup) -> StabilityResult<BoardParams> {
     let max_h = BoardParams::at_height(0.0)?.max_height_m;
     let offset = RunVariation::from_seed(setup.seed).board_offset_m;
-    BoardParams::at_height((setup.height_m + offset).clamp(0.0, max_h))
+    Ok(BoardParams::at_height(
+        (setup.height_m + offset).clamp(0.0, max_h),
+    )?)
 }
 
 fn contact_share(ops: &[OperatingPoint]) -> f64 {
@@ -285,7 +287,7 @@ fn line_report(
     (steps, cut): (&[LiftedStep], &[LiftedStep]),
     lin: &Linearizer,
     stop: &AtomicBool,
-) -> SimResult<LineReport> {
+) -> StabilityResult<LineReport> {
     let dt = lin.nn_period_secs();
     let measured: Vec<Option<crate::sweep::SweepRun>> = if req.sweep {
         line.gains
@@ -296,7 +298,7 @@ fn line_report(
                 interrupted(stop)?;
                 run.map(Some)
             })
-            .collect::<SimResult<_>>()?
+            .collect::<StabilityResult<_>>()?
     } else {
         vec![None; line.gains.len()]
     };
@@ -314,7 +316,7 @@ fn line_report(
                 index_ratio: None,
             })
         })
-        .collect::<SimResult<Vec<_>>>()?;
+        .collect::<StabilityResult<Vec<_>>>()?;
     let base = line.gains.first().map(gains_array).unwrap_or_default();
     Ok(LineReport {
         varied: line.varied,
@@ -340,9 +342,9 @@ pub fn map_file(i: usize, ki: f64) -> String {
     }
 }
 
-fn write_outputs(req: &AnalyzeRequest, dir: &Path, report: &Report) -> SimResult<()> {
+fn write_outputs(req: &AnalyzeRequest, dir: &Path, report: &Report) -> StabilityResult<()> {
     let json = serde_json::to_string_pretty(report)
-        .map_err(|e| SimError::Config(format!("stability.json: {e}")))?;
+        .map_err(|e| StabilityError::Config(format!("stability.json: {e}")))?;
     fgil_log::staged::write_file(&dir.join(crate::outdir::MARKER), json.as_bytes())?;
     for (i, &ki) in req.ki.iter().enumerate() {
         map_png(&dir.join(map_file(i, ki)), report, ki)?;

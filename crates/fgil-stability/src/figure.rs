@@ -3,23 +3,25 @@
 //! The font is DejaVu Sans, shipped in `assets/fonts` under its own license: plotters' bitmap
 //! backend has no font of its own, and a system font is not there on every machine.
 
+use crate::error::{StabilityError, StabilityResult};
 use crate::map::Cell;
 use crate::report::{LineReport, Report};
-use fgil_sim::{SimError, SimResult};
 use plotters::prelude::*;
 use std::path::Path;
 
 const FONT: &[u8] = include_bytes!("../../../assets/fonts/DejaVuSans.ttf");
 const FAMILY: &str = "sans-serif";
 
-fn register_font() -> SimResult<()> {
+fn register_font() -> StabilityResult<()> {
     static ONCE: std::sync::OnceLock<bool> = std::sync::OnceLock::new();
     let ok = *ONCE
         .get_or_init(|| plotters::style::register_font(FAMILY, FontStyle::Normal, FONT).is_ok());
     if ok {
         Ok(())
     } else {
-        Err(SimError::Config("the figure font does not load".into()))
+        Err(StabilityError::Config(
+            "the figure font does not load".into(),
+        ))
     }
 }
 
@@ -29,14 +31,14 @@ fn write_png(
     path: &Path,
     (w, h): (u32, u32),
     draw: impl FnOnce(&DrawingArea<BitMapBackend<'_>, plotters::coord::Shift>) -> Result<(), String>,
-) -> SimResult<()> {
+) -> StabilityResult<()> {
     register_font()?;
     let mut rgb = vec![255u8; (w * h * 3) as usize];
     {
         let root = BitMapBackend::with_buffer(&mut rgb, (w, h)).into_drawing_area();
-        draw(&root).map_err(|e| SimError::Config(format!("figure: {e}")))?;
+        draw(&root).map_err(|e| StabilityError::Config(format!("figure: {e}")))?;
         root.present()
-            .map_err(|e| SimError::Config(format!("figure: {e}")))?;
+            .map_err(|e| StabilityError::Config(format!("figure: {e}")))?;
     }
     let mut bytes = Vec::new();
     {
@@ -45,9 +47,9 @@ fn write_png(
         enc.set_depth(png::BitDepth::Eight);
         let mut wr = enc
             .write_header()
-            .map_err(|e| SimError::Config(format!("png: {e}")))?;
+            .map_err(|e| StabilityError::Config(format!("png: {e}")))?;
         wr.write_image_data(&rgb)
-            .map_err(|e| SimError::Config(format!("png: {e}")))?;
+            .map_err(|e| StabilityError::Config(format!("png: {e}")))?;
     }
     Ok(fgil_log::staged::write_file(path, &bytes)?)
 }
@@ -128,12 +130,12 @@ fn edges(axis: &[(f64, f64, f64)], x: f64) -> (f64, f64) {
 }
 
 /// The map at one Ki: median ρ over Kp × Kd, with the lines' onsets.
-pub fn map_png(path: &Path, report: &Report, ki: f64) -> SimResult<()> {
+pub fn map_png(path: &Path, report: &Report, ki: f64) -> StabilityResult<()> {
     let cells: Vec<&Cell> = report.map.iter().filter(|c| c.ki == ki).collect();
     let (kp, kd) = (grid_axis(&cells, |c| c.kp), grid_axis(&cells, |c| c.kd));
     let (Some(p0), Some(p1), Some(d0), Some(d1)) = (kp.first(), kp.last(), kd.first(), kd.last())
     else {
-        return Err(SimError::Config(format!("no map cells at Ki = {ki}")));
+        return Err(StabilityError::Config(format!("no map cells at Ki = {ki}")));
     };
     let (x, y) = (p0.1..p1.2, d0.1..d1.2);
     write_png(path, (900, 700), |root| {
@@ -239,7 +241,7 @@ fn onset_marks(report: &Report) -> Vec<(f64, f64)> {
 
 /// The lines (predicted ρ and the measured index against its threshold, log scale) and the
 /// trace of ρ along the run at its gains.
-pub fn lines_png(path: &Path, report: &Report) -> SimResult<()> {
+pub fn lines_png(path: &Path, report: &Report) -> StabilityResult<()> {
     write_png(path, (1200, 900), |root| {
         root.fill(&WHITE).map_err(|e| e.to_string())?;
         let panels = root.split_evenly((2, 2));

@@ -22,6 +22,7 @@
 //!   are left out.
 
 pub mod analyze;
+pub mod error;
 pub mod figure;
 pub mod lifted;
 pub mod linearizer;

@@ -1,5 +1,6 @@
 //! From an operating point of a run to its lifted NN-step model.
 
+use crate::error::StabilityResult;
 use crate::lifted::{LiftedStep, PidForm};
 use crate::operating::OperatingPoint;
 use crate::plant_model::PlantModel;
@@ -12,7 +13,6 @@ use fgil_core::runtime::RuntimeParams;
 use fgil_core::tick::ObserverParams;
 use fgil_sim::board::BoardParams;
 use fgil_sim::plant::PlantParams;
-use fgil_sim::SimResult;
 
 /// Everything the linearization of the CRANE-X7's autonomous loop needs, built once.
 #[derive(Debug, Clone)]
@@ -31,7 +31,7 @@ impl Linearizer {
         weights: &WeightFile,
         board: BoardParams,
         runtime: RuntimeParams,
-    ) -> SimResult<Self> {
+    ) -> StabilityResult<Self> {
         let robot = Robot::crane_x7_with_pen()?;
         Ok(Self {
             plant: PlantModel::new(robot, &PlantParams::crane_x7(), board)?,
@@ -43,7 +43,7 @@ impl Linearizer {
     }
 
     /// The PID of `gains` in the runtime's discrete form.
-    pub fn pid(&self, gains: NnPidGains) -> SimResult<PidForm> {
+    pub fn pid(&self, gains: NnPidGains) -> StabilityResult<PidForm> {
         let r = &self.runtime;
         let derivative = PseudoDifferentiator::from_hz(
             r.derivative_cutoff_hz,
@@ -66,7 +66,7 @@ impl Linearizer {
     }
 
     /// The lifted model at `op`.
-    pub fn step(&self, op: &OperatingPoint) -> SimResult<LiftedStep> {
+    pub fn step(&self, op: &OperatingPoint) -> StabilityResult<LiftedStep> {
         let mut plant = self.plant.clone();
         plant.place_board(&op.theta_rad, op.nib_depth_m)?;
         let lin = plant.linearize(&op.theta_rad, &op.omega_rad_s, &op.accel_rad_s2)?;

@@ -6,8 +6,8 @@
 //! upper-layer input, PID correction included), which axes were saturated, and how deep the
 //! nib was in the board (ground truth). The linearization is taken around these.
 
+use crate::error::{StabilityError, StabilityResult};
 use fgil_log::read::Trial;
-use fgil_sim::{SimError, SimResult};
 
 /// The loop at one NN step.
 #[derive(Debug, Clone, PartialEq)]
@@ -45,9 +45,9 @@ pub struct LogLayout<'a> {
     pub ticks_per_step: usize,
 }
 
-fn column<'t>(trial: &'t Trial, name: &str) -> SimResult<(&'t [f64], usize)> {
+fn column<'t>(trial: &'t Trial, name: &str) -> StabilityResult<(&'t [f64], usize)> {
     let c = trial.columns.get(name).ok_or_else(|| {
-        SimError::Config(format!(
+        StabilityError::Config(format!(
             "the run's log has no {name} (not an autonomous run?)"
         ))
     })?;
@@ -75,11 +75,11 @@ struct Columns<'t> {
 }
 
 impl<'t> Columns<'t> {
-    fn of(trial: &'t Trial, layout: &LogLayout<'_>) -> SimResult<Self> {
+    fn of(trial: &'t Trial, layout: &LogLayout<'_>) -> StabilityResult<Self> {
         let (theta, n) = column(trial, "follower_theta_rad")?;
         let (up_theta, d) = column(trial, "nn_upper_input_theta_rad")?;
         if d != layout.learned.len() || n != layout.tau_max_nm.len() {
-            return Err(SimError::Config(format!(
+            return Err(StabilityError::Config(format!(
                 "the log has {n} axes and {d} learned DOF; the analysis expects {} and {}",
                 layout.tau_max_nm.len(),
                 layout.learned.len()
@@ -88,10 +88,10 @@ impl<'t> Columns<'t> {
         let ticks = theta.len() / n.max(1);
         let steps = up_theta.len() / d.max(1);
         // every column of its width and row count, so that indexing below cannot fail
-        let sized = |name: &str, width: usize, rows: usize| -> SimResult<&'t [f64]> {
+        let sized = |name: &str, width: usize, rows: usize| -> StabilityResult<&'t [f64]> {
             let (v, w) = column(trial, name)?;
             if w != width || v.len() != width * rows {
-                return Err(SimError::Config(format!(
+                return Err(StabilityError::Config(format!(
                     "the run's log: {name} is {} × {w}, expected {rows} × {width}",
                     v.len() / w.max(1)
                 )));
@@ -113,7 +113,7 @@ impl<'t> Columns<'t> {
             d,
         };
         if ticks < 2 {
-            return Err(SimError::Config(
+            return Err(StabilityError::Config(
                 "the run's log has fewer than two ticks".into(),
             ));
         }
@@ -158,7 +158,7 @@ pub fn operating_points(
     trial: &Trial,
     layout: &LogLayout<'_>,
     every: usize,
-) -> SimResult<Vec<OperatingPoint>> {
+) -> StabilityResult<Vec<OperatingPoint>> {
     const HALF_WINDOW_TICKS: usize = 5;
     let c = Columns::of(trial, layout)?;
     let ticks = c.time.len();
@@ -169,7 +169,7 @@ pub fn operating_points(
             continue;
         }
         if (c.time[i] - c.nn_time[k]).abs() > 1e-6 {
-            return Err(SimError::Config(format!(
+            return Err(StabilityError::Config(format!(
                 "NN step {k} at {:.4} s is not at tick {i} ({:.4} s)",
                 c.nn_time[k], c.time[i]
             )));

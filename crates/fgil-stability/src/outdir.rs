@@ -3,7 +3,7 @@
 //! there is moved aside first, then removed), so a failed or interrupted analysis leaves the
 //! previous one intact and never a mix of two.
 
-use fgil_sim::{SimError, SimResult};
+use crate::error::{StabilityError, StabilityResult};
 use std::path::{Path, PathBuf};
 
 /// The file that marks a directory as an analysis (which a new one may replace).
@@ -17,9 +17,9 @@ pub struct WorkDir {
     committed: bool,
 }
 
-fn sibling(out: &Path, tag: &str) -> SimResult<PathBuf> {
+fn sibling(out: &Path, tag: &str) -> StabilityResult<PathBuf> {
     let name = out.file_name().ok_or_else(|| {
-        SimError::Config(format!("--out {}: not a directory name", out.display()))
+        StabilityError::Config(format!("--out {}: not a directory name", out.display()))
     })?;
     let parent = out
         .parent()
@@ -32,9 +32,9 @@ fn sibling(out: &Path, tag: &str) -> SimResult<PathBuf> {
     )))
 }
 
-fn io<'a>(path: &'a Path, what: &str) -> impl Fn(std::io::Error) -> SimError + 'a {
+fn io<'a>(path: &'a Path, what: &str) -> impl Fn(std::io::Error) -> StabilityError + 'a {
     let what = what.to_string();
-    move |e| SimError::Log {
+    move |e| StabilityError::File {
         path: path.display().to_string(),
         message: format!("{what}: {e}"),
     }
@@ -42,8 +42,13 @@ fn io<'a>(path: &'a Path, what: &str) -> impl Fn(std::io::Error) -> SimError + '
 
 /// Refuses `out` before any work: a file, a directory holding something other than an
 /// analysis, or a directory that holds one of `inputs` (it would be replaced with it).
-pub fn check(out: &Path, inputs: &[&Path]) -> SimResult<()> {
-    let bad = |why: &str| Err(SimError::Config(format!("--out {}: {why}", out.display())));
+pub fn check(out: &Path, inputs: &[&Path]) -> StabilityResult<()> {
+    let bad = |why: &str| {
+        Err(StabilityError::Config(format!(
+            "--out {}: {why}",
+            out.display()
+        )))
+    };
     if out.exists() && !out.is_dir() {
         return bad("is a file, not a directory");
     }
@@ -72,7 +77,7 @@ pub fn check(out: &Path, inputs: &[&Path]) -> SimResult<()> {
 
 impl WorkDir {
     /// A fresh working directory beside `out`.
-    pub fn create(out: &Path) -> SimResult<Self> {
+    pub fn create(out: &Path) -> StabilityResult<Self> {
         let work = sibling(out, "partial")?;
         if work.exists() {
             std::fs::remove_dir_all(&work).map_err(io(&work, "cannot clear"))?;
@@ -91,7 +96,7 @@ impl WorkDir {
     }
 
     /// Puts the complete analysis in place of `out`.
-    pub fn commit(mut self) -> SimResult<()> {
+    pub fn commit(mut self) -> StabilityResult<()> {
         let old = sibling(&self.out, "old")?;
         let had = self.out.exists();
         if had {

@@ -27,10 +27,10 @@
 //! (`tests/linearization.rs` checks this against rapier: pressing, the nib's friction near
 //! rest is a stiff damper, μN/(2 mm/s) = 150 N·s/m, and its one-step delay matters.)
 
+use crate::error::{StabilityError, StabilityResult};
 use fgil_core::robot::Robot;
 use fgil_sim::board::{nib_contact, BoardParams};
 use fgil_sim::plant::PlantParams;
-use fgil_sim::{SimError, SimResult};
 use nalgebra::{DMatrix, DVector, Vector3};
 
 /// Central-difference step on angles [rad] and velocities [rad/s].
@@ -63,10 +63,10 @@ pub struct PlantLinearization {
 
 impl PlantModel {
     /// The simulated CRANE-X7 plant over `board`.
-    pub fn new(robot: Robot, plant: &PlantParams, board: BoardParams) -> SimResult<Self> {
+    pub fn new(robot: Robot, plant: &PlantParams, board: BoardParams) -> StabilityResult<Self> {
         let n = robot.n_dof();
         if plant.armature_kgm2.len() != n || plant.viscous_nms_per_rad.len() != n {
-            return Err(SimError::Config(format!(
+            return Err(StabilityError::Config(format!(
                 "plant parameters for {} axes, the robot has {n}",
                 plant.armature_kgm2.len()
             )));
@@ -91,14 +91,19 @@ impl PlantModel {
 
     /// Moves the board so that the model's nib at `q` is `depth_m` below its surface (the
     /// depth the simulator logged: the encoder angles miss the nib height by up to ~1 mm).
-    pub fn place_board(&mut self, q: &[f64], depth_m: f64) -> SimResult<()> {
+    pub fn place_board(&mut self, q: &[f64], depth_m: f64) -> StabilityResult<()> {
         let z = self.robot.forward_kinematics(q)?.translation.vector.z;
         self.board.base_z_m = z + depth_m - self.board.height_m;
         Ok(())
     }
 
     /// Linearizes at `(q, q̇, q̈)`.
-    pub fn linearize(&self, q: &[f64], qd: &[f64], qdd: &[f64]) -> SimResult<PlantLinearization> {
+    pub fn linearize(
+        &self,
+        q: &[f64],
+        qd: &[f64],
+        qdd: &[f64],
+    ) -> StabilityResult<PlantLinearization> {
         let n = self.robot.n_dof();
         let mut stiffness = DMatrix::zeros(n, n);
         let mut damping = DMatrix::zeros(n, n);
@@ -133,7 +138,7 @@ impl PlantModel {
     }
 
     /// `M(q) + J_a` from RNEA columns.
-    pub fn mass_matrix(&self, q: &[f64]) -> SimResult<DMatrix<f64>> {
+    pub fn mass_matrix(&self, q: &[f64]) -> StabilityResult<DMatrix<f64>> {
         let n = self.robot.n_dof();
         let zero = vec![0.0; n];
         let mut ws = self.robot.workspace();
@@ -154,7 +159,7 @@ impl PlantModel {
     }
 
     /// `RNEA(q, q̇, q̈)` [N·m] (the joints' viscous friction is apart: rapier's, implicit).
-    fn rigid_body(&self, q: &[f64], qd: &[f64], qdd: &[f64]) -> SimResult<DVector<f64>> {
+    fn rigid_body(&self, q: &[f64], qd: &[f64], qdd: &[f64]) -> StabilityResult<DVector<f64>> {
         let mut ws = self.robot.workspace();
         let mut tau = vec![0.0; self.robot.n_dof()];
         self.robot.rnea_into(q, qd, qdd, &mut ws, &mut tau)?;
@@ -162,7 +167,7 @@ impl PlantModel {
     }
 
     /// `J_vᵀ f_nib`: the joint torques of the board's force on the nib [N·m].
-    pub fn contact_torques(&self, q: &[f64], qd: &[f64]) -> SimResult<DVector<f64>> {
+    pub fn contact_torques(&self, q: &[f64], qd: &[f64]) -> StabilityResult<DVector<f64>> {
         let pose = self.robot.forward_kinematics(q)?;
         let jac = self.robot.jacobian(q)?;
         let jv = jac.rows(0, 3);
@@ -182,11 +187,13 @@ impl PlantModel {
 impl PlantLinearization {
     /// One simulator step of `T` seconds on the plant state `[q; v; v_prev]` (3n):
     /// `x⁺ = Φ x + Γ δτ` (the module's equations).
-    pub fn discretize(&self, dt_secs: f64) -> SimResult<(DMatrix<f64>, DMatrix<f64>)> {
+    pub fn discretize(&self, dt_secs: f64) -> StabilityResult<(DMatrix<f64>, DMatrix<f64>)> {
         let n = self.mass.nrows();
         let inv = (&self.mass + &self.joint_damping * dt_secs)
             .try_inverse()
-            .ok_or_else(|| SimError::Config("the linearized mass matrix is singular".into()))?;
+            .ok_or_else(|| {
+                StabilityError::Config("the linearized mass matrix is singular".into())
+            })?;
         // v⁺ = inv·(M̄ v − T(C v + C_c v_prev + K q − δτ))
         let v_q = -(&inv * &self.stiffness) * dt_secs;
         let v_v = &inv * (&self.mass - &self.damping * dt_secs);

@@ -12,10 +12,10 @@
 //! run that follows the target and grows with what the target does not have. It is computed
 //! on the measured angles (the arm's oscillation) and on the network's angle command.
 
+use crate::error::{StabilityError, StabilityResult};
 use fgil_core::blocks::NnPidGains;
 use fgil_core::session::RunSettings;
 use fgil_log::read::Trial;
-use fgil_sim::{SimError, SimResult};
 use fgil_study::runs::{DriverSpec, RunRequest};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::AtomicBool;
@@ -124,7 +124,7 @@ pub fn run_at(
     gains: NnPidGains,
     dir: &Path,
     stop: &AtomicBool,
-) -> SimResult<SweepRun> {
+) -> StabilityResult<SweepRun> {
     let req = RunRequest {
         upper: setup.upper.clone(),
         height_m: setup.height_m,
@@ -166,19 +166,19 @@ pub enum Signal {
     Command,
 }
 
-fn col<'t>(trial: &'t Trial, name: &str) -> SimResult<&'t fgil_log::read::Column> {
+fn col<'t>(trial: &'t Trial, name: &str) -> StabilityResult<&'t fgil_log::read::Column> {
     trial
         .columns
         .get(name)
-        .ok_or_else(|| SimError::Config(format!("the run's log has no {name}")))
+        .ok_or_else(|| StabilityError::Config(format!("the run's log has no {name}")))
 }
 
-fn d_of(trial: &Trial) -> SimResult<usize> {
+fn d_of(trial: &Trial) -> StabilityResult<usize> {
     Ok(col(trial, "upper_theta_rad")?.width)
 }
 
 /// The oscillation index of a run's log (module docs).
-pub fn oscillation_index(trial: &Trial, which: Signal) -> SimResult<f64> {
+pub fn oscillation_index(trial: &Trial, which: Signal) -> StabilityResult<f64> {
     let (values, target) = signal(trial, which)?;
     let d = d_of(trial)?;
     Ok(second_difference_rms(&values, d) / second_difference_rms(target, d).max(1e-12))
@@ -205,7 +205,7 @@ pub fn alternation(v: &[f64], width: usize) -> f64 {
 }
 
 /// The signal (NN steps × learned DOF) and the upper layer's target.
-fn signal(trial: &Trial, which: Signal) -> SimResult<(Vec<f64>, &[f64])> {
+fn signal(trial: &Trial, which: Signal) -> StabilityResult<(Vec<f64>, &[f64])> {
     let target = col(trial, "upper_theta_rad")?;
     let steps = target.rows();
     let values: Vec<f64> = match which {

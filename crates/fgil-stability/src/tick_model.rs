@@ -27,11 +27,11 @@
 //! its friction model; the filters' coefficients are the blocks' own (built by the same
 //! constructors). Encoder quantization is left out.
 
+use crate::error::StabilityResult;
 use crate::plant_model::PlantLinearization;
 use fgil_core::blocks::{ArmParams, FirstOrderCoeffs, LowPass, PseudoDifferentiator};
 use fgil_core::robot::Robot;
 use fgil_core::tick::ObserverParams;
-use fgil_sim::SimResult;
 use nalgebra::DMatrix;
 
 /// Blocks of the tick state, each `n` wide: `z[block * n + axis]`.
@@ -102,7 +102,7 @@ impl TickModel {
         robot: &Robot,
         plant: &PlantLinearization,
         point: &TickPoint<'_>,
-    ) -> SimResult<Self> {
+    ) -> StabilityResult<Self> {
         let n = arm.n_dof();
         let observe = observe_matrix(obs, robot, point)?;
         let (act_z, act_a) = act_matrices(obs, arm, plant, point)?;
@@ -149,7 +149,7 @@ pub fn observed_tau_dis(obs: &ObserverParams, axis: usize, n: usize) -> Vec<(usi
 
 fn coeffs(
     obs: &ObserverParams,
-) -> SimResult<(
+) -> StabilityResult<(
     Vec<FirstOrderCoeffs>,
     Vec<FirstOrderCoeffs>,
     Vec<FirstOrderCoeffs>,
@@ -159,17 +159,17 @@ fn coeffs(
         .velocity_cutoff_rad_s
         .iter()
         .map(|&g| Ok(PseudoDifferentiator::new(g, dt, m)?.section().coeffs()))
-        .collect::<SimResult<Vec<_>>>()?;
+        .collect::<StabilityResult<Vec<_>>>()?;
     let lp = |cut: &[f64]| {
         cut.iter()
             .map(|&g| Ok(LowPass::new(g, dt, m)?.section().coeffs()))
-            .collect::<SimResult<Vec<_>>>()
+            .collect::<StabilityResult<Vec<_>>>()
     };
     Ok((vel, lp(&obs.dob_cutoff_rad_s)?, lp(&obs.rfob_cutoff_rad_s)?))
 }
 
 /// `G = ∂g/∂θ` by central differences of the robot model's gravity torques.
-fn gravity_jacobian(robot: &Robot, theta: &[f64]) -> SimResult<DMatrix<f64>> {
+fn gravity_jacobian(robot: &Robot, theta: &[f64]) -> StabilityResult<DMatrix<f64>> {
     const STEP_RAD: f64 = 1e-6;
     let n = theta.len();
     let mut g = DMatrix::zeros(n, n);
@@ -191,7 +191,7 @@ fn observe_matrix(
     obs: &ObserverParams,
     robot: &Robot,
     point: &TickPoint<'_>,
-) -> SimResult<DMatrix<f64>> {
+) -> StabilityResult<DMatrix<f64>> {
     let n = point.theta_rad.len();
     let (vel, dob, rfob) = coeffs(obs)?;
     let grav = gravity_jacobian(robot, point.theta_rad)?;
@@ -289,7 +289,7 @@ fn act_matrices(
     arm: &ArmParams,
     plant: &PlantLinearization,
     point: &TickPoint<'_>,
-) -> SimResult<(DMatrix<f64>, DMatrix<f64>)> {
+) -> StabilityResult<(DMatrix<f64>, DMatrix<f64>)> {
     let n = arm.n_dof();
     // τ = Lz z_mid + La a (zero rows where saturated)
     let mut lz = DMatrix::zeros(n, SLOTS * n);

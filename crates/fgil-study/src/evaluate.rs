@@ -5,6 +5,7 @@
 //! its log kept, bit for bit (tested), but for the wall-clock fields: `timing` covers a run's
 //! own tick (not the shared forward), `real_time_factor` is its batch's aggregate.
 
+use crate::error::{StudyError, StudyResult};
 use crate::pool::parallel;
 use crate::runs::{load_lower_with, RunSummary};
 use fgil_core::nn::WeightPrecision;
@@ -12,7 +13,6 @@ use fgil_core::session::RunSettings;
 use fgil_log::record::UpperRecord;
 use fgil_sim::batch::{check_runs, run_batch, BatchRun};
 use fgil_sim::board::BoardParams;
-use fgil_sim::{SimError, SimResult};
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::AtomicBool;
@@ -73,9 +73,9 @@ pub fn evaluate(
     rollouts: &[Rollout],
     options: BatchOptions,
     stop: &AtomicBool,
-) -> SimResult<Vec<SimResult<RunSummary>>> {
+) -> StudyResult<Vec<StudyResult<RunSummary>>> {
     if options.batch == 0 {
-        return Err(SimError::Config(
+        return Err(StudyError::Config(
             "batch 0: a batch needs at least one rollout".into(),
         ));
     }
@@ -85,7 +85,7 @@ pub fn evaluate(
     let runs = rollouts
         .iter()
         .map(|r| batch_run(r, &records))
-        .collect::<SimResult<Vec<_>>>()?;
+        .collect::<StudyResult<Vec<_>>>()?;
     let chunks: Vec<&[BatchRun]> = runs.chunks(options.batch).collect();
     if chunks.len() > 1 {
         check_runs(&lower, &runs)?; // one batch checks all its runs before it steps
@@ -93,10 +93,13 @@ pub fn evaluate(
     // scored in the worker, so that only the summaries outlive a batch
     let scored = parallel(&chunks, options.threads, |_, c| {
         let outs = run_batch(&lower, c, stop)?;
-        Ok::<_, SimError>(
+        Ok::<_, StudyError>(
             c.iter()
                 .zip(outs)
-                .map(|(run, out)| out.map(|o| RunSummary::score(o, &run.upper)))
+                .map(|(run, out)| {
+                    out.map(|o| RunSummary::score(o, &run.upper))
+                        .map_err(StudyError::from)
+                })
                 .collect::<Vec<_>>(),
         )
     })?;
@@ -108,7 +111,7 @@ pub fn evaluate(
 }
 
 /// Every distinct upper-layer record, read once.
-fn read_records(rollouts: &[Rollout]) -> SimResult<HashMap<PathBuf, Arc<UpperRecord>>> {
+fn read_records(rollouts: &[Rollout]) -> StudyResult<HashMap<PathBuf, Arc<UpperRecord>>> {
     let mut records = HashMap::new();
     for r in rollouts {
         if !records.contains_key(&r.upper) {
@@ -119,13 +122,13 @@ fn read_records(rollouts: &[Rollout]) -> SimResult<HashMap<PathBuf, Arc<UpperRec
 }
 
 /// The simulator's run of `r`, its settings checked.
-fn batch_run(r: &Rollout, records: &HashMap<PathBuf, Arc<UpperRecord>>) -> SimResult<BatchRun> {
+fn batch_run(r: &Rollout, records: &HashMap<PathBuf, Arc<UpperRecord>>) -> StudyResult<BatchRun> {
     BoardParams::at_height(r.height_m)?;
     r.settings.validate()?;
     let upper = records
         .get(&r.upper)
         .cloned()
-        .ok_or_else(|| SimError::Config(format!("no record {}", r.upper.display())))?;
+        .ok_or_else(|| StudyError::Config(format!("no record {}", r.upper.display())))?;
     Ok(BatchRun {
         upper,
         height_m: r.height_m,

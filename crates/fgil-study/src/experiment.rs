@@ -10,6 +10,7 @@
 //! [`fgil_sim::autonomous::RunVariation`]). Independent runs go in parallel. Outputs: one
 //! directory per run, `results.json` and `results.md` (mean ± std), SVG figures and PNG grids.
 
+use crate::error::{StudyError, StudyResult};
 use crate::pool::parallel;
 use crate::runs::{run, DriverSpec, RunOutput, RunRequest};
 use crate::session::{run_job, Drawing, TrialJob};
@@ -18,7 +19,6 @@ use fgil_core::blocks::pid::NnPidGains;
 use fgil_core::nn::{Architecture, WeightPrecision};
 use fgil_core::session::RunSettings;
 use fgil_log::read::{read_trial, ReadOptions};
-use fgil_sim::{SimError, SimResult};
 use std::collections::BTreeMap;
 use std::fmt::Write;
 use std::path::{Path, PathBuf};
@@ -132,7 +132,7 @@ fn upper_path(out: &Path, item: &Item, h_mm: u32) -> PathBuf {
         .join(format!("{}_h{h_mm}mm.mcap", item.key))
 }
 
-fn teach(out: &Path, item: &Item, h_mm: u32, seed: u64, stop: &AtomicBool) -> SimResult<PathBuf> {
+fn teach(out: &Path, item: &Item, h_mm: u32, seed: u64, stop: &AtomicBool) -> StudyResult<PathBuf> {
     let path = upper_path(out, item, h_mm);
     let drawing = match (item.text, item.shape) {
         (Some(t), _) => Drawing::Text {
@@ -140,7 +140,7 @@ fn teach(out: &Path, item: &Item, h_mm: u32, seed: u64, stop: &AtomicBool) -> Si
             char_height_m: item.char_height_m,
         },
         (None, Some(s)) => Drawing::Shape(s.into()),
-        (None, None) => return Err(SimError::Config("a drawing needs text or a shape".into())),
+        (None, None) => return Err(StudyError::Config("a drawing needs text or a shape".into())),
     };
     // taught beside its place and moved there only if complete: an interrupted study keeps
     // the previous teaching beside the previous tables (it was replaced by the cut one)
@@ -149,9 +149,12 @@ fn teach(out: &Path, item: &Item, h_mm: u32, seed: u64, stop: &AtomicBool) -> Si
     let summary = run_job(&job, stop)?;
     if summary.interrupted {
         let _ = std::fs::remove_file(&taught);
-        return Err(SimError::Config(format!("{}: interrupted", path.display())));
+        return Err(StudyError::Config(format!(
+            "{}: interrupted",
+            path.display()
+        )));
     }
-    std::fs::rename(&taught, &path).map_err(|e| SimError::Log {
+    std::fs::rename(&taught, &path).map_err(|e| StudyError::File {
         path: path.display().to_string(),
         message: format!("cannot move the teaching into place: {e}"),
     })?;
@@ -333,12 +336,12 @@ fn uppers_needed(which: &[Which]) -> Vec<(Item, u32)> {
 }
 
 /// Loads `path` (checked against the runtime) and refuses it unless it is a `kind` network.
-pub fn expect_kind(path: &Path, kind: Architecture, flag: &str) -> SimResult<()> {
+pub fn expect_kind(path: &Path, kind: Architecture, flag: &str) -> StudyResult<()> {
     let got = crate::runs::load_lower(path)?.architecture();
     if got == kind {
         Ok(())
     } else {
-        Err(SimError::Config(format!(
+        Err(StudyError::Config(format!(
             "{flag} {}: is an {} network, expected an {}",
             path.display(),
             got.as_str(),
@@ -352,7 +355,7 @@ pub fn run_study(
     cfg: &StudyConfig,
     which: &[Which],
     stop: &AtomicBool,
-) -> SimResult<Vec<ResultRow>> {
+) -> StudyResult<Vec<ResultRow>> {
     // Refuse bad models before any work (every experiment runs the MLP), and a model of the
     // other kind: the tables would call an LSTM "MLP" (issue 13).
     cfg.validate()?;
@@ -360,7 +363,7 @@ pub fn run_study(
     if which.contains(&Which::Compare) {
         expect_kind(&cfg.lstm, Architecture::Lstm, "--lstm")?;
     }
-    std::fs::create_dir_all(cfg.out.join("upper")).map_err(|e| SimError::Log {
+    std::fs::create_dir_all(cfg.out.join("upper")).map_err(|e| StudyError::File {
         path: cfg.out.display().to_string(),
         message: format!("cannot create the output directory: {e}"),
     })?;
@@ -392,9 +395,9 @@ pub const MAX_RUNS_PER_CELL: u64 = 1000;
 
 impl StudyConfig {
     /// Refuses counts out of range, naming the option, before any work.
-    pub fn validate(&self) -> SimResult<()> {
+    pub fn validate(&self) -> StudyResult<()> {
         if !(1..=MAX_RUNS_PER_CELL).contains(&self.runs) {
-            return Err(SimError::Config(format!(
+            return Err(StudyError::Config(format!(
                 "--runs {}: must be in 1..={MAX_RUNS_PER_CELL}",
                 self.runs
             )));
@@ -405,9 +408,9 @@ impl StudyConfig {
 
 /// An interrupted study stops before its tables: the previous complete `results.*` stay as
 /// they were (tables of a study cut short would replace them with partial numbers).
-fn interrupted_before_tables(stop: &AtomicBool, after: &str) -> SimResult<()> {
+fn interrupted_before_tables(stop: &AtomicBool, after: &str) -> StudyResult<()> {
     match stop.load(Ordering::Relaxed) {
-        true => Err(SimError::Config(format!(
+        true => Err(StudyError::Config(format!(
             "interrupted during {after}: the runs that ended are kept in their directories; \
              results.json and results.md are not written (the previous ones, if any, stay)"
         ))),
@@ -420,7 +423,7 @@ fn teach_uppers(
     cfg: &StudyConfig,
     which: &[Which],
     stop: &AtomicBool,
-) -> SimResult<BTreeMap<(String, u32), PathBuf>> {
+) -> StudyResult<BTreeMap<(String, u32), PathBuf>> {
     let needed = uppers_needed(which);
     let taught = parallel(&needed, cfg.threads, |_, (item, h)| {
         not_started_if_stopped(stop)?;
@@ -435,9 +438,9 @@ fn teach_uppers(
 
 /// A queued job is not started once the study is interrupted (it used to start every queued
 /// run, each leaving an empty partial log).
-fn not_started_if_stopped(stop: &AtomicBool) -> SimResult<()> {
+fn not_started_if_stopped(stop: &AtomicBool) -> StudyResult<()> {
     match stop.load(Ordering::Relaxed) {
-        true => Err(SimError::Config("not started: interrupted".into())),
+        true => Err(StudyError::Config("not started: interrupted".into())),
         false => Ok(()),
     }
 }
@@ -447,7 +450,7 @@ fn run_planned(
     cfg: &StudyConfig,
     planned: &[Planned],
     stop: &AtomicBool,
-) -> SimResult<Vec<SimResult<RunOutput>>> {
+) -> StudyResult<Vec<StudyResult<RunOutput>>> {
     let total = planned.len();
     let done = AtomicUsize::new(0);
     parallel(planned, cfg.threads, |_, p| {
@@ -498,7 +501,7 @@ impl ResultRow {
 }
 
 /// `results.md`: the header and the tables of each experiment run.
-fn write_report(cfg: &StudyConfig, which: &[Which], rows: &[ResultRow]) -> SimResult<()> {
+fn write_report(cfg: &StudyConfig, which: &[Which], rows: &[ResultRow]) -> StudyResult<()> {
     let mut md = String::new();
     let _ = writeln!(md, "# Study results (`fgil-sim experiment`)\n");
     let _ = writeln!(
@@ -521,12 +524,12 @@ fn write_report(cfg: &StudyConfig, which: &[Which], rows: &[ResultRow]) -> SimRe
     write_text(&cfg.out.join("results.md"), &md)
 }
 
-fn write_text(path: &Path, text: &str) -> SimResult<()> {
+fn write_text(path: &Path, text: &str) -> StudyResult<()> {
     Ok(fgil_log::staged::write_file(path, text.as_bytes())?)
 }
 
-fn write_json(path: &Path, v: &impl serde::Serialize) -> SimResult<()> {
-    let text = serde_json::to_string_pretty(v).map_err(|e| SimError::Config(e.to_string()))?;
+fn write_json(path: &Path, v: &impl serde::Serialize) -> StudyResult<()> {
+    let text = serde_json::to_string_pretty(v).map_err(|e| StudyError::Config(e.to_string()))?;
     write_text(path, &text)
 }
 
@@ -578,7 +581,7 @@ fn time_and_x(t: &fgil_log::read::Trial) -> (Vec<f64>, Vec<f64>) {
 }
 
 /// The time, nib x trace [mm] and base-joint torque reference of a run.
-fn traces(dir: &Path) -> SimResult<(Vec<f64>, Vec<f64>, Vec<f64>)> {
+fn traces(dir: &Path) -> StudyResult<(Vec<f64>, Vec<f64>, Vec<f64>)> {
     let t = read_trial(&dir.join("run.mcap"), ReadOptions::default())?;
     let (time, x) = time_and_x(&t);
     let tau0 = t
@@ -595,11 +598,11 @@ fn traces(dir: &Path) -> SimResult<(Vec<f64>, Vec<f64>, Vec<f64>)> {
 }
 
 /// The time and the nib's x [mm] of an upper-layer record.
-fn upper_x(path: &Path) -> SimResult<(Vec<f64>, Vec<f64>)> {
+fn upper_x(path: &Path) -> StudyResult<(Vec<f64>, Vec<f64>)> {
     Ok(time_and_x(&read_trial(path, ReadOptions::default())?))
 }
 
-fn gains_report(cfg: &StudyConfig, rows: &[ResultRow], md: &mut String) -> SimResult<()> {
+fn gains_report(cfg: &StudyConfig, rows: &[ResultRow], md: &mut String) -> StudyResult<()> {
     let _ = writeln!(md, "## 1. PID gain study (MLP, circle, h = 0)\n");
     let _ = writeln!(md, "| sweep | gain | IoU | Chamfer [mm] | x RMSE [mm] | coverage | peak τ [N·m] |\n|---|---:|---:|---:|---:|---:|---:|");
     let (ut, ux) = upper_x(&upper_path(&cfg.out, &CIRCLE, 0))?;
@@ -670,7 +673,7 @@ const COMPARE_DRIVERS: [(&str, &str); 5] = [
     ("mlp_pid", "MLP + PID"),
 ];
 
-fn compare_report(cfg: &StudyConfig, rows: &[ResultRow], md: &mut String) -> SimResult<()> {
+fn compare_report(cfg: &StudyConfig, rows: &[ResultRow], md: &mut String) -> StudyResult<()> {
     let _ = writeln!(md, "## 2. Comparison (h = 0)\n");
     for (metric, digits) in [("IoU", 3usize), ("Chamfer [mm]", 2), ("x RMSE [mm]", 2)] {
         let _ = writeln!(
@@ -741,7 +744,7 @@ fn compare_report(cfg: &StudyConfig, rows: &[ResultRow], md: &mut String) -> Sim
     Ok(())
 }
 
-fn generalize_report(cfg: &StudyConfig, rows: &[ResultRow], md: &mut String) -> SimResult<()> {
+fn generalize_report(cfg: &StudyConfig, rows: &[ResultRow], md: &mut String) -> StudyResult<()> {
     let _ = writeln!(
         md,
         "## 3. Generalization: IoU (mean ± std), MLP without / with PID\n"
@@ -820,7 +823,7 @@ fn grid(
     heights: &[u32],
     drivers: &[&str],
     name: &str,
-) -> SimResult<()> {
+) -> StudyResult<()> {
     let mut cells: Vec<Vec<Option<PathBuf>>> = Vec::new();
     for d in drawings {
         for h in heights {

@@ -4,9 +4,10 @@
 //! as requests with their scores ([`runs`]), evaluation rollouts without files, batched
 //! ([`evaluate`]), drawing metrics ([`metrics`]), rasters and PNGs
 //! ([`render`]), SVG charts ([`svg`]) and the experiments of the paper with their report
-//! ([`experiment`]). Errors are the simulator's ([`fgil_sim::SimError`]): every failure here is
-//! a run's, a setting's or a file's.
+//! ([`experiment`]). Its errors ([`error::StudyError`]) are a run's, a setting's or a file's,
+//! the simulator's carried inside.
 
+pub mod error;
 pub mod evaluate;
 pub mod experiment;
 pub mod metrics;
@@ -18,6 +19,6 @@ pub mod svg;
 
 /// The error of a run or teaching interrupted before its first tick: it wrote nothing (no
 /// empty log under the final name or a partial one), and the previous outputs stay.
-pub(crate) fn interrupted_before_the_first_tick() -> fgil_sim::SimError {
-    fgil_sim::SimError::Config("interrupted before the first tick: nothing written".into())
+pub(crate) fn interrupted_before_the_first_tick() -> error::StudyError {
+    error::StudyError::Config("interrupted before the first tick: nothing written".into())
 }

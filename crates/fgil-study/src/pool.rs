@@ -1,6 +1,6 @@
 //! Independent runs on worker threads (rayon), their results in the order of the work.
 
-use fgil_sim::{SimError, SimResult};
+use crate::error::{StudyError, StudyResult};
 use rayon::prelude::*;
 
 /// The most worker threads a command may ask for: far beyond any machine this runs on (each
@@ -8,11 +8,11 @@ use rayon::prelude::*;
 pub const MAX_THREADS: usize = 256;
 
 /// Refuses a thread count outside 1..=[`MAX_THREADS`], naming the option.
-pub fn check_threads(threads: usize, option: &str) -> SimResult<()> {
+pub fn check_threads(threads: usize, option: &str) -> StudyResult<()> {
     if (1..=MAX_THREADS).contains(&threads) {
         return Ok(());
     }
-    Err(SimError::Config(format!(
+    Err(StudyError::Config(format!(
         "{option} {threads}: must be in 1..={MAX_THREADS}"
     )))
 }
@@ -34,11 +34,11 @@ pub(crate) fn parallel<T: Sync, R: Send>(
     items: &[T],
     threads: usize,
     f: impl Fn(usize, &T) -> R + Sync + Send,
-) -> SimResult<Vec<R>> {
+) -> StudyResult<Vec<R>> {
     check_threads(threads, "threads")?;
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
         .build()
-        .map_err(|e| SimError::Config(format!("cannot start {threads} worker threads: {e}")))?;
+        .map_err(|e| StudyError::Config(format!("cannot start {threads} worker threads: {e}")))?;
     Ok(pool.install(|| items.par_iter().enumerate().map(|(i, t)| f(i, t)).collect()))
 }

@@ -1,7 +1,7 @@
 //! Ink as a picture: the board region around the strokes rasterized at 0.25 mm/pixel, ink
 //! drawn as discs of the nib width; optionally black over a reference in cyan.
 
-use fgil_sim::{SimError, SimResult};
+use crate::error::{StudyError, StudyResult};
 use std::path::Path;
 
 /// A binary raster of ink on the board.
@@ -103,7 +103,7 @@ pub fn rasterize(points: &[[f64; 2]], region: &Region, nib_width_m: f64) -> Rast
 }
 
 /// Writes `drawn` (black) over `reference` (cyan) on white as an RGB PNG.
-pub fn write_png(path: &Path, drawn: &Raster, reference: Option<&Raster>) -> SimResult<()> {
+pub fn write_png(path: &Path, drawn: &Raster, reference: Option<&Raster>) -> StudyResult<()> {
     let mut rgb = vec![255u8; drawn.width * drawn.height * 3];
     for i in 0..drawn.width * drawn.height {
         let px = if drawn.ink[i] {
@@ -119,8 +119,8 @@ pub fn write_png(path: &Path, drawn: &Raster, reference: Option<&Raster>) -> Sim
 }
 
 /// Encodes an RGB image and writes it to `path` through a staged temporary file.
-fn save_rgb_png(path: &Path, width: usize, height: usize, rgb: &[u8]) -> SimResult<()> {
-    let err = |e: &dyn std::fmt::Display| SimError::Log {
+fn save_rgb_png(path: &Path, width: usize, height: usize, rgb: &[u8]) -> StudyResult<()> {
+    let err = |e: &dyn std::fmt::Display| StudyError::File {
         path: path.display().to_string(),
         message: e.to_string(),
     };
@@ -134,8 +134,8 @@ fn save_rgb_png(path: &Path, width: usize, height: usize, rgb: &[u8]) -> SimResu
     Ok(fgil_log::staged::write_file(path, &bytes)?)
 }
 
-fn read_rgb(path: &Path) -> SimResult<(usize, usize, Vec<u8>)> {
-    let err = |e: &dyn std::fmt::Display| SimError::Log {
+fn read_rgb(path: &Path) -> StudyResult<(usize, usize, Vec<u8>)> {
+    let err = |e: &dyn std::fmt::Display| StudyError::File {
         path: path.display().to_string(),
         message: e.to_string(),
     };
@@ -154,7 +154,7 @@ fn read_rgb(path: &Path) -> SimResult<(usize, usize, Vec<u8>)> {
 
 /// Tiles PNGs (as [`write_png`] writes them) into one image: `cells[row][col]`, each cell as
 /// large as the largest image, 12 px gaps on grey; a missing cell stays grey.
-pub fn tile_pngs(cells: &[Vec<Option<std::path::PathBuf>>], out: &Path) -> SimResult<()> {
+pub fn tile_pngs(cells: &[Vec<Option<std::path::PathBuf>>], out: &Path) -> StudyResult<()> {
     let mut images = Vec::new();
     for row in cells {
         let mut r = Vec::new();

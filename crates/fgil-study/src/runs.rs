@@ -3,6 +3,7 @@
 //! `summary.json` out. Bad input (a wrong model, a record that is not direct teaching, a board
 //! height out of range) fails before the robot moves and before any file is written.
 
+use crate::error::{StudyError, StudyResult};
 use crate::metrics::{compare, rmse_mm, DrawingMetrics};
 use crate::session::render;
 use fgil_core::nn::{KernelOptions, PolicySpec, WeightPrecision};
@@ -15,7 +16,6 @@ use fgil_sim::autonomous::{
     driver_label, run_autonomous, AutoOutcome, AutoSpec, AutoSummary, Driver,
 };
 use fgil_sim::board::BoardParams;
-use fgil_sim::{SimError, SimResult};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::AtomicBool;
@@ -102,13 +102,13 @@ impl RunSummary {
 }
 
 /// Loads the weight file and refuses it unless it is what the runtime runs.
-pub fn load_lower(model: &Path) -> SimResult<LowerLayer> {
+pub fn load_lower(model: &Path) -> StudyResult<LowerLayer> {
     load_lower_with(model, WeightPrecision::F32)
 }
 
 /// [`load_lower`] with the weights stored at `precision` (f16: a named option of simulated
 /// rollouts only; its effect on the study is measured in docs/benchmarks.md).
-pub fn load_lower_with(model: &Path, precision: WeightPrecision) -> SimResult<LowerLayer> {
+pub fn load_lower_with(model: &Path, precision: WeightPrecision) -> StudyResult<LowerLayer> {
     let options = KernelOptions {
         precision,
         ..KernelOptions::default()
@@ -116,7 +116,7 @@ pub fn load_lower_with(model: &Path, precision: WeightPrecision) -> SimResult<Lo
     Ok(LowerLayer::load(model, &PolicySpec::crane_x7(), options)?)
 }
 
-fn driver(spec: &DriverSpec, precision: WeightPrecision) -> SimResult<Driver> {
+fn driver(spec: &DriverSpec, precision: WeightPrecision) -> StudyResult<Driver> {
     Ok(match spec {
         DriverSpec::Playback => Driver::Playback,
         DriverSpec::Network { model } => {
@@ -132,14 +132,14 @@ pub fn run(
     req: &RunRequest,
     upper_layer: Option<&mut dyn UpperLayer>,
     stop: &AtomicBool,
-) -> SimResult<RunOutput> {
+) -> StudyResult<RunOutput> {
     req.settings.validate()?;
     BoardParams::at_height(req.height_m)?;
     check_outputs(req)?;
     let upper = UpperRecord::read(&req.upper)?;
     let drv = driver(&req.driver, req.weights)?;
     let board = BoardParams::at_height(req.height_m)?;
-    std::fs::create_dir_all(&req.out_dir).map_err(|e| SimError::Log {
+    std::fs::create_dir_all(&req.out_dir).map_err(|e| StudyError::File {
         path: req.out_dir.display().to_string(),
         message: format!("cannot create the output directory: {e}"),
     })?;
@@ -186,14 +186,14 @@ pub fn run(
     };
     let json = req.out_dir.join("summary.json");
     let text = serde_json::to_string_pretty(&out)
-        .map_err(|e| SimError::Config(format!("summary: {e}")))?;
+        .map_err(|e| StudyError::Config(format!("summary: {e}")))?;
     fgil_log::staged::write_file(&json, text.as_bytes())?;
     Ok(out)
 }
 
 /// The run's three outputs, before any work: files of their kind, not directories, and none
 /// of them the upper-layer record or the model (a run never overwrites its inputs).
-fn check_outputs(req: &RunRequest) -> SimResult<()> {
+fn check_outputs(req: &RunRequest) -> StudyResult<()> {
     let model = match &req.driver {
         DriverSpec::Network { model, .. } => Some(model.as_path()),
         DriverSpec::Playback => None,
@@ -207,7 +207,7 @@ fn check_outputs(req: &RunRequest) -> SimResult<()> {
         crate::session::check_output(&req.out_dir.join(name), ext, &inputs)?;
     }
     if req.out_dir.exists() && !req.out_dir.is_dir() {
-        return Err(SimError::Config(format!(
+        return Err(StudyError::Config(format!(
             "output directory {} is an existing file",
             req.out_dir.display()
         )));

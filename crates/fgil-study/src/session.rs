@@ -1,6 +1,7 @@
 //! The commands' work, shared by the binary and the Python bindings: one trial to one file,
 //! and the paper's dataset.
 
+use crate::error::{StudyError, StudyResult};
 use crate::render::{rasterize, write_png, Region};
 use fgil_log::staged::Staged;
 use fgil_log::TrialLog;
@@ -10,7 +11,6 @@ use fgil_sim::operator::{OperatorParams, Variation};
 use fgil_sim::plant::PlantParams;
 use fgil_sim::scene::{prepare, run_trial, Mode, TrialSpec};
 use fgil_sim::trial_summary::TrialSummary;
-use fgil_sim::{SimError, SimResult};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::AtomicBool;
@@ -35,7 +35,7 @@ pub const CHAR_HEIGHT_RANGE_M: (f64, f64) = (0.005, 0.2);
 
 impl Drawing {
     /// Its strokes in board coordinates, or an error naming what is unknown or out of range.
-    pub fn strokes(&self) -> SimResult<Vec<Stroke>> {
+    pub fn strokes(&self) -> StudyResult<Vec<Stroke>> {
         match self {
             Drawing::Text {
                 text,
@@ -43,13 +43,13 @@ impl Drawing {
             } => {
                 let (lo, hi) = CHAR_HEIGHT_RANGE_M;
                 if !(lo..=hi).contains(char_height_m) {
-                    return Err(SimError::Config(format!(
+                    return Err(StudyError::Config(format!(
                         "character height {char_height_m} m: must be within [{lo}, {hi}] m"
                     )));
                 }
-                text_strokes(text, *char_height_m)
+                Ok(text_strokes(text, *char_height_m)?)
             }
-            Drawing::Shape(name) => shape_strokes(name),
+            Drawing::Shape(name) => Ok(shape_strokes(name)?),
         }
     }
 
@@ -95,7 +95,7 @@ impl TrialJob {
 }
 
 /// The trial `job` describes (its drawing, board and operator), checked; nothing is written.
-pub fn spec_of(job: &TrialJob) -> SimResult<TrialSpec> {
+pub fn spec_of(job: &TrialJob) -> StudyResult<TrialSpec> {
     let strokes = job.drawing.strokes()?;
     let board = BoardParams::at_height(job.height_m)?;
     Ok(TrialSpec {
@@ -111,13 +111,13 @@ pub fn spec_of(job: &TrialJob) -> SimResult<TrialSpec> {
 
 /// Refuses an output that would destroy an input or is not of its kind (issue 13): `out` must
 /// end in `.ext` and be none of `inputs` (the same file by any path).
-pub fn check_output(out: &Path, ext: &str, inputs: &[&Path]) -> SimResult<()> {
+pub fn check_output(out: &Path, ext: &str, inputs: &[&Path]) -> StudyResult<()> {
     Ok(fgil_log::staged::check_destination(out, ext, inputs)?)
 }
 
-fn ensure_parent(path: &Path) -> SimResult<()> {
+fn ensure_parent(path: &Path) -> StudyResult<()> {
     if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
-        std::fs::create_dir_all(dir).map_err(|e| SimError::Log {
+        std::fs::create_dir_all(dir).map_err(|e| StudyError::File {
             path: dir.display().to_string(),
             message: format!("cannot create the output directory: {e}"),
         })?;
@@ -126,7 +126,7 @@ fn ensure_parent(path: &Path) -> SimResult<()> {
 }
 
 /// Runs a job: validate, plan, then simulate and log. Bad input fails before any file exists.
-pub fn run_job(job: &TrialJob, stop: &AtomicBool) -> SimResult<TrialSummary> {
+pub fn run_job(job: &TrialJob, stop: &AtomicBool) -> StudyResult<TrialSummary> {
     check_output(&job.out, "mcap", &[])?;
     let spec = spec_of(job)?;
     let prepared = prepare(&spec)?;
@@ -192,7 +192,7 @@ pub fn run_job(job: &TrialJob, stop: &AtomicBool) -> SimResult<TrialSummary> {
 }
 
 /// Draws the ink of `log` (black) over that of `reference` (cyan) to `out`.
-pub fn render(log: &Path, reference: Option<&Path>, out: &Path) -> SimResult<()> {
+pub fn render(log: &Path, reference: Option<&Path>, out: &Path) -> StudyResult<()> {
     render_with(log, reference, out, fgil_log::read::ReadOptions::default())
 }
 
@@ -202,7 +202,7 @@ pub fn render_with(
     reference: Option<&Path>,
     out: &Path,
     options: fgil_log::read::ReadOptions,
-) -> SimResult<()> {
+) -> StudyResult<()> {
     let inputs: Vec<&Path> = std::iter::once(log).chain(reference).collect();
     check_output(out, "png", &inputs)?;
     let drawn = fgil_log::read::read_ink_with(log, options)?;
@@ -230,7 +230,7 @@ pub fn compare_ink(
     log: &Path,
     reference: &Path,
     options: fgil_log::read::ReadOptions,
-) -> SimResult<crate::metrics::DrawingMetrics> {
+) -> StudyResult<crate::metrics::DrawingMetrics> {
     let drawn = fgil_log::read::read_ink_with(log, options)?.board_points()?;
     let r = fgil_log::read::read_ink_with(reference, options)?;
     let width = r.nib_width_m()?.unwrap_or(fgil_sim::board::NIB_WIDTH_M);
@@ -284,23 +284,23 @@ impl DatasetPart {
     }
 
     /// Refuses an unknown shape, a shape twice, or a trial count outside 2–5.
-    pub fn validate(&self) -> SimResult<()> {
+    pub fn validate(&self) -> StudyResult<()> {
         if !(2..=DATASET_TRIALS).contains(&self.trials) {
-            return Err(SimError::Config(format!(
+            return Err(StudyError::Config(format!(
                 "{} trials per shape and height: 2–{DATASET_TRIALS} (one is the validation trial)",
                 self.trials
             )));
         }
         for (i, s) in self.shapes.iter().enumerate() {
             if !DATASET_SHAPES.contains(&s.as_str()) || self.shapes[..i].contains(s) {
-                return Err(SimError::Config(format!(
+                return Err(StudyError::Config(format!(
                     "dataset shape {s:?}: one of {} (each once)",
                     DATASET_SHAPES.join(", ")
                 )));
             }
         }
         match self.shapes.is_empty() {
-            true => Err(SimError::Config("no dataset shape".into())),
+            true => Err(StudyError::Config("no dataset shape".into())),
             false => Ok(()),
         }
     }
@@ -390,7 +390,7 @@ pub fn collect(
     threads: usize,
     stop: &AtomicBool,
     progress: &(dyn Fn(usize, usize, &ManifestEntry) + Sync),
-) -> SimResult<Vec<ManifestEntry>> {
+) -> StudyResult<Vec<ManifestEntry>> {
     collect_part(dir, seed, &DatasetPart::all(), threads, stop, progress)
 }
 
@@ -402,10 +402,10 @@ pub fn collect_part(
     threads: usize,
     stop: &AtomicBool,
     progress: &(dyn Fn(usize, usize, &ManifestEntry) + Sync),
-) -> SimResult<Vec<ManifestEntry>> {
+) -> StudyResult<Vec<ManifestEntry>> {
     crate::pool::check_threads(threads, "--jobs")?;
     part.validate()?;
-    std::fs::create_dir_all(dir).map_err(|e| SimError::Log {
+    std::fs::create_dir_all(dir).map_err(|e| StudyError::File {
         path: dir.display().to_string(),
         message: format!("cannot create the dataset directory: {e}"),
     })?;
@@ -422,8 +422,8 @@ pub fn collect_part(
             }
             Err(e) => {
                 first_error.get_or_insert(match e {
-                    e @ SimError::Log { .. } => e, // already names its file
-                    other => SimError::Config(format!("trial {}: {other}", work[i].1.file)),
+                    e @ StudyError::File { .. } => e, // already names its file
+                    other => StudyError::Config(format!("trial {}: {other}", work[i].1.file)),
                 });
             }
         }
@@ -437,7 +437,7 @@ pub fn collect_part(
     }
 }
 
-type JobResult = (usize, SimResult<Option<ManifestEntry>>);
+type JobResult = (usize, StudyResult<Option<ManifestEntry>>);
 
 /// The workers of [`collect`]: `Ok(None)` for a trial cut short by `stop`.
 fn run_jobs(
@@ -446,7 +446,7 @@ fn run_jobs(
     threads: usize,
     stop: &AtomicBool,
     progress: &(dyn Fn(usize, usize, &ManifestEntry) + Sync),
-) -> SimResult<Vec<JobResult>> {
+) -> StudyResult<Vec<JobResult>> {
     use std::sync::atomic::{AtomicUsize, Ordering::Relaxed};
     let done = AtomicUsize::new(0);
     // after a failure no new trial starts (a full disk made every queued one fail in turn)
@@ -465,7 +465,7 @@ fn run_jobs(
                 // a demonstration the supervisor stopped is not one: the dataset fails
                 Ok(summary) if summary.fault.is_some() => {
                     failed.store(true, Relaxed);
-                    Err(SimError::Config(format!(
+                    Err(StudyError::Config(format!(
                         "{}: {}",
                         job.out.display(),
                         summary.fault.unwrap_or_default()
@@ -500,7 +500,7 @@ fn write_manifest(
     seed: u64,
     manifest: &[ManifestEntry],
     complete: bool,
-) -> SimResult<()> {
+) -> StudyResult<()> {
     let names = |split: &str| -> Vec<String> {
         manifest
             .iter()
@@ -517,7 +517,7 @@ fn write_manifest(
         "trials": manifest,
     });
     let text = serde_json::to_string_pretty(&doc)
-        .map_err(|e| SimError::Config(format!("manifest: {e}")))?;
+        .map_err(|e| StudyError::Config(format!("manifest: {e}")))?;
     Ok(fgil_log::staged::write_file(
         &dir.join("manifest.json"),
         text.as_bytes(),

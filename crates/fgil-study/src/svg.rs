@@ -1,7 +1,7 @@
 //! Line charts as SVG: axes with ticks, labelled series, a legend. Enough for the study's
 //! figures, with no plotting dependency.
 
-use fgil_sim::SimResult;
+use crate::error::StudyResult;
 use std::fmt::Write;
 use std::path::Path;
 
@@ -51,7 +51,7 @@ pub fn line_chart(
     x_label: &str,
     y_label: &str,
     series: &[Series],
-) -> SimResult<()> {
+) -> StudyResult<()> {
     let f = Frame::fit(series);
     let mut svg = String::new();
     let _ = writeln!(
