@@ -69,7 +69,8 @@ def export(
     extra_metadata: dict | None = None,
 ) -> Path:
     """Writes ``model`` (an :class:`fgil.models.Mlp` or ``Lstm``), its normalization and its
-    channel handling (``channels``: see `fgil.dataset.channels_metadata`) to ``path``."""
+    channel handling (``channels``: see `fgil.dataset.channels_metadata`) to ``path``, once the
+    runtime has read it back (what it refuses raises its error and writes nothing)."""
     tensors = {k: v.detach().cpu().to(torch.float32).contiguous().numpy() for k, v in model.state_dict().items()}
     stats = {
         "norm.input_mean": input_mean,
@@ -96,8 +97,17 @@ def export(
         metadata[k] = v if isinstance(v, str) else json.dumps(v)
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    save_file(tensors, str(path), metadata=metadata)
-    give_output_mode(path)
+    # written under a temporary name and read back by the runtime before it takes the name: a
+    # file the runtime would refuse (e.g. held lists that disagree with the statistics) is
+    # never written, and the runtime's own checks are the only ones
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    try:
+        save_file(tensors, str(tmp), metadata=metadata)
+        _fgil.Policy.load(os.fspath(tmp), None)
+        give_output_mode(tmp)
+        os.replace(tmp, path)
+    finally:
+        tmp.unlink(missing_ok=True)
     return path
 
 

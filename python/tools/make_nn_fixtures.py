@@ -41,6 +41,11 @@ def make(arch: str, sizes, out: Path, seed: int, steps: int) -> None:
     # parity covers the held handling: the input is fed as 0, the output is the mean.
     held = {"held_inputs": [6, 20], "held_outputs": [6, 13]}
     channels = {"rule": "floor", "std_floor": {"theta_rad": 0.0015, "omega_rad_s": 0.024, "tau_nm": 0.0048}, **held}
+    # as the trainer stores a held channel, its std is its quantity's floor (the runtime refuses
+    # held lists that disagree with the statistics): inputs theta[6] and tau[6], outputs
+    # theta[6] and omega[6]
+    stats["input_std"][[6, 20]] = [0.0015, 0.0048]
+    stats["output_std"][[6, 13]] = [0.0015, 0.024]
     export(model, out / f"nn_{arch}.safetensors", **stats, channels=channels, extra_metadata={"fixture_seed": seed})
     x = (stats["input_mean"] + stats["input_std"] * rng.normal(0.0, 1.0, (steps, n_in))).astype(np.float32)
     x_n = ((torch.from_numpy(x) - torch.from_numpy(stats["input_mean"])) / torch.from_numpy(stats["input_std"]))

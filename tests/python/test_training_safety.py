@@ -569,7 +569,13 @@ def test_export_refuses_statistics_the_runtime_would_refuse(tmp_path: Path) -> N
         export(Mlp((35, 8, 42)), tmp_path / "w.safetensors", input_mean=np.zeros(35), input_std=std, output_mean=np.zeros(42), output_std=np.ones(42), channels=NOTHING_HELD)
     with pytest.raises(fgil.ParameterError, match=r"std_floor.theta_rad = -1"):
         export(Mlp((35, 8, 42)), tmp_path / "w.safetensors", input_mean=np.zeros(35), input_std=np.ones(35), output_mean=np.zeros(42), output_std=np.ones(42), channels={**NOTHING_HELD, "std_floor": {"theta_rad": -1.0, "omega_rad_s": 0.0, "tau_nm": 0.0}})
-    assert not (tmp_path / "w.safetensors").exists()
+    # the hand listed as held, its std not the floor the trainer would have stored: the
+    # runtime's own check (issue 26), run on the file before it takes its name
+    floors = {"theta_rad": 0.0015, "omega_rad_s": 0.024, "tau_nm": 0.0048}
+    held = {"rule": "floor", "std_floor": floors, "held_inputs": [6], "held_outputs": []}
+    with pytest.raises(fgil.WeightsError, match=r"channels.held_inputs lists channel 6"):
+        export(Mlp((35, 8, 42)), tmp_path / "w.safetensors", input_mean=np.zeros(35), input_std=np.ones(35), output_mean=np.zeros(42), output_std=np.ones(42), channels=held)
+    assert sorted(p.name for p in tmp_path.iterdir()) == [], "nothing written, no temporary left"
 
 
 # -- 10: modes of the outputs ----------------------------------------------------------------

@@ -1,7 +1,7 @@
 #![allow(clippy::unwrap_used)] // benchmark code
 //! The bus over a pseudo-terminal to the emulated servos: the round-trip time of the per-tick
 //! sync read (present current, velocity, position of the 8 servos) and sync write (goal
-//! current), and their share of the 2 ms period. Run: `cargo bench -p fgil-hw --bench bus`.
+//! current), and their share of the 2 ms period. Run: `cargo bench -p fgil-emu --bench bus`.
 
 use fgil_emu::emulator::{Backend, Emulator, Faults, ServoTable};
 use fgil_hw::bus::Bus;

@@ -31,9 +31,13 @@ impl From<fgil_core::CoreError> for PlanError {
     }
 }
 
-/// A log's error, as the simulator reports it (a file's problem names the file).
+/// A log's error keeps its kind, as the simulator's does: a file's problem is a
+/// [`PlanError::File`] (Python's `LogError`), a log lacking what is needed a setting's.
 impl From<fgil_log::LogError> for PlanError {
     fn from(e: fgil_log::LogError) -> Self {
-        Self::Sim(e.into())
+        match e {
+            fgil_log::LogError::File { path, message } => Self::File { path, message },
+            fgil_log::LogError::Content(m) => Self::Config(m),
+        }
     }
 }

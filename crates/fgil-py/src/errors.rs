@@ -12,8 +12,9 @@
 //!                                            corrupt, or unwritable
 //! ```
 //!
-//! Every Rust error reaching Python goes through [`core_err`], [`log_err`] or `sim_err`; the
-//! pure-Python modules of `fgil` raise the same classes.
+//! Every Rust error reaching Python goes through [`core_err`], [`log_err`] or, for the
+//! simulator's, the study's and the planner's, `ToPyErr`; the pure-Python modules of `fgil`
+//! raise the same classes.
 
 use fgil_core::CoreError;
 use pyo3::exceptions::{PyException, PyTypeError, PyValueError};

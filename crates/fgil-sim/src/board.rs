@@ -52,7 +52,7 @@ impl BoardParams {
         let p = Self {
             base_z_m: 0.05,
             height_m,
-            max_height_m: 0.05,
+            max_height_m: fgil_log::record::MAX_BOARD_HEIGHT_M,
             center_xy_m: [0.30, 0.0],
             nib_stiffness_n_per_m: 1000.0,
             nib_damping_ns_per_m: 3.0,

@@ -11,6 +11,7 @@ use fgil_sim::operator::{OperatorParams, Variation};
 use fgil_sim::plant::PlantParams;
 use fgil_sim::scene::{prepare, run_trial, Mode, TrialSpec};
 use fgil_sim::trial_summary::TrialSummary;
+use fgil_sim::SimError;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::AtomicBool;
@@ -422,7 +423,7 @@ pub fn collect_part(
             }
             Err(e) => {
                 first_error.get_or_insert(match e {
-                    e @ StudyError::File { .. } => e, // already names its file
+                    e @ (StudyError::File { .. } | StudyError::Sim(SimError::Log { .. })) => e, // names its file
                     other => StudyError::Config(format!("trial {}: {other}", work[i].1.file)),
                 });
             }

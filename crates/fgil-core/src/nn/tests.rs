@@ -140,6 +140,11 @@ fn held_channels_are_ignored_as_inputs_and_pinned_as_outputs() {
     let bytes = |held: &str| {
         file_bytes(&SIZES, |t, m| {
             t.get_mut("norm.output_mean").unwrap().1[6] = 0.1994;
+            if held.contains("[6]") {
+                // as the trainer stores a held channel: its std is the floor (the hand's angle)
+                t.get_mut("norm.input_std").unwrap().1[6] = 0.0015;
+                t.get_mut("norm.output_std").unwrap().1[6] = 0.0015;
+            }
             let c = m["channels"].replace(r#""held_inputs":[],"held_outputs":[]"#, held);
             m.insert("channels".into(), c);
         })
@@ -158,6 +163,42 @@ fn held_channels_are_ignored_as_inputs_and_pinned_as_outputs() {
         y1[0], y2[0],
         "the same input, not held, does change the output"
     );
+}
+
+#[test]
+fn held_lists_that_disagree_with_the_statistics_are_refused() {
+    let edited = |std6: f32, lists: &str, rule: &str| {
+        err(&file_bytes(&SIZES, |t, m| {
+            t.get_mut("norm.input_std").unwrap().1[6] = std6;
+            let c = m["channels"]
+                .replace(r#""held_inputs":[],"held_outputs":[]"#, lists)
+                .replace(r#""rule":"floor""#, rule);
+            m.insert("channels".into(), c);
+        }))
+    };
+    // the hand held in training (its std the floor), its list emptied by hand
+    let e = edited(
+        0.0015,
+        r#""held_inputs":[],"held_outputs":[]"#,
+        r#""rule":"floor""#,
+    );
+    assert!(
+        e.contains("channels.held_inputs does not list channel 6 (theta[crane_x7_gripper_finger_a_joint]), whose stored std 0.0015 is its floor"),
+        "{e}"
+    );
+    // a channel the network saw, listed as held
+    let e = edited(
+        1.0,
+        r#""held_inputs":[6],"held_outputs":[]"#,
+        r#""rule":"floor""#,
+    );
+    assert!(e.contains("channels.held_inputs lists channel 6"), "{e}");
+    let e = edited(
+        1.0,
+        r#""held_inputs":[6],"held_outputs":[]"#,
+        r#""rule":"unit""#,
+    );
+    assert!(e.contains("channels.rule 'unit' holds no channel"), "{e}");
 }
 
 #[test]

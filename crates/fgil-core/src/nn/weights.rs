@@ -96,6 +96,76 @@ pub struct ChannelHandling {
     pub held_outputs: Vec<usize>,
 }
 
+impl StdFloor {
+    /// The floor of a vector block (`theta`, `omega_upper`, `tau_cmd`, …) by its quantity.
+    pub fn of_block(&self, block: &str) -> Option<f64> {
+        match block {
+            "theta" | "theta_upper" | "theta_cmd" => Some(self.theta_rad),
+            "omega" | "omega_upper" | "omega_cmd" => Some(self.omega_rad_s),
+            "tau" | "tau_cmd" => Some(self.tau_nm),
+            _ => None,
+        }
+    }
+}
+
+/// Refuses held lists that disagree with the statistics they were made from. Under the
+/// `floor` rule the trainer holds a channel exactly when its training std was below its
+/// quantity's floor, and stores `max(std, floor)`: a held channel's std is its floor (as an
+/// f32, bit for bit), a free one's is above it. A list edited by hand (a held channel freed:
+/// the network would see a value it was trained never to see, scaled by a floor) is refused,
+/// naming the channel. Under `unit` nothing is held.
+fn check_held(meta: &ModelMeta, norm: &Normalization) -> std::result::Result<(), String> {
+    let c = &meta.channels;
+    if c.rule == "unit" {
+        return match c.held_inputs.is_empty() && c.held_outputs.is_empty() {
+            true => Ok(()),
+            false => {
+                Err("channels.rule 'unit' holds no channel, yet its held lists name some".into())
+            }
+        };
+    }
+    let d = meta.dof_names.len().max(1);
+    let sides = [
+        (
+            "held_inputs",
+            &meta.input_order,
+            &norm.input_std,
+            &c.held_inputs,
+        ),
+        (
+            "held_outputs",
+            &meta.output_order,
+            &norm.output_std,
+            &c.held_outputs,
+        ),
+    ];
+    for (list, order, std, held) in sides {
+        for (i, &s) in std.iter().enumerate() {
+            let Some(floor) = order.get(i / d).and_then(|b| c.std_floor.of_block(b)) else {
+                continue; // a block without a floor: the orders are checked by `check`
+            };
+            let at_floor = s == floor as f32;
+            if at_floor != held.contains(&i) {
+                let name = format!(
+                    "{}[{}]",
+                    order[i / d],
+                    meta.dof_names.get(i % d).map_or("?", String::as_str)
+                );
+                let (says, is) = match at_floor {
+                    true => ("does not list", "is its floor"),
+                    false => ("lists", "is above its floor"),
+                };
+                return Err(format!(
+                    "channels.{list} {says} channel {i} ({name}), whose stored std {s} {is} \
+                     {floor}: the held lists disagree with the statistics (edited by hand?); \
+                     retrain, or restore the file"
+                ));
+            }
+        }
+    }
+    Ok(())
+}
+
 /// Parsed metadata of a weight file.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ModelMeta {
@@ -362,6 +432,7 @@ impl WeightFile {
         ] {
             check_std(name, v).map_err(fail)?;
         }
+        check_held(&file.meta, &file.norm).map_err(fail)?;
         Ok(file)
     }
 

@@ -6,7 +6,9 @@
 //! while `z_i > threshold_sigma`; the guard counts the steps each channel spends out and its
 //! largest `z`, and reports the channel that left the range first in a step (for one event per
 //! excursion, not one per step). A warning by default; `fault` makes it a runtime fault, raised
-//! only on a channel the network sees (a held channel is reported, never faulted on).
+//! only on a channel the network sees. A held channel is reported per channel but neither
+//! faulted on nor counted in the steps out of distribution: the network never sees it (the
+//! hand's target at 6.5 σ on every taught case was half of all flagged steps, issue 26).
 //!
 //! Why: the closed loop failed because the hand's reaction torque reached ~116 σ of training
 //! (issue 9); with this guard that is one line of a run's summary.
@@ -119,7 +121,7 @@ impl OodGuard {
                 }
             }
             self.out[i] = out;
-            any |= out;
+            any |= out && !self.held[i]; // a held channel is reported, not counted
         }
         self.steps_flagged += u64::from(any);
         self.entered_free
@@ -141,7 +143,7 @@ impl OodGuard {
         self.params
     }
 
-    /// Steps checked, and of those the steps with some channel out.
+    /// Steps checked, and of those the steps with some channel the network sees out.
     pub fn steps(&self) -> (u64, u64) {
         (self.steps, self.steps_flagged)
     }

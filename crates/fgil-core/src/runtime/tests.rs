@@ -217,6 +217,34 @@ fn a_model_of_another_dof_order_is_refused() {
 }
 
 #[test]
+fn a_held_channel_out_of_range_is_reported_but_neither_counted_nor_faulted_on() {
+    // the hand's angle held in training (its std the floor, 1.5 mrad)
+    let bytes = file_bytes(&[35, 42], |t, m| {
+        t.get_mut("mlp.0.weight").unwrap().1.fill(0.0);
+        t.get_mut("norm.input_std").unwrap().1[6] = 0.0015;
+        let c = m["channels"].replace(r#""held_inputs":[]"#, r#""held_inputs":[6]"#);
+        m.insert("channels".into(), c);
+    });
+    let file = WeightFile::from_bytes(&bytes, PathBuf::from("t.safetensors")).unwrap();
+    let held = LowerLayer::Mlp(Mlp::from_file(file, KernelOptions::default()).unwrap());
+    let (zero, mut theta) = (vec![0.0; N], vec![0.0; N]);
+    let mut upper = RecordedUpper::new(N, vec![0.0; 20 * N], vec![0.0; 20 * N]).unwrap();
+    let mut params = RuntimeParams::crane_x7(vec![(-30.0, 30.0); N]);
+    (params.pid, params.ood.fault) = (None, true);
+    let mut rt = NnRuntime::new(params, held, N).unwrap();
+    theta[7] = 0.01; // the hand 6.7 σ from its training value
+    rt.nn_step(0, state(&theta, &zero), &mut upper).unwrap();
+    rt.nn_step(1, state(&theta, &zero), &mut upper).unwrap();
+    assert_eq!(
+        rt.ood().steps(),
+        (2, 0),
+        "not counted: the network never sees it"
+    );
+    assert_eq!(rt.ood().per_channel().0[6], 2, "but reported");
+    assert!(rt.fault().is_none(), "and never faulted on");
+}
+
+#[test]
 fn the_ood_guard_counts_excursions_and_faults_only_when_asked() {
     // Training statistics of the test file: mean 0, std 1 on every input.
     let (zero, mut theta) = (vec![0.0; N], vec![0.0; N]);

@@ -3,8 +3,8 @@
 //! every 2 ms) or by playback of the record (angles as position commands, no force control).
 //!
 //! Per tick `k`: encoders → observers; every 10th tick the NN step; the controller with the
-//! held command; the plant and the nib contact; the log. The same [`NnRuntime`] and
-//! [`HybridController`] run on hardware; only the plant and the clock differ. A fault of the
+//! held command; the plant and the nib contact; the log. The same
+//! [`fgil_core::runtime::NnRuntime`] and [`fgil_core::blocks::controller::HybridController`] run on hardware; only the plant and the clock differ. A fault of the
 //! runtime (non-finite network output, joint limit) brakes the arm to a stop, is logged on
 //! `/runtime/event`, and ends the run after the settings' brake time. The run is assembled
 //! by [`fgil_core::session::Session`], as on hardware.

@@ -13,7 +13,7 @@ use fgil_core::tick::ArmObserver;
 use fgil_log::record::UpperRecord;
 
 /// The follower at `upper`'s start pose, varied, over the board at `height_m`, varied, and its
-/// primed observers: what [`run_autonomous`] runs on (and what an emulated bus of servos puts
+/// primed observers: what [`super::run_autonomous`] runs on (and what an emulated bus of servos puts
 /// behind the bytes).
 pub fn setup_plant(
     upper: &UpperRecord,
@@ -44,7 +44,7 @@ impl ArmTruth {
     /// The URDF of this arm: the project's with its pen's mass (and inertia) scaled.
     pub fn urdf(&self) -> SimResult<String> {
         let friction = self.friction_scale.is_finite() && self.friction_scale > 0.0;
-        let pen = self.pen_extra_kg.is_finite() && self.pen_extra_kg > -0.02;
+        let pen = self.pen_extra_kg.is_finite() && self.pen_extra_kg > -crane_x7::PEN_MASS_KG;
         if !(friction && pen) {
             return Err(SimError::Config(format!(
                 "arm truth {self:?}: friction scale > 0, pen at least as heavy as nothing"

@@ -115,8 +115,8 @@ pub struct IdentifyArgs {
     /// The bus and the arm on it.
     #[command(flatten)]
     pub port: PortArgs,
-    /// The pen's mass as weighed, gripped as in every run [kg] (the URDF's: 0.02).
-    #[arg(long, default_value_t = 0.02)]
+    /// The pen's mass as weighed, gripped as in every run [kg] (default: the URDF's).
+    #[arg(long, default_value_t = fgil_core::robot::crane_x7::PEN_MASS_KG)]
     pub pen_mass: f64,
     /// Output calibration file (JSON).
     #[arg(long)]
