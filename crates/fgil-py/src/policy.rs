@@ -2,17 +2,13 @@
 
 use crate::arrays::{read_f64, shape_str};
 use crate::errors::{core_err, err, Kind};
-use fgil_core::nn::{Architecture, KernelOptions, Lstm, Mlp, WeightFile};
+use fgil_core::nn::{Architecture, KernelOptions, WeightFile};
+use fgil_core::runtime::LowerLayer;
 use numpy::{PyArray1, PyArrayMethods};
 use pyo3::prelude::*;
 use std::collections::BTreeMap;
 use std::path::PathBuf;
 use std::sync::{Mutex, MutexGuard, TryLockError};
-
-enum Net {
-    Mlp(Mlp),
-    Lstm(Box<Lstm>), // boxed: far larger than an MLP, whose clone shares its weights
-}
 
 /// Rows per block of a batch: bounds the kernel's scratch (the MLP's batch buffers grow with
 /// the rows it is given) and lets Ctrl-C interrupt a long `predict` between blocks.
@@ -26,7 +22,7 @@ const BLOCK_ROWS: usize = 4096;
 /// their sequences, so a second concurrent call is refused with a `ParameterError`.
 #[pyclass(module = "fgil._fgil", frozen)]
 pub struct Policy {
-    net: Mutex<Net>,
+    net: Mutex<LowerLayer>,
     architecture: Architecture,
     metadata: BTreeMap<String, String>,
     path: PathBuf,
@@ -105,7 +101,7 @@ impl Policy {
     }
 
     /// The network, for this call (without the GIL): an MLP waits its turn, a busy LSTM refuses.
-    fn acquire(&self) -> PyResult<MutexGuard<'_, Net>> {
+    fn acquire(&self) -> PyResult<MutexGuard<'_, LowerLayer>> {
         let poisoned = || {
             err(
                 Kind::Parameter,
@@ -127,7 +123,7 @@ impl Policy {
 
 /// One block of rows through the network.
 fn run_block(
-    net: &mut Net,
+    net: &mut LowerLayer,
     xs: &[f32],
     ys: &mut [f32],
     din: usize,
@@ -135,25 +131,16 @@ fn run_block(
     normalized: bool,
     single: bool,
 ) -> fgil_core::Result<()> {
-    match net {
-        Net::Mlp(m) if normalized => {
+    let net = net.network_mut();
+    match (normalized, single) {
+        (true, _) => {
             for (x, y) in xs.chunks_exact(din).zip(ys.chunks_exact_mut(dout)) {
-                m.forward_normalized(x, y)?;
+                net.step_normalized(x, y)?;
             }
             Ok(())
         }
-        Net::Mlp(m) if single => m.forward(xs, ys),
-        Net::Mlp(m) => m.forward_batch(xs, ys),
-        Net::Lstm(l) => {
-            for (x, y) in xs.chunks_exact(din).zip(ys.chunks_exact_mut(dout)) {
-                if normalized {
-                    l.step_normalized(x, y)?;
-                } else {
-                    l.step(x, y)?;
-                }
-            }
-            Ok(())
-        }
+        (false, true) => net.step(xs, ys),
+        (false, false) => net.step_rows(xs, ys), // the MLP's batched product; the LSTM in order
     }
 }
 
@@ -179,13 +166,7 @@ impl Policy {
         }
         let metadata = file.meta.raw.clone();
         let (input_dim, output_dim) = (file.meta.input_dim(), file.meta.output_dim());
-        let options = KernelOptions::default();
-        let net = match arch {
-            Architecture::Mlp => Net::Mlp(Mlp::from_file(file, options).map_err(core_err)?),
-            Architecture::Lstm => {
-                Net::Lstm(Box::new(Lstm::from_file(file, options).map_err(core_err)?))
-            }
-        };
+        let net = LowerLayer::from_file(file, KernelOptions::default()).map_err(core_err)?;
         Ok(Self {
             net: Mutex::new(net),
             architecture: arch,
@@ -210,9 +191,7 @@ impl Policy {
     /// Clears an LSTM's state (no effect on an MLP).
     fn reset(&self, py: Python<'_>) -> PyResult<()> {
         py.detach(|| {
-            if let Net::Lstm(l) = &mut *self.acquire()? {
-                l.reset();
-            }
+            self.acquire()?.reset();
             Ok(())
         })
     }

@@ -49,10 +49,7 @@ pub fn run_batch(
         .iter()
         .map(RunParts::new)
         .collect::<SimResult<Vec<_>>>()?;
-    let mut shared = match lower {
-        LowerLayer::Mlp(m) => Some(m.clone()),
-        LowerLayer::Lstm(_) => None,
-    };
+    let mut shared = lower.network().as_mlp().cloned();
     let ticks: Vec<u64> = rollouts.iter().map(|r| r.total_ticks).collect();
     let mut lanes: Vec<Lane<'_>> = rollouts
         .iter_mut()

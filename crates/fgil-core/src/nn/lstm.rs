@@ -205,4 +205,20 @@ impl super::Network for Lstm {
     fn weights(&self) -> &WeightFile {
         &self.file
     }
+
+    fn step(&mut self, x: &[f32], y: &mut [f32]) -> Result<()> {
+        Lstm::step(self, x, y)
+    }
+
+    fn step_normalized(&mut self, x_n: &[f32], y_n: &mut [f32]) -> Result<()> {
+        Lstm::step_normalized(self, x_n, y_n)
+    }
+
+    fn reset(&mut self) {
+        Lstm::reset(self);
+    }
+
+    fn boxed_clone(&self) -> Box<dyn super::Network> {
+        Box::new(self.clone())
+    }
 }

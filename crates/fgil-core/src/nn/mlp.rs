@@ -230,4 +230,24 @@ impl super::Network for Mlp {
     fn weights(&self) -> &WeightFile {
         &self.file
     }
+
+    fn step(&mut self, x: &[f32], y: &mut [f32]) -> Result<()> {
+        self.forward(x, y)
+    }
+
+    fn step_normalized(&mut self, x_n: &[f32], y_n: &mut [f32]) -> Result<()> {
+        self.forward_normalized(x_n, y_n)
+    }
+
+    fn step_rows(&mut self, xs: &[f32], ys: &mut [f32]) -> Result<()> {
+        self.forward_batch(xs, ys)
+    }
+
+    fn boxed_clone(&self) -> Box<dyn super::Network> {
+        Box::new(self.clone())
+    }
+
+    fn as_mlp(&self) -> Option<&Mlp> {
+        Some(self)
+    }
 }

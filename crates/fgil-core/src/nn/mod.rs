@@ -12,8 +12,11 @@ pub mod weights;
 
 pub use kernel::{KernelChoice, WeightPrecision};
 
-/// What every network of the lower layer tells about the file it came from.
-pub trait Network {
+/// A network of the lower layer: `y_k = f(x_k; s_k)`, `s_{k+1} = g(x_k; s_k)` per NN step, the
+/// state `s` empty for a memoryless network (the paper's MLP) and carried for a recurrent one
+/// (the LSTM baseline). The runtime, the batched rollouts and Python step any network through
+/// it; a new architecture implements it (and its weight file's `architecture`).
+pub trait Network: Send + Sync + std::fmt::Debug {
     /// The file the network came from (metadata, normalization).
     fn weights(&self) -> &WeightFile;
 
@@ -25,6 +28,46 @@ pub trait Network {
     /// Output width.
     fn output_dim(&self) -> usize {
         self.weights().meta.output_dim()
+    }
+
+    /// Which network (the weight file's `architecture`).
+    fn architecture(&self) -> Architecture {
+        self.weights().meta.architecture
+    }
+
+    /// One NN step in physical units (normalization inside); no allocation.
+    fn step(&mut self, x: &[f32], y: &mut [f32]) -> Result<()>;
+
+    /// One NN step in the network's normalized units (`x̃ → ỹ`).
+    fn step_normalized(&mut self, x_n: &[f32], y_n: &mut [f32]) -> Result<()>;
+
+    /// `n` rows in physical units (`xs` is `n × input_dim`, row-major): for a memoryless
+    /// network independent rows, for a recurrent one a sequence carrying the state.
+    fn step_rows(&mut self, xs: &[f32], ys: &mut [f32]) -> Result<()> {
+        let (din, dout) = (self.input_dim(), self.output_dim());
+        if xs.len() % din != 0 || ys.len() != xs.len() / din * dout {
+            return Err(CoreError::Shape {
+                what: "rows of the output (n × output_dim)",
+                expected: xs.len() / din * dout,
+                got: ys.len(),
+            });
+        }
+        for (x, y) in xs.chunks_exact(din).zip(ys.chunks_exact_mut(dout)) {
+            self.step(x, y)?;
+        }
+        Ok(())
+    }
+
+    /// Clears the state carried from step to step (none in a memoryless network).
+    fn reset(&mut self) {}
+
+    /// A copy behind a new box (each run of a batch steps its own network).
+    fn boxed_clone(&self) -> Box<dyn Network>;
+
+    /// The memoryless MLP, when the rows of many runs may share one forward (batched
+    /// rollouts, bit-identical to batch-1 steps); `None` for a network with state.
+    fn as_mlp(&self) -> Option<&Mlp> {
+        None
     }
 }
 pub use lstm::Lstm;

@@ -1,18 +1,28 @@
-//! The lower layer: the paper's MLP or the LSTM baseline, behind one `step`.
+//! The lower layer: any [`Network`] (the paper's MLP, the LSTM baseline) behind one `step`.
 
 use crate::error::Result;
 use crate::nn::Network;
 use crate::nn::{Architecture, KernelOptions, Lstm, Mlp, PolicySpec, WeightFile};
 use std::path::Path;
 
-/// A network that maps the 35 inputs of one NN step to the 42 outputs.
-#[derive(Debug, Clone)]
-pub enum LowerLayer {
-    /// Memoryless: every step is independent.
-    Mlp(Mlp),
-    /// Carries its internal state from step to step (the paper's baseline). Boxed: its
-    /// state and weights are large next to an MLP, whose clone shares its weights.
-    Lstm(Box<Lstm>),
+/// The network that maps the inputs of one NN step to its outputs (the paper's 35 → 42).
+#[derive(Debug)]
+pub struct LowerLayer {
+    net: Box<dyn Network>,
+}
+
+impl Clone for LowerLayer {
+    fn clone(&self) -> Self {
+        Self {
+            net: self.net.boxed_clone(),
+        }
+    }
+}
+
+impl<N: Network + 'static> From<N> for LowerLayer {
+    fn from(net: N) -> Self {
+        Self { net: Box::new(net) }
+    }
 }
 
 impl LowerLayer {
@@ -21,40 +31,44 @@ impl LowerLayer {
     pub fn load(path: impl AsRef<Path>, spec: &PolicySpec, options: KernelOptions) -> Result<Self> {
         let file = WeightFile::read(path)?;
         file.check(spec, None)?;
+        Self::from_file(file, options)
+    }
+
+    /// The network a read weight file describes (its `architecture`).
+    pub fn from_file(file: WeightFile, options: KernelOptions) -> Result<Self> {
         Ok(match file.meta.architecture {
-            Architecture::Mlp => LowerLayer::Mlp(Mlp::from_file(file, options)?),
-            Architecture::Lstm => LowerLayer::Lstm(Box::new(Lstm::from_file(file, options)?)),
+            Architecture::Mlp => Mlp::from_file(file, options)?.into(),
+            Architecture::Lstm => Lstm::from_file(file, options)?.into(),
         })
     }
 
     /// One NN step in physical units; no allocation.
     pub fn step(&mut self, x: &[f32], y: &mut [f32]) -> Result<()> {
-        match self {
-            LowerLayer::Mlp(m) => m.forward(x, y),
-            LowerLayer::Lstm(l) => l.step(x, y),
-        }
+        self.net.step(x, y)
     }
 
     /// Which network.
     pub fn architecture(&self) -> Architecture {
-        match self {
-            LowerLayer::Mlp(_) => Architecture::Mlp,
-            LowerLayer::Lstm(_) => Architecture::Lstm,
-        }
+        self.net.architecture()
     }
 
     /// The weight file's metadata.
     pub fn weights(&self) -> &WeightFile {
-        match self {
-            LowerLayer::Mlp(m) => m.weights(),
-            LowerLayer::Lstm(l) => l.weights(),
-        }
+        self.net.weights()
     }
 
-    /// Clears the LSTM's state (no effect on the MLP).
+    /// Clears the network's state (no effect on a memoryless one).
     pub fn reset(&mut self) {
-        if let LowerLayer::Lstm(l) = self {
-            l.reset();
-        }
+        self.net.reset();
+    }
+
+    /// The network.
+    pub fn network(&self) -> &dyn Network {
+        self.net.as_ref()
+    }
+
+    /// The network, to step it otherwise (normalized units, rows).
+    pub fn network_mut(&mut self) -> &mut dyn Network {
+        self.net.as_mut()
     }
 }

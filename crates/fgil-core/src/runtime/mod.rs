@@ -23,10 +23,12 @@
 
 mod lower;
 mod ood;
+mod outer;
 mod upper;
 
 pub use lower::LowerLayer;
 pub use ood::{OodGuard, OodParams};
+pub use outer::OuterLoop;
 pub use upper::{RecordedUpper, UpperLayer};
 
 use crate::blocks::controller::{ArmState, Reference};
@@ -311,7 +313,8 @@ fn arm_name(arm: usize) -> &'static str {
 pub struct NnRuntime {
     params: RuntimeParams,
     lower: LowerLayer,
-    pid: Option<NnPid>,
+    /// The outer loop (the paper's PID unless replaced); `None`: the network alone.
+    outer: Option<Box<dyn OuterLoop>>,
     n_axes: usize,
     chunk_theta: Vec<f64>,
     chunk_omega: Vec<f64>,
@@ -362,14 +365,14 @@ impl NnRuntime {
             });
         }
         params.validate()?;
-        let pid = match params.pid {
-            Some(g) => Some(NnPid::new(
+        let outer = match params.pid {
+            Some(g) => Some(Box::new(NnPid::new(
                 d,
                 g,
                 params.nn_period_secs,
                 params.derivative_cutoff_hz,
                 params.discretization,
-            )?),
+            )?) as Box<dyn OuterLoop>),
             None => None,
         };
         let s = params.chunk_steps;
@@ -377,7 +380,7 @@ impl NnRuntime {
         let ood = OodGuard::new(params.ood, &w.norm, &w.meta.channels.held_inputs);
         Ok(Self {
             ood,
-            pid,
+            outer,
             lower,
             n_axes,
             chunk_theta: vec![0.0; s * n_axes],
@@ -569,12 +572,12 @@ impl NnRuntime {
                 &self.measured[..]
             }
         };
-        match self.pid.as_mut() {
-            Some(pid) => {
+        match self.outer.as_mut() {
+            Some(outer) => {
                 let (pt, pw) = feedback.split_at(d);
-                pid.step(&self.target_theta, pt, &self.target_omega, pw)?;
-                self.u.copy_from_slice(pid.u());
-                self.u_dot.copy_from_slice(pid.u_dot());
+                outer.step(&self.target_theta, pt, &self.target_omega, pw)?;
+                self.u.copy_from_slice(outer.u());
+                self.u_dot.copy_from_slice(outer.u_dot());
             }
             None => {
                 self.u.fill(0.0);
@@ -684,11 +687,28 @@ impl NnRuntime {
         &self.params
     }
 
+    /// Replaces the outer loop (the settings' PID) with `outer`, or with none; refused unless
+    /// its correction has one value per learned axis. Not real-time: call it before a run.
+    pub fn set_outer_loop(&mut self, outer: Option<Box<dyn OuterLoop>>) -> Result<()> {
+        let d = self.params.learned_axes.len();
+        if let Some(o) = &outer {
+            if o.u().len() != d || o.u_dot().len() != d {
+                return Err(CoreError::Shape {
+                    what: "outer loop correction (one per learned axis)",
+                    expected: d,
+                    got: o.u().len(),
+                });
+            }
+        }
+        self.outer = outer;
+        Ok(())
+    }
+
     /// Back to the start: clears the network state, the PID and the fault.
     pub fn reset(&mut self) {
         self.lower.reset();
-        if let Some(p) = self.pid.as_mut() {
-            p.reset();
+        if let Some(o) = self.outer.as_mut() {
+            o.reset();
         }
         self.fault = None;
         self.ood.reset();

@@ -16,7 +16,7 @@ fn lower(edit: impl FnOnce(&mut Vec<f32>)) -> LowerLayer {
     });
     let file = WeightFile::from_bytes(&bytes, PathBuf::from("t.safetensors")).unwrap();
     file.check(&PolicySpec::crane_x7(), None).unwrap();
-    LowerLayer::Mlp(Mlp::from_file(file, KernelOptions::default()).unwrap())
+    LowerLayer::from(Mlp::from_file(file, KernelOptions::default()).unwrap())
 }
 
 fn limits() -> Vec<(f64, f64)> {
@@ -109,6 +109,65 @@ fn pid_corrects_the_input_with_the_previous_prediction() {
         let end = 0.01 * (k / 10 * 10 + 10) as f64;
         assert!((rt.upper_input().0[0] - (end + u[0])).abs() < 1e-12);
     }
+}
+
+/// An outer loop of another law: `u = 0.1·(θ_target − θ_feedback)` on every axis, `u̇ = 1`.
+#[derive(Debug)]
+struct Proportional {
+    u: Vec<f64>,
+    u_dot: Vec<f64>,
+}
+
+impl OuterLoop for Proportional {
+    fn step(&mut self, tt: &[f64], tf: &[f64], _: &[f64], _: &[f64]) -> crate::Result<()> {
+        self.u
+            .iter_mut()
+            .zip(tt.iter().zip(tf))
+            .for_each(|(u, (t, f))| *u = 0.1 * (t - f));
+        Ok(())
+    }
+    fn u(&self) -> &[f64] {
+        &self.u
+    }
+    fn u_dot(&self) -> &[f64] {
+        &self.u_dot
+    }
+    fn reset(&mut self) {
+        self.u.fill(0.0);
+    }
+}
+
+#[test]
+fn another_outer_loop_takes_the_pids_place() {
+    let mut rt = NnRuntime::new(RuntimeParams::crane_x7(limits()), lower(|_| {}), N).unwrap();
+    let wrong = Proportional {
+        u: vec![0.0; 3],
+        u_dot: vec![1.0; 3],
+    };
+    assert!(
+        rt.set_outer_loop(Some(Box::new(wrong))).is_err(),
+        "one value per learned axis"
+    );
+    let law = Proportional {
+        u: vec![0.0; 7],
+        u_dot: vec![1.0; 7],
+    };
+    rt.set_outer_loop(Some(Box::new(law))).unwrap();
+    let mut upper = ramp_upper(100);
+    let (theta, zero) = (vec![0.0; N], vec![0.0; N]);
+    for k in 0..12u64 {
+        rt.nn_step(k, state(&theta, &zero), &mut upper).unwrap();
+        let e = if k == 0 { 0.0 } else { 0.01 * k as f64 }; // θ̂ = 0: the zero network
+        let (u, u_dot) = rt.pid_output();
+        assert!((u[0] - 0.1 * e).abs() < 1e-12, "k {k}: u {}", u[0]);
+        assert_eq!(u_dot[0], 1.0);
+        let end = 0.01 * (k / 10 * 10 + 10) as f64;
+        assert!((rt.upper_input().0[0] - (end + u[0])).abs() < 1e-12);
+        assert!((rt.upper_input().1[0] - 1.0).abs() < 1e-12, "θ̇_end 0 + u̇ 1");
+    }
+    rt.set_outer_loop(None).unwrap();
+    rt.nn_step(12, state(&theta, &zero), &mut upper).unwrap();
+    assert_eq!(rt.pid_output().0[0], 0.0, "none: the network alone");
 }
 
 #[test]
@@ -226,7 +285,7 @@ fn a_held_channel_out_of_range_is_reported_but_neither_counted_nor_faulted_on() 
         m.insert("channels".into(), c);
     });
     let file = WeightFile::from_bytes(&bytes, PathBuf::from("t.safetensors")).unwrap();
-    let held = LowerLayer::Mlp(Mlp::from_file(file, KernelOptions::default()).unwrap());
+    let held = LowerLayer::from(Mlp::from_file(file, KernelOptions::default()).unwrap());
     let (zero, mut theta) = (vec![0.0; N], vec![0.0; N]);
     let mut upper = RecordedUpper::new(N, vec![0.0; 20 * N], vec![0.0; 20 * N]).unwrap();
     let mut params = RuntimeParams::crane_x7(vec![(-30.0, 30.0); N]);
