@@ -13,6 +13,7 @@ __version__: str
 PAPER_PID_GAINS: tuple[float, float, float]
 PID_DERIVATIVE_CUTOFF_HZ: float
 CONTROL_PERIOD_SECS: float
+DEFAULT_CHAR_HEIGHT_M: float
 NN_PERIOD_SECS: float
 UPPER_CHUNK_STEPS: int
 CRANE_X7_AXES: tuple[str, ...]
@@ -148,7 +149,7 @@ def teach(
     height_m: float,
     text: str | None = None,
     shape: str | None = None,
-    char_height_m: float = 0.03,
+    char_height_m: float = ...,  # DEFAULT_CHAR_HEIGHT_M
     seed: int = 0,
     log_timing: bool = True,
 ) -> TrialSummary: ...
@@ -362,7 +363,7 @@ def plan_text(
     text: str,
     height_m: float,
     out: Path,
-    char_height_m: float = 0.03,
+    char_height_m: float = ...,  # DEFAULT_CHAR_HEIGHT_M
     speed_m_s: float | None = None,
     free_spin: bool = False,
 ) -> tuple[Path, float, int, float]: ...

@@ -36,7 +36,7 @@ def text(
     *,
     height_m: float,
     out: str | os.PathLike[str],
-    char_height_m: float = 0.03,
+    char_height_m: float = _fgil.DEFAULT_CHAR_HEIGHT_M,
     speed_m_s: float | None = None,
     free_spin: bool = False,
 ) -> Plan:

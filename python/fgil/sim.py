@@ -108,7 +108,7 @@ def teach(
     height_m: float,
     text: str | None = None,
     shape: str | None = None,
-    char_height_m: float = 0.03,
+    char_height_m: float = _fgil.DEFAULT_CHAR_HEIGHT_M,
     seed: int = 0,
     log_timing: bool = True,
 ) -> TeachResult:

@@ -100,7 +100,7 @@ pub struct TeachArgs {
     #[arg(long)]
     pub shape: Option<String>,
     /// Character height, with unit.
-    #[arg(long, default_value = "3cm")]
+    #[arg(long, default_value = fgil_sim::font::DEFAULT_CHAR_HEIGHT)]
     pub char_height: String,
     /// The board, the seed and the log.
     #[command(flatten)]
@@ -156,7 +156,7 @@ pub struct TextArgs {
     #[arg(long)]
     pub text: String,
     /// Character height, with unit.
-    #[arg(long, default_value = "3cm")]
+    #[arg(long, default_value = fgil_sim::font::DEFAULT_CHAR_HEIGHT)]
     pub char_height: String,
     /// Board height h with unit (`1cm`, `10mm`, `0.01m`).
     #[arg(long)]

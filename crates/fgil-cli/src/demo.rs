@@ -83,7 +83,7 @@ fn teach_abcd(out: &Path, stop: &AtomicBool) -> Result<PathBuf> {
     let job = TrialJob::direct_teaching(
         Drawing::Text {
             text: "ABCD".into(),
-            char_height_m: 0.03,
+            char_height_m: fgil_sim::font::DEFAULT_CHAR_HEIGHT_M,
         },
         HEIGHT_M,
         0,

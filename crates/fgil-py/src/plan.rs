@@ -54,7 +54,7 @@ pub fn solve_box_qp<'py>(
 /// `(out, seconds of writing, ticks, largest IK error [m])`.
 #[cfg(feature = "sim")]
 #[pyfunction]
-#[pyo3(signature = (text, height_m, out, char_height_m=0.03, speed_m_s=None, free_spin=false))]
+#[pyo3(signature = (text, height_m, out, char_height_m=fgil_sim::font::DEFAULT_CHAR_HEIGHT_M, speed_m_s=None, free_spin=false))]
 pub fn plan_text(
     py: Python<'_>,
     text: &str,

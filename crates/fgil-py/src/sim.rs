@@ -67,7 +67,7 @@ pub fn collect(
 
 /// One direct-teaching record to `out` (.mcap) and its ink (.png); returns what it did.
 #[pyfunction]
-#[pyo3(signature = (out, height_m, text=None, shape=None, char_height_m=0.03, seed=0, log_timing=true))]
+#[pyo3(signature = (out, height_m, text=None, shape=None, char_height_m=fgil_sim::font::DEFAULT_CHAR_HEIGHT_M, seed=0, log_timing=true))]
 #[allow(clippy::too_many_arguments)]
 pub fn teach(
     py: Python<'_>,
@@ -340,6 +340,10 @@ pub fn experiment(
 /// Adds the simulator's functions and result classes to the module.
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     results::register(m)?;
+    m.add(
+        "DEFAULT_CHAR_HEIGHT_M",
+        fgil_sim::font::DEFAULT_CHAR_HEIGHT_M,
+    )?;
     m.add_function(wrap_pyfunction!(collect, m)?)?;
     m.add_function(wrap_pyfunction!(teach, m)?)?;
     m.add_function(wrap_pyfunction!(render, m)?)?;

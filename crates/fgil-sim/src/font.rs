@@ -5,6 +5,12 @@
 
 use crate::error::{SimError, SimResult};
 
+/// The character height a drawing of text is given when none is asked for [m]: the study's
+/// and the demonstrations' (3 cm), for `teach`, `plan`, `write`, the demo and Python.
+pub const DEFAULT_CHAR_HEIGHT_M: f64 = 0.03;
+/// [`DEFAULT_CHAR_HEIGHT_M`] as the command line writes it (a test checks they agree).
+pub const DEFAULT_CHAR_HEIGHT: &str = "3cm";
+
 /// A pen-down polyline, in glyph or board units.
 pub type Stroke = Vec<[f64; 2]>;
 
@@ -240,6 +246,13 @@ pub fn shape_strokes(name: &str) -> SimResult<Vec<Stroke>> {
 
 #[cfg(test)]
 mod tests {
+
+    #[test]
+    fn the_default_character_height_is_one_number() {
+        let parsed = crate::units::parse_length(super::DEFAULT_CHAR_HEIGHT).unwrap();
+        assert!((parsed - super::DEFAULT_CHAR_HEIGHT_M).abs() < 1e-15);
+    }
+
     use super::*;
 
     #[test]

@@ -75,12 +75,13 @@ const CIRCLE: Item = Item {
     key: "circle",
     text: None,
     shape: Some("circle"),
-    char_height_m: 0.03,
+    char_height_m: DEFAULT_CHAR_HEIGHT_M,
 };
-const A: Item = text("A", "A", 0.03);
-const B: Item = text("B", "B", 0.03);
-const TWO: Item = text("2", "2", 0.03);
-const THREE: Item = text("3", "3", 0.03);
+use fgil_sim::font::DEFAULT_CHAR_HEIGHT_M;
+const A: Item = text("A", "A", DEFAULT_CHAR_HEIGHT_M);
+const B: Item = text("B", "B", DEFAULT_CHAR_HEIGHT_M);
+const TWO: Item = text("2", "2", DEFAULT_CHAR_HEIGHT_M);
+const THREE: Item = text("3", "3", DEFAULT_CHAR_HEIGHT_M);
 /// "ABCD" four times in a row with the smallest characters.
 const ABCD4: Item = text("ABCDx4", "ABCDABCDABCDABCD", 0.015);
 const HEIGHTS_MM: [u32; 3] = [0, 10, 20];
