@@ -22,14 +22,12 @@
 use crate::servo_firmware::Firmware;
 pub use crate::servo_table::{ServoTable, FIRMWARE_VERSION};
 use crate::servo_table::{ACCESS_ERROR, DATA_RANGE_ERROR, GOAL_VALUES};
+use fgil_core::schedule::CONTROL_PERIOD_SECS;
 use fgil_hw::bus::Port;
 use fgil_hw::packet::{encode, instruction, Parser, ALERT_BIT, BROADCAST_ID, MAX_PACKET_BYTES};
 use fgil_hw::table::{addr, Servo};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
-
-/// One emulated period [s]: the arm's control period.
-const PERIOD_SECS: f64 = fgil_core::robot::crane_x7::CONTROL_PERIOD_SECS;
 
 /// What stands behind the servos.
 pub trait Backend {
@@ -180,7 +178,7 @@ impl<P: Port, B: Backend> Emulator<P, B> {
             self.last_step = Instant::now();
             return Ok(());
         }
-        let period = Duration::from_secs_f64(PERIOD_SECS);
+        let period = Duration::from_secs_f64(CONTROL_PERIOD_SECS);
         for _ in 0..5 {
             if self.last_step.elapsed() < period {
                 break;
@@ -198,13 +196,13 @@ impl<P: Port, B: Backend> Emulator<P, B> {
     fn step_world(&mut self) -> Result<(), String> {
         let lag = self.faults.current_lag.as_secs_f64();
         let follow = match lag > 0.0 {
-            true => 1.0 - (-PERIOD_SECS / lag).exp(),
+            true => 1.0 - (-CONTROL_PERIOD_SECS / lag).exp(),
             false => 1.0,
         };
         let servos = self.firmware.iter_mut().zip(&self.servos);
         let out = self.drive_nm.iter_mut().zip(&mut self.flowing_nm);
         for ((f, t), (d, flowing)) in servos.zip(out) {
-            *flowing += follow * (f.drive_nm(t, PERIOD_SECS) - *flowing);
+            *flowing += follow * (f.drive_nm(t, CONTROL_PERIOD_SECS) - *flowing);
             *d = *flowing;
         }
         self.backend.step(&mut self.servos, &self.drive_nm)?;

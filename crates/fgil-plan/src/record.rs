@@ -7,12 +7,12 @@ use crate::error::{PlanError, PlanResult};
 use crate::joints::{joint_path, JointPath};
 use crate::path::{nib_path, NibPath, PlanParams};
 use fgil_core::robot::{crane_x7, Robot};
+use fgil_core::schedule::CONTROL_PERIOD_SECS;
 use fgil_log::staged::Staged;
 use fgil_log::{Topic, TrialLog};
 use fgil_sim::board::BoardParams;
 use fgil_sim::font::{text_strokes_by_char, Stroke};
 use fgil_sim::frames::{board_to_world, pen_down};
-use fgil_sim::plant::DT_SECS;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
@@ -85,7 +85,7 @@ pub fn plan_text(
     }
     let board = BoardParams::at_height(height_m)?;
     let chars = text_strokes_by_char(text, char_height_m)?;
-    let path = nib_path(&chars, params, DT_SECS);
+    let path = nib_path(&chars, params, CONTROL_PERIOD_SECS);
     let robot = Robot::crane_x7_with_pen()?;
     let every = crane_x7::NN_EVERY_TICKS as usize;
     let joints = joint_path(&robot, &board, &path, every, params.spin).map_err(|(i, why)| {
@@ -129,7 +129,7 @@ fn log_ticks(plan: &TextPlan, log: &mut TrialLog) -> PlanResult<()> {
     let q = nalgebra::UnitQuaternion::from_rotation_matrix(&pen_down());
     let q_xyzw = [q.i, q.j, q.k, q.w];
     let zeros = [0.0; crane_x7::N_AXES];
-    let dt_ns = (DT_SECS * 1e9).round() as u64;
+    let dt_ns = (CONTROL_PERIOD_SECS * 1e9).round() as u64;
     for (k, p) in plan.path.points.iter().enumerate() {
         let t_ns = k as u64 * dt_ns;
         let (theta, omega) = (
@@ -166,7 +166,7 @@ fn metadata(plan: &TextPlan) -> BTreeMap<String, String> {
         ("board_center_x_m", format!("{}", b.center_xy_m[0])),
         ("board_center_y_m", format!("{}", b.center_xy_m[1])),
         ("nib_width_m", format!("{}", b.nib_width_m)),
-        ("control_dt_secs", format!("{DT_SECS}")),
+        ("control_dt_secs", format!("{CONTROL_PERIOD_SECS}")),
         ("axes", crane_x7::AXES.join(",")),
         (
             "max_ik_error_m",

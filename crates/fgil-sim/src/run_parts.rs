@@ -8,12 +8,12 @@ use crate::autonomous::spec::{
     AutoOutcome, AutoSpec, AutoSummary, Driver, OodSummary, RunVariation, TickTiming,
 };
 use crate::error::SimResult;
-use crate::plant::DT_SECS;
 use crate::sim_plant::SimArmPlant;
 use fgil_core::blocks::controller::ArmParams;
 use fgil_core::control_loop::{ControlLoop, Drive, LoopEnd, SafetyLimits};
 use fgil_core::robot::crane_x7;
 use fgil_core::runtime::UpperLayer;
+use fgil_core::schedule::CONTROL_PERIOD_SECS;
 use fgil_core::session::{Session, SessionSpec};
 use fgil_log::record::UpperRecord;
 use fgil_log::TrialLog;
@@ -99,7 +99,7 @@ impl RunParts {
         let s = &mut self.summary;
         s.interrupted = end.interrupted;
         s.saturated_ticks = end.saturated_ticks;
-        s.secs = s.ticks as f64 * DT_SECS;
+        s.secs = s.ticks as f64 * CONTROL_PERIOD_SECS;
         let st = self.session.stats();
         s.timing = TickTiming {
             mean_us: st.mean_compute_secs() * 1e6,

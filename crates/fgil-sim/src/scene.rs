@@ -18,7 +18,6 @@ use crate::error::{SimError, SimResult};
 use crate::font::Stroke;
 use crate::frames::{board_to_world, start_angles};
 use crate::operator::{OperatorParams, Plan, Variation};
-use crate::plant::DT_SECS;
 use crate::plant::{physics_world, ArmBodies, PlantParams};
 use crate::sim_plant::{Hand, SimArmPlant};
 use crate::teach_sink::TeachSink;
@@ -26,6 +25,7 @@ use crate::trial_summary::TrialSummary;
 use fgil_core::blocks::controller::{ArmParams, BilateralController};
 use fgil_core::control_loop::{ControlLoop, Drive, SafetyLimits, FOLLOWER, LEADER};
 use fgil_core::robot::{crane_x7, Robot};
+use fgil_core::schedule::CONTROL_PERIOD_SECS;
 use fgil_core::schedule::{Rates, SimClock};
 use fgil_core::session::RunSettings;
 use fgil_core::tick::{ArmObserver, ObserverParams};
@@ -74,7 +74,12 @@ pub struct Prepared {
 /// Plans the operator's motion and solves the start pose; errors here mean bad input.
 pub fn prepare(spec: &TrialSpec) -> SimResult<Prepared> {
     let robot = Robot::crane_x7_with_pen()?;
-    let plan = Plan::new(&spec.strokes, &spec.operator, &spec.variation, DT_SECS);
+    let plan = Plan::new(
+        &spec.strokes,
+        &spec.operator,
+        &spec.variation,
+        CONTROL_PERIOD_SECS,
+    );
     let first = plan
         .targets
         .first()
@@ -139,7 +144,7 @@ pub fn run_trial(
         &mut SimClock::default(),
         ticks,
         // a supervisor's fault brakes as in every other mode (and as on the arm)
-        RunSettings::ticks_of(RunSettings::BRAKE_SECS, DT_SECS),
+        RunSettings::ticks_of(RunSettings::BRAKE_SECS, CONTROL_PERIOD_SECS),
         stop,
     )?;
     Ok(sink.finish(end))
@@ -152,7 +157,7 @@ fn demonstration_plant(
     prepared: &Prepared,
 ) -> SimResult<(SimArmPlant, ArmObserver, Option<ArmObserver>)> {
     let Prepared { robot, plan, q0 } = prepared;
-    let mut world = physics_world(DT_SECS, 1);
+    let mut world = physics_world(CONTROL_PERIOD_SECS, 1);
     let follower = Arm::new(&mut world, robot, &spec.plant, q0)?;
     let leader = match spec.mode {
         Mode::Bilateral => Some(Arm::new(&mut world, robot, &spec.plant, q0)?),
@@ -190,7 +195,7 @@ pub fn bus_demonstration_arm(
     leader: bool,
 ) -> SimResult<SimArmPlant> {
     let Prepared { robot, plan, q0 } = prepared;
-    let mut world = physics_world(DT_SECS, 1);
+    let mut world = physics_world(CONTROL_PERIOD_SECS, 1);
     let arm = Arm::new(&mut world, robot, &spec.plant, q0)?;
     let mut plant = SimArmPlant::new(world, vec![arm.bodies], spec.board.clone());
     if leader {
@@ -208,6 +213,6 @@ pub fn bus_demonstration_arm(
 impl Prepared {
     /// How long the operator's plan lasts [s]: a demonstration's length.
     pub fn plan_secs(&self) -> f64 {
-        self.plan.targets.len() as f64 * DT_SECS
+        self.plan.targets.len() as f64 * CONTROL_PERIOD_SECS
     }
 }

@@ -6,7 +6,6 @@ use crate::error::SimResult;
 use crate::log_tick::log_nib_and_timing;
 use crate::nib::rfob_normal;
 use crate::operator::Target;
-use crate::plant::DT_SECS;
 use crate::sim_plant::SimArmPlant;
 use crate::trial_summary::TrialSummary;
 use fgil_core::blocks::controller::ArmState;
@@ -14,6 +13,7 @@ use fgil_core::control_loop::LoopEnd;
 use fgil_core::control_loop::{LoopSink, Tick, TickRecord, FOLLOWER, LEADER};
 use fgil_core::robot::crane_x7;
 use fgil_core::robot::Robot;
+use fgil_core::schedule::CONTROL_PERIOD_SECS;
 use fgil_log::write::{Topic, TrialLog};
 
 /// The log and the summary of one demonstration.
@@ -57,7 +57,7 @@ impl<'a> TeachSink<'a> {
         let mut summary = self.summary;
         summary.interrupted = end.interrupted;
         summary.fault = end.fault.map(|f| f.to_string());
-        summary.secs = summary.ticks as f64 * DT_SECS;
+        summary.secs = summary.ticks as f64 * CONTROL_PERIOD_SECS;
         if summary.steady_ticks > 0 {
             summary.steady_rfob_normal_n = self.est_sum_n / summary.steady_ticks as f64;
             summary.steady_true_normal_n = self.true_sum_n / summary.steady_ticks as f64;

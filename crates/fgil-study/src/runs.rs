@@ -246,7 +246,7 @@ fn run_metadata(
         ("seed".to_string(), req.seed.to_string()),
         (
             "control_dt_secs".to_string(),
-            format!("{}", fgil_sim::plant::DT_SECS),
+            format!("{}", fgil_core::schedule::CONTROL_PERIOD_SECS),
         ),
         (
             "axes".to_string(),

@@ -168,7 +168,7 @@ pub fn run_job(job: &TrialJob, stop: &AtomicBool) -> StudyResult<TrialSummary> {
         ),
         (
             "control_dt_secs".to_string(),
-            format!("{}", fgil_sim::plant::DT_SECS),
+            format!("{}", fgil_core::schedule::CONTROL_PERIOD_SECS),
         ),
         (
             "axes".to_string(),

@@ -6,9 +6,10 @@ use super::spec::RunVariation;
 use crate::arm::Arm;
 use crate::board::BoardParams;
 use crate::error::{SimError, SimResult};
-use crate::plant::{physics_world, PlantParams, DT_SECS};
+use crate::plant::{physics_world, PlantParams};
 use crate::sim_plant::SimArmPlant;
 use fgil_core::robot::{crane_x7, Robot};
+use fgil_core::schedule::CONTROL_PERIOD_SECS;
 use fgil_core::tick::ArmObserver;
 use fgil_log::record::UpperRecord;
 
@@ -85,7 +86,7 @@ pub fn setup_plant_as(
     let q0: Vec<f64> = (0..n)
         .map(|i| upper.theta_rad[i] + var.start_offset_rad[i])
         .collect();
-    let mut world = physics_world(DT_SECS, 1);
+    let mut world = physics_world(CONTROL_PERIOD_SECS, 1);
     let arm = Arm::with_urdf(&mut world, &robot, &urdf, &plant, &q0)?;
     Ok((
         SimArmPlant::new(world, vec![arm.bodies], board),

@@ -16,9 +16,6 @@ use nalgebra::{Isometry3, Vector3};
 use rapier3d_f64::prelude::*;
 use std::collections::HashMap;
 
-/// The simulator's step [s]: the control period.
-pub const DT_SECS: f64 = fgil_core::schedule::CONTROL_PERIOD_SECS;
-
 /// Physical parameters of one simulated arm, one entry per actuated axis.
 #[derive(Debug, Clone, PartialEq)]
 pub struct PlantParams {
