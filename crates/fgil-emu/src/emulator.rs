@@ -29,6 +29,10 @@ use fgil_hw::table::{addr, Servo};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
+/// The most periods the free-running arm steps at once to catch up with the wall clock
+/// (100 ms: a scheduler's late wake-up on a busy machine, not a stall).
+const MAX_CATCH_UP_PERIODS: u32 = 50;
+
 /// What stands behind the servos.
 pub trait Backend {
     /// One control period with each servo driving the joint torque `drive_nm` (what its mode
@@ -171,15 +175,17 @@ impl<P: Port, B: Backend> Emulator<P, B> {
     }
 
     /// Otherwise, once the world runs, the arm advances with the wall clock: held by the
-    /// servos' own position control, or limp and falling (at most 5 periods at once: a
-    /// stalled emulator does not jump).
+    /// servos' own position control, or limp and falling. It catches up to
+    /// [`MAX_CATCH_UP_PERIODS`] at once: on a loaded machine the emulator is woken late, and
+    /// with 5 (10 ms) it fell behind the wall clock — a move to the start ran at a third of
+    /// its speed and timed out — while a stall longer than that still does not jump.
     fn run_free(&mut self) -> Result<(), String> {
         if !self.started || self.host_clocked() {
             self.last_step = Instant::now();
             return Ok(());
         }
         let period = Duration::from_secs_f64(CONTROL_PERIOD_SECS);
-        for _ in 0..5 {
+        for _ in 0..MAX_CATCH_UP_PERIODS {
             if self.last_step.elapsed() < period {
                 break;
             }

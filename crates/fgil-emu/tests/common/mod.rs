@@ -163,7 +163,16 @@ pub fn run_record_into(
     let _one = serial();
     let stop = Arc::new(AtomicBool::new(false));
     let (port, emu) = serve(sim_backend(upper), faults, stop.clone());
-    let mut plant = run_plant(port);
+    // the late-tick rule is what a slow bus trips (`a_slow_bus_misses_deadlines_and_stops`);
+    // elsewhere a loaded test machine's late periods are not what the test is about (with
+    // both cores busy 38 of 42 ticks came late and a run stopped on the rule before the
+    // servo's fault it tests); the 0.5 s gap still stands
+    let lax_deadline = faults.delay.is_zero();
+    let mut plant = run_plant_with(port, |p| {
+        if lax_deadline {
+            p.max_late_ticks = 1000;
+        }
+    });
     let mut log = TrialLog::create(log_path, &Default::default()).unwrap();
     let run = HwRun {
         upper: record,
