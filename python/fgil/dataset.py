@@ -59,6 +59,9 @@ class DatasetConfig:
     #: the inputs are the signals as the runtime computes them (encoder angles, pseudo-
     #: derivative, RFOB), only the targets are low-passed (``--input-filter none``).
     filter_inputs: bool = True
+    #: The joints the network sees, in order (None: the default arm's, `fgil.layout.DOF_NAMES`);
+    #: training sets them from the dataset's arm (its manifest's ``robot``).
+    dof_names: tuple[str, ...] | None = None
 
 
 @dataclass
@@ -86,9 +89,9 @@ class Sequences:
         )
 
 
-def _axes(joint_names: list[str], path: Path) -> list[int]:
+def _axes(joint_names: list[str], path: Path, dof_names: tuple[str, ...] | None) -> list[int]:
     try:
-        return [joint_names.index(n) for n in DOF_NAMES]
+        return [joint_names.index(n) for n in (dof_names or DOF_NAMES)]
     except ValueError as e:
         raise ParameterError(f"{path}: joint names {joint_names} lack a learned DOF ({e})") from None
 
@@ -100,7 +103,7 @@ def trial_state_action(path: Path, cfg: DatasetConfig, trial_index: int = 0) -> 
     cols, info = load_trial_with_info(path)
     if "leader_theta_rad" not in cols:
         raise ParameterError(f"{path}: no leader signals (a direct-teaching log cannot train the lower layer)")
-    idx = _axes(info.joint_names, path)
+    idx = _axes(info.joint_names, path, cfg.dof_names)
     s = np.concatenate([cols[f"follower_{k}"][:, idx] for k in ("theta_rad", "omega_rad_s", "tau_res_nm")], axis=1)
     a = np.concatenate([cols[f"leader_{k}"][:, idx] for k in ("theta_rad", "omega_rad_s", "tau_res_nm")], axis=1)
 
@@ -324,7 +327,7 @@ class ChannelRule:
 def normalization(x: np.ndarray, y: np.ndarray, rule: ChannelRule | None = None) -> dict:
     """Per-channel mean and std over the training pairs, and the held channels (``rule``)."""
     rule = rule or ChannelRule()
-    dof = len(DOF_NAMES)
+    dof = x.shape[-1] // len(INPUT_ORDER)
 
     def stats(a: np.ndarray, order: tuple[str, ...]) -> tuple[np.ndarray, np.ndarray, list[int]]:
         flat = a.reshape(-1, a.shape[-1]).astype(np.float64)

@@ -21,6 +21,7 @@ from pathlib import Path
 
 import fgil
 from fgil import _fgil, sim
+from fgil._fgil import RobotProfile
 from fgil.dataset import sha256_of_file
 
 #: The runtime's default PID (Kp, Ki, Kd), the paper's comparison gains (from fgil-core).
@@ -102,9 +103,9 @@ def _simulator_sha256() -> str:
     return sha256_of_file(Path(_fgil.__file__))
 
 
-def _recipe(kind: str, what: str, height_m: float, char_m: float, seed: int) -> dict:
+def _recipe(kind: str, what: str, height_m: float, char_m: float, seed: int, robot: str) -> dict:
     """Everything a cached teaching is computed from."""
-    return {"kind": kind, "what": what, "height_m": height_m, "char_height_m": char_m, "seed": seed, "fgil": fgil.__version__, "simulator_sha256": _simulator_sha256()}
+    return {"kind": kind, "what": what, "height_m": height_m, "char_height_m": char_m, "seed": seed, "robot": robot, "fgil": fgil.__version__, "simulator_sha256": _simulator_sha256()}
 
 
 def _cached(path: Path, index: Path, recipe: dict) -> bool:
@@ -120,13 +121,13 @@ def _cached(path: Path, index: Path, recipe: dict) -> bool:
     return entry.get("sha256") == sha256_of_file(path)
 
 
-def _teach_into(path: Path, index: Path, recipe: dict) -> None:
+def _teach_into(path: Path, index: Path, recipe: dict, robot: RobotProfile | None) -> None:
     """Teaches ``recipe`` under temporary names, then renames the record and its index into
     place: an interrupted teaching, or another training filling the same cache, never leaves
     a half record (and a record whose index lags is taught again, not trusted)."""
     tmp = path.with_name(f".{path.stem}.{os.getpid()}.tmp.mcap")
     args = {"text": recipe["what"]} if recipe["kind"] == "text" else {"shape": recipe["what"]}
-    sim.teach(tmp, height_m=recipe["height_m"], char_height_m=recipe["char_height_m"], seed=recipe["seed"], log_timing=False, **args)
+    sim.teach(tmp, height_m=recipe["height_m"], char_height_m=recipe["char_height_m"], seed=recipe["seed"], log_timing=False, robot=robot, **args)
     tmp.with_suffix(".png").unlink(missing_ok=True)
     tmp_index = index.with_name(f".{index.name}.{os.getpid()}.tmp")
     tmp_index.write_text(json.dumps({"recipe": recipe, "sha256": sha256_of_file(tmp)}, indent=1))
@@ -134,8 +135,11 @@ def _teach_into(path: Path, index: Path, recipe: dict) -> None:
     tmp_index.replace(index)
 
 
-def teach_cases(cache_dir: Path, drawings=ROLLOUT_SET, seed: int = ROLLOUT_TEACH_SEED) -> list[RolloutCase]:
-    """Direct teachings of ``drawings`` in ``cache_dir`` (made once, reused), as a rollout set.
+def teach_cases(
+    cache_dir: Path, drawings=ROLLOUT_SET, seed: int = ROLLOUT_TEACH_SEED, robot: RobotProfile | None = None
+) -> list[RolloutCase]:
+    """Direct teachings of ``drawings`` on the arm of ``robot`` (None: the default arm) in
+    ``cache_dir`` (made once, reused), as a rollout set.
 
     An entry is keyed by the sha256 of its recipe (drawing, heights, seed, the simulator's own
     bytes) and reused only while its bytes hash as recorded in its index (``<entry>.json``):
@@ -146,14 +150,14 @@ def teach_cases(cache_dir: Path, drawings=ROLLOUT_SET, seed: int = ROLLOUT_TEACH
     cache_dir.mkdir(parents=True, exist_ok=True)
     cases = []
     for kind, what, height_m, char_m in drawings:
-        recipe = _recipe(kind, what, height_m, char_m, seed)
+        recipe = _recipe(kind, what, height_m, char_m, seed, (robot or RobotProfile()).name)
         key = hashlib.sha256(json.dumps(recipe, sort_keys=True).encode()).hexdigest()[:16]
         path = cache_dir / f"{kind}-{what}_h{round(height_m * 1000)}mm_c{round(char_m * 1000)}mm_s{seed}_{key}.mcap"
         index = path.with_suffix(".json")
         if path.exists() and not path.is_file():
             raise fgil.ParameterError(f"rollout cache entry {path}: is not a regular file; remove it")
         if not _cached(path, index, recipe):
-            _teach_into(path, index, recipe)
+            _teach_into(path, index, recipe, robot)
         cases.append(RolloutCase(path, height_m))
     return cases
 
@@ -164,6 +168,7 @@ def score(
     settings: sim.RunSettings | None = None,
     seeds: tuple[int, ...] = (0,),
     on_run=None,
+    robot: RobotProfile | None = None,
 ) -> RolloutScore:
     """Runs ``weights`` on every case with every run seed and ``settings`` (None: the
     paper's, the default of `fgil.sim.run`) and averages what they drew;
@@ -176,7 +181,7 @@ def score(
     cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
     threads = 2 if cores >= 2 and len(rollouts) >= 2 else 1
     batch = min(32, max(1, math.ceil(len(rollouts) / threads)))
-    summaries = sim.run_batch(weights, rollouts, batch=batch, threads=threads)
+    summaries = sim.run_batch(weights, rollouts, batch=batch, threads=threads, robot=robot)
     ious, chamfers, faults = [], [], 0
     for (c, seed), s in zip(plan, summaries):
         iou, ch = s.drawing.iou, s.drawing.chamfer_mm

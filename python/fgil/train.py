@@ -54,10 +54,10 @@ try:
 except ModuleNotFoundError as e:  # pragma: no cover - depends on the install
     raise ModuleNotFoundError(f"fgil.train needs the training extra: pip install 'fgil[train]' ({e.name} is missing)") from None
 
-from fgil._fgil import FgilError, ParameterError, WeightsError
+from fgil._fgil import FgilError, ParameterError, RobotProfile, WeightsError
 from fgil.dataset import ChannelRule, DatasetConfig, Sequences, build_sequences, channels_metadata, normalization, read_manifest
 from fgil.export import export, give_output_mode
-from fgil.layout import INPUT_ORDER
+from fgil.layout import INPUT_ORDER, OUTPUT_ORDER, dof_names
 from fgil.models import PAPER_LSTM_SIZES, PAPER_MLP_SIZES, Lstm, Mlp
 from fgil.rollout import ROLLOUT_SET, score, teach_cases
 
@@ -300,7 +300,13 @@ class _Run:
         # folder, the warm start and the checkpoint to resume from.
         train_files, val_files, self.manifest = read_manifest(data_dir)
         _check_out_dir(out_dir, data_dir)
-        self.model = (Lstm if self.lstm else Mlp)(cfg.layer_sizes)
+        # The dataset's arm: its learned joints shape the network (5 and 6 values per joint in
+        # and out; the configured first and last sizes are the default arm's).
+        self.robot = _dataset_robot(data_dir, self.manifest)
+        dof = dof_names(self.robot)
+        self.cfg = cfg = replace(cfg, data=replace(cfg.data, dof_names=dof))
+        sizes = (len(INPUT_ORDER) * len(dof), *cfg.layer_sizes[1:-1], len(OUTPUT_ORDER) * len(dof))
+        self.model = (Lstm if self.lstm else Mlp)(sizes)
         if cfg.init_weights:
             _load_network(self.model, Path(cfg.init_weights))
         self.model = self.model.to(self.device)
@@ -451,11 +457,11 @@ class _Run:
     def rollout(self) -> dict:
         """Closed-loop score of the current weights on the validation rollout set."""
         self.out_dir.mkdir(parents=True, exist_ok=True)
-        cases = teach_cases(self.cache_dir)
+        cases = teach_cases(self.cache_dir, robot=self.robot)
         path = self.out_dir / f".rollout.{self.cfg.model}.{os.getpid()}.safetensors"
         self._export(self.model, path, {})
         try:
-            r = score(path, cases)
+            r = score(path, cases, robot=self.robot)
         finally:
             path.unlink(missing_ok=True)
         return {"rollout_iou": r.iou, "rollout_chamfer_mm": r.chamfer_mm, "rollout_faults": r.faults}
@@ -471,6 +477,8 @@ class _Run:
             path,
             **stats,
             channels=channels_metadata(self.stats, cfg.channels),
+            dof_names=cfg.data.dof_names,
+            robot=self.robot.name,
             nn_period_secs=cfg.data.dt_secs * cfg.data.stride,
             upper_chunk_steps=cfg.data.horizon,
             extra_metadata={"training": training},
@@ -842,6 +850,16 @@ def _check_checkpoint_tensors(path: Path, tensors: dict[str, torch.Tensor], want
             torch.Generator().set_state(tensors[name])  # a scratch generator: nothing is changed
         except (RuntimeError, ValueError, TypeError) as e:
             raise _bad_checkpoint(path, f"tensor '{name}' is not a state of torch's random generator ({str(e)[:100]})") from None
+
+
+def _dataset_robot(data_dir: Path, manifest: dict) -> RobotProfile:
+    """The arm a dataset was recorded on (its manifest's ``robot``, a built-in name or one
+    `RobotProfile` resolves; a hand-written manifest without one: the default arm)."""
+    name = manifest.get("robot", RobotProfile().name)
+    try:
+        return RobotProfile(name)
+    except FgilError as e:
+        raise ParameterError(f"{data_dir / 'manifest.json'}: robot {name!r}: {e}") from None
 
 
 def _check_out_dir(out_dir: Path, data_dir: Path) -> None:

@@ -24,9 +24,11 @@
   Project choices (not from ROBOTIS): the pen (pen_link, 20 g, 12 cm, radius 6 mm, a solid
   cylinder) lies on the gripper's approach axis (+x of end_effector_link), centred on the
   end-effector point, so it spans 6 cm back and 6 cm forward of it; pen_nib_link is its tip,
-  6 cm beyond end_effector_link (0.186 m from the joint4 axis), the tool point. end_effector_link,
-  pen_link and pen_nib_link all have the same orientation (x = approach). With
-  joint2 + joint3 + joint4 = pi/2 the approach axis, and so the pen, points straight down.
+  6 cm beyond end_effector_link (0.186 m from the joint4 axis), the tool point. end_effector_link
+  and pen_link have the same orientation (x = approach); pen_nib_link is pitched by pi/2 about
+  y so that its z is the approach axis, the nib frame convention of every FGIL arm (the pen
+  down is nib z along world -z, nib x along world -x). With joint2 + joint3 + joint4 = pi/2
+  the approach axis, and so the pen, points straight down.
 -->
 <robot name="open_manipulator_x_pen">
   <link name="link1">
@@ -192,12 +194,12 @@
     </collision>
   </link>
   <!-- The nib (project's own): the pen's tip, 0.06 m along the approach axis from the pen's
-       centre. A token 0.1 g point mass with the inertia of a 3 mm-radius solid sphere
+       centre, its z on the approach axis. A token 0.1 g point mass with the inertia of a 3 mm-radius solid sphere
        (2/5 m r^2 = 3.6e-10 kg m^2). -->
   <joint name="pen_nib_joint" type="fixed">
     <parent link="pen_link"/>
     <child link="pen_nib_link"/>
-    <origin xyz="0.06 0 0" rpy="0 0 0"/>
+    <origin xyz="0.06 0 0" rpy="0 1.5707963267948966 0"/>
   </joint>
   <link name="pen_nib_link">
     <inertial>

@@ -13,7 +13,7 @@ use std::path::PathBuf;
     about = "The CRANE-X7 in rapier writing on a whiteboard, logged to MCAP"
 )]
 pub struct Cli {
-    /// The arm: a robot profile's name (`assets/robots/NAME`, built in: crane_x7) or a folder
+    /// The arm: a robot profile's name (`assets/robots/NAME`, built in: crane_x7, open_manipulator_x) or a folder
     /// holding a profile.toml and its URDF.
     #[arg(long, global = true, default_value = fgil_core::robot::DEFAULT_ROBOT)]
     pub robot: String,

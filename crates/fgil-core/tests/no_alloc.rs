@@ -235,7 +235,7 @@ fn playback_force_free_and_bilateral_loops_do_not_allocate() {
     let friction = ObserverParams::from_profile(x7()).friction;
     let held = [
         (x7().locked()[0].0, 0.0),
-        (x7().gripper_axis(), x7().grip_rad()),
+        (x7().gripper_axis(), x7().grip_position()),
     ];
     let bilateral = BilateralController::new(params.clone(), params.clone()).unwrap();
     let drives = [
@@ -250,7 +250,7 @@ fn playback_force_free_and_bilateral_loops_do_not_allocate() {
         },
         Drive::Bilateral {
             controller: &bilateral,
-            leader_hold: Some((x7().gripper_axis(), x7().grip_rad(), &params)),
+            leader_hold: Some((x7().gripper_axis(), x7().grip_position(), &params)),
         },
     ];
     for (i, mut drive) in drives.into_iter().enumerate() {

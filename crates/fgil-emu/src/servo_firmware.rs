@@ -88,7 +88,7 @@ impl Firmware {
         let omega_rad_s = f64::from(t.i32_at(addr::PRESENT_VELOCITY)) * rpm_lsb;
         let m = t.servo.model;
         let tau = m.stall_torque_nm() * (duty - omega_rad_s / m.no_load_speed_rad_s());
-        t.servo.direction * tau
+        t.servo.joint_torque_nm(tau)
     }
 
     /// One period of the trapezoidal profile toward Goal Position.

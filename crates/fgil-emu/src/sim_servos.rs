@@ -68,12 +68,10 @@ impl SimServos {
             .true_state(&mut self.theta, &mut self.omega)
             .map_err(|e| e.to_string())?;
         let applied = self.plant.applied_torques();
-        let rpm_lsb =
-            fgil_core::robot::servo_model::VELOCITY_LSB_RPM * std::f64::consts::TAU / 60.0;
         for (i, t) in servos.iter_mut().enumerate() {
             let s = t.servo;
             let pos = s.pulse(self.theta[i]);
-            let vel = (s.direction * self.omega[i] / rpm_lsb).round() as i32;
+            let vel = s.velocity_raw(self.omega[i]);
             // the current that flows for the torque applied, at the servo's true constant
             let tau = applied.get(i).copied().unwrap_or(0.0) / self.torque_scale[i];
             let cur = s.current_raw(tau, f64::INFINITY);

@@ -164,6 +164,10 @@ pub struct Servo {
     /// Torque per ampere as the controller uses it [N·m/A] (the model's datasheet constant
     /// times the profile's `torque_constant_scale`).
     pub torque_constant_nm_per_a: f64,
+    /// Joint units per radian of the servo: 1 on a revolute joint it drives directly, the
+    /// linkage's m/rad on a prismatic one (the OpenMANIPULATOR-X's gripper). Every method
+    /// below is in joint units: rad and N·m, or m and N through the linkage.
+    pub joint_per_servo_rad: f64,
 }
 
 /// The servo map of an arm's profile, in the order of its axes: IDs, models, directions,
@@ -182,6 +186,7 @@ pub fn servo_map(profile: &Profile) -> Vec<Servo> {
                 zero_pulse: s.zero_pulse,
                 position_gains: [d, i, p],
                 torque_constant_nm_per_a: profile.torque_constant_nm_per_a(a),
+                joint_per_servo_rad: s.joint_per_servo_rad(),
             }
         })
         .collect()
@@ -207,15 +212,19 @@ pub fn makers_position_limits_pulse(profile: &Profile) -> Vec<(i32, i32)> {
 pub const PULSES_PER_REV: f64 = fgil_core::robot::servo_model::PULSES_PER_REV as f64;
 
 impl Servo {
-    /// Joint angle of a raw position [rad].
+    /// Joint angle of a raw position [rad, or m on a linkage].
     pub fn angle_rad(&self, raw: i32) -> f64 {
-        self.direction * f64::from(raw - self.zero_pulse) * std::f64::consts::TAU / PULSES_PER_REV
+        self.direction
+            * self.joint_per_servo_rad
+            * f64::from(raw - self.zero_pulse)
+            * std::f64::consts::TAU
+            / PULSES_PER_REV
     }
 
     /// Raw position of a joint angle [pulse].
     pub fn pulse(&self, angle_rad: f64) -> i32 {
-        (self.direction * angle_rad * PULSES_PER_REV / std::f64::consts::TAU).round() as i32
-            + self.zero_pulse
+        let servo_rad = self.direction * angle_rad / self.joint_per_servo_rad;
+        (servo_rad * PULSES_PER_REV / std::f64::consts::TAU).round() as i32 + self.zero_pulse
     }
 
     /// The joint range of the servo's Min and Max Position Limit [rad], lower first.
@@ -226,7 +235,12 @@ impl Servo {
 
     /// The torque of a Current Limit [N·m] (its magnitude).
     pub fn current_limit_nm(&self, raw: u16) -> f64 {
-        f64::from(raw) * CURRENT_LSB_A * self.torque_constant_nm_per_a
+        f64::from(raw) * CURRENT_LSB_A * self.torque_constant_nm_per_a / self.joint_per_servo_rad
+    }
+
+    /// The joint torque of a torque at the servo's horn [N·m, or N on a linkage].
+    pub fn joint_torque_nm(&self, servo_nm: f64) -> f64 {
+        self.direction * servo_nm / self.joint_per_servo_rad
     }
 
     /// The static stiffness of its position control at its [`Servo::position_gains`]
@@ -234,17 +248,30 @@ impl Servo {
     /// stall torque at 12 V (see `servo_firmware`). What a held joint sags under a load.
     pub fn position_stiffness_nm_per_rad(&self) -> f64 {
         let p = f64::from(self.position_gains[2]);
-        p / 128.0 / PWM_FULL * self.model.stall_torque_nm() * PULSES_PER_REV / std::f64::consts::TAU
+        let servo = p / 128.0 / PWM_FULL * self.model.stall_torque_nm() * PULSES_PER_REV
+            / std::f64::consts::TAU;
+        servo / (self.joint_per_servo_rad * self.joint_per_servo_rad)
     }
 
     /// Joint velocity of a raw velocity [rad/s].
     pub fn velocity_rad_s(&self, raw: i32) -> f64 {
-        self.direction * f64::from(raw) * VELOCITY_LSB_RPM * std::f64::consts::TAU / 60.0
+        self.direction
+            * self.joint_per_servo_rad
+            * f64::from(raw)
+            * VELOCITY_LSB_RPM
+            * std::f64::consts::TAU
+            / 60.0
+    }
+
+    /// Raw velocity of a joint velocity [0.229 rpm], rounded.
+    pub fn velocity_raw(&self, omega_rad_s: f64) -> i32 {
+        let servo_rad_s = self.direction * omega_rad_s / self.joint_per_servo_rad;
+        (servo_rad_s * 60.0 / (VELOCITY_LSB_RPM * std::f64::consts::TAU)).round() as i32
     }
 
     /// Joint torque of a raw current [N·m].
     pub fn torque_nm(&self, raw: i16) -> f64 {
-        self.direction * f64::from(raw) * CURRENT_LSB_A * self.torque_constant_nm_per_a
+        self.joint_torque_nm(f64::from(raw) * CURRENT_LSB_A * self.torque_constant_nm_per_a)
     }
 
     /// Raw goal current of a joint torque, rounded and clamped to `±limit_nm` first (a
@@ -254,7 +281,8 @@ impl Servo {
             return 0; // a NaN or negative limit would make `clamp` panic
         }
         let tau = (self.direction * tau_nm).clamp(-limit_nm, limit_nm);
-        let raw = tau / (CURRENT_LSB_A * self.torque_constant_nm_per_a);
+        let servo_nm = tau * self.joint_per_servo_rad;
+        let raw = servo_nm / (CURRENT_LSB_A * self.torque_constant_nm_per_a);
         raw.round().clamp(f64::from(i16::MIN), f64::from(i16::MAX)) as i16
     }
 }

@@ -91,8 +91,13 @@ pub fn plan_text(
     let path = nib_path(&chars, params, CONTROL_PERIOD_SECS);
     let robot = profile.robot()?;
     let every = fgil_core::schedule::NN_EVERY_TICKS as usize;
+    // an arm that holds only the pen's axis cannot hold its spin
+    let spin = match profile.pen_hold {
+        fgil_core::robot::PenHold::Full => params.spin,
+        fgil_core::robot::PenHold::Axis => crate::Spin::Free,
+    };
     let joints =
-        joint_path((profile, &robot), &board, &path, every, params.spin).map_err(|(i, why)| {
+        joint_path((profile, &robot), &board, &path, every, spin).map_err(|(i, why)| {
             let Some(p) = path.points.get(i) else {
                 return PlanError::Config(format!("cannot write {}: {why}", quoted(text)));
             };

@@ -51,7 +51,7 @@ fn the_planned_angles_respect_every_limit() {
             assert!(v.abs() <= joints[i].velocity, "axis {i}: {v} rad/s");
         }
         assert_eq!(row[x7().locked()[0].0], x7().locked()[0].1);
-        assert_eq!(row[x7().gripper_axis()], x7().grip_rad());
+        assert_eq!(row[x7().gripper_axis()], x7().grip_position());
     }
 }
 

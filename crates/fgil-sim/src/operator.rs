@@ -8,9 +8,13 @@
 //! F = K (p* − p) − D ṗ,        M = K_r · log(R* Rᵀ) − D_r ω
 //! ```
 //!
+//! (for an arm that holds only the pen's axis, `M = K_r · θ n − D_r ω⊥`: `θ n` the rotation
+//! taking the pen's axis onto the board's normal, `ω⊥` the angular velocity across the pen).
+//!
 //! with per-trial variation from a seed: speed, size, offset, pressing force, tremor.
 
 use crate::font::Stroke;
+use fgil_core::robot::PenHold;
 use nalgebra::{Rotation3, Vector3};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -191,23 +195,36 @@ impl Plan {
     }
 }
 
-/// The hand's wrench on the nib toward target `p_star`, orientation `r_star`.
-#[allow(clippy::too_many_arguments)]
+/// The hand's wrench on the nib toward target `p_star`, orientation `r_star`: with
+/// [`PenHold::Full`] the whole orientation, with [`PenHold::Axis`] only the pen's axis (tool
+/// z), neither twisting the pen about its axis nor damping that spin, which an arm with fewer
+/// than six nib axes cannot follow (the hand would fight the arm's position).
 pub fn hand_wrench(
     p: &OperatorParams,
-    p_star: &Vector3<f64>,
-    pos: &Vector3<f64>,
-    vel: &Vector3<f64>,
-    r_star: &Rotation3<f64>,
-    rot: &Rotation3<f64>,
-    omega: &Vector3<f64>,
+    (p_star, pos, vel): (&Vector3<f64>, &Vector3<f64>, &Vector3<f64>),
+    (r_star, rot, omega): (&Rotation3<f64>, &Rotation3<f64>, &Vector3<f64>),
+    hold: PenHold,
 ) -> (Vector3<f64>, Vector3<f64>) {
     let f = p.stiffness_n_per_m * (p_star - pos) - p.damping_ns_per_m * vel;
-    // Quaternions: the log of a rotation matrix product can hit acos(1 + ε) = NaN.
-    let e = (nalgebra::UnitQuaternion::from_rotation_matrix(r_star)
-        * nalgebra::UnitQuaternion::from_rotation_matrix(rot).inverse())
-    .scaled_axis();
-    let m = p.rot_stiffness_nm_per_rad * e - p.rot_damping_nms_per_rad * omega;
+    let (e, w) = match hold {
+        // Quaternions: the log of a rotation matrix product can hit acos(1 + ε) = NaN.
+        PenHold::Full => (
+            (nalgebra::UnitQuaternion::from_rotation_matrix(r_star)
+                * nalgebra::UnitQuaternion::from_rotation_matrix(rot).inverse())
+            .scaled_axis(),
+            *omega,
+        ),
+        PenHold::Axis => {
+            let (a, a_star) = (rot * Vector3::z(), r_star * Vector3::z());
+            let sin_e = a.cross(&a_star);
+            let angle = sin_e.norm().atan2(a.dot(&a_star));
+            let e = sin_e
+                .try_normalize(1e-12)
+                .map_or_else(Vector3::zeros, |n| n * angle);
+            (e, omega - a * a.dot(omega))
+        }
+    };
+    let m = p.rot_stiffness_nm_per_rad * e - p.rot_damping_nms_per_rad * w;
     (f, m)
 }
 

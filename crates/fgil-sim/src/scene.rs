@@ -117,7 +117,7 @@ pub fn run_trial(
     let params = ArmParams::from_profile(profile);
     let bilateral = BilateralController::new(params.clone(), params.clone())?;
     let friction = ObserverParams::from_profile(profile).friction;
-    let (gripper, grip_rad) = (profile.gripper_axis(), profile.grip_rad());
+    let (gripper, grip_rad) = (profile.gripper_axis(), profile.grip_position());
     let mut held = profile.locked();
     held.push((gripper, grip_rad));
     let safety = SafetyLimits::from_profile(profile, follower.joint_limits_rad());
@@ -184,6 +184,7 @@ fn demonstration_plant(
         variation: spec.variation,
         targets: plan.targets.clone(),
         arm: hand_arm,
+        pen_hold: spec.profile.pen_hold,
     });
     Ok((plant, follower.observer, leader_observer))
 }
@@ -208,6 +209,7 @@ pub fn bus_demonstration_arm(
             variation: spec.variation,
             targets: plan.targets.clone(),
             arm: FOLLOWER, // the only arm of its world
+            pen_hold: spec.profile.pen_hold,
         });
     }
     Ok(plant)

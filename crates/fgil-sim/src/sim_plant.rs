@@ -38,6 +38,8 @@ pub(crate) struct Hand {
     pub(crate) targets: Vec<Target>,
     /// The arm it holds (`FOLLOWER` or `LEADER`).
     pub(crate) arm: usize,
+    /// What of the pen's orientation it holds (the arm's profile says).
+    pub(crate) pen_hold: fgil_core::robot::PenHold,
 }
 
 impl SimArmPlant {
@@ -140,12 +142,9 @@ impl SimArmPlant {
         let rot = hp.rotation.to_rotation_matrix();
         let (f, m) = hand_wrench(
             &h.operator,
-            &p_star,
-            &hp.translation.vector,
-            &hv,
-            &pen_down(),
-            &rot,
-            &hw,
+            (&p_star, &hp.translation.vector, &hv),
+            (&pen_down(), &rot, &hw),
+            h.pen_hold,
         );
         b.add_force_at(&mut self.world, tool, &f, &hp.translation.vector);
         b.add_torque_on(&mut self.world, tool, &m);

@@ -16,16 +16,30 @@ fn x7() -> &'static fgil_core::robot::Profile {
     fgil_core::robot::Profile::default_ref()
 }
 
+/// The second built-in arm: four joints and a prismatic gripper, the pen's axis held.
+fn omx() -> fgil_core::robot::Profile {
+    fgil_core::robot::Profile::builtin("open_manipulator_x").unwrap()
+}
+
 fn run(mode: Mode, strokes: Vec<Vec<[f64; 2]>>, operator: OperatorParams) -> TrialSummary {
+    run_on(x7(), mode, strokes, operator)
+}
+
+fn run_on(
+    profile: &fgil_core::robot::Profile,
+    mode: Mode,
+    strokes: Vec<Vec<[f64; 2]>>,
+    operator: OperatorParams,
+) -> TrialSummary {
     let spec = TrialSpec {
-        profile: x7().clone(),
+        profile: profile.clone(),
         mode,
         strokes,
-        board: BoardParams::at_height(&x7().board, 0.01).unwrap(),
+        board: BoardParams::at_height(&profile.board, 0.01).unwrap(),
         operator,
         variation: Variation::none(),
         log_timing: false,
-        plant: PlantParams::from_profile(x7()),
+        plant: PlantParams::from_profile(profile),
     };
     let dir = tempfile::tempdir().unwrap();
     let mut log = TrialLog::create(&dir.path().join("t.mcap"), &BTreeMap::new()).unwrap();
@@ -104,4 +118,46 @@ fn direct_teaching_draws_a_continuous_circle() {
         "peak {}",
         s.peak_normal_n
     );
+}
+
+/// The second arm (a folder of data, no code of its own) teaches and teleoperates as the
+/// first does: a continuous circle taught by hand with the pen's axis held, a bilateral pair
+/// that tracks in free motion and balances forces in contact, its RFOB reading the contact.
+#[test]
+fn the_second_arm_teaches_and_teleoperates() {
+    let s = run_on(
+        &omx(),
+        Mode::DirectTeaching,
+        fgil_sim::font::shape_strokes("circle").unwrap(),
+        OperatorParams::default(),
+    );
+    assert!(s.ink_ticks > 1300, "ink ticks {}", s.ink_ticks);
+    assert!(
+        s.peak_normal_n > 1.0 && s.peak_normal_n < 5.0,
+        "peak {}",
+        s.peak_normal_n
+    );
+    let (strokes, op) = press_and_hold();
+    let s = run_on(&omx(), Mode::Bilateral, strokes, op);
+    let err = (s.steady_rfob_normal_n - s.steady_true_normal_n).abs() / s.steady_true_normal_n;
+    println!(
+        "second arm: free-motion max |θ_l − θ_f| = {:.4} rad; contact residual {:.3}; \
+         RFOB {:.3} N vs true {:.3} N",
+        s.max_free_tracking_rad,
+        s.action_reaction_residual,
+        s.steady_rfob_normal_n,
+        s.steady_true_normal_n
+    );
+    assert!(s.steady_ticks > 300, "only {} steady ticks", s.steady_ticks);
+    assert!(
+        s.max_free_tracking_rad < 0.02,
+        "tracking {:.4} rad",
+        s.max_free_tracking_rad
+    );
+    assert!(
+        s.action_reaction_residual < 0.2,
+        "residual {:.3}",
+        s.action_reaction_residual
+    );
+    assert!(err < 0.15, "RFOB off by {:.1} %", 100.0 * err);
 }

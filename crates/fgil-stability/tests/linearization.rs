@@ -117,7 +117,7 @@ impl Rig {
         let mut world = physics_world(DT, 1);
         let mut params = PlantParams::from_profile(x7());
         params.coulomb_nm.fill(0.0); // sticking is not linear; the model leaves it out
-        params.encoder_pulses_per_rev = 0;
+        params.encoder_resolution.fill(0.0);
         let mut arm = ArmBodies::build(
             &mut world,
             x7().urdf_text.as_str(),

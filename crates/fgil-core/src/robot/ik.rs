@@ -355,7 +355,7 @@ mod tests {
             0.1,
             -0.7,
             0.05,
-            crate::robot::Profile::default_ref().grip_rad(),
+            crate::robot::Profile::default_ref().grip_position(),
         ];
         let pose = robot.forward_kinematics(&want).unwrap();
         let seed = crate::robot::Profile::default_ref().ik_seed_rad();

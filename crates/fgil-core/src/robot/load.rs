@@ -305,6 +305,7 @@ fn joint_info(j: &urdf_rs::Joint, source: &str) -> Result<JointInfo> {
         velocity: j.limit.velocity,
         damping,
         friction,
+        prismatic: j.joint_type == urdf_rs::JointType::Prismatic,
     })
 }
 

@@ -14,7 +14,7 @@ pub mod servo_model;
 mod urdf_checks;
 
 pub use dynamics::Workspace;
-pub use profile::{AxisRole, Profile, DEFAULT_ROBOT};
+pub use profile::{AxisRole, PenHold, Profile, DEFAULT_ROBOT};
 
 use nalgebra::{Isometry3, Matrix3, Vector3};
 
@@ -70,6 +70,8 @@ pub struct JointInfo {
     pub damping: f64,
     /// URDF `<dynamics friction>` [N·m].
     pub friction: f64,
+    /// A prismatic joint (its coordinate in m, its effort in N), else revolute.
+    pub prismatic: bool,
 }
 
 /// A rigid-body model of a robot with a tool point.

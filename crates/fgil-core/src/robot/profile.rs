@@ -15,7 +15,7 @@ mod sections;
 
 pub use axis::{AxisProfile, AxisRole, ExcitationSpec, ServoSpec};
 pub use check::MAX_AXES;
-pub use sections::{BoardPlacement, SafetyProfile};
+pub use sections::{BoardPlacement, PenHold, SafetyProfile};
 
 use crate::error::{CoreError, Result};
 use serde::Deserialize;
@@ -25,11 +25,18 @@ use std::path::Path;
 pub const DEFAULT_ROBOT: &str = "crane_x7";
 
 /// The profiles built into the binaries: (name, profile.toml, URDF).
-const BUILTIN: [(&str, &str, &str); 1] = [(
-    "crane_x7",
-    include_str!("../../../../assets/robots/crane_x7/profile.toml"),
-    include_str!("../../../../assets/robots/crane_x7/crane_x7_pen.urdf"),
-)];
+const BUILTIN: [(&str, &str, &str); 2] = [
+    (
+        "crane_x7",
+        include_str!("../../../../assets/robots/crane_x7/profile.toml"),
+        include_str!("../../../../assets/robots/crane_x7/crane_x7_pen.urdf"),
+    ),
+    (
+        "open_manipulator_x",
+        include_str!("../../../../assets/robots/open_manipulator_x/profile.toml"),
+        include_str!("../../../../assets/robots/open_manipulator_x/open_manipulator_x_pen.urdf"),
+    ),
+];
 
 /// An arm and its writing set-up, validated.
 #[derive(Debug, Clone, PartialEq, Deserialize)]
@@ -52,6 +59,8 @@ pub struct Profile {
     pub command_limit_margin_rad: f64,
     /// The factor the controller applies to the datasheet torque constant [–].
     pub torque_constant_scale: f64,
+    /// What of the pen-down orientation the arm holds.
+    pub pen_hold: PenHold,
     /// The safety supervisor's thresholds.
     pub safety: SafetyProfile,
     /// The board's placement.

@@ -2,6 +2,7 @@
 //! What the emulated-bus tests share: the emulator on a pseudo-terminal in a thread, the
 //! simulated arm behind it, a taught record, the driver connected for a run, one run.
 
+use fgil_core::robot::Profile;
 use fgil_core::schedule::WallClock;
 use fgil_core::session::RunSettings;
 use fgil_emu::emulator::{Backend, Emulator, Faults, ServoTable};
@@ -63,16 +64,21 @@ pub fn serve<B: Backend + Send + 'static>(
     faults: Faults,
     stop: Arc<AtomicBool>,
 ) -> (TTYPort, Served<B>) {
+    serve_on(x7().clone(), backend, faults, stop)
+}
+
+/// [`serve`] with the servos of `profile`'s arm.
+pub fn serve_on<B: Backend + Send + 'static>(
+    profile: Profile,
+    backend: impl FnOnce(&mut [ServoTable]) -> B + Send + 'static,
+    faults: Faults,
+    stop: Arc<AtomicBool>,
+) -> (TTYPort, Served<B>) {
     let (ours, theirs) = TTYPort::pair().unwrap();
     let handle = std::thread::spawn(move || {
-        let mut tables = ServoTable::of_arm(x7());
+        let mut tables = ServoTable::of_arm(&profile);
         let b = backend(&mut tables);
-        let mut emu = Emulator::new(
-            theirs,
-            &fgil_hw::table::servo_map(fgil_core::robot::Profile::default_ref()),
-            b,
-            faults,
-        );
+        let mut emu = Emulator::new(theirs, &fgil_hw::table::servo_map(&profile), b, faults);
         emu.servos = tables;
         emu.run(&stop).unwrap();
         emu
@@ -86,9 +92,14 @@ pub fn teach(dir: &Path) -> PathBuf {
 
 /// A direct teaching of the study's `shape` (seed 1) in the simulator, into `dir`.
 pub fn teach_shape(dir: &Path, shape: &str) -> PathBuf {
+    teach_shape_on(x7(), dir, shape)
+}
+
+/// [`teach_shape`] on `profile`'s arm.
+pub fn teach_shape_on(profile: &Profile, dir: &Path, shape: &str) -> PathBuf {
     use fgil_study::session::{run_job, Drawing, TrialJob};
     let out = dir.join(format!("{shape}.mcap"));
-    let job = TrialJob::direct_teaching(x7(), Drawing::Shape(shape.into()), 0.0, 1, out.clone());
+    let job = TrialJob::direct_teaching(profile, Drawing::Shape(shape.into()), 0.0, 1, out.clone());
     run_job(&job, &AtomicBool::new(false)).unwrap();
     out
 }
@@ -103,10 +114,18 @@ pub fn lower() -> fgil_core::runtime::LowerLayer {
 
 /// The simulated arm of a run of `upper` (seed 0, h = 0) behind emulated servos.
 pub fn sim_backend(upper: &Path) -> impl FnOnce(&mut [ServoTable]) -> SimServos + Send + 'static {
-    let record = UpperRecord::read(upper, x7()).unwrap();
+    sim_backend_on(x7().clone(), upper)
+}
+
+/// [`sim_backend`] of `profile`'s arm.
+pub fn sim_backend_on(
+    profile: Profile,
+    upper: &Path,
+) -> impl FnOnce(&mut [ServoTable]) -> SimServos + Send + 'static {
+    let record = UpperRecord::read(upper, &profile).unwrap();
     move |tables| {
-        let (plant, _) =
-            setup_plant(x7(), &record, 0.0, &RunVariation::from_seed(0, x7())).unwrap();
+        let v = RunVariation::from_seed(0, &profile);
+        let (plant, _) = setup_plant(&profile, &record, 0.0, &v).unwrap();
         SimServos::new(plant, tables).unwrap()
     }
 }
@@ -130,8 +149,17 @@ pub fn run_plant(port: TTYPort) -> DxlPlant<TTYPort> {
 
 /// [`run_plant`] with its settings edited by `edit` first.
 pub fn run_plant_with(port: TTYPort, edit: impl FnOnce(&mut DriverParams)) -> DxlPlant<TTYPort> {
-    let robot = x7().robot().unwrap();
-    let mut params = DriverParams::from_profile(x7(), &robot);
+    run_plant_on(x7(), port, edit)
+}
+
+/// [`run_plant_with`] of `profile`'s arm.
+pub fn run_plant_on(
+    profile: &Profile,
+    port: TTYPort,
+    edit: impl FnOnce(&mut DriverParams),
+) -> DxlPlant<TTYPort> {
+    let robot = profile.robot().unwrap();
+    let mut params = DriverParams::from_profile(profile, &robot);
     // the test machine is not real time: a single stall is not what these tests are about
     // (the late-tick rule still stands, and the slow-bus test trips it)
     params.max_gap_secs = 0.5;
@@ -170,15 +198,31 @@ pub fn run_record_into(
     Emulator<TTYPort, SimServos>,
     Result<(), String>,
 ) {
+    run_record_on(x7(), (upper, record), lower, faults, log_path)
+}
+
+/// [`run_record_into`] on `profile`'s arm.
+pub fn run_record_on(
+    profile: &Profile,
+    (upper, record): (&Path, &UpperRecord),
+    lower: Option<fgil_core::runtime::LowerLayer>,
+    faults: Faults,
+    log_path: &Path,
+) -> (
+    Result<HwOutcome, String>,
+    Emulator<TTYPort, SimServos>,
+    Result<(), String>,
+) {
     let _one = serial();
     let stop = Arc::new(AtomicBool::new(false));
-    let (port, emu) = serve(sim_backend(upper), faults, stop.clone());
+    let backend = sim_backend_on(profile.clone(), upper);
+    let (port, emu) = serve_on(profile.clone(), backend, faults, stop.clone());
     // the late-tick rule is what a slow bus trips (`a_slow_bus_misses_deadlines_and_stops`);
     // elsewhere a loaded test machine's late periods are not what the test is about (with
     // both cores busy 38 of 42 ticks came late and a run stopped on the rule before the
     // servo's fault it tests); the 0.5 s gap still stands
     let lax_deadline = faults.delay.is_zero();
-    let mut plant = run_plant_with(port, |p| {
+    let mut plant = run_plant_on(profile, port, |p| {
         if lax_deadline {
             p.max_late_ticks = 1000;
         }

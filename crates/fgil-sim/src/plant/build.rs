@@ -114,6 +114,7 @@ fn check_lengths(params: &PlantParams, n_axes: usize) -> SimResult<()> {
         ("armature_kgm2", params.armature_kgm2.len()),
         ("viscous_nms_per_rad", params.viscous_nms_per_rad.len()),
         ("coulomb_nm", params.coulomb_nm.len()),
+        ("encoder_resolution", params.encoder_resolution.len()),
         ("tau_max_nm", params.tau_max_nm.len()),
     ] {
         if len != n_axes {
@@ -243,7 +244,7 @@ fn insert_joints(
             .parent_group
             .ok_or_else(|| SimError::Urdf(format!("{} has no parent", g.link)))?;
         let axis = Vector3::new(j.axis.xyz[0], j.axis.xyz[1], j.axis.xyz[2]).normalize();
-        let joint = revolute_joint(&g.parent_from_link, &axis, j)?;
+        let joint = movable_joint(&g.parent_from_link, &axis, j)?;
         world
             .insert_multibody_joint(handles[pg], handles[gi], joint)
             .ok_or_else(|| SimError::Urdf(format!("joint {} closes a loop", j.name)))?;
@@ -287,6 +288,7 @@ fn actuated_axes(
             child: handles[gi],
             parent: handles[groups[gi].parent_group.unwrap_or(0)],
             axis_in_child: Vector3::new(j.axis.xyz[0], j.axis.xyz[1], j.axis.xyz[2]).normalize(),
+            prismatic: j.joint_type == urdf_rs::JointType::Prismatic,
             link_id: link_id(world, handles[gi])?,
         });
     }
@@ -322,20 +324,18 @@ fn mimic_couplings(
     Ok(couplings)
 }
 
-/// A revolute multibody joint reproducing URDF's `child = parent · origin · Rot(axis, q)`:
-/// rapier rotates about the joint frame's x axis, so both frames carry the rotation taking x
-/// to the URDF axis.
-fn revolute_joint(
+/// A revolute or prismatic multibody joint reproducing URDF's `child = parent · origin ·
+/// Rot(axis, q)` (or `· Trans(axis · q)`): rapier turns about and slides along the joint
+/// frame's x axis, so both frames carry the rotation taking x to the URDF axis.
+fn movable_joint(
     parent_from_joint: &Isometry3<f64>,
     axis: &Vector3<f64>,
     j: &urdf_rs::Joint,
 ) -> SimResult<GenericJoint> {
-    if !matches!(
-        j.joint_type,
-        urdf_rs::JointType::Revolute | urdf_rs::JointType::Continuous
-    ) {
+    use urdf_rs::JointType as T;
+    if !matches!(j.joint_type, T::Revolute | T::Continuous | T::Prismatic) {
         return Err(SimError::Urdf(format!(
-            "joint `{}`: only revolute joints are simulated",
+            "joint `{}`: only revolute and prismatic joints are simulated",
             j.name
         )));
     }
@@ -346,11 +346,25 @@ fn revolute_joint(
     let frame1 = parent_from_joint
         * nalgebra::Isometry3::from_parts(nalgebra::Translation3::identity(), x_to_axis);
     let frame2 = nalgebra::Isometry3::from_parts(nalgebra::Translation3::identity(), x_to_axis);
-    let mut b = RevoluteJointBuilder::new(rapier3d_f64::math::Vector::X).contacts_enabled(false);
-    if matches!(j.joint_type, urdf_rs::JointType::Revolute) && j.limit.lower < j.limit.upper {
-        b = b.limits([j.limit.lower, j.limit.upper]);
-    }
-    let mut joint: GenericJoint = b.build().into();
+    let limited = j.joint_type != T::Continuous && j.limit.lower < j.limit.upper;
+    let limits = [j.limit.lower, j.limit.upper];
+    let x = rapier3d_f64::math::Vector::X;
+    let mut joint: GenericJoint = match j.joint_type {
+        T::Prismatic => {
+            let b = PrismaticJointBuilder::new(x).contacts_enabled(false);
+            match limited {
+                true => b.limits(limits).build().into(),
+                false => b.build().into(),
+            }
+        }
+        _ => {
+            let b = RevoluteJointBuilder::new(x).contacts_enabled(false);
+            match limited {
+                true => b.limits(limits).build().into(),
+                false => b.build().into(),
+            }
+        }
+    };
     joint.set_local_frame1(pose_to_glam(&frame1));
     joint.set_local_frame2(pose_to_glam(&frame2));
     Ok(joint)

@@ -8,7 +8,9 @@
 //!
 //! Per step `k` with period `dt`: the torques written since the last step are saturated to
 //! `±τ_max`, applied as equal and opposite torques about the joint's world axis on the child
-//! and parent bodies, rapier integrates, and the encoders quantize `θ` to 4096 pulses/rev.
+//! and parent bodies (a prismatic joint's as equal and opposite forces along it), rapier
+//! integrates, and the encoders quantize `θ` to one pulse of the servo's 4096 per turn
+//! (through the linkage of a prismatic axis).
 
 use crate::convert::{pose_to_na, to_glam, to_na};
 use crate::error::{SimError, SimResult};
@@ -27,8 +29,9 @@ pub struct PlantParams {
     pub coulomb_nm: Vec<f64>,
     /// Torque saturation [N·m].
     pub tau_max_nm: Vec<f64>,
-    /// Encoder resolution [pulses per revolution]; 0 disables quantization.
-    pub encoder_pulses_per_rev: u32,
+    /// One encoder pulse of each axis [rad, or m on a prismatic axis's linkage]; 0 reads that
+    /// axis unquantized.
+    pub encoder_resolution: Vec<f64>,
     /// How `<mimic>` joints are simulated.
     pub mimic: MimicMode,
     /// The link the board pushes on and the operator's hand holds: the pen's nib.
@@ -53,15 +56,15 @@ impl PlantParams {
     pub fn from_profile(p: &fgil_core::robot::Profile) -> Self {
         // Project choices, not the lab's: 60 % of J_n is the rotor (the XM430's reduction
         // 353.5 makes it dominate); 0.02 N·m of Coulomb friction (the lab models none, the
-        // URDF's 0.2 N·m is a Gazebo tag).
+        // URDF's 0.2 N·m is a Gazebo tag), at the servo: a linkage's axis sees it through it.
         const ARMATURE_SHARE_OF_J_N: f64 = 0.6;
         const COULOMB_NM: f64 = 0.02;
         Self {
             armature_kgm2: p.per_axis(|a| ARMATURE_SHARE_OF_J_N * a.nominal_inertia_kgm2),
             viscous_nms_per_rad: p.per_axis(|a| a.viscous_nms_per_rad),
-            coulomb_nm: vec![COULOMB_NM; p.n_axes()],
+            coulomb_nm: p.per_axis(|a| COULOMB_NM / a.servo.joint_per_servo_rad()),
             tau_max_nm: p.torque_limits_nm(),
-            encoder_pulses_per_rev: fgil_core::robot::servo_model::PULSES_PER_REV,
+            encoder_resolution: p.encoder_resolution(),
             mimic: MimicMode::Rigid,
             tool_link: p.tool_link.clone(),
         }
@@ -75,6 +78,8 @@ struct Axis {
     parent: RigidBodyHandle,
     /// Joint axis in the child body's frame.
     axis_in_child: Vector3<f64>,
+    /// A prismatic joint (its coordinate a length, driven by a force), else revolute.
+    prismatic: bool,
     link_id: usize,
 }
 
@@ -150,7 +155,7 @@ impl ArmBodies {
         for (a, out) in self.axes.iter().zip(theta_rad.iter_mut()) {
             *out = mb
                 .link(a.link_id)
-                .map(|l| l.joint().coords()[3])
+                .map(|l| l.joint().coords()[if a.prismatic { 0 } else { 3 }])
                 .unwrap_or(0.0);
         }
         Ok(())
@@ -172,9 +177,8 @@ impl ArmBodies {
     /// Encoder angles: θ quantized to the encoder's resolution.
     pub fn encoder_angles(&self, world: &PhysicsWorld, theta_rad: &mut [f64]) -> SimResult<()> {
         self.true_angles(world, theta_rad)?;
-        if self.params.encoder_pulses_per_rev > 0 {
-            let res = std::f64::consts::TAU / f64::from(self.params.encoder_pulses_per_rev);
-            for t in theta_rad.iter_mut() {
+        for (t, &res) in theta_rad.iter_mut().zip(&self.params.encoder_resolution) {
+            if res > 0.0 {
                 *t = (*t / res).round() * res;
             }
         }
@@ -221,11 +225,16 @@ impl ArmBodies {
                 continue;
             };
             let w = child.position().rotation * to_glam(&a.axis_in_child);
-            if let Some(b) = world.bodies.get_mut(a.child) {
-                b.add_torque(w * tau, false);
-            }
-            if let Some(b) = world.bodies.get_mut(a.parent) {
-                b.add_torque(-w * tau, false);
+            // a prismatic joint's force pair acts on one line, through the child's joint
+            // origin (its body origin): no moment on the pair
+            let at = child.position().translation;
+            for (h, sign) in [(a.child, 1.0), (a.parent, -1.0)] {
+                if let Some(b) = world.bodies.get_mut(h) {
+                    match a.prismatic {
+                        true => b.add_force_at_point(w * (sign * tau), at, false),
+                        false => b.add_torque(w * (sign * tau), false),
+                    }
+                }
             }
         }
     }

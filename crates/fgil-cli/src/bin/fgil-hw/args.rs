@@ -8,7 +8,7 @@ use std::path::PathBuf;
 #[derive(Parser)]
 #[command(version, about)]
 pub struct Cli {
-    /// The arm: a robot profile's name (`assets/robots/NAME`, built in: crane_x7) or a folder
+    /// The arm: a robot profile's name (`assets/robots/NAME`, built in: crane_x7, open_manipulator_x) or a folder
     /// holding a profile.toml, its URDF and its servo map.
     #[arg(long, global = true, default_value = fgil_core::robot::DEFAULT_ROBOT)]
     pub robot: String,

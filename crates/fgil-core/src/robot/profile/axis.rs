@@ -36,9 +36,22 @@ pub struct ServoSpec {
     /// The goal-current clamp of the controller [2.69 mA]: with the model's torque constant
     /// and the profile's `torque_constant_scale`, the axis's torque limit.
     pub goal_current_clamp_raw: u16,
+    /// A prismatic axis only: the linkage from the servo's horn to the joint, metres of joint
+    /// travel per radian of the servo (its magnitude; `direction` carries the sign). A
+    /// revolute axis is driven directly (one radian per radian) and has none.
+    pub linkage_m_per_rad: Option<f64>,
 }
 
-/// One controlled axis, as a profile's `[[axes]]` entry holds it.
+impl ServoSpec {
+    /// Joint units (rad, or m on a linkage) per radian of the servo.
+    pub fn joint_per_servo_rad(&self) -> f64 {
+        self.linkage_m_per_rad.unwrap_or(1.0)
+    }
+}
+
+/// One controlled axis, as a profile's `[[axes]]` entry holds it. The keys name a revolute
+/// axis's units; a prismatic axis (a linear gripper) takes the same keys in its linear units
+/// (kg, N·s/m, m/s; the IK and pose angles in m), as the rigid-body model does.
 #[derive(Debug, Clone, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct AxisProfile {
@@ -48,8 +61,10 @@ pub struct AxisProfile {
     pub role: AxisRole,
     /// The angle a locked axis is held at [rad] (locked axes only).
     pub locked_angle_rad: Option<f64>,
-    /// The angle that holds the pen [rad] (the gripper only).
+    /// The angle that holds the pen [rad] (a revolute gripper only).
     pub grip_rad: Option<f64>,
+    /// The opening that holds the pen [m] (a prismatic gripper only).
+    pub grip_m: Option<f64>,
     /// Nominal inertia J_n of the observers and the laws [kg·m²].
     pub nominal_inertia_kgm2: f64,
     /// Position gain of the 4-channel and hold laws [1/s²].
@@ -94,7 +109,7 @@ impl AxisProfile {
     /// validation requires each role's own key).
     fn pose_angle_rad(&self, arm_rad: Option<f64>) -> f64 {
         match self.role {
-            AxisRole::Gripper => self.grip_rad.unwrap_or(0.0),
+            AxisRole::Gripper => self.grip_rad.or(self.grip_m).unwrap_or(0.0),
             AxisRole::Locked => self.locked_angle_rad.unwrap_or(0.0),
             AxisRole::Arm => arm_rad.unwrap_or(0.0),
         }

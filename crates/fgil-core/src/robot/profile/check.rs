@@ -99,21 +99,20 @@ fn check_axis(key: &str, a: &AxisProfile) -> Result<(), Refusal> {
     let (needs, forbids): (&[&str], &[&str]) = match a.role {
         AxisRole::Arm => (
             &["ik_seed_rad", "park_rad"],
-            &["locked_angle_rad", "grip_rad"],
+            &["locked_angle_rad", "grip_rad", "grip_m"],
         ),
         AxisRole::Locked => (
             &["locked_angle_rad"],
-            &["grip_rad", "ik_seed_rad", "park_rad"],
+            &["grip_rad", "grip_m", "ik_seed_rad", "park_rad"],
         ),
-        AxisRole::Gripper => (
-            &["grip_rad"],
-            &["locked_angle_rad", "ik_seed_rad", "park_rad"],
-        ),
+        // Its grip_rad or grip_m, by its joint's kind: checked against the URDF.
+        AxisRole::Gripper => (&[], &["locked_angle_rad", "ik_seed_rad", "park_rad"]),
     };
     let value = |f: &str| match f {
         "ik_seed_rad" => a.ik_seed_rad,
         "park_rad" => a.park_rad,
         "locked_angle_rad" => a.locked_angle_rad,
+        "grip_m" => a.grip_m,
         _ => a.grip_rad,
     };
     for f in needs {
@@ -126,6 +125,11 @@ fn check_axis(key: &str, a: &AxisProfile) -> Result<(), Refusal> {
         return Err((k(f), format!("a {:?} axis has none", a.role)));
     }
     for (f, v) in [("ik_seed_rad", a.ik_seed_rad), ("park_rad", a.park_rad)] {
+        if let Some(v) = v {
+            finite(&k(f), v)?;
+        }
+    }
+    for (f, v) in [("grip_rad", a.grip_rad), ("grip_m", a.grip_m)] {
         if let Some(v) = v {
             finite(&k(f), v)?;
         }
@@ -169,6 +173,9 @@ fn check_servo(key: &str, a: &AxisProfile) -> Result<(), Refusal> {
             format!("[{lo}, {hi}] must be increasing within 0..{PULSES_PER_REV}"),
         ));
     }
+    if let Some(r) = s.linkage_m_per_rad {
+        positive(&k("linkage_m_per_rad"), r)?;
+    }
     let max = s.model.default_current_limit_raw();
     if s.goal_current_clamp_raw == 0 || s.goal_current_clamp_raw > max {
         return Err((
@@ -181,6 +188,45 @@ fn check_servo(key: &str, a: &AxisProfile) -> Result<(), Refusal> {
         ));
     }
     Ok(())
+}
+
+/// The keys a joint's kind asks for: a prismatic axis's servo drives it through a linkage and
+/// a prismatic gripper grips at an opening in m; a revolute one has neither.
+fn check_joint_kind(key: &str, a: &AxisProfile, prismatic: bool) -> Result<(), Refusal> {
+    let kind = if prismatic { "prismatic" } else { "revolute" };
+    let (grip, wrong) = match prismatic {
+        true => ("grip_m", "grip_rad"),
+        false => ("grip_rad", "grip_m"),
+    };
+    let has_linkage = a.servo.linkage_m_per_rad.is_some();
+    if has_linkage != prismatic {
+        let why = match prismatic {
+            true => format!(
+                "joint {:?} is prismatic: its servo needs a linkage",
+                a.joint
+            ),
+            false => format!(
+                "joint {:?} is revolute: its servo drives it directly",
+                a.joint
+            ),
+        };
+        return Err((format!("{key}.servo.linkage_m_per_rad"), why));
+    }
+    let (wanted, other) = match prismatic {
+        true => (a.grip_m, a.grip_rad),
+        false => (a.grip_rad, a.grip_m),
+    };
+    match (a.role, wanted, other) {
+        (_, _, Some(_)) => Err((
+            format!("{key}.{wrong}"),
+            format!("joint {:?} is {kind}: its grip is {grip}", a.joint),
+        )),
+        (AxisRole::Gripper, None, None) => Err((
+            format!("{key}.{grip}"),
+            format!("the gripper on {kind} joint {:?} needs it", a.joint),
+        )),
+        _ => Ok(()),
+    }
 }
 
 fn check_roles_and_servos(p: &Profile) -> Result<(), Refusal> {
@@ -224,7 +270,10 @@ fn check_roles_and_servos(p: &Profile) -> Result<(), Refusal> {
 }
 
 fn check_urdf(p: &Profile) -> Result<(), Refusal> {
-    p.robot().map_err(|e| ("urdf".to_string(), e.to_string()))?;
+    let robot = p.robot().map_err(|e| ("urdf".to_string(), e.to_string()))?;
+    for (i, (a, j)) in p.axes.iter().zip(robot.joints()).enumerate() {
+        check_joint_kind(&format!("axes[{i}]"), a, j.prismatic)?;
+    }
     match crate::robot::pen_urdf::pen_mass_kg(&p.urdf_text) {
         Some(m) if (m - p.pen_mass_kg).abs() <= 1e-9 => Ok(()),
         Some(m) => Err((

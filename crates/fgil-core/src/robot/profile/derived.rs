@@ -3,7 +3,7 @@
 
 use super::{AxisProfile, AxisRole, Profile};
 use crate::error::Result;
-use crate::robot::servo_model::CURRENT_LSB_A;
+use crate::robot::servo_model::{CURRENT_LSB_A, PULSES_PER_REV};
 use crate::robot::Robot;
 
 impl Profile {
@@ -57,9 +57,9 @@ impl Profile {
             .unwrap_or(0)
     }
 
-    /// The angle that holds the pen [rad].
-    pub fn grip_rad(&self) -> f64 {
-        self.axes[self.gripper_axis()].grip_rad.unwrap_or(0.0)
+    /// The gripper's position that holds the pen [rad, or m for a prismatic gripper].
+    pub fn grip_position(&self) -> f64 {
+        self.axes[self.gripper_axis()].seed_rad()
     }
 
     /// The start-pose IK's seed [rad].
@@ -72,14 +72,22 @@ impl Profile {
         self.per_axis(AxisProfile::park_pose_rad)
     }
 
-    /// The controller's torque limit of each axis [N·m]: its goal-current clamp times its
-    /// model's torque constant times [`Profile::torque_constant_scale`].
+    /// The controller's torque limit of each axis [N·m, or N on a linkage]: its goal-current
+    /// clamp times its model's torque constant times [`Profile::torque_constant_scale`],
+    /// through the linkage of a prismatic axis.
     pub fn torque_limits_nm(&self) -> Vec<f64> {
         self.per_axis(|a| {
             f64::from(a.servo.goal_current_clamp_raw)
                 * CURRENT_LSB_A
                 * self.torque_constant_nm_per_a(a)
+                / a.servo.joint_per_servo_rad()
         })
+    }
+
+    /// One encoder pulse of each axis [rad, or m on a linkage].
+    pub fn encoder_resolution(&self) -> Vec<f64> {
+        let rad_per_pulse = std::f64::consts::TAU / f64::from(PULSES_PER_REV);
+        self.per_axis(|a| rad_per_pulse * a.servo.joint_per_servo_rad())
     }
 
     /// Torque per ampere of an axis's servo as the controller uses it [N·m/A].

@@ -16,6 +16,20 @@ pub struct SafetyProfile {
     pub saturation_window_secs: f64,
 }
 
+/// How the arm holds the pen against the board: what its start pose, its planned joint paths
+/// and the simulated operator's hand prescribe of the nib frame's orientation.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum PenHold {
+    /// The whole pen-down orientation (an arm with six or more nib axes: the CRANE-X7's
+    /// six, the paper's).
+    Full,
+    /// Only the pen's axis, along the board's normal; its spin about that axis is free (an
+    /// arm with fewer: the OpenMANIPULATOR-X's four place the nib and point the pen, and the
+    /// spin follows the base's yaw).
+    Axis,
+}
+
 /// Where the board stands in the URDF's root frame.
 #[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]

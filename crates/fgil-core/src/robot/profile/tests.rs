@@ -14,7 +14,7 @@ fn the_crane_x7_profile_is_the_arm_the_study_ran_on() {
     assert_eq!(p.learned_axes(), [0, 1, 3, 4, 5, 6, 7]);
     assert_eq!(p.nib_axes(), [0, 1, 3, 4, 5, 6]);
     assert_eq!(p.locked(), [(2, 0.0)]);
-    assert_eq!((p.gripper_axis(), p.grip_rad()), (7, 0.2));
+    assert_eq!((p.gripper_axis(), p.grip_position()), (7, 0.2));
     assert_eq!(
         p.ik_seed_rad(),
         [0.0, -0.35, 0.0, -2.2, 0.0, -0.6, 0.0, 0.2]
@@ -188,7 +188,61 @@ fn a_folder_is_a_profile() {
     std::fs::remove_dir_all(&dir).unwrap();
     let e = Profile::resolve("no_such_arm").unwrap_err().to_string();
     assert!(
-        e.contains("no built-in robot profile (built in: crane_x7)"),
+        e.contains("no built-in robot profile (built in: crane_x7, open_manipulator_x)"),
         "{e}"
     );
+}
+
+const OMX_TOML: &str = include_str!("../../../../../assets/robots/open_manipulator_x/profile.toml");
+const OMX_URDF: &str =
+    include_str!("../../../../../assets/robots/open_manipulator_x/open_manipulator_x_pen.urdf");
+
+/// The second built-in arm: four arm axes, nothing locked, a prismatic gripper driven through
+/// its linkage (its limit a force, its encoder step a length), the pen's axis held.
+#[test]
+fn the_open_manipulator_x_profile_has_a_linear_gripper() {
+    let p = Profile::builtin("open_manipulator_x").unwrap();
+    assert_eq!(p.n_axes(), 5);
+    assert_eq!(p.learned_axes(), [0, 1, 2, 3, 4]);
+    assert_eq!(p.nib_axes(), [0, 1, 2, 3]);
+    assert!(p.locked().is_empty());
+    assert_eq!((p.gripper_axis(), p.grip_position()), (4, -0.003));
+    assert_eq!(p.pen_hold, PenHold::Axis);
+    let tau = p.torque_limits_nm();
+    // 526 × 2.69 mA × 1.783 N·m/A; the gripper's 200 × 2.69 mA × 1.783 / 0.011885 m/rad.
+    assert!((tau[0] - 2.5229).abs() < 1e-3, "{tau:?}");
+    assert!((tau[4] - 80.71).abs() < 0.1, "{tau:?}");
+    let step = p.encoder_resolution();
+    assert!((step[0] - std::f64::consts::TAU / 4096.0).abs() < 1e-15);
+    assert!((step[4] - 0.011885 * std::f64::consts::TAU / 4096.0).abs() < 1e-15);
+    assert!(p.robot().unwrap().joints()[4].prismatic);
+}
+
+/// A prismatic axis's keys follow its joint: a linkage and an opening in m, never an angle.
+#[test]
+fn a_prismatic_axis_needs_its_linkage_and_an_opening() {
+    let refused = |from: &str, to: &str| {
+        Profile::parse("<omx>", &OMX_TOML.replace(from, to), OMX_URDF)
+            .unwrap_err()
+            .to_string()
+    };
+    let no_linkage = refused(", linkage_m_per_rad = 0.011885", "");
+    assert!(
+        no_linkage.contains("axes[4].servo.linkage_m_per_rad") && no_linkage.contains("prismatic"),
+        "{no_linkage}"
+    );
+    let angle = refused("grip_m = -0.003", "grip_rad = 0.2");
+    assert!(angle.contains("axes[4].grip_rad"), "{angle}");
+    let revolute_linkage = refused(
+        "goal_current_clamp_raw = 526 }",
+        "goal_current_clamp_raw = 526, linkage_m_per_rad = 0.01 }",
+    );
+    assert!(
+        revolute_linkage.contains("axes[0].servo.linkage_m_per_rad"),
+        "{revolute_linkage}"
+    );
+    let none = refused("grip_m = -0.003\n", "");
+    assert!(none.contains("axes[4].grip_m"), "{none}");
+    let hold = refused("pen_hold = \"axis\"", "pen_hold = \"spin\"");
+    assert!(hold.contains("pen_hold"), "{hold}");
 }
