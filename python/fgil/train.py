@@ -98,6 +98,8 @@ class TrainConfig:
     """Every setting of a run (stored in the weight file and metrics.json)."""
 
     model: str = "mlp"
+    #: Input, hidden and output widths; the first and last follow the dataset's arm (5 and 6
+    #: per learned joint: the CRANE-X7's 35 and 42), the run records the sizes it built.
     layer_sizes: tuple[int, ...] = PAPER_MLP_SIZES
     epochs: int = 5000
     batch_size: int = 128
@@ -304,9 +306,9 @@ class _Run:
         # and out; the configured first and last sizes are the default arm's).
         self.robot = _dataset_robot(data_dir, self.manifest)
         dof = dof_names(self.robot)
-        self.cfg = cfg = replace(cfg, data=replace(cfg.data, dof_names=dof))
         sizes = (len(INPUT_ORDER) * len(dof), *cfg.layer_sizes[1:-1], len(OUTPUT_ORDER) * len(dof))
-        self.model = (Lstm if self.lstm else Mlp)(sizes)
+        self.cfg = cfg = replace(cfg, layer_sizes=sizes, data=replace(cfg.data, dof_names=dof))
+        self.model = (Lstm if self.lstm else Mlp)(cfg.layer_sizes)
         if cfg.init_weights:
             _load_network(self.model, Path(cfg.init_weights))
         self.model = self.model.to(self.device)
@@ -853,11 +855,14 @@ def _check_checkpoint_tensors(path: Path, tensors: dict[str, torch.Tensor], want
 
 
 def _dataset_robot(data_dir: Path, manifest: dict) -> RobotProfile:
-    """The arm a dataset was recorded on (its manifest's ``robot``, a built-in name or one
-    `RobotProfile` resolves; a hand-written manifest without one: the default arm)."""
+    """The arm a dataset was recorded on: its manifest's ``robot``, looked for as the command
+    line does (``$FGIL_ROBOTS_DIR/<name>``, then the built-in profiles); a hand-written
+    manifest without one: the default arm."""
     name = manifest.get("robot", RobotProfile().name)
+    robots_dir = os.environ.get("FGIL_ROBOTS_DIR")
+    folder = Path(robots_dir, str(name)) if robots_dir else None
     try:
-        return RobotProfile(name)
+        return RobotProfile(str(folder) if folder and (folder / "profile.toml").is_file() else str(name))
     except FgilError as e:
         raise ParameterError(f"{data_dir / 'manifest.json'}: robot {name!r}: {e}") from None
 

@@ -55,12 +55,12 @@ def teach_seed(key: str, h_mm: int) -> int:
     return 1000 + 10 * i + h_mm // 10
 
 
-def teaching(out: Path, key: str, h_mm: int, seed: int) -> Path:
-    """The teaching of ``key`` at ``h_mm`` with ``seed`` (kept: a rerun reuses it)."""
+def teaching(out: Path, key: str, h_mm: int, seed: int, robot: fgil.RobotProfile) -> Path:
+    """The teaching of ``key`` at ``h_mm`` with ``seed`` on ``robot`` (kept: a rerun reuses it)."""
     path = out / f"{key}_h{h_mm}mm_seed{seed}.mcap"
     if not path.exists():
         _, text, shape, char_height_m = next(i for i in ITEMS if i[0] == key)
-        fgil.sim.teach(path, height_m=h_mm * 1e-3, text=text, shape=shape, char_height_m=char_height_m, seed=seed, log_timing=False)
+        fgil.sim.teach(path, height_m=h_mm * 1e-3, text=text, shape=shape, char_height_m=char_height_m, seed=seed, log_timing=False, robot=robot)
     return path
 
 
@@ -102,20 +102,23 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", type=Path, required=True, help="working folder (teachings kept; ceiling.json)")
     ap.add_argument("--pairs", type=int, default=3, help="other teachings per case (default 3)")
+    ap.add_argument("--robot", default=fgil._fgil.DEFAULT_ROBOT, help="the arm: a built-in profile's name or a folder (default: %(default)s)")
+    ap.add_argument("--model", type=Path, help="the MLP's weight file (default: the shipped MLP; another arm needs its own)")
     a = ap.parse_args()
     if not 1 <= a.pairs <= 20:
         ap.error(f"--pairs {a.pairs}: 1 to 20")
+    robot = fgil.RobotProfile(a.robot)
     a.out.mkdir(parents=True, exist_ok=True)
-    model = Path(__file__).resolve().parents[2] / "assets" / "models" / "mlp" / "mlp.safetensors"
+    model = a.model or Path(__file__).resolve().parents[2] / "assets" / "models" / "mlp" / "mlp.safetensors"
     rows = []
     for experiment, keys, heights in SETS:
         for key in keys:
             for h in heights:
-                ref = teaching(a.out, key, h, teach_seed(key, h))
-                drawn = {f"teacher {j}": teaching(a.out, key, h, 7000 + 100 * j + teach_seed(key, h)) for j in range(a.pairs)}
+                ref = teaching(a.out, key, h, teach_seed(key, h), robot)
+                drawn = {f"teacher {j}": teaching(a.out, key, h, 7000 + 100 * j + teach_seed(key, h), robot) for j in range(a.pairs)}
                 run_dir = a.out / "mlp_pid" / f"{key}_h{h}mm"
                 if not (run_dir / "run.mcap").exists():
-                    fgil.sim.run(ref, model=model, height_m=h * 1e-3, out_dir=run_dir, log_timing=False)
+                    fgil.sim.run(ref, model=model, height_m=h * 1e-3, out_dir=run_dir, log_timing=False, robot=robot)
                 drawn["mlp_pid"] = run_dir / "run.mcap"
                 for who, path in drawn.items():
                     m = fgil.sim.compare_ink(path, ref)

@@ -130,6 +130,25 @@ def test_fgil_sim_write_plans_and_runs_and_refuses_unreachable_text(tmp_path: Pa
     assert not (tmp_path / "p.mcap").exists()
 
 
+def test_the_second_arm_writes_a_planned_text_with_its_shipped_model(tmp_path: Path) -> None:
+    """Issue 22: `--robot open_manipulator_x` alone picks the arm and its shipped model; the
+    planned text (never taught) is written legibly."""
+    import json
+    import subprocess
+
+    subprocess.run(["cargo", "build", "--release", "--quiet", "--bin", "fgil-sim"], cwd=ROOT, check=True)
+    exe = ROOT / "target" / "release" / "fgil-sim"
+    args = ["write", "--robot", "open_manipulator_x", "--text", "AB", "--height", "1cm", "--no-timing"]
+    ok = subprocess.run([exe, *args, "--out", tmp_path / "w"], capture_output=True, text=True)
+    assert ok.returncode == 0, ok.stderr
+    summary = json.loads((tmp_path / "w" / "summary.json").read_text())
+    assert "open_manipulator_x" in summary["model"] and summary["fault"] is None
+    # measured: 0.293 (the network alone on the same plan: 0.144)
+    assert summary["iou"] > 0.2, summary["iou"]
+    wrong = subprocess.run([exe, *args, "--model", MLP, "--out", tmp_path / "x"], capture_output=True, text=True)
+    assert wrong.returncode != 0 and "crane_x7" in wrong.stderr, wrong.stderr
+
+
 def test_write_refuses_bad_gains_and_outputs_before_touching_anything(tmp_path: Path) -> None:
     import subprocess
 

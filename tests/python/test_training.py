@@ -227,3 +227,30 @@ def test_the_rollout_cli_scores_a_model_and_refuses_nonsense(tmp_path: Path, cap
     assert iou > 0.15, out  # the shipped MLP + PID writes drawings it never saw
     assert main(["--model", str(tmp_path / "none.safetensors")]) == 2
     assert main(["--model", str(shipped), "--seeds", "x"]) == 2
+
+
+def test_a_second_arm_s_dataset_trains_a_network_of_its_shape_for_that_arm(tmp_path: Path) -> None:
+    """Issue 22: the dataset's arm (its manifest's robot) sets the learned joints, the
+    network's 5·n → 6·n ends and the weight file's robot; the runtime runs it on that arm
+    and refuses it on another."""
+    omx = fgil.RobotProfile("open_manipulator_x")
+    data = tmp_path / "omx"
+    assert len(fgil.sim.collect(data, seed=0, jobs=1, robot=omx)) == 70
+    m = train(data, tmp_path / "run", quick(epochs=1), progress=False)
+    with safe_open(m["weights"], "np") as f:
+        meta = f.metadata()
+        assert f.get_tensor("norm.input_mean").shape == (25,)
+        assert f.get_tensor("norm.output_mean").shape == (30,)
+    assert meta["robot"] == "open_manipulator_x"
+    assert json.loads(meta["dof_names"]) == ["joint1", "joint2", "joint3", "joint4", "gripper_left_joint"]
+    assert fgil.Policy.load(m["weights"]).predict(np.zeros(25, np.float32)).shape == (30,)
+    upper = tmp_path / "line.mcap"
+    fgil.sim.teach(upper, height_m=0.01, shape="line-1", log_timing=False, robot=omx)
+    out = fgil.sim.run(upper, model=m["weights"], height_m=0.01, out_dir=tmp_path / "out", log_timing=False, robot=omx)
+    assert out.summary.run.ticks > 0
+    with pytest.raises(fgil.FgilError, match="joint order"):  # the record is the other arm's
+        fgil.sim.run(upper, model=m["weights"], height_m=0.01, out_dir=tmp_path / "refused", log_timing=False)
+    x7_upper = tmp_path / "x7_line.mcap"
+    fgil.sim.teach(x7_upper, height_m=0.01, shape="line-1", log_timing=False)
+    with pytest.raises(fgil.FgilError, match="open_manipulator_x"):  # so is the weight file
+        fgil.sim.run(x7_upper, model=m["weights"], height_m=0.01, out_dir=tmp_path / "refused2", log_timing=False)

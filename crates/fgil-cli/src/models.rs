@@ -27,19 +27,18 @@ impl Shipped {
     }
 }
 
-/// The weight file of `which`: under `$FGIL_MODELS_DIR` when it is set; otherwise under
-/// `assets/models` (a source checkout: `target/release/fgil-sim`) or `share/fgil/models` (an
-/// install prefix) of the nearest directory above the executable that has it.
-/// `flag` is the command's option that names a weight file instead (for the hint).
+/// The weight file of `which` for `profile`'s arm: under `$FGIL_MODELS_DIR` when it is set;
+/// otherwise under `assets/models` (a source checkout: `target/release/fgil-sim`) or
+/// `share/fgil/models` (an install prefix) of the nearest directory above the executable that
+/// has it. The default arm's models are at the top (`mlp/mlp.safetensors`), another arm's in
+/// a folder of its name (`open_manipulator_x/mlp/mlp.safetensors`). `flag` is the command's
+/// option that names a weight file instead (for the hint).
 pub fn shipped_model(profile: &Profile, which: Shipped, flag: &str) -> Result<PathBuf> {
-    if profile.name != DEFAULT_ROBOT {
-        bail!(
-            "no model is shipped for the robot {:?} (the shipped ones are the {DEFAULT_ROBOT}'s): \
-             pass its weight file ({flag} FILE)",
-            profile.name
-        );
-    }
-    let rel = which.relative();
+    let rel = match profile.name == DEFAULT_ROBOT {
+        true => which.relative().to_string(),
+        false => format!("{}/{}", profile.name, which.relative()),
+    };
+    let rel = rel.as_str();
     if let Some(dir) = std::env::var_os(MODELS_DIR_ENV) {
         let path = Path::new(&dir).join(rel);
         if !path.is_file() {

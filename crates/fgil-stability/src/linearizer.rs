@@ -95,12 +95,12 @@ impl Linearizer {
     fn clamped(&self, y: &nalgebra::DVector<f64>) -> Vec<bool> {
         let r = &self.runtime;
         let d = r.learned_axes.len();
-        let m = r.limit_margin_rad;
         r.learned_axes
             .iter()
             .enumerate()
             .map(|(j, &a)| {
                 let (lo, hi) = r.joint_limits_rad[a];
+                let m = r.limit_margins.get(a).copied().unwrap_or(0.0);
                 let c = y[3 * d + j];
                 c < lo + m || c > (hi - m).max(lo + m)
             })

@@ -55,7 +55,8 @@ pub struct Profile {
     pub tool_link: String,
     /// The pen's mass in the URDF [kg] (checked against the file).
     pub pen_mass_kg: f64,
-    /// Network commands stay this far inside the URDF's joint limits [rad].
+    /// Network commands stay this far inside the URDF's joint limits [rad of the servo; a
+    /// linkage's axis converts it, [`Profile::command_limit_margins`]].
     pub command_limit_margin_rad: f64,
     /// The factor the controller applies to the datasheet torque constant [–].
     pub torque_constant_scale: f64,

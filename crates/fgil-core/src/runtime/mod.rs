@@ -78,8 +78,8 @@ pub struct RuntimeParams {
     pub learned_axes: Vec<usize>,
     /// (lower, upper) limit of every axis [rad].
     pub joint_limits_rad: Vec<(f64, f64)>,
-    /// Commands stay this far inside the limits [rad].
-    pub limit_margin_rad: f64,
+    /// Commands stay this far inside the limits, one per axis [rad, or m on a linkage].
+    pub limit_margins: Vec<f64>,
     /// Discretization of the PID's filters.
     pub discretization: Discretization,
     /// The out-of-distribution guard on the network's inputs.
@@ -99,7 +99,7 @@ impl RuntimeParams {
             hold: UpperHold::ChunkEnd,
             learned_axes: p.learned_axes(),
             joint_limits_rad,
-            limit_margin_rad: p.command_limit_margin_rad,
+            limit_margins: p.command_limit_margins(),
             discretization: Discretization::Tustin,
             ood: OodParams::default(),
         }
@@ -615,9 +615,8 @@ impl NnRuntime {
     }
 
     /// The prediction kept for the next PID step and the command held until the next NN step
-    /// (the angle kept `limit_margin_rad` inside the joint limits).
+    /// (the angle kept its axis's `limit_margins` inside the joint limits).
     fn write_command(&mut self) {
-        let m = self.params.limit_margin_rad;
         let learned = &self.params.learned_axes;
         let d = learned.len();
         for (j, &a) in learned.iter().enumerate() {
@@ -625,6 +624,7 @@ impl NnRuntime {
                 self.pred[b * d + j] = f64::from(self.y[b * d + j]);
             }
             let (lo, hi) = self.params.joint_limits_rad[a];
+            let m = self.params.limit_margins.get(a).copied().unwrap_or(0.0);
             self.cmd_theta[a] = f64::from(self.y[3 * d + j]).clamp(lo + m, (hi - m).max(lo + m));
             self.cmd_omega[a] = f64::from(self.y[4 * d + j]);
             self.cmd_tau[a] = f64::from(self.y[5 * d + j]);

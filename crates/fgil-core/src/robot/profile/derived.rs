@@ -84,6 +84,13 @@ impl Profile {
         })
     }
 
+    /// How far inside its joint limits each axis's network command stays [rad, or m on a
+    /// linkage]: [`Profile::command_limit_margin_rad`] of the servo, through the linkage (a
+    /// margin of 0.02 m on a gripper that opens 0.029 m would leave it no range).
+    pub fn command_limit_margins(&self) -> Vec<f64> {
+        self.per_axis(|a| self.command_limit_margin_rad * a.servo.joint_per_servo_rad())
+    }
+
     /// One encoder pulse of each axis [rad, or m on a linkage].
     pub fn encoder_resolution(&self) -> Vec<f64> {
         let rad_per_pulse = std::f64::consts::TAU / f64::from(PULSES_PER_REV);

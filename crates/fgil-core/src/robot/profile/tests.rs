@@ -216,6 +216,10 @@ fn the_open_manipulator_x_profile_has_a_linear_gripper() {
     assert!((step[0] - std::f64::consts::TAU / 4096.0).abs() < 1e-15);
     assert!((step[4] - 0.011885 * std::f64::consts::TAU / 4096.0).abs() < 1e-15);
     assert!(p.robot().unwrap().joints()[4].prismatic);
+    // the command margin is the servo's 0.02 rad, 0.24 mm of the gripper's 29 mm
+    let margin = p.command_limit_margins();
+    assert_eq!(margin[0], 0.02);
+    assert!((margin[4] - 0.02 * 0.011885).abs() < 1e-15, "{margin:?}");
 }
 
 /// A prismatic axis's keys follow its joint: a linkage and an opening in m, never an angle.
