@@ -287,6 +287,20 @@ def _config_key(cfg: TrainConfig) -> dict:
     return d
 
 
+def _comparable(key: dict) -> dict:
+    """A stored config key without what the dataset's arm sets (the learned joints, the
+    network's first and last widths: the tensors' shapes check those), so that a checkpoint
+    written before they were recorded resumes."""
+    d = json.loads(json.dumps(key))
+    if not isinstance(d, dict):
+        return d
+    if isinstance(d.get("data"), dict):
+        d["data"].pop("dof_names", None)
+    if isinstance(d.get("layer_sizes"), list):
+        d["layer_sizes"] = d["layer_sizes"][1:-1]
+    return d
+
+
 class _Run:
     """The state of one training run, so that the best checkpoint can be written at any time."""
 
@@ -575,7 +589,7 @@ class _Run:
         if not path.is_file():
             raise ParameterError(f"{path}: nothing to resume (run without --resume first)")
         tensors, values = _read_checkpoint(path)
-        saved, want = values["config"], json.loads(json.dumps(_config_key(self.cfg)))  # as JSON stores it
+        saved, want = _comparable(values["config"]), _comparable(_config_key(self.cfg))  # as JSON stores it
         if saved != want:
             diff = sorted(k for k in set(saved) | set(want) if saved.get(k) != want.get(k))
             raise ParameterError(f"{path}: was trained with other settings ({', '.join(diff)}); resume with the same ones")

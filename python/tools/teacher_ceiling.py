@@ -18,6 +18,7 @@ Markdown tables; writes ``--out``'s ``ceiling.json``.
 from __future__ import annotations
 
 import argparse
+import hashlib
 import json
 import os
 import statistics
@@ -57,7 +58,7 @@ def teach_seed(key: str, h_mm: int) -> int:
 
 def teaching(out: Path, key: str, h_mm: int, seed: int, robot: fgil.RobotProfile) -> Path:
     """The teaching of ``key`` at ``h_mm`` with ``seed`` on ``robot`` (kept: a rerun reuses it)."""
-    path = out / f"{key}_h{h_mm}mm_seed{seed}.mcap"
+    path = out / f"{robot.name}_{key}_h{h_mm}mm_seed{seed}.mcap"
     if not path.exists():
         _, text, shape, char_height_m = next(i for i in ITEMS if i[0] == key)
         fgil.sim.teach(path, height_m=h_mm * 1e-3, text=text, shape=shape, char_height_m=char_height_m, seed=seed, log_timing=False, robot=robot)
@@ -110,13 +111,14 @@ def main() -> int:
     robot = fgil.RobotProfile(a.robot)
     a.out.mkdir(parents=True, exist_ok=True)
     model = a.model or Path(__file__).resolve().parents[2] / "assets" / "models" / "mlp" / "mlp.safetensors"
+    model_key = hashlib.sha256(model.read_bytes()).hexdigest()[:12]  # a cached run is this model's
     rows = []
     for experiment, keys, heights in SETS:
         for key in keys:
             for h in heights:
                 ref = teaching(a.out, key, h, teach_seed(key, h), robot)
                 drawn = {f"teacher {j}": teaching(a.out, key, h, 7000 + 100 * j + teach_seed(key, h), robot) for j in range(a.pairs)}
-                run_dir = a.out / "mlp_pid" / f"{key}_h{h}mm"
+                run_dir = a.out / "mlp_pid" / f"{robot.name}_{key}_h{h}mm_{model_key}"
                 if not (run_dir / "run.mcap").exists():
                     fgil.sim.run(ref, model=model, height_m=h * 1e-3, out_dir=run_dir, log_timing=False, robot=robot)
                 drawn["mlp_pid"] = run_dir / "run.mcap"

@@ -10,7 +10,7 @@ use std::path::PathBuf;
 #[command(
     name = "fgil-sim",
     version,
-    about = "The CRANE-X7 in rapier writing on a whiteboard, logged to MCAP"
+    about = "An arm (the CRANE-X7 by default, or any robot profile) in rapier writing on a whiteboard, logged to MCAP"
 )]
 pub struct Cli {
     /// The arm: a robot profile's name (`assets/robots/NAME`, built in: crane_x7, open_manipulator_x) or a folder
@@ -104,7 +104,7 @@ pub struct TeachArgs {
     #[arg(long)]
     pub shape: Option<String>,
     /// Character height, with unit.
-    #[arg(long, default_value = fgil_sim::font::DEFAULT_CHAR_HEIGHT)]
+    #[arg(long, default_value = fgil_font::DEFAULT_CHAR_HEIGHT)]
     pub char_height: String,
     /// The board, the seed and the log.
     #[command(flatten)]
@@ -160,7 +160,7 @@ pub struct TextArgs {
     #[arg(long)]
     pub text: String,
     /// Character height, with unit.
-    #[arg(long, default_value = fgil_sim::font::DEFAULT_CHAR_HEIGHT)]
+    #[arg(long, default_value = fgil_font::DEFAULT_CHAR_HEIGHT)]
     pub char_height: String,
     /// Board height h with unit (`1cm`, `10mm`, `0.01m`).
     #[arg(long)]

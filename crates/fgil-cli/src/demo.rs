@@ -105,7 +105,7 @@ fn teach_abcd(p: &Profile, out: &Path, stop: &AtomicBool) -> Result<PathBuf> {
         p,
         Drawing::Text {
             text: "ABCD".into(),
-            char_height_m: fgil_sim::font::DEFAULT_CHAR_HEIGHT_M,
+            char_height_m: fgil_font::DEFAULT_CHAR_HEIGHT_M,
         },
         HEIGHT_M,
         0,

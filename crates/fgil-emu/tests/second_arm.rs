@@ -4,12 +4,18 @@
 //! the joint side, pulses and mA on the bus), the same driver and loop as the CRANE-X7's.
 
 use fgil_core::robot::Profile;
+use fgil_core::schedule::WallClock;
+use fgil_core::session::RunSettings;
 use fgil_emu::emulator::Faults;
 use fgil_hw::bus::Bus;
+use fgil_hw::plant::MAX_START_TOLERANCE_RAD;
+use fgil_hw::run::{run_autonomous, HwRun};
 use fgil_hw::table::{addr, POSITION_MODE};
 use fgil_log::record::UpperRecord;
+use fgil_log::TrialLog;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
+use std::time::Duration;
 
 mod common;
 use common::*;
@@ -43,8 +49,11 @@ fn the_driver_finds_the_second_arm_s_servos_and_reads_the_gripper_in_metres() {
     }
     let mut raw = [0u8; 4];
     bus.read(15, addr::PRESENT_POSITION, &mut raw).unwrap();
-    let opening_m = map[4].angle_rad(i32::from_le_bytes(raw));
-    // one pulse of the gripper's servo is 18 µm of opening
+    let raw = i32::from_le_bytes(raw);
+    // the grip, 3 mm closed, by ROBOTIS's humble mapping (servo -1.52 rad at 0.019 m, 0.92
+    // rad at -0.010 m): servo (0.019 + 0.003) / 0.011885 - 1.52 = 0.3311 rad, pulse 2264
+    assert!((raw - 2264).abs() <= 1, "raw {raw}");
+    let opening_m = map[4].angle_rad(raw);
     assert!(
         (opening_m - omx().grip_position()).abs() < 5e-5,
         "{opening_m} m"
@@ -53,17 +62,42 @@ fn the_driver_finds_the_second_arm_s_servos_and_reads_the_gripper_in_metres() {
     emu.join().unwrap();
 }
 
-/// A playback of the second arm's teaching over the bus writes what the teaching wrote, and
-/// its stop leaves the arm held by the servos' position control (torque on, the nib still).
+/// A playback of the second arm's teaching over the bus writes what the teaching wrote; its
+/// stop leaves the arm to the servos' position control, and a second after the host has gone
+/// the nib stands still above the board.
 #[test]
 fn a_playback_over_the_bus_writes_on_the_second_arm_and_its_stop_holds_it() {
     let tmp = tempfile::tempdir().unwrap();
     let line = teach_shape_on(&omx(), tmp.path(), "line-1");
     let record = UpperRecord::read(&line, &omx()).unwrap();
-    let log_path = tmp.path().join("omx.mcap");
-    let (out, emu, closed) =
-        run_record_on(&omx(), (&line, &record), None, Faults::default(), &log_path);
-    closed.unwrap();
+    let _one = serial();
+    let stop = Arc::new(AtomicBool::new(false));
+    let (port, emu) = serve_on(
+        omx(),
+        sim_backend_on(omx(), &line),
+        Faults::default(),
+        stop.clone(),
+    );
+    let mut plant = run_plant_on(&omx(), port, |p| p.max_late_ticks = 1000);
+    let mut log = TrialLog::create(&tmp.path().join("omx.mcap"), &Default::default()).unwrap();
+    let run = HwRun {
+        upper: &record,
+        lower: None,
+        settings: RunSettings::paper(),
+        start_tolerance_rad: MAX_START_TOLERANCE_RAD,
+    };
+    let out = run_autonomous(
+        &mut plant,
+        run,
+        &mut log,
+        &mut WallClock::default(),
+        &AtomicBool::new(false),
+    );
+    log.finish().unwrap();
+    drop(plant);
+    std::thread::sleep(Duration::from_millis(1500)); // the host silent, the arm on its servos
+    stop.store(true, Ordering::Relaxed);
+    let emu = emu.join().unwrap();
     let end = out.unwrap().end;
     assert!(
         end.fault.is_none() && end.plant_fault.is_none() && !end.faulted,
@@ -71,21 +105,26 @@ fn a_playback_over_the_bus_writes_on_the_second_arm_and_its_stop_holds_it() {
     );
     let drawn = &emu.backend().drawn_uv_m;
     let m = fgil_study::metrics::compare(drawn, &record.ink_uv_m, record.nib_width_m);
+    let h = &emu.backend().nib_above_board_m;
+    let last = &h[h.len().saturating_sub(250)..]; // the last 0.5 s
+    let (lo, hi) = last
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &z| {
+            (lo.min(z), hi.max(z))
+        });
     eprintln!(
-        "second arm over the bus: IoU {:.3}, Chamfer {:.3} mm against its teaching, {} ink steps",
+        "second arm over the bus: IoU {:.3}, Chamfer {:.3} mm against its teaching, {} ink steps; held {:.1}..{:.1} mm above the board",
         m.iou,
         m.chamfer_mm.unwrap_or(f64::NAN),
-        drawn.len()
+        drawn.len(),
+        lo * 1e3,
+        hi * 1e3
     );
     assert!(m.iou > 0.3, "IoU {}", m.iou);
     let held = |t: &fgil_emu::emulator::ServoTable| {
         t.torque_on() && t.bytes[usize::from(addr::OPERATING_MODE)] == POSITION_MODE
     };
     assert!(emu.servos.iter().all(held));
-    let h = &emu.backend().nib_above_board_m;
-    assert!(
-        h.last().is_some_and(|&z| z > 0.005),
-        "the pen lifted: {:?}",
-        h.last()
-    );
+    assert!(lo > 0.005, "lifted off the board: {lo} m");
+    assert!(hi - lo < 1e-3, "held still: {lo}..{hi} m");
 }

@@ -355,7 +355,8 @@ impl<P: Port> DxlPlant<P> {
         Ok(&self.theta)
     }
 
-    /// Refuses to start unless every axis is within `tolerance_rad` of `expected_rad`.
+    /// Refuses to start unless every axis is within `tolerance_rad` of `expected_rad` (of its
+    /// servo's angle: a linkage's axis converts it).
     pub fn check_start_pose(
         &mut self,
         expected_rad: &[f64],
@@ -365,12 +366,9 @@ impl<P: Port> DxlPlant<P> {
         let (bus, ids, state) = (&mut self.bus, &self.ids, &mut self.state);
         bus.patiently(|bus| bus.sync_read(ids, addr::PRESENT_CURRENT, addr::STATE_BYTES, state))?;
         self.decode_angles();
-        let far = self
-            .theta
-            .iter()
-            .zip(expected_rad)
+        let far = (self.theta.iter().zip(expected_rad))
             .enumerate()
-            .find(|(_, (t, e))| (*t - *e).abs() > tolerance_rad);
+            .find(|&(i, (t, e))| self.servo_rad(i, t - e) > tolerance_rad);
         if let Some((axis, (t, e))) = far {
             return Err(HwError::Setup(format!(
                 "axis {} ({}) is at {t:.3} rad, {:.3} rad from the start pose {e:.3}; move the arm there first",

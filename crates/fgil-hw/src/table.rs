@@ -304,7 +304,35 @@ pub struct ServoLimits {
 
 #[cfg(test)]
 mod tests {
-    use super::hardware_error_names;
+    use super::{hardware_error_names, servo_map};
+
+    /// A prismatic gripper behind its linkage: every conversion is the inverse of its pair,
+    /// power is the same on both sides of the linkage (τ·ω of the servo = F·v of the joint),
+    /// and the zero and direction reproduce ROBOTIS's humble mapping (servo −1.52 rad →
+    /// 0.019 m open, 0.92 rad → −0.010 m).
+    #[test]
+    fn a_linkage_converts_both_ways_and_keeps_the_power() {
+        #[allow(clippy::unwrap_used)]
+        let omx = fgil_core::robot::Profile::builtin("open_manipulator_x").unwrap();
+        let g = servo_map(&omx)[4];
+        let pulse_of_servo_rad =
+            |r: f64| 2048 + (r * 4096.0 / std::f64::consts::TAU).round() as i32;
+        assert!((g.angle_rad(pulse_of_servo_rad(-1.52)) - 0.019).abs() < 5e-5);
+        assert!((g.angle_rad(pulse_of_servo_rad(0.92)) + 0.010).abs() < 5e-5);
+        for raw in [1057, 2099, 2264, 2648] {
+            assert_eq!(g.pulse(g.angle_rad(raw)), raw);
+        }
+        assert_eq!(g.velocity_raw(g.velocity_rad_s(37)), 37);
+        let f_n = 12.5;
+        let raw = g.current_raw(f_n, f64::INFINITY);
+        assert!((g.torque_nm(raw) - f_n).abs() < 0.5 * g.torque_nm(1).abs());
+        // 1 N·m at the horn through 0.011885 m/rad is 84.1 N on the fingers, and one raw
+        // velocity unit (0.229 rpm) 0.285 mm/s: the same 0.024 W both ways
+        let (tau_servo, omega_servo) = (1.0, 0.229 * std::f64::consts::TAU / 60.0);
+        let (f, v) = (g.joint_torque_nm(tau_servo), g.velocity_rad_s(1));
+        assert!((f * v - g.direction * g.direction * tau_servo * omega_servo).abs() < 1e-12);
+        assert!((f.abs() - 1.0 / 0.011885).abs() < 1e-9);
+    }
 
     #[test]
     fn hardware_error_bits_are_named() {

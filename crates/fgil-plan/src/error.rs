@@ -24,6 +24,13 @@ pub enum PlanError {
 /// Result of the planner.
 pub type PlanResult<T> = std::result::Result<T, PlanError>;
 
+/// A drawing the font cannot make, as the simulator reports it.
+impl From<fgil_font::FontError> for PlanError {
+    fn from(e: fgil_font::FontError) -> Self {
+        Self::Sim(e.into())
+    }
+}
+
 /// A block's refusal, as the simulator reports it.
 impl From<fgil_core::CoreError> for PlanError {
     fn from(e: fgil_core::CoreError) -> Self {

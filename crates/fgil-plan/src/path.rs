@@ -6,7 +6,7 @@
 //! sharper than `corner_deg`, so the acceleration limit holds there too; smoother corners (the
 //! font's arcs, 10° apart) are taken at speed.
 
-use fgil_sim::font::Stroke;
+use fgil_font::Stroke;
 use fgil_sim::operator::OperatorParams;
 
 /// How the planned hand writes.

@@ -165,7 +165,7 @@ pub fn sim_err(e: fgil_sim::SimError) -> PyErr {
         SimError::Core(c) => core_err(c),
         SimError::Urdf(_) => err(Kind::Urdf, e.to_string()),
         SimError::Log { .. } => err(Kind::Log, e.to_string()),
-        SimError::Config(_) | SimError::UnknownGlyph(_) => err(Kind::Parameter, e.to_string()),
+        SimError::Config(_) | SimError::Font(_) => err(Kind::Parameter, e.to_string()),
     }
 }
 

@@ -55,7 +55,7 @@ pub fn solve_box_qp<'py>(
 /// `(out, seconds of writing, ticks, largest IK error [m])`.
 #[cfg(feature = "sim")]
 #[pyfunction]
-#[pyo3(signature = (text, height_m, out, char_height_m=fgil_sim::font::DEFAULT_CHAR_HEIGHT_M, speed_m_s=None, free_spin=false, robot=None))]
+#[pyo3(signature = (text, height_m, out, char_height_m=fgil_font::DEFAULT_CHAR_HEIGHT_M, speed_m_s=None, free_spin=false, robot=None))]
 #[allow(clippy::too_many_arguments)] // one per keyword argument of the Python function
 pub fn plan_text(
     py: Python<'_>,

@@ -70,7 +70,7 @@ pub fn collect(
 
 /// One direct-teaching record to `out` (.mcap) and its ink (.png); returns what it did.
 #[pyfunction]
-#[pyo3(signature = (out, height_m, text=None, shape=None, char_height_m=fgil_sim::font::DEFAULT_CHAR_HEIGHT_M, seed=0, log_timing=true, robot=None))]
+#[pyo3(signature = (out, height_m, text=None, shape=None, char_height_m=fgil_font::DEFAULT_CHAR_HEIGHT_M, seed=0, log_timing=true, robot=None))]
 #[allow(clippy::too_many_arguments)]
 pub fn teach(
     py: Python<'_>,
@@ -363,10 +363,7 @@ pub fn experiment(
 /// Adds the simulator's functions and result classes to the module.
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     results::register(m)?;
-    m.add(
-        "DEFAULT_CHAR_HEIGHT_M",
-        fgil_sim::font::DEFAULT_CHAR_HEIGHT_M,
-    )?;
+    m.add("DEFAULT_CHAR_HEIGHT_M", fgil_font::DEFAULT_CHAR_HEIGHT_M)?;
     m.add_function(wrap_pyfunction!(collect, m)?)?;
     m.add_function(wrap_pyfunction!(teach, m)?)?;
     m.add_function(wrap_pyfunction!(render, m)?)?;

@@ -3,12 +3,12 @@
 //! run's metrics, always (an evaluation rollout keeps no log: the metrics are the same).
 
 use crate::autonomous::spec::AutoSummary;
-use crate::error::SimResult;
+use crate::error::{SimError, SimResult};
 use crate::frames::world_to_board;
 use crate::log_tick::log_nib_and_timing;
-use crate::sim_plant::SimArmPlant;
+use crate::observation::SimObservation;
 
-use fgil_core::control_loop::{LoopSink, Tick, TickRecord, FOLLOWER};
+use fgil_core::control_loop::{LoopSink, Plant, Tick, TickRecord, FOLLOWER};
 use fgil_core::robot::Profile;
 use fgil_log::nn_step::{log_nn_step, NnStepNames};
 use fgil_log::write::{Topic, TrialLog};
@@ -61,7 +61,7 @@ impl AutoSink<'_> {
     }
 }
 
-impl LoopSink<SimArmPlant> for AutoSink<'_> {
+impl<P: Plant<Error = SimError> + SimObservation> LoopSink<P> for AutoSink<'_> {
     fn event(&mut self, tick: Tick, text: &str) -> SimResult<()> {
         match self.log.as_deref_mut() {
             Some(log) => Ok(log.event(tick.t_ns, text)?),
@@ -69,11 +69,11 @@ impl LoopSink<SimArmPlant> for AutoSink<'_> {
         }
     }
 
-    fn record(&mut self, rec: &TickRecord<'_>, plant: &SimArmPlant) -> SimResult<()> {
+    fn record(&mut self, rec: &TickRecord<'_>, plant: &P) -> SimResult<()> {
         if let Some(f) = rec.new_fault {
             self.summary.fault = Some(f.to_string());
         }
-        let applied = plant.arms[FOLLOWER].applied_torques();
+        let applied = plant.applied_torques_of(FOLLOWER)?;
         if let Some(log) = self.log.as_deref_mut() {
             let names = NnStepNames {
                 learned_axes: &self.learned_axes,
@@ -82,13 +82,15 @@ impl LoopSink<SimArmPlant> for AutoSink<'_> {
             };
             log_arm_and_network(log, rec, (&self.axes, applied), names)?;
         }
-        let nib = plant.nib()?;
+        let nib = plant.nib_state()?;
         if let Some(log) = self.log.as_deref_mut() {
             log_nib_and_timing(log, rec, nib, self.log_timing)?;
         }
         if nib.contact.inking {
-            self.drawn
-                .push(world_to_board(&plant.board, &nib.contact.point_world_m));
+            self.drawn.push(world_to_board(
+                plant.writing_board(),
+                &nib.contact.point_world_m,
+            ));
             self.summary.ink_ticks += 1;
         }
         for (peak, t) in self.summary.peak_tau_nm.iter_mut().zip(applied) {

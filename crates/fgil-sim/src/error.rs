@@ -11,9 +11,9 @@ pub enum SimError {
     /// A setting or an input is out of range.
     #[error("{0}")]
     Config(String),
-    /// A glyph the stroke font does not have.
-    #[error("the stroke font has no glyph for {0:?} (it has A–Z, 0–9 and space)")]
-    UnknownGlyph(char),
+    /// A drawing the stroke font cannot make (a glyph, a shape, an empty text).
+    #[error(transparent)]
+    Font(#[from] fgil_font::FontError),
     /// A control block refused its input.
     #[error(transparent)]
     Core(#[from] fgil_core::CoreError),

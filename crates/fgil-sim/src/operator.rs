@@ -13,8 +13,8 @@
 //!
 //! with per-trial variation from a seed: speed, size, offset, pressing force, tremor.
 
-use crate::font::Stroke;
 use fgil_core::robot::PenHold;
+use fgil_font::Stroke;
 use nalgebra::{Rotation3, Vector3};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -235,4 +235,47 @@ pub fn tremor(p: &OperatorParams, v: &Variation, t_secs: f64) -> [f64; 2] {
         p.tremor_m * (w + v.tremor_phase[0]).sin(),
         p.tremor_m * (1.13 * w + v.tremor_phase[1]).sin(),
     ]
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Holding only the pen's axis: the torque turns the pen's axis toward the board's
+    /// normal (about their cross product), never twists it about its own axis, and damps
+    /// only the rotation across it.
+    #[test]
+    fn an_axis_hold_aligns_the_pen_and_leaves_its_spin() {
+        let p = OperatorParams::default();
+        let zero = Vector3::zeros();
+        let down = Rotation3::from_matrix_unchecked(nalgebra::Matrix3::new(
+            -1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, -1.0,
+        ));
+        // the pen 0.1 rad off vertical about world y, and spun 0.5 rad about its axis
+        let tilted = Rotation3::from_axis_angle(&Vector3::y_axis(), 0.1)
+            * down
+            * Rotation3::from_axis_angle(&Vector3::z_axis(), 0.5);
+        let spin = tilted * Vector3::z(); // an angular velocity along the pen
+        let (_, m) = hand_wrench(
+            &p,
+            (&zero, &zero, &zero),
+            (&down, &tilted, &spin),
+            PenHold::Axis,
+        );
+        let want = -0.1 * p.rot_stiffness_nm_per_rad; // back about y, by the tilt alone
+        assert!(
+            (m.y - want).abs() < 1e-9 && m.x.abs() < 1e-9 && m.z.abs() < 1e-9,
+            "{m:?}"
+        );
+        let (_, full) = hand_wrench(
+            &p,
+            (&zero, &zero, &zero),
+            (&down, &tilted, &zero),
+            PenHold::Full,
+        );
+        assert!(
+            full.z.abs() > 0.1 * p.rot_stiffness_nm_per_rad,
+            "the full hold twists: {full:?}"
+        );
+    }
 }

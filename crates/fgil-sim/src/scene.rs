@@ -15,7 +15,6 @@
 use crate::arm::Arm;
 use crate::board::BoardParams;
 use crate::error::{SimError, SimResult};
-use crate::font::Stroke;
 use crate::frames::{board_to_world, start_angles};
 use crate::operator::{OperatorParams, Plan, Variation};
 use crate::plant::{physics_world, ArmBodies, PlantParams};
@@ -29,6 +28,7 @@ use fgil_core::schedule::CONTROL_PERIOD_SECS;
 use fgil_core::schedule::{Rates, SimClock};
 use fgil_core::session::RunSettings;
 use fgil_core::tick::{ArmObserver, ObserverParams};
+use fgil_font::Stroke;
 use fgil_log::TrialLog;
 use std::sync::atomic::AtomicBool;
 

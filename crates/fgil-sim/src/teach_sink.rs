@@ -2,15 +2,15 @@
 //! the control loop: the arms' log (the same topics and order as the trial loop wrote) and the
 //! trial's summary.
 
-use crate::error::SimResult;
+use crate::error::{SimError, SimResult};
 use crate::log_tick::log_nib_and_timing;
 use crate::nib::rfob_normal;
+use crate::observation::SimObservation;
 use crate::operator::Target;
-use crate::sim_plant::SimArmPlant;
 use crate::trial_summary::TrialSummary;
 use fgil_core::blocks::controller::ArmState;
 use fgil_core::control_loop::LoopEnd;
-use fgil_core::control_loop::{LoopSink, Tick, TickRecord, FOLLOWER, LEADER};
+use fgil_core::control_loop::{LoopSink, Plant, Tick, TickRecord, FOLLOWER, LEADER};
 use fgil_core::robot::{Profile, Robot};
 use fgil_core::schedule::CONTROL_PERIOD_SECS;
 use fgil_log::write::{Topic, TrialLog};
@@ -79,7 +79,7 @@ impl<'a> TeachSink<'a> {
         &mut self,
         rec: &TickRecord<'_>,
         ls: &ArmState<'_>,
-        plant: &SimArmPlant,
+        plant: &impl SimObservation,
         normal_n: f64,
     ) -> SimResult<()> {
         let topics = (Topic::LeaderJoints, Topic::LeaderTauRef);
@@ -88,7 +88,7 @@ impl<'a> TeachSink<'a> {
             rec.tick.t_ns,
             &self.axes,
             ls,
-            plant.arm(LEADER)?.applied_torques(),
+            plant.applied_torques_of(LEADER)?,
         )?;
         let free = self
             .targets
@@ -104,12 +104,12 @@ impl<'a> TeachSink<'a> {
     }
 }
 
-impl LoopSink<SimArmPlant> for TeachSink<'_> {
+impl<P: Plant<Error = SimError> + SimObservation> LoopSink<P> for TeachSink<'_> {
     fn event(&mut self, tick: Tick, text: &str) -> SimResult<()> {
         Ok(self.log.event(tick.t_ns, text)?)
     }
 
-    fn record(&mut self, rec: &TickRecord<'_>, plant: &SimArmPlant) -> SimResult<()> {
+    fn record(&mut self, rec: &TickRecord<'_>, plant: &P) -> SimResult<()> {
         let t_ns = rec.tick.t_ns;
         if let Some(f) = rec.new_fault {
             self.log.event(t_ns, &f.to_string())?;
@@ -120,9 +120,9 @@ impl LoopSink<SimArmPlant> for TeachSink<'_> {
             t_ns,
             &self.axes,
             &rec.state,
-            plant.arm(FOLLOWER)?.applied_torques(),
+            plant.applied_torques_of(FOLLOWER)?,
         )?;
-        let nib = plant.nib()?;
+        let nib = plant.nib_state()?;
         if let Some((ls, _)) = rec.leader {
             self.leader(rec, &ls, plant, nib.contact.normal_n)?;
         }

@@ -41,4 +41,11 @@ mod tests {
             .contains("needs a unit"));
         assert!(parse_length("xcm").is_err());
     }
+
+    /// The command line's default character height is the font's, as a length it parses.
+    #[test]
+    fn the_default_character_height_is_one_number() {
+        let parsed = parse_length(fgil_font::DEFAULT_CHAR_HEIGHT).unwrap();
+        assert!((parsed - fgil_font::DEFAULT_CHAR_HEIGHT_M).abs() < 1e-15);
+    }
 }

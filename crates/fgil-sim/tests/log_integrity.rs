@@ -27,7 +27,7 @@ fn trial_bytes(dir: &Path) -> Vec<u8> {
     let spec = TrialSpec {
         profile: x7().clone(),
         mode: Mode::DirectTeaching,
-        strokes: fgil_sim::font::shape_strokes("line-1").unwrap(),
+        strokes: fgil_font::shape_strokes("line-1").unwrap(),
         board: BoardParams::at_height(&x7().board, 0.0).unwrap(),
         operator: OperatorParams::default(),
         variation: Variation::from_seed(1),

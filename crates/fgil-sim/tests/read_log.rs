@@ -20,7 +20,7 @@ fn write_trial(path: &Path, mode: Mode) -> fgil_sim::trial_summary::TrialSummary
     let spec = TrialSpec {
         profile: x7().clone(),
         mode,
-        strokes: fgil_sim::font::shape_strokes("line-1").unwrap(),
+        strokes: fgil_font::shape_strokes("line-1").unwrap(),
         board: BoardParams::at_height(&x7().board, 0.0).unwrap(),
         operator: OperatorParams::default(),
         variation: Variation::from_seed(3),

@@ -108,7 +108,7 @@ fn bilateral_tracks_in_free_motion_and_balances_forces_in_contact() {
 fn direct_teaching_draws_a_continuous_circle() {
     let s = run(
         Mode::DirectTeaching,
-        fgil_sim::font::shape_strokes("circle").unwrap(),
+        fgil_font::shape_strokes("circle").unwrap(),
         OperatorParams::default(),
     );
     // 12.6 cm of circle at 4 cm/s is ~1570 ticks of pen-down.
@@ -128,7 +128,7 @@ fn the_second_arm_teaches_and_teleoperates() {
     let s = run_on(
         &omx(),
         Mode::DirectTeaching,
-        fgil_sim::font::shape_strokes("circle").unwrap(),
+        fgil_font::shape_strokes("circle").unwrap(),
         OperatorParams::default(),
     );
     assert!(s.ink_ticks > 1300, "ink ticks {}", s.ink_ticks);

@@ -40,7 +40,7 @@ fn main() {
         let spec = TrialSpec {
             profile: x7().clone(),
             mode,
-            strokes: fgil_sim::font::shape_strokes("circle").unwrap(),
+            strokes: fgil_font::shape_strokes("circle").unwrap(),
             board: BoardParams::at_height(&x7().board, 0.0).unwrap(),
             operator: OperatorParams::default(),
             variation: Variation::none(),

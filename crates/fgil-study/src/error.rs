@@ -24,6 +24,13 @@ pub enum StudyError {
 /// Result of the study.
 pub type StudyResult<T> = std::result::Result<T, StudyError>;
 
+/// A drawing the font cannot make, as the simulator reports it.
+impl From<fgil_font::FontError> for StudyError {
+    fn from(e: fgil_font::FontError) -> Self {
+        Self::Sim(e.into())
+    }
+}
+
 /// A block's refusal, as the simulator reports it.
 impl From<fgil_core::CoreError> for StudyError {
     fn from(e: fgil_core::CoreError) -> Self {

@@ -83,7 +83,7 @@ const CIRCLE: Item = Item {
     shape: Some("circle"),
     char_height_m: DEFAULT_CHAR_HEIGHT_M,
 };
-use fgil_sim::font::DEFAULT_CHAR_HEIGHT_M;
+use fgil_font::DEFAULT_CHAR_HEIGHT_M;
 const A: Item = text("A", "A", DEFAULT_CHAR_HEIGHT_M);
 const B: Item = text("B", "B", DEFAULT_CHAR_HEIGHT_M);
 const TWO: Item = text("2", "2", DEFAULT_CHAR_HEIGHT_M);

@@ -4,10 +4,10 @@
 use crate::error::{StudyError, StudyResult};
 use crate::render::{rasterize, write_png, Region};
 use fgil_core::robot::Profile;
+use fgil_font::{shape_strokes, text_strokes, Stroke};
 use fgil_log::staged::Staged;
 use fgil_log::TrialLog;
 use fgil_sim::board::BoardParams;
-use fgil_sim::font::{shape_strokes, text_strokes, Stroke};
 use fgil_sim::operator::{OperatorParams, Variation};
 use fgil_sim::plant::PlantParams;
 use fgil_sim::scene::{prepare, run_trial, Mode, TrialSpec};

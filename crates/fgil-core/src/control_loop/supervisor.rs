@@ -43,14 +43,15 @@ pub struct SafetyLimits {
 
 impl SafetyLimits {
     /// An arm's limits from its profile (with their sources there), within these joint
-    /// limits.
+    /// limits. The tracking bounds are of the servos' angles: a prismatic axis's through its
+    /// linkage (the OpenMANIPULATOR-X gripper's 0.1 rad is 1.2 mm).
     pub fn from_profile(p: &crate::robot::Profile, joint_limits_rad: Vec<(f64, f64)>) -> Self {
-        let n = p.n_axes();
+        let per_servo = |rad: f64| p.per_axis(|a| rad * a.servo.joint_per_servo_rad());
         Self {
             joint_limits_rad,
             velocity_limit_rad_s: p.per_axis(|a| a.velocity_limit_rad_s),
-            tracking_error_rad: vec![p.safety.tracking_error_rad; n],
-            command_tracking_error_rad: vec![p.safety.command_tracking_error_rad; n],
+            tracking_error_rad: per_servo(p.safety.tracking_error_rad),
+            command_tracking_error_rad: per_servo(p.safety.command_tracking_error_rad),
             max_saturated_secs: p.safety.max_saturated_secs,
             saturation_window_secs: p.safety.saturation_window_secs,
         }

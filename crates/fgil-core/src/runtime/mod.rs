@@ -351,12 +351,17 @@ impl NnRuntime {
                 got: meta.input_dim(),
             });
         }
-        if params.joint_limits_rad.len() != n_axes {
-            return Err(CoreError::Shape {
-                what: "joint_limits_rad",
-                expected: n_axes,
-                got: params.joint_limits_rad.len(),
-            });
+        for (what, len) in [
+            ("joint_limits_rad", params.joint_limits_rad.len()),
+            ("limit_margins", params.limit_margins.len()),
+        ] {
+            if len != n_axes {
+                return Err(CoreError::Shape {
+                    what,
+                    expected: n_axes,
+                    got: len,
+                });
+            }
         }
         if let Some(&a) = params.learned_axes.iter().find(|&&a| a >= n_axes) {
             return Err(CoreError::Shape {
@@ -624,7 +629,7 @@ impl NnRuntime {
                 self.pred[b * d + j] = f64::from(self.y[b * d + j]);
             }
             let (lo, hi) = self.params.joint_limits_rad[a];
-            let m = self.params.limit_margins.get(a).copied().unwrap_or(0.0);
+            let m = self.params.limit_margins[a]; // its length checked at construction
             self.cmd_theta[a] = f64::from(self.y[3 * d + j]).clamp(lo + m, (hi - m).max(lo + m));
             self.cmd_omega[a] = f64::from(self.y[4 * d + j]);
             self.cmd_tau[a] = f64::from(self.y[5 * d + j]);

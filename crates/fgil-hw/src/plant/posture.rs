@@ -190,8 +190,8 @@ impl<P: Port> DxlPlant<P> {
             std::thread::sleep(WATCH_EVERY);
             self.sync_state_patiently()?;
             let dt = prev_t.elapsed().as_secs_f64();
-            let resting =
-                (self.theta.iter().zip(&prev)).all(|(a, b)| (a - b).abs() / dt < AT_REST_RAD_S);
+            let resting = (0..self.theta.len())
+                .all(|i| self.servo_rad(i, self.theta[i] - prev[i]) / dt < AT_REST_RAD_S);
             calm = if resting { calm + 1 } else { 0 };
             prev.copy_from_slice(&self.theta);
             prev_t = Instant::now();
@@ -315,11 +315,12 @@ impl<P: Port> DxlPlant<P> {
             self.sync_state_patiently()?;
             let now = Instant::now();
             let dt = now.duration_since(prev_t).as_secs_f64();
-            let speed = |i: usize| (self.theta[i] - prev[i]).abs() / dt;
+            // speeds and errors of the servos' own angles: a linkage's axis moves in metres
+            let speed = |i: usize| self.servo_rad(i, self.theta[i] - prev[i]) / dt;
             let over = (0..self.theta.len()).find(|&i| speed(i) > self.move_speed_limit(i, limits));
             fastest = (0..self.theta.len()).map(speed).fold(fastest, f64::max);
-            let error_rad = (self.theta.iter().zip(target_rad))
-                .map(|(t, g)| (t - g).abs())
+            let error_rad = (0..self.theta.len())
+                .map(|i| self.servo_rad(i, self.theta[i] - target_rad[i]))
                 .fold(0.0, f64::max);
             let secs = now.duration_since(began).as_secs_f64();
             if let Some(axis) = over {
@@ -328,8 +329,8 @@ impl<P: Port> DxlPlant<P> {
                 return Err(self.axis_error(axis, &format!("moved at {at:.2} rad/s, over its limit of {:.2}; stopped and held where it stands", self.move_speed_limit(axis, limits))));
             }
             // arrived: close, and at rest (a servo's profile may still be braking)
-            let resting =
-                (self.theta.iter().zip(&prev)).all(|(a, b)| (a - b).abs() / dt < AT_REST_RAD_S);
+            let resting = (0..self.theta.len())
+                .all(|i| self.servo_rad(i, self.theta[i] - prev[i]) / dt < AT_REST_RAD_S);
             if error_rad < limits.tolerance_rad && resting {
                 return Ok(MoveReport {
                     secs,
@@ -358,19 +359,32 @@ impl<P: Port> DxlPlant<P> {
         }
     }
 
-    /// The move's speed guard: the tightest of the servo's own Velocity Limit, the lab's,
-    /// and twice the planned speed (a servo set to a time-based profile, or running away).
-    fn move_speed_limit(&self, axis: usize, limits: &MoveLimits) -> f64 {
-        let own = self
-            .own
+    /// `joint_delta` of axis `axis` [rad, or m on a linkage] as its servo turns it [rad],
+    /// unsigned: what the moves' speeds, tolerances and profiles are in.
+    pub(super) fn servo_rad(&self, axis: usize, joint_delta: f64) -> f64 {
+        let per = self
+            .params
+            .servos
             .get(axis)
-            .map_or(f64::INFINITY, |l| l.velocity_limit_rad_s);
+            .map_or(1.0, |s| s.joint_per_servo_rad);
+        (joint_delta / per).abs()
+    }
+
+    /// The move's speed guard [rad/s of the servo]: the tightest of the servo's own Velocity
+    /// Limit, the lab's, and twice the planned speed (a servo set to a time-based profile, or
+    /// running away).
+    fn move_speed_limit(&self, axis: usize, limits: &MoveLimits) -> f64 {
+        let own = self.own.get(axis).map_or(f64::INFINITY, |l| {
+            self.servo_rad(axis, l.velocity_limit_rad_s)
+        });
         let lab = self
             .params
             .profile
             .axes
             .get(axis)
-            .map_or(f64::INFINITY, |a| a.velocity_limit_rad_s);
+            .map_or(f64::INFINITY, |a| {
+                self.servo_rad(axis, a.velocity_limit_rad_s)
+            });
         // twice the planned speed and two encoder pulses a watch
         own.min(lab).min(2.0 * limits.speed_rad_s + AT_REST_RAD_S)
     }
@@ -417,17 +431,17 @@ impl<P: Port> DxlPlant<P> {
         limits: &MoveLimits,
     ) -> Result<(), HwError> {
         let n = self.ids.len();
+        // in the servos' angles: Profile Velocity and Acceleration are the servo's
         let far = from.map_or(0.0, |f| {
-            f.iter()
-                .zip(goal_rad)
-                .map(|(a, b)| (a - b).abs())
+            (0..n)
+                .map(|i| self.servo_rad(i, f[i] - goal_rad[i]))
                 .fold(0.0, f64::max)
         });
         let sag = self.sag_rad(goal_rad)?;
         let mut block = vec![0u8; n * 20]; // 100..120: Goal PWM … Goal Position
         for (i, s) in self.params.servos.iter().enumerate() {
             let share = match (from, far > 0.0) {
-                (Some(f), true) => (f[i] - goal_rad[i]).abs() / far,
+                (Some(f), true) => self.servo_rad(i, f[i] - goal_rad[i]) / far,
                 _ => 1.0,
             };
             let (lo, hi) = self.own_range_pulse(i);
@@ -469,7 +483,10 @@ impl<P: Port> DxlPlant<P> {
         self.robot
             .gravity_torques_into(pose_rad, &mut self.workspace, &mut g)?;
         Ok((g.iter().zip(&self.params.servos))
-            .map(|(t, s)| (t / s.position_stiffness_nm_per_rad()).clamp(-MAX_SAG_RAD, MAX_SAG_RAD))
+            .map(|(t, s)| {
+                let max = MAX_SAG_RAD * s.joint_per_servo_rad; // the servo's 0.1 rad
+                (t / s.position_stiffness_nm_per_rad()).clamp(-max, max)
+            })
             .collect())
     }
 

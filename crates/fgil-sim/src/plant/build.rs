@@ -310,13 +310,19 @@ fn mimic_couplings(
             .iter()
             .position(|s| s.joint.is_some_and(|j| j.name == m.joint))
             .ok_or_else(|| SimError::Urdf(format!("mimic source `{}` not found", m.joint)))?;
+        // rapier's joint coordinates: linear x (0) slides a prismatic joint, angular x (3)
+        // turns a revolute one
+        let axis_of = |j: Option<&urdf_rs::Joint>| match j.map(|j| &j.joint_type) {
+            Some(urdf_rs::JointType::Prismatic) => 0,
+            _ => 3,
+        };
         couplings.push(MultibodyDofCoupling {
             link1: link_id(world, handles[src])?,
             dof1: 0,
-            axis1: 3,
+            axis1: axis_of(groups[src].joint),
             link2: link_id(world, handles[gi])?,
             dof2: 0,
-            axis2: 3,
+            axis2: axis_of(g.joint),
             coeff: m.multiplier.unwrap_or(1.0),
             offset: m.offset.unwrap_or(0.0),
         });

@@ -265,7 +265,7 @@ pub struct EmulateArgs {
     #[arg(long)]
     pub text: Option<String>,
     /// Character height of `--text`, with unit.
-    #[arg(long, default_value = fgil_sim::font::DEFAULT_CHAR_HEIGHT)]
+    #[arg(long, default_value = fgil_font::DEFAULT_CHAR_HEIGHT)]
     pub char_height: String,
     /// The demonstration's leader: the simulated operator's hand moves it along the plan
     /// from the first period the host drives current (no board: it writes in the air, the

@@ -3,7 +3,11 @@
 //! Glyphs live in a box 0.6 wide and 1 high (unit = character height), origin at the bottom
 //! left; each stroke is a polyline drawn with the pen down. Arcs are sampled every 10°.
 
-use crate::error::{SimError, SimResult};
+mod error;
+pub use error::FontError;
+
+/// What the font's functions return.
+pub type FontResult<T> = std::result::Result<T, FontError>;
 
 /// The character height a drawing of text is given when none is asked for [m]: the study's
 /// and the demonstrations' (3 cm), for `teach`, `plan`, `write`, the demo and Python.
@@ -34,7 +38,7 @@ fn l(points: &[[f64; 2]]) -> Stroke {
 }
 
 /// The strokes of one glyph, or an error naming it.
-pub fn glyph(c: char) -> SimResult<Vec<Stroke>> {
+pub fn glyph(c: char) -> FontResult<Vec<Stroke>> {
     let g = match c.to_ascii_uppercase() {
         'A' => vec![
             l(&[[0.0, 0.0], [0.3, 1.0], [0.6, 0.0]]),
@@ -179,22 +183,22 @@ pub fn glyph(c: char) -> SimResult<Vec<Stroke>> {
             l(&[[0.6, 0.7], [0.5, 0.0]]),
         )],
         ' ' => vec![],
-        other => return Err(SimError::UnknownGlyph(other)),
+        other => return Err(FontError::UnknownGlyph(other)),
     };
     Ok(g)
 }
 
 /// Checks every character of `text` before any work.
-pub fn check_text(text: &str) -> SimResult<()> {
+pub fn check_text(text: &str) -> FontResult<()> {
     if text.trim().is_empty() {
-        return Err(SimError::Config("the text to write is empty".into()));
+        return Err(FontError::EmptyText);
     }
     text.chars().try_for_each(|c| glyph(c).map(|_| ()))
 }
 
 /// `text` laid out left to right, characters `height_m` high with 0.25 height of spacing,
 /// centred on the origin, in board coordinates [m] (u right, v up).
-pub fn text_strokes(text: &str, height_m: f64) -> SimResult<Vec<Stroke>> {
+pub fn text_strokes(text: &str, height_m: f64) -> FontResult<Vec<Stroke>> {
     Ok(text_strokes_by_char(text, height_m)?
         .into_iter()
         .flat_map(|(_, strokes)| strokes)
@@ -202,7 +206,7 @@ pub fn text_strokes(text: &str, height_m: f64) -> SimResult<Vec<Stroke>> {
 }
 
 /// [`text_strokes`], each character with its strokes (a space has none).
-pub fn text_strokes_by_char(text: &str, height_m: f64) -> SimResult<Vec<(char, Vec<Stroke>)>> {
+pub fn text_strokes_by_char(text: &str, height_m: f64) -> FontResult<Vec<(char, Vec<Stroke>)>> {
     check_text(text)?;
     let advance = 0.85 * height_m;
     let n = text.chars().count() as f64;
@@ -225,7 +229,7 @@ pub fn text_strokes_by_char(text: &str, height_m: f64) -> SimResult<Vec<(char, V
 
 /// The study's shapes: `circle` (= `circle-1`, radius 2 cm), `circle-2` (radius 3 cm), and
 /// `line-1` … `line-5` (8 cm lines: horizontal, vertical, two diagonals, a lower horizontal).
-pub fn shape_strokes(name: &str) -> SimResult<Vec<Stroke>> {
+pub fn shape_strokes(name: &str) -> FontResult<Vec<Stroke>> {
     let circle = |r: f64| vec![arc(0.0, 0.0, r, r, 90.0, 450.0)];
     let s = match name {
         "circle" | "circle-1" => circle(0.02),
@@ -235,23 +239,14 @@ pub fn shape_strokes(name: &str) -> SimResult<Vec<Stroke>> {
         "line-3" => vec![l(&[[-0.028, -0.028], [0.028, 0.028]])],
         "line-4" => vec![l(&[[-0.028, 0.028], [0.028, -0.028]])],
         "line-5" => vec![l(&[[-0.04, -0.02], [0.04, -0.02]])],
-        other => {
-            return Err(SimError::Config(format!(
-                "unknown shape `{other}` (known: circle, circle-1, circle-2, line-1 … line-5)"
-            )))
-        }
+        other => return Err(FontError::UnknownShape(other.to_string())),
     };
     Ok(s)
 }
 
 #[cfg(test)]
+#[allow(clippy::unwrap_used)]
 mod tests {
-
-    #[test]
-    fn the_default_character_height_is_one_number() {
-        let parsed = crate::units::parse_length(super::DEFAULT_CHAR_HEIGHT).unwrap();
-        assert!((parsed - super::DEFAULT_CHAR_HEIGHT_M).abs() < 1e-15);
-    }
 
     use super::*;
 
