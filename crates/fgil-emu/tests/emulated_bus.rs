@@ -210,7 +210,9 @@ fn a_run_over_the_bus_draws_what_the_simulation_draws() {
     // position control, from above, where the simulator starts it there at rest (a period
     // more or less before the first tick moved the pixel-for-pixel IoU between them by 0.13)
     // — not by how well they write: the bus run must overlap the direct one and write no
-    // worse (it wrote better: IoU 0.239 / Chamfer 1.48 mm against 0.175 / 1.92).
+    // worse than its margins (it once wrote better, IoU 0.239 / Chamfer 1.48 mm against
+    // 0.175 / 1.92; measured at 199a9cf on an idle machine it writes worse, IoU 0.12 /
+    // Chamfer 2.11-2.18 mm, within 0.04-0.11 mm of the bound: unexplained, not widened).
     let record = UpperRecord::read(&upper, x7()).unwrap();
     let hw = fgil_study::metrics::compare(&drawn, &record.ink_uv_m, record.nib_width_m);
     let sim = &direct.summary.drawing;
@@ -223,9 +225,21 @@ fn a_run_over_the_bus_draws_what_the_simulation_draws() {
     );
     // (no pixel overlap asserted: the start runs on the wall clock, and under load it moved
     // the overlap with the direct run from 0.41 to 0.26 while the bus run wrote better)
-    assert!(hw.iou > sim.iou - 0.1, "IoU {} vs {}", hw.iou, sim.iou);
-    let (c_hw, c_sim) = (hw.chamfer_mm.unwrap(), sim.chamfer_mm.unwrap());
-    assert!(c_hw < c_sim + 0.3, "Chamfer {c_hw} vs {c_sim} mm");
+    // How well the bus run writes depends on the loop keeping its 2 ms period: with both
+    // cores busy it missed 145 of 1836 periods once and its Chamfer rose from 1.48 to 2.19 mm.
+    // A run that missed more than 2 % of its periods measures the machine, not the driver:
+    // its writing is not compared (the rest is still checked).
+    let missed_share = out.stats.missed as f64 / out.stats.ticks.max(1) as f64;
+    if missed_share <= 0.02 {
+        assert!(hw.iou > sim.iou - 0.1, "IoU {} vs {}", hw.iou, sim.iou);
+        let (c_hw, c_sim) = (hw.chamfer_mm.unwrap(), sim.chamfer_mm.unwrap());
+        assert!(c_hw < c_sim + 0.3, "Chamfer {c_hw} vs {c_sim} mm");
+    } else {
+        eprintln!(
+            "the loop missed {:.1} % of its periods: the writing is not compared",
+            100.0 * missed_share
+        );
+    }
     let t = fgil_log::read::read_trial(&log, Default::default()).unwrap();
     assert!(
         t.columns["nn_cmd_theta_rad"].rows() > 10,

@@ -4,15 +4,10 @@
 //! the joint side, pulses and mA on the bus), the same driver and loop as the CRANE-X7's.
 
 use fgil_core::robot::Profile;
-use fgil_core::schedule::WallClock;
-use fgil_core::session::RunSettings;
 use fgil_emu::emulator::Faults;
 use fgil_hw::bus::Bus;
-use fgil_hw::plant::MAX_START_TOLERANCE_RAD;
-use fgil_hw::run::{run_autonomous, HwRun};
 use fgil_hw::table::{addr, POSITION_MODE};
 use fgil_log::record::UpperRecord;
-use fgil_log::TrialLog;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 use std::time::Duration;
@@ -70,34 +65,21 @@ fn a_playback_over_the_bus_writes_on_the_second_arm_and_its_stop_holds_it() {
     let tmp = tempfile::tempdir().unwrap();
     let line = teach_shape_on(&omx(), tmp.path(), "line-1");
     let record = UpperRecord::read(&line, &omx()).unwrap();
-    let _one = serial();
-    let stop = Arc::new(AtomicBool::new(false));
-    let (port, emu) = serve_on(
-        omx(),
-        sim_backend_on(omx(), &line),
-        Faults::default(),
-        stop.clone(),
-    );
-    let mut plant = run_plant_on(&omx(), port, |p| p.max_late_ticks = 1000);
-    let mut log = TrialLog::create(&tmp.path().join("omx.mcap"), &Default::default()).unwrap();
-    let run = HwRun {
-        upper: &record,
-        lower: None,
-        settings: RunSettings::paper(),
-        start_tolerance_rad: MAX_START_TOLERANCE_RAD,
+    let after = After {
+        on_stop: None,                        // the profile's default stop
+        silence: Duration::from_millis(1500), // the host silent, the arm on its servos
     };
-    let out = run_autonomous(
-        &mut plant,
-        run,
-        &mut log,
-        &mut WallClock::default(),
-        &AtomicBool::new(false),
+    let log_path = tmp.path().join("omx.mcap");
+    let run = run_record_on(
+        &omx(),
+        (&line, &record),
+        None,
+        Faults::default(),
+        &log_path,
+        after,
     );
-    log.finish().unwrap();
-    drop(plant);
-    std::thread::sleep(Duration::from_millis(1500)); // the host silent, the arm on its servos
-    stop.store(true, Ordering::Relaxed);
-    let emu = emu.join().unwrap();
+    let (out, emu, closed) = run;
+    closed.unwrap();
     let end = out.unwrap().end;
     assert!(
         end.fault.is_none() && end.plant_fault.is_none() && !end.faulted,

@@ -6,19 +6,14 @@
 mod common;
 use common::*;
 
-use fgil_core::session::RunSettings;
 use fgil_emu::emulator::{Emulator, Faults};
 use fgil_emu::sim_servos::SimServos;
-use fgil_hw::plant::MAX_START_TOLERANCE_RAD;
 use fgil_hw::plant::{MoveLimits, OnStop};
-use fgil_hw::run::{run_autonomous, HwOutcome, HwRun};
+use fgil_hw::run::HwOutcome;
 use fgil_hw::table::{addr, POSITION_MODE};
 use fgil_log::record::UpperRecord;
-use fgil_log::TrialLog;
 use serialport::TTYPort;
 use std::path::Path;
-use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::Arc;
 use std::time::Duration;
 
 /// The default arm's profile (the tests' arm).
@@ -44,32 +39,23 @@ fn playback(
     Emulator<TTYPort, SimServos>,
     fgil_log::read::Trial,
 ) {
-    let _one = serial();
-    let stop = Arc::new(AtomicBool::new(false));
-    let (port, emu) = serve(sim_backend(placed), Faults::default(), stop.clone());
-    let mut plant = run_plant_with(port, |p| p.on_stop = on_stop);
     let record = UpperRecord::read(upper, x7()).unwrap();
     let log_path = dir.join(format!("{on_stop:?}.mcap"));
-    let mut log = TrialLog::create(&log_path, &Default::default()).unwrap();
-    let run = HwRun {
-        upper: &record,
-        lower: None,
-        settings: RunSettings::paper(),
-        start_tolerance_rad: MAX_START_TOLERANCE_RAD,
+    let after = After {
+        on_stop: Some(on_stop),
+        silence: SILENCE,
     };
-    let out = run_autonomous(
-        &mut plant,
-        run,
-        &mut log,
-        &mut fgil_core::schedule::WallClock::default(),
-        &AtomicBool::new(false),
+    let (out, emu, closed) = run_record_on(
+        x7(),
+        (placed, &record),
+        None,
+        Faults::default(),
+        &log_path,
+        after,
     );
-    log.finish().unwrap();
-    drop(plant);
-    std::thread::sleep(SILENCE);
-    stop.store(true, Ordering::Relaxed);
+    closed.unwrap();
     let trial = fgil_log::read::read_trial(&log_path, Default::default()).unwrap();
-    (out.map_err(|e| e.to_string()), emu.join().unwrap(), trial)
+    (out, emu, trial)
 }
 
 /// The nib's height above the board over the last [`JUDGED`] periods: lowest, highest [m].

@@ -8,7 +8,7 @@ use fgil_core::session::RunSettings;
 use fgil_emu::emulator::{Backend, Emulator, Faults, ServoTable};
 use fgil_emu::sim_servos::SimServos;
 use fgil_hw::bus::Bus;
-use fgil_hw::plant::{DriverParams, DxlPlant};
+use fgil_hw::plant::{DriverParams, DxlPlant, OnStop};
 use fgil_hw::run::{run_autonomous, HwOutcome, HwRun};
 use fgil_hw::table::addr;
 use fgil_log::record::UpperRecord;
@@ -198,16 +198,33 @@ pub fn run_record_into(
     Emulator<TTYPort, SimServos>,
     Result<(), String>,
 ) {
-    run_record_on(x7(), (upper, record), lower, faults, log_path)
+    run_record_on(
+        x7(),
+        (upper, record),
+        lower,
+        faults,
+        log_path,
+        After::default(),
+    )
 }
 
-/// [`run_record_into`] on `profile`'s arm.
+/// How a run over the emulated bus ends: the driver's stop (`None`: the profile's default),
+/// and how long the host then stays silent while the emulated arm goes on, held or not.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct After {
+    pub on_stop: Option<OnStop>,
+    pub silence: Duration,
+}
+
+/// [`run_record_into`] on `profile`'s arm, the emulated arm placed at the start of the
+/// teaching `placed`, ending as `after` says.
 pub fn run_record_on(
     profile: &Profile,
-    (upper, record): (&Path, &UpperRecord),
+    (placed, record): (&Path, &UpperRecord),
     lower: Option<fgil_core::runtime::LowerLayer>,
     faults: Faults,
     log_path: &Path,
+    after: After,
 ) -> (
     Result<HwOutcome, String>,
     Emulator<TTYPort, SimServos>,
@@ -215,7 +232,7 @@ pub fn run_record_on(
 ) {
     let _one = serial();
     let stop = Arc::new(AtomicBool::new(false));
-    let backend = sim_backend_on(profile.clone(), upper);
+    let backend = sim_backend_on(profile.clone(), placed);
     let (port, emu) = serve_on(profile.clone(), backend, faults, stop.clone());
     // the late-tick rule is what a slow bus trips (`a_slow_bus_misses_deadlines_and_stops`);
     // elsewhere a loaded test machine's late periods are not what the test is about (with
@@ -225,6 +242,9 @@ pub fn run_record_on(
     let mut plant = run_plant_on(profile, port, |p| {
         if lax_deadline {
             p.max_late_ticks = 1000;
+        }
+        if let Some(on_stop) = after.on_stop {
+            p.on_stop = on_stop;
         }
     });
     let mut log = TrialLog::create(log_path, &Default::default()).unwrap();
@@ -243,6 +263,7 @@ pub fn run_record_on(
     );
     let closed = log.finish().map(|_| ()).map_err(|e| e.to_string());
     drop(plant);
+    std::thread::sleep(after.silence);
     stop.store(true, Ordering::Relaxed);
     (out.map_err(|e| e.to_string()), emu.join().unwrap(), closed)
 }
