@@ -12,7 +12,7 @@ cd "$(dirname "$0")/.."
 EPOCHS_MLP=${EPOCHS_MLP:?set EPOCHS_MLP (see assets/models/README.md)}
 EPOCHS_LSTM=${EPOCHS_LSTM:?set EPOCHS_LSTM (see assets/models/README.md)}
 LSTM_WINDOW=${LSTM_WINDOW:-100}
-resume=()
+resume=(--overwrite)
 [[ ${RESUME:-0} == 1 ]] && resume=(--resume)
 cargo run --release --bin fgil-sim -- collect --out data/paper --seed 0
 # The LSTM starts from the first release's LSTM (62 epochs on whole sequences, commit 47c0464):
@@ -22,8 +22,9 @@ init=runs/lstm_release1.safetensors
 [[ -f $init ]] || git show 47c0464:assets/models/lstm/lstm.safetensors > "$init" \
     || { echo "error: commit 47c0464 is not in this clone (a shallow clone?): git fetch --unshallow" >&2; exit 1; }
 # Each training teaches its rollout set into its own --out/rollout_uppers (never into the
-# dataset), so the two can run side by side.
-train() { .venv/bin/python -m fgil.train --data data/paper --threads 1 --no-progress "${resume[@]}" "$@"; }
+# dataset), so the two can run side by side. The shipped models ran all their epochs (no
+# patience: --patience 0).
+train() { .venv/bin/python -m fgil.train --data data/paper --threads 1 --no-progress --patience 0 "${resume[@]}" "$@"; }
 train --model mlp --out runs/mlp --epochs "$EPOCHS_MLP" &
 mlp=$!
 train --model lstm --out runs/lstm --epochs "$EPOCHS_LSTM" --lstm-window "$LSTM_WINDOW" --init-weights "$init" &
@@ -32,5 +33,5 @@ wait "$mlp"
 wait "$lstm"
 for m in mlp lstm; do
     mkdir -p "assets/models/$m"
-    cp "runs/$m/$m.safetensors" "runs/$m/metrics.json" "runs/$m/loss.png" "assets/models/$m/"
+    cp "runs/$m/$m.safetensors" "runs/$m/metrics.json" "runs/$m/loss.png" "runs/$m/README.md" "runs/$m/config.json" "assets/models/$m/"
 done

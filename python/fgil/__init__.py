@@ -27,7 +27,7 @@ from fgil._fgil import (
     WeightsError,
     __version__,
 )
-from fgil import control, filters, plan, robot, sim
+from fgil import control, filters, layout, plan, robot, sim
 from fgil.policy import Policy
 from fgil.trial import load_trial, load_trial_with_info, TrialInfo
 
@@ -50,6 +50,7 @@ __all__ = [
     "TrialInfo",
     "control",
     "filters",
+    "layout",
     "plan",
     "robot",
     "sim",

@@ -209,6 +209,10 @@ def experiment(
     preset: str = "fgil",
 ) -> list[ResultRow]: ...
 
+# `fgil-sim`'s command line in this process (the `fgil` console script); takes over SIGINT,
+# SIGTERM and SIGHUP for the run. Returns the exit status.
+def run_cli(argv: list[str]) -> int: ...
+
 # The simulator's results: frozen, one read-only attribute per field; `to_dict()` gives the
 # fields as a dict (nested results as dicts). `__module__` is "fgil.sim", where they are public.
 

@@ -12,10 +12,7 @@ from torch import nn
 
 from fgil._fgil import ParameterError
 
-#: The paper's MLP: seven fully connected layers, six hidden of width 400, tanh between.
-PAPER_MLP_SIZES = (35, 400, 400, 400, 400, 400, 400, 42)
-#: The paper's LSTM baseline: six LSTM layers of 400 and one linear layer.
-PAPER_LSTM_SIZES = (35, 400, 400, 400, 400, 400, 400, 42)
+from fgil.train_config import PAPER_LSTM_SIZES, PAPER_MLP_SIZES  # noqa: F401 - the paper's sizes, re-exported
 
 
 class Mlp(nn.Module):

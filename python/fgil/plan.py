@@ -42,7 +42,7 @@ def text(
     robot: _fgil.RobotProfile | None = None,
 ) -> Plan:
     """Plans ``text`` (characters ``char_height_m`` high) on the board at ``height_m`` and
-    writes it to ``out`` (``.mcap``). ``speed_m_s``: writing speed (default: the
+    writes it to ``out`` (``.mcap``; its folder is made once the text is planned). ``speed_m_s``: writing speed (default: the
     demonstrations'); ``free_spin``: leave the hand's spin about the pen free (by default it is
     held, as in every demonstration); ``robot``: the arm (a `fgil.RobotProfile`; None: the
     default arm)."""

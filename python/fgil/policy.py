@@ -8,7 +8,7 @@ from typing import Any
 
 import numpy as np
 
-from fgil import _fgil
+from fgil import _fgil, shipped
 
 
 def _decode(value: str) -> Any:
@@ -31,12 +31,16 @@ class Policy:
         self._inner = inner
 
     @classmethod
-    def load(cls, path: str | os.PathLike[str], *, architecture: str | None = None) -> Policy:
-        """Reads and checks ``path``; ``architecture`` ("mlp"/"lstm"), if given, must match.
+    def load(cls, path: str | os.PathLike[str], *, architecture: str | None = None, robot: str | None = None) -> Policy:
+        """Reads and checks ``path``, a weight file or the name of a shipped model (``"mlp"``,
+        ``"lstm"``: `fgil.shipped.path`, for ``robot``'s arm, None: the default one);
+        ``architecture`` ("mlp"/"lstm"), if given, must match.
 
         Raises `fgil.WeightsError` naming the file when it is missing, corrupt, or its tensors
         do not match its metadata.
         """
+        if isinstance(path, str) and path in shipped.NAMES and not os.path.exists(path):
+            path = shipped.path(path, robot)
         return cls(_fgil.Policy.load(os.fspath(path), architecture))
 
     def predict(self, x: Any) -> np.ndarray:

@@ -196,6 +196,24 @@ def score(
     return RolloutScore(sum(ious) / n, sum(chamfers) / n, faults, n)
 
 
+def default_cache() -> Path:
+    """The rollout sets' teachings, kept between runs in the user's cache folder (never in a
+    dataset or the working directory): ``$XDG_CACHE_HOME/fgil/rollout_uppers``."""
+    base = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
+    return Path(base, "fgil", "rollout_uppers")
+
+
+def _seeds(text: str) -> tuple[int, ...]:
+    """``--seeds a,b,...``: run seeds, each an integer in 0..2^64-1, refused naming the flag."""
+    try:
+        seeds = tuple(int(x) for x in text.split(","))
+    except ValueError:
+        seeds = ()
+    if not seeds or any(not 0 <= x < 2**64 for x in seeds):
+        raise fgil.ParameterError(f"--seeds {text}: expected comma-separated run seeds, integers in 0..2^64-1 (e.g. 0,1)")
+    return seeds
+
+
 def main(argv: list[str] | None = None) -> int:
     """``python -m fgil.rollout --model M``: a weight file's closed-loop score on a named set."""
     p = argparse.ArgumentParser(prog="python -m fgil.rollout", description=main.__doc__)
@@ -203,12 +221,10 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--set", choices=sorted(SETS), default="validation", help="drawings to score on")
     p.add_argument("--seeds", default="0,1", help="comma-separated run seeds (start pose, friction, board placement)")
     p.add_argument("--no-pid", action="store_true", help="without the PID around the network")
-    p.add_argument("--cache", type=Path, default=Path("data/rollout_uppers"), help="where the set's teachings are kept")
+    p.add_argument("--cache", type=Path, default=default_cache(), help="where the set's teachings are kept (default: %(default)s)")
     args = p.parse_args(argv)
     try:
-        seeds = tuple(int(x) for x in args.seeds.split(","))
-        if any(not 0 <= x < 2**64 for x in seeds):
-            raise fgil.ParameterError(f"--seeds {args.seeds}: run seeds are integers in 0..2^64-1")
+        seeds = _seeds(args.seeds)
         if not args.model.is_file():
             raise fgil.WeightsError(f"{args.model}: no such weight file")
         drawings, teach_seed = SETS[args.set]

@@ -2,16 +2,19 @@
 
 The paper's networks and optimizer (§4.3): zero-phase low-pass at 20 rad/s, 2 ms logs
 resampled to 20 ms from 10 shifted starts, padding by repeating the last value,
-normalization to mean 0 / std 1, MSE, Adam (lr 1e-4), batch 128, up to 5000 epochs. By default
-(preset ``fgil``, what works best in closed loop here) constant channels are held with physical
-std floors, the inputs are fed as the runtime computes them (only the targets low-passed), no
-input noise is added, and the checkpoint with the best closed-loop IoU on the rollout set is
-kept; ``--preset paper`` is the paper as read. Every choice and its measured effect:
+normalization to mean 0 / std 1, MSE, Adam (lr 1e-4), batch 128. By default (preset ``fgil``,
+what works best in closed loop here) at most 40 epochs with a patience of 16, constant channels
+held with physical std floors, the inputs fed as the runtime computes them (only the targets
+low-passed), noise on the reaction-torque inputs, and the checkpoint with the best closed-loop
+IoU on the rollout set kept; ``--preset paper`` is the paper as read (5000 epochs). The
+settings and the command line: `fgil.train_config`. Every choice and its measured effect:
 `docs/training.md` and `docs/results.md`.
 
 Writes into ``--out``: ``<model>.safetensors`` (the runtime's weight file, with the training
-settings in its metadata), ``metrics.json``, ``loss.png`` and ``checkpoint.pt`` (``--resume``; a
-safetensors file with JSON metadata, never a pickle, checked whole before it is used).
+settings in its metadata), ``README.md`` (the model card), ``config.json`` (the settings,
+``--config`` reads them back), ``metrics.json``, ``loss.png`` and ``checkpoint.pt``
+(``--resume``; a safetensors file with JSON metadata, never a pickle, checked whole before it is
+used).
 """
 
 from __future__ import annotations
@@ -40,10 +43,20 @@ def _stop_while_starting(signum, frame):  # noqa: ARG001 - signal handler signat
     os._exit(128 + signum)
 
 
+#: Under ``python -m fgil.train``: the flags, read before torch is imported, so that ``--help``
+#: and a bad flag or ``--config`` answer at once (torch takes seconds to import).
+_EARLY: tuple | None = None
+
 if __name__ == "__main__":  # `python -m fgil.train`: before the heavy imports below
     for _s in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP):
         if _s != signal.SIGHUP or signal.getsignal(_s) is not signal.SIG_IGN:  # `nohup` kept
             signal.signal(_s, _stop_while_starting)
+    from fgil.train_config import read_args
+
+    _EARLY = read_args(sys.argv[1:])
+    if _EARLY[2] is not None:  # refused: said before the seconds of torch's import
+        print(f"error: {_EARLY[2]}", file=sys.stderr)
+        sys.exit(2)
 
 import numpy as np  # noqa: E402 - after the signal handlers of `python -m fgil.train`
 
@@ -57,123 +70,31 @@ except ModuleNotFoundError as e:  # pragma: no cover - depends on the install
 from fgil._fgil import FgilError, ParameterError, RobotProfile, WeightsError
 from fgil.dataset import ChannelRule, DatasetConfig, Sequences, build_sequences, channels_metadata, normalization, read_manifest
 from fgil.export import export, give_output_mode
+from fgil.model_card import model_card
 from fgil.layout import INPUT_ORDER, OUTPUT_ORDER, dof_names
-from fgil.models import PAPER_LSTM_SIZES, PAPER_MLP_SIZES, Lstm, Mlp
+from fgil.models import Lstm, Mlp
 from fgil.rollout import ROLLOUT_SET, score, teach_cases
-
-QUICK_MLP_SIZES = (35, 64, 64, 42)
-QUICK_LSTM_SIZES = (35, 32, 32, 42)
-
-
-#: How input noise is read (paper §4.3: "zero-mean Gaussian noise with a variance of 0.01 was
-#: added to each collected data sequence", then the zero-phase low-pass "applied to the
-#: training data"). "raw": once per trial on the raw 2 ms inputs in physical units, before the
-#: filter (the sentence read literally); "normalized": white noise in normalized units, drawn
-#: afresh for every batch (the first release's reading); "none".
-NOISE_READINGS = ("raw", "normalized", "none")
-
-
-def _usable_cpus() -> int:
-    return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else max(os.cpu_count() or 1, 1)
-
-
-#: The most torch CPU threads a run may ask for: 4 × the CPUs this process may use. More only
-#: slows torch's kernels down (they split work finer than there are cores), and a count in the
-#: tens of thousands crashed torch's thread pool (a segfault, not an error).
-MAX_THREADS = 4 * _usable_cpus()
-#: Seeds go to torch (a signed 64-bit seed) and numpy (non-negative only).
-MAX_SEED = 2**63 - 1
-#: Adam's learning rate: at most 10 (the paper's is 1e-4; far above 1 every step overshoots,
-#: and 1e308 overflowed Adam's float32 step size into a RuntimeError), at least a float32's
-#: smallest normal number (below it the rate rounds towards 0 in float32).
-MAX_LR = 10.0
-MIN_LR = float(np.finfo(np.float32).tiny)
-#: The input noise's variance: at most 100 (a std of 10, in σ or physical units; the paper's is
-#: 0.01), so that the noise fits float32 and the inputs stay numbers.
-MAX_NOISE_VARIANCE = 100.0
-
-
-@dataclass
-class TrainConfig:
-    """Every setting of a run (stored in the weight file and metrics.json)."""
-
-    model: str = "mlp"
-    #: Input, hidden and output widths; the first and last follow the dataset's arm (5 and 6
-    #: per learned joint: the CRANE-X7's 35 and 42), the run records the sizes it built.
-    layer_sizes: tuple[int, ...] = PAPER_MLP_SIZES
-    epochs: int = 5000
-    batch_size: int = 128
-    lr: float = 1e-4
-    #: Which reading of the paper's input noise (see NOISE_READINGS).
-    noise: str = "normalized"
-    #: Its variance (paper: 0.01; in normalized units for "normalized").
-    noise_variance: float = 0.1
-    #: The input blocks (of INPUT_ORDER) that get the "normalized" noise. Default: the reaction
-    #: torque only, which keeps the network from copying the follower's torque into its force
-    #: command (docs/training.md, "Noise on the torque inputs"); the paper: all.
-    noise_inputs: tuple[str, ...] = ("tau",)
-    #: Stop when the selection score has not improved for this many epochs (None: run all).
-    patience: int | None = None
-    #: Stop after this much wall time [min] (None: no limit); the best checkpoint is kept.
-    max_minutes: float | None = None
-    #: Which checkpoint is kept: "val_loss" (the paper) or "rollout" (closed-loop IoU).
-    select: str = "rollout"
-    #: Score a closed-loop rollout every this many epochs (0: never).
-    rollout_every: int = 2
-    #: LSTM only: train on windows of this many NN steps (0: whole padded sequences).
-    lstm_window: int = 0
-    #: Start from the network weights of this weight file (same architecture; its
-    #: normalization is not used): a warm start, e.g. from an earlier release's model.
-    init_weights: str | None = None
-    seed: int = 0
-    threads: int = 2
-    device: str = "cpu"
-    channels: ChannelRule = field(default_factory=ChannelRule)
-    #: The default preset's data: inputs as the runtime computes them (DatasetConfig's own
-    #: defaults are the paper's, with low-passed inputs).
-    data: DatasetConfig = field(default_factory=lambda: DatasetConfig(filter_inputs=False))
-
-    def __post_init__(self) -> None:
-        if self.noise not in NOISE_READINGS:
-            raise ParameterError(f"noise reading {self.noise!r}: expected one of {NOISE_READINGS}")
-        bad = [b for b in self.noise_inputs if b not in INPUT_ORDER]
-        if bad or not self.noise_inputs:
-            raise ParameterError(f"noise inputs {list(self.noise_inputs)}: expected a non-empty subset of {list(INPUT_ORDER)}")
-        if self.noise_inputs != INPUT_ORDER and self.noise != "normalized":
-            raise ParameterError("noise inputs other than all need the normalized noise reading")
-        if self.select not in ("val_loss", "rollout"):
-            raise ParameterError(f"select {self.select!r}: expected 'val_loss' or 'rollout'")
-        if self.select == "rollout" and self.rollout_every < 1:
-            raise ParameterError("select 'rollout' needs rollout_every >= 1")
-        self._check_numbers()
-
-    def _check_numbers(self) -> None:
-        """Every count and size in its range, before any work (the CLI's flags are named)."""
-        ranges = [
-            ("epochs", self.epochs, 1, None),
-            ("batch_size", self.batch_size, 1, None),
-            ("rollout_every", self.rollout_every, 0, None),
-            ("lstm_window", self.lstm_window, 0, None),
-            ("threads", self.threads, 0, MAX_THREADS),
-            ("seed", self.seed, 0, MAX_SEED),
-        ]
-        if self.patience is not None:
-            ranges.append(("patience", self.patience, 1, None))
-        for name, v, lo, hi in ranges:
-            if isinstance(v, bool) or not isinstance(v, int) or v < lo or (hi is not None and v > hi):
-                span = f"in {lo}..{hi}" if hi is not None else f"an integer >= {lo}"
-                why = f" (4 × the {_usable_cpus()} usable CPUs; 0: torch's default)" if name == "threads" else ""
-                raise ParameterError(f"{name} = {v!r} (--{name.replace('_', '-')}): must be {span}{why}")
-        positive = [("lr", self.lr), *([("max_minutes", self.max_minutes)] if self.max_minutes is not None else [])]
-        for name, v in positive:
-            if not (_is_number(v) and math.isfinite(v) and v > 0):
-                raise ParameterError(f"{name} = {v!r} (--{name.replace('_', '-')}): must be a finite number > 0")
-        if not MIN_LR <= self.lr <= MAX_LR:
-            raise ParameterError(f"lr = {self.lr!r} (--lr): must be in [{MIN_LR:.3g}, {MAX_LR:g}] (Adam runs in float32; the paper's rate is 1e-4)")
-        v = self.noise_variance
-        if not (_is_number(v) and math.isfinite(v) and 0 <= v <= MAX_NOISE_VARIANCE):
-            raise ParameterError(f"noise_variance = {v!r} (--noise-variance): must be a finite number in [0, {MAX_NOISE_VARIANCE:g}]")
-
+from fgil.train_config import (  # noqa: F401 - re-exported: the API's names for a run's settings
+    DEFAULT,
+    MAX_LR,
+    MAX_NOISE_VARIANCE,
+    MAX_SEED,
+    MAX_THREADS,
+    MIN_LR,
+    NOISE_READINGS,
+    PAPER_LSTM_SIZES,
+    PAPER_MLP_SIZES,
+    PRESETS,
+    QUICK_LSTM_SIZES,
+    QUICK_MLP_SIZES,
+    TrainConfig,
+    _is_number,
+    _usable_cpus,
+    config_from_args,
+    parser,
+    read_args,
+    read_config,
+)
 
 def _loader(n: int, batch: int, gen: torch.Generator):
     """Shuffled index batches (no per-sample Python work)."""
@@ -232,6 +153,28 @@ def _load_network(model: nn.Module, path: Path) -> None:
     model.load_state_dict(net)
 
 
+class _Board:
+    """TensorBoard events of a run's epochs: losses and closed-loop scores by epoch."""
+
+    def __init__(self, folder: str | None) -> None:
+        self.writer = None
+        if folder is None:
+            return
+        try:
+            from torch.utils.tensorboard import SummaryWriter
+        except ImportError:
+            raise ParameterError(f"--tensorboard {folder}: the tensorboard package is not installed (pip install tensorboard)") from None
+        self.writer = SummaryWriter(log_dir=folder)
+
+    def write(self, h: dict) -> None:
+        if self.writer is None:
+            return
+        for k in ("train_loss", "val_loss", "rollout_iou", "rollout_chamfer_mm"):
+            if k in h:
+                self.writer.add_scalar(k, h[k], h["epoch"])
+        self.writer.flush()
+
+
 def _device(name: str) -> torch.device:
     if name == "auto":
         return torch.device("cuda" if torch.cuda.is_available() else "cpu")
@@ -282,8 +225,8 @@ def _atomic_write(path: Path, write) -> None:
 def _config_key(cfg: TrainConfig) -> dict:
     """The settings a resumed run must share with the run it continues (not epochs/limits)."""
     d = asdict(cfg)
-    for k in ("epochs", "patience", "max_minutes", "threads", "device"):
-        d.pop(k)
+    for k in ("epochs", "patience", "max_minutes", "threads", "device", "tensorboard"):
+        d.pop(k, None)
     return d
 
 
@@ -304,7 +247,7 @@ def _comparable(key: dict) -> dict:
 class _Run:
     """The state of one training run, so that the best checkpoint can be written at any time."""
 
-    def __init__(self, data_dir: Path, out_dir: Path, cfg: TrainConfig, resume: bool = False) -> None:
+    def __init__(self, data_dir: Path, out_dir: Path, cfg: TrainConfig, resume: bool = False, overwrite: bool = False) -> None:
         self.cfg, self.data_dir, self.out_dir = cfg, data_dir, out_dir
         torch.manual_seed(cfg.seed)
         if cfg.threads > 0:
@@ -315,7 +258,8 @@ class _Run:
         # Every input is checked before the data are loaded (seconds): the manifest, the output
         # folder, the warm start and the checkpoint to resume from.
         train_files, val_files, self.manifest = read_manifest(data_dir)
-        _check_out_dir(out_dir, data_dir)
+        _check_out_dir(out_dir, data_dir, resume, overwrite)
+        self.board = _Board(cfg.tensorboard)
         # The dataset's arm: its learned joints shape the network (5 and 6 values per joint in
         # and out; the configured first and last sizes are the default arm's).
         self.robot = _dataset_robot(data_dir, self.manifest)
@@ -418,6 +362,7 @@ class _Run:
         self._consider(h)
         # Last: until here an interrupt rolls the whole epoch back (see `rollback`).
         self.history.append(h)
+        self.board.write(h)
 
     def _diverged(self, epoch: int, which: str, value: float) -> TrainingDiverged:
         cfg = self.cfg
@@ -469,6 +414,7 @@ class _Run:
         if self.cfg.select == "rollout" and self.history and "rollout_iou" not in self.history[-1]:
             self.history[-1].update(self.rollout())
             self._consider(self.history[-1])
+            self.board.write(self.history[-1])
 
     def rollout(self) -> dict:
         """Closed-loop score of the current weights on the validation rollout set."""
@@ -506,6 +452,7 @@ class _Run:
         kept = next((h for h in self.history if h["epoch"] == self.best["epoch"]), {})
         return {
             "model": cfg.model,
+            "robot": self.robot.name,
             "best_epoch": self.best["epoch"],
             "selected_by": cfg.select,
             "kept": kept,
@@ -543,6 +490,8 @@ class _Run:
             title = f"{cfg.model} {list(cfg.layer_sizes)}"
             _atomic_write(self.out_dir / "loss.png", lambda tmp: _plot(self.history, self.best["epoch"], tmp, title))
         _atomic_write(self.out_dir / "checkpoint.pt", lambda tmp: _write_checkpoint(tmp, *self.state()))
+        _atomic_write(self.out_dir / "config.json", lambda tmp: tmp.write_text(json.dumps(cfg.to_json(), indent=2) + "\n"))
+        _atomic_write(self.out_dir / "README.md", lambda tmp: tmp.write_text(model_card(metrics, weights.name)))
         metrics["weights"] = str(weights)
         return metrics
 
@@ -735,10 +684,6 @@ def _bad_checkpoint(path: Path, why: str) -> WeightsError:
     return WeightsError(f"{path}: {why}; train again without --resume")
 
 
-def _is_number(v) -> bool:
-    return isinstance(v, (int, float)) and not isinstance(v, bool)
-
-
 def _short(v) -> str:
     """``v`` for a message, cut to 60 characters (a record may hold anything)."""
     if isinstance(v, int) and not isinstance(v, bool) and v.bit_length() > 128:
@@ -881,14 +826,22 @@ def _dataset_robot(data_dir: Path, manifest: dict) -> RobotProfile:
         raise ParameterError(f"{data_dir / 'manifest.json'}: robot {name!r}: {e}") from None
 
 
-def _check_out_dir(out_dir: Path, data_dir: Path) -> None:
-    """The output folder is a folder (or will be one) and not inside the dataset, an input that
-    training never writes."""
+#: The files that make a folder hold a run (a new run there is refused unless it resumes or
+#: overwrites).
+RUN_FILES = ("checkpoint.pt", "mlp.safetensors", "lstm.safetensors", "metrics.json", "config.json")
+
+
+def _check_out_dir(out_dir: Path, data_dir: Path, resume: bool = False, overwrite: bool = False) -> None:
+    """The output folder is a folder (or will be one), not inside the dataset (an input that
+    training never writes), and holds no earlier run unless this one resumes or replaces it."""
     if out_dir.exists() and not out_dir.is_dir():
         raise ParameterError(f"--out {out_dir}: exists and is not a directory")
     out, data = out_dir.resolve(), data_dir.resolve()
     if out == data or data in out.parents:
         raise ParameterError(f"--out {out_dir} is inside the dataset folder {data_dir}: training never writes into its input; choose another folder")
+    held = [f for f in RUN_FILES if (out_dir / f).exists()]
+    if held and not (resume or overwrite):
+        raise ParameterError(f"--out {out_dir} already holds a run ({', '.join(held)}): continue it with --resume, replace it with --overwrite, or choose another folder")
 
 
 class TrainingDiverged(ParameterError):
@@ -897,7 +850,13 @@ class TrainingDiverged(ParameterError):
 
 
 def train(
-    data_dir: Path, out_dir: Path, cfg: TrainConfig, progress: bool = True, save_every_secs: float = 300.0, resume: bool = False
+    data_dir: Path,
+    out_dir: Path,
+    cfg: TrainConfig,
+    progress: bool = True,
+    save_every_secs: float = 300.0,
+    resume: bool = False,
+    overwrite: bool = False,
 ) -> dict:
     """Trains, keeps the best checkpoint (by ``cfg.select``), exports it; returns the metrics.
 
@@ -907,11 +866,12 @@ def train(
 
     Nothing is written without a trained epoch to keep: interrupted before its first epoch
     is complete, the run raises KeyboardInterrupt and leaves ``out_dir`` as it was (a previous
-    run's model is not replaced by the untrained network); losses that become NaN or infinite
+    run's model is not replaced by the untrained network). A folder that holds a run is refused
+    unless ``resume`` continues it or ``overwrite`` replaces it; losses that become NaN or infinite
     raise `TrainingDiverged` (a `fgil.ParameterError`), also writing nothing."""
     from tqdm import tqdm
 
-    run = _Run(data_dir, out_dir, cfg, resume=resume)
+    run = _Run(data_dir, out_dir, cfg, resume=resume, overwrite=overwrite)
     first = len(run.history) + 1
     last_save = time.perf_counter()
     bar = tqdm(range(first, cfg.epochs + 1), desc=f"train {cfg.model}", unit="epoch", disable=not progress, file=sys.stderr)
@@ -966,114 +926,12 @@ def _signals_deferred():
             signal.signal(s, h)
 
 
-#: Named presets. "fgil" (default): what works best in closed loop here (docs/training.md);
-#: "paper": the paper's settings exactly as read (constant channels scaled by 1, noise of
-#: variance 0.01 on the raw sequences, the sliding k+10 target, lowest validation loss kept).
-def _preset_of(cfg: TrainConfig) -> dict:
-    """The preset-controlled settings of ``cfg``, in the CLI's terms."""
-    return {
-        "channels": cfg.channels.mode,
-        "noise": cfg.noise,
-        "noise_variance": cfg.noise_variance,
-        "noise_inputs": ",".join(cfg.noise_inputs),
-        "upper_target": cfg.data.upper_target,
-        "input_filter": "zero-phase" if cfg.data.filter_inputs else "none",
-        "select": cfg.select,
-        "rollout_every": cfg.rollout_every,
-    }
-
-
-#: The defaults of TrainConfig, one source for the API and the CLI.
-_DEFAULT = TrainConfig()
-PRESETS = {
-    "fgil": _preset_of(_DEFAULT),
-    "paper": {"channels": "unit", "noise": "raw", "noise_variance": 0.01, "noise_inputs": ",".join(INPUT_ORDER), "upper_target": "sliding", "input_filter": "zero-phase", "select": "val_loss", "rollout_every": 0},
-}
-
-
-def _parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="python -m fgil.train", description=__doc__.split("\n\n")[0])
-    p.add_argument("--data", type=Path, required=True, help="dataset directory (from `fgil-sim collect`)")
-    p.add_argument("--model", choices=["mlp", "lstm"], required=True)
-    p.add_argument("--out", type=Path, required=True, help="output directory")
-    p.add_argument("--preset", choices=sorted(PRESETS), default="fgil", help="fgil (default, best in closed loop) or paper (the paper as read); the flags below override it")
-    p.add_argument("--epochs", type=int, help="epochs, >= 1 (paper: 5000; --quick: 4)")
-    p.add_argument("--resume", action="store_true", help="continue the run in --out from its checkpoint.pt (same settings)")
-    p.add_argument("--quick", action="store_true", help=f"small networks ({QUICK_MLP_SIZES} / {QUICK_LSTM_SIZES}) and 4 epochs, for tests")
-    p.add_argument("--patience", type=int, help="stop after this many epochs (>= 1) without a better kept score")
-    p.add_argument("--max-minutes", type=float, help="stop after this much wall time (> 0) in this sitting (the best checkpoint is kept)")
-    p.add_argument("--channels", choices=["floor", "unit"], help="constant channels: held at their training value with physical std floors (floor) or scaled by 1 (unit)")
-    p.add_argument("--noise", choices=NOISE_READINGS, help="input noise reading: raw (physical units, before the low-pass), normalized (per batch), none")
-    p.add_argument("--noise-variance", type=float, help=f"variance of that noise (default {_DEFAULT.noise_variance}; paper: 0.01)")
-    p.add_argument("--noise-inputs", help=f"comma-separated input blocks of {','.join(INPUT_ORDER)} that get the normalized noise (default: tau; paper: all)")
-    p.add_argument("--upper-target", choices=["sliding", "hold"], help="upper-layer input in training: the point k+10 (paper) or the chunk end (as the runtime holds it)")
-    p.add_argument("--input-filter", choices=["zero-phase", "none"], help="low-pass the inputs as the targets (zero-phase, paper) or feed them as the runtime computes them (none)")
-    p.add_argument("--select", choices=["val_loss", "rollout"], help="keep the checkpoint with the lowest validation loss or the best closed-loop IoU")
-    p.add_argument("--rollout-every", type=int, help="score closed-loop rollouts of the validation trials every N epochs (0: never)")
-    p.add_argument("--lstm-window", type=int, default=0, help="LSTM: truncated backpropagation over windows of N NN steps (0: whole sequences)")
-    p.add_argument("--init-weights", type=Path, help="warm start from the network weights of this weight file (same architecture)")
-    p.add_argument("--lr", type=float, default=_DEFAULT.lr, help=f"Adam's learning rate, {MIN_LR:.3g} to {MAX_LR:g} (default {_DEFAULT.lr})")
-    p.add_argument("--batch-size", type=int, default=_DEFAULT.batch_size, help=f">= 1 (default {_DEFAULT.batch_size})")
-    p.add_argument("--seed", type=int, default=_DEFAULT.seed, help=f"0..2^63-1 (default {_DEFAULT.seed})")
-    p.add_argument(
-        "--threads",
-        type=int,
-        default=_DEFAULT.threads,
-        help=f"torch CPU threads, 0..{MAX_THREADS}: at most 4 × the {_usable_cpus()} CPUs this process may use (more only slows the kernels, and huge counts crash torch's thread pool); 0: torch's default",
-    )
-    p.add_argument("--device", choices=["cpu", "cuda", "auto"], default=_DEFAULT.device, help="where to train (auto: CUDA if torch sees it)")
-    p.add_argument("--no-progress", action="store_true", help="no progress bar")
-    return p
-
-
 _SIGNAL_SEEN: list[int] = []
 
 
 def _interrupt(signum, frame):  # noqa: ARG001 - signal handler signature
     _SIGNAL_SEEN.append(signum)
     raise KeyboardInterrupt
-
-
-def _noise_inputs(args: argparse.Namespace, pick: dict) -> tuple[str, ...]:
-    """The noisy input blocks: as given, else the preset's for its normalized noise, else all
-    (the raw reading puts its noise on the whole state)."""
-    if args.noise_inputs is None and pick["noise"] != "normalized":
-        return INPUT_ORDER
-    return tuple(b.strip() for b in pick["noise_inputs"].split(","))
-
-
-def config_from_args(args: argparse.Namespace) -> TrainConfig:
-    """The run's settings: the preset, then every flag given; raises `fgil.ParameterError` on
-    nonsense."""
-    pre = PRESETS[args.preset]
-    pick = {k: (getattr(args, k) if getattr(args, k) is not None else v) for k, v in pre.items()}
-    if args.quick:
-        sizes = QUICK_LSTM_SIZES if args.model == "lstm" else QUICK_MLP_SIZES
-    else:
-        sizes = PAPER_LSTM_SIZES if args.model == "lstm" else PAPER_MLP_SIZES
-    epochs = args.epochs if args.epochs is not None else (4 if args.quick else _DEFAULT.epochs)
-    # Every range is checked by TrainConfig itself (one place for the API and the CLI).
-    return TrainConfig(
-        model=args.model,
-        layer_sizes=tuple(sizes),
-        epochs=epochs,
-        batch_size=args.batch_size,
-        lr=args.lr,
-        noise=pick["noise"],
-        noise_variance=pick["noise_variance"],
-        noise_inputs=_noise_inputs(args, pick),
-        patience=args.patience,
-        max_minutes=args.max_minutes,
-        select=pick["select"],
-        rollout_every=pick["rollout_every"],
-        lstm_window=args.lstm_window,
-        init_weights=str(args.init_weights) if args.init_weights else None,
-        seed=args.seed,
-        threads=args.threads,
-        device=args.device,
-        channels=ChannelRule(mode=pick["channels"]),
-        data=DatasetConfig(upper_target=pick["upper_target"], filter_inputs=pick["input_filter"] == "zero-phase"),
-    )
 
 
 def _exiting() -> None:
@@ -1085,7 +943,10 @@ def _exiting() -> None:
 
 
 def main(argv: list[str] | None = None) -> int:
-    args = _parser().parse_args(argv)
+    args, cfg, refused = _EARLY if argv is None and _EARLY is not None else read_args(argv)
+    if refused is not None:
+        print(f"error: {refused}", file=sys.stderr)
+        return 2
     # SIGINT (also when started in the background, where it is ignored by default), SIGTERM and
     # SIGHUP stop the run after exporting the best checkpoint so far. A SIGHUP ignored by the
     # parent stays ignored: that is `nohup`, asking the run to outlive its terminal. (Until
@@ -1094,8 +955,9 @@ def main(argv: list[str] | None = None) -> int:
         if s != signal.SIGHUP or signal.getsignal(s) is not signal.SIG_IGN:
             signal.signal(s, _interrupt)
     try:
-        cfg = config_from_args(args)
-        m = train(args.data, args.out, cfg, progress=not args.no_progress, resume=args.resume)
+        if cfg.device == "auto":
+            print(f"--device auto: training on {_device('auto')} ({'CUDA' if torch.cuda.is_available() else 'no CUDA device'} seen by torch)", file=sys.stderr)
+        m = train(args.data, args.out, cfg, progress=not args.no_progress, resume=args.resume, overwrite=args.overwrite)
         _exiting()
     except (FgilError, ValueError) as e:
         _exiting()
@@ -1109,16 +971,27 @@ def main(argv: list[str] | None = None) -> int:
         _exiting()
         print(f"interrupted before the first epoch was complete: nothing written (the files already in {args.out} are kept)", file=sys.stderr)
         return 128 + (_SIGNAL_SEEN[0] if _SIGNAL_SEEN else signal.SIGINT)
+    return _report(m, cfg, args.out)
+
+
+def _report(m: dict, cfg: TrainConfig, out: Path) -> int:
+    """One line of what was kept; an interrupted run says where it stopped and how to go on,
+    and exits as shells report a process ended by a signal: 128 + its number (SIGINT 130,
+    SIGTERM 143, SIGHUP 129)."""
+    kept = f"kept epoch {m['best_epoch']} by {m['selected_by']} (best validation MSE {m['best_val_loss']:.4g})"
+    if m["stopped_by"] == "interrupted":
+        print(
+            f"interrupted at epoch {m['epochs_run']} of {cfg.epochs}: {m['weights']} {kept}; continue with --resume "
+            f"(python -m fgil.train --data ... --out {out} --resume, the same settings)",
+            file=sys.stderr,
+        )
+        return 128 + (_SIGNAL_SEEN[0] if _SIGNAL_SEEN else signal.SIGINT)
+    why = {"epochs": f"all {cfg.epochs} epochs", "patience": f"no better score for {cfg.patience} epochs", "max_minutes": f"{cfg.max_minutes} minutes"}
     print(
-        f"{m['weights']}: kept epoch {m['best_epoch']} of {m['epochs_run']} by {m['selected_by']} "
-        f"(best validation MSE {m['best_val_loss']:.4g}), {m['samples_per_sec']:.0f} samples/s; "
-        f"metrics.json, loss.png and checkpoint.pt beside it"
+        f"{m['weights']}: {kept}, stopped after {m['epochs_run']} epochs ({why.get(m['stopped_by'], m['stopped_by'])}), "
+        f"{m['samples_per_sec']:.0f} samples/s; README.md, config.json, metrics.json, loss.png and checkpoint.pt beside it"
     )
-    if m["stopped_by"] != "interrupted":
-        return 0
-    # As shells report a process ended by a signal: 128 + its number (SIGINT 130, SIGTERM 143,
-    # SIGHUP 129).
-    return 128 + (_SIGNAL_SEEN[0] if _SIGNAL_SEEN else signal.SIGINT)
+    return 0
 
 
 if __name__ == "__main__":

@@ -198,12 +198,15 @@ def test_a_write_whose_run_fails_keeps_the_previous_plan_beside_the_previous_run
 
 def test_plan_outputs_and_long_text_are_refused_before_planning(tmp_path: Path) -> None:
     (tmp_path / "d.mcap").mkdir()
-    for out, said in ((tmp_path / "d.mcap", "existing directory"), (tmp_path / "no" / "x.mcap", "does not exist"), (tmp_path / "x.txt", "must end in .mcap")):
+    (tmp_path / "file").write_text("")
+    for out, said in ((tmp_path / "d.mcap", "existing directory"), (tmp_path / "file" / "x.mcap", "is not a directory"), (tmp_path / "x.txt", "must end in .mcap")):
         with pytest.raises(fgil.FgilError, match=said):
             fgil.plan.text("HI", height_m=0.0, out=out)
     with pytest.raises(fgil.ParameterError, match="at most 200"):
-        fgil.plan.text("A" * 100_000, height_m=0.0, out=tmp_path / "long.mcap")
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["d.mcap"]
+        fgil.plan.text("A" * 100_000, height_m=0.0, out=tmp_path / "new" / "long.mcap")
+    with pytest.raises(fgil.ParameterError, match="no glyph"):
+        fgil.plan.text("A\u00e9", height_m=0.0, out=tmp_path / "new" / "accent.mcap")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["d.mcap", "file"], "a refused text makes no folder"
 
 
 def test_a_run_never_overwrites_its_inputs(tmp_path: Path) -> None:

@@ -184,6 +184,8 @@ def test_sigterm_keeps_the_best_checkpoint(dataset: Path, tmp_path: Path) -> Non
     proc.send_signal(sig.SIGTERM)
     _, stderr = proc.communicate(timeout=120)
     assert proc.returncode == 143, stderr  # 128 + SIGTERM: interrupted, everything written
+    said = stderr.decode().strip().splitlines()[-1]
+    assert said.startswith("interrupted at epoch ") and " of 100000: " in said and "continue with --resume" in said, said
     metrics = json.loads((out / "metrics.json").read_text())
     assert metrics["stopped_by"] == "interrupted" and metrics["epochs_run"] >= 1
     assert fgil.Policy.load(out / "mlp.safetensors").metadata["training"]["best_epoch"] == metrics["best_epoch"]

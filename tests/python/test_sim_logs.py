@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import hashlib
+import os
 import resource
 import signal
 import subprocess
@@ -25,9 +26,13 @@ def fgil_sim() -> Path:
     return ROOT / "target" / "release" / "fgil-sim"
 
 
-def teach(sim: Path, out: Path, *extra: str) -> subprocess.CompletedProcess[str]:
+def teach(sim: Path, out: Path, *extra: str, env: dict[str, str] | None = None) -> subprocess.CompletedProcess[str]:
     cmd = [str(sim), "teach", "--shape", "circle", "--height", "1cm", "--out", str(out), *extra]
-    return subprocess.run(cmd, capture_output=True, text=True)
+    return subprocess.run(cmd, capture_output=True, text=True, env=None if env is None else {**os.environ, **env})
+
+
+#: Byte-identical logs need a fixed time origin (the reproducible-builds convention).
+FIXED = {"SOURCE_DATE_EPOCH": "1766400000"}
 
 
 def test_official_reader_decodes_every_topic(fgil_sim: Path, tmp_path: Path) -> None:
@@ -42,7 +47,7 @@ def test_official_reader_decodes_every_topic(fgil_sim: Path, tmp_path: Path) -> 
             counts[channel.topic] = counts.get(channel.topic, 0) + 1
             if channel.topic == JOINTS and counts[JOINTS] == 1:
                 assert len(decoded.name) == 8 and len(decoded.position) == 8 and len(decoded.effort) == 8
-                assert decoded.header.stamp.sec == 0
+                assert decoded.header.stamp.sec > 1_700_000_000, "the log starts at the wall clock, not at 1970"
             if channel.topic == "/sim/nib_wrench":
                 assert decoded.wrench.force.z >= 0.0
     assert counts[JOINTS] == counts["/sim/nib_pose"] == counts["/timing"] > 1000
@@ -66,11 +71,11 @@ def test_same_seed_gives_identical_bytes(fgil_sim: Path, tmp_path: Path) -> None
     digests = []
     for i in range(2):
         out = tmp_path / f"r{i}.mcap"
-        assert teach(fgil_sim, out, "--seed", "7", "--no-timing").returncode == 0
+        assert teach(fgil_sim, out, "--seed", "7", "--no-timing", env=FIXED).returncode == 0
         digests.append(hashlib.sha256(out.read_bytes()).hexdigest())
     assert digests[0] == digests[1]
     other = tmp_path / "other.mcap"
-    assert teach(fgil_sim, other, "--seed", "8", "--no-timing").returncode == 0
+    assert teach(fgil_sim, other, "--seed", "8", "--no-timing", env=FIXED).returncode == 0
     assert hashlib.sha256(other.read_bytes()).hexdigest() != digests[0]
 
 

@@ -174,7 +174,8 @@ def test_an_out_of_distribution_input_is_logged_and_counted(tmp_path: Path) -> N
 
 
 def test_paper_preset_is_the_paper_as_read() -> None:
-    from fgil.train import _parser, config_from_args
+    from fgil.train_config import config_from_args
+    from fgil.train_config import parser as _parser
 
     cfg = config_from_args(_parser().parse_args(["--data", "d", "--model", "mlp", "--out", "o", "--preset", "paper"]))
     assert (cfg.channels.mode, cfg.noise, cfg.noise_variance, cfg.select) == ("unit", "raw", 0.01, "val_loss")

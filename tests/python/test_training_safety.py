@@ -594,9 +594,10 @@ def test_outputs_get_the_mode_of_a_normal_file(dataset: Path, tmp_path: Path, um
     finally:
         os.umask(old)
     want = 0o666 & ~umask
-    files = [w, *(out / n for n in ("mlp.safetensors", "metrics.json", "loss.png", "checkpoint.pt"))]
+    made = ["README.md", "checkpoint.pt", "config.json", "loss.png", "metrics.json", "mlp.safetensors"]
+    files = [w, *(out / n for n in made)]
     assert {f.name: oct(f.stat().st_mode & 0o777) for f in files} == {f.name: oct(want) for f in files}
-    assert sorted(p.name for p in out.iterdir()) == ["checkpoint.pt", "loss.png", "metrics.json", "mlp.safetensors"], "no temporary left"
+    assert sorted(p.name for p in out.iterdir()) == made, "no temporary left"
 
 
 def test_a_bad_warm_start_is_refused_before_the_data(dataset: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
@@ -681,8 +682,8 @@ def test_an_interrupt_before_the_first_epoch_keeps_the_previous_model(dataset: P
         return real(self, pred, target)
 
     monkeypatch.setattr(ft._Run, "loss", interrupted)
-    with pytest.raises(KeyboardInterrupt):
-        train(dataset, out, quick(epochs=3), progress=False)
+    with pytest.raises(KeyboardInterrupt):  # even asked to overwrite it
+        train(dataset, out, quick(epochs=3), progress=False, overwrite=True)
     assert _outputs(out) == before, "the previous run's files are kept"
     calls["n"] = 0
     with pytest.raises(KeyboardInterrupt):  # the same into a new folder: none is made
@@ -694,7 +695,7 @@ def test_a_sigint_in_the_first_epoch_writes_nothing_and_exits_130(dataset: Path,
     out = copy_run(trained, tmp_path)
     before = _outputs(out)
     # The paper's MLP: its first epoch takes seconds, so the signal lands inside it.
-    cmd = [*CLI, "--data", str(dataset), "--model", "mlp", "--out", str(out), "--epochs", "30", "--select", "val_loss", "--rollout-every", "0", "--threads", "1"]
+    cmd = [*CLI, "--data", str(dataset), "--model", "mlp", "--out", str(out), "--overwrite", "--epochs", "30", "--select", "val_loss", "--rollout-every", "0", "--threads", "1"]
     seen: list[bytes] = []
     with subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE) as proc:
         reader = threading.Thread(target=lambda: seen.extend(iter(lambda: proc.stderr.read1(4096), b"")), daemon=True)
@@ -735,7 +736,7 @@ def test_a_run_whose_losses_stop_being_numbers_writes_nothing(dataset: Path, tra
     monkeypatch.setattr(ft._Run, "loss", poisoned)
     which = "validation" if where == "the validation loss" else "training"
     with pytest.raises(ft.TrainingDiverged, match=rf"the {which} loss became nan in epoch 2: training diverged \(learning rate 0.0001.*nothing written"):
-        train(dataset, out, quick(epochs=3), progress=False)
+        train(dataset, out, quick(epochs=3), progress=False, overwrite=True)
     assert _outputs(out) == before
 
 

@@ -28,7 +28,14 @@ def test_equals_the_official_reader(dataset: Path) -> None:
     js = ref["/follower/joint_states"]
     assert info.joint_names == list(js[0].name)
     assert info.metadata["mode"] == "bilateral" and not info.truncated
-    stamps = np.array([m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec for m in js])
+    origin = int(info.metadata["log_time_origin_ns"])
+
+    def since_origin(stamp) -> float:
+        """A stamp as seconds after the log's origin, as ROS readers compute seconds."""
+        rel = stamp.sec * 10**9 + stamp.nanosec - origin
+        return rel // 10**9 + 1e-9 * (rel % 10**9)
+
+    stamps = np.array([since_origin(m.header.stamp) for m in js])
     np.testing.assert_array_equal(ours["time_secs"], stamps)
     for side in ("follower", "leader"):
         msgs = ref[f"/{side}/joint_states"]
@@ -45,7 +52,7 @@ def test_equals_the_official_reader(dataset: Path) -> None:
     np.testing.assert_array_equal(ours["nib_orientation_xyzw"], np.array(q))
     ink = ref["/sim/ink"]
     np.testing.assert_array_equal(ours["ink_position_m"], np.array([[m.point.x, m.point.y, m.point.z] for m in ink]))
-    np.testing.assert_array_equal(ours["ink_time_secs"], [m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec for m in ink])
+    np.testing.assert_array_equal(ours["ink_time_secs"], [since_origin(m.header.stamp) for m in ink])
     t = ref["/timing"]
     np.testing.assert_array_equal(ours["timing_compute_secs"], [m.compute_secs for m in t])
     assert ours["timing_deadline_missed"].dtype == np.bool_

@@ -27,9 +27,44 @@ const QUAT: (&str, &str) = (
     "float64 x 0\nfloat64 y 0\nfloat64 z 0\nfloat64 w 1\n",
 );
 
+const POSE: (&str, &str) = (
+    "geometry_msgs/Pose",
+    "geometry_msgs/Point position\ngeometry_msgs/Quaternion orientation\n",
+);
+const COLOR: (&str, &str) = (
+    "std_msgs/ColorRGBA",
+    "float32 r\nfloat32 g\nfloat32 b\nfloat32 a\n",
+);
+const DURATION: (&str, &str) = ("builtin_interfaces/Duration", "int32 sec\nuint32 nanosec\n");
+const TRANSFORM_STAMPED: (&str, &str) = (
+    "geometry_msgs/TransformStamped",
+    "std_msgs/Header header\nstring child_frame_id\ngeometry_msgs/Transform transform\n",
+);
+const TRANSFORM: (&str, &str) = (
+    "geometry_msgs/Transform",
+    "geometry_msgs/Vector3 translation\ngeometry_msgs/Quaternion rotation\n",
+);
+/// `visualization_msgs/Marker` without the texture and mesh-file fields ROS 2 Humble added:
+/// readers decode by the schema in the file, and Foxglove and RViz read the fields by name.
+const MARKER: &str = "std_msgs/Header header\nstring ns\nint32 id\nint32 type\nint32 action\n\
+    geometry_msgs/Pose pose\ngeometry_msgs/Vector3 scale\nstd_msgs/ColorRGBA color\n\
+    builtin_interfaces/Duration lifetime\nbool frame_locked\ngeometry_msgs/Point[] points\n\
+    std_msgs/ColorRGBA[] colors\nstring text\nstring mesh_resource\nbool mesh_use_embedded_materials\n";
+
 /// (schema name, schema text) of every message type the logs use.
 pub fn schemas() -> Vec<(&'static str, String)> {
     vec![
+        (
+            "tf2_msgs/msg/TFMessage",
+            with_deps(
+                "geometry_msgs/TransformStamped[] transforms\n",
+                &[TRANSFORM_STAMPED, HEADER, TIME, TRANSFORM, VECTOR3, QUAT],
+            ),
+        ),
+        (
+            "visualization_msgs/msg/Marker",
+            with_deps(MARKER, &[HEADER, TIME, POSE, POINT, QUAT, VECTOR3, COLOR, DURATION]),
+        ),
         (
             "sensor_msgs/msg/JointState",
             with_deps(
@@ -48,7 +83,7 @@ pub fn schemas() -> Vec<(&'static str, String)> {
             "geometry_msgs/msg/PoseStamped",
             with_deps(
                 "std_msgs/Header header\ngeometry_msgs/Pose pose\n",
-                &[HEADER, TIME, ("geometry_msgs/Pose", "geometry_msgs/Point position\ngeometry_msgs/Quaternion orientation\n"), POINT, QUAT],
+                &[HEADER, TIME, POSE, POINT, QUAT],
             ),
         ),
         ("std_msgs/msg/String", "string data\n".to_string()),
@@ -96,6 +131,12 @@ impl Cdr {
     /// uint64.
     pub fn u64(&mut self, v: u64) -> &mut Self {
         self.align(8);
+        self.buf.extend_from_slice(&v.to_le_bytes());
+        self
+    }
+    /// float32.
+    pub fn f32(&mut self, v: f32) -> &mut Self {
+        self.align(4);
         self.buf.extend_from_slice(&v.to_le_bytes());
         self
     }
@@ -163,6 +204,8 @@ impl Cdr {
 pub struct CdrReader<'a> {
     buf: &'a [u8],
     pos: usize,
+    /// Stamps are read as seconds since this instant [ns since the Unix epoch].
+    origin_ns: i64,
 }
 
 /// A message shorter than its schema says, or not little-endian CDR.
@@ -173,7 +216,11 @@ impl<'a> CdrReader<'a> {
     /// Starts reading `buf` (with its 4-byte encapsulation header).
     pub fn new(buf: &'a [u8]) -> Result<Self, CdrError> {
         match buf.get(..4) {
-            Some([0x00, 0x01, _, _]) => Ok(Self { buf, pos: 4 }),
+            Some([0x00, 0x01, _, _]) => Ok(Self {
+                buf,
+                pos: 4,
+                origin_ns: 0,
+            }),
             Some(h) => Err(CdrError(format!(
                 "encapsulation {h:02x?} is not little-endian CDR"
             ))),
@@ -243,11 +290,17 @@ impl<'a> CdrReader<'a> {
         }
         Ok(n)
     }
-    /// builtin_interfaces/Time as seconds.
+    /// Reads stamps as seconds since `origin_ns` (a log's `log_time_origin_ns`).
+    pub fn since(mut self, origin_ns: i64) -> Self {
+        self.origin_ns = origin_ns;
+        self
+    }
+    /// builtin_interfaces/Time as seconds since the origin (exact in whole nanoseconds, then
+    /// `sec + nanosec · 1e-9` as ROS readers compute it).
     pub fn time_secs(&mut self) -> Result<f64, CdrError> {
         let s = self.i32()?;
         let ns = self.u32()?;
-        Ok(f64::from(s) + f64::from(ns) * 1e-9)
+        secs_since(i64::from(s) * 1_000_000_000 + i64::from(ns), self.origin_ns)
     }
     /// std_msgs/Header: the stamp [s] (the frame id is skipped).
     pub fn header_secs(&mut self) -> Result<f64, CdrError> {
@@ -255,6 +308,18 @@ impl<'a> CdrReader<'a> {
         self.string()?;
         Ok(t)
     }
+}
+
+/// `t_ns − origin_ns` in seconds as `sec + nanosec · 1e-9`; a stamp before the origin is an
+/// error (a damaged or edited log).
+pub fn secs_since(t_ns: i64, origin_ns: i64) -> Result<f64, CdrError> {
+    let rel = t_ns - origin_ns;
+    if rel < 0 {
+        return Err(CdrError(format!(
+            "stamped {t_ns} ns, before the log's origin {origin_ns} ns"
+        )));
+    }
+    Ok((rel / 1_000_000_000) as f64 + (rel % 1_000_000_000) as f64 * 1e-9)
 }
 
 #[cfg(test)]

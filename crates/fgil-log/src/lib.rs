@@ -17,6 +17,7 @@ pub mod nn_step;
 pub mod read;
 pub mod record;
 pub mod staged;
+mod view;
 pub mod write;
 
 pub use error::{LogError, LogResult};

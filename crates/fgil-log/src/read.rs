@@ -227,9 +227,9 @@ impl TopicColumns {
         data: &[u8],
         names: &mut Vec<String>,
         events: &mut Vec<(f64, String)>,
-        t_secs: f64,
+        (t_secs, origin_ns): (f64, i64),
     ) -> Result<(), CdrError> {
-        let mut r = CdrReader::new(data)?;
+        let mut r = CdrReader::new(data)?.since(origin_ns);
         if let Some(fields) = joint_columns(self.topic) {
             self.stamps.push(r.header_secs()?);
             let mut msg_names = Vec::new();
@@ -408,7 +408,10 @@ fn read_messages(
             .with_validate_data_section_crc(true)
             .with_validate_summary_section_crc(true),
     );
-    let mut pass = Pass::default();
+    let mut pass = Pass {
+        origin_ns: log_time_origin_ns(&trial.metadata)?,
+        ..Pass::default()
+    };
     let (mut rest, mut count) = (bytes, 0usize);
     while let Some(event) = reader.next_event() {
         let damage = match event {
@@ -453,6 +456,26 @@ struct Pass {
     /// The summary's message count and its counts per channel id (a writer may leave the
     /// latter empty), if the file has its summary.
     summary: Option<(u64, BTreeMap<u16, u64>)>,
+    /// The log's time origin [ns since the Unix epoch]: log times and stamps are read relative
+    /// to it (0 in logs written before it was recorded).
+    origin_ns: i64,
+}
+
+/// The metadata's `log_time_origin_ns` (absent: 0, the logs that started at the epoch).
+fn log_time_origin_ns(metadata: &BTreeMap<String, String>) -> Result<i64, String> {
+    match metadata.get(crate::write::ORIGIN_KEY) {
+        None => Ok(0),
+        Some(v) => v
+            .parse::<i64>()
+            .ok()
+            .filter(|&ns| (0..=crate::write::MAX_ORIGIN_NS).contains(&ns))
+            .ok_or_else(|| {
+                format!(
+                    "metadata `{}` = {v:?} is not a time in ns since 1970 before 2038",
+                    crate::write::ORIGIN_KEY
+                )
+            }),
+    }
 }
 
 impl Pass {
@@ -523,8 +546,10 @@ fn take_record(
             } else {
                 &mut trial.joint_names
             };
-            let t_secs = header.log_time as f64 * 1e-9;
-            tc.push(&data, names, &mut trial.events, t_secs)
+            let log_time_ns = i64::try_from(header.log_time).unwrap_or(i64::MAX);
+            let t_secs = crate::cdr::secs_since(log_time_ns, pass.origin_ns)
+                .map_err(|e| format!("{} message {}: {}", tc.topic.name(), tc.stamps.len(), e.0))?;
+            tc.push(&data, names, &mut trial.events, (t_secs, pass.origin_ns))
                 .map_err(|e| format!("{} message {}: {}", tc.topic.name(), tc.stamps.len(), e.0))?;
             Ok(1)
         }

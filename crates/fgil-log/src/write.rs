@@ -3,6 +3,7 @@
 
 use crate::cdr::{schemas, Cdr};
 use crate::error::{LogError, LogResult};
+use crate::view::ArmView;
 use mcap::records::MessageHeader;
 use std::collections::BTreeMap;
 use std::fs::File;
@@ -27,6 +28,10 @@ pub enum Topic {
     NnCommand,
     Pid,
     Event,
+    RobotDescription,
+    TfStatic,
+    Tf,
+    InkMarker,
 }
 
 impl Topic {
@@ -48,10 +53,23 @@ impl Topic {
         Topic::Event,
     ];
 
+    /// The topics viewers draw the arm from (`view.rs`), after the data topics: written only
+    /// by a log that was shown its arm ([`TrialLog::show_arm`]), and read by no FGIL reader.
+    pub const VIEW: [Topic; 4] = [
+        Topic::RobotDescription,
+        Topic::TfStatic,
+        Topic::Tf,
+        Topic::InkMarker,
+    ];
+    /// The number of topics, data and view.
+    pub const COUNT: usize = Topic::ALL.len() + Topic::VIEW.len();
+
     /// How often the topic is written.
     pub fn rate(self) -> Rate {
         match self {
-            Topic::Ink | Topic::Event => Rate::Sparse,
+            Topic::Ink | Topic::Event | Topic::RobotDescription | Topic::TfStatic => Rate::Sparse,
+            Topic::InkMarker => Rate::Sparse,
+            Topic::Tf => Rate::NnStep,
             Topic::UpperTarget
             | Topic::NnUpperInput
             | Topic::NnPrediction
@@ -78,6 +96,10 @@ impl Topic {
             Topic::NnCommand => "/nn/command",
             Topic::Pid => "/nn/pid",
             Topic::Event => "/runtime/event",
+            Topic::RobotDescription => "/robot_description",
+            Topic::TfStatic => "/tf_static",
+            Topic::Tf => "/tf",
+            Topic::InkMarker => "/sim/ink_marker",
         }
     }
 
@@ -96,7 +118,9 @@ impl Topic {
             | Topic::NnPrediction
             | Topic::NnCommand
             | Topic::Pid => "sensor_msgs/msg/JointState",
-            Topic::Event => "std_msgs/msg/String",
+            Topic::Event | Topic::RobotDescription => "std_msgs/msg/String",
+            Topic::TfStatic | Topic::Tf => "tf2_msgs/msg/TFMessage",
+            Topic::InkMarker => "visualization_msgs/msg/Marker",
         }
     }
 
@@ -118,6 +142,10 @@ impl Topic {
             Topic::NnCommand => "network's action held for this NN step: position θ^cmd, velocity θ̇^cmd, effort τ^cmd [N·m]",
             Topic::Pid => "PID around the network: position = u [rad], velocity = u̇ [rad/s]",
             Topic::Event => "runtime events (start, faults and the safe stop), as text",
+            Topic::RobotDescription => "the arm's URDF, once at the start (as robot_state_publisher latches it)",
+            Topic::TfStatic => "the fixed joints' transforms and world → the URDF's root, once at the start",
+            Topic::Tf => "the moving joints' transforms, parent_from_child, from the follower's measured angles at every NN step",
+            Topic::InkMarker => "the ink laid since the last NN step as a POINTS marker (one id per step, kept), world frame",
         }
     }
 }
@@ -133,14 +161,43 @@ pub enum Rate {
     Sparse,
 }
 
+/// The metadata key of a log's time origin [ns since the Unix epoch]: every log time and
+/// stamp is the origin plus the simulated (or run) time since the first tick.
+pub const ORIGIN_KEY: &str = "log_time_origin_ns";
+/// The latest origin a ROS 2 `builtin_interfaces/Time` (int32 seconds) can carry an hour past.
+pub const MAX_ORIGIN_NS: i64 = (i32::MAX as i64 - 3600) * 1_000_000_000;
+
+/// The time origin of a log started now: `SOURCE_DATE_EPOCH` seconds when that is set (the
+/// reproducible-builds convention: byte-identical logs of one command), else the wall clock
+/// in whole milliseconds, so that a viewer shows the day the run was made, not 1970.
+pub fn origin_now_ns() -> u64 {
+    let fixed = std::env::var("SOURCE_DATE_EPOCH")
+        .ok()
+        .and_then(|v| v.trim().parse::<u64>().ok());
+    let ns = match fixed {
+        Some(secs) => secs.saturating_mul(1_000_000_000),
+        None => std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .map_or(0, |d| d.as_millis() as u64 * 1_000_000),
+    };
+    ns.min(MAX_ORIGIN_NS as u64)
+}
+
 /// An open MCAP log.
 pub struct TrialLog {
     writer: mcap::Writer<BufWriter<File>>,
     path: PathBuf,
-    channels: [u16; Topic::ALL.len()],
-    sequence: [u32; Topic::ALL.len()],
+    /// Each topic's channel, declared at its first message (a log holds only what it uses).
+    channels: [Option<u16>; Topic::COUNT],
+    sequence: [u32; Topic::COUNT],
+    schemas: BTreeMap<&'static str, (String, Option<u16>)>,
     cdr: Cdr,
     last_flush_ns: u64,
+    origin_ns: u64,
+    /// The arm for viewers (`/tf`, the ink marker), once shown.
+    view: Option<Box<ArmView>>,
+    /// The metadata's `nib_width_m` (the ink marker's width).
+    nib_width_m: Option<f64>,
 }
 
 /// `e` and the chain of its causes: the MCAP writer's "I/O error from writing" alone hides
@@ -163,7 +220,8 @@ fn log_err(path: &Path, e: impl std::fmt::Display) -> LogError {
 }
 
 impl TrialLog {
-    /// Creates `path` (its directory must exist and be writable) with every channel.
+    /// Creates `path` (its directory must exist and be writable), its time origin now
+    /// ([`origin_now_ns`], recorded in the metadata as [`ORIGIN_KEY`]).
     pub fn create(path: &Path, metadata: &BTreeMap<String, String>) -> LogResult<Self> {
         let file = File::create(path).map_err(|e| log_err(path, format!("cannot create: {e}")))?;
         let opts = mcap::WriteOptions::new()
@@ -174,43 +232,74 @@ impl TrialLog {
         let mut writer = opts
             .create(BufWriter::new(file))
             .map_err(|e| log_err(path, with_causes(&e)))?;
-        let mut schema_ids = BTreeMap::new();
-        for (name, text) in schemas() {
-            let id = writer
-                .add_schema(name, "ros2msg", text.as_bytes())
-                .map_err(|e| log_err(path, with_causes(&e)))?;
-            schema_ids.insert(name, id);
-        }
-        let mut channels = [0u16; Topic::ALL.len()];
-        for (i, t) in Topic::ALL.iter().enumerate() {
-            let meta = BTreeMap::from([("meaning".to_string(), t.meaning().to_string())]);
-            channels[i] = writer
-                .add_channel(schema_ids[t.schema()], t.name(), "cdr", &meta)
-                .map_err(|e| log_err(path, with_causes(&e)))?;
-        }
+        let origin_ns = origin_now_ns();
+        let nib_width_m = metadata.get("nib_width_m").and_then(|v| v.parse().ok());
+        let mut metadata = metadata.clone();
+        metadata.insert(ORIGIN_KEY.to_string(), origin_ns.to_string());
         writer
             .write_metadata(&mcap::records::Metadata {
                 name: "fgil".into(),
-                metadata: metadata.clone(),
+                metadata,
             })
             .map_err(|e| log_err(path, with_causes(&e)))?;
         Ok(Self {
             writer,
             path: path.to_path_buf(),
-            channels,
-            sequence: [0; Topic::ALL.len()],
+            channels: [None; Topic::COUNT],
+            sequence: [0; Topic::COUNT],
+            schemas: schemas().into_iter().map(|(n, t)| (n, (t, None))).collect(),
             cdr: Cdr::default(),
             last_flush_ns: 0,
+            origin_ns,
+            view: None,
+            nib_width_m,
         })
     }
 
+    /// The absolute stamp of run time `t_ns` [ns since the Unix epoch].
+    fn stamp(&self, t_ns: u64) -> u64 {
+        self.origin_ns + t_ns
+    }
+
+    /// `topic`'s channel, declared (with its schema) at its first message.
+    fn channel(&mut self, topic: Topic) -> LogResult<u16> {
+        let i = topic as usize; // discriminants follow Topic::ALL then Topic::VIEW
+        if let Some(id) = self.channels[i] {
+            return Ok(id);
+        }
+        let path = &self.path;
+        let (text, schema_id) = self
+            .schemas
+            .get_mut(topic.schema())
+            .ok_or_else(|| log_err(path, "no schema"))?;
+        let schema = match *schema_id {
+            Some(id) => id,
+            None => {
+                let id = self
+                    .writer
+                    .add_schema(topic.schema(), "ros2msg", text.as_bytes())
+                    .map_err(|e| log_err(path, with_causes(&e)))?;
+                *schema_id = Some(id);
+                id
+            }
+        };
+        let meta = BTreeMap::from([("meaning".to_string(), topic.meaning().to_string())]);
+        let id = self
+            .writer
+            .add_channel(schema, topic.name(), "cdr", &meta)
+            .map_err(|e| log_err(&self.path, with_causes(&e)))?;
+        self.channels[i] = Some(id);
+        Ok(id)
+    }
+
     fn put(&mut self, topic: Topic, t_ns: u64) -> LogResult<()> {
-        let i = topic as usize; // discriminants follow Topic::ALL, the channel order
+        let channel_id = self.channel(topic)?;
+        let i = topic as usize;
         let header = MessageHeader {
-            channel_id: self.channels[i],
+            channel_id,
             sequence: self.sequence[i],
-            log_time: t_ns,
-            publish_time: t_ns,
+            log_time: self.stamp(t_ns),
+            publish_time: self.stamp(t_ns),
         };
         self.sequence[i] += 1;
         self.writer
@@ -228,14 +317,20 @@ impl TrialLog {
         vel: &[f64],
         effort: &[f64],
     ) -> LogResult<()> {
+        // The URDF's root, the frame the angles are about, once the log knows its arm.
+        let frame = self.view.as_ref().map_or("", |v| v.root_link());
         self.cdr
             .begin()
-            .header(t_ns, "")
+            .header(self.origin_ns + t_ns, frame)
             .strings(names)
             .f64s(pos)
             .f64s(vel)
             .f64s(effort);
-        self.put(topic, t_ns)
+        self.put(topic, t_ns)?;
+        if topic == Topic::FollowerJoints && !pos.is_empty() {
+            self.show_pose(t_ns, pos)?;
+        }
+        Ok(())
     }
 
     /// One arm's per-tick signals: joint states (θ, θ̇, τ^res) and the applied torque
@@ -263,7 +358,7 @@ impl TrialLog {
     pub fn wrench(&mut self, t_ns: u64, f: [f64; 3]) -> LogResult<()> {
         self.cdr
             .begin()
-            .header(t_ns, "world")
+            .header(self.origin_ns + t_ns, "world")
             .f64_fields(&f)
             .f64_fields(&[0.0; 3]);
         self.put(Topic::NibWrench, t_ns)
@@ -273,7 +368,7 @@ impl TrialLog {
     pub fn pose(&mut self, t_ns: u64, p: [f64; 3], q_xyzw: [f64; 4]) -> LogResult<()> {
         self.cdr
             .begin()
-            .header(t_ns, "world")
+            .header(self.origin_ns + t_ns, "world")
             .f64_fields(&p)
             .f64_fields(&q_xyzw);
         self.put(Topic::NibPose, t_ns)
@@ -281,8 +376,13 @@ impl TrialLog {
 
     /// An ink sample.
     pub fn ink(&mut self, t_ns: u64, p: [f64; 3]) -> LogResult<()> {
-        self.cdr.begin().header(t_ns, "world").f64_fields(&p);
-        self.put(Topic::Ink, t_ns)
+        let stamp = self.stamp(t_ns);
+        self.cdr.begin().header(stamp, "world").f64_fields(&p);
+        self.put(Topic::Ink, t_ns)?;
+        if let Some(view) = self.view.as_mut() {
+            view.ink(p);
+        }
+        Ok(())
     }
 
     /// A runtime event (`std_msgs/String`).
@@ -301,12 +401,49 @@ impl TrialLog {
     ) -> LogResult<()> {
         self.cdr
             .begin()
-            .time(t_ns)
+            .time(self.origin_ns + t_ns)
             .u64(tick)
             .f64(compute_secs)
             .f64(period_secs)
             .bool(compute_secs > period_secs);
         self.put(Topic::Timing, t_ns)
+    }
+
+    /// Shows viewers the arm of `profile`: its URDF on `/robot_description` and its fixed
+    /// frames on `/tf_static` now (at run time 0); from here every follower joint state of a
+    /// network step puts the moving frames on `/tf`, and the ink laid goes on
+    /// `/sim/ink_marker`. Call it once, before the first tick.
+    pub fn show_arm(&mut self, profile: &fgil_core::robot::Profile) -> LogResult<()> {
+        let view = ArmView::new(profile, self.nib_width_m).map_err(|e| log_err(&self.path, e))?;
+        self.cdr.begin().string(&profile.urdf_text);
+        self.put(Topic::RobotDescription, 0)?;
+        let stamp = self.stamp(0);
+        view.encode_static(&mut self.cdr, stamp);
+        self.put(Topic::TfStatic, 0)?;
+        self.view = Some(Box::new(view));
+        Ok(())
+    }
+
+    /// `/tf` (and the ink marker) at a network step, from the follower's angles `theta`.
+    fn show_pose(&mut self, t_ns: u64, theta: &[f64]) -> LogResult<()> {
+        let stamp = self.stamp(t_ns);
+        let Some(view) = self.view.as_mut() else {
+            return Ok(());
+        };
+        if !view.due(t_ns) {
+            return Ok(());
+        }
+        view.encode_moving(&mut self.cdr, stamp, theta)
+            .map_err(|e| log_err(&self.path, e))?;
+        self.put(Topic::Tf, t_ns)?;
+        let inked = self
+            .view
+            .as_mut()
+            .is_some_and(|v| v.encode_ink(&mut self.cdr, stamp));
+        if inked {
+            self.put(Topic::InkMarker, t_ns)?;
+        }
+        Ok(())
     }
 
     /// Closes the chunk if a second of log time has passed since the last flush, so that a

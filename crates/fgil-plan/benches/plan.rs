@@ -25,7 +25,7 @@ fn main() {
     let plan = plan.unwrap();
     let dir = tempfile::tempdir().unwrap();
     let t0 = Instant::now();
-    write_plan(&plan, &dir.path().join("plan.mcap")).unwrap();
+    write_plan(&plan, x7(), &dir.path().join("plan.mcap")).unwrap();
     let write = t0.elapsed().as_secs_f64();
     let secs = plan.path.points.len() as f64 * plan.path.dt_secs;
     println!("| text | characters | writing [s] | plan: median of 7 [ms] | max IK error [µm] | write MCAP [ms] |");

@@ -44,12 +44,23 @@ pub const MAX_TEXT_CHARS: usize = 200;
 pub fn check_plan_output(out: &Path) -> PlanResult<()> {
     fgil_log::staged::check_destination(out, "mcap", &[])?;
     match out.parent().filter(|d| !d.as_os_str().is_empty()) {
-        Some(dir) if !dir.is_dir() => Err(PlanError::Config(format!(
-            "output {}: the directory {} does not exist",
+        Some(dir) if dir.exists() && !dir.is_dir() => Err(PlanError::Config(format!(
+            "output {}: {} is not a directory",
             out.display(),
             dir.display()
         ))),
         _ => Ok(()),
+    }
+}
+
+/// `out`'s folder, made if missing (as `teach` and `run` make theirs), once the plan is made.
+fn make_folder(out: &Path) -> PlanResult<()> {
+    match out.parent().filter(|d| !d.as_os_str().is_empty()) {
+        Some(dir) => std::fs::create_dir_all(dir).map_err(|e| PlanError::File {
+            path: dir.display().to_string(),
+            message: format!("cannot create the output directory: {e}"),
+        }),
+        None => Ok(()),
     }
 }
 
@@ -126,12 +137,30 @@ pub fn plan_text(
     })
 }
 
-/// Writes `plan` to `out` (`.mcap`; staged: a failed write leaves no file behind).
-pub fn write_plan(plan: &TextPlan, out: &Path) -> PlanResult<PathBuf> {
+/// Writes `plan`, made for the arm of `profile`, to `out` (`.mcap`; staged: a failed write
+/// leaves no file behind), with the arm for viewers (the planned angles on `/tf`).
+pub fn write_plan(plan: &TextPlan, profile: &Profile, out: &Path) -> PlanResult<PathBuf> {
     check_plan_output(out)?;
+    if plan
+        .axes
+        .iter()
+        .map(String::as_str)
+        .ne(profile.joint_names())
+    {
+        return Err(PlanError::Config(format!(
+            "the plan's axes {:?} are not the arm {}'s {:?}",
+            plan.axes,
+            profile.name,
+            profile.joint_names()
+        )));
+    }
+    make_folder(out)?;
     let staged = Staged::new(out);
     let mut log = TrialLog::create(staged.path(), &metadata(plan))?;
-    let written = log_ticks(plan, &mut log);
+    let written = match log.show_arm(profile) {
+        Ok(()) => log_ticks(plan, &mut log),
+        Err(e) => Err(e.into()),
+    };
     let closed = log.finish();
     written?;
     closed?;

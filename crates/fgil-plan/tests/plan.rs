@@ -74,8 +74,8 @@ fn text_out_of_reach_is_refused_with_where() {
     assert!(e.contains("'?'"), "{e}");
     let dir = tempfile::tempdir().unwrap();
     let plan = plan_text(x7(), "HI", 0.02, 0.0, &PlanParams::default()).unwrap();
-    assert!(write_plan(&plan, &dir.path().join("plan.txt")).is_err());
-    let out = write_plan(&plan, &dir.path().join("plan.mcap")).unwrap();
+    assert!(write_plan(&plan, x7(), &dir.path().join("plan.txt")).is_err());
+    let out = write_plan(&plan, x7(), &dir.path().join("plan.mcap")).unwrap();
     assert_eq!(
         std::fs::read_dir(dir.path()).unwrap().count(),
         1,

@@ -84,7 +84,7 @@ pub fn plan_text(
     py.detach(|| {
         fgil_plan::check_plan_output(&out)?;
         let plan = fgil_plan::plan_text(&profile, text, char_height_m, height_m, &params)?;
-        let path = fgil_plan::write_plan(&plan, &out)?;
+        let path = fgil_plan::write_plan(&plan, &profile, &out)?;
         let secs = plan.path.points.len() as f64 * plan.path.dt_secs;
         Ok::<_, fgil_plan::error::PlanError>((
             path,

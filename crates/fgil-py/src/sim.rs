@@ -2,6 +2,7 @@
 //! Ctrl-C: the main thread polls for signals while a worker simulates. Results come back as
 //! the typed classes of [`results`].
 
+mod cli;
 mod results;
 
 use crate::errors::{err, Kind, ToPyErr};
@@ -372,5 +373,6 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(run_batch, m)?)?;
     m.add_class::<Rollout>()?;
     m.add_function(wrap_pyfunction!(experiment, m)?)?;
+    m.add_function(wrap_pyfunction!(cli::run_cli, m)?)?;
     Ok(())
 }

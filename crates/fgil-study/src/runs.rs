@@ -167,6 +167,7 @@ pub fn run(
     // and its own log as run.partial-<pid>-<n>.mcap (`staged`).
     let staged_mcap = Staged::new(&req.out_dir.join("run.mcap"));
     let mut log = TrialLog::create(staged_mcap.path(), &meta)?;
+    log.show_arm(&req.profile)?;
     let spec = AutoSpec {
         profile: req.profile.clone(),
         upper,

@@ -187,6 +187,7 @@ pub fn run_job(job: &TrialJob, stop: &AtomicBool) -> StudyResult<TrialSummary> {
     // or killed trial never leaves a half log under the final name (collect's resume relies on it).
     let staged = Staged::new(&job.out);
     let mut log = TrialLog::create(staged.path(), &meta)?;
+    log.show_arm(&job.profile)?;
     let summary = run_trial(&spec, &prepared, &mut log, stop);
     // Close the file whatever happened: what was logged stays readable.
     let closed = log.finish();

@@ -25,11 +25,25 @@ fn x7() -> &'static fgil_core::robot::Profile {
 /// supervisor's tracking guard stops at the first tick, which would leave little to compare).
 const MODELS: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../../assets/models");
 
+/// Logs start at the Unix epoch, as they did when the digests were taken: their time origin
+/// is `SOURCE_DATE_EPOCH` when it is set (else the wall clock). Set once, before any test of
+/// this binary makes a log (every test passes through here first).
+fn epoch_origin() {
+    static ONCE: std::sync::Once = std::sync::Once::new();
+    ONCE.call_once(|| std::env::set_var("SOURCE_DATE_EPOCH", "0"));
+}
+
 fn digest(log: &Path) -> String {
     let bytes = std::fs::read(log).unwrap();
+    let view: Vec<&str> = fgil_log::Topic::VIEW.iter().map(|t| t.name()).collect();
     let mut h = Sha256::new();
     for m in mcap::MessageStream::new(&bytes).unwrap() {
         let m = m.unwrap();
+        // The arm for viewers (URDF, frames, ink markers) is computed from the messages
+        // digested here: it adds nothing the simulation could change.
+        if view.contains(&m.channel.topic.as_str()) {
+            continue;
+        }
         h.update(m.channel.topic.as_bytes());
         h.update(m.log_time.to_le_bytes());
         h.update(&m.data);
@@ -38,6 +52,7 @@ fn digest(log: &Path) -> String {
 }
 
 fn trial(dir: &Path, name: &str, mode: Mode, shape: &str, height_m: f64, seed: u64) -> PathBuf {
+    epoch_origin();
     let out = dir.join(name);
     let job = TrialJob {
         profile: x7().clone(),
@@ -53,6 +68,7 @@ fn trial(dir: &Path, name: &str, mode: Mode, shape: &str, height_m: f64, seed: u
 }
 
 fn autonomous(dir: &Path, name: &str, upper: &Path, (driver, settings): Driving) -> PathBuf {
+    epoch_origin();
     let req = RunRequest {
         profile: x7().clone(),
         upper: upper.to_path_buf(),
@@ -127,31 +143,29 @@ fn every_mode_logs_what_it_logged_before() {
 
 /// Recorded before the loop moved (after commit 43da477).
 const GOLDEN: [(&str, &str); 5] = [
-    // Changed once on purpose (issue 12): the start pose of teaching and teleoperation is now
-    // solved by the QP IK (fgil_core::robot::ik) instead of damped least squares; the first
-    // angles differ in their last digits, the study's tables are identical at their precision.
+    // Changed on purpose (issue 12): the start pose of teaching and teleoperation is solved by
+    // the QP IK (fgil_core::robot::ik) instead of damped least squares; the first angles differ
+    // in their last digits, the study's tables are identical at their precision. And (issue 24)
+    // the joint states name their frame, the URDF's root `base_link`, where it was empty: with
+    // the frame id emptied again every digest was the previous one (checked).
     (
         "direct teaching",
-        "b08f193447f33037bdb6c3981a64286e033f3309037542576378467be88dfcac",
+        "e0e89faa61c2e932c4f337521b2b79d0f44acab1aa52875e5a607da366822208",
     ),
     (
         "bilateral",
-        "51a4d753a01fb6c87f99e8652badd6aff8020107f135a2e92e420f129cfd0941",
+        "80cbb26cfdbf6e2cc00d883c5269d405247cf8f1d55f2e0cdd65d1741a9cdc97",
     ),
     (
         "playback",
-        "a93d43f127ba2bb5ca1d054b7192418540573303b2726e4dfe6ec91883e1eb35",
+        "5da96a3e6a47610c4004d4cee09eb99b5e40c1e12d4df97e5d820b9097f62b7f",
     ),
-    // Changed once on purpose (issue 23): the network cases run the shipped networks instead
-    // of the fixtures, whose random weights the safety supervisor now stops at the first tick.
-    // These two digests were recorded at the commit before the supervisor (cc7388a) and are
-    // the same after it: the supervisor changes nothing in a run it does not stop.
     (
         "MLP + PID, hold",
-        "8692fadb1b4389f3b829da9525bf38fe10a9f3c2b107eadc1f02e5062e52b6f9",
+        "f547a21976593cb91b42c193fa3617a3ab2b5f3ce7a46bae27a5cc698e907a1f",
     ),
     (
         "LSTM + PID, sliding",
-        "f9ae557278040d45d1dd847df52cb464cd2dc4563e8745059c4d6eff1aeceb40",
+        "ad32c78a126a204bf7d6d70efef3dbbbc1a731282169ff0b578ac05c69f85695",
     ),
 ];

@@ -54,7 +54,7 @@ fn run_on(upper: &Path, driver: DriverSpec, out: PathBuf) -> fgil_study::runs::R
 fn playback_of_a_plan_draws_the_text_and_the_mlp_writes_it() {
     let dir = tempfile::tempdir().unwrap();
     let plan = plan_text(x7(), "HI 4", 0.03, 0.01, &PlanParams::default()).unwrap();
-    let upper = write_plan(&plan, &dir.path().join("plan.mcap")).unwrap();
+    let upper = write_plan(&plan, x7(), &dir.path().join("plan.mcap")).unwrap();
     let played = run_on(&upper, DriverSpec::Playback, dir.path().join("playback"));
     let ink = fgil_log::read::read_ink(&played.mcap)
         .unwrap()
@@ -150,7 +150,7 @@ fn a_tampered_upper_record_is_refused_naming_the_value() {
 fn the_playback_runaway_of_a_planned_text_is_stopped_by_the_tracking_guard() {
     let dir = tempfile::tempdir().unwrap();
     let plan = plan_text(x7(), "QUIZ 7", 0.03, 0.006, &PlanParams::default()).unwrap();
-    let upper = write_plan(&plan, &dir.path().join("plan.mcap")).unwrap();
+    let upper = write_plan(&plan, x7(), &dir.path().join("plan.mcap")).unwrap();
     let playback = |seed: u64| {
         let req = RunRequest {
             profile: x7().clone(),

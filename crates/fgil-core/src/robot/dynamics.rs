@@ -3,14 +3,14 @@
 
 use super::{Motion, Robot};
 use crate::error::{check_finite, CoreError, Result};
-use nalgebra::{DMatrix, Isometry3, Translation3, Unit, UnitQuaternion, Vector3};
+use nalgebra::{DMatrix, Isometry3, Vector3};
 
 /// Scratch buffers for one robot, sized at construction: the `*_into` methods do not allocate.
 #[derive(Debug, Clone)]
 pub struct Workspace {
     pub(super) world_from_body: Vec<Isometry3<f64>>,
     axis_world: Vec<Vector3<f64>>,
-    q_body: Vec<f64>,
+    pub(super) q_body: Vec<f64>,
     qd_body: Vec<f64>,
     qdd_body: Vec<f64>,
     omega: Vec<Vector3<f64>>,
@@ -41,7 +41,7 @@ impl Robot {
         }
     }
 
-    fn check_coordinates(&self, what: &'static str, q: &[f64]) -> Result<()> {
+    pub(super) fn check_coordinates(&self, what: &'static str, q: &[f64]) -> Result<()> {
         if q.len() != self.n_dof() {
             return Err(CoreError::Shape {
                 what,
@@ -55,7 +55,7 @@ impl Robot {
     }
 
     /// Body coordinates from generalized ones (mimic joints expanded); `offset` applies to q only.
-    fn expand(&self, q: &[f64], out: &mut [f64], with_offset: bool) {
+    pub(super) fn expand(&self, q: &[f64], out: &mut [f64], with_offset: bool) {
         for (b, o) in self.bodies.iter().zip(out.iter_mut()) {
             *o = b.drive.map_or(0.0, |d| {
                 d.multiplier * q[d.dof] + if with_offset { d.offset } else { 0.0 }
@@ -72,18 +72,7 @@ impl Robot {
                 .map_or(Isometry3::identity(), |p| ws.world_from_body[p]);
             let world_from_joint = world_from_parent * b.parent_from_joint;
             ws.axis_world[i] = world_from_joint.rotation * b.axis;
-            let qi = ws.q_body[i];
-            let joint_from_body = match b.motion {
-                Motion::Fixed => Isometry3::identity(),
-                Motion::Revolute => Isometry3::from_parts(
-                    Translation3::identity(),
-                    UnitQuaternion::from_axis_angle(&Unit::new_unchecked(b.axis), qi),
-                ),
-                Motion::Prismatic => Isometry3::from_parts(
-                    Translation3::from(b.axis * qi),
-                    UnitQuaternion::identity(),
-                ),
-            };
+            let joint_from_body = b.motion.at(&b.axis, ws.q_body[i]);
             ws.world_from_body[i] = world_from_joint * joint_from_body;
         }
     }

@@ -6,6 +6,7 @@
 //! source, `q_m = multiplier·q_s + offset`, and its torque is added to the source's.
 
 mod dynamics;
+mod frames;
 pub mod ik;
 mod load;
 pub mod pen_urdf;
@@ -14,6 +15,7 @@ pub mod servo_model;
 mod urdf_checks;
 
 pub use dynamics::Workspace;
+pub use frames::LinkFrame;
 pub use profile::{AxisRole, PenHold, Profile, DEFAULT_ROBOT};
 
 use nalgebra::{Isometry3, Matrix3, Vector3};
@@ -30,6 +32,24 @@ pub(crate) enum Motion {
     Revolute,
     /// Translation along `axis` by the coordinate.
     Prismatic,
+}
+
+impl Motion {
+    /// `joint_from_body`: the joint's motion at its coordinate `qi`, about or along its unit
+    /// `axis`.
+    pub(crate) fn at(self, axis: &Vector3<f64>, qi: f64) -> Isometry3<f64> {
+        use nalgebra::{Translation3, Unit, UnitQuaternion};
+        match self {
+            Motion::Fixed => Isometry3::identity(),
+            Motion::Revolute => Isometry3::from_parts(
+                Translation3::identity(),
+                UnitQuaternion::from_axis_angle(&Unit::new_unchecked(*axis), qi),
+            ),
+            Motion::Prismatic => {
+                Isometry3::from_parts(Translation3::from(axis * qi), UnitQuaternion::identity())
+            }
+        }
+    }
 }
 
 /// Which coordinate drives a body's joint.

@@ -252,3 +252,31 @@ fn zero_masses(u: &str) -> String {
     out.push_str(rest);
     out
 }
+
+/// `/tf`'s transforms, composed from the tool link up to the root, are the forward kinematics
+/// (the mimic fingers and fixed joints included), at any pose.
+#[test]
+fn the_link_frames_compose_to_the_forward_kinematics() {
+    let r = robot();
+    let frames: Vec<LinkFrame<'_>> = r.link_frames().collect();
+    assert_eq!(frames.len(), r.bodies.len() - 1);
+    assert!(frames.iter().any(|f| !f.moving) && frames.iter().filter(|f| f.moving).count() >= 8);
+    let mut ws = r.workspace();
+    let mut poses = vec![Isometry3::identity(); frames.len()];
+    for seed in 0..20 {
+        let q = sample_q(seed);
+        r.parent_from_child_into(&q, &mut ws, &mut poses).unwrap();
+        let (mut link, mut root_from_tool) = (r.tool_link(), Isometry3::identity());
+        while link != r.root_link() {
+            let i = frames.iter().position(|f| f.child == link).unwrap();
+            root_from_tool = poses[i] * root_from_tool;
+            link = frames[i].parent;
+        }
+        let fk = r.forward_kinematics(&q).unwrap();
+        assert!((fk.translation.vector - root_from_tool.translation.vector).norm() < 1e-12);
+        assert!(fk.rotation.angle_to(&root_from_tool.rotation) < 1e-12);
+    }
+    assert!(r
+        .parent_from_child_into(&[0.0; 3], &mut ws, &mut poses)
+        .is_err());
+}

@@ -4,9 +4,9 @@ use crate::args::{
     BusArgs, CheckArgs, CollectArgs, Command, EmulateArgs, EncodeArgs, IdentifyArgs, OnStopArg,
     PlaybackArgs, PortArgs, RebootArgs, RunArgs, TeachArgs,
 };
-use crate::models::{shipped_model, Shipped};
-use crate::signals::stop_flag;
 use anyhow::{bail, Context, Result};
+use fgil_cli::models::{shipped_model, Shipped};
+use fgil_cli::signals::stop_flag;
 use fgil_core::robot::Profile;
 use fgil_core::schedule::WallClock;
 use fgil_emu::emulator::{Emulator, Faults, ServoTable};
@@ -28,7 +28,7 @@ use std::time::Duration;
 
 /// Runs the command of `cli` on the arm its `--robot` names (read and checked first).
 pub fn run_command(cli: crate::args::Cli) -> Result<ExitCode> {
-    let p = &crate::models::robot_profile(&cli.robot)?;
+    let p = &fgil_cli::models::robot_profile(&cli.robot)?;
     match cli.command {
         Command::Check(a) => check_arm(p, &a),
         Command::Run(a) => run(p, a).map(|()| ExitCode::SUCCESS),
@@ -313,7 +313,7 @@ fn run(p: &Profile, a: RunArgs) -> Result<()> {
         start_tolerance_rad: a.start_tolerance,
     };
     let stopped = ("run", stopped_as(a.port.on_stop));
-    logged(&log_path, &meta, stopped, |log, stop| {
+    logged((&log_path, p), &meta, stopped, |log, stop| {
         run_autonomous(&mut plant, run, log, &mut WallClock::default(), stop)
     })
 }
@@ -505,6 +505,7 @@ fn write_truth(p: &Profile, path: &Path, servos: &SimServos) -> Result<()> {
     meta.insert("axes".into(), p.joint_names().join(","));
     let staged = fgil_log::staged::Staged::new(path);
     let mut log = fgil_log::TrialLog::create(staged.path(), &meta)?;
+    log.show_arm(p)?;
     let (mut ink, mut periods) = (servos.ink_world_m.iter().peekable(), 0);
     for (t_ns, [theta, omega, tau]) in servos.truth.iter().flatten() {
         // no RFOB here: the torque each joint got goes on the applied-torque topic
@@ -669,12 +670,12 @@ fn arm(p: &Profile, a: &PortArgs) -> Result<DxlPlant<serialport::TTYPort>> {
 fn logged_session(
     mut arms: Arms<serialport::TTYPort>,
     session: Session,
-    out: &Path,
+    (out, p): (&Path, &Profile),
     meta: &BTreeMap<String, String>,
     on_stop: OnStopArg,
 ) -> Result<()> {
     let stopped = ("session", stopped_as(on_stop));
-    logged(out, meta, stopped, |log, stop| {
+    logged((out, p), meta, stopped, |log, stop| {
         run_session(&mut arms, session, log, &mut WallClock::default(), stop)
     })
 }
@@ -682,7 +683,7 @@ fn logged_session(
 /// `work` into a log at `out` (staged: committed once closed, kept whatever happened), its
 /// account printed; a plant fault that ended it is an error, `(what, braked)` in its words.
 fn logged(
-    out: &Path,
+    (out, p): (&Path, &Profile),
     meta: &BTreeMap<String, String>,
     (what, braked): (&str, &str),
     work: impl FnOnce(
@@ -692,6 +693,7 @@ fn logged(
 ) -> Result<()> {
     let staged = fgil_log::staged::Staged::new(out);
     let mut log = fgil_log::TrialLog::create(staged.path(), meta)?;
+    log.show_arm(p)?;
     let stop = stop_flag()?;
     let outcome = work(&mut log, &stop);
     // the log is the record of what the arm did: kept under its name whatever ended the run
@@ -775,7 +777,7 @@ fn teach(p: &Profile, a: &TeachArgs) -> Result<()> {
     logged_session(
         arms,
         Session::Teach { secs: a.secs },
-        &a.out,
+        (&a.out, p),
         &meta,
         on_stop,
     )
@@ -796,7 +798,7 @@ fn playback(p: &Profile, a: &PlaybackArgs) -> Result<()> {
         start_tolerance_rad: a.start_tolerance,
     };
     let stopped = ("playback", stopped_as(a.port.on_stop));
-    logged(&out, &meta, stopped, |log, stop| {
+    logged((&out, p), &meta, stopped, |log, stop| {
         run_autonomous(&mut plant, run, log, &mut WallClock::default(), stop)
     })
 }
@@ -831,7 +833,7 @@ fn collect(p: &Profile, a: &CollectArgs) -> Result<()> {
             leader: Some(leader),
         },
         Session::Bilateral { secs: a.secs },
-        &a.out,
+        (&a.out, p),
         &meta,
         a.port.on_stop,
     )

@@ -11,14 +11,10 @@ macro_rules! say {
 }
 
 mod commands;
-#[path = "../../models.rs"]
-#[allow(dead_code)] // shared with fgil-sim, which also runs the LSTM
-mod models;
-#[path = "../../signals.rs"]
-mod signals;
 
 use clap::Parser;
 use fgil_cli::hw_args as args;
+use fgil_cli::signals;
 
 fn main() -> anyhow::Result<std::process::ExitCode> {
     // before anything else: no signal may meet a default handler during set-up

@@ -2,8 +2,8 @@
 
 use crate::args::{PlanArgs, TextArgs, WriteArgs};
 use crate::models::{shipped_model, Shipped};
-use crate::print::print_run;
 use crate::signals::stop_flag;
+use crate::sim::print::print_run;
 use anyhow::{Context, Result};
 use fgil_core::robot::Profile;
 use fgil_plan::{check_plan_output, plan_text, write_plan, PlanParams, Spin, TextPlan};
@@ -47,7 +47,7 @@ pub fn plan(p: &Profile, a: PlanArgs) -> Result<()> {
     let _stop = stop_flag()?;
     check_plan_output(&a.out)?;
     let plan = planned(p, &a.text)?;
-    say!("{}", write_plan(&plan, &a.out)?.display());
+    say!("{}", write_plan(&plan, p, &a.out)?.display());
     Ok(())
 }
 
@@ -71,7 +71,7 @@ pub fn write(p: &Profile, a: WriteArgs) -> Result<()> {
     std::fs::create_dir_all(&a.out)
         .with_context(|| format!("cannot create the output directory {}", a.out.display()))?;
     let previous = PreviousPlan::keep(&a.out.join("plan.mcap"))?;
-    let upper = match write_plan(&plan, &a.out.join("plan.mcap")) {
+    let upper = match write_plan(&plan, p, &a.out.join("plan.mcap")) {
         Ok(upper) => upper,
         Err(e) => {
             previous.discard(); // the plan is staged: the previous one is still in place

@@ -2,8 +2,8 @@
 
 use crate::args::*;
 use crate::models::{shipped_model, Shipped};
-use crate::print::print_run;
 use crate::signals::stop_flag;
+use crate::sim::print::print_run;
 use anyhow::{bail, Result};
 use fgil_core::robot::Profile;
 use fgil_core::session::RunSettings;
@@ -26,11 +26,11 @@ pub fn run_command(cli: Cli) -> Result<()> {
             let mlp = a
                 .mlp
                 .map_or_else(|| shipped_model(p, Shipped::Mlp, "--mlp"), Ok)?;
-            crate::demo::demo(p, a.out, mlp)
+            crate::sim::demo::demo(p, a.out, mlp)
         }
-        Command::Plan(a) => crate::write::plan(p, a),
-        Command::Write(a) => crate::write::write(p, a),
-        Command::Analyze(a) => crate::analyze::analyze(p, a),
+        Command::Plan(a) => crate::sim::write::plan(p, a),
+        Command::Write(a) => crate::sim::write::write(p, a),
+        Command::Analyze(a) => crate::sim::analyze::analyze(p, a),
         Command::Render(a) => {
             let options = fgil_log::read::ReadOptions {
                 allow_truncated: a.allow_truncated,
