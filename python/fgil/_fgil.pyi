@@ -160,6 +160,15 @@ def zero_phase_low_pass(
 def load_trial(
     path: str, allow_truncated: bool = False
 ) -> tuple[dict[str, np.ndarray], list[str], dict[str, str], bool]: ...
+# A bilateral trial log at the control rate from (T, n_axes) arrays: (theta, omega, tau) of the
+# follower and of the leader (`fgil.lerobot.from_lerobot`).
+def write_trial(
+    path: str,
+    axes: list[str],
+    follower: tuple[np.ndarray, np.ndarray, np.ndarray],
+    leader: tuple[np.ndarray, np.ndarray, np.ndarray],
+    metadata: dict[str, str],
+) -> None: ...
 def collect(out: str, seed: int = 0, jobs: int | None = None, robot: RobotProfile | None = None) -> list[ManifestEntry]: ...
 def teach(
     out: str,

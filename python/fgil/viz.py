@@ -81,9 +81,13 @@ def _log_arm(rr, rec, msgs: dict[str, list], origin_ns: int) -> None:
         path.write_text(urdf, encoding="utf-8")
         rec.log_file_from_path(path, static=True)
         rec.flush()
+    # The URDF loader logs every joint's origin itself (statically): of /tf_static only what the
+    # URDF does not hold, world -> its root, is logged again (a second static transform of one
+    # frame is an error in Rerun).
     for _, m in msgs.get("/tf_static", []):
         for t in m.transforms:
-            rec.log(f"transforms/{t.child_frame_id}", _transform(rr, t), static=True)
+            if t.header.frame_id == "world":
+                rec.log(f"transforms/{t.child_frame_id}", _transform(rr, t), static=True)
     for t_ns, m in msgs.get("/tf", []):
         rec.set_time("sim_time", duration=(t_ns - origin_ns) * 1e-9)
         for t in m.transforms:
@@ -110,10 +114,24 @@ def _log_pen(rr, rec, msgs: dict[str, list], origin_ns: int) -> None:
         rec.log("world/nib_force", rr.Arrows3D(origins=[[p.x, p.y, p.z]], vectors=[[f.x * FORCE_M_PER_N, f.y * FORCE_M_PER_N, f.z * FORCE_M_PER_N]]))
         rec.log("plots/nib_force_z_n", rr.Scalars(f.z))
     for topic, field, what in (("/follower/joint_states", "position", "theta_rad"), ("/follower/torque_reference", "effort", "tau_ref_nm")):
-        for t_ns, m in msgs.get(topic, [])[::10]:
+        rows = msgs.get(topic, [])[::10]
+        if rows:  # one plot per signal, a line per axis
+            rec.log(f"plots/{what}", rr.SeriesLines(names=list(rows[0][1].name)), static=True)
+        for t_ns, m in rows:
             rec.set_time("sim_time", duration=(t_ns - origin_ns) * 1e-9)
-            for name, v in zip(m.name, getattr(m, field)):
-                rec.log(f"plots/{what}/{name}", rr.Scalars(v))
+            rec.log(f"plots/{what}", rr.Scalars(list(getattr(m, field))))
+
+
+def _blueprint():
+    """The arm in 3D beside the joints, the torques and the pen's force over time."""
+    import rerun.blueprint as rrb
+
+    plots = rrb.Vertical(
+        rrb.TimeSeriesView(origin="plots/theta_rad", name="follower angles [rad]"),
+        rrb.TimeSeriesView(origin="plots/tau_ref_nm", name="torque references [N·m]"),
+        rrb.TimeSeriesView(origin="plots/nib_force_z_n", name="board on nib, normal [N]"),
+    )
+    return rrb.Blueprint(rrb.Horizontal(rrb.Spatial3DView(origin="/", name="arm, ink, force"), plots, column_shares=[3, 2]), collapse_panels=True)
 
 
 def to_rerun(log: str | os.PathLike[str], *, out: str | os.PathLike[str] | None = None, spawn: bool = False) -> Path | None:
@@ -135,6 +153,7 @@ def to_rerun(log: str | os.PathLike[str], *, out: str | os.PathLike[str] | None 
         out = Path(out)
         tmp = out.with_name(f".{out.name}.{os.getpid()}.tmp")
         rec.save(tmp)
+    rec.send_blueprint(_blueprint())
     _log_arm(rr, rec, msgs, origin_ns)
     _log_pen(rr, rec, msgs, origin_ns)
     rec.flush()

@@ -103,6 +103,15 @@ def test_the_ink_is_drawn_as_markers_and_the_time_starts_now(log: Path) -> None:
     trial = fgil.load_trial(log)
     assert trial["time_secs"][0] == 0.0 and trial["time_secs"][1] == 0.002, "the simulated time is kept exact"
     assert "/leader/joint_states" not in counts and "/nn/command" not in counts, "only the channels a teaching uses"
+    # the force arrow: from the nib along the board's force, 5 cm per N, from this tick's or
+    # the last tick's wrench (the joint states come first in a tick)
+    wrench = {t: np.array([m.wrench.force.x, m.wrench.force.y, m.wrench.force.z]) for t, m in msgs["/sim/nib_wrench"]}
+    arrows = msgs["/sim/nib_force_marker"]
+    assert len(arrows) >= len(msgs["/tf"]) - 1 and all(m.type == 0 and m.id == 0 for _, m in arrows)
+    for t, m in arrows:
+        start, end = (np.array([p.x, p.y, p.z]) for p in m.points)
+        f = wrench.get(t - 2_000_000, wrench.get(t))
+        np.testing.assert_allclose(end - start, 0.05 * f, atol=1e-12)
 
 
 def test_a_fixed_origin_makes_identical_files_and_old_logs_still_read(log: Path, tmp_path: Path) -> None:

@@ -1,7 +1,7 @@
 //! What viewers draw the arm from, as ROS tools publish it: the URDF (`/robot_description`),
 //! every link's frame relative to its parent's (`/tf_static` for fixed joints and
 //! `world → root`, `/tf` for moving ones, as robot_state_publisher does from joint states) and
-//! the ink (`/sim/ink_marker`). Foxglove's 3D panel and RViz need nothing else.
+//! the ink (`/sim/ink_marker`) and the board's force on the nib (`/sim/nib_force_marker`). Foxglove's 3D panel and RViz need nothing else.
 //!
 //! The follower's measured angles place the links at every network step (20 ms): the rate
 //! viewers animate at, a tenth of the 500 Hz joint states.
@@ -19,9 +19,12 @@ pub const WORLD_FRAME: &str = "world";
 const INK_PER_MARKER: usize = 64;
 /// The ink points' drawn size when the log records no `nib_width_m` (a display size only).
 const INK_POINT_M: f64 = 0.002;
-/// Marker type POINTS and action ADD (visualization_msgs/Marker).
+/// Marker types ARROW and POINTS, action ADD (visualization_msgs/Marker).
+const ARROW: i32 = 0;
 const POINTS: i32 = 8;
 const ADD: i32 = 0;
+/// The force arrow's length per newton of the board's force on the nib [m/N] (1 N: 5 cm).
+pub const FORCE_ARROW_M_PER_N: f64 = 0.05;
 
 /// The arm's frames and the buffers that place them, sized when the log is shown its arm.
 pub(crate) struct ArmView {
@@ -37,6 +40,9 @@ pub(crate) struct ArmView {
     ink: Vec<[f64; 3]>,
     ink_id: i32,
     nib_width_m: f64,
+    /// The nib's position and the board's force on it, as last logged.
+    nib_m: [f64; 3],
+    force_n: [f64; 3],
 }
 
 impl ArmView {
@@ -71,6 +77,8 @@ impl ArmView {
             next_ns: 0,
             ink: Vec::with_capacity(INK_PER_MARKER),
             ink_id: 0,
+            nib_m: [0.0; 3],
+            force_n: [0.0; 3],
             nib_width_m: nib_width_m
                 .filter(|w| w.is_finite() && *w > 0.0)
                 .unwrap_or(INK_POINT_M),
@@ -139,6 +147,40 @@ impl ArmView {
             transform(cdr, stamp_ns, (parent, child), pose);
         }
         Ok(())
+    }
+
+    /// The nib's position as last logged (the force arrow's start).
+    pub(crate) fn nib(&mut self, p: [f64; 3]) {
+        self.nib_m = p;
+    }
+
+    /// The board's force on the nib as last logged.
+    pub(crate) fn force(&mut self, f: [f64; 3]) {
+        self.force_n = f;
+    }
+
+    /// The force arrow: an ARROW marker from the nib along the force (one id, replaced at
+    /// every network step).
+    pub(crate) fn encode_force(&self, cdr: &mut Cdr, stamp_ns: u64) {
+        let (p, f) = (self.nib_m, self.force_n);
+        let tip = [0, 1, 2].map(|i| p[i] + f[i] * FORCE_ARROW_M_PER_N);
+        cdr.begin()
+            .header(stamp_ns, WORLD_FRAME)
+            .string("nib_force")
+            .i32(0)
+            .i32(ARROW)
+            .i32(ADD)
+            .f64_fields(&[0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0])
+            .f64_fields(&[0.003, 0.006, 0.008]); // shaft and head diameters, head length
+        cdr.f32(0.9)
+            .f32(0.2)
+            .f32(0.1)
+            .f32(1.0)
+            .i32(0)
+            .u32(0)
+            .bool(false);
+        cdr.u32(2).f64_fields(&p).f64_fields(&tip);
+        cdr.u32(0).string("").string("").bool(false);
     }
 
     /// An ink point laid (kept for the next marker).

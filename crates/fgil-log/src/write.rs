@@ -32,6 +32,7 @@ pub enum Topic {
     TfStatic,
     Tf,
     InkMarker,
+    NibForceMarker,
 }
 
 impl Topic {
@@ -55,11 +56,12 @@ impl Topic {
 
     /// The topics viewers draw the arm from (`view.rs`), after the data topics: written only
     /// by a log that was shown its arm ([`TrialLog::show_arm`]), and read by no FGIL reader.
-    pub const VIEW: [Topic; 4] = [
+    pub const VIEW: [Topic; 5] = [
         Topic::RobotDescription,
         Topic::TfStatic,
         Topic::Tf,
         Topic::InkMarker,
+        Topic::NibForceMarker,
     ];
     /// The number of topics, data and view.
     pub const COUNT: usize = Topic::ALL.len() + Topic::VIEW.len();
@@ -69,7 +71,7 @@ impl Topic {
         match self {
             Topic::Ink | Topic::Event | Topic::RobotDescription | Topic::TfStatic => Rate::Sparse,
             Topic::InkMarker => Rate::Sparse,
-            Topic::Tf => Rate::NnStep,
+            Topic::Tf | Topic::NibForceMarker => Rate::NnStep,
             Topic::UpperTarget
             | Topic::NnUpperInput
             | Topic::NnPrediction
@@ -100,6 +102,7 @@ impl Topic {
             Topic::TfStatic => "/tf_static",
             Topic::Tf => "/tf",
             Topic::InkMarker => "/sim/ink_marker",
+            Topic::NibForceMarker => "/sim/nib_force_marker",
         }
     }
 
@@ -120,7 +123,7 @@ impl Topic {
             | Topic::Pid => "sensor_msgs/msg/JointState",
             Topic::Event | Topic::RobotDescription => "std_msgs/msg/String",
             Topic::TfStatic | Topic::Tf => "tf2_msgs/msg/TFMessage",
-            Topic::InkMarker => "visualization_msgs/msg/Marker",
+            Topic::InkMarker | Topic::NibForceMarker => "visualization_msgs/msg/Marker",
         }
     }
 
@@ -146,6 +149,9 @@ impl Topic {
             Topic::TfStatic => "the fixed joints' transforms and world → the URDF's root, once at the start",
             Topic::Tf => "the moving joints' transforms, parent_from_child, from the follower's measured angles at every NN step",
             Topic::InkMarker => "the ink laid since the last NN step as a POINTS marker (one id per step, kept), world frame",
+            Topic::NibForceMarker => {
+                "the board's force on the nib as an ARROW from the nib, 5 cm per N (one id, replaced every NN step), world frame"
+            }
         }
     }
 }
@@ -361,6 +367,9 @@ impl TrialLog {
             .header(self.origin_ns + t_ns, "world")
             .f64_fields(&f)
             .f64_fields(&[0.0; 3]);
+        if let Some(view) = self.view.as_mut() {
+            view.force(f);
+        }
         self.put(Topic::NibWrench, t_ns)
     }
 
@@ -371,6 +380,9 @@ impl TrialLog {
             .header(self.origin_ns + t_ns, "world")
             .f64_fields(&p)
             .f64_fields(&q_xyzw);
+        if let Some(view) = self.view.as_mut() {
+            view.nib(p);
+        }
         self.put(Topic::NibPose, t_ns)
     }
 
@@ -442,6 +454,13 @@ impl TrialLog {
             .is_some_and(|v| v.encode_ink(&mut self.cdr, stamp));
         if inked {
             self.put(Topic::InkMarker, t_ns)?;
+        }
+        // a log with a nib (the simulator's) draws its force; a plan or the arm's log has none
+        if self.channels[Topic::NibWrench as usize].is_some() {
+            if let Some(view) = self.view.as_ref() {
+                view.encode_force(&mut self.cdr, stamp);
+                self.put(Topic::NibForceMarker, t_ns)?;
+            }
         }
         Ok(())
     }

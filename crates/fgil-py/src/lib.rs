@@ -74,6 +74,7 @@ fn _fgil(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<settings::RunSettings>()?;
     m.add_function(wrap_pyfunction!(blocks::zero_phase_low_pass, m)?)?;
     m.add_function(wrap_pyfunction!(trial::load_trial, m)?)?;
+    m.add_function(wrap_pyfunction!(trial::write_trial, m)?)?;
     #[cfg(feature = "sim")]
     sim::register(m)?;
     plan::register(m)?;

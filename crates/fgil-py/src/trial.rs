@@ -1,8 +1,8 @@
 //! `load_trial`: one MCAP trial decoded in Rust into numpy arrays.
 
-use crate::errors::log_err;
+use crate::errors::{err, log_err, Kind};
 use fgil_log::read::{read_trial, ColumnKind, ReadOptions};
-use numpy::PyArray1;
+use numpy::{PyArray1, PyReadonlyArray2, PyUntypedArrayMethods};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use std::collections::BTreeMap;
@@ -44,4 +44,101 @@ pub fn load_trial<'py>(
         out.set_item(name, arr)?;
     }
     Ok((out, trial.joint_names, trial.metadata, trial.truncated))
+}
+
+/// One signal of an arm per tick: angle, velocity, reaction torque, each `(T, n_axes)`.
+type ArmArrays<'py> = (
+    PyReadonlyArray2<'py, f64>,
+    PyReadonlyArray2<'py, f64>,
+    PyReadonlyArray2<'py, f64>,
+);
+
+/// `(T, n)` rows of `a` as one slice, refused unless that shape and finite.
+fn rows<'a>(
+    a: &'a PyReadonlyArray2<'_, f64>,
+    what: &str,
+    (t, n): (usize, usize),
+) -> PyResult<&'a [f64]> {
+    if a.shape() != [t, n] {
+        return Err(err(
+            Kind::Shape,
+            format!("{what}: shape {:?}, expected ({t}, {n})", a.shape()),
+        ));
+    }
+    let v = a
+        .as_slice()
+        .map_err(|_| err(Kind::Shape, format!("{what}: not a contiguous array")))?;
+    match v.iter().position(|x| !x.is_finite()) {
+        None => Ok(v),
+        Some(i) => Err(err(
+            Kind::NonFinite,
+            format!("{what}: row {}, column {} is {}", i / n, i % n, v[i]),
+        )),
+    }
+}
+
+/// Writes a bilateral trial log at the control rate (2 ms ticks) from arrays, as
+/// `fgil-sim collect` writes one: the follower's and the leader's joint states (angle,
+/// velocity, reaction torque) on `/follower/joint_states` and `/leader/joint_states`, with
+/// `metadata` (its `mode`, `axes` and `format` are set here). Written under a temporary name,
+/// then renamed; every array is checked before anything is written.
+#[pyfunction]
+pub fn write_trial(
+    py: Python<'_>,
+    path: PathBuf,
+    axes: Vec<String>,
+    follower: ArmArrays<'_>,
+    leader: ArmArrays<'_>,
+    mut metadata: BTreeMap<String, String>,
+) -> PyResult<()> {
+    let (t, n) = (follower.0.shape()[0], axes.len());
+    if t == 0 || n == 0 {
+        return Err(err(Kind::Shape, "write_trial: no ticks or no axes"));
+    }
+    let names: Vec<&str> = axes.iter().map(String::as_str).collect();
+    let f = [
+        ("follower theta", &follower.0),
+        ("follower omega", &follower.1),
+        ("follower tau", &follower.2),
+    ];
+    let l = [
+        ("leader theta", &leader.0),
+        ("leader omega", &leader.1),
+        ("leader tau", &leader.2),
+    ];
+    let mut arms = Vec::with_capacity(6);
+    for (what, a) in f.iter().chain(&l) {
+        arms.push(rows(a, what, (t, n))?);
+    }
+    metadata.insert("format".into(), "fgil-log/1".into());
+    metadata.insert("mode".into(), "bilateral".into());
+    metadata.insert("axes".into(), axes.join(","));
+    py.detach(|| write_rows(&path, &names, &arms, &metadata))
+        .map_err(log_err)
+}
+
+fn write_rows(
+    path: &std::path::Path,
+    names: &[&str],
+    arms: &[&[f64]],
+    metadata: &BTreeMap<String, String>,
+) -> fgil_log::LogResult<()> {
+    use fgil_log::Topic;
+    fgil_log::staged::check_destination(path, "mcap", &[])?;
+    let staged = fgil_log::staged::Staged::new(path);
+    let mut log = fgil_log::TrialLog::create(staged.path(), metadata)?;
+    let n = names.len();
+    let dt_ns = (fgil_core::schedule::CONTROL_PERIOD_SECS * 1e9).round() as u64;
+    let topics = [Topic::FollowerJoints, Topic::LeaderJoints];
+    for k in 0..arms[0].len() / n {
+        let row = k * n..(k + 1) * n;
+        for (side, topic) in topics.iter().enumerate() {
+            let [th, om, ta] = [0, 1, 2].map(|j| &arms[3 * side + j][row.clone()]);
+            log.joints(*topic, k as u64 * dt_ns, names, th, om, ta)?;
+        }
+        log.maybe_flush(k as u64 * dt_ns)?;
+    }
+    log.finish()?;
+    staged.commit()?;
+    Ok(())
 }
