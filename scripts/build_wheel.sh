@@ -54,8 +54,22 @@ r = fgil.sim.run(t.mcap, model=fgil.shipped.path("mlp"), height_m=0.01, out_dir=
 print(f"demo from Python: MLP with PID, IoU {r.iou:.3f}, Chamfer {r.chamfer_mm:.2f} mm")
 EOF
     )
-    (cd "$work" && env -i HOME="$HOME" PATH="$venv/bin:/usr/bin:/bin" fgil demo --out demo-cli | tail -5)
-    (cd "$work" && env -i HOME="$HOME" PATH="$venv/bin:/usr/bin:/bin" fgil write --text HI --height 1cm --out hi | tail -2)
+    user() { (cd "$work" && env -i HOME="$HOME" PATH="$venv/bin:/usr/bin:/bin" "$@"); }
+    user fgil demo --out demo-cli | tail -5
+    user fgil write --text HI --height 1cm --out hi | tail -2
+    # the README's Python route on: a 3D view of the run (Rerun >= 0.28 needs CPython >= 3.10)
+    # and a LeRobot dataset of the 70 trials
+    if "$venv/bin/python" -c 'import sys; sys.exit(sys.version_info < (3, 10))'; then
+        "$venv/bin/pip" install --quiet "$wheel[viz,lerobot]"
+        user fgil view demo-cli/mlp_pid/run.mcap --out demo-cli/run.rrd
+        test -f "$work/demo-cli/run.rrd"
+    else
+        "$venv/bin/pip" install --quiet "$wheel[lerobot]"
+        echo "(fgil view: Rerun >= 0.28 needs CPython >= 3.10; not tried on $($py --version))"
+    fi
+    user fgil collect --out data | tail -1
+    user python -m fgil.lerobot export data lerobot
+    test -f "$work/lerobot/meta/info.json"
     "$venv/bin/python" -c "import importlib.metadata as m; d = m.metadata('fgil'); assert d['Summary'] and d.get_all('Classifier') and 'fgil demo' in (d.get_payload() or ''), 'metadata'"
     rm -rf "$venv" "$work"
 done

@@ -37,6 +37,8 @@ def _imports():
         from mcap_ros2.decoder import DecoderFactory
     except ModuleNotFoundError as e:  # pragma: no cover - depends on the install
         raise ModuleNotFoundError(f"fgil.viz needs the viz extra: pip install 'fgil[viz]' ({e.name} is missing)") from None
+    if tuple(int(x) for x in rr.__version__.split(".")[:2]) < (0, 28):
+        raise ModuleNotFoundError(f"fgil.viz needs rerun-sdk >= 0.28 (named frames), this is {rr.__version__}: pip install -U 'rerun-sdk>=0.28' (CPython >= 3.10)")
     return rr, make_reader, DecoderFactory
 
 
