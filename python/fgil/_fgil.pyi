@@ -168,6 +168,7 @@ def write_trial(
     follower: tuple[np.ndarray, np.ndarray, np.ndarray],
     leader: tuple[np.ndarray, np.ndarray, np.ndarray],
     metadata: dict[str, str],
+    robot: RobotProfile | None = None,
 ) -> None: ...
 def collect(out: str, seed: int = 0, jobs: int | None = None, robot: RobotProfile | None = None) -> list[ManifestEntry]: ...
 def teach(

@@ -20,17 +20,33 @@ Also, from Python:
 """
 
 
+def _train(argv: list[str]) -> int:
+    """``python -m fgil.train``: the flags read (``--help`` answered, a bad flag refused) before
+    torch is imported, as that command does."""
+    from fgil.train_config import read_args
+
+    early = read_args(argv)
+    if early[2] is not None:
+        print(f"error: {early[2]}", file=sys.stderr)
+        return 2
+    from fgil import train
+
+    train._EARLY = early
+    return train.main()
+
+
 def main(argv: list[str] | None = None) -> int:
     args = sys.argv[1:] if argv is None else list(argv)
-    if args[:1] == ["view"]:
-        from fgil import viz
+    try:
+        if args[:1] == ["view"]:
+            from fgil import viz
 
-        return viz.main(args[1:])
-    if args[:1] == ["train"]:
-        sys.argv = ["python -m fgil.train", *args[1:]]
-        from fgil import train
-
-        return train.main(args[1:])
+            return viz.main(args[1:])
+        if args[:1] == ["train"]:
+            return _train(args[1:])
+    except ModuleNotFoundError as e:  # an extra not installed: said, not a traceback
+        print(f"error: {e}", file=sys.stderr)
+        return 2
     from fgil import _fgil, shipped
 
     if "FGIL_MODELS_DIR" not in os.environ and shipped.models_dir().is_dir():

@@ -24,6 +24,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import re
 import shutil
 import sys
 from pathlib import Path
@@ -59,11 +60,26 @@ def _pa():
     return pa, pq
 
 
+TASK = re.compile(r"write (?P<drawing>.+?) on the board(?: at h = (?P<mm>-?[0-9.]+) mm)?")
+
+
 def _task(meta: dict[str, str], name: str) -> str:
     drawing = meta.get("drawing", Path(name).stem)
     height = meta.get("board_height_m")
     at = f" at h = {float(height) * 1e3:.0f} mm" if height is not None else ""
     return f"write {drawing} on the board{at}"
+
+
+def _trial_metadata(task: str) -> dict[str, str]:
+    """A trial's drawing and board height back from its task (an FGIL export's wording; any
+    other task is kept whole as the drawing)."""
+    m = TASK.fullmatch(task)
+    if m is None:
+        return {"drawing": task, "task": task}
+    out = {"drawing": m["drawing"], "task": task}
+    if m["mm"] is not None:
+        out["board_height_m"] = repr(float(m["mm"]) * 1e-3)
+    return out
 
 
 def _episode(path: Path, stride: int) -> tuple[np.ndarray, np.ndarray, list[str], str]:
@@ -201,11 +217,17 @@ def _split(info: dict, n: int) -> tuple[range, range]:
     splits = info.get("splits") or {}
     val = splits.get("validation", splits.get("val"))
 
-    def span(text: str) -> range:
-        a, b = (int(x) for x in str(text).split(":"))
+    def span(text: object) -> range:
+        try:
+            a, b = (int(x) for x in str(text).split(":"))
+        except ValueError:
+            raise LogError(f"splits range {text!r}: expected 'start:end' episode indices") from None
         if not 0 <= a <= b <= n:
             raise LogError(f"splits range {text!r} outside the {n} episodes")
         return range(a, b)
+
+    if not isinstance(splits, dict):
+        raise LogError(f"splits {splits!r}: expected an object of 'start:end' ranges")
 
     if val is not None:
         v = span(val)
@@ -216,9 +238,11 @@ def _split(info: dict, n: int) -> tuple[range, range]:
 
 def _axes_of(info: dict) -> list[str]:
     """The axes of ``observation.state`` and ``action`` laid out as FGIL exports them."""
-    feats = info.get("features", {})
-    names = [feats.get(k, {}).get("names") for k in ("observation.state", "action")]
-    if not names[0] or names[0] != names[1]:
+    feats = info.get("features")
+    if not isinstance(feats, dict) or not all(isinstance(feats.get(k), dict) for k in ("observation.state", "action")):
+        raise ParameterError("meta/info.json: needs the features observation.state and action")
+    names = [feats[k].get("names") for k in ("observation.state", "action")]
+    if not (isinstance(names[0], list) and all(isinstance(v, str) for v in names[0])) or not names[0] or names[0] != names[1]:
         raise ParameterError("observation.state and action must name the same values, <axis>.pos, <axis>.vel, <axis>.effort for every axis (the follower's and the leader's)")
     n = len(names[0]) // 3
     axes = [v.rsplit(".", 1)[0] for v in names[0][:n]]
@@ -238,6 +262,8 @@ def from_lerobot(root: str | os.PathLike[str], out: str | os.PathLike[str], *, r
         info = json.loads((root / "meta/info.json").read_text(encoding="utf-8"))
     except (OSError, ValueError) as e:
         raise LogError(f"{root}: no readable meta/info.json ({e})") from None
+    if not isinstance(info, dict):
+        raise LogError(f"{root}/meta/info.json: not an object")
     if not str(info.get("codebase_version", "")).startswith("v3."):
         raise LogError(f"{root}: LeRobot format {info.get('codebase_version')!r}; this reads v3.x (convert older ones with LeRobot's converter)")
     if info.get("fps") != CONTROL_FPS:
@@ -246,17 +272,16 @@ def from_lerobot(root: str | os.PathLike[str], out: str | os.PathLike[str], *, r
     arm = _fgil.RobotProfile(robot or str(info.get("robot_type")))
     if list(arm.axes) != axes:
         raise ParameterError(f"{root}: its axes {axes} are not the arm {arm.name!r}'s {list(arm.axes)}")
-    files = sorted((root / "data").glob("*/*.parquet"))
-    if not files:
-        raise LogError(f"{root}: no data/*/*.parquet")
-    table = pa.concat_tables([pq.read_table(f, columns=["observation.state", "action", "episode_index", "index", "task_index"]) for f in files])
-    tasks = pq.read_table(root / "meta/tasks.parquet").to_pydict() if (root / "meta/tasks.parquet").is_file() else {}
-    names = dict(zip(tasks.get("task_index", []), tasks.get("task", [])))
+    table, names = _read_tables(pa, pq, root)
+    episodes = sorted({int(e) for e in table.column("episode_index").to_numpy()})
+    tr, va = _split(info, len(episodes))
+    train, val = ([e for e in episodes if e in r] for r in (tr, va))
+    if not train or not val or set(train) & set(val):
+        raise ParameterError(f"{root}: the split gives {len(train)} training and {len(val)} validation episodes (overlapping: {bool(set(train) & set(val))}); fgil.train needs both, apart")
     tmp = _fresh_output(out, [root])
     try:
-        listed = _write_trials(tmp, table, axes, names)
-        tr, va = _split(info, len(listed))
-        manifest = {"format": "fgil-dataset/1", "complete": True, "robot": arm.name, "source": f"lerobot:{root}", "train": [listed[i] for i in tr], "validation": [listed[i] for i in va]}
+        listed = _write_trials(tmp, table, (axes, arm), names)
+        manifest = {"format": "fgil-dataset/1", "complete": True, "robot": arm.name, "source": f"lerobot:{root}", "train": [listed[e] for e in train], "validation": [listed[e] for e in val]}
         (tmp / "manifest.json").write_text(json.dumps(manifest, indent=2) + "\n")
         tmp.replace(out)
     finally:
@@ -264,23 +289,44 @@ def from_lerobot(root: str | os.PathLike[str], out: str | os.PathLike[str], *, r
     return out
 
 
-def _write_trials(folder: Path, table, axes: list[str], task_names: dict) -> list[str]:
+def _read_tables(pa, pq, root: Path):
+    """The frames (state, action, indices) of every data file and the task strings; a file
+    pyarrow cannot read as LeRobot's is a LogError."""
+    files = sorted((root / "data").glob("*/*.parquet"))
+    if not files:
+        raise LogError(f"{root}: no data/*/*.parquet")
+    try:
+        table = pa.concat_tables([pq.read_table(f, columns=["observation.state", "action", "episode_index", "index", "task_index"]) for f in files])
+        tasks = pq.read_table(root / "meta/tasks.parquet").to_pydict() if (root / "meta/tasks.parquet").is_file() else {}
+    except (pa.ArrowException, OSError, KeyError) as e:
+        raise LogError(f"{root}: not LeRobot data FGIL can read ({type(e).__name__}: {str(e)[:200]})") from None
+    return table, dict(zip(tasks.get("task_index", []), tasks.get("task", [])))
+
+
+def _vectors_of(column, width: int, what: str) -> np.ndarray:
+    flat = np.asarray(column.combine_chunks().flatten(), dtype=np.float64)
+    if flat.size % width:
+        raise LogError(f"{what}: {flat.size} values are no whole number of rows of {width} (the names' count)")
+    return flat.reshape(-1, width)
+
+
+def _write_trials(folder: Path, table, arm: tuple[list[str], _fgil.RobotProfile], task_names: dict) -> dict[int, str]:
+    """One trial log per episode, its name by episode index."""
+    axes, profile = arm
     folder.mkdir(parents=True)
     n = len(axes)
-    ep = table.column("episode_index").to_numpy()
     order = np.argsort(table.column("index").to_numpy(), kind="stable")
-    state = np.asarray(table.column("observation.state").combine_chunks().flatten(), dtype=np.float64).reshape(-1, 3 * n)[order]
-    action = np.asarray(table.column("action").combine_chunks().flatten(), dtype=np.float64).reshape(-1, 3 * n)[order]
-    ep, task = ep[order], table.column("task_index").to_numpy()[order]
-    listed = []
+    state = _vectors_of(table.column("observation.state"), 3 * n, "observation.state")[order]
+    action = _vectors_of(table.column("action"), 3 * n, "action")[order]
+    ep, task = table.column("episode_index").to_numpy()[order], table.column("task_index").to_numpy()[order]
+    listed = {}
     for e in np.unique(ep):
         rows = ep == e
-        s, a = state[rows], action[rows]
-        arms = [tuple(np.ascontiguousarray(x[:, i * n : (i + 1) * n]) for i in range(3)) for x in (s, a)]
+        arms = [tuple(np.ascontiguousarray(x[rows][:, i * n : (i + 1) * n]) for i in range(3)) for x in (state, action)]
         name = f"episode_{int(e):06d}.mcap"
-        meta = {"drawing": str(task_names.get(int(task[rows][0]), "lerobot episode")), "source": "lerobot"}
-        _fgil.write_trial(str(folder / name), axes, arms[0], arms[1], meta)
-        listed.append(name)
+        meta = {**_trial_metadata(str(task_names.get(int(task[rows][0]), "lerobot episode"))), "source": "lerobot"}
+        _fgil.write_trial(str(folder / name), axes, arms[0], arms[1], meta, profile)
+        listed[int(e)] = name
     return listed
 
 
@@ -298,7 +344,7 @@ def main(argv: list[str] | None = None) -> int:
     args = p.parse_args(argv)
     try:
         done = to_lerobot(args.data, args.out, fps=args.fps) if args.command == "export" else from_lerobot(args.root, args.out, robot=args.robot)
-    except (_fgil.FgilError, OSError) as e:
+    except (_fgil.FgilError, OSError, ModuleNotFoundError) as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
     print(done)

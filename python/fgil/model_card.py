@@ -87,9 +87,12 @@ def model_card(m: dict, weights_name: str, robot: str | None = None) -> str:
         "## Use",
         "",
         "```sh",
-        f"fgil-sim run {runs}--mlp {weights_name}    # or: fgil-sim write {runs}--mlp {weights_name} --text AB",
+        f"fgil-sim write {runs}--model {weights_name} --text AB --height 1cm --out out/ab       # a planned text",
+        f"fgil-sim run {runs}--model {weights_name} --upper TEACHING.mcap --height 1cm --out out/run   # a teaching",
         "python -m fgil.train --data DATA --out OUT --config config.json   # retrain with these settings",
         "```",
+        "",
+        "(`fgil` instead of `fgil-sim` from a pip install.)",
         "",
         "```python",
         "import fgil",
@@ -110,7 +113,8 @@ def model_card(m: dict, weights_name: str, robot: str | None = None) -> str:
 
 
 def weight_file_robot(path: Path) -> str | None:
-    """The arm a safetensors weight file records in its metadata (read from its JSON header)."""
+    """The arm a safetensors weight file records in its metadata (read from its JSON header;
+    None if it records none or is not a safetensors file)."""
     with path.open("rb") as f:
         head = f.read(8)
         if len(head) != 8:
@@ -118,19 +122,27 @@ def weight_file_robot(path: Path) -> str | None:
         (n,) = struct.unpack("<Q", head)
         if n > 100_000_000:
             return None
-        meta = json.loads(f.read(n)).get("__metadata__", {})
-    return meta.get("robot")
+        try:
+            meta = json.loads(f.read(n)).get("__metadata__", {})
+        except (ValueError, AttributeError):
+            return None
+    robot = meta.get("robot") if isinstance(meta, dict) else None
+    return robot if isinstance(robot, str) else None
 
 
 def _write(path: Path, text: str) -> None:
-    """``text`` written whole, then renamed over ``path`` (mode as the umask gives)."""
+    """``text`` written whole, then renamed over ``path`` (mode as the umask gives); the
+    temporary file is removed if anything fails."""
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.")
-    with os.fdopen(fd, "w", encoding="utf-8") as f:
-        f.write(text)
-    mask = os.umask(0)
-    os.umask(mask)
-    os.chmod(tmp, 0o666 & ~mask)
-    os.replace(tmp, path)
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8") as f:
+            f.write(text)
+        mask = os.umask(0)
+        os.umask(mask)
+        os.chmod(tmp, 0o666 & ~mask)
+        os.replace(tmp, path)
+    finally:
+        Path(tmp).unlink(missing_ok=True)
 
 
 def write_for(folder: Path) -> list[Path]:
@@ -139,16 +151,23 @@ def write_for(folder: Path) -> list[Path]:
 
     try:
         m = json.loads((folder / "metrics.json").read_text(encoding="utf-8"))
-    except (OSError, json.JSONDecodeError) as e:
+    except (OSError, ValueError) as e:
         raise ParameterError(f"{folder}: no readable metrics.json ({e})") from None
+    need = ("model", "settings", "best_epoch", "epochs_run", "selected_by", "stopped_by", "best_val_loss", "optimizer_steps")
+    if not isinstance(m, dict) or not isinstance(m.get("settings"), dict) or any(k not in m for k in need):
+        raise ParameterError(f"{folder}/metrics.json: not the metrics of an fgil.train run (needs {', '.join(need)})")
     weights = folder / f"{m.get('model')}.safetensors"
     if not weights.is_file():
         raise ParameterError(f"{folder}: metrics.json names a {m.get('model')} but {weights.name} is not there")
     settings = dict(m["settings"])
     settings.setdefault("tensorboard", None)
     cfg = TrainConfig.from_json({"format": "fgil-train-config/1", "settings": settings}, f"{folder}/metrics.json")
+    try:
+        card = model_card(m, weights.name, weight_file_robot(weights))
+    except (TypeError, ValueError, KeyError, AttributeError) as e:
+        raise ParameterError(f"{folder}/metrics.json: a value of the wrong kind ({type(e).__name__}: {e})") from None
     _write(folder / "config.json", json.dumps(cfg.to_json(), indent=2) + "\n")
-    _write(folder / "README.md", model_card(m, weights.name, weight_file_robot(weights)))
+    _write(folder / "README.md", card)
     return [folder / "README.md", folder / "config.json"]
 
 

@@ -39,9 +39,13 @@ class Policy:
         Raises `fgil.WeightsError` naming the file when it is missing, corrupt, or its tensors
         do not match its metadata.
         """
-        if isinstance(path, str) and path in shipped.NAMES and not os.path.exists(path):
+        if isinstance(path, str) and path in shipped.NAMES and not os.path.isfile(path):
             path = shipped.path(path, robot)
-        return cls(_fgil.Policy.load(os.fspath(path), architecture))
+        policy = cls(_fgil.Policy.load(os.fspath(path), architecture))
+        recorded = policy.metadata.get("robot", _fgil.RobotProfile().name)
+        if robot is not None and recorded != robot:
+            raise _fgil.WeightsError(f"{os.fspath(path)}: trained for the arm {recorded!r}, not {robot!r}")
+        return policy
 
     def predict(self, x: Any) -> np.ndarray:
         """``x`` of shape ``(D,)`` → ``(O,)``, or ``(N, D)`` → ``(N, O)``.

@@ -156,15 +156,28 @@ def _load_network(model: nn.Module, path: Path) -> None:
 class _Board:
     """TensorBoard events of a run's epochs: losses and closed-loop scores by epoch."""
 
-    def __init__(self, folder: str | None) -> None:
-        self.writer = None
+    @staticmethod
+    def check(folder: str | None, data_dir: Path) -> None:
+        """Before any work: the package is there, the folder is one (or will be) and is not
+        inside the dataset (an input that training never writes)."""
         if folder is None:
             return
         try:
-            from torch.utils.tensorboard import SummaryWriter
+            import torch.utils.tensorboard  # noqa: F401
         except ImportError:
             raise ParameterError(f"--tensorboard {folder}: the tensorboard package is not installed (pip install tensorboard)") from None
-        self.writer = SummaryWriter(log_dir=folder)
+        path, data = Path(folder).resolve(), data_dir.resolve()
+        if Path(folder).exists() and not Path(folder).is_dir():
+            raise ParameterError(f"--tensorboard {folder}: exists and is not a directory")
+        if path == data or data in path.parents:
+            raise ParameterError(f"--tensorboard {folder} is inside the dataset folder {data_dir}: training never writes into its input")
+
+    def __init__(self, folder: str | None) -> None:
+        self.writer = None
+        if folder is not None:
+            from torch.utils.tensorboard import SummaryWriter
+
+            self.writer = SummaryWriter(log_dir=folder)
 
     def write(self, h: dict) -> None:
         if self.writer is None:
@@ -259,7 +272,7 @@ class _Run:
         # folder, the warm start and the checkpoint to resume from.
         train_files, val_files, self.manifest = read_manifest(data_dir)
         _check_out_dir(out_dir, data_dir, resume, overwrite)
-        self.board = _Board(cfg.tensorboard)
+        _Board.check(cfg.tensorboard, data_dir)
         # The dataset's arm: its learned joints shape the network (5 and 6 values per joint in
         # and out; the configured first and last sizes are the default arm's).
         self.robot = _dataset_robot(data_dir, self.manifest)
@@ -280,6 +293,7 @@ class _Run:
         self._load(train_files, val_files)
         if resume:
             self._check_resumed_counts()
+        self.board = _Board(cfg.tensorboard)  # after every check: a refused run writes nothing
         self.stopped = "epochs"
         self._mark = None
         self.t0 = time.perf_counter()

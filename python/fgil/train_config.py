@@ -2,8 +2,8 @@
 
 `fgil.train` trains; this module says what a run is, so that ``python -m fgil.train --help``
 and every refusal of a bad flag or ``--config`` file come before torch is imported (seconds).
-A setting is taken from, in order: its flag, the ``--config`` file, the ``--preset``, the
-defaults of `TrainConfig` (which are the ``fgil`` preset's).
+A setting is taken from its flag, else the ``--config`` file or the ``--preset`` (one of the
+two), else the defaults of `TrainConfig` (which are the ``fgil`` preset's).
 """
 
 from __future__ import annotations
@@ -182,18 +182,29 @@ def _dataclass_of(kind, values: dict, where: str, prefix: str = ""):
         out[k] = v
     try:
         return kind(**out)
-    except TypeError as e:
-        raise ParameterError(f"{where}: {e}") from None
+    except (TypeError, ValueError, AttributeError) as e:  # a value of the wrong kind
+        if isinstance(e, ParameterError):
+            raise
+        raise ParameterError(f"{where}: {prefix}{e}") from None
 
 
 def _config_of(settings: dict, where: str) -> TrainConfig:
+    """A TrainConfig from a config's settings; what they leave out is the default's (the
+    fgil preset's data settings, not DatasetConfig's own, which are the paper's)."""
     s = dict(settings)
-    channels = _dataclass_of(ChannelRule, s.pop("channels", {}) or {}, where, "channels.")
-    data = _dataclass_of(DatasetConfig, s.pop("data", {}) or {}, where, "data.")
+    parts = {}
+    for key, kind in (("channels", ChannelRule), ("data", DatasetConfig)):
+        given = s.pop(key, None)
+        if given is not None and not isinstance(given, dict):
+            raise ParameterError(f"{where}: '{key}' must be an object of settings, not {type(given).__name__}")
+        defaults = asdict(getattr(DEFAULT, key))
+        parts[key] = _dataclass_of(kind, {**defaults, **(given or {})}, where, f"{key}.")
+    if not isinstance(s.get("layer_sizes", []), (list, tuple)):
+        raise ParameterError(f"{where}: layer_sizes must be a list of widths")
     cfg = _dataclass_of(TrainConfig, s, where)
     if not all(isinstance(n, int) and not isinstance(n, bool) and n >= 1 for n in cfg.layer_sizes) or len(cfg.layer_sizes) < 2:
         raise ParameterError(f"{where}: layer_sizes {list(cfg.layer_sizes)} must be at least two integers >= 1")
-    return replace(cfg, channels=channels, data=data)
+    return replace(cfg, **parts)
 
 
 def read_config(path: Path) -> TrainConfig:
@@ -274,13 +285,13 @@ def parser() -> argparse.ArgumentParser:
         prog="python -m fgil.train",
         description="Trains the lower layer (an MLP or the LSTM baseline) on a dataset from `fgil-sim collect`; writes <model>.safetensors, "
         "README.md (the model card), config.json, metrics.json, loss.png and checkpoint.pt into --out.",
-        epilog="A setting comes from its flag, else --config, else --preset, else the default shown. docs/training.md explains each choice.",
+        epilog="A setting comes from its flag, else --config (or --preset), else the default shown. docs/training.md explains each choice.",
     )
     p.add_argument("--data", type=Path, required=True, help="dataset directory (from `fgil-sim collect`)")
     p.add_argument("--model", choices=["mlp", "lstm"], help="the network (required unless --config names it)")
     p.add_argument("--out", type=Path, required=True, help="output directory; one that holds a run is refused unless --resume or --overwrite")
-    p.add_argument("--preset", choices=sorted(PRESETS), default="fgil", help="fgil (what works best in closed loop here) or paper (the paper as read) (default: fgil)")
-    p.add_argument("--config", type=Path, help="the settings of a config.json written beside a trained model (flags given override it)")
+    p.add_argument("--preset", choices=sorted(PRESETS), help="fgil (what works best in closed loop here) or paper (the paper as read) (default: fgil)")
+    p.add_argument("--config", type=Path, help="the settings of a config.json written beside a trained model, instead of a preset (flags given override it)")
     again = p.add_mutually_exclusive_group()
     again.add_argument("--resume", action="store_true", help="continue the run in --out from its checkpoint.pt (same settings)")
     again.add_argument("--overwrite", action="store_true", help="replace the run already in --out")
@@ -321,11 +332,13 @@ def config_from_args(args: argparse.Namespace) -> TrainConfig:
     """The run's settings: each from its flag, else ``--config``, else ``--preset``, else the
     default; raises `fgil.ParameterError` on nonsense (every range is checked by TrainConfig
     itself, one place for the API and the CLI)."""
+    if args.config is not None and args.preset is not None:
+        raise ParameterError("--preset and --config: give one (a config file holds every setting a preset sets)")
     base = read_config(args.config) if args.config is not None else None
     model = args.model or (base.model if base else None)
     if model is None:
         raise ParameterError("--model: required (mlp or lstm) unless --config names it")
-    pre = PRESETS[args.preset] if base is None else _preset_of(base)
+    pre = PRESETS[args.preset or "fgil"] if base is None else _preset_of(base)
     pick = {k: _flag(args, k, v) for k, v in pre.items()}
     if args.quick:
         sizes = QUICK_LSTM_SIZES if model == "lstm" else QUICK_MLP_SIZES

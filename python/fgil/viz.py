@@ -62,7 +62,11 @@ def _read(path: Path) -> tuple[dict[str, list], int]:
         raise LogError(f"{path}: cannot read it as an MCAP log ({type(e).__name__}: {str(e)[:200]})") from None
     if "/robot_description" not in by_topic:
         raise LogError(f"{path}: carries no /robot_description (a log written before FGIL logged the arm: run it again)")
-    return by_topic, int(meta.get("log_time_origin_ns", "0"))
+    try:
+        origin_ns = int(meta.get("log_time_origin_ns", "0"))
+    except ValueError:
+        raise LogError(f"{path}: metadata log_time_origin_ns = {meta.get('log_time_origin_ns')!r} is not a time in ns") from None
+    return by_topic, origin_ns
 
 
 def _transform(rr, t):
@@ -111,6 +115,8 @@ def _log_pen(rr, rec, msgs: dict[str, list], origin_ns: int) -> None:
     for i, (t_ns, w) in enumerate(msgs.get("/sim/nib_wrench", [])):
         if i % 10:
             continue
+        if t_ns not in poses:  # a wrench without its tick's pose (a log of another writer)
+            continue
         p, f = poses[t_ns].pose.position, w.wrench.force
         rec.set_time("sim_time", duration=(t_ns - origin_ns) * 1e-9)
         rec.log("world/nib_force", rr.Arrows3D(origins=[[p.x, p.y, p.z]], vectors=[[f.x * FORCE_M_PER_N, f.y * FORCE_M_PER_N, f.z * FORCE_M_PER_N]]))
@@ -146,24 +152,27 @@ def to_rerun(log: str | os.PathLike[str], *, out: str | os.PathLike[str] | None 
     if out is not None and Path(out).suffix != ".rrd":
         raise ParameterError(f"out = {out}: must end in .rrd")
     log = Path(log)
+    if out is not None and not Path(out).parent.is_dir():
+        raise ParameterError(f"out = {out}: its folder {Path(out).parent} does not exist")
     msgs, origin_ns = _read(log)
-    rec = rr.RecordingStream("fgil", recording_id=f"{log.stem}-{origin_ns}")
-    tmp = None
-    if spawn:
-        rec.spawn()
-    else:
-        out = Path(out)
-        tmp = out.with_name(f".{out.name}.{os.getpid()}.tmp")
-        rec.save(tmp)
-    rec.send_blueprint(_blueprint())
-    _log_arm(rr, rec, msgs, origin_ns)
-    _log_pen(rr, rec, msgs, origin_ns)
-    rec.flush()
-    rec.disconnect()
-    if tmp is None:
-        return None
-    tmp.replace(out)
-    return Path(out)
+    rec = rr.RecordingStream("fgil")  # a fresh recording id: two runs never merge in a viewer
+    tmp = None if out is None else Path(out).with_name(f".{Path(out).name}.{os.getpid()}.tmp")
+    try:
+        if tmp is None:
+            rec.spawn()
+        else:
+            rec.save(tmp)
+        rec.send_blueprint(_blueprint())
+        _log_arm(rr, rec, msgs, origin_ns)
+        _log_pen(rr, rec, msgs, origin_ns)
+        rec.flush()
+        rec.disconnect()
+        if tmp is not None:
+            tmp.replace(out)
+    finally:
+        if tmp is not None:
+            tmp.unlink(missing_ok=True)
+    return None if out is None else Path(out)
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -87,3 +87,27 @@ def test_bad_input_is_refused_before_any_file(dataset: Path, exported: Path, tmp
         lr.from_lerobot(exported, tmp_path / "y")
     assert lr.main(["export", str(dataset), str(tmp_path / "z"), "--fps", "3"]) == 2
     assert sorted(p.name for p in tmp_path.iterdir()) == []
+
+
+def test_a_hostile_lerobot_dataset_is_an_error_not_a_traceback(exported: Path, tmp_path: Path) -> None:
+    import shutil
+
+    def edited(name: str, edit) -> Path:
+        root = tmp_path / name
+        shutil.copytree(exported, root)
+        info = json.loads((root / "meta/info.json").read_text())
+        (root / "meta/info.json").write_text(json.dumps(edit(info)))
+        return root
+
+    full = {**json.loads((exported / "meta/info.json").read_text()), "fps": 500}
+    cases = {
+        "list": (lambda i: [i], fgil.LogError, "not an object"),
+        "names": (lambda i: {**full, "features": {**i["features"], "observation.state": {"names": {"motors": []}}}}, fgil.ParameterError, "same values"),
+        "splits": (lambda i: {**full, "splits": {"validation": "x:y"}}, fgil.LogError, "start:end"),
+        "empty": (lambda i: {**full, "splits": {"train": "0:0", "validation": "0:70"}}, fgil.ParameterError, "0 training and 70 validation"),
+    }
+    for name, (edit, kind, said) in cases.items():
+        with pytest.raises(kind, match=said):
+            lr.from_lerobot(edited(name, edit), tmp_path / f"{name}-out")
+        assert not (tmp_path / f"{name}-out").exists()
+    assert lr.main(["import", str(tmp_path / "list"), str(tmp_path / "cli-out")]) == 2

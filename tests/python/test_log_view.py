@@ -148,3 +148,14 @@ def test_the_shipped_foxglove_layout_reads_topics_a_run_writes(log: Path, tmp_pa
     assert all(panel in panes for panel in layout["configById"]), "every configured panel is placed"
     first = msgs["/nn/command"][0][1]
     assert len(first.effort) == 7 and len(msgs["/follower/joint_states"][0][1].position) == 8
+
+
+def test_a_bad_source_date_epoch_is_refused(tmp_path: Path) -> None:
+    """A SOURCE_DATE_EPOCH that is no count of seconds, or past what a ROS 2 stamp holds, is an
+    error before the log, never a silent other origin."""
+    sim = str(ROOT / "target/release/fgil-sim")
+    for value in ("yesterday", "-5", "99999999999"):
+        env = {**os.environ, "SOURCE_DATE_EPOCH": value}
+        out = tmp_path / f"t{len(value)}.mcap"
+        r = subprocess.run([sim, "teach", "--shape", "circle", "--height", "1cm", "--out", str(out)], capture_output=True, text=True, env=env)
+        assert r.returncode != 0 and "SOURCE_DATE_EPOCH" in r.stderr and not out.exists(), r.stderr

@@ -150,3 +150,17 @@ def test_the_small_manners(tmp_path: Path) -> None:
     assert fgil.rollout.default_cache().parts[-2:] == ("fgil", "rollout_uppers")
     plan = fgil.plan.text("I", height_m=0.0, out=tmp_path / "new" / "deeper" / "plan.mcap")
     assert plan.path.is_file()
+
+
+def test_the_shipped_model_cards_commands_run(tmp_path: Path) -> None:
+    """The card's "Use" block is a command that works: run from the model's folder."""
+    import shutil
+
+    folder = tmp_path / "mlp"
+    shutil.copytree(ROOT / "assets/models/mlp", folder)
+    card = (folder / "README.md").read_text()
+    line = next(x for x in card.splitlines() if x.startswith("fgil-sim write "))
+    argv = line.split("#")[0].split()
+    r = subprocess.run([str(ROOT / "target/release/fgil-sim"), *argv[1:]], cwd=folder, capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr[-2000:]
+    assert (folder / "out/ab/summary.json").is_file()

@@ -44,12 +44,23 @@ const TRANSFORM: (&str, &str) = (
     "geometry_msgs/Transform",
     "geometry_msgs/Vector3 translation\ngeometry_msgs/Quaternion rotation\n",
 );
-/// `visualization_msgs/Marker` without the texture and mesh-file fields ROS 2 Humble added:
-/// readers decode by the schema in the file, and Foxglove and RViz read the fields by name.
+/// `visualization_msgs/Marker` as ROS 2 Humble defines it (texture and mesh-file fields
+/// included, written empty), so that a subscriber's own type support decodes it too.
 const MARKER: &str = "std_msgs/Header header\nstring ns\nint32 id\nint32 type\nint32 action\n\
     geometry_msgs/Pose pose\ngeometry_msgs/Vector3 scale\nstd_msgs/ColorRGBA color\n\
     builtin_interfaces/Duration lifetime\nbool frame_locked\ngeometry_msgs/Point[] points\n\
-    std_msgs/ColorRGBA[] colors\nstring text\nstring mesh_resource\nbool mesh_use_embedded_materials\n";
+    std_msgs/ColorRGBA[] colors\nstring texture_resource\nsensor_msgs/CompressedImage texture\n\
+    visualization_msgs/UVCoordinate[] uv_coordinates\nstring text\nstring mesh_resource\n\
+    visualization_msgs/MeshFile mesh_file\nbool mesh_use_embedded_materials\n";
+const COMPRESSED_IMAGE: (&str, &str) = (
+    "sensor_msgs/CompressedImage",
+    "std_msgs/Header header\nstring format\nuint8[] data\n",
+);
+const UV: (&str, &str) = ("visualization_msgs/UVCoordinate", "float32 u\nfloat32 v\n");
+const MESH_FILE: (&str, &str) = (
+    "visualization_msgs/MeshFile",
+    "string filename\nuint8[] data\n",
+);
 
 /// (schema name, schema text) of every message type the logs use.
 pub fn schemas() -> Vec<(&'static str, String)> {
@@ -63,7 +74,10 @@ pub fn schemas() -> Vec<(&'static str, String)> {
         ),
         (
             "visualization_msgs/msg/Marker",
-            with_deps(MARKER, &[HEADER, TIME, POSE, POINT, QUAT, VECTOR3, COLOR, DURATION]),
+            with_deps(
+                MARKER,
+                &[HEADER, TIME, POSE, POINT, QUAT, VECTOR3, COLOR, DURATION, COMPRESSED_IMAGE, UV, MESH_FILE],
+            ),
         ),
         (
             "sensor_msgs/msg/JointState",

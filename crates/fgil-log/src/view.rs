@@ -1,10 +1,14 @@
 //! What viewers draw the arm from, as ROS tools publish it: the URDF (`/robot_description`),
 //! every link's frame relative to its parent's (`/tf_static` for fixed joints and
-//! `world → root`, `/tf` for moving ones, as robot_state_publisher does from joint states) and
-//! the ink (`/sim/ink_marker`) and the board's force on the nib (`/sim/nib_force_marker`). Foxglove's 3D panel and RViz need nothing else.
+//! `world → root`, `/tf` for moving ones, as robot_state_publisher does from joint states),
+//! the ink (`/sim/ink_marker`) and the board's force on the nib (`/sim/nib_force_marker`).
+//! Foxglove's 3D panel needs nothing else; RViz, through `ros2 bag play`, should not either
+//! (the markers are ROS 2 Humble's whole message), but it is not tried here.
 //!
 //! The follower's measured angles place the links at every network step (20 ms): the rate
-//! viewers animate at, a tenth of the 500 Hz joint states.
+//! viewers animate at, a tenth of the 500 Hz joint states. They are written with the tick's
+//! joint states, which come first in a tick: the force arrow shows the last tick's nib and
+//! force (2 ms before), and the ink since the last step (the rest at the log's end).
 
 use crate::cdr::Cdr;
 use fgil_core::robot::{Profile, Robot, Workspace};
@@ -164,23 +168,9 @@ impl ArmView {
     pub(crate) fn encode_force(&self, cdr: &mut Cdr, stamp_ns: u64) {
         let (p, f) = (self.nib_m, self.force_n);
         let tip = [0, 1, 2].map(|i| p[i] + f[i] * FORCE_ARROW_M_PER_N);
-        cdr.begin()
-            .header(stamp_ns, WORLD_FRAME)
-            .string("nib_force")
-            .i32(0)
-            .i32(ARROW)
-            .i32(ADD)
-            .f64_fields(&[0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0])
-            .f64_fields(&[0.003, 0.006, 0.008]); // shaft and head diameters, head length
-        cdr.f32(0.9)
-            .f32(0.2)
-            .f32(0.1)
-            .f32(1.0)
-            .i32(0)
-            .u32(0)
-            .bool(false);
-        cdr.u32(2).f64_fields(&p).f64_fields(&tip);
-        cdr.u32(0).string("").string("").bool(false);
+        // shaft and head diameters, head length; red
+        let look = ([0.003, 0.006, 0.008], [0.9, 0.2, 0.1, 1.0]);
+        marker(cdr, (stamp_ns, "nib_force", 0, ARROW), look, &[p, tip]);
     }
 
     /// An ink point laid (kept for the next marker).
@@ -196,31 +186,42 @@ impl ArmView {
             return false;
         }
         let w = self.nib_width_m;
-        cdr.begin()
-            .header(stamp_ns, WORLD_FRAME)
-            .string("ink")
-            .i32(self.ink_id)
-            .i32(POINTS)
-            .i32(ADD)
-            .f64_fields(&[0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0])
-            .f64_fields(&[w, w, 0.0]);
-        // dark blue ink, opaque; lifetime 0 (kept), not frame-locked
-        cdr.f32(0.05)
-            .f32(0.1)
-            .f32(0.6)
-            .f32(1.0)
-            .i32(0)
-            .u32(0)
-            .bool(false);
-        cdr.u32(self.ink.len() as u32);
-        for p in &self.ink {
-            cdr.f64_fields(p);
-        }
-        cdr.u32(0).string("").string("").bool(false);
+        let look = ([w, w, 0.0], [0.05, 0.1, 0.6, 1.0]); // dark blue ink
+        marker(cdr, (stamp_ns, "ink", self.ink_id, POINTS), look, &self.ink);
         self.ink.clear();
         self.ink_id = self.ink_id.wrapping_add(1);
         true
     }
+}
+
+/// One `visualization_msgs/Marker` in the world frame: `(stamp, ns, id, type)`, `(scale,
+/// rgba)` and its points; action ADD, identity pose, lifetime 0 (kept), not frame-locked, the
+/// texture and mesh fields empty.
+fn marker(
+    cdr: &mut Cdr,
+    (stamp_ns, ns, id, kind): (u64, &str, i32, i32),
+    (scale, rgba): ([f64; 3], [f32; 4]),
+    points: &[[f64; 3]],
+) {
+    cdr.begin()
+        .header(stamp_ns, WORLD_FRAME)
+        .string(ns)
+        .i32(id)
+        .i32(kind)
+        .i32(ADD)
+        .f64_fields(&[0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0])
+        .f64_fields(&scale);
+    for c in rgba {
+        cdr.f32(c);
+    }
+    cdr.i32(0).u32(0).bool(false).u32(points.len() as u32);
+    for p in points {
+        cdr.f64_fields(p);
+    }
+    cdr.u32(0).string(""); // colors, texture_resource
+    cdr.header(0, "").string("").u32(0); // texture: header, format, data
+    cdr.u32(0).string("").string(""); // uv_coordinates, text, mesh_resource
+    cdr.string("").u32(0).bool(false); // mesh_file: filename, data; mesh_use_embedded_materials
 }
 
 /// One `geometry_msgs/TransformStamped`: `parent_from_child`.

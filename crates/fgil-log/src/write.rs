@@ -173,20 +173,32 @@ pub const ORIGIN_KEY: &str = "log_time_origin_ns";
 /// The latest origin a ROS 2 `builtin_interfaces/Time` (int32 seconds) can carry an hour past.
 pub const MAX_ORIGIN_NS: i64 = (i32::MAX as i64 - 3600) * 1_000_000_000;
 
+/// The latest stamp a ROS 2 `builtin_interfaces/Time` (int32 seconds) holds [ns].
+const MAX_STAMP_NS: u64 = i32::MAX as u64 * 1_000_000_000 + 999_999_999;
+
 /// The time origin of a log started now: `SOURCE_DATE_EPOCH` seconds when that is set (the
 /// reproducible-builds convention: byte-identical logs of one command), else the wall clock
-/// in whole milliseconds, so that a viewer shows the day the run was made, not 1970.
-pub fn origin_now_ns() -> u64 {
-    let fixed = std::env::var("SOURCE_DATE_EPOCH")
-        .ok()
-        .and_then(|v| v.trim().parse::<u64>().ok());
-    let ns = match fixed {
-        Some(secs) => secs.saturating_mul(1_000_000_000),
-        None => std::time::SystemTime::now()
+/// in whole milliseconds, so that a viewer shows the day the run was made, not 1970. A
+/// `SOURCE_DATE_EPOCH` that is not a count of seconds up to [`MAX_ORIGIN_NS`], or a clock past
+/// it, is an error (ROS 2 stamps end in 2038), never a silent other origin.
+pub fn origin_now_ns() -> Result<u64, String> {
+    let max_secs = MAX_ORIGIN_NS as u64 / 1_000_000_000;
+    let ns = match std::env::var("SOURCE_DATE_EPOCH") {
+        Ok(v) => match v.trim().parse::<u64>() {
+            Ok(secs) if secs <= max_secs => secs * 1_000_000_000,
+            _ => return Err(format!(
+                "SOURCE_DATE_EPOCH={v:?}: expected whole seconds since 1970, at most {max_secs} \
+                     (ROS 2 time stamps hold int32 seconds)"
+            )),
+        },
+        Err(_) => std::time::SystemTime::now()
             .duration_since(std::time::UNIX_EPOCH)
             .map_or(0, |d| d.as_millis() as u64 * 1_000_000),
     };
-    ns.min(MAX_ORIGIN_NS as u64)
+    if ns > MAX_ORIGIN_NS as u64 {
+        return Err("the wall clock is past 2038: ROS 2 time stamps hold int32 seconds; set SOURCE_DATE_EPOCH".into());
+    }
+    Ok(ns)
 }
 
 /// An open MCAP log.
@@ -204,6 +216,8 @@ pub struct TrialLog {
     view: Option<Box<ArmView>>,
     /// The metadata's `nib_width_m` (the ink marker's width).
     nib_width_m: Option<f64>,
+    /// The latest run time written [ns].
+    last_t_ns: u64,
 }
 
 /// `e` and the chain of its causes: the MCAP writer's "I/O error from writing" alone hides
@@ -238,7 +252,7 @@ impl TrialLog {
         let mut writer = opts
             .create(BufWriter::new(file))
             .map_err(|e| log_err(path, with_causes(&e)))?;
-        let origin_ns = origin_now_ns();
+        let origin_ns = origin_now_ns().map_err(|e| log_err(path, e))?;
         let nib_width_m = metadata.get("nib_width_m").and_then(|v| v.parse().ok());
         let mut metadata = metadata.clone();
         metadata.insert(ORIGIN_KEY.to_string(), origin_ns.to_string());
@@ -259,6 +273,7 @@ impl TrialLog {
             origin_ns,
             view: None,
             nib_width_m,
+            last_t_ns: 0,
         })
     }
 
@@ -299,6 +314,13 @@ impl TrialLog {
     }
 
     fn put(&mut self, topic: Topic, t_ns: u64) -> LogResult<()> {
+        if t_ns > MAX_STAMP_NS - self.origin_ns {
+            return Err(log_err(
+                &self.path,
+                format!("run time {} s from its origin passes 2038: ROS 2 time stamps hold int32 seconds", t_ns / 1_000_000_000),
+            ));
+        }
+        self.last_t_ns = self.last_t_ns.max(t_ns);
         let channel_id = self.channel(topic)?;
         let i = topic as usize;
         let header = MessageHeader {
@@ -479,6 +501,15 @@ impl TrialLog {
 
     /// Writes the summary and indexes and closes the file.
     pub fn finish(mut self) -> LogResult<PathBuf> {
+        // the ink laid since the last network step
+        let (t_ns, stamp) = (self.last_t_ns, self.stamp(self.last_t_ns));
+        if self
+            .view
+            .as_mut()
+            .is_some_and(|v| v.encode_ink(&mut self.cdr, stamp))
+        {
+            self.put(Topic::InkMarker, t_ns)?;
+        }
         self.writer
             .finish()
             .map_err(|e| log_err(&self.path, with_causes(&e)))?;

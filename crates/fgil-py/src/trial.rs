@@ -1,6 +1,7 @@
 //! `load_trial`: one MCAP trial decoded in Rust into numpy arrays.
 
 use crate::errors::{err, log_err, Kind};
+use crate::profile::{profile_of, RobotProfile};
 use fgil_log::read::{read_trial, ColumnKind, ReadOptions};
 use numpy::{PyArray1, PyReadonlyArray2, PyUntypedArrayMethods};
 use pyo3::prelude::*;
@@ -80,9 +81,11 @@ fn rows<'a>(
 /// Writes a bilateral trial log at the control rate (2 ms ticks) from arrays, as
 /// `fgil-sim collect` writes one: the follower's and the leader's joint states (angle,
 /// velocity, reaction torque) on `/follower/joint_states` and `/leader/joint_states`, with
-/// `metadata` (its `mode`, `axes` and `format` are set here). Written under a temporary name,
-/// then renamed; every array is checked before anything is written.
+/// `metadata` (its `mode`, `axes` and `format` are set here) and the arm of `robot` for viewers
+/// (None: the default arm; `axes` must be its axes). A new file only, written under a temporary
+/// name, then renamed; every array is checked before anything is written.
 #[pyfunction]
+#[pyo3(signature = (path, axes, follower, leader, metadata, robot=None))]
 pub fn write_trial(
     py: Python<'_>,
     path: PathBuf,
@@ -90,10 +93,44 @@ pub fn write_trial(
     follower: ArmArrays<'_>,
     leader: ArmArrays<'_>,
     mut metadata: BTreeMap<String, String>,
+    robot: Option<PyRef<'_, RobotProfile>>,
 ) -> PyResult<()> {
+    let profile = profile_of(robot.as_deref());
     let (t, n) = (follower.0.shape()[0], axes.len());
     if t == 0 || n == 0 {
         return Err(err(Kind::Shape, "write_trial: no ticks or no axes"));
+    }
+    if axes.iter().map(String::as_str).ne(profile.joint_names()) {
+        let want = profile.joint_names();
+        return Err(err(
+            Kind::Parameter,
+            format!(
+                "write_trial: axes {axes:?} are not the arm {}'s {want:?}",
+                profile.name
+            ),
+        ));
+    }
+    if path.exists() {
+        return Err(err(
+            Kind::Parameter,
+            format!(
+                "{}: exists (write_trial never replaces a file)",
+                path.display()
+            ),
+        ));
+    }
+    if let Some(dir) = path
+        .parent()
+        .filter(|d| !d.as_os_str().is_empty() && !d.is_dir())
+    {
+        return Err(err(
+            Kind::Parameter,
+            format!(
+                "{}: its folder {} does not exist",
+                path.display(),
+                dir.display()
+            ),
+        ));
     }
     let names: Vec<&str> = axes.iter().map(String::as_str).collect();
     let f = [
@@ -113,12 +150,12 @@ pub fn write_trial(
     metadata.insert("format".into(), "fgil-log/1".into());
     metadata.insert("mode".into(), "bilateral".into());
     metadata.insert("axes".into(), axes.join(","));
-    py.detach(|| write_rows(&path, &names, &arms, &metadata))
+    py.detach(|| write_rows((&path, &profile), &names, &arms, &metadata))
         .map_err(log_err)
 }
 
 fn write_rows(
-    path: &std::path::Path,
+    (path, profile): (&std::path::Path, &fgil_core::robot::Profile),
     names: &[&str],
     arms: &[&[f64]],
     metadata: &BTreeMap<String, String>,
@@ -127,6 +164,7 @@ fn write_rows(
     fgil_log::staged::check_destination(path, "mcap", &[])?;
     let staged = fgil_log::staged::Staged::new(path);
     let mut log = fgil_log::TrialLog::create(staged.path(), metadata)?;
+    log.show_arm(profile)?;
     let n = names.len();
     let dt_ns = (fgil_core::schedule::CONTROL_PERIOD_SECS * 1e9).round() as u64;
     let topics = [Topic::FollowerJoints, Topic::LeaderJoints];
