@@ -176,6 +176,13 @@ pub const MAX_ORIGIN_NS: i64 = (i32::MAX as i64 - 3600) * 1_000_000_000;
 /// The latest stamp a ROS 2 `builtin_interfaces/Time` (int32 seconds) holds [ns].
 const MAX_STAMP_NS: u64 = i32::MAX as u64 * 1_000_000_000 + 999_999_999;
 
+fn bad_epoch(v: &str, max_secs: u64) -> String {
+    format!(
+        "SOURCE_DATE_EPOCH={v:?}: expected whole seconds since 1970, at most {max_secs} (ROS 2 \
+         time stamps hold int32 seconds)"
+    )
+}
+
 /// The time origin of a log started now: `SOURCE_DATE_EPOCH` seconds when that is set (the
 /// reproducible-builds convention: byte-identical logs of one command), else the wall clock
 /// in whole milliseconds, so that a viewer shows the day the run was made, not 1970. A
@@ -186,10 +193,7 @@ pub fn origin_now_ns() -> Result<u64, String> {
     let ns = match std::env::var("SOURCE_DATE_EPOCH") {
         Ok(v) => match v.trim().parse::<u64>() {
             Ok(secs) if secs <= max_secs => secs * 1_000_000_000,
-            _ => return Err(format!(
-                "SOURCE_DATE_EPOCH={v:?}: expected whole seconds since 1970, at most {max_secs} \
-                     (ROS 2 time stamps hold int32 seconds)"
-            )),
+            _ => return Err(bad_epoch(&v, max_secs)),
         },
         Err(_) => std::time::SystemTime::now()
             .duration_since(std::time::UNIX_EPOCH)
