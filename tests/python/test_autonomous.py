@@ -34,7 +34,7 @@ def fgil_sim() -> Path:
     return ROOT / "target" / "release" / "fgil-sim"
 
 
-def test_run_and_playback_from_python(upper: Path, tmp_path: Path) -> None:
+def test_run_and_playback_from_python(upper: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     r = fgil.sim.run(upper, model=SHIPPED_LSTM, height_m=0.01, out_dir=tmp_path / "lstm", settings=fgil.RunSettings(pid=fgil.PidGains(kp=1.6, ki=0.0, kd=0.2)))
     assert r.mcap.exists() and r.png.exists() and r.summary_json.exists()
     s = json.loads(r.summary_json.read_text())
@@ -45,7 +45,8 @@ def test_run_and_playback_from_python(upper: Path, tmp_path: Path) -> None:
     assert cols["nn_pred_theta_rad"].shape[1] == 7 and len(cols["nn_time_secs"]) == cols["pid_u_rad"].shape[0]
     p = fgil.sim.playback(upper, height_m=0.01, out_dir=tmp_path / "pb")
     assert p.fault is None and 0.0 <= p.iou <= 1.0
-    # Same seed, no timing: identical logs.
+    # Same seed, no timing, a fixed time origin (docs/logs.md, Reproducibility): identical logs.
+    monkeypatch.setenv("SOURCE_DATE_EPOCH", "1766400000")
     a = fgil.sim.playback(upper, height_m=0.01, out_dir=tmp_path / "a", seed=4, log_timing=False)
     b = fgil.sim.playback(upper, height_m=0.01, out_dir=tmp_path / "b", seed=4, log_timing=False)
     assert a.mcap.read_bytes() == b.mcap.read_bytes()
@@ -156,7 +157,8 @@ def recorded_upper_layer(record: Path):
     return chunk
 
 
-def test_a_python_upper_layer_drives_the_same_runtime(upper: Path, tmp_path: Path) -> None:
+def test_a_python_upper_layer_drives_the_same_runtime(upper: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setenv("SOURCE_DATE_EPOCH", "1766400000")  # one time origin for both logs
     model = SHIPPED_MLP
     rust = fgil.sim.run(upper, model=model, height_m=0.01, out_dir=tmp_path / "rust", log_timing=False)
     py = fgil.sim.run(upper, model=model, height_m=0.01, out_dir=tmp_path / "py", log_timing=False, upper_layer=recorded_upper_layer(upper))

@@ -127,7 +127,9 @@ def test_quick_train_export_load_predict(dataset: Path, tmp_path: Path, arch: st
     t0 = time.perf_counter()
     out = tmp_path / arch
     cmd = [sys.executable, "-m", "fgil.train", "--data", str(dataset), "--model", arch, "--out", str(out), "--quick", "--no-progress", "--threads", "2"]
-    r = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
+    # A generous bound, not a speed check: with both cores busy the MLP's run (14 s idle, 54 s
+    # measured loaded) once passed 300 s.
+    r = subprocess.run(cmd, capture_output=True, text=True, timeout=1500)
     assert r.returncode == 0, r.stderr
     metrics = json.loads((out / "metrics.json").read_text())
     assert metrics["epochs_run"] == 4 and metrics["train_sequences"] == 560 and metrics["val_sequences"] == 140
